@@ -1,0 +1,31 @@
+"""flatarm: differentially flat underactuated planar arms with elastic passive joints.
+
+Plan rest-to-rest motions through flat outputs, compute the motor torques
+analytically, simulate the joint motion in closed form, measure the area the
+links sweep, and run the studies of Boscariol et al.'s paper.
+
+Quick start::
+
+    import flatarm
+    scenario = flatarm.load_preset("paper")
+    plan = scenario.plan()
+    result = flatarm.simulate(plan)
+    ev = flatarm.evaluate(scenario)
+    print(ev.summary()["swept_area_m2"])
+"""
+
+from .dynamics import ClosedFormMotion, SimulationResult, figures_of_merit, simulate, simulate_ode
+from .errors import ConfigError, FlatarmError, GeometryError, MassConditionError, MeasurementError, ReachError
+from .evaluate import Evaluation, equivalent_swept_area, evaluate, motion_swept_area
+from .model import Arm, LinkMass, Outline
+from .planning import Plan, inverse_kinematics, plan_motion
+from .scenario import Scenario, load_preset, load_scenario
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Arm", "ClosedFormMotion", "ConfigError", "Evaluation", "FlatarmError", "GeometryError", "LinkMass",
+    "MassConditionError", "MeasurementError", "Outline", "Plan", "ReachError", "Scenario", "SimulationResult",
+    "equivalent_swept_area", "evaluate", "figures_of_merit", "inverse_kinematics", "load_preset", "load_scenario",
+    "motion_swept_area", "plan_motion", "simulate", "simulate_ode",
+]

@@ -1,0 +1,270 @@
+"""The ``flatarm`` command line: parsing, files and progress; the physics lives in the library."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .errors import FlatarmError
+
+
+# ---------------------------------------------------------------------------
+# shared options
+
+
+def _add_scenario_options(p: argparse.ArgumentParser) -> None:
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--preset", default=None, help="shipped scenario: paper (default), prototype, paper-table1")
+    src.add_argument("--config", type=Path, default=None, help="scenario TOML file (same form as the presets)")
+    p.add_argument("--k3", type=float, default=None, help="passive joint stiffness (N m/rad)")
+    p.add_argument("--period", type=float, default=None, help="natural period T (s), sets k3 by eq. (24)")
+    p.add_argument("--tf", type=float, default=None, help="motion time (s)")
+    p.add_argument("--zeta", type=float, default=None, help="damping ratio of the passive joint, eq. (23)")
+    p.add_argument("--c3", type=float, default=None, help="damping coefficient (N m s/rad), instead of --zeta")
+    p.add_argument("--damping", choices=("exact", "paper"), default=None,
+                   help="damping model: exact flatness (default) or the paper's Taylor expansion")
+
+
+def scenario_from_args(args):
+    """The scenario named by --preset/--config with the overrides applied."""
+    from .scenario import load_preset, load_scenario
+
+    scenario = load_scenario(args.config) if args.config else load_preset(args.preset or "paper")
+    if args.zeta is not None and args.c3 is not None:
+        raise FlatarmError("give --zeta or --c3, not both")
+    return scenario.with_changes(stiffness=args.k3, period=args.period, tf=args.tf, damping_ratio=args.zeta,
+                                 damping=args.c3, damping_model=args.damping)
+
+
+def _print_json(obj) -> None:
+    from .io import _json_default
+
+    print(json.dumps(obj, indent=2, default=_json_default))
+
+
+def _print_summary(summary: dict) -> None:
+    width = max(len(k) for k in summary)
+    for key, val in summary.items():
+        if isinstance(val, float):
+            val = f"{val:.6g}"
+        elif isinstance(val, list):
+            val = "[" + ", ".join(f"{v:.6g}" if isinstance(v, float) else str(v) for v in val) + "]"
+        print(f"{key:<{width}}  {val}")
+
+
+# ---------------------------------------------------------------------------
+# simulate
+
+
+def timeseries_table(evaluation) -> tuple[list[str], np.ndarray]:
+    """Columns (with units) and rows of a simulation's time series."""
+    r, arm = evaluation.result, evaluation.plan.arm
+    n, n_a = arm.n_links, arm.n_motors
+    cols = ["t [s]"] + [f"q{i + 1} [rad]" for i in range(n)] + [f"dq{i + 1} [rad/s]" for i in range(n)]
+    cols += [f"tau{i + 1} [N m]" for i in range(n_a)]
+    cols += ["tip_x [m]", "tip_y [m]", "back_x [m]", "back_y [m]"]
+    data = np.column_stack([r.t, r.q, r.dq, r.torque, r.tip, r.back_end])
+    return cols, data
+
+
+def plan_comments(scenario, plan) -> list[str]:
+    """Header lines naming a plan's parameters (for CSV files)."""
+    arm = plan.arm
+    return [
+        f"flatarm plan: scenario {scenario.name}, damping model {plan.damping_model}",
+        f"tf = {plan.tf:.9g} s, k = {list(arm.stiffness)} N m/rad, c = {list(arm.damping)} N m s/rad",
+        f"inertias I* = {list(arm.inertias)} kg m^2, natural period T = {arm.natural_period:.9g} s",
+        f"q_start = {plan.q_start.tolist()} rad, q_end = {plan.q_end.tolist()} rad",
+    ]
+
+
+def write_simulation_outputs(evaluation, out: Path) -> list[Path]:
+    """Time series CSV, JSON summary, figures and the swept region exports, into ``out``."""
+    from . import plotting
+    from .io import write_csv, write_json
+    from .kinematics import link_outlines
+
+    out.mkdir(parents=True, exist_ok=True)
+    cols, data = timeseries_table(evaluation)
+    files = [write_csv(out / "timeseries.csv", cols, data, comments=plan_comments(evaluation.scenario, evaluation.plan))]
+    files.append(write_json(out / "summary.json", evaluation.summary()))
+    r, arm = evaluation.result, evaluation.plan.arm
+    n, n_a = arm.n_links, arm.n_motors
+    files += plotting.save_figure(plotting.plot_time_series([("", r.t, r.q)], ylabels=[f"q{i + 1} (deg)" for i in range(n)],
+                                                            scale=180 / np.pi, title="Joint variables"), out / "joints")
+    files += plotting.save_figure(plotting.plot_time_series([("", r.t, r.torque)],
+                                                            ylabels=[f"τ{i + 1} (N m)" for i in range(n_a)],
+                                                            title="Motor torques"), out / "torques")
+    files += plotting.save_figure(plotting.plot_tip_paths([("tip", r.tip)], back_ends=[r.back_end],
+                                                          title="Tip (solid) and back-end (dashed)"), out / "paths")
+    if evaluation.area is not None:
+        from .geometry.export import write_region
+
+        poses = [link_outlines(arm, q[None, :]) for q in (evaluation.plan.q_start, evaluation.motion.q_end)]
+        poses = [[p[0] for p in pose] for pose in poses]
+        fig = plotting.plot_swept_region(evaluation.area.region.rings, r.tip, r.back_end, poses,
+                                         obstacles=evaluation.scenario.obstacles, area=evaluation.area.area,
+                                         title="Swept region")
+        files += plotting.save_figure(fig, out / "swept")
+        files += write_region(evaluation.area.region.rings, out / "swept_region")
+    return files
+
+
+def cmd_simulate(args) -> int:
+    from .evaluate import evaluate
+    from .geometry.obstacles import load_obstacles
+
+    scenario = scenario_from_args(args)
+    obstacles = load_obstacles(args.obstacles) if args.obstacles else None
+    ev = evaluate(scenario, samples=args.samples, t_after=args.t_after, area=not args.no_area, rtol=args.rtol,
+                  obstacles=obstacles)
+    if args.out:
+        write_simulation_outputs(ev, args.out)
+    summary = ev.summary()
+    if args.json:
+        _print_json(summary)
+    else:
+        _print_summary(summary)
+        if args.out:
+            print(f"wrote {args.out}/")
+    return 0
+
+
+def cmd_export_torques(args) -> int:
+    from .io import write_csv
+
+    scenario = scenario_from_args(args)
+    plan = scenario.plan()
+    if not (args.rate > 0 and np.isfinite(args.rate)):
+        raise FlatarmError(f"--rate = {args.rate!r} must be > 0 (Hz)")
+    n = int(np.floor(plan.tf * args.rate + 1e-9)) + 1
+    t = np.arange(n) / args.rate
+    if t[-1] < plan.tf:
+        t = np.append(t, plan.tf)
+    tau = plan.torque(t)
+    cols = ["t [s]"] + [f"tau{i + 1} [N m]" for i in range(tau.shape[1])]
+    data = [t[:, None], tau]
+    comments = plan_comments(scenario, plan) + [f"sample rate {args.rate:g} Hz; torques at the joint (load side)"]
+    if args.torque_constant is not None:
+        if not args.torque_constant > 0 or not args.gear_ratio > 0:
+            raise FlatarmError("--torque-constant (N m/A) and --gear-ratio must be > 0")
+        current = tau / (args.torque_constant * args.gear_ratio)
+        cols += [f"current{i + 1} [A]" for i in range(tau.shape[1])]
+        data.append(current)
+        comments.append(f"motor current = tau / (kt * N), kt = {args.torque_constant:g} N m/A, "
+                        f"gear ratio N = {args.gear_ratio:g}")
+    path = write_csv(args.out, cols, np.hstack(data), comments=comments)
+    print(f"wrote {path} ({len(t)} samples)")
+    return 0
+
+
+def cmd_area(args) -> int:
+    from .evaluate import equivalent_swept_area, motion_swept_area
+    from .dynamics import ClosedFormMotion
+    from .geometry.swept import converged_swept_area, swept_region
+    from .kinematics import link_outlines
+    from .io import read_joint_trajectory
+
+    scenario = scenario_from_args(args)
+    arm = scenario.arm
+    if args.trajectory:
+        t, q = read_joint_trajectory(args.trajectory, arm.n_links)
+        on_samples = swept_region(link_outlines(arm, q)).area
+        out = {"samples": int(t.size), "swept_area_samples_m2": on_samples}
+        if args.refine:
+            from scipy.interpolate import CubicSpline
+
+            spline = CubicSpline(t, q, axis=0)
+            conv = converged_swept_area(lambda tt: link_outlines(arm, spline(tt)),
+                                        lambda tt: np.cumsum(spline(tt), axis=1), t[0], t[-1], rtol=args.rtol)
+            out.update(swept_area_m2=conv.area, swept_area_rel_error=conv.rel_error)
+        eq = equivalent_swept_area(arm, q[0] - np.r_[np.zeros(arm.n_motors), q[0, arm.n_motors:]],
+                                   q[-1] - np.r_[np.zeros(arm.n_motors), q[-1, arm.n_motors:]], rtol=args.rtol)
+    else:
+        plan = scenario.plan()
+        conv = motion_swept_area(arm, ClosedFormMotion(plan), rtol=args.rtol)
+        out = {"swept_area_m2": conv.area, "swept_area_rel_error": conv.rel_error, "samples": conv.samples}
+        eq = equivalent_swept_area(arm, plan.q_start, plan.q_end, rtol=args.rtol)
+    out["equivalent_area_m2"] = eq.area
+    ref = out.get("swept_area_m2", out.get("swept_area_samples_m2"))
+    out["area_reduction_pct"] = 100 * (1 - ref / eq.area)
+    _print_json(out) if args.json else _print_summary(out)
+    return 0
+
+
+# ---------------------------------------------------------------------------
+# parser and entry point
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
+    parser = argparse.ArgumentParser(prog="flatarm", description="Differentially flat underactuated planar arms "
+                                     "with elastic passive joints: plan, simulate, swept areas, the paper's studies.")
+    parser.add_argument("--version", action="version", version=f"flatarm {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("simulate", help="plan and simulate one motion; summary, time series, figures")
+    _add_scenario_options(p)
+    p.add_argument("--samples", type=int, default=1000, help="samples of the output time series (default 1000)")
+    p.add_argument("--t-after", type=float, default=0.0, help="simulate this long past tf with zero torque (s)")
+    p.add_argument("--rtol", type=float, default=1e-4, help="relative tolerance of swept areas (default 1e-4)")
+    p.add_argument("--no-area", action="store_true", help="skip the swept areas")
+    p.add_argument("--obstacles", type=Path, default=None, help="obstacles: TOML with [[obstacles]] or a DXF file")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--out", type=Path, default=None, help="write CSV, JSON, figures and region exports here")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("export-torques", help="torque profile (and motor current) at a drive's sample rate, as CSV")
+    _add_scenario_options(p)
+    p.add_argument("--rate", type=float, default=1000.0, help="sample rate (Hz), default 1000")
+    p.add_argument("--torque-constant", type=float, default=None, help="motor torque constant kt (N m/A)")
+    p.add_argument("--gear-ratio", type=float, default=1.0, help="gear ratio N (motor turns per joint turn)")
+    p.add_argument("--out", type=Path, required=True, help="CSV file to write")
+    p.set_defaults(func=cmd_export_torques)
+
+    p = sub.add_parser("area", help="swept area of a preset's motion or of a joint-trajectory CSV")
+    _add_scenario_options(p)
+    p.add_argument("--trajectory", type=Path, default=None,
+                   help="CSV with columns t, q1..qn (rad); header row; '#' comments")
+    p.add_argument("--refine", action="store_true", help="also converge the area on a cubic spline of the samples")
+    p.add_argument("--rtol", type=float, default=1e-4)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_area)
+
+    for register in _EXTRA_COMMANDS:
+        register(sub)
+    return parser
+
+
+_EXTRA_COMMANDS: list = []
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``flatarm`` console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            status = args.func(args)
+        except FlatarmError as exc:
+            print(f"flatarm: error: {exc}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            print("flatarm: interrupted", file=sys.stderr)
+            return 130
+        finally:
+            for w in caught:
+                if not issubclass(w.category, (DeprecationWarning, PendingDeprecationWarning)):
+                    print(f"flatarm: warning: {w.message}", file=sys.stderr)
+    return status
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,66 @@
+"""Exceptions of flatarm.
+
+Every error raised for bad input is a :class:`FlatarmError` (a ``ValueError``),
+whose message names the argument, the value given and the valid range, so
+that the command line can print it as one line and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+
+class FlatarmError(ValueError):
+    """Base class of every error flatarm raises for invalid input."""
+
+
+class ConfigError(FlatarmError):
+    """A configuration (TOML) file or value is malformed."""
+
+
+class MassConditionError(FlatarmError):
+    """Link mass properties violate the flatness mass conditions."""
+
+
+class ReachError(FlatarmError):
+    """A Cartesian target lies outside the arm's workspace."""
+
+
+class GeometryError(FlatarmError):
+    """A link outline, obstacle or CAD file cannot be used."""
+
+
+class MeasurementError(FlatarmError):
+    """A measurement file is malformed."""
+
+
+def check_finite(name: str, value: Any) -> None:
+    """Raise :class:`FlatarmError` if any element of ``value`` is NaN or infinite."""
+    import numpy as np
+
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise FlatarmError(f"{name} = {value!r} must be finite (no NaN or inf)")
+
+
+def check_positive(name: str, value: Any, *, unit: str = "") -> float:
+    """Return ``value`` as a float, raising unless it is finite and > 0."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise FlatarmError(f"{name} = {value!r} must be a number > 0{unit and ' ' + unit}") from None
+    if not math.isfinite(x) or x <= 0:
+        raise FlatarmError(f"{name} = {value!r} must be finite and > 0{unit and ' ' + unit}")
+    return x
+
+
+def check_nonnegative(name: str, value: Any, *, unit: str = "") -> float:
+    """Return ``value`` as a float, raising unless it is finite and >= 0."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise FlatarmError(f"{name} = {value!r} must be a number >= 0{unit and ' ' + unit}") from None
+    if not math.isfinite(x) or x < 0:
+        raise FlatarmError(f"{name} = {value!r} must be finite and >= 0{unit and ' ' + unit}")
+    return x

@@ -1,0 +1,155 @@
+"""One trajectory, fully evaluated: plan, simulate, figures of merit, swept area, obstacles.
+
+:func:`evaluate` is what ``flatarm simulate`` prints and what every study
+computes per point; :meth:`Evaluation.summary` gives the JSON keys shared by
+the command line and the study datasets.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .dynamics import ClosedFormMotion, Merit, SimulationResult, figures_of_merit, simulate
+from .geometry.obstacles import CollisionReport, collision_report
+from .geometry.swept import AREA_RTOL, ConvergedArea, converged_swept_area
+from .kinematics import fused_chain, link_outlines
+from .planning import Plan
+from .scenario import Scenario
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Everything computed for one scenario.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    plan : Plan
+    motion : ClosedFormMotion
+        The simulated motion, evaluable at any time.
+    result : SimulationResult
+        The motion sampled for output.
+    merit : Merit
+    area : ConvergedArea or None
+        Swept area of the simulated motion, converged.
+    equivalent_area : ConvergedArea or None
+        Swept area of the equivalent fully actuated arm (Tables 3, 4, 6).
+    collision : CollisionReport or None
+    """
+
+    scenario: Scenario
+    plan: Plan
+    motion: ClosedFormMotion
+    result: SimulationResult
+    merit: Merit
+    area: ConvergedArea | None
+    equivalent_area: ConvergedArea | None
+    collision: CollisionReport | None
+
+    @property
+    def area_reduction_pct(self) -> float | None:
+        """Reduction of the swept area against the equivalent fully actuated arm (%)."""
+        if self.area is None or self.equivalent_area is None:
+            return None
+        return 100.0 * (1.0 - self.area.area / self.equivalent_area.area)
+
+    def summary(self) -> dict:
+        """Plain-number summary; the keys of ``flatarm simulate --json`` and of study datasets."""
+        arm, r, m = self.plan.arm, self.result, self.merit
+        f = arm.natural_frequencies
+        out = {
+            "scenario": self.scenario.name,
+            "damping_model": self.plan.damping_model,
+            "tf_s": self.plan.tf,
+            "k3_nm_per_rad": arm.stiffness[0] if arm.n_passive == 1 else list(arm.stiffness),
+            "natural_frequency_hz": float(f[0]) if f.size == 1 else f.tolist(),
+            "natural_period_s": arm.natural_period,
+            "damping_c3": arm.damping[0] if arm.n_passive == 1 else list(arm.damping),
+            "final_joint_error_rad": r.final_joint_error.tolist(),
+            "final_tip_error_m": r.final_tip_error,
+            "residual_amplitude_rad": r.residual_amplitude,
+            "torque_cost": m.torque_cost,
+            "peak_torque_nm": m.peak_torque.tolist(),
+            "rms_torque_nm": m.rms_torque.tolist(),
+            "energy_j": m.energy.tolist(),
+            "max_abs_q3_rad": float(m.max_abs_passive.max()),
+        }
+        if self.area is not None:
+            out["swept_area_m2"] = self.area.area
+            out["swept_area_rel_error"] = self.area.rel_error
+        if self.equivalent_area is not None:
+            out["equivalent_area_m2"] = self.equivalent_area.area
+            out["area_reduction_pct"] = self.area_reduction_pct
+        if self.collision is not None:
+            c = self.collision
+            out.update(collision=c.collision, intersection_area_m2=c.intersection_area,
+                       min_clearance_m=c.min_clearance, first_contact_s=c.first_contact_time)
+        return out
+
+
+def motion_swept_area(arm, motion: ClosedFormMotion, *, rtol: float = AREA_RTOL, check: bool = True) -> ConvergedArea:
+    """Converged swept area of a simulated motion over [0, tf]."""
+    return converged_swept_area(lambda t: link_outlines(arm, motion.q(t)), motion.theta, 0.0, motion.plan.tf,
+                                rtol=rtol, check=check)
+
+
+def equivalent_swept_area(arm, q_start, q_end, *, rtol: float = AREA_RTOL) -> ConvergedArea:
+    """Swept area of the equivalent fully actuated arm moving from ``q_start`` to ``q_end``.
+
+    The last motor link and the passive links are fused into one rigid link
+    (the paper's ``a'_2 = a_2 + a_3``), and every joint follows the same
+    rest-to-rest profile, i.e. a straight line in joint space; the swept area
+    of a path does not depend on its timing, so no time profile is needed.
+    """
+    chain = fused_chain(arm)
+    n_a = arm.n_motors
+    q0 = np.asarray(q_start, dtype=float)
+    q1 = np.asarray(q_end, dtype=float)
+    fuse = lambda q: np.concatenate([q[: n_a - 1], [q[n_a - 1:].sum()]])  # noqa: E731
+    a, b = fuse(q0), fuse(q1)
+    q_at = lambda lam: a + np.asarray(lam)[:, None] * (b - a)  # noqa: E731
+    return converged_swept_area(lambda lam: link_outlines(chain, q_at(lam)), lambda lam: np.cumsum(q_at(lam), axis=1),
+                                0.0, 1.0, rtol=rtol)
+
+
+def evaluate(
+    scenario: Scenario,
+    *,
+    samples: int = 1000,
+    t_after: float = 0.0,
+    area: bool = True,
+    rtol: float = AREA_RTOL,
+    obstacles=None,
+    plan: Plan | None = None,
+) -> Evaluation:
+    """Plan, simulate and measure one scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    samples : int
+        Samples of the output time series on ``[0, tf + t_after]``.
+    t_after : float
+        Time simulated past ``tf`` with zero torque (s).
+    area : bool
+        Compute the converged swept areas (the slow part).
+    rtol : float
+        Relative tolerance of the swept areas.
+    obstacles : sequence of Obstacle, optional
+        Default: the scenario's obstacles.
+    """
+    plan = scenario.plan() if plan is None else plan
+    motion = ClosedFormMotion(plan)
+    result = simulate(plan, samples=samples, t_after=t_after, linear_range=scenario.linear_range)
+    merit = figures_of_merit(plan, result)
+    swept = equivalent = report = None
+    obstacles = scenario.obstacles if obstacles is None else obstacles
+    if area or obstacles:
+        swept = motion_swept_area(plan.arm, motion, rtol=rtol)
+        equivalent = equivalent_swept_area(plan.arm, plan.q_start, plan.q_end, rtol=rtol)
+    if obstacles:
+        t = np.linspace(0.0, plan.tf, swept.samples)
+        report = collision_report(obstacles, swept.region.geometry, lambda tt: link_outlines(plan.arm, motion.q(tt)), t)
+    return Evaluation(scenario, plan, motion, result, merit, swept, equivalent, report)

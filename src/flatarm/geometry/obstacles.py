@@ -1,0 +1,163 @@
+"""Obstacles in the work cell: collision, intersection area, clearance, first contact."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import shapely
+
+from ..errors import ConfigError, GeometryError
+
+#: Time resolution of the first-contact bisection (s).
+CONTACT_TIME_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A polygonal obstacle (m)."""
+
+    polygon: tuple[tuple[float, float], ...]
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        pts = np.asarray(self.polygon, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 3 or not np.all(np.isfinite(pts)):
+            raise GeometryError(f"obstacle {self.name or ''} needs at least 3 finite (x, y) points, got shape {pts.shape}")
+        if not shapely.Polygon(pts).is_valid:
+            raise GeometryError(f"obstacle {self.name or ''} polygon is self-intersecting")
+        object.__setattr__(self, "polygon", tuple(map(tuple, pts.tolist())))
+
+    @property
+    def geometry(self) -> shapely.Polygon:
+        """The obstacle as a shapely polygon."""
+        return shapely.Polygon(self.polygon)
+
+
+def obstacles_from_config(items, *, where: str, base_dir: Path) -> tuple[Obstacle, ...]:
+    """Obstacles from ``[[obstacles]]`` tables: ``polygon_m = [[x, y], ...]`` or ``dxf = "file"``."""
+    from .cad import polygons_from_dxf
+
+    if not isinstance(items, list):
+        raise ConfigError(f"{where}: obstacles must be an array of tables [[obstacles]]")
+    out: list[Obstacle] = []
+    for i, item in enumerate(items):
+        if not isinstance(item, dict):
+            raise ConfigError(f"{where} #{i + 1}: must be a table")
+        unknown = sorted(set(item) - {"polygon_m", "dxf", "layer", "name", "chord_tolerance_m"})
+        if unknown:
+            raise ConfigError(f"{where} #{i + 1}: unknown key {unknown[0]!r}")
+        name = str(item.get("name", f"obstacle {i + 1}"))
+        if ("polygon_m" in item) == ("dxf" in item):
+            raise ConfigError(f"{where} #{i + 1}: give exactly one of polygon_m and dxf")
+        if "polygon_m" in item:
+            try:
+                out.append(Obstacle(tuple(map(tuple, item["polygon_m"])), name))
+            except (TypeError, ValueError) as exc:
+                raise ConfigError(f"{where} #{i + 1}: polygon_m: {exc}") from None
+        else:
+            polys = polygons_from_dxf(base_dir / item["dxf"], layer=item.get("layer"),
+                                      chord_tolerance=item.get("chord_tolerance_m", 1e-4))
+            out.extend(Obstacle(tuple(map(tuple, p)), f"{name} #{j + 1}") for j, p in enumerate(polys))
+    return tuple(out)
+
+
+def load_obstacles(path: str | Path) -> tuple[Obstacle, ...]:
+    """Obstacles from a TOML file with ``[[obstacles]]`` tables, or from a DXF file (closed outlines)."""
+    import tomllib
+
+    from .cad import polygons_from_dxf
+
+    path = Path(path)
+    if path.suffix.lower() == ".dxf":
+        return tuple(Obstacle(tuple(map(tuple, p)), f"{path.stem} #{j + 1}")
+                     for j, p in enumerate(polygons_from_dxf(path)))
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    if set(data) - {"obstacles"} or "obstacles" not in data:
+        raise ConfigError(f"{path}: expected only [[obstacles]] tables")
+    return obstacles_from_config(data["obstacles"], where=str(path), base_dir=path.parent)
+
+
+@dataclass(frozen=True)
+class CollisionReport:
+    """How a motion meets the obstacles.
+
+    Attributes
+    ----------
+    collision : bool
+    intersection_area : float
+        Area of the swept region inside obstacles (m^2).
+    min_clearance : float
+        Smallest distance between any link and any obstacle over the motion (m); 0 on contact.
+    min_clearance_time : float
+        When it occurs (s).
+    first_contact_time : float or None
+        First time a link touches an obstacle (s), to ``CONTACT_TIME_TOL``.
+    """
+
+    collision: bool
+    intersection_area: float
+    min_clearance: float
+    min_clearance_time: float
+    first_contact_time: float | None
+
+
+def _link_geometries(outlines: list[np.ndarray]) -> np.ndarray:
+    """Shapely geometries (N, L) of link outlines (segments or polygons)."""
+    cols = []
+    for pts in outlines:
+        if pts.shape[1] == 2:
+            cols.append(shapely.linestrings(pts))
+        else:
+            cols.append(shapely.polygons(pts))
+    return np.stack(cols, axis=1)
+
+
+def collision_report(
+    obstacles, region_geometry, outlines_at: Callable[[np.ndarray], list[np.ndarray]], t: np.ndarray,
+) -> CollisionReport:
+    """Collision, intersection area, clearance and first contact of a sampled motion.
+
+    Parameters
+    ----------
+    obstacles : sequence of Obstacle
+    region_geometry : shapely geometry
+        The swept region (m).
+    outlines_at : callable
+        ``outlines_at(t)`` -> list of (N, k_l, 2) link outlines (m).
+    t : ndarray, shape (N,)
+        Sample times, fine enough for the swept area (s).
+    """
+    if not obstacles:
+        raise GeometryError("collision_report needs at least one obstacle")
+    cell = shapely.union_all([o.geometry for o in obstacles])
+    shapely.prepare(cell)
+    inter = float(shapely.intersection(region_geometry, cell).area)
+    links = _link_geometries(outlines_at(t))
+    dist = shapely.distance(links, cell).min(axis=1)
+    i_min = int(np.argmin(dist))
+    first = None
+    if inter > 0 or dist[i_min] == 0:
+        touching = np.flatnonzero(dist == 0)
+        # contact may begin between samples: bisect from the last clear sample before
+        hi_idx = int(touching[0]) if touching.size else i_min
+        lo, hi = (t[hi_idx - 1], t[hi_idx]) if hi_idx > 0 else (t[0], t[0])
+        while hi - lo > CONTACT_TIME_TOL:
+            mid = 0.5 * (lo + hi)
+            d = shapely.distance(_link_geometries(outlines_at(np.array([mid])))[0], cell).min()
+            lo, hi = (lo, mid) if d == 0 else (mid, hi)
+        first = float(hi)
+    return CollisionReport(
+        collision=bool(inter > 0 or dist[i_min] == 0),
+        intersection_area=inter,
+        min_clearance=float(dist[i_min]),
+        min_clearance_time=float(t[i_min]),
+        first_contact_time=first,
+    )

@@ -1,0 +1,441 @@
+"""Area swept by the links: the paper's union of quadrilaterals, made robust and converged.
+
+The paper's algorithm (section 3, Figure 6): for consecutive samples ``i``
+and ``i + 1`` every link edge's two positions are joined into a
+quadrilateral; all quadrilaterals are united and the overlaps counted once.
+
+Two things make a naive implementation lose area silently:
+
+* a link whose instantaneous centre of rotation lies on it gives a
+  self-intersecting "bow-tie" quadrilateral; GEOS' ``make_valid`` and
+  ``buffer(0)`` drop parts of it.  Here every bow-tie is split at its
+  crossing point into two triangles (vectorised), and every piece is made
+  counter-clockwise;
+* float-mode unions of many pieces that touch at single points can drop
+  pieces (GEOS/JTS robustness bugs).  The union is done by Clipper2
+  (``pyclipr``) on an integer grid with the NonZero fill rule, in a cascade
+  over chunks of consecutive steps, and every result is checked: its area
+  must not exceed the sum of the pieces' areas and every piece's interior
+  point must lie inside it.
+
+The chord quadrilateral under-estimates what a rotating link sweeps (by
+about ``dtheta^2 / 6`` of the step's area).  :func:`converged_swept_area`
+therefore samples the continuous motion with a cap on every link's rotation
+per step, halves the cap until two estimates agree to the tolerance, and
+Richardson-extrapolates (the error is second order in the step).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import pyclipr
+import shapely
+
+from ..errors import FlatarmError, GeometryError
+
+#: Clipper2 integer grid: 1e8 units per metre (10 nm), far below any link
+#: dimension and far above float64 round-off for work cells up to ~1e3 m.
+CLIPPER_SCALE = 1e8
+#: Pieces are united in chunks of this many steps, then the chunks pairwise.
+CHUNK_STEPS = 64
+#: Default relative tolerance of converged swept areas.
+AREA_RTOL = 1e-4
+#: First cap on each link's rotation per step (rad) of the refinement.
+INITIAL_ANGLE_STEP = 0.05
+#: Hard cap on samples in the refinement (per halving level).
+MAX_SAMPLES = 200_000
+
+
+class UnionCheckError(GeometryError):
+    """A polygon union failed its self-check (area lost or gained)."""
+
+
+# ---------------------------------------------------------------------------
+# pieces
+
+
+def _signed_area(poly: np.ndarray) -> np.ndarray:
+    """Signed (shoelace) area of polygons (..., k, 2), counter-clockwise positive."""
+    x, y = poly[..., 0], poly[..., 1]
+    return 0.5 * np.sum(x * np.roll(y, -1, axis=-1) - np.roll(x, -1, axis=-1) * y, axis=-1)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def _crossing(p1, p2, p3, p4) -> tuple[np.ndarray, np.ndarray]:
+    """Whether segments p1p2 and p3p4 properly cross, and where; arrays (K,) and (K, 2)."""
+    d1, d2 = p2 - p1, p4 - p3
+    denom = _cross(d1, d2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = _cross(p3 - p1, d2) / denom
+        u = _cross(p3 - p1, d1) / denom
+    hit = (denom != 0) & (s > 0) & (s < 1) & (u > 0) & (u < 1)
+    point = p1 + np.where(hit, s, 0.0)[:, None] * d1
+    return hit, point
+
+
+def quad_pieces(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Valid counter-clockwise pieces of the quadrilaterals joining edge ``a`` to edge ``b``.
+
+    Parameters
+    ----------
+    a, b : ndarray, shape (K, 2, 2)
+        The same K edges at two consecutive samples: edge, end point, x/y (m).
+
+    Returns
+    -------
+    ndarray, shape (P, 4, 2)
+        Simple, counter-clockwise pieces (a triangle repeats its last
+        vertex); degenerate pieces are dropped.  A bow-tie (the two edge
+        positions cross, or the two end-point paths cross) becomes two
+        triangles meeting at the crossing point.
+    """
+    A, B, C, D = a[:, 0], a[:, 1], b[:, 1], b[:, 0]  # quad A-B-C-D
+    edges_cross, X = _crossing(A, B, D, C)  # edge at i and edge at i+1
+    paths_cross, Y = _crossing(B, C, A, D)  # paths of the two end points
+    paths_cross &= ~edges_cross
+    simple = ~(edges_cross | paths_cross)
+    e = edges_cross[:, None, None]
+    first = np.where(simple[:, None, None], np.stack([A, B, C, D], axis=1),
+                     np.where(e, np.stack([A, X, D, D], axis=1), np.stack([A, B, Y, Y], axis=1)))
+    second = np.where(e, np.stack([X, B, C, C], axis=1), np.stack([Y, C, D, D], axis=1))
+    both = np.stack([first, second], axis=1)  # (K, 2, 4, 2), kept in step order
+    mask = np.stack([np.ones_like(simple), ~simple], axis=1)
+    out = both[mask]
+    area = _signed_area(out)
+    scale = np.max(np.abs(out)) if out.size else 1.0
+    keep = np.abs(area) > (1e-14 * scale * scale)
+    out, area = out[keep], area[keep]
+    out[area < 0] = out[area < 0, ::-1]
+    return out
+
+
+def sweep_pieces(edges: np.ndarray) -> np.ndarray:
+    """Pieces of the sweep of every edge between consecutive samples.
+
+    Parameters
+    ----------
+    edges : ndarray, shape (N, E, 2, 2)
+        Sample, edge, end point, x/y (m).
+
+    Returns
+    -------
+    ndarray, shape (P, 4, 2)
+        Ordered by step, so that consecutive pieces are neighbours.
+    """
+    n, e = edges.shape[:2]
+    a = edges[:-1].reshape(-1, 2, 2)
+    b = edges[1:].reshape(-1, 2, 2)
+    return quad_pieces(a, b)
+
+
+# ---------------------------------------------------------------------------
+# union
+
+
+def _clipper_union(paths: list[np.ndarray]) -> list[np.ndarray]:
+    clipper = pyclipr.Clipper()
+    clipper.scaleFactor = CLIPPER_SCALE
+    clipper.addPaths(paths, pyclipr.Subject)
+    return list(clipper.execute(pyclipr.Union, pyclipr.FillRule.NonZero))
+
+
+def union_rings(pieces: np.ndarray, extra: list[np.ndarray] = ()) -> list[np.ndarray]:
+    """Union of counter-clockwise pieces by Clipper2, in a cascade over chunks.
+
+    Parameters
+    ----------
+    pieces : ndarray, shape (P, k, 2)
+        Counter-clockwise simple polygons, in step order (m).
+    extra : list of ndarray
+        More counter-clockwise rings to unite (e.g. the first pose of a
+        polygon link).
+
+    Returns
+    -------
+    list of ndarray
+        Result rings (m): outer boundaries counter-clockwise, holes clockwise.
+    """
+    parts = [pieces[i:i + CHUNK_STEPS * 4] for i in range(0, len(pieces), CHUNK_STEPS * 4)]
+    level = [_clipper_union(list(p)) for p in parts]
+    if extra:
+        level.append(_clipper_union(list(extra)))
+    while len(level) > 1:
+        level = [_clipper_union(level[i] + level[i + 1]) if i + 1 < len(level) else level[i]
+                 for i in range(0, len(level), 2)]
+    return level[0] if level else []
+
+
+def drop_slits(rings: list[np.ndarray], total_area: float) -> list[np.ndarray]:
+    """Remove zero-area rings (slits the integer union leaves where pieces only touch).
+
+    Rings whose area is below 1e-12 of the total are rounding artefacts, not
+    regions; real holes, however small, are kept.
+    """
+    limit = 1e-12 * abs(total_area)
+    return [r for r in rings if abs(_signed_area(np.asarray(r))) > limit]
+
+
+def rings_area(rings: list[np.ndarray]) -> float:
+    """Area of a union given as rings with holes clockwise (m^2)."""
+    return float(sum(_signed_area(np.asarray(r)) for r in rings)) if rings else 0.0
+
+
+def rings_to_geometry(rings: list[np.ndarray]):
+    """Shapely (Multi)Polygon of union rings (outer CCW, holes CW)."""
+    outers, holes = [], []
+    for r in rings:
+        r = np.asarray(r)
+        (outers if _signed_area(r) > 0 else holes).append(shapely.Polygon(r))
+    if not outers:
+        return shapely.Polygon()
+    geom = shapely.union_all(outers)
+    if holes:
+        geom = shapely.difference(geom, shapely.union_all(holes))
+    return geom
+
+
+def check_union(pieces: np.ndarray, rings: list[np.ndarray], area: float) -> None:
+    """Raise :class:`UnionCheckError` unless the union is consistent with its pieces.
+
+    Checks that the union's area does not exceed the pieces' total area, and
+    that an interior point of every piece lies inside the union (parity of
+    the result rings).  Slivers thinner than a few grid units are skipped.
+    """
+    piece_area = np.abs(_signed_area(pieces))
+    total = float(piece_area.sum())
+    # rounding to the integer grid moves the boundary by at most one grid unit
+    perimeter = sum(float(np.sum(np.linalg.norm(np.diff(np.vstack([r, r[:1]]), axis=0), axis=1))) for r in rings)
+    if area > total + 2 * perimeter / CLIPPER_SCALE:
+        raise UnionCheckError(f"union area {area:.12g} m^2 exceeds the pieces' total {total:.12g} m^2")
+    if not rings or len(pieces) == 0:
+        if total > 0:
+            raise UnionCheckError("union is empty but the pieces are not")
+        return
+    # centroid of the piece's first triangle: strictly inside a simple CCW piece
+    tri = pieces[:, :3]
+    cx, cy = tri[..., 0].mean(axis=1), tri[..., 1].mean(axis=1)
+    tri_area = np.abs(_signed_area(tri))
+    perim = np.sum(np.linalg.norm(tri - np.roll(tri, -1, axis=1), axis=-1), axis=1)
+    thick = 2 * tri_area / np.maximum(perim, 1e-300) > 20 / CLIPPER_SCALE
+    cx, cy = cx[thick], cy[thick]
+    parity = np.zeros(cx.shape, dtype=int)
+    for r in rings:
+        parity += shapely.contains_xy(shapely.Polygon(r), cx, cy)
+    lost = np.flatnonzero(parity % 2 == 0)
+    if lost.size:
+        raise UnionCheckError(f"{lost.size} of {cx.size} pieces lie outside the union (first near "
+                              f"({cx[lost[0]]:.6g}, {cy[lost[0]]:.6g}) m): area was dropped")
+
+
+@dataclass(frozen=True)
+class SweptRegion:
+    """The region swept by a motion.
+
+    Attributes
+    ----------
+    area : float
+        Swept area (m^2).
+    rings : list of ndarray
+        Boundary rings (outer counter-clockwise, holes clockwise) (m).
+    n_pieces : int
+        Number of valid pieces united.
+    """
+
+    area: float
+    rings: list
+    n_pieces: int
+
+    @property
+    def geometry(self):
+        """The region as a shapely (Multi)Polygon."""
+        return rings_to_geometry(self.rings)
+
+
+def _as_edges(outlines: np.ndarray | list[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Edges (N, E, 2, 2) of segment and polygon outlines, and the first-pose rings of polygons."""
+    if isinstance(outlines, np.ndarray):
+        outlines = [outlines[:, i] for i in range(outlines.shape[1])]
+    edges, first = [], []
+    for pts in outlines:
+        pts = np.asarray(pts, dtype=float)
+        if pts.ndim != 3 or pts.shape[-1] != 2 or pts.shape[1] < 2:
+            raise GeometryError(f"each link outline needs shape (n_samples, k >= 2, 2), got {pts.shape}")
+        if pts.shape[1] == 2:
+            edges.append(pts[:, None, :, :])
+        else:
+            nxt = np.roll(pts, -1, axis=1)
+            edges.append(np.stack([pts, nxt], axis=2))
+            ring = pts[0]
+            first.append(ring if _signed_area(ring) > 0 else ring[::-1])
+    return np.concatenate(edges, axis=1), first
+
+
+def swept_region(outlines, *, check: bool = True) -> SweptRegion:
+    """Region swept by links sampled at given poses: the paper's algorithm, robustly.
+
+    Parameters
+    ----------
+    outlines : ndarray, shape (N, L, 2, 2), or list of ndarray (N, k_l, 2)
+        Either segments (sample, link, start/end point, x/y), or for each link
+        its outline points per sample (two points: a segment; three or more:
+        a closed polygon, whose swept set is its first pose united with the
+        sweep of its edges) (m).
+    check : bool
+        Run :func:`check_union` on the result.
+
+    Returns
+    -------
+    SweptRegion
+    """
+    edges, first = _as_edges(outlines)
+    if edges.shape[0] < 2:
+        raise GeometryError(f"a swept region needs at least 2 samples, got {edges.shape[0]}")
+    if not np.all(np.isfinite(edges)):
+        raise GeometryError("outline coordinates must be finite")
+    pieces = sweep_pieces(edges)
+    rings = union_rings(pieces, first)
+    area = rings_area(rings)
+    rings = drop_slits(rings, area)
+    if check:
+        all_pieces = pieces if not first else np.concatenate([pieces] + [_tri_fan(r) for r in first])
+        check_union(all_pieces, rings, area)
+    return SweptRegion(area=area, rings=rings, n_pieces=len(pieces))
+
+
+def _tri_fan(ring: np.ndarray) -> np.ndarray:
+    """Triangulated (ear-clipped by shapely) pieces of a CCW ring, shape (T, 4, 2), for checks."""
+    tris = shapely.get_parts(shapely.constrained_delaunay_triangles(shapely.Polygon(ring)))
+    out = np.array([np.asarray(t.exterior.coords)[:3] for t in tris])
+    out = np.concatenate([out, out[:, 2:3]], axis=1)
+    area = _signed_area(out)
+    out[area < 0] = out[area < 0, ::-1]
+    return out
+
+
+def swept_area(outlines, *, check: bool = True) -> float:
+    """Area swept by links sampled at given poses (m^2); see :func:`swept_region`.
+
+    ``outlines`` of shape (n_samples, n_links, 2, 2) are segments: sample,
+    link, start/end point, x/y, in metres.  This is the paper's algorithm on
+    exactly these samples; use :func:`converged_swept_area` for the area of
+    the continuous motion.
+    """
+    return swept_region(outlines, check=check).area
+
+
+# ---------------------------------------------------------------------------
+# convergence
+
+
+@dataclass(frozen=True)
+class ConvergedArea:
+    """A swept area converged in the sampling of a continuous motion.
+
+    Attributes
+    ----------
+    area : float
+        Richardson-extrapolated area (m^2).
+    rel_error : float
+        Estimated relative error of ``area`` (the last two levels' difference
+        over 3, relative).
+    region : SweptRegion
+        The region at the finest level.
+    samples : int
+        Samples at the finest level.
+    angle_step : float
+        Cap on each link's rotation per step at the finest level (rad).
+    levels : list of (int, float)
+        (samples, area) of every level computed.
+    """
+
+    area: float
+    rel_error: float
+    region: SweptRegion
+    samples: int
+    angle_step: float
+    levels: list
+
+
+def rotation_grid(theta: Callable[[np.ndarray], np.ndarray], t0: float, t1: float, angle_step: float,
+                  *, min_samples: int = 16, probe: int = 4001) -> np.ndarray:
+    """Times on [t0, t1] such that no link turns more than about ``angle_step`` per step.
+
+    Samples are equally spaced in the cumulative largest link rotation
+    ``s(t) = int max_l |theta_l'| dt``, measured on a fine probe grid.
+
+    Parameters
+    ----------
+    theta : callable
+        ``theta(t) -> (N, n)`` absolute link angles (rad).
+    """
+    probe_t = np.linspace(t0, t1, probe)
+    th = theta(probe_t)
+    ds = np.max(np.abs(np.diff(th, axis=0)), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(ds)])
+    # blend with time so that still phases keep a few samples
+    s = s / max(s[-1], 1e-300) + 1e-3 * np.linspace(0.0, 1.0, probe)
+    total_angle = float(np.sum(ds))
+    n = max(min_samples, int(math.ceil(total_angle / angle_step)) + 1)
+    if n > MAX_SAMPLES:
+        raise FlatarmError(f"the motion needs {n} samples for angle_step = {angle_step:g} rad, "
+                           f"more than {MAX_SAMPLES}")
+    return np.interp(np.linspace(s[0], s[-1], n), s, probe_t)
+
+
+def converged_swept_area(
+    outlines_at: Callable[[np.ndarray], object],
+    theta: Callable[[np.ndarray], np.ndarray],
+    t0: float,
+    t1: float,
+    *,
+    rtol: float = AREA_RTOL,
+    angle_step: float = INITIAL_ANGLE_STEP,
+    max_levels: int = 8,
+    check: bool = True,
+) -> ConvergedArea:
+    """Swept area of a continuous motion, refined until it meets ``rtol``.
+
+    Parameters
+    ----------
+    outlines_at : callable
+        ``outlines_at(t)`` returns the outlines at times ``t`` in a form
+        :func:`swept_region` accepts.
+    theta : callable
+        ``theta(t) -> (N, n)`` absolute link angles (rad), to place samples.
+    t0, t1 : float
+        Time span of the motion (s).
+    rtol : float
+        Relative tolerance on the area (default 1e-4).
+    angle_step : float
+        Cap on each link's rotation per step at the first level (rad).
+
+    Returns
+    -------
+    ConvergedArea
+    """
+    if not (rtol > 0 and math.isfinite(rtol)):
+        raise FlatarmError(f"rtol = {rtol!r} must be > 0")
+    levels = []
+    prev = None
+    step = float(angle_step)
+    for _ in range(max_levels):
+        t = rotation_grid(theta, t0, t1, step)
+        region = swept_region(outlines_at(t), check=check)
+        levels.append((t.size, region.area))
+        if prev is not None:
+            diff = region.area - prev
+            extrapolated = region.area + diff / 3.0
+            err = abs(diff) / 3.0 / max(abs(extrapolated), 1e-300)
+            if err <= rtol:
+                return ConvergedArea(extrapolated, err, region, t.size, step, levels)
+        prev = region.area
+        step /= 2
+    raise FlatarmError(f"swept area did not converge to rtol = {rtol:g} in {max_levels} levels "
+                       f"(last estimates {levels[-2][1]:.8g}, {levels[-1][1]:.8g} m^2)")

@@ -1,0 +1,113 @@
+"""Forward kinematics and link outlines in the work cell.
+
+:func:`link_outlines` is the one function that places every link's outline
+for given joint angles; drawings, animations, swept areas and collision
+checks all use it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import FlatarmError
+
+
+def joint_positions(lengths, theta: np.ndarray) -> np.ndarray:
+    """Positions of joints 1..n and the tip, shape (N, n + 1, 2) (m).
+
+    Parameters
+    ----------
+    lengths : array_like, shape (n,)
+        Joint-to-joint lengths (m).
+    theta : ndarray, shape (N, n)
+        Absolute link angles (rad).
+    """
+    steps = np.stack([np.cos(theta), np.sin(theta)], axis=-1) * np.asarray(lengths, dtype=float)[:, None]
+    zero = np.zeros(theta.shape[:-1] + (1, 2))
+    return np.concatenate([zero, np.cumsum(steps, axis=-2)], axis=-2)
+
+
+def link_outlines(arm, q: np.ndarray) -> list[np.ndarray]:
+    """World coordinates of every link's outline points for joint angles ``q``.
+
+    Parameters
+    ----------
+    arm : Arm
+    q : ndarray, shape (N, n)
+        Joint angles (rad).
+
+    Returns
+    -------
+    list of ndarray
+        One array per link, shape (N, k_l, 2) (m): the outline's ``k_l``
+        points (2 for a segment, the polygon's vertices otherwise).
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    if q.shape[-1] != arm.n_links:
+        raise FlatarmError(f"q needs {arm.n_links} joint angles per sample, got shape {q.shape}")
+    theta = np.cumsum(q, axis=-1)
+    joints = joint_positions(arm.lengths, theta)
+    cos, sin = np.cos(theta), np.sin(theta)
+    out = []
+    for i, outline in enumerate(arm.outlines):
+        pts = np.asarray(outline.points)  # (k, 2) in the link frame
+        x = joints[:, i, 0, None] + cos[:, i, None] * pts[:, 0] - sin[:, i, None] * pts[:, 1]
+        y = joints[:, i, 1, None] + sin[:, i, None] * pts[:, 0] + cos[:, i, None] * pts[:, 1]
+        out.append(np.stack([x, y], axis=-1))
+    return out
+
+
+def link_segments(arm, q: np.ndarray) -> np.ndarray:
+    """Segments of all links, shape (N, n, 2, 2) (m); every outline must be a segment."""
+    outlines = link_outlines(arm, q)
+    if any(o.shape[1] != 2 for o in outlines):
+        raise FlatarmError("link_segments needs segment outlines; use link_outlines for polygons")
+    return np.stack(outlines, axis=1)
+
+
+def tip_and_back_end(arm, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Tip and back-end (counterweight end) of the last link, each shape (N, 2) (m).
+
+    The tip is joint ``n`` plus ``a_n`` along the last link; the back-end is
+    the rearmost point of the last link's outline along its axis.
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    theta = np.cumsum(q, axis=-1)
+    joints = joint_positions(arm.lengths, theta)
+    back = -min(p[0] for p in arm.outlines[-1].points)
+    axis = np.stack([np.cos(theta[:, -1]), np.sin(theta[:, -1])], axis=-1)
+    return joints[:, -1, :], joints[:, -2, :] - back * axis
+
+
+@dataclass(frozen=True)
+class RigidChain:
+    """Geometry of a serial chain without dynamics (e.g. the equivalent fully actuated arm).
+
+    Has the ``lengths``, ``outlines`` and ``n_links`` that the kinematic
+    functions read from an :class:`~flatarm.model.Arm`.
+    """
+
+    lengths: tuple[float, ...]
+    outlines: tuple
+
+    @property
+    def n_links(self) -> int:
+        """Number of links."""
+        return len(self.lengths)
+
+
+def fused_chain(arm) -> RigidChain:
+    """The equivalent fully actuated arm: the last motor link and the passive links fused into one.
+
+    The fused link reaches from the last motor link's back end to the tip
+    (length ``a_{n-m} + ... + a_n``), as the paper's ``a'_2 = a_2 + a_3``.
+    """
+    from .model import Outline
+
+    n_a = arm.n_motors
+    back = max(0.0, -min(p[0] for p in arm.outlines[n_a - 1].points))
+    length = float(sum(arm.lengths[n_a - 1:]))
+    return RigidChain(tuple(arm.lengths[: n_a - 1]) + (length,),
+                      tuple(arm.outlines[: n_a - 1]) + (Outline.segment(back, length),))

@@ -1,0 +1,450 @@
+"""Rest-to-rest planning through flat outputs, and the torques it implies.
+
+Flat outputs (paper, section 2): ``y_1 = theta_n`` (absolute angle of the
+last link) and the first motor joints ``y_2 = q_1, ..., q_{n-m-1}``.
+
+Two damping models, both expressed the same way: each absolute angle of
+links ``n-m..n`` is a polynomial in the time-derivative operator ``s``
+applied to one planned polynomial ``z(t)``::
+
+    theta_l = Theta_l(s) z
+
+* ``exact`` (default): the damped chain is exactly flat.  For one passive
+  joint ``theta_n = (1 + (c/k) s) z`` and ``q_n = -(J_n/k) s^2 z``; for several
+  passive joints the recursion of :func:`_exact_operators` keeps every
+  operator polynomial, so the plan ends exactly at rest at the target.
+* ``paper``: eq. (14)-(17), the first-order Taylor expansion of
+  ``1/(k + c s)``; ``z = y_1 = theta_n`` and ``q_n = -(J_n/k)(1 - (c/k) s) s^2 y_1``.
+  Its torques are eq. (17) and (19); the simulated motion does not end
+  exactly at the target.
+
+All polynomials are stored in the centred normalised time
+``v = 2 t / tf - 1`` on [-1, 1], in which the rest-to-rest step and its
+derivatives have small coefficients: evaluating a degree-11 (or, with more
+passive joints, degree-15 and higher) polynomial stays accurate to
+round-off, which monomials in ``t`` or even ``t / tf`` do not.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal, Sequence
+
+import numpy as np
+from numpy.polynomial import polynomial as P
+
+from .errors import FlatarmError, ReachError, check_finite, check_positive
+from .model import Arm
+
+DampingModel = Literal["exact", "paper"]
+DAMPING_MODELS = ("exact", "paper")
+
+#: Paper defaults: y_1 has derivatives 1..5 zero at both ends (degree 11),
+#: the other flat outputs derivatives 1..2 (degree 5), eq. (21)-(22).
+PAPER_SMOOTHNESS = (5, 2)
+
+#: Remainder allowed when dividing operator polynomials that must divide exactly.
+_DIVISION_RTOL = 1e-9
+
+
+def rest_to_rest_polynomial(order: int) -> np.ndarray:
+    """Coefficients (ascending, in ``u`` on [0, 1]) of the rest-to-rest step.
+
+    The unique polynomial of degree ``2 * order + 1`` with ``p(0) = 0``,
+    ``p(1) = 1`` and derivatives ``1..order`` zero at both ends::
+
+        p(u) = u^(r+1) * sum_{j=0}^{r} C(r+j, j) (1-u)^j
+
+    :func:`rest_to_rest_step` is the same step in the centred time ``v``.
+
+    Parameters
+    ----------
+    order : int
+        ``r``, number of vanishing derivatives at each end (>= 1).
+
+    Returns
+    -------
+    ndarray, shape (2 * order + 2,)
+    """
+    if not isinstance(order, (int, np.integer)) or order < 1:
+        raise FlatarmError(f"smoothness order = {order!r} must be an integer >= 1")
+    r = int(order)
+    poly = np.zeros(1)
+    one_minus_u = np.array([1.0, -1.0])
+    for j in range(r + 1):
+        poly = P.polyadd(poly, math.comb(r + j, j) * P.polypow(one_minus_u, j))
+    return P.polymulx(np.concatenate([np.zeros(r), poly]))  # times u^(r+1)
+
+
+def rest_to_rest_step(order: int) -> np.ndarray:
+    """Coefficients (ascending, in ``v`` on [-1, 1]) of the rest-to-rest step.
+
+    ``p(v) = int_{-1}^{v} (1 - w^2)^r dw / int_{-1}^{1} (1 - w^2)^r dw``: the
+    same polynomial as :func:`rest_to_rest_polynomial` with ``u = (v + 1)/2``,
+    built directly so its coefficients carry no cancellation.
+    """
+    rest_to_rest_polynomial(order)  # validates order
+    r = int(order)
+    bump = np.zeros(2 * r + 1)
+    bump[::2] = [math.comb(r, j) * (-1) ** j for j in range(r + 1)]  # (1 - w^2)^r
+    step = P.polyint(bump, lbnd=-1)
+    return step / P.polyval(1.0, step)
+
+
+def _exact_operators(arm: Arm) -> list[np.ndarray]:
+    """Operator polynomials ``Theta_l(s)`` (ascending powers of s) of links n-m..n, exact damping.
+
+    Normalised so that ``Theta_l(0) = 1``: at rest every link of the elastic
+    sub-chain points along ``z``.
+    """
+    J = arm.link_inertias
+    n, m = arm.n_links, arm.n_passive
+    k = np.asarray(arm.stiffness)
+    c = np.asarray(arm.damping)
+    theta = np.array([1.0])
+    for kj, cj in zip(k, c):
+        theta = P.polymul(theta, [1.0, cj / kj])
+    thetas = [theta]
+    torque = J[n - 1] * P.polymulx(P.polymulx(theta))  # tau_n = J_n s^2 theta_n
+    for j in range(n - 1, n - m - 1, -1):  # passive joint index (0-based) j, between links j-1 and j
+        kj, cj = k[j - (n - m)], c[j - (n - m)]
+        q_j = -_divide_linear(torque, kj, cj)
+        theta = P.polysub(thetas[0], q_j)  # theta_{j-1} = theta_j - q_j
+        thetas.insert(0, theta)
+        torque = P.polyadd(torque, J[j - 1] * P.polymulx(P.polymulx(theta)))
+    return thetas
+
+
+def _divide_linear(num: np.ndarray, k: float, c: float) -> np.ndarray:
+    """Exact quotient of ``num(s) / (k + c s)`` (ascending coefficients), known to divide.
+
+    Divided from the lowest power up (a power series in ``c/k``), which is
+    stable for the small ``c/k`` of real dampers, unlike long division from
+    the top, which divides by ``c``.
+    """
+    if c == 0:
+        return num / k
+    q = np.zeros(len(num) - 1)
+    prev = 0.0
+    for i in range(len(q)):
+        prev = q[i] = (num[i] - c * prev) / k
+    remainder = num[-1] - c * prev
+    if abs(remainder) > _DIVISION_RTOL * np.max(np.abs(num)):
+        raise FlatarmError("internal: operator division left a remainder")  # pragma: no cover
+    return q
+
+
+def _paper_operators(arm: Arm) -> list[np.ndarray]:
+    """Operator polynomials of links n-1, n with the Taylor damping model, eq. (14)-(17)."""
+    if arm.n_passive != 1:
+        raise FlatarmError(f"damping_model = 'paper' needs one passive joint, the arm has {arm.n_passive}; use 'exact'")
+    J_n = arm.link_inertias[-1]
+    k, c = arm.stiffness[0], arm.damping[0]
+    q_n = -(J_n / k) * np.array([0.0, 0.0, 1.0, -c / k])
+    return [P.polysub([1.0], q_n), np.array([1.0])]
+
+
+def _apply_operator(operator: np.ndarray, z: np.ndarray, half: float) -> np.ndarray:
+    """Coefficients in v of ``operator(s) z`` where s = d/dt = (1/half) d/dv, ``half = tf / 2``."""
+    out = np.zeros(1)
+    deriv = z
+    for r, a in enumerate(operator):
+        if r:
+            deriv = P.polyder(deriv) / half
+        out = P.polyadd(out, a * deriv)
+    return out
+
+
+def _pad(rows: Sequence[np.ndarray]) -> np.ndarray:
+    width = max(len(r) for r in rows)
+    out = np.zeros((len(rows), width))
+    for i, r in enumerate(rows):
+        out[i, : len(r)] = r
+    return out
+
+
+def polyval_rows(coef: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Evaluate each row of ``coef`` (k, d) at points ``u`` (N,) by Horner's rule; returns (N, k)."""
+    u = np.asarray(u, dtype=float)[:, None]
+    out = np.broadcast_to(coef[:, -1], (u.shape[0], coef.shape[0])).copy()
+    for j in range(coef.shape[1] - 2, -1, -1):
+        out *= u
+        out += coef[:, j]
+    return out
+
+
+def polyder_rows(coef: np.ndarray, order: int = 1) -> np.ndarray:
+    """Derivative (in the polynomial's variable) of every row of ``coef`` (k, d); returns (k, max(d - order, 1))."""
+    if order == 0:
+        return coef
+    d = coef.shape[1]
+    if order >= d:
+        return np.zeros((coef.shape[0], 1))
+    j = np.arange(order, d)
+    factor = np.ones(d - order)
+    for i in range(order):
+        factor *= j - i
+    return coef[:, order:] * factor
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planned rest-to-rest motion: a lazy trajectory in normalised time.
+
+    Create with :func:`plan_motion`.  Every evaluating method accepts an
+    array of times ``t`` (s), shape (N,), and returns shape (N, k); outside
+    ``[0, tf]`` the arm is at rest at the start or end.
+
+    Attributes
+    ----------
+    arm : Arm
+    tf : float
+        Motion time (s).
+    q_start, q_end : ndarray, shape (n,)
+        Joint angles at rest at the start and end (rad).
+    damping_model : {'exact', 'paper'}
+    smoothness : tuple of int
+        Vanishing derivatives of ``z`` and of the other flat outputs at each end.
+    theta_coef : ndarray, shape (n, d)
+        Absolute link angles as polynomials in ``v = 2 t / tf - 1`` (rad).
+    z_coef : ndarray, shape (d_z,)
+        The planned flat polynomial ``z(v)`` (rad).
+    """
+
+    arm: Arm
+    tf: float
+    q_start: np.ndarray
+    q_end: np.ndarray
+    damping_model: str
+    smoothness: tuple[int, int]
+    theta_coef: np.ndarray
+    z_coef: np.ndarray
+    _cache: dict = field(default_factory=dict, compare=False, repr=False)
+
+    # -------------------------------------------------------------- polynomials
+    @property
+    def half(self) -> float:
+        """``tf / 2``: seconds per unit of the normalised time v (s)."""
+        return 0.5 * self.tf
+
+    def normalised_time(self, t) -> np.ndarray:
+        """``v = 2 t / tf - 1`` for times ``t`` (s)."""
+        return 2.0 * np.asarray(t, dtype=float) / self.tf - 1.0
+
+    def theta_poly(self, order: int = 0) -> np.ndarray:
+        """Coefficients in v of the ``order``-th time derivative of theta, shape (n, d)."""
+        key = ("theta", order)
+        if key not in self._cache:
+            self._cache[key] = polyder_rows(self.theta_coef, order) / self.half ** order
+        return self._cache[key]
+
+    def q_poly(self, order: int = 0) -> np.ndarray:
+        """Coefficients in v of the joint angles' ``order``-th time derivative, shape (n, d)."""
+        key = ("q", order)
+        if key not in self._cache:
+            th = self.theta_poly(order)
+            self._cache[key] = np.diff(th, axis=0, prepend=np.zeros((1, th.shape[1])))
+        return self._cache[key]
+
+    def torque_poly(self, order: int = 0) -> np.ndarray:
+        """Motor torques (and their ``order``-th derivative) in v, shape (n - m, d) (N m).
+
+        ``tau_i = sum_{l >= i} J_l theta_l''``: eq. (17) and (19) for the paper
+        model, the exact inverse dynamics for the exact model.
+        """
+        key = ("torque", order)
+        if key not in self._cache:
+            acc = self.theta_poly(2 + order) * self.arm.link_inertias[:, None]
+            self._cache[key] = np.cumsum(acc[::-1], axis=0)[::-1][: self.arm.n_motors]
+        return self._cache[key]
+
+    # -------------------------------------------------------------- evaluation
+    def _eval(self, coef: np.ndarray, t: np.ndarray, order: int, at_rest: np.ndarray) -> np.ndarray:
+        v = self.normalised_time(np.atleast_1d(t))
+        out = polyval_rows(coef, np.clip(v, -1.0, 1.0))
+        outside = (v < -1) | (v > 1)
+        if np.any(outside):
+            if order == 0:
+                out[v < -1] = at_rest[0]
+                out[v > 1] = at_rest[1]
+            else:
+                out[outside] = 0.0
+        return out
+
+    def theta(self, t, order: int = 0) -> np.ndarray:
+        """Absolute link angles (or a time derivative), shape (N, n) (rad, rad/s^order)."""
+        rest = (np.cumsum(self.q_start), np.cumsum(self.q_end))
+        return self._eval(self.theta_poly(order), t, order, rest)
+
+    def q(self, t, order: int = 0) -> np.ndarray:
+        """Planned joint angles including the passive joints, shape (N, n) (rad)."""
+        return self._eval(self.q_poly(order), t, order, (self.q_start, self.q_end))
+
+    def torque(self, t, order: int = 0) -> np.ndarray:
+        """Motor torques (or a time derivative), shape (N, n - m) (N m)."""
+        zero = np.zeros(self.arm.n_motors)
+        return self._eval(self.torque_poly(order), t, order, (zero, zero))
+
+    def flat_outputs(self, t, order: int = 0) -> np.ndarray:
+        """``y_1 = theta_n`` then ``y_2.. = q_1..q_{n-m-1}``, shape (N, n - m) (rad)."""
+        n_a = self.arm.n_motors
+        return np.column_stack([self.theta(t, order)[:, -1], self.q(t, order)[:, : n_a - 1]])
+
+    def z(self, t, order: int = 0) -> np.ndarray:
+        """The planned flat polynomial z (or a derivative), shape (N,) (rad)."""
+        coef = P.polyder(self.z_coef, order) / self.half ** order if order else self.z_coef
+        rest = (P.polyval(-1.0, self.z_coef) * np.ones(1), P.polyval(1.0, self.z_coef) * np.ones(1))
+        return self._eval(coef[None, :], t, order, rest)[:, 0]
+
+    # -------------------------------------------------------------- checks
+    def inverse_dynamics_residual(self, t) -> np.ndarray:
+        """``M q'' + C q' + K q - B tau`` along the planned motion, shape (N, n) (N m).
+
+        Zero (to round-off) for the exact model; for the paper model the
+        passive rows show the mismatch the Taylor approximation leaves.
+        """
+        arm = self.arm
+        q, dq, ddq = self.q(t), self.q(t, 1), self.q(t, 2)
+        tau = np.zeros_like(q)
+        tau[:, : arm.n_motors] = self.torque(t)
+        return ddq @ arm.mass_matrix.T + dq @ arm.damping_matrix.T + q @ arm.stiffness_matrix.T - tau
+
+    def torque_integrals(self) -> np.ndarray:
+        """``int_0^tf tau_i^2 dt`` per motor, shape (n - m,) (N^2 m^2 s), exact by polynomial integration."""
+        return np.array([P.polyval(1.0, P.polyint(P.polymul(r, r), lbnd=-1)) for r in self.torque_poly()]) * self.half
+
+    @property
+    def torque_cost(self) -> float:
+        """``sum_i int_0^tf tau_i^2 dt`` (N^2 m^2 s): the figure of merit of section 5."""
+        return float(self.torque_integrals().sum())
+
+
+def plan_motion(
+    arm: Arm,
+    q_start: Sequence[float],
+    q_end: Sequence[float],
+    tf: float,
+    *,
+    damping_model: DampingModel = "exact",
+    smoothness: Sequence[int] = PAPER_SMOOTHNESS,
+) -> Plan:
+    """Plan a rest-to-rest motion of ``arm`` from ``q_start`` to ``q_end`` in ``tf`` seconds.
+
+    Parameters
+    ----------
+    arm : Arm
+    q_start, q_end : sequence of float, length n
+        Joint angles at rest (rad).  Passive joints must be at their spring's
+        rest angle, 0.
+    tf : float
+        Motion time (s), > 0.
+    damping_model : {'exact', 'paper'}
+        ``exact`` ends exactly at rest at the target; ``paper`` is eq. (14)-(17).
+    smoothness : (int, int)
+        Number of vanishing derivatives at each end of ``z`` (paper: 5, so y_1
+        is of degree 11) and of the other flat outputs (paper: 2, degree 5).
+
+    Returns
+    -------
+    Plan
+    """
+    tf = check_positive("tf", tf, unit="s")
+    n, n_a = arm.n_links, arm.n_motors
+    q0 = np.asarray(q_start, dtype=float).reshape(-1)
+    q1 = np.asarray(q_end, dtype=float).reshape(-1)
+    for name, q in (("q_start", q0), ("q_end", q1)):
+        if q.shape != (n,):
+            raise FlatarmError(f"{name} needs {n} joint angles, got {q.size}")
+        check_finite(name, q)
+        if np.any(q[n_a:] != 0.0):
+            raise FlatarmError(f"{name} = {q.tolist()}: passive joints {list(range(n_a + 1, n + 1))} must be at "
+                               "their spring's rest angle 0 for a rest-to-rest motion")
+    if damping_model not in DAMPING_MODELS:
+        raise FlatarmError(f"damping_model = {damping_model!r} must be one of {DAMPING_MODELS}")
+    smooth = tuple(int(s) for s in smoothness)
+    if len(smooth) != 2:
+        raise FlatarmError(f"smoothness = {smoothness!r} must be two integers (first flat output, others)")
+    operators = _exact_operators(arm) if damping_model == "exact" else _paper_operators(arm)
+    needed = max(len(op) for op in operators)  # derivatives of z that enter the link velocities
+    if smooth[0] < needed:
+        raise FlatarmError(f"smoothness[0] = {smooth[0]} must be >= {needed} for damping_model = "
+                           f"{damping_model!r} with {arm.n_passive} passive joint(s), so that the motion starts at rest")
+    if smooth[1] < 1:
+        raise FlatarmError(f"smoothness[1] = {smooth[1]} must be >= 1")
+
+    theta0, theta1 = np.cumsum(q0), np.cumsum(q1)
+    step_z = rest_to_rest_step(smooth[0])
+    z = (theta1[-1] - theta0[-1]) * step_z
+    z[0] += theta0[-1]
+    step_y = rest_to_rest_step(smooth[1])
+    rows: list[np.ndarray] = []
+    for i in range(n_a - 1):  # first motor joints: q_i itself is a flat output
+        row = (q1[i] - q0[i]) * step_y
+        row[0] += q0[i]
+        rows.append(row)
+    q_rows = np.cumsum(_pad(rows), axis=0) if rows else np.zeros((0, 1))
+    theta_rows = [row for row in q_rows]
+    theta_rows += [_apply_operator(op, z, tf / 2) for op in operators]
+    return Plan(arm=arm, tf=tf, q_start=q0, q_end=q1, damping_model=damping_model, smoothness=smooth,
+                theta_coef=_pad(theta_rows), z_coef=z)
+
+
+def inverse_kinematics(
+    arm: Arm,
+    tip: Sequence[float],
+    *,
+    elbow: Literal["ccw", "cw"] = "ccw",
+    orientation: float | None = None,
+) -> np.ndarray:
+    """Joint angles at rest (passive joints straight) that put the tip at ``tip``.
+
+    At rest the passive links are aligned with the last motor link, so the
+    arm acts as an ``n - m`` link arm whose last link reaches to the tip.
+
+    Parameters
+    ----------
+    tip : (x, y)
+        Tip position (m).
+    elbow : {'ccw', 'cw'}
+        Sign of the elbow joint angle for a two-link reduced arm (ccw: q_2 > 0).
+    orientation : float, optional
+        Absolute angle of the last link (rad); needed when ``n - m = 3``.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+    """
+    x, y = (float(v) for v in np.asarray(tip, dtype=float).reshape(2))
+    check_finite("tip", (x, y))
+    if elbow not in ("ccw", "cw"):
+        raise FlatarmError(f"elbow = {elbow!r} must be 'ccw' or 'cw'")
+    n_a = arm.n_motors
+    lengths = list(arm.lengths[: n_a - 1]) + [sum(arm.lengths[n_a - 1:])]
+    q = np.zeros(arm.n_links)
+    r = math.hypot(x, y)
+    if n_a == 1:
+        if abs(r - lengths[0]) > 1e-9 * lengths[0]:
+            raise ReachError(f"tip = ({x:g}, {y:g}) m is {r:.6g} m from the base; a one-motor arm reaches only "
+                             f"r = {lengths[0]:.6g} m")
+        q[0] = math.atan2(y, x)
+        return q
+    if n_a == 3:
+        if orientation is None:
+            raise FlatarmError("orientation (absolute angle of the last link) is needed for a 3-motor arm")
+        x, y = x - lengths[2] * math.cos(orientation), y - lengths[2] * math.sin(orientation)
+        r = math.hypot(x, y)
+    elif n_a > 3:
+        raise FlatarmError(f"inverse_kinematics supports 1 to 3 motor joints, the arm has {n_a}")
+    L1, L2 = lengths[0], lengths[1]
+    lo, hi = abs(L1 - L2), L1 + L2
+    if not lo - 1e-12 <= r <= hi + 1e-12:
+        raise ReachError(f"tip = ({x:g}, {y:g}) m is {r:.6g} m from the base; reachable distances are "
+                         f"[{lo:.6g}, {hi:.6g}] m")
+    cos_q2 = np.clip((r * r - L1 * L1 - L2 * L2) / (2 * L1 * L2), -1.0, 1.0)
+    q2 = math.acos(cos_q2) * (1 if elbow == "ccw" else -1)
+    q1 = math.atan2(y, x) - math.atan2(L2 * math.sin(q2), L1 + L2 * math.cos(q2))
+    q[0], q[1] = q1, q2
+    if n_a == 3:
+        q[2] = orientation - q1 - q2
+    return q

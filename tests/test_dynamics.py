@@ -1,0 +1,98 @@
+"""Simulation: closed form against solve_ivp, final errors, residual vibration, figures of merit."""
+
+import warnings
+
+import numpy as np
+import pytest
+from scipy import integrate
+
+from flatarm import Arm, plan_motion, simulate, simulate_ode, figures_of_merit
+from flatarm.dynamics import SpringRangeWarning
+
+from .conftest import TABLE3_K, TABLE4_TF
+
+#: Closed form and ODE path must agree to this (issue 2), in rad.
+CLOSED_FORM_VS_ODE_RAD = 1e-9
+#: A rest-to-rest motion planned with the exact model ends within this of the target (issue 2), in rad.
+EXACT_FINAL_ERROR_RAD = 1e-8
+
+CASES = [dict(stiffness=k) for k in TABLE3_K] + [dict(stiffness=2.6e-3, tf=tf) for tf in TABLE4_TF]
+
+
+@pytest.mark.parametrize("model", ["exact", "paper"])
+def test_closed_form_matches_ode(paper, model):
+    plan = paper.with_changes(damping_model=model).plan()
+    cf = simulate(plan, samples=400, t_after=1.0)
+    ode = simulate_ode(plan, cf.t)
+    assert ode.success
+    assert np.abs(cf.q - ode.q).max() < CLOSED_FORM_VS_ODE_RAD
+    assert cf.final_joint_error == pytest.approx(ode.final_joint_error, abs=CLOSED_FORM_VS_ODE_RAD)
+    assert cf.residual_amplitude == pytest.approx(ode.residual_amplitude, abs=CLOSED_FORM_VS_ODE_RAD)
+
+
+@pytest.mark.parametrize("case", CASES, ids=lambda c: ",".join(f"{k}={v}" for k, v in c.items()))
+def test_exact_model_ends_at_target(paper, case):
+    res = simulate(paper.with_changes(**case).plan(), samples=50)
+    assert np.abs(res.final_joint_error).max() < EXACT_FINAL_ERROR_RAD
+    assert res.residual_amplitude < EXACT_FINAL_ERROR_RAD
+
+
+def test_paper_model_final_error_is_reported(paper):
+    res = simulate(paper.with_changes(damping_model="paper").plan(), samples=50)
+    # the Taylor model leaves q2, q3 off by about a milliradian to a centiradian at tf = 0.6 s
+    assert 1e-4 < abs(res.final_joint_error[2]) < 5e-2
+    assert abs(res.final_joint_error[0]) < 1e-9  # q1 is not affected (eq. 19 is exact in q1)
+    assert res.residual_amplitude > 1e-4
+    assert res.final_tip_error > 1e-5
+
+
+def test_free_vibration_after_tf_matches_closed_form_amplitude(paper):
+    """The residual amplitude is the envelope of the damped free response: check against the samples."""
+    plan = paper.with_changes(damping_model="paper").plan()
+    T = plan.arm.natural_period
+    res = simulate(plan, t=np.linspace(plan.tf, plan.tf + T, 4001))
+    zeta = plan.arm.damping_ratios[0]
+    peak = np.abs(res.q[:, 2]).max()
+    # within one period the envelope decays by at most exp(-2 pi zeta)
+    assert res.residual_amplitude * np.exp(-2 * np.pi * zeta) * 0.999 <= peak <= res.residual_amplitude * 1.0001
+
+
+def test_multi_passive_closed_form_matches_ode():
+    arm = Arm.from_inertias([2e-2, 4e-3, 1e-3, 2e-4], [3e-3, 1e-3], damping=[2e-5, 1e-5], lengths=[0.1] * 4)
+    plan = plan_motion(arm, [0, 0.2, 0, 0], [1.0, -0.5, 0, 0], 0.8, smoothness=(7, 2))
+    cf = simulate(plan, samples=300, t_after=0.5)
+    ode = simulate_ode(plan, cf.t)
+    assert np.abs(cf.q - ode.q).max() < CLOSED_FORM_VS_ODE_RAD
+    assert np.abs(cf.final_joint_error).max() < EXACT_FINAL_ERROR_RAD
+
+
+def test_figures_of_merit_against_quadrature(paper):
+    plan = paper.plan()
+    res = simulate(plan, samples=200)
+    merit = figures_of_merit(plan, res)
+    t = np.linspace(0, plan.tf, 20001)
+    tau = plan.torque(t)
+    assert merit.torque_cost == pytest.approx(integrate.trapezoid((tau ** 2).sum(axis=1), t), rel=1e-7)
+    assert merit.peak_torque == pytest.approx(np.abs(tau).max(axis=0), rel=1e-6)
+    omega = plan.q(t, 1)[:, :2]
+    assert merit.energy == pytest.approx(integrate.trapezoid(np.abs(tau * omega), t, axis=0), rel=1e-6)
+    assert merit.rms_torque == pytest.approx(np.sqrt(integrate.trapezoid(tau ** 2, t, axis=0) / plan.tf), rel=1e-7)
+
+
+def test_spring_range_warning(paper):
+    with pytest.warns(SpringRangeWarning, match="linear range"):
+        simulate(paper.plan(), samples=100, linear_range=0.5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        simulate(paper.plan(), samples=100, linear_range=3.0)
+
+
+def test_stiffness_trend_section3(paper):
+    """Section 3: q3's range grows as k3 falls; q1 does not depend on k3."""
+    peaks, q1 = [], []
+    for k in TABLE3_K:
+        res = simulate(paper.with_changes(stiffness=k).plan(), samples=200)
+        peaks.append(np.abs(res.q[:, 2]).max())
+        q1.append(res.q[:, 0])
+    assert all(a > b for a, b in zip(peaks, peaks[1:]))
+    assert np.abs(q1[0] - q1[-1]).max() < 1e-9

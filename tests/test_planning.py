@@ -1,0 +1,135 @@
+"""Flat-output planning: boundary conditions (eq. 21-22), torques (eq. 17, 19, exact), IK."""
+
+import math
+
+import numpy as np
+import pytest
+from numpy.polynomial import polynomial as P
+
+from flatarm import Arm, FlatarmError, ReachError, inverse_kinematics, plan_motion
+from flatarm.planning import rest_to_rest_polynomial
+
+from .conftest import Q_END, Q_START
+
+#: Torques must match an independent inverse-dynamics evaluation to this relative accuracy (issue 2).
+INVERSE_DYNAMICS_RTOL = 1e-9
+
+
+@pytest.mark.parametrize("order", [1, 2, 5, 7])
+def test_rest_to_rest_polynomial(order):
+    c = rest_to_rest_polynomial(order)
+    assert len(c) == 2 * order + 2
+    assert P.polyval(0.0, c) == 0.0
+    assert P.polyval(1.0, c) == pytest.approx(1.0, abs=1e-12)
+    for r in range(1, order + 1):
+        d = P.polyder(c, r)
+        assert abs(P.polyval(0.0, d)) < 1e-9 and abs(P.polyval(1.0, d)) < 1e-8 * math.factorial(2 * order)
+
+
+@pytest.mark.parametrize("model", ["exact", "paper"])
+def test_boundary_conditions_eq21_22(paper, model):
+    plan = paper.with_changes(damping_model=model).plan()
+    t = np.array([0.0, plan.tf])
+    y = plan.flat_outputs(t)
+    # y1 = q1 + q2 + q3 and y2 = q1 at both ends
+    assert y[0] == pytest.approx([Q_START.sum(), Q_START[0]], abs=1e-12)
+    assert y[1] == pytest.approx([Q_END.sum(), Q_END[0]], abs=1e-9)
+    for order in (1, 2):
+        assert np.abs(plan.q(t, order)).max() < 1e-7
+    assert plan.q(t)[:, 2] == pytest.approx([0, 0], abs=1e-9)
+    # degree 11 and 5 (eq. 21-22); y1 = theta_3 in the paper model is exactly the degree-11 step
+    assert len(plan.z_coef) == 12
+
+
+def test_exact_torques_equal_inverse_dynamics(paper):
+    for k in (1.5e-3, 2.6e-3, 5e-3):
+        plan = paper.with_changes(stiffness=k).plan()
+        t = np.linspace(0, plan.tf, 301)
+        residual = plan.inverse_dynamics_residual(t)
+        scale = np.abs(plan.torque(t)).max()
+        assert np.abs(residual).max() < INVERSE_DYNAMICS_RTOL * scale
+
+
+def test_paper_torques_are_eq17_eq19(paper):
+    """Eq. (17) and (19) written out independently from the degree-11 and degree-5 flat outputs."""
+    plan = paper.with_changes(damping_model="paper").plan()
+    arm, tf = plan.arm, plan.tf
+    I1, I2, I3 = arm.inertias
+    k, c = arm.stiffness[0], arm.damping[0]
+    u = np.linspace(0, 1, 101)
+    # only derivatives of order >= 2 enter: the constant offsets do not matter
+    y1 = (Q_END.sum() - Q_START.sum()) * rest_to_rest_polynomial(5)
+    y2 = (Q_END[0] - Q_START[0]) * rest_to_rest_polynomial(2)
+    d = lambda poly, r: P.polyval(u, P.polyder(poly, r)) / tf ** r  # noqa: E731
+    tau2 = I2 * d(y1, 2) + I3 * (I2 - I3) / k * d(y1, 4) - c * I3 * (I2 - I3) / k ** 2 * d(y1, 5)
+    tau1 = tau2 + (I1 - I2) * d(y2, 2)
+    got = plan.torque(u * tf)
+    assert got[:, 1] == pytest.approx(tau2, rel=1e-9, abs=1e-12)
+    assert got[:, 0] == pytest.approx(tau1, rel=1e-9, abs=1e-12)
+
+
+def test_paper_model_leaves_a_passive_mismatch(paper):
+    """The Taylor model's planned q3 misses row 3 of eq. (1) by exactly (c^2 I3* / k^2) y1^(4).
+
+    With q3 = -(I3*/k)(y1^(2) - (c/k) y1^(3)), row 3 gives
+    I3* y1^(2) + c q3' + k q3 = (c^2 I3* / k^2) y1^(4): the term the first-order
+    expansion of 1/(k + c s) drops.
+    """
+    plan = paper.with_changes(damping_model="paper").plan()
+    t = np.linspace(0, plan.tf, 601)
+    res = plan.inverse_dynamics_residual(t)
+    k, c, I3 = plan.arm.stiffness[0], plan.arm.damping[0], plan.arm.inertias[2]
+    expected = c ** 2 * I3 / k ** 2 * plan.theta(t, 4)[:, 2]
+    assert np.abs(res[:, :2]).max() < 1e-12
+    assert res[:, 2] == pytest.approx(expected, rel=1e-8, abs=1e-15)
+    # about 1 % of the spring torque for the paper's settings
+    assert np.abs(res[:, 2]).max() / (k * np.abs(plan.q(t)[:, 2]).max()) == pytest.approx(0.0105, rel=0.01)
+
+
+def test_multi_passive_exact_plan_is_exact():
+    arm = Arm.from_inertias([2e-2, 4e-3, 1e-3, 2e-4], [3e-3, 1e-3], damping_ratio=0.05, lengths=[0.1] * 4)
+    plan = plan_motion(arm, [0, 0.2, 0, 0], [1.0, -0.5, 0, 0], 0.8, smoothness=(7, 2))
+    t = np.linspace(0, plan.tf, 201)
+    assert np.abs(plan.inverse_dynamics_residual(t)).max() < INVERSE_DYNAMICS_RTOL * np.abs(plan.torque(t)).max()
+    assert plan.q([plan.tf])[0] == pytest.approx([1.0, -0.5, 0, 0], abs=1e-9)
+    with pytest.raises(FlatarmError, match="smoothness"):
+        plan_motion(arm, [0, 0.2, 0, 0], [1.0, -0.5, 0, 0], 0.8, smoothness=(4, 2))
+    with pytest.raises(FlatarmError, match="paper.*one passive joint"):
+        plan_motion(arm, [0, 0.2, 0, 0], [1.0, -0.5, 0, 0], 0.8, damping_model="paper", smoothness=(7, 2))
+
+
+def test_plan_outside_motion_is_at_rest(paper):
+    plan = paper.plan()
+    q = plan.q([-1.0, plan.tf + 1.0])
+    assert q[0] == pytest.approx(Q_START) and q[1] == pytest.approx(Q_END)
+    assert np.all(plan.torque([-1.0, 10.0]) == 0)
+
+
+@pytest.mark.parametrize("bad, match", [
+    (dict(tf=0.0), "tf = 0.0 must be finite and > 0"),
+    (dict(tf=float("nan")), "tf"),
+    (dict(q_start=[0, 0, 0.1]), "passive joints"),
+    (dict(q_start=[0, 0]), "q_start needs 3"),
+    (dict(damping_model="taylor"), "damping_model"),
+])
+def test_bad_plan_input(paper, bad, match):
+    kw = dict(q_start=Q_START, q_end=Q_END, tf=0.6)
+    kw.update(bad)
+    with pytest.raises(FlatarmError, match=match):
+        plan_motion(paper.arm, kw.pop("q_start"), kw.pop("q_end"), kw.pop("tf"), **kw)
+
+
+@pytest.mark.parametrize("elbow", ["ccw", "cw"])
+def test_inverse_kinematics_roundtrip(paper, elbow):
+    from flatarm.kinematics import tip_and_back_end
+
+    tip = np.array([0.12, 0.2])
+    q = inverse_kinematics(paper.arm, tip, elbow=elbow)
+    assert (q[1] > 0) == (elbow == "ccw")
+    got, _ = tip_and_back_end(paper.arm, q[None, :])
+    assert got[0] == pytest.approx(tip, abs=1e-12)
+
+
+def test_inverse_kinematics_out_of_reach(paper):
+    with pytest.raises(ReachError, match=r"reachable distances are \[0\.08, 0\.34\] m"):
+        inverse_kinematics(paper.arm, [0.5, 0.0])
