@@ -25,9 +25,9 @@ class Obstacle:
     def __post_init__(self) -> None:
         pts = np.asarray(self.polygon, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 3 or not np.all(np.isfinite(pts)):
-            raise GeometryError(f"obstacle {self.name or ''} needs at least 3 finite (x, y) points, got shape {pts.shape}")
+            raise GeometryError(f"obstacle {self.name!r} needs at least 3 finite (x, y) points, got shape {pts.shape}")
         if not shapely.Polygon(pts).is_valid:
-            raise GeometryError(f"obstacle {self.name or ''} polygon is self-intersecting")
+            raise GeometryError(f"obstacle {self.name!r}: polygon is self-intersecting")
         object.__setattr__(self, "polygon", tuple(map(tuple, pts.tolist())))
 
     @property

@@ -37,9 +37,9 @@ import shapely
 
 from ..errors import FlatarmError, GeometryError
 
-#: Clipper2 integer grid: 1e8 units per metre (10 nm), far below any link
+#: Clipper2 integer grid: 1e9 units per metre (1 nm), far below any link
 #: dimension and far above float64 round-off for work cells up to ~1e3 m.
-CLIPPER_SCALE = 1e8
+CLIPPER_SCALE = 1e9
 #: Pieces are united in chunks of this many steps, then the chunks pairwise.
 CHUNK_STEPS = 64
 #: Default relative tolerance of converged swept areas.
@@ -201,6 +201,21 @@ def rings_to_geometry(rings: list[np.ndarray]):
     return geom
 
 
+def _interior_triangles(pieces: np.ndarray) -> np.ndarray:
+    """The larger of the two triangles on an interior diagonal of each simple CCW piece, (P, 3, 2).
+
+    Its centroid lies strictly inside the piece, also for non-convex quads and
+    for triangles stored with a repeated vertex.
+    """
+    v0, v1, v2, v3 = (pieces[:, i] for i in range(4))
+    t = [np.stack(x, axis=1) for x in ((v0, v1, v2), (v0, v2, v3), (v1, v2, v3), (v1, v3, v0))]
+    area = [_signed_area(x) for x in t]
+    diag02 = (area[0] >= 0) & (area[1] >= 0)  # diagonal v0-v2 inside the piece
+    first = np.where((diag02 & (area[0] >= area[1]))[:, None, None], t[0], t[1])
+    second = np.where((area[2] >= area[3])[:, None, None], t[2], t[3])
+    return np.where(diag02[:, None, None], first, second)
+
+
 def check_union(pieces: np.ndarray, rings: list[np.ndarray], area: float) -> None:
     """Raise :class:`UnionCheckError` unless the union is consistent with its pieces.
 
@@ -218,8 +233,7 @@ def check_union(pieces: np.ndarray, rings: list[np.ndarray], area: float) -> Non
         if total > 0:
             raise UnionCheckError("union is empty but the pieces are not")
         return
-    # centroid of the piece's first triangle: strictly inside a simple CCW piece
-    tri = pieces[:, :3]
+    tri = _interior_triangles(pieces)
     cx, cy = tri[..., 0].mean(axis=1), tri[..., 1].mean(axis=1)
     tri_area = np.abs(_signed_area(tri))
     perim = np.sum(np.linalg.norm(tri - np.roll(tri, -1, axis=1), axis=-1), axis=1)

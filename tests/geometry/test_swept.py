@@ -1,0 +1,196 @@
+"""Swept areas against closed forms, a raster membership test, and properties (hypothesis)."""
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings, strategies as st
+
+from flatarm.geometry import UnionCheckError, converged_swept_area, swept_area, swept_region
+from flatarm.geometry.swept import check_union, quad_pieces, sweep_pieces, _as_edges
+
+#: Chord sampling under-estimates a rotation by dtheta^2/6 per step; these tests use fine steps.
+CLOSED_FORM_RTOL = 1e-6
+
+
+def rotating_segment(L, a, theta, n, centre=(0.0, 0.0)):
+    """A segment of length L rotating by theta about a point a from its first end; (n, 1, 2, 2)."""
+    ang = np.linspace(0.0, theta, n)
+    u = np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+    seg = np.stack([-a * u, (L - a) * u], axis=1) + np.asarray(centre)
+    return seg[:, None]
+
+
+@pytest.mark.parametrize("a", [0.0, 0.01, 0.05, 0.1])
+@pytest.mark.parametrize("theta", [0.3, 1.0, math.pi])
+def test_rotation_about_a_point(a, theta):
+    """(a^2 + (L-a)^2) theta / 2 for theta <= pi; chord error dtheta^2/6 per step (corrected)."""
+    L, n = 0.2, 2001
+    exact = (a * a + (L - a) ** 2) * theta / 2
+    dtheta = theta / (n - 1)
+    got = swept_area(rotating_segment(L, a, theta, n))
+    assert got == pytest.approx(exact * (1 - dtheta ** 2 / 6), rel=CLOSED_FORM_RTOL)
+
+
+def test_pivot_near_end_loses_nothing():
+    """The case where make_valid + unary_union lost ~11 %: pivot 0.01 m from the end, through pi."""
+    L, a = 0.2, 0.01
+    got = swept_area(rotating_segment(L, a, math.pi, 400))
+    exact = (a * a + (L - a) ** 2) * math.pi / 2
+    assert got == pytest.approx(exact, rel=(math.pi / 399) ** 2 / 6 * 1.01)
+
+
+def test_full_turn():
+    L, a = 0.2, 0.05
+    got = swept_area(rotating_segment(L, a, 2 * math.pi, 4001))
+    assert got == pytest.approx(math.pi * max(a, L - a) ** 2, rel=1e-5)
+
+
+def test_translation():
+    """A segment of length L translated by d at angle phi sweeps L d |sin phi|."""
+    L, d, phi = 0.2, 0.3, 0.7
+    s = np.linspace(0, 1, 5)[:, None, None] * d * np.array([math.cos(phi), math.sin(phi)])
+    seg = (np.array([[0.0, 0.0], [L, 0.0]]) + s)[:, None]
+    # vertices are rounded to Clipper's 1 nm grid: ~1e-9 m * perimeter / area relative
+    assert swept_area(seg) == pytest.approx(L * d * math.sin(phi), rel=1e-7)
+
+
+def test_back_and_forth_counted_once():
+    fwd = rotating_segment(0.2, 0.02, 1.2, 301)
+    both = np.concatenate([fwd, fwd[::-1], fwd])
+    assert swept_area(both) == pytest.approx(swept_area(fwd), rel=1e-9)
+
+
+def test_bow_tie_is_split_into_ccw_triangles():
+    a = np.array([[[-1.0, 0.0], [1.0, 0.0]]])
+    b = np.array([[[-math.cos(0.2), -math.sin(0.2)], [math.cos(0.2), math.sin(0.2)]]])
+    pieces = quad_pieces(a, b)
+    assert len(pieces) == 2
+    x, y = pieces[..., 0], pieces[..., 1]
+    signed = 0.5 * np.sum(x * np.roll(y, -1, 1) - np.roll(x, -1, 1) * y, axis=1)
+    assert np.all(signed > 0)
+    assert signed.sum() == pytest.approx(math.sin(0.2), rel=1e-12)  # two triangles of area sin(0.2)/2
+
+
+def test_union_check_catches_dropped_area():
+    seg = rotating_segment(0.2, 0.01, math.pi, 200)
+    region = swept_region(seg)
+    edges, _ = _as_edges(seg)
+    pieces = sweep_pieces(edges)
+    # a union that lost the part at x < 0 must be caught
+    kept = shapely.intersection(region.geometry, shapely.box(0, -1, 1, 1))
+    half = np.asarray(shapely.orient_polygons(kept).exterior.coords)[:-1]
+    with pytest.raises(UnionCheckError, match="outside the union"):
+        check_union(pieces, [half], float(kept.area))
+    with pytest.raises(UnionCheckError, match="exceeds"):
+        check_union(pieces, region.rings, region.area * 1.01)
+
+
+def raster_area(segments_at, t, box, h):
+    """Independent reference: a grid point (spacing h) is swept if some sample's link passes within h/2.
+
+    Returns the area of the grid cells whose centre is within h/2 of the sampled motion, which converges
+    to the swept area as the sampling and h are refined; its resolution error is ~ perimeter * h / 2.
+    """
+    xs = np.arange(box[0], box[2], h) + h / 2
+    ys = np.arange(box[1], box[3], h) + h / 2
+    X, Y = np.meshgrid(xs, ys)
+    pts = shapely.points(X.ravel(), Y.ravel())
+    seg = segments_at(t)  # (N, L, 2, 2)
+    lines = shapely.linestrings(seg.reshape(-1, 2, 2))
+    tree = shapely.STRtree(lines)
+    idx = tree.query(pts, predicate="dwithin", distance=h / 2)
+    hit = np.zeros(pts.size, bool)
+    hit[np.unique(idx[0])] = True
+    return hit.sum() * h * h, (X.max() - X.min()) * 0
+
+
+@pytest.mark.slow
+def test_paper_trajectory_against_raster(paper):
+    """A 3-link paper trajectory: converged engine vs a 1 mm raster of the densely sampled motion."""
+    from flatarm.dynamics import ClosedFormMotion
+    from flatarm.evaluate import motion_swept_area
+    from flatarm.kinematics import link_segments
+
+    scenario = paper.with_changes(stiffness=1.5e-3)
+    motion = ClosedFormMotion(scenario.plan())
+    conv = motion_swept_area(scenario.arm, motion)
+    h = 1e-3
+    t = np.linspace(0, scenario.tf, 3000)
+    ref, _ = raster_area(lambda tt: link_segments(scenario.arm, motion.q(tt)), t, (-0.36, -0.36, 0.36, 0.36), h)
+    perimeter = conv.region.geometry.length
+    # the raster dilates the region by h/2 on every side: subtract that band, tolerance = one cell of band
+    assert abs(ref - perimeter * h / 2 - conv.area) < perimeter * h / 2
+
+
+def test_converged_rotation_meets_tolerance():
+    """Refining from the continuous motion reaches the closed form within the requested rtol."""
+    L, a, theta = 0.2, 0.03, 2.5
+    exact = (a * a + (L - a) ** 2) * theta / 2
+
+    def outlines_at(t):
+        u = np.stack([np.cos(t * theta), np.sin(t * theta)], axis=-1)
+        return np.stack([-a * u, (L - a) * u], axis=1)[:, None]
+
+    res = converged_swept_area(outlines_at, lambda t: (t * theta)[:, None], 0.0, 1.0, rtol=1e-5)
+    assert res.rel_error <= 1e-5
+    assert res.area == pytest.approx(exact, rel=3e-6)
+    assert len(res.levels) >= 2
+
+
+def test_polygon_link_sweep():
+    """A square of side s translated by d along x sweeps s^2 + s d (first pose united with its edges' sweep)."""
+    s, d = 0.05, 0.2
+    sq = np.array([[0, 0], [s, 0], [s, s], [0, s]], float)
+    poses = sq[None] + np.linspace(0, d, 7)[:, None, None] * np.array([1.0, 0.0])
+    assert swept_area([poses]) == pytest.approx(s * s + s * d, rel=1e-9)
+    # rotating a square about its centre by 90 degrees sweeps the circle of its half-diagonal... partly:
+    # it stays inside that circle and covers the square
+    ang = np.linspace(0, math.pi / 2, 400)
+    c = sq - s / 2
+    rot = np.einsum("nij,kj->nki", np.stack([np.stack([np.cos(ang), -np.sin(ang)], -1),
+                                             np.stack([np.sin(ang), np.cos(ang)], -1)], 1), c)
+    area = swept_area([rot])
+    assert s * s < area < math.pi * (s / math.sqrt(2)) ** 2
+
+
+def _random_motion(draw_seed, n_links, n):
+    rng = np.random.default_rng(draw_seed)
+    lengths = rng.uniform(0.05, 0.2, n_links)
+    backs = rng.uniform(0.0, 0.05, n_links)
+    t = np.linspace(0, 1, n)[:, None]
+    theta = rng.uniform(-3, 3, n_links) * t + rng.uniform(-1, 1, n_links) * np.sin(3 * np.pi * t) + rng.uniform(-3, 3, n_links)
+    e = np.stack([np.cos(theta), np.sin(theta)], -1)
+    joints = np.concatenate([np.zeros((n, 1, 2)), np.cumsum(e * lengths[:, None], axis=1)], axis=1)
+    seg = np.stack([joints[:, :-1] - e * backs[:, None], joints[:, :-1] + e * lengths[:, None]], axis=2)
+    return seg
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2 ** 32 - 1), n_links=st.integers(1, 3), n=st.integers(3, 60),
+       angle=st.floats(-math.pi, math.pi), shift=st.tuples(st.floats(-1, 1), st.floats(-1, 1)))
+def test_properties(seed, n_links, n, angle, shift):
+    seg = _random_motion(seed, n_links, n)
+    area = swept_area(seg)
+    # never above the sum of per-link areas
+    per_link = sum(swept_area(seg[:, [i]]) for i in range(n_links))
+    assert area <= per_link * (1 + 1e-9) + 1e-15
+    # never below any single step's union (a union of a superset of pieces)
+    step = max(swept_area(seg[i:i + 2]) for i in range(n - 1))
+    assert area >= step * (1 - 1e-9) - 1e-15
+    # invariant under a rigid motion of the whole work cell
+    c, s = math.cos(angle), math.sin(angle)
+    moved = seg @ np.array([[c, s], [-s, c]]) + np.asarray(shift)
+    assert swept_area(moved) == pytest.approx(area, rel=1e-7, abs=1e-14)
+
+
+def test_bad_input():
+    from flatarm import GeometryError
+
+    with pytest.raises(GeometryError, match="at least 2 samples"):
+        swept_area(np.zeros((1, 1, 2, 2)))
+    with pytest.raises(GeometryError, match="finite"):
+        swept_area(np.full((3, 1, 2, 2), np.nan))
+    with pytest.raises(GeometryError, match="shape"):
+        swept_area(np.zeros((3, 1, 2)))
