@@ -33,7 +33,7 @@ from scipy import integrate, linalg
 
 from .errors import FlatarmError, check_nonnegative, check_positive
 from .kinematics import tip_and_back_end
-from .planning import Plan, polyder_rows, polyval_rows
+from .planning import Plan, polyder_rows, polyval_rows, powers
 
 #: Condition number of the modal matrix above which the closed form falls
 #: back to matrix exponentials (near-critical damping makes modes defective).
@@ -187,12 +187,13 @@ class ClosedFormMotion:
     def _forced(self, v: np.ndarray):
         """Joint angles and velocities (N, n), passive state (N, 2m), for -1 <= v <= 1."""
         half, m, n_a = self.plan.half, self._m, self._n_a
-        y = polyval_rows(self._Y, v) + _free_response(self.system, self._y0 - self._Y_start, v + 1.0)
+        V = powers(v, max(self._Y.shape[1], self._int2.shape[1]) - 1)
+        y = polyval_rows(self._Y, v, V) + _free_response(self.system, self._y0 - self._Y_start, v + 1.0)
         qp, dqp = y[:, :m], y[:, m:] / half
         qa0 = self.plan.q_start[:n_a]
         Maa_inv_T = self.system.Maa_inv.T
-        qa = qa0 + polyval_rows(self._int2, v) @ Maa_inv_T - (qp - self._y0[:m]) @ self._coupling
-        dqa = polyval_rows(self._int1, v) @ Maa_inv_T - dqp @ self._coupling
+        qa = qa0 + polyval_rows(self._int2, v, V) @ Maa_inv_T - (qp - self._y0[:m]) @ self._coupling
+        dqa = polyval_rows(self._int1, v, V) @ Maa_inv_T - dqp @ self._coupling
         return np.hstack([qa, qp]), np.hstack([dqa, dqp]), y
 
     def state(self, t) -> tuple[np.ndarray, np.ndarray]:
@@ -278,9 +279,8 @@ def _time_grid(plan: Plan, t, samples: int, t_after: float) -> np.ndarray:
 
 def _result(plan, t, q, dq, q_end, dq_end, amplitude, method, linear_range) -> SimulationResult:
     arm = plan.arm
-    tip, back = tip_and_back_end(arm, q)
-    tip_end, _ = tip_and_back_end(arm, q_end[None, :])
-    tip_target, _ = tip_and_back_end(arm, plan.q_end[None, :])
+    tips, backs = tip_and_back_end(arm, np.vstack([q, q_end, plan.q_end]))
+    tip, back, tip_end, tip_target = tips[:-2], backs[:-2], tips[-2:-1], tips[-1:]
     if linear_range is not None:
         check_positive("linear_range", linear_range, unit="rad")
         peak = float(np.max(np.abs(q[:, arm.n_motors:])))

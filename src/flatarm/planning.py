@@ -164,14 +164,21 @@ def _pad(rows: Sequence[np.ndarray]) -> np.ndarray:
     return out
 
 
-def polyval_rows(coef: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Evaluate each row of ``coef`` (k, d) at points ``u`` (N,) by Horner's rule; returns (N, k)."""
-    u = np.asarray(u, dtype=float)[:, None]
-    out = np.broadcast_to(coef[:, -1], (u.shape[0], coef.shape[0])).copy()
-    for j in range(coef.shape[1] - 2, -1, -1):
-        out *= u
-        out += coef[:, j]
-    return out
+def powers(u: np.ndarray, degree: int) -> np.ndarray:
+    """Vandermonde matrix ``u[:, None] ** arange(degree + 1)``, shape (N, degree + 1)."""
+    return np.vander(np.asarray(u, dtype=float).reshape(-1), degree + 1, increasing=True)
+
+
+def polyval_rows(coef: np.ndarray, u: np.ndarray, vander: np.ndarray | None = None) -> np.ndarray:
+    """Evaluate each row of ``coef`` (k, d) at points ``u`` (N,); returns (N, k).
+
+    One matrix product with the Vandermonde matrix (pass ``vander`` from
+    :func:`powers` to share it between polynomials); on [-1, 1] the powers
+    are bounded by 1, so this is as accurate as Horner's rule and vectorised.
+    """
+    d = coef.shape[1]
+    V = powers(u, d - 1) if vander is None else vander[:, :d]
+    return V @ coef.T
 
 
 def polyder_rows(coef: np.ndarray, order: int = 1) -> np.ndarray:

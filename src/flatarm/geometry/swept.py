@@ -40,12 +40,14 @@ from ..errors import FlatarmError, GeometryError
 #: Clipper2 integer grid: 1e9 units per metre (1 nm), far below any link
 #: dimension and far above float64 round-off for work cells up to ~1e3 m.
 CLIPPER_SCALE = 1e9
-#: Pieces are united in chunks of this many steps, then the chunks pairwise.
-CHUNK_STEPS = 64
+#: Pieces are united in chunks of this many consecutive pieces, then the chunk
+#: results pairwise (measured: 24 is the fastest for paper motions, ~6x faster
+#: than one union of all pieces).
+CHUNK_PIECES = 24
 #: Default relative tolerance of converged swept areas.
 AREA_RTOL = 1e-4
 #: First cap on each link's rotation per step (rad) of the refinement.
-INITIAL_ANGLE_STEP = 0.05
+INITIAL_ANGLE_STEP = 0.06
 #: Hard cap on samples in the refinement (per halving level).
 MAX_SAMPLES = 200_000
 
@@ -61,7 +63,8 @@ class UnionCheckError(GeometryError):
 def _signed_area(poly: np.ndarray) -> np.ndarray:
     """Signed (shoelace) area of polygons (..., k, 2), counter-clockwise positive."""
     x, y = poly[..., 0], poly[..., 1]
-    return 0.5 * np.sum(x * np.roll(y, -1, axis=-1) - np.roll(x, -1, axis=-1) * y, axis=-1)
+    inner = np.sum(x[..., :-1] * y[..., 1:] - x[..., 1:] * y[..., :-1], axis=-1)
+    return 0.5 * (inner + x[..., -1] * y[..., 0] - x[..., 0] * y[..., -1])
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -162,7 +165,7 @@ def union_rings(pieces: np.ndarray, extra: list[np.ndarray] = ()) -> list[np.nda
     list of ndarray
         Result rings (m): outer boundaries counter-clockwise, holes clockwise.
     """
-    parts = [pieces[i:i + CHUNK_STEPS * 4] for i in range(0, len(pieces), CHUNK_STEPS * 4)]
+    parts = [pieces[i:i + CHUNK_PIECES] for i in range(0, len(pieces), CHUNK_PIECES)]
     level = [_clipper_union(list(p)) for p in parts]
     if extra:
         level.append(_clipper_union(list(extra)))
@@ -236,7 +239,7 @@ def check_union(pieces: np.ndarray, rings: list[np.ndarray], area: float) -> Non
     tri = _interior_triangles(pieces)
     cx, cy = tri[..., 0].mean(axis=1), tri[..., 1].mean(axis=1)
     tri_area = np.abs(_signed_area(tri))
-    perim = np.sum(np.linalg.norm(tri - np.roll(tri, -1, axis=1), axis=-1), axis=1)
+    perim = np.sum(np.linalg.norm(tri - tri[:, [1, 2, 0]], axis=-1), axis=1)
     thick = 2 * tri_area / np.maximum(perim, 1e-300) > 20 / CLIPPER_SCALE
     cx, cy = cx[thick], cy[thick]
     parity = np.zeros(cx.shape, dtype=int)
@@ -377,30 +380,69 @@ class ConvergedArea:
     levels: list
 
 
-def rotation_grid(theta: Callable[[np.ndarray], np.ndarray], t0: float, t1: float, angle_step: float,
-                  *, min_samples: int = 16, probe: int = 4001) -> np.ndarray:
-    """Times on [t0, t1] such that no link turns more than about ``angle_step`` per step.
+class RotationProbe:
+    """Cumulative link rotation of a continuous motion, measured once on a fine probe grid.
 
-    Samples are equally spaced in the cumulative largest link rotation
-    ``s(t) = int max_l |theta_l'| dt``, measured on a fine probe grid.
+    Placing samples equally spaced in the cumulative rotation keeps every
+    link's turn per step near a given cap; :meth:`grid` does that for the
+    links a link's pose depends on (links ``1..l`` of a serial chain).
 
     Parameters
     ----------
     theta : callable
         ``theta(t) -> (N, n)`` absolute link angles (rad).
+    t0, t1 : float
+        Time span (s).
+    probe : int
+        Points of the probe grid.
     """
-    probe_t = np.linspace(t0, t1, probe)
-    th = theta(probe_t)
-    ds = np.max(np.abs(np.diff(th, axis=0)), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(ds)])
-    # blend with time so that still phases keep a few samples
-    s = s / max(s[-1], 1e-300) + 1e-3 * np.linspace(0.0, 1.0, probe)
-    total_angle = float(np.sum(ds))
-    n = max(min_samples, int(math.ceil(total_angle / angle_step)) + 1)
-    if n > MAX_SAMPLES:
-        raise FlatarmError(f"the motion needs {n} samples for angle_step = {angle_step:g} rad, "
-                           f"more than {MAX_SAMPLES}")
-    return np.interp(np.linspace(s[0], s[-1], n), s, probe_t)
+
+    def __init__(self, theta: Callable[[np.ndarray], np.ndarray], t0: float, t1: float, *, probe: int = 4001):
+        self.t = np.linspace(t0, t1, probe)
+        self.turn = np.abs(np.diff(np.atleast_2d(theta(self.t)).reshape(probe, -1), axis=0))  # (P-1, n)
+
+    def grid(self, angle_step: float, links: int | None = None, *, min_samples: int = 16) -> np.ndarray:
+        """Times such that links ``1..links`` (all if None) turn at most about ``angle_step`` per step."""
+        ds = np.max(self.turn[:, :links], axis=1)
+        total = float(ds.sum())
+        s = np.concatenate([[0.0], np.cumsum(ds)])
+        # blend with time so that still phases keep a few samples
+        s = s / max(s[-1], 1e-300) + 1e-3 * np.linspace(0.0, 1.0, s.size)
+        n = max(min_samples, int(math.ceil(total / angle_step)) + 1)
+        if n > MAX_SAMPLES:
+            raise FlatarmError(f"the motion needs {n} samples for angle_step = {angle_step:g} rad, "
+                               f"more than {MAX_SAMPLES}")
+        return np.interp(np.linspace(s[0], s[-1], n), s, self.t)
+
+
+def rotation_grid(theta: Callable[[np.ndarray], np.ndarray], t0: float, t1: float, angle_step: float,
+                  *, min_samples: int = 16, probe: int = 4001) -> np.ndarray:
+    """Times on [t0, t1] such that no link turns more than about ``angle_step`` per step."""
+    return RotationProbe(theta, t0, t1, probe=probe).grid(angle_step, min_samples=min_samples)
+
+
+def _per_link_region(outlines_at, probe: RotationProbe, step: float, chain: bool, check: bool) -> tuple[SweptRegion, int]:
+    """Swept region with each link sampled on its own grid (capped on the links it hangs from)."""
+    n_links = probe.turn.shape[1]
+    grids = [probe.grid(step, (l + 1) if chain else None) for l in range(n_links)] if chain else [probe.grid(step)]
+    if not chain:
+        return swept_region(outlines_at(grids[0]), check=check), grids[0].size
+    per_link = []
+    for l, t in enumerate(grids):
+        outl = outlines_at(t)
+        per_link.append(outl[l] if isinstance(outl, list) else outl[:, l])
+    pieces, first = [], []
+    for pts in per_link:
+        edges, f = _as_edges([pts])
+        pieces.append(sweep_pieces(edges))
+        first += f
+    pieces = np.concatenate(pieces)
+    rings = union_rings(pieces, first)
+    area = rings_area(rings)
+    rings = drop_slits(rings, area)
+    if check:
+        check_union(pieces if not first else np.concatenate([pieces] + [_tri_fan(r) for r in first]), rings, area)
+    return SweptRegion(area=area, rings=rings, n_pieces=len(pieces)), max(g.size for g in grids)
 
 
 def converged_swept_area(
@@ -412,15 +454,24 @@ def converged_swept_area(
     rtol: float = AREA_RTOL,
     angle_step: float = INITIAL_ANGLE_STEP,
     max_levels: int = 8,
+    chain: bool = True,
     check: bool = True,
 ) -> ConvergedArea:
     """Swept area of a continuous motion, refined until it meets ``rtol``.
+
+    Each level samples the motion so that no link turns more than the
+    level's angle step between samples; for a serial chain (``chain=True``)
+    link ``l`` is sampled on its own grid, capped on links ``1..l``, which
+    are all its pose depends on.  The step is halved until the Richardson
+    estimate of the error (the last two levels' difference over 3, the chord
+    error being second order in the step) is below ``rtol``; the
+    extrapolated area is returned.
 
     Parameters
     ----------
     outlines_at : callable
         ``outlines_at(t)`` returns the outlines at times ``t`` in a form
-        :func:`swept_region` accepts.
+        :func:`swept_region` accepts, links in chain order.
     theta : callable
         ``theta(t) -> (N, n)`` absolute link angles (rad), to place samples.
     t0, t1 : float
@@ -429,6 +480,8 @@ def converged_swept_area(
         Relative tolerance on the area (default 1e-4).
     angle_step : float
         Cap on each link's rotation per step at the first level (rad).
+    chain : bool
+        Link ``l``'s pose depends only on ``theta_1..theta_l``.
 
     Returns
     -------
@@ -436,19 +489,19 @@ def converged_swept_area(
     """
     if not (rtol > 0 and math.isfinite(rtol)):
         raise FlatarmError(f"rtol = {rtol!r} must be > 0")
+    probe = RotationProbe(theta, t0, t1)
     levels = []
     prev = None
     step = float(angle_step)
     for _ in range(max_levels):
-        t = rotation_grid(theta, t0, t1, step)
-        region = swept_region(outlines_at(t), check=check)
-        levels.append((t.size, region.area))
+        region, samples = _per_link_region(outlines_at, probe, step, chain, check)
+        levels.append((samples, region.area))
         if prev is not None:
             diff = region.area - prev
             extrapolated = region.area + diff / 3.0
             err = abs(diff) / 3.0 / max(abs(extrapolated), 1e-300)
             if err <= rtol:
-                return ConvergedArea(extrapolated, err, region, t.size, step, levels)
+                return ConvergedArea(extrapolated, err, region, samples, step, levels)
         prev = region.area
         step /= 2
     raise FlatarmError(f"swept area did not converge to rtol = {rtol:g} in {max_levels} levels "

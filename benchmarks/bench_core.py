@@ -1,0 +1,87 @@
+"""Benchmark: plan + closed-form simulation of one paper trajectory, against python-control's flatsys.
+
+Run:  python benchmarks/bench_core.py            (needs the 'bench' extra: pip install -e '.[bench]')
+
+Prints the time per trajectory (median of repeats) of
+  * flatarm: plan_motion + simulate (closed form), 1000 samples, paper arm (3 links, 2 motors);
+  * flatarm: the same for the single-motor prototype;
+  * flatarm: the ODE path (solve_ivp, DOP853, rtol 1e-12) on the prototype, as a reference;
+  * python-control: LinearFlatSystem + point_to_point + input_output_response on the prototype,
+    with the final joint error each method leaves.
+"""
+
+from __future__ import annotations
+
+import platform
+import statistics
+import time
+
+import numpy as np
+
+import flatarm
+from flatarm import load_preset, simulate, simulate_ode
+
+
+def timed(fn, repeat: int) -> float:
+    runs = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        runs.append(time.perf_counter() - t0)
+    return statistics.median(runs)
+
+
+def python_control_prototype(scenario, samples=1000):
+    """The prototype as a linear flat system in python-control: x = (q1, q2, dq1, dq2), u = tau1."""
+    import control as ct
+    import control.flatsys as fs
+
+    arm = scenario.arm
+    M, K, C = arm.mass_matrix, arm.stiffness_matrix, arm.damping_matrix
+    Minv = np.linalg.inv(M)
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-Minv @ K, -Minv @ C]])
+    B = np.vstack([np.zeros((2, 1)), Minv[:, :1]])
+    # single output: the flat output is the absolute angle of the passive link, q1 + q2
+    sys = ct.ss(A, B, np.array([[1.0, 1.0, 0.0, 0.0]]), np.zeros((1, 1)))
+    flat = fs.LinearFlatSystem(sys)
+    T = np.linspace(0, scenario.tf, samples)
+    x0 = np.array([*scenario.q_start, 0, 0])
+    xf = np.array([*scenario.q_end, 0, 0])
+    traj = fs.point_to_point(flat, T, x0, 0, xf, 0, basis=fs.PolyFamily(12))
+    _, u = traj.eval(T)
+    resp = ct.input_output_response(sys, T, u, x0, return_x=True)
+    return resp.states[:2, -1] - np.asarray(scenario.q_end)
+
+
+def main(repeat: int = 30) -> None:
+    paper, proto = load_preset("paper"), load_preset("prototype")
+    print(f"flatarm {flatarm.__version__}, numpy {np.__version__}, python {platform.python_version()}, "
+          f"{platform.machine()}, {platform.processor() or 'cpu'}")
+    rows = []
+    t_paper = timed(lambda: simulate(paper.plan(), samples=1000), repeat)
+    rows.append(("flatarm closed form, paper arm (3 links), 1000 samples", t_paper,
+                 np.abs(simulate(paper.plan(), samples=10).final_joint_error).max()))
+    t_proto = timed(lambda: simulate(proto.plan(), samples=1000), repeat)
+    rows.append(("flatarm closed form, prototype (2 links), 1000 samples", t_proto,
+                 np.abs(simulate(proto.plan(), samples=10).final_joint_error).max()))
+    t_ode = timed(lambda: simulate_ode(proto.plan(), samples=1000), max(3, repeat // 10))
+    rows.append(("flatarm ODE path (solve_ivp DOP853, rtol 1e-12), prototype", t_ode,
+                 np.abs(simulate_ode(proto.plan(), samples=10).final_joint_error).max()))
+    try:
+        err = python_control_prototype(proto)
+        t_ct = timed(lambda: python_control_prototype(proto), 3)
+        rows.append(("python-control flatsys (point_to_point + input_output_response), prototype", t_ct,
+                     np.abs(err).max()))
+    except ImportError:
+        t_ct = None
+        print("python-control not installed: pip install -e '.[bench]'")
+    print(f"{'case':<80} {'time/trajectory':>16} {'final |error| (rad)':>20}")
+    for name, t, e in rows:
+        print(f"{name:<80} {t * 1e3:>13.3f} ms {e:>20.2e}")
+    if t_ct is not None:
+        print(f"ratio python-control / flatarm closed form (prototype): {t_ct / t_proto:.0f}x")
+    print(f"ratio ODE path / closed form (prototype): {t_ode / t_proto:.0f}x")
+
+
+if __name__ == "__main__":
+    main()
