@@ -59,7 +59,8 @@ def test_translation():
 def test_back_and_forth_counted_once():
     fwd = rotating_segment(0.2, 0.02, 1.2, 301)
     both = np.concatenate([fwd, fwd[::-1], fwd])
-    assert swept_area(both) == pytest.approx(swept_area(fwd), rel=1e-9)
+    # equal up to snap rounding on the 1 nm grid: ~1e-9 m * perimeter / area
+    assert swept_area(both) == pytest.approx(swept_area(fwd), rel=1e-7)
 
 
 def test_bow_tie_is_split_into_ccw_triangles():
@@ -80,6 +81,7 @@ def test_union_check_catches_dropped_area():
     pieces = sweep_pieces(edges)
     # a union that lost the part at x < 0 must be caught
     kept = shapely.intersection(region.geometry, shapely.box(0, -1, 1, 1))
+    kept = max(shapely.get_parts(kept), key=lambda g: g.area)
     half = np.asarray(shapely.orient_polygons(kept).exterior.coords)[:-1]
     with pytest.raises(UnionCheckError, match="outside the union"):
         check_union(pieces, [half], float(kept.area))
@@ -183,6 +185,23 @@ def test_properties(seed, n_links, n, angle, shift):
     c, s = math.cos(angle), math.sin(angle)
     moved = seg @ np.array([[c, s], [-s, c]]) + np.asarray(shift)
     assert swept_area(moved) == pytest.approx(area, rel=1e-7, abs=1e-14)
+
+
+@pytest.mark.parametrize("k3", [1.5e-3, 2.6e-3, 5.0e-3])
+def test_clipper_engine_agrees_with_geos_on_fine_samplings(paper, k3):
+    """Clipper2 can fill pinched-off holes (upstream #1109); on the samplings convergence uses it is harmless."""
+    from flatarm.dynamics import ClosedFormMotion
+    from flatarm.geometry.swept import RotationProbe
+    from flatarm.kinematics import link_outlines
+
+    s = paper.with_changes(stiffness=k3)
+    motion = ClosedFormMotion(s.plan())
+    t = RotationProbe(motion.theta, 0, s.tf).grid(0.06)
+    outlines = link_outlines(s.arm, motion.q(t))
+    clip = swept_area(outlines, engine="clipper")
+    geos = swept_area(outlines, engine="geos")
+    assert clip == pytest.approx(geos, rel=1e-6)
+    assert clip >= geos * (1 - 1e-8)  # the defect only ever adds area
 
 
 def test_bad_input():

@@ -12,11 +12,21 @@ Two things make a naive implementation lose area silently:
   crossing point into two triangles (vectorised), and every piece is made
   counter-clockwise;
 * float-mode unions of many pieces that touch at single points can drop
-  pieces (GEOS/JTS robustness bugs).  The union is done by Clipper2
-  (``pyclipr``) on an integer grid with the NonZero fill rule, in a cascade
-  over chunks of consecutive steps, and every result is checked: its area
-  must not exceed the sum of the pieces' areas and every piece's interior
-  point must lie inside it.
+  pieces (GEOS/JTS robustness bugs).  Two union engines are offered, both on
+  a 1 nm grid, and every result is checked (its area must not exceed the sum
+  of the pieces' areas and every piece's interior point must lie inside it):
+
+  - ``geos``: shapely ``union_all`` with ``grid_size`` (snap rounding),
+    robust; the default of :func:`swept_region` / :func:`swept_area`, i.e.
+    of the paper's algorithm on given samples;
+  - ``clipper``: Clipper2 (``pyclipr``) with the NonZero fill rule in a
+    cascade over chunks of consecutive pieces, about 15x faster; the default
+    of :func:`converged_swept_area`.  Clipper2 (upstream issue #1109, still
+    open) can fill a hole that integer rounding pinches off: the union then
+    contains a region no piece covers.  On coarse samplings of paper motions
+    (20 samples) this added up to 4e-4 of the area; on the fine samplings
+    the convergence uses it stays below 1e-6 (checked against ``geos`` in
+    the tests), far inside the 1e-4 tolerance.
 
 The chord quadrilateral under-estimates what a rotating link sweeps (by
 about ``dtheta^2 / 6`` of the step's area).  :func:`converged_swept_area`
@@ -142,15 +152,39 @@ def sweep_pieces(edges: np.ndarray) -> np.ndarray:
 # union
 
 
-def _clipper_union(paths: list[np.ndarray]) -> list[np.ndarray]:
+def _clipper(paths: list[np.ndarray]) -> list[np.ndarray]:
+    """NonZero union of rings by Clipper2 on the integer grid."""
     clipper = pyclipr.Clipper()
     clipper.scaleFactor = CLIPPER_SCALE
     clipper.addPaths(paths, pyclipr.Subject)
     return list(clipper.execute(pyclipr.Union, pyclipr.FillRule.NonZero))
 
 
-def union_rings(pieces: np.ndarray, extra: list[np.ndarray] = ()) -> list[np.ndarray]:
-    """Union of counter-clockwise pieces by Clipper2, in a cascade over chunks.
+def rings_to_geometry(rings: list[np.ndarray]):
+    """Shapely (Multi)Polygon of a union's rings (outers CCW, holes CW, nested even-odd)."""
+    geom = shapely.Polygon()
+    for r in rings:
+        if len(r) >= 3:
+            geom = shapely.symmetric_difference(geom, shapely.Polygon(r), grid_size=1.0 / CLIPPER_SCALE)
+    return geom
+
+
+def geometry_to_rings(geom) -> list[np.ndarray]:
+    """Rings of a shapely (Multi)Polygon: exteriors counter-clockwise, holes clockwise (m)."""
+    out = []
+    for poly in shapely.get_parts(shapely.orient_polygons(geom)):
+        if poly.geom_type != "Polygon" or poly.is_empty:
+            continue
+        out.append(np.asarray(poly.exterior.coords)[:-1])
+        out.extend(np.asarray(h.coords)[:-1] for h in poly.interiors)
+    return out
+
+
+UNION_ENGINES = ("geos", "clipper")
+
+
+def union_rings(pieces: np.ndarray, extra: list[np.ndarray] = (), *, engine: str = "geos") -> list[np.ndarray]:
+    """Union of counter-clockwise pieces, by GEOS (snap rounding) or Clipper2 (a cascade over chunks).
 
     Parameters
     ----------
@@ -159,18 +193,23 @@ def union_rings(pieces: np.ndarray, extra: list[np.ndarray] = ()) -> list[np.nda
     extra : list of ndarray
         More counter-clockwise rings to unite (e.g. the first pose of a
         polygon link).
+    engine : {'geos', 'clipper'}
 
     Returns
     -------
     list of ndarray
         Result rings (m): outer boundaries counter-clockwise, holes clockwise.
     """
-    parts = [pieces[i:i + CHUNK_PIECES] for i in range(0, len(pieces), CHUNK_PIECES)]
-    level = [_clipper_union(list(p)) for p in parts]
-    if extra:
-        level.append(_clipper_union(list(extra)))
+    if engine == "geos":
+        polys = list(shapely.polygons(pieces)) + [shapely.Polygon(r) for r in extra]
+        return geometry_to_rings(shapely.union_all(polys, grid_size=1.0 / CLIPPER_SCALE))
+    if engine != "clipper":
+        raise FlatarmError(f"engine = {engine!r} must be one of {UNION_ENGINES}")
+    level = [_clipper(list(pieces[i:i + CHUNK_PIECES])) for i in range(0, len(pieces), CHUNK_PIECES)]
+    if len(extra):
+        level.append(_clipper(list(extra)))
     while len(level) > 1:
-        level = [_clipper_union(level[i] + level[i + 1]) if i + 1 < len(level) else level[i]
+        level = [_clipper(level[i] + level[i + 1]) if i + 1 < len(level) else level[i]
                  for i in range(0, len(level), 2)]
     return level[0] if level else []
 
@@ -188,20 +227,6 @@ def drop_slits(rings: list[np.ndarray], total_area: float) -> list[np.ndarray]:
 def rings_area(rings: list[np.ndarray]) -> float:
     """Area of a union given as rings with holes clockwise (m^2)."""
     return float(sum(_signed_area(np.asarray(r)) for r in rings)) if rings else 0.0
-
-
-def rings_to_geometry(rings: list[np.ndarray]):
-    """Shapely (Multi)Polygon of union rings (outer CCW, holes CW)."""
-    outers, holes = [], []
-    for r in rings:
-        r = np.asarray(r)
-        (outers if _signed_area(r) > 0 else holes).append(shapely.Polygon(r))
-    if not outers:
-        return shapely.Polygon()
-    geom = shapely.union_all(outers)
-    if holes:
-        geom = shapely.difference(geom, shapely.union_all(holes))
-    return geom
 
 
 def _interior_triangles(pieces: np.ndarray) -> np.ndarray:
@@ -294,7 +319,7 @@ def _as_edges(outlines: np.ndarray | list[np.ndarray]) -> tuple[np.ndarray, list
     return np.concatenate(edges, axis=1), first
 
 
-def swept_region(outlines, *, check: bool = True) -> SweptRegion:
+def swept_region(outlines, *, check: bool = True, engine: str = "geos") -> SweptRegion:
     """Region swept by links sampled at given poses: the paper's algorithm, robustly.
 
     Parameters
@@ -306,6 +331,9 @@ def swept_region(outlines, *, check: bool = True) -> SweptRegion:
         sweep of its edges) (m).
     check : bool
         Run :func:`check_union` on the result.
+    engine : {'geos', 'clipper'}
+        Union engine (see the module notes): ``geos`` is robust, ``clipper``
+        about 15x faster.
 
     Returns
     -------
@@ -317,7 +345,7 @@ def swept_region(outlines, *, check: bool = True) -> SweptRegion:
     if not np.all(np.isfinite(edges)):
         raise GeometryError("outline coordinates must be finite")
     pieces = sweep_pieces(edges)
-    rings = union_rings(pieces, first)
+    rings = union_rings(pieces, first, engine=engine)
     area = rings_area(rings)
     rings = drop_slits(rings, area)
     if check:
@@ -336,7 +364,7 @@ def _tri_fan(ring: np.ndarray) -> np.ndarray:
     return out
 
 
-def swept_area(outlines, *, check: bool = True) -> float:
+def swept_area(outlines, *, check: bool = True, engine: str = "geos") -> float:
     """Area swept by links sampled at given poses (m^2); see :func:`swept_region`.
 
     ``outlines`` of shape (n_samples, n_links, 2, 2) are segments: sample,
@@ -344,7 +372,7 @@ def swept_area(outlines, *, check: bool = True) -> float:
     exactly these samples; use :func:`converged_swept_area` for the area of
     the continuous motion.
     """
-    return swept_region(outlines, check=check).area
+    return swept_region(outlines, check=check, engine=engine).area
 
 
 # ---------------------------------------------------------------------------
@@ -421,12 +449,13 @@ def rotation_grid(theta: Callable[[np.ndarray], np.ndarray], t0: float, t1: floa
     return RotationProbe(theta, t0, t1, probe=probe).grid(angle_step, min_samples=min_samples)
 
 
-def _per_link_region(outlines_at, probe: RotationProbe, step: float, chain: bool, check: bool) -> tuple[SweptRegion, int]:
+def _per_link_region(outlines_at, probe: RotationProbe, step: float, chain: bool, check: bool,
+                     engine: str) -> tuple[SweptRegion, int]:
     """Swept region with each link sampled on its own grid (capped on the links it hangs from)."""
     n_links = probe.turn.shape[1]
     grids = [probe.grid(step, (l + 1) if chain else None) for l in range(n_links)] if chain else [probe.grid(step)]
     if not chain:
-        return swept_region(outlines_at(grids[0]), check=check), grids[0].size
+        return swept_region(outlines_at(grids[0]), check=check, engine=engine), grids[0].size
     per_link = []
     for l, t in enumerate(grids):
         outl = outlines_at(t)
@@ -437,7 +466,7 @@ def _per_link_region(outlines_at, probe: RotationProbe, step: float, chain: bool
         pieces.append(sweep_pieces(edges))
         first += f
     pieces = np.concatenate(pieces)
-    rings = union_rings(pieces, first)
+    rings = union_rings(pieces, first, engine=engine)
     area = rings_area(rings)
     rings = drop_slits(rings, area)
     if check:
@@ -456,6 +485,7 @@ def converged_swept_area(
     max_levels: int = 8,
     chain: bool = True,
     check: bool = True,
+    engine: str = "clipper",
 ) -> ConvergedArea:
     """Swept area of a continuous motion, refined until it meets ``rtol``.
 
@@ -482,6 +512,8 @@ def converged_swept_area(
         Cap on each link's rotation per step at the first level (rad).
     chain : bool
         Link ``l``'s pose depends only on ``theta_1..theta_l``.
+    engine : {'clipper', 'geos'}
+        Union engine; ``clipper`` (default) for speed, see the module notes.
 
     Returns
     -------
@@ -494,7 +526,7 @@ def converged_swept_area(
     prev = None
     step = float(angle_step)
     for _ in range(max_levels):
-        region, samples = _per_link_region(outlines_at, probe, step, chain, check)
+        region, samples = _per_link_region(outlines_at, probe, step, chain, check, engine)
         levels.append((samples, region.area))
         if prev is not None:
             diff = region.area - prev
