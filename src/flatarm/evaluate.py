@@ -7,6 +7,7 @@ the command line and the study datasets.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -96,6 +97,12 @@ def motion_swept_area(arm, motion: ClosedFormMotion, *, rtol: float = AREA_RTOL,
 
 
 def equivalent_swept_area(arm, q_start, q_end, *, rtol: float = AREA_RTOL) -> ConvergedArea:
+    return _equivalent_cached(fused_chain(arm), arm.n_motors, tuple(map(float, q_start)), tuple(map(float, q_end)),
+                              float(rtol))
+
+
+@functools.lru_cache(maxsize=64)
+def _equivalent_cached(chain, n_a: int, q_start: tuple, q_end: tuple, rtol: float) -> ConvergedArea:
     """Swept area of the equivalent fully actuated arm moving from ``q_start`` to ``q_end``.
 
     The last motor link and the passive links are fused into one rigid link
@@ -103,8 +110,6 @@ def equivalent_swept_area(arm, q_start, q_end, *, rtol: float = AREA_RTOL) -> Co
     rest-to-rest profile, i.e. a straight line in joint space; the swept area
     of a path does not depend on its timing, so no time profile is needed.
     """
-    chain = fused_chain(arm)
-    n_a = arm.n_motors
     q0 = np.asarray(q_start, dtype=float)
     q1 = np.asarray(q_end, dtype=float)
     fuse = lambda q: np.concatenate([q[: n_a - 1], [q[n_a - 1:].sum()]])  # noqa: E731
@@ -120,6 +125,7 @@ def evaluate(
     samples: int = 1000,
     t_after: float = 0.0,
     area: bool = True,
+    equivalent: bool = True,
     rtol: float = AREA_RTOL,
     obstacles=None,
     plan: Plan | None = None,
@@ -134,7 +140,10 @@ def evaluate(
     t_after : float
         Time simulated past ``tf`` with zero torque (s).
     area : bool
-        Compute the converged swept areas (the slow part).
+        Compute the converged swept area (the slow part).
+    equivalent : bool
+        Also the equivalent fully actuated arm's area (cached: it depends only
+        on the geometry and the end configurations).
     rtol : float
         Relative tolerance of the swept areas.
     obstacles : sequence of Obstacle, optional
@@ -144,12 +153,13 @@ def evaluate(
     motion = ClosedFormMotion(plan)
     result = simulate(plan, samples=samples, t_after=t_after, linear_range=scenario.linear_range)
     merit = figures_of_merit(plan, result)
-    swept = equivalent = report = None
+    swept = equivalent_area = report = None
     obstacles = scenario.obstacles if obstacles is None else obstacles
     if area or obstacles:
         swept = motion_swept_area(plan.arm, motion, rtol=rtol)
-        equivalent = equivalent_swept_area(plan.arm, plan.q_start, plan.q_end, rtol=rtol)
+    if area and equivalent:
+        equivalent_area = equivalent_swept_area(plan.arm, plan.q_start, plan.q_end, rtol=rtol)
     if obstacles:
         t = np.linspace(0.0, plan.tf, swept.samples)
         report = collision_report(obstacles, swept.region.geometry, lambda tt: link_outlines(plan.arm, motion.q(tt)), t)
-    return Evaluation(scenario, plan, motion, result, merit, swept, equivalent, report)
+    return Evaluation(scenario, plan, motion, result, merit, swept, equivalent_area, report)

@@ -1,0 +1,537 @@
+"""Batch engine for large studies: grids of scenarios, executors, resumable NetCDF results.
+
+A study is a base scenario and a grid of parameters (the outer product of
+their values).  Points are evaluated in chunks, serially, in local processes
+or on a Dask cluster; every finished chunk is written into the result file
+(an xarray Dataset in NetCDF, rewritten atomically, with a ``done`` mask),
+so an interrupted study (Ctrl-C, ``kill -9``, a lost worker) resumes with
+``resume=True`` and evaluates only the missing points.  A point that fails
+(a numerical failure, an invalid combination) is recorded with its reason in
+``status`` / ``message`` and does not stop the study.  Every point is a pure
+function of the scenario and its parameters, so serial, process and Dask
+runs give identical results.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .errors import ConfigError, FlatarmError
+from .scenario import Scenario, load_preset, load_scenario
+
+#: Outputs a study can ask for, with their extra dimension (None: scalar) and unit.
+OUTPUTS: dict[str, tuple[str | None, str]] = {
+    "swept_area_m2": (None, "m^2"),
+    "swept_area_rel_error": (None, "1"),
+    "equivalent_area_m2": (None, "m^2"),
+    "area_reduction_pct": (None, "%"),
+    "torque_cost": (None, "N^2 m^2 s"),
+    "peak_torque_nm": ("motor", "N m"),
+    "rms_torque_nm": ("motor", "N m"),
+    "energy_j": ("motor", "J"),
+    "final_joint_error_rad": ("joint", "rad"),
+    "final_tip_error_m": (None, "m"),
+    "residual_amplitude_rad": (None, "rad"),
+    "max_abs_q3_rad": (None, "rad"),
+    "natural_period_s": (None, "s"),
+    "collision": (None, "1"),
+    "min_clearance_m": (None, "m"),
+    "intersection_area_m2": (None, "m^2"),
+}
+AREA_OUTPUTS = {"swept_area_m2", "swept_area_rel_error", "equivalent_area_m2", "area_reduction_pct"}
+OBSTACLE_OUTPUTS = {"collision", "min_clearance_m", "intersection_area_m2"}
+DEFAULT_OUTPUTS = ("swept_area_m2", "swept_area_rel_error", "torque_cost", "peak_torque_nm",
+                   "final_joint_error_rad", "max_abs_q3_rad")
+#: Parameters a study can vary, with their unit.
+PARAMETERS = {"k3": "N m/rad", "T": "s", "tf": "s", "zeta": "1", "c3": "N m s/rad", "damping_model": "",
+              "q_start": "rad", "q_end": "rad"}
+#: ``length_<i>`` (i = 1..n) varies the joint-to-joint length a_i (m).
+LENGTH_PREFIX = "length_"
+
+STATUS_PENDING, STATUS_OK, STATUS_FAILED = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class Study:
+    """A base scenario, a parameter grid and the outputs wanted.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    parameters : dict of str to tuple
+        Name -> values; the grid is their outer product, in this order.
+    outputs : tuple of str
+        Keys of :data:`OUTPUTS`.
+    rtol : float
+        Relative tolerance of swept areas.
+    chunk_size : int
+        Points evaluated per task (and per write of the result file).
+    name : str
+    """
+
+    scenario: Scenario
+    parameters: dict
+    outputs: tuple[str, ...] = DEFAULT_OUTPUTS
+    rtol: float = 1e-4
+    chunk_size: int = 16
+    name: str = "study"
+    obstacles: tuple = field(default=(), compare=False)
+
+    def __post_init__(self) -> None:
+        if not self.parameters:
+            raise FlatarmError("a study needs at least one parameter to vary")
+        for key, values in self.parameters.items():
+            if key not in PARAMETERS and not key.startswith(LENGTH_PREFIX):
+                raise FlatarmError(f"parameter {key!r} is not one of {sorted(PARAMETERS)} or length_<i>")
+            if len(values) < 1:
+                raise FlatarmError(f"parameter {key!r} needs at least one value")
+        if "k3" in self.parameters and "T" in self.parameters:
+            raise FlatarmError("vary k3 or T (the natural period), not both")
+        unknown = [o for o in self.outputs if o not in OUTPUTS]
+        if unknown:
+            raise FlatarmError(f"output {unknown[0]!r} is not one of {sorted(OUTPUTS)}")
+        if not isinstance(self.chunk_size, int) or self.chunk_size < 1:
+            raise FlatarmError(f"chunk_size = {self.chunk_size!r} must be an integer >= 1")
+        if set(self.outputs) & OBSTACLE_OUTPUTS and not (self.obstacles or self.scenario.obstacles):
+            raise FlatarmError("collision outputs need obstacles (in the scenario or the study file)")
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Grid shape, one axis per parameter."""
+        return tuple(len(v) for v in self.parameters.values())
+
+    @property
+    def size(self) -> int:
+        """Number of grid points."""
+        return int(np.prod(self.shape))
+
+    def point(self, index: int) -> dict:
+        """Parameter values of the flat grid point ``index``."""
+        idx = np.unravel_index(index, self.shape)
+        return {k: v[i] for (k, v), i in zip(self.parameters.items(), idx)}
+
+
+def scenario_at(base: Scenario, params: dict) -> Scenario:
+    """The base scenario with one grid point's parameters applied."""
+    s = base
+    if "q_start" in params or "q_end" in params:
+        s = replace(s, q_start=tuple(params.get("q_start", s.q_start)), q_end=tuple(params.get("q_end", s.q_end)))
+    lengths = {int(k[len(LENGTH_PREFIX):]): v for k, v in params.items() if k.startswith(LENGTH_PREFIX)}
+    if lengths:
+        from .model import Outline
+
+        arm = s.arm
+        new_lengths = list(arm.lengths)
+        outlines = list(arm.outlines)
+        for i, a in lengths.items():
+            if not 1 <= i <= arm.n_links:
+                raise FlatarmError(f"parameter length_{i}: the arm has links 1..{arm.n_links}")
+            new_lengths[i - 1] = float(a)
+            if outlines[i - 1].is_segment:
+                back = -outlines[i - 1].points[0][0]
+                outlines[i - 1] = Outline.segment(back, float(a))
+        s = replace(s, arm=replace(arm, lengths=tuple(new_lengths), outlines=tuple(outlines)))
+    return s.with_changes(stiffness=params.get("k3"), period=params.get("T"), tf=params.get("tf"),
+                          damping_ratio=params.get("zeta"), damping=params.get("c3"),
+                          damping_model=params.get("damping_model"))
+
+
+def evaluate_point(study: Study, index: int) -> tuple[dict, int, str]:
+    """Outputs, status and message of one grid point; failures are caught and reported."""
+    from .evaluate import evaluate
+
+    try:
+        scenario = scenario_at(study.scenario, study.point(index))
+        need_area = bool(set(study.outputs) & AREA_OUTPUTS)
+        obstacles = (study.obstacles or scenario.obstacles) if set(study.outputs) & OBSTACLE_OUTPUTS else ()
+        with np.errstate(all="raise"):
+            summary = evaluate(scenario, samples=1000, area=need_area, rtol=study.rtol, obstacles=obstacles,
+                               equivalent=bool({"equivalent_area_m2", "area_reduction_pct"} & set(study.outputs))
+                               ).summary()
+        return {k: summary[k] for k in study.outputs}, STATUS_OK, ""
+    except (FlatarmError, FloatingPointError, np.linalg.LinAlgError, ValueError) as exc:
+        return {}, STATUS_FAILED, f"{type(exc).__name__}: {exc}"
+
+
+def evaluate_chunk(study: Study, indices: Sequence[int]) -> list[tuple[int, dict, int, str]]:
+    """Evaluate several grid points (one task of an executor)."""
+    return [(i, *evaluate_point(study, i)) for i in indices]
+
+
+# ---------------------------------------------------------------------------
+# result dataset
+
+
+def _coord_values(key: str, values: tuple):
+    if key in ("q_start", "q_end"):
+        return np.arange(len(values))
+    if key == "damping_model":
+        return np.array(values, dtype=object).astype(str)
+    return np.asarray(values, dtype=float)
+
+
+def empty_dataset(study: Study):
+    """A result Dataset with every output NaN, ``status`` pending, ``message`` empty."""
+    import xarray as xr
+
+    arm = study.scenario.arm
+    dims = list(study.parameters)
+    coords = {k: _coord_values(k, v) for k, v in study.parameters.items()}
+    extra = {"motor": arm.n_motors, "joint": arm.n_links}
+    data_vars = {}
+    for name in study.outputs:
+        dim, unit = OUTPUTS[name]
+        shape = study.shape + ((extra[dim],) if dim else ())
+        data_vars[name] = (dims + ([dim] if dim else []), np.full(shape, np.nan), {"units": unit})
+    data_vars["status"] = (dims, np.zeros(study.shape, dtype=np.int8),
+                           {"flag_values": "0 pending, 1 ok, 2 failed"})
+    data_vars["message"] = (dims, np.full(study.shape, "", dtype=object))
+    for key in ("q_start", "q_end"):
+        if key in study.parameters:
+            data_vars[f"{key}_rad"] = ((key, "joint"), np.asarray(study.parameters[key], dtype=float), {"units": "rad"})
+    ds = xr.Dataset(data_vars, coords=coords)
+    for k in dims:
+        if k in PARAMETERS and PARAMETERS[k]:
+            ds[k].attrs["units"] = PARAMETERS[k]
+        elif k.startswith(LENGTH_PREFIX):
+            ds[k].attrs["units"] = "m"
+    if "T" in study.parameters and study.scenario.arm.n_passive == 1:
+        ds = ds.assign_coords(k3=("T", [study.scenario.arm.stiffness_for_period(T) for T in study.parameters["T"]]))
+        ds["k3"].attrs["units"] = "N m/rad"
+    ds.attrs.update(
+        title=f"flatarm study {study.name}",
+        scenario=study.scenario.name,
+        damping_model=study.scenario.damping_model,
+        area_rtol=study.rtol,
+        conventions="dimensions are the study parameters; outputs named as `flatarm simulate --json`",
+    )
+    return ds
+
+
+def _store(ds, index: int, outputs: dict, status: int, message: str, shape) -> None:
+    idx = np.unravel_index(index, shape)
+    for name, val in outputs.items():
+        arr = ds[name].values
+        arr[idx] = np.asarray(val, dtype=float) if not isinstance(val, bool) else float(val)
+    ds["status"].values[idx] = status
+    ds["message"].values[idx] = message
+
+
+def write_dataset(ds, path: str | Path) -> Path:
+    """Write a Dataset to NetCDF (h5netcdf) atomically."""
+    from .io import atomic_path
+
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        ds.to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=False)
+    return path
+
+
+def load_dataset(path: str | Path):
+    """Load a NetCDF result fully into memory (the file is closed afterwards)."""
+    import xarray as xr
+
+    path = Path(path)
+    if not path.exists():
+        raise FlatarmError(f"{path}: no such result file")
+    try:
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            return ds.load()
+    except OSError as exc:
+        raise FlatarmError(f"{path}: not a readable NetCDF file ({exc})") from None
+
+
+# ---------------------------------------------------------------------------
+# executors
+
+
+class _Serial:
+    def map_chunks(self, study, chunks):
+        for chunk in chunks:
+            yield evaluate_chunk(study, chunk)
+
+    def close(self):
+        pass
+
+
+class _Processes:
+    def __init__(self, workers: int):
+        import concurrent.futures as cf
+        import multiprocessing as mp
+
+        self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+
+    def map_chunks(self, study, chunks):
+        import concurrent.futures as cf
+
+        futures = [self.pool.submit(evaluate_chunk, study, chunk) for chunk in chunks]
+        for fut in cf.as_completed(futures):
+            yield fut.result()
+
+    def close(self):
+        self.pool.shutdown(cancel_futures=True)
+
+
+class _Dask:
+    def __init__(self, scheduler: str, workers: int):
+        from distributed import Client, LocalCluster
+
+        if scheduler == "local":
+            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                        host="127.0.0.1", dashboard_address=None)
+            self.client = Client(self.cluster)
+        else:
+            self.cluster = None
+            self.client = Client(scheduler)
+
+    def map_chunks(self, study, chunks):
+        from distributed import as_completed
+
+        study_future = self.client.scatter(study, broadcast=True)
+        futures = [self.client.submit(evaluate_chunk, study_future, chunk, pure=False) for chunk in chunks]
+        for fut in as_completed(futures):
+            yield fut.result()
+
+    def close(self):
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def make_executor(workers: int | None = None, scheduler: str | None = None):
+    """Serial (workers = 1), local processes (workers > 1) or Dask (scheduler address or 'local')."""
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if not isinstance(workers, int) or workers < 1:
+        raise FlatarmError(f"workers = {workers!r} must be an integer >= 1")
+    if scheduler:
+        return _Dask(scheduler, workers)
+    return _Serial() if workers == 1 else _Processes(workers)
+
+
+@dataclass
+class StudyProgress:
+    """Counts reported to a progress callback."""
+
+    done: int
+    total: int
+    failed: int
+    elapsed: float
+
+    @property
+    def rate(self) -> float:
+        """Points per second in this run."""
+        return self.done / self.elapsed if self.elapsed > 0 else math.nan
+
+
+def run_study(
+    study: Study,
+    out: str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+    write_every: float = 2.0,
+):
+    """Evaluate every grid point of ``study`` and write the Dataset to ``out`` (NetCDF).
+
+    Parameters
+    ----------
+    out : path
+        Result file; rewritten atomically as chunks finish (at most every
+        ``write_every`` seconds, and at the end).
+    workers : int, optional
+        1 for serial, more for local processes (default: all cores), or the
+        number of local Dask workers with ``scheduler='local'``.
+    scheduler : str, optional
+        A Dask scheduler address, or ``'local'`` to start a ``LocalCluster``.
+    resume : bool
+        Continue the study in ``out``: points already done are kept and not
+        evaluated again.  Without it an existing ``out`` is an error.
+    progress : callable, optional
+        ``progress(n_new_done, n_total_todo)`` after every chunk.
+
+    Returns
+    -------
+    xarray.Dataset
+    """
+    out = Path(out)
+    if out.exists() and not resume:
+        raise FlatarmError(f"{out} exists: pass resume=True (--resume) to continue it, or choose another file")
+    ds = empty_dataset(study)
+    if resume and out.exists():
+        old = load_dataset(out)
+        if old.attrs.get("study_fingerprint") != _fingerprint(study):
+            raise FlatarmError(f"{out} holds a different study (its parameters, outputs or scenario differ)")
+        ds = old
+    ds.attrs["study_fingerprint"] = _fingerprint(study)
+    todo = [i for i in range(study.size) if ds["status"].values.reshape(-1)[i] == STATUS_PENDING]
+    chunks = [todo[i:i + study.chunk_size] for i in range(0, len(todo), study.chunk_size)]
+    if not chunks:
+        write_dataset(ds, out)
+        return ds
+    executor = make_executor(workers, scheduler)
+    last = time.monotonic()
+    try:
+        for results in executor.map_chunks(study, chunks):
+            for index, outputs, status, message in results:
+                _store(ds, index, outputs, status, message, study.shape)
+            if progress is not None:
+                progress(len(results), len(todo))
+            if time.monotonic() - last >= write_every:
+                write_dataset(ds, out)
+                last = time.monotonic()
+    finally:
+        write_dataset(ds, out)
+        executor.close()
+    return ds
+
+
+def _fingerprint(study: Study) -> str:
+    """A stable text identifying the study (to refuse resuming a different one)."""
+    import hashlib
+
+    text = repr((sorted((k, tuple(map(repr, v))) for k, v in study.parameters.items()), study.outputs, study.rtol,
+                 study.scenario.name, study.scenario.arm, study.scenario.q_start, study.scenario.q_end,
+                 study.scenario.tf, study.scenario.damping_model, study.scenario.damping_ratio))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+# ---------------------------------------------------------------------------
+# study files
+
+
+def _grid_values(key: str, raw, where: str) -> tuple:
+    if isinstance(raw, dict):
+        unknown = set(raw) - {"start", "stop", "num"}
+        if unknown or not {"start", "stop", "num"} <= set(raw):
+            raise ConfigError(f"{where}: {key} = {raw!r} must be a list or {{start, stop, num}}")
+        num = raw["num"]
+        if not isinstance(num, int) or num < 1:
+            raise ConfigError(f"{where}: {key}.num = {num!r} must be an integer >= 1")
+        return tuple(float(x) for x in np.linspace(float(raw["start"]), float(raw["stop"]), num))
+    if not isinstance(raw, list) or not raw:
+        raise ConfigError(f"{where}: {key} = {raw!r} must be a non-empty list or {{start, stop, num}}")
+    if key == "damping_model":
+        return tuple(str(x) for x in raw)
+    if key in ("q_start", "q_end"):
+        return tuple(tuple(float(v) for v in row) for row in raw)
+    try:
+        vals = tuple(float(x) for x in raw)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{where}: {key} = {raw!r} must hold numbers") from None
+    if not all(math.isfinite(v) for v in vals):
+        raise ConfigError(f"{where}: {key} = {raw!r} must hold finite numbers")
+    return vals
+
+
+def parse_range(text: str, name: str) -> tuple[float, ...]:
+    """Values of ``START:STOP:N`` (a linspace) as given on the command line."""
+    try:
+        start, stop, num = text.split(":")
+        num_i = int(num)
+        vals = np.linspace(float(start), float(stop), num_i)
+    except ValueError:
+        raise FlatarmError(f"--{name} = {text!r} must be START:STOP:N, e.g. 0.3:1.0:30") from None
+    if num_i < 1 or not np.all(np.isfinite(vals)):
+        raise FlatarmError(f"--{name} = {text!r}: N must be >= 1 and the bounds finite")
+    return tuple(float(v) for v in vals)
+
+
+def load_study(path: str | Path) -> Study:
+    """Read a study TOML file.
+
+    Form::
+
+        [study]
+        name = "stiffness-time"
+        scenario = "paper"            # a preset name, or a scenario TOML path (relative to this file)
+        outputs = ["swept_area_m2", "torque_cost", "peak_torque_nm"]
+        rtol = 1e-4
+        chunk_size = 16
+        obstacles = "cell.toml"       # optional
+
+        [parameters]
+        tf = {start = 0.4, stop = 0.8, num = 9}
+        k3 = [1.5e-3, 2.6e-3, 5.0e-3]
+        damping_model = ["exact", "paper"]
+        q_end = [[3.14159, 0.785, 0.0], [2.5, 0.5, 0.0]]
+        length_3 = [0.06, 0.08, 0.10]
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    unknown = set(data) - {"study", "parameters"}
+    if unknown:
+        raise ConfigError(f"{path}: unknown table {sorted(unknown)[0]!r}; allowed: [study], [parameters]")
+    meta = data.get("study", {})
+    allowed = {"name", "scenario", "outputs", "rtol", "chunk_size", "obstacles"}
+    if set(meta) - allowed:
+        raise ConfigError(f"{path} [study]: unknown key {sorted(set(meta) - allowed)[0]!r}; allowed: {sorted(allowed)}")
+    ref = meta.get("scenario", "paper")
+    candidate = path.parent / ref
+    scenario = load_scenario(candidate) if ref.endswith(".toml") else load_preset(ref)
+    params = {}
+    for key, raw in data.get("parameters", {}).items():
+        params[key] = _grid_values(key, raw, f"{path} [parameters]")
+    obstacles = ()
+    if "obstacles" in meta:
+        from .geometry.obstacles import load_obstacles
+
+        obstacles = load_obstacles(path.parent / meta["obstacles"])
+    try:
+        return Study(scenario=scenario, parameters=params, outputs=tuple(meta.get("outputs", DEFAULT_OUTPUTS)),
+                     rtol=float(meta.get("rtol", 1e-4)), chunk_size=int(meta.get("chunk_size", 16)),
+                     name=str(meta.get("name", path.stem)), obstacles=obstacles)
+    except FlatarmError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+
+
+def valley_of_minima(area, *, along: str, other: str):
+    """For every value of ``other``, the ``along`` value minimising ``area`` (parabolic refinement).
+
+    Parameters
+    ----------
+    area : xarray.DataArray
+        2-D, dims (``other``, ``along``) in any order.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``{along}_at_min`` and ``area_min`` over ``other``; NaN where the
+        minimum sits on the grid edge (no interior valley there).
+    """
+    import xarray as xr
+
+    a = area.transpose(other, along)
+    x = a[along].values
+    best_x = np.full(a.shape[0], np.nan)
+    best_a = np.full(a.shape[0], np.nan)
+    for i, row in enumerate(a.values):
+        if not np.any(np.isfinite(row)):
+            continue
+        j = int(np.nanargmin(row))
+        if 0 < j < len(row) - 1 and np.all(np.isfinite(row[j - 1:j + 2])):
+            y0, y1, y2 = row[j - 1:j + 2]
+            denom = y0 - 2 * y1 + y2
+            shift = 0.5 * (y0 - y2) / denom if denom > 0 else 0.0
+            shift = float(np.clip(shift, -1, 1))
+            h = x[j + 1] - x[j] if shift > 0 else x[j] - x[j - 1]
+            best_x[i] = x[j] + shift * h
+            best_a[i] = y1 - 0.25 * (y0 - y2) * shift
+    return xr.Dataset({f"{along}_at_min": ((other,), best_x), "area_min": ((other,), best_a)},
+                      coords={other: a[other].values})
+
