@@ -88,6 +88,7 @@ class Study:
     def __post_init__(self) -> None:
         if not self.parameters:
             raise FlatarmError("a study needs at least one parameter to vary")
+        object.__setattr__(self, "parameters", {k: _normalise(k, v) for k, v in self.parameters.items()})
         for key, values in self.parameters.items():
             if key not in PARAMETERS and not key.startswith(LENGTH_PREFIX):
                 raise FlatarmError(f"parameter {key!r} is not one of {sorted(PARAMETERS)} or length_<i>")
@@ -117,6 +118,15 @@ class Study:
         """Parameter values of the flat grid point ``index``."""
         idx = np.unravel_index(index, self.shape)
         return {k: v[i] for (k, v), i in zip(self.parameters.items(), idx)}
+
+
+def _normalise(key: str, values) -> tuple:
+    """Parameter values as plain Python objects (so that fingerprints and coordinates are stable)."""
+    if key == "damping_model":
+        return tuple(str(v) for v in values)
+    if key in ("q_start", "q_end"):
+        return tuple(tuple(float(x) for x in row) for row in values)
+    return tuple(float(v) for v in values)
 
 
 def scenario_at(base: Scenario, params: dict) -> Scenario:
@@ -340,7 +350,7 @@ def run_study(
     scheduler: str | None = None,
     resume: bool = False,
     progress: Callable[[int, int], None] | None = None,
-    write_every: float = 2.0,
+    write_every: float = 1.0,
 ):
     """Evaluate every grid point of ``study`` and write the Dataset to ``out`` (NetCDF).
 
@@ -348,7 +358,8 @@ def run_study(
     ----------
     out : path
         Result file; rewritten atomically as chunks finish (at most every
-        ``write_every`` seconds, and at the end).
+        ``write_every`` seconds, and at the end): an interruption loses at
+        most the chunks of the last ``write_every`` seconds.
     workers : int, optional
         1 for serial, more for local processes (default: all cores), or the
         number of local Dask workers with ``scheduler='local'``.

@@ -17,13 +17,15 @@ from .errors import FlatarmError
 # shared options
 
 
-def _add_scenario_options(p: argparse.ArgumentParser) -> None:
+def _add_scenario_options(p: argparse.ArgumentParser, *, grid: bool = False) -> None:
+    """Scenario selection and overrides; with ``grid`` the map's --tf/--period ranges replace the single values."""
     src = p.add_mutually_exclusive_group()
     src.add_argument("--preset", default=None, help="shipped scenario: paper (default), prototype, paper-table1")
     src.add_argument("--config", type=Path, default=None, help="scenario TOML file (same form as the presets)")
-    p.add_argument("--k3", type=float, default=None, help="passive joint stiffness (N m/rad)")
-    p.add_argument("--period", type=float, default=None, help="natural period T (s), sets k3 by eq. (24)")
-    p.add_argument("--tf", type=float, default=None, help="motion time (s)")
+    if not grid:
+        p.add_argument("--k3", type=float, default=None, help="passive joint stiffness (N m/rad)")
+        p.add_argument("--period", type=float, default=None, help="natural period T (s), sets k3 by eq. (24)")
+        p.add_argument("--tf", type=float, default=None, help="motion time (s)")
     p.add_argument("--zeta", type=float, default=None, help="damping ratio of the passive joint, eq. (23)")
     p.add_argument("--c3", type=float, default=None, help="damping coefficient (N m s/rad), instead of --zeta")
     p.add_argument("--damping", choices=("exact", "paper"), default=None,
@@ -37,8 +39,9 @@ def scenario_from_args(args):
     scenario = load_scenario(args.config) if args.config else load_preset(args.preset or "paper")
     if args.zeta is not None and args.c3 is not None:
         raise FlatarmError("give --zeta or --c3, not both")
-    return scenario.with_changes(stiffness=args.k3, period=args.period, tf=args.tf, damping_ratio=args.zeta,
-                                 damping=args.c3, damping_model=args.damping)
+    single = lambda name: getattr(args, name) if isinstance(getattr(args, name, None), float) else None  # noqa: E731
+    return scenario.with_changes(stiffness=single("k3"), period=single("period"), tf=single("tf"),
+                                 damping_ratio=args.zeta, damping=args.c3, damping_model=args.damping)
 
 
 def _print_json(obj) -> None:
@@ -242,7 +245,177 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-_EXTRA_COMMANDS: list = []
+def _progress_bar(quiet: bool):
+    """A progress callback for studies: tqdm bar for batch points, one line per step."""
+    if quiet:
+        return None
+    from tqdm import tqdm
+
+    state = {"bar": None}
+
+    def report(event):
+        if isinstance(event, tuple):
+            _, n, total = event
+            if state["bar"] is None:
+                state["bar"] = tqdm(total=total, unit="pt", desc="map", file=sys.stderr, smoothing=0.1)
+            state["bar"].update(n)
+            if state["bar"].n >= total:
+                state["bar"].close()
+                state["bar"] = None
+        else:
+            print(f"flatarm: {event}", file=sys.stderr)
+
+    return report
+
+
+def _add_executor_options(p) -> None:
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores; 1: serial)")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address, or 'local' to start a LocalCluster")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted run, keeping finished points")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument("--checkpoint", type=float, default=1.0,
+                   help="rewrite the result file at most every this many seconds (default 1; 0: every chunk)")
+
+
+def cmd_paper(args) -> int:
+    from .report import load_paper_data, reproduce_paper, write_report
+
+    if args.redraw:
+        path = write_report(load_paper_data(args.out), args.out)
+    else:
+        from .batch import parse_range
+
+        map_tf = _range_tuple(parse_range(args.map_tf, "map-tf")) if args.map_tf else None
+        map_T = _range_tuple(parse_range(args.map_period, "map-period")) if args.map_period else None
+        path = reproduce_paper(args.out, damping_model=args.damping, quick=args.quick, map_tf=map_tf, map_T=map_T,
+                               workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+                               progress=_progress_bar(args.quiet), measured=args.measured)
+    if not args.quiet:
+        print(f"wrote {path}")
+    return 0
+
+
+def _range_tuple(values):
+    return (values[0], values[-1], len(values))
+
+
+def _study_progress(quiet: bool, label: str):
+    if quiet:
+        return None
+    from tqdm import tqdm
+
+    state = {"bar": None}
+
+    def report(n, total):
+        if state["bar"] is None:
+            state["bar"] = tqdm(total=total, unit="pt", desc=label, file=sys.stderr, smoothing=0.1)
+        state["bar"].update(n)
+
+    report.state = state
+    return report
+
+
+def _run_study(study, args) -> int:
+    from .batch import run_study
+
+    progress = _study_progress(args.quiet, study.name)
+    ds = run_study(study, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+                   progress=progress, write_every=args.checkpoint)
+    if progress is not None and progress.state["bar"] is not None:
+        progress.state["bar"].close()
+    failed = int((ds["status"].values == 2).sum())
+    if not args.quiet:
+        print(f"wrote {args.out}: {study.size} points, {failed} failed")
+    return 0
+
+
+def cmd_map(args) -> int:
+    from .batch import Study, parse_range
+
+    scenario = scenario_from_args(args)
+    study = Study(scenario=scenario, parameters={"T": parse_range(args.period_range, "period"),
+                                                 "tf": parse_range(args.tf_range, "tf")},
+                  outputs=("swept_area_m2", "swept_area_rel_error", "torque_cost", "peak_torque_nm",
+                           "max_abs_q3_rad", "final_joint_error_rad"), rtol=args.rtol, chunk_size=8, name="map")
+    status = _run_study(study, args)
+    from .batch import load_dataset, write_dataset
+    from .studies import add_valley
+
+    write_dataset(add_valley(load_dataset(args.out)), args.out)
+    return status
+
+
+def cmd_study_run(args) -> int:
+    from .batch import load_study
+
+    return _run_study(load_study(args.file), args)
+
+
+def cmd_study_plot(args) -> int:
+    from . import plotting
+    from .batch import load_dataset
+
+    ds = load_dataset(args.result)
+    out = args.out or args.result.with_suffix("")
+    out.mkdir(parents=True, exist_ok=True)
+    dims = [d for d in ds["status"].dims]
+    names = [v for v in ds.data_vars if v not in ("status", "message") and ds[v].dims[: len(dims)] == tuple(dims)]
+    written = []
+    for name in names:
+        da = ds[name]
+        extra = [d for d in da.dims if d not in dims]
+        if extra:
+            da = da.isel({d: 0 for d in extra})
+        if len(dims) >= 2:
+            da2 = da.isel({d: 0 for d in dims[2:]}) if len(dims) > 2 else da
+            a, b = dims[0], dims[1]
+            fig = plotting.plot_contour_map(ds[b].values, ds[a].values, da2.transpose(a, b).values,
+                                            xlabel=b, ylabel=a, zlabel=f"{name} ({da.attrs.get('units', '')})",
+                                            title=name)
+        else:
+            fig = plotting.plot_time_series([("", ds[dims[0]].values, da.values[:, None])], ylabels=[name],
+                                            title=name)
+            fig.axes[-1].set_xlabel(dims[0])
+        written += plotting.save_figure(fig, out / name)
+    print(f"wrote {len(written)} figures to {out}/")
+    return 0
+
+
+def _register_studies(sub) -> None:
+    p = sub.add_parser("paper", help="reproduce every table and figure of the paper (the main job)")
+    p.add_argument("--out", type=Path, default=Path("paper-results"), help="output folder (default paper-results)")
+    p.add_argument("--damping", choices=("exact", "paper"), default="exact", help="damping model of the main results")
+    p.add_argument("--quick", action="store_true", help="coarse map and fewer samples (for CI); every file is written")
+    p.add_argument("--map-tf", default=None, help="Figure 12 motion times START:STOP:N (default 0.3:1.0:30)")
+    p.add_argument("--map-period", default=None, help="Figure 12 natural periods START:STOP:N (default 0.4:1.2:30)")
+    p.add_argument("--measured", type=Path, default=None, help="folder of measured prototype runs (Table 5, Fig. 14-16)")
+    p.add_argument("--redraw", action="store_true", help="redraw tables, figures and report from OUT/data only")
+    _add_executor_options(p)
+    p.set_defaults(func=cmd_paper)
+
+    p = sub.add_parser("map", help="the Figure 12 map over motion time and natural period, as NetCDF")
+    _add_scenario_options(p, grid=True)
+    p.add_argument("--tf", dest="tf_range", default="0.3:1.0:30", help="motion times START:STOP:N")
+    p.add_argument("--period", dest="period_range", default="0.4:1.2:30", help="natural periods START:STOP:N")
+    p.add_argument("--rtol", type=float, default=1e-4)
+    p.add_argument("--out", type=Path, required=True)
+    _add_executor_options(p)
+    p.set_defaults(func=cmd_map)
+
+    p = sub.add_parser("study", help="large parameter studies from a TOML description")
+    ssub = p.add_subparsers(dest="study_command", required=True)
+    r = ssub.add_parser("run", help="evaluate a study and write its NetCDF result (resumable)")
+    r.add_argument("file", type=Path)
+    r.add_argument("--out", type=Path, required=True)
+    _add_executor_options(r)
+    r.set_defaults(func=cmd_study_run)
+    q = ssub.add_parser("plot", help="contour maps and line plots of a study result")
+    q.add_argument("result", type=Path)
+    q.add_argument("--out", type=Path, default=None)
+    q.set_defaults(func=cmd_study_plot)
+
+
+_EXTRA_COMMANDS: list = [_register_studies]
 
 
 def main(argv: list[str] | None = None) -> int:

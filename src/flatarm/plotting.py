@@ -54,7 +54,7 @@ def plot_tip_paths(curves: Sequence[tuple[str, np.ndarray]], *, title: str = "",
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
     if any(label for label, _ in curves):
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5), frameon=False)
     if title:
         ax.set_title(title)
     return fig
@@ -73,11 +73,12 @@ def plot_time_series(t_curves: Sequence[tuple[str, np.ndarray, np.ndarray]], *, 
         axes[j, 0].set_ylabel(yl)
         axes[j, 0].grid(alpha=0.3)
     axes[-1, 0].set_xlabel("t (s)")
-    if any(label for label, _, _ in t_curves):
-        axes[0, 0].legend(fontsize=8, ncol=min(4, len(t_curves)))
     if title:
         axes[0, 0].set_title(title)
     fig.tight_layout()
+    if any(label for label, _, _ in t_curves):
+        handles, labels = axes[0, 0].get_legend_handles_labels()
+        fig.legend(handles, labels, fontsize=8, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False)
     return fig
 
 
@@ -142,15 +143,24 @@ def plot_swept_region(rings, tip: np.ndarray, back_end: np.ndarray, poses: Seque
 
 
 def plot_contour_map(x: np.ndarray, y: np.ndarray, z: np.ndarray, *, xlabel: str, ylabel: str, zlabel: str,
-                     title: str = "", valley: Sequence[tuple[np.ndarray, np.ndarray, str]] = (), ax=None):
+                     title: str = "", valley: Sequence[tuple[np.ndarray, np.ndarray, str]] = (), ax=None,
+                     log: bool = False):
     """Contour map (Figure 12): ``z`` of shape (len(y), len(x)); lighter colours are larger values.
 
-    ``valley`` holds (x points, y points, label) to mark, e.g. the minima.
+    ``valley`` holds (x points, y points, label) to mark, e.g. the minima;
+    ``log`` spaces the levels logarithmically (for quantities spanning decades).
     """
     plt = _plt()
     fig, ax = (plt.subplots(figsize=(6, 5)) if ax is None else (ax.figure, ax))
-    cs = ax.contourf(x, y, z, levels=20, cmap="viridis")
-    ax.contour(x, y, z, levels=20, colors="k", linewidths=0.3, alpha=0.5)
+    levels = 20
+    if log:
+        finite = z[np.isfinite(z) & (z > 0)]
+        levels = np.geomspace(finite.min(), finite.max(), 21) if finite.size else 20
+    from matplotlib.colors import LogNorm
+
+    norm = LogNorm() if log else None
+    cs = ax.contourf(x, y, z, levels=levels, cmap="viridis", norm=norm)
+    ax.contour(x, y, z, levels=levels, colors="k", linewidths=0.3, alpha=0.5)
     fig.colorbar(cs, ax=ax, label=zlabel)
     for i, (vx, vy, label) in enumerate(valley):
         ax.plot(vx, vy, "o" if i == 0 else "s", color="red" if i == 0 else "orange", ms=3.5, label=label, ls="none")

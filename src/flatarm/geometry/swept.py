@@ -161,11 +161,17 @@ def _clipper(paths: list[np.ndarray]) -> list[np.ndarray]:
 
 
 def rings_to_geometry(rings: list[np.ndarray]):
-    """Shapely (Multi)Polygon of a union's rings (outers CCW, holes CW, nested even-odd)."""
+    """Shapely (Multi)Polygon of a union's rings (outers CCW, holes CW, nested even-odd).
+
+    Rings are combined by symmetric difference (even-odd nesting holds for a
+    union's rings); rings too small to be valid polygons are skipped.
+    """
+    polys = [shapely.make_valid(shapely.Polygon(r)) for r in rings if len(r) >= 3]
+    polys = [p for p in polys if p.area > 0]
+    polys.sort(key=lambda p: -p.area)
     geom = shapely.Polygon()
-    for r in rings:
-        if len(r) >= 3:
-            geom = shapely.symmetric_difference(geom, shapely.Polygon(r), grid_size=1.0 / CLIPPER_SCALE)
+    for p in polys:
+        geom = shapely.symmetric_difference(geom, p)
     return geom
 
 

@@ -1,0 +1,85 @@
+"""`flatarm paper --quick` end to end: every file, and values checked against the paper."""
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from flatarm.batch import load_dataset
+from flatarm.cli import main
+
+#: Our converged areas may differ from the paper's by up to this (%), see the report's explanations:
+#: the paper under-samples its swept areas and its arm differs slightly from what Tables 1-2 print.
+PAPER_AREA_TOLERANCE_PCT = 7.0
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    assert main(["paper", "--quick", "--out", str(out), "--quiet", "--workers", "2"]) == 0
+    return out
+
+
+def read(path):
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_every_file(paper_run):
+    for n in range(2, 7):
+        assert (paper_run / "tables" / f"table{n}.csv").stat().st_size > 0
+    for n in list(range(3, 13)) + [14, 15, 16]:
+        for ext in ("png", "svg"):
+            assert (paper_run / "figures" / f"figure{n:02d}.{ext}").stat().st_size > 1000
+    for name in ("stiffness", "motion_time", "map", "prototype", "stiffness_paper", "motion_time_paper"):
+        assert (paper_run / "data" / f"{name}.nc").exists()
+    html = (paper_run / "report.html").read_text()
+    assert html.count("data:image/png;base64,") >= 13
+    assert "Table 1 does not reproduce Table 2" in html and "Damping model" in html
+
+
+def test_table3_and_4_values(paper_run):
+    for name, key in (("table3", "k3_nm_per_rad"), ("table4", "tf_s")):
+        rows = read(paper_run / "tables" / f"{name}.csv")
+        assert {"k3_nm_per_rad", "tf_s", "area_2dof_m2", "area_3dof_m2", "reduction_pct", "paper_area_3dof_m2",
+                "paper_reduction_pct"} <= set(rows[0])
+        a3 = [float(r["area_3dof_m2"]) for r in rows]
+        # the trend of Tables 3 and 4: more stiffness or more time, more area
+        assert all(x < y for x, y in zip(a3, a3[1:]))
+        for r in rows:
+            assert abs(float(r["diff_area_3dof_pct"])) < PAPER_AREA_TOLERANCE_PCT
+            assert float(r["area_rel_error"]) <= 1e-4
+            assert float(r["reduction_pct"]) == pytest.approx(
+                100 * (1 - float(r["area_3dof_m2"]) / float(r["area_2dof_m2"])), rel=1e-4)
+        # the equivalent 2-DOF arm: converged, about 1.6 % above the paper's under-sampled 0.2065
+        assert float(rows[0]["area_2dof_m2"]) == pytest.approx(0.2098, abs=5e-4)
+
+
+def test_table2_and_prototype(paper_run):
+    t2 = read(paper_run / "tables" / "table2.csv")
+    preset = [r for r in t2 if r["source"].startswith("Table 2")]
+    assert [round(float(r["fn3_hz"]), 1) for r in preset] == [1.1, 2.0]
+    t5 = read(paper_run / "tables" / "table5.csv")
+    # the prototype model reproduces the paper's numerical column within 3 %
+    assert all(abs(float(r["diff_pct"])) < 3 for r in t5)
+    t6 = read(paper_run / "tables" / "table6.csv")
+    # 1-DOF arm: a 0.21 m link with a 10 mm counterweight turning by pi: (0.21^2 + 0.01^2) pi / 2
+    assert float(t6[0]["area_1dof_m2"]) == pytest.approx((0.21 ** 2 + 0.01 ** 2) * math.pi / 2, rel=1e-4)
+
+
+def test_map_valley(paper_run):
+    m = load_dataset(paper_run / "data" / "map.nc")
+    assert set(m["swept_area_m2"].dims) == {"T", "tf"}
+    assert (m["status"].values == 1).all()
+    valley = m["tf_at_min"].values
+    inner = valley[np.isfinite(valley)]
+    assert inner.size >= 4
+    # longer natural periods need longer motion times for the minimum (Figure 12b's valley runs diagonally)
+    assert np.all(np.diff(inner) > 0)
+
+
+def test_redraw_from_data(paper_run):
+    (paper_run / "report.html").unlink()
+    assert main(["paper", "--redraw", "--out", str(paper_run), "--quiet"]) == 0
+    assert (paper_run / "report.html").exists()
