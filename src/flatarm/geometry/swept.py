@@ -129,6 +129,51 @@ def quad_pieces(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def ribbon_paths(edges: np.ndarray) -> list[np.ndarray]:
+    """Closed paths whose NonZero union is the union of the sweep pieces, with far fewer edges.
+
+    A run of consecutive simple quadrilaterals of one edge with the same
+    orientation is replaced by its "ribbon" ``A_0, B_0, B_1 .. B_N, A_N ..
+    A_1``: winding numbers add and the shared edges cancel, so the ribbon's
+    winding number is the number of the run's (equally oriented) pieces
+    covering a point, and its NonZero fill is exactly their union, even
+    where the ribbon crosses itself.  Bow-tie steps stay as their two
+    triangles.  Used by the Clipper engine (fewer, longer paths unite
+    several times faster).
+
+    Parameters
+    ----------
+    edges : ndarray, shape (N, E, 2, 2)
+
+    Returns
+    -------
+    list of ndarray, each (k, 2), counter-clockwise in the sense above.
+    """
+    out = []
+    for e in range(edges.shape[1]):
+        pts = edges[:, e]
+        A, B = pts[:, 0], pts[:, 1]
+        a, b = pts[:-1], pts[1:]
+        edges_cross, _ = _crossing(a[:, 0], a[:, 1], b[:, 0], b[:, 1])
+        paths_cross, _ = _crossing(a[:, 1], b[:, 1], a[:, 0], b[:, 0])
+        simple = ~(edges_cross | paths_cross)
+        quad = np.stack([A[:-1], B[:-1], B[1:], A[1:]], axis=1)
+        area = _signed_area(quad)
+        scale = max(float(np.max(np.abs(pts))), 1e-300)
+        sign = np.where(np.abs(area) > 1e-14 * scale * scale, np.sign(area), 0.0)
+        # zero-area steps join the run before them
+        idx = np.where(sign != 0, np.arange(sign.size), 0)
+        filled = sign[np.maximum.accumulate(idx)]
+        breaks = np.flatnonzero(~simple[1:] | ~simple[:-1] | (filled[1:] != filled[:-1])) + 1
+        for start, stop in zip(np.r_[0, breaks], np.r_[breaks, simple.size]):
+            if stop > start and simple[start]:
+                ribbon = np.concatenate([A[start:start + 1], B[start:stop + 1], A[start + 1:stop + 1][::-1]])
+                out.append(ribbon if filled[start] >= 0 else ribbon[::-1])
+        if not np.all(simple):
+            out.extend(quad_pieces(a[~simple], b[~simple]))
+    return out
+
+
 def sweep_pieces(edges: np.ndarray) -> np.ndarray:
     """Pieces of the sweep of every edge between consecutive samples.
 
@@ -189,7 +234,8 @@ def geometry_to_rings(geom) -> list[np.ndarray]:
 UNION_ENGINES = ("geos", "clipper")
 
 
-def union_rings(pieces: np.ndarray, extra: list[np.ndarray] = (), *, engine: str = "geos") -> list[np.ndarray]:
+def union_rings(pieces: np.ndarray, extra: list[np.ndarray] = (), *, engine: str = "geos",
+                paths: list[np.ndarray] | None = None) -> list[np.ndarray]:
     """Union of counter-clockwise pieces, by GEOS (snap rounding) or Clipper2 (a cascade over chunks).
 
     Parameters
@@ -200,6 +246,9 @@ def union_rings(pieces: np.ndarray, extra: list[np.ndarray] = (), *, engine: str
         More counter-clockwise rings to unite (e.g. the first pose of a
         polygon link).
     engine : {'geos', 'clipper'}
+    paths : list of ndarray, optional
+        For ``clipper``: paths with the same NonZero union as ``pieces``
+        (see :func:`ribbon_paths`), united instead of them.
 
     Returns
     -------
@@ -211,7 +260,8 @@ def union_rings(pieces: np.ndarray, extra: list[np.ndarray] = (), *, engine: str
         return geometry_to_rings(shapely.union_all(polys, grid_size=1.0 / CLIPPER_SCALE))
     if engine != "clipper":
         raise FlatarmError(f"engine = {engine!r} must be one of {UNION_ENGINES}")
-    level = [_clipper(list(pieces[i:i + CHUNK_PIECES])) for i in range(0, len(pieces), CHUNK_PIECES)]
+    todo = list(pieces) if paths is None else paths
+    level = [_clipper(todo[i:i + CHUNK_PIECES]) for i in range(0, len(todo), CHUNK_PIECES)]
     if len(extra):
         level.append(_clipper(list(extra)))
     while len(level) > 1:
@@ -351,7 +401,8 @@ def swept_region(outlines, *, check: bool = True, engine: str = "geos") -> Swept
     if not np.all(np.isfinite(edges)):
         raise GeometryError("outline coordinates must be finite")
     pieces = sweep_pieces(edges)
-    rings = union_rings(pieces, first, engine=engine)
+    paths = ribbon_paths(edges) if engine == "clipper" else None
+    rings = union_rings(pieces, first, engine=engine, paths=paths)
     area = rings_area(rings)
     rings = drop_slits(rings, area)
     if check:
@@ -466,13 +517,15 @@ def _per_link_region(outlines_at, probe: RotationProbe, step: float, chain: bool
     for l, t in enumerate(grids):
         outl = outlines_at(t)
         per_link.append(outl[l] if isinstance(outl, list) else outl[:, l])
-    pieces, first = [], []
+    pieces, first, paths = [], [], []
     for pts in per_link:
         edges, f = _as_edges([pts])
         pieces.append(sweep_pieces(edges))
+        if engine == "clipper":
+            paths += ribbon_paths(edges)
         first += f
     pieces = np.concatenate(pieces)
-    rings = union_rings(pieces, first, engine=engine)
+    rings = union_rings(pieces, first, engine=engine, paths=paths if engine == "clipper" else None)
     area = rings_area(rings)
     rings = drop_slits(rings, area)
     if check:
