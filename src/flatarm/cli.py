@@ -139,24 +139,16 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_export_torques(args) -> int:
+    from .experiment import drive_profile
     from .io import write_csv
 
     scenario = scenario_from_args(args)
     plan = scenario.plan()
-    if not (args.rate > 0 and np.isfinite(args.rate)):
-        raise FlatarmError(f"--rate = {args.rate!r} must be > 0 (Hz)")
-    n = int(np.floor(plan.tf * args.rate + 1e-9)) + 1
-    t = np.arange(n) / args.rate
-    if t[-1] < plan.tf:
-        t = np.append(t, plan.tf)
-    tau = plan.torque(t)
+    t, tau, current = drive_profile(plan, args.rate, torque_constant=args.torque_constant, gear_ratio=args.gear_ratio)
     cols = ["t [s]"] + [f"tau{i + 1} [N m]" for i in range(tau.shape[1])]
     data = [t[:, None], tau]
     comments = plan_comments(scenario, plan) + [f"sample rate {args.rate:g} Hz; torques at the joint (load side)"]
-    if args.torque_constant is not None:
-        if not args.torque_constant > 0 or not args.gear_ratio > 0:
-            raise FlatarmError("--torque-constant (N m/A) and --gear-ratio must be > 0")
-        current = tau / (args.torque_constant * args.gear_ratio)
+    if current is not None:
         cols += [f"current{i + 1} [A]" for i in range(tau.shape[1])]
         data.append(current)
         comments.append(f"motor current = tau / (kt * N), kt = {args.torque_constant:g} N m/A, "
@@ -415,7 +407,82 @@ def _register_studies(sub) -> None:
     q.set_defaults(func=cmd_study_plot)
 
 
-_EXTRA_COMMANDS: list = [_register_studies]
+def cmd_experiment_synth(args) -> int:
+    from .experiment import synthesize
+
+    path = synthesize(args.out, seed=args.seed, tf=args.tf, stiffness_error=args.stiffness_error,
+                      damping_error=args.damping_error, inertia_error=args.inertia_error, fps=args.fps,
+                      pixel_noise=args.pixel_noise, drop_rate=args.drop_rate, t_after=args.t_after)
+    print(f"wrote {path}/ (run.toml, arm.toml, encoder.csv, markers.csv, calibration.toml, truth.json)")
+    return 0
+
+
+def _runs(args):
+    from .experiment import find_runs, load_run
+
+    return [load_run(r, arm_file=args.arm, interpolate_gaps=args.interpolate_gaps) for r in find_runs(args.dir)]
+
+
+def cmd_experiment_compare(args) -> int:
+    from .experiment import compare_run
+    from .io import write_json
+
+    results = [compare_run(run) for run in _runs(args)]
+    scalars = [{k: v for k, v in r.items() if not isinstance(v, list) or k == "marker_gaps"} for r in results]
+    if args.out:
+        from . import plotting
+
+        args.out.mkdir(parents=True, exist_ok=True)
+        write_json(args.out / "compare.json", results)
+        for r in results:
+            curves = [("model tip", np.asarray(r["model_tip_m"])), ("measured tip", np.asarray(r["tip_m"]))]
+            fig = plotting.plot_tip_paths(curves, back_ends=[np.asarray(r["model_back_end_m"]), np.asarray(r["back_end_m"])],
+                                          title=f"tf = {r['tf_s']} s: tip (solid), back-end (dashed)")
+            plotting.save_figure(fig, args.out / f"paths_tf{r['tf_s']:.2f}")
+    out = scalars[0] if len(scalars) == 1 else scalars
+    _print_json(out) if args.json else [_print_summary(x) for x in (scalars if len(scalars) > 1 else [out])]
+    return 0
+
+
+def cmd_experiment_identify(args) -> int:
+    from .experiment import identify_run
+
+    results = [identify_run(run, fit_inertia=args.fit_inertia) for run in _runs(args)]
+    out = results[0] if len(results) == 1 else results
+    _print_json(out) if args.json else [_print_summary(x) for x in results]
+    return 0
+
+
+def _register_experiment(sub) -> None:
+    p = sub.add_parser("experiment", help="bench runs of the prototype: synthetic data, comparison, identification")
+    esub = p.add_subparsers(dest="experiment_command", required=True)
+    s = esub.add_parser("synth", help="write a synthetic measured run (with truth.json)")
+    s.add_argument("--out", type=Path, required=True)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--tf", type=float, default=None, help="motion time (s), default the prototype's 0.6")
+    s.add_argument("--stiffness-error", type=float, default=0.03, help="relative error of the real spring (0.03)")
+    s.add_argument("--damping-error", type=float, default=0.0)
+    s.add_argument("--inertia-error", type=float, default=0.0)
+    s.add_argument("--fps", type=float, default=100.0, help="camera frame rate (Hz)")
+    s.add_argument("--pixel-noise", type=float, default=0.5, help="marker noise (px, at 0.30 mm/px)")
+    s.add_argument("--drop-rate", type=float, default=0.02, help="fraction of camera frames dropped")
+    s.add_argument("--t-after", type=float, default=2.0, help="recording after tf (s): the residual vibration")
+    s.set_defaults(func=cmd_experiment_synth)
+    for name, func, helptext in (("compare", cmd_experiment_compare, "measured against modelled paths and areas"),
+                                 ("identify", cmd_experiment_identify, "fit stiffness and damping to measured motion")):
+        c = esub.add_parser(name, help=helptext)
+        c.add_argument("dir", type=Path, help="a run folder (with run.toml), or a folder of run folders")
+        c.add_argument("--arm", type=Path, default=None, help="scenario file instead of the run's own")
+        c.add_argument("--interpolate-gaps", action="store_true", help="bridge frames where a marker was lost")
+        c.add_argument("--json", action="store_true")
+        if name == "compare":
+            c.add_argument("--out", type=Path, default=None, help="write compare.json and path figures here")
+        else:
+            c.add_argument("--fit-inertia", action="store_true", help="also fit the passive link's inertia")
+        c.set_defaults(func=func)
+
+
+_EXTRA_COMMANDS: list = [_register_studies, _register_experiment]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -166,11 +166,19 @@ class ClosedFormMotion:
     plan : Plan
         Its torques drive the arm from rest at ``plan.q_start``; after ``tf``
         the torques are zero.
+    arm : Arm, optional
+        Drive this arm (same links and joints, other springs, dampers or
+        inertias) with the plan's torques instead of the planned arm: what a
+        real arm whose parameters differ from the model does.
     """
 
-    def __init__(self, plan: Plan):
-        arm, half = plan.arm, plan.half
+    def __init__(self, plan: Plan, arm=None):
+        arm = plan.arm if arm is None else arm
+        if (arm.n_links, arm.n_passive) != (plan.arm.n_links, plan.arm.n_passive):
+            raise FlatarmError("the driven arm must have the plan's links and passive joints")
+        half = plan.half
         self.plan = plan
+        self.arm = arm
         n_a, m = arm.n_motors, arm.n_passive
         self._n_a, self._m = n_a, m
         self.system = _passive_system(arm, half)
@@ -201,7 +209,7 @@ class ClosedFormMotion:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         half, m, n_a = self.plan.half, self._m, self._n_a
         v = self.plan.normalised_time(t)
-        q = np.empty((t.size, self.plan.arm.n_links))
+        q = np.empty((t.size, self.arm.n_links))
         dq = np.empty_like(q)
         inside = v <= 1.0
         q[inside], dq[inside], _ = self._forced(v[inside])

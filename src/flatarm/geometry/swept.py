@@ -129,17 +129,31 @@ def quad_pieces(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def ribbon_paths(edges: np.ndarray) -> list[np.ndarray]:
-    """Closed paths whose NonZero union is the union of the sweep pieces, with far fewer edges.
+def _runs(keys: np.ndarray) -> list[tuple[int, int]]:
+    """(start, stop) of the runs of equal rows of ``keys`` (K, ...)."""
+    if keys.shape[0] == 0:
+        return []
+    change = np.flatnonzero(np.any(keys[1:] != keys[:-1], axis=tuple(range(1, keys.ndim)))) + 1
+    bounds = np.r_[0, change, keys.shape[0]]
+    return list(zip(bounds[:-1], bounds[1:]))
 
-    A run of consecutive simple quadrilaterals of one edge with the same
-    orientation is replaced by its "ribbon" ``A_0, B_0, B_1 .. B_N, A_N ..
-    A_1``: winding numbers add and the shared edges cancel, so the ribbon's
-    winding number is the number of the run's (equally oriented) pieces
-    covering a point, and its NonZero fill is exactly their union, even
-    where the ribbon crosses itself.  Bow-tie steps stay as their two
-    triangles.  Used by the Clipper engine (fewer, longer paths unite
-    several times faster).
+
+def _orientation(area: np.ndarray, scale: float) -> np.ndarray:
+    """Sign of each area, zero-area ones taking the sign before them (they join that run)."""
+    sign = np.where(np.abs(area) > 1e-14 * scale * scale, np.sign(area), 0.0)
+    idx = np.where(sign != 0, np.arange(sign.size), 0)
+    return sign[np.maximum.accumulate(idx)] if sign.size else sign
+
+
+def ribbon_paths(edges: np.ndarray) -> list[np.ndarray]:
+    """Closed paths whose NonZero union is the union of the sweep pieces, with far fewer paths.
+
+    Winding numbers add, and edges traversed both ways cancel.  So a run of
+    consecutive simple quadrilaterals of one edge with the same orientation
+    is replaced by its "ribbon" ``A_0, B_0, B_1 .. B_N, A_N .. A_1``, whose
+    winding number at a point is the number of the run's pieces covering it:
+    its NonZero fill is exactly their union, even where it crosses itself.
+    Bow-tie steps stay as their two triangles.  Used by the Clipper engine.
 
     Parameters
     ----------
@@ -147,30 +161,27 @@ def ribbon_paths(edges: np.ndarray) -> list[np.ndarray]:
 
     Returns
     -------
-    list of ndarray, each (k, 2), counter-clockwise in the sense above.
+    list of ndarray, each (k, 2)
     """
     out = []
     for e in range(edges.shape[1]):
         pts = edges[:, e]
         A, B = pts[:, 0], pts[:, 1]
         a, b = pts[:-1], pts[1:]
+        scale = max(float(np.max(np.abs(pts))), 1e-300)
         edges_cross, _ = _crossing(a[:, 0], a[:, 1], b[:, 0], b[:, 1])
         paths_cross, _ = _crossing(a[:, 1], b[:, 1], a[:, 0], b[:, 0])
         simple = ~(edges_cross | paths_cross)
         quad = np.stack([A[:-1], B[:-1], B[1:], A[1:]], axis=1)
-        area = _signed_area(quad)
-        scale = max(float(np.max(np.abs(pts))), 1e-300)
-        sign = np.where(np.abs(area) > 1e-14 * scale * scale, np.sign(area), 0.0)
-        # zero-area steps join the run before them
-        idx = np.where(sign != 0, np.arange(sign.size), 0)
-        filled = sign[np.maximum.accumulate(idx)]
-        breaks = np.flatnonzero(~simple[1:] | ~simple[:-1] | (filled[1:] != filled[:-1])) + 1
-        for start, stop in zip(np.r_[0, breaks], np.r_[breaks, simple.size]):
-            if stop > start and simple[start]:
+        sign_q = _orientation(_signed_area(quad), scale)
+        for start, stop in _runs(np.stack([simple, np.where(simple, sign_q, 0)], axis=1)):
+            if simple[start]:
                 ribbon = np.concatenate([A[start:start + 1], B[start:stop + 1], A[start + 1:stop + 1][::-1]])
-                out.append(ribbon if filled[start] >= 0 else ribbon[::-1])
-        if not np.all(simple):
-            out.extend(quad_pieces(a[~simple], b[~simple]))
+                out.append(ribbon if sign_q[start] >= 0 else ribbon[::-1])
+            else:
+                # bow-ties stay as their triangles: chaining them into zig-zag fans is exact too,
+                # but Clipper is far slower on the self-crossing fans (measured 4x on the map)
+                out.extend(quad_pieces(a[start:stop], b[start:stop]))
     return out
 
 
@@ -540,7 +551,7 @@ def converged_swept_area(
     t1: float,
     *,
     rtol: float = AREA_RTOL,
-    angle_step: float = INITIAL_ANGLE_STEP,
+    angle_step: float | None = None,
     max_levels: int = 8,
     chain: bool = True,
     check: bool = True,
@@ -567,8 +578,9 @@ def converged_swept_area(
         Time span of the motion (s).
     rtol : float
         Relative tolerance on the area (default 1e-4).
-    angle_step : float
-        Cap on each link's rotation per step at the first level (rad).
+    angle_step : float, optional
+        Cap on each link's rotation per step at the first level (rad);
+        default :data:`INITIAL_ANGLE_STEP`.
     chain : bool
         Link ``l``'s pose depends only on ``theta_1..theta_l``.
     engine : {'clipper', 'geos'}
@@ -583,7 +595,7 @@ def converged_swept_area(
     probe = RotationProbe(theta, t0, t1)
     levels = []
     prev = None
-    step = float(angle_step)
+    step = float(INITIAL_ANGLE_STEP if angle_step is None else angle_step)
     for _ in range(max_levels):
         region, samples = _per_link_region(outlines_at, probe, step, chain, check, engine)
         levels.append((samples, region.area))

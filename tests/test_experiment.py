@@ -1,0 +1,147 @@
+"""Bench experiments: synthetic runs recover the truth; bad files are rejected clearly."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from flatarm import MeasurementError, load_preset
+from flatarm.cli import main
+from flatarm.experiment import (Calibration, compare_run, drive_profile, identify_run, load_run, read_markers,
+                                rigid_fit, synthesize)
+
+#: Issue 6: with the paper's noise levels and a 3 % stiffness error, the stiffness is recovered within 1 %.
+STIFFNESS_RTOL = 0.01
+#: The damping must fall within this many of its stated standard deviations of the truth.
+DAMPING_SIGMAS = 3.0
+
+
+@pytest.fixture(scope="module")
+def synth_run(tmp_path_factory):
+    return synthesize(tmp_path_factory.mktemp("run"), seed=3)
+
+
+def test_compare_reports_area_and_deviations(synth_run):
+    res = compare_run(load_run(synth_run, interpolate_gaps=True))
+    for key in ("area_measured_m2", "area_model_m2", "area_error_pct", "tip_rms_deviation_m", "tip_max_deviation_m"):
+        assert math.isfinite(res[key])
+    # a 3 % stiff spring moves the tip by millimetres, not centimetres, and the area by well under 1 %
+    assert 2e-4 < res["tip_rms_deviation_m"] < 5e-3 and res["tip_max_deviation_m"] < 1e-2
+    assert abs(res["area_error_pct"]) < 1.0
+    assert res["reduction_measured_pct"] == pytest.approx(100 * (1 - res["area_measured_m2"] / res["equivalent_area_m2"]))
+    assert res["marker_gaps"] and res["dropped_frames"] > 0
+
+
+@pytest.mark.parametrize("seed", [3, 11])
+def test_identification_recovers_truth(tmp_path, seed):
+    folder = synthesize(tmp_path / f"s{seed}", seed=seed)
+    truth = json.loads((folder / "truth.json").read_text())
+    res = identify_run(load_run(folder, interpolate_gaps=True))
+    assert truth["k3_nm_per_rad"] == pytest.approx(1.03 * truth["nominal_k3_nm_per_rad"])
+    assert res["k3_nm_per_rad"] == pytest.approx(truth["k3_nm_per_rad"], rel=STIFFNESS_RTOL)
+    assert abs(res["c3_nm_s_per_rad"] - truth["c3_nm_s_per_rad"]) < DAMPING_SIGMAS * res["c3_std"]
+    assert res["camera_offset_s"] == pytest.approx(truth["camera_offset_s"], abs=1e-3)
+
+
+def test_identification_with_inertia(tmp_path):
+    folder = synthesize(tmp_path / "j", seed=5, inertia_error=0.05, damping_error=0.2)
+    truth = json.loads((folder / "truth.json").read_text())
+    res = identify_run(load_run(folder, interpolate_gaps=True), fit_inertia=True)
+    assert res["inertia_kg_m2"] == pytest.approx(truth["inertia_kg_m2"], rel=0.01)
+    assert res["k3_nm_per_rad"] == pytest.approx(truth["k3_nm_per_rad"], rel=STIFFNESS_RTOL)
+    assert abs(res["c3_nm_s_per_rad"] - truth["c3_nm_s_per_rad"]) < DAMPING_SIGMAS * res["c3_std"]
+
+
+def test_rigid_fit_exact():
+    rng = np.random.default_rng(0)
+    local = np.array([[0.02, 0.006], [0.05, -0.006], [0.075, 0.0]])
+    angle = rng.uniform(-3, 3, 20)
+    origin = rng.uniform(-0.2, 0.2, (20, 2))
+    c, s = np.cos(angle), np.sin(angle)
+    xy = origin[:, None] + np.stack([c[:, None] * local[:, 0] - s[:, None] * local[:, 1],
+                                     s[:, None] * local[:, 0] + c[:, None] * local[:, 1]], axis=-1)
+    xy[4, 1] = np.nan  # a lost marker: the two others still fix the pose
+    got, o, res = rigid_fit(xy, local)
+    assert np.angle(np.exp(1j * (got - angle))) == pytest.approx(np.zeros(20), abs=1e-12)
+    assert o == pytest.approx(origin, abs=1e-12) and res.max() < 1e-12
+
+
+def test_calibration_roundtrip():
+    cal = Calibration(mm_per_px=0.3, origin_px=(1000, 700), rotation_deg=2.0)
+    xy = np.array([[0.1, -0.05], [0.0, 0.2]])
+    assert cal.to_world_m(cal.to_pixels(xy)) == pytest.approx(xy, abs=1e-15)
+    H = ((0.3, 0.0, -300.0), (0.0, -0.3, 210.0), (0.0, 0.0, 1.0))
+    hom = Calibration(homography=H)
+    assert hom.to_world_m(hom.to_pixels(xy)) == pytest.approx(xy, abs=1e-15)
+
+
+def test_drive_profile():
+    plan = load_preset("prototype").plan()
+    t, tau, current = drive_profile(plan, 250.0, torque_constant=0.0525, gear_ratio=4.0)
+    assert t[0] == 0 and t[-1] == pytest.approx(0.6) and len(t) == 151
+    assert current == pytest.approx(tau / (0.0525 * 4.0))
+
+
+def _write(tmp_path, text):
+    p = tmp_path / "markers.csv"
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize("text, match", [
+    ("t [s],m1_x [mm]\n0,1\n", r"markers\.csv: missing column\(s\) m1_u"),
+    ("t,m1_x,m1_y,m2_x,m2_y,m3_x,m3_y\n0,1,1,2,2,3,3\n0,1,1,2,2,3,3\n",
+     r"markers\.csv: time is not increasing at data row 2"),
+    ("t,m1_x,m1_y,m2_x,m2_y,m3_x,m3_y\n0,1,1,2,2,3,3\n0.01,1,1,2\n", r"markers\.csv:3: 4 values, the header has 7"),
+    ("t,m1_x,m1_y,m2_x,m2_y,m3_x,m3_y\n0,1,1,2,2,3,3\n0.01,a,1,2,2,3,3\n", r"markers\.csv:3: not a number"),
+    ("t,m1_x,m1_y,m2_x,m2_y,m3_x,m3_y\n0,1,1,2,2,3,3\n0.01,nan,nan,nan,nan,nan,nan\n0.02,1,1,2,2,3,3\n",
+     r"data row 2 .*every marker lost"),
+])
+def test_bad_marker_files(tmp_path, text, match):
+    with pytest.raises(MeasurementError, match=match):
+        read_markers(_write(tmp_path, text), None)
+
+
+def test_lost_marker_gap_reported_and_interpolated(tmp_path):
+    text = "t,m1_x,m1_y,m2_x,m2_y,m3_x,m3_y\n0,1,1,2,2,3,3\n0.01,1,1,nan,nan,3,3\n0.02,1,1,4,4,3,3\n"
+    track = read_markers(_write(tmp_path, text), None)
+    assert track.gaps == [(2, 0.01, 0.01, 1)] and np.isnan(track.xy[1, 1, 0])
+    track = read_markers(_write(tmp_path, text), None, interpolate_gaps=True)
+    assert track.xy[1, 1] == pytest.approx([3e-3, 3e-3])
+
+
+def test_cli_experiment(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["experiment", "synth", "--out", str(run), "--seed", "2"]) == 0
+    capsys.readouterr()
+    assert main(["experiment", "identify", str(run), "--json", "--interpolate-gaps"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert {"k3_nm_per_rad", "k3_std", "c3_nm_s_per_rad", "c3_std"} <= set(out)
+    assert main(["experiment", "compare", str(run), "--json", "--interpolate-gaps", "--out", str(tmp_path / "cmp")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert {"area_measured_m2", "area_model_m2", "area_error_pct", "tip_rms_deviation_m", "tip_max_deviation_m"} <= set(out)
+    assert (tmp_path / "cmp" / "compare.json").exists()
+    # a broken file: one line naming the file and the line, exit status 2
+    enc = run / "encoder.csv"
+    lines = enc.read_text().splitlines()
+    lines[10] = lines[10].split(",")[0] + ",x"
+    enc.write_text("\n".join(lines) + "\n")
+    assert main(["experiment", "compare", str(run)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "encoder.csv:11: not a number" in err[0]
+
+
+def test_paper_with_measured_runs(tmp_path):
+    meas = tmp_path / "measured"
+    for i, tf in enumerate((0.55, 0.6, 0.7)):
+        synthesize(meas / f"tf{tf}", seed=i, tf=tf, lost_marker_frames=0)
+    out = tmp_path / "paper"
+    assert main(["paper", "--quick", "--out", str(out), "--quiet", "--measured", str(meas), "--workers", "1",
+                 "--map-tf", "0.4:0.8:3", "--map-period", "0.5:0.9:3"]) == 0
+    import csv
+
+    rows = list(csv.DictReader(open(out / "tables" / "table5.csv")))
+    assert all(math.isfinite(float(r["area_measured_m2"])) for r in rows)
+    assert all(abs(float(r["area_error_pct"])) < 2 for r in rows)
+    assert "measured tip" in (out / "figures" / "figure14.svg").read_text()
