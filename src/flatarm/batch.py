@@ -17,10 +17,9 @@ from __future__ import annotations
 import math
 import os
 import time
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -478,13 +477,10 @@ def load_study(path: str | Path) -> Study:
         q_end = [[3.14159, 0.785, 0.0], [2.5, 0.5, 0.0]]
         length_3 = [0.06, 0.08, 0.10]
     """
+    from .io import read_toml
+
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    data = read_toml(path)
     unknown = set(data) - {"study", "parameters"}
     if unknown:
         raise ConfigError(f"{path}: unknown table {sorted(unknown)[0]!r}; allowed: [study], [parameters]")

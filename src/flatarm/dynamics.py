@@ -24,8 +24,8 @@ variants.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
-from typing import Callable
+from dataclasses import dataclass, replace
+from collections.abc import Callable
 
 import numpy as np
 from numpy.polynomial import polynomial as P
@@ -33,7 +33,7 @@ from scipy import integrate, linalg
 
 from .errors import FlatarmError, check_nonnegative, check_positive
 from .kinematics import tip_and_back_end
-from .planning import Plan, polyder_rows, polyval_rows, powers
+from .planning import Plan, polyval_rows, powers
 
 #: Condition number of the modal matrix above which the closed form falls
 #: back to matrix exponentials (near-critical damping makes modes defective).
@@ -368,14 +368,8 @@ def simulate_ode(
                                  np.concatenate([x_tf[n_a:n], x_tf[n + n_a:] * plan.half]), arm.n_passive)
     res = _result(plan, t, x[:, :n], x[:, n:], x_tf[:n], x_tf[n:], amplitude, "ode", linear_range)
     if not ok:
-        return _replace(res, success=False, status=-1, message=str(msg))
+        return replace(res, success=False, status=-1, message=str(msg))
     return res
-
-
-def _replace(result: SimulationResult, **changes) -> SimulationResult:
-    from dataclasses import replace
-
-    return replace(result, **changes)
 
 
 # ---------------------------------------------------------------------------
@@ -444,6 +438,5 @@ def figures_of_merit(plan: Plan, result: SimulationResult) -> Merit:
     )
 
 
-__all__ = [
-    "ClosedFormMotion", "SimulationResult", "Merit", "SpringRangeWarning", "simulate", "simulate_ode", "figures_of_merit",
-]
+__all__ = ["ClosedFormMotion", "SimulationResult", "Merit", "SpringRangeWarning", "simulate", "simulate_ode",
+           "figures_of_merit"]

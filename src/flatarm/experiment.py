@@ -39,16 +39,15 @@ passive joint angle.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from .errors import FlatarmError, MeasurementError
-from .io import read_csv_table
+from .io import read_csv_table, read_toml
 
-#: Gaps in a marker track longer than this many frames are reported even when interpolated.
+#: Frame rate of synthetic cameras (Hz).
 CAMERA_FPS_DEFAULT = 100.0
 
 
@@ -131,12 +130,7 @@ class Calibration:
 def read_calibration(path: str | Path) -> Calibration:
     """Read ``calibration.toml`` (see the module docstring)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise MeasurementError(f"{path}: cannot read calibration ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise MeasurementError(f"{path}: not valid TOML ({exc})") from None
+    data = read_toml(path, error=MeasurementError)
     cam = data.get("camera")
     if not isinstance(cam, dict):
         raise MeasurementError(f"{path}: missing table [camera]")
@@ -340,12 +334,7 @@ class Run:
 
 def _run_config(folder: Path) -> dict:
     path = folder / "run.toml"
-    try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise MeasurementError(f"{path}: cannot read ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise MeasurementError(f"{path}: not valid TOML ({exc})") from None
+    data = read_toml(path, error=MeasurementError)
     allowed = {"run": {"scenario", "encoder", "markers", "calibration", "tf_s", "note"},
                "encoder": {"counts_per_rev", "angle_offset_rad"}, "markers": {"link", "positions_link_m"},
                "timing": {"align", "camera_offset_s"}}

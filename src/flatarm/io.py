@@ -7,7 +7,7 @@ import json
 import os
 import tempfile
 from pathlib import Path
-from typing import Iterator, Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 
@@ -67,6 +67,22 @@ def write_csv(path: str | Path, columns: Sequence[str], data: np.ndarray, *, com
     lines.append(",".join(columns))
     body = "\n".join(",".join(f"{v:.12g}" for v in row) for row in data)
     return write_text(path, "\n".join(lines) + "\n" + body + ("\n" if len(data) else ""))
+
+
+def read_toml(path: str | Path, *, error=None) -> dict:
+    """Parse a TOML file; unreadable or invalid files raise ``error`` (default ConfigError) naming the file."""
+    import tomllib
+
+    from .errors import ConfigError
+
+    error = error or ConfigError
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise error(f"{path}: cannot read ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{path}: not valid TOML ({exc})") from None
 
 
 def read_csv_table(path: str | Path, *, what: str = "table") -> tuple[list[str], np.ndarray]:

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from scipy import linalg
@@ -94,12 +94,12 @@ class Outline:
         return len(self.points) == 2
 
     @classmethod
-    def segment(cls, back: float, front: float) -> "Outline":
+    def segment(cls, back: float, front: float) -> Outline:
         """A segment from ``-back`` to ``+front`` along the link axis (m)."""
         return cls(((-float(back), 0.0), (float(front), 0.0)))
 
     @classmethod
-    def bar(cls, back: float, front: float, width: float) -> "Outline":
+    def bar(cls, back: float, front: float, width: float) -> Outline:
         """A rectangle of the given ``width`` around the segment ``-back..front`` (m)."""
         check_positive("width", width, unit="m")
         h = width / 2
@@ -180,7 +180,7 @@ class Arm:
         outlines: Sequence[Outline] | None = None,
         n_passive: int | None = None,
         name: str = "arm",
-    ) -> "Arm":
+    ) -> Arm:
         """Build an arm from the inertias ``I_i*`` of eq. (1).
 
         Parameters
@@ -231,7 +231,7 @@ class Arm:
         outlines: Sequence[Outline] | None = None,
         enforce_mass_conditions: bool = True,
         name: str = "arm",
-    ) -> "Arm":
+    ) -> Arm:
         """Build an arm from link mass properties (the paper's Table 1).
 
         The flatness mass conditions are checked first; if they fail a
@@ -273,7 +273,7 @@ class Arm:
         *,
         damping: Sequence[float] | float | None = None,
         damping_ratio: float | None = None,
-    ) -> "Arm":
+    ) -> Arm:
         """Return a copy with new springs and/or dampers.
 
         ``damping_ratio`` gives ``c = zeta * k / (pi * f_n)`` (eq. 23).  With

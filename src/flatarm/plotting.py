@@ -7,7 +7,7 @@ backend was chosen), and every function returns the figure it drew.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -95,9 +95,11 @@ def draw_region(ax, rings, *, color="#9ecae1", edge="#3182bd", obstacles=()):
     if verts:
         # no stroke: zero-area slits and pin-holes of the discrete union would show as lines
         ax.add_patch(PathPatch(MplPath(verts, codes), facecolor=color, edgecolor="none"))
-        for r in rings:
-            r = np.asarray(r) * 1e3
-            if len(r) > 8:
+        areas = [abs(0.5 * np.sum(r[:, 0] * np.roll(r[:, 1], -1) - np.roll(r[:, 0], -1) * r[:, 1]))
+                 for r in map(np.asarray, rings)]
+        for r, a in zip(rings, areas):
+            if a > 1e-4 * max(areas):  # outline the region and real holes, not pin-holes of the union
+                r = np.asarray(r) * 1e3
                 ax.plot(np.r_[r[:, 0], r[0, 0]], np.r_[r[:, 1], r[0, 1]], color=edge, lw=0.5)
     for ob in obstacles:
         p = np.asarray(ob.polygon) * 1e3
@@ -161,9 +163,15 @@ def plot_contour_map(x: np.ndarray, y: np.ndarray, z: np.ndarray, *, xlabel: str
     norm = LogNorm() if log else None
     cs = ax.contourf(x, y, z, levels=levels, cmap="viridis", norm=norm)
     ax.contour(x, y, z, levels=levels, colors="k", linewidths=0.3, alpha=0.5)
-    fig.colorbar(cs, ax=ax, label=zlabel)
+    cbar = fig.colorbar(cs, ax=ax, label=zlabel)
+    if log:
+        from matplotlib.ticker import LogFormatterSciNotation, LogLocator
+
+        cbar.locator, cbar.formatter = LogLocator(subs=(1.0, 2.0, 5.0)), LogFormatterSciNotation()
+        cbar.update_ticks()
     for i, (vx, vy, label) in enumerate(valley):
-        ax.plot(vx, vy, "o" if i == 0 else "s", color="red" if i == 0 else "orange", ms=3.5, label=label, ls="none")
+        style = dict(marker="o", color="red", ms=3.5) if i == 0 else dict(marker="s", mfc="none", mec="orange", ms=5)
+        ax.plot(vx, vy, ls="none", label=label, **style)
     if valley:
         ax.legend(fontsize=8, loc="upper right")
     ax.set_xlabel(xlabel)

@@ -27,8 +27,8 @@ from .studies import (PAPER, PAPER_SAMPLES, add_valley, motion_time_study, one_d
 
 #: Default map of Figure 12: motion time and natural period ranges covering the paper's studies
 #: (tf 0.45-0.8 s, T 0.51-0.93 s for k3 = 5.0e-3 .. 1.5e-3) with margin.
-MAP_TF = (0.3, 1.0, 30)
-MAP_T = (0.4, 1.2, 30)
+MAP_TF = (0.3, 1.0, 60)
+MAP_T = (0.4, 1.2, 60)
 QUICK_MAP = 8
 PAPER_SAMPLES_LABEL = f"paper_algorithm_{PAPER_SAMPLES}_samples"
 #: Uniform sample counts shown in the sampling-sensitivity table.
@@ -280,8 +280,8 @@ def draw_figures(data: PaperData, fig_dir: Path, formats=("png", "svg")) -> dict
         files = plotting.save_figure(fig, fig_dir / name, formats=formats)
         out[name] = files[0]
 
-    for num, ds, dim, fmt, unit in ((3, data.stiffness, "k3", "k3 = {:.2g} N m/rad", 1),
-                                    (8, data.motion_time, "tf", "tf = {:.2f} s", 1)):
+    for num, ds, dim, fmt in ((3, data.stiffness, "k3", "k3 = {:.2g} N m/rad"),
+                              (8, data.motion_time, "tf", "tf = {:.2f} s")):
         curves = [(fmt.format(v), ds.tip.sel({dim: v}).values) for v in ds[dim].values]
         fig = plotting.plot_tip_paths(curves, title=f"Figure {num}: end-effector paths ({data.damping_model} damping)")
         save(fig, f"figure{num:02d}")

@@ -35,7 +35,6 @@ three-motor arm, ``start_orientation_rad`` (likewise for ``end``).
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -98,7 +97,7 @@ class Scenario:
         damping: float | None = None,
         damping_model: str | None = None,
         period: float | None = None,
-    ) -> "Scenario":
+    ) -> Scenario:
         """Return a copy with a new spring, motion time or damping model.
 
         ``period`` sets the stiffness from the natural period (eq. 24).  With a
@@ -204,15 +203,10 @@ def load_preset(name: str) -> Scenario:
 
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario TOML file; errors name the file and the key."""
+    from .io import read_toml
+
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    data = read_toml(path)
     try:
         return scenario_from_dict(data, where=str(path), base_dir=path.parent)
     except ConfigError:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 import shapely
@@ -66,20 +66,14 @@ def obstacles_from_config(items, *, where: str, base_dir: Path) -> tuple[Obstacl
 
 def load_obstacles(path: str | Path) -> tuple[Obstacle, ...]:
     """Obstacles from a TOML file with ``[[obstacles]]`` tables, or from a DXF file (closed outlines)."""
-    import tomllib
-
+    from ..io import read_toml
     from .cad import polygons_from_dxf
 
     path = Path(path)
     if path.suffix.lower() == ".dxf":
         return tuple(Obstacle(tuple(map(tuple, p)), f"{path.stem} #{j + 1}")
                      for j, p in enumerate(polygons_from_dxf(path)))
-    try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    data = read_toml(path)
     if set(data) - {"obstacles"} or "obstacles" not in data:
         raise ConfigError(f"{path}: expected only [[obstacles]] tables")
     return obstacles_from_config(data["obstacles"], where=str(path), base_dir=path.parent)

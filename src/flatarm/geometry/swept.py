@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 import pyclipr
@@ -509,12 +509,6 @@ class RotationProbe:
             raise FlatarmError(f"the motion needs {n} samples for angle_step = {angle_step:g} rad, "
                                f"more than {MAX_SAMPLES}")
         return np.interp(np.linspace(s[0], s[-1], n), s, self.t)
-
-
-def rotation_grid(theta: Callable[[np.ndarray], np.ndarray], t0: float, t1: float, angle_step: float,
-                  *, min_samples: int = 16, probe: int = 4001) -> np.ndarray:
-    """Times on [t0, t1] such that no link turns more than about ``angle_step`` per step."""
-    return RotationProbe(theta, t0, t1, probe=probe).grid(angle_step, min_samples=min_samples)
 
 
 def _per_link_region(outlines_at, probe: RotationProbe, step: float, chain: bool, check: bool,
