@@ -8,7 +8,7 @@ import shapely
 from hypothesis import given, settings, strategies as st
 
 from flatarm.geometry import UnionCheckError, converged_swept_area, swept_area, swept_region
-from flatarm.geometry.swept import check_union, quad_pieces, sweep_pieces, _as_edges
+from flatarm.geometry.swept import CLIPPER_SCALE, check_union, quad_pieces, sweep_pieces, _as_edges
 
 #: Chord sampling under-estimates a rotation by dtheta^2/6 per step; these tests use fine steps.
 CLOSED_FORM_RTOL = 1e-6
@@ -184,7 +184,9 @@ def test_properties(seed, n_links, n, angle, shift):
     # invariant under a rigid motion of the whole work cell
     c, s = math.cos(angle), math.sin(angle)
     moved = seg @ np.array([[c, s], [-s, c]]) + np.asarray(shift)
-    assert swept_area(moved) == pytest.approx(area, rel=1e-7, abs=1e-14)
+    # snap rounding moves the boundary by up to one grid unit (1 nm): area changes by <= perimeter * 1 nm
+    perimeter = swept_region(seg).geometry.length
+    assert abs(swept_area(moved) - area) <= 2 * perimeter / CLIPPER_SCALE + 1e-12 * area
 
 
 @pytest.mark.parametrize("k3", [1.5e-3, 2.6e-3, 5.0e-3])
