@@ -245,6 +245,7 @@ def simulate(
     samples: int = 1000,
     t_after: float = 0.0,
     linear_range: float | None = None,
+    motion: ClosedFormMotion | None = None,
 ) -> SimulationResult:
     """Simulate eq. (1) under the planned torques from the planned start state, in closed form.
 
@@ -261,13 +262,15 @@ def simulate(
     linear_range : float, optional
         Spring's linear range (rad); a :class:`SpringRangeWarning` is issued
         when a passive joint exceeds it.
+    motion : ClosedFormMotion, optional
+        The plan's motion if already built (it is then not built again).
 
     Returns
     -------
     SimulationResult
     """
     t = _time_grid(plan, t, samples, t_after)
-    motion = ClosedFormMotion(plan)
+    motion = ClosedFormMotion(plan) if motion is None else motion
     q, dq = motion.state(t)
     return _result(plan, t, q, dq, motion.q_end, motion.dq_end, motion.residual_amplitude, "closed-form",
                    linear_range)

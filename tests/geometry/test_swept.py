@@ -189,14 +189,16 @@ def test_properties(seed, n_links, n, angle, shift):
     assert abs(swept_area(moved) - area) <= 2 * perimeter / CLIPPER_SCALE + 1e-12 * area
 
 
-@pytest.mark.parametrize("k3", [1.5e-3, 2.6e-3, 5.0e-3])
-def test_clipper_engine_agrees_with_geos_on_fine_samplings(paper, k3):
+@pytest.mark.parametrize("change", [dict(stiffness=1.5e-3), dict(stiffness=2.6e-3), dict(stiffness=5.0e-3),
+                                    dict(period=1.2, tf=0.3), dict(period=0.4, tf=1.0),
+                                    dict(period=0.9, tf=0.45, damping_model="paper")], ids=str)
+def test_clipper_engine_agrees_with_geos_on_fine_samplings(paper, change):
     """Clipper2 can fill pinched-off holes (upstream #1109); on the samplings convergence uses it is harmless."""
     from flatarm.dynamics import ClosedFormMotion
     from flatarm.geometry.swept import RotationProbe
     from flatarm.kinematics import link_outlines
 
-    s = paper.with_changes(stiffness=k3)
+    s = paper.with_changes(**change)
     motion = ClosedFormMotion(s.plan())
     t = RotationProbe(motion.theta, 0, s.tf).grid(0.06)
     outlines = link_outlines(s.arm, motion.q(t))

@@ -93,6 +93,45 @@ def _crossing(p1, p2, p3, p4) -> tuple[np.ndarray, np.ndarray]:
     return hit, point
 
 
+@dataclass(frozen=True)
+class _Steps:
+    """Quadrilaterals A-B-C-D between an edge's positions at consecutive samples, and their crossings."""
+
+    A: np.ndarray  # (K, 2): edge start at sample i
+    B: np.ndarray  # edge end at sample i
+    C: np.ndarray  # edge end at sample i + 1
+    D: np.ndarray  # edge start at sample i + 1
+    pivot: np.ndarray  # (K,) the two edge positions cross (the edge turns about a point X on it)
+    X: np.ndarray
+    paths_cross: np.ndarray  # (K,) the end points' paths cross, at Y
+    Y: np.ndarray
+
+    @classmethod
+    def of(cls, a: np.ndarray, b: np.ndarray) -> "_Steps":
+        A, B, C, D = a[:, 0], a[:, 1], b[:, 1], b[:, 0]
+        pivot, X = _crossing(A, B, D, C)
+        paths_cross, Y = _crossing(B, C, A, D)
+        return cls(A, B, C, D, pivot, X, paths_cross & ~pivot, Y)
+
+    def pieces(self, sel=slice(None)) -> np.ndarray:
+        """Simple counter-clockwise pieces of the selected steps, (P, 4, 2), in step order."""
+        A, B, C, D, X, Y = (v[sel] for v in (self.A, self.B, self.C, self.D, self.X, self.Y))
+        pivot, paths_cross = self.pivot[sel], self.paths_cross[sel]
+        simple = ~(pivot | paths_cross)
+        e = pivot[:, None, None]
+        first = np.where(simple[:, None, None], np.stack([A, B, C, D], axis=1),
+                         np.where(e, np.stack([A, X, D, D], axis=1), np.stack([A, B, Y, Y], axis=1)))
+        second = np.where(e, np.stack([X, B, C, C], axis=1), np.stack([Y, C, D, D], axis=1))
+        both = np.stack([first, second], axis=1)  # (K, 2, 4, 2)
+        out = both[np.stack([np.ones_like(simple), ~simple], axis=1)]
+        area = _signed_area(out)
+        scale = np.max(np.abs(out)) if out.size else 1.0
+        keep = np.abs(area) > (1e-14 * scale * scale)
+        out, area = out[keep], area[keep]
+        out[area < 0] = out[area < 0, ::-1]
+        return out
+
+
 def quad_pieces(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Valid counter-clockwise pieces of the quadrilaterals joining edge ``a`` to edge ``b``.
 
@@ -109,24 +148,7 @@ def quad_pieces(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         positions cross, or the two end-point paths cross) becomes two
         triangles meeting at the crossing point.
     """
-    A, B, C, D = a[:, 0], a[:, 1], b[:, 1], b[:, 0]  # quad A-B-C-D
-    edges_cross, X = _crossing(A, B, D, C)  # edge at i and edge at i+1
-    paths_cross, Y = _crossing(B, C, A, D)  # paths of the two end points
-    paths_cross &= ~edges_cross
-    simple = ~(edges_cross | paths_cross)
-    e = edges_cross[:, None, None]
-    first = np.where(simple[:, None, None], np.stack([A, B, C, D], axis=1),
-                     np.where(e, np.stack([A, X, D, D], axis=1), np.stack([A, B, Y, Y], axis=1)))
-    second = np.where(e, np.stack([X, B, C, C], axis=1), np.stack([Y, C, D, D], axis=1))
-    both = np.stack([first, second], axis=1)  # (K, 2, 4, 2), kept in step order
-    mask = np.stack([np.ones_like(simple), ~simple], axis=1)
-    out = both[mask]
-    area = _signed_area(out)
-    scale = np.max(np.abs(out)) if out.size else 1.0
-    keep = np.abs(area) > (1e-14 * scale * scale)
-    out, area = out[keep], area[keep]
-    out[area < 0] = out[area < 0, ::-1]
-    return out
+    return _Steps.of(a, b).pieces()
 
 
 def _runs(keys: np.ndarray) -> list[tuple[int, int]]:
@@ -145,15 +167,26 @@ def _orientation(area: np.ndarray, scale: float) -> np.ndarray:
     return sign[np.maximum.accumulate(idx)] if sign.size else sign
 
 
-def ribbon_paths(edges: np.ndarray) -> list[np.ndarray]:
+def _ribbon(P: np.ndarray, Q: np.ndarray, sign: float) -> np.ndarray:
+    """The path ``P_0, Q_0 .. Q_N, P_N .. P_1``: the sum of the quads (P_k, Q_k, Q_k+1, P_k+1)."""
+    path = np.concatenate([P[:1], Q, P[:0:-1]])
+    return path if sign >= 0 else path[::-1]
+
+
+def sweep_paths(edges: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
     """Closed paths whose NonZero union is the union of the sweep pieces, with far fewer paths.
 
     Winding numbers add, and edges traversed both ways cancel.  So a run of
-    consecutive simple quadrilaterals of one edge with the same orientation
-    is replaced by its "ribbon" ``A_0, B_0, B_1 .. B_N, A_N .. A_1``, whose
-    winding number at a point is the number of the run's pieces covering it:
-    its NonZero fill is exactly their union, even where it crosses itself.
-    Bow-tie steps stay as their two triangles.  Used by the Clipper engine.
+    consecutive simple quadrilaterals ``(A_k, B_k, B_k+1, A_k+1)`` of one edge
+    with the same orientation is replaced by its "ribbon" ``A_0, B_0 .. B_N,
+    A_N .. A_1``, whose winding number at a point is the number of the run's
+    pieces covering it: its NonZero fill is exactly their union, even where
+    it crosses itself.  A run of bow-tie steps, where the edge turns about a
+    point ``X_k`` on itself, is two such ribbons, with the pivots ``X_k`` as
+    the inner end: the quad ``(X_k, A_k, A_k+1, X_k+1)`` is the triangle
+    ``(X_k, A_k, A_k+1)`` plus a triangle of zero area (``X_k``, ``X_k+1``
+    and ``A_k+1`` all lie on the edge's position k+1).  Used by the Clipper
+    engine, which unites a few long paths much faster than many pieces.
 
     Parameters
     ----------
@@ -161,28 +194,34 @@ def ribbon_paths(edges: np.ndarray) -> list[np.ndarray]:
 
     Returns
     -------
-    list of ndarray, each (k, 2)
+    pieces : ndarray (P, 4, 2)
+        The pieces, as :func:`sweep_pieces` (for the union's self-check).
+    paths : list of ndarray, each (k, 2)
     """
-    out = []
+    out, pieces = [], []
     for e in range(edges.shape[1]):
         pts = edges[:, e]
         A, B = pts[:, 0], pts[:, 1]
-        a, b = pts[:-1], pts[1:]
+        steps = _Steps.of(pts[:-1], pts[1:])
+        pieces.append(steps.pieces())
         scale = max(float(np.max(np.abs(pts))), 1e-300)
-        edges_cross, _ = _crossing(a[:, 0], a[:, 1], b[:, 0], b[:, 1])
-        paths_cross, _ = _crossing(a[:, 1], b[:, 1], a[:, 0], b[:, 0])
-        simple = ~(edges_cross | paths_cross)
-        quad = np.stack([A[:-1], B[:-1], B[1:], A[1:]], axis=1)
-        sign_q = _orientation(_signed_area(quad), scale)
-        for start, stop in _runs(np.stack([simple, np.where(simple, sign_q, 0)], axis=1)):
-            if simple[start]:
-                ribbon = np.concatenate([A[start:start + 1], B[start:stop + 1], A[start + 1:stop + 1][::-1]])
-                out.append(ribbon if sign_q[start] >= 0 else ribbon[::-1])
-            else:
-                # bow-ties stay as their triangles: chaining them into zig-zag fans is exact too,
-                # but Clipper is far slower on the self-crossing fans (measured 4x on the map)
-                out.extend(quad_pieces(a[start:stop], b[start:stop]))
-    return out
+        X = steps.X
+        kind = np.where(steps.pivot, 1, np.where(steps.paths_cross, 2, 0))
+        sign_q = _orientation(_signed_area(np.stack([A[:-1], B[:-1], B[1:], A[1:]], axis=1)), scale)
+        sign_a = _orientation(_signed_area(np.stack([X, A[:-1], A[1:]], axis=1)), scale)
+        sign_b = _orientation(_signed_area(np.stack([X, B[:-1], B[1:]], axis=1)), scale)
+        keys = np.stack([kind, np.where(kind == 0, sign_q, 0), np.where(kind == 1, sign_a, 0),
+                         np.where(kind == 1, sign_b, 0)], axis=1)
+        for start, stop in _runs(keys):
+            if kind[start] == 0:
+                out.append(_ribbon(A[start:stop + 1], B[start:stop + 1], sign_q[start]))
+            elif kind[start] == 1:
+                P = np.concatenate([X[start:stop], X[stop - 1:stop]])
+                out.append(_ribbon(P, A[start:stop + 1], sign_a[start]))
+                out.append(_ribbon(P, B[start:stop + 1], sign_b[start]))
+            else:  # the end points' paths cross (rare): the two triangles
+                out.extend(steps.pieces(slice(start, stop)))
+    return np.concatenate(pieces), out
 
 
 def sweep_pieces(edges: np.ndarray) -> np.ndarray:
@@ -259,7 +298,7 @@ def union_rings(pieces: np.ndarray, extra: list[np.ndarray] = (), *, engine: str
     engine : {'geos', 'clipper'}
     paths : list of ndarray, optional
         For ``clipper``: paths with the same NonZero union as ``pieces``
-        (see :func:`ribbon_paths`), united instead of them.
+        (see :func:`sweep_paths`), united instead of them.
 
     Returns
     -------
@@ -411,8 +450,7 @@ def swept_region(outlines, *, check: bool = True, engine: str = "geos") -> Swept
         raise GeometryError(f"a swept region needs at least 2 samples, got {edges.shape[0]}")
     if not np.all(np.isfinite(edges)):
         raise GeometryError("outline coordinates must be finite")
-    pieces = sweep_pieces(edges)
-    paths = ribbon_paths(edges) if engine == "clipper" else None
+    pieces, paths = sweep_paths(edges) if engine == "clipper" else (sweep_pieces(edges), None)
     rings = union_rings(pieces, first, engine=engine, paths=paths)
     area = rings_area(rings)
     rings = drop_slits(rings, area)
@@ -525,9 +563,12 @@ def _per_link_region(outlines_at, probe: RotationProbe, step: float, chain: bool
     pieces, first, paths = [], [], []
     for pts in per_link:
         edges, f = _as_edges([pts])
-        pieces.append(sweep_pieces(edges))
         if engine == "clipper":
-            paths += ribbon_paths(edges)
+            link_pieces, link_paths = sweep_paths(edges)
+            paths += link_paths
+        else:
+            link_pieces = sweep_pieces(edges)
+        pieces.append(link_pieces)
         first += f
     pieces = np.concatenate(pieces)
     rings = union_rings(pieces, first, engine=engine, paths=paths if engine == "clipper" else None)
