@@ -23,6 +23,8 @@ from flatarm import load_preset, simulate, simulate_ode
 
 
 def timed(fn, repeat: int) -> float:
+    """Median wall time of ``repeat`` calls (after one warm-up call)."""
+    fn()
     runs = []
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -53,7 +55,7 @@ def python_control_prototype(scenario, samples=1000):
     return resp.states[:2, -1] - np.asarray(scenario.q_end)
 
 
-def main(repeat: int = 30) -> None:
+def main(repeat: int = 200) -> None:
     paper, proto = load_preset("paper"), load_preset("prototype")
     print(f"flatarm {flatarm.__version__}, numpy {np.__version__}, python {platform.python_version()}, "
           f"{platform.machine()}, {platform.processor() or 'cpu'}")

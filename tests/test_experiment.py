@@ -53,6 +53,15 @@ def test_identification_with_inertia(tmp_path):
     assert abs(res["c3_nm_s_per_rad"] - truth["c3_nm_s_per_rad"]) < DAMPING_SIGMAS * res["c3_std"]
 
 
+def test_free_oscillation_identification(tmp_path):
+    folder = synthesize(tmp_path / "free", seed=7, free_deflection=0.5, t_after=4.0, damping_error=0.3)
+    truth = json.loads((folder / "truth.json").read_text())
+    res = identify_run(load_run(folder, interpolate_gaps=True))
+    assert res["method"].startswith("free oscillation")
+    assert res["k3_nm_per_rad"] == pytest.approx(truth["k3_nm_per_rad"], rel=STIFFNESS_RTOL)
+    assert abs(res["c3_nm_s_per_rad"] - truth["c3_nm_s_per_rad"]) < DAMPING_SIGMAS * res["c3_std"]
+
+
 def test_rigid_fit_exact():
     rng = np.random.default_rng(0)
     local = np.array([[0.02, 0.006], [0.05, -0.006], [0.075, 0.0]])

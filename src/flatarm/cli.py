@@ -412,7 +412,8 @@ def cmd_experiment_synth(args) -> int:
 
     path = synthesize(args.out, seed=args.seed, tf=args.tf, stiffness_error=args.stiffness_error,
                       damping_error=args.damping_error, inertia_error=args.inertia_error, fps=args.fps,
-                      pixel_noise=args.pixel_noise, drop_rate=args.drop_rate, t_after=args.t_after)
+                      pixel_noise=args.pixel_noise, drop_rate=args.drop_rate, t_after=args.t_after,
+                      free_deflection=args.free)
     print(f"wrote {path}/ (run.toml, arm.toml, encoder.csv, markers.csv, calibration.toml, truth.json)")
     return 0
 
@@ -467,6 +468,8 @@ def _register_experiment(sub) -> None:
     s.add_argument("--pixel-noise", type=float, default=0.5, help="marker noise (px, at 0.30 mm/px)")
     s.add_argument("--drop-rate", type=float, default=0.02, help="fraction of camera frames dropped")
     s.add_argument("--t-after", type=float, default=2.0, help="recording after tf (s): the residual vibration")
+    s.add_argument("--free", type=float, default=None, metavar="RAD",
+                   help="a free-oscillation run instead: the passive link released from this deflection")
     s.set_defaults(func=cmd_experiment_synth)
     for name, func, helptext in (("compare", cmd_experiment_compare, "measured against modelled paths and areas"),
                                  ("identify", cmd_experiment_identify, "fit stiffness and damping to measured motion")):

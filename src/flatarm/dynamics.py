@@ -33,7 +33,7 @@ from scipy import integrate, linalg
 
 from .errors import FlatarmError, check_nonnegative, check_positive
 from .kinematics import tip_and_back_end
-from .planning import Plan, polyval_rows, powers
+from .planning import Plan, polyint_rows, polyval_rows, powers
 
 #: Condition number of the modal matrix above which the closed form falls
 #: back to matrix exponentials (near-critical damping makes modes defective).
@@ -130,10 +130,10 @@ def _particular(A: np.ndarray, F: np.ndarray) -> np.ndarray:
     """Polynomial solution Y(v) = sum_k Y_k v^k of Y' = A Y + F(v); F and result (2m, d)."""
     d = F.shape[1]
     Y = np.zeros((A.shape[0], d))
-    lu = linalg.lu_factor(A)
+    A_inv = np.linalg.inv(A)  # 2m x 2m, invertible: the springs make the passive system non-singular
     nxt = np.zeros(A.shape[0])
     for k in range(d - 1, -1, -1):  # (k+1) Y_{k+1} = A Y_k + F_k
-        Y[:, k] = linalg.lu_solve(lu, (k + 1) * nxt - F[:, k])
+        Y[:, k] = A_inv @ ((k + 1) * nxt - F[:, k])
         nxt = Y[:, k]
     return Y
 
@@ -186,8 +186,8 @@ class ClosedFormMotion:
         self._Y = _particular(self.system.A, self.system.forcing_gain @ tau_v)
         self._y0 = np.concatenate([plan.q_start[n_a:], np.zeros(m)])  # at rest at v = -1
         self._Y_start = polyval_rows(self._Y, np.array([-1.0]))[0]
-        self._int1 = np.array([P.polyint(row, lbnd=-1) for row in tau_v]) * half  # int_0^t tau dt
-        self._int2 = np.array([P.polyint(row, 2, lbnd=-1) for row in tau_v]) * half * half  # twice
+        self._int1 = polyint_rows(tau_v) * half  # int_0^t tau dt
+        self._int2 = polyint_rows(polyint_rows(tau_v)) * half * half  # twice
         self._coupling = self.system.Map.T @ self.system.Maa_inv.T  # (m, n_a)
         q_end, dq_end, y_end = self._forced(np.array([1.0]))
         self.q_end, self.dq_end, self._y_end = q_end[0], dq_end[0], y_end[0]

@@ -330,12 +330,13 @@ class Run:
     fit_residual: np.ndarray
     align: str
     camera_offset: float
+    kind: str = "driven"
 
 
 def _run_config(folder: Path) -> dict:
     path = folder / "run.toml"
     data = read_toml(path, error=MeasurementError)
-    allowed = {"run": {"scenario", "encoder", "markers", "calibration", "tf_s", "note"},
+    allowed = {"run": {"scenario", "encoder", "markers", "calibration", "tf_s", "note", "kind"},
                "encoder": {"counts_per_rev", "angle_offset_rad"}, "markers": {"link", "positions_link_m"},
                "timing": {"align", "camera_offset_s"}}
     for table, keys in data.items():
@@ -375,8 +376,11 @@ def load_run(folder: str | Path, *, arm_file: str | Path | None = None, interpol
     if align not in ("xcorr", "trigger"):
         raise MeasurementError(f"{folder / 'run.toml'} [timing]: align = {align!r} must be 'xcorr' or 'trigger'")
     offset = float(timing.get("camera_offset_s", 0.0))
-    run = Run(folder, scenario, t_enc, motor, track, link, angle, origin, residual, align, offset)
-    if align == "xcorr":
+    kind = run_t.get("kind", "driven")
+    if kind not in ("driven", "free"):
+        raise MeasurementError(f"{folder / 'run.toml'} [run]: kind = {kind!r} must be 'driven' or 'free'")
+    run = Run(folder, scenario, t_enc, motor, track, link, angle, origin, residual, align, offset, kind)
+    if align == "xcorr" and kind == "driven":
         run = replace(run, camera_offset=estimate_camera_offset(run))
     return run
 
@@ -525,6 +529,47 @@ def passive_response(theta_prev_t: np.ndarray, theta_prev: np.ndarray, k: float,
     return np.interp(t_out, theta_prev_t, y) + theta_prev[0]
 
 
+def identify_free_oscillation(t: np.ndarray, q: np.ndarray, inertia: float) -> dict:
+    """Stiffness and damping from a free oscillation of the passive joint (the motor held still).
+
+    Fits ``q(t) = q_inf + exp(-s t) (a cos(w t) + b sin(w t))`` by least
+    squares; with the link's inertia ``J``, ``k = J (w^2 + s^2)`` and
+    ``c = 2 J s``, their standard deviations propagated from the fit's
+    covariance.
+
+    Parameters
+    ----------
+    t, q : ndarray (N,)
+        Times (s) and passive joint angle (rad), after the release.
+    inertia : float
+        Inertia of the passive link about its joint (kg m^2).
+    """
+    from scipy import optimize, signal
+
+    t = np.asarray(t, float) - t[0]
+    q = np.asarray(q, float)
+    # start values: dominant frequency of the detrended signal, decay from the envelope
+    f, p = signal.periodogram(q - q.mean(), fs=1.0 / float(np.median(np.diff(t))))
+    w0 = 2 * math.pi * f[1 + int(np.argmax(p[1:]))]
+    x0 = np.array([q.mean(), q[0] - q.mean(), 0.0, w0, 0.1])
+
+    def model(x):
+        q_inf, a, b, w, s = x
+        return q_inf + np.exp(-s * t) * (a * np.cos(w * t) + b * np.sin(w * t))
+
+    res = optimize.least_squares(lambda x: model(x) - q, x0, method="lm", xtol=1e-14, ftol=1e-14)
+    dof = max(t.size - 5, 1)
+    cov = np.linalg.pinv(res.jac.T @ res.jac) * float(res.fun @ res.fun) / dof
+    w, s = res.x[3], res.x[4]
+    J = float(inertia)
+    grad_k = np.array([0, 0, 0, 2 * J * w, 2 * J * s])
+    grad_c = np.array([0, 0, 0, 0, 2 * J])
+    return {"k3_nm_per_rad": J * (w * w + s * s), "k3_std": float(np.sqrt(grad_k @ cov @ grad_k)),
+            "c3_nm_s_per_rad": 2 * J * s, "c3_std": float(np.sqrt(grad_c @ cov @ grad_c)),
+            "damped_frequency_hz": abs(w) / (2 * math.pi), "residual_rms_rad": float(np.sqrt(np.mean(res.fun ** 2))),
+            "n_frames": int(t.size), "method": "free oscillation, damped sinusoid"}
+
+
 def identify_run(run: Run, *, fit_inertia: bool = False) -> dict:
     """Fit the passive joint's stiffness and damping (and optionally its link's inertia) to a run.
 
@@ -550,6 +595,14 @@ def identify_run(run: Run, *, fit_inertia: bool = False) -> dict:
     arm = run.scenario.arm
     k0, c0 = arm.stiffness[0], max(arm.damping[0], 1e-9)
     J0 = arm.link_inertias[-1]
+    if run.kind == "free":
+        if fit_inertia:
+            raise FlatarmError("a free oscillation fixes only k/J and c/J: the inertia cannot be fitted from it")
+        t = run.markers.t
+        motor = np.interp(t, run.t_enc, run.motor_angle)
+        out = identify_free_oscillation(t, run.link_angle - motor, J0)
+        out.update(nominal_k3_nm_per_rad=k0, nominal_c3_nm_s_per_rad=arm.damping[0])
+        return out
     t_cam = run.markers.t
     theta = run.link_angle
     # resample the encoder on a uniform grid for lsim
@@ -607,6 +660,20 @@ def identify_run(run: Run, *, fit_inertia: bool = False) -> dict:
     return out
 
 
+def _free_motion(arm, deflection: float):
+    """q(t) of a free oscillation: motor at 0, passive joint released from ``deflection`` at rest."""
+    J, k, c = arm.link_inertias[-1], arm.stiffness[0], arm.damping[0]
+    s = c / (2 * J)
+    w = math.sqrt(k / J - s * s)
+
+    def q(t):
+        t = np.asarray(t, float)
+        qp = deflection * np.exp(-s * t) * (np.cos(w * t) + s / w * np.sin(w * t))
+        return np.column_stack([np.zeros_like(t), qp])
+
+    return q
+
+
 def _marker_spread(run: Run) -> float:
     """RMS distance of the markers from their centroid in the link frame (m)."""
     cfg = _run_config(run.folder)
@@ -645,6 +712,7 @@ def synthesize(
     lost_marker_frames: int = 3,
     camera_offset: float = 0.0123,
     markers_link: tuple = ((0.02, 0.006), (0.05, -0.006), (0.075, 0.0)),
+    free_deflection: float | None = None,
 ) -> Path:
     """Write a synthetic measured run of the prototype, with the true parameters in ``truth.json``.
 
@@ -654,7 +722,10 @@ def synthesize(
     to ``counts_per_rev``; the camera runs at ``fps`` with a clock offset,
     Gaussian pixel noise of ``pixel_noise`` px at ``mm_per_px`` (the paper:
     about 0.30 mm per pixel), a fraction ``drop_rate`` of frames dropped and
-    one marker lost for ``lost_marker_frames`` frames.
+    one marker lost for ``lost_marker_frames`` frames.  With
+    ``free_deflection`` (rad) the run is a free oscillation instead: the
+    motor held at 0 and the passive link released from that deflection at
+    rest, recorded for ``t_after`` seconds.
     """
     from .dynamics import ClosedFormMotion
     from .io import write_csv, write_json, write_text
@@ -673,16 +744,20 @@ def synthesize(
     true_arm = _arm_with(arm, arm.stiffness[0] * (1 + stiffness_error), arm.damping[0] * (1 + damping_error),
                          arm.link_inertias[-1] * (1 + inertia_error))
     plan = nominal.plan()
-    motion = ClosedFormMotion(plan, arm=true_arm)
-    t_end = nominal.tf + t_after
+    if free_deflection is None:
+        motion_q = ClosedFormMotion(plan, arm=true_arm).q
+        t_end = nominal.tf + t_after
+    else:
+        motion_q = _free_motion(true_arm, float(free_deflection))
+        t_end = t_after
     t_enc = np.arange(0.0, t_end, 1.0 / encoder_rate)
-    q_enc = motion.q(t_enc)
+    q_enc = motion_q(t_enc)
     counts = np.round(q_enc[:, 0] / (2 * math.pi) * counts_per_rev)
     write_csv(out / "encoder.csv", ["t [s]", "counts"], np.column_stack([t_enc, counts]),
               comments=[f"synthetic encoder, {counts_per_rev} counts per revolution, {encoder_rate:g} Hz"])
     t_cam = np.arange(camera_offset, t_end, 1.0 / fps)
     t_cam = t_cam[rng.random(t_cam.size) >= drop_rate]
-    q_cam = motion.q(t_cam - camera_offset)
+    q_cam = motion_q(np.clip(t_cam - camera_offset, 0, None))
     theta = np.cumsum(q_cam, axis=1)
     joints = joint_positions(arm.lengths, theta)
     c, s = np.cos(theta[:, -1]), np.sin(theta[:, -1])
@@ -707,10 +782,11 @@ def synthesize(
     write_text(out / "run.toml", (
         '[run]\nscenario = "arm.toml"\nencoder = "encoder.csv"\nmarkers = "markers.csv"\n'
         f'calibration = "calibration.toml"\ntf_s = {nominal.tf!r}\n'
-        f"[encoder]\ncounts_per_rev = {counts_per_rev}\n"
+        + ('kind = "free"\n' if free_deflection is not None else "")
+        + f"[encoder]\ncounts_per_rev = {counts_per_rev}\n"
         f"[markers]\nlink = {arm.n_links}\npositions_link_m = {[list(p) for p in markers_link]!r}\n"
         '[timing]\nalign = "xcorr"\n'))
-    truth = {"k3_nm_per_rad": true_arm.stiffness[0], "c3_nm_s_per_rad": true_arm.damping[0],
+    truth = {"kind": "driven" if free_deflection is None else "free", "k3_nm_per_rad": true_arm.stiffness[0], "c3_nm_s_per_rad": true_arm.damping[0],
              "inertia_kg_m2": float(true_arm.link_inertias[-1]), "camera_offset_s": camera_offset,
              "nominal_k3_nm_per_rad": arm.stiffness[0], "nominal_c3_nm_s_per_rad": arm.damping[0],
              "seed": seed, "tf_s": nominal.tf, "pixel_noise_px": pixel_noise, "mm_per_px": mm_per_px,

@@ -182,6 +182,14 @@ def polyval_rows(coef: np.ndarray, u: np.ndarray, vander: np.ndarray | None = No
     return V @ coef.T
 
 
+def polyint_rows(coef: np.ndarray, lbnd: float = -1.0) -> np.ndarray:
+    """Antiderivative of every row of ``coef`` (k, d) that vanishes at ``lbnd``; returns (k, d + 1)."""
+    out = np.zeros((coef.shape[0], coef.shape[1] + 1))
+    out[:, 1:] = coef / np.arange(1, coef.shape[1] + 1)
+    out[:, 0] = -polyval_rows(out, np.array([lbnd]))[0]
+    return out
+
+
 def polyder_rows(coef: np.ndarray, order: int = 1) -> np.ndarray:
     """Derivative (in the polynomial's variable) of every row of ``coef`` (k, d); returns (k, max(d - order, 1))."""
     if order == 0:
