@@ -70,20 +70,20 @@ def sampling_table(paper: Scenario) -> list[dict]:
     for k in PAPER["table3"]["k3"]:
         s = paper.with_changes(stiffness=k, damping_model="paper")
         motion = ClosedFormMotion(s.plan())
-        row = {"k3_nm_per_rad": k, "tf_s": s.tf}
+        row = {"arm": "3-DOF underactuated", "k3_nm_per_rad": k, "tf_s": s.tf}
         for n in SAMPLING_COUNTS:
             t = np.linspace(0, s.tf, n)
-            row[f"area_3dof_N{n}_m2"] = swept_area(link_outlines(s.arm, motion.q(t)))
-        row["area_3dof_converged_m2"] = motion_swept_area(s.arm, motion).area
+            row[f"area_N{n}_m2"] = swept_area(link_outlines(s.arm, motion.q(t)))
+        row["area_converged_m2"] = motion_swept_area(s.arm, motion).area
         rows.append(row)
     q0, q1 = np.asarray(paper.q_start), np.asarray(paper.q_end)
-    eq = {"k3_nm_per_rad": math.nan, "tf_s": paper.tf}
+    eq = {"arm": "equivalent 2-DOF", "k3_nm_per_rad": math.nan, "tf_s": paper.tf}
     for n in SAMPLING_COUNTS:
         # uniform time samples of the common rest-to-rest profile (degree 5), as a simulation would give
         lam = np.polynomial.polynomial.polyval(np.linspace(0, 1, n), rest_to_rest_polynomial(2))[:, None]
-        eq[f"area_3dof_N{n}_m2"] = swept_area(link_outlines(chain, fuse(q0 + lam * (q1 - q0))))
-    eq["area_3dof_converged_m2"] = equivalent_swept_area(paper.arm, q0, q1).area
-    rows.append({**eq, "note": "equivalent 2-DOF arm"})
+        eq[f"area_N{n}_m2"] = swept_area(link_outlines(chain, fuse(q0 + lam * (q1 - q0))))
+    eq["area_converged_m2"] = equivalent_swept_area(paper.arm, q0, q1).area
+    rows.append(eq)
     return rows
 
 
@@ -417,8 +417,8 @@ estimate is below 1e-4 of the area (the estimate is in the tables as <code>area_
 <ol>
 <li><b>Sampling of the swept area.</b> The paper unites quadrilaterals between consecutive samples. A chord
 under-estimates what a rotating link sweeps by about Δθ²/6 of each step, so coarse sampling gives smaller areas.
-For the equivalent 2-DOF arm the paper's algorithm gives {eq_row['area_3dof_N20_m2']:.4f} m² with 20 samples
-and {eq_row['area_3dof_N10_m2']:.4f} m² with 10, against {eq_row['area_3dof_converged_m2']:.4f} m² converged; the
+For the equivalent 2-DOF arm the paper's algorithm gives {eq_row['area_N20_m2']:.4f} m² with 20 samples
+and {eq_row['area_N10_m2']:.4f} m² with 10, against {eq_row['area_converged_m2']:.4f} m² converged; the
 paper prints 0.2065 m², which 20 uniform samples nearly reproduce. The sampling table below shows the same for the
 3-DOF arm: the paper's 3-DOF areas fall between our 20-sample and converged values for soft springs, but above the
 converged ones for stiff springs (k3 = 4.0e-3, 5.0e-3: {diffs3[2]:+.1f} %, {diffs3[3]:+.1f} %), which no sampling
