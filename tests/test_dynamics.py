@@ -96,3 +96,24 @@ def test_stiffness_trend_section3(paper):
         q1.append(res.q[:, 0])
     assert all(a > b for a, b in zip(peaks, peaks[1:]))
     assert np.abs(q1[0] - q1[-1]).max() < 1e-9
+
+
+def test_ode_path_takes_extra_torques(paper):
+    """The ODE path's extra-torque hook (for nonlinear variants), checked with a linear extra spring.
+
+    An extra torque -dk q3 must give exactly the closed-form motion of the same torques driving an arm whose
+    spring is k3 + dk.
+    """
+    from dataclasses import replace
+
+    from flatarm.dynamics import ClosedFormMotion
+
+    plan = paper.plan()
+    t = np.linspace(0, plan.tf + 0.5, 80)
+    k3 = plan.arm.stiffness[0]
+    extra = simulate_ode(plan, t, extra_torque=lambda time, q, dq: np.array([0.0, 0.0, -0.2 * k3 * q[2]]))
+    stiffer = replace(plan.arm, stiffness=(1.2 * k3,))
+    assert extra.success
+    assert np.abs(extra.q - ClosedFormMotion(plan, arm=stiffer).q(t)).max() < CLOSED_FORM_VS_ODE_RAD
+    # and the mismatch leaves a final error that the plan for the nominal spring does not have
+    assert np.abs(extra.final_joint_error).max() > 1e-3

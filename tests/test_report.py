@@ -83,3 +83,14 @@ def test_redraw_from_data(paper_run):
     (paper_run / "report.html").unlink()
     assert main(["paper", "--redraw", "--out", str(paper_run), "--quiet"]) == 0
     assert (paper_run / "report.html").exists()
+
+
+def test_paper_damping_model_run(tmp_path):
+    """`--damping paper` runs the Taylor model for the main results and says so in the report."""
+    out = tmp_path / "p"
+    assert main(["paper", "--quick", "--damping", "paper", "--out", str(out), "--quiet", "--workers", "1",
+                 "--map-tf", "0.4:0.8:3", "--map-period", "0.5:0.9:3"]) == 0
+    html = (out / "report.html").read_text()
+    assert "Main results use the <b>paper</b> damping model" in html
+    rows = read(out / "tables" / "table3.csv")
+    assert "area_3dof_exact_model_m2" in rows[0]

@@ -119,6 +119,7 @@ def write_simulation_outputs(evaluation, out: Path) -> list[Path]:
 
 
 def cmd_simulate(args) -> int:
+    """`flatarm simulate`: evaluate one scenario; print the summary, optionally write files."""
     from .evaluate import evaluate
     from .geometry.obstacles import load_obstacles
 
@@ -139,6 +140,7 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_export_torques(args) -> int:
+    """`flatarm export-torques`: the drive profile as CSV."""
     from .experiment import drive_profile
     from .io import write_csv
 
@@ -159,6 +161,7 @@ def cmd_export_torques(args) -> int:
 
 
 def cmd_area(args) -> int:
+    """`flatarm area`: swept area of a preset motion or of a joint-trajectory CSV."""
     from .evaluate import equivalent_swept_area, motion_swept_area
     from .dynamics import ClosedFormMotion
     from .geometry.swept import converged_swept_area, swept_region
@@ -197,6 +200,7 @@ def cmd_area(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every sub-command."""
     from . import __version__
 
     parser = argparse.ArgumentParser(prog="flatarm", description="Differentially flat underactuated planar arms "
@@ -270,6 +274,7 @@ def _add_executor_options(p) -> None:
 
 
 def cmd_paper(args) -> int:
+    """`flatarm paper`: the reproduction of the paper (or `--redraw` from saved data)."""
     from .report import load_paper_data, reproduce_paper, write_report
 
     if args.redraw:
@@ -322,6 +327,7 @@ def _run_study(study, args) -> int:
 
 
 def cmd_map(args) -> int:
+    """`flatarm map`: the (T, tf) map as a resumable study, with its valley of minima."""
     from .batch import Study, parse_range
 
     scenario = scenario_from_args(args)
@@ -338,12 +344,14 @@ def cmd_map(args) -> int:
 
 
 def cmd_study_run(args) -> int:
+    """`flatarm study run`: evaluate a study file."""
     from .batch import load_study
 
     return _run_study(load_study(args.file), args)
 
 
 def cmd_study_plot(args) -> int:
+    """`flatarm study plot`: contour maps (2-D) or line plots (1-D) of every output."""
     from . import plotting
     from .batch import load_dataset
 
@@ -408,6 +416,7 @@ def _register_studies(sub) -> None:
 
 
 def cmd_experiment_synth(args) -> int:
+    """`flatarm experiment synth`: write a synthetic measured run."""
     from .experiment import synthesize
 
     path = synthesize(args.out, seed=args.seed, tf=args.tf, stiffness_error=args.stiffness_error,
@@ -425,6 +434,7 @@ def _runs(args):
 
 
 def cmd_experiment_compare(args) -> int:
+    """`flatarm experiment compare`: measured against modelled paths and areas."""
     from .experiment import compare_run
     from .io import write_json
 
@@ -446,6 +456,7 @@ def cmd_experiment_compare(args) -> int:
 
 
 def cmd_experiment_identify(args) -> int:
+    """`flatarm experiment identify`: fit the spring and damper to measured runs."""
     from .experiment import identify_run
 
     results = [identify_run(run, fit_inertia=args.fit_inertia) for run in _runs(args)]

@@ -97,12 +97,6 @@ def motion_swept_area(arm, motion: ClosedFormMotion, *, rtol: float = AREA_RTOL,
 
 
 def equivalent_swept_area(arm, q_start, q_end, *, rtol: float = AREA_RTOL) -> ConvergedArea:
-    return _equivalent_cached(fused_chain(arm), arm.n_motors, tuple(map(float, q_start)), tuple(map(float, q_end)),
-                              float(rtol))
-
-
-@functools.lru_cache(maxsize=64)
-def _equivalent_cached(chain, n_a: int, q_start: tuple, q_end: tuple, rtol: float) -> ConvergedArea:
     """Swept area of the equivalent fully actuated arm moving from ``q_start`` to ``q_end``.
 
     The last motor link and the passive links are fused into one rigid link
@@ -110,6 +104,13 @@ def _equivalent_cached(chain, n_a: int, q_start: tuple, q_end: tuple, rtol: floa
     rest-to-rest profile, i.e. a straight line in joint space; the swept area
     of a path does not depend on its timing, so no time profile is needed.
     """
+    return _equivalent_cached(fused_chain(arm), arm.n_motors, tuple(map(float, q_start)), tuple(map(float, q_end)),
+                              float(rtol))
+
+
+@functools.lru_cache(maxsize=64)
+def _equivalent_cached(chain, n_a: int, q_start: tuple, q_end: tuple, rtol: float) -> ConvergedArea:
+    """Cached worker of :func:`equivalent_swept_area`."""
     q0 = np.asarray(q_start, dtype=float)
     q1 = np.asarray(q_end, dtype=float)
     fuse = lambda q: np.concatenate([q[: n_a - 1], [q[n_a - 1:].sum()]])  # noqa: E731
@@ -148,6 +149,12 @@ def evaluate(
         Relative tolerance of the swept areas.
     obstacles : sequence of Obstacle, optional
         Default: the scenario's obstacles.
+    plan : Plan, optional
+        A plan already made for this scenario.
+
+    Returns
+    -------
+    Evaluation
     """
     plan = scenario.plan() if plan is None else plan
     motion = ClosedFormMotion(plan)
