@@ -19,14 +19,16 @@ Two things make a naive implementation lose area silently:
   - ``geos``: shapely ``union_all`` with ``grid_size`` (snap rounding),
     robust; the default of :func:`swept_region` / :func:`swept_area`, i.e.
     of the paper's algorithm on given samples;
-  - ``clipper``: Clipper2 (``pyclipr``) with the NonZero fill rule in a
-    cascade over chunks of consecutive pieces, about 15x faster; the default
-    of :func:`converged_swept_area`.  Clipper2 (upstream issue #1109, still
+  - ``clipper``: Clipper2 (``pyclipr``) with the NonZero fill rule, fed
+    runs of pieces as a few long "ribbon" paths (:func:`sweep_paths`) in a
+    cascade over chunks: tens of times faster; the default of
+    :func:`converged_swept_area`.  Clipper2 (upstream issue #1109, still
     open) can fill a hole that integer rounding pinches off: the union then
     contains a region no piece covers.  On coarse samplings of paper motions
-    (20 samples) this added up to 4e-4 of the area; on the fine samplings
+    (20 samples) this added up to 2e-3 of the area; on the fine samplings
     the convergence uses it stays below 1e-6 (checked against ``geos`` in
-    the tests), far inside the 1e-4 tolerance.
+    the tests; 2e-9 on 40 random points of the Figure 12 map), far inside
+    the 1e-4 tolerance.
 
 The chord quadrilateral under-estimates what a rotating link sweeps (by
 about ``dtheta^2 / 6`` of the step's area).  :func:`converged_swept_area`
@@ -439,7 +441,7 @@ def swept_region(outlines, *, check: bool = True, engine: str = "geos") -> Swept
         Run :func:`check_union` on the result.
     engine : {'geos', 'clipper'}
         Union engine (see the module notes): ``geos`` is robust, ``clipper``
-        about 15x faster.
+        much faster.
 
     Returns
     -------
@@ -450,13 +452,25 @@ def swept_region(outlines, *, check: bool = True, engine: str = "geos") -> Swept
         raise GeometryError(f"a swept region needs at least 2 samples, got {edges.shape[0]}")
     if not np.all(np.isfinite(edges)):
         raise GeometryError("outline coordinates must be finite")
-    pieces, paths = sweep_paths(edges) if engine == "clipper" else (sweep_pieces(edges), None)
-    rings = union_rings(pieces, first, engine=engine, paths=paths)
+    return _region([edges], first, engine=engine, check=check)
+
+
+def _region(edge_sets: list[np.ndarray], first: list[np.ndarray], *, engine: str, check: bool) -> SweptRegion:
+    """Unite the sweeps of several edge sets (N_i, E_i, 2, 2), each sampled on its own times, and check."""
+    pieces, paths = [], []
+    for edges in edge_sets:
+        if engine == "clipper":
+            set_pieces, set_paths = sweep_paths(edges)
+            paths += set_paths
+        else:
+            set_pieces = sweep_pieces(edges)
+        pieces.append(set_pieces)
+    pieces = np.concatenate(pieces)
+    rings = union_rings(pieces, first, engine=engine, paths=paths if engine == "clipper" else None)
     area = rings_area(rings)
     rings = drop_slits(rings, area)
     if check:
-        all_pieces = pieces if not first else np.concatenate([pieces] + [_tri_fan(r) for r in first])
-        check_union(all_pieces, rings, area)
+        check_union(pieces if not first else np.concatenate([pieces] + [_tri_fan(r) for r in first]), rings, area)
     return SweptRegion(area=area, rings=rings, n_pieces=len(pieces))
 
 
@@ -556,27 +570,13 @@ def _per_link_region(outlines_at, probe: RotationProbe, step: float, chain: bool
     grids = [probe.grid(step, (l + 1) if chain else None) for l in range(n_links)] if chain else [probe.grid(step)]
     if not chain:
         return swept_region(outlines_at(grids[0]), check=check, engine=engine), grids[0].size
-    per_link = []
-    for l, t in enumerate(grids):
+    edge_sets, first = [], []
+    for link, t in enumerate(grids):
         outl = outlines_at(t)
-        per_link.append(outl[l] if isinstance(outl, list) else outl[:, l])
-    pieces, first, paths = [], [], []
-    for pts in per_link:
-        edges, f = _as_edges([pts])
-        if engine == "clipper":
-            link_pieces, link_paths = sweep_paths(edges)
-            paths += link_paths
-        else:
-            link_pieces = sweep_pieces(edges)
-        pieces.append(link_pieces)
+        edges, f = _as_edges([outl[link] if isinstance(outl, list) else outl[:, link]])
+        edge_sets.append(edges)
         first += f
-    pieces = np.concatenate(pieces)
-    rings = union_rings(pieces, first, engine=engine, paths=paths if engine == "clipper" else None)
-    area = rings_area(rings)
-    rings = drop_slits(rings, area)
-    if check:
-        check_union(pieces if not first else np.concatenate([pieces] + [_tri_fan(r) for r in first]), rings, area)
-    return SweptRegion(area=area, rings=rings, n_pieces=len(pieces)), max(g.size for g in grids)
+    return _region(edge_sets, first, engine=engine, check=check), max(g.size for g in grids)
 
 
 def converged_swept_area(
