@@ -181,8 +181,7 @@ def cmd_area(args) -> int:
             conv = converged_swept_area(lambda tt: link_outlines(arm, spline(tt)),
                                         lambda tt: np.cumsum(spline(tt), axis=1), t[0], t[-1], rtol=args.rtol)
             out.update(swept_area_m2=conv.area, swept_area_rel_error=conv.rel_error)
-        eq = equivalent_swept_area(arm, q[0] - np.r_[np.zeros(arm.n_motors), q[0, arm.n_motors:]],
-                                   q[-1] - np.r_[np.zeros(arm.n_motors), q[-1, arm.n_motors:]], rtol=args.rtol)
+        eq = equivalent_swept_area(arm, q[0], q[-1], rtol=args.rtol)
     else:
         plan = scenario.plan()
         conv = motion_swept_area(arm, ClosedFormMotion(plan), rtol=args.rtol)
