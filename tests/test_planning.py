@@ -133,3 +133,15 @@ def test_inverse_kinematics_roundtrip(paper, elbow):
 def test_inverse_kinematics_out_of_reach(paper):
     with pytest.raises(ReachError, match=r"reachable distances are \[0\.08, 0\.34\] m"):
         inverse_kinematics(paper.arm, [0.5, 0.0])
+
+
+def test_inverse_kinematics_three_motors():
+    from flatarm.kinematics import tip_and_back_end
+
+    arm = Arm.from_inertias([2e-2, 4e-3, 1e-3, 2e-4], [3e-3], lengths=[0.1, 0.1, 0.08, 0.05], n_passive=1)
+    q = inverse_kinematics(arm, [0.15, 0.12], elbow="cw", orientation=0.7)
+    tip, _ = tip_and_back_end(arm, q[None, :])
+    assert tip[0] == pytest.approx([0.15, 0.12], abs=1e-12)
+    assert np.cumsum(q)[-1] == pytest.approx(0.7) and q[1] < 0 and q[3] == 0
+    with pytest.raises(FlatarmError, match="orientation"):
+        inverse_kinematics(arm, [0.15, 0.12])

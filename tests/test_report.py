@@ -68,6 +68,15 @@ def test_table2_and_prototype(paper_run):
     assert float(t6[0]["area_1dof_m2"]) == pytest.approx((0.21 ** 2 + 0.01 ** 2) * math.pi / 2, rel=1e-4)
 
 
+def test_datasets_have_named_dimensions_and_units(paper_run):
+    st = load_dataset(paper_run / "data" / "stiffness.nc")
+    assert st["q"].dims == ("k3", "time", "joint") and st["torque"].dims == ("k3", "time", "motor")
+    assert st["k3"].attrs["units"] == "N m/rad" and st["swept_area_m2"].attrs["units"] == "m^2"
+    mt = load_dataset(paper_run / "data" / "motion_time.nc")
+    assert mt["t"].dims == ("tf", "time")
+    assert float(mt["t"].sel(tf=0.8).max()) == pytest.approx(0.8)
+
+
 def test_map_valley(paper_run):
     m = load_dataset(paper_run / "data" / "map.nc")
     assert set(m["swept_area_m2"].dims) == {"T", "tf"}

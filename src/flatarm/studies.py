@@ -47,7 +47,7 @@ def trajectory_study(scenario: Scenario, dim: str, values, *, samples: int = 400
     Returns
     -------
     xarray.Dataset
-        dims (``dim``, sample, joint, motor, xy): ``t``, ``q``, ``torque``,
+        dims (``dim``, time, joint, motor, xy): ``t``, ``q``, ``torque``,
         ``tip``, ``back_end``; per value the summary outputs, the swept region
         as WKT (``region_wkt``), and ``swept_area_paper_sampling_m2``: the
         paper's algorithm on ``paper_samples`` uniform samples.
@@ -70,12 +70,12 @@ def trajectory_study(scenario: Scenario, dim: str, values, *, samples: int = 400
     summ = [ev.summary() for ev, _ in rows]
     ds = xr.Dataset(
         {
-            "t": ((dim, "sample"), stack(lambda e: e.result.t), {"units": "s"}),
-            "q": ((dim, "sample", "joint"), stack(lambda e: e.result.q), {"units": "rad"}),
-            "dq": ((dim, "sample", "joint"), stack(lambda e: e.result.dq), {"units": "rad/s"}),
-            "torque": ((dim, "sample", "motor"), stack(lambda e: e.result.torque), {"units": "N m"}),
-            "tip": ((dim, "sample", "xy"), stack(lambda e: e.result.tip), {"units": "m"}),
-            "back_end": ((dim, "sample", "xy"), stack(lambda e: e.result.back_end), {"units": "m"}),
+            "t": ((dim, "time"), stack(lambda e: e.result.t), {"units": "s"}),
+            "q": ((dim, "time", "joint"), stack(lambda e: e.result.q), {"units": "rad"}),
+            "dq": ((dim, "time", "joint"), stack(lambda e: e.result.dq), {"units": "rad/s"}),
+            "torque": ((dim, "time", "motor"), stack(lambda e: e.result.torque), {"units": "N m"}),
+            "tip": ((dim, "time", "xy"), stack(lambda e: e.result.tip), {"units": "m"}),
+            "back_end": ((dim, "time", "xy"), stack(lambda e: e.result.back_end), {"units": "m"}),
             "swept_area_m2": ((dim,), [x["swept_area_m2"] for x in summ], {"units": "m^2"}),
             "swept_area_rel_error": ((dim,), [x["swept_area_rel_error"] for x in summ]),
             "equivalent_area_m2": ((dim,), [x["equivalent_area_m2"] for x in summ], {"units": "m^2"}),
