@@ -95,6 +95,16 @@ class Study:
                 raise FlatarmError(f"parameter {key!r} needs at least one value")
         if "k3" in self.parameters and "T" in self.parameters:
             raise FlatarmError("vary k3 or T (the natural period), not both")
+        n = self.scenario.arm.n_links
+        for key in ("q_start", "q_end"):
+            for row in self.parameters.get(key, ()):
+                if len(row) != n:
+                    raise FlatarmError(f"parameter {key}: every configuration needs {n} joint angles, got {list(row)}")
+        for key in self.parameters:
+            if key.startswith(LENGTH_PREFIX):
+                index = key[len(LENGTH_PREFIX):]
+                if not index.isdigit() or not 1 <= int(index) <= n:
+                    raise FlatarmError(f"parameter {key!r}: the arm has links 1..{n} (length_1 .. length_{n})")
         unknown = [o for o in self.outputs if o not in OUTPUTS]
         if unknown:
             raise FlatarmError(f"output {unknown[0]!r} is not one of {sorted(OUTPUTS)}")

@@ -86,7 +86,7 @@ def plan_comments(scenario, plan) -> list[str]:
     ]
 
 
-def write_simulation_outputs(evaluation, out: Path) -> list[Path]:
+def write_simulation_outputs(evaluation, out: Path, obstacles=None) -> list[Path]:
     """Time series CSV, JSON summary, figures and the swept region exports, into ``out``."""
     from . import plotting
     from .io import write_csv, write_json
@@ -111,7 +111,8 @@ def write_simulation_outputs(evaluation, out: Path) -> list[Path]:
         poses = [link_outlines(arm, q[None, :]) for q in (evaluation.plan.q_start, evaluation.motion.q_end)]
         poses = [[p[0] for p in pose] for pose in poses]
         fig = plotting.plot_swept_region(evaluation.area.region.rings, r.tip, r.back_end, poses,
-                                         obstacles=evaluation.scenario.obstacles, area=evaluation.area.area,
+                                         obstacles=evaluation.scenario.obstacles if obstacles is None else obstacles,
+                                         area=evaluation.area.area,
                                          title="Swept region")
         files += plotting.save_figure(fig, out / "swept")
         files += write_region(evaluation.area.region.rings, out / "swept_region")
@@ -124,11 +125,17 @@ def cmd_simulate(args) -> int:
     from .geometry.obstacles import load_obstacles
 
     scenario = scenario_from_args(args)
+    if args.linear_range is not None:
+        from dataclasses import replace
+
+        from .errors import check_positive
+
+        scenario = replace(scenario, linear_range=check_positive("--linear-range", args.linear_range, unit="rad"))
     obstacles = load_obstacles(args.obstacles) if args.obstacles else None
     ev = evaluate(scenario, samples=args.samples, t_after=args.t_after, area=not args.no_area, rtol=args.rtol,
                   obstacles=obstacles)
     if args.out:
-        write_simulation_outputs(ev, args.out)
+        write_simulation_outputs(ev, args.out, obstacles)
     summary = ev.summary()
     if args.json:
         _print_json(summary)
@@ -214,6 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rtol", type=float, default=1e-4, help="relative tolerance of swept areas (default 1e-4)")
     p.add_argument("--no-area", action="store_true", help="skip the swept areas")
     p.add_argument("--obstacles", type=Path, default=None, help="obstacles: TOML with [[obstacles]] or a DXF file")
+    p.add_argument("--linear-range", type=float, default=None,
+                   help="the spring's linear range (rad): warn when the passive joint goes beyond it")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--out", type=Path, default=None, help="write CSV, JSON, figures and region exports here")
     p.set_defaults(func=cmd_simulate)

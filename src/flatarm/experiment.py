@@ -47,6 +47,8 @@ import numpy as np
 from .errors import FlatarmError, MeasurementError
 from .io import read_csv_table, read_toml
 
+#: Fewest encoder samples or camera frames a run may have.
+MIN_SAMPLES = 10
 #: Frame rate of synthetic cameras (Hz).
 CAMERA_FPS_DEFAULT = 100.0
 
@@ -340,11 +342,25 @@ def _run_config(folder: Path) -> dict:
                "encoder": {"counts_per_rev", "angle_offset_rad"}, "markers": {"link", "positions_link_m"},
                "timing": {"align", "camera_offset_s"}}
     for table, keys in data.items():
-        if table not in allowed:
+        if table not in allowed or not isinstance(keys, dict):
             raise MeasurementError(f"{path}: unknown table [{table}]; allowed: {', '.join(allowed)}")
         bad = set(keys) - allowed[table]
         if bad:
             raise MeasurementError(f"{path} [{table}]: unknown key {sorted(bad)[0]!r}")
+    kinds = {("run", k): str for k in ("scenario", "encoder", "markers", "calibration", "note", "kind")}
+    kinds.update({("encoder", "counts_per_rev"): "positive", ("encoder", "angle_offset_rad"): "number",
+                  ("run", "tf_s"): "positive", ("markers", "link"): int, ("timing", "align"): str,
+                  ("timing", "camera_offset_s"): "number"})
+    for (table, key), kind in kinds.items():
+        if key not in data.get(table, {}):
+            continue
+        val = data[table][key]
+        number = isinstance(val, (int, float)) and not isinstance(val, bool) and math.isfinite(val)
+        ok = {str: isinstance(val, str), int: isinstance(val, int) and not isinstance(val, bool),
+              "number": number, "positive": number and val > 0}[kind]
+        if not ok:
+            want = {str: "a string", int: "an integer", "number": "a number", "positive": "a number > 0"}[kind]
+            raise MeasurementError(f"{path} [{table}]: {key} = {val!r} must be {want}")
     return data
 
 
@@ -360,10 +376,17 @@ def load_run(folder: str | Path, *, arm_file: str | Path | None = None, interpol
     t_enc, motor = read_encoder(folder / run_t.get("encoder", "encoder.csv"),
                                 counts_per_rev=enc.get("counts_per_rev"), offset=float(enc.get("angle_offset_rad", 0.0)))
     calibration = read_calibration(folder / run_t["calibration"]) if "calibration" in run_t else None
-    track = read_markers(folder / run_t.get("markers", "markers.csv"), calibration, interpolate_gaps=interpolate_gaps)
+    markers_file = folder / run_t.get("markers", "markers.csv")
+    track = read_markers(markers_file, calibration, interpolate_gaps=interpolate_gaps)
+    for name, count in ((folder / run_t.get("encoder", "encoder.csv"), t_enc.size), (markers_file, track.t.size)):
+        if count < MIN_SAMPLES:
+            raise MeasurementError(f"{name}: {count} data rows; a run needs at least {MIN_SAMPLES}")
     mk = cfg.get("markers", {})
-    local = np.asarray(mk.get("positions_link_m", []), dtype=float)
-    if local.shape != (3, 2):
+    try:
+        local = np.asarray(mk.get("positions_link_m", []), dtype=float)
+    except (TypeError, ValueError):
+        local = np.zeros(0)
+    if local.shape != (3, 2) or not np.all(np.isfinite(local)):
         raise MeasurementError(f"{folder / 'run.toml'} [markers]: positions_link_m must be three [x, y] pairs")
     link = int(mk.get("link", scenario.arm.n_links))
     if not 1 <= link <= scenario.arm.n_links:

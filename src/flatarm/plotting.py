@@ -103,7 +103,7 @@ def draw_region(ax, rings, *, color="#9ecae1", edge="#3182bd", obstacles=()):
                 ax.plot(np.r_[r[:, 0], r[0, 0]], np.r_[r[:, 1], r[0, 1]], color=edge, lw=0.5)
     for ob in obstacles:
         p = np.asarray(ob.polygon) * 1e3
-        ax.fill(p[:, 0], p[:, 1], facecolor="#bbbbbb", edgecolor="#444444", hatch="//", lw=0.8)
+        ax.fill(p[:, 0], p[:, 1], facecolor="#bbbbbb", edgecolor="#444444", hatch="//", lw=0.8, alpha=0.6)
 
 
 def plot_swept_region(rings, tip: np.ndarray, back_end: np.ndarray, poses: Sequence[list[np.ndarray]] = (), *,

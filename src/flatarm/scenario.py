@@ -253,9 +253,14 @@ def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | 
     else:
         inertias = arm_t.numbers("inertias_kg_m2")
         n = len(inertias)
+        if not isinstance(data["arm"]["inertias_kg_m2"], list) or n < 2:
+            raise ConfigError(f"{arm_t.where}: inertias_kg_m2 = {data['arm']['inertias_kg_m2']!r} must list I_i* "
+                              "for at least 2 links")
         lengths = arm_t.numbers("lengths_m", length=n)
         back = arm_t.numbers("back_lengths_m", [0.0] * n, length=n)
-        n_passive = int(arm_t.number("n_passive", len(stiffness)))
+        n_passive = arm_t.data.get("n_passive", len(stiffness))
+        if not isinstance(n_passive, int) or isinstance(n_passive, bool):
+            raise ConfigError(f"{arm_t.where}: n_passive = {n_passive!r} must be an integer")
         if n_passive > 1 and len(stiffness) == 1:
             stiffness = stiffness * n_passive
         arm = Arm.from_inertias(inertias, stiffness, damping=damping, damping_ratio=zeta, lengths=lengths,
