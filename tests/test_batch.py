@@ -122,3 +122,15 @@ def test_study_file(tmp_path, capsys):
     f.write_text('[study]\nscenaro = "paper"\n[parameters]\nk3 = [1e-3]\n')
     with pytest.raises(ConfigError, match="unknown key 'scenaro'"):
         load_study(f)
+
+
+def test_dask_scheduler_address(serial_result, tmp_path):
+    """A study runs unchanged on an existing Dask cluster given by its scheduler address."""
+    from distributed import LocalCluster
+
+    path, study = serial_result
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        out = tmp_path / "remote.nc"
+        run_study(study, out, scheduler=cluster.scheduler_address)
+    assert load_dataset(out).identical(load_dataset(path))
