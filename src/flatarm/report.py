@@ -459,6 +459,9 @@ converged 3-DOF areas differ from the paper's by {', '.join(f'{d:+.1f} %' for d 
                         (11, "Figure 11: swept regions"))))
     vt = "; ".join(f"T = {a:.2f} s → tf = {b:.3f} s ({c:.4f} m²)" for a, b, c in
                    list(zip(valley_T, valley_tf, valley_area))[:: max(1, len(valley_T) // 8)])
+    ratio = valley_tf / valley_T
+    ratio_text = (f"{np.median(ratio):.3f} (from {ratio.min():.3f} to {ratio.max():.3f} over the valley)"
+                  if ratio.size else "–")
     sections.append(f"""<h2>Section 5 — map over motion time and natural period</h2>
 <p>{m.sizes['tf']} × {m.sizes['T']} grid, tf {m.tf.values[0]:.2f}-{m.tf.values[-1]:.2f} s, T
 {m.T.values[0]:.2f}-{m.T.values[-1]:.2f} s ({failed} points failed). The torque cost has no minimum or valley and grows
@@ -466,8 +469,11 @@ as T grows and tf falls, as in the paper. The swept area has a valley of minima 
 (nearly rigid, an arc) and the long-T/short-tf corner (large q3, the back-end sweeps far): red dots, the tf minimising
 the area for each T; orange squares, the T for each tf. Along the valley: {vt}. The area stays nearly constant along
 the valley ({np.nanmin(valley_area) if valley_area.size else math.nan:.4f}-{np.nanmax(valley_area) if valley_area.size else math.nan:.4f} m²),
-as the paper observes. The valley's points are stored in <code>data/map.nc</code> (<code>tf_at_min</code>,
-<code>T_at_min</code>).</p>""" + _img(figures["figure12"], "Figure 12: (a) torque cost, (b) swept area with the valley of minima"))
+as the paper observes. <b>Why:</b> in normalised time u = t/tf the planned motion and the passive joint's response
+depend on tf and T only through ω·tf = 2π tf/T and the damping ratio (q3 = −(I3*/k3) z″ ∝ (T/tf)², and c3/k3 = ζT/π),
+so the swept path, and its area, is a function of tf/T alone: the valley is the straight line tf = {ratio_text} × T,
+and every point on it is the same motion, slowed or sped up. The torque cost is not scale-free (it grows as tf⁻³). The
+valley's points are stored in <code>data/map.nc</code> (<code>tf_at_min</code>, <code>T_at_min</code>).</p>""" + _img(figures["figure12"], "Figure 12: (a) torque cost, (b) swept area with the valley of minima"))
     meas_note = ("" if data.measured else "<p>No measured data was given (<code>flatarm paper --measured DIR</code>): "
                  "the experimental columns are empty and Figures 14-16 show the model only.</p>")
     sections.append(f"""<h2>Section 6 — the single-motor prototype</h2>
