@@ -31,6 +31,8 @@ MAP_TF = (0.3, 1.0, 60)
 MAP_T = (0.4, 1.2, 60)
 QUICK_MAP = 8
 PAPER_SAMPLES_LABEL = f"paper_algorithm_{PAPER_SAMPLES}_samples"
+#: Version of the layout of ``DIR/data``; redrawing refuses data of another version.
+DATA_FORMAT = 2
 #: Uniform sample counts shown in the sampling-sensitivity table.
 SAMPLING_COUNTS = (10, 20, 30, 50, 100, 200)
 
@@ -140,8 +142,8 @@ def compute_paper(out: str | Path, *, damping_model: str = "exact", quick: bool 
     write_dataset(map_ds, map_path)
     step("tables 2, 6 and the sampling check")
     sampling = sampling_table(paper)
-    extra = {"table2": table2_rows(paper), "one_dof_area_m2": one_dof_area(proto), "sampling": sampling,
-             "damping_model": damping_model}
+    extra = {"format": DATA_FORMAT, "table2": table2_rows(paper), "one_dof_area_m2": one_dof_area(proto),
+             "sampling": sampling, "damping_model": damping_model}
     write_json(data_dir / "tables.json", extra)
     meas = None
     if measured is not None:
@@ -157,8 +159,16 @@ def load_paper_data(out: str | Path) -> PaperData:
     """Reload the data a previous :func:`compute_paper` saved under ``out/data``."""
     import json
 
+    from .errors import FlatarmError
+
     d = Path(out) / "data"
-    extra = json.loads((d / "tables.json").read_text())
+    try:
+        extra = json.loads((d / "tables.json").read_text())
+    except (OSError, ValueError):
+        raise FlatarmError(f"{d}: no saved paper data (run flatarm paper --out {out} first)") from None
+    if extra.get("format") != DATA_FORMAT:
+        raise FlatarmError(f"{d}: data of format {extra.get('format', 1)} written by another flatarm version; this one "
+                           f"reads format {DATA_FORMAT}: run flatarm paper --out {out} again")
     model = extra["damping_model"]
     other = "paper" if model == "exact" else "exact"
     meas = json.loads((d / "measured.json").read_text()) if (d / "measured.json").exists() else None
