@@ -169,11 +169,11 @@ def cmd_export_torques(args) -> int:
 
 def cmd_area(args) -> int:
     """`flatarm area`: swept area of a preset motion or of a joint-trajectory CSV."""
-    from .evaluate import equivalent_swept_area, motion_swept_area
     from .dynamics import ClosedFormMotion
-    from .geometry.swept import converged_swept_area, swept_region
-    from .kinematics import link_outlines
+    from .evaluate import equivalent_swept_area, motion_swept_area, sampled_motion_swept_area
+    from .geometry.swept import swept_region
     from .io import read_joint_trajectory
+    from .kinematics import link_outlines
 
     scenario = scenario_from_args(args)
     arm = scenario.arm
@@ -182,11 +182,7 @@ def cmd_area(args) -> int:
         on_samples = swept_region(link_outlines(arm, q)).area
         out = {"samples": int(t.size), "swept_area_samples_m2": on_samples}
         if args.refine:
-            from scipy.interpolate import CubicSpline
-
-            spline = CubicSpline(t, q, axis=0)
-            conv = converged_swept_area(lambda tt: link_outlines(arm, spline(tt)),
-                                        lambda tt: np.cumsum(spline(tt), axis=1), t[0], t[-1], rtol=args.rtol)
+            conv = sampled_motion_swept_area(arm, t, q, rtol=args.rtol)
             out.update(swept_area_m2=conv.area, swept_area_rel_error=conv.rel_error)
         eq = equivalent_swept_area(arm, q[0], q[-1], rtol=args.rtol)
     else:

@@ -96,6 +96,23 @@ def motion_swept_area(arm, motion: ClosedFormMotion, *, rtol: float = AREA_RTOL,
                                 rtol=rtol, check=check)
 
 
+def sampled_motion_swept_area(arm, t: np.ndarray, q: np.ndarray, *, rtol: float = AREA_RTOL) -> ConvergedArea:
+    """Converged swept area of a sampled joint motion (e.g. measured), through a cubic spline of the samples.
+
+    Parameters
+    ----------
+    t : ndarray (N,)
+        Increasing times (s).
+    q : ndarray (N, n)
+        Joint angles (rad).
+    """
+    from scipy.interpolate import CubicSpline
+
+    spline = CubicSpline(t, q, axis=0)
+    return converged_swept_area(lambda tt: link_outlines(arm, spline(tt)), lambda tt: np.cumsum(spline(tt), axis=1),
+                                float(t[0]), float(t[-1]), rtol=rtol)
+
+
 def equivalent_swept_area(arm, q_start, q_end, *, rtol: float = AREA_RTOL) -> ConvergedArea:
     """Swept area of the equivalent fully actuated arm moving from ``q_start`` to ``q_end``.
 

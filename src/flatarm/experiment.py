@@ -470,11 +470,8 @@ def compare_run(run: Run, *, rtol: float = 1e-4) -> dict:
         ``fit_residual_rms_m``, ``tf_s``, the paths ``tip_m``, ``back_end_m``
         and ``model_tip_m``, ``model_back_end_m`` (lists of [x, y]).
     """
-    from scipy.interpolate import CubicSpline
-
-    from .evaluate import equivalent_swept_area, motion_swept_area
-    from .geometry.swept import converged_swept_area
-    from .kinematics import link_outlines, tip_and_back_end
+    from .evaluate import equivalent_swept_area, motion_swept_area, sampled_motion_swept_area
+    from .kinematics import tip_and_back_end
 
     s = run.scenario
     t, q = measured_joint_angles(run)
@@ -489,9 +486,7 @@ def compare_run(run: Run, *, rtol: float = 1e-4) -> dict:
     tt = np.r_[0.0, t[inside], s.tf]
     qq = np.vstack([np.asarray(s.q_start), q[inside], q[inside][-1]])
     keep = np.r_[True, np.diff(tt) > 1e-9]
-    spline = CubicSpline(tt[keep], qq[keep], axis=0)
-    measured = converged_swept_area(lambda x: link_outlines(s.arm, spline(x)), lambda x: np.cumsum(spline(x), axis=1),
-                                    0.0, s.tf, rtol=rtol)
+    measured = sampled_motion_swept_area(s.arm, tt[keep], qq[keep], rtol=rtol)
     model = motion_swept_area(s.arm, motion, rtol=rtol)
     eq = equivalent_swept_area(s.arm, s.q_start, s.q_end, rtol=rtol).area
     return {
