@@ -522,7 +522,7 @@ def find_runs(folder: str | Path) -> list[Path]:
     return runs
 
 
-def compare_folder_runs(folder: str | Path, prototype=None) -> dict:
+def compare_folder_runs(folder: str | Path) -> dict:
     """Compare every run under ``folder`` (for ``flatarm paper --measured``)."""
     return {"runs": [compare_run(load_run(r)) for r in find_runs(folder)]}
 

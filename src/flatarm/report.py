@@ -149,7 +149,7 @@ def compute_paper(out: str | Path, *, damping_model: str = "exact", quick: bool 
     if measured is not None:
         from .experiment import compare_folder_runs
 
-        meas = compare_folder_runs(measured, proto)
+        meas = compare_folder_runs(measured)
         write_json(data_dir / "measured.json", meas)
     return PaperData(damping_model, stiff, mt, stiff_o, mt_o, map_ds, pr, extra["table2"], extra["one_dof_area_m2"],
                      sampling, meas)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .batch import Study, run_study, valley_of_minima
+from .errors import FlatarmError
 from .evaluate import evaluate, equivalent_swept_area
 from .geometry.swept import AREA_RTOL, swept_area
 from .kinematics import link_outlines
@@ -56,12 +57,12 @@ def trajectory_study(scenario: Scenario, dim: str, values, *, samples: int = 400
     import xarray as xr
 
     if dim not in ("k3", "tf"):
-        raise ValueError(f"dim = {dim!r} must be 'k3' or 'tf'")
+        raise FlatarmError(f"dim = {dim!r} must be 'k3' or 'tf'")
     values = tuple(float(v) for v in values)
     rows = []
     for v in values:
         s = scenario.with_changes(stiffness=v) if dim == "k3" else scenario.with_changes(tf=v)
-        ev = evaluate(s, samples=samples)
+        ev = evaluate(s, samples=samples, rtol=rtol)
         t_coarse = np.linspace(0, s.tf, paper_samples)
         coarse = swept_area(link_outlines(s.arm, ev.motion.q(t_coarse)))
         rows.append((ev, coarse))
