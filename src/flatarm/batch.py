@@ -278,7 +278,7 @@ class _Serial:
             yield evaluate_chunk(study, chunk)
 
     def close(self):
-        pass
+        """Nothing to release."""
 
 
 class _Processes:
