@@ -217,3 +217,17 @@ def test_bad_input():
         swept_area(np.full((3, 1, 2, 2), np.nan))
     with pytest.raises(GeometryError, match="shape"):
         swept_area(np.zeros((3, 1, 2)))
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2 ** 32 - 1), n=st.integers(2, 30), width=st.floats(0.002, 0.05))
+def test_polygon_links_never_below_a_single_pose(seed, n, width):
+    """With polygon links, the swept area is at least the footprint of any single configuration."""
+    seg = _random_motion(seed, 2, n)  # (n, 2 links, 2, 2)
+    d = seg[:, :, 1] - seg[:, :, 0]
+    normal = np.stack([-d[..., 1], d[..., 0]], axis=-1) / np.linalg.norm(d, axis=-1, keepdims=True) * width / 2
+    bars = [np.stack([seg[:, i, 0] - normal[:, i], seg[:, i, 1] - normal[:, i], seg[:, i, 1] + normal[:, i],
+                      seg[:, i, 0] + normal[:, i]], axis=1) for i in range(2)]
+    area = swept_area(bars)
+    footprint = max(shapely.union_all([shapely.Polygon(b[k]) for b in bars]).area for k in range(n))
+    assert area >= footprint * (1 - 1e-7)
