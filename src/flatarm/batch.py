@@ -155,8 +155,7 @@ def scenario_at(base: Scenario, params: dict) -> Scenario:
                 raise FlatarmError(f"parameter length_{i}: the arm has links 1..{arm.n_links}")
             new_lengths[i - 1] = float(a)
             if outlines[i - 1].is_segment:
-                back = -outlines[i - 1].points[0][0]
-                outlines[i - 1] = Outline.segment(back, float(a))
+                outlines[i - 1] = Outline.segment(outlines[i - 1].back, float(a))
         s = replace(s, arm=replace(arm, lengths=tuple(new_lengths), outlines=tuple(outlines)))
     return s.with_changes(stiffness=params.get("k3"), period=params.get("T"), tf=params.get("tf"),
                           damping_ratio=params.get("zeta"), damping=params.get("c3"),

@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import FlatarmError, MeasurementError
-from .io import read_csv_table, read_toml
+from .io import check_increasing, read_csv_table, read_toml
 
 #: Fewest encoder samples or camera frames a run may have.
 MIN_SAMPLES = 10
@@ -169,16 +169,8 @@ def read_encoder(path: str | Path, *, counts_per_rev: float | None = None, offse
     bad = np.flatnonzero(~(np.isfinite(t) & np.isfinite(angle)))
     if bad.size:
         raise MeasurementError(f"{path}: data row {bad[0] + 1}: missing or non-finite value")
-    _check_time(path, t)
+    check_increasing(path, t)
     return t, angle + offset
-
-
-def _check_time(path, t) -> None:
-    step = np.diff(t)
-    if np.any(step <= 0):
-        i = int(np.flatnonzero(step <= 0)[0])
-        raise MeasurementError(f"{path}: time is not increasing at data row {i + 2} (t = {t[i + 1]:g} s after "
-                               f"{t[i]:g} s)")
 
 
 @dataclass(frozen=True)
@@ -227,7 +219,7 @@ def read_markers(path: str | Path, calibration: Calibration | None, *, interpola
     t = data[:, header.index("t")]
     if not np.all(np.isfinite(t)):
         raise MeasurementError(f"{path}: data row {int(np.flatnonzero(~np.isfinite(t))[0]) + 1}: time is missing")
-    _check_time(path, t)
+    check_increasing(path, t)
     lost = ~np.all(np.isfinite(xy), axis=2)  # (N, 3)
     gaps = []
     for k in range(3):
@@ -314,6 +306,8 @@ class Run:
     markers : MarkerTrack
     marker_link : int
         1-based index of the link carrying the markers.
+    marker_positions : ndarray (3, 2)
+        The markers in that link's frame (m).
     link_angle, link_origin, fit_residual : ndarray
         Pose of that link per frame (rad, m, m).
     align : str
@@ -327,6 +321,7 @@ class Run:
     motor_angle: np.ndarray
     markers: MarkerTrack
     marker_link: int
+    marker_positions: np.ndarray
     link_angle: np.ndarray
     link_origin: np.ndarray
     fit_residual: np.ndarray
@@ -402,7 +397,7 @@ def load_run(folder: str | Path, *, arm_file: str | Path | None = None, interpol
     kind = run_t.get("kind", "driven")
     if kind not in ("driven", "free"):
         raise MeasurementError(f"{folder / 'run.toml'} [run]: kind = {kind!r} must be 'driven' or 'free'")
-    run = Run(folder, scenario, t_enc, motor, track, link, angle, origin, residual, align, offset, kind)
+    run = Run(folder, scenario, t_enc, motor, track, link, local, angle, origin, residual, align, offset, kind)
     if align == "xcorr" and kind == "driven":
         run = replace(run, camera_offset=estimate_camera_offset(run))
     return run
@@ -694,8 +689,7 @@ def _free_motion(arm, deflection: float):
 
 def _marker_spread(run: Run) -> float:
     """RMS distance of the markers from their centroid in the link frame (m)."""
-    cfg = _run_config(run.folder)
-    local = np.asarray(cfg["markers"]["positions_link_m"], dtype=float)
+    local = run.marker_positions
     return float(np.sqrt(np.mean(np.sum((local - local.mean(axis=0)) ** 2, axis=1))))
 
 

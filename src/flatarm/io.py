@@ -118,6 +118,17 @@ def read_csv_table(path: str | Path, *, what: str = "table") -> tuple[list[str],
     return header, np.asarray(rows, dtype=float)
 
 
+def check_increasing(path, t: np.ndarray) -> None:
+    """Raise MeasurementError naming the file and data row where time stops increasing."""
+    from .errors import MeasurementError
+
+    step = np.diff(t)
+    if np.any(step <= 0):
+        i = int(np.flatnonzero(step <= 0)[0])
+        raise MeasurementError(f"{path}: time is not increasing at data row {i + 2} (t = {t[i + 1]:g} s after "
+                               f"{t[i]:g} s)")
+
+
 def read_joint_trajectory(path: str | Path, n_joints: int) -> tuple[np.ndarray, np.ndarray]:
     """Times (N,) and joint angles (N, n) from a CSV with columns ``t, q1..qn`` (s, rad)."""
     from .errors import MeasurementError
@@ -132,7 +143,5 @@ def read_joint_trajectory(path: str | Path, n_joints: int) -> tuple[np.ndarray, 
     if bad.size:
         raise MeasurementError(f"{path}: data row {bad[0] + 1} has a missing or non-finite value")
     t = cols[:, 0]
-    if np.any(np.diff(t) <= 0):
-        i = int(np.flatnonzero(np.diff(t) <= 0)[0])
-        raise MeasurementError(f"{path}: time is not increasing at data row {i + 2} (t = {t[i + 1]:g} s)")
+    check_increasing(path, t)
     return t, cols[:, 1:]

@@ -76,7 +76,7 @@ def tip_and_back_end(arm, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     q = np.atleast_2d(np.asarray(q, dtype=float))
     theta = np.cumsum(q, axis=-1)
     joints = joint_positions(arm.lengths, theta)
-    back = -min(p[0] for p in arm.outlines[-1].points)
+    back = arm.outlines[-1].back
     axis = np.stack([np.cos(theta[:, -1]), np.sin(theta[:, -1])], axis=-1)
     return joints[:, -1, :], joints[:, -2, :] - back * axis
 
@@ -107,7 +107,7 @@ def fused_chain(arm) -> RigidChain:
     from .model import Outline
 
     n_a = arm.n_motors
-    back = max(0.0, -min(p[0] for p in arm.outlines[n_a - 1].points))
+    back = arm.outlines[n_a - 1].back
     length = float(sum(arm.lengths[n_a - 1:]))
     return RigidChain(tuple(arm.lengths[: n_a - 1]) + (length,),
                       tuple(arm.outlines[: n_a - 1]) + (Outline.segment(back, length),))

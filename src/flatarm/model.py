@@ -89,6 +89,11 @@ class Outline:
         object.__setattr__(self, "points", tuple(map(tuple, pts.tolist())))
 
     @property
+    def back(self) -> float:
+        """How far the outline reaches behind the joint along the link axis (m, >= 0)."""
+        return max(0.0, -min(p[0] for p in self.points))
+
+    @property
     def is_segment(self) -> bool:
         """True for a segment outline (two points)."""
         return len(self.points) == 2

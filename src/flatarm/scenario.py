@@ -40,7 +40,6 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 
 from .errors import ConfigError, FlatarmError
 from .model import Arm, LinkMass, Outline
@@ -305,11 +304,6 @@ def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | 
     )
     scenario.plan()  # validate the motion now, so errors name the file
     return scenario
-
-
-def outline_back_lengths(arm: Arm) -> np.ndarray:
-    """How far each link's outline reaches behind its joint, shape (n,) (m)."""
-    return np.array([max(0.0, -min(p[0] for p in o.points)) for o in arm.outlines])
 
 
 __all__ = ["Scenario", "PRESETS", "load_preset", "load_scenario", "scenario_from_dict", "preset_path",
