@@ -117,3 +117,21 @@ def test_ode_path_takes_extra_torques(paper):
     assert np.abs(extra.q - ClosedFormMotion(plan, arm=stiffer).q(t)).max() < CLOSED_FORM_VS_ODE_RAD
     # and the mismatch leaves a final error that the plan for the nominal spring does not have
     assert np.abs(extra.final_joint_error).max() > 1e-3
+
+
+def test_passive_excursion_does_not_depend_on_output_samples(paper):
+    """Issue 9: --samples 2 gave max |q3| = 3e-14 instead of 2.10; the merit is the continuous motion's."""
+    plan = paper.plan()
+    dense = simulate(plan, samples=200_001)
+    reference = np.abs(dense.q[:, 2]).max()  # a dense independent sampling, ~3e-6 s apart
+    for samples in (2, 7, 1000):
+        merit = figures_of_merit(plan, simulate(plan, samples=samples))
+        assert merit.max_abs_passive[0] == pytest.approx(reference, rel=1e-9)
+        assert merit.max_abs_passive[0] >= reference  # refined on the motion: never below any sample
+
+
+def test_output_samples_bounded_by_memory(paper):
+    from flatarm.errors import FlatarmError
+
+    with pytest.raises(FlatarmError, match=r"samples = 100000000 must be an integer in \[2, \d+\]"):
+        simulate(paper.plan(), samples=100_000_000)

@@ -29,15 +29,30 @@ from collections.abc import Callable
 
 import numpy as np
 from numpy.polynomial import polynomial as P
-from scipy import integrate, linalg
+from scipy import integrate
+
+from .closed_form import PolynomialResponse, polynomial_response
 
 from .errors import FlatarmError, check_nonnegative, check_positive
+from .extrema import max_abs
 from .kinematics import tip_and_back_end
 from .planning import Plan, polyint_rows, polyval_rows, powers
 
-#: Condition number of the modal matrix above which the closed form falls
-#: back to matrix exponentials (near-critical damping makes modes defective).
-MODAL_CONDITION_LIMIT = 1e8
+#: Largest rounding error allowed in a closed-form motion (rad), and relative to the passive swing.
+CLOSED_FORM_ATOL = 1e-9
+CLOSED_FORM_RTOL = 1e-10
+#: Largest end-state error of an exact-model plan's simulated motion (rad): it must end at the target.
+END_STATE_ATOL = 1e-7
+
+
+#: Memory a simulation's output may take (bytes).
+MEMORY_BUDGET = 2 ** 31
+#: Longest simulated free vibration after the motion, in natural periods.
+T_AFTER_PERIODS = 1e6
+
+
+class NumericalError(FlatarmError):
+    """A computation would return a result known to be off (ill-conditioned at these parameters)."""
 
 
 class SpringRangeWarning(UserWarning):
@@ -99,9 +114,6 @@ class _PassiveSystem:
     """First-order form y' = A y + F(v) of the passive joints in normalised time v, y = (q_p, dq_p/dv)."""
 
     A: np.ndarray  # (2m, 2m)
-    eigvals: np.ndarray  # (2m,) complex
-    modes: np.ndarray | None  # (2m, 2m) complex, None if defective
-    modes_inv: np.ndarray | None
     Maa_inv: np.ndarray  # (n_a, n_a)
     Map: np.ndarray  # (n_a, m)
     forcing_gain: np.ndarray  # (2m, n_a): F = forcing_gain @ tau
@@ -118,39 +130,14 @@ def _passive_system(arm, half: float) -> _PassiveSystem:
     Kp, Cp = np.diag(arm.stiffness), np.diag(arm.damping)
     A = np.block([[np.zeros((m, m)), np.eye(m)], [-half * half * S_inv @ Kp, -half * S_inv @ Cp]])
     gain = np.vstack([np.zeros((m, n_a)), -half * half * S_inv @ Mpa @ Maa_inv])
-    lam, V = np.linalg.eig(A)
-    if np.linalg.cond(V) > MODAL_CONDITION_LIMIT:
-        V = V_inv = None
-    else:
-        V_inv = np.linalg.inv(V)
-    return _PassiveSystem(A, lam, V, V_inv, Maa_inv, Map, gain)
+    return _PassiveSystem(A, Maa_inv, Map, gain)
 
 
-def _particular(A: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """Polynomial solution Y(v) = sum_k Y_k v^k of Y' = A Y + F(v); F and result (2m, d)."""
-    d = F.shape[1]
-    Y = np.zeros((A.shape[0], d))
-    A_inv = np.linalg.inv(A)  # 2m x 2m, invertible: the springs make the passive system non-singular
-    nxt = np.zeros(A.shape[0])
-    for k in range(d - 1, -1, -1):  # (k+1) Y_{k+1} = A Y_k + F_k
-        Y[:, k] = A_inv @ ((k + 1) * nxt - F[:, k])
-        nxt = Y[:, k]
-    return Y
-
-
-def _free_response(system: _PassiveSystem, y0: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """expm(A w) y0 for every w (N,), shape (N, 2m)."""
-    if system.modes is not None:
-        coeff = system.modes_inv @ y0
-        return np.real((np.exp(np.outer(u, system.eigvals)) * coeff) @ system.modes.T)
-    return np.einsum("nij,j->ni", linalg.expm(u[:, None, None] * system.A), y0)
-
-
-def _modal_amplitude(system: _PassiveSystem, y: np.ndarray, m: int) -> float:
+def _modal_amplitude(response: PolynomialResponse, y: np.ndarray, m: int) -> float:
     """Largest envelope amplitude of the passive joints' free vibration from state y (rad)."""
-    if system.modes is None:
+    if response.modes is None:
         return float(np.max(np.abs(y[:m])))
-    contrib = np.abs(system.modes[:m] * (system.modes_inv @ y))  # (m, 2m): each pair counted twice
+    contrib = np.abs(response.modes[:m] * (response.modes_inv @ y))  # (m, 2m): each pair counted twice
     return float(np.max(contrib.sum(axis=1)))
 
 
@@ -183,20 +170,43 @@ class ClosedFormMotion:
         self._n_a, self._m = n_a, m
         self.system = _passive_system(arm, half)
         tau_v = plan.torque_poly()  # (n_a, d), coefficients in v
-        self._Y = _particular(self.system.A, self.system.forcing_gain @ tau_v)
         self._y0 = np.concatenate([plan.q_start[n_a:], np.zeros(m)])  # at rest at v = -1
-        self._Y_start = polyval_rows(self._Y, np.array([-1.0]))[0]
+        self.response = polynomial_response(self.system.A, self.system.forcing_gain @ tau_v, self._y0)
+        self._Y = self.response.Y
         self._int1 = polyint_rows(tau_v) * half  # int_0^t tau dt
         self._int2 = polyint_rows(polyint_rows(tau_v)) * half * half  # twice
         self._coupling = self.system.Map.T @ self.system.Maa_inv.T  # (m, n_a)
         q_end, dq_end, y_end = self._forced(np.array([1.0]))
         self.q_end, self.dq_end, self._y_end = q_end[0], dq_end[0], y_end[0]
+        self._check(plan.q_end if arm is plan.arm else None)
+
+    @property
+    def error_bound(self) -> float:
+        """Bound on the rounding error of the passive joint angles over the motion (rad)."""
+        coupling = 1.0 + float(np.max(np.abs(self._coupling))) if self._coupling.size else 1.0
+        return self.response.error_bound * coupling
+
+    def _check(self, target) -> None:
+        """Refuse a motion whose rounding bound or (exact model, planned arm) end state is off."""
+        swing = float(np.max(np.abs(self._Y[: self._m]))) if self._Y.size else 0.0
+        limit = CLOSED_FORM_ATOL + CLOSED_FORM_RTOL * swing
+        where = (f"k = {list(self.arm.stiffness)} N m/rad, c = {list(self.arm.damping)} N m s/rad, "
+                 f"tf = {self.plan.tf:g} s")
+        if not (np.all(np.isfinite(self.q_end)) and np.all(np.isfinite(self._Y))):
+            raise NumericalError(f"closed-form simulation overflows at {where}")
+        if not self.error_bound <= limit:
+            raise NumericalError(f"closed-form simulation is ill-conditioned at {where}: rounding error up to "
+                                 f"{self.error_bound:.3g} rad > {limit:.3g} rad")
+        if target is not None and self.plan.damping_model == "exact":
+            off = float(np.max(np.abs(self.q_end - target)))
+            if not off <= END_STATE_ATOL + CLOSED_FORM_RTOL * swing:
+                raise NumericalError(f"closed-form simulation ends {off:.3g} rad from the planned target at {where}")
 
     def _forced(self, v: np.ndarray):
         """Joint angles and velocities (N, n), passive state (N, 2m), for -1 <= v <= 1."""
         half, m, n_a = self.plan.half, self._m, self._n_a
         V = powers(v, max(self._Y.shape[1], self._int2.shape[1]) - 1)
-        y = polyval_rows(self._Y, v, V) + _free_response(self.system, self._y0 - self._Y_start, v + 1.0)
+        y = polyval_rows(self._Y, v, V) + self.response.free(v + 1.0)
         qp, dqp = y[:, :m], y[:, m:] / half
         qa0 = self.plan.q_start[:n_a]
         Maa_inv_T = self.system.Maa_inv.T
@@ -215,7 +225,7 @@ class ClosedFormMotion:
         q[inside], dq[inside], _ = self._forced(v[inside])
         if not np.all(inside):
             dv = v[~inside] - 1.0
-            y = _free_response(self.system, self._y_end, dv)
+            y = self.response.free(dv, start=self._y_end)
             qp, dqp = y[:, :m], y[:, m:] / half
             elapsed = dv[:, None] * half
             qe, dqe = self.q_end, self.dq_end
@@ -235,7 +245,7 @@ class ClosedFormMotion:
     @property
     def residual_amplitude(self) -> float:
         """Largest envelope amplitude of the passive joints' free vibration after ``tf`` (rad)."""
-        return _modal_amplitude(self.system, self._y_end, self._m)
+        return _modal_amplitude(self.response, self._y_end, self._m)
 
 
 def simulate(
@@ -272,29 +282,44 @@ def simulate(
     t = _time_grid(plan, t, samples, t_after)
     motion = ClosedFormMotion(plan) if motion is None else motion
     q, dq = motion.state(t)
+    peak = None
+    if linear_range is not None:  # the continuous motion's excursion, not the samples'
+        peak = float(np.max(max_abs(lambda tt: motion.q(tt)[:, plan.arm.n_motors:], float(t[0]), float(t[-1]))))
     return _result(plan, t, q, dq, motion.q_end, motion.dq_end, motion.residual_amplitude, "closed-form",
-                   linear_range)
+                   linear_range, peak)
+
+
+def max_samples(plan: Plan) -> int:
+    """Most time samples a simulation of ``plan`` may have within :data:`MEMORY_BUDGET`."""
+    n, n_a = plan.arm.n_links, plan.arm.n_motors
+    floats = 2 * n + n_a + 8 + plan.theta_coef.shape[1] + 4  # q, dq, torque, paths, powers of v
+    return int(MEMORY_BUDGET // (8 * floats * 4))  # about four temporaries of each
 
 
 def _time_grid(plan: Plan, t, samples: int, t_after: float) -> np.ndarray:
+    limit = max_samples(plan)
     if t is None:
-        if not isinstance(samples, (int, np.integer)) or samples < 2:
-            raise FlatarmError(f"samples = {samples!r} must be an integer >= 2")
+        if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or not 2 <= samples <= limit:
+            raise FlatarmError(f"samples = {samples!r} must be an integer in [2, {limit}] (the memory budget of "
+                               f"{MEMORY_BUDGET / 2 ** 30:g} GiB)")
         t_after = check_nonnegative("t_after", t_after, unit="s")
+        if t_after > T_AFTER_PERIODS * plan.arm.natural_period + plan.tf:
+            raise FlatarmError(f"t_after = {t_after!r} s must be in [0, {T_AFTER_PERIODS * plan.arm.natural_period + plan.tf:.6g}] s "
+                               f"({T_AFTER_PERIODS:g} natural periods past the motion)")
         return np.linspace(0.0, plan.tf + t_after, int(samples))
     t = np.asarray(t, dtype=float).reshape(-1)
-    if t.size < 1 or not np.all(np.isfinite(t)) or np.any(t < 0) or np.any(np.diff(t) < 0):
-        raise FlatarmError("t must be finite, non-negative and ascending (s)")
+    if t.size < 1 or t.size > limit or not np.all(np.isfinite(t)) or np.any(t < 0) or np.any(np.diff(t) < 0):
+        raise FlatarmError(f"t must hold 1 to {limit} finite, non-negative, ascending times (s)")
     return t
 
 
-def _result(plan, t, q, dq, q_end, dq_end, amplitude, method, linear_range) -> SimulationResult:
+def _result(plan, t, q, dq, q_end, dq_end, amplitude, method, linear_range, peak=None) -> SimulationResult:
     arm = plan.arm
     tips, backs = tip_and_back_end(arm, np.vstack([q, q_end, plan.q_end]))
     tip, back, tip_end, tip_target = tips[:-2], backs[:-2], tips[-2:-1], tips[-1:]
     if linear_range is not None:
         check_positive("linear_range", linear_range, unit="rad")
-        peak = float(np.max(np.abs(q[:, arm.n_motors:])))
+        peak = float(np.max(np.abs(q[:, arm.n_motors:]))) if peak is None else peak
         if peak > linear_range:
             warnings.warn(f"passive joint reaches |q| = {peak:.3f} rad, beyond the spring's linear range "
                           f"{linear_range:.3f} rad", SpringRangeWarning, stacklevel=3)
@@ -367,7 +392,8 @@ def simulate_ode(
     x[inside] = first.sol(t[inside]).T
     if np.any(~inside):
         x[~inside] = second.sol(t[~inside]).T
-    amplitude = _modal_amplitude(_passive_system(arm, plan.half),
+    system = _passive_system(arm, plan.half)
+    amplitude = _modal_amplitude(polynomial_response(system.A, np.zeros((2 * arm.n_passive, 1)), np.zeros(2 * arm.n_passive)),
                                  np.concatenate([x_tf[n_a:n], x_tf[n + n_a:] * plan.half]), arm.n_passive)
     res = _result(plan, t, x[:, :n], x[:, n:], x_tf[:n], x_tf[n:], amplitude, "ode", linear_range)
     if not ok:
@@ -423,21 +449,32 @@ def _abs_max(coef: np.ndarray) -> float:
     return float(np.max(np.abs(P.polyval(cand, coef))))
 
 
-def figures_of_merit(plan: Plan, result: SimulationResult) -> Merit:
+def figures_of_merit(plan: Plan, result: SimulationResult, motion=None) -> Merit:
     """Torque cost, peak and RMS torques, energy and passive-joint excursion.
 
     Torque cost, peaks, RMS and energy are exact (polynomial roots and
-    integrals over the plan); the passive excursion is read off ``result``.
+    integrals over the plan).  The passive excursion is the largest ``|q|``
+    of the continuous motion over the span of ``result`` (refined at every
+    turning point, so it does not depend on the output sampling); ``motion``
+    defaults to the plan's closed form, and only an ODE result without a
+    motion falls back to its samples.
     """
     tau = plan.torque_poly()
     dq = plan.q_poly(1)[: plan.arm.n_motors]
     cost = plan.torque_integrals()
+    n_a = plan.arm.n_motors
+    if motion is None and result.method == "closed-form":
+        motion = ClosedFormMotion(plan)
+    if motion is not None:
+        passive = max_abs(lambda t: motion.q(t)[:, n_a:], float(result.t[0]), float(result.t[-1]))
+    else:
+        passive = np.max(np.abs(result.q[:, n_a:]), axis=0)
     return Merit(
         torque_cost=float(cost.sum()),
         peak_torque=np.array([_abs_max(r) for r in tau]),
         rms_torque=np.sqrt(cost / plan.tf),
         energy=np.array([_abs_integral(P.polymul(a, b)) for a, b in zip(tau, dq)]) * plan.half,
-        max_abs_passive=np.max(np.abs(result.q[:, plan.arm.n_motors:]), axis=0),
+        max_abs_passive=passive,
     )
 
 

@@ -176,7 +176,7 @@ def evaluate(
     plan = scenario.plan() if plan is None else plan
     motion = ClosedFormMotion(plan)
     result = simulate(plan, samples=samples, t_after=t_after, linear_range=scenario.linear_range, motion=motion)
-    merit = figures_of_merit(plan, result)
+    merit = figures_of_merit(plan, result, motion)
     swept = equivalent_area = report = None
     obstacles = scenario.obstacles if obstacles is None else obstacles
     if area or obstacles:

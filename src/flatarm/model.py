@@ -309,6 +309,11 @@ class Arm:
             for j, cj in enumerate(c):
                 check_nonnegative(f"damping[{j}]", cj, unit="N m s/rad")
             arm = replace(arm, damping=c)
+            ratio = float(arm.damping_ratios[0])
+            if not ratio < 1:  # the same range as damping_ratio: an underdamped spring
+                limit = f"[0, {c[0] / ratio:.4g})" if m == 1 else "values giving a lowest-mode damping ratio < 1"
+                raise FlatarmError(f"damping = {list(c)} N m s/rad must be in {limit} N m s/rad: it gives the damping "
+                                   f"ratio {ratio:.4g}, and the damping ratio must be in [0, 1) (underdamped spring)")
         elif damping_ratio is not None:
             zeta = check_nonnegative("damping_ratio", damping_ratio)
             if zeta >= 1:

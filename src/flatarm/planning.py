@@ -45,6 +45,11 @@ DAMPING_MODELS = ("exact", "paper")
 #: the other flat outputs derivatives 1..2 (degree 5), eq. (21)-(22).
 PAPER_SMOOTHNESS = (5, 2)
 
+#: Motion times, in natural periods, that flatarm plans: below, the passive joints would swing about
+#: (T / tf)^2 times the move (1e6 at the bound) and the closed form loses accuracy; above, the spring is
+#: so stiff that the arm is rigid for all purposes and the time scales no longer fit one float.
+TIME_SCALE_RANGE = (1e-3, 1e5)
+
 #: Remainder allowed when dividing operator polynomials that must divide exactly.
 _DIVISION_RTOL = 1e-9
 
@@ -366,6 +371,7 @@ def plan_motion(
     Plan
     """
     tf = check_positive("tf", tf, unit="s")
+    check_time_scales(arm, tf)
     n, n_a = arm.n_links, arm.n_motors
     q0 = np.asarray(q_start, dtype=float).reshape(-1)
     q1 = np.asarray(q_end, dtype=float).reshape(-1)
@@ -404,6 +410,29 @@ def plan_motion(
     theta_rows += [_apply_operator(op, z, tf / 2) for op in operators]
     return Plan(arm=arm, tf=tf, q_start=q0, q_end=q1, damping_model=damping_model, smoothness=smooth,
                 theta_coef=_pad(theta_rows), z_coef=z)
+
+
+def check_time_scales(arm: Arm, tf: float) -> None:
+    """Raise :class:`FlatarmError` unless ``tf`` spans :data:`TIME_SCALE_RANGE` natural periods of ``arm``.
+
+    The message gives the valid motion times for this spring and the valid
+    stiffness for this motion time (one passive joint).
+    """
+    freq = arm.natural_frequencies
+    lo, hi = TIME_SCALE_RANGE
+    with np.errstate(divide="ignore", over="ignore"):
+        slow, fast = 1.0 / float(freq.min()), 1.0 / float(freq.max())  # longest and shortest period (s)
+    if np.isfinite(slow) and slow > 0 and lo <= tf / slow and tf / fast <= hi:
+        return
+    msg = (f"tf = {tf:g} s is {tf / slow:.3g} natural periods (T = {slow:.4g} s, k = {list(arm.stiffness)} N m/rad); "
+           f"flatarm plans motions of {lo:g} to {hi:g} periods: tf in [{lo * slow:.4g}, {hi * fast:.4g}] s")
+    ratio = np.float64(tf / slow if np.isfinite(slow) and slow > 0 else 0.0)
+    if arm.n_passive == 1 and ratio > 0:
+        with np.errstate(over="ignore", under="ignore"):
+            k_lo, k_hi = arm.stiffness[0] * (lo / ratio) ** 2, arm.stiffness[0] * (hi / ratio) ** 2  # k ~ 1/T^2
+        if 0 < k_lo and k_hi < np.inf:
+            msg += f", or for this tf a stiffness in [{k_lo:.4g}, {k_hi:.4g}] N m/rad"
+    raise FlatarmError(msg)
 
 
 def inverse_kinematics(

@@ -1,0 +1,163 @@
+"""Exact response of a linear constant-coefficient system to polynomial forcing, with a rounding bound.
+
+The passive joints obey a first-order system ``y' = A y + F(v)`` in the
+normalised time ``v`` on [-1, 1], with ``F`` a polynomial and ``y(-1) = y0``.
+Its solution is a polynomial plus exponentials.  How to compute it
+accurately depends on each mode's eigenvalue ``lam`` (in units of ``1/v``):
+
+* ``|lam|`` large: the polynomial particular solution
+  ``P = -sum_j g^(j) / lam^(j+1)`` (back-substitution) converges fast and
+  ``y = P(v) + (c - P(-1)) exp(lam (v + 1))``;
+* ``|lam|`` small (a soft spring, or the slow mode of a heavy damper, where
+  ``c/k`` is large): that series has terms ``~ 1/lam^j`` which cancel
+  catastrophically (the old cause of 50 rad errors at ``c3 = 0.3``).  The
+  convolution ``y = int_{-1}^v exp(lam (v - s)) g(s) ds`` is expanded in
+  ``lam`` instead, ``y = sum_n lam^n J^(n+1) g`` with ``J`` the integral from
+  -1: an entire series whose terms shrink like ``(2 |lam|)^n / n!``.
+
+Both are computed where they can work, each with a bound on its rounding
+error (``eps`` times the l1 norm of what is summed, the powers of ``v``
+being at most 1 on [-1, 1]); the smaller wins.  Near-defective systems
+(critical damping, where the eigenvectors are ill-conditioned) are solved
+in full space with the same two methods and the matrix exponential.  The
+final bound is returned so that callers refuse a result that is off.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import linalg
+
+EPS = np.finfo(float).eps
+#: Condition number of the eigenvector matrix above which the system is
+#: treated as defective (the modal transform would lose more than ~1e-10).
+MODAL_CONDITION_LIMIT = 1e6
+#: Beyond this |lam| the Taylor series cannot win (its terms reach e^{2|lam|}).
+TAYLOR_LAMBDA_MAX = 12.0
+#: Most terms of the Taylor series.
+TAYLOR_TERMS_MAX = 200
+
+
+def _integral(coef: np.ndarray) -> np.ndarray:
+    """Antiderivative vanishing at v = -1 of rows ``coef`` (k, d) (real or complex); (k, d + 1)."""
+    out = np.zeros(coef.shape[:-1] + (coef.shape[-1] + 1,), dtype=coef.dtype)
+    out[..., 1:] = coef / np.arange(1, coef.shape[-1] + 1)
+    signs = (-1.0) ** np.arange(out.shape[-1])
+    out[..., 0] = -np.sum(out[..., 1:] * signs[1:], axis=-1)
+    return out
+
+
+def _l1(coef: np.ndarray) -> np.ndarray:
+    return np.sum(np.abs(coef), axis=-1)
+
+
+def _taylor(A: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, float]:
+    """``sum_n A^n J^(n+1) g`` for a square ``A`` (k, k) and rows ``g`` (k, d); and its rounding bound."""
+    term = _integral(g)
+    total = term.copy()
+    spread = float(np.max(_l1(term)))
+    radius = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+    for n in range(1, TAYLOR_TERMS_MAX):
+        term = _integral(A @ term)
+        size = float(np.max(_l1(term)))
+        width = max(total.shape[-1], term.shape[-1])
+        total = np.pad(total, [(0, 0)] * (total.ndim - 1) + [(0, width - total.shape[-1])])
+        total = total + term
+        spread += size
+        if n > 2 * radius + 2 and size <= EPS * float(np.max(_l1(total))) * 1e-3:
+            return total, EPS * spread * width
+    return total, np.inf
+
+
+def _back_substitution(A: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, float]:
+    """Polynomial P (k, d) with ``P' = A P + g``, by back-substitution; and its rounding bound."""
+    d = g.shape[-1]
+    P = np.zeros_like(g)
+    nxt = np.zeros(g.shape[0], dtype=g.dtype)
+    A_inv = np.linalg.inv(A)
+    for k in range(d - 1, -1, -1):  # (k + 1) P_{k+1} = A P_k + g_k
+        P[:, k] = A_inv @ ((k + 1) * nxt - g[:, k])
+        nxt = P[:, k]
+    return P, EPS * d * float(np.max(_l1(P)))
+
+
+@dataclass(frozen=True)
+class PolynomialResponse:
+    """``y(v) = Y(v) + free(v)`` on [-1, 1]: a real polynomial part and a free (exponential) part.
+
+    Attributes
+    ----------
+    A : ndarray (k, k)
+    Y : ndarray (k, d)
+        Polynomial part, coefficients in v.
+    eigvals : ndarray (k,) complex
+    modes, modes_inv : ndarray (k, k) complex or None
+        Eigenvectors, None when the system is near-defective (matrix exponential used).
+    free0 : ndarray (k,)
+        Coefficients of the free part: modal (with ``modes``) or the state at v = -1.
+    error_bound : float
+        Bound on the rounding error of ``y`` anywhere on [-1, 1] (same unit as y).
+    """
+
+    A: np.ndarray
+    Y: np.ndarray
+    eigvals: np.ndarray
+    modes: np.ndarray | None
+    modes_inv: np.ndarray | None
+    free0: np.ndarray
+    error_bound: float
+
+    def free(self, u: np.ndarray, start: np.ndarray | None = None) -> np.ndarray:
+        """``expm(A u) x`` for every u (N,), shape (N, k); ``x`` is ``start`` (a state) or the free part."""
+        if self.modes is not None:
+            coeff = self.free0 if start is None else self.modes_inv @ start
+            return np.real((np.exp(np.outer(u, self.eigvals)) * coeff) @ self.modes.T)
+        x = self.free0 if start is None else start
+        return np.einsum("nij,j->ni", linalg.expm(u[:, None, None] * self.A), x)
+
+
+def polynomial_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray) -> PolynomialResponse:
+    """Solve ``y' = A y + F(v)``, ``y(-1) = y0``, for a polynomial ``F`` (k, d) in v.
+
+    Returns
+    -------
+    PolynomialResponse
+        With a bound on its rounding error; see the module notes.
+    """
+    lam, V = np.linalg.eig(A)
+    if np.linalg.cond(V) <= MODAL_CONDITION_LIMIT:
+        V_inv = np.linalg.inv(V)
+        g = V_inv @ F.astype(complex)
+        polys, free, bounds = [], np.zeros(lam.size, dtype=complex), np.zeros(lam.size)
+        for j, lj in enumerate(lam):
+            options = []
+            if abs(lj) <= TAYLOR_LAMBDA_MAX:
+                poly, bound = _taylor(np.array([[lj]]), g[j:j + 1])
+                options.append((poly, bound, 0.0))
+            if abs(lj) > 0:
+                poly, bound = _back_substitution(np.array([[lj]]), g[j:j + 1])
+                start = np.sum(poly[0] * (-1.0) ** np.arange(poly.shape[-1]))
+                options.append((poly, bound + EPS * abs(start), -start))
+            poly, bounds[j], free[j] = min(options, key=lambda o: o[1])
+            polys.append(poly[0])
+        width = max(p.size for p in polys)
+        modal = np.array([np.pad(p, (0, width - p.size)) for p in polys])
+        scale = np.abs(V).sum(axis=1)  # how a modal error reaches each coordinate
+        Y = np.real(V @ modal)
+        free = free + V_inv @ y0
+        bound = float(np.max(scale * bounds.max())) if bounds.size else 0.0
+        return PolynomialResponse(A, Y, lam, V, V_inv, free, bound)
+    options = []
+    if float(np.max(np.abs(lam))) <= TAYLOR_LAMBDA_MAX:
+        poly, bound = _taylor(A, F.astype(float))
+        options.append((poly, bound, np.zeros(A.shape[0])))
+    poly, bound = _back_substitution(A, F.astype(float))
+    start = poly @ (-1.0) ** np.arange(poly.shape[-1])
+    options.append((poly, bound + EPS * float(np.max(np.abs(start))), -start))
+    Y, bound, free = min(options, key=lambda o: o[1])
+    return PolynomialResponse(A, Y, lam, None, None, free + y0, float(bound))
+
+
+__all__ = ["PolynomialResponse", "polynomial_response", "MODAL_CONDITION_LIMIT"]
