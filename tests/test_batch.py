@@ -6,6 +6,7 @@ import sys
 import time
 
 import numpy as np
+from pathlib import Path
 import pytest
 
 from flatarm import ConfigError, FlatarmError
@@ -134,3 +135,159 @@ def test_dask_scheduler_address(serial_result, tmp_path):
         out = tmp_path / "remote.nc"
         run_study(study, out, scheduler=cluster.scheduler_address)
     assert load_dataset(out).identical(load_dataset(path))
+
+
+# ---------------------------------------------------------------------------
+# issue 9: nothing lost on resume, nothing mixed, no second writer, no orphans
+
+MIXED_STUDY = ('[study]\nscenario = "paper"\noutputs = ["swept_area_m2", "torque_cost"]\nchunk_size = 2\n'
+               '[parameters]\nk3 = [1.5e-3, 2.6e-3, 5e-3, 0.0]\ntf = {start = 0.4, stop = 0.9, num = 25}\n')
+
+
+def _cli(*args):
+    return [sys.executable, "-m", "flatarm.cli", *args]
+
+
+def _kill_part_way(cmd, out: Path, at_least: int):
+    """Start ``cmd``, SIGKILL it once ``out`` holds ``at_least`` finished points; return its descendants."""
+    import psutil
+
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline, done, children = time.monotonic() + 120, 0, []
+    while time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+        try:
+            children = psutil.Process(proc.pid).children(recursive=True) or children
+            done = int((load_dataset(out)["status"].values != 0).sum()) if out.exists() else 0
+        except (FlatarmError, psutil.Error):
+            continue
+        if done >= at_least:
+            break
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    return done, children
+
+
+def _no_process_left(children, timeout: float = 15.0) -> list[int]:
+    import psutil
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        alive = [c.pid for c in children if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
+        if not alive:
+            return []
+        time.sleep(0.2)
+    return alive
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("flags", [["--workers", "1"], ["--workers", "2"], ["--workers", "2", "--scheduler", "local"]],
+                         ids=["serial", "processes", "dask"])
+def test_kill_resume_equals_uninterrupted_with_messages(tmp_path, flags):
+    """kill -9 part-way, --resume: the file equals an uninterrupted run, failure messages whole; no orphans."""
+    study_file = tmp_path / "s.toml"
+    study_file.write_text(MIXED_STUDY)
+    out, clean = tmp_path / "r.nc", tmp_path / "clean.nc"
+    done, children = _kill_part_way(_cli("study", "run", str(study_file), "--out", str(out), "--quiet",
+                                         "--checkpoint", "0", *flags), out, at_least=6)
+    assert 0 < done < 100, "the study was not caught part-way"
+    assert _no_process_left(children) == [], "worker processes outlived the killed study"
+    assert subprocess.run(_cli("study", "run", str(study_file), "--out", str(out), "--quiet", "--resume", *flags),
+                          capture_output=True).returncode == 0
+    run_study(load_study(study_file), clean, workers=1)
+    resumed, reference = load_dataset(out), load_dataset(clean)
+    assert resumed.equals(reference)
+    failed = resumed["message"].values[3]  # k3 = 0: every point fails with the whole reason
+    assert all(m == "FlatarmError: stiffness[0] = 0.0 must be finite and > 0 N m/rad" for m in failed)
+
+
+def test_fingerprint_covers_smoothness_and_obstacles_by_content(paper, tmp_path):
+    from dataclasses import replace
+
+    from flatarm.batch import fingerprint
+    from flatarm.geometry.obstacles import Obstacle
+
+    base = Study(scenario=paper, parameters={"tf": (0.6,)}, outputs=("torque_cost",))
+    box = Obstacle(((0.2, 0.2), (0.3, 0.2), (0.3, 0.3)))
+    other_box = Obstacle(((0.2, 0.2), (0.3, 0.2), (0.3, 0.31)))
+    variants = [replace(base, scenario=replace(paper, smoothness=(6, 2))),
+                replace(base, scenario=replace(paper, obstacles=(box,))),
+                replace(base, obstacles=(box,)), replace(base, obstacles=(other_box,))]
+    prints = {fingerprint(s) for s in [base] + variants}
+    assert len(prints) == 1 + len(variants)
+    out = tmp_path / "a.nc"
+    run_study(base, out, workers=1)
+    with pytest.raises(FlatarmError, match="holds a different study"):
+        run_study(variants[0], out, workers=1, resume=True)
+
+
+def test_second_writer_is_refused(paper, tmp_path):
+    from flatarm.executors import OutputLock
+
+    out = tmp_path / "a.nc"
+    study = Study(scenario=paper, parameters={"tf": (0.6,)}, outputs=("torque_cost",))
+    with OutputLock(out):  # another process writing the same file
+        with pytest.raises(FlatarmError, match="is being written by another flatarm process"):
+            run_study(study, out, workers=1)
+    run_study(study, out, workers=1)  # the lock is released with its holder
+    assert not (tmp_path / "a.nc.lock").exists()
+
+
+def test_second_writer_process_is_refused(tmp_path):
+    study_file = tmp_path / "s.toml"
+    study_file.write_text(MIXED_STUDY)
+    out = tmp_path / "r.nc"
+    first = subprocess.Popen(_cli("study", "run", str(study_file), "--out", str(out), "--quiet", "--workers", "1"),
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "r.nc.lock").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    second = subprocess.run(_cli("study", "run", str(study_file), "--out", str(out), "--quiet", "--workers", "1",
+                                 "--resume"), capture_output=True, text=True)
+    first.wait()
+    assert second.returncode == 2
+    assert "is being written by another flatarm process" in second.stderr
+    assert first.returncode == 0
+
+
+def test_degenerate_point_does_not_stop_the_study(paper, tmp_path):
+    """q_end = q_start raised ZeroDivisionError and crashed every run and resume."""
+    study = Study(scenario=paper, parameters={"q_end": (paper.q_start, paper.q_end), "tf": (0.6,)},
+                  outputs=("swept_area_m2", "area_reduction_pct"))
+    ds = run_study(study, tmp_path / "d.nc", workers=1)
+    assert (ds["status"].values == STATUS_OK).all()
+    assert ds["swept_area_m2"].values[0, 0] == 0.0 and np.isnan(ds["area_reduction_pct"].values[0, 0])
+    assert ds["swept_area_m2"].values[1, 0] > 0.1
+
+
+def test_every_exception_becomes_the_points_status(paper, monkeypatch):
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("float division by zero")
+
+    monkeypatch.setattr(sys.modules["flatarm.evaluate"], "evaluate", broken)
+    from flatarm.batch import evaluate_point
+
+    outputs, status, message = evaluate_point(Study(scenario=paper, parameters={"tf": (0.6,)}), 0)
+    assert (outputs, status, message) == ({}, STATUS_FAILED, "ZeroDivisionError: float division by zero")
+
+
+def test_study_where_every_point_failed_exits_nonzero(tmp_path, capsys):
+    from flatarm.cli import main
+
+    f = tmp_path / "s.toml"
+    f.write_text('[study]\noutputs = ["torque_cost"]\n[parameters]\nk3 = [0.0, -1.0]\n')
+    assert main(["study", "run", str(f), "--out", str(tmp_path / "s.nc"), "--workers", "1", "--quiet"]) == 1
+    assert "every one of the 2 points failed" in capsys.readouterr().err
+    assert main(["map", "--tf", "0.5:0.6:2", "--period", "0.7:0.8:2", "--rtol", "0", "--out",
+                 str(tmp_path / "m.nc")]) == 2
+    assert "rtol = 0.0 must be a number in [1e-12, 0.1]" in capsys.readouterr().err
+
+
+def test_underflow_is_not_a_failure(paper):
+    """tf = 200 s failed in a study (np.errstate(all='raise') turned underflow into an error) and worked alone."""
+    from flatarm.batch import evaluate_point
+
+    outputs, status, message = evaluate_point(Study(scenario=paper, parameters={"tf": (200.0,)},
+                                                    outputs=("torque_cost", "swept_area_m2")), 0)
+    assert status == STATUS_OK, message
+    assert outputs["swept_area_m2"] > 0.19

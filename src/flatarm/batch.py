@@ -15,7 +15,6 @@ runs give identical results.
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -24,6 +23,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from .errors import ConfigError, FlatarmError
+from .executors import OutputLock, make_executor
 from .scenario import Scenario, load_preset, load_scenario
 
 #: Outputs a study can ask for, with their extra dimension (None: scalar) and unit.
@@ -108,7 +108,10 @@ class Study:
         unknown = [o for o in self.outputs if o not in OUTPUTS]
         if unknown:
             raise FlatarmError(f"output {unknown[0]!r} is not one of {sorted(OUTPUTS)}")
-        if not isinstance(self.chunk_size, int) or self.chunk_size < 1:
+        if isinstance(self.rtol, bool) or not (isinstance(self.rtol, (int, float)) and 1e-12 <= self.rtol <= 0.1):
+            raise FlatarmError(f"rtol = {self.rtol!r} must be a number in [1e-12, 0.1] (relative tolerance of "
+                               "swept areas)")
+        if isinstance(self.chunk_size, bool) or not isinstance(self.chunk_size, int) or self.chunk_size < 1:
             raise FlatarmError(f"chunk_size = {self.chunk_size!r} must be an integer >= 1")
         if set(self.outputs) & OBSTACLE_OUTPUTS and not (self.obstacles or self.scenario.obstacles):
             raise FlatarmError("collision outputs need obstacles (in the scenario or the study file)")
@@ -170,12 +173,12 @@ def evaluate_point(study: Study, index: int) -> tuple[dict, int, str]:
         scenario = scenario_at(study.scenario, study.point(index))
         need_area = bool(set(study.outputs) & AREA_OUTPUTS)
         obstacles = (study.obstacles or scenario.obstacles) if set(study.outputs) & OBSTACLE_OUTPUTS else ()
-        with np.errstate(all="raise"):
+        with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
             summary = evaluate(scenario, samples=1000, area=need_area, rtol=study.rtol, obstacles=obstacles,
                                equivalent=bool({"equivalent_area_m2", "area_reduction_pct"} & set(study.outputs))
                                ).summary()
         return {k: summary[k] for k in study.outputs}, STATUS_OK, ""
-    except (FlatarmError, FloatingPointError, np.linalg.LinAlgError, ValueError) as exc:
+    except Exception as exc:  # noqa: BLE001 - a failing point must never stop the others
         return {}, STATUS_FAILED, f"{type(exc).__name__}: {exc}"
 
 
@@ -262,77 +265,12 @@ def load_dataset(path: str | Path):
         raise FlatarmError(f"{path}: no such result file")
     try:
         with xr.open_dataset(path, engine="h5netcdf") as ds:
-            return ds.load()
-    except OSError as exc:
+            ds = ds.load()
+    except (OSError, ValueError) as exc:
         raise FlatarmError(f"{path}: not a readable NetCDF file ({exc})") from None
-
-
-# ---------------------------------------------------------------------------
-# executors
-
-
-class _Serial:
-    def map_chunks(self, study, chunks):
-        for chunk in chunks:
-            yield evaluate_chunk(study, chunk)
-
-    def close(self):
-        """Nothing to release."""
-
-
-class _Processes:
-    def __init__(self, workers: int):
-        import concurrent.futures as cf
-        import multiprocessing as mp
-
-        self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
-
-    def map_chunks(self, study, chunks):
-        import concurrent.futures as cf
-
-        futures = [self.pool.submit(evaluate_chunk, study, chunk) for chunk in chunks]
-        for fut in cf.as_completed(futures):
-            yield fut.result()
-
-    def close(self):
-        self.pool.shutdown(cancel_futures=True)
-
-
-class _Dask:
-    def __init__(self, scheduler: str, workers: int):
-        from distributed import Client, LocalCluster
-
-        if scheduler == "local":
-            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                        host="127.0.0.1", dashboard_address=None)
-            self.client = Client(self.cluster)
-        else:
-            self.cluster = None
-            self.client = Client(scheduler)
-
-    def map_chunks(self, study, chunks):
-        from distributed import as_completed
-
-        study_future = self.client.scatter(study, broadcast=True)
-        futures = [self.client.submit(evaluate_chunk, study_future, chunk, pure=False) for chunk in chunks]
-        for fut in as_completed(futures):
-            yield fut.result()
-
-    def close(self):
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
-
-
-def make_executor(workers: int | None = None, scheduler: str | None = None):
-    """Serial (workers = 1), local processes (workers > 1) or Dask (scheduler address or 'local')."""
-    if workers is None:
-        workers = os.cpu_count() or 1
-    if not isinstance(workers, int) or workers < 1:
-        raise FlatarmError(f"workers = {workers!r} must be an integer >= 1")
-    if scheduler:
-        return _Dask(scheduler, workers)
-    return _Serial() if workers == 1 else _Processes(workers)
+    if "message" in ds:  # NetCDF hands strings back fixed-width; a resumed study must not cut new messages
+        ds["message"] = ds["message"].astype(object)
+    return ds
 
 
 @dataclass
@@ -384,24 +322,28 @@ def run_study(
     xarray.Dataset
     """
     out = Path(out)
-    if out.exists() and not resume:
-        raise FlatarmError(f"{out} exists: pass resume=True (--resume) to continue it, or choose another file")
-    ds = empty_dataset(study)
-    if resume and out.exists():
-        old = load_dataset(out)
-        if old.attrs.get("study_fingerprint") != _fingerprint(study):
-            raise FlatarmError(f"{out} holds a different study (its parameters, outputs or scenario differ)")
-        ds = old
-    ds.attrs["study_fingerprint"] = _fingerprint(study)
+    with OutputLock(out):
+        if out.exists() and not resume:
+            raise FlatarmError(f"{out} exists: pass resume=True (--resume) to continue it, or choose another file")
+        ds = empty_dataset(study)
+        if resume and out.exists():
+            old = load_dataset(out)
+            if old.attrs.get("study_fingerprint") != fingerprint(study):
+                raise FlatarmError(f"{out} holds a different study (its parameters, outputs, scenario or obstacles "
+                                   "differ)")
+            ds = old
+        ds.attrs["study_fingerprint"] = fingerprint(study)
+        _evaluate_pending(study, ds, out, make_executor(workers, scheduler), progress, write_every)
+    return ds
+
+
+def _evaluate_pending(study: Study, ds, out: Path, executor, progress, write_every: float) -> None:
+    """Evaluate the points of ``ds`` still pending, writing ``out`` as chunks finish and at the end."""
     todo = [i for i in range(study.size) if ds["status"].values.reshape(-1)[i] == STATUS_PENDING]
     chunks = [todo[i:i + study.chunk_size] for i in range(0, len(todo), study.chunk_size)]
-    if not chunks:
-        write_dataset(ds, out)
-        return ds
-    executor = make_executor(workers, scheduler)
     last = time.monotonic()
     try:
-        for results in executor.map_chunks(study, chunks):
+        for results in executor.map_chunks(evaluate_chunk, study, chunks):
             for index, outputs, status, message in results:
                 _store(ds, index, outputs, status, message, study.shape)
             if progress is not None:
@@ -412,16 +354,19 @@ def run_study(
     finally:
         write_dataset(ds, out)
         executor.close()
-    return ds
 
 
-def _fingerprint(study: Study) -> str:
-    """A stable text identifying the study (to refuse resuming a different one)."""
+def fingerprint(study: Study) -> str:
+    """A hash of everything that changes a study's results, by content (to refuse resuming a different one).
+
+    The scenario's full description (arm, outlines, motion, smoothness,
+    damping, obstacles), the study's obstacles, the grid, the outputs and
+    the area tolerance; floats by their exact ``repr``.
+    """
     import hashlib
 
-    text = repr((sorted((k, tuple(map(repr, v))) for k, v in study.parameters.items()), study.outputs, study.rtol,
-                 study.scenario.name, study.scenario.arm, study.scenario.q_start, study.scenario.q_end,
-                 study.scenario.tf, study.scenario.damping_model, study.scenario.damping_ratio))
+    text = repr((sorted((k, tuple(map(repr, v))) for k, v in study.parameters.items()), study.outputs,
+                 repr(study.rtol), repr(study.scenario), repr(study.obstacles)))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

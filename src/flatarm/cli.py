@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import warnings
 from pathlib import Path
@@ -45,9 +44,9 @@ def scenario_from_args(args):
 
 
 def _print_json(obj) -> None:
-    from .io import _json_default
+    from .io import to_json
 
-    print(json.dumps(obj, indent=2, default=_json_default))
+    print(to_json(obj))
 
 
 def _print_summary(summary: dict) -> None:
@@ -170,7 +169,7 @@ def cmd_export_torques(args) -> int:
 def cmd_area(args) -> int:
     """`flatarm area`: swept area of a preset motion or of a joint-trajectory CSV."""
     from .dynamics import ClosedFormMotion
-    from .evaluate import equivalent_swept_area, motion_swept_area, sampled_motion_swept_area
+    from .evaluate import area_reduction_pct, equivalent_swept_area, motion_swept_area, sampled_motion_swept_area
     from .geometry.swept import swept_region
     from .io import read_joint_trajectory
     from .kinematics import link_outlines
@@ -192,7 +191,7 @@ def cmd_area(args) -> int:
         eq = equivalent_swept_area(arm, plan.q_start, plan.q_end, rtol=args.rtol)
     out["equivalent_area_m2"] = eq.area
     ref = out.get("swept_area_m2", out.get("swept_area_samples_m2"))
-    out["area_reduction_pct"] = 100 * (1 - ref / eq.area)
+    out["area_reduction_pct"] = area_reduction_pct(ref, eq.area)
     _print_json(out) if args.json else _print_summary(out)
     return 0
 
@@ -324,9 +323,13 @@ def _run_study(study, args) -> int:
                    progress=progress, write_every=args.checkpoint)
     if progress is not None and progress.state["bar"] is not None:
         progress.state["bar"].close()
-    failed = int((ds["status"].values == 2).sum())
+    failed = ds["status"].values == 2
     if not args.quiet:
-        print(f"wrote {args.out}: {study.size} points, {failed} failed")
+        print(f"wrote {args.out}: {study.size} points, {int(failed.sum())} failed")
+    if failed.all():
+        first = str(ds["message"].values.reshape(-1)[0])
+        print(f"flatarm: error: every one of the {study.size} points failed; the first: {first}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -341,9 +344,11 @@ def cmd_map(args) -> int:
                            "max_abs_q3_rad", "final_joint_error_rad"), rtol=args.rtol, chunk_size=8, name="map")
     status = _run_study(study, args)
     from .batch import load_dataset, write_dataset
+    from .executors import OutputLock
     from .studies import add_valley
 
-    write_dataset(add_valley(load_dataset(args.out)), args.out)
+    with OutputLock(args.out):
+        write_dataset(add_valley(load_dataset(args.out)), args.out)
     return status
 
 

@@ -51,10 +51,10 @@ class Evaluation:
 
     @property
     def area_reduction_pct(self) -> float | None:
-        """Reduction of the swept area against the equivalent fully actuated arm (%)."""
+        """Reduction of the swept area against the equivalent fully actuated arm (%); see :func:`area_reduction_pct`."""
         if self.area is None or self.equivalent_area is None:
             return None
-        return 100.0 * (1.0 - self.area.area / self.equivalent_area.area)
+        return area_reduction_pct(self.area.area, self.equivalent_area.area)
 
     def summary(self) -> dict:
         """Plain-number summary; the keys of ``flatarm simulate --json`` and of study datasets."""
@@ -88,6 +88,14 @@ class Evaluation:
             out.update(collision=c.collision, intersection_area_m2=c.intersection_area,
                        min_clearance_m=c.min_clearance, first_contact_s=c.first_contact_time)
         return out
+
+
+def area_reduction_pct(area: float, equivalent_area: float) -> float | None:
+    """``100 (1 - area / equivalent_area)`` (%); None when the equivalent arm sweeps nothing (it does not move:
+    start and end configurations coincide), where a reduction is undefined."""
+    if not equivalent_area > 0:
+        return None
+    return 100.0 * (1.0 - area / equivalent_area)
 
 
 def motion_swept_area(arm, motion: ClosedFormMotion, *, rtol: float = AREA_RTOL, check: bool = True) -> ConvergedArea:

@@ -39,16 +39,27 @@ def write_text(path: str | Path, text: str) -> Path:
 
 
 def write_json(path: str | Path, obj) -> Path:
-    """Write ``obj`` as indented JSON, atomically."""
-    return write_text(path, json.dumps(obj, indent=2, default=_json_default) + "\n")
+    """Write ``obj`` as indented JSON, atomically (see :func:`to_json`)."""
+    return write_text(path, to_json(obj) + "\n")
 
 
-def _json_default(obj):
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
+def to_json(obj) -> str:
+    """Strict JSON text of ``obj``: arrays as lists, NaN and infinities as ``null`` (JSON has neither)."""
+    return json.dumps(_json_safe(obj), indent=2, allow_nan=False)
+
+
+def _json_safe(obj):
+    if isinstance(obj, dict):
+        return {str(k): _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, np.ndarray)):
+        return [_json_safe(v) for v in (obj.tolist() if isinstance(obj, np.ndarray) else obj)]
     if isinstance(obj, np.generic):
-        return obj.item()
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+        obj = obj.item()
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
 
 
 def write_csv(path: str | Path, columns: Sequence[str], data: np.ndarray, *, comments: Sequence[str] = ()) -> Path:
