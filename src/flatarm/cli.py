@@ -178,7 +178,7 @@ def cmd_area(args) -> int:
     arm = scenario.arm
     if args.trajectory:
         t, q = read_joint_trajectory(args.trajectory, arm.n_links)
-        on_samples = swept_region(link_outlines(arm, q)).area
+        on_samples = swept_region(links=link_outlines(arm, q)).area
         out = {"samples": int(t.size), "swept_area_samples_m2": on_samples}
         if args.refine:
             conv = sampled_motion_swept_area(arm, t, q, rtol=args.rtol)

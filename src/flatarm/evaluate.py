@@ -14,10 +14,15 @@ import numpy as np
 
 from .dynamics import ClosedFormMotion, Merit, SimulationResult, figures_of_merit, simulate
 from .geometry.obstacles import CollisionReport, collision_report
-from .geometry.swept import AREA_RTOL, ConvergedArea, converged_swept_area
+from .geometry.convergence import AREA_RTOL, ConvergedArea, converged_swept_area
 from .kinematics import fused_chain, link_outlines
 from .planning import Plan
 from .scenario import Scenario
+
+
+#: End configurations closer than this are one configuration (a closed trajectory), whose equivalent arm
+#: does not move; an area 1e-20 of the arm's is not worth a refinement that cannot resolve it (rad).
+SAME_CONFIGURATION_RAD = 1e-9
 
 
 @dataclass(frozen=True)
@@ -138,6 +143,8 @@ def _equivalent_cached(chain, n_a: int, q_start: tuple, q_end: tuple, rtol: floa
     """Cached worker of :func:`equivalent_swept_area`."""
     q0 = np.asarray(q_start, dtype=float)
     q1 = np.asarray(q_end, dtype=float)
+    if np.max(np.abs(q1 - q0)) <= SAME_CONFIGURATION_RAD:  # a closed trajectory: the equivalent arm stays put
+        q1 = q0
     fuse = lambda q: np.concatenate([q[: n_a - 1], [q[n_a - 1:].sum()]])  # noqa: E731
     a, b = fuse(q0), fuse(q1)
     q_at = lambda lam: a + np.asarray(lam)[:, None] * (b - a)  # noqa: E731

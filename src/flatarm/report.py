@@ -75,7 +75,7 @@ def sampling_table(paper: Scenario) -> list[dict]:
         row = {"arm": "3-DOF underactuated", "k3_nm_per_rad": k, "tf_s": s.tf}
         for n in SAMPLING_COUNTS:
             t = np.linspace(0, s.tf, n)
-            row[f"area_N{n}_m2"] = swept_area(link_outlines(s.arm, motion.q(t)))
+            row[f"area_N{n}_m2"] = swept_area(links=link_outlines(s.arm, motion.q(t)))
         row["area_converged_m2"] = motion_swept_area(s.arm, motion).area
         rows.append(row)
     q0, q1 = np.asarray(paper.q_start), np.asarray(paper.q_end)
@@ -83,7 +83,7 @@ def sampling_table(paper: Scenario) -> list[dict]:
     for n in SAMPLING_COUNTS:
         # uniform time samples of the common rest-to-rest profile (degree 5), as a simulation would give
         lam = np.polynomial.polynomial.polyval(np.linspace(0, 1, n), rest_to_rest_polynomial(2))[:, None]
-        eq[f"area_N{n}_m2"] = swept_area(link_outlines(chain, fuse(q0 + lam * (q1 - q0))))
+        eq[f"area_N{n}_m2"] = swept_area(links=link_outlines(chain, fuse(q0 + lam * (q1 - q0))))
     eq["area_converged_m2"] = equivalent_swept_area(paper.arm, q0, q1).area
     rows.append(eq)
     return rows
@@ -242,7 +242,7 @@ def paper_tables(data: PaperData) -> dict[str, tuple[list[str], list[list]]]:
 def _write_table(path: Path, cols, rows) -> Path:
     lines = [",".join(cols)]
     for row in rows:
-        lines.append(",".join(v if isinstance(v, str) else f"{v:.6g}" for v in row))
+        lines.append(",".join(v if isinstance(v, str) else "nan" if v is None else f"{v:.6g}" for v in row))
     return write_text(path, "\n".join(lines) + "\n")
 
 
@@ -253,7 +253,7 @@ def _write_table(path: Path, cols, rows) -> Path:
 def _rings(wkt: str):
     import shapely
 
-    from .geometry.swept import geometry_to_rings
+    from .geometry.union import geometry_to_rings
 
     return geometry_to_rings(shapely.from_wkt(str(wkt)))
 
@@ -269,7 +269,8 @@ def _poses(ds, dim, key, scenario):
 def figure06_data(paper: Scenario):
     """Pieces of one sampling step (for Figure 6): per link, and their union."""
     from .dynamics import ClosedFormMotion
-    from .geometry.swept import _as_edges, sweep_pieces, union_rings
+    from .geometry.swept import _as_edges, sweep_pieces
+    from .geometry.union import union_rings
     from .kinematics import link_outlines
 
     motion = ClosedFormMotion(paper.plan())

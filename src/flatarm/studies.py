@@ -12,7 +12,8 @@ import numpy as np
 from .batch import Study, run_study, valley_of_minima
 from .errors import FlatarmError
 from .evaluate import evaluate, equivalent_swept_area
-from .geometry.swept import AREA_RTOL, swept_area
+from .geometry.convergence import AREA_RTOL
+from .geometry.swept import swept_area
 from .kinematics import link_outlines
 from .model import LinkMass
 from .scenario import Scenario
@@ -64,7 +65,7 @@ def trajectory_study(scenario: Scenario, dim: str, values, *, samples: int = 400
         s = scenario.with_changes(stiffness=v) if dim == "k3" else scenario.with_changes(tf=v)
         ev = evaluate(s, samples=samples, rtol=rtol)
         t_coarse = np.linspace(0, s.tf, paper_samples)
-        coarse = swept_area(link_outlines(s.arm, ev.motion.q(t_coarse)))
+        coarse = swept_area(links=link_outlines(s.arm, ev.motion.q(t_coarse)))
         rows.append((ev, coarse))
     n, n_a = scenario.arm.n_links, scenario.arm.n_motors
     stack = lambda f: np.stack([f(ev) for ev, _ in rows])  # noqa: E731

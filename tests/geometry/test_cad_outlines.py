@@ -91,7 +91,7 @@ def test_polygon_link_against_closed_form():
     poses = np.stack([bar @ np.array([[math.cos(a), math.sin(a)], [-math.sin(a), math.cos(a)]]) for a in ang])
     exact = bar_turning_area(L, w)
     # chords under-estimate by at most dtheta^2 / 6 of the area
-    assert exact * (1 - (math.pi / 2 / (n - 1)) ** 2 / 6) <= swept_area([poses]) <= exact * (1 + 1e-9)
+    assert exact * (1 - (math.pi / 2 / (n - 1)) ** 2 / 6) <= swept_area(links=[poses]) <= exact * (1 + 1e-9)
 
 
 def test_dxf_link_outline_in_config(tmp_path):

@@ -19,7 +19,7 @@ def rotating_rod(t):
 
 def test_clear_and_colliding():
     t = np.linspace(0, math.pi / 2, 400)
-    region = swept_region(rotating_rod(t)).geometry
+    region = swept_region(links=rotating_rod(t)).geometry
     far = Obstacle(((0.3, 0.0), (0.4, 0.0), (0.4, 0.1), (0.3, 0.1)))
     rep = collision_report([far], region, rotating_rod, t)
     assert not rep.collision and rep.first_contact_time is None

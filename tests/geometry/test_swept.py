@@ -8,7 +8,8 @@ import shapely
 from hypothesis import given, settings, strategies as st
 
 from flatarm.geometry import UnionCheckError, converged_swept_area, swept_area, swept_region
-from flatarm.geometry.swept import CLIPPER_SCALE, check_union, quad_pieces, sweep_pieces, _as_edges
+from flatarm.geometry.swept import quad_pieces, sweep_pieces, _as_edges
+from flatarm.geometry.union import CLIPPER_SCALE, check_union
 
 #: Chord sampling under-estimates a rotation by dtheta^2/6 per step; these tests use fine steps.
 CLOSED_FORM_RTOL = 1e-6
@@ -77,7 +78,7 @@ def test_bow_tie_is_split_into_ccw_triangles():
 def test_union_check_catches_dropped_area():
     seg = rotating_segment(0.2, 0.01, math.pi, 200)
     region = swept_region(seg)
-    edges, _ = _as_edges(seg)
+    edges, _ = _as_edges([seg[:, i] for i in range(seg.shape[1])])
     pieces = sweep_pieces(edges)
     # a union that lost the part at x < 0 must be caught
     kept = shapely.intersection(region.geometry, shapely.box(0, -1, 1, 1))
@@ -146,14 +147,14 @@ def test_polygon_link_sweep():
     s, d = 0.05, 0.2
     sq = np.array([[0, 0], [s, 0], [s, s], [0, s]], float)
     poses = sq[None] + np.linspace(0, d, 7)[:, None, None] * np.array([1.0, 0.0])
-    assert swept_area([poses]) == pytest.approx(s * s + s * d, rel=1e-9)
+    assert swept_area(links=[poses]) == pytest.approx(s * s + s * d, rel=1e-9)
     # rotating a square about its centre by 90 degrees sweeps the circle of its half-diagonal... partly:
     # it stays inside that circle and covers the square
     ang = np.linspace(0, math.pi / 2, 400)
     c = sq - s / 2
     rot = np.einsum("nij,kj->nki", np.stack([np.stack([np.cos(ang), -np.sin(ang)], -1),
                                              np.stack([np.sin(ang), np.cos(ang)], -1)], 1), c)
-    area = swept_area([rot])
+    area = swept_area(links=[rot])
     assert s * s < area < math.pi * (s / math.sqrt(2)) ** 2
 
 
@@ -195,15 +196,15 @@ def test_properties(seed, n_links, n, angle, shift):
 def test_clipper_engine_agrees_with_geos_on_fine_samplings(paper, change):
     """Clipper2 can fill pinched-off holes (upstream #1109); on the samplings convergence uses it is harmless."""
     from flatarm.dynamics import ClosedFormMotion
-    from flatarm.geometry.swept import RotationProbe
+    from flatarm.geometry.convergence import RotationProbe
     from flatarm.kinematics import link_outlines
 
     s = paper.with_changes(**change)
     motion = ClosedFormMotion(s.plan())
     t = RotationProbe(motion.theta, 0, s.tf).grid(0.06)
     outlines = link_outlines(s.arm, motion.q(t))
-    clip = swept_area(outlines, engine="clipper")
-    geos = swept_area(outlines, engine="geos")
+    clip = swept_area(links=outlines, engine="clipper")
+    geos = swept_area(links=outlines, engine="geos")
     assert clip == pytest.approx(geos, rel=1e-6)
     assert clip >= geos * (1 - 1e-8)  # the defect only ever adds area
 
@@ -228,6 +229,6 @@ def test_polygon_links_never_below_a_single_pose(seed, n, width):
     normal = np.stack([-d[..., 1], d[..., 0]], axis=-1) / np.linalg.norm(d, axis=-1, keepdims=True) * width / 2
     bars = [np.stack([seg[:, i, 0] - normal[:, i], seg[:, i, 1] - normal[:, i], seg[:, i, 1] + normal[:, i],
                       seg[:, i, 0] + normal[:, i]], axis=1) for i in range(2)]
-    area = swept_area(bars)
+    area = swept_area(links=bars)
     footprint = max(shapely.union_all([shapely.Polygon(b[k]) for b in bars]).area for k in range(n))
     assert area >= footprint * (1 - 1e-7)

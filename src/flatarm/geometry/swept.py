@@ -30,53 +30,40 @@ Two things make a naive implementation lose area silently:
     the tests; 2e-9 on 40 random points of the Figure 12 map), far inside
     the 1e-4 tolerance.
 
-The chord quadrilateral under-estimates what a rotating link sweeps (by
-about ``dtheta^2 / 6`` of the step's area).  :func:`converged_swept_area`
-therefore samples the continuous motion with a cap on every link's rotation
-per step, halves the cap until two estimates agree to the tolerance, and
-Richardson-extrapolates (the error is second order in the step).
+Coordinates are taken relative to the motion's bounding box and scaled
+by its extent before the union (the area is invariant under translation and
+scaling), and the grid is refined for tiny motions until the rounding bound
+is negligible; :class:`SweptRegion` reports that bound.  The union engines
+live in :mod:`flatarm.geometry.union`; the converged area of a continuous
+motion in :mod:`flatarm.geometry.convergence`.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from collections.abc import Callable
 
 import numpy as np
-import pyclipr
 import shapely
 
 from ..errors import FlatarmError, GeometryError
+from .union import (CLIPPER_SCALE, UNION_ENGINES, UnionCheckError, check_union, drop_slits, geometry_to_rings,  # noqa: F401
+                    rings_area, rings_to_geometry, signed_area, union_rings)
 
-#: Clipper2 integer grid: 1e9 units per metre (1 nm), far below any link
-#: dimension and far above float64 round-off for work cells up to ~1e3 m.
-CLIPPER_SCALE = 1e9
-#: Pieces are united in chunks of this many consecutive pieces, then the chunk
-#: results pairwise (measured: 24 is the fastest for paper motions, ~6x faster
-#: than one union of all pieces).
-CHUNK_PIECES = 24
-#: Default relative tolerance of converged swept areas.
-AREA_RTOL = 1e-4
-#: First cap on each link's rotation per step (rad) of the refinement.
-INITIAL_ANGLE_STEP = 0.06
-#: Hard cap on samples in the refinement (per halving level).
-MAX_SAMPLES = 200_000
-
-
-class UnionCheckError(GeometryError):
-    """A polygon union failed its self-check (area lost or gained)."""
+#: Finest grid per engine (units across the extent): int64 Clipper2 and GEOS' float snap rounding
+#: stay exact far inside these.
+GRID_MAX = {"clipper": 1e14, "geos": 1e13}
+#: Rounding bound, relative to the area, that the grid is refined to meet.
+RESOLUTION_RTOL = 1e-7
+#: Pieces whose area is below this (relative to the extent squared) are degenerate, not swept area.
+DEGENERATE_AREA = 1e-28
+#: Extents (m) and offsets (extents from the origin) a region may have: beyond, float64 cannot hold it.
+EXTENT_RANGE = (1e-100, 1e100)
+OFFSET_MAX = 1e9
 
 
 # ---------------------------------------------------------------------------
 # pieces
-
-
-def _signed_area(poly: np.ndarray) -> np.ndarray:
-    """Signed (shoelace) area of polygons (..., k, 2), counter-clockwise positive."""
-    x, y = poly[..., 0], poly[..., 1]
-    inner = np.sum(x[..., :-1] * y[..., 1:] - x[..., 1:] * y[..., :-1], axis=-1)
-    return 0.5 * (inner + x[..., -1] * y[..., 0] - x[..., 0] * y[..., -1])
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -126,9 +113,9 @@ class _Steps:
         second = np.where(e, np.stack([X, B, C, C], axis=1), np.stack([Y, C, D, D], axis=1))
         both = np.stack([first, second], axis=1)  # (K, 2, 4, 2)
         out = both[np.stack([np.ones_like(simple), ~simple], axis=1)]
-        area = _signed_area(out)
+        area = signed_area(out)
         scale = np.max(np.abs(out)) if out.size else 1.0
-        keep = np.abs(area) > (1e-14 * scale * scale)
+        keep = np.abs(area) > (DEGENERATE_AREA * scale * scale)
         out, area = out[keep], area[keep]
         out[area < 0] = out[area < 0, ::-1]
         return out
@@ -164,7 +151,7 @@ def _runs(keys: np.ndarray) -> list[tuple[int, int]]:
 
 def _orientation(area: np.ndarray, scale: float) -> np.ndarray:
     """Sign of each area, zero-area ones taking the sign before them (they join that run)."""
-    sign = np.where(np.abs(area) > 1e-14 * scale * scale, np.sign(area), 0.0)
+    sign = np.where(np.abs(area) > DEGENERATE_AREA * scale * scale, np.sign(area), 0.0)
     idx = np.where(sign != 0, np.arange(sign.size), 0)
     return sign[np.maximum.accumulate(idx)] if sign.size else sign
 
@@ -209,9 +196,9 @@ def sweep_paths(edges: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
         scale = max(float(np.max(np.abs(pts))), 1e-300)
         X = steps.X
         kind = np.where(steps.pivot, 1, np.where(steps.paths_cross, 2, 0))
-        sign_q = _orientation(_signed_area(np.stack([A[:-1], B[:-1], B[1:], A[1:]], axis=1)), scale)
-        sign_a = _orientation(_signed_area(np.stack([X, A[:-1], A[1:]], axis=1)), scale)
-        sign_b = _orientation(_signed_area(np.stack([X, B[:-1], B[1:]], axis=1)), scale)
+        sign_q = _orientation(signed_area(np.stack([A[:-1], B[:-1], B[1:], A[1:]], axis=1)), scale)
+        sign_a = _orientation(signed_area(np.stack([X, A[:-1], A[1:]], axis=1)), scale)
+        sign_b = _orientation(signed_area(np.stack([X, B[:-1], B[1:]], axis=1)), scale)
         keys = np.stack([kind, np.where(kind == 0, sign_q, 0), np.where(kind == 1, sign_a, 0),
                          np.where(kind == 1, sign_b, 0)], axis=1)
         for start, stop in _runs(keys):
@@ -245,145 +232,6 @@ def sweep_pieces(edges: np.ndarray) -> np.ndarray:
     return quad_pieces(a, b)
 
 
-# ---------------------------------------------------------------------------
-# union
-
-
-def _clipper(paths: list[np.ndarray]) -> list[np.ndarray]:
-    """NonZero union of rings by Clipper2 on the integer grid."""
-    clipper = pyclipr.Clipper()
-    clipper.scaleFactor = CLIPPER_SCALE
-    clipper.addPaths(paths, pyclipr.Subject)
-    return list(clipper.execute(pyclipr.Union, pyclipr.FillRule.NonZero))
-
-
-def rings_to_geometry(rings: list[np.ndarray]):
-    """Shapely (Multi)Polygon of a union's rings (outers CCW, holes CW, nested even-odd).
-
-    Rings are combined by symmetric difference (even-odd nesting holds for a
-    union's rings); rings too small to be valid polygons are skipped.
-    """
-    polys = [shapely.make_valid(shapely.Polygon(r)) for r in rings if len(r) >= 3]
-    polys = [p for p in polys if p.area > 0]
-    polys.sort(key=lambda p: -p.area)
-    geom = shapely.Polygon()
-    for p in polys:
-        geom = shapely.symmetric_difference(geom, p)
-    return geom
-
-
-def geometry_to_rings(geom) -> list[np.ndarray]:
-    """Rings of a shapely (Multi)Polygon: exteriors counter-clockwise, holes clockwise (m)."""
-    out = []
-    for poly in shapely.get_parts(shapely.orient_polygons(geom)):
-        if poly.geom_type != "Polygon" or poly.is_empty:
-            continue
-        out.append(np.asarray(poly.exterior.coords)[:-1])
-        out.extend(np.asarray(h.coords)[:-1] for h in poly.interiors)
-    return out
-
-
-UNION_ENGINES = ("geos", "clipper")
-
-
-def union_rings(pieces: np.ndarray, extra: list[np.ndarray] = (), *, engine: str = "geos",
-                paths: list[np.ndarray] | None = None) -> list[np.ndarray]:
-    """Union of counter-clockwise pieces, by GEOS (snap rounding) or Clipper2 (a cascade over chunks).
-
-    Parameters
-    ----------
-    pieces : ndarray, shape (P, k, 2)
-        Counter-clockwise simple polygons, in step order (m).
-    extra : list of ndarray
-        More counter-clockwise rings to unite (e.g. the first pose of a
-        polygon link).
-    engine : {'geos', 'clipper'}
-    paths : list of ndarray, optional
-        For ``clipper``: paths with the same NonZero union as ``pieces``
-        (see :func:`sweep_paths`), united instead of them.
-
-    Returns
-    -------
-    list of ndarray
-        Result rings (m): outer boundaries counter-clockwise, holes clockwise.
-    """
-    if engine == "geos":
-        polys = list(shapely.polygons(pieces)) + [shapely.Polygon(r) for r in extra]
-        return geometry_to_rings(shapely.union_all(polys, grid_size=1.0 / CLIPPER_SCALE))
-    if engine != "clipper":
-        raise FlatarmError(f"engine = {engine!r} must be one of {UNION_ENGINES}")
-    todo = list(pieces) if paths is None else paths
-    level = [_clipper(todo[i:i + CHUNK_PIECES]) for i in range(0, len(todo), CHUNK_PIECES)]
-    if len(extra):
-        level.append(_clipper(list(extra)))
-    while len(level) > 1:
-        level = [_clipper(level[i] + level[i + 1]) if i + 1 < len(level) else level[i]
-                 for i in range(0, len(level), 2)]
-    return level[0] if level else []
-
-
-def drop_slits(rings: list[np.ndarray], total_area: float) -> list[np.ndarray]:
-    """Remove zero-area rings (slits the integer union leaves where pieces only touch).
-
-    Rings whose area is below 1e-12 of the total are rounding artefacts, not
-    regions; real holes, however small, are kept.
-    """
-    limit = 1e-12 * abs(total_area)
-    return [r for r in rings if abs(_signed_area(np.asarray(r))) > limit]
-
-
-def rings_area(rings: list[np.ndarray]) -> float:
-    """Area of a union given as rings with holes clockwise (m^2)."""
-    return float(sum(_signed_area(np.asarray(r)) for r in rings)) if rings else 0.0
-
-
-def _interior_triangles(pieces: np.ndarray) -> np.ndarray:
-    """The larger of the two triangles on an interior diagonal of each simple CCW piece, (P, 3, 2).
-
-    Its centroid lies strictly inside the piece, also for non-convex quads and
-    for triangles stored with a repeated vertex.
-    """
-    v0, v1, v2, v3 = (pieces[:, i] for i in range(4))
-    t = [np.stack(x, axis=1) for x in ((v0, v1, v2), (v0, v2, v3), (v1, v2, v3), (v1, v3, v0))]
-    area = [_signed_area(x) for x in t]
-    diag02 = (area[0] >= 0) & (area[1] >= 0)  # diagonal v0-v2 inside the piece
-    first = np.where((diag02 & (area[0] >= area[1]))[:, None, None], t[0], t[1])
-    second = np.where((area[2] >= area[3])[:, None, None], t[2], t[3])
-    return np.where(diag02[:, None, None], first, second)
-
-
-def check_union(pieces: np.ndarray, rings: list[np.ndarray], area: float) -> None:
-    """Raise :class:`UnionCheckError` unless the union is consistent with its pieces.
-
-    Checks that the union's area does not exceed the pieces' total area, and
-    that an interior point of every piece lies inside the union (parity of
-    the result rings).  Slivers thinner than a few grid units are skipped.
-    """
-    piece_area = np.abs(_signed_area(pieces))
-    total = float(piece_area.sum())
-    # rounding to the integer grid moves the boundary by at most one grid unit
-    perimeter = sum(float(np.sum(np.linalg.norm(np.diff(np.vstack([r, r[:1]]), axis=0), axis=1))) for r in rings)
-    if area > total + 2 * perimeter / CLIPPER_SCALE:
-        raise UnionCheckError(f"union area {area:.12g} m^2 exceeds the pieces' total {total:.12g} m^2")
-    if not rings or len(pieces) == 0:
-        if total > 0:
-            raise UnionCheckError("union is empty but the pieces are not")
-        return
-    tri = _interior_triangles(pieces)
-    cx, cy = tri[..., 0].mean(axis=1), tri[..., 1].mean(axis=1)
-    tri_area = np.abs(_signed_area(tri))
-    perim = np.sum(np.linalg.norm(tri - tri[:, [1, 2, 0]], axis=-1), axis=1)
-    thick = 2 * tri_area / np.maximum(perim, 1e-300) > 20 / CLIPPER_SCALE
-    cx, cy = cx[thick], cy[thick]
-    parity = np.zeros(cx.shape, dtype=int)
-    for r in rings:
-        parity += shapely.contains_xy(shapely.Polygon(r), cx, cy)
-    lost = np.flatnonzero(parity % 2 == 0)
-    if lost.size:
-        raise UnionCheckError(f"{lost.size} of {cx.size} pieces lie outside the union (first near "
-                              f"({cx[lost[0]]:.6g}, {cy[lost[0]]:.6g}) m): area was dropped")
-
-
 @dataclass(frozen=True)
 class SweptRegion:
     """The region swept by a motion.
@@ -396,11 +244,15 @@ class SweptRegion:
         Boundary rings (outer counter-clockwise, holes clockwise) (m).
     n_pieces : int
         Number of valid pieces united.
+    rounding_error : float
+        Bound on what snapping to the union's grid can change of ``area``
+        (perimeter times grid step) (m^2).
     """
 
     area: float
     rings: list
     n_pieces: int
+    rounding_error: float = 0.0
 
     @property
     def geometry(self):
@@ -408,10 +260,8 @@ class SweptRegion:
         return rings_to_geometry(self.rings)
 
 
-def _as_edges(outlines: np.ndarray | list[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray]]:
-    """Edges (N, E, 2, 2) of segment and polygon outlines, and the first-pose rings of polygons."""
-    if isinstance(outlines, np.ndarray):
-        outlines = [outlines[:, i] for i in range(outlines.shape[1])]
+def _as_edges(outlines: list[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Edges (N, E, 2, 2) of per-link outlines (N, k_l, 2), and the first-pose rings of polygons."""
     edges, first = [], []
     for pts in outlines:
         pts = np.asarray(pts, dtype=float)
@@ -423,20 +273,40 @@ def _as_edges(outlines: np.ndarray | list[np.ndarray]) -> tuple[np.ndarray, list
             nxt = np.roll(pts, -1, axis=1)
             edges.append(np.stack([pts, nxt], axis=2))
             ring = pts[0]
-            first.append(ring if _signed_area(ring) > 0 else ring[::-1])
+            first.append(ring if signed_area(ring) > 0 else ring[::-1])
+    if len({e.shape[0] for e in edges}) > 1:
+        raise GeometryError(f"every link needs the same number of samples, got {[e.shape[0] for e in edges]}")
     return np.concatenate(edges, axis=1), first
 
 
-def swept_region(outlines, *, check: bool = True, engine: str = "geos") -> SweptRegion:
+def _segments_as_links(segments) -> list[np.ndarray]:
+    """Per-link outlines of segments given as an (N, L, 2, 2) array-like; refuses the ambiguous list of arrays."""
+    if isinstance(segments, (list, tuple)) and any(isinstance(x, np.ndarray) for x in segments):
+        raise GeometryError("segments given as a list of arrays is ambiguous: pass one (n_samples, n_links, 2, 2) "
+                            "array (or nested lists) for segments, or links=[...] for per-link outlines "
+                            "(n_samples, k, 2) each")
+    try:
+        seg = np.asarray(segments, dtype=float)
+    except (TypeError, ValueError):
+        raise GeometryError("segments must be numbers of shape (n_samples, n_links, 2, 2)") from None
+    if seg.ndim != 4 or seg.shape[2:] != (2, 2) or seg.shape[1] < 1:
+        raise GeometryError(f"segments need shape (n_samples, n_links, 2, 2) (sample, link, start/end, x/y), "
+                            f"got {seg.shape}; per-link outlines go in links=[...]")
+    return [seg[:, i] for i in range(seg.shape[1])]
+
+
+def swept_region(segments=None, *, links=None, check: bool = True, engine: str = "geos") -> SweptRegion:
     """Region swept by links sampled at given poses: the paper's algorithm, robustly.
 
     Parameters
     ----------
-    outlines : ndarray, shape (N, L, 2, 2), or list of ndarray (N, k_l, 2)
-        Either segments (sample, link, start/end point, x/y), or for each link
-        its outline points per sample (two points: a segment; three or more:
-        a closed polygon, whose swept set is its first pose united with the
-        sweep of its edges) (m).
+    segments : array_like, shape (N, L, 2, 2), optional
+        Segment links: sample, link, start/end point, x/y (m).  Nested lists
+        are read the same way.
+    links : list of ndarray (N, k_l, 2), optional
+        Instead of ``segments``: for each link its outline points per sample
+        (two points: a segment; three or more: a closed polygon, whose swept
+        set is its first pose united with the sweep of its edges) (m).
     check : bool
         Run :func:`check_union` on the result.
     engine : {'geos', 'clipper'}
@@ -446,8 +316,21 @@ def swept_region(outlines, *, check: bool = True, engine: str = "geos") -> Swept
     Returns
     -------
     SweptRegion
+
+    Examples
+    --------
+    A segment of length 1 turning a quarter turn about its end, in 91 steps:
+
+    >>> import numpy as np
+    >>> a = np.linspace(0, np.pi / 2, 91)
+    >>> seg = np.zeros((91, 1, 2, 2))
+    >>> seg[:, 0, 1] = np.column_stack([np.cos(a), np.sin(a)])
+    >>> round(swept_region(seg).area, 6)  # pi/4 less the chords' shortfall
+    0.785367
     """
-    edges, first = _as_edges(outlines)
+    if (segments is None) == (links is None):
+        raise GeometryError("give exactly one of segments (an (n_samples, n_links, 2, 2) array) and links=[...]")
+    edges, first = _as_edges(_segments_as_links(segments) if links is None else list(links))
     if edges.shape[0] < 2:
         raise GeometryError(f"a swept region needs at least 2 samples, got {edges.shape[0]}")
     if not np.all(np.isfinite(edges)):
@@ -455,8 +338,23 @@ def swept_region(outlines, *, check: bool = True, engine: str = "geos") -> Swept
     return _region([edges], first, engine=engine, check=check)
 
 
-def _region(edge_sets: list[np.ndarray], first: list[np.ndarray], *, engine: str, check: bool) -> SweptRegion:
-    """Unite the sweeps of several edge sets (N_i, E_i, 2, 2), each sampled on its own times, and check."""
+def _frame(edge_sets: list[np.ndarray]) -> tuple[np.ndarray, float]:
+    """Centre (2,) and extent of the bounding box of all edges, checked against what float64 can hold."""
+    pts = np.concatenate([e.reshape(-1, 2) for e in edge_sets])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre, extent = 0.5 * (lo + hi), float(np.max(hi - lo))
+    if extent == 0:
+        return centre, 0.0
+    offset = float(np.max(np.abs(centre))) / extent
+    if not EXTENT_RANGE[0] <= extent <= EXTENT_RANGE[1] or offset > OFFSET_MAX:
+        raise GeometryError(f"the links span {extent:.3g} m at {float(np.max(np.abs(centre))):.3g} m from the "
+                            f"origin; swept areas need a span in [{EXTENT_RANGE[0]:g}, {EXTENT_RANGE[1]:g}] m and "
+                            f"at most {OFFSET_MAX:g} spans from the origin (float64 resolution)")
+    return centre, extent
+
+
+def _unite(edge_sets, first, engine: str, check: bool, grid: float):
+    """Pieces, union rings and area of edge sets in unit coordinates, on one grid."""
     pieces, paths = [], []
     for edges in edge_sets:
         if engine == "clipper":
@@ -466,12 +364,41 @@ def _region(edge_sets: list[np.ndarray], first: list[np.ndarray], *, engine: str
             set_pieces = sweep_pieces(edges)
         pieces.append(set_pieces)
     pieces = np.concatenate(pieces)
-    rings = union_rings(pieces, first, engine=engine, paths=paths if engine == "clipper" else None)
+    rings = union_rings(pieces, first, engine=engine, paths=paths if engine == "clipper" else None, grid=grid)
     area = rings_area(rings)
     rings = drop_slits(rings, area)
     if check:
-        check_union(pieces if not first else np.concatenate([pieces] + [_tri_fan(r) for r in first]), rings, area)
-    return SweptRegion(area=area, rings=rings, n_pieces=len(pieces))
+        all_pieces = pieces if not first else np.concatenate([pieces] + [_tri_fan(r) for r in first])
+        check_union(all_pieces, rings, area, grid)
+    perimeter = sum(float(np.sum(np.linalg.norm(np.diff(np.vstack([r, r[:1]]), axis=0), axis=1))) for r in rings)
+    return pieces, rings, area, 2.0 * perimeter / grid
+
+
+def _region(edge_sets: list[np.ndarray], first: list[np.ndarray], *, engine: str, check: bool) -> SweptRegion:
+    """Unite the sweeps of several edge sets (N_i, E_i, 2, 2), each sampled on its own times, and check.
+
+    Works in unit coordinates (relative to the bounding box, scaled by its
+    extent) on a grid refined until the rounding bound meets
+    :data:`RESOLUTION_RTOL` of the area or reaches :data:`GRID_MAX`.
+    """
+    if engine not in UNION_ENGINES:
+        raise FlatarmError(f"engine = {engine!r} must be one of {UNION_ENGINES}")
+    centre, extent = _frame(edge_sets + [r[None, :, None, :] for r in first])
+    if extent == 0:
+        return SweptRegion(area=0.0, rings=[], n_pieces=0)
+    unit_sets = [(e - centre) / extent for e in edge_sets]
+    unit_first = [(r - centre) / extent for r in first]
+    grid = CLIPPER_SCALE
+    while True:
+        pieces, rings, area, bound = _unite(unit_sets, unit_first, engine, check, grid)
+        if bound <= RESOLUTION_RTOL * area or grid >= GRID_MAX[engine]:
+            break
+        need = grid * bound / (RESOLUTION_RTOL * area) if area > 0 else GRID_MAX[engine]
+        grid = float(min(GRID_MAX[engine], 10 ** math.ceil(math.log10(need))))
+    if area == 0 and len(pieces):
+        bound = max(bound, float(np.abs(signed_area(pieces)).sum()))  # everything snapped away
+    return SweptRegion(area=area * extent ** 2, rings=[r * extent + centre for r in rings], n_pieces=len(pieces),
+                       rounding_error=bound * extent ** 2)
 
 
 def _tri_fan(ring: np.ndarray) -> np.ndarray:
@@ -479,168 +406,18 @@ def _tri_fan(ring: np.ndarray) -> np.ndarray:
     tris = shapely.get_parts(shapely.constrained_delaunay_triangles(shapely.Polygon(ring)))
     out = np.array([np.asarray(t.exterior.coords)[:3] for t in tris])
     out = np.concatenate([out, out[:, 2:3]], axis=1)
-    area = _signed_area(out)
+    area = signed_area(out)
     out[area < 0] = out[area < 0, ::-1]
     return out
 
 
-def swept_area(outlines, *, check: bool = True, engine: str = "geos") -> float:
+def swept_area(segments=None, *, links=None, check: bool = True, engine: str = "geos") -> float:
     """Area swept by links sampled at given poses (m^2); see :func:`swept_region`.
 
-    ``outlines`` of shape (n_samples, n_links, 2, 2) are segments: sample,
-    link, start/end point, x/y, in metres.  This is the paper's algorithm on
-    exactly these samples; use :func:`converged_swept_area` for the area of
-    the continuous motion.
+    ``segments`` of shape (n_samples, n_links, 2, 2) are segment links:
+    sample, link, start/end point, x/y, in metres (an array or nested
+    lists); per-link outlines go in ``links=[...]``.  This is the paper's
+    algorithm on exactly these samples; use :func:`converged_swept_area`
+    for the area of the continuous motion.
     """
-    return swept_region(outlines, check=check, engine=engine).area
-
-
-# ---------------------------------------------------------------------------
-# convergence
-
-
-@dataclass(frozen=True)
-class ConvergedArea:
-    """A swept area converged in the sampling of a continuous motion.
-
-    Attributes
-    ----------
-    area : float
-        Richardson-extrapolated area (m^2).
-    rel_error : float
-        Estimated relative error of ``area`` (the last two levels' difference
-        over 3, relative).
-    region : SweptRegion
-        The region at the finest level.
-    samples : int
-        Samples at the finest level.
-    angle_step : float
-        Cap on each link's rotation per step at the finest level (rad).
-    levels : list of (int, float)
-        (samples, area) of every level computed.
-    """
-
-    area: float
-    rel_error: float
-    region: SweptRegion
-    samples: int
-    angle_step: float
-    levels: list
-
-
-class RotationProbe:
-    """Cumulative link rotation of a continuous motion, measured once on a fine probe grid.
-
-    Placing samples equally spaced in the cumulative rotation keeps every
-    link's turn per step near a given cap; :meth:`grid` does that for the
-    links a link's pose depends on (links ``1..l`` of a serial chain).
-
-    Parameters
-    ----------
-    theta : callable
-        ``theta(t) -> (N, n)`` absolute link angles (rad).
-    t0, t1 : float
-        Time span (s).
-    probe : int
-        Points of the probe grid.
-    """
-
-    def __init__(self, theta: Callable[[np.ndarray], np.ndarray], t0: float, t1: float, *, probe: int = 4001):
-        self.t = np.linspace(t0, t1, probe)
-        self.turn = np.abs(np.diff(np.atleast_2d(theta(self.t)).reshape(probe, -1), axis=0))  # (P-1, n)
-
-    def grid(self, angle_step: float, links: int | None = None, *, min_samples: int = 16) -> np.ndarray:
-        """Times such that links ``1..links`` (all if None) turn at most about ``angle_step`` per step."""
-        ds = np.max(self.turn[:, :links], axis=1)
-        total = float(ds.sum())
-        s = np.concatenate([[0.0], np.cumsum(ds)])
-        # blend with time so that still phases keep a few samples
-        s = s / max(s[-1], 1e-300) + 1e-3 * np.linspace(0.0, 1.0, s.size)
-        n = max(min_samples, int(math.ceil(total / angle_step)) + 1)
-        if n > MAX_SAMPLES:
-            raise FlatarmError(f"the motion needs {n} samples for angle_step = {angle_step:g} rad, "
-                               f"more than {MAX_SAMPLES}")
-        return np.interp(np.linspace(s[0], s[-1], n), s, self.t)
-
-
-def _per_link_region(outlines_at, probe: RotationProbe, step: float, chain: bool, check: bool,
-                     engine: str) -> tuple[SweptRegion, int]:
-    """Swept region with each link sampled on its own grid (capped on the links it hangs from)."""
-    n_links = probe.turn.shape[1]
-    grids = [probe.grid(step, (l + 1) if chain else None) for l in range(n_links)] if chain else [probe.grid(step)]
-    if not chain:
-        return swept_region(outlines_at(grids[0]), check=check, engine=engine), grids[0].size
-    edge_sets, first = [], []
-    for link, t in enumerate(grids):
-        outl = outlines_at(t)
-        edges, f = _as_edges([outl[link] if isinstance(outl, list) else outl[:, link]])
-        edge_sets.append(edges)
-        first += f
-    return _region(edge_sets, first, engine=engine, check=check), max(g.size for g in grids)
-
-
-def converged_swept_area(
-    outlines_at: Callable[[np.ndarray], object],
-    theta: Callable[[np.ndarray], np.ndarray],
-    t0: float,
-    t1: float,
-    *,
-    rtol: float = AREA_RTOL,
-    angle_step: float | None = None,
-    max_levels: int = 8,
-    chain: bool = True,
-    check: bool = True,
-    engine: str = "clipper",
-) -> ConvergedArea:
-    """Swept area of a continuous motion, refined until it meets ``rtol``.
-
-    Each level samples the motion so that no link turns more than the
-    level's angle step between samples; for a serial chain (``chain=True``)
-    link ``l`` is sampled on its own grid, capped on links ``1..l``, which
-    are all its pose depends on.  The step is halved until the Richardson
-    estimate of the error (the last two levels' difference over 3, the chord
-    error being second order in the step) is below ``rtol``; the
-    extrapolated area is returned.
-
-    Parameters
-    ----------
-    outlines_at : callable
-        ``outlines_at(t)`` returns the outlines at times ``t`` in a form
-        :func:`swept_region` accepts, links in chain order.
-    theta : callable
-        ``theta(t) -> (N, n)`` absolute link angles (rad), to place samples.
-    t0, t1 : float
-        Time span of the motion (s).
-    rtol : float
-        Relative tolerance on the area (default 1e-4).
-    angle_step : float, optional
-        Cap on each link's rotation per step at the first level (rad);
-        default :data:`INITIAL_ANGLE_STEP`.
-    chain : bool
-        Link ``l``'s pose depends only on ``theta_1..theta_l``.
-    engine : {'clipper', 'geos'}
-        Union engine; ``clipper`` (default) for speed, see the module notes.
-
-    Returns
-    -------
-    ConvergedArea
-    """
-    if not (rtol > 0 and math.isfinite(rtol)):
-        raise FlatarmError(f"rtol = {rtol!r} must be > 0")
-    probe = RotationProbe(theta, t0, t1)
-    levels = []
-    prev = None
-    step = float(INITIAL_ANGLE_STEP if angle_step is None else angle_step)
-    for _ in range(max_levels):
-        region, samples = _per_link_region(outlines_at, probe, step, chain, check, engine)
-        levels.append((samples, region.area))
-        if prev is not None:
-            diff = region.area - prev
-            extrapolated = region.area + diff / 3.0
-            err = abs(diff) / 3.0 / max(abs(extrapolated), 1e-300)
-            if err <= rtol:
-                return ConvergedArea(extrapolated, err, region, samples, step, levels)
-        prev = region.area
-        step /= 2
-    raise FlatarmError(f"swept area did not converge to rtol = {rtol:g} in {max_levels} levels "
-                       f"(last estimates {levels[-2][1]:.8g}, {levels[-1][1]:.8g} m^2)")
+    return swept_region(segments, links=links, check=check, engine=engine).area
