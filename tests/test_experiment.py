@@ -8,7 +8,8 @@ import pytest
 
 from flatarm import MeasurementError, load_preset
 from flatarm.cli import main
-from flatarm.experiment import (Calibration, compare_run, drive_profile, identify_run, load_run, read_markers,
+from flatarm.identification import identify_run
+from flatarm.experiment import (Calibration, compare_run, drive_profile, load_run, read_markers,
                                 rigid_fit, synthesize)
 
 #: Issue 6: with the paper's noise levels and a 3 % stiffness error, the stiffness is recovered within 1 %.
@@ -101,11 +102,11 @@ def _write(tmp_path, text):
 @pytest.mark.parametrize("text, match", [
     ("t [s],m1_x [mm]\n0,1\n", r"markers\.csv: missing column\(s\) m1_u"),
     ("t,m1_x,m1_y,m2_x,m2_y,m3_x,m3_y\n0,1,1,2,2,3,3\n0,1,1,2,2,3,3\n",
-     r"markers\.csv: time is not increasing at data row 2"),
+     r"markers\.csv:3: time is not increasing"),
     ("t,m1_x,m1_y,m2_x,m2_y,m3_x,m3_y\n0,1,1,2,2,3,3\n0.01,1,1,2\n", r"markers\.csv:3: 4 values, the header has 7"),
     ("t,m1_x,m1_y,m2_x,m2_y,m3_x,m3_y\n0,1,1,2,2,3,3\n0.01,a,1,2,2,3,3\n", r"markers\.csv:3: not a number"),
     ("t,m1_x,m1_y,m2_x,m2_y,m3_x,m3_y\n0,1,1,2,2,3,3\n0.01,nan,nan,nan,nan,nan,nan\n0.02,1,1,2,2,3,3\n",
-     r"data row 2 .*every marker lost"),
+     r"markers\.csv:3 .*every marker lost"),
 ])
 def test_bad_marker_files(tmp_path, text, match):
     with pytest.raises(MeasurementError, match=match):

@@ -428,6 +428,8 @@ def cmd_experiment_synth(args) -> int:
     """`flatarm experiment synth`: write a synthetic measured run."""
     from .experiment import synthesize
 
+    if args.out.exists() and (not args.out.is_dir() or any(args.out.iterdir())) and not args.overwrite:
+        raise FlatarmError(f"--out {args.out} exists and is not empty: choose another folder or pass --overwrite")
     path = synthesize(args.out, seed=args.seed, tf=args.tf, stiffness_error=args.stiffness_error,
                       damping_error=args.damping_error, inertia_error=args.inertia_error, fps=args.fps,
                       pixel_noise=args.pixel_noise, drop_rate=args.drop_rate, t_after=args.t_after,
@@ -466,12 +468,15 @@ def cmd_experiment_compare(args) -> int:
 
 def cmd_experiment_identify(args) -> int:
     """`flatarm experiment identify`: fit the spring and damper to measured runs."""
-    from .experiment import identify_run
+    from .identification import identify_run
 
     results = [identify_run(run, fit_inertia=args.fit_inertia) for run in _runs(args)]
     out = results[0] if len(results) == 1 else results
     _print_json(out) if args.json else [_print_summary(x) for x in results]
-    return 0
+    warned = [w for r in results for w in r["warnings"]]
+    for w in warned:
+        print(f"flatarm: warning: {w}", file=sys.stderr)
+    return 1 if warned and args.strict else 0
 
 
 def _register_experiment(sub) -> None:
@@ -480,6 +485,7 @@ def _register_experiment(sub) -> None:
     s = esub.add_parser("synth", help="write a synthetic measured run (with truth.json)")
     s.add_argument("--out", type=Path, required=True)
     s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--overwrite", action="store_true", help="replace the files of an existing run folder")
     s.add_argument("--tf", type=float, default=None, help="motion time (s), default the prototype's 0.6")
     s.add_argument("--stiffness-error", type=float, default=0.03, help="relative error of the real spring (0.03)")
     s.add_argument("--damping-error", type=float, default=0.0)
@@ -502,6 +508,8 @@ def _register_experiment(sub) -> None:
             c.add_argument("--out", type=Path, default=None, help="write compare.json and path figures here")
         else:
             c.add_argument("--fit-inertia", action="store_true", help="also fit the passive link's inertia")
+            c.add_argument("--strict", action="store_true",
+                           help="exit with status 1 when the fit leaves a warning (a residual far above the noise)")
         c.set_defaults(func=func)
 
 
@@ -518,6 +526,10 @@ def main(argv: list[str] | None = None) -> int:
             status = args.func(args)
         except FlatarmError as exc:
             print(f"flatarm: error: {exc}", file=sys.stderr)
+            return 2
+        except OSError as exc:  # a path the user gave cannot be written or read
+            where = exc.filename or "a file"
+            print(f"flatarm: error: {where}: {exc.strerror or exc}", file=sys.stderr)
             return 2
         except KeyboardInterrupt:
             print("flatarm: interrupted", file=sys.stderr)

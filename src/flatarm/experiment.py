@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import FlatarmError, MeasurementError
-from .io import check_increasing, read_csv_table, read_toml
+from .io import read_csv_table, read_toml
 
 #: Fewest encoder samples or camera frames a run may have.
 MIN_SAMPLES = 10
@@ -57,33 +57,46 @@ CAMERA_FPS_DEFAULT = 100.0
 # drive profile
 
 
+#: Fewest samples a drive profile may have over the motion, and most (memory and drive buffers).
+DRIVE_SAMPLES = (10, 10_000_000)
+
+
 def drive_profile(plan, rate: float, *, torque_constant: float | None = None, gear_ratio: float = 1.0):
-    """Torque (and motor current) of a plan at a drive's sample rate.
+    """Torque (and motor current) of a plan at a drive's fixed sample rate.
+
+    Samples are exactly ``1 / rate`` apart from t = 0.  When ``tf`` is not a
+    multiple of the period, the profile runs on to the first sample at or
+    after ``tf``, where the planned torque is exactly zero (the arm is at rest).
 
     Parameters
     ----------
     rate : float
-        Sample rate (Hz).
+        Sample rate (Hz), giving :data:`DRIVE_SAMPLES` samples over ``tf``.
     torque_constant : float, optional
-        Motor torque constant ``kt`` (N m / A); gives the current
-        ``tau / (kt * N)`` of a motor behind a gear of ratio ``N``.
+        Motor torque constant ``kt`` (N m / A), finite and > 0; gives the
+        current ``tau / (kt * N)`` of a motor behind a gear of ratio ``N``.
+    gear_ratio : float
+        ``N``, finite and > 0.
 
     Returns
     -------
     t : ndarray (N,), torque : ndarray (N, n - m), current : ndarray (N, n - m) or None
     """
-    if not (rate > 0 and math.isfinite(rate)):
-        raise FlatarmError(f"rate = {rate!r} must be > 0 (Hz)")
-    n = int(np.floor(plan.tf * rate + 1e-9)) + 1
-    t = np.arange(n) / rate
-    if t[-1] < plan.tf:
-        t = np.append(t, plan.tf)
+    lo, hi = DRIVE_SAMPLES[0] / plan.tf, DRIVE_SAMPLES[1] / plan.tf
+    if isinstance(rate, bool) or not (isinstance(rate, (int, float)) and lo <= rate <= hi):
+        raise FlatarmError(f"rate = {rate!r} Hz must be in [{lo:.6g}, {hi:.6g}] Hz: {DRIVE_SAMPLES[0]} to "
+                           f"{DRIVE_SAMPLES[1]} samples over tf = {plan.tf:g} s")
+    steps = int(math.ceil(plan.tf * rate - 1e-9))
+    t = np.arange(steps + 1) / rate
     tau = plan.torque(t)
     current = None
+    if torque_constant is not None or gear_ratio != 1.0:
+        for name, value, unit in (("torque_constant", torque_constant, "N m/A"), ("gear_ratio", gear_ratio, "")):
+            if value is None:
+                continue
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise FlatarmError(f"{name} = {value!r} {unit} must be finite and > 0".replace("  ", " "))
     if torque_constant is not None:
-        if not (torque_constant > 0 and gear_ratio > 0):
-            raise FlatarmError(f"torque_constant = {torque_constant!r} N m/A and gear_ratio = {gear_ratio!r} "
-                               "must be > 0")
         current = tau / (torque_constant * gear_ratio)
     return t, tau, current
 
@@ -145,31 +158,39 @@ def read_calibration(path: str | Path) -> Calibration:
             raise MeasurementError(f"{path} [camera]: homography must be an invertible 3 x 3 matrix")
         return Calibration(homography=tuple(map(tuple, H.tolist())))
     scale = cam.get("mm_per_px")
-    if not isinstance(scale, (int, float)) or not scale > 0:
-        raise MeasurementError(f"{path} [camera]: mm_per_px = {scale!r} must be > 0")
+    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 < scale < 1e6:
+        raise MeasurementError(f"{path} [camera]: mm_per_px = {scale!r} must be a number in (0, 1e6)")
     origin = cam.get("origin_px", [0.0, 0.0])
-    return Calibration(float(scale), (float(origin[0]), float(origin[1])), float(cam.get("rotation_deg", 0.0)),
-                       bool(cam.get("y_down", True)))
+    if not (isinstance(origin, list) and len(origin) == 2 and all(_is_number(v) for v in origin)):
+        raise MeasurementError(f"{path} [camera]: origin_px = {origin!r} must be two finite numbers [u0, v0]")
+    rotation = cam.get("rotation_deg", 0.0)
+    if not _is_number(rotation):
+        raise MeasurementError(f"{path} [camera]: rotation_deg = {rotation!r} must be a finite number")
+    y_down = cam.get("y_down", True)
+    if not isinstance(y_down, bool):
+        raise MeasurementError(f"{path} [camera]: y_down = {y_down!r} must be true or false (a TOML boolean)")
+    return Calibration(float(scale), (float(origin[0]), float(origin[1])), float(rotation), y_down)
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def read_encoder(path: str | Path, *, counts_per_rev: float | None = None, offset: float = 0.0):
-    """Times (N,) and motor angle (N,) (s, rad) from ``t, counts`` or ``t, angle`` columns."""
-    header, data = read_csv_table(path, what="encoder data")
-    if "t" not in header:
+    """Times (N,) and motor angle (N,) (s, rad) from ``t, counts`` or ``t, angle`` columns (units honoured)."""
+    table = read_csv_table(path, what="encoder data")
+    if not table.has("t"):
         raise MeasurementError(f"{path}: missing column 't'; need t and counts or angle")
-    t = data[:, header.index("t")]
-    if "angle" in header:
-        angle = data[:, header.index("angle")]
-    elif "counts" in header:
+    t = table.column("t", "time", "s")
+    if table.has("angle"):
+        angle = table.column("angle", "angle", "rad")
+    elif table.has("counts"):
         if not counts_per_rev:
             raise MeasurementError(f"{path}: a counts column needs [encoder] counts_per_rev in run.toml")
-        angle = data[:, header.index("counts")] / counts_per_rev * 2 * math.pi
+        angle = table.column("counts", "counts", "counts") / counts_per_rev * 2 * math.pi
     else:
         raise MeasurementError(f"{path}: missing column 'counts' or 'angle'")
-    bad = np.flatnonzero(~(np.isfinite(t) & np.isfinite(angle)))
-    if bad.size:
-        raise MeasurementError(f"{path}: data row {bad[0] + 1}: missing or non-finite value")
-    check_increasing(path, t)
+    table.check_increasing(t)
     return t, angle + offset
 
 
@@ -202,24 +223,23 @@ def read_markers(path: str | Path, calibration: Calibration | None, *, interpola
     time only with ``interpolate_gaps``; a frame with no marker at all is an
     error unless interpolated.
     """
-    header, data = read_csv_table(path, what="marker track")
-    if "t" not in header:
+    table = read_csv_table(path, what="marker track")
+    if not table.has("t"):
         raise MeasurementError(f"{path}: missing column 't'")
     px = [f"m{i}_{a}" for i in (1, 2, 3) for a in ("u", "v")]
     mm = [f"m{i}_{a}" for i in (1, 2, 3) for a in ("x", "y")]
-    if all(c in header for c in px):
+    if all(table.has(c) for c in px):
         if calibration is None:
             raise MeasurementError(f"{path}: pixel columns need a calibration file ([run] calibration)")
-        xy = calibration.to_world_m(data[:, [header.index(c) for c in px]].reshape(-1, 3, 2))
-    elif all(c in header for c in mm):
-        xy = data[:, [header.index(c) for c in mm]].reshape(-1, 3, 2) * 1e-3
+        uv = np.column_stack([table.column(c, "pixels", "px", finite=False) for c in px])
+        xy = calibration.to_world_m(uv.reshape(-1, 3, 2))
+    elif all(table.has(c) for c in mm):
+        xy = np.column_stack([table.column(c, "length", "mm", finite=False) for c in mm]).reshape(-1, 3, 2)
     else:
-        missing = [c for c in px if c not in header]
+        missing = [c for c in px if not table.has(c)]
         raise MeasurementError(f"{path}: missing column(s) {', '.join(missing)} (or m1_x..m3_y in mm)")
-    t = data[:, header.index("t")]
-    if not np.all(np.isfinite(t)):
-        raise MeasurementError(f"{path}: data row {int(np.flatnonzero(~np.isfinite(t))[0]) + 1}: time is missing")
-    check_increasing(path, t)
+    t = table.column("t", "time", "s")
+    table.check_increasing(t)
     lost = ~np.all(np.isfinite(xy), axis=2)  # (N, 3)
     gaps = []
     for k in range(3):
@@ -229,7 +249,7 @@ def read_markers(path: str | Path, calibration: Calibration | None, *, interpola
     if gaps and not interpolate_gaps:
         all_lost = np.flatnonzero(lost.all(axis=1))
         if all_lost.size:
-            raise MeasurementError(f"{path}: data row {all_lost[0] + 1} (t = {t[all_lost[0]]:g} s): every marker "
+            raise MeasurementError(f"{path}:{table.lines[all_lost[0]]} (t = {t[all_lost[0]]:g} s): every marker "
                                    "lost; pass interpolate_gaps (--interpolate-gaps) to bridge it")
     if interpolate_gaps and gaps:
         xy = xy.copy()
@@ -313,6 +333,10 @@ class Run:
     align : str
     camera_offset : float
         Camera time minus trigger time (s), given or estimated.
+    kind : {'driven', 'free'}
+    encoder_outliers, outlier_frames : int
+        Encoder samples rejected as spikes (and bridged), camera frames
+        dropped because their markers do not fit a rigid link.
     """
 
     folder: Path
@@ -328,6 +352,8 @@ class Run:
     align: str
     camera_offset: float
     kind: str = "driven"
+    encoder_outliers: int = 0
+    outlier_frames: int = 0
 
 
 def _run_config(folder: Path) -> dict:
@@ -388,7 +414,6 @@ def load_run(folder: str | Path, *, arm_file: str | Path | None = None, interpol
         raise MeasurementError(f"{folder / 'run.toml'} [markers]: link = {link} must be in [1, {scenario.arm.n_links}]")
     if scenario.arm.n_motors != 1 or link != scenario.arm.n_links:
         raise MeasurementError("measured runs are supported for one motor and markers on the last (passive) link")
-    angle, origin, residual = rigid_fit(track.xy, local)
     timing = cfg.get("timing", {})
     align = timing.get("align", "xcorr")
     if align not in ("xcorr", "trigger"):
@@ -397,10 +422,97 @@ def load_run(folder: str | Path, *, arm_file: str | Path | None = None, interpol
     kind = run_t.get("kind", "driven")
     if kind not in ("driven", "free"):
         raise MeasurementError(f"{folder / 'run.toml'} [run]: kind = {kind!r} must be 'driven' or 'free'")
-    run = Run(folder, scenario, t_enc, motor, track, link, local, angle, origin, residual, align, offset, kind)
+    if "tf_s" in run_t and abs(run_t["tf_s"] - scenario.tf) > 1e-9 * scenario.tf:
+        raise MeasurementError(f"{folder / 'run.toml'} [run]: tf_s = {run_t['tf_s']!r} s differs from the scenario's "
+                               f"tf_s = {scenario.tf!r} s: the run was not made with this plan")
+    step = 2 * math.pi / enc["counts_per_rev"] if "counts_per_rev" in enc else 0.0
+    motor, spikes = reject_spikes(motor, step)
+    track, outliers = _drop_outlier_frames(track, local)
+    angle, origin, residual = rigid_fit(track.xy, local)
+    _check_rigid_fit(markers_file, residual, local)
+    if kind == "driven":
+        _check_time_scale(folder / run_t.get("encoder", "encoder.csv"), t_enc, motor, scenario)
+    run = Run(folder, scenario, t_enc, motor, track, link, local, angle, origin, residual, align, offset, kind,
+              int(spikes.size), outliers)
     if align == "xcorr" and kind == "driven":
         run = replace(run, camera_offset=estimate_camera_offset(run))
     return run
+
+
+#: Spike rejection (Hampel filter): window half-width, and threshold in robust standard deviations.
+SPIKE_HALF_WINDOW, SPIKE_SIGMAS = 3, 8.0
+#: A frame whose rigid-fit residual exceeds this many times the median is an outlier.
+OUTLIER_FRAME_FACTOR = 10.0
+#: Largest rms rigid-fit residual relative to the markers' spread: beyond, they are not on one rigid link.
+RIGID_FIT_LIMIT = 0.05
+#: Largest ratio between the measured and the planned duration of the motor's move.
+TIME_SCALE_LIMIT = 3.0
+
+
+def reject_spikes(angle: np.ndarray, step: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Replace isolated spikes of a sampled angle by interpolation (a Hampel filter).
+
+    A sample is a spike when it is more than :data:`SPIKE_SIGMAS` robust
+    standard deviations (and 3 quantisation ``step``) from the median of its
+    neighbours.
+
+    Returns
+    -------
+    angle : ndarray (N,)
+        With spikes bridged.
+    spikes : ndarray of int
+        Their indices.
+    """
+    from scipy.ndimage import median_filter
+
+    med = median_filter(angle, size=2 * SPIKE_HALF_WINDOW + 1, mode="nearest")
+    dev = np.abs(angle - med)
+    sigma = 1.4826 * float(np.median(dev))
+    spikes = np.flatnonzero(dev > max(SPIKE_SIGMAS * sigma, 3 * step, 1e-12))
+    if spikes.size == 0 or spikes.size > angle.size // 10:  # many "spikes" are signal, not spikes
+        return angle, np.zeros(0, dtype=int)
+    good = np.setdiff1d(np.arange(angle.size), spikes)
+    out = angle.copy()
+    out[spikes] = np.interp(spikes, good, angle[good])
+    return out, spikes
+
+
+def _drop_outlier_frames(track: MarkerTrack, local: np.ndarray) -> tuple[MarkerTrack, int]:
+    """The track without frames whose markers do not fit the rigid link (residual far above the median)."""
+    _, _, residual = rigid_fit(track.xy, local)
+    limit = OUTLIER_FRAME_FACTOR * max(float(np.median(residual)), 1e-9)
+    bad = residual > limit
+    if not np.any(bad) or bad.sum() > track.t.size // 10:
+        return track, 0
+    return replace(track, t=track.t[~bad], xy=track.xy[~bad]), int(bad.sum())
+
+
+def _check_rigid_fit(path: Path, residual: np.ndarray, local: np.ndarray) -> None:
+    spread = float(np.sqrt(np.mean(np.sum((local - local.mean(axis=0)) ** 2, axis=1))))
+    rms = float(np.sqrt(np.mean(residual ** 2)))
+    if rms > RIGID_FIT_LIMIT * spread:
+        raise MeasurementError(f"{path}: the markers do not move as one rigid link: rms fit residual {rms * 1e3:.3g} mm "
+                               f"against a marker spread of {spread * 1e3:.3g} mm (limit {RIGID_FIT_LIMIT:.0%}); "
+                               "swapped columns, a wrong calibration or wrong positions_link_m?")
+
+
+def _move_duration(t: np.ndarray, angle: np.ndarray) -> float:
+    """Time between 5 % and 95 % of a sampled move (s); 0 for no move."""
+    travel = np.abs(angle - angle[0])
+    total = float(np.abs(angle[-1] - angle[0]))
+    if total == 0:
+        return 0.0
+    return float(t[np.argmax(travel >= 0.95 * total)] - t[np.argmax(travel >= 0.05 * total)])
+
+
+def _check_time_scale(path: Path, t: np.ndarray, motor: np.ndarray, scenario) -> None:
+    """Refuse an encoder record whose move lasts far longer or shorter than the plan's (a wrong time unit)."""
+    plan_t = np.linspace(0.0, scenario.tf, 2001)
+    planned = _move_duration(plan_t, scenario.plan().q(plan_t)[:, 0])
+    measured = _move_duration(t, motor)
+    if planned > 0 and measured > 0 and not 1 / TIME_SCALE_LIMIT <= measured / planned <= TIME_SCALE_LIMIT:
+        raise MeasurementError(f"{path}: the motor's move takes {measured:.4g} s, the plan's {planned:.4g} s "
+                               f"(tf = {scenario.tf:g} s): check the time column's unit (t [s] or t [ms])")
 
 
 def _model_motion(scenario):
@@ -499,6 +611,8 @@ def compare_run(run: Run, *, rtol: float = 1e-4) -> dict:
         "fit_residual_rms_m": float(np.sqrt(np.mean(run.fit_residual ** 2))),
         "marker_gaps": [list(g) for g in run.markers.gaps],
         "dropped_frames": run.markers.dropped,
+        "encoder_outliers": run.encoder_outliers,
+        "outlier_frames": run.outlier_frames,
         "tip_m": tip[inside].tolist(),
         "back_end_m": back[inside].tolist(),
         "model_tip_m": tip_m[inside].tolist(),
@@ -520,157 +634,6 @@ def find_runs(folder: str | Path) -> list[Path]:
 def compare_folder_runs(folder: str | Path) -> dict:
     """Compare every run under ``folder`` (for ``flatarm paper --measured``)."""
     return {"runs": [compare_run(load_run(r)) for r in find_runs(folder)]}
-
-
-# ---------------------------------------------------------------------------
-# identification
-
-
-def passive_response(theta_prev_t: np.ndarray, theta_prev: np.ndarray, k: float, c: float, J: float,
-                     t_out: np.ndarray) -> np.ndarray:
-    """Angle of the last (passive) link driven by the measured angle of the link before it.
-
-    Solves ``J th'' + c th' + k th = k u + c u'`` from rest, with ``u`` the
-    previous link's angle (linear interpolation between its samples, as
-    ``scipy.signal.lsim``), and returns ``th`` at ``t_out``.
-    """
-    from scipy import signal
-
-    u = theta_prev - theta_prev[0]
-    system = signal.lti([c, k], [J, c, k])
-    _, y, _ = signal.lsim(system, u, theta_prev_t - theta_prev_t[0])
-    return np.interp(t_out, theta_prev_t, y) + theta_prev[0]
-
-
-def identify_free_oscillation(t: np.ndarray, q: np.ndarray, inertia: float) -> dict:
-    """Stiffness and damping from a free oscillation of the passive joint (the motor held still).
-
-    Fits ``q(t) = q_inf + exp(-s t) (a cos(w t) + b sin(w t))`` by least
-    squares; with the link's inertia ``J``, ``k = J (w^2 + s^2)`` and
-    ``c = 2 J s``, their standard deviations propagated from the fit's
-    covariance.
-
-    Parameters
-    ----------
-    t, q : ndarray (N,)
-        Times (s) and passive joint angle (rad), after the release.
-    inertia : float
-        Inertia of the passive link about its joint (kg m^2).
-    """
-    from scipy import optimize, signal
-
-    t = np.asarray(t, float) - t[0]
-    q = np.asarray(q, float)
-    # start values: dominant frequency of the detrended signal, decay from the envelope
-    f, p = signal.periodogram(q - q.mean(), fs=1.0 / float(np.median(np.diff(t))))
-    w0 = 2 * math.pi * f[1 + int(np.argmax(p[1:]))]
-    x0 = np.array([q.mean(), q[0] - q.mean(), 0.0, w0, 0.1])
-
-    def model(x):
-        q_inf, a, b, w, s = x
-        return q_inf + np.exp(-s * t) * (a * np.cos(w * t) + b * np.sin(w * t))
-
-    res = optimize.least_squares(lambda x: model(x) - q, x0, method="lm", xtol=1e-14, ftol=1e-14)
-    dof = max(t.size - 5, 1)
-    cov = np.linalg.pinv(res.jac.T @ res.jac) * float(res.fun @ res.fun) / dof
-    w, s = res.x[3], res.x[4]
-    J = float(inertia)
-    grad_k = np.array([0, 0, 0, 2 * J * w, 2 * J * s])
-    grad_c = np.array([0, 0, 0, 0, 2 * J])
-    return {"k3_nm_per_rad": J * (w * w + s * s), "k3_std": float(np.sqrt(grad_k @ cov @ grad_k)),
-            "c3_nm_s_per_rad": 2 * J * s, "c3_std": float(np.sqrt(grad_c @ cov @ grad_c)),
-            "damped_frequency_hz": abs(w) / (2 * math.pi), "residual_rms_rad": float(np.sqrt(np.mean(res.fun ** 2))),
-            "n_frames": int(t.size), "method": "free oscillation, damped sinusoid"}
-
-
-def identify_run(run: Run, *, fit_inertia: bool = False) -> dict:
-    """Fit the passive joint's stiffness and damping (and optionally its link's inertia) to a run.
-
-    Output-error least squares: the passive link's measured angle against
-    :func:`passive_response` driven by the encoder's motor angle, with the
-    camera time offset as an extra unknown.  Without ``fit_inertia`` the
-    link's inertia is the model's (the kinematics alone fix only k/J and
-    c/J); with it, the motor equation is used as well: the full arm is
-    driven by the planned torque (closed form) and both the encoder and the
-    camera angles are fitted.  Standard deviations come from the Jacobian at
-    the optimum, scaled by the residual variance.
-
-    Returns
-    -------
-    dict
-        ``k3_nm_per_rad``, ``k3_std``, ``c3_nm_s_per_rad``, ``c3_std``,
-        (``inertia_kg_m2``, ``inertia_std``), ``camera_offset_s``,
-        ``residual_rms_rad``, ``n_frames``, ``nominal_k3_nm_per_rad``,
-        ``nominal_c3_nm_s_per_rad``.
-    """
-    from scipy import optimize
-
-    arm = run.scenario.arm
-    k0, c0 = arm.stiffness[0], max(arm.damping[0], 1e-9)
-    J0 = arm.link_inertias[-1]
-    if run.kind == "free":
-        if fit_inertia:
-            raise FlatarmError("a free oscillation fixes only k/J and c/J: the inertia cannot be fitted from it")
-        t = run.markers.t
-        motor = np.interp(t, run.t_enc, run.motor_angle)
-        out = identify_free_oscillation(t, run.link_angle - motor, J0)
-        out.update(nominal_k3_nm_per_rad=k0, nominal_c3_nm_s_per_rad=arm.damping[0])
-        return out
-    t_cam = run.markers.t
-    theta = run.link_angle
-    # resample the encoder on a uniform grid for lsim
-    dt = float(np.median(np.diff(run.t_enc)))
-    grid = np.arange(run.t_enc[0], run.t_enc[-1], dt)
-    motor = np.interp(grid, run.t_enc, run.motor_angle)
-
-    if not fit_inertia:
-        def residual(p):
-            k, c, off = k0 * p[0], c0 * p[1], p[2]
-            return passive_response(grid, motor, k, c, J0, t_cam - off) - theta
-
-        x0 = np.array([1.0, 1.0, run.camera_offset])
-        scale = np.array([0.05, 0.5, 0.01])
-    else:
-        from .dynamics import ClosedFormMotion
-
-        plan = run.scenario.plan()
-        # weights: the encoder's quantisation step and the camera's angle noise (fit residual over marker spread)
-        steps = np.abs(np.diff(run.motor_angle))
-        enc_sigma = max(float(steps[steps > 0].min()) if np.any(steps > 0) else 1e-4, 1e-9) / math.sqrt(12)
-        cam_sigma = max(float(np.sqrt(np.mean(run.fit_residual ** 2))) / _marker_spread(run), 1e-6)
-
-        def residual(p):
-            k, c, J, off = k0 * p[0], c0 * p[1], J0 * p[2], p[3]
-            motion = ClosedFormMotion(plan, arm=_arm_with(arm, k, c, J))
-            q_enc = motion.q(np.clip(grid, 0, None))[:, 0]
-            th = motion.theta(np.clip(t_cam - off, 0, None))[:, -1]
-            return np.concatenate([(th - theta) / cam_sigma, (q_enc - motor) / enc_sigma])
-
-        x0 = np.array([1.0, 1.0, 1.0, run.camera_offset])
-        scale = np.array([0.05, 0.5, 0.05, 0.01])
-    lower = np.r_[np.full(x0.size - 1, 1e-3), -1.0]
-    upper = np.r_[np.full(x0.size - 1, 1e3), 1.0]
-    res = optimize.least_squares(residual, x0, x_scale=scale, bounds=(lower, upper), method="trf",
-                                 xtol=1e-12, ftol=1e-12, gtol=1e-12)
-    if not res.success:
-        raise FlatarmError(f"identification did not converge: {res.message}")
-    dof = max(res.fun.size - x0.size, 1)
-    s2 = float(res.fun @ res.fun) / dof
-    cov = np.linalg.pinv(res.jac.T @ res.jac) * s2
-    std = np.sqrt(np.diag(cov))
-    out = {
-        "k3_nm_per_rad": k0 * res.x[0], "k3_std": k0 * std[0],
-        "c3_nm_s_per_rad": c0 * res.x[1], "c3_std": c0 * std[1],
-        "camera_offset_s": float(res.x[-1]), "camera_offset_std": float(std[-1]),
-        "residual_rms_rad": float(np.sqrt(np.mean(residual(res.x)[: t_cam.size] ** 2)))
-        * (1.0 if not fit_inertia else cam_sigma),
-        "n_frames": int(t_cam.size), "nominal_k3_nm_per_rad": k0, "nominal_c3_nm_s_per_rad": arm.damping[0],
-        "method": "output error, passive link driven by the encoder angle" if not fit_inertia
-        else "output error, full arm driven by the planned torque",
-    }
-    if fit_inertia:
-        out.update(inertia_kg_m2=J0 * res.x[2], inertia_std=J0 * std[2], nominal_inertia_kg_m2=J0)
-    return out
 
 
 def _free_motion(arm, deflection: float):

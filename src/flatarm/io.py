@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+from dataclasses import dataclass
 import json
 import os
 import tempfile
@@ -19,9 +20,16 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     A reader never sees a half-written file, and an interrupted write leaves
     the previous file (if any) intact.
     """
+    from .errors import FlatarmError
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    if path.is_dir():
+        raise FlatarmError(f"{path} is a directory: give a file name to write")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        raise FlatarmError(f"{path}: cannot write here ({exc.strerror or exc})") from None
     os.close(fd)
     try:
         yield Path(tmp)
@@ -96,27 +104,160 @@ def read_toml(path: str | Path, *, error=None) -> dict:
         raise error(f"{path}: not valid TOML ({exc})") from None
 
 
-def read_csv_table(path: str | Path, *, what: str = "table") -> tuple[list[str], np.ndarray]:
-    """Read a numeric CSV: '#' comment lines, one header row, then rows of numbers.
+#: Units a CSV header may give in brackets: the quantity and the factor to SI (s, rad, m; counts and px as is).
+UNITS = {"s": ("time", 1.0), "ms": ("time", 1e-3), "rad": ("angle", 1.0), "deg": ("angle", np.pi / 180),
+         "counts": ("counts", 1.0), "px": ("pixels", 1.0), "m": ("length", 1.0), "mm": ("length", 1e-3)}
+#: Largest magnitude of a value of each quantity (SI): beyond, a value is corrupt, not measured.
+VALUE_LIMITS = {"time": 1e7, "angle": 1e4, "counts": 1e15, "pixels": 1e7, "length": 1e4}
 
-    Returns the column names (units in brackets stripped) and the data (N, k).
-    Errors name the file, the line and the problem.
+
+@dataclass(frozen=True)
+class CsvTable:
+    """A numeric CSV table with units, read and checked (see :func:`read_csv_table`).
+
+    Attributes
+    ----------
+    path : Path
+    names : list of str
+        Column names, units stripped.
+    units : list of str or None
+        Each column's unit from its ``[...]``; None where the header gives none.
+    data : ndarray (N, k)
+        Values as written (NaN for empty cells).
+    lines : ndarray (N,)
+        File line number of each row, for messages.
+    """
+
+    path: Path
+    names: list
+    units: list
+    data: np.ndarray
+    lines: np.ndarray
+
+    def has(self, name: str) -> bool:
+        """Whether the table has a column ``name``."""
+        return name in self.names
+
+    def column(self, name: str, kind: str, default_unit: str, *, finite: bool = True) -> np.ndarray:
+        """Column ``name`` (N,) in SI units, checked to be a ``kind`` quantity within :data:`VALUE_LIMITS`.
+
+        A column without a unit is read in ``default_unit``.
+        """
+        from .errors import MeasurementError
+
+        i = self.names.index(name)
+        unit = self.units[i] or default_unit
+        if UNITS[unit][0] != kind:
+            allowed = ", ".join(u for u, (k, _) in UNITS.items() if k == kind)
+            raise MeasurementError(f"{self.path}: column {name!r} is in [{unit}], which is not a {kind} unit; "
+                                   f"use one of {allowed}")
+        values = self.data[:, i] * UNITS[unit][1]
+        bad = ~np.isfinite(values) if finite else np.zeros(values.shape, bool)
+        bad |= np.abs(np.nan_to_num(values)) > VALUE_LIMITS[kind]
+        if np.any(bad):
+            j = int(np.flatnonzero(bad)[0])
+            raise MeasurementError(f"{self.path}:{self.lines[j]}: {name} = {self.data[j, i]!r} {unit} must be finite "
+                                   f"and within +-{VALUE_LIMITS[kind] / UNITS[unit][1]:g} {unit}")
+        return values
+
+    #: Units a CSV header may give in brackets: the quantity and the factor to SI (s, rad, m; counts and px as is).
+UNITS = {"s": ("time", 1.0), "ms": ("time", 1e-3), "rad": ("angle", 1.0), "deg": ("angle", np.pi / 180),
+         "counts": ("counts", 1.0), "px": ("pixels", 1.0), "m": ("length", 1.0), "mm": ("length", 1e-3)}
+#: Largest magnitude of a value of each quantity (SI): beyond, a value is corrupt, not measured.
+VALUE_LIMITS = {"time": 1e7, "angle": 1e4, "counts": 1e15, "pixels": 1e7, "length": 1e4}
+
+
+@dataclass(frozen=True)
+class CsvTable:
+    """A numeric CSV table with units, read and checked (see :func:`read_csv_table`).
+
+    Attributes
+    ----------
+    path : Path
+    names : list of str
+        Column names, units stripped.
+    units : list of str or None
+        Each column's unit from its ``[...]``; None where the header gives none.
+    data : ndarray (N, k)
+        Values as written (NaN for empty cells).
+    lines : ndarray (N,)
+        File line number of each row, for messages.
+    """
+
+    path: Path
+    names: list
+    units: list
+    data: np.ndarray
+    lines: np.ndarray
+
+    def has(self, name: str) -> bool:
+        """Whether the table has a column ``name``."""
+        return name in self.names
+
+    def column(self, name: str, kind: str, default_unit: str, *, finite: bool = True) -> np.ndarray:
+        """Column ``name`` (N,) in SI units, checked to be a ``kind`` quantity within :data:`VALUE_LIMITS`.
+
+        A column without a unit is read in ``default_unit``.
+        """
+        from .errors import MeasurementError
+
+        i = self.names.index(name)
+        unit = self.units[i] or default_unit
+        if UNITS[unit][0] != kind:
+            allowed = ", ".join(u for u, (k, _) in UNITS.items() if k == kind)
+            raise MeasurementError(f"{self.path}: column {name!r} is in [{unit}], which is not a {kind} unit; "
+                                   f"use one of {allowed}")
+        values = self.data[:, i] * UNITS[unit][1]
+        bad = ~np.isfinite(values) if finite else np.zeros(values.shape, bool)
+        bad |= np.abs(np.nan_to_num(values)) > VALUE_LIMITS[kind]
+        if np.any(bad):
+            j = int(np.flatnonzero(bad)[0])
+            raise MeasurementError(f"{self.path}:{self.lines[j]}: {name} = {self.data[j, i]!r} {unit} must be finite "
+                                   f"and within +-{VALUE_LIMITS[kind] / UNITS[unit][1]:g} {unit}")
+        return values
+
+    def check_increasing(self, t: np.ndarray) -> None:
+        """Raise :class:`MeasurementError` naming the file and line where time stops increasing."""
+        from .errors import MeasurementError
+
+        step = np.diff(t)
+        if np.any(step <= 0):
+            i = int(np.flatnonzero(step <= 0)[0])
+            raise MeasurementError(f"{self.path}:{self.lines[i + 1]}: time is not increasing (t = {t[i + 1]:g} s "
+                                   f"after {t[i]:g} s)")
+
+
+def read_csv_table(path: str | Path, *, what: str = "table") -> CsvTable:
+    """Read a numeric CSV: '#' comment lines, one header row ``name [unit]``, then rows of numbers.
+
+    Units in brackets must be one of :data:`UNITS`.  Errors name the file,
+    the line and the problem.
     """
     from .errors import MeasurementError
 
     path = Path(path)
     try:
         lines = path.read_text().splitlines()
-    except OSError as exc:
-        raise MeasurementError(f"{path}: cannot read {what} ({exc.strerror})") from None
-    header, rows = None, []
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MeasurementError(f"{path}: cannot read {what} ({getattr(exc, 'strerror', None) or exc})") from None
+    header, units, rows, numbers = None, None, [], []
     for lineno, line in enumerate(lines, start=1):
         s = line.strip()
         if not s or s.startswith("#"):
             continue
         cells = [c.strip() for c in s.split(",")]
         if header is None:
-            header = [c.split("[")[0].strip() for c in cells]
+            header, units = [], []
+            for c in cells:
+                name, _, rest = c.partition("[")
+                unit = rest.rstrip("]").strip() if rest else None
+                if unit is not None and unit not in UNITS:
+                    raise MeasurementError(f"{path}:{lineno}: column {c!r}: unknown unit {unit!r}; known units: "
+                                           f"{', '.join(UNITS)}")
+                header.append(name.strip())
+                units.append(unit)
+            if len(set(header)) < len(header):
+                raise MeasurementError(f"{path}:{lineno}: a column name appears twice in {s!r}")
             continue
         if len(cells) != len(header):
             raise MeasurementError(f"{path}:{lineno}: {len(cells)} values, the header has {len(header)} columns")
@@ -124,35 +265,32 @@ def read_csv_table(path: str | Path, *, what: str = "table") -> tuple[list[str],
             rows.append([float(c) if c.lower() not in ("", "nan") else np.nan for c in cells])
         except ValueError:
             raise MeasurementError(f"{path}:{lineno}: not a number in {s!r}") from None
+        numbers.append(lineno)
     if header is None or not rows:
         raise MeasurementError(f"{path}: no header or no data rows in {what}")
-    return header, np.asarray(rows, dtype=float)
-
-
-def check_increasing(path, t: np.ndarray) -> None:
-    """Raise MeasurementError naming the file and data row where time stops increasing."""
-    from .errors import MeasurementError
-
-    step = np.diff(t)
-    if np.any(step <= 0):
-        i = int(np.flatnonzero(step <= 0)[0])
-        raise MeasurementError(f"{path}: time is not increasing at data row {i + 2} (t = {t[i + 1]:g} s after "
-                               f"{t[i]:g} s)")
+    return CsvTable(path, header, units, np.asarray(rows, dtype=float), np.asarray(numbers))
 
 
 def read_joint_trajectory(path: str | Path, n_joints: int) -> tuple[np.ndarray, np.ndarray]:
-    """Times (N,) and joint angles (N, n) from a CSV with columns ``t, q1..qn`` (s, rad)."""
+    """Times (N,) (s) and joint angles (N, n) (rad) from a CSV with columns ``t, q1..qn``.
+
+    Units in brackets are honoured (``t [ms]``, ``q1 [deg]``); a ``q``
+    column beyond the arm's joints is an error, not silently dropped.
+    """
     from .errors import MeasurementError
 
-    header, data = read_csv_table(path, what="joint trajectory")
+    table = read_csv_table(path, what="joint trajectory")
     need = ["t"] + [f"q{i + 1}" for i in range(n_joints)]
-    missing = [c for c in need if c not in header]
+    missing = [c for c in need if not table.has(c)]
     if missing:
         raise MeasurementError(f"{path}: missing column(s) {', '.join(missing)}; need {', '.join(need)}")
-    cols = data[:, [header.index(c) for c in need]]
-    bad = np.flatnonzero(~np.all(np.isfinite(cols), axis=1))
-    if bad.size:
-        raise MeasurementError(f"{path}: data row {bad[0] + 1} has a missing or non-finite value")
-    t = cols[:, 0]
-    check_increasing(path, t)
-    return t, cols[:, 1:]
+    extra = [c for c in table.names if c.startswith("q") and c[1:].isdigit() and c not in need]
+    if extra:
+        raise MeasurementError(f"{path}: column(s) {', '.join(extra)} but the arm has {n_joints} joints "
+                               f"(q1..q{n_joints})")
+    t = table.column("t", "time", "s")
+    table.check_increasing(t)
+    q = np.column_stack([table.column(c, "angle", "rad") for c in need[1:]])
+    if t.size < 2:
+        raise MeasurementError(f"{path}: a joint trajectory needs at least 2 rows, got {t.size}")
+    return t, q
