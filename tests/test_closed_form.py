@@ -77,9 +77,15 @@ def test_polynomial_response_against_quadrature(eigs):
 
 def test_out_of_range_time_scale_is_refused(paper):
     """Issue 9: --k3 1e-300, 1e200 and --tf 1e300 gave tracebacks; the valid range is named."""
-    for change in (dict(stiffness=1e-300), dict(stiffness=1e200), dict(tf=1e300)):
+    for change in (dict(stiffness=1e-60), dict(stiffness=1e60), dict(tf=1e300)):
         with pytest.raises(FlatarmError, match=r"natural periods .* flatarm plans motions of 0.001 to 100000 periods"):
             paper.with_changes(**change).plan()
+
+
+def test_stiffness_beyond_float_range_is_refused(paper):
+    for k in (1e-300, 1e200):
+        with pytest.raises(FlatarmError, match=r"stiffness\[0\] = .* must be in \[1e-100, 1e\+100\] N m/rad"):
+            paper.with_changes(stiffness=k)
 
 
 def test_damping_coefficient_has_the_damping_ratio_range(paper):

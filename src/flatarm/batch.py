@@ -454,9 +454,12 @@ def load_study(path: str | Path) -> Study:
 
         obstacles = load_obstacles(path.parent / meta["obstacles"])
     try:
-        return Study(scenario=scenario, parameters=params, outputs=tuple(meta.get("outputs", DEFAULT_OUTPUTS)),
-                     rtol=float(meta.get("rtol", 1e-4)), chunk_size=int(meta.get("chunk_size", 16)),
-                     name=str(meta.get("name", path.stem)), obstacles=obstacles)
+        outputs = meta.get("outputs", list(DEFAULT_OUTPUTS))
+        if not (isinstance(outputs, list) and all(isinstance(o, str) for o in outputs)):
+            raise FlatarmError(f"outputs = {outputs!r} must be a list of output names")
+        return Study(scenario=scenario, parameters=params, outputs=tuple(outputs), rtol=meta.get("rtol", 1e-4),
+                     chunk_size=meta.get("chunk_size", 16), name=str(meta.get("name", path.stem)),
+                     obstacles=obstacles)
     except FlatarmError as exc:
         raise ConfigError(f"{path}: {exc}") from None
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import warnings
 from pathlib import Path
@@ -200,14 +201,25 @@ def cmd_area(args) -> int:
 # parser and entry point
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (exit status 2), and which reads ``-1e-3`` as a number."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|nan)$", re.I)
+
+    def error(self, message):
+        self.exit(2, f"flatarm: error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     from . import __version__
 
-    parser = argparse.ArgumentParser(prog="flatarm", description="Differentially flat underactuated planar arms "
+    parser = _Parser(prog="flatarm", description="Differentially flat underactuated planar arms "
                                      "with elastic passive joints: plan, simulate, swept areas, the paper's studies.")
     parser.add_argument("--version", action="version", version=f"flatarm {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("simulate", help="plan and simulate one motion; summary, time series, figures")
     _add_scenario_options(p)
@@ -412,7 +424,7 @@ def _register_studies(sub) -> None:
     p.set_defaults(func=cmd_map)
 
     p = sub.add_parser("study", help="large parameter studies from a TOML description")
-    ssub = p.add_subparsers(dest="study_command", required=True)
+    ssub = p.add_subparsers(dest="study_command", required=True, parser_class=_Parser)
     r = ssub.add_parser("run", help="evaluate a study and write its NetCDF result (resumable)")
     r.add_argument("file", type=Path)
     r.add_argument("--out", type=Path, required=True)
@@ -481,7 +493,7 @@ def cmd_experiment_identify(args) -> int:
 
 def _register_experiment(sub) -> None:
     p = sub.add_parser("experiment", help="bench runs of the prototype: synthetic data, comparison, identification")
-    esub = p.add_subparsers(dest="experiment_command", required=True)
+    esub = p.add_subparsers(dest="experiment_command", required=True, parser_class=_Parser)
     s = esub.add_parser("synth", help="write a synthetic measured run (with truth.json)")
     s.add_argument("--out", type=Path, required=True)
     s.add_argument("--seed", type=int, default=0)
@@ -519,7 +531,10 @@ _EXTRA_COMMANDS: list = [_register_studies, _register_experiment]
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``flatarm`` console script; returns the exit status."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, or a usage error already printed as one line
+        return int(exc.code or 0)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:

@@ -59,6 +59,9 @@ CAMERA_FPS_DEFAULT = 100.0
 
 #: Fewest samples a drive profile may have over the motion, and most (memory and drive buffers).
 DRIVE_SAMPLES = (10, 10_000_000)
+#: Motor torque constants (N m/A) and gear ratios a drive profile accepts: far beyond any real motor.
+TORQUE_CONSTANT_RANGE = (1e-6, 1e3)
+GEAR_RATIO_RANGE = (1e-3, 1e6)
 
 
 def drive_profile(plan, rate: float, *, torque_constant: float | None = None, gear_ratio: float = 1.0):
@@ -90,12 +93,10 @@ def drive_profile(plan, rate: float, *, torque_constant: float | None = None, ge
     t = np.arange(steps + 1) / rate
     tau = plan.torque(t)
     current = None
-    if torque_constant is not None or gear_ratio != 1.0:
-        for name, value, unit in (("torque_constant", torque_constant, "N m/A"), ("gear_ratio", gear_ratio, "")):
-            if value is None:
-                continue
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise FlatarmError(f"{name} = {value!r} {unit} must be finite and > 0".replace("  ", " "))
+    for name, value, (lo, hi), unit in (("torque_constant", torque_constant, TORQUE_CONSTANT_RANGE, " N m/A"),
+                                        ("gear_ratio", gear_ratio, GEAR_RATIO_RANGE, "")):
+        if value is not None and not (isinstance(value, (int, float)) and lo <= value <= hi):
+            raise FlatarmError(f"{name} = {value!r}{unit} must be in [{lo:g}, {hi:g}]{unit}")
     if torque_constant is not None:
         current = tau / (torque_constant * gear_ratio)
     return t, tau, current
@@ -439,8 +440,8 @@ def load_run(folder: str | Path, *, arm_file: str | Path | None = None, interpol
     return run
 
 
-#: Spike rejection (Hampel filter): window half-width, and threshold in robust standard deviations.
-SPIKE_HALF_WINDOW, SPIKE_SIGMAS = 3, 8.0
+#: Spike rejection: threshold in robust standard deviations of the second differences.
+SPIKE_SIGMAS = 8.0
 #: A frame whose rigid-fit residual exceeds this many times the median is an outlier.
 OUTLIER_FRAME_FACTOR = 10.0
 #: Largest rms rigid-fit residual relative to the markers' spread: beyond, they are not on one rigid link.
@@ -450,11 +451,12 @@ TIME_SCALE_LIMIT = 3.0
 
 
 def reject_spikes(angle: np.ndarray, step: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Replace isolated spikes of a sampled angle by interpolation (a Hampel filter).
+    """Replace isolated spikes of a sampled angle by the mean of their neighbours.
 
-    A sample is a spike when it is more than :data:`SPIKE_SIGMAS` robust
-    standard deviations (and 3 quantisation ``step``) from the median of its
-    neighbours.
+    A smooth, finely sampled motion has tiny second differences; a spike of
+    height h gives ``-2h`` at the spike and ``h`` beside it.  The largest
+    second difference beyond :data:`SPIKE_SIGMAS` robust standard deviations
+    (and 4 quantisation ``step``) is bridged, and the search repeated.
 
     Returns
     -------
@@ -463,18 +465,20 @@ def reject_spikes(angle: np.ndarray, step: float = 0.0) -> tuple[np.ndarray, np.
     spikes : ndarray of int
         Their indices.
     """
-    from scipy.ndimage import median_filter
-
-    med = median_filter(angle, size=2 * SPIKE_HALF_WINDOW + 1, mode="nearest")
-    dev = np.abs(angle - med)
-    sigma = 1.4826 * float(np.median(dev))
-    spikes = np.flatnonzero(dev > max(SPIKE_SIGMAS * sigma, 3 * step, 1e-12))
-    if spikes.size == 0 or spikes.size > angle.size // 10:  # many "spikes" are signal, not spikes
-        return angle, np.zeros(0, dtype=int)
-    good = np.setdiff1d(np.arange(angle.size), spikes)
-    out = angle.copy()
-    out[spikes] = np.interp(spikes, good, angle[good])
-    return out, spikes
+    out = np.asarray(angle, dtype=float).copy()
+    if out.size < 5:
+        return out, np.zeros(0, dtype=int)
+    d2 = out[:-2] - 2 * out[1:-1] + out[2:]
+    limit = max(SPIKE_SIGMAS * 1.4826 * float(np.median(np.abs(d2 - np.median(d2)))), 4 * step, 1e-12)
+    spikes = []
+    for _ in range(max(out.size // 100, 1)):
+        d2 = out[:-2] - 2 * out[1:-1] + out[2:]
+        i = int(np.argmax(np.abs(d2)))
+        if abs(d2[i]) <= limit:
+            break
+        out[i + 1] = 0.5 * (out[i] + out[i + 2])
+        spikes.append(i + 1)
+    return out, np.asarray(sorted(spikes), dtype=int)
 
 
 def _drop_outlier_frames(track: MarkerTrack, local: np.ndarray) -> tuple[MarkerTrack, int]:
@@ -512,7 +516,8 @@ def _check_time_scale(path: Path, t: np.ndarray, motor: np.ndarray, scenario) ->
     measured = _move_duration(t, motor)
     if planned > 0 and measured > 0 and not 1 / TIME_SCALE_LIMIT <= measured / planned <= TIME_SCALE_LIMIT:
         raise MeasurementError(f"{path}: the motor's move takes {measured:.4g} s, the plan's {planned:.4g} s "
-                               f"(tf = {scenario.tf:g} s): check the time column's unit (t [s] or t [ms])")
+                               f"(tf = {scenario.tf:g} s): check the time column's unit (t [s] or t [ms]) and that "
+                               "the scenario is the plan that was run")
 
 
 def _model_motion(scenario):

@@ -106,9 +106,12 @@ def read_toml(path: str | Path, *, error=None) -> dict:
 
 #: Units a CSV header may give in brackets: the quantity and the factor to SI (s, rad, m; counts and px as is).
 UNITS = {"s": ("time", 1.0), "ms": ("time", 1e-3), "rad": ("angle", 1.0), "deg": ("angle", np.pi / 180),
-         "counts": ("counts", 1.0), "px": ("pixels", 1.0), "m": ("length", 1.0), "mm": ("length", 1e-3)}
+         "counts": ("counts", 1.0), "px": ("pixels", 1.0), "m": ("length", 1.0), "mm": ("length", 1e-3),
+         "rad/s": ("angular velocity", 1.0), "deg/s": ("angular velocity", np.pi / 180), "N m": ("torque", 1.0),
+         "A": ("current", 1.0)}
 #: Largest magnitude of a value of each quantity (SI): beyond, a value is corrupt, not measured.
-VALUE_LIMITS = {"time": 1e7, "angle": 1e4, "counts": 1e15, "pixels": 1e7, "length": 1e4}
+VALUE_LIMITS = {"time": 1e7, "angle": 1e4, "counts": 1e15, "pixels": 1e7, "length": 1e4, "angular velocity": 1e8,
+                "torque": 1e12, "current": 1e12}
 
 
 @dataclass(frozen=True)
@@ -156,15 +159,18 @@ class CsvTable:
         bad |= np.abs(np.nan_to_num(values)) > VALUE_LIMITS[kind]
         if np.any(bad):
             j = int(np.flatnonzero(bad)[0])
-            raise MeasurementError(f"{self.path}:{self.lines[j]}: {name} = {self.data[j, i]!r} {unit} must be finite "
+            raise MeasurementError(f"{self.path}:{self.lines[j]}: {name} = {float(self.data[j, i])!r} {unit} must be finite "
                                    f"and within +-{VALUE_LIMITS[kind] / UNITS[unit][1]:g} {unit}")
         return values
 
     #: Units a CSV header may give in brackets: the quantity and the factor to SI (s, rad, m; counts and px as is).
 UNITS = {"s": ("time", 1.0), "ms": ("time", 1e-3), "rad": ("angle", 1.0), "deg": ("angle", np.pi / 180),
-         "counts": ("counts", 1.0), "px": ("pixels", 1.0), "m": ("length", 1.0), "mm": ("length", 1e-3)}
+         "counts": ("counts", 1.0), "px": ("pixels", 1.0), "m": ("length", 1.0), "mm": ("length", 1e-3),
+         "rad/s": ("angular velocity", 1.0), "deg/s": ("angular velocity", np.pi / 180), "N m": ("torque", 1.0),
+         "A": ("current", 1.0)}
 #: Largest magnitude of a value of each quantity (SI): beyond, a value is corrupt, not measured.
-VALUE_LIMITS = {"time": 1e7, "angle": 1e4, "counts": 1e15, "pixels": 1e7, "length": 1e4}
+VALUE_LIMITS = {"time": 1e7, "angle": 1e4, "counts": 1e15, "pixels": 1e7, "length": 1e4, "angular velocity": 1e8,
+                "torque": 1e12, "current": 1e12}
 
 
 @dataclass(frozen=True)
@@ -212,7 +218,7 @@ class CsvTable:
         bad |= np.abs(np.nan_to_num(values)) > VALUE_LIMITS[kind]
         if np.any(bad):
             j = int(np.flatnonzero(bad)[0])
-            raise MeasurementError(f"{self.path}:{self.lines[j]}: {name} = {self.data[j, i]!r} {unit} must be finite "
+            raise MeasurementError(f"{self.path}:{self.lines[j]}: {name} = {float(self.data[j, i])!r} {unit} must be finite "
                                    f"and within +-{VALUE_LIMITS[kind] / UNITS[unit][1]:g} {unit}")
         return values
 

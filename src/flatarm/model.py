@@ -164,8 +164,7 @@ class Arm:
             raise FlatarmError(f"stiffness and damping need {m} values (one per passive joint), got "
                                f"{len(self.stiffness)} and {len(self.damping)}")
         for j, (k, c) in enumerate(zip(self.stiffness, self.damping)):
-            check_positive(f"stiffness[{j}] (k{n - m + j + 1})", k, unit="N m/rad")
-            check_nonnegative(f"damping[{j}] (c{n - m + j + 1})", c, unit="N m s/rad")
+            _check_spring(f"stiffness[{j}] (k{n - m + j + 1})", k, f"damping[{j}] (c{n - m + j + 1})", c)
         if len(self.lengths) != n or len(self.outlines) != n:
             raise FlatarmError(f"lengths and outlines need {n} values, got {len(self.lengths)} and {len(self.outlines)}")
         for i, a in enumerate(self.lengths):
@@ -296,7 +295,7 @@ class Arm:
             if len(k) != m:
                 raise FlatarmError(f"stiffness needs {m} values, got {len(k)}")
             for j, kj in enumerate(k):
-                check_positive(f"stiffness[{j}]", kj, unit="N m/rad")
+                _check_spring(f"stiffness[{j}]", kj)
             arm = replace(arm, stiffness=k)
         if damping is not None and damping_ratio is not None:
             raise FlatarmError("give damping or damping_ratio, not both")
@@ -307,7 +306,7 @@ class Arm:
             if len(c) != m:
                 raise FlatarmError(f"damping needs {m} values, got {len(c)}")
             for j, cj in enumerate(c):
-                check_nonnegative(f"damping[{j}]", cj, unit="N m s/rad")
+                _check_spring(None, None, f"damping[{j}]", cj)
             arm = replace(arm, damping=c)
             ratio = float(arm.damping_ratios[0])
             if not ratio < 1:  # the same range as damping_ratio: an underdamped spring
@@ -398,7 +397,14 @@ class Arm:
             raise FlatarmError("stiffness_for_period needs an arm with one passive joint")
         J = self.link_inertias
         j_eff = J[-1] * J[-2] / (J[-1] + J[-2])  # = I3*(I2*-I3*)/I2*
-        return float(j_eff * (2 * math.pi / period) ** 2)
+        with np.errstate(over="ignore", under="ignore"):
+            k = float(j_eff * (2 * math.pi / np.float64(period)) ** 2)
+        lo, hi = SPRING_RANGE
+        if not lo <= k <= hi:
+            raise FlatarmError(f"period = {period!r} s gives the stiffness {k:.4g} N m/rad, outside [{lo:g}, {hi:g}]: "
+                               f"give a period in [{2 * math.pi * math.sqrt(j_eff / hi):.4g}, "
+                               f"{2 * math.pi * math.sqrt(j_eff / lo):.4g}] s")
+        return k
 
     def describe(self) -> dict:
         """Plain-number summary for reports and JSON."""
@@ -413,6 +419,23 @@ class Arm:
             "natural_frequency_hz": float(f[0]) if len(f) == 1 else f.tolist(),
             "natural_period_s": self.natural_period,
         }
+
+
+#: Stiffness (N m/rad) and damping (N m s/rad) that a float computation of the arm can carry.
+SPRING_RANGE = (1e-100, 1e100)
+
+
+def _check_spring(k_name, k, c_name=None, c=None) -> None:
+    """Raise :class:`FlatarmError` unless the stiffness is in :data:`SPRING_RANGE` and the damping in [0, its top]."""
+    lo, hi = SPRING_RANGE
+    if k_name is not None:
+        check_positive(k_name, k, unit="N m/rad")
+        if not lo <= float(k) <= hi:
+            raise FlatarmError(f"{k_name} = {k!r} must be in [{lo:g}, {hi:g}] N m/rad")
+    if c_name is not None:
+        check_nonnegative(c_name, c, unit="N m s/rad")
+        if float(c) > hi:
+            raise FlatarmError(f"{c_name} = {c!r} must be in [0, {hi:g}] N m s/rad")
 
 
 def _chain_mass(links: Sequence[LinkMass], i: int) -> float:

@@ -368,10 +368,18 @@ def _unite(edge_sets, first, engine: str, check: bool, grid: float):
     area = rings_area(rings)
     rings = drop_slits(rings, area)
     if check:
-        all_pieces = pieces if not first else np.concatenate([pieces] + [_tri_fan(r) for r in first])
-        check_union(all_pieces, rings, area, grid)
+        _check_region(pieces, first, rings, area, grid)
     perimeter = sum(float(np.sum(np.linalg.norm(np.diff(np.vstack([r, r[:1]]), axis=0), axis=1))) for r in rings)
-    return pieces, rings, area, 2.0 * perimeter / grid
+    bound = 2.0 * perimeter / grid
+    if area == 0 and len(pieces):  # everything snapped away: the pieces' own area is what may be lost
+        bound = max(bound, float(np.abs(signed_area(pieces)).sum()))
+    return pieces, rings, area, bound
+
+
+def _check_region(pieces, first, rings, area: float, grid: float) -> None:
+    """:func:`check_union` on the sweep pieces and the triangulated first poses of polygon links."""
+    all_pieces = pieces if not first else np.concatenate([pieces] + [_tri_fan(r) for r in first])
+    check_union(all_pieces, rings, area, grid)
 
 
 def _region(edge_sets: list[np.ndarray], first: list[np.ndarray], *, engine: str, check: bool) -> SweptRegion:
@@ -390,13 +398,16 @@ def _region(edge_sets: list[np.ndarray], first: list[np.ndarray], *, engine: str
     unit_first = [(r - centre) / extent for r in first]
     grid = CLIPPER_SCALE
     while True:
-        pieces, rings, area, bound = _unite(unit_sets, unit_first, engine, check, grid)
+        pieces, rings, area, bound = _unite(unit_sets, unit_first, engine, False, grid)
         if bound <= RESOLUTION_RTOL * area or grid >= GRID_MAX[engine]:
             break
         need = grid * bound / (RESOLUTION_RTOL * area) if area > 0 else GRID_MAX[engine]
         grid = float(min(GRID_MAX[engine], 10 ** math.ceil(math.log10(need))))
     if area == 0 and len(pieces):
-        bound = max(bound, float(np.abs(signed_area(pieces)).sum()))  # everything snapped away
+        raise GeometryError(f"the swept pieces ({bound * extent ** 2:.3g} m^2 in all) are too small to resolve in a "
+                            f"span of {extent:.3g} m: the union resolves 1/{GRID_MAX[engine]:g} of the span")
+    if check:  # on the final grid only: a coarser one may legitimately snap tiny pieces away
+        _check_region(pieces, unit_first, rings, area, grid)
     return SweptRegion(area=area * extent ** 2, rings=[r * extent + centre for r in rings], n_pieces=len(pieces),
                        rounding_error=bound * extent ** 2)
 
