@@ -239,7 +239,7 @@ def test_file_study_points_failed_do_not_stop_it(capsys, tmp_path):
 
 @pytest.fixture(scope="module")
 def synthetic_run(tmp_path_factory):
-    from flatarm.experiment import synthesize
+    from flatarm.synthetic import synthesize
 
     return synthesize(tmp_path_factory.mktemp("bench") / "run", seed=4)
 
@@ -408,7 +408,8 @@ def test_bench_no_motion_is_degenerate():
 
 def test_bench_fit_inertia_uncertainty_covers_the_truth(tmp_path):
     """Issue 9: --fit-inertia understated k3's standard deviation about 3.5x (z = -3.3 to -3.5)."""
-    from flatarm.experiment import load_run, synthesize
+    from flatarm.experiment import load_run
+    from flatarm.synthetic import synthesize
     from flatarm.identification import identify_run
 
     folder = synthesize(tmp_path / "r", seed=1, inertia_error=0.1)

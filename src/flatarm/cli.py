@@ -148,7 +148,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_export_torques(args) -> int:
     """`flatarm export-torques`: the drive profile as CSV."""
-    from .experiment import drive_profile
+    from .drive import drive_profile
     from .io import write_csv
 
     scenario = scenario_from_args(args)
@@ -438,7 +438,7 @@ def _register_studies(sub) -> None:
 
 def cmd_experiment_synth(args) -> int:
     """`flatarm experiment synth`: write a synthetic measured run."""
-    from .experiment import synthesize
+    from .synthetic import synthesize
 
     if args.out.exists() and (not args.out.is_dir() or any(args.out.iterdir())) and not args.overwrite:
         raise FlatarmError(f"--out {args.out} exists and is not empty: choose another folder or pass --overwrite")
@@ -458,7 +458,7 @@ def _runs(args):
 
 def cmd_experiment_compare(args) -> int:
     """`flatarm experiment compare`: measured against modelled paths and areas."""
-    from .experiment import compare_run
+    from .comparison import compare_run
     from .io import write_json
 
     results = [compare_run(run) for run in _runs(args)]

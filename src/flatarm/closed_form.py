@@ -36,6 +36,8 @@ EPS = np.finfo(float).eps
 MODAL_CONDITION_LIMIT = 1e6
 #: Beyond this |lam| the Taylor series cannot win (its terms reach e^{2|lam|}).
 TAYLOR_LAMBDA_MAX = 12.0
+#: A rounding bound below this fraction of the response's scale is taken without trying the other method.
+GOOD_ENOUGH = 1e-12
 #: Most terms of the Taylor series.
 TAYLOR_TERMS_MAX = 200
 
@@ -77,10 +79,15 @@ def _back_substitution(A: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, float]
     P = np.zeros_like(g)
     nxt = np.zeros(g.shape[0], dtype=g.dtype)
     A_inv = np.linalg.inv(A)
+    gain = float(np.linalg.norm(A_inv, np.inf))
+    err, total = 0.0, 0.0  # rounding of each coefficient, carried down the recursion (amplified by (k+1)/lam)
     for k in range(d - 1, -1, -1):  # (k + 1) P_{k+1} = A P_k + g_k
-        P[:, k] = A_inv @ ((k + 1) * nxt - g[:, k])
+        rhs = (k + 1) * nxt - g[:, k]
+        P[:, k] = A_inv @ rhs
+        err = gain * ((k + 1) * err + 2 * EPS * float(np.max(np.abs(rhs)))) + EPS * float(np.max(np.abs(P[:, k])))
+        total += err
         nxt = P[:, k]
-    return P, EPS * d * float(np.max(_l1(P)))
+    return P, total + EPS * d * float(np.max(_l1(P)))
 
 
 @dataclass(frozen=True)
@@ -133,13 +140,15 @@ def polynomial_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray) -> Polynom
         polys, free, bounds = [], np.zeros(lam.size, dtype=complex), np.zeros(lam.size)
         for j, lj in enumerate(lam):
             options = []
-            if abs(lj) <= TAYLOR_LAMBDA_MAX:
-                poly, bound = _taylor(np.array([[lj]]), g[j:j + 1])
-                options.append((poly, bound, 0.0))
+            # |y| <= 2 ||g||_1 on [-1, 1] (Re lam <= 0): a bound far below that needs no other method
+            good_enough = GOOD_ENOUGH * 2.0 * float(np.sum(np.abs(g[j])))
             if abs(lj) > 0:
                 poly, bound = _back_substitution(np.array([[lj]]), g[j:j + 1])
                 start = np.sum(poly[0] * (-1.0) ** np.arange(poly.shape[-1]))
                 options.append((poly, bound + EPS * abs(start), -start))
+            if abs(lj) <= TAYLOR_LAMBDA_MAX and not (options and options[0][1] <= good_enough):
+                poly, bound = _taylor(np.array([[lj]]), g[j:j + 1])
+                options.append((poly, bound, 0.0))
             poly, bounds[j], free[j] = min(options, key=lambda o: o[1])
             polys.append(poly[0])
         width = max(p.size for p in polys)

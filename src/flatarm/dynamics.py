@@ -38,9 +38,11 @@ from .extrema import max_abs
 from .kinematics import tip_and_back_end
 from .planning import Plan, polyint_rows, polyval_rows, powers
 
-#: Largest rounding error allowed in a closed-form motion (rad), and relative to the passive swing.
+#: Largest rounding bound allowed in a closed-form motion (rad), and relative to the passive swing (the l1 norm
+#: of its coefficients).  The bounds are worst cases, typically 100-1000 times the actual error: these catch a
+#: method that fails (the 50 rad errors of a cancelling particular solution), not the last digits.
 CLOSED_FORM_ATOL = 1e-9
-CLOSED_FORM_RTOL = 1e-10
+CLOSED_FORM_RTOL = 1e-8
 #: Largest end-state error of an exact-model plan's simulated motion (rad): it must end at the target.
 END_STATE_ATOL = 1e-7
 
@@ -188,7 +190,7 @@ class ClosedFormMotion:
 
     def _check(self, target) -> None:
         """Refuse a motion whose rounding bound or (exact model, planned arm) end state is off."""
-        swing = float(np.max(np.abs(self._Y[: self._m]))) if self._Y.size else 0.0
+        swing = float(np.max(np.sum(np.abs(self._Y[: self._m]), axis=1))) if self._Y.size else 0.0  # l1, as the bound
         limit = CLOSED_FORM_ATOL + CLOSED_FORM_RTOL * swing
         where = (f"k = {list(self.arm.stiffness)} N m/rad, c = {list(self.arm.damping)} N m s/rad, "
                  f"tf = {self.plan.tf:g} s")
@@ -199,7 +201,7 @@ class ClosedFormMotion:
                                  f"{self.error_bound:.3g} rad > {limit:.3g} rad")
         if target is not None and self.plan.damping_model == "exact":
             off = float(np.max(np.abs(self.q_end - target)))
-            if not off <= END_STATE_ATOL + CLOSED_FORM_RTOL * swing:
+            if not off <= END_STATE_ATOL + 1e-2 * CLOSED_FORM_RTOL * swing:
                 raise NumericalError(f"closed-form simulation ends {off:.3g} rad from the planned target at {where}")
 
     def _forced(self, v: np.ndarray):

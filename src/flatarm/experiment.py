@@ -44,62 +44,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import FlatarmError, MeasurementError
+from .errors import MeasurementError
 from .io import read_csv_table, read_toml
 
 #: Fewest encoder samples or camera frames a run may have.
 MIN_SAMPLES = 10
-#: Frame rate of synthetic cameras (Hz).
-CAMERA_FPS_DEFAULT = 100.0
-
-
-# ---------------------------------------------------------------------------
-# drive profile
-
-
-#: Fewest samples a drive profile may have over the motion, and most (memory and drive buffers).
-DRIVE_SAMPLES = (10, 10_000_000)
-#: Motor torque constants (N m/A) and gear ratios a drive profile accepts: far beyond any real motor.
-TORQUE_CONSTANT_RANGE = (1e-6, 1e3)
-GEAR_RATIO_RANGE = (1e-3, 1e6)
-
-
-def drive_profile(plan, rate: float, *, torque_constant: float | None = None, gear_ratio: float = 1.0):
-    """Torque (and motor current) of a plan at a drive's fixed sample rate.
-
-    Samples are exactly ``1 / rate`` apart from t = 0.  When ``tf`` is not a
-    multiple of the period, the profile runs on to the first sample at or
-    after ``tf``, where the planned torque is exactly zero (the arm is at rest).
-
-    Parameters
-    ----------
-    rate : float
-        Sample rate (Hz), giving :data:`DRIVE_SAMPLES` samples over ``tf``.
-    torque_constant : float, optional
-        Motor torque constant ``kt`` (N m / A), finite and > 0; gives the
-        current ``tau / (kt * N)`` of a motor behind a gear of ratio ``N``.
-    gear_ratio : float
-        ``N``, finite and > 0.
-
-    Returns
-    -------
-    t : ndarray (N,), torque : ndarray (N, n - m), current : ndarray (N, n - m) or None
-    """
-    lo, hi = DRIVE_SAMPLES[0] / plan.tf, DRIVE_SAMPLES[1] / plan.tf
-    if isinstance(rate, bool) or not (isinstance(rate, (int, float)) and lo <= rate <= hi):
-        raise FlatarmError(f"rate = {rate!r} Hz must be in [{lo:.6g}, {hi:.6g}] Hz: {DRIVE_SAMPLES[0]} to "
-                           f"{DRIVE_SAMPLES[1]} samples over tf = {plan.tf:g} s")
-    steps = int(math.ceil(plan.tf * rate - 1e-9))
-    t = np.arange(steps + 1) / rate
-    tau = plan.torque(t)
-    current = None
-    for name, value, (lo, hi), unit in (("torque_constant", torque_constant, TORQUE_CONSTANT_RANGE, " N m/A"),
-                                        ("gear_ratio", gear_ratio, GEAR_RATIO_RANGE, "")):
-        if value is not None and not (isinstance(value, (int, float)) and lo <= value <= hi):
-            raise FlatarmError(f"{name} = {value!r}{unit} must be in [{lo:g}, {hi:g}]{unit}")
-    if torque_constant is not None:
-        current = tau / (torque_constant * gear_ratio)
-    return t, tau, current
 
 
 # ---------------------------------------------------------------------------
@@ -561,70 +510,6 @@ def measured_joint_angles(run: Run) -> tuple[np.ndarray, np.ndarray]:
     return t, q
 
 
-# ---------------------------------------------------------------------------
-# comparison
-
-
-def compare_run(run: Run, *, rtol: float = 1e-4) -> dict:
-    """Measured against modelled paths and swept areas (Figures 14-16, Tables 5-6).
-
-    The measured swept area is the paper's algorithm on the measured motion
-    refined by a cubic spline through the frames and converged to ``rtol``
-    (within the motion time ``[0, tf]``).
-
-    Returns
-    -------
-    dict
-        ``area_measured_m2``, ``area_model_m2``, ``area_error_pct``,
-        ``tip_rms_deviation_m``, ``tip_max_deviation_m``,
-        ``back_end_rms_deviation_m``, ``back_end_max_deviation_m``,
-        ``equivalent_area_m2``, ``reduction_measured_pct``, ``camera_offset_s``,
-        ``fit_residual_rms_m``, ``tf_s``, the paths ``tip_m``, ``back_end_m``
-        and ``model_tip_m``, ``model_back_end_m`` (lists of [x, y]).
-    """
-    from .evaluate import equivalent_swept_area, motion_swept_area, sampled_motion_swept_area
-    from .kinematics import tip_and_back_end
-
-    s = run.scenario
-    t, q = measured_joint_angles(run)
-    inside = (t >= 0) & (t <= s.tf)
-    motion = _model_motion(s)
-    q_model = motion.q(np.clip(t, 0, None))
-    tip, back = tip_and_back_end(s.arm, q)
-    tip_m, back_m = tip_and_back_end(s.arm, q_model)
-    dev_tip = np.linalg.norm(tip - tip_m, axis=1)[inside]
-    dev_back = np.linalg.norm(back - back_m, axis=1)[inside]
-    # the measured motion on [0, tf], padded by the rest poses at both ends
-    tt = np.r_[0.0, t[inside], s.tf]
-    qq = np.vstack([np.asarray(s.q_start), q[inside], q[inside][-1]])
-    keep = np.r_[True, np.diff(tt) > 1e-9]
-    measured = sampled_motion_swept_area(s.arm, tt[keep], qq[keep], rtol=rtol)
-    model = motion_swept_area(s.arm, motion, rtol=rtol)
-    eq = equivalent_swept_area(s.arm, s.q_start, s.q_end, rtol=rtol).area
-    return {
-        "tf_s": s.tf,
-        "area_measured_m2": measured.area,
-        "area_model_m2": model.area,
-        "area_error_pct": 100 * (measured.area / model.area - 1),
-        "tip_rms_deviation_m": float(np.sqrt(np.mean(dev_tip ** 2))),
-        "tip_max_deviation_m": float(dev_tip.max()),
-        "back_end_rms_deviation_m": float(np.sqrt(np.mean(dev_back ** 2))),
-        "back_end_max_deviation_m": float(dev_back.max()),
-        "equivalent_area_m2": eq,
-        "reduction_measured_pct": 100 * (1 - measured.area / eq),
-        "camera_offset_s": run.camera_offset,
-        "fit_residual_rms_m": float(np.sqrt(np.mean(run.fit_residual ** 2))),
-        "marker_gaps": [list(g) for g in run.markers.gaps],
-        "dropped_frames": run.markers.dropped,
-        "encoder_outliers": run.encoder_outliers,
-        "outlier_frames": run.outlier_frames,
-        "tip_m": tip[inside].tolist(),
-        "back_end_m": back[inside].tolist(),
-        "model_tip_m": tip_m[inside].tolist(),
-        "model_back_end_m": back_m[inside].tolist(),
-    }
-
-
 def find_runs(folder: str | Path) -> list[Path]:
     """Run folders (holding ``run.toml``) in ``folder`` and its sub-folders, sorted."""
     folder = Path(folder)
@@ -634,25 +519,6 @@ def find_runs(folder: str | Path) -> list[Path]:
     if not runs:
         raise MeasurementError(f"{folder}: no run.toml in it or its sub-folders")
     return runs
-
-
-def compare_folder_runs(folder: str | Path) -> dict:
-    """Compare every run under ``folder`` (for ``flatarm paper --measured``)."""
-    return {"runs": [compare_run(load_run(r)) for r in find_runs(folder)]}
-
-
-def _free_motion(arm, deflection: float):
-    """q(t) of a free oscillation: motor at 0, passive joint released from ``deflection`` at rest."""
-    J, k, c = arm.link_inertias[-1], arm.stiffness[0], arm.damping[0]
-    s = c / (2 * J)
-    w = math.sqrt(k / J - s * s)
-
-    def q(t):
-        t = np.asarray(t, float)
-        qp = deflection * np.exp(-s * t) * (np.cos(w * t) + s / w * np.sin(w * t))
-        return np.column_stack([np.zeros_like(t), qp])
-
-    return q
 
 
 def _marker_spread(run: Run) -> float:
@@ -669,108 +535,5 @@ def _arm_with(arm, k: float, c: float, J_last: float):
     return replace(arm, inertias=inertias, stiffness=(float(k),), damping=(float(c),))
 
 
-# ---------------------------------------------------------------------------
-# synthetic experiments
-
-
-def synthesize(
-    out: str | Path,
-    *,
-    seed: int = 0,
-    scenario=None,
-    tf: float | None = None,
-    stiffness_error: float = 0.03,
-    damping_error: float = 0.0,
-    inertia_error: float = 0.0,
-    t_after: float = 2.0,
-    encoder_rate: float = 1000.0,
-    counts_per_rev: int = 5000,
-    fps: float = CAMERA_FPS_DEFAULT,
-    mm_per_px: float = 0.30,
-    pixel_noise: float = 0.5,
-    drop_rate: float = 0.02,
-    lost_marker_frames: int = 3,
-    camera_offset: float = 0.0123,
-    markers_link: tuple = ((0.02, 0.006), (0.05, -0.006), (0.075, 0.0)),
-    free_deflection: float | None = None,
-) -> Path:
-    """Write a synthetic measured run of the prototype, with the true parameters in ``truth.json``.
-
-    The arm that "really" moves has its stiffness, damping and last-link
-    inertia off the model's by the given relative errors; it is driven by the
-    model's planned torques (what the bench does).  The encoder is quantised
-    to ``counts_per_rev``; the camera runs at ``fps`` with a clock offset,
-    Gaussian pixel noise of ``pixel_noise`` px at ``mm_per_px`` (the paper:
-    about 0.30 mm per pixel), a fraction ``drop_rate`` of frames dropped and
-    one marker lost for ``lost_marker_frames`` frames.  With
-    ``free_deflection`` (rad) the run is a free oscillation instead: the
-    motor held at 0 and the passive link released from that deflection at
-    rest, recorded for ``t_after`` seconds.
-    """
-    from .dynamics import ClosedFormMotion
-    from .io import write_csv, write_json, write_text
-    from .kinematics import joint_positions
-    from .scenario import load_preset, preset_path
-
-    rng = np.random.default_rng(seed)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    nominal = scenario or load_preset("prototype")
-    if tf is not None:
-        nominal = nominal.with_changes(tf=tf)
-    arm = nominal.arm
-    if arm.n_motors != 1:
-        raise FlatarmError("synthetic runs are for a one-motor arm (the prototype)")
-    true_arm = _arm_with(arm, arm.stiffness[0] * (1 + stiffness_error), arm.damping[0] * (1 + damping_error),
-                         arm.link_inertias[-1] * (1 + inertia_error))
-    plan = nominal.plan()
-    if free_deflection is None:
-        motion_q = ClosedFormMotion(plan, arm=true_arm).q
-        t_end = nominal.tf + t_after
-    else:
-        motion_q = _free_motion(true_arm, float(free_deflection))
-        t_end = t_after
-    t_enc = np.arange(0.0, t_end, 1.0 / encoder_rate)
-    q_enc = motion_q(t_enc)
-    counts = np.round(q_enc[:, 0] / (2 * math.pi) * counts_per_rev)
-    write_csv(out / "encoder.csv", ["t [s]", "counts"], np.column_stack([t_enc, counts]),
-              comments=[f"synthetic encoder, {counts_per_rev} counts per revolution, {encoder_rate:g} Hz"])
-    t_cam = np.arange(camera_offset, t_end, 1.0 / fps)
-    t_cam = t_cam[rng.random(t_cam.size) >= drop_rate]
-    q_cam = motion_q(np.clip(t_cam - camera_offset, 0, None))
-    theta = np.cumsum(q_cam, axis=1)
-    joints = joint_positions(arm.lengths, theta)
-    c, s = np.cos(theta[:, -1]), np.sin(theta[:, -1])
-    local = np.asarray(markers_link, dtype=float)
-    world = joints[:, -2, None, :] + np.stack([c[:, None] * local[:, 0] - s[:, None] * local[:, 1],
-                                                s[:, None] * local[:, 0] + c[:, None] * local[:, 1]], axis=-1)
-    calibration = Calibration(mm_per_px=mm_per_px, origin_px=(1032.0, 772.0), rotation_deg=1.5)
-    px = calibration.to_pixels(world) + rng.normal(0.0, pixel_noise, world.shape)
-    if lost_marker_frames:
-        start = rng.integers(t_cam.size // 4, t_cam.size // 2)
-        px[start:start + lost_marker_frames, 1] = np.nan
-    cols = ["t [s]"] + [f"m{i}_{a} [px]" for i in (1, 2, 3) for a in ("u", "v")]
-    write_csv(out / "markers.csv", cols, np.column_stack([t_cam, px.reshape(len(t_cam), 6)]),
-              comments=[f"synthetic camera, {fps:g} fps, {pixel_noise:g} px noise, camera clock offset unknown"])
-    write_text(out / "calibration.toml", f"[camera]\nmm_per_px = {mm_per_px!r}\norigin_px = [1032.0, 772.0]\n"
-                                         "rotation_deg = 1.5\ny_down = true\n")
-    scenario_text = preset_path("prototype").read_text() if scenario is None else None
-    if scenario_text is None:
-        raise FlatarmError("synthesize writes the prototype preset as arm.toml; pass no scenario")
-    scenario_text = scenario_text.replace("tf_s = 0.6", f"tf_s = {nominal.tf!r}")
-    write_text(out / "arm.toml", scenario_text)
-    write_text(out / "run.toml", (
-        '[run]\nscenario = "arm.toml"\nencoder = "encoder.csv"\nmarkers = "markers.csv"\n'
-        f'calibration = "calibration.toml"\ntf_s = {nominal.tf!r}\n'
-        + ('kind = "free"\n' if free_deflection is not None else "")
-        + f"[encoder]\ncounts_per_rev = {counts_per_rev}\n"
-        f"[markers]\nlink = {arm.n_links}\npositions_link_m = {[list(p) for p in markers_link]!r}\n"
-        '[timing]\nalign = "xcorr"\n'))
-    truth = {"kind": "driven" if free_deflection is None else "free", "k3_nm_per_rad": true_arm.stiffness[0], "c3_nm_s_per_rad": true_arm.damping[0],
-             "inertia_kg_m2": float(true_arm.link_inertias[-1]), "camera_offset_s": camera_offset,
-             "nominal_k3_nm_per_rad": arm.stiffness[0], "nominal_c3_nm_s_per_rad": arm.damping[0],
-             "seed": seed, "tf_s": nominal.tf, "pixel_noise_px": pixel_noise, "mm_per_px": mm_per_px,
-             "fps": fps, "drop_rate": drop_rate, "counts_per_rev": counts_per_rev}
-    write_json(out / "truth.json", truth)
-    return out
-
+__all__ = ["Calibration", "MarkerTrack", "Run", "estimate_camera_offset", "find_runs", "load_run",
+           "measured_joint_angles", "read_calibration", "read_encoder", "read_markers", "reject_spikes", "rigid_fit"]

@@ -163,65 +163,6 @@ class CsvTable:
                                    f"and within +-{VALUE_LIMITS[kind] / UNITS[unit][1]:g} {unit}")
         return values
 
-    #: Units a CSV header may give in brackets: the quantity and the factor to SI (s, rad, m; counts and px as is).
-UNITS = {"s": ("time", 1.0), "ms": ("time", 1e-3), "rad": ("angle", 1.0), "deg": ("angle", np.pi / 180),
-         "counts": ("counts", 1.0), "px": ("pixels", 1.0), "m": ("length", 1.0), "mm": ("length", 1e-3),
-         "rad/s": ("angular velocity", 1.0), "deg/s": ("angular velocity", np.pi / 180), "N m": ("torque", 1.0),
-         "A": ("current", 1.0)}
-#: Largest magnitude of a value of each quantity (SI): beyond, a value is corrupt, not measured.
-VALUE_LIMITS = {"time": 1e7, "angle": 1e4, "counts": 1e15, "pixels": 1e7, "length": 1e4, "angular velocity": 1e8,
-                "torque": 1e12, "current": 1e12}
-
-
-@dataclass(frozen=True)
-class CsvTable:
-    """A numeric CSV table with units, read and checked (see :func:`read_csv_table`).
-
-    Attributes
-    ----------
-    path : Path
-    names : list of str
-        Column names, units stripped.
-    units : list of str or None
-        Each column's unit from its ``[...]``; None where the header gives none.
-    data : ndarray (N, k)
-        Values as written (NaN for empty cells).
-    lines : ndarray (N,)
-        File line number of each row, for messages.
-    """
-
-    path: Path
-    names: list
-    units: list
-    data: np.ndarray
-    lines: np.ndarray
-
-    def has(self, name: str) -> bool:
-        """Whether the table has a column ``name``."""
-        return name in self.names
-
-    def column(self, name: str, kind: str, default_unit: str, *, finite: bool = True) -> np.ndarray:
-        """Column ``name`` (N,) in SI units, checked to be a ``kind`` quantity within :data:`VALUE_LIMITS`.
-
-        A column without a unit is read in ``default_unit``.
-        """
-        from .errors import MeasurementError
-
-        i = self.names.index(name)
-        unit = self.units[i] or default_unit
-        if UNITS[unit][0] != kind:
-            allowed = ", ".join(u for u, (k, _) in UNITS.items() if k == kind)
-            raise MeasurementError(f"{self.path}: column {name!r} is in [{unit}], which is not a {kind} unit; "
-                                   f"use one of {allowed}")
-        values = self.data[:, i] * UNITS[unit][1]
-        bad = ~np.isfinite(values) if finite else np.zeros(values.shape, bool)
-        bad |= np.abs(np.nan_to_num(values)) > VALUE_LIMITS[kind]
-        if np.any(bad):
-            j = int(np.flatnonzero(bad)[0])
-            raise MeasurementError(f"{self.path}:{self.lines[j]}: {name} = {float(self.data[j, i])!r} {unit} must be finite "
-                                   f"and within +-{VALUE_LIMITS[kind] / UNITS[unit][1]:g} {unit}")
-        return values
-
     def check_increasing(self, t: np.ndarray) -> None:
         """Raise :class:`MeasurementError` naming the file and line where time stops increasing."""
         from .errors import MeasurementError

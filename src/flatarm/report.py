@@ -147,7 +147,7 @@ def compute_paper(out: str | Path, *, damping_model: str = "exact", quick: bool 
     write_json(data_dir / "tables.json", extra)
     meas = None
     if measured is not None:
-        from .experiment import compare_folder_runs
+        from .comparison import compare_folder_runs
 
         meas = compare_folder_runs(measured)
         write_json(data_dir / "measured.json", meas)

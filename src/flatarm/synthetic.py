@@ -1,0 +1,133 @@
+"""Synthetic measured runs of a one-motor arm, with the truth written beside them."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .errors import FlatarmError
+from .experiment import Calibration, _arm_with
+
+#: Frame rate of synthetic cameras (Hz).
+CAMERA_FPS_DEFAULT = 100.0
+
+
+def _free_motion(arm, deflection: float):
+    """q(t) of a free oscillation: motor at 0, passive joint released from ``deflection`` at rest."""
+    J, k, c = arm.link_inertias[-1], arm.stiffness[0], arm.damping[0]
+    s = c / (2 * J)
+    w = math.sqrt(k / J - s * s)
+
+    def q(t):
+        t = np.asarray(t, float)
+        qp = deflection * np.exp(-s * t) * (np.cos(w * t) + s / w * np.sin(w * t))
+        return np.column_stack([np.zeros_like(t), qp])
+
+    return q
+
+
+def synthesize(
+    out: str | Path,
+    *,
+    seed: int = 0,
+    scenario=None,
+    tf: float | None = None,
+    stiffness_error: float = 0.03,
+    damping_error: float = 0.0,
+    inertia_error: float = 0.0,
+    t_after: float = 2.0,
+    encoder_rate: float = 1000.0,
+    counts_per_rev: int = 5000,
+    fps: float = CAMERA_FPS_DEFAULT,
+    mm_per_px: float = 0.30,
+    pixel_noise: float = 0.5,
+    drop_rate: float = 0.02,
+    lost_marker_frames: int = 3,
+    camera_offset: float = 0.0123,
+    markers_link: tuple = ((0.02, 0.006), (0.05, -0.006), (0.075, 0.0)),
+    free_deflection: float | None = None,
+) -> Path:
+    """Write a synthetic measured run of the prototype, with the true parameters in ``truth.json``.
+
+    The arm that "really" moves has its stiffness, damping and last-link
+    inertia off the model's by the given relative errors; it is driven by the
+    model's planned torques (what the bench does).  The encoder is quantised
+    to ``counts_per_rev``; the camera runs at ``fps`` with a clock offset,
+    Gaussian pixel noise of ``pixel_noise`` px at ``mm_per_px`` (the paper:
+    about 0.30 mm per pixel), a fraction ``drop_rate`` of frames dropped and
+    one marker lost for ``lost_marker_frames`` frames.  With
+    ``free_deflection`` (rad) the run is a free oscillation instead: the
+    motor held at 0 and the passive link released from that deflection at
+    rest, recorded for ``t_after`` seconds.
+    """
+    from .dynamics import ClosedFormMotion
+    from .io import write_csv, write_json, write_text
+    from .kinematics import joint_positions
+    from .scenario import load_preset, preset_path
+
+    rng = np.random.default_rng(seed)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    nominal = scenario or load_preset("prototype")
+    if tf is not None:
+        nominal = nominal.with_changes(tf=tf)
+    arm = nominal.arm
+    if arm.n_motors != 1:
+        raise FlatarmError("synthetic runs are for a one-motor arm (the prototype)")
+    true_arm = _arm_with(arm, arm.stiffness[0] * (1 + stiffness_error), arm.damping[0] * (1 + damping_error),
+                         arm.link_inertias[-1] * (1 + inertia_error))
+    plan = nominal.plan()
+    if free_deflection is None:
+        motion_q = ClosedFormMotion(plan, arm=true_arm).q
+        t_end = nominal.tf + t_after
+    else:
+        motion_q = _free_motion(true_arm, float(free_deflection))
+        t_end = t_after
+    t_enc = np.arange(0.0, t_end, 1.0 / encoder_rate)
+    q_enc = motion_q(t_enc)
+    counts = np.round(q_enc[:, 0] / (2 * math.pi) * counts_per_rev)
+    write_csv(out / "encoder.csv", ["t [s]", "counts"], np.column_stack([t_enc, counts]),
+              comments=[f"synthetic encoder, {counts_per_rev} counts per revolution, {encoder_rate:g} Hz"])
+    t_cam = np.arange(camera_offset, t_end, 1.0 / fps)
+    t_cam = t_cam[rng.random(t_cam.size) >= drop_rate]
+    q_cam = motion_q(np.clip(t_cam - camera_offset, 0, None))
+    theta = np.cumsum(q_cam, axis=1)
+    joints = joint_positions(arm.lengths, theta)
+    c, s = np.cos(theta[:, -1]), np.sin(theta[:, -1])
+    local = np.asarray(markers_link, dtype=float)
+    world = joints[:, -2, None, :] + np.stack([c[:, None] * local[:, 0] - s[:, None] * local[:, 1],
+                                                s[:, None] * local[:, 0] + c[:, None] * local[:, 1]], axis=-1)
+    calibration = Calibration(mm_per_px=mm_per_px, origin_px=(1032.0, 772.0), rotation_deg=1.5)
+    px = calibration.to_pixels(world) + rng.normal(0.0, pixel_noise, world.shape)
+    if lost_marker_frames:
+        start = rng.integers(t_cam.size // 4, t_cam.size // 2)
+        px[start:start + lost_marker_frames, 1] = np.nan
+    cols = ["t [s]"] + [f"m{i}_{a} [px]" for i in (1, 2, 3) for a in ("u", "v")]
+    write_csv(out / "markers.csv", cols, np.column_stack([t_cam, px.reshape(len(t_cam), 6)]),
+              comments=[f"synthetic camera, {fps:g} fps, {pixel_noise:g} px noise, camera clock offset unknown"])
+    write_text(out / "calibration.toml", f"[camera]\nmm_per_px = {mm_per_px!r}\norigin_px = [1032.0, 772.0]\n"
+                                         "rotation_deg = 1.5\ny_down = true\n")
+    scenario_text = preset_path("prototype").read_text() if scenario is None else None
+    if scenario_text is None:
+        raise FlatarmError("synthesize writes the prototype preset as arm.toml; pass no scenario")
+    scenario_text = scenario_text.replace("tf_s = 0.6", f"tf_s = {nominal.tf!r}")
+    write_text(out / "arm.toml", scenario_text)
+    write_text(out / "run.toml", (
+        '[run]\nscenario = "arm.toml"\nencoder = "encoder.csv"\nmarkers = "markers.csv"\n'
+        f'calibration = "calibration.toml"\ntf_s = {nominal.tf!r}\n'
+        + ('kind = "free"\n' if free_deflection is not None else "")
+        + f"[encoder]\ncounts_per_rev = {counts_per_rev}\n"
+        f"[markers]\nlink = {arm.n_links}\npositions_link_m = {[list(p) for p in markers_link]!r}\n"
+        '[timing]\nalign = "xcorr"\n'))
+    truth = {"kind": "driven" if free_deflection is None else "free", "k3_nm_per_rad": true_arm.stiffness[0], "c3_nm_s_per_rad": true_arm.damping[0],
+             "inertia_kg_m2": float(true_arm.link_inertias[-1]), "camera_offset_s": camera_offset,
+             "nominal_k3_nm_per_rad": arm.stiffness[0], "nominal_c3_nm_s_per_rad": arm.damping[0],
+             "seed": seed, "tf_s": nominal.tf, "pixel_noise_px": pixel_noise, "mm_per_px": mm_per_px,
+             "fps": fps, "drop_rate": drop_rate, "counts_per_rev": counts_per_rev}
+    write_json(out / "truth.json", truth)
+    return out
+
+
+__all__ = ["synthesize", "CAMERA_FPS_DEFAULT"]
