@@ -12,15 +12,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-#: Golden-section iterations: a bracket of two probe steps shrinks by 0.618^n.
-REFINE_ITERATIONS = 40
 #: Sign changes of steps below this fraction of a column's largest step are rounding noise.
 NOISE_FRACTION = 1e-13
-_GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
 
 
 def local_extrema(f: Callable[[np.ndarray], np.ndarray], t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Interior local extrema of every column of ``y = f(t)``, refined by golden-section search.
+    """Interior local extrema of every column of ``y = f(t)``, refined by parabolic interpolation on ``f``.
 
     Parameters
     ----------
@@ -43,32 +40,25 @@ def local_extrema(f: Callable[[np.ndarray], np.ndarray], t: np.ndarray, y: np.nd
     idx, cols = np.nonzero(d[:-1] * d[1:] < 0)
     if idx.size == 0:
         return np.zeros(0), np.zeros(0, dtype=int), np.zeros(0)
-    sense = np.where(d[idx, cols] > 0, 1.0, -1.0)  # +1: a maximum
-    lo, hi = t[idx], t[idx + 2]
-
-    def g(times):
-        return sense * f(times)[np.arange(times.size), cols]
-
-    a = hi - _GOLDEN * (hi - lo)
-    b = lo + _GOLDEN * (hi - lo)
-    ga, gb = g(a), g(b)
-    for _ in range(REFINE_ITERATIONS):
-        left = ga >= gb  # the maximum of g is in [lo, b]
-        hi = np.where(left, b, hi)
-        lo = np.where(left, lo, a)
-        new = np.where(left, hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo))
-        gn = g(new)
-        a, b, ga, gb = (np.where(left, new, b), np.where(left, a, new),
-                        np.where(left, gn, gb), np.where(left, ga, gn))
-    best = np.where(ga >= gb, a, b)
-    return best, cols, sense * np.maximum(ga, gb)
+    # the parabola through the three probe points around each sign change: its vertex lies within
+    # O(h^3) of the extremum (h the probe step), far below what any use here can see
+    y0, y1, y2 = y[idx, cols], y[idx + 1, cols], y[idx + 2, cols]
+    h = t[idx + 1] - t[idx]
+    curvature = y0 - 2 * y1 + y2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        shift = np.where(curvature != 0, 0.5 * (y0 - y2) / curvature, 0.0)
+    times = t[idx + 1] + np.clip(shift, -1.0, 1.0) * h
+    values = f(times)[np.arange(times.size), cols]
+    better = np.where(d[idx, cols] > 0, values >= y1, values <= y1)  # keep the sample if it is further out
+    return np.where(better, times, t[idx + 1]), cols, np.where(better, values, y1)
 
 
 def max_abs(f: Callable[[np.ndarray], np.ndarray], t0: float, t1: float, *, probe: int = 2049) -> np.ndarray:
     """Largest ``|f|`` of every column over the continuous interval [t0, t1], shape (k,).
 
     ``f`` is probed on ``probe`` points, then every interior extremum is
-    refined on ``f`` itself, so the result does not depend on a sampling.
+    refined on ``f`` itself (to O(h^3) in time of the probe step h, O(h^6) in value),
+    so the result does not depend on a sampling.
     """
     t = np.linspace(t0, t1, probe)
     y = np.atleast_2d(f(t)).reshape(probe, -1)
