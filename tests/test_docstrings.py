@@ -30,3 +30,12 @@ def test_public_objects_documented(name):
 def test_entry_points_have_numpydoc_sections(func):
     doc = inspect.getdoc(func)
     assert "Parameters\n----------" in doc and "Returns\n-------" in doc
+
+
+@pytest.mark.parametrize("name", ["flatarm.geometry.swept", "flatarm.geometry.convergence"])
+def test_examples_run(name):
+    """The numpydoc Examples sections are doctests, and they pass."""
+    import doctest
+
+    result = doctest.testmod(importlib.import_module(name))
+    assert result.attempted > 0 and result.failed == 0

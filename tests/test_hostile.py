@@ -339,6 +339,10 @@ def test_bench_time_axis_too_long_refused(synthetic_run, tmp_path):
     _edit_csv(run / "encoder.csv", stretch)
     with pytest.raises(MeasurementError, match="check the time column's unit"):
         load_run(run, interpolate_gaps=True)
+    run = _copy_run(synthetic_run, tmp_path / "camera")
+    _edit_csv(run / "markers.csv", stretch)
+    with pytest.raises(MeasurementError, match="the camera records .* check the time columns' units"):
+        load_run(run, interpolate_gaps=True)
 
 
 def test_bench_encoder_spike_is_rejected(synthetic_run, tmp_path):

@@ -382,6 +382,10 @@ def load_run(folder: str | Path, *, arm_file: str | Path | None = None, interpol
     _check_rigid_fit(markers_file, residual, local)
     if kind == "driven":
         _check_time_scale(folder / run_t.get("encoder", "encoder.csv"), t_enc, motor, scenario)
+    spans = (float(t_enc[-1] - t_enc[0]), float(track.t[-1] - track.t[0]))
+    if not 1 / TIME_SCALE_LIMIT <= spans[1] / max(spans[0], 1e-300) <= TIME_SCALE_LIMIT:
+        raise MeasurementError(f"{markers_file}: the camera records {spans[1]:.4g} s, the encoder {spans[0]:.4g} s: "
+                               "check the time columns' units (t [s] or t [ms])")
     run = Run(folder, scenario, t_enc, motor, track, link, local, angle, origin, residual, align, offset, kind,
               int(spikes.size), outliers)
     if align == "xcorr" and kind == "driven":

@@ -325,8 +325,8 @@ def swept_region(segments=None, *, links=None, check: bool = True, engine: str =
     >>> a = np.linspace(0, np.pi / 2, 91)
     >>> seg = np.zeros((91, 1, 2, 2))
     >>> seg[:, 0, 1] = np.column_stack([np.cos(a), np.sin(a)])
-    >>> round(swept_region(seg).area, 6)  # pi/4 less the chords' shortfall
-    0.785367
+    >>> round(swept_region(seg).area, 6)  # the chords' fan: 45 sin(pi / 180), just under pi / 4
+    0.785358
     """
     if (segments is None) == (links is None):
         raise GeometryError("give exactly one of segments (an (n_samples, n_links, 2, 2) array) and links=[...]")
