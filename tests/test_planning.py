@@ -145,3 +145,9 @@ def test_inverse_kinematics_three_motors():
     assert np.cumsum(q)[-1] == pytest.approx(0.7) and q[1] < 0 and q[3] == 0
     with pytest.raises(FlatarmError, match="orientation"):
         inverse_kinematics(arm, [0.15, 0.12])
+
+
+def test_plans_compare_by_value(paper):
+    """Issue 10: frozen dataclasses holding arrays made Plan == Plan raise."""
+    assert paper.plan() == paper.plan()
+    assert paper.plan() != paper.with_changes(tf=0.7).plan()

@@ -90,7 +90,7 @@ def _back_substitution(A: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, float]
     return P, total + EPS * d * float(np.max(_l1(P)))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
 class PolynomialResponse:
     """``y(v) = Y(v) + free(v)`` on [-1, 1]: a real polynomial part and a free (exponential) part.
 

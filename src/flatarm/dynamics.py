@@ -61,7 +61,7 @@ class SpringRangeWarning(UserWarning):
     """The passive joint rotates beyond the spring's linear range (section 6.3)."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
 class SimulationResult:
     """Simulated joint motion under the planned torques.
 
@@ -111,7 +111,7 @@ class SimulationResult:
 # closed form
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
 class _PassiveSystem:
     """First-order form y' = A y + F(v) of the passive joints in normalised time v, y = (q_p, dq_p/dv)."""
 
@@ -407,7 +407,7 @@ def simulate_ode(
 # figures of merit
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
 class Merit:
     """Figures of merit of a planned and simulated motion.
 

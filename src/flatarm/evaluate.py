@@ -25,7 +25,7 @@ from .scenario import Scenario
 SAME_CONFIGURATION_RAD = 1e-9
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
 class Evaluation:
     """Everything computed for one scenario.
 

@@ -144,7 +144,7 @@ def read_encoder(path: str | Path, *, counts_per_rev: float | None = None, offse
     return t, angle + offset
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
 class MarkerTrack:
     """Marker positions per frame.
 
@@ -262,7 +262,7 @@ def rigid_fit(xy: np.ndarray, local: np.ndarray):
 # a run
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
 class Run:
     """One measured run, read and checked.
 

@@ -114,7 +114,7 @@ VALUE_LIMITS = {"time": 1e7, "angle": 1e4, "counts": 1e15, "pixels": 1e7, "lengt
                 "torque": 1e12, "current": 1e12}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
 class CsvTable:
     """A numeric CSV table with units, read and checked (see :func:`read_csv_table`).
 

@@ -209,7 +209,7 @@ def polyder_rows(coef: np.ndarray, order: int = 1) -> np.ndarray:
     return coef[:, order:] * factor
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Plan:
     """A planned rest-to-rest motion: a lazy trajectory in normalised time.
 
@@ -242,6 +242,17 @@ class Plan:
     theta_coef: np.ndarray
     z_coef: np.ndarray
     _cache: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def __eq__(self, other) -> bool:
+        """Plans are equal when every field is, arrays element by element."""
+        if not isinstance(other, Plan):
+            return NotImplemented
+        return (self.arm == other.arm and self.tf == other.tf and self.damping_model == other.damping_model
+                and self.smoothness == other.smoothness
+                and all(np.array_equal(getattr(self, k), getattr(other, k))
+                        for k in ("q_start", "q_end", "theta_coef", "z_coef")))
+
+    __hash__ = None
 
     # -------------------------------------------------------------- polynomials
     @property

@@ -78,3 +78,42 @@ def test_simulate_with_obstacles(tmp_path, capsys):
     assert out["collision"] is True and out["min_clearance_m"] == 0.0
     assert 0.0 < out["first_contact_s"] < 0.6
     assert 0 < out["intersection_area_m2"] < 0.1 * 0.1  # part of the 0.1 m box
+
+
+def _dense(outlines_at, obstacle, tf, n=200_001):
+    """Distances on a dense uniform sampling (an independent check, 3 microseconds apart)."""
+    from flatarm.geometry.clearance import distances
+
+    t = np.linspace(0.0, tf, n)
+    return t, np.concatenate([distances(outlines_at, obstacle.geometry, t[i:i + 20_000])
+                              for i in range(0, n, 20_000)])
+
+
+def test_clearance_of_the_continuous_motion(paper):
+    """Issue 10: min_clearance_m was the samples' minimum (26.31 mm against 26.02 mm), on the unsafe side."""
+    from flatarm import evaluate
+    from flatarm.kinematics import link_outlines
+
+    box = Obstacle(((0.17, 0.22), (0.21, 0.22), (0.21, 0.26), (0.17, 0.26)))
+    ev = evaluate(paper, obstacles=(box,), equivalent=False)
+    _, d = _dense(lambda tt: link_outlines(paper.arm, ev.motion.q(tt)), box, paper.tf)
+    assert not ev.collision.collision
+    assert d.min() - 1e-7 <= ev.collision.min_clearance <= d.min()
+    assert abs(ev.collision.min_clearance - d.min()) < 1e-5
+
+
+def test_first_contact_is_a_contact(paper):
+    """Issue 10: the bisection reported 0.471 s, when the links were still clear (contact at 0.498 s)."""
+    from flatarm import evaluate
+    from flatarm.geometry.clearance import distances
+    from flatarm.kinematics import link_outlines
+
+    rod = Obstacle(((-0.05, 0.20), (0.05, 0.20), (0.05, 0.2005), (-0.05, 0.2005)))  # thinner than a sample step
+    ev = evaluate(paper, obstacles=(rod,), equivalent=False)
+    outlines_at = lambda tt: link_outlines(paper.arm, ev.motion.q(tt))  # noqa: E731
+    t, d = _dense(outlines_at, rod, paper.tf)
+    dense_first = t[np.argmax(d == 0)]
+    contact = ev.collision.first_contact_time
+    assert abs(contact - dense_first) < 1e-4
+    assert distances(outlines_at, rod.geometry, np.array([contact]))[0] < 1e-12  # the links do touch then
+    assert ev.collision.collision and ev.collision.min_clearance == 0.0

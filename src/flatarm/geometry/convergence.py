@@ -42,7 +42,7 @@ TIME_BLEND = 0.5
 MIN_SAMPLES = 16
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
 class ConvergedArea:
     """A swept area converged in the sampling of a continuous motion.
 

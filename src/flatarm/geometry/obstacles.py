@@ -11,8 +11,6 @@ import shapely
 
 from ..errors import ConfigError, GeometryError
 
-#: Time resolution of the first-contact bisection (s).
-CONTACT_TIME_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -89,11 +87,12 @@ class CollisionReport:
     intersection_area : float
         Area of the swept region inside obstacles (m^2).
     min_clearance : float
-        Smallest distance between any link and any obstacle over the motion (m); 0 on contact.
+        Smallest distance between any link and any obstacle over the continuous motion (m), at most
+        1e-7 m above the true minimum; 0 on contact.
     min_clearance_time : float
         When it occurs (s).
     first_contact_time : float or None
-        First time a link touches an obstacle (s), to ``CONTACT_TIME_TOL``.
+        A time at which a link touches an obstacle, at most 1e-6 s after the first contact (s).
     """
 
     collision: bool
@@ -103,21 +102,14 @@ class CollisionReport:
     first_contact_time: float | None
 
 
-def _link_geometries(outlines: list[np.ndarray]) -> np.ndarray:
-    """Shapely geometries (N, L) of link outlines (segments or polygons)."""
-    cols = []
-    for pts in outlines:
-        if pts.shape[1] == 2:
-            cols.append(shapely.linestrings(pts))
-        else:
-            cols.append(shapely.polygons(pts))
-    return np.stack(cols, axis=1)
-
-
 def collision_report(
     obstacles, region_geometry, outlines_at: Callable[[np.ndarray], list[np.ndarray]], t: np.ndarray,
 ) -> CollisionReport:
-    """Collision, intersection area, clearance and first contact of a sampled motion.
+    """Collision, intersection area, clearance and first contact of a continuous motion.
+
+    The clearance and the first contact are those of the continuous motion,
+    found from the samples ``t`` by bisection with a bound on how fast the
+    links move (see :mod:`flatarm.geometry.clearance`), not the samples' own.
 
     Parameters
     ----------
@@ -127,31 +119,27 @@ def collision_report(
     outlines_at : callable
         ``outlines_at(t)`` -> list of (N, k_l, 2) link outlines (m).
     t : ndarray, shape (N,)
-        Sample times, fine enough for the swept area (s).
+        Sample times spanning the motion, increasing (s).
+
+    Returns
+    -------
+    CollisionReport
     """
+    from .clearance import distances, first_contact, minimum_clearance, vertex_speed
+
     if not obstacles:
         raise GeometryError("collision_report needs at least one obstacle")
     cell = shapely.union_all([o.geometry for o in obstacles])
     shapely.prepare(cell)
     inter = float(shapely.intersection(region_geometry, cell).area)
-    links = _link_geometries(outlines_at(t))
-    dist = shapely.distance(links, cell).min(axis=1)
-    i_min = int(np.argmin(dist))
-    first = None
-    if inter > 0 or dist[i_min] == 0:
-        touching = np.flatnonzero(dist == 0)
-        # contact may begin between samples: bisect from the last clear sample before
-        hi_idx = int(touching[0]) if touching.size else i_min
-        lo, hi = (t[hi_idx - 1], t[hi_idx]) if hi_idx > 0 else (t[0], t[0])
-        while hi - lo > CONTACT_TIME_TOL:
-            mid = 0.5 * (lo + hi)
-            d = shapely.distance(_link_geometries(outlines_at(np.array([mid])))[0], cell).min()
-            lo, hi = (lo, mid) if d == 0 else (mid, hi)
-        first = float(hi)
+    speed = vertex_speed(outlines_at(t), t)
+    d = distances(outlines_at, cell, t)
+    contact = first_contact(outlines_at, cell, t, d, speed)
+    clearance, when = (0.0, contact) if contact is not None else minimum_clearance(outlines_at, cell, t, d, speed)
     return CollisionReport(
-        collision=bool(inter > 0 or dist[i_min] == 0),
+        collision=bool(contact is not None or inter > 0),
         intersection_area=inter,
-        min_clearance=float(dist[i_min]),
-        min_clearance_time=float(t[i_min]),
-        first_contact_time=first,
+        min_clearance=clearance,
+        min_clearance_time=float(when),
+        first_contact_time=contact,
     )

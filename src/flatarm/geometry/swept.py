@@ -82,7 +82,7 @@ def _crossing(p1, p2, p3, p4) -> tuple[np.ndarray, np.ndarray]:
     return hit, point
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
 class _Steps:
     """Quadrilaterals A-B-C-D between an edge's positions at consecutive samples, and their crossings."""
 
@@ -232,7 +232,7 @@ def sweep_pieces(edges: np.ndarray) -> np.ndarray:
     return quad_pieces(a, b)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
 class SweptRegion:
     """The region swept by a motion.
 
