@@ -70,3 +70,37 @@ def test_cartesian_targets(tmp_path):
 def test_not_toml(tmp_path):
     with pytest.raises(ConfigError, match="not valid TOML"):
         load_scenario(_write(tmp_path, "[arm\n"))
+
+
+@pytest.mark.parametrize("name", ["paper", "prototype", "paper-table1"])
+def test_scenario_written_back_reads_equal(tmp_path, name):
+    """A scenario written as TOML loads back equal (arm, springs, motion, outlines, obstacles)."""
+    from dataclasses import replace
+
+    from flatarm.geometry.obstacles import Obstacle
+    from flatarm.model import Outline
+    from flatarm.scenario import load_preset, load_scenario, scenario_to_toml
+
+    s = load_preset(name).with_changes(tf=0.65)
+    arm = s.arm
+    s = replace(s, arm=replace(arm, outlines=arm.outlines[:-1] + (Outline.bar(0.08, 0.08, 0.012),)),
+                obstacles=(Obstacle(((0.2, 0.2), (0.3, 0.2), (0.3, 0.3)), "box"),))
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_to_toml(s))
+    back = load_scenario(path)
+    assert back == s and back.obstacles == s.obstacles and back.plan() == s.plan()
+
+
+def test_synthesize_any_one_motor_scenario(tmp_path):
+    """Issue 10: synthesize(scenario=...) always failed, after writing three files."""
+    from flatarm import FlatarmError
+    from flatarm.experiment import load_run
+    from flatarm.scenario import load_preset
+    from flatarm.synthetic import synthesize
+
+    proto = load_preset("prototype").with_changes(stiffness=3e-3)
+    run = load_run(synthesize(tmp_path / "r", scenario=proto, tf=0.7), interpolate_gaps=True)
+    assert run.scenario == proto.with_changes(tf=0.7)
+    with pytest.raises(FlatarmError, match="one-motor arm"):
+        synthesize(tmp_path / "p", scenario=load_preset("paper"))
+    assert not (tmp_path / "p").exists()

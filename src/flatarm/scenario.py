@@ -306,5 +306,41 @@ def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | 
     return scenario
 
 
-__all__ = ["Scenario", "PRESETS", "load_preset", "load_scenario", "scenario_from_dict", "preset_path",
-           "Outline"]
+def scenario_to_dict(scenario: Scenario) -> dict:
+    """The TOML document (as a dict) that :func:`scenario_from_dict` reads back into ``scenario``.
+
+    The arm is written by its inertias ``I_i*``; outlines that are not the
+    plain segment of their link are written as ``[[arm.outlines]]`` polygons.
+    """
+    arm = scenario.arm
+    back = [o.back for o in arm.outlines]
+    doc = {"name": scenario.name, "description": scenario.description,
+           "arm": {"inertias_kg_m2": list(arm.inertias), "lengths_m": list(arm.lengths), "back_lengths_m": back,
+                   "n_passive": arm.n_passive},
+           "spring": {"stiffness_nm_per_rad": list(arm.stiffness)},
+           "motion": {"tf_s": scenario.tf, "start_rad": list(scenario.q_start), "end_rad": list(scenario.q_end),
+                      "smoothness": list(scenario.smoothness), "damping_model": scenario.damping_model}}
+    if scenario.damping_ratio is not None:
+        doc["spring"]["damping_ratio"] = scenario.damping_ratio
+    else:
+        doc["spring"]["damping_nm_s_per_rad"] = list(arm.damping)
+    if scenario.linear_range is not None:
+        doc["spring"]["linear_range_rad"] = scenario.linear_range
+    shaped = [{"link": i + 1, "polygon_m": [list(p) for p in o.points]} for i, (o, b, a)
+              in enumerate(zip(arm.outlines, back, arm.lengths)) if o != Outline.segment(b, a)]
+    if shaped:
+        doc["arm"]["outlines"] = shaped
+    if scenario.obstacles:
+        doc["obstacles"] = [{"name": o.name, "polygon_m": [list(p) for p in o.polygon]} for o in scenario.obstacles]
+    return doc
+
+
+def scenario_to_toml(scenario: Scenario) -> str:
+    """A scenario file (TOML text) that :func:`load_scenario` reads back into an equal scenario."""
+    import tomli_w
+
+    return tomli_w.dumps(scenario_to_dict(scenario))
+
+
+__all__ = ["Scenario", "PRESETS", "load_preset", "load_scenario", "scenario_from_dict", "scenario_to_dict",
+           "scenario_to_toml", "preset_path", "Outline"]

@@ -65,17 +65,18 @@ def synthesize(
     from .dynamics import ClosedFormMotion
     from .io import write_csv, write_json, write_text
     from .kinematics import joint_positions
-    from .scenario import load_preset, preset_path
+    from .scenario import load_preset, scenario_to_toml
 
     rng = np.random.default_rng(seed)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     nominal = scenario or load_preset("prototype")
     if tf is not None:
         nominal = nominal.with_changes(tf=tf)
     arm = nominal.arm
-    if arm.n_motors != 1:
-        raise FlatarmError("synthetic runs are for a one-motor arm (the prototype)")
+    if arm.n_motors != 1 or arm.n_passive != 1:  # checked before any file is written
+        raise FlatarmError(f"synthetic runs are for a one-motor arm with one passive joint; scenario "
+                           f"{nominal.name!r} has {arm.n_motors} motors and {arm.n_passive} passive joints")
+    out.mkdir(parents=True, exist_ok=True)
     true_arm = _arm_with(arm, arm.stiffness[0] * (1 + stiffness_error), arm.damping[0] * (1 + damping_error),
                          arm.link_inertias[-1] * (1 + inertia_error))
     plan = nominal.plan()
@@ -109,11 +110,7 @@ def synthesize(
               comments=[f"synthetic camera, {fps:g} fps, {pixel_noise:g} px noise, camera clock offset unknown"])
     write_text(out / "calibration.toml", f"[camera]\nmm_per_px = {mm_per_px!r}\norigin_px = [1032.0, 772.0]\n"
                                          "rotation_deg = 1.5\ny_down = true\n")
-    scenario_text = preset_path("prototype").read_text() if scenario is None else None
-    if scenario_text is None:
-        raise FlatarmError("synthesize writes the prototype preset as arm.toml; pass no scenario")
-    scenario_text = scenario_text.replace("tf_s = 0.6", f"tf_s = {nominal.tf!r}")
-    write_text(out / "arm.toml", scenario_text)
+    write_text(out / "arm.toml", scenario_to_toml(nominal))
     write_text(out / "run.toml", (
         '[run]\nscenario = "arm.toml"\nencoder = "encoder.csv"\nmarkers = "markers.csv"\n'
         f'calibration = "calibration.toml"\ntf_s = {nominal.tf!r}\n'
