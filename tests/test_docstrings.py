@@ -32,7 +32,7 @@ def test_entry_points_have_numpydoc_sections(func):
     assert "Parameters\n----------" in doc and "Returns\n-------" in doc
 
 
-@pytest.mark.parametrize("name", ["flatarm.geometry.swept", "flatarm.geometry.convergence"])
+@pytest.mark.parametrize("name", ["flatarm.geometry.swept", "flatarm.geometry.convergence", "flatarm.planning"])
 def test_examples_run(name):
     """The numpydoc Examples sections are doctests, and they pass."""
     import doctest

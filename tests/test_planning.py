@@ -151,3 +151,69 @@ def test_plans_compare_by_value(paper):
     """Issue 10: frozen dataclasses holding arrays made Plan == Plan raise."""
     assert paper.plan() == paper.plan()
     assert paper.plan() != paper.with_changes(tf=0.7).plan()
+
+
+# ---------------------------------------------------------------------------
+# issue 10: the constraint-based planner
+
+
+def test_rest_to_rest_through_the_planner_is_unchanged(paper):
+    """With no free terms the planner's plan is the analytic rest-to-rest step, to the last bit."""
+    from flatarm.planning import flat_planner, plan_from, rest_to_rest_step
+
+    plan = plan_from(*(lambda p: (p, p.solve()))(flat_planner(paper.arm, paper.q_start, paper.q_end, paper.tf)))
+    theta0, theta1 = np.cumsum(paper.q_start)[-1], np.cumsum(paper.q_end)[-1]
+    expected = (theta1 - theta0) * rest_to_rest_step(5)
+    expected[0] += theta0
+    np.testing.assert_array_equal(plan.z_coef, expected)
+    assert plan == paper.plan()
+
+
+@pytest.mark.parametrize("model", ["exact", "paper"])
+def test_interior_condition_through_the_planner_api(paper, model):
+    """Issue 10: a via-point-shaped condition added with no change outside planning, hit to 1e-9 rad."""
+    from flatarm.dynamics import ClosedFormMotion
+    from flatarm.planning import flat_planner, plan_from, plan_orders
+
+    planner = flat_planner(paper.arm, paper.q_start, paper.q_end, paper.tf, damping_model=model, free=(3, 1))
+    planner.add(planner.joint_row(1, 0.2), 0.3, "q2 at 0.2 s")
+    planner.add(planner.joint_row(0, 0.35), 1.2, "q1 at 0.35 s")
+    planner.add(planner.joint_row(2, 0.35, order=1), 0.0, "q3 at rest at 0.35 s")
+    plan = plan_from(planner, planner.solve(planner.default_cost(plan_orders(planner))))
+    np.testing.assert_allclose(plan.q([0.2])[0, 1], 0.3, atol=1e-12)
+    np.testing.assert_allclose(plan.q([0.35])[0, 0], 1.2, atol=1e-12)
+    if model == "exact":  # the simulated arm passes there too, and still ends at rest at the target
+        motion = ClosedFormMotion(plan)
+        assert abs(motion.q([0.2])[0, 1] - 0.3) < 1e-9 and abs(motion.q([0.35])[0, 0] - 1.2) < 1e-9
+        assert abs(motion.q([0.35], )[0, 2] - plan.q([0.35])[0, 2]) < 1e-9
+        assert np.abs(motion.q_end - plan.q_end).max() < 1e-9
+
+
+def test_interior_condition_two_passive_joints():
+    from flatarm import Arm
+    from flatarm.dynamics import ClosedFormMotion
+    from flatarm.planning import flat_planner, plan_from, plan_orders
+
+    arm = Arm.from_inertias([2e-2, 4e-3, 1e-3, 2e-4], [3e-3, 1e-3], damping_ratio=0.05, lengths=[0.1] * 4)
+    planner = flat_planner(arm, [0, 0.2, 0, 0], [1.0, -0.5, 0, 0], 0.8, smoothness=(7, 2), free=(2, 0))
+    planner.add(planner.joint_row(3, 0.4), 0.05, "q4 at 0.4 s")
+    motion = ClosedFormMotion(plan_from(planner, planner.solve(planner.default_cost(plan_orders(planner)))))
+    assert abs(motion.q([0.4])[0, 3] - 0.05) < 1e-9
+    assert np.abs(motion.q_end - [1.0, -0.5, 0, 0]).max() < 1e-9
+
+
+def test_conflicting_conditions_are_named(paper):
+    from flatarm.flatness import ConditionError
+    from flatarm.planning import flat_planner
+
+    planner = flat_planner(paper.arm, paper.q_start, paper.q_end, paper.tf, free=(2, 0))
+    planner.add(planner.joint_row(1, 0.2), 0.3, "via A")
+    planner.add(planner.joint_row(1, 0.2), 0.4, "via B")
+    with pytest.raises(ConditionError, match="'via B' contradicts 'via A'"):
+        planner.solve()
+    with pytest.raises(ConditionError, match=r"t = 0.6 s must be inside the motion, in \(0, tf = 0.6\) s"):
+        planner.joint_row(1, 0.6)
+    rigid = flat_planner(paper.arm, paper.q_start, paper.q_end, paper.tf)
+    rigid.add(rigid.joint_row(1, 0.2), 0.3, "via C")
+    with pytest.raises(ConditionError, match="'via C': the plan has no free coefficients"):
+        rigid.solve()

@@ -2,16 +2,20 @@
 
 :func:`link_outlines` is the one function that places every link's outline
 for given joint angles; drawings, animations, swept areas and collision
-checks all use it.
+checks all use it; :func:`inverse_kinematics` finds the rest configuration
+that puts the tip at a point.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Literal
+from collections.abc import Sequence
 
 import numpy as np
 
-from .errors import FlatarmError
+from .errors import FlatarmError, ReachError, check_finite
 
 
 def joint_positions(lengths, theta: np.ndarray) -> np.ndarray:
@@ -111,3 +115,63 @@ def fused_chain(arm) -> RigidChain:
     length = float(sum(arm.lengths[n_a - 1:]))
     return RigidChain(tuple(arm.lengths[: n_a - 1]) + (length,),
                       tuple(arm.outlines[: n_a - 1]) + (Outline.segment(back, length),))
+
+
+def inverse_kinematics(
+    arm,
+    tip: Sequence[float],
+    *,
+    elbow: Literal["ccw", "cw"] = "ccw",
+    orientation: float | None = None,
+) -> np.ndarray:
+    """Joint angles at rest (passive joints straight) that put the tip at ``tip``.
+
+    At rest the passive links are aligned with the last motor link, so the
+    arm acts as an ``n - m`` link arm whose last link reaches to the tip.
+
+    Parameters
+    ----------
+    tip : (x, y)
+        Tip position (m).
+    elbow : {'ccw', 'cw'}
+        Sign of the elbow joint angle for a two-link reduced arm (ccw: q_2 > 0).
+    orientation : float, optional
+        Absolute angle of the last link (rad); needed when ``n - m = 3``.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+    """
+    x, y = (float(v) for v in np.asarray(tip, dtype=float).reshape(2))
+    check_finite("tip", (x, y))
+    if elbow not in ("ccw", "cw"):
+        raise FlatarmError(f"elbow = {elbow!r} must be 'ccw' or 'cw'")
+    n_a = arm.n_motors
+    lengths = list(arm.lengths[: n_a - 1]) + [sum(arm.lengths[n_a - 1:])]
+    q = np.zeros(arm.n_links)
+    r = math.hypot(x, y)
+    if n_a == 1:
+        if abs(r - lengths[0]) > 1e-9 * lengths[0]:
+            raise ReachError(f"tip = ({x:g}, {y:g}) m is {r:.6g} m from the base; a one-motor arm reaches only "
+                             f"r = {lengths[0]:.6g} m")
+        q[0] = math.atan2(y, x)
+        return q
+    if n_a == 3:
+        if orientation is None:
+            raise FlatarmError("orientation (absolute angle of the last link) is needed for a 3-motor arm")
+        x, y = x - lengths[2] * math.cos(orientation), y - lengths[2] * math.sin(orientation)
+        r = math.hypot(x, y)
+    elif n_a > 3:
+        raise FlatarmError(f"inverse_kinematics supports 1 to 3 motor joints, the arm has {n_a}")
+    L1, L2 = lengths[0], lengths[1]
+    lo, hi = abs(L1 - L2), L1 + L2
+    if not lo - 1e-12 <= r <= hi + 1e-12:
+        raise ReachError(f"tip = ({x:g}, {y:g}) m is {r:.6g} m from the base; reachable distances are "
+                         f"[{lo:.6g}, {hi:.6g}] m")
+    cos_q2 = np.clip((r * r - L1 * L1 - L2 * L2) / (2 * L1 * L2), -1.0, 1.0)
+    q2 = math.acos(cos_q2) * (1 if elbow == "ccw" else -1)
+    q1 = math.atan2(y, x) - math.atan2(L2 * math.sin(q2), L1 + L2 * math.cos(q2))
+    q[0], q[1] = q1, q2
+    if n_a == 3:
+        q[2] = orientation - q1 - q2
+    return q

@@ -35,7 +35,9 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.polynomial import polynomial as P
 
-from .errors import FlatarmError, ReachError, check_finite, check_positive
+from .errors import FlatarmError, check_finite, check_positive
+from .flatness import FlatPlanner
+from .kinematics import inverse_kinematics  # noqa: F401 - re-exported where it lived before
 from .model import Arm
 
 DampingModel = Literal["exact", "paper"]
@@ -381,6 +383,12 @@ def plan_motion(
     -------
     Plan
     """
+    planner = flat_planner(arm, q_start, q_end, tf, damping_model=damping_model, smoothness=smoothness)
+    return plan_from(planner, planner.solve())
+
+
+def _checked(arm: Arm, q_start, q_end, tf, damping_model, smoothness):
+    """Validated inputs of a rest-to-rest plan: q0, q1 (n,), tf, smoothness, operators."""
     tf = check_positive("tf", tf, unit="s")
     check_time_scales(arm, tf)
     n, n_a = arm.n_links, arm.n_motors
@@ -405,22 +413,64 @@ def plan_motion(
                            f"{damping_model!r} with {arm.n_passive} passive joint(s), so that the motion starts at rest")
     if smooth[1] < 1:
         raise FlatarmError(f"smoothness[1] = {smooth[1]} must be >= 1")
+    return q0, q1, tf, smooth, operators
 
+
+def flat_planner(arm: Arm, q_start, q_end, tf: float, *, damping_model: DampingModel = "exact",
+                 smoothness: Sequence[int] = PAPER_SMOOTHNESS, free: Sequence[int] = (0, 0)) -> FlatPlanner:
+    """The constraint-based planner of a rest-to-rest motion, with ``free`` extra terms per flat output.
+
+    ``free = (k_z, k_y)`` gives ``z`` and each other flat output that many
+    free coefficients on top of the rest-to-rest step (degree ``2 r + 1 + k``);
+    add conditions with :meth:`FlatPlanner.add` and the ``*_row`` methods,
+    then make the plan with :func:`plan_from`.  With no free terms and no
+    conditions the plan is :func:`plan_motion`'s, exactly.
+
+    Examples
+    --------
+    Pass q2 = 0.3 rad at t = 0.2 s (two free terms on z):
+
+    >>> from flatarm import load_preset
+    >>> s = load_preset("paper")
+    >>> planner = flat_planner(s.arm, s.q_start, s.q_end, s.tf, free=(2, 0))
+    >>> planner.add(planner.joint_row(1, 0.2), 0.3, "via q2")
+    >>> plan = plan_from(planner, planner.solve(planner.default_cost(plan_orders(planner))))
+    >>> bool(abs(plan.q([0.2])[0, 1] - 0.3) < 1e-9)
+    True
+    """
+    q0, q1, tf, smooth, operators = _checked(arm, q_start, q_end, tf, damping_model, smoothness)
+    if len(free) != 2 or any(isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0 for k in free):
+        raise FlatarmError(f"free = {free!r} must be two integers >= 0 (free terms of z and of the other outputs)")
+    n_a = arm.n_motors
     theta0, theta1 = np.cumsum(q0), np.cumsum(q1)
-    step_z = rest_to_rest_step(smooth[0])
-    z = (theta1[-1] - theta0[-1]) * step_z
+    z = (theta1[-1] - theta0[-1]) * rest_to_rest_step(smooth[0])
     z[0] += theta0[-1]
-    step_y = rest_to_rest_step(smooth[1])
-    rows: list[np.ndarray] = []
+    rests, orders, counts = [z], [smooth[0]], [int(free[0])]
     for i in range(n_a - 1):  # first motor joints: q_i itself is a flat output
-        row = (q1[i] - q0[i]) * step_y
+        row = (q1[i] - q0[i]) * rest_to_rest_step(smooth[1])
         row[0] += q0[i]
-        rows.append(row)
-    q_rows = np.cumsum(_pad(rows), axis=0) if rows else np.zeros((0, 1))
+        rests.append(row)
+        orders.append(smooth[1])
+        counts.append(int(free[1]))
+    planner = FlatPlanner(tf, operators, rests, orders, counts)
+    planner.spec = dict(arm=arm, tf=tf, q_start=q0, q_end=q1, damping_model=damping_model, smoothness=smooth)
+    return planner
+
+
+def plan_orders(planner: FlatPlanner) -> list[int]:
+    """The vanishing orders of a planner's flat outputs (for :meth:`FlatPlanner.default_cost`)."""
+    smooth = planner.spec["smoothness"]
+    return [smooth[0]] + [smooth[1]] * (len(planner.outputs) - 1)
+
+
+def plan_from(planner: FlatPlanner, w: np.ndarray) -> Plan:
+    """The :class:`Plan` of a planner's solution ``w`` (from :meth:`FlatPlanner.solve`)."""
+    spec = planner.spec
+    z, *ys = planner.polynomials(w)
+    q_rows = np.cumsum(_pad(ys), axis=0) if ys else np.zeros((0, 1))
     theta_rows = [row for row in q_rows]
-    theta_rows += [_apply_operator(op, z, tf / 2) for op in operators]
-    return Plan(arm=arm, tf=tf, q_start=q0, q_end=q1, damping_model=damping_model, smoothness=smooth,
-                theta_coef=_pad(theta_rows), z_coef=z)
+    theta_rows += [_apply_operator(op, z, spec["tf"] / 2) for op in planner.operators]
+    return Plan(theta_coef=_pad(theta_rows), z_coef=z, **spec)
 
 
 def check_time_scales(arm: Arm, tf: float) -> None:
@@ -444,63 +494,3 @@ def check_time_scales(arm: Arm, tf: float) -> None:
         if 0 < k_lo and k_hi < np.inf:
             msg += f", or for this tf a stiffness in [{k_lo:.4g}, {k_hi:.4g}] N m/rad"
     raise FlatarmError(msg)
-
-
-def inverse_kinematics(
-    arm: Arm,
-    tip: Sequence[float],
-    *,
-    elbow: Literal["ccw", "cw"] = "ccw",
-    orientation: float | None = None,
-) -> np.ndarray:
-    """Joint angles at rest (passive joints straight) that put the tip at ``tip``.
-
-    At rest the passive links are aligned with the last motor link, so the
-    arm acts as an ``n - m`` link arm whose last link reaches to the tip.
-
-    Parameters
-    ----------
-    tip : (x, y)
-        Tip position (m).
-    elbow : {'ccw', 'cw'}
-        Sign of the elbow joint angle for a two-link reduced arm (ccw: q_2 > 0).
-    orientation : float, optional
-        Absolute angle of the last link (rad); needed when ``n - m = 3``.
-
-    Returns
-    -------
-    ndarray, shape (n,)
-    """
-    x, y = (float(v) for v in np.asarray(tip, dtype=float).reshape(2))
-    check_finite("tip", (x, y))
-    if elbow not in ("ccw", "cw"):
-        raise FlatarmError(f"elbow = {elbow!r} must be 'ccw' or 'cw'")
-    n_a = arm.n_motors
-    lengths = list(arm.lengths[: n_a - 1]) + [sum(arm.lengths[n_a - 1:])]
-    q = np.zeros(arm.n_links)
-    r = math.hypot(x, y)
-    if n_a == 1:
-        if abs(r - lengths[0]) > 1e-9 * lengths[0]:
-            raise ReachError(f"tip = ({x:g}, {y:g}) m is {r:.6g} m from the base; a one-motor arm reaches only "
-                             f"r = {lengths[0]:.6g} m")
-        q[0] = math.atan2(y, x)
-        return q
-    if n_a == 3:
-        if orientation is None:
-            raise FlatarmError("orientation (absolute angle of the last link) is needed for a 3-motor arm")
-        x, y = x - lengths[2] * math.cos(orientation), y - lengths[2] * math.sin(orientation)
-        r = math.hypot(x, y)
-    elif n_a > 3:
-        raise FlatarmError(f"inverse_kinematics supports 1 to 3 motor joints, the arm has {n_a}")
-    L1, L2 = lengths[0], lengths[1]
-    lo, hi = abs(L1 - L2), L1 + L2
-    if not lo - 1e-12 <= r <= hi + 1e-12:
-        raise ReachError(f"tip = ({x:g}, {y:g}) m is {r:.6g} m from the base; reachable distances are "
-                         f"[{lo:.6g}, {hi:.6g}] m")
-    cos_q2 = np.clip((r * r - L1 * L1 - L2 * L2) / (2 * L1 * L2), -1.0, 1.0)
-    q2 = math.acos(cos_q2) * (1 if elbow == "ccw" else -1)
-    q1 = math.atan2(y, x) - math.atan2(L2 * math.sin(q2), L1 + L2 * math.cos(q2))
-    q[0], q[1] = q1, q2
-    if n_a == 3:
-        q[2] = orientation - q1 - q2
-    return q

@@ -1,0 +1,213 @@
+"""A constraint-based flat planner: rest-to-rest flat outputs plus free terms, linear conditions, a quadratic cost.
+
+Each flat output (``z``, then ``y_i = q_i`` for the first motor joints) is,
+in the centred time ``v = 2 t / tf - 1``::
+
+    f(v) = f_rest(v) + (1 - v^2)^(r + 1) * sum_j w_j P_j(v)
+
+``f_rest`` is the rest-to-rest step of eq. (21)-(22) (exact, with
+derivatives ``1..r`` zero at both ends) and the ``P_j`` are Legendre
+polynomials of degree ``0..K - 1``: every choice of the free coefficients
+``w`` keeps the boundary conditions exactly, so a plan with no free
+coefficients *is* today's rest-to-rest plan, bit for bit, and no
+ill-conditioned boundary system is ever solved (the monomial one has a
+condition number near 1e7 at degree 21 and 1e9 at degree 25).
+
+Every joint angle is linear in ``w``: ``theta_l = Theta_l(s) z`` on the
+elastic sub-chain (``s = d/dt``, the operators of :mod:`flatarm.planning`),
+``theta_l = y_1 + ... + y_l`` before it.  So a condition on a flat output, a
+link or joint angle or a derivative of one, at any time inside the motion,
+is one linear row; :meth:`FlatPlanner.solve` meets all of them and spends
+what freedom remains on a quadratic cost (by default the integral of each
+flat output's first non-vanishing derivative squared: the smoothest plan).
+Contradictory conditions are named in the error.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.polynomial import legendre as L
+from numpy.polynomial import polynomial as P
+
+from .errors import FlatarmError
+
+#: A condition's residual beyond this (relative to its size) makes the set contradictory.
+CONSISTENCY_RTOL = 1e-9
+
+
+class ConditionError(FlatarmError):
+    """Planning conditions that cannot all hold."""
+
+
+@dataclass(frozen=True, eq=False)  # holds arrays: compare by identity
+class Condition:
+    """One linear condition ``row . w = value`` on the planner's free coefficients, named for messages."""
+
+    row: np.ndarray
+    value: float
+    label: str
+
+
+@dataclass(frozen=True, eq=False)
+class _Output:
+    """One flat output: its rest-to-rest polynomial and its free terms, monomial coefficients in v."""
+
+    rest: np.ndarray  # (d + 1,)
+    terms: np.ndarray  # (K, d + 1)
+
+
+def _output(rest: np.ndarray, order: int, free: int) -> _Output:
+    """A flat output at rest to ``order`` at both ends with ``free`` free terms."""
+    bump = P.polypow([1.0, 0.0, -1.0], order + 1)  # (1 - v^2)^(r+1): order + 1 zeros at each end
+    terms = [P.polymul(bump, L.leg2poly(np.eye(free)[j])) for j in range(free)]
+    width = max([len(rest)] + [len(t) for t in terms])
+    pad = lambda c: np.pad(c, (0, width - len(c)))  # noqa: E731
+    return _Output(pad(np.asarray(rest, dtype=float)), np.array([pad(t) for t in terms]).reshape(free, width))
+
+
+def _derivative(coef: np.ndarray, v: float, order: int, half: float) -> np.ndarray:
+    """``d^order/dt^order`` at v of each row of ``coef`` (k, d) in v, with ``t = half (v + 1)``; shape (k,)."""
+    d = P.polyder(coef, order, scl=1.0 / half, axis=1) if order else coef
+    return P.polyval(v, d.T)
+
+
+class FlatPlanner:
+    """Conditions on a rest-to-rest plan's flat outputs over ``[0, tf]``, and their solution.
+
+    Parameters
+    ----------
+    tf : float
+        Motion time (s).
+    operators : list of ndarray
+        ``Theta_l(s)`` (ascending powers of s) of the links of the elastic sub-chain.
+    rests : list of ndarray
+        Rest-to-rest polynomial of each flat output, ``z`` first (coefficients in v).
+    orders : list of int
+        Derivatives vanishing at both ends, per flat output.
+    free : list of int
+        Free terms per flat output (0: the rest-to-rest plan itself).
+    """
+
+    def __init__(self, tf: float, operators, rests, orders, free):
+        self.tf, self.half = float(tf), 0.5 * float(tf)
+        self.operators = [np.asarray(op, dtype=float) for op in operators]
+        self.outputs = [_output(r, k, f) for r, k, f in zip(rests, orders, free)]
+        self.sizes = [o.terms.shape[0] for o in self.outputs]
+        self.size = int(sum(self.sizes))
+        self.conditions: list[Condition] = []
+
+    # ----------------------------------------------------------------- rows
+    def _v(self, t: float) -> float:
+        if not (isinstance(t, (int, float)) and math.isfinite(t) and 0.0 < t < self.tf):
+            raise ConditionError(f"t = {t!r} s must be inside the motion, in (0, tf = {self.tf:g}) s")
+        return 2.0 * t / self.tf - 1.0
+
+    def output_row(self, output: int, t: float, order: int = 0) -> tuple[np.ndarray, float]:
+        """Row over w and constant of flat output ``output`` (0: z) or a time derivative of it at ``t`` (s)."""
+        v, o = self._v(t), self.outputs[output]
+        row = np.zeros(self.size)
+        start = sum(self.sizes[:output])
+        row[start:start + self.sizes[output]] = _derivative(o.terms, v, order, self.half) if o.terms.size else []
+        return row, float(_derivative(o.rest[None, :], v, order, self.half)[0])
+
+    def link_row(self, link: int, t: float, order: int = 0) -> tuple[np.ndarray, float]:
+        """Row and constant of the absolute angle of ``link`` (0-based) or its time derivative at ``t`` (s)."""
+        first_elastic = len(self.outputs) - 1
+        if link >= first_elastic:
+            row, const = np.zeros(self.size), 0.0
+            for r, a in enumerate(self.operators[link - first_elastic]):
+                if a:
+                    rr, cc = self.output_row(0, t, order + r)
+                    row, const = row + a * rr, const + a * cc
+            return row, const
+        parts = [self.output_row(i + 1, t, order) for i in range(link + 1)]
+        return sum(p[0] for p in parts), sum(p[1] for p in parts)
+
+    def joint_row(self, joint: int, t: float, order: int = 0) -> tuple[np.ndarray, float]:
+        """Row and constant of joint angle ``q_joint`` (0-based) or its time derivative at ``t`` (s)."""
+        row, const = self.link_row(joint, t, order)
+        if joint:
+            prev_row, prev_const = self.link_row(joint - 1, t, order)
+            row, const = row - prev_row, const - prev_const
+        return row, const
+
+    def add(self, row_and_constant: tuple[np.ndarray, float], value: float, label: str) -> None:
+        """Require ``row . w + constant = value`` (a row from the ``*_row`` methods), named ``label``."""
+        if not (isinstance(value, (int, float)) and math.isfinite(value)):
+            raise ConditionError(f"{label}: value {value!r} must be a finite number")
+        row, const = row_and_constant
+        self.conditions.append(Condition(np.asarray(row, dtype=float), float(value) - const, label))
+
+    # ---------------------------------------------------------------- solve
+    def default_cost(self, orders) -> np.ndarray:
+        """Hessian and gradient of the sum over flat outputs of ``int (d^(r+1) f / dt^(r+1))^2 dv``."""
+        H, g = np.zeros((self.size, self.size)), np.zeros(self.size)
+        start = 0
+        for o, r, k in zip(self.outputs, orders, self.sizes):
+            if k:
+                D = np.array([P.polyder(row, r + 1) for row in np.vstack([o.rest[None, :], o.terms])])
+                gram = np.array([[P.polyval(1, P.polyint(P.polymul(a, b), lbnd=-1)) for b in D] for a in D])
+                H[start:start + k, start:start + k] = gram[1:, 1:]
+                g[start:start + k] = gram[0, 1:]
+            start += k
+        return H, g
+
+    def solve(self, cost=None) -> np.ndarray:
+        """Free coefficients w (size,) meeting every condition and minimising ``w' H w + 2 g' w`` otherwise.
+
+        Parameters
+        ----------
+        cost : (H, g), optional
+            The quadratic cost; default: see :meth:`default_cost` (needs the
+            vanishing orders, so :func:`flatarm.planning.plan_motion` passes it).
+
+        Raises
+        ------
+        ConditionError
+            Naming conditions that contradict each other.
+        """
+        from scipy import linalg
+
+        if self.size == 0:
+            if self.conditions:
+                raise ConditionError(f"{self.conditions[0].label!r}: the plan has no free coefficients; raise "
+                                     "the polynomials' degree")
+            return np.zeros(0)
+        A = np.array([c.row for c in self.conditions]).reshape(-1, self.size)
+        b = np.array([c.value for c in self.conditions])
+        scale = np.maximum(np.abs(A).max(axis=1, initial=0.0), 1e-300)
+        A, b = A / scale[:, None], b / scale
+        w = linalg.lstsq(A, b)[0] if len(b) else np.zeros(self.size)
+        if len(b) and np.any(np.abs(A @ w - b) > CONSISTENCY_RTOL * (1 + np.abs(b))):
+            raise ConditionError(self._conflict(A, b))
+        N = linalg.null_space(A) if len(b) else np.eye(self.size)
+        if N.size and cost is not None:
+            H, g = cost
+            w = w + N @ np.linalg.lstsq(N.T @ H @ N, -N.T @ (H @ w + g), rcond=None)[0]
+        return w
+
+    def _conflict(self, A: np.ndarray, b: np.ndarray) -> str:
+        """A message naming the first condition that contradicts those before it."""
+        from scipy import linalg
+
+        for k in range(1, len(b) + 1):
+            w = linalg.lstsq(A[:k], b[:k])[0]
+            if abs(A[k - 1] @ w - b[k - 1]) > CONSISTENCY_RTOL * (1 + abs(b[k - 1])):
+                before = ", ".join(repr(c.label) for c in self.conditions[max(0, k - 4):k - 1]) or "the boundaries"
+                return (f"the conditions cannot all hold: {self.conditions[k - 1].label!r} contradicts {before}; "
+                        "drop one, move it in time, or give the plan more free coefficients (degree)")
+        return "the conditions cannot all hold"  # pragma: no cover
+
+    def polynomials(self, w: np.ndarray) -> list[np.ndarray]:
+        """Each flat output's coefficients in v (``z`` first) for the free coefficients ``w``."""
+        out, start = [], 0
+        for o, k in zip(self.outputs, self.sizes):
+            out.append(o.rest + (w[start:start + k] @ o.terms if k else 0.0))
+            start += k
+        return out
+
+
+__all__ = ["Condition", "ConditionError", "FlatPlanner"]
