@@ -74,6 +74,11 @@ class Study:
     chunk_size : int
         Points evaluated per task (and per write of the result file).
     name : str
+    obstacles : tuple of Obstacle
+    motion : {'closed-form', 'ode'}
+        The motion model of every point (see :mod:`flatarm.motions`).
+    joint_torques : tuple
+        Nonlinear joint torques of the ODE model, ``((name, ((parameter, value), ...)), ...)``.
     """
 
     scenario: Scenario
@@ -83,6 +88,8 @@ class Study:
     chunk_size: int = 16
     name: str = "study"
     obstacles: tuple = field(default=(), compare=False)
+    motion: str = "closed-form"
+    joint_torques: tuple = ()  # ((name, ((parameter, value), ...)), ...): hashable, in a fixed order
 
     def __post_init__(self) -> None:
         if not self.parameters:
@@ -113,6 +120,11 @@ class Study:
                                "swept areas)")
         if isinstance(self.chunk_size, bool) or not isinstance(self.chunk_size, int) or self.chunk_size < 1:
             raise FlatarmError(f"chunk_size = {self.chunk_size!r} must be an integer >= 1")
+        from .motions import MOTION_MODELS, joint_torque
+
+        if self.motion not in MOTION_MODELS or (self.joint_torques and self.motion != "ode"):
+            raise FlatarmError(f"motion = {self.motion!r} must be one of {MOTION_MODELS} ('ode' for joint torques)")
+        joint_torque(self.scenario.arm, self.torque_spec)  # names and parameters checked now
         if set(self.outputs) & OBSTACLE_OUTPUTS and not (self.obstacles or self.scenario.obstacles):
             raise FlatarmError("collision outputs need obstacles (in the scenario or the study file)")
 
@@ -120,6 +132,11 @@ class Study:
     def shape(self) -> tuple[int, ...]:
         """Grid shape, one axis per parameter."""
         return tuple(len(v) for v in self.parameters.values())
+
+    @property
+    def torque_spec(self) -> dict:
+        """The joint torques as ``{name: {parameter: value}}``."""
+        return {name: dict(params) for name, params in self.joint_torques}
 
     @property
     def size(self) -> int:
@@ -175,8 +192,8 @@ def evaluate_point(study: Study, index: int) -> tuple[dict, int, str]:
         obstacles = (study.obstacles or scenario.obstacles) if set(study.outputs) & OBSTACLE_OUTPUTS else ()
         with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
             summary = evaluate(scenario, samples=1000, area=need_area, rtol=study.rtol, obstacles=obstacles,
-                               equivalent=bool({"equivalent_area_m2", "area_reduction_pct"} & set(study.outputs))
-                               ).summary()
+                               equivalent=bool({"equivalent_area_m2", "area_reduction_pct"} & set(study.outputs)),
+                               motion=study.motion, joint_torques=study.torque_spec).summary()
         return {k: summary[k] for k in study.outputs}, STATUS_OK, ""
     except Exception as exc:  # noqa: BLE001 - a failing point must never stop the others
         return {}, STATUS_FAILED, f"{type(exc).__name__}: {exc}"
@@ -366,7 +383,8 @@ def fingerprint(study: Study) -> str:
     import hashlib
 
     text = repr((sorted((k, tuple(map(repr, v))) for k, v in study.parameters.items()), study.outputs,
-                 repr(study.rtol), repr(study.scenario), repr(study.obstacles)))
+                 repr(study.rtol), repr(study.scenario), repr(study.obstacles), study.motion,
+                 repr(study.joint_torques)))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

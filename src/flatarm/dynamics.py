@@ -24,13 +24,11 @@ variants.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from collections.abc import Callable
 
 import numpy as np
 from numpy.polynomial import polynomial as P
-from scipy import integrate
-
 from .closed_form import PolynomialResponse, polynomial_response
 
 from .errors import FlatarmError, check_nonnegative, check_positive
@@ -161,6 +159,8 @@ class ClosedFormMotion:
         real arm whose parameters differ from the model does.
     """
 
+    method = "closed-form"
+
     def __init__(self, plan: Plan, arm=None):
         arm = plan.arm if arm is None else arm
         if (arm.n_links, arm.n_passive) != (plan.arm.n_links, plan.arm.n_passive):
@@ -257,7 +257,7 @@ def simulate(
     samples: int = 1000,
     t_after: float = 0.0,
     linear_range: float | None = None,
-    motion: ClosedFormMotion | None = None,
+    motion=None,
 ) -> SimulationResult:
     """Simulate eq. (1) under the planned torques from the planned start state, in closed form.
 
@@ -274,8 +274,10 @@ def simulate(
     linear_range : float, optional
         Spring's linear range (rad); a :class:`SpringRangeWarning` is issued
         when a passive joint exceeds it.
-    motion : ClosedFormMotion, optional
-        The plan's motion if already built (it is then not built again).
+    motion : Motion, optional
+        The plan's motion if already built (it is then not built again): a
+        :class:`ClosedFormMotion` or any :class:`flatarm.motions.Motion`
+        (an ODE motion with nonlinear joint torques, say).
 
     Returns
     -------
@@ -287,8 +289,8 @@ def simulate(
     peak = None
     if linear_range is not None:  # the continuous motion's excursion, not the samples'
         peak = float(np.max(max_abs(lambda tt: motion.q(tt)[:, plan.arm.n_motors:], float(t[0]), float(t[-1]))))
-    return _result(plan, t, q, dq, motion.q_end, motion.dq_end, motion.residual_amplitude, "closed-form",
-                   linear_range, peak)
+    return _result(plan, t, q, dq, motion.q_end, motion.dq_end, motion.residual_amplitude,
+                   getattr(motion, "method", "closed-form"), linear_range, peak)
 
 
 def max_samples(plan: Plan) -> int:
@@ -361,46 +363,13 @@ def simulate_ode(
     rtol, atol : float
         Integrator tolerances.
     """
+    from .motions import OdeMotion  # the ODE motion; this function samples it
+
     t = _time_grid(plan, t, samples, t_after)
-    arm = plan.arm
-    n, n_a = arm.n_links, arm.n_motors
-    M_inv = np.linalg.inv(arm.mass_matrix)
-    K, C = arm.stiffness_matrix, arm.damping_matrix
-    tau_poly = plan.torque_poly()
-
-    def rhs(time, x):
-        q, dq = x[:n], x[n:]
-        force = -C @ dq - K @ q
-        if time <= plan.tf:
-            force[:n_a] += polyval_rows(tau_poly, plan.normalised_time([time]))[0]
-        if extra_torque is not None:
-            force = force + np.asarray(extra_torque(time, q, dq), dtype=float)
-        return np.concatenate([dq, M_inv @ force])
-
-    x0 = np.concatenate([plan.q_start, np.zeros(n)])
-    t_end = max(t[-1], plan.tf)
-    # integrate in two pieces so the torque switch-off at tf is a step boundary
-    first = integrate.solve_ivp(rhs, (0.0, plan.tf), x0, method=method, rtol=rtol, atol=atol,
-                                dense_output=True)
-    ok, msg = first.success, first.message
-    x_tf = first.y[:, -1]
-    second = None
-    if t_end > plan.tf:
-        second = integrate.solve_ivp(rhs, (plan.tf, t_end), x_tf, method=method, rtol=rtol, atol=atol,
-                                     dense_output=True)
-        ok, msg = ok and second.success, second.message if not second.success else msg
-    x = np.empty((t.size, 2 * n))
-    inside = t <= plan.tf
-    x[inside] = first.sol(t[inside]).T
-    if np.any(~inside):
-        x[~inside] = second.sol(t[~inside]).T
-    system = _passive_system(arm, plan.half)
-    amplitude = _modal_amplitude(polynomial_response(system.A, np.zeros((2 * arm.n_passive, 1)), np.zeros(2 * arm.n_passive)),
-                                 np.concatenate([x_tf[n_a:n], x_tf[n + n_a:] * plan.half]), arm.n_passive)
-    res = _result(plan, t, x[:, :n], x[:, n:], x_tf[:n], x_tf[n:], amplitude, "ode", linear_range)
-    if not ok:
-        return replace(res, success=False, status=-1, message=str(msg))
-    return res
+    motion = OdeMotion(plan, extra_torque=extra_torque, t_after=max(float(t[-1]) - plan.tf, 0.0), rtol=rtol,
+                       atol=atol, integrator=method)
+    q, dq = motion.state(t)
+    return _result(plan, t, q, dq, motion.q_end, motion.dq_end, motion.residual_amplitude, "ode", linear_range)
 
 
 # ---------------------------------------------------------------------------
@@ -465,7 +434,7 @@ def figures_of_merit(plan: Plan, result: SimulationResult, motion=None) -> Merit
     dq = plan.q_poly(1)[: plan.arm.n_motors]
     cost = plan.torque_integrals()
     n_a = plan.arm.n_motors
-    if motion is None and result.method == "closed-form":
+    if motion is None and result.method == "closed-form":  # an ODE result without its motion: its samples
         motion = ClosedFormMotion(plan)
     if motion is not None:
         passive = max_abs(lambda t: motion.q(t)[:, n_a:], float(result.t[0]), float(result.t[-1]))

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .dynamics import ClosedFormMotion, Merit, SimulationResult, figures_of_merit, simulate
+from .dynamics import Merit, SimulationResult, figures_of_merit, simulate
 from .geometry.obstacles import CollisionReport, collision_report
 from .geometry.convergence import AREA_RTOL, ConvergedArea, converged_swept_area
 from .kinematics import fused_chain, link_outlines
@@ -33,8 +33,8 @@ class Evaluation:
     ----------
     scenario : Scenario
     plan : Plan
-    motion : ClosedFormMotion
-        The simulated motion, evaluable at any time.
+    motion : Motion
+        The simulated motion, evaluable at any time (closed form or ODE).
     result : SimulationResult
         The motion sampled for output.
     merit : Merit
@@ -47,7 +47,7 @@ class Evaluation:
 
     scenario: Scenario
     plan: Plan
-    motion: ClosedFormMotion
+    motion: object
     result: SimulationResult
     merit: Merit
     area: ConvergedArea | None
@@ -103,7 +103,7 @@ def area_reduction_pct(area: float, equivalent_area: float) -> float | None:
     return 100.0 * (1.0 - area / equivalent_area)
 
 
-def motion_swept_area(arm, motion: ClosedFormMotion, *, rtol: float = AREA_RTOL, check: bool = True) -> ConvergedArea:
+def motion_swept_area(arm, motion, *, rtol: float = AREA_RTOL, check: bool = True) -> ConvergedArea:
     """Converged swept area of a simulated motion over [0, tf]."""
     return converged_swept_area(lambda t: link_outlines(arm, motion.q(t)), motion.theta, 0.0, motion.plan.tf,
                                 rtol=rtol, check=check)
@@ -162,6 +162,8 @@ def evaluate(
     rtol: float = AREA_RTOL,
     obstacles=None,
     plan: Plan | None = None,
+    motion: str = "closed-form",
+    joint_torques: dict | None = None,
 ) -> Evaluation:
     """Plan, simulate and measure one scenario.
 
@@ -183,13 +185,22 @@ def evaluate(
         Default: the scenario's obstacles.
     plan : Plan, optional
         A plan already made for this scenario.
+    motion : {'closed-form', 'ode'}
+        How the arm moves: the exact linear model, or the ODE with
+        ``joint_torques`` (see :mod:`flatarm.motions`).
+    joint_torques : dict, optional
+        Nonlinear joint torques by name, ``{name: {parameter: value}}``
+        (``motion='ode'`` only), e.g. ``{"coulomb_friction": {"torque_nm": 1e-4}}``.
 
     Returns
     -------
     Evaluation
     """
+    from .motions import make_motion
+
     plan = scenario.plan() if plan is None else plan
-    motion = ClosedFormMotion(plan)
+    model = motion
+    motion = make_motion(plan, model, joint_torques=joint_torques, t_after=t_after)
     result = simulate(plan, samples=samples, t_after=t_after, linear_range=scenario.linear_range, motion=motion)
     merit = figures_of_merit(plan, result, motion)
     swept = equivalent_area = report = None

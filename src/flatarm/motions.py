@@ -1,0 +1,206 @@
+"""Motions: one interface for every model of how the arm moves, and the ODE motion with nonlinear joint torques.
+
+A :class:`Motion` gives joint angles and velocities at any times over
+``[0, tf + t_after]`` and knows the plan it came from and the arm it ran
+on.  Figures of merit, swept areas, collision checks, studies and the
+command line take any Motion, so a nonlinear model feeds everything the
+closed form does.  Implementations: :class:`flatarm.dynamics.ClosedFormMotion`
+(exact, the linear model) and :class:`OdeMotion` (``solve_ivp``'s dense
+output, with additive joint torques registered by name in
+:data:`JOINT_TORQUES`, parameters from a dict).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from scipy import integrate
+
+from .dynamics import ClosedFormMotion, _modal_amplitude, _passive_system
+from .closed_form import polynomial_response
+from .errors import FlatarmError, check_nonnegative
+from .planning import Plan, polyval_rows
+
+#: Motion models by name, as ``evaluate(..., motion=...)`` and studies take them.
+MOTION_MODELS = ("closed-form", "ode")
+
+
+@runtime_checkable
+class Motion(Protocol):
+    """What every motion provides (shapes: N times, n joints)."""
+
+    plan: Plan
+    arm: object
+    method: str
+    q_end: np.ndarray  # (n,) joint angles at tf (rad)
+    dq_end: np.ndarray  # (n,) joint velocities at tf (rad/s)
+
+    def state(self, t) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles and velocities at times t, each (N, n) (rad, rad/s)."""
+
+    def q(self, t) -> np.ndarray:
+        """Joint angles at times t, (N, n) (rad)."""
+
+    def theta(self, t) -> np.ndarray:
+        """Absolute link angles at times t, (N, n) (rad)."""
+
+    @property
+    def residual_amplitude(self) -> float:
+        """Largest envelope amplitude of the passive joints' free vibration after tf (rad)."""
+
+
+# ---------------------------------------------------------------------------
+# nonlinear joint torques
+
+
+def coulomb_friction(arm, *, torque_nm: float, smoothing_rad_s: float = 1e-4) -> Callable:
+    """Coulomb friction ``-tau_c tanh(dq / eps)`` in every passive joint (N m), smoothed over ``eps`` rad/s."""
+    tau = check_nonnegative("coulomb_friction.torque_nm", torque_nm, unit="N m")
+    eps = check_nonnegative("coulomb_friction.smoothing_rad_s", smoothing_rad_s, unit="rad/s") or 1e-12
+    n_a = arm.n_motors
+
+    def torque(t, q, dq):
+        out = np.zeros_like(q)
+        out[n_a:] = -tau * np.tanh(dq[n_a:] / eps)
+        return out
+
+    return torque
+
+
+def stiffening_spring(arm, *, beta_per_rad2: float) -> Callable:
+    """A spring ``k (1 + beta q^2) q`` instead of ``k q``: the extra ``-k beta q^3`` in every passive joint."""
+    beta = float(beta_per_rad2)
+    if not np.isfinite(beta):
+        raise FlatarmError(f"stiffening_spring.beta_per_rad2 = {beta_per_rad2!r} must be finite (1/rad^2)")
+    k, n_a = np.asarray(arm.stiffness), arm.n_motors
+
+    def torque(t, q, dq):
+        out = np.zeros_like(q)
+        out[n_a:] = -k * beta * q[n_a:] ** 3
+        return out
+
+    return torque
+
+
+#: Nonlinear joint torques by name: ``name -> factory(arm, **parameters) -> torque(t, q, dq) -> (n,)``.
+JOINT_TORQUES: dict[str, Callable] = {"coulomb_friction": coulomb_friction, "stiffening_spring": stiffening_spring}
+
+
+def joint_torque(arm, spec: dict | None) -> Callable | None:
+    """The sum of the named joint torques of ``spec`` (``{name: {parameter: value}}``), or None."""
+    if not spec:
+        return None
+    parts = []
+    for name, params in spec.items():
+        if name not in JOINT_TORQUES:
+            raise FlatarmError(f"joint torque {name!r} is not one of {sorted(JOINT_TORQUES)}")
+        try:
+            parts.append(JOINT_TORQUES[name](arm, **dict(params)))
+        except TypeError as exc:
+            raise FlatarmError(f"joint torque {name!r}: {exc}") from None
+    return lambda t, q, dq: sum(p(t, q, dq) for p in parts)
+
+
+# ---------------------------------------------------------------------------
+# the ODE motion
+
+
+class OdeMotion:
+    """Eq. (1) plus nonlinear joint torques, integrated once by ``solve_ivp`` (DOP853), evaluable at any time.
+
+    Parameters
+    ----------
+    plan : Plan
+        Its torques drive the arm from rest; zero after ``tf``.
+    extra_torque : callable, optional
+        ``extra_torque(t, q, dq) -> (n,)`` generalised joint torques (N m),
+        e.g. from :func:`joint_torque`.
+    t_after : float
+        How long past ``tf`` the motion is integrated (s).
+    rtol, atol : float
+        Integrator tolerances.
+    integrator : str
+        A ``solve_ivp`` method.
+    """
+
+    method = "ode"
+
+    def __init__(self, plan: Plan, *, extra_torque: Callable | None = None, t_after: float = 0.0,
+                 rtol: float = 1e-10, atol: float = 1e-12, integrator: str = "DOP853"):
+        self.plan, self.arm = plan, plan.arm
+        arm, n, n_a = plan.arm, plan.arm.n_links, plan.arm.n_motors
+        t_after = check_nonnegative("t_after", t_after, unit="s")
+        M_inv = np.linalg.inv(arm.mass_matrix)
+        K, C, tau_poly = arm.stiffness_matrix, arm.damping_matrix, plan.torque_poly()
+
+        def rhs(time, x):
+            q, dq = x[:n], x[n:]
+            force = -C @ dq - K @ q
+            if time <= plan.tf:
+                force[:n_a] += polyval_rows(tau_poly, plan.normalised_time([time]))[0]
+            if extra_torque is not None:
+                force = force + np.asarray(extra_torque(time, q, dq), dtype=float)
+            return np.concatenate([dq, M_inv @ force])
+
+        x0 = np.concatenate([plan.q_start, np.zeros(n)])
+        solve = lambda a, b, x: self._solve(rhs, a, b, x, rtol, atol, integrator)  # noqa: E731
+        self._pieces = [solve(0.0, plan.tf, x0)]
+        x_tf = self._pieces[0].y[:, -1]
+        if t_after > 0:  # the torque switch-off at tf is a step boundary
+            self._pieces.append(solve(plan.tf, plan.tf + t_after, x_tf))
+        self.t_end = plan.tf + t_after
+        self.q_end, self.dq_end = x_tf[:n], x_tf[n:]
+        self._y_end = np.concatenate([x_tf[n_a:n], x_tf[n + n_a:] * plan.half])
+
+    @staticmethod
+    def _solve(rhs, t0, t1, x0, rtol, atol, integrator):
+        sol = integrate.solve_ivp(rhs, (t0, t1), x0, method=integrator, rtol=rtol, atol=atol, dense_output=True)
+        if not sol.success:
+            raise FlatarmError(f"the ODE motion failed between {t0:g} and {t1:g} s: {sol.message}")
+        return sol
+
+    def state(self, t) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles and velocities at times ``t`` (N,) in [0, tf + t_after]; each (N, n) (rad, rad/s)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if t.size and (t.min() < 0 or t.max() > self.t_end * (1 + 1e-12)):
+            raise FlatarmError(f"t must be within [0, {self.t_end:g}] s, the span this ODE motion was integrated")
+        n = self.arm.n_links
+        x = np.empty((t.size, 2 * n))
+        inside = t <= self.plan.tf
+        x[inside] = self._pieces[0].sol(t[inside]).T
+        if np.any(~inside):
+            x[~inside] = self._pieces[1].sol(t[~inside]).T
+        return x[:, :n], x[:, n:]
+
+    def q(self, t) -> np.ndarray:
+        """Joint angles at times ``t``, shape (N, n) (rad)."""
+        return self.state(t)[0]
+
+    def theta(self, t) -> np.ndarray:
+        """Absolute link angles at times ``t``, shape (N, n) (rad)."""
+        return np.cumsum(self.state(t)[0], axis=1)
+
+    @property
+    def residual_amplitude(self) -> float:
+        """Envelope amplitude of the passive joints' linear free vibration from the state at tf (rad)."""
+        m = self.arm.n_passive
+        system = _passive_system(self.arm, self.plan.half)
+        return _modal_amplitude(polynomial_response(system.A, np.zeros((2 * m, 1)), np.zeros(2 * m)), self._y_end, m)
+
+
+def make_motion(plan: Plan, model: str = "closed-form", *, joint_torques: dict | None = None,
+                t_after: float = 0.0) -> Motion:
+    """The plan's motion under ``model`` (one of :data:`MOTION_MODELS`), with named nonlinear joint torques."""
+    if model not in MOTION_MODELS:
+        raise FlatarmError(f"motion = {model!r} must be one of {MOTION_MODELS}")
+    if model == "closed-form":
+        if joint_torques:
+            raise FlatarmError("nonlinear joint torques need motion = 'ode' (the closed form is the linear model)")
+        return ClosedFormMotion(plan)
+    return OdeMotion(plan, extra_torque=joint_torque(plan.arm, joint_torques), t_after=t_after)
+
+
+__all__ = ["JOINT_TORQUES", "MOTION_MODELS", "Motion", "OdeMotion", "coulomb_friction", "joint_torque",
+           "make_motion", "stiffening_spring"]

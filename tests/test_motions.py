@@ -1,0 +1,83 @@
+"""Motions: the ODE motion with nonlinear joint torques feeds everything the closed form does."""
+
+import numpy as np
+import pytest
+
+from flatarm import evaluate
+from flatarm.batch import STATUS_OK, Study, run_study
+from flatarm.dynamics import ClosedFormMotion
+from flatarm.errors import FlatarmError
+from flatarm.geometry.obstacles import Obstacle
+from flatarm.motions import Motion, OdeMotion, joint_torque, make_motion
+
+FRICTION = {"coulomb_friction": {"torque_nm": 2e-4}}
+BOX = Obstacle(((0.17, 0.22), (0.21, 0.22), (0.21, 0.26), (0.17, 0.26)))
+
+
+def test_both_motions_are_motions(paper):
+    plan = paper.plan()
+    assert isinstance(ClosedFormMotion(plan), Motion) and isinstance(OdeMotion(plan), Motion)
+
+
+def test_linear_ode_motion_is_the_closed_form(paper):
+    plan = paper.plan()
+    t = np.linspace(0, plan.tf + 0.5, 301)
+    ode, exact = OdeMotion(plan, t_after=0.5), ClosedFormMotion(plan)
+    assert np.abs(ode.q(t) - exact.q(t)).max() < 1e-8
+    assert ode.residual_amplitude == pytest.approx(exact.residual_amplitude, abs=1e-8)
+
+
+def test_nonlinear_ode_motion_through_evaluate(paper):
+    """Issue 10: an ODE motion with a nonlinear joint torque flows into a swept area and a collision check."""
+    linear = evaluate(paper, obstacles=(BOX,), equivalent=False)
+    rough = evaluate(paper, obstacles=(BOX,), equivalent=False, motion="ode", joint_torques=FRICTION)
+    assert rough.result.method == "ode"
+    # friction in the passive joint: the plan no longer cancels the swing, the arm ends off target
+    assert np.abs(rough.result.final_joint_error).max() > 1e-3
+    assert rough.area.rel_error <= 1e-4 and rough.area.area != pytest.approx(linear.area.area, rel=1e-4)
+    assert rough.collision.min_clearance != pytest.approx(linear.collision.min_clearance, rel=1e-6)
+    # an independent check of the clearance on the ODE motion, densely sampled
+    from flatarm.geometry.clearance import distances
+    from flatarm.kinematics import link_outlines
+
+    t = np.linspace(0, paper.tf, 20001)
+    dense = distances(lambda tt: link_outlines(paper.arm, rough.motion.q(tt)), BOX.geometry, t).min()
+    assert dense - 1e-7 <= rough.collision.min_clearance <= dense + 1e-9
+
+
+def test_nonlinear_ode_motion_in_a_two_point_study(paper, tmp_path):
+    study = Study(scenario=paper, parameters={"tf": (0.55, 0.7)}, outputs=("swept_area_m2", "final_joint_error_rad"),
+                  motion="ode", joint_torques=(("coulomb_friction", (("torque_nm", 2e-4),)),))
+    ds = run_study(study, tmp_path / "s.nc", workers=1)
+    assert (ds["status"].values == STATUS_OK).all()
+    direct = evaluate(paper.with_changes(tf=0.7), motion="ode", joint_torques=FRICTION, equivalent=False)
+    assert float(ds["swept_area_m2"].sel(tf=0.7)) == pytest.approx(direct.area.area, rel=1e-12)
+    linear = Study(scenario=paper, parameters={"tf": (0.55, 0.7)}, outputs=("swept_area_m2",))
+    from flatarm.batch import fingerprint
+
+    assert fingerprint(linear) != fingerprint(study)
+
+
+def test_stiffening_spring_against_its_closed_form_limit(paper):
+    """beta -> 0 gives the linear motion; a real beta changes it (the plan no longer cancels the swing)."""
+    plan = paper.plan()
+    t = np.linspace(0, plan.tf, 201)
+    soft = OdeMotion(plan, extra_torque=joint_torque(plan.arm, {"stiffening_spring": {"beta_per_rad2": 1e-9}}))
+    stiff = OdeMotion(plan, extra_torque=joint_torque(plan.arm, {"stiffening_spring": {"beta_per_rad2": 0.5}}))
+    exact = ClosedFormMotion(plan)
+    assert np.abs(soft.q(t) - exact.q(t)).max() < 1e-6
+    assert np.abs(stiff.q(t) - exact.q(t)).max() > 1e-2 and np.abs(stiff.q_end - plan.q_end).max() > 1e-3
+
+
+def test_bad_motion_requests(paper):
+    plan = paper.plan()
+    with pytest.raises(FlatarmError, match="motion = 'euler' must be one of"):
+        make_motion(plan, "euler")
+    with pytest.raises(FlatarmError, match="joint torque 'magic' is not one of"):
+        joint_torque(plan.arm, {"magic": {}})
+    with pytest.raises(FlatarmError, match="joint torque 'coulomb_friction'"):
+        joint_torque(plan.arm, {"coulomb_friction": {"force": 1}})
+    with pytest.raises(FlatarmError, match="need motion = 'ode'"):
+        make_motion(plan, "closed-form", joint_torques=FRICTION)
+    with pytest.raises(FlatarmError, match=r"t must be within \[0, 0.6\] s"):
+        OdeMotion(plan).q([0.7])
