@@ -70,6 +70,17 @@ def test_numeric_simulate_flags(capsys, flag, value):
         assert_clear_error(status, err, *SIMULATE_FLAGS[flag])
 
 
+@pytest.mark.parametrize("flag, name", [("--coulomb-friction", "coulomb_friction"), ("--stiffening", "stiffening")])
+@pytest.mark.parametrize("value", [0.0, 2e-4, 0.1, -1.0, math.nan, math.inf, 1e-300, 1e300])
+def test_numeric_nonlinear_joint_flags(capsys, flag, name, value):
+    status, out, err = run(capsys, "simulate", "--json", "--no-area", flag, repr(value))
+    if status == 0:
+        summary = json.loads(out)
+        assert all(math.isfinite(x) for x in summary["final_joint_error_rad"])
+    else:
+        assert_clear_error(status, err, name, "too stiff")
+
+
 @FAST
 @given(value=st.sampled_from([0, 1, -5, 2, 3, 10 ** 9, 10 ** 12]))
 def test_numeric_samples(capsys, value):

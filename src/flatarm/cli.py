@@ -132,8 +132,14 @@ def cmd_simulate(args) -> int:
 
         scenario = replace(scenario, linear_range=check_positive("--linear-range", args.linear_range, unit="rad"))
     obstacles = load_obstacles(args.obstacles) if args.obstacles else None
+    torques = {}
+    if args.coulomb_friction is not None:
+        torques["coulomb_friction"] = {"torque_nm": args.coulomb_friction}
+    if args.stiffening is not None:
+        torques["stiffening_spring"] = {"beta_per_rad2": args.stiffening}
+    motion = args.motion or ("ode" if torques else "closed-form")
     ev = evaluate(scenario, samples=args.samples, t_after=args.t_after, area=not args.no_area, rtol=args.rtol,
-                  obstacles=obstacles)
+                  obstacles=obstacles, motion=motion, joint_torques=torques or None)
     if args.out:
         write_simulation_outputs(ev, args.out, obstacles)
     summary = ev.summary()
@@ -230,6 +236,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--obstacles", type=Path, default=None, help="obstacles: TOML with [[obstacles]] or a DXF file")
     p.add_argument("--linear-range", type=float, default=None,
                    help="the spring's linear range (rad): warn when the passive joint goes beyond it")
+    p.add_argument("--motion", choices=("closed-form", "ode"), default=None,
+                   help="motion model: the exact linear closed form (default) or the ODE")
+    p.add_argument("--coulomb-friction", type=float, default=None, metavar="N_M",
+                   help="Coulomb friction torque in the passive joints (N m); implies --motion ode")
+    p.add_argument("--stiffening", type=float, default=None, metavar="PER_RAD2",
+                   help="stiffening spring k (1 + beta q^2): beta (1/rad^2); implies --motion ode")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--out", type=Path, default=None, help="write CSV, JSON, figures and region exports here")
     p.set_defaults(func=cmd_simulate)

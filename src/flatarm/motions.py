@@ -25,6 +25,13 @@ from .planning import Plan, polyval_rows
 
 #: Motion models by name, as ``evaluate(..., motion=...)`` and studies take them.
 MOTION_MODELS = ("closed-form", "ode")
+#: Most right-hand-side evaluations an ODE motion may take (a few seconds): beyond, the joint torques make it
+#: too stiff for an explicit integrator, and it stops with an error instead of running for hours.
+MAX_RHS_CALLS = 200_000
+
+
+class _TooStiff(Exception):
+    """Raised inside the integrator when :data:`MAX_RHS_CALLS` is reached."""
 
 
 @runtime_checkable
@@ -72,8 +79,8 @@ def coulomb_friction(arm, *, torque_nm: float, smoothing_rad_s: float = 1e-4) ->
 def stiffening_spring(arm, *, beta_per_rad2: float) -> Callable:
     """A spring ``k (1 + beta q^2) q`` instead of ``k q``: the extra ``-k beta q^3`` in every passive joint."""
     beta = float(beta_per_rad2)
-    if not np.isfinite(beta):
-        raise FlatarmError(f"stiffening_spring.beta_per_rad2 = {beta_per_rad2!r} must be finite (1/rad^2)")
+    if not (np.isfinite(beta) and 0 <= beta <= 1e6):
+        raise FlatarmError(f"stiffening_spring.beta_per_rad2 = {beta_per_rad2!r} must be in [0, 1e6] (1/rad^2)")
     k, n_a = np.asarray(arm.stiffness), arm.n_motors
 
     def torque(t, q, dq):
@@ -135,7 +142,12 @@ class OdeMotion:
         M_inv = np.linalg.inv(arm.mass_matrix)
         K, C, tau_poly = arm.stiffness_matrix, arm.damping_matrix, plan.torque_poly()
 
+        calls = [0]
+
         def rhs(time, x):
+            calls[0] += 1
+            if calls[0] > MAX_RHS_CALLS:
+                raise _TooStiff
             q, dq = x[:n], x[n:]
             force = -C @ dq - K @ q
             if time <= plan.tf:
@@ -146,10 +158,14 @@ class OdeMotion:
 
         x0 = np.concatenate([plan.q_start, np.zeros(n)])
         solve = lambda a, b, x: self._solve(rhs, a, b, x, rtol, atol, integrator)  # noqa: E731
-        self._pieces = [solve(0.0, plan.tf, x0)]
-        x_tf = self._pieces[0].y[:, -1]
-        if t_after > 0:  # the torque switch-off at tf is a step boundary
-            self._pieces.append(solve(plan.tf, plan.tf + t_after, x_tf))
+        try:
+            self._pieces = [solve(0.0, plan.tf, x0)]
+            x_tf = self._pieces[0].y[:, -1]
+            if t_after > 0:  # the torque switch-off at tf is a step boundary
+                self._pieces.append(solve(plan.tf, plan.tf + t_after, x_tf))
+        except _TooStiff:
+            raise FlatarmError(f"the ODE motion needs more than {MAX_RHS_CALLS} evaluations: the joint torques make it "
+                               "too stiff (a smaller friction torque or a larger smoothing_rad_s)") from None
         self.t_end = plan.tf + t_after
         self.q_end, self.dq_end = x_tf[:n], x_tf[n:]
         self._y_end = np.concatenate([x_tf[n_a:n], x_tf[n + n_a:] * plan.half])
