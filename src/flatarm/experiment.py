@@ -375,102 +375,21 @@ def load_run(folder: str | Path, *, arm_file: str | Path | None = None, interpol
     if "tf_s" in run_t and abs(run_t["tf_s"] - scenario.tf) > 1e-9 * scenario.tf:
         raise MeasurementError(f"{folder / 'run.toml'} [run]: tf_s = {run_t['tf_s']!r} s differs from the scenario's "
                                f"tf_s = {scenario.tf!r} s: the run was not made with this plan")
+    from .run_checks import check_rigid_fit, check_time_scale, check_time_spans, drop_outlier_frames, reject_spikes
+
     step = 2 * math.pi / enc["counts_per_rev"] if "counts_per_rev" in enc else 0.0
     motor, spikes = reject_spikes(motor, step)
-    track, outliers = _drop_outlier_frames(track, local)
+    track, outliers = drop_outlier_frames(track, local)
     angle, origin, residual = rigid_fit(track.xy, local)
-    _check_rigid_fit(markers_file, residual, local)
+    check_rigid_fit(markers_file, residual, local)
     if kind == "driven":
-        _check_time_scale(folder / run_t.get("encoder", "encoder.csv"), t_enc, motor, scenario)
-    spans = (float(t_enc[-1] - t_enc[0]), float(track.t[-1] - track.t[0]))
-    if not 1 / TIME_SCALE_LIMIT <= spans[1] / max(spans[0], 1e-300) <= TIME_SCALE_LIMIT:
-        raise MeasurementError(f"{markers_file}: the camera records {spans[1]:.4g} s, the encoder {spans[0]:.4g} s: "
-                               "check the time columns' units (t [s] or t [ms])")
+        check_time_scale(folder / run_t.get("encoder", "encoder.csv"), t_enc, motor, scenario)
+    check_time_spans(markers_file, t_enc, track.t)
     run = Run(folder, scenario, t_enc, motor, track, link, local, angle, origin, residual, align, offset, kind,
               int(spikes.size), outliers)
     if align == "xcorr" and kind == "driven":
         run = replace(run, camera_offset=estimate_camera_offset(run))
     return run
-
-
-#: Spike rejection: threshold in robust standard deviations of the second differences.
-SPIKE_SIGMAS = 8.0
-#: A frame whose rigid-fit residual exceeds this many times the median is an outlier.
-OUTLIER_FRAME_FACTOR = 10.0
-#: Largest rms rigid-fit residual relative to the markers' spread: beyond, they are not on one rigid link.
-RIGID_FIT_LIMIT = 0.05
-#: Largest ratio between the measured and the planned duration of the motor's move.
-TIME_SCALE_LIMIT = 3.0
-
-
-def reject_spikes(angle: np.ndarray, step: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Replace isolated spikes of a sampled angle by the mean of their neighbours.
-
-    A smooth, finely sampled motion has tiny second differences; a spike of
-    height h gives ``-2h`` at the spike and ``h`` beside it.  The largest
-    second difference beyond :data:`SPIKE_SIGMAS` robust standard deviations
-    (and 4 quantisation ``step``) is bridged, and the search repeated.
-
-    Returns
-    -------
-    angle : ndarray (N,)
-        With spikes bridged.
-    spikes : ndarray of int
-        Their indices.
-    """
-    out = np.asarray(angle, dtype=float).copy()
-    if out.size < 5:
-        return out, np.zeros(0, dtype=int)
-    d2 = out[:-2] - 2 * out[1:-1] + out[2:]
-    limit = max(SPIKE_SIGMAS * 1.4826 * float(np.median(np.abs(d2 - np.median(d2)))), 4 * step, 1e-12)
-    spikes = []
-    for _ in range(max(out.size // 100, 1)):
-        d2 = out[:-2] - 2 * out[1:-1] + out[2:]
-        i = int(np.argmax(np.abs(d2)))
-        if abs(d2[i]) <= limit:
-            break
-        out[i + 1] = 0.5 * (out[i] + out[i + 2])
-        spikes.append(i + 1)
-    return out, np.asarray(sorted(spikes), dtype=int)
-
-
-def _drop_outlier_frames(track: MarkerTrack, local: np.ndarray) -> tuple[MarkerTrack, int]:
-    """The track without frames whose markers do not fit the rigid link (residual far above the median)."""
-    _, _, residual = rigid_fit(track.xy, local)
-    limit = OUTLIER_FRAME_FACTOR * max(float(np.median(residual)), 1e-9)
-    bad = residual > limit
-    if not np.any(bad) or bad.sum() > track.t.size // 10:
-        return track, 0
-    return replace(track, t=track.t[~bad], xy=track.xy[~bad]), int(bad.sum())
-
-
-def _check_rigid_fit(path: Path, residual: np.ndarray, local: np.ndarray) -> None:
-    spread = float(np.sqrt(np.mean(np.sum((local - local.mean(axis=0)) ** 2, axis=1))))
-    rms = float(np.sqrt(np.mean(residual ** 2)))
-    if rms > RIGID_FIT_LIMIT * spread:
-        raise MeasurementError(f"{path}: the markers do not move as one rigid link: rms fit residual {rms * 1e3:.3g} mm "
-                               f"against a marker spread of {spread * 1e3:.3g} mm (limit {RIGID_FIT_LIMIT:.0%}); "
-                               "swapped columns, a wrong calibration or wrong positions_link_m?")
-
-
-def _move_duration(t: np.ndarray, angle: np.ndarray) -> float:
-    """Time between 5 % and 95 % of a sampled move (s); 0 for no move."""
-    travel = np.abs(angle - angle[0])
-    total = float(np.abs(angle[-1] - angle[0]))
-    if total == 0:
-        return 0.0
-    return float(t[np.argmax(travel >= 0.95 * total)] - t[np.argmax(travel >= 0.05 * total)])
-
-
-def _check_time_scale(path: Path, t: np.ndarray, motor: np.ndarray, scenario) -> None:
-    """Refuse an encoder record whose move lasts far longer or shorter than the plan's (a wrong time unit)."""
-    plan_t = np.linspace(0.0, scenario.tf, 2001)
-    planned = _move_duration(plan_t, scenario.plan().q(plan_t)[:, 0])
-    measured = _move_duration(t, motor)
-    if planned > 0 and measured > 0 and not 1 / TIME_SCALE_LIMIT <= measured / planned <= TIME_SCALE_LIMIT:
-        raise MeasurementError(f"{path}: the motor's move takes {measured:.4g} s, the plan's {planned:.4g} s "
-                               f"(tf = {scenario.tf:g} s): check the time column's unit (t [s] or t [ms]) and that "
-                               "the scenario is the plan that was run")
 
 
 def _model_motion(scenario):
@@ -540,4 +459,4 @@ def _arm_with(arm, k: float, c: float, J_last: float):
 
 
 __all__ = ["Calibration", "MarkerTrack", "Run", "estimate_camera_offset", "find_runs", "load_run",
-           "measured_joint_angles", "read_calibration", "read_encoder", "read_markers", "reject_spikes", "rigid_fit"]
+           "measured_joint_angles", "read_calibration", "read_encoder", "read_markers", "rigid_fit"]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .batch import Study, run_study, valley_of_minima
+from .batch import Study, run_study
 from .errors import FlatarmError
 from .evaluate import evaluate, equivalent_swept_area
 from .geometry.convergence import AREA_RTOL
@@ -129,6 +129,42 @@ def period_time_map(scenario: Scenario, tf_values, period_values, *, out, rtol: 
                   rtol=rtol, chunk_size=chunk_size, name="period-time-map")
     ds = run_study(study, out, workers=workers, scheduler=scheduler, resume=resume, progress=progress)
     return add_valley(ds)
+
+
+def valley_of_minima(area, *, along: str, other: str):
+    """For every value of ``other``, the ``along`` value minimising ``area`` (parabolic refinement).
+
+    Parameters
+    ----------
+    area : xarray.DataArray
+        2-D, dims (``other``, ``along``) in any order.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``{along}_at_min`` and ``area_min`` over ``other``; NaN where the
+        minimum sits on the grid edge (no interior valley there).
+    """
+    import xarray as xr
+
+    a = area.transpose(other, along)
+    x = a[along].values
+    best_x = np.full(a.shape[0], np.nan)
+    best_a = np.full(a.shape[0], np.nan)
+    for i, row in enumerate(a.values):
+        if not np.any(np.isfinite(row)):
+            continue
+        j = int(np.nanargmin(row))
+        if 0 < j < len(row) - 1 and np.all(np.isfinite(row[j - 1:j + 2])):
+            y0, y1, y2 = row[j - 1:j + 2]
+            denom = y0 - 2 * y1 + y2
+            shift = 0.5 * (y0 - y2) / denom if denom > 0 else 0.0
+            shift = float(np.clip(shift, -1, 1))
+            h = x[j + 1] - x[j] if shift > 0 else x[j] - x[j - 1]
+            best_x[i] = x[j] + shift * h
+            best_a[i] = y1 - 0.25 * (y0 - y2) * shift
+    return xr.Dataset({f"{along}_at_min": ((other,), best_x), "area_min": ((other,), best_a)},
+                      coords={other: a[other].values})
 
 
 def add_valley(ds):

@@ -1,0 +1,108 @@
+"""Plausibility checks of a measured run: encoder spikes, outlier camera frames, a rigid fit, the time scale.
+
+Each either repairs what a bench records by accident (an isolated spike,
+a frame with a wild marker), counted in the results, or refuses data that
+cannot be what was planned (markers that are not on one rigid link, a move
+a thousand times too long: a wrong unit) with a message naming the file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from .errors import MeasurementError
+from .experiment import MarkerTrack, rigid_fit
+
+#: Spike rejection: threshold in robust standard deviations of the second differences.
+SPIKE_SIGMAS = 8.0
+#: A frame whose rigid-fit residual exceeds this many times the median is an outlier.
+OUTLIER_FRAME_FACTOR = 10.0
+#: Largest rms rigid-fit residual relative to the markers' spread: beyond, they are not on one rigid link.
+RIGID_FIT_LIMIT = 0.05
+#: Largest ratio between the measured and the planned duration of the motor's move.
+TIME_SCALE_LIMIT = 3.0
+
+
+def reject_spikes(angle: np.ndarray, step: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Replace isolated spikes of a sampled angle by the mean of their neighbours.
+
+    A smooth, finely sampled motion has tiny second differences; a spike of
+    height h gives ``-2h`` at the spike and ``h`` beside it.  The largest
+    second difference beyond :data:`SPIKE_SIGMAS` robust standard deviations
+    (and 4 quantisation ``step``) is bridged, and the search repeated.
+
+    Returns
+    -------
+    angle : ndarray (N,)
+        With spikes bridged.
+    spikes : ndarray of int
+        Their indices.
+    """
+    out = np.asarray(angle, dtype=float).copy()
+    if out.size < 5:
+        return out, np.zeros(0, dtype=int)
+    d2 = out[:-2] - 2 * out[1:-1] + out[2:]
+    limit = max(SPIKE_SIGMAS * 1.4826 * float(np.median(np.abs(d2 - np.median(d2)))), 4 * step, 1e-12)
+    spikes = []
+    for _ in range(max(out.size // 100, 1)):
+        d2 = out[:-2] - 2 * out[1:-1] + out[2:]
+        i = int(np.argmax(np.abs(d2)))
+        if abs(d2[i]) <= limit:
+            break
+        out[i + 1] = 0.5 * (out[i] + out[i + 2])
+        spikes.append(i + 1)
+    return out, np.asarray(sorted(spikes), dtype=int)
+
+
+def drop_outlier_frames(track: MarkerTrack, local: np.ndarray) -> tuple[MarkerTrack, int]:
+    """The track without frames whose markers do not fit the rigid link (residual far above the median)."""
+    _, _, residual = rigid_fit(track.xy, local)
+    limit = OUTLIER_FRAME_FACTOR * max(float(np.median(residual)), 1e-9)
+    bad = residual > limit
+    if not np.any(bad) or bad.sum() > track.t.size // 10:
+        return track, 0
+    return replace(track, t=track.t[~bad], xy=track.xy[~bad]), int(bad.sum())
+
+
+def check_rigid_fit(path: Path, residual: np.ndarray, local: np.ndarray) -> None:
+    """Refuse markers whose rms rigid-fit residual exceeds :data:`RIGID_FIT_LIMIT` of their spread."""
+    spread = float(np.sqrt(np.mean(np.sum((local - local.mean(axis=0)) ** 2, axis=1))))
+    rms = float(np.sqrt(np.mean(residual ** 2)))
+    if rms > RIGID_FIT_LIMIT * spread:
+        raise MeasurementError(f"{path}: the markers do not move as one rigid link: rms fit residual {rms * 1e3:.3g} mm "
+                               f"against a marker spread of {spread * 1e3:.3g} mm (limit {RIGID_FIT_LIMIT:.0%}); "
+                               "swapped columns, a wrong calibration or wrong positions_link_m?")
+
+
+def _move_duration(t: np.ndarray, angle: np.ndarray) -> float:
+    """Time between 5 % and 95 % of a sampled move (s); 0 for no move."""
+    travel = np.abs(angle - angle[0])
+    total = float(np.abs(angle[-1] - angle[0]))
+    if total == 0:
+        return 0.0
+    return float(t[np.argmax(travel >= 0.95 * total)] - t[np.argmax(travel >= 0.05 * total)])
+
+
+def check_time_scale(path: Path, t: np.ndarray, motor: np.ndarray, scenario) -> None:
+    """Refuse an encoder record whose move lasts far longer or shorter than the plan's (a wrong time unit)."""
+    plan_t = np.linspace(0.0, scenario.tf, 2001)
+    planned = _move_duration(plan_t, scenario.plan().q(plan_t)[:, 0])
+    measured = _move_duration(t, motor)
+    if planned > 0 and measured > 0 and not 1 / TIME_SCALE_LIMIT <= measured / planned <= TIME_SCALE_LIMIT:
+        raise MeasurementError(f"{path}: the motor's move takes {measured:.4g} s, the plan's {planned:.4g} s "
+                               f"(tf = {scenario.tf:g} s): check the time column's unit (t [s] or t [ms]) and that "
+                               "the scenario is the plan that was run")
+
+
+def check_time_spans(path: Path, t_enc: np.ndarray, t_cam: np.ndarray) -> None:
+    """Refuse a camera record far longer or shorter than the encoder's (a wrong time unit in one of them)."""
+    spans = (float(t_enc[-1] - t_enc[0]), float(t_cam[-1] - t_cam[0]))
+    if not 1 / TIME_SCALE_LIMIT <= spans[1] / max(spans[0], 1e-300) <= TIME_SCALE_LIMIT:
+        raise MeasurementError(f"{path}: the camera records {spans[1]:.4g} s, the encoder {spans[0]:.4g} s: "
+                               "check the time columns' units (t [s] or t [ms])")
+
+
+__all__ = ["check_rigid_fit", "check_time_scale", "check_time_spans", "drop_outlier_frames", "reject_spikes"]
