@@ -173,13 +173,13 @@ def test_rest_to_rest_through_the_planner_is_unchanged(paper):
 def test_interior_condition_through_the_planner_api(paper, model):
     """Issue 10: a via-point-shaped condition added with no change outside planning, hit to 1e-9 rad."""
     from flatarm.dynamics import ClosedFormMotion
-    from flatarm.planning import flat_planner, plan_from, plan_orders
+    from flatarm.planning import flat_planner, plan_from
 
     planner = flat_planner(paper.arm, paper.q_start, paper.q_end, paper.tf, damping_model=model, free=(3, 1))
     planner.add(planner.joint_row(1, 0.2), 0.3, "q2 at 0.2 s")
     planner.add(planner.joint_row(0, 0.35), 1.2, "q1 at 0.35 s")
     planner.add(planner.joint_row(2, 0.35, order=1), 0.0, "q3 at rest at 0.35 s")
-    plan = plan_from(planner, planner.solve(planner.default_cost(plan_orders(planner))))
+    plan = plan_from(planner, planner.solve())
     np.testing.assert_allclose(plan.q([0.2])[0, 1], 0.3, atol=1e-12)
     np.testing.assert_allclose(plan.q([0.35])[0, 0], 1.2, atol=1e-12)
     if model == "exact":  # the simulated arm passes there too, and still ends at rest at the target
@@ -192,12 +192,12 @@ def test_interior_condition_through_the_planner_api(paper, model):
 def test_interior_condition_two_passive_joints():
     from flatarm import Arm
     from flatarm.dynamics import ClosedFormMotion
-    from flatarm.planning import flat_planner, plan_from, plan_orders
+    from flatarm.planning import flat_planner, plan_from
 
     arm = Arm.from_inertias([2e-2, 4e-3, 1e-3, 2e-4], [3e-3, 1e-3], damping_ratio=0.05, lengths=[0.1] * 4)
     planner = flat_planner(arm, [0, 0.2, 0, 0], [1.0, -0.5, 0, 0], 0.8, smoothness=(7, 2), free=(2, 0))
     planner.add(planner.joint_row(3, 0.4), 0.05, "q4 at 0.4 s")
-    motion = ClosedFormMotion(plan_from(planner, planner.solve(planner.default_cost(plan_orders(planner)))))
+    motion = ClosedFormMotion(plan_from(planner, planner.solve()))
     assert abs(motion.q([0.4])[0, 3] - 0.05) < 1e-9
     assert np.abs(motion.q_end - [1.0, -0.5, 0, 0]).max() < 1e-9
 

@@ -141,7 +141,26 @@ def _modal_amplitude(response: PolynomialResponse, y: np.ndarray, m: int) -> flo
     return float(np.max(contrib.sum(axis=1)))
 
 
-class ClosedFormMotion:
+class MotionMethods:
+    """What every motion derives from its ``state(t)``: joint angles and absolute link angles alone."""
+
+    def q(self, t) -> np.ndarray:
+        """Joint angles at times ``t``, shape (N, n) (rad)."""
+        return self.state(t)[0]
+
+    def theta(self, t) -> np.ndarray:
+        """Absolute link angles at times ``t``, shape (N, n) (rad)."""
+        return np.cumsum(self.state(t)[0], axis=1)
+
+
+def free_vibration_amplitude(arm, half: float, y: np.ndarray) -> float:
+    """Largest envelope amplitude of the passive joints' free (linear) vibration from state y = (q_p, dq_p/dv) (rad)."""
+    system = _passive_system(arm, half)
+    m = arm.n_passive
+    return _modal_amplitude(polynomial_response(system.A, np.zeros((2 * m, 1)), np.zeros(2 * m)), y, m)
+
+
+class ClosedFormMotion(MotionMethods):
     """The exact response of eq. (1) to a plan's torques, evaluable at any times.
 
     Built once per plan (the modal data and the polynomial particular
@@ -235,14 +254,6 @@ class ClosedFormMotion:
             dqa = dqe[:n_a] - (dqp - dqe[n_a:]) @ self._coupling
             q[~inside], dq[~inside] = np.hstack([qa, qp]), np.hstack([dqa, dqp])
         return q, dq
-
-    def q(self, t) -> np.ndarray:
-        """Joint angles at times ``t``, shape (N, n) (rad)."""
-        return self.state(t)[0]
-
-    def theta(self, t) -> np.ndarray:
-        """Absolute link angles at times ``t``, shape (N, n) (rad)."""
-        return np.cumsum(self.state(t)[0], axis=1)
 
     @property
     def residual_amplitude(self) -> float:

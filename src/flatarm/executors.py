@@ -9,6 +9,7 @@ writing the same result file.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import threading
 import time
@@ -104,10 +105,8 @@ def _exit_with_parent_of_nanny() -> None:
         while psutil.pid_exists(study) and psutil.Process(study).status() != psutil.STATUS_ZOMBIE:
             time.sleep(PARENT_POLL_S)
         for proc in (psutil.Process(os.getppid()), psutil.Process()):  # the nanny, then this worker
-            try:
+            with contextlib.suppress(psutil.Error):
                 proc.kill()
-            except psutil.Error:
-                pass
 
     threading.Thread(target=watch, name="flatarm-study-watch", daemon=True).start()
 
@@ -161,11 +160,9 @@ class OutputLock:
                 os.close(fd)
                 raise FlatarmError(f"{self.path.with_suffix('')} is being written by another flatarm process "
                                    f"(lock {self.path}); wait for it to finish or choose another output") from None
-            try:  # the holder before us may have removed the file: lock the one that is there now
-                if os.fstat(fd).st_ino == os.stat(self.path).st_ino:
+            with contextlib.suppress(FileNotFoundError):  # the holder before us may have removed the file
+                if os.fstat(fd).st_ino == os.stat(self.path).st_ino:  # lock the one that is there now
                     break
-            except FileNotFoundError:
-                pass
             os.close(fd)
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}\n".encode())
@@ -173,10 +170,8 @@ class OutputLock:
         return self
 
     def __exit__(self, *exc) -> None:
-        try:
+        with contextlib.suppress(FileNotFoundError):
             os.unlink(self.path)
-        except FileNotFoundError:
-            pass
         os.close(self._fd)
         self._fd = None
 

@@ -94,7 +94,8 @@ class FlatPlanner:
     def __init__(self, tf: float, operators, rests, orders, free):
         self.tf, self.half = float(tf), 0.5 * float(tf)
         self.operators = [np.asarray(op, dtype=float) for op in operators]
-        self.outputs = [_output(r, k, f) for r, k, f in zip(rests, orders, free)]
+        self.orders = [int(k) for k in orders]
+        self.outputs = [_output(r, k, f) for r, k, f in zip(rests, self.orders, free)]
         self.sizes = [o.terms.shape[0] for o in self.outputs]
         self.size = int(sum(self.sizes))
         self.conditions: list[Condition] = []
@@ -142,11 +143,11 @@ class FlatPlanner:
         self.conditions.append(Condition(np.asarray(row, dtype=float), float(value) - const, label))
 
     # ---------------------------------------------------------------- solve
-    def default_cost(self, orders) -> np.ndarray:
+    def default_cost(self) -> tuple[np.ndarray, np.ndarray]:
         """Hessian and gradient of the sum over flat outputs of ``int (d^(r+1) f / dt^(r+1))^2 dv``."""
         H, g = np.zeros((self.size, self.size)), np.zeros(self.size)
         start = 0
-        for o, r, k in zip(self.outputs, orders, self.sizes):
+        for o, r, k in zip(self.outputs, self.orders, self.sizes):
             if k:
                 D = np.array([P.polyder(row, r + 1) for row in np.vstack([o.rest[None, :], o.terms])])
                 gram = np.array([[P.polyval(1, P.polyint(P.polymul(a, b), lbnd=-1)) for b in D] for a in D])
@@ -161,8 +162,7 @@ class FlatPlanner:
         Parameters
         ----------
         cost : (H, g), optional
-            The quadratic cost; default: see :meth:`default_cost` (needs the
-            vanishing orders, so :func:`flatarm.planning.plan_motion` passes it).
+            The quadratic cost; default: :meth:`default_cost`.
 
         Raises
         ------
@@ -184,8 +184,8 @@ class FlatPlanner:
         if len(b) and np.any(np.abs(A @ w - b) > CONSISTENCY_RTOL * (1 + np.abs(b))):
             raise ConditionError(self._conflict(A, b))
         N = linalg.null_space(A) if len(b) else np.eye(self.size)
-        if N.size and cost is not None:
-            H, g = cost
+        if N.size:
+            H, g = self.default_cost() if cost is None else cost
             w = w + N @ np.linalg.lstsq(N.T @ H @ N, -N.T @ (H @ w + g), rcond=None)[0]
         return w
 

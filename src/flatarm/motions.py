@@ -18,8 +18,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from scipy import integrate
 
-from .dynamics import ClosedFormMotion, _modal_amplitude, _passive_system
-from .closed_form import polynomial_response
+from .dynamics import ClosedFormMotion, MotionMethods, free_vibration_amplitude
 from .errors import FlatarmError, check_nonnegative
 from .planning import Plan, polyval_rows
 
@@ -114,7 +113,7 @@ def joint_torque(arm, spec: dict | None) -> Callable | None:
 # the ODE motion
 
 
-class OdeMotion:
+class OdeMotion(MotionMethods):
     """Eq. (1) plus nonlinear joint torques, integrated once by ``solve_ivp`` (DOP853), evaluable at any time.
 
     Parameters
@@ -190,20 +189,10 @@ class OdeMotion:
             x[~inside] = self._pieces[1].sol(t[~inside]).T
         return x[:, :n], x[:, n:]
 
-    def q(self, t) -> np.ndarray:
-        """Joint angles at times ``t``, shape (N, n) (rad)."""
-        return self.state(t)[0]
-
-    def theta(self, t) -> np.ndarray:
-        """Absolute link angles at times ``t``, shape (N, n) (rad)."""
-        return np.cumsum(self.state(t)[0], axis=1)
-
     @property
     def residual_amplitude(self) -> float:
         """Envelope amplitude of the passive joints' linear free vibration from the state at tf (rad)."""
-        m = self.arm.n_passive
-        system = _passive_system(self.arm, self.plan.half)
-        return _modal_amplitude(polynomial_response(system.A, np.zeros((2 * m, 1)), np.zeros(2 * m)), self._y_end, m)
+        return free_vibration_amplitude(self.arm, self.plan.half, self._y_end)
 
 
 def make_motion(plan: Plan, model: str = "closed-form", *, joint_torques: dict | None = None,

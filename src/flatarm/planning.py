@@ -434,7 +434,7 @@ def flat_planner(arm: Arm, q_start, q_end, tf: float, *, damping_model: DampingM
     >>> s = load_preset("paper")
     >>> planner = flat_planner(s.arm, s.q_start, s.q_end, s.tf, free=(2, 0))
     >>> planner.add(planner.joint_row(1, 0.2), 0.3, "via q2")
-    >>> plan = plan_from(planner, planner.solve(planner.default_cost(plan_orders(planner))))
+    >>> plan = plan_from(planner, planner.solve())
     >>> bool(abs(plan.q([0.2])[0, 1] - 0.3) < 1e-9)
     True
     """
@@ -455,12 +455,6 @@ def flat_planner(arm: Arm, q_start, q_end, tf: float, *, damping_model: DampingM
     planner = FlatPlanner(tf, operators, rests, orders, counts)
     planner.spec = dict(arm=arm, tf=tf, q_start=q0, q_end=q1, damping_model=damping_model, smoothness=smooth)
     return planner
-
-
-def plan_orders(planner: FlatPlanner) -> list[int]:
-    """The vanishing orders of a planner's flat outputs (for :meth:`FlatPlanner.default_cost`)."""
-    smooth = planner.spec["smoothness"]
-    return [smooth[0]] + [smooth[1]] * (len(planner.outputs) - 1)
 
 
 def plan_from(planner: FlatPlanner, w: np.ndarray) -> Plan:

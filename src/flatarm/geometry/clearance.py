@@ -41,7 +41,12 @@ def distances(outlines_at: Callable[[np.ndarray], list[np.ndarray]], cell, t: np
     """Distance (N,) between all links and the obstacle set ``cell`` at times ``t`` (m); 0 on contact."""
     if t.size == 0:
         return np.zeros(0)
-    return shapely.distance(link_geometries(outlines_at(t)), cell).min(axis=1)
+    return outline_distances(outlines_at(t), cell)
+
+
+def outline_distances(outlines: list[np.ndarray], cell) -> np.ndarray:
+    """Distance (N,) between link outlines sampled N times and ``cell`` (m)."""
+    return shapely.distance(link_geometries(outlines), cell).min(axis=1)
 
 
 def vertex_speed(outlines: list[np.ndarray], t: np.ndarray) -> float:
@@ -101,4 +106,4 @@ def minimum_clearance(outlines_at, cell, t: np.ndarray, d: np.ndarray, speed: fl
     return best, when
 
 
-__all__ = ["distances", "first_contact", "link_geometries", "minimum_clearance", "vertex_speed"]
+__all__ = ["distances", "first_contact", "link_geometries", "minimum_clearance", "outline_distances", "vertex_speed"]

@@ -125,15 +125,15 @@ def collision_report(
     -------
     CollisionReport
     """
-    from .clearance import distances, first_contact, minimum_clearance, vertex_speed
+    from .clearance import first_contact, minimum_clearance, outline_distances, vertex_speed
 
     if not obstacles:
         raise GeometryError("collision_report needs at least one obstacle")
     cell = shapely.union_all([o.geometry for o in obstacles])
     shapely.prepare(cell)
     inter = float(shapely.intersection(region_geometry, cell).area)
-    speed = vertex_speed(outlines_at(t), t)
-    d = distances(outlines_at, cell, t)
+    sampled = outlines_at(t)
+    speed, d = vertex_speed(sampled, t), outline_distances(sampled, cell)
     contact = first_contact(outlines_at, cell, t, d, speed)
     clearance, when = (0.0, contact) if contact is not None else minimum_clearance(outlines_at, cell, t, d, speed)
     return CollisionReport(

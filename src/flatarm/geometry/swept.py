@@ -353,8 +353,8 @@ def _frame(edge_sets: list[np.ndarray]) -> tuple[np.ndarray, float]:
     return centre, extent
 
 
-def _unite(edge_sets, first, engine: str, check: bool, grid: float):
-    """Pieces, union rings and area of edge sets in unit coordinates, on one grid."""
+def _sweep(edge_sets, engine: str) -> tuple[np.ndarray, list | None]:
+    """The sweep pieces of edge sets, and for ``clipper`` their ribbon paths (see :func:`sweep_paths`)."""
     pieces, paths = [], []
     for edges in edge_sets:
         if engine == "clipper":
@@ -363,17 +363,19 @@ def _unite(edge_sets, first, engine: str, check: bool, grid: float):
         else:
             set_pieces = sweep_pieces(edges)
         pieces.append(set_pieces)
-    pieces = np.concatenate(pieces)
-    rings = union_rings(pieces, first, engine=engine, paths=paths if engine == "clipper" else None, grid=grid)
+    return np.concatenate(pieces), paths if engine == "clipper" else None
+
+
+def _unite(pieces, paths, first, engine: str, grid: float):
+    """Union rings, area and rounding bound of sweep pieces in unit coordinates, on one grid."""
+    rings = union_rings(pieces, first, engine=engine, paths=paths, grid=grid)
     area = rings_area(rings)
     rings = drop_slits(rings, area)
-    if check:
-        _check_region(pieces, first, rings, area, grid)
     perimeter = sum(float(np.sum(np.linalg.norm(np.diff(np.vstack([r, r[:1]]), axis=0), axis=1))) for r in rings)
     bound = 2.0 * perimeter / grid
     if area == 0 and len(pieces):  # everything snapped away: the pieces' own area is what may be lost
         bound = max(bound, float(np.abs(signed_area(pieces)).sum()))
-    return pieces, rings, area, bound
+    return rings, area, bound
 
 
 def _check_region(pieces, first, rings, area: float, grid: float) -> None:
@@ -396,9 +398,10 @@ def _region(edge_sets: list[np.ndarray], first: list[np.ndarray], *, engine: str
         return SweptRegion(area=0.0, rings=[], n_pieces=0)
     unit_sets = [(e - centre) / extent for e in edge_sets]
     unit_first = [(r - centre) / extent for r in first]
+    pieces, paths = _sweep(unit_sets, engine)  # independent of the grid: made once
     grid = CLIPPER_SCALE
     while True:
-        pieces, rings, area, bound = _unite(unit_sets, unit_first, engine, False, grid)
+        rings, area, bound = _unite(pieces, paths, unit_first, engine, grid)
         if bound <= RESOLUTION_RTOL * area or grid >= GRID_MAX[engine]:
             break
         need = grid * bound / (RESOLUTION_RTOL * area) if area > 0 else GRID_MAX[engine]
