@@ -250,7 +250,7 @@ def test_file_study_points_failed_do_not_stop_it(capsys, tmp_path):
 
 @pytest.fixture(scope="module")
 def synthetic_run(tmp_path_factory):
-    from flatarm.synthetic import synthesize
+    from flatarm.bench.synthetic import synthesize
 
     return synthesize(tmp_path_factory.mktemp("bench") / "run", seed=4)
 
@@ -269,7 +269,7 @@ def _edit_csv(path, edit):
 
 def test_bench_units_are_honoured(synthetic_run, tmp_path):
     """Issue 9: 'angle [deg]' was read as radians, 't [ms]' as seconds."""
-    from flatarm.experiment import load_run
+    from flatarm.bench import load_run
 
     ref = load_run(synthetic_run, interpolate_gaps=True)
     run = _copy_run(synthetic_run, tmp_path / "r")
@@ -295,7 +295,7 @@ def test_bench_units_are_honoured(synthetic_run, tmp_path):
                                            ("t [rad],counts", "is in [rad], which is not a time unit")])
 def test_bench_bad_units(synthetic_run, tmp_path, header, match):
     from flatarm.errors import MeasurementError
-    from flatarm.experiment import load_run
+    from flatarm.bench import load_run
 
     run = _copy_run(synthetic_run, tmp_path / "r")
     _edit_csv(run / "encoder.csv", lambda lines: [header if line.startswith("t [s]") else line for line in lines])
@@ -313,7 +313,7 @@ def _replace_value(lines, row, col, value):
 
 def test_bench_marker_outlier_is_dropped(synthetic_run, tmp_path):
     """Issue 9: a 99999 px marker outlier passed unnoticed."""
-    from flatarm.experiment import load_run
+    from flatarm.bench import load_run
 
     run = _copy_run(synthetic_run, tmp_path / "r")
     _edit_csv(run / "markers.csv", lambda lines: _replace_value(lines, 40, 1, "99999"))
@@ -323,7 +323,7 @@ def test_bench_marker_outlier_is_dropped(synthetic_run, tmp_path):
 
 def test_bench_swapped_columns_refused(synthetic_run, tmp_path):
     from flatarm.errors import MeasurementError
-    from flatarm.experiment import load_run
+    from flatarm.bench import load_run
 
     run = _copy_run(synthetic_run, tmp_path / "r")
     _edit_csv(run / "markers.csv", lambda lines: [line.replace("m1_u [px],m1_v [px]", "m1_v [px],m1_u [px]")
@@ -334,7 +334,7 @@ def test_bench_swapped_columns_refused(synthetic_run, tmp_path):
 
 def test_bench_time_axis_too_long_refused(synthetic_run, tmp_path):
     from flatarm.errors import MeasurementError
-    from flatarm.experiment import load_run
+    from flatarm.bench import load_run
 
     run = _copy_run(synthetic_run, tmp_path / "r")
 
@@ -358,8 +358,8 @@ def test_bench_time_axis_too_long_refused(synthetic_run, tmp_path):
 
 def test_bench_encoder_spike_is_rejected(synthetic_run, tmp_path):
     """Issue 9: one encoder spike put k3 3.5x off."""
-    from flatarm.experiment import load_run
-    from flatarm.identification import identify_run
+    from flatarm.bench import load_run
+    from flatarm.bench.identification import identify_run
 
     truth = json.loads((synthetic_run / "truth.json").read_text())
     run = _copy_run(synthetic_run, tmp_path / "r")
@@ -376,7 +376,7 @@ def test_bench_encoder_spike_is_rejected(synthetic_run, tmp_path):
 ])
 def test_bench_calibration_types(synthetic_run, tmp_path, edit, match):
     from flatarm.errors import MeasurementError
-    from flatarm.experiment import load_run
+    from flatarm.bench import load_run
 
     run = _copy_run(synthetic_run, tmp_path / "r")
     (run / "calibration.toml").write_text(edit((run / "calibration.toml").read_text()))
@@ -386,7 +386,7 @@ def test_bench_calibration_types(synthetic_run, tmp_path, edit, match):
 
 def test_bench_run_tf_must_match(synthetic_run, tmp_path):
     from flatarm.errors import MeasurementError
-    from flatarm.experiment import load_run
+    from flatarm.bench import load_run
 
     run = _copy_run(synthetic_run, tmp_path / "r")
     (run / "run.toml").write_text((run / "run.toml").read_text().replace("tf_s = 0.6", "tf_s = 0.7"))
@@ -396,8 +396,8 @@ def test_bench_run_tf_must_match(synthetic_run, tmp_path):
 
 def test_bench_wrong_scenario_is_not_confident(synthetic_run, tmp_path):
     """Issue 9: fits that stopped at their bounds (k3 = 1000x nominal) were reported with exit 0."""
-    from flatarm.experiment import load_run
-    from flatarm.identification import IdentificationError, identify_run
+    from flatarm.bench import load_run
+    from flatarm.bench.identification import IdentificationError, identify_run
 
     run = _copy_run(synthetic_run, tmp_path / "r")
     (run / "arm.toml").write_text((run / "arm.toml").read_text().replace("stiffness_nm_per_rad = 2.6e-3",
@@ -414,7 +414,7 @@ def test_bench_no_motion_is_degenerate():
     """Issue 9: unusable data gave the nominal values with every standard deviation 0.0."""
     from types import SimpleNamespace
 
-    from flatarm.identification import IdentificationError, _check_fit
+    from flatarm.bench.identification import IdentificationError, _check_fit
 
     res = SimpleNamespace(x=np.array([1.0, 1.0]), jac=np.array([[1.0, 0.0], [2.0, 0.0]]))
     with pytest.raises(IdentificationError, match="do not determine c3"):
@@ -423,9 +423,9 @@ def test_bench_no_motion_is_degenerate():
 
 def test_bench_fit_inertia_uncertainty_covers_the_truth(tmp_path):
     """Issue 9: --fit-inertia understated k3's standard deviation about 3.5x (z = -3.3 to -3.5)."""
-    from flatarm.experiment import load_run
-    from flatarm.synthetic import synthesize
-    from flatarm.identification import identify_run
+    from flatarm.bench import load_run
+    from flatarm.bench.synthetic import synthesize
+    from flatarm.bench.identification import identify_run
 
     folder = synthesize(tmp_path / "r", seed=1, inertia_error=0.1)
     truth = json.loads((folder / "truth.json").read_text())

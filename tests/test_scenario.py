@@ -94,9 +94,9 @@ def test_scenario_written_back_reads_equal(tmp_path, name):
 def test_synthesize_any_one_motor_scenario(tmp_path):
     """Issue 10: synthesize(scenario=...) always failed, after writing three files."""
     from flatarm import FlatarmError
-    from flatarm.experiment import load_run
+    from flatarm.bench import load_run
     from flatarm.scenario import load_preset
-    from flatarm.synthetic import synthesize
+    from flatarm.bench.synthetic import synthesize
 
     proto = load_preset("prototype").with_changes(stiffness=3e-3)
     run = load_run(synthesize(tmp_path / "r", scenario=proto, tf=0.7), interpolate_gaps=True)

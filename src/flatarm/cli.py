@@ -154,7 +154,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_export_torques(args) -> int:
     """`flatarm export-torques`: the drive profile as CSV."""
-    from .drive import drive_profile
+    from .bench.drive import drive_profile
     from .io import write_csv
 
     scenario = scenario_from_args(args)
@@ -450,7 +450,7 @@ def _register_studies(sub) -> None:
 
 def cmd_experiment_synth(args) -> int:
     """`flatarm experiment synth`: write a synthetic measured run."""
-    from .synthetic import synthesize
+    from .bench.synthetic import synthesize
 
     if args.out.exists() and (not args.out.is_dir() or any(args.out.iterdir())) and not args.overwrite:
         raise FlatarmError(f"--out {args.out} exists and is not empty: choose another folder or pass --overwrite")
@@ -463,14 +463,14 @@ def cmd_experiment_synth(args) -> int:
 
 
 def _runs(args):
-    from .experiment import find_runs, load_run
+    from .bench.runs import find_runs, load_run
 
     return [load_run(r, arm_file=args.arm, interpolate_gaps=args.interpolate_gaps) for r in find_runs(args.dir)]
 
 
 def cmd_experiment_compare(args) -> int:
     """`flatarm experiment compare`: measured against modelled paths and areas."""
-    from .comparison import compare_run
+    from .bench.comparison import compare_run
     from .io import write_json
 
     results = [compare_run(run) for run in _runs(args)]
@@ -492,7 +492,7 @@ def cmd_experiment_compare(args) -> int:
 
 def cmd_experiment_identify(args) -> int:
     """`flatarm experiment identify`: fit the spring and damper to measured runs."""
-    from .identification import identify_run
+    from .bench.identification import identify_run
 
     results = [identify_run(run, fit_inertia=args.fit_inertia) for run in _runs(args)]
     out = results[0] if len(results) == 1 else results

@@ -106,7 +106,7 @@ def compute_paper(out: str | Path, *, damping_model: str = "exact", quick: bool 
     workers, scheduler, resume, progress
         Passed to the map's batch run (see :func:`flatarm.batch.run_study`).
     measured : path, optional
-        Folder of measured prototype runs (see :mod:`flatarm.experiment`).
+        Folder of measured prototype runs (see :mod:`flatarm.bench.runs`).
     """
     out = Path(out)
     data_dir = out / "data"
@@ -147,7 +147,7 @@ def compute_paper(out: str | Path, *, damping_model: str = "exact", quick: bool 
     write_json(data_dir / "tables.json", extra)
     meas = None
     if measured is not None:
-        from .comparison import compare_folder_runs
+        from .bench.comparison import compare_folder_runs
 
         meas = compare_folder_runs(measured)
         write_json(data_dir / "measured.json", meas)

@@ -13,8 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import MeasurementError
-from .experiment import MarkerTrack, rigid_fit
+from ..errors import MeasurementError
+from .pose import rigid_fit
+from .readers import MarkerTrack
 
 #: Spike rejection: threshold in robust standard deviations of the second differences.
 SPIKE_SIGMAS = 8.0

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .experiment import Run, _model_motion, find_runs, load_run, measured_joint_angles
+from .clock import model_motion
+from .runs import Run, find_runs, load_run, measured_joint_angles
 
 
 def compare_run(run: Run, *, rtol: float = 1e-4) -> dict:
@@ -26,13 +27,13 @@ def compare_run(run: Run, *, rtol: float = 1e-4) -> dict:
         ``fit_residual_rms_m``, ``tf_s``, the paths ``tip_m``, ``back_end_m``
         and ``model_tip_m``, ``model_back_end_m`` (lists of [x, y]).
     """
-    from .evaluate import equivalent_swept_area, motion_swept_area, sampled_motion_swept_area
-    from .kinematics import tip_and_back_end
+    from ..evaluate import equivalent_swept_area, motion_swept_area, sampled_motion_swept_area
+    from ..kinematics import tip_and_back_end
 
     s = run.scenario
     t, q = measured_joint_angles(run)
     inside = (t >= 0) & (t <= s.tf)
-    motion = _model_motion(s)
+    motion = model_motion(s)
     q_model = motion.q(np.clip(t, 0, None))
     tip, back = tip_and_back_end(s.arm, q)
     tip_m, back_m = tip_and_back_end(s.arm, q_model)

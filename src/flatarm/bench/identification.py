@@ -14,8 +14,8 @@ import math
 
 import numpy as np
 
-from .errors import FlatarmError
-from .experiment import Run, _arm_with, _marker_spread
+from ..errors import FlatarmError
+from .runs import Run, _arm_with, _marker_spread
 
 #: A fit parameter within this relative distance of a bound has stopped there.
 BOUND_RTOL = 1e-6
@@ -163,7 +163,7 @@ def _kinematic_fit(run: Run, k0: float, c0: float, J0: float):
 
 def _dynamic_fit(run: Run, k0: float, c0: float, J0: float):
     """The same for the full arm driven by the planned torque, fitting encoder and camera together."""
-    from .dynamics import ClosedFormMotion
+    from ..dynamics import ClosedFormMotion
 
     arm, plan = run.scenario.arm, run.scenario.plan()
     grid, motor = _encoder_grid(run)

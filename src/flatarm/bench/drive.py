@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from .errors import FlatarmError
+from ..errors import FlatarmError
 
 
 #: Fewest samples a drive profile may have over the motion, and most (memory and drive buffers).

@@ -7,8 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import FlatarmError
-from .experiment import Calibration, _arm_with
+from ..errors import FlatarmError
+from .camera import Calibration
+from .runs import _arm_with
 
 #: Frame rate of synthetic cameras (Hz).
 CAMERA_FPS_DEFAULT = 100.0
@@ -62,10 +63,10 @@ def synthesize(
     motor held at 0 and the passive link released from that deflection at
     rest, recorded for ``t_after`` seconds.
     """
-    from .dynamics import ClosedFormMotion
-    from .io import write_csv, write_json, write_text
-    from .kinematics import joint_positions
-    from .scenario import load_preset, scenario_to_toml
+    from ..dynamics import ClosedFormMotion
+    from ..io import write_csv, write_json, write_text
+    from ..kinematics import joint_positions
+    from ..scenario import load_preset, scenario_to_toml
 
     rng = np.random.default_rng(seed)
     out = Path(out)
