@@ -28,13 +28,13 @@ def test_serial_result_is_complete(serial_result):
     path, study = serial_result
     ds = load_dataset(path)
     assert (ds["status"].values == STATUS_OK).all()
-    assert ds["peak_torque_nm"].dims == ("T", "tf", "motor")
-    assert ds["k3"].values == pytest.approx([study.scenario.arm.stiffness_for_period(T) for T in GRID["T"]])
+    assert ds["peak_torque_nm"].dims == ("natural_period", "tf", "motor")  # "T" is the alias
+    assert ds["stiffness"].values == pytest.approx([study.scenario.arm.stiffness_for_period(T) for T in GRID["T"]])
     # every point agrees with a direct evaluation
     from flatarm import evaluate
 
     direct = evaluate(study.scenario.with_changes(period=0.8, tf=0.6)).summary()
-    assert float(ds["swept_area_m2"].sel(T=0.8, tf=0.6)) == direct["swept_area_m2"]
+    assert float(ds["swept_area_m2"].sel(natural_period=0.8, tf=0.6)) == direct["swept_area_m2"]
 
 
 @pytest.mark.parametrize("kw", [dict(workers=2), dict(workers=2, scheduler="local")], ids=["processes", "dask"])
@@ -114,9 +114,9 @@ def test_study_file(tmp_path, capsys):
     out = tmp_path / "s.nc"
     assert main(["study", "run", str(f), "--out", str(out), "--workers", "1", "--quiet"]) == 0
     ds = load_dataset(out)
-    assert ds["swept_area_m2"].dims == ("k3", "length_3", "q_end")
+    assert ds["swept_area_m2"].dims == ("stiffness", "length_3", "q_end")  # k3: the alias
     a = ds["swept_area_m2"]
-    assert float(a.sel(k3=4e-3, length_3=0.1, q_end=0)) > float(a.sel(k3=4e-3, length_3=0.06, q_end=0))
+    assert float(a.sel(stiffness=4e-3, length_3=0.1, q_end=0)) > float(a.sel(stiffness=4e-3, length_3=0.06, q_end=0))
     assert ds["q_end_rad"].values[1].tolist() == [2.5, 0.5, 0.0]
     assert main(["study", "plot", str(out), "--out", str(tmp_path / "plots")]) == 0
     assert (tmp_path / "plots" / "swept_area_m2.png").exists()

@@ -8,7 +8,7 @@ import pytest
 
 import flatarm
 
-MODULES = sorted(m.name for m in pkgutil.walk_packages(flatarm.__path__, "flatarm."))
+MODULES = sorted(m.name for m in pkgutil.walk_packages(flatarm.__path__, "flatarm.") if not m.name.endswith("__main__"))
 
 
 @pytest.mark.parametrize("name", MODULES)

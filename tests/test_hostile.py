@@ -372,7 +372,7 @@ def test_bench_encoder_spike_is_rejected(synthetic_run, tmp_path):
 
 @pytest.mark.parametrize("edit, match", [
     (lambda t: t.replace("y_down = true", 'y_down = "false"'), "y_down = 'false' must be true or false"),
-    (lambda t: t.replace("mm_per_px = 0.3", "mm_per_px = -1"), "mm_per_px = -1 must be a number"),
+    (lambda t: t.replace("mm_per_px = 0.3", "mm_per_px = -1"), "mm_per_px = -1 must be > 0"),
 ])
 def test_bench_calibration_types(synthetic_run, tmp_path, edit, match):
     from flatarm.errors import MeasurementError

@@ -14,7 +14,6 @@ runs give identical results.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -24,6 +23,7 @@ import numpy as np
 
 from .errors import ConfigError, FlatarmError
 from .executors import OutputLock, make_executor
+from .parameters import LENGTH_PREFIX, QUANTITIES, canonical_output, canonical_study_name, study_unit
 from .scenario import Scenario, load_preset, load_scenario
 
 #: Outputs a study can ask for, with their extra dimension (None: scalar) and unit.
@@ -39,7 +39,7 @@ OUTPUTS: dict[str, tuple[str | None, str]] = {
     "final_joint_error_rad": ("joint", "rad"),
     "final_tip_error_m": (None, "m"),
     "residual_amplitude_rad": (None, "rad"),
-    "max_abs_q3_rad": (None, "rad"),
+    "max_abs_passive_rad": (None, "rad"),
     "natural_period_s": (None, "s"),
     "collision": (None, "1"),
     "min_clearance_m": (None, "m"),
@@ -48,12 +48,14 @@ OUTPUTS: dict[str, tuple[str | None, str]] = {
 AREA_OUTPUTS = {"swept_area_m2", "swept_area_rel_error", "equivalent_area_m2", "area_reduction_pct"}
 OBSTACLE_OUTPUTS = {"collision", "min_clearance_m", "intersection_area_m2"}
 DEFAULT_OUTPUTS = ("swept_area_m2", "swept_area_rel_error", "torque_cost", "peak_torque_nm",
-                   "final_joint_error_rad", "max_abs_q3_rad")
-#: Parameters a study can vary, with their unit.
-PARAMETERS = {"k3": "N m/rad", "T": "s", "tf": "s", "zeta": "1", "c3": "N m s/rad", "damping_model": "",
-              "q_start": "rad", "q_end": "rad"}
+                   "final_joint_error_rad", "max_abs_passive_rad")
+#: Parameters a study can vary, by their one name (see :mod:`flatarm.parameters`), with their unit;
 #: ``length_<i>`` (i = 1..n) varies the joint-to-joint length a_i (m).
-LENGTH_PREFIX = "length_"
+PARAMETERS = {q.name: q.unit for q in QUANTITIES.values() if q.study}
+
+#: Outputs of the (natural period, tf) map of Figure 12.
+MAP_OUTPUTS = ("swept_area_m2", "swept_area_rel_error", "torque_cost", "peak_torque_nm", "max_abs_passive_rad",
+               "final_joint_error_rad")
 
 STATUS_PENDING, STATUS_OK, STATUS_FAILED = 0, 1, 2
 
@@ -67,8 +69,10 @@ class Study:
     scenario : Scenario
     parameters : dict of str to tuple
         Name -> values; the grid is their outer product, in this order.
+        Names are those of :data:`PARAMETERS` (earlier spellings such as
+        ``k3``, ``T``, ``zeta``, ``c3`` are accepted and renamed).
     outputs : tuple of str
-        Keys of :data:`OUTPUTS`.
+        Keys of :data:`OUTPUTS` (``max_abs_q3_rad`` is accepted and renamed).
     rtol : float
         Relative tolerance of swept areas.
     chunk_size : int
@@ -94,14 +98,16 @@ class Study:
     def __post_init__(self) -> None:
         if not self.parameters:
             raise FlatarmError("a study needs at least one parameter to vary")
-        object.__setattr__(self, "parameters", {k: _normalise(k, v) for k, v in self.parameters.items()})
+        names = [canonical_study_name(k) for k in self.parameters]
+        if len(set(names)) < len(names):
+            raise FlatarmError(f"parameters {list(self.parameters)} name one quantity twice")
+        object.__setattr__(self, "parameters", {c: _normalise(c, v) for c, v in zip(names, self.parameters.values())})
+        object.__setattr__(self, "outputs", tuple(canonical_output(o) for o in self.outputs))
         for key, values in self.parameters.items():
-            if key not in PARAMETERS and not key.startswith(LENGTH_PREFIX):
-                raise FlatarmError(f"parameter {key!r} is not one of {sorted(PARAMETERS)} or length_<i>")
             if len(values) < 1:
                 raise FlatarmError(f"parameter {key!r} needs at least one value")
-        if "k3" in self.parameters and "T" in self.parameters:
-            raise FlatarmError("vary k3 or T (the natural period), not both")
+        if "stiffness" in self.parameters and "natural_period" in self.parameters:
+            raise FlatarmError("vary stiffness or natural_period, not both")
         n = self.scenario.arm.n_links
         for key in ("q_start", "q_end"):
             for row in self.parameters.get(key, ()):
@@ -150,12 +156,35 @@ class Study:
 
 
 def _normalise(key: str, values) -> tuple:
-    """Parameter values as plain Python objects (so that fingerprints and coordinates are stable)."""
-    if key == "damping_model":
-        return tuple(str(v) for v in values)
-    if key in ("q_start", "q_end"):
-        return tuple(tuple(float(x) for x in row) for row in values)
-    return tuple(float(v) for v in values)
+    """Parameter values as plain Python objects (so that fingerprints and coordinates are stable).
+
+    Raises
+    ------
+    FlatarmError
+        If a value is not of the parameter's kind: a damping model's name,
+        a row of joint angles, or a finite number.
+    """
+    values = tuple(values)
+    try:
+        if key == "damping_model":
+            choices = QUANTITIES[key].choices
+            if not all(isinstance(v, str) and v in choices for v in values):
+                raise ValueError(f"must be names among {choices}")
+            return values
+        if key in ("q_start", "q_end"):
+            rows = tuple(tuple(_finite_number(x) for x in row) for row in values)
+            return rows
+        return tuple(_finite_number(v) for v in values)
+    except (TypeError, ValueError) as exc:
+        what = exc if isinstance(exc, ValueError) and str(exc).startswith("must") else (
+            "must be rows of joint angles (rad)" if key in ("q_start", "q_end") else "must be finite numbers")
+        raise FlatarmError(f"parameter {key} = {list(values)!r} {what}") from None
+
+
+def _finite_number(value) -> float:
+    if isinstance(value, (bool, str)) or not np.isfinite(float(value)):
+        raise TypeError(value)
+    return float(value)
 
 
 def scenario_at(base: Scenario, params: dict) -> Scenario:
@@ -177,8 +206,8 @@ def scenario_at(base: Scenario, params: dict) -> Scenario:
             if outlines[i - 1].is_segment:
                 outlines[i - 1] = Outline.segment(outlines[i - 1].back, float(a))
         s = replace(s, arm=replace(arm, lengths=tuple(new_lengths), outlines=tuple(outlines)))
-    return s.with_changes(stiffness=params.get("k3"), period=params.get("T"), tf=params.get("tf"),
-                          damping_ratio=params.get("zeta"), damping=params.get("c3"),
+    return s.with_changes(stiffness=params.get("stiffness"), natural_period=params.get("natural_period"),
+                          tf=params.get("tf"), damping_ratio=params.get("damping_ratio"), damping=params.get("damping"),
                           damping_model=params.get("damping_model"))
 
 
@@ -237,13 +266,12 @@ def empty_dataset(study: Study):
             data_vars[f"{key}_rad"] = ((key, "joint"), np.asarray(study.parameters[key], dtype=float), {"units": "rad"})
     ds = xr.Dataset(data_vars, coords=coords)
     for k in dims:
-        if k in PARAMETERS and PARAMETERS[k]:
-            ds[k].attrs["units"] = PARAMETERS[k]
-        elif k.startswith(LENGTH_PREFIX):
-            ds[k].attrs["units"] = "m"
-    if "T" in study.parameters and study.scenario.arm.n_passive == 1:
-        ds = ds.assign_coords(k3=("T", [study.scenario.arm.stiffness_for_period(T) for T in study.parameters["T"]]))
-        ds["k3"].attrs["units"] = "N m/rad"
+        if study_unit(k):
+            ds[k].attrs["units"] = study_unit(k)
+    if "natural_period" in study.parameters and study.scenario.arm.n_passive == 1:
+        periods = study.parameters["natural_period"]
+        ds = ds.assign_coords(stiffness=("natural_period", [study.scenario.arm.stiffness_for_period(T) for T in periods]))
+        ds["stiffness"].attrs["units"] = QUANTITIES["stiffness"].unit
     ds.attrs.update(
         title=f"flatarm study {study.name}",
         scenario=study.scenario.name,
@@ -288,21 +316,6 @@ def load_dataset(path: str | Path):
     if "message" in ds:  # NetCDF hands strings back fixed-width; a resumed study must not cut new messages
         ds["message"] = ds["message"].astype(object)
     return ds
-
-
-@dataclass
-class StudyProgress:
-    """Counts reported to a progress callback."""
-
-    done: int
-    total: int
-    failed: int
-    elapsed: float
-
-    @property
-    def rate(self) -> float:
-        """Points per second in this run."""
-        return self.done / self.elapsed if self.elapsed > 0 else math.nan
 
 
 def run_study(
@@ -373,6 +386,14 @@ def _evaluate_pending(study: Study, ds, out: Path, executor, progress, write_eve
         executor.close()
 
 
+def add_valley_to_file(path: str | Path) -> None:
+    """Add the valley of minimum swept area (:func:`flatarm.valley.add_valley`) to a map result file, under its lock."""
+    from .valley import add_valley
+
+    with OutputLock(path):
+        write_dataset(add_valley(load_dataset(path)), path)
+
+
 def fingerprint(study: Study) -> str:
     """A hash of everything that changes a study's results, by content (to refuse resuming a different one).
 
@@ -390,30 +411,6 @@ def fingerprint(study: Study) -> str:
 
 # ---------------------------------------------------------------------------
 # study files
-
-
-def _grid_values(key: str, raw, where: str) -> tuple:
-    if isinstance(raw, dict):
-        unknown = set(raw) - {"start", "stop", "num"}
-        if unknown or not {"start", "stop", "num"} <= set(raw):
-            raise ConfigError(f"{where}: {key} = {raw!r} must be a list or {{start, stop, num}}")
-        num = raw["num"]
-        if not isinstance(num, int) or num < 1:
-            raise ConfigError(f"{where}: {key}.num = {num!r} must be an integer >= 1")
-        return tuple(float(x) for x in np.linspace(float(raw["start"]), float(raw["stop"]), num))
-    if not isinstance(raw, list) or not raw:
-        raise ConfigError(f"{where}: {key} = {raw!r} must be a non-empty list or {{start, stop, num}}")
-    if key == "damping_model":
-        return tuple(str(x) for x in raw)
-    if key in ("q_start", "q_end"):
-        return tuple(tuple(float(v) for v in row) for row in raw)
-    try:
-        vals = tuple(float(x) for x in raw)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{where}: {key} = {raw!r} must hold numbers") from None
-    if not all(math.isfinite(v) for v in vals):
-        raise ConfigError(f"{where}: {key} = {raw!r} must hold finite numbers")
-    return vals
 
 
 def parse_range(text: str, name: str) -> tuple[float, ...]:
@@ -444,39 +441,25 @@ def load_study(path: str | Path) -> Study:
 
         [parameters]
         tf = {start = 0.4, stop = 0.8, num = 9}
-        k3 = [1.5e-3, 2.6e-3, 5.0e-3]
+        stiffness = [1.5e-3, 2.6e-3, 5.0e-3]   # or k3 (the earlier name)
         damping_model = ["exact", "paper"]
         q_end = [[3.14159, 0.785, 0.0], [2.5, 0.5, 0.0]]
         length_3 = [0.06, 0.08, 0.10]
     """
     from .io import read_toml
+    from .schema import StudyFile, validated
 
     path = Path(path)
-    data = read_toml(path)
-    unknown = set(data) - {"study", "parameters"}
-    if unknown:
-        raise ConfigError(f"{path}: unknown table {sorted(unknown)[0]!r}; allowed: [study], [parameters]")
-    meta = data.get("study", {})
-    allowed = {"name", "scenario", "outputs", "rtol", "chunk_size", "obstacles"}
-    if set(meta) - allowed:
-        raise ConfigError(f"{path} [study]: unknown key {sorted(set(meta) - allowed)[0]!r}; allowed: {sorted(allowed)}")
-    ref = meta.get("scenario", "paper")
-    candidate = path.parent / ref
-    scenario = load_scenario(candidate) if ref.endswith(".toml") else load_preset(ref)
-    params = {}
-    for key, raw in data.get("parameters", {}).items():
-        params[key] = _grid_values(key, raw, f"{path} [parameters]")
+    doc = validated(StudyFile, read_toml(path), where=str(path))
+    meta = doc.study
+    scenario = load_scenario(path.parent / meta.scenario) if meta.scenario.endswith(".toml") else load_preset(meta.scenario)
     obstacles = ()
-    if "obstacles" in meta:
+    if meta.obstacles is not None:
         from .geometry.obstacles import load_obstacles
 
-        obstacles = load_obstacles(path.parent / meta["obstacles"])
+        obstacles = load_obstacles(path.parent / meta.obstacles)
     try:
-        outputs = meta.get("outputs", list(DEFAULT_OUTPUTS))
-        if not (isinstance(outputs, list) and all(isinstance(o, str) for o in outputs)):
-            raise FlatarmError(f"outputs = {outputs!r} must be a list of output names")
-        return Study(scenario=scenario, parameters=params, outputs=tuple(outputs), rtol=meta.get("rtol", 1e-4),
-                     chunk_size=meta.get("chunk_size", 16), name=str(meta.get("name", path.stem)),
-                     obstacles=obstacles)
+        return Study(scenario=scenario, parameters=dict(doc.parameters), outputs=tuple(meta.outputs or DEFAULT_OUTPUTS),
+                     rtol=meta.rtol, chunk_size=meta.chunk_size, name=meta.name or path.stem, obstacles=obstacles)
     except FlatarmError as exc:
         raise ConfigError(f"{path}: {exc}") from None

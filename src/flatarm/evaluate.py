@@ -16,6 +16,7 @@ from .dynamics import Merit, SimulationResult, figures_of_merit, simulate
 from .geometry.obstacles import CollisionReport, collision_report
 from .geometry.convergence import AREA_RTOL, ConvergedArea, converged_swept_area
 from .kinematics import fused_chain, link_outlines
+from .parameters import with_legacy_keys
 from .planning import Plan
 from .scenario import Scenario
 
@@ -62,17 +63,22 @@ class Evaluation:
         return area_reduction_pct(self.area.area, self.equivalent_area.area)
 
     def summary(self) -> dict:
-        """Plain-number summary; the keys of ``flatarm simulate --json`` and of study datasets."""
+        """Plain-number summary; the keys of ``flatarm simulate --json`` and of study datasets.
+
+        Keys are spelled by :mod:`flatarm.parameters`; the keys of earlier
+        versions (``k3_nm_per_rad``, ``damping_c3``, ``max_abs_q3_rad``) are
+        written too, with the same values.
+        """
         arm, r, m = self.plan.arm, self.result, self.merit
         f = arm.natural_frequencies
         out = {
             "scenario": self.scenario.name,
             "damping_model": self.plan.damping_model,
             "tf_s": self.plan.tf,
-            "k3_nm_per_rad": arm.stiffness[0] if arm.n_passive == 1 else list(arm.stiffness),
+            "stiffness_nm_per_rad": arm.stiffness[0] if arm.n_passive == 1 else list(arm.stiffness),
             "natural_frequency_hz": float(f[0]) if f.size == 1 else f.tolist(),
             "natural_period_s": arm.natural_period,
-            "damping_c3": arm.damping[0] if arm.n_passive == 1 else list(arm.damping),
+            "damping_nm_s_per_rad": arm.damping[0] if arm.n_passive == 1 else list(arm.damping),
             "final_joint_error_rad": r.final_joint_error.tolist(),
             "final_tip_error_m": r.final_tip_error,
             "residual_amplitude_rad": r.residual_amplitude,
@@ -80,7 +86,7 @@ class Evaluation:
             "peak_torque_nm": m.peak_torque.tolist(),
             "rms_torque_nm": m.rms_torque.tolist(),
             "energy_j": m.energy.tolist(),
-            "max_abs_q3_rad": float(m.max_abs_passive.max()),
+            "max_abs_passive_rad": float(m.max_abs_passive.max()),
         }
         if self.area is not None:
             out["swept_area_m2"] = self.area.area
@@ -92,7 +98,7 @@ class Evaluation:
             c = self.collision
             out.update(collision=c.collision, intersection_area_m2=c.intersection_area,
                        min_clearance_m=c.min_clearance, first_contact_s=c.first_contact_time)
-        return out
+        return with_legacy_keys(out)
 
 
 def area_reduction_pct(area: float, equivalent_area: float) -> float | None:
@@ -213,3 +219,44 @@ def evaluate(
         t = np.linspace(0.0, plan.tf, swept.samples)
         report = collision_report(obstacles, swept.region.geometry, lambda tt: link_outlines(plan.arm, motion.q(tt)), t)
     return Evaluation(scenario, plan, motion, result, merit, swept, equivalent_area, report)
+
+
+def area_summary(scenario: Scenario, trajectory=None, *, refine: bool = False, rtol: float = AREA_RTOL) -> dict:
+    """Swept areas of a scenario's planned motion, or of a sampled joint trajectory (``flatarm area``).
+
+    Parameters
+    ----------
+    trajectory : (t (N,), q (N, n)), optional
+        Sampled joint angles (s, rad), e.g. from :func:`flatarm.io.read_joint_trajectory`.
+        Its area on the samples as given is ``swept_area_samples_m2``; with
+        ``refine``, also the area converged on a cubic spline through them.
+    rtol : float
+        Relative tolerance of the converged areas.
+
+    Returns
+    -------
+    dict
+        ``swept_area_m2`` and ``swept_area_rel_error`` (converged), ``samples``,
+        ``equivalent_area_m2`` and ``area_reduction_pct`` against the
+        equivalent fully actuated arm between the same end configurations.
+    """
+    from .dynamics import ClosedFormMotion
+    from .geometry.swept import swept_region
+
+    arm = scenario.arm
+    if trajectory is not None:
+        t, q = trajectory
+        out = {"samples": int(np.size(t)), "swept_area_samples_m2": swept_region(links=link_outlines(arm, q)).area}
+        if refine:
+            conv = sampled_motion_swept_area(arm, t, q, rtol=rtol)
+            out.update(swept_area_m2=conv.area, swept_area_rel_error=conv.rel_error)
+        q_start, q_end = q[0], q[-1]
+    else:
+        plan = scenario.plan()
+        conv = motion_swept_area(arm, ClosedFormMotion(plan), rtol=rtol)
+        out = {"swept_area_m2": conv.area, "swept_area_rel_error": conv.rel_error, "samples": conv.samples}
+        q_start, q_end = plan.q_start, plan.q_end
+    out["equivalent_area_m2"] = equivalent_swept_area(arm, q_start, q_end, rtol=rtol).area
+    reference = out.get("swept_area_m2", out.get("swept_area_samples_m2"))
+    out["area_reduction_pct"] = area_reduction_pct(reference, out["equivalent_area_m2"])
+    return out

@@ -34,16 +34,17 @@ three-motor arm, ``start_orientation_rad`` (likewise for ``end``).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any
 
 
 from .errors import ConfigError, FlatarmError
+from .geometry.obstacles import obstacles_from_config
+from .geometry.outlines import outlines_from_config
 from .model import Arm, LinkMass, Outline
 from .planning import DAMPING_MODELS, Plan, inverse_kinematics, plan_motion
+from .schema import ScenarioFile, validated
 
 PRESETS = ("paper", "prototype", "paper-table1")
 
@@ -95,17 +96,31 @@ class Scenario:
         damping_ratio: float | None = None,
         damping: float | None = None,
         damping_model: str | None = None,
+        natural_period: float | None = None,
         period: float | None = None,
     ) -> Scenario:
         """Return a copy with a new spring, motion time or damping model.
 
-        ``period`` sets the stiffness from the natural period (eq. 24).  With a
-        damping ratio (given or kept), the damper is recomputed by eq. (23).
+        ``natural_period`` (s; ``period`` is its earlier name) sets the
+        stiffness from the natural period (eq. 24).  With a damping ratio
+        (given or kept), the damper is recomputed by eq. (23).
+
+        Examples
+        --------
+        >>> s = load_preset("paper").with_changes(natural_period=0.8, tf=0.5)
+        >>> round(s.arm.natural_period, 12), s.tf
+        (0.8, 0.5)
         """
-        if period is not None:
+        if period is not None and natural_period is not None:
+            raise FlatarmError("give natural_period or period (its earlier name), not both")
+        natural_period = period if natural_period is None else natural_period
+        if damping is not None and damping_ratio is not None:
+            raise FlatarmError("give damping_ratio (--damping-ratio, --zeta) or damping (--damping-coefficient, --c3), "
+                               "not both")
+        if natural_period is not None:
             if stiffness is not None:
-                raise FlatarmError("give stiffness or period, not both")
-            stiffness = self.arm.stiffness_for_period(period)
+                raise FlatarmError("give stiffness or natural_period, not both")
+            stiffness = self.arm.stiffness_for_period(natural_period)
         zeta = self.damping_ratio if damping_ratio is None else damping_ratio
         arm = self.arm.with_spring(stiffness)
         if damping is not None:
@@ -122,70 +137,6 @@ class Scenario:
                 raise FlatarmError(f"damping_model = {damping_model!r} must be one of {DAMPING_MODELS}")
             out = replace(out, damping_model=damping_model)
         return out
-
-
-# ---------------------------------------------------------------------------
-# TOML reading
-
-_TOP_KEYS = {"name", "description", "arm", "spring", "motion", "obstacles"}
-_ARM_KEYS = {"inertias_kg_m2", "lengths_m", "back_lengths_m", "n_passive", "links", "enforce_mass_conditions",
-             "outlines"}
-_LINK_KEYS = {"mass_kg", "counterbalance_mass_kg", "inertia_cog_kg_m2", "length_m", "cog_distance_m",
-              "counterbalance_distance_m"}
-_SPRING_KEYS = {"stiffness_nm_per_rad", "damping_ratio", "damping_nm_s_per_rad", "linear_range_rad"}
-_MOTION_KEYS = {"tf_s", "start_rad", "end_rad", "start_tip_m", "end_tip_m", "start_elbow", "end_elbow",
-                "start_orientation_rad", "end_orientation_rad", "smoothness", "damping_model"}
-_OUTLINE_KEYS = {"link", "width_m", "polygon_m", "dxf", "layer", "chord_tolerance_m"}
-_OBSTACLE_KEYS = {"polygon_m", "dxf", "layer", "name"}
-
-
-class _Table:
-    """A TOML table that reports missing, unknown and ill-typed keys with the file and section."""
-
-    def __init__(self, data: dict, where: str, allowed: set[str]):
-        unknown = sorted(set(data) - allowed)
-        if unknown:
-            raise ConfigError(f"{where}: unknown key {unknown[0]!r}; allowed keys: {', '.join(sorted(allowed))}")
-        self.data, self.where = data, where
-
-    def has(self, key: str) -> bool:
-        return key in self.data
-
-    def number(self, key: str, default: Any = ..., *, positive: bool = False) -> float:
-        if key not in self.data:
-            if default is ...:
-                raise ConfigError(f"{self.where}: missing key {key!r}")
-            return default
-        val = self.data[key]
-        if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
-            raise ConfigError(f"{self.where}: {key} = {val!r} must be a finite number")
-        if positive and val <= 0:
-            raise ConfigError(f"{self.where}: {key} = {val!r} must be > 0")
-        return float(val)
-
-    def numbers(self, key: str, default: Any = ..., length: int | None = None) -> list[float] | Any:
-        if key not in self.data:
-            if default is ...:
-                raise ConfigError(f"{self.where}: missing key {key!r}")
-            return default
-        val = self.data[key]
-        vals = val if isinstance(val, list) else [val]
-        if not vals or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in vals):
-            raise ConfigError(f"{self.where}: {key} = {val!r} must be a finite number or a list of them")
-        if length is not None and len(vals) != length:
-            raise ConfigError(f"{self.where}: {key} = {val!r} needs {length} values, got {len(vals)}")
-        return [float(v) for v in vals]
-
-    def string(self, key: str, default: Any = ..., choices: tuple[str, ...] | None = None) -> str:
-        if key not in self.data:
-            if default is ...:
-                raise ConfigError(f"{self.where}: missing key {key!r}")
-            return default
-        val = self.data[key]
-        if not isinstance(val, str) or (choices and val not in choices):
-            raise ConfigError(f"{self.where}: {key} = {val!r} must be " +
-                              (f"one of {choices}" if choices else "a string"))
-        return val
 
 
 def preset_path(name: str) -> Path:
@@ -206,104 +157,83 @@ def load_scenario(path: str | Path) -> Scenario:
 
     path = Path(path)
     data = read_toml(path)
-    try:
-        return scenario_from_dict(data, where=str(path), base_dir=path.parent)
-    except ConfigError:
-        raise
-    except FlatarmError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
+    return scenario_from_dict(data, where=str(path), base_dir=path.parent)
 
 
 def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | None = None) -> Scenario:
-    """Build a :class:`Scenario` from a parsed TOML document (see the module docstring)."""
+    """Build a :class:`Scenario` from a parsed TOML document (see the module docstring).
+
+    The document is validated by :class:`flatarm.schema.ScenarioFile`; errors
+    name ``where``, the table and the key.
+    """
     base_dir = base_dir or Path.cwd()
-    top = _Table(data, where, _TOP_KEYS)
-    for section in ("arm", "spring", "motion"):
-        if not isinstance(data.get(section), dict):
-            raise ConfigError(f"{where}: missing table [{section}]")
-    arm_t = _Table(data["arm"], f"{where} [arm]", _ARM_KEYS)
-    spring_t = _Table(data["spring"], f"{where} [spring]", _SPRING_KEYS)
-    motion_t = _Table(data["motion"], f"{where} [motion]", _MOTION_KEYS)
+    doc = validated(ScenarioFile, data, where=where)
+    arm, back = _arm_from(doc, where)
+    if doc.arm.outlines:
+        arm = replace(arm, outlines=outlines_from_config(doc.arm.outlines, arm, back, where=f"{where} [arm.outlines]",
+                                                         base_dir=base_dir))
+    motion = doc.motion
+    ends = {end: _end_from(arm, motion, end, f"{where} [motion]") for end in ("start", "end")}
+    scenario = Scenario(
+        name=doc.name, description=doc.description, arm=arm, q_start=ends["start"], q_end=ends["end"],
+        tf=motion.tf_s, damping_ratio=_damping_ratio(doc.spring), damping_model=motion.damping_model,
+        smoothness=tuple(motion.smoothness), linear_range=doc.spring.linear_range_rad,
+        obstacles=obstacles_from_config(doc.obstacles, where=f"{where} [obstacles]", base_dir=base_dir),
+    )
+    try:
+        scenario.plan()  # validate the motion now, so errors name the file
+    except ConfigError:
+        raise
+    except FlatarmError as exc:
+        raise ConfigError(f"{where} [motion]: {exc}") from None
+    return scenario
 
-    stiffness = spring_t.numbers("stiffness_nm_per_rad")
-    if spring_t.has("damping_ratio") and spring_t.has("damping_nm_s_per_rad"):
-        raise ConfigError(f"{spring_t.where}: give damping_ratio or damping_nm_s_per_rad, not both")
-    zeta = spring_t.number("damping_ratio", None)
-    damping = spring_t.numbers("damping_nm_s_per_rad", None)
-    if zeta is None and damping is None:
-        zeta = 0.0
 
-    if arm_t.has("links"):
-        if arm_t.has("inertias_kg_m2") or arm_t.has("lengths_m"):
-            raise ConfigError(f"{arm_t.where}: give inertias_kg_m2 + lengths_m or [[arm.links]], not both")
-        links = []
-        for i, raw in enumerate(data["arm"]["links"]):
-            lt = _Table(raw, f"{where} [[arm.links]] #{i + 1}", _LINK_KEYS)
-            links.append(LinkMass(lt.number("mass_kg"), lt.number("counterbalance_mass_kg", 0.0),
-                                  lt.number("inertia_cog_kg_m2"), lt.number("length_m"),
-                                  lt.number("cog_distance_m"), lt.number("counterbalance_distance_m", 0.0)))
-        enforce = data["arm"].get("enforce_mass_conditions", True)
-        if not isinstance(enforce, bool):
-            raise ConfigError(f"{arm_t.where}: enforce_mass_conditions = {enforce!r} must be true or false")
-        arm = Arm.from_links(links, stiffness, damping=damping, damping_ratio=zeta,
-                             enforce_mass_conditions=enforce, name=top.string("name", "arm"))
-        lengths = list(arm.lengths)
-        back = [link.counterbalance_distance for link in links]
-    else:
-        inertias = arm_t.numbers("inertias_kg_m2")
-        n = len(inertias)
-        if not isinstance(data["arm"]["inertias_kg_m2"], list) or n < 2:
-            raise ConfigError(f"{arm_t.where}: inertias_kg_m2 = {data['arm']['inertias_kg_m2']!r} must list I_i* "
-                              "for at least 2 links")
-        lengths = arm_t.numbers("lengths_m", length=n)
-        back = arm_t.numbers("back_lengths_m", [0.0] * n, length=n)
-        n_passive = arm_t.data.get("n_passive", len(stiffness))
-        if not isinstance(n_passive, int) or isinstance(n_passive, bool):
-            raise ConfigError(f"{arm_t.where}: n_passive = {n_passive!r} must be an integer")
+def _damping_ratio(spring) -> float | None:
+    """The damping ratio to keep (None when damping coefficients are given; 0 when neither is)."""
+    if spring.damping_nm_s_per_rad is not None:
+        return None
+    return 0.0 if spring.damping_ratio is None else spring.damping_ratio
+
+
+def _arm_from(doc, where: str) -> tuple[Arm, list[float]]:
+    """The arm of a validated scenario document, and the outline lengths behind each joint (m)."""
+    spring, table = doc.spring, doc.arm
+    stiffness, damping, zeta = spring.stiffness_nm_per_rad, spring.damping_nm_s_per_rad, _damping_ratio(spring)
+    try:
+        if table.links is not None:
+            links = [LinkMass(t.mass_kg, t.counterbalance_mass_kg, t.inertia_cog_kg_m2, t.length_m, t.cog_distance_m,
+                              t.counterbalance_distance_m) for t in table.links]
+            arm = Arm.from_links(links, stiffness, damping=damping, damping_ratio=zeta,
+                                 enforce_mass_conditions=table.enforce_mass_conditions, name=doc.name)
+            return arm, [link.counterbalance_distance for link in links]
+        n = len(table.inertias_kg_m2)
+        back = table.back_lengths_m or [0.0] * n
+        n_passive = table.n_passive or len(stiffness)
         if n_passive > 1 and len(stiffness) == 1:
             stiffness = stiffness * n_passive
-        arm = Arm.from_inertias(inertias, stiffness, damping=damping, damping_ratio=zeta, lengths=lengths,
-                                back_lengths=back, n_passive=n_passive, name=top.string("name", "arm"))
-    if arm_t.has("outlines"):
-        from .geometry.outlines import outlines_from_config
+        arm = Arm.from_inertias(table.inertias_kg_m2, stiffness, damping=damping, damping_ratio=zeta,
+                                lengths=table.lengths_m, back_lengths=back, n_passive=n_passive, name=doc.name)
+        return arm, back
+    except ConfigError:
+        raise
+    except FlatarmError as exc:
+        raise ConfigError(f"{where} [arm]: {exc}") from None
 
-        arm = replace(arm, outlines=outlines_from_config(data["arm"]["outlines"], arm, back,
-                                                         where=f"{where} [[arm.outlines]]", base_dir=base_dir))
 
-    ends = {}
-    for end in ("start", "end"):
-        if motion_t.has(f"{end}_rad") == motion_t.has(f"{end}_tip_m"):
-            raise ConfigError(f"{motion_t.where}: give exactly one of {end}_rad and {end}_tip_m")
-        if motion_t.has(f"{end}_rad"):
-            ends[end] = motion_t.numbers(f"{end}_rad", length=arm.n_links)
-        else:
-            tip = motion_t.numbers(f"{end}_tip_m", length=2)
-            ends[end] = inverse_kinematics(arm, tip, elbow=motion_t.string(f"{end}_elbow", "ccw", ("ccw", "cw")),
-                                           orientation=motion_t.number(f"{end}_orientation_rad", None)).tolist()
-    smooth = motion_t.data.get("smoothness", [5, 2])
-    if not (isinstance(smooth, list) and len(smooth) == 2 and all(isinstance(s, int) and not isinstance(s, bool)
-                                                                 for s in smooth)):
-        raise ConfigError(f"{motion_t.where}: smoothness = {smooth!r} must be two integers")
-    obstacles: tuple = ()
-    if "obstacles" in data:
-        from .geometry.obstacles import obstacles_from_config
-
-        obstacles = obstacles_from_config(data["obstacles"], where=f"{where} [[obstacles]]", base_dir=base_dir)
-    scenario = Scenario(
-        name=top.string("name", "scenario"),
-        description=top.string("description", ""),
-        arm=arm,
-        q_start=tuple(ends["start"]),
-        q_end=tuple(ends["end"]),
-        tf=motion_t.number("tf_s", positive=True),
-        damping_ratio=zeta,
-        damping_model=motion_t.string("damping_model", "exact", DAMPING_MODELS),
-        smoothness=tuple(smooth),
-        linear_range=spring_t.number("linear_range_rad", None, positive=True),
-        obstacles=obstacles,
-    )
-    scenario.plan()  # validate the motion now, so errors name the file
-    return scenario
+def _end_from(arm: Arm, motion, end: str, where: str) -> tuple[float, ...]:
+    """Joint angles of the motion's start or end: given, or by inverse kinematics of a tip target."""
+    angles = getattr(motion, f"{end}_rad")
+    if angles is not None:
+        if len(angles) != arm.n_links:
+            raise ConfigError(f"{where}: {end}_rad = {angles} needs {arm.n_links} values (one per joint)")
+        return tuple(angles)
+    try:
+        q = inverse_kinematics(arm, getattr(motion, f"{end}_tip_m"), elbow=getattr(motion, f"{end}_elbow"),
+                               orientation=getattr(motion, f"{end}_orientation_rad"))
+    except FlatarmError as exc:
+        raise ConfigError(f"{where}: {end}_tip_m: {exc}") from None
+    return tuple(q.tolist())
 
 
 def scenario_to_dict(scenario: Scenario) -> dict:

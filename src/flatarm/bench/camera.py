@@ -15,6 +15,7 @@ import numpy as np
 
 from ..errors import MeasurementError
 from ..io import read_toml
+from ..schema import CalibrationFile, validated
 
 
 @dataclass(frozen=True)
@@ -55,35 +56,13 @@ class Calibration:
 
 
 def read_calibration(path: str | Path) -> Calibration:
-    """Read ``calibration.toml`` (see the module docstring)."""
+    """Read ``calibration.toml`` (see the module docstring), validated by :class:`flatarm.schema.CalibrationFile`."""
     path = Path(path)
-    data = read_toml(path, error=MeasurementError)
-    cam = data.get("camera")
-    if not isinstance(cam, dict):
-        raise MeasurementError(f"{path}: missing table [camera]")
-    allowed = {"mm_per_px", "origin_px", "rotation_deg", "y_down", "homography"}
-    if set(cam) - allowed:
-        raise MeasurementError(f"{path} [camera]: unknown key {sorted(set(cam) - allowed)[0]!r}")
-    if "homography" in cam:
-        H = np.asarray(cam["homography"], dtype=float)
-        if H.shape != (3, 3) or not np.all(np.isfinite(H)) or abs(np.linalg.det(H)) < 1e-300:
+    cam = validated(CalibrationFile, read_toml(path, error=MeasurementError), where=str(path),
+                    error=MeasurementError).camera
+    if cam.homography is not None:
+        H = np.asarray(cam.homography, dtype=float)
+        if abs(np.linalg.det(H)) < 1e-300:
             raise MeasurementError(f"{path} [camera]: homography must be an invertible 3 x 3 matrix")
         return Calibration(homography=tuple(map(tuple, H.tolist())))
-    scale = cam.get("mm_per_px")
-    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 < scale < 1e6:
-        raise MeasurementError(f"{path} [camera]: mm_per_px = {scale!r} must be a number in (0, 1e6)")
-    origin = cam.get("origin_px", [0.0, 0.0])
-    if not (isinstance(origin, list) and len(origin) == 2 and all(_is_number(v) for v in origin)):
-        raise MeasurementError(f"{path} [camera]: origin_px = {origin!r} must be two finite numbers [u0, v0]")
-    rotation = cam.get("rotation_deg", 0.0)
-    if not _is_number(rotation):
-        raise MeasurementError(f"{path} [camera]: rotation_deg = {rotation!r} must be a finite number")
-    y_down = cam.get("y_down", True)
-    if not isinstance(y_down, bool):
-        raise MeasurementError(f"{path} [camera]: y_down = {y_down!r} must be true or false (a TOML boolean)")
-    return Calibration(float(scale), (float(origin[0]), float(origin[1])), float(rotation), y_down)
-
-
-def _is_number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-
+    return Calibration(cam.mm_per_px, tuple(cam.origin_px), cam.rotation_deg, cam.y_down)

@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from ..errors import FlatarmError
+from ..parameters import with_legacy_keys
 from .runs import Run, _arm_with, _marker_spread
 
 #: A fit parameter within this relative distance of a bound has stopped there.
@@ -136,8 +137,8 @@ def identify_free_oscillation(t: np.ndarray, q: np.ndarray, inertia: float) -> d
     J = float(inertia)
     grad_k = np.array([0, 0, 0, 2 * J * w, 2 * J * s])
     grad_c = np.array([0, 0, 0, 0, 2 * J])
-    return {"k3_nm_per_rad": J * (w * w + s * s), "k3_std": float(np.sqrt(grad_k @ cov @ grad_k)),
-            "c3_nm_s_per_rad": 2 * J * s, "c3_std": float(np.sqrt(grad_c @ cov @ grad_c)),
+    return {"stiffness_nm_per_rad": J * (w * w + s * s), "stiffness_std": float(np.sqrt(grad_k @ cov @ grad_k)),
+            "damping_nm_s_per_rad": 2 * J * s, "damping_std": float(np.sqrt(grad_c @ cov @ grad_c)),
             "damped_frequency_hz": abs(w) / (2 * math.pi), "residual_rms_rad": float(np.sqrt(np.mean(res.fun ** 2))),
             "n_frames": int(t.size), "method": "free oscillation, damped sinusoid"}
 
@@ -198,10 +199,11 @@ def identify_run(run: Run, *, fit_inertia: bool = False) -> dict:
     Returns
     -------
     dict
-        ``k3_nm_per_rad``, ``k3_std``, ``c3_nm_s_per_rad``, ``c3_std``,
+        ``stiffness_nm_per_rad``, ``stiffness_std``, ``damping_nm_s_per_rad``, ``damping_std``,
         (``inertia_kg_m2``, ``inertia_std``), ``camera_offset_s``,
         ``residual_rms_rad``, ``expected_noise_rad``, ``warnings`` (list of
-        str), ``n_frames``, ``nominal_k3_nm_per_rad``, ``nominal_c3_nm_s_per_rad``.
+        str), ``n_frames``, ``nominal_stiffness_nm_per_rad``, ``nominal_damping_nm_s_per_rad``; and the
+        earlier keys (``k3_nm_per_rad``, ``k3_std``, ``c3_nm_s_per_rad``, ...) with the same values.
 
     Raises
     ------
@@ -219,11 +221,11 @@ def identify_run(run: Run, *, fit_inertia: bool = False) -> dict:
             raise FlatarmError("a free oscillation fixes only k/J and c/J: the inertia cannot be fitted from it")
         motor = np.interp(run.markers.t, run.t_enc, run.motor_angle)
         out = identify_free_oscillation(run.markers.t, run.link_angle - motor, J0)
-        out.update(nominal_k3_nm_per_rad=k0, nominal_c3_nm_s_per_rad=arm.damping[0])
+        out.update(nominal_stiffness_nm_per_rad=k0, nominal_damping_nm_s_per_rad=arm.damping[0])
         return _with_misfit_warning(out, noise)
     fit = _dynamic_fit if fit_inertia else _kinematic_fit
     residual, x0, scale, blocks, unit = fit(run, k0, c0, J0)
-    names = ("k3 / nominal", "c3 / nominal") + (("inertia / nominal",) if fit_inertia else ()) + ("camera_offset_s",)
+    names = ("stiffness / nominal", "damping / nominal") + (("inertia / nominal",) if fit_inertia else ()) + ("camera_offset_s",)
     lower = np.r_[np.full(x0.size - 1, 1e-3), -1.0]
     upper = np.r_[np.full(x0.size - 1, 1e3), 1.0]
     res = optimize.least_squares(residual, x0, x_scale=scale, bounds=(lower, upper), method="trf",
@@ -234,11 +236,11 @@ def identify_run(run: Run, *, fit_inertia: bool = False) -> dict:
     std = np.sqrt(np.diag(_covariance(res.jac, res.fun, blocks, x0.size)))
     n_cam = run.markers.t.size
     out = {
-        "k3_nm_per_rad": k0 * res.x[0], "k3_std": k0 * std[0],
-        "c3_nm_s_per_rad": c0 * res.x[1], "c3_std": c0 * std[1],
+        "stiffness_nm_per_rad": k0 * res.x[0], "stiffness_std": k0 * std[0],
+        "damping_nm_s_per_rad": c0 * res.x[1], "damping_std": c0 * std[1],
         "camera_offset_s": float(res.x[-1]), "camera_offset_std": float(std[-1]),
         "residual_rms_rad": float(np.sqrt(np.mean(res.fun[:n_cam] ** 2))) * unit,
-        "n_frames": int(n_cam), "nominal_k3_nm_per_rad": k0, "nominal_c3_nm_s_per_rad": arm.damping[0],
+        "n_frames": int(n_cam), "nominal_stiffness_nm_per_rad": k0, "nominal_damping_nm_s_per_rad": arm.damping[0],
         "encoder_outliers": run.encoder_outliers, "outlier_frames": run.outlier_frames,
         "method": "output error, full arm driven by the planned torque" if fit_inertia
         else "output error, passive link driven by the encoder angle",
@@ -255,7 +257,7 @@ def _with_misfit_warning(out: dict, noise: float) -> dict:
     if out["residual_rms_rad"] > MISFIT_FACTOR * noise:
         out["warnings"].append(f"residual {out['residual_rms_rad']:.3g} rad is {out['residual_rms_rad'] / noise:.0f} "
                                f"times the camera's angle noise {noise:.3g} rad: the model does not explain this run")
-    return out
+    return with_legacy_keys(out)
 
 
 __all__ = ["IdentificationError", "identify_free_oscillation", "identify_run", "passive_response"]

@@ -44,6 +44,7 @@ import numpy as np
 
 from ..errors import MeasurementError
 from ..io import read_toml
+from ..schema import RunFile, validated
 from .camera import read_calibration
 from .checks import check_rigid_fit, check_time_scale, check_time_spans, drop_outlier_frames, reject_spikes
 from .clock import estimate_camera_offset
@@ -102,89 +103,58 @@ class Run:
     outlier_frames: int = 0
 
 
-def _run_config(folder: Path) -> dict:
-    path = folder / "run.toml"
-    data = read_toml(path, error=MeasurementError)
-    allowed = {"run": {"scenario", "encoder", "markers", "calibration", "tf_s", "note", "kind"},
-               "encoder": {"counts_per_rev", "angle_offset_rad"}, "markers": {"link", "positions_link_m"},
-               "timing": {"align", "camera_offset_s"}}
-    for table, keys in data.items():
-        if table not in allowed or not isinstance(keys, dict):
-            raise MeasurementError(f"{path}: unknown table [{table}]; allowed: {', '.join(allowed)}")
-        bad = set(keys) - allowed[table]
-        if bad:
-            raise MeasurementError(f"{path} [{table}]: unknown key {sorted(bad)[0]!r}")
-    kinds = {("run", k): str for k in ("scenario", "encoder", "markers", "calibration", "note", "kind")}
-    kinds.update({("encoder", "counts_per_rev"): "positive", ("encoder", "angle_offset_rad"): "number",
-                  ("run", "tf_s"): "positive", ("markers", "link"): int, ("timing", "align"): str,
-                  ("timing", "camera_offset_s"): "number"})
-    for (table, key), kind in kinds.items():
-        if key not in data.get(table, {}):
-            continue
-        val = data[table][key]
-        number = isinstance(val, (int, float)) and not isinstance(val, bool) and math.isfinite(val)
-        ok = {str: isinstance(val, str), int: isinstance(val, int) and not isinstance(val, bool),
-              "number": number, "positive": number and val > 0}[kind]
-        if not ok:
-            want = {str: "a string", int: "an integer", "number": "a number", "positive": "a number > 0"}[kind]
-            raise MeasurementError(f"{path} [{table}]: {key} = {val!r} must be {want}")
-    return data
-
-
 def load_run(folder: str | Path, *, arm_file: str | Path | None = None, interpolate_gaps: bool = False) -> Run:
-    """Read and check a measured run folder (see the module docstring)."""
+    """Read and check a measured run folder (see the module docstring).
+
+    ``run.toml`` is validated by :class:`flatarm.schema.RunFile`; then the
+    scenario, encoder, markers and calibration are read, checked against
+    each other (:mod:`flatarm.bench.checks`) and the camera clock aligned.
+    """
     from ..scenario import load_scenario
 
     folder = Path(folder)
-    cfg = _run_config(folder)
-    run_t = cfg.get("run", {})
-    scenario = load_scenario(arm_file or folder / run_t.get("scenario", "arm.toml"))
-    enc = cfg.get("encoder", {})
-    t_enc, motor = read_encoder(folder / run_t.get("encoder", "encoder.csv"),
-                                counts_per_rev=enc.get("counts_per_rev"), offset=float(enc.get("angle_offset_rad", 0.0)))
-    calibration = read_calibration(folder / run_t["calibration"]) if "calibration" in run_t else None
-    markers_file = folder / run_t.get("markers", "markers.csv")
+    where = str(folder / "run.toml")
+    cfg = validated(RunFile, read_toml(folder / "run.toml", error=MeasurementError), where=where,
+                    error=MeasurementError)
+    scenario = load_scenario(arm_file or folder / cfg.run.scenario)
+    _check_plan(cfg, scenario, where)
+    encoder_file, markers_file = folder / cfg.run.encoder, folder / cfg.run.markers
+    t_enc, motor = read_encoder(encoder_file, counts_per_rev=cfg.encoder.counts_per_rev,
+                                offset=cfg.encoder.angle_offset_rad)
+    calibration = read_calibration(folder / cfg.run.calibration) if cfg.run.calibration else None
     track = read_markers(markers_file, calibration, interpolate_gaps=interpolate_gaps)
-    for name, count in ((folder / run_t.get("encoder", "encoder.csv"), t_enc.size), (markers_file, track.t.size)):
+    for name, count in ((encoder_file, t_enc.size), (markers_file, track.t.size)):
         if count < MIN_SAMPLES:
             raise MeasurementError(f"{name}: {count} data rows; a run needs at least {MIN_SAMPLES}")
-    mk = cfg.get("markers", {})
-    try:
-        local = np.asarray(mk.get("positions_link_m", []), dtype=float)
-    except (TypeError, ValueError):
-        local = np.zeros(0)
-    if local.shape != (3, 2) or not np.all(np.isfinite(local)):
-        raise MeasurementError(f"{folder / 'run.toml'} [markers]: positions_link_m must be three [x, y] pairs")
-    link = int(mk.get("link", scenario.arm.n_links))
-    if not 1 <= link <= scenario.arm.n_links:
-        raise MeasurementError(f"{folder / 'run.toml'} [markers]: link = {link} must be in [1, {scenario.arm.n_links}]")
-    if scenario.arm.n_motors != 1 or link != scenario.arm.n_links:
-        raise MeasurementError("measured runs are supported for one motor and markers on the last (passive) link")
-    timing = cfg.get("timing", {})
-    align = timing.get("align", "xcorr")
-    if align not in ("xcorr", "trigger"):
-        raise MeasurementError(f"{folder / 'run.toml'} [timing]: align = {align!r} must be 'xcorr' or 'trigger'")
-    offset = float(timing.get("camera_offset_s", 0.0))
-    kind = run_t.get("kind", "driven")
-    if kind not in ("driven", "free"):
-        raise MeasurementError(f"{folder / 'run.toml'} [run]: kind = {kind!r} must be 'driven' or 'free'")
-    if "tf_s" in run_t and abs(run_t["tf_s"] - scenario.tf) > 1e-9 * scenario.tf:
-        raise MeasurementError(f"{folder / 'run.toml'} [run]: tf_s = {run_t['tf_s']!r} s differs from the scenario's "
-                               f"tf_s = {scenario.tf!r} s: the run was not made with this plan")
-    step = 2 * math.pi / enc["counts_per_rev"] if "counts_per_rev" in enc else 0.0
+    local = np.asarray(cfg.markers.positions_link_m, dtype=float)
+    link = cfg.markers.link or scenario.arm.n_links
+    step = 2 * math.pi / cfg.encoder.counts_per_rev if cfg.encoder.counts_per_rev else 0.0
     motor, spikes = reject_spikes(motor, step)
     track, outliers = drop_outlier_frames(track, local)
     angle, origin, residual = rigid_fit(track.xy, local)
     check_rigid_fit(markers_file, residual, local)
-    if kind == "driven":
-        check_time_scale(folder / run_t.get("encoder", "encoder.csv"), t_enc, motor, scenario)
+    if cfg.run.kind == "driven":
+        check_time_scale(encoder_file, t_enc, motor, scenario)
     check_time_spans(markers_file, t_enc, track.t)
-    run = Run(folder, scenario, t_enc, motor, track, link, local, angle, origin, residual, align, offset, kind,
-              int(spikes.size), outliers)
-    if align == "xcorr" and kind == "driven":
+    run = Run(folder, scenario, t_enc, motor, track, link, local, angle, origin, residual, cfg.timing.align,
+              cfg.timing.camera_offset_s, cfg.run.kind, int(spikes.size), outliers)
+    if cfg.timing.align == "xcorr" and cfg.run.kind == "driven":
         run = replace(run, camera_offset=estimate_camera_offset(run))
     return run
 
+
+def _check_plan(cfg, scenario, where: str) -> None:
+    """The run must be of a one-motor arm with markers on its passive link, made with this plan's tf."""
+    n = scenario.arm.n_links
+    link = cfg.markers.link or n
+    if link > n:
+        raise MeasurementError(f"{where} [markers]: link = {link} must be in [1, {n}]")
+    if scenario.arm.n_motors != 1 or link != n:
+        raise MeasurementError("measured runs are supported for one motor and markers on the last (passive) link")
+    tf = cfg.run.tf_s
+    if tf is not None and abs(tf - scenario.tf) > 1e-9 * scenario.tf:
+        raise MeasurementError(f"{where} [run]: tf_s = {tf!r} s differs from the scenario's tf_s = {scenario.tf!r} s: "
+                               "the run was not made with this plan")
 
 
 def measured_joint_angles(run: Run) -> tuple[np.ndarray, np.ndarray]:

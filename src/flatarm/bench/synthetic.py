@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FlatarmError
+from ..parameters import with_legacy_keys
 from .camera import Calibration
 from .runs import _arm_with
 
@@ -119,12 +120,13 @@ def synthesize(
         + f"[encoder]\ncounts_per_rev = {counts_per_rev}\n"
         f"[markers]\nlink = {arm.n_links}\npositions_link_m = {[list(p) for p in markers_link]!r}\n"
         '[timing]\nalign = "xcorr"\n'))
-    truth = {"kind": "driven" if free_deflection is None else "free", "k3_nm_per_rad": true_arm.stiffness[0], "c3_nm_s_per_rad": true_arm.damping[0],
-             "inertia_kg_m2": float(true_arm.link_inertias[-1]), "camera_offset_s": camera_offset,
-             "nominal_k3_nm_per_rad": arm.stiffness[0], "nominal_c3_nm_s_per_rad": arm.damping[0],
+    truth = {"kind": "driven" if free_deflection is None else "free", "stiffness_nm_per_rad": true_arm.stiffness[0],
+             "damping_nm_s_per_rad": true_arm.damping[0], "inertia_kg_m2": float(true_arm.link_inertias[-1]),
+             "camera_offset_s": camera_offset, "nominal_stiffness_nm_per_rad": arm.stiffness[0],
+             "nominal_damping_nm_s_per_rad": arm.damping[0],
              "seed": seed, "tf_s": nominal.tf, "pixel_noise_px": pixel_noise, "mm_per_px": mm_per_px,
              "fps": fps, "drop_rate": drop_rate, "counts_per_rev": counts_per_rev}
-    write_json(out / "truth.json", truth)
+    write_json(out / "truth.json", with_legacy_keys(truth))
     return out
 
 

@@ -35,46 +35,40 @@ class Obstacle:
 
 
 def obstacles_from_config(items, *, where: str, base_dir: Path) -> tuple[Obstacle, ...]:
-    """Obstacles from ``[[obstacles]]`` tables: ``polygon_m = [[x, y], ...]`` or ``dxf = "file"``."""
-    from .cad import polygons_from_dxf
+    """Obstacles from validated ``[[obstacles]]`` tables (:class:`flatarm.schema.ObstacleTable`).
 
-    if not isinstance(items, list):
-        raise ConfigError(f"{where}: obstacles must be an array of tables [[obstacles]]")
+    Each is ``polygon_m = [[x, y], ...]`` (m) or ``dxf = "file"`` (every closed
+    outline of the file, optional ``layer`` and ``chord_tolerance_m``).
+    """
+    from .cad import DXF_CHORD_TOLERANCE, polygons_from_dxf
+
     out: list[Obstacle] = []
     for i, item in enumerate(items):
-        if not isinstance(item, dict):
-            raise ConfigError(f"{where} #{i + 1}: must be a table")
-        unknown = sorted(set(item) - {"polygon_m", "dxf", "layer", "name", "chord_tolerance_m"})
-        if unknown:
-            raise ConfigError(f"{where} #{i + 1}: unknown key {unknown[0]!r}")
-        name = str(item.get("name", f"obstacle {i + 1}"))
-        if ("polygon_m" in item) == ("dxf" in item):
-            raise ConfigError(f"{where} #{i + 1}: give exactly one of polygon_m and dxf")
-        if "polygon_m" in item:
-            try:
-                out.append(Obstacle(tuple(map(tuple, item["polygon_m"])), name))
-            except (TypeError, ValueError) as exc:
-                raise ConfigError(f"{where} #{i + 1}: polygon_m: {exc}") from None
-        else:
-            polys = polygons_from_dxf(base_dir / item["dxf"], layer=item.get("layer"),
-                                      chord_tolerance=item.get("chord_tolerance_m", 1e-4))
-            out.extend(Obstacle(tuple(map(tuple, p)), f"{name} #{j + 1}") for j, p in enumerate(polys))
+        name = item.name or f"obstacle {i + 1}"
+        try:
+            if item.polygon_m is not None:
+                out.append(Obstacle(tuple(map(tuple, item.polygon_m)), name))
+            else:
+                polys = polygons_from_dxf(base_dir / item.dxf, layer=item.layer,
+                                          chord_tolerance=item.chord_tolerance_m or DXF_CHORD_TOLERANCE)
+                out.extend(Obstacle(tuple(map(tuple, p)), f"{name} #{j + 1}") for j, p in enumerate(polys))
+        except GeometryError as exc:
+            raise ConfigError(f"{where} #{i + 1}: {exc}") from None
     return tuple(out)
 
 
 def load_obstacles(path: str | Path) -> tuple[Obstacle, ...]:
     """Obstacles from a TOML file with ``[[obstacles]]`` tables, or from a DXF file (closed outlines)."""
     from ..io import read_toml
+    from ..schema import ObstaclesFile, validated
     from .cad import polygons_from_dxf
 
     path = Path(path)
     if path.suffix.lower() == ".dxf":
         return tuple(Obstacle(tuple(map(tuple, p)), f"{path.stem} #{j + 1}")
                      for j, p in enumerate(polygons_from_dxf(path)))
-    data = read_toml(path)
-    if set(data) - {"obstacles"} or "obstacles" not in data:
-        raise ConfigError(f"{path}: expected only [[obstacles]] tables")
-    return obstacles_from_config(data["obstacles"], where=str(path), base_dir=path.parent)
+    doc = validated(ObstaclesFile, read_toml(path), where=str(path))
+    return obstacles_from_config(doc.obstacles, where=f"{path} [obstacles]", base_dir=path.parent)
 
 
 @dataclass(frozen=True)

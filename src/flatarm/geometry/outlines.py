@@ -23,7 +23,7 @@ def outline_from_polygon(points) -> Outline:
 
 
 def outlines_from_config(items, arm, back_lengths, *, where: str, base_dir: Path) -> tuple[Outline, ...]:
-    """Replace link outlines from ``[[arm.outlines]]`` tables.
+    """Replace link outlines from validated ``[[arm.outlines]]`` tables (:class:`flatarm.schema.OutlineTable`).
 
     Each table names ``link`` (1-based) and one of ``width_m`` (a bar of that
     width around the link's segment), ``polygon_m`` (points in the link frame)
@@ -31,28 +31,19 @@ def outlines_from_config(items, arm, back_lengths, *, where: str, base_dir: Path
     largest closed outline is used).
     """
     outlines = list(arm.outlines)
-    if not isinstance(items, list):
-        raise ConfigError(f"{where}: must be an array of tables")
     for i, item in enumerate(items):
-        unknown = sorted(set(item) - {"link", "width_m", "polygon_m", "dxf", "layer", "chord_tolerance_m"})
-        if unknown:
-            raise ConfigError(f"{where} #{i + 1}: unknown key {unknown[0]!r}")
-        link = item.get("link")
-        if not isinstance(link, int) or not 1 <= link <= arm.n_links:
-            raise ConfigError(f"{where} #{i + 1}: link = {link!r} must be an integer in [1, {arm.n_links}]")
-        given = [k for k in ("width_m", "polygon_m", "dxf") if k in item]
-        if len(given) != 1:
-            raise ConfigError(f"{where} #{i + 1}: give exactly one of width_m, polygon_m, dxf")
+        if item.link > arm.n_links:
+            raise ConfigError(f"{where} #{i + 1}: link = {item.link} must be an integer in [1, {arm.n_links}]")
+        k = item.link - 1
         try:
-            if "width_m" in item:
-                outlines[link - 1] = Outline.bar(back_lengths[link - 1], arm.lengths[link - 1], item["width_m"])
-            elif "polygon_m" in item:
-                outlines[link - 1] = outline_from_polygon(item["polygon_m"])
+            if item.width_m is not None:
+                outlines[k] = Outline.bar(back_lengths[k], arm.lengths[k], item.width_m)
+            elif item.polygon_m is not None:
+                outlines[k] = outline_from_polygon(item.polygon_m)
             else:
-                polys = polygons_from_dxf(base_dir / item["dxf"], layer=item.get("layer"),
-                                          chord_tolerance=item.get("chord_tolerance_m", DXF_CHORD_TOLERANCE))
-                biggest = max(polys, key=lambda p: abs(shapely.Polygon(p).area))
-                outlines[link - 1] = outline_from_polygon(biggest)
+                polys = polygons_from_dxf(base_dir / item.dxf, layer=item.layer,
+                                          chord_tolerance=item.chord_tolerance_m or DXF_CHORD_TOLERANCE)
+                outlines[k] = outline_from_polygon(max(polys, key=lambda p: abs(shapely.Polygon(p).area)))
         except FlatarmError as exc:
             raise ConfigError(f"{where} #{i + 1}: {exc}") from None
     return tuple(outlines)

@@ -40,9 +40,9 @@ def test_every_file(paper_run):
 
 
 def test_table3_and_4_values(paper_run):
-    for name, key in (("table3", "k3_nm_per_rad"), ("table4", "tf_s")):
+    for name, key in (("table3", "stiffness_nm_per_rad"), ("table4", "tf_s")):
         rows = read(paper_run / "tables" / f"{name}.csv")
-        assert {"k3_nm_per_rad", "tf_s", "area_2dof_m2", "area_3dof_m2", "reduction_pct", "paper_area_3dof_m2",
+        assert {"stiffness_nm_per_rad", "tf_s", "area_2dof_m2", "area_3dof_m2", "reduction_pct", "paper_area_3dof_m2",
                 "paper_reduction_pct"} <= set(rows[0])
         a3 = [float(r["area_3dof_m2"]) for r in rows]
         # the trend of Tables 3 and 4: more stiffness or more time, more area
@@ -70,8 +70,8 @@ def test_table2_and_prototype(paper_run):
 
 def test_datasets_have_named_dimensions_and_units(paper_run):
     st = load_dataset(paper_run / "data" / "stiffness.nc")
-    assert st["q"].dims == ("k3", "time", "joint") and st["torque"].dims == ("k3", "time", "motor")
-    assert st["k3"].attrs["units"] == "N m/rad" and st["swept_area_m2"].attrs["units"] == "m^2"
+    assert st["q"].dims == ("stiffness", "time", "joint") and st["torque"].dims == ("stiffness", "time", "motor")
+    assert st["stiffness"].attrs["units"] == "N m/rad" and st["swept_area_m2"].attrs["units"] == "m^2"
     mt = load_dataset(paper_run / "data" / "motion_time.nc")
     assert mt["t"].dims == ("tf", "time")
     assert float(mt["t"].sel(tf=0.8).max()) == pytest.approx(0.8)
@@ -79,7 +79,7 @@ def test_datasets_have_named_dimensions_and_units(paper_run):
 
 def test_map_valley(paper_run):
     m = load_dataset(paper_run / "data" / "map.nc")
-    assert set(m["swept_area_m2"].dims) == {"T", "tf"}
+    assert set(m["swept_area_m2"].dims) == {"natural_period", "tf"}
     assert (m["status"].values == 1).all()
     valley = m["tf_at_min"].values
     inner = valley[np.isfinite(valley)]

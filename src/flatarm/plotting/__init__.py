@@ -26,7 +26,7 @@ def _plt():
 
 def save_figure(fig, path: str | Path, *, formats: Sequence[str] = ("png",), dpi: int = 150) -> list[Path]:
     """Save ``fig`` as ``path`` with each suffix in ``formats``, atomically; closes the figure."""
-    from .io import atomic_path
+    from ..io import atomic_path
 
     plt = _plt()
     path = Path(path)

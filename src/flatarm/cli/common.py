@@ -1,0 +1,120 @@
+"""What every command shares: scenario options spelled from the parameter registry, printing, progress."""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from pathlib import Path
+
+from ..errors import FlatarmError
+from ..parameters import QUANTITIES
+
+#: Scenario quantities every scenario command takes as options (see :mod:`flatarm.parameters`).
+SCENARIO_QUANTITIES = ("stiffness", "natural_period", "tf", "damping_ratio", "damping", "damping_model")
+#: Those a grid command (``flatarm map``) takes as ranges instead.
+GRID_QUANTITIES = ("stiffness", "natural_period", "tf")
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (exit status 2), and which reads ``-1e-3`` as a number."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|nan)$", re.I)
+
+    def error(self, message):
+        self.exit(2, f"flatarm: error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
+def add_quantity_option(p: argparse.ArgumentParser, name: str, **overrides) -> None:
+    """``--<name>`` (and its aliases) for a registered quantity, with its unit and range in the help."""
+    q = QUANTITIES[name]
+    kwargs = dict(dest=name, default=None, help=q.help())
+    kwargs.update(choices=q.choices) if q.choices else kwargs.update(type=float)
+    kwargs.update(overrides)
+    p.add_argument(*q.cli_flags, **kwargs)
+
+
+def add_scenario_options(p: argparse.ArgumentParser, *, grid: bool = False) -> None:
+    """Scenario selection and overrides; with ``grid`` the grid quantities are left to the command."""
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--preset", default=None, help="shipped scenario: paper (default), prototype, paper-table1")
+    src.add_argument("--config", type=Path, default=None, help="scenario TOML file (same form as the presets)")
+    for name in SCENARIO_QUANTITIES:
+        if not (grid and name in GRID_QUANTITIES):
+            add_quantity_option(p, name)
+
+
+def scenario_from_args(args):
+    """The scenario named by --preset/--config with the overrides applied."""
+    from ..scenario import load_preset, load_scenario
+
+    scenario = load_scenario(args.config) if args.config else load_preset(args.preset or "paper")
+    values = {name: getattr(args, name, None) for name in SCENARIO_QUANTITIES}
+    return scenario.with_changes(**values)
+
+
+def print_json(obj) -> None:
+    """``obj`` as strict JSON on standard output."""
+    from ..io import to_json
+
+    print(to_json(obj))
+
+
+def print_summary(summary: dict) -> None:
+    """A summary as aligned ``key  value`` lines (6 significant digits)."""
+    width = max(len(k) for k in summary)
+    for key, val in summary.items():
+        if isinstance(val, float):
+            val = f"{val:.6g}"
+        elif isinstance(val, list):
+            val = "[" + ", ".join(f"{v:.6g}" if isinstance(v, float) else str(v) for v in val) + "]"
+        print(f"{key:<{width}}  {val}")
+
+
+class Progress:
+    """The one progress reporter of long commands: ``progress("step")`` prints a line, ``progress(n, total)``
+    advances a tqdm bar of points (on standard error)."""
+
+    def __init__(self, label: str):
+        self.label, self.bar = label, None
+
+    def __call__(self, event, total: int | None = None) -> None:
+        if total is None:
+            print(f"flatarm: {event}", file=sys.stderr)
+            return
+        if self.bar is None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, unit="pt", desc=self.label, file=sys.stderr, smoothing=0.1)
+        self.bar.update(event)
+        if self.bar.n >= total:
+            self.close()
+
+    def close(self) -> None:
+        """Close the bar, if one is open."""
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+def progress_for(args, label: str) -> Progress | None:
+    """A :class:`Progress` unless ``--quiet``."""
+    return None if args.quiet else Progress(label)
+
+
+def add_executor_options(p) -> None:
+    """Workers, a Dask scheduler, resuming, quiet and the checkpoint interval of study commands."""
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores; 1: serial)")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address, or 'local' to start a LocalCluster")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted run, keeping finished points")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument("--checkpoint", type=float, default=1.0,
+                   help="rewrite the result file at most every this many seconds (default 1; 0: every chunk)")
+
+
+def refuse_nonempty(path: Path, overwrite: bool) -> None:
+    """Refuse to write into a folder that exists and is not empty, unless ``overwrite``."""
+    if path.exists() and (not path.is_dir() or any(path.iterdir())) and not overwrite:
+        raise FlatarmError(f"--out {path} exists and is not empty: choose another folder or pass --overwrite")

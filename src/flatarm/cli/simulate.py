@@ -1,0 +1,115 @@
+"""``flatarm simulate``, ``export-torques`` and ``area``: one scenario planned, simulated or measured for area."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .common import add_scenario_options, print_json, print_summary, scenario_from_args
+
+
+def cmd_simulate(args) -> int:
+    """`flatarm simulate`: evaluate one scenario; print the summary, optionally write files."""
+    from dataclasses import replace
+
+    from ..errors import check_positive
+    from ..evaluate import evaluate
+    from ..geometry.obstacles import load_obstacles
+    from ..outputs import write_simulation_outputs
+
+    scenario = scenario_from_args(args)
+    if args.linear_range is not None:
+        scenario = replace(scenario, linear_range=check_positive("--linear-range", args.linear_range, unit="rad"))
+    obstacles = load_obstacles(args.obstacles) if args.obstacles else None
+    torques = {}
+    if args.coulomb_friction is not None:
+        torques["coulomb_friction"] = {"torque_nm": args.coulomb_friction}
+    if args.stiffening is not None:
+        torques["stiffening_spring"] = {"beta_per_rad2": args.stiffening}
+    motion = args.motion or ("ode" if torques else "closed-form")
+    ev = evaluate(scenario, samples=args.samples, t_after=args.t_after, area=not args.no_area, rtol=args.rtol,
+                  obstacles=obstacles, motion=motion, joint_torques=torques or None)
+    if args.out:
+        write_simulation_outputs(ev, args.out, obstacles)
+    summary = ev.summary()
+    if args.json:
+        print_json(summary)
+    else:
+        print_summary(summary)
+        if args.out:
+            print(f"wrote {args.out}/")
+    return 0
+
+
+def cmd_export_torques(args) -> int:
+    """`flatarm export-torques`: the drive profile as CSV."""
+    from ..bench.drive import drive_profile
+    from ..io import write_csv
+    from ..outputs import plan_comments
+
+    scenario = scenario_from_args(args)
+    plan = scenario.plan()
+    t, tau, current = drive_profile(plan, args.rate, torque_constant=args.torque_constant, gear_ratio=args.gear_ratio)
+    cols = ["t [s]"] + [f"tau{i + 1} [N m]" for i in range(tau.shape[1])]
+    data = [t[:, None], tau]
+    comments = plan_comments(scenario, plan) + [f"sample rate {args.rate:g} Hz; torques at the joint (load side)"]
+    if current is not None:
+        cols += [f"current{i + 1} [A]" for i in range(tau.shape[1])]
+        data.append(current)
+        comments.append(f"motor current = tau / (kt * N), kt = {args.torque_constant:g} N m/A, "
+                        f"gear ratio N = {args.gear_ratio:g}")
+    path = write_csv(args.out, cols, np.hstack(data), comments=comments)
+    print(f"wrote {path} ({len(t)} samples)")
+    return 0
+
+
+def cmd_area(args) -> int:
+    """`flatarm area`: swept area of a preset motion or of a joint-trajectory CSV."""
+    from ..evaluate import area_summary
+    from ..io import read_joint_trajectory
+
+    scenario = scenario_from_args(args)
+    trajectory = read_joint_trajectory(args.trajectory, scenario.arm.n_links) if args.trajectory else None
+    out = area_summary(scenario, trajectory, refine=args.refine, rtol=args.rtol)
+    print_json(out) if args.json else print_summary(out)
+    return 0
+
+
+def register(sub) -> None:
+    """The ``simulate``, ``export-torques`` and ``area`` sub-commands."""
+    p = sub.add_parser("simulate", help="plan and simulate one motion; summary, time series, figures")
+    add_scenario_options(p)
+    p.add_argument("--samples", type=int, default=1000, help="samples of the output time series (default 1000)")
+    p.add_argument("--t-after", type=float, default=0.0, help="simulate this long past tf with zero torque (s)")
+    p.add_argument("--rtol", type=float, default=1e-4, help="relative tolerance of swept areas (default 1e-4)")
+    p.add_argument("--no-area", action="store_true", help="skip the swept areas")
+    p.add_argument("--obstacles", type=Path, default=None, help="obstacles: TOML with [[obstacles]] or a DXF file")
+    p.add_argument("--linear-range", type=float, default=None,
+                   help="the spring's linear range (rad): warn when the passive joint goes beyond it")
+    p.add_argument("--motion", choices=("closed-form", "ode"), default=None,
+                   help="motion model: the exact linear closed form (default) or the ODE")
+    p.add_argument("--coulomb-friction", type=float, default=None, metavar="N_M",
+                   help="Coulomb friction torque in the passive joints (N m); implies --motion ode")
+    p.add_argument("--stiffening", type=float, default=None, metavar="PER_RAD2",
+                   help="stiffening spring k (1 + beta q^2): beta (1/rad^2); implies --motion ode")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--out", type=Path, default=None, help="write CSV, JSON, figures and region exports here")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("export-torques", help="torque profile (and motor current) at a drive's sample rate, as CSV")
+    add_scenario_options(p)
+    p.add_argument("--rate", type=float, default=1000.0, help="sample rate (Hz), default 1000")
+    p.add_argument("--torque-constant", type=float, default=None, help="motor torque constant kt (N m/A)")
+    p.add_argument("--gear-ratio", type=float, default=1.0, help="gear ratio N (motor turns per joint turn)")
+    p.add_argument("--out", type=Path, required=True, help="CSV file to write")
+    p.set_defaults(func=cmd_export_torques)
+
+    p = sub.add_parser("area", help="swept area of a preset's motion or of a joint-trajectory CSV")
+    add_scenario_options(p)
+    p.add_argument("--trajectory", type=Path, default=None,
+                   help="CSV with columns t, q1..qn (rad); header row; '#' comments")
+    p.add_argument("--refine", action="store_true", help="also converge the area on a cubic spline of the samples")
+    p.add_argument("--rtol", type=float, default=1e-4, help="relative tolerance of swept areas (default 1e-4)")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.set_defaults(func=cmd_area)

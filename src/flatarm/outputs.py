@@ -1,0 +1,52 @@
+"""One evaluation written out: its time series (CSV), summary (JSON), figures and swept-region exports."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .io import write_csv, write_json
+from .kinematics import link_outlines
+
+
+def timeseries_table(evaluation) -> tuple[list[str], np.ndarray]:
+    """Columns (with units) and rows (N, columns) of a simulation's time series."""
+    r, arm = evaluation.result, evaluation.plan.arm
+    n, n_a = arm.n_links, arm.n_motors
+    cols = ["t [s]"] + [f"q{i + 1} [rad]" for i in range(n)] + [f"dq{i + 1} [rad/s]" for i in range(n)]
+    cols += [f"tau{i + 1} [N m]" for i in range(n_a)]
+    cols += ["tip_x [m]", "tip_y [m]", "back_x [m]", "back_y [m]"]
+    return cols, np.column_stack([r.t, r.q, r.dq, r.torque, r.tip, r.back_end])
+
+
+def plan_comments(scenario, plan) -> list[str]:
+    """Header lines naming a plan's parameters (for CSV files)."""
+    arm = plan.arm
+    return [
+        f"flatarm plan: scenario {scenario.name}, damping model {plan.damping_model}",
+        f"tf = {plan.tf:.9g} s, stiffness = {list(arm.stiffness)} N m/rad, damping = {list(arm.damping)} N m s/rad",
+        f"inertias I* = {list(arm.inertias)} kg m^2, natural period T = {arm.natural_period:.9g} s",
+        f"q_start = {plan.q_start.tolist()} rad, q_end = {plan.q_end.tolist()} rad",
+    ]
+
+
+def write_simulation_outputs(evaluation, out: str | Path, obstacles=None) -> list[Path]:
+    """``timeseries.csv``, ``summary.json``, figures (PNG) and the swept region (DXF, GeoJSON) into ``out``."""
+    from . import plotting
+    from .geometry.export import write_region
+    from .plotting.results import simulation_figures
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    cols, data = timeseries_table(evaluation)
+    files = [write_csv(out / "timeseries.csv", cols, data, comments=plan_comments(evaluation.scenario, evaluation.plan)),
+             write_json(out / "summary.json", evaluation.summary())]
+    arm = evaluation.plan.arm
+    poses = [[p[0] for p in link_outlines(arm, q[None, :])] for q in (evaluation.plan.q_start, evaluation.motion.q_end)]
+    obstacles = evaluation.scenario.obstacles if obstacles is None else obstacles
+    for name, fig in simulation_figures(evaluation, poses, obstacles):
+        files += plotting.save_figure(fig, out / name)
+    if evaluation.area is not None:
+        files += write_region(evaluation.area.region.rings, out / "swept_region")
+    return files

@@ -1,0 +1,145 @@
+"""Every study of the paper computed and saved under ``OUT/data``, or reloaded from there."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..batch import load_dataset, write_dataset
+from ..errors import FlatarmError
+from ..io import write_json
+from ..scenario import Scenario, load_preset
+from ..valley import add_valley
+from .reference import MAP_PERIOD, MAP_TF, PAPER, QUICK_MAP
+from .studies import (motion_time_study, one_dof_area, period_time_map, prototype_study, sampling_table,
+                      stiffness_study, table2_rows)
+
+#: Version of the layout of ``DIR/data``; redrawing refuses data of another version.
+DATA_FORMAT = 3
+
+
+@dataclass
+class PaperData:
+    """Everything the report shows, as Datasets (see :mod:`flatarm.paper.studies`) and rows."""
+
+    damping_model: str
+    stiffness: object
+    motion_time: object
+    stiffness_other: object
+    motion_time_other: object
+    map: object
+    prototype: object
+    table2: list
+    one_dof_area: float
+    sampling: list
+    measured: dict | None = None
+
+    @property
+    def other_model(self) -> str:
+        """The damping model the main results do not use."""
+        return other_model(self.damping_model)
+
+
+def other_model(damping_model: str) -> str:
+    """'paper' for 'exact' and 'exact' for 'paper'."""
+    return "paper" if damping_model == "exact" else "exact"
+
+
+def paper_scenarios(damping_model: str) -> tuple[Scenario, Scenario]:
+    """The paper's arm and the prototype, with the given damping model."""
+    return (load_preset("paper").with_changes(damping_model=damping_model),
+            load_preset("prototype").with_changes(damping_model=damping_model))
+
+
+def _grid(given, default, quick: bool) -> np.ndarray:
+    start, stop, num = given or ((default[0], default[1], QUICK_MAP) if quick else default)
+    return np.linspace(start, stop, int(num))
+
+
+def compute_paper(out: str | Path, *, damping_model: str = "exact", quick: bool = False,
+                  map_tf=None, map_period=None, workers: int | None = None, scheduler: str | None = None,
+                  resume: bool = False, progress=None, measured: str | Path | None = None) -> PaperData:
+    """Run every study of the paper and save the data under ``out/data``.
+
+    Parameters
+    ----------
+    damping_model : {'exact', 'paper'}
+        Model of the main results; the other model is computed too for
+        Tables 3 and 4, to show where they differ.
+    quick : bool
+        Coarse map (8 x 8) and fewer trajectory samples, for CI.
+    map_tf, map_period : (start, stop, num), optional
+        Grid of the Figure 12 map (default :data:`~flatarm.paper.reference.MAP_TF`,
+        :data:`~flatarm.paper.reference.MAP_PERIOD`).
+    workers, scheduler, resume
+        Passed to the map's batch run (see :func:`flatarm.batch.run_study`).
+    progress : callable, optional
+        ``progress(step_name)`` before each step and ``progress(n_done, n_total)`` as map points finish
+        (e.g. :class:`flatarm.cli.common.Progress`).
+    measured : path, optional
+        Folder of measured prototype runs (see :mod:`flatarm.bench.runs`).
+    """
+    data_dir = Path(out) / "data"
+    data_dir.mkdir(parents=True, exist_ok=True)
+    other = other_model(damping_model)
+    paper, proto = paper_scenarios(damping_model)
+    paper_o, _ = paper_scenarios(other)
+    samples = 200 if quick else 400
+    step = progress or (lambda name: None)
+
+    def saved(ds, name):
+        write_dataset(ds, data_dir / f"{name}.nc")
+        return ds
+
+    step("stiffness study (section 3)")
+    stiff = saved(stiffness_study(paper, samples=samples), "stiffness")
+    stiff_o = saved(stiffness_study(paper_o, PAPER["table3"]["stiffness"], samples=samples), f"stiffness_{other}")
+    step("motion-time study (section 4)")
+    at_table4 = dict(stiffness=PAPER["table4"]["stiffness"])
+    mt = saved(motion_time_study(paper.with_changes(**at_table4), samples=samples), "motion_time")
+    mt_o = saved(motion_time_study(paper_o.with_changes(**at_table4), PAPER["table4"]["tf"], samples=samples),
+                 f"motion_time_{other}")
+    step("prototype (section 6)")
+    pr = saved(prototype_study(proto, samples=samples), "prototype")
+    step("map over motion time and natural period (section 5)")
+    map_path = data_dir / "map.nc"
+    if map_path.exists() and not resume:
+        map_path.unlink()
+    map_ds = saved(period_time_map(paper, _grid(map_tf, MAP_TF, quick), _grid(map_period, MAP_PERIOD, quick),
+                                   out=map_path, workers=workers, scheduler=scheduler, resume=resume,
+                                   progress=progress), "map")
+    step("tables 2, 6 and the sampling check")
+    extra = {"format": DATA_FORMAT, "table2": table2_rows(paper), "one_dof_area_m2": one_dof_area(proto),
+             "sampling": sampling_table(paper), "damping_model": damping_model}
+    write_json(data_dir / "tables.json", extra)
+    meas = None
+    if measured is not None:
+        from ..bench.comparison import compare_folder_runs
+
+        meas = compare_folder_runs(measured)
+        write_json(data_dir / "measured.json", meas)
+    return PaperData(damping_model, stiff, mt, stiff_o, mt_o, map_ds, pr, extra["table2"], extra["one_dof_area_m2"],
+                     extra["sampling"], meas)
+
+
+def load_paper_data(out: str | Path) -> PaperData:
+    """Reload the data a previous :func:`compute_paper` saved under ``out/data``."""
+    import json
+
+    d = Path(out) / "data"
+    try:
+        extra = json.loads((d / "tables.json").read_text())
+    except (OSError, ValueError):
+        raise FlatarmError(f"{d}: no saved paper data (run flatarm paper --out {out} first)") from None
+    if extra.get("format") != DATA_FORMAT:
+        raise FlatarmError(f"{d}: data of format {extra.get('format', 1)} written by another flatarm version; this one "
+                           f"reads format {DATA_FORMAT}: run flatarm paper --out {out} again")
+    model = extra["damping_model"]
+    other = other_model(model)
+    meas = json.loads((d / "measured.json").read_text()) if (d / "measured.json").exists() else None
+    return PaperData(model, load_dataset(d / "stiffness.nc"), load_dataset(d / "motion_time.nc"),
+                     load_dataset(d / f"stiffness_{other}.nc"), load_dataset(d / f"motion_time_{other}.nc"),
+                     add_valley(load_dataset(d / "map.nc")), load_dataset(d / "prototype.nc"), extra["table2"],
+                     extra["one_dof_area_m2"], extra["sampling"], meas)

@@ -1,0 +1,412 @@
+"""One schema (pydantic v2) for every file a user writes, and one error formatter.
+
+Scenario, obstacles, study, run and calibration files are validated here
+before anything is built from them: unknown keys are refused, numbers must
+be finite TOML numbers (not strings, not booleans), and cross-key rules
+("exactly one of") are checked.  Every failure becomes one line naming the
+file, the key path, the value and what is allowed (:func:`validated`)::
+
+    arm.toml [spring]: damping_ratio = 1.5 must be < 1
+    arm.toml [arm]: unknown key 'stifness'; allowed keys: back_lengths_m, ...
+
+The models only check the form; ranges that need the physics (a stiffness
+in :data:`flatarm.parameters.SPRING_RANGE`, a reachable tip target) are
+checked where the objects are built, with the same ``file [table]`` prefix.
+
+Examples
+--------
+>>> validated(SpringTable, {"stiffness_nm_per_rad": "soft"}, where="arm.toml", table="spring")
+Traceback (most recent call last):
+...
+flatarm.errors.ConfigError: arm.toml [spring]: stiffness_nm_per_rad item 1 = 'soft' must be a number
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, field_validator,
+                      model_validator)
+
+from .errors import ConfigError
+
+Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+Positive = Annotated[Finite, Field(gt=0)]
+NonNegative = Annotated[Finite, Field(ge=0)]
+Point = Annotated[list[Finite], Field(min_length=2, max_length=2)]
+
+
+def _as_list(value):
+    return value if isinstance(value, list) else [value]
+
+
+#: One number or a list of them (one per passive joint): read as a non-empty list.
+Numbers = Annotated[list[Finite], BeforeValidator(_as_list), Field(min_length=1)]
+
+
+class Table(BaseModel):
+    """A TOML table: unknown keys refused, types strict, values frozen."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+def _exactly_one(table: BaseModel, *keys: str) -> None:
+    given = [k for k in keys if getattr(table, k) is not None]
+    if len(given) != 1:
+        raise ValueError(f"give exactly one of {', '.join(keys)}" + (f" (got {', '.join(given)})" if given else ""))
+
+
+# ---------------------------------------------------------------------------
+# scenario files
+
+
+class LinkTable(Table):
+    """``[[arm.links]]``: one link's mass properties (kg, kg m^2, m)."""
+
+    mass_kg: NonNegative
+    counterbalance_mass_kg: NonNegative = 0.0
+    inertia_cog_kg_m2: NonNegative
+    length_m: Positive
+    cog_distance_m: Finite
+    counterbalance_distance_m: NonNegative = 0.0
+
+
+class OutlineTable(Table):
+    """``[[arm.outlines]]``: a link's outline: a bar of a width, a polygon in the link frame, or a DXF shape."""
+
+    link: Annotated[int, Field(ge=1)]
+    width_m: Positive | None = None
+    polygon_m: Annotated[list[Point], Field(min_length=3)] | None = None
+    dxf: str | None = None
+    layer: str | None = None
+    chord_tolerance_m: Positive | None = None
+
+    @model_validator(mode="after")
+    def _one_shape(self):
+        _exactly_one(self, "width_m", "polygon_m", "dxf")
+        return self
+
+
+class ArmTable(Table):
+    """``[arm]``: inertias ``I_i*`` with lengths, or ``[[arm.links]]``; outlines."""
+
+    inertias_kg_m2: Annotated[list[Finite], Field(min_length=2)] | None = None
+    lengths_m: list[Finite] | None = None
+    back_lengths_m: list[Finite] | None = None
+    n_passive: Annotated[int, Field(ge=1)] | None = None
+    links: Annotated[list[LinkTable], Field(min_length=2)] | None = None
+    enforce_mass_conditions: bool = True
+    outlines: list[OutlineTable] = []
+
+    @model_validator(mode="after")
+    def _one_form(self):
+        if (self.links is None) == (self.inertias_kg_m2 is None):
+            raise ValueError("give inertias_kg_m2 + lengths_m or [[arm.links]], not both and not neither")
+        if self.inertias_kg_m2 is not None:
+            n = len(self.inertias_kg_m2)
+            for key in ("lengths_m", "back_lengths_m"):
+                values = getattr(self, key)
+                if values is None and key == "lengths_m":
+                    raise ValueError("lengths_m is needed with inertias_kg_m2")
+                if values is not None and len(values) != n:
+                    raise ValueError(f"{key} = {values} needs {n} values (one per link), got {len(values)}")
+        elif self.lengths_m is not None:
+            raise ValueError("give inertias_kg_m2 + lengths_m or [[arm.links]], not both")
+        return self
+
+
+class SpringTable(Table):
+    """``[spring]``: stiffness and a damping ratio or coefficients, one value or one per passive joint."""
+
+    stiffness_nm_per_rad: Numbers
+    damping_ratio: Annotated[Finite, Field(ge=0, lt=1)] | None = None
+    damping_nm_s_per_rad: Numbers | None = None
+    linear_range_rad: Positive | None = None
+
+    @model_validator(mode="after")
+    def _one_damping(self):
+        if self.damping_ratio is not None and self.damping_nm_s_per_rad is not None:
+            raise ValueError("give damping_ratio or damping_nm_s_per_rad, not both")
+        return self
+
+
+class MotionTable(Table):
+    """``[motion]``: motion time, start and end (joint angles or tip targets), smoothness, damping model."""
+
+    tf_s: Positive
+    start_rad: list[Finite] | None = None
+    end_rad: list[Finite] | None = None
+    start_tip_m: Point | None = None
+    end_tip_m: Point | None = None
+    start_elbow: Literal["ccw", "cw"] = "ccw"
+    end_elbow: Literal["ccw", "cw"] = "ccw"
+    start_orientation_rad: Finite | None = None
+    end_orientation_rad: Finite | None = None
+    smoothness: Annotated[list[Annotated[int, Field(ge=1)]], Field(min_length=2, max_length=2)] = [5, 2]
+    damping_model: Literal["exact", "paper"] = "exact"
+
+    @model_validator(mode="after")
+    def _ends(self):
+        for end in ("start", "end"):
+            _exactly_one(self, f"{end}_rad", f"{end}_tip_m")
+        return self
+
+
+class ObstacleTable(Table):
+    """``[[obstacles]]``: a polygon (m) or the closed outlines of a DXF file."""
+
+    name: str | None = None
+    polygon_m: Annotated[list[Point], Field(min_length=3)] | None = None
+    dxf: str | None = None
+    layer: str | None = None
+    chord_tolerance_m: Positive | None = None
+
+    @model_validator(mode="after")
+    def _one_shape(self):
+        _exactly_one(self, "polygon_m", "dxf")
+        return self
+
+
+class ScenarioFile(Table):
+    """A scenario file (see :mod:`flatarm.scenario`)."""
+
+    name: str = "scenario"
+    description: str = ""
+    arm: ArmTable
+    spring: SpringTable
+    motion: MotionTable
+    obstacles: list[ObstacleTable] = []
+
+
+class ObstaclesFile(Table):
+    """An obstacles file: only ``[[obstacles]]`` tables."""
+
+    obstacles: Annotated[list[ObstacleTable], Field(min_length=1)]
+
+
+# ---------------------------------------------------------------------------
+# study files
+
+
+class GridRange(Table):
+    """``{start, stop, num}``: ``num`` evenly spaced values."""
+
+    start: Finite
+    stop: Finite
+    num: Annotated[int, Field(ge=1)]
+
+
+class StudyTable(Table):
+    """``[study]``: the base scenario, outputs, tolerance, chunking, obstacles."""
+
+    name: str | None = None
+    scenario: str = "paper"
+    outputs: list[str] | None = None
+    rtol: Finite = 1e-4
+    chunk_size: Annotated[int, Field(ge=1)] = 16
+    obstacles: str | None = None
+
+
+def _finite(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def grid_values(key: str, raw) -> tuple:
+    """The values of one ``[parameters]`` entry: a list (numbers, names, or joint-angle rows) or a range."""
+    if isinstance(raw, dict):
+        grid = GridRange.model_validate(raw)
+        return tuple(float(x) for x in np.linspace(grid.start, grid.stop, grid.num))
+    if not isinstance(raw, list) or not raw:
+        raise ValueError(f"{key} = {raw!r} must be a non-empty list or {{start, stop, num}}")
+    if all(isinstance(x, str) for x in raw):
+        return tuple(raw)
+    if all(isinstance(x, list) for x in raw):
+        if not all(row and all(_finite(v) for v in row) for row in raw):
+            raise ValueError(f"{key} = {raw!r}: every row must hold finite numbers")
+        return tuple(tuple(float(v) for v in row) for row in raw)
+    if not all(_finite(x) for x in raw):
+        raise ValueError(f"{key} = {raw!r} must hold finite numbers (or names, or rows of joint angles)")
+    return tuple(float(x) for x in raw)
+
+
+class StudyFile(Table):
+    """A study file (see :func:`flatarm.batch.load_study`); ``parameters`` read as name -> tuple of values."""
+
+    study: StudyTable = StudyTable()
+    parameters: Annotated[dict[str, Any], Field(min_length=1)]
+
+    @field_validator("parameters")
+    @classmethod
+    def _grids(cls, parameters: dict) -> dict:
+        out = {}
+        for key, raw in parameters.items():
+            try:
+                out[key] = grid_values(key, raw)
+            except ValidationError as exc:
+                raise ValueError(f"{key}: {format_error(exc, GridRange, where='').lstrip(': ')}") from None
+        return out
+
+
+# ---------------------------------------------------------------------------
+# bench files
+
+
+class RunSection(Table):
+    """``[run]`` of ``run.toml``: the files of a measured run and what it was."""
+
+    scenario: str = "arm.toml"
+    encoder: str = "encoder.csv"
+    markers: str = "markers.csv"
+    calibration: str | None = None
+    tf_s: Positive | None = None
+    note: str = ""
+    kind: Literal["driven", "free"] = "driven"
+
+
+class EncoderSection(Table):
+    """``[encoder]``: counts per revolution (with a counts column) and the angle offset (rad)."""
+
+    counts_per_rev: Positive | None = None
+    angle_offset_rad: Finite = 0.0
+
+
+class MarkersSection(Table):
+    """``[markers]``: the link carrying the three markers (1-based) and their positions in its frame (m)."""
+
+    link: Annotated[int, Field(ge=1)] | None = None
+    positions_link_m: Annotated[list[Point], Field(min_length=3, max_length=3)]
+
+
+class TimingSection(Table):
+    """``[timing]``: how the camera's clock is aligned to the trigger's."""
+
+    align: Literal["xcorr", "trigger"] = "xcorr"
+    camera_offset_s: Finite = 0.0
+
+
+class RunFile(Table):
+    """``run.toml`` (see :mod:`flatarm.bench.runs`)."""
+
+    run: RunSection = RunSection()
+    encoder: EncoderSection = EncoderSection()
+    markers: MarkersSection
+    timing: TimingSection = TimingSection()
+
+
+class CameraSection(Table):
+    """``[camera]``: a scale, origin and rotation, or a homography (mm)."""
+
+    mm_per_px: Annotated[Finite, Field(gt=0, lt=1e6)] | None = None
+    origin_px: Point = [0.0, 0.0]
+    rotation_deg: Finite = 0.0
+    y_down: bool = True
+    homography: Annotated[list[Annotated[list[Finite], Field(min_length=3, max_length=3)]],
+                          Field(min_length=3, max_length=3)] | None = None
+
+    @model_validator(mode="after")
+    def _one_form(self):
+        _exactly_one(self, "mm_per_px", "homography")
+        return self
+
+
+class CalibrationFile(Table):
+    """``calibration.toml`` (see :mod:`flatarm.bench.camera`)."""
+
+    camera: CameraSection
+
+
+# ---------------------------------------------------------------------------
+# the one error formatter
+
+_MESSAGES = {
+    "float_type": "must be a number", "float_parsing": "must be a number", "finite_number": "must be a finite number",
+    "int_type": "must be an integer", "int_from_float": "must be an integer", "bool_type": "must be true or false",
+    "string_type": "must be a string", "list_type": "must be a list", "dict_type": "must be a table",
+    "model_type": "must be a table", "model_attributes_type": "must be a table",
+}
+
+
+def _where(loc: tuple, where: str, table: str | None, whole: bool = False) -> tuple[str, str]:
+    """The ``file [table #i]`` prefix and the key (``key`` or ``key item i``) of an error location.
+
+    With ``whole``, the location is a table (a rule over its keys), not a key.
+    """
+    names = [i for i, p in enumerate(loc) if isinstance(p, str)]
+    last = len(loc) if whole or not names else names[-1]
+    head, tail = loc[:last], loc[last:]
+    label = table or ""
+    for part in head:
+        label += f" #{part + 1}" if isinstance(part, int) else ("." if label else "") + part
+    prefix = where + (f" [{label}]" if label else "")
+    key = ""
+    if tail:
+        items = [str(p + 1) for p in tail[1:]]
+        key = str(tail[0]) + (f" item {'.'.join(items)}" if items else "")
+    return prefix, key
+
+
+def _allowed(model: type[BaseModel], loc: tuple) -> list[str]:
+    """Keys allowed at ``loc`` (a path of field names and indices) in ``model``."""
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        field = model.model_fields.get(part)
+        nested = [t for t in _model_types(field.annotation)] if field else []
+        if not nested:
+            return []
+        model = nested[0]
+    return sorted(model.model_fields)
+
+
+def _model_types(annotation) -> list[type[BaseModel]]:
+    import typing
+
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    return [m for arg in typing.get_args(annotation) for m in _model_types(arg)]
+
+
+def format_error(exc: ValidationError, model: type[BaseModel], *, where: str, table: str | None = None) -> str:
+    """One line for the first error of ``exc``: file, key path, value, what is allowed."""
+    err = exc.errors(include_url=False)[0]
+    loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and ("[" in p or p in ("str", "float", "int"))))
+    kind = err["type"]
+    prefix, key = _where(loc, where, table, whole=kind == "value_error")
+    if kind == "extra_forbidden":
+        return f"{prefix}: unknown key {key!r}; allowed keys: {', '.join(_allowed(model, loc[:-1]))}"
+    if kind == "missing":
+        return f"{prefix}: missing key {key!r}" if key else f"{prefix}: missing"
+    ctx = err.get("ctx", {})
+    if kind == "value_error":
+        return f"{prefix}: {ctx.get('error', err['msg'])}"
+    bounds = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}
+    if kind in bounds:
+        what = f"must be {bounds[kind]} {next(iter(ctx.values()))}"
+    elif kind == "literal_error":
+        what = f"must be one of {ctx.get('expected')}"
+    elif kind in ("too_short", "too_long"):
+        what = f"needs {'at least' if kind == 'too_short' else 'at most'} {ctx.get('min_length', ctx.get('max_length'))} values"
+    else:
+        what = _MESSAGES.get(kind, err["msg"][0].lower() + err["msg"][1:])
+    return f"{prefix}: {key} = {err['input']!r} {what}" if key else f"{prefix}: {err['input']!r} {what}"
+
+
+def validated(model: type[BaseModel], data: Any, *, where: str, table: str | None = None, error=ConfigError):
+    """``data`` validated by ``model``; a failure raises ``error`` with :func:`format_error`'s line.
+
+    Parameters
+    ----------
+    where : str
+        The file (or ``<config>``) the data came from.
+    table : str, optional
+        The TOML table ``data`` is, when it is not the whole file.
+    error : type
+        The exception to raise (:class:`~flatarm.errors.ConfigError`, or
+        :class:`~flatarm.errors.MeasurementError` for bench files).
+    """
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        raise error(format_error(exc, model, where=where, table=table)) from None

@@ -1,0 +1,68 @@
+"""The valley of minimum swept area of a (natural period, motion time) map, refined between grid points."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def valley_of_minima(area, *, along: str, other: str):
+    """For every value of ``other``, the ``along`` value minimising ``area`` (parabolic refinement).
+
+    Parameters
+    ----------
+    area : xarray.DataArray
+        2-D, dims (``other``, ``along``) in any order.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``{along}_at_min`` and ``area_min`` over ``other``; NaN where the
+        minimum sits on the grid edge (no interior valley there).
+
+    Examples
+    --------
+    >>> import numpy as np, xarray as xr
+    >>> tf = np.linspace(0.0, 1.0, 11)
+    >>> a = xr.DataArray([(tf - 0.43) ** 2 + 1.0], dims=("T", "tf"), coords={"T": [1.0], "tf": tf})
+    >>> v = valley_of_minima(a, along="tf", other="T")
+    >>> round(float(v.tf_at_min[0]), 12), round(float(v.area_min[0]), 12)
+    (0.43, 1.0)
+    """
+    import xarray as xr
+
+    a = area.transpose(other, along)
+    x = a[along].values
+    best_x = np.full(a.shape[0], np.nan)
+    best_a = np.full(a.shape[0], np.nan)
+    for i, row in enumerate(a.values):
+        if not np.any(np.isfinite(row)):
+            continue
+        j = int(np.nanargmin(row))
+        if 0 < j < len(row) - 1 and np.all(np.isfinite(row[j - 1:j + 2])):
+            y0, y1, y2 = row[j - 1:j + 2]
+            denom = y0 - 2 * y1 + y2
+            shift = 0.5 * (y0 - y2) / denom if denom > 0 else 0.0
+            shift = float(np.clip(shift, -1, 1))
+            h = x[j + 1] - x[j] if shift > 0 else x[j] - x[j - 1]
+            best_x[i] = x[j] + shift * h
+            best_a[i] = y1 - 0.25 * (y0 - y2) * shift
+    return xr.Dataset({f"{along}_at_min": ((other,), best_x), "area_min": ((other,), best_a)},
+                      coords={other: a[other].values})
+
+
+def add_valley(ds):
+    """Add the valley of minimum swept area to a (``natural_period``, ``tf``) map Dataset.
+
+    Adds ``tf_at_min`` and ``area_min_per_period`` along ``natural_period``,
+    ``natural_period_at_min`` and ``area_min_per_tf`` along ``tf``.
+    """
+    by_period = valley_of_minima(ds["swept_area_m2"], along="tf", other="natural_period")
+    by_tf = valley_of_minima(ds["swept_area_m2"], along="natural_period", other="tf")
+    return ds.assign(
+        tf_at_min=("natural_period", by_period["tf_at_min"].values,
+                   {"units": "s", "long_name": "tf minimising the area, per natural period"}),
+        area_min_per_period=("natural_period", by_period["area_min"].values, {"units": "m^2"}),
+        natural_period_at_min=("tf", by_tf["natural_period_at_min"].values,
+                               {"units": "s", "long_name": "natural period minimising the area, per tf"}),
+        area_min_per_tf=("tf", by_tf["area_min"].values, {"units": "m^2"}),
+    )
