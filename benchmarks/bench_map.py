@@ -25,7 +25,7 @@ import shapely
 from scipy import integrate
 
 from flatarm import load_preset
-from flatarm.batch import Study, run_study
+from flatarm.batch import MAP_OUTPUTS, Study, run_study
 from flatarm.kinematics import link_segments
 
 
@@ -77,9 +77,8 @@ def main() -> None:
     paper = load_preset("paper")
     tf = tuple(np.linspace(0.3, 1.0, args.n))
     T = tuple(np.linspace(0.4, 1.2, args.n))
-    study = Study(scenario=paper, parameters={"T": T, "tf": tf},
-                  outputs=("swept_area_m2", "swept_area_rel_error", "torque_cost", "peak_torque_nm",
-                           "max_abs_q3_rad", "final_joint_error_rad"), rtol=1e-4, chunk_size=8, name="map")
+    study = Study(scenario=paper, parameters={"natural_period": T, "tf": tf}, outputs=MAP_OUTPUTS, rtol=1e-4,
+                  chunk_size=8, name="map")
     print(f"python {platform.python_version()}, {os.cpu_count()} cores, {platform.machine()}; "
           f"map {args.n} x {args.n} = {study.size} points, {args.workers} workers")
     with tempfile.TemporaryDirectory() as tmp:

@@ -22,3 +22,11 @@ TABLE3_K = (1.5e-3, 2.5e-3, 4.0e-3, 5.0e-3)
 TABLE4_TF = (0.45, 0.55, 0.7, 0.8)
 Q_START = np.array([0.0, -np.pi / 3, 0.0])
 Q_END = np.array([np.pi, np.pi / 4, 0.0])
+
+
+@pytest.fixture(scope="session")
+def synthetic_run(tmp_path_factory):
+    """A synthetic measured run of the prototype (seed 4); copy it before editing its files."""
+    from flatarm.bench.synthetic import synthesize
+
+    return synthesize(tmp_path_factory.mktemp("bench") / "run", seed=4)

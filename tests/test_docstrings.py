@@ -32,10 +32,31 @@ def test_entry_points_have_numpydoc_sections(func):
     assert "Parameters\n----------" in doc and "Returns\n-------" in doc
 
 
-@pytest.mark.parametrize("name", ["flatarm.geometry.swept", "flatarm.geometry.convergence", "flatarm.planning"])
+#: Public entry points whose docstrings carry a numpydoc Examples section (run below as doctests).
+WITH_EXAMPLES = ["flatarm.planning.plan_motion", "flatarm.planning.flat_planner", "flatarm.dynamics.simulate",
+                 "flatarm.evaluate.evaluate", "flatarm.evaluate.equivalent_swept_area", "flatarm.motions.make_motion",
+                 "flatarm.scenario.load_preset", "flatarm.scenario.Scenario.with_changes", "flatarm.batch.Study",
+                 "flatarm.batch.run_study", "flatarm.geometry.swept.swept_region",
+                 "flatarm.geometry.convergence.converged_swept_area", "flatarm.valley.valley_of_minima",
+                 "flatarm.parameters.with_legacy_keys", "flatarm.bench.drive.drive_profile"]
+
+
+@pytest.mark.parametrize("path", WITH_EXAMPLES)
+def test_entry_points_have_examples(path):
+    module, _, name = path.rpartition(".")
+    try:
+        obj = getattr(importlib.import_module(module), name)
+    except ModuleNotFoundError:  # a method: module.Class.method
+        module, _, cls = module.rpartition(".")
+        obj = getattr(getattr(importlib.import_module(module), cls), name)
+    doc = inspect.getdoc(obj)
+    assert "Examples\n--------\n" in doc and ">>> " in doc.split("Examples\n--------\n", 1)[1]
+
+
+@pytest.mark.parametrize("name", MODULES)
 def test_examples_run(name):
-    """The numpydoc Examples sections are doctests, and they pass."""
+    """Every numpydoc Examples section of the package is a doctest, and it passes."""
     import doctest
 
-    result = doctest.testmod(importlib.import_module(name))
-    assert result.attempted > 0 and result.failed == 0
+    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
+    assert result.failed == 0

@@ -248,13 +248,6 @@ def test_file_study_points_failed_do_not_stop_it(capsys, tmp_path):
 # ---------------------------------------------------------------------------
 # bench: measured-run files
 
-@pytest.fixture(scope="module")
-def synthetic_run(tmp_path_factory):
-    from flatarm.bench.synthetic import synthesize
-
-    return synthesize(tmp_path_factory.mktemp("bench") / "run", seed=4)
-
-
 def _copy_run(src, dst):
     import shutil
 

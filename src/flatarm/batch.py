@@ -83,6 +83,13 @@ class Study:
         The motion model of every point (see :mod:`flatarm.motions`).
     joint_torques : tuple
         Nonlinear joint torques of the ODE model, ``((name, ((parameter, value), ...)), ...)``.
+
+    Examples
+    --------
+    >>> from flatarm import load_preset
+    >>> study = Study(load_preset("paper"), {"k3": (2e-3, 3e-3), "tf": (0.5, 0.6)}, outputs=("torque_cost",))
+    >>> list(study.parameters), study.shape, study.point(3)
+    (['stiffness', 'tf'], (2, 2), {'stiffness': 0.003, 'tf': 0.6})
     """
 
     scenario: Scenario
@@ -350,6 +357,15 @@ def run_study(
     Returns
     -------
     xarray.Dataset
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from flatarm import load_preset
+    >>> study = Study(load_preset("paper"), {"tf": (0.5, 0.6)}, outputs=("torque_cost",))
+    >>> ds = run_study(study, pathlib.Path(tempfile.mkdtemp()) / "tf.nc", workers=1)
+    >>> ds.torque_cost.dims, bool((ds.status == STATUS_OK).all()), bool(ds.torque_cost[0] > ds.torque_cost[1])
+    (('tf',), True, True)
     """
     out = Path(out)
     with OutputLock(out):

@@ -293,6 +293,14 @@ def simulate(
     Returns
     -------
     SimulationResult
+
+    Examples
+    --------
+    >>> from flatarm import load_preset, plan_motion
+    >>> s = load_preset("paper")
+    >>> result = simulate(plan_motion(s.arm, s.q_start, s.q_end, s.tf), samples=101)
+    >>> result.q.shape, bool(abs(result.final_joint_error).max() < 1e-9)
+    ((101, 3), True)
     """
     t = _time_grid(plan, t, samples, t_after)
     motion = ClosedFormMotion(plan) if motion is None else motion

@@ -139,6 +139,13 @@ def equivalent_swept_area(arm, q_start, q_end, *, rtol: float = AREA_RTOL) -> Co
     (the paper's ``a'_2 = a_2 + a_3``), and every joint follows the same
     rest-to-rest profile, i.e. a straight line in joint space; the swept area
     of a path does not depend on its timing, so no time profile is needed.
+
+    Examples
+    --------
+    >>> from flatarm import load_preset
+    >>> s = load_preset("paper")
+    >>> round(equivalent_swept_area(s.arm, s.q_start, s.q_end).area, 4)
+    0.2098
     """
     return _equivalent_cached(fused_chain(arm), arm.n_motors, tuple(map(float, q_start)), tuple(map(float, q_end)),
                               float(rtol))
@@ -201,6 +208,13 @@ def evaluate(
     Returns
     -------
     Evaluation
+
+    Examples
+    --------
+    >>> from flatarm import load_preset
+    >>> summary = evaluate(load_preset("paper")).summary()
+    >>> round(summary["swept_area_m2"], 4), summary["swept_area_rel_error"] <= 1e-4
+    (0.1533, True)
     """
     from .motions import make_motion
 

@@ -26,6 +26,7 @@ import numpy as np
 from scipy import linalg
 
 from .errors import FlatarmError, GeometryError, MassConditionError, check_finite, check_nonnegative, check_positive
+from .parameters import SPRING_RANGE
 
 #: Relative tolerance on the first moment of mass when checking the flatness
 #: mass conditions (1e-6 of the largest moment involved: exact data passes,
@@ -421,8 +422,6 @@ class Arm:
         }
 
 
-#: Stiffness (N m/rad) and damping (N m s/rad) that a float computation of the arm can carry.
-SPRING_RANGE = (1e-100, 1e100)
 
 
 def _check_spring(k_name, k, c_name=None, c=None) -> None:

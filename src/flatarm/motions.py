@@ -197,7 +197,32 @@ class OdeMotion(MotionMethods):
 
 def make_motion(plan: Plan, model: str = "closed-form", *, joint_torques: dict | None = None,
                 t_after: float = 0.0) -> Motion:
-    """The plan's motion under ``model`` (one of :data:`MOTION_MODELS`), with named nonlinear joint torques."""
+    """The plan's motion under ``model`` (one of :data:`MOTION_MODELS`), with named nonlinear joint torques.
+
+    Parameters
+    ----------
+    plan : Plan
+    model : {'closed-form', 'ode'}
+    joint_torques : dict, optional
+        ``{name: {parameter: value}}`` of :data:`JOINT_TORQUES` (``model='ode'`` only).
+    t_after : float
+        Time past tf the ODE motion covers (s).
+
+    Returns
+    -------
+    Motion
+
+    Examples
+    --------
+    Coulomb friction of 1e-4 N m in the passive joint leaves it off its rest angle at tf:
+
+    >>> from flatarm import load_preset
+    >>> s = load_preset("paper")
+    >>> motion = make_motion(s.plan(), "ode", joint_torques={"coulomb_friction": {"torque_nm": 1e-4}})
+    >>> q = motion.q([s.tf])[0]
+    >>> bool(abs(q[2]) > 1e-3), round(float(q[0]), 3)
+    (True, 3.142)
+    """
     if model not in MOTION_MODELS:
         raise FlatarmError(f"motion = {model!r} must be one of {MOTION_MODELS}")
     if model == "closed-form":

@@ -25,11 +25,13 @@ from dataclasses import dataclass
 
 from .errors import FlatarmError
 
-#: Valid stiffness (N m/rad) and, scaled by the spring, damping of a passive joint.
+#: Stiffness (N m/rad) and damping (N m s/rad) that a float computation of the arm can carry.
 SPRING_RANGE = (1e-100, 1e100)
 #: Valid damping ratio: an underdamped spring, [0, 1).
 DAMPING_RATIO_RANGE = (0.0, 1.0)
-#: Valid motion times, in natural periods of the arm.
+#: Motion times, in natural periods, that flatarm plans: below, the passive joints would swing about
+#: (T / tf)^2 times the move (1e6 at the bound) and the closed form loses accuracy; above, the spring is
+#: so stiff that the arm is rigid for all purposes and the time scales no longer fit one float.
 TIME_SCALE_RANGE = (1e-3, 1e5)
 #: Prefix of the study dimensions that vary one link's length: ``length_1`` .. ``length_n``.
 LENGTH_PREFIX = "length_"

@@ -37,6 +37,7 @@ from numpy.polynomial import polynomial as P
 
 from .errors import FlatarmError, check_finite, check_positive
 from .flatness import FlatPlanner
+from .parameters import TIME_SCALE_RANGE
 from .kinematics import inverse_kinematics  # noqa: F401 - re-exported where it lived before
 from .model import Arm
 
@@ -47,10 +48,6 @@ DAMPING_MODELS = ("exact", "paper")
 #: the other flat outputs derivatives 1..2 (degree 5), eq. (21)-(22).
 PAPER_SMOOTHNESS = (5, 2)
 
-#: Motion times, in natural periods, that flatarm plans: below, the passive joints would swing about
-#: (T / tf)^2 times the move (1e6 at the bound) and the closed form loses accuracy; above, the spring is
-#: so stiff that the arm is rigid for all purposes and the time scales no longer fit one float.
-TIME_SCALE_RANGE = (1e-3, 1e5)
 
 #: Remainder allowed when dividing operator polynomials that must divide exactly.
 _DIVISION_RTOL = 1e-9
@@ -382,6 +379,14 @@ def plan_motion(
     Returns
     -------
     Plan
+
+    Examples
+    --------
+    >>> from flatarm import load_preset
+    >>> s = load_preset("paper")
+    >>> plan = plan_motion(s.arm, s.q_start, s.q_end, s.tf)
+    >>> bool(np.allclose(plan.q([0.0, s.tf]), [s.q_start, s.q_end], atol=1e-12))
+    True
     """
     planner = flat_planner(arm, q_start, q_end, tf, damping_model=damping_model, smoothness=smoothness)
     return plan_from(planner, planner.solve())

@@ -147,7 +147,14 @@ def preset_path(name: str) -> Path:
 
 
 def load_preset(name: str) -> Scenario:
-    """Load a shipped preset: ``paper`` (Tables 1-2, eq. 20), ``prototype`` (section 6) or ``paper-table1``."""
+    """Load a shipped preset: ``paper`` (Tables 1-2, eq. 20), ``prototype`` (section 6) or ``paper-table1``.
+
+    Examples
+    --------
+    >>> s = load_preset("paper")
+    >>> s.tf, s.arm.n_links, s.arm.n_passive, s.arm.stiffness
+    (0.6, 3, 1, (0.0026,))
+    """
     return load_scenario(preset_path(name))
 
 

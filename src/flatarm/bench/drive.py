@@ -36,6 +36,13 @@ def drive_profile(plan, rate: float, *, torque_constant: float | None = None, ge
     Returns
     -------
     t : ndarray (N,), torque : ndarray (N, n - m), current : ndarray (N, n - m) or None
+
+    Examples
+    --------
+    >>> from flatarm import load_preset
+    >>> t, tau, current = drive_profile(load_preset("paper").plan(), 1000.0)
+    >>> t.shape, tau.shape, current is None
+    ((601,), (601, 2), True)
     """
     lo, hi = DRIVE_SAMPLES[0] / plan.tf, DRIVE_SAMPLES[1] / plan.tf
     if isinstance(rate, bool) or not (isinstance(rate, (int, float)) and lo <= rate <= hi):

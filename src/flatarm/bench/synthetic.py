@@ -14,6 +14,9 @@ from .runs import _arm_with
 
 #: Frame rate of synthetic cameras (Hz).
 CAMERA_FPS_DEFAULT = 100.0
+#: Image centre (px) and rotation (deg) of the synthetic camera's calibration.
+CAMERA_ORIGIN_PX = (1032.0, 772.0)
+CAMERA_ROTATION_DEG = 1.5
 
 
 def _free_motion(arm, deflection: float):
@@ -65,8 +68,7 @@ def synthesize(
     rest, recorded for ``t_after`` seconds.
     """
     from ..dynamics import ClosedFormMotion
-    from ..io import write_csv, write_json, write_text
-    from ..kinematics import joint_positions
+    from ..io import write_json, write_text
     from ..scenario import load_preset, scenario_to_toml
 
     rng = np.random.default_rng(seed)
@@ -81,53 +83,73 @@ def synthesize(
     out.mkdir(parents=True, exist_ok=True)
     true_arm = _arm_with(arm, arm.stiffness[0] * (1 + stiffness_error), arm.damping[0] * (1 + damping_error),
                          arm.link_inertias[-1] * (1 + inertia_error))
-    plan = nominal.plan()
     if free_deflection is None:
-        motion_q = ClosedFormMotion(plan, arm=true_arm).q
-        t_end = nominal.tf + t_after
+        motion_q, t_end = ClosedFormMotion(nominal.plan(), arm=true_arm).q, nominal.tf + t_after
     else:
-        motion_q = _free_motion(true_arm, float(free_deflection))
-        t_end = t_after
-    t_enc = np.arange(0.0, t_end, 1.0 / encoder_rate)
-    q_enc = motion_q(t_enc)
-    counts = np.round(q_enc[:, 0] / (2 * math.pi) * counts_per_rev)
-    write_csv(out / "encoder.csv", ["t [s]", "counts"], np.column_stack([t_enc, counts]),
-              comments=[f"synthetic encoder, {counts_per_rev} counts per revolution, {encoder_rate:g} Hz"])
-    t_cam = np.arange(camera_offset, t_end, 1.0 / fps)
-    t_cam = t_cam[rng.random(t_cam.size) >= drop_rate]
-    q_cam = motion_q(np.clip(t_cam - camera_offset, 0, None))
-    theta = np.cumsum(q_cam, axis=1)
-    joints = joint_positions(arm.lengths, theta)
-    c, s = np.cos(theta[:, -1]), np.sin(theta[:, -1])
-    local = np.asarray(markers_link, dtype=float)
-    world = joints[:, -2, None, :] + np.stack([c[:, None] * local[:, 0] - s[:, None] * local[:, 1],
-                                                s[:, None] * local[:, 0] + c[:, None] * local[:, 1]], axis=-1)
-    calibration = Calibration(mm_per_px=mm_per_px, origin_px=(1032.0, 772.0), rotation_deg=1.5)
-    px = calibration.to_pixels(world) + rng.normal(0.0, pixel_noise, world.shape)
-    if lost_marker_frames:
-        start = rng.integers(t_cam.size // 4, t_cam.size // 2)
-        px[start:start + lost_marker_frames, 1] = np.nan
-    cols = ["t [s]"] + [f"m{i}_{a} [px]" for i in (1, 2, 3) for a in ("u", "v")]
-    write_csv(out / "markers.csv", cols, np.column_stack([t_cam, px.reshape(len(t_cam), 6)]),
-              comments=[f"synthetic camera, {fps:g} fps, {pixel_noise:g} px noise, camera clock offset unknown"])
-    write_text(out / "calibration.toml", f"[camera]\nmm_per_px = {mm_per_px!r}\norigin_px = [1032.0, 772.0]\n"
-                                         "rotation_deg = 1.5\ny_down = true\n")
+        motion_q, t_end = _free_motion(true_arm, float(free_deflection)), t_after
+    _write_encoder(out / "encoder.csv", motion_q, t_end, encoder_rate, counts_per_rev)
+    calibration = Calibration(mm_per_px=mm_per_px, origin_px=CAMERA_ORIGIN_PX, rotation_deg=CAMERA_ROTATION_DEG)
+    camera = dict(fps=fps, offset=camera_offset, drop_rate=drop_rate, pixel_noise=pixel_noise,
+                  lost_marker_frames=lost_marker_frames)
+    _write_markers(out / "markers.csv", rng, motion_q, t_end, arm, np.asarray(markers_link, float), calibration, camera)
+    write_text(out / "calibration.toml", _toml({"camera": {"mm_per_px": mm_per_px, "origin_px": list(CAMERA_ORIGIN_PX),
+                                                          "rotation_deg": CAMERA_ROTATION_DEG, "y_down": True}}))
     write_text(out / "arm.toml", scenario_to_toml(nominal))
-    write_text(out / "run.toml", (
-        '[run]\nscenario = "arm.toml"\nencoder = "encoder.csv"\nmarkers = "markers.csv"\n'
-        f'calibration = "calibration.toml"\ntf_s = {nominal.tf!r}\n'
-        + ('kind = "free"\n' if free_deflection is not None else "")
-        + f"[encoder]\ncounts_per_rev = {counts_per_rev}\n"
-        f"[markers]\nlink = {arm.n_links}\npositions_link_m = {[list(p) for p in markers_link]!r}\n"
-        '[timing]\nalign = "xcorr"\n'))
+    run = {"scenario": "arm.toml", "encoder": "encoder.csv", "markers": "markers.csv",
+           "calibration": "calibration.toml", "tf_s": nominal.tf}
+    if free_deflection is not None:
+        run["kind"] = "free"
+    write_text(out / "run.toml", _toml({"run": run, "encoder": {"counts_per_rev": counts_per_rev},
+                                        "markers": {"link": arm.n_links,
+                                                    "positions_link_m": [list(p) for p in markers_link]},
+                                        "timing": {"align": "xcorr"}}))
     truth = {"kind": "driven" if free_deflection is None else "free", "stiffness_nm_per_rad": true_arm.stiffness[0],
              "damping_nm_s_per_rad": true_arm.damping[0], "inertia_kg_m2": float(true_arm.link_inertias[-1]),
              "camera_offset_s": camera_offset, "nominal_stiffness_nm_per_rad": arm.stiffness[0],
-             "nominal_damping_nm_s_per_rad": arm.damping[0],
-             "seed": seed, "tf_s": nominal.tf, "pixel_noise_px": pixel_noise, "mm_per_px": mm_per_px,
-             "fps": fps, "drop_rate": drop_rate, "counts_per_rev": counts_per_rev}
+             "nominal_damping_nm_s_per_rad": arm.damping[0], "seed": seed, "tf_s": nominal.tf,
+             "pixel_noise_px": pixel_noise, "mm_per_px": mm_per_px, "fps": fps, "drop_rate": drop_rate,
+             "counts_per_rev": counts_per_rev}
     write_json(out / "truth.json", with_legacy_keys(truth))
     return out
+
+
+def _toml(doc: dict) -> str:
+    import tomli_w
+
+    return tomli_w.dumps(doc)
+
+
+def _write_encoder(path: Path, motion_q, t_end: float, rate: float, counts_per_rev: int) -> None:
+    """The motor angle sampled at ``rate`` and quantised to ``counts_per_rev``."""
+    from ..io import write_csv
+
+    t = np.arange(0.0, t_end, 1.0 / rate)
+    counts = np.round(motion_q(t)[:, 0] / (2 * math.pi) * counts_per_rev)
+    write_csv(path, ["t [s]", "counts"], np.column_stack([t, counts]),
+              comments=[f"synthetic encoder, {counts_per_rev} counts per revolution, {rate:g} Hz"])
+
+
+def _write_markers(path: Path, rng, motion_q, t_end: float, arm, local: np.ndarray, calibration, camera: dict) -> None:
+    """Three markers on the last link seen by a camera: its clock offset, dropped frames, noise, a lost marker."""
+    from ..io import write_csv
+    from ..kinematics import joint_positions
+
+    t_cam = np.arange(camera["offset"], t_end, 1.0 / camera["fps"])
+    t_cam = t_cam[rng.random(t_cam.size) >= camera["drop_rate"]]
+    theta = np.cumsum(motion_q(np.clip(t_cam - camera["offset"], 0, None)), axis=1)
+    joints = joint_positions(arm.lengths, theta)
+    c, s = np.cos(theta[:, -1]), np.sin(theta[:, -1])
+    world = joints[:, -2, None, :] + np.stack([c[:, None] * local[:, 0] - s[:, None] * local[:, 1],
+                                                s[:, None] * local[:, 0] + c[:, None] * local[:, 1]], axis=-1)
+    px = calibration.to_pixels(world) + rng.normal(0.0, camera["pixel_noise"], world.shape)
+    lost = camera["lost_marker_frames"]
+    if lost:
+        start = rng.integers(t_cam.size // 4, t_cam.size // 2)
+        px[start:start + lost, 1] = np.nan
+    cols = ["t [s]"] + [f"m{i}_{a} [px]" for i in (1, 2, 3) for a in ("u", "v")]
+    write_csv(path, cols, np.column_stack([t_cam, px.reshape(len(t_cam), 6)]),
+              comments=[f"synthetic camera, {camera['fps']:g} fps, {camera['pixel_noise']:g} px noise, "
+                        "camera clock offset unknown"])
 
 
 __all__ = ["synthesize", "CAMERA_FPS_DEFAULT"]

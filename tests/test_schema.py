@@ -1,0 +1,104 @@
+"""The one configuration schema: every file's unknown keys, types and rules give one line naming file, key, value."""
+
+import shutil
+
+import pytest
+
+from flatarm import load_scenario
+from flatarm.batch import load_study
+from flatarm.errors import ConfigError, MeasurementError
+from flatarm.geometry.obstacles import load_obstacles
+from flatarm.scenario import preset_path
+from flatarm.schema import StudyFile, grid_values, validated
+
+PAPER_TOML = preset_path("paper").read_text()
+
+
+def scenario_with(tmp_path, old, new):
+    assert old in PAPER_TOML
+    path = tmp_path / "arm.toml"
+    path.write_text(PAPER_TOML.replace(old, new))
+    return path
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ("tf_s = 0.6", 'tf_s = "0.6"', r"arm\.toml \[motion\]: tf_s = '0\.6' must be a number"),
+    ("tf_s = 0.6", "tf_s = true", r"\[motion\]: tf_s = True must be a number"),
+    ("tf_s = 0.6", "tf_s = inf", r"\[motion\]: tf_s = inf must be a finite number"),
+    ("tf_s = 0.6", "tf_s = 0", r"\[motion\]: tf_s = 0 must be > 0"),
+    ("tf_s = 0.6", "tf_s = 0.6\nspeed = 2", r"\[motion\]: unknown key 'speed'; allowed keys: damping_model, end_elbow"),
+    ("damping_ratio = 0.03", "damping_ratio = 1.5", r"\[spring\]: damping_ratio = 1\.5 must be < 1"),
+    ("damping_ratio = 0.03", "damping_ratio = 0.03\ndamping_nm_s_per_rad = 1e-5",
+     r"\[spring\]: give damping_ratio or damping_nm_s_per_rad, not both"),
+    ('damping_model = "exact"', 'damping_model = "taylor"', r"damping_model = 'taylor' must be one of 'exact' or 'paper'"),
+    ("smoothness = [5, 2]", "smoothness = [5, 2, 1]", r"\[motion\]: smoothness = \[5, 2, 1\] needs at most 2 values"),
+    ("lengths_m = [0.13, 0.13, 0.08]", "lengths_m = [0.13, 0.13]",
+     r"\[arm\]: lengths_m = \[0\.13, 0\.13\] needs 3 values \(one per link\), got 2"),
+    ("lengths_m = [0.13, 0.13, 0.08]", 'lengths_m = [0.13, "x", 0.08]', r"\[arm\]: lengths_m item 2 = 'x' must be a number"),
+])
+def test_scenario_file_errors_name_file_table_key_value(tmp_path, old, new, message):
+    with pytest.raises(ConfigError, match=message):
+        load_scenario(scenario_with(tmp_path, old, new))
+
+
+def test_scenario_rules_across_keys(tmp_path):
+    start = next(line for line in PAPER_TOML.splitlines() if line.startswith("start_rad"))
+    with pytest.raises(ConfigError, match=r"\[motion\]: give exactly one of start_rad, start_tip_m$"):
+        load_scenario(scenario_with(tmp_path, start, ""))
+    with pytest.raises(ConfigError, match=r"\[motion\]: give exactly one of start_rad, start_tip_m \(got start_rad, "
+                                          r"start_tip_m\)"):
+        load_scenario(scenario_with(tmp_path, start, start + "\nstart_tip_m = [0.2, 0.1]"))
+    with pytest.raises(ConfigError, match=r"arm\.toml: missing key 'spring'"):
+        load_scenario(scenario_with(tmp_path, "[spring]", "[springs]"))
+
+
+def test_obstacle_and_outline_tables(tmp_path):
+    path = tmp_path / "cell.toml"
+    path.write_text('[[obstacles]]\npolygon_m = [[0, 0], [1, 0], [1, "a"]]\n')
+    with pytest.raises(ConfigError, match=r"cell\.toml \[obstacles #1\]: polygon_m item 3\.2 = 'a' must be a number"):
+        load_obstacles(path)
+    path.write_text('[[obstacles]]\npolygon_m = [[0, 0], [1, 0], [1, 1]]\n[[obstacles]]\ndxf = "a.dxf"\npolygon_m = '
+                    '[[0, 0], [1, 0], [1, 1]]\n')
+    with pytest.raises(ConfigError, match=r"\[obstacles #2\]: give exactly one of polygon_m, dxf"):
+        load_obstacles(path)
+    arm = scenario_with(tmp_path, "n_passive = 1", "n_passive = 1\n[[arm.outlines]]\nlink = 4\nwidth_m = 0.01")
+    with pytest.raises(ConfigError, match=r"\[arm.outlines\] #1: link = 4 must be an integer in \[1, 3\]"):
+        load_scenario(arm)
+
+
+@pytest.mark.parametrize("text, message", [
+    ('[study]\nrtol = "small"\n[parameters]\nk3 = [1e-3]\n', r"s\.toml \[study\]: rtol = 'small' must be a number"),
+    ('[parameters]\nk3 = {start = 1e-3, stop = 2e-3}\n', r"s\.toml \[parameters\]: k3: missing key 'num'"),
+    ('[parameters]\nk3 = [1e-3, "soft"]\n', r"k3 = \[0\.001, 'soft'\] must hold finite numbers"),
+    ('[parameters]\nstifness = [1e-3]\n', r"parameter 'stifness' is not one of"),
+    ('[parameters]\n', r"s\.toml: parameters = \{\} needs at least 1 values"),
+    ('[study]\n[parameters]\ndamping_model = ["exact", "taylor"]\n', r"damping_model = \['exact', 'taylor'\] must be names"),
+])
+def test_study_file_errors(tmp_path, text, message):
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=message):
+        load_study(path)
+
+
+def test_grid_values_of_every_kind():
+    assert grid_values("tf", {"start": 0.4, "stop": 0.8, "num": 3}) == (0.4, 0.6000000000000001, 0.8)
+    assert grid_values("damping_model", ["exact", "paper"]) == ("exact", "paper")
+    assert grid_values("q_end", [[1, 2, 3]]) == ((1.0, 2.0, 3.0),)
+    doc = validated(StudyFile, {"parameters": {"k3": [1, 2]}}, where="s.toml")
+    assert doc.parameters == {"k3": (1.0, 2.0)} and doc.study.scenario == "paper"
+
+
+def test_bench_files_raise_measurement_errors(synthetic_run, tmp_path):
+    run = tmp_path / "r"
+    shutil.copytree(synthetic_run, run)
+    (run / "run.toml").write_text((run / "run.toml").read_text().replace("[timing]", "[timing]\nalign = 3\n", 1)
+                                  .replace('align = "xcorr"\n', ""))
+    from flatarm.bench import load_run
+
+    with pytest.raises(MeasurementError, match=r"run\.toml \[timing\]: align = 3 must be one of 'xcorr' or 'trigger'"):
+        load_run(run)
+    shutil.copy(synthetic_run / "run.toml", run / "run.toml")
+    (run / "calibration.toml").write_text("[camera]\nmm_per_px = 0.3\nhomography = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\n")
+    with pytest.raises(MeasurementError, match=r"\[camera\]: give exactly one of mm_per_px, homography"):
+        load_run(run)
