@@ -14,10 +14,12 @@ Quick start::
     print(ev.summary()["swept_area_m2"])
 """
 
+from .batch import Study, load_study, run_study
 from .dynamics import ClosedFormMotion, SimulationResult, figures_of_merit, simulate, simulate_ode
 from .errors import ConfigError, FlatarmError, GeometryError, MassConditionError, MeasurementError, ReachError
 from .evaluate import Evaluation, equivalent_swept_area, evaluate, motion_swept_area
 from .model import Arm, LinkMass, Outline
+from .motions import OdeMotion, make_motion
 from .planning import Plan, inverse_kinematics, plan_motion
 from .scenario import Scenario, load_preset, load_scenario
 
@@ -25,7 +27,8 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Arm", "ClosedFormMotion", "ConfigError", "Evaluation", "FlatarmError", "GeometryError", "LinkMass",
-    "MassConditionError", "MeasurementError", "Outline", "Plan", "ReachError", "Scenario", "SimulationResult",
-    "equivalent_swept_area", "evaluate", "figures_of_merit", "inverse_kinematics", "load_preset", "load_scenario",
-    "motion_swept_area", "plan_motion", "simulate", "simulate_ode",
+    "MassConditionError", "MeasurementError", "OdeMotion", "Outline", "Plan", "ReachError", "Scenario",
+    "SimulationResult", "Study", "equivalent_swept_area", "evaluate", "figures_of_merit", "inverse_kinematics",
+    "load_preset", "load_scenario", "load_study", "make_motion", "motion_swept_area", "plan_motion", "run_study",
+    "simulate", "simulate_ode",
 ]

@@ -24,7 +24,7 @@ flatarm.errors.ConfigError: arm.toml [spring]: stiffness_nm_per_rad item 1 = 'so
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, field_validator,
@@ -73,11 +73,10 @@ class LinkTable(Table):
     counterbalance_distance_m: NonNegative = 0.0
 
 
-class OutlineTable(Table):
-    """``[[arm.outlines]]``: a link's outline: a bar of a width, a polygon in the link frame, or a DXF shape."""
+class ShapeTable(Table):
+    """A shape given as a polygon (m) or by the closed outlines of a DXF file (a layer, a chord tolerance)."""
 
-    link: Annotated[int, Field(ge=1)]
-    width_m: Positive | None = None
+    SHAPES: ClassVar[tuple[str, ...]] = ("polygon_m", "dxf")
     polygon_m: Annotated[list[Point], Field(min_length=3)] | None = None
     dxf: str | None = None
     layer: str | None = None
@@ -85,8 +84,16 @@ class OutlineTable(Table):
 
     @model_validator(mode="after")
     def _one_shape(self):
-        _exactly_one(self, "width_m", "polygon_m", "dxf")
+        _exactly_one(self, *self.SHAPES)
         return self
+
+
+class OutlineTable(ShapeTable):
+    """``[[arm.outlines]]``: a link's outline: a bar of a width, a polygon in the link frame, or a DXF shape."""
+
+    SHAPES: ClassVar[tuple[str, ...]] = ("width_m", "polygon_m", "dxf")
+    link: Annotated[int, Field(ge=1)]
+    width_m: Positive | None = None
 
 
 class ArmTable(Table):
@@ -154,19 +161,10 @@ class MotionTable(Table):
         return self
 
 
-class ObstacleTable(Table):
+class ObstacleTable(ShapeTable):
     """``[[obstacles]]``: a polygon (m) or the closed outlines of a DXF file."""
 
     name: str | None = None
-    polygon_m: Annotated[list[Point], Field(min_length=3)] | None = None
-    dxf: str | None = None
-    layer: str | None = None
-    chord_tolerance_m: Positive | None = None
-
-    @model_validator(mode="after")
-    def _one_shape(self):
-        _exactly_one(self, "polygon_m", "dxf")
-        return self
 
 
 class ScenarioFile(Table):

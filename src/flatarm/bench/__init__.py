@@ -11,6 +11,7 @@ Modules, one job each:
 - :mod:`.runs`: a run folder read and checked (:class:`Run`).
 - :mod:`.comparison`: measured against modelled paths and areas.
 - :mod:`.identification`: spring and damper fitted with honest uncertainties.
+- :mod:`.records`: the results as frozen records (:class:`Comparison`, :class:`Identification`).
 - :mod:`.synthetic`: synthetic runs of any one-motor scenario, with their truth.
 """
 
@@ -19,9 +20,10 @@ from .comparison import compare_folder_runs, compare_run
 from .drive import drive_profile
 from .identification import IdentificationError, identify_run
 from .readers import MarkerTrack, read_encoder, read_markers
+from .records import Comparison, Identification
 from .runs import Run, find_runs, load_run, measured_joint_angles
 from .synthetic import synthesize
 
-__all__ = ["Calibration", "IdentificationError", "MarkerTrack", "Run", "compare_folder_runs", "compare_run",
+__all__ = ["Calibration", "Comparison", "Identification", "IdentificationError", "MarkerTrack", "Run", "compare_folder_runs", "compare_run",
            "drive_profile", "find_runs", "identify_run", "load_run", "measured_joint_angles", "read_calibration",
            "read_encoder", "read_markers", "synthesize"]

@@ -7,10 +7,11 @@ from pathlib import Path
 import numpy as np
 
 from .clock import model_motion
+from .records import Comparison
 from .runs import Run, find_runs, load_run, measured_joint_angles
 
 
-def compare_run(run: Run, *, rtol: float = 1e-4) -> dict:
+def compare_run(run: Run, *, rtol: float = 1e-4) -> Comparison:
     """Measured against modelled paths and swept areas (Figures 14-16, Tables 5-6).
 
     The measured swept area is the paper's algorithm on the measured motion
@@ -19,7 +20,7 @@ def compare_run(run: Run, *, rtol: float = 1e-4) -> dict:
 
     Returns
     -------
-    dict
+    Comparison
         ``area_measured_m2``, ``area_model_m2``, ``area_error_pct``,
         ``tip_rms_deviation_m``, ``tip_max_deviation_m``,
         ``back_end_rms_deviation_m``, ``back_end_max_deviation_m``,
@@ -46,7 +47,7 @@ def compare_run(run: Run, *, rtol: float = 1e-4) -> dict:
     measured = sampled_motion_swept_area(s.arm, tt[keep], qq[keep], rtol=rtol)
     model = motion_swept_area(s.arm, motion, rtol=rtol)
     eq = equivalent_swept_area(s.arm, s.q_start, s.q_end, rtol=rtol).area
-    return {
+    return Comparison(**{
         "tf_s": s.tf,
         "area_measured_m2": measured.area,
         "area_model_m2": model.area,
@@ -59,20 +60,20 @@ def compare_run(run: Run, *, rtol: float = 1e-4) -> dict:
         "reduction_measured_pct": 100 * (1 - measured.area / eq),
         "camera_offset_s": run.camera_offset,
         "fit_residual_rms_m": float(np.sqrt(np.mean(run.fit_residual ** 2))),
-        "marker_gaps": [list(g) for g in run.markers.gaps],
+        "marker_gaps": tuple(tuple(g) for g in run.markers.gaps),
         "dropped_frames": run.markers.dropped,
         "encoder_outliers": run.encoder_outliers,
         "outlier_frames": run.outlier_frames,
-        "tip_m": tip[inside].tolist(),
-        "back_end_m": back[inside].tolist(),
-        "model_tip_m": tip_m[inside].tolist(),
-        "model_back_end_m": back_m[inside].tolist(),
-    }
+        "tip_m": tip[inside],
+        "back_end_m": back[inside],
+        "model_tip_m": tip_m[inside],
+        "model_back_end_m": back_m[inside],
+    })
 
 
 def compare_folder_runs(folder: str | Path) -> dict:
-    """Compare every run under ``folder`` (for ``flatarm paper --measured``)."""
-    return {"runs": [compare_run(load_run(r)) for r in find_runs(folder)]}
+    """Compare every run under ``folder`` (for ``flatarm paper --measured``): ``{"runs": [summary, ...]}``."""
+    return {"runs": [compare_run(load_run(r)).summary() for r in find_runs(folder)]}
 
 
 __all__ = ["compare_run", "compare_folder_runs"]

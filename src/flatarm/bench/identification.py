@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from ..errors import FlatarmError
-from ..parameters import with_legacy_keys
+from .records import Identification
 from .runs import Run, _arm_with, _marker_spread
 
 #: A fit parameter within this relative distance of a bound has stopped there.
@@ -185,7 +185,7 @@ def _dynamic_fit(run: Run, k0: float, c0: float, J0: float):
             cam_sigma)
 
 
-def identify_run(run: Run, *, fit_inertia: bool = False) -> dict:
+def identify_run(run: Run, *, fit_inertia: bool = False) -> Identification:
     """Fit the passive joint's stiffness and damping (and optionally its link's inertia) to a run.
 
     Output-error least squares: the passive link's measured angle against
@@ -198,7 +198,7 @@ def identify_run(run: Run, *, fit_inertia: bool = False) -> dict:
 
     Returns
     -------
-    dict
+    Identification
         ``stiffness_nm_per_rad``, ``stiffness_std``, ``damping_nm_s_per_rad``, ``damping_std``,
         (``inertia_kg_m2``, ``inertia_std``), ``camera_offset_s``,
         ``residual_rms_rad``, ``expected_noise_rad``, ``warnings`` (list of
@@ -250,14 +250,13 @@ def identify_run(run: Run, *, fit_inertia: bool = False) -> dict:
     return _with_misfit_warning(out, noise)
 
 
-def _with_misfit_warning(out: dict, noise: float) -> dict:
-    """Add ``expected_noise_rad`` and a warning when the residual is far above that noise."""
-    out["expected_noise_rad"] = noise
-    out["warnings"] = []
-    if out["residual_rms_rad"] > MISFIT_FACTOR * noise:
-        out["warnings"].append(f"residual {out['residual_rms_rad']:.3g} rad is {out['residual_rms_rad'] / noise:.0f} "
-                               f"times the camera's angle noise {noise:.3g} rad: the model does not explain this run")
-    return with_legacy_keys(out)
+def _with_misfit_warning(out: dict, noise: float) -> Identification:
+    """The record, with ``expected_noise_rad`` and a warning when the residual is far above that noise."""
+    residual = out["residual_rms_rad"]
+    warnings = () if residual <= MISFIT_FACTOR * noise else (
+        f"residual {residual:.3g} rad is {residual / noise:.0f} times the camera's angle noise {noise:.3g} rad: "
+        "the model does not explain this run",)
+    return Identification(**out, expected_noise_rad=noise, warnings=warnings)
 
 
 __all__ = ["IdentificationError", "identify_free_oscillation", "identify_run", "passive_response"]

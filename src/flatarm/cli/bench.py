@@ -28,6 +28,7 @@ def _runs(args):
 
 
 def _print_results(results: list[dict], as_json: bool) -> None:
+    """One summary, or a list of them, as JSON or aligned lines."""
     if as_json:
         print_json(results[0] if len(results) == 1 else results)
     else:
@@ -45,11 +46,10 @@ def cmd_experiment_compare(args) -> int:
     results = [compare_run(run) for run in _runs(args)]
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
-        write_json(args.out / "compare.json", results)
+        write_json(args.out / "compare.json", [r.summary() for r in results])
         for r in results:
-            plotting.save_figure(comparison_figure(r), args.out / f"paths_tf{r['tf_s']:.2f}")
-    scalars = [{k: v for k, v in r.items() if not isinstance(v, list) or k == "marker_gaps"} for r in results]
-    _print_results(scalars, args.json)
+            plotting.save_figure(comparison_figure(r), args.out / f"paths_tf{r.tf_s:.2f}")
+    _print_results([r.scalars() for r in results], args.json)
     return 0
 
 
@@ -58,8 +58,8 @@ def cmd_experiment_identify(args) -> int:
     from ..bench.identification import identify_run
 
     results = [identify_run(run, fit_inertia=args.fit_inertia) for run in _runs(args)]
-    _print_results(results, args.json)
-    warned = [w for r in results for w in r["warnings"]]
+    _print_results([r.summary() for r in results], args.json)
+    warned = [w for r in results for w in r.warnings]
     for w in warned:
         print(f"flatarm: warning: {w}", file=sys.stderr)
     return 1 if warned and args.strict else 0

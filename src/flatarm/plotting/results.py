@@ -45,8 +45,8 @@ def study_figures(ds):
         yield name, fig
 
 
-def comparison_figure(result: dict):
-    """Measured against modelled tip and back-end paths of one compared run (see ``bench.comparison.compare_run``)."""
-    curves = [("model tip", np.asarray(result["model_tip_m"])), ("measured tip", np.asarray(result["tip_m"]))]
-    return plot_tip_paths(curves, back_ends=[np.asarray(result["model_back_end_m"]), np.asarray(result["back_end_m"])],
-                          title=f"tf = {result['tf_s']} s: tip (solid), back-end (dashed)")
+def comparison_figure(result):
+    """Measured against modelled tip and back-end paths of one run (a ``bench.records.Comparison``)."""
+    curves = [("model tip", result.model_tip_m), ("measured tip", result.tip_m)]
+    return plot_tip_paths(curves, back_ends=[result.model_back_end_m, result.back_end_m],
+                          title=f"tf = {result.tf_s} s: tip (solid), back-end (dashed)")
