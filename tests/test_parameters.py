@@ -85,3 +85,20 @@ def test_help_names_unit_range_and_alias(capsys):
 def test_with_legacy_keys_copies_prefixed_keys():
     out = with_legacy_keys({"nominal_stiffness_nm_per_rad": 1.0, "stiffness_std": 0.1})
     assert out["nominal_k3_nm_per_rad"] == 1.0 and out["k3_std"] == 0.1
+
+
+def test_toml_keys_are_fields_of_the_scenario_schema():
+    from flatarm.schema import ScenarioFile
+
+    for q in QUANTITIES.values():
+        if q.toml_key:
+            table, key = q.toml_key.split(".")
+            assert key in ScenarioFile.model_fields[table].annotation.model_fields, q.toml_key
+
+
+def test_summary_keys_are_the_registry_keys(paper):
+    from flatarm import evaluate
+
+    s = evaluate(paper, area=False).summary()
+    for name in ("stiffness", "natural_period", "tf", "damping", "damping_model", "max_abs_passive"):
+        assert QUANTITIES[name].json_key in s

@@ -16,7 +16,7 @@ from .dynamics import Merit, SimulationResult, figures_of_merit, simulate
 from .geometry.obstacles import CollisionReport, collision_report
 from .geometry.convergence import AREA_RTOL, ConvergedArea, converged_swept_area
 from .kinematics import fused_chain, link_outlines
-from .parameters import with_legacy_keys
+from .parameters import QUANTITIES, with_legacy_keys
 from .planning import Plan
 from .scenario import Scenario
 
@@ -71,14 +71,16 @@ class Evaluation:
         """
         arm, r, m = self.plan.arm, self.result, self.merit
         f = arm.natural_frequencies
+        per_joint = lambda values: values[0] if len(values) == 1 else list(values)  # noqa: E731
+        key = {name: q.json_key for name, q in QUANTITIES.items()}
         out = {
             "scenario": self.scenario.name,
-            "damping_model": self.plan.damping_model,
-            "tf_s": self.plan.tf,
-            "stiffness_nm_per_rad": arm.stiffness[0] if arm.n_passive == 1 else list(arm.stiffness),
-            "natural_frequency_hz": float(f[0]) if f.size == 1 else f.tolist(),
-            "natural_period_s": arm.natural_period,
-            "damping_nm_s_per_rad": arm.damping[0] if arm.n_passive == 1 else list(arm.damping),
+            key["damping_model"]: self.plan.damping_model,
+            key["tf"]: self.plan.tf,
+            key["stiffness"]: per_joint(arm.stiffness),
+            "natural_frequency_hz": per_joint(f.tolist()),
+            key["natural_period"]: arm.natural_period,
+            key["damping"]: per_joint(arm.damping),
             "final_joint_error_rad": r.final_joint_error.tolist(),
             "final_tip_error_m": r.final_tip_error,
             "residual_amplitude_rad": r.residual_amplitude,
@@ -86,7 +88,7 @@ class Evaluation:
             "peak_torque_nm": m.peak_torque.tolist(),
             "rms_torque_nm": m.rms_torque.tolist(),
             "energy_j": m.energy.tolist(),
-            "max_abs_passive_rad": float(m.max_abs_passive.max()),
+            key["max_abs_passive"]: float(m.max_abs_passive.max()),
         }
         if self.area is not None:
             out["swept_area_m2"] = self.area.area

@@ -50,7 +50,9 @@ class Quantity:
     doc : str
         One line: what it is (used in ``--help`` and the docs).
     json_key : str
-        Key in JSON summaries, NetCDF outputs and TOML files.
+        Key in JSON summaries and NetCDF outputs.
+    toml_key : str
+        ``table.key`` in a scenario file ('' when a scenario file does not set it).
     cli : bool
         Whether scenario commands take it as an option (``--<name>``).
     aliases : tuple of str
@@ -77,6 +79,7 @@ class Quantity:
     study: bool = False
     choices: tuple[str, ...] = ()
     cli_flag: str = ""
+    toml_key: str = ""
 
     @property
     def cli_flags(self) -> tuple[str, ...]:
@@ -100,20 +103,21 @@ def _q(*args, **kwargs) -> tuple[str, Quantity]:
 QUANTITIES: dict[str, Quantity] = dict([
     _q("stiffness", "N m/rad", "stiffness of the passive joint spring(s)", "stiffness_nm_per_rad", cli=True,
        aliases=("k3",), legacy_json_keys=("k3_nm_per_rad",), valid=f"in [{SPRING_RANGE[0]:g}, {SPRING_RANGE[1]:g}]",
-       per_passive_joint=True, study=True),
+       per_passive_joint=True, study=True, toml_key="spring.stiffness_nm_per_rad"),
     _q("natural_period", "s", "natural period T of the lowest mode; sets the stiffness by eq. (24)", "natural_period_s",
        cli=True, aliases=("T", "period"), study=True),
-    _q("tf", "s", "motion time", "tf_s", cli=True, study=True,
+    _q("tf", "s", "motion time", "tf_s", cli=True, study=True, toml_key="motion.tf_s",
        valid=f"{TIME_SCALE_RANGE[0]:g} to {TIME_SCALE_RANGE[1]:g} natural periods"),
     _q("damping_ratio", "1", "damping ratio of the lowest mode, eq. (23)", "damping_ratio", cli=True,
-       aliases=("zeta",), valid="in [0, 1)", study=True),
+       aliases=("zeta",), valid="in [0, 1)", study=True, toml_key="spring.damping_ratio"),
     _q("damping", "N m s/rad", "damping coefficient(s) of the passive joint(s), instead of the damping ratio",
        "damping_nm_s_per_rad", cli=True, aliases=("c3",), legacy_json_keys=("damping_c3", "c3_nm_s_per_rad"),
-       valid="giving a damping ratio in [0, 1)", per_passive_joint=True, study=True, cli_flag="--damping-coefficient"),
+       valid="giving a damping ratio in [0, 1)", per_passive_joint=True, study=True, cli_flag="--damping-coefficient",
+       toml_key="spring.damping_nm_s_per_rad"),
     _q("damping_model", "", "damping model: exact flatness or the paper's Taylor expansion", "damping_model", cli=True,
-       aliases=("damping",), choices=("exact", "paper"), study=True),
-    _q("q_start", "rad", "joint angles at the start", "q_start_rad", study=True),
-    _q("q_end", "rad", "joint angles at the end", "q_end_rad", study=True),
+       aliases=("damping",), choices=("exact", "paper"), study=True, toml_key="motion.damping_model"),
+    _q("q_start", "rad", "joint angles at the start", "q_start_rad", study=True, toml_key="motion.start_rad"),
+    _q("q_end", "rad", "joint angles at the end", "q_end_rad", study=True, toml_key="motion.end_rad"),
     _q("stiffness_std", "N m/rad", "standard deviation of a fitted stiffness", "stiffness_std",
        legacy_json_keys=("k3_std",)),
     _q("damping_std", "N m s/rad", "standard deviation of a fitted damping", "damping_std", legacy_json_keys=("c3_std",)),
