@@ -9,10 +9,10 @@ ROOT = pathlib.Path(__file__).resolve().parents[1] / "src" / "flatarm"
 
 #: The layers of ARCHITECTURE.md, lowest first; a module may import only from its own layer or below.
 LAYERS = [
-    ("base", {"errors", "extrema", "io", "parameters", "schema"}),
+    ("base", {"errors", "extrema", "io", "parameters", "schema", "limits"}),
     ("model", {"model"}),
     ("kinematics", {"kinematics"}),
-    ("planning", {"flatness", "planning"}),
+    ("planning", {"flatness", "planning", "via"}),
     ("dynamics", {"closed_form", "dynamics", "motions"}),
     ("geometry", {"geometry"}),
     ("scenario", {"scenario"}),

@@ -152,6 +152,10 @@ class MotionMethods:
         """Absolute link angles at times ``t``, shape (N, n) (rad)."""
         return np.cumsum(self.state(t)[0], axis=1)
 
+    def dq(self, t) -> np.ndarray:
+        """Joint velocities at times ``t``, shape (N, n) (rad/s)."""
+        return self.state(t)[1]
+
 
 def free_vibration_amplitude(arm, half: float, y: np.ndarray) -> float:
     """Largest envelope amplitude of the passive joints' free (linear) vibration from state y = (q_p, dq_p/dv) (rad)."""

@@ -100,7 +100,31 @@ class Evaluation:
             c = self.collision
             out.update(collision=c.collision, intersection_area_m2=c.intersection_area,
                        min_clearance_m=c.min_clearance, first_contact_s=c.first_contact_time)
+        out.update(self.work_cell())
         return with_legacy_keys(out)
+
+    def work_cell(self) -> dict:
+        """Via-point errors and limit margins (empty without via points and limits).
+
+        ``via_error_rad``: the largest joint error at the via times over the
+        joints each fixes (simulated minus requested); ``via_tip_error_m``: the
+        tip's distance from where it was asked to be.  With limits, the
+        margins of :func:`flatarm.limits.margins` (peaks of the continuous
+        motion over ``[0, tf]``), ``limits_ok`` and ``limiting``.
+        """
+        from .extrema import max_abs
+        from .limits import margins
+        from .via import via_errors
+
+        s, out = self.scenario, {}
+        if s.via:
+            out["via_error_rad"], out["via_tip_error_m"] = via_errors(s.arm, s.via, self.motion.q)
+        if s.limits:
+            speed = max_abs(self.motion.dq, 0.0, self.plan.tf)
+            clearance = self.collision.min_clearance if self.collision is not None else None
+            out.update(margins(s.limits, peak_torque_nm=self.merit.peak_torque, peak_speed_rad_s=speed,
+                               max_passive_rad=self.merit.max_abs_passive, min_clearance_m=clearance))
+        return out
 
 
 def area_reduction_pct(area: float, equivalent_area: float) -> float | None:

@@ -359,6 +359,8 @@ def plan_motion(
     *,
     damping_model: DampingModel = "exact",
     smoothness: Sequence[int] = PAPER_SMOOTHNESS,
+    via: Sequence = (),
+    extra_terms: int = 0,
 ) -> Plan:
     """Plan a rest-to-rest motion of ``arm`` from ``q_start`` to ``q_end`` in ``tf`` seconds.
 
@@ -375,6 +377,11 @@ def plan_motion(
     smoothness : (int, int)
         Number of vanishing derivatives at each end of ``z`` (paper: 5, so y_1
         is of degree 11) and of the other flat outputs (paper: 2, degree 5).
+    via : sequence of :class:`flatarm.via.Via`
+        Points passed through without stopping (exact, see :mod:`flatarm.via`).
+    extra_terms : int
+        Free coefficients per flat output beyond what the via points need,
+        spent on smoothness (0 with no via points: the rest-to-rest plan).
 
     Returns
     -------
@@ -388,7 +395,11 @@ def plan_motion(
     >>> bool(np.allclose(plan.q([0.0, s.tf]), [s.q_start, s.q_end], atol=1e-12))
     True
     """
-    planner = flat_planner(arm, q_start, q_end, tf, damping_model=damping_model, smoothness=smoothness)
+    from .via import add_via_conditions, free_terms
+
+    free = free_terms(arm, via, extra_terms) if via or extra_terms else (0, 0)
+    planner = flat_planner(arm, q_start, q_end, tf, damping_model=damping_model, smoothness=smoothness, free=free)
+    add_via_conditions(planner, arm, via)
     return plan_from(planner, planner.solve())
 
 

@@ -44,7 +44,9 @@ from .geometry.obstacles import obstacles_from_config
 from .geometry.outlines import outlines_from_config
 from .model import Arm, LinkMass, Outline
 from .planning import DAMPING_MODELS, Plan, inverse_kinematics, plan_motion
+from .limits import Limits
 from .schema import ScenarioFile, validated
+from .via import Via
 
 PRESETS = ("paper", "prototype", "paper-table1")
 
@@ -69,6 +71,10 @@ class Scenario:
         Spring's linear range (rad).
     obstacles : tuple
         Obstacle polygons in the work cell, each a tuple of (x, y) (m).
+    via : tuple of Via
+        Points passed through without stopping (``[[motion.via]]``).
+    limits : Limits
+        Torque, speed, passive range and clearance limits (``[limits]``).
     """
 
     name: str
@@ -82,11 +88,13 @@ class Scenario:
     smoothness: tuple[int, int] = (5, 2)
     linear_range: float | None = None
     obstacles: tuple = field(default=(), compare=False)
+    via: tuple[Via, ...] = ()
+    limits: Limits = Limits()
 
     def plan(self) -> Plan:
-        """Plan this scenario's motion."""
-        return plan_motion(self.arm, self.q_start, self.q_end, self.tf,
-                           damping_model=self.damping_model, smoothness=self.smoothness)
+        """Plan this scenario's motion (through its via points)."""
+        return plan_motion(self.arm, self.q_start, self.q_end, self.tf, damping_model=self.damping_model,
+                           smoothness=self.smoothness, via=self.via)
 
     def with_changes(
         self,
@@ -186,6 +194,9 @@ def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | 
         tf=motion.tf_s, damping_ratio=_damping_ratio(doc.spring), damping_model=motion.damping_model,
         smoothness=tuple(motion.smoothness), linear_range=doc.spring.linear_range_rad,
         obstacles=obstacles_from_config(doc.obstacles, where=f"{where} [obstacles]", base_dir=base_dir),
+        via=tuple(Via(v.t_s, q=v.q_rad, dq=v.dq_rad_s, tip=v.tip_m, elbow=v.elbow, orientation=v.orientation_rad,
+                      label=v.name or f"via {k + 1}") for k, v in enumerate(motion.via)),
+        limits=_limits_from(doc.limits, arm, f"{where} [limits]"),
     )
     try:
         scenario.plan()  # validate the motion now, so errors name the file
@@ -194,6 +205,17 @@ def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | 
     except FlatarmError as exc:
         raise ConfigError(f"{where} [motion]: {exc}") from None
     return scenario
+
+
+def _limits_from(table, arm: Arm, where: str) -> Limits:
+    """The limits of a validated ``[limits]`` table, checked against the arm's motor and joint counts."""
+    try:
+        limits = Limits(torque_nm=table.torque_nm, speed_rad_s=table.speed_rad_s,
+                        passive_range_rad=table.passive_range_rad, clearance_m=table.clearance_m)
+        limits.check_arm(arm)
+    except FlatarmError as exc:
+        raise ConfigError(f"{where}: {str(exc).removeprefix('limits: ')}") from None
+    return limits
 
 
 def _damping_ratio(spring) -> float | None:
@@ -267,9 +289,25 @@ def scenario_to_dict(scenario: Scenario) -> dict:
               in enumerate(zip(arm.outlines, back, arm.lengths)) if o != Outline.segment(b, a)]
     if shaped:
         doc["arm"]["outlines"] = shaped
+    if scenario.via:
+        doc["motion"]["via"] = [_via_to_dict(v) for v in scenario.via]
+    limits = {k: list(v) if isinstance(v, tuple) else v for k, v in vars(scenario.limits).items() if v is not None}
+    if limits:
+        doc["limits"] = limits
     if scenario.obstacles:
         doc["obstacles"] = [{"name": o.name, "polygon_m": [list(p) for p in o.polygon]} for o in scenario.obstacles]
     return doc
+
+
+def _via_to_dict(via: Via) -> dict:
+    """A ``[[motion.via]]`` table of a via point."""
+    out = {"t_s": via.t, "name": via.label}
+    out.update({"q_rad": list(via.q)} if via.q is not None else {"tip_m": list(via.tip), "elbow": via.elbow})
+    if via.dq is not None:
+        out["dq_rad_s"] = list(via.dq)
+    if via.orientation is not None:
+        out["orientation_rad"] = via.orientation
+    return out
 
 
 def scenario_to_toml(scenario: Scenario) -> str:

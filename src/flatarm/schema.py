@@ -139,6 +139,32 @@ class SpringTable(Table):
         return self
 
 
+class ViaTable(Table):
+    """``[[motion.via]]``: a point passed without stopping: joint angles (all, or the motors') or a tip position."""
+
+    t_s: Positive
+    q_rad: Annotated[list[Finite], Field(min_length=1)] | None = None
+    dq_rad_s: Annotated[list[Finite], Field(min_length=1)] | None = None
+    tip_m: Point | None = None
+    elbow: Literal["ccw", "cw"] = "ccw"
+    orientation_rad: Finite | None = None
+    name: str = ""
+
+    @model_validator(mode="after")
+    def _one_target(self):
+        _exactly_one(self, "q_rad", "tip_m")
+        return self
+
+
+class LimitsTable(Table):
+    """``[limits]``: motor torques, joint speeds, passive range (one value or one per motor / joint), clearance."""
+
+    torque_nm: Annotated[list[Positive], BeforeValidator(_as_list), Field(min_length=1)] | None = None
+    speed_rad_s: Annotated[list[Positive], BeforeValidator(_as_list), Field(min_length=1)] | None = None
+    passive_range_rad: Annotated[list[Positive], BeforeValidator(_as_list), Field(min_length=1)] | None = None
+    clearance_m: NonNegative | None = None
+
+
 class MotionTable(Table):
     """``[motion]``: motion time, start and end (joint angles or tip targets), smoothness, damping model."""
 
@@ -153,6 +179,7 @@ class MotionTable(Table):
     end_orientation_rad: Finite | None = None
     smoothness: Annotated[list[Annotated[int, Field(ge=1)]], Field(min_length=2, max_length=2)] = [5, 2]
     damping_model: Literal["exact", "paper"] = "exact"
+    via: list[ViaTable] = []
 
     @model_validator(mode="after")
     def _ends(self):
@@ -175,6 +202,7 @@ class ScenarioFile(Table):
     arm: ArmTable
     spring: SpringTable
     motion: MotionTable
+    limits: LimitsTable = LimitsTable()
     obstacles: list[ObstacleTable] = []
 
 
