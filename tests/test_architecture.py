@@ -9,7 +9,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1] / "src" / "flatarm"
 
 #: The layers of ARCHITECTURE.md, lowest first; a module may import only from its own layer or below.
 LAYERS = [
-    ("base", {"errors", "extrema", "io", "parameters", "schema", "limits"}),
+    ("base", {"errors", "extrema", "io", "parameters", "schema", "limits", "polynomials"}),
     ("model", {"model"}),
     ("kinematics", {"kinematics"}),
     ("planning", {"flatness", "planning", "via"}),

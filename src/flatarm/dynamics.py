@@ -34,7 +34,8 @@ from .closed_form import PolynomialResponse, polynomial_response
 from .errors import FlatarmError, check_nonnegative, check_positive
 from .extrema import max_abs
 from .kinematics import tip_and_back_end
-from .planning import Plan, polyint_rows, polyval_rows, powers
+from .planning import Plan
+from .polynomials import polyint_rows, polyval_rows, powers
 
 #: Largest rounding bound allowed in a closed-form motion (rad), and relative to the passive swing (the l1 norm
 #: of its coefficients).  The bounds are worst cases, typically 100-1000 times the actual error: these catch a

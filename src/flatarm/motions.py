@@ -20,7 +20,8 @@ from scipy import integrate
 
 from .dynamics import ClosedFormMotion, MotionMethods, free_vibration_amplitude
 from .errors import FlatarmError, check_nonnegative
-from .planning import Plan, polyval_rows
+from .planning import Plan
+from .polynomials import polyval_rows
 
 #: Motion models by name, as ``evaluate(..., motion=...)`` and studies take them.
 MOTION_MODELS = ("closed-form", "ode")

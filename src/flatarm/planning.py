@@ -38,6 +38,7 @@ from numpy.polynomial import polynomial as P
 from .errors import FlatarmError, check_finite, check_positive
 from .flatness import FlatPlanner
 from .parameters import TIME_SCALE_RANGE
+from .polynomials import pad_rows, polyder_rows, polyval_rows
 from .kinematics import inverse_kinematics  # noqa: F401 - re-exported where it lived before
 from .model import Arm
 
@@ -159,53 +160,6 @@ def _apply_operator(operator: np.ndarray, z: np.ndarray, half: float) -> np.ndar
             deriv = P.polyder(deriv) / half
         out = P.polyadd(out, a * deriv)
     return out
-
-
-def _pad(rows: Sequence[np.ndarray]) -> np.ndarray:
-    width = max(len(r) for r in rows)
-    out = np.zeros((len(rows), width))
-    for i, r in enumerate(rows):
-        out[i, : len(r)] = r
-    return out
-
-
-def powers(u: np.ndarray, degree: int) -> np.ndarray:
-    """Vandermonde matrix ``u[:, None] ** arange(degree + 1)``, shape (N, degree + 1)."""
-    return np.vander(np.asarray(u, dtype=float).reshape(-1), degree + 1, increasing=True)
-
-
-def polyval_rows(coef: np.ndarray, u: np.ndarray, vander: np.ndarray | None = None) -> np.ndarray:
-    """Evaluate each row of ``coef`` (k, d) at points ``u`` (N,); returns (N, k).
-
-    One matrix product with the Vandermonde matrix (pass ``vander`` from
-    :func:`powers` to share it between polynomials); on [-1, 1] the powers
-    are bounded by 1, so this is as accurate as Horner's rule and vectorised.
-    """
-    d = coef.shape[1]
-    V = powers(u, d - 1) if vander is None else vander[:, :d]
-    return V @ coef.T
-
-
-def polyint_rows(coef: np.ndarray, lbnd: float = -1.0) -> np.ndarray:
-    """Antiderivative of every row of ``coef`` (k, d) that vanishes at ``lbnd``; returns (k, d + 1)."""
-    out = np.zeros((coef.shape[0], coef.shape[1] + 1))
-    out[:, 1:] = coef / np.arange(1, coef.shape[1] + 1)
-    out[:, 0] = -polyval_rows(out, np.array([lbnd]))[0]
-    return out
-
-
-def polyder_rows(coef: np.ndarray, order: int = 1) -> np.ndarray:
-    """Derivative (in the polynomial's variable) of every row of ``coef`` (k, d); returns (k, max(d - order, 1))."""
-    if order == 0:
-        return coef
-    d = coef.shape[1]
-    if order >= d:
-        return np.zeros((coef.shape[0], 1))
-    j = np.arange(order, d)
-    factor = np.ones(d - order)
-    for i in range(order):
-        factor *= j - i
-    return coef[:, order:] * factor
 
 
 @dataclass(frozen=True, eq=False)
@@ -477,10 +431,10 @@ def plan_from(planner: FlatPlanner, w: np.ndarray) -> Plan:
     """The :class:`Plan` of a planner's solution ``w`` (from :meth:`FlatPlanner.solve`)."""
     spec = planner.spec
     z, *ys = planner.polynomials(w)
-    q_rows = np.cumsum(_pad(ys), axis=0) if ys else np.zeros((0, 1))
+    q_rows = np.cumsum(pad_rows(ys), axis=0) if ys else np.zeros((0, 1))
     theta_rows = [row for row in q_rows]
     theta_rows += [_apply_operator(op, z, spec["tf"] / 2) for op in planner.operators]
-    return Plan(theta_coef=_pad(theta_rows), z_coef=z, **spec)
+    return Plan(theta_coef=pad_rows(theta_rows), z_coef=z, **spec)
 
 
 def check_time_scales(arm: Arm, tf: float) -> None:

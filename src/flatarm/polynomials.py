@@ -1,0 +1,60 @@
+"""Rows of polynomials (ascending coefficients), evaluated, integrated and differentiated together, vectorised.
+
+Plans, closed-form responses and figures of merit keep many polynomials in
+the normalised time ``v = 2 t / tf - 1`` as rows of one array; these helpers
+work on all rows at once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+
+def pad_rows(rows: Sequence[np.ndarray]) -> np.ndarray:
+    """Polynomials of different lengths as rows of one array, padded with zero coefficients; (k, max length)."""
+    width = max(len(r) for r in rows)
+    out = np.zeros((len(rows), width))
+    for i, r in enumerate(rows):
+        out[i, : len(r)] = r
+    return out
+
+
+def powers(u: np.ndarray, degree: int) -> np.ndarray:
+    """Vandermonde matrix ``u[:, None] ** arange(degree + 1)``, shape (N, degree + 1)."""
+    return np.vander(np.asarray(u, dtype=float).reshape(-1), degree + 1, increasing=True)
+
+
+def polyval_rows(coef: np.ndarray, u: np.ndarray, vander: np.ndarray | None = None) -> np.ndarray:
+    """Evaluate each row of ``coef`` (k, d) at points ``u`` (N,); returns (N, k).
+
+    One matrix product with the Vandermonde matrix (pass ``vander`` from
+    :func:`powers` to share it between polynomials); on [-1, 1] the powers
+    are bounded by 1, so this is as accurate as Horner's rule and vectorised.
+    """
+    d = coef.shape[1]
+    V = powers(u, d - 1) if vander is None else vander[:, :d]
+    return V @ coef.T
+
+
+def polyint_rows(coef: np.ndarray, lbnd: float = -1.0) -> np.ndarray:
+    """Antiderivative of every row of ``coef`` (k, d) that vanishes at ``lbnd``; returns (k, d + 1)."""
+    out = np.zeros((coef.shape[0], coef.shape[1] + 1))
+    out[:, 1:] = coef / np.arange(1, coef.shape[1] + 1)
+    out[:, 0] = -polyval_rows(out, np.array([lbnd]))[0]
+    return out
+
+
+def polyder_rows(coef: np.ndarray, order: int = 1) -> np.ndarray:
+    """Derivative (in the polynomial's variable) of every row of ``coef`` (k, d); returns (k, max(d - order, 1))."""
+    if order == 0:
+        return coef
+    d = coef.shape[1]
+    if order >= d:
+        return np.zeros((coef.shape[0], 1))
+    j = np.arange(order, d)
+    factor = np.ones(d - order)
+    for i in range(order):
+        factor *= j - i
+    return coef[:, order:] * factor
