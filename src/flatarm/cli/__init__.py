@@ -11,11 +11,11 @@ import sys
 import warnings
 
 from ..errors import FlatarmError
-from . import bench, simulate, studies
+from . import bench, design, simulate, studies
 from .common import Parser
 
 #: Modules registering sub-commands, in the order of ``flatarm --help``.
-COMMANDS = (simulate, studies, bench)
+COMMANDS = (simulate, design, studies, bench)
 
 
 def build_parser() -> Parser:

@@ -1,0 +1,88 @@
+"""``flatarm min-time``: the shortest motion within the motors' torques (and speeds, and the spring's range)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+from ..errors import FlatarmError
+from .common import add_scenario_options, print_json, print_summary, scenario_from_args
+
+
+def _numbers(text: str, flag: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise FlatarmError(f"{flag} = {text!r} must be numbers separated by commas, e.g. 0.3,0.1") from None
+    return values
+
+
+def _stiffness_range(text: str) -> tuple[float, float]:
+    parts = text.split(":")
+    if len(parts) != 2:
+        raise FlatarmError(f"--stiffness-range = {text!r} must be LOW:HIGH (N m/rad), e.g. 1e-3:1e-2")
+    return _numbers(",".join(parts), "--stiffness-range")
+
+
+def _write_outputs(out: Path, scenario, result, summary: dict, degree: int) -> None:
+    from ..bench.drive import drive_profile
+    from ..io import write_csv, write_json, write_text
+    from ..outputs import plan_comments
+    from ..scenario import scenario_to_toml
+
+    import numpy as np
+
+    out.mkdir(parents=True, exist_ok=True)
+    t, tau, _ = drive_profile(result.plan, 1000.0)
+    cols = ["t [s]"] + [f"tau{i + 1} [N m]" for i in range(tau.shape[1])]
+    summary["drive_file"] = str(write_csv(out / "drive.csv", cols, np.column_stack([t, tau]),
+                                          comments=plan_comments(scenario, result.plan)))
+    if degree == 0:  # the scenario's own polynomial: a scenario file reproduces it
+        design = scenario.with_changes(tf=result.tf, stiffness=result.stiffness)
+        summary["design_file"] = str(write_text(out / "design.toml", scenario_to_toml(design)))
+    write_json(out / "min_time.json", summary)
+
+
+def cmd_min_time(args) -> int:
+    """`flatarm min-time`: the shortest feasible tf, for the scenario's spring or with the spring free."""
+    from ..limits import Limits
+    from ..mintime import bang_bang_bound, min_time, min_time_over_stiffness
+
+    scenario = scenario_from_args(args)
+    limits = scenario.limits
+    if args.torque_limit is not None:
+        limits = replace(limits, torque_nm=_numbers(args.torque_limit, "--torque-limit"))
+        limits = Limits(**vars(limits))  # validated again
+    if args.degree < 0:
+        raise FlatarmError(f"--degree = {args.degree} must be an integer >= 0 (free coefficients per flat output)")
+    if args.stiffness_range:
+        result = min_time_over_stiffness(scenario, _stiffness_range(args.stiffness_range), limits,
+                                         extra_terms=args.degree)
+    else:
+        result = min_time(scenario, limits, extra_terms=args.degree)
+    bound = None
+    if limits.torque_nm is not None:
+        arm = scenario.with_changes(stiffness=result.stiffness).arm
+        bound = bang_bang_bound(arm, scenario.q_start, scenario.q_end, limits.torque_nm, tf_high=result.tf)
+    summary = result.summary(bound)
+    summary["degree"] = args.degree
+    if args.out:
+        _write_outputs(args.out, scenario, result, summary, args.degree)
+    print_json(summary) if args.json else print_summary(summary)
+    return 0
+
+
+def register(sub) -> None:
+    """The ``min-time`` sub-command."""
+    p = sub.add_parser("min-time", help="the shortest motion time within the torque (speed, spring range) limits")
+    add_scenario_options(p)
+    p.add_argument("--torque-limit", default=None, metavar="T1,T2",
+                   help="largest |torque| per motor (N m), one value or one per motor; default: the scenario's [limits]")
+    p.add_argument("--stiffness-range", "--k3-range", default=None, metavar="LOW:HIGH",
+                   help="let the stiffness be free in this range (N m/rad) and find the shortest time over it")
+    p.add_argument("--degree", type=int, default=0,
+                   help="free coefficients per flat output (0: the scenario's own polynomial; more: the "
+                        "least-torque plan of that degree, by linear programming)")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument("--out", type=Path, default=None, help="write drive.csv, min_time.json and (degree 0) design.toml")
+    p.set_defaults(func=cmd_min_time)
