@@ -6,7 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from flatarm import load_preset, load_scenario
+from flatarm import load_scenario
 from flatarm.cli import main
 from flatarm.errors import FlatarmError
 from flatarm.limits import Limits
