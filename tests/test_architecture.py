@@ -16,7 +16,7 @@ LAYERS = [
     ("dynamics", {"closed_form", "dynamics", "motions"}),
     ("geometry", {"geometry"}),
     ("scenario", {"scenario"}),
-    ("studies", {"evaluate", "executors", "batch", "valley", "mintime"}),
+    ("studies", {"evaluate", "executors", "batch", "valley", "mintime", "design"}),
     ("bench", {"bench"}),
     ("drawing", {"plotting", "outputs"}),
     ("paper", {"paper"}),

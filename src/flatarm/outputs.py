@@ -50,3 +50,29 @@ def write_simulation_outputs(evaluation, out: str | Path, obstacles=None) -> lis
     if evaluation.area is not None:
         files += write_region(evaluation.area.region.rings, out / "swept_region")
     return files
+
+
+def write_design_outputs(design, default_evaluation, out: str | Path) -> list[Path]:
+    """``design.toml``, ``design.json``, ``design.png`` (region among the obstacles), ``front.csv`` and ``front.png``."""
+    from . import plotting
+    from .design import clearance_segment
+    from .io import write_text
+    from .plotting.results import design_figure, front_figure
+    from .scenario import scenario_to_toml
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    design_file = write_text(out / "design.toml", scenario_to_toml(design.scenario))
+    design.summary["design_file"] = str(design_file)
+    files = [design_file, write_json(out / "design.json", design.summary)]
+    ev, obstacles = design.evaluation, design.scenario.obstacles
+    default_rings = default_evaluation.area.region.rings if default_evaluation.area is not None else []
+    fig = design_figure(ev.area.region.rings, default_rings, obstacles, ev.result.tip, clearance_segment(ev, obstacles),
+                        title=f"design: k3 = {design.scenario.arm.stiffness[0]:.4g} N m/rad, tf = {design.scenario.tf:.4g} s")
+    files += plotting.save_figure(fig, out / "design")
+    columns = list(design.front[0])
+    files.append(write_csv(out / "front.csv", columns, np.array([[float(row[c]) for c in columns] for row in design.front]),
+                           comments=["trade-off of the design search over r = tf / T (feasible: 1)"]))
+    fig = front_figure(design.front, design.scenario.limits.clearance_m or 0.0, design.summary["ratio_tf_over_period"])
+    files += plotting.save_figure(fig, out / "front")
+    return files

@@ -48,7 +48,7 @@ from .limits import Limits
 from .schema import ScenarioFile, validated
 from .via import Via
 
-PRESETS = ("paper", "prototype", "paper-table1")
+PRESETS = ("paper", "prototype", "paper-table1", "paper-cell")
 
 
 @dataclass(frozen=True)
@@ -155,7 +155,8 @@ def preset_path(name: str) -> Path:
 
 
 def load_preset(name: str) -> Scenario:
-    """Load a shipped preset: ``paper`` (Tables 1-2, eq. 20), ``prototype`` (section 6) or ``paper-table1``.
+    """Load a shipped preset: ``paper`` (Tables 1-2, eq. 20), ``prototype`` (section 6), ``paper-table1``, or
+    ``paper-cell`` (the paper's arm in a work cell with a post its default motion strikes, and limits).
 
     Examples
     --------

@@ -39,7 +39,9 @@ def add_quantity_option(p: argparse.ArgumentParser, name: str, **overrides) -> N
 def add_scenario_options(p: argparse.ArgumentParser, *, grid: bool = False) -> None:
     """Scenario selection and overrides; with ``grid`` the grid quantities are left to the command."""
     src = p.add_mutually_exclusive_group()
-    src.add_argument("--preset", default=None, help="shipped scenario: paper (default), prototype, paper-table1")
+    from ..scenario import PRESETS
+
+    src.add_argument("--preset", default=None, help=f"shipped scenario: {', '.join(PRESETS)} (default paper)")
     src.add_argument("--config", type=Path, default=None, help="scenario TOML file (same form as the presets)")
     for name in SCENARIO_QUANTITIES:
         if not (grid and name in GRID_QUANTITIES):

@@ -1,4 +1,4 @@
-"""``flatarm min-time``: the shortest motion within the motors' torques (and speeds, and the spring's range)."""
+"""``flatarm min-time`` and ``flatarm design``: the shortest motion within the limits; a design among obstacles."""
 
 from __future__ import annotations
 
@@ -17,11 +17,13 @@ def _numbers(text: str, flag: str) -> tuple[float, ...]:
     return values
 
 
-def _stiffness_range(text: str) -> tuple[float, float]:
+def _range(text: str, flag: str, unit: str) -> tuple[float, float]:
+    """(low, high) of a ``LOW:HIGH`` option."""
     parts = text.split(":")
     if len(parts) != 2:
-        raise FlatarmError(f"--stiffness-range = {text!r} must be LOW:HIGH (N m/rad), e.g. 1e-3:1e-2")
-    return _numbers(",".join(parts), "--stiffness-range")
+        raise FlatarmError(f"{flag} = {text!r} must be LOW:HIGH ({unit}), e.g. 1e-3:1e-2")
+    low, high = _numbers(",".join(parts), flag)
+    return low, high
 
 
 def _write_outputs(out: Path, scenario, result, summary: dict, degree: int) -> None:
@@ -56,7 +58,7 @@ def cmd_min_time(args) -> int:
     if args.degree < 0:
         raise FlatarmError(f"--degree = {args.degree} must be an integer >= 0 (free coefficients per flat output)")
     if args.stiffness_range:
-        result = min_time_over_stiffness(scenario, _stiffness_range(args.stiffness_range), limits,
+        result = min_time_over_stiffness(scenario, _range(args.stiffness_range, "--stiffness-range", "N m/rad"), limits,
                                          extra_terms=args.degree)
     else:
         result = min_time(scenario, limits, extra_terms=args.degree)
@@ -72,8 +74,51 @@ def cmd_min_time(args) -> int:
     return 0
 
 
+def cmd_design(args) -> int:
+    """`flatarm design`: a spring and motion time that pass the obstacles within the limits."""
+    from ..design import design_search
+    from ..evaluate import evaluate
+    from ..geometry.obstacles import load_obstacles
+    from ..outputs import write_design_outputs
+
+    scenario = scenario_from_args(args)
+    if args.obstacles:
+        scenario = replace(scenario, obstacles=load_obstacles(args.obstacles))
+    if not scenario.obstacles:
+        raise FlatarmError("flatarm design needs obstacles: a scenario with [[obstacles]] or --obstacles FILE")
+    free = set(args.free.split(","))
+    if not free <= {"k3", "stiffness", "tf"}:
+        raise FlatarmError(f"--free = {args.free!r}: this version frees the spring (k3) and the motion time (tf); "
+                           "via points are not searched yet")
+    tf_range = _range(args.tf_range, "--tf-range", "s") if args.tf_range else None
+    if "tf" not in free:
+        tf_range = (scenario.tf, scenario.tf)
+    result = design_search(scenario, objective=args.objective, tf_range=tf_range, workers=args.workers,
+                           scheduler=args.scheduler, out=args.out)
+    if args.out:
+        write_design_outputs(result, evaluate(scenario, equivalent=False), args.out)
+    print_json(result.summary) if args.json else print_summary(result.summary)
+    return 0
+
+
 def register(sub) -> None:
-    """The ``min-time`` sub-command."""
+    """The ``min-time`` and ``design`` sub-commands."""
+    from ..design import OBJECTIVES
+
+    p = sub.add_parser("design", help="a spring and motion time that pass the obstacles within the limits")
+    add_scenario_options(p)
+    p.add_argument("--obstacles", type=Path, default=None, help="obstacles (TOML or DXF) instead of the scenario's")
+    p.add_argument("--objective", choices=OBJECTIVES, default="torque_cost", help="what the design minimises")
+    p.add_argument("--free", default="k3,tf", help="what the search may change: k3 (the spring) and tf (default both)")
+    p.add_argument("--tf-range", default=None, metavar="LOW:HIGH",
+                   help="motion times allowed (s); default from half the scenario's tf to it (its cycle time)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes of the scan (1: serial)")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address, or 'local'")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument("--out", type=Path, default=None,
+                   help="write design.toml, design.json, design.png, front.csv, front.png (and the resumable scan)")
+    p.set_defaults(func=cmd_design)
+
     p = sub.add_parser("min-time", help="the shortest motion time within the torque (speed, spring range) limits")
     add_scenario_options(p)
     p.add_argument("--torque-limit", default=None, metavar="T1,T2",

@@ -50,3 +50,56 @@ def comparison_figure(result):
     curves = [("model tip", result.model_tip_m), ("measured tip", result.tip_m)]
     return plot_tip_paths(curves, back_ends=[result.model_back_end_m, result.back_end_m],
                           title=f"tf = {result.tf_s} s: tip (solid), back-end (dashed)")
+
+
+def design_figure(rings, default_rings, obstacles, tip, segment=None, *, title: str = ""):
+    """A design among the obstacles: its swept region, the default motion's outline, the clearance marked (mm)."""
+    from . import _plt, draw_region
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.5, 5.5))
+    for k, ring in enumerate(default_rings):
+        r = np.asarray(ring) * 1e3
+        ax.plot(np.r_[r[:, 0], r[0, 0]], np.r_[r[:, 1], r[0, 1]], "--", color="#888888", lw=1.0,
+                label="default motion's region" if k == 0 else None)
+    draw_region(ax, rings, obstacles=obstacles)
+    ax.plot(tip[:, 0] * 1e3, tip[:, 1] * 1e3, color="red", lw=1.2, label="tip of the design")
+    if segment is not None:
+        s = np.asarray(segment) * 1e3
+        ax.plot(s[:, 0], s[:, 1], "-o", color="black", ms=3, lw=1.5,
+                label=f"clearance {np.hypot(*(s[1] - s[0])):.1f} mm")
+    ax.set_aspect("equal")
+    ax.grid(alpha=0.3)
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.legend(fontsize=8, loc="lower center")
+    if title:
+        ax.set_title(title, fontsize=10)
+    return fig
+
+
+def front_figure(front: list[dict], clearance_needed: float, winner_ratio: float):
+    """The trade-off over r = tf / T: clearance (mm) and the shortest tf the torque limits allow (s)."""
+    from . import _plt
+
+    plt = _plt()
+    r = np.array([row["ratio_tf_over_period"] for row in front])
+    clearance = np.array([row["min_clearance_m"] for row in front]) * 1e3
+    tf = np.array([row["shortest_tf_s"] for row in front])
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.plot(r, clearance, "o-", color="#1f77b4", ms=3, label="clearance (mm)")
+    ax.axhline(clearance_needed * 1e3, color="#1f77b4", ls=":", lw=1, label="clearance required")
+    ax.axvline(winner_ratio, color="black", lw=0.8, label="design")
+    ax.set_xscale("log")
+    ax.set_xlabel("r = tf / T")
+    ax.set_ylabel("min clearance (mm)")
+    ax.grid(alpha=0.3)
+    if np.any(np.isfinite(tf)):
+        ax2 = ax.twinx()
+        ax2.plot(r, tf, "s-", color="#d62728", ms=3, label="shortest tf within the torque limits (s)")
+        ax2.set_ylabel("shortest tf (s)", color="#d62728")
+        ax2.legend(fontsize=8, loc="upper right")
+    ax.legend(fontsize=8, loc="upper left")
+    ax.set_title("Trade-off: clearance and motion time against tf / T")
+    fig.tight_layout()
+    return fig
