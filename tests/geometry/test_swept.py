@@ -232,3 +232,43 @@ def test_polygon_links_never_below_a_single_pose(seed, n, width):
     area = swept_area(links=bars)
     footprint = max(shapely.union_all([shapely.Polygon(b[k]) for b in bars]).area for k in range(n))
     assert area >= footprint * (1 - 1e-7)
+
+
+def _square_loop(side=1.0, width=0.1, steps=41):
+    """A radial segment of length ``width`` carried once around a square of side ``side``: a frame with a hole."""
+    corners = np.array([[0, 0], [side, 0], [side, side], [0, side], [0, 0]], float)
+    path = np.vstack([np.linspace(a, b, steps)[:-1] for a, b in zip(corners[:-1], corners[1:])] + [corners[-1:]])
+    seg = np.zeros((len(path), 1, 2, 2))
+    seg[:, 0, 0] = path
+    seg[:, 0, 1] = path + width * np.array([1.0, 1.0]) / np.sqrt(2)  # a diagonal brush, always the same
+    return seg
+
+
+def test_auto_engine_is_clipper_when_nothing_is_filled():
+    from flatarm.geometry.swept import swept_region
+
+    seg = _square_loop()
+    auto, geos = swept_region(seg), swept_region(seg, engine="geos")
+    assert auto.engine == "clipper" and auto.area == pytest.approx(geos.area, rel=1e-9)
+    holes = [r for r in geos.rings if np.sum(r[:-1, 0] * r[1:, 1] - r[1:, 0] * r[:-1, 1]) < 0]
+    assert holes, "the square loop leaves a hole"
+
+
+def test_auto_engine_falls_back_to_geos_where_clipper_fills_a_hole(monkeypatch):
+    """A Clipper2 union that fills the hole (upstream #1109, simulated) is caught and redone by GEOS."""
+    import flatarm.geometry.swept as swept
+    from flatarm.geometry.union import signed_area
+
+    real = swept.union_rings
+
+    def filling(pieces, extra=(), *, engine="geos", paths=None, grid=swept.CLIPPER_SCALE):
+        rings = real(pieces, extra, engine=engine, paths=paths, grid=grid)
+        return [r for r in rings if signed_area(np.asarray(r)) > 0] if engine == "clipper" else rings
+
+    monkeypatch.setattr(swept, "union_rings", filling)
+    seg = _square_loop()
+    filled = swept.swept_region(seg, engine="clipper", check=False)
+    auto = swept.swept_region(seg)
+    truth = swept.swept_region(seg, engine="geos")
+    assert filled.area > truth.area * 1.5  # the simulated defect adds the hole
+    assert auto.engine == "geos (fallback)" and auto.area == pytest.approx(truth.area, rel=1e-12)

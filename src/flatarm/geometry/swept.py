@@ -48,7 +48,7 @@ import shapely
 
 from ..errors import FlatarmError, GeometryError
 from .union import (CLIPPER_SCALE, UNION_ENGINES, UnionCheckError, check_union, drop_slits, geometry_to_rings,  # noqa: F401
-                    rings_area, rings_to_geometry, signed_area, union_rings)
+                    rings_area, rings_to_geometry, signed_area, uncovered_area, union_rings)
 
 #: Finest grid per engine (units across the extent): int64 Clipper2 and GEOS' float snap rounding
 #: stay exact far inside these.
@@ -247,12 +247,16 @@ class SweptRegion:
     rounding_error : float
         Bound on what snapping to the union's grid can change of ``area``
         (perimeter times grid step) (m^2).
+    engine : str
+        The union engine that made it (``clipper``, ``geos``, or ``geos
+        (fallback)`` when ``auto`` found a region Clipper2 filled).
     """
 
     area: float
     rings: list
     n_pieces: int
     rounding_error: float = 0.0
+    engine: str = ""
 
     @property
     def geometry(self):
@@ -295,7 +299,7 @@ def _segments_as_links(segments) -> list[np.ndarray]:
     return [seg[:, i] for i in range(seg.shape[1])]
 
 
-def swept_region(segments=None, *, links=None, check: bool = True, engine: str = "geos") -> SweptRegion:
+def swept_region(segments=None, *, links=None, check: bool = True, engine: str = "auto") -> SweptRegion:
     """Region swept by links sampled at given poses: the paper's algorithm, robustly.
 
     Parameters
@@ -309,9 +313,12 @@ def swept_region(segments=None, *, links=None, check: bool = True, engine: str =
         set is its first pose united with the sweep of its edges) (m).
     check : bool
         Run :func:`check_union` on the result.
-    engine : {'geos', 'clipper'}
-        Union engine (see the module notes): ``geos`` is robust, ``clipper``
-        much faster.
+    engine : {'auto', 'geos', 'clipper'}
+        Union engine (see the module notes): ``clipper`` is tens of times
+        faster than ``geos``, which is robust; ``auto`` (the default) unites
+        with Clipper2, then checks that every region of the union is covered
+        by a piece (a Clipper2 difference: a hole it filled would show) and
+        only if one is not, unites again with GEOS.
 
     Returns
     -------
@@ -384,21 +391,24 @@ def _check_region(pieces, first, rings, area: float, grid: float) -> None:
     check_union(all_pieces, rings, area, grid)
 
 
-def _region(edge_sets: list[np.ndarray], first: list[np.ndarray], *, engine: str, check: bool) -> SweptRegion:
-    """Unite the sweeps of several edge sets (N_i, E_i, 2, 2), each sampled on its own times, and check.
+@dataclass(frozen=True, eq=False)
+class _UnitUnion:
+    """A union in unit coordinates (relative to the bounding box, scaled by its extent) and what made it."""
 
-    Works in unit coordinates (relative to the bounding box, scaled by its
-    extent) on a grid refined until the rounding bound meets
-    :data:`RESOLUTION_RTOL` of the area or reaches :data:`GRID_MAX`.
-    """
-    if engine not in UNION_ENGINES:
-        raise FlatarmError(f"engine = {engine!r} must be one of {UNION_ENGINES}")
-    centre, extent = _frame(edge_sets + [r[None, :, None, :] for r in first])
-    if extent == 0:
-        return SweptRegion(area=0.0, rings=[], n_pieces=0)
-    unit_sets = [(e - centre) / extent for e in edge_sets]
-    unit_first = [(r - centre) / extent for r in first]
-    pieces, paths = _sweep(unit_sets, engine)  # independent of the grid: made once
+    pieces: np.ndarray
+    paths: list | None
+    first: list
+    rings: list
+    area: float
+    bound: float
+    grid: float
+
+
+def _unit_union(unit_sets, unit_first, engine: str, pieces=None) -> _UnitUnion:
+    """Unite on a grid refined until the rounding bound meets :data:`RESOLUTION_RTOL` of the area or the limit."""
+    paths = None
+    if pieces is None or engine == "clipper":
+        pieces, paths = _sweep(unit_sets, engine)  # independent of the grid: made once
     grid = CLIPPER_SCALE
     while True:
         rings, area, bound = _unite(pieces, paths, unit_first, engine, grid)
@@ -407,12 +417,34 @@ def _region(edge_sets: list[np.ndarray], first: list[np.ndarray], *, engine: str
         need = grid * bound / (RESOLUTION_RTOL * area) if area > 0 else GRID_MAX[engine]
         grid = float(min(GRID_MAX[engine], 10 ** math.ceil(math.log10(need))))
     if area == 0 and len(pieces):
-        raise GeometryError(f"the swept pieces ({bound * extent ** 2:.3g} m^2 in all) are too small to resolve in a "
-                            f"span of {extent:.3g} m: the union resolves 1/{GRID_MAX[engine]:g} of the span")
+        raise GeometryError(f"the swept pieces are too small to resolve: the union resolves 1/{GRID_MAX[engine]:g} "
+                            "of the motion's span")
+    return _UnitUnion(pieces, paths, unit_first, rings, area, bound, grid)
+
+
+def _region(edge_sets: list[np.ndarray], first: list[np.ndarray], *, engine: str, check: bool) -> SweptRegion:
+    """Unite the sweeps of several edge sets (N_i, E_i, 2, 2), each sampled on its own times, and check.
+
+    Works in unit coordinates on a grid refined for tiny motions (see
+    :func:`_unit_union`).  With ``engine='auto'`` the Clipper2 union is
+    accepted only if no region of it is left uncovered by the pieces beyond
+    the rounding bound; otherwise GEOS unites them again.
+    """
+    if engine not in UNION_ENGINES:
+        raise FlatarmError(f"engine = {engine!r} must be one of {UNION_ENGINES}")
+    centre, extent = _frame(edge_sets + [r[None, :, None, :] for r in first])
+    if extent == 0:
+        return SweptRegion(area=0.0, rings=[], n_pieces=0, engine=engine)
+    unit_sets = [(e - centre) / extent for e in edge_sets]
+    unit_first = [(r - centre) / extent for r in first]
+    used = "clipper" if engine == "auto" else engine
+    union = _unit_union(unit_sets, unit_first, used)
+    if engine == "auto" and uncovered_area(union.rings, union.paths + list(unit_first), union.grid) > 2 * union.bound:
+        union, used = _unit_union(unit_sets, unit_first, "geos", pieces=union.pieces), "geos (fallback)"
     if check:  # on the final grid only: a coarser one may legitimately snap tiny pieces away
-        _check_region(pieces, unit_first, rings, area, grid)
-    return SweptRegion(area=area * extent ** 2, rings=[r * extent + centre for r in rings], n_pieces=len(pieces),
-                       rounding_error=bound * extent ** 2)
+        _check_region(union.pieces, unit_first, union.rings, union.area, union.grid)
+    return SweptRegion(area=union.area * extent ** 2, rings=[r * extent + centre for r in union.rings],
+                       n_pieces=len(union.pieces), rounding_error=union.bound * extent ** 2, engine=used)
 
 
 def _tri_fan(ring: np.ndarray) -> np.ndarray:
@@ -425,7 +457,7 @@ def _tri_fan(ring: np.ndarray) -> np.ndarray:
     return out
 
 
-def swept_area(segments=None, *, links=None, check: bool = True, engine: str = "geos") -> float:
+def swept_area(segments=None, *, links=None, check: bool = True, engine: str = "auto") -> float:
     """Area swept by links sampled at given poses (m^2); see :func:`swept_region`.
 
     ``segments`` of shape (n_samples, n_links, 2, 2) are segment links:

@@ -71,7 +71,23 @@ def geometry_to_rings(geom) -> list[np.ndarray]:
     return out
 
 
-UNION_ENGINES = ("geos", "clipper")
+UNION_ENGINES = ("auto", "geos", "clipper")
+
+
+def uncovered_area(rings: list[np.ndarray], paths: list[np.ndarray], grid: float = CLIPPER_SCALE) -> float:
+    """Area of the union ``rings`` that no path covers (NonZero), by a Clipper2 difference (unit coordinates).
+
+    A correct union leaves nothing but rounding (of the order of its
+    perimeter over the grid); a hole that Clipper2 filled (upstream #1109)
+    shows as an uncovered region of its own area.
+    """
+    if not rings:
+        return 0.0
+    clipper = pyclipr.Clipper()
+    clipper.scaleFactor = grid
+    clipper.addPaths(list(rings), pyclipr.Subject)
+    clipper.addPaths(list(paths), pyclipr.Clip)
+    return rings_area(list(clipper.execute(pyclipr.Difference, pyclipr.FillRule.NonZero)))
 
 
 def union_rings(pieces: np.ndarray, extra: list[np.ndarray] = (), *, engine: str = "geos",
@@ -86,6 +102,7 @@ def union_rings(pieces: np.ndarray, extra: list[np.ndarray] = (), *, engine: str
         More counter-clockwise rings to unite (e.g. the first pose of a
         polygon link).
     engine : {'geos', 'clipper'}
+        (``auto`` is resolved by the caller, :func:`flatarm.geometry.swept.swept_region`.)
     paths : list of ndarray, optional
         For ``clipper``: paths with the same NonZero union as ``pieces``
         (see :func:`sweep_paths`), united instead of them.
@@ -175,4 +192,4 @@ def check_union(pieces: np.ndarray, rings: list[np.ndarray], area: float, grid: 
 
 
 __all__ = ["CLIPPER_SCALE", "UNION_ENGINES", "UnionCheckError", "check_union", "drop_slits", "geometry_to_rings",
-           "rings_area", "rings_to_geometry", "signed_area", "union_rings"]
+           "rings_area", "rings_to_geometry", "signed_area", "uncovered_area", "union_rings"]
