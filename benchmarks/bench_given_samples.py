@@ -13,26 +13,14 @@ from __future__ import annotations
 
 import argparse
 import platform
-import statistics
-import time
-
 import numpy as np
 import shapely
 
-from bench_area import baseline_area
+from bench_area import baseline_area, median_time
 from flatarm import load_preset
 from flatarm.dynamics import ClosedFormMotion
 from flatarm.geometry import swept_region
 from flatarm.kinematics import link_segments
-
-
-def median_time(fn, repeat: int = 5):
-    runs, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        runs.append(time.perf_counter() - t0)
-    return statistics.median(runs), out
 
 
 def main() -> None:
@@ -47,9 +35,9 @@ def main() -> None:
         s = load_preset("paper").with_changes(stiffness=k)
         motion = ClosedFormMotion(s.plan())
         seg = link_segments(s.arm, motion.q(np.linspace(0, s.tf, args.samples)))
-        t_loop, a_loop = median_time(lambda: baseline_area(seg))
-        t_auto, r_auto = median_time(lambda: swept_region(seg))
-        t_geos, r_geos = median_time(lambda: swept_region(seg, engine="geos"))
+        t_loop, a_loop = median_time(lambda: baseline_area(seg), 5)
+        t_auto, r_auto = median_time(lambda: swept_region(seg), 5)
+        t_geos, r_geos = median_time(lambda: swept_region(seg, engine="geos"), 5)
         print(f"{k:>12.1e} {t_loop * 1e3:>8.1f} {t_auto * 1e3:>8.1f} {t_geos * 1e3:>8.1f} {r_auto.engine:>12} "
               f"{t_loop / t_auto:>11.1f}x {t_loop / t_geos:>11.1f}x {abs(r_auto.area - r_geos.area) / r_geos.area:>21.1e}")
 
