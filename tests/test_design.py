@@ -90,7 +90,9 @@ def test_obstacle_on_the_start_pose_is_refused(cell):
 
 @pytest.mark.parametrize("argv, message", [
     (["--preset", "paper"], "flatarm design needs obstacles"),
-    (["--preset", "paper-cell", "--free", "k3,via"], "via points are not searched yet"),
+    (["--preset", "paper-cell", "--free", "k3,via"], "--free via needs --via-count N"),
+    (["--preset", "paper-cell", "--free", "tf"], "the search always frees the spring"),
+    (["--preset", "paper-cell", "--free", "k3,mass"], "must name some of k3"),
     (["--preset", "paper-cell", "--tf-range", "0.5"], "--tf-range = '0.5' must be LOW:HIGH (s)"),
     (["--preset", "paper-cell", "--tf-range", "0.6:0.3"], "must be 0 < low <= high"),
 ])
@@ -103,3 +105,15 @@ def test_bad_design_input(capsys, argv, message):
 def test_limits_need_a_torque_limit_for_the_shortest_time(cell):
     with pytest.raises(Exception, match="objective 'tf' needs torque limits"):
         design_search(replace(cell, limits=Limits(clearance_m=0.005)), objective="tf", workers=1)
+
+
+def test_a_via_point_searched_too_improves_the_design(cell, found, tmp_path, capsys):
+    assert main(["design", "--preset", "paper-cell", "--free", "k3,tf,via", "--via-count", "1", "--workers", "1",
+                 "--json", "--out", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert len(out["via"]) == 1 and 0 < out["via"][0]["t_s"] < out["tf_s"]
+    assert out["torque_cost"] <= found.summary["torque_cost"]  # the search starts from the design without vias
+    design = load_scenario(tmp_path / "design.toml")
+    assert len(design.via) == 1 and independent_clearance(design) >= cell.limits.clearance_m - 1e-6
+    summary = evaluate(design, area=False).summary()
+    assert summary["via_error_rad"] < 1e-9 and summary["limits_ok"]

@@ -52,6 +52,7 @@ class Candidate:
     torque_cost: float
     energy: float
     swept_area: float
+    via: tuple = ()  # ((u = t / tf, (q_motor, ...)), ...): via points in normalised time
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,15 +138,24 @@ def _scan(base, ratios, tf_ref: float, obstacles, objective: str, workers, sched
     return rows
 
 
-def _candidate(base, ratio: float, tf_ref: float, obstacles, objective: str) -> Candidate:
-    """One ratio evaluated directly (the refinement's evaluations)."""
+def with_vias(scenario, tf: float, via: tuple):
+    """The scenario at ``tf`` through via points given in normalised time ``((u, q_motors), ...)``."""
+    from dataclasses import replace
+
+    from .via import Via
+
+    return replace(scenario, via=tuple(Via(u * tf, q=tuple(q), label=f"via {k + 1}") for k, (u, q) in enumerate(via)))
+
+
+def _candidate(base, ratio: float, tf_ref: float, obstacles, objective: str, via: tuple = ()) -> Candidate:
+    """One ratio (and via points) evaluated directly (the refinement's evaluations)."""
     from .evaluate import evaluate
 
-    s = base.with_changes(tf=tf_ref, natural_period=tf_ref / ratio)
+    s = with_vias(base.with_changes(tf=tf_ref, natural_period=tf_ref / ratio), tf_ref, via)
     sm = evaluate(s, area=objective == "swept_area", equivalent=False, obstacles=obstacles, samples=200).summary()
     return Candidate(ratio, sm["min_clearance_m"] if obstacles else math.inf, sm["max_abs_passive_rad"],
                      tuple(sm["peak_torque_nm"]), sm["torque_cost"], float(np.sum(sm["energy_j"])),
-                     sm.get("swept_area_m2", math.nan))
+                     sm.get("swept_area_m2", math.nan), via)
 
 
 def _score(c: Candidate, objective: str, tf_ref: float, limits, tf_range):
@@ -209,8 +219,47 @@ def dense_clearance(scenario, obstacles, samples: int = 4001) -> float:
     return float(min(np.min(shapely.distance(g, ob.geometry)) for g in geoms for ob in obstacles))
 
 
+def _via_search(base, start: Candidate, via_count: int, tf_ref, obstacles, objective, limits, tf_range,
+                max_evaluations: int = 150) -> tuple[Candidate | None, int]:
+    """Nelder-Mead over tf/T and ``via_count`` via points (time and motor angles), from ``start``.
+
+    The via points start where the plan without them passes at evenly spread
+    times; infeasible points are penalised above every feasible one.  Returns
+    the best feasible candidate seen (None if none) and the evaluations.
+    """
+    from scipy.optimize import minimize
+
+    n_a = base.arm.n_motors
+    plan = base.with_changes(tf=tf_ref, natural_period=tf_ref / start.ratio).plan()
+    x0 = [math.log(start.ratio)]
+    for k in range(via_count):
+        u = (k + 1) / (via_count + 1)
+        x0 += [u] + plan.q(np.array([u * tf_ref]))[0, :n_a].tolist()
+    x0 = np.array(x0)
+    width = 1 + n_a
+    seen: list[tuple[Candidate, tuple]] = []
+
+    def f(x):
+        via = tuple((float(np.clip(x[1 + k * width], 0.05, 0.95)), tuple(x[2 + k * width:1 + (k + 1) * width]))
+                    for k in range(via_count))
+        try:
+            c = _candidate(base, float(np.exp(x[0])), tf_ref, obstacles, objective, via)
+        except FlatarmError:
+            return 1e6
+        score = _score(c, objective, tf_ref, limits, tf_range)
+        seen.append((c, score))
+        return score[1] if score[0] else 1e3 * (1.0 + score[1])
+
+    steps = np.r_[0.1, np.tile(np.r_[0.08, np.full(n_a, 0.15)], via_count)]
+    simplex = np.vstack([x0, x0 + np.diag(steps)])
+    res = minimize(f, x0, method="Nelder-Mead", options={"initial_simplex": simplex, "maxfev": max_evaluations,
+                                                        "xatol": 1e-4, "fatol": 1e-10})
+    feasible = [(c, sc) for c, sc in seen if sc[0]]
+    return (min(feasible, key=lambda cs: cs[1][1])[0] if feasible else None), int(res.nfev)
+
+
 def design_search(base, *, objective: str = "torque_cost", obstacles=None, tf_range=None, workers=None,
-                  scheduler=None, out: Path | None = None, points: int = SCAN_POINTS) -> Design:
+                  scheduler=None, out: Path | None = None, points: int = SCAN_POINTS, via_count: int = 0) -> Design:
     """A spring and motion time that pass the obstacles within the scenario's limits, best for ``objective``.
 
     Parameters
@@ -228,6 +277,9 @@ def design_search(base, *, objective: str = "torque_cost", obstacles=None, tf_ra
         The scan's executor (see :func:`flatarm.batch.run_study`).
     out : Path, optional
         Folder for the scan's result file (resumable); default: a temporary one.
+    via_count : int
+        Via points to search too (their times and motor angles, by
+        Nelder-Mead from the best scanned ratio); 0: the spring and tf only.
 
     Returns
     -------
@@ -253,14 +305,26 @@ def design_search(base, *, objective: str = "torque_cost", obstacles=None, tf_ra
     tf_ref = tf_range[1]
     ratios = np.geomspace(*RATIO_RANGE, points)
     cands = _scan(base, ratios, tf_ref, obstacles, objective, workers, scheduler, out)
+    if isinstance(via_count, bool) or not isinstance(via_count, int) or not 0 <= via_count <= 4:
+        raise FlatarmError(f"via_count = {via_count!r} must be an integer in [0, 4]")
     scored = [(c, _score(c, objective, tf_ref, limits, tf_range)) for c in cands]
-    if not any(s[0] for _, s in scored):
+    winner, refinements = None, 0
+    if any(s[0] for _, s in scored):
+        winner, refinements = _refine(base, scored, tf_ref, obstacles, objective, limits, tf_range)
+    if via_count:
+        start = winner or min(scored, key=lambda cs: cs[1][1])[0]
+        through, spent = _via_search(base, start, via_count, tf_ref, obstacles, objective, limits, tf_range)
+        refinements += spent
+        score = lambda c: _score(c, objective, tf_ref, limits, tf_range)[1]  # noqa: E731
+        if through is not None and (winner is None or score(through) < score(winner)):
+            winner = through
+    if winner is None:
         raise InfeasibleDesign(_closest_miss(scored, obstacles))
-    winner, refinements = _refine(base, scored, tf_ref, obstacles, objective, limits, tf_range)
     _, value, tf, _ = _score(winner, objective, tf_ref, limits, tf_range)
-    design = base.with_changes(tf=tf, natural_period=tf / winner.ratio)
+    design = with_vias(base.with_changes(tf=tf, natural_period=tf / winner.ratio), tf, winner.via)
     evaluation, summary = _verified(design, obstacles, objective, value, len(cands) + refinements)
     summary["ratio_tf_over_period"] = winner.ratio
+    summary["via"] = [{"t_s": v.t, "q_rad": list(v.q)} for v in design.via]
     return Design(design, summary, evaluation, tuple(cands), tf_ref, _front(scored, tf_ref, limits, tf_range))
 
 

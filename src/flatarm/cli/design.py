@@ -87,14 +87,18 @@ def cmd_design(args) -> int:
     if not scenario.obstacles:
         raise FlatarmError("flatarm design needs obstacles: a scenario with [[obstacles]] or --obstacles FILE")
     free = set(args.free.split(","))
-    if not free <= {"k3", "stiffness", "tf"}:
-        raise FlatarmError(f"--free = {args.free!r}: this version frees the spring (k3) and the motion time (tf); "
-                           "via points are not searched yet")
+    if not free <= {"k3", "stiffness", "tf", "via"}:
+        raise FlatarmError(f"--free = {args.free!r} must name some of k3 (the spring), tf and via")
+    if not free & {"k3", "stiffness"}:
+        raise FlatarmError(f"--free = {args.free!r}: the search always frees the spring (k3); add it")
+    via_count = args.via_count if "via" in free else 0
+    if "via" in free and via_count < 1:
+        raise FlatarmError("--free via needs --via-count N (1 to 4): how many via points to search")
     tf_range = _range(args.tf_range, "--tf-range", "s") if args.tf_range else None
     if "tf" not in free:
         tf_range = (scenario.tf, scenario.tf)
     result = design_search(scenario, objective=args.objective, tf_range=tf_range, workers=args.workers,
-                           scheduler=args.scheduler, out=args.out)
+                           scheduler=args.scheduler, out=args.out, via_count=via_count)
     if args.out:
         write_design_outputs(result, evaluate(scenario, equivalent=False), args.out)
     print_json(result.summary) if args.json else print_summary(result.summary)
@@ -109,7 +113,9 @@ def register(sub) -> None:
     add_scenario_options(p)
     p.add_argument("--obstacles", type=Path, default=None, help="obstacles (TOML or DXF) instead of the scenario's")
     p.add_argument("--objective", choices=OBJECTIVES, default="torque_cost", help="what the design minimises")
-    p.add_argument("--free", default="k3,tf", help="what the search may change: k3 (the spring) and tf (default both)")
+    p.add_argument("--free", default="k3,tf",
+                   help="what the search may change: k3 (the spring), tf, via (default k3,tf)")
+    p.add_argument("--via-count", type=int, default=0, help="via points to search with --free ...,via (1 to 4)")
     p.add_argument("--tf-range", default=None, metavar="LOW:HIGH",
                    help="motion times allowed (s); default from half the scenario's tf to it (its cycle time)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes of the scan (1: serial)")
