@@ -1,0 +1,111 @@
+"""A servo-driven arm: the motors' joints follow a trajectory exactly (position control), the passive joints respond.
+
+The passive joints obey their rows of eq. (1) with the motor accelerations
+as a prescribed input, ``M_pp q_p'' + C_p q_p' + K_p q_p = -M_pa q_a''``;
+after the motion the motors hold their end angles, so the residual swing is
+the free vibration of the passive joints with the motors locked (unlike the
+torque-driven arm, whose motors are free after tf).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from scipy import integrate
+
+from .dynamics import MotionMethods
+from .errors import FlatarmError, check_nonnegative
+
+
+def locked_amplitude(arm, q_p: np.ndarray, dq_p: np.ndarray) -> float:
+    """Envelope amplitude of the passive joints' free vibration with the motors locked, from ``(q_p, dq_p)`` (rad).
+
+    The sum over the modes of each mode's amplitude in every passive joint,
+    the largest over the joints (exact for one passive joint).
+    """
+    n_a = arm.n_motors
+    M = arm.mass_matrix[n_a:, n_a:]
+    A = np.block([[np.zeros_like(M), np.eye(len(M))],
+                  [-np.linalg.solve(M, np.diag(arm.stiffness)), -np.linalg.solve(M, np.diag(arm.damping))]])
+    lam, V = np.linalg.eig(A)
+    modal = np.linalg.solve(V, np.concatenate([q_p, dq_p]).astype(complex))
+    return float(np.max(np.sum(np.abs(V[: len(M)] * modal), axis=1)))
+
+
+class ServoMotion(MotionMethods):
+    """The passive joints' response to motor joints that follow ``motor(t, order)`` exactly.
+
+    Parameters
+    ----------
+    plan : Plan, optional
+        The plan whose motor joints are followed (default ``motor``), and the arm.
+    arm : Arm, optional
+        The arm that really moves (default the plan's): a perturbed spring, damper or inertia.
+    motor : callable, optional
+        ``motor(t, order) -> (N, n_motors)``: motor joint angles (order 0) and
+        their time derivatives (rad, rad/s, rad/s^2), at rest outside [0, tf];
+        instead of a plan's (e.g. an input-shaped command).
+    tf : float, optional
+        Motion time of ``motor`` (s); default the plan's.
+    t_after : float
+        How long past tf the motion is integrated (s).
+    """
+
+    method = "servo"
+
+    def __init__(self, plan=None, *, arm=None, motor: Callable | None = None, tf: float | None = None,
+                 q_start=None, t_after: float = 0.0, rtol: float = 1e-11, atol: float = 1e-13):
+        if plan is None and (motor is None or tf is None or arm is None or q_start is None):
+            raise FlatarmError("a servo motion needs a plan, or a motor trajectory with its tf, arm and q_start")
+        self.plan = plan
+        self.arm = arm if arm is not None else plan.arm
+        n_a, n = self.arm.n_motors, self.arm.n_links
+        self.motor = motor or (lambda t, order=0: plan.q(t, order)[:, :n_a])
+        self.tf = float(plan.tf if tf is None else tf)
+        self.t_end = self.tf + check_nonnegative("t_after", t_after, unit="s")
+        self.q_start = np.asarray(plan.q_start if q_start is None else q_start, float)
+        M = self.arm.mass_matrix
+        Mpp_inv, Mpa = np.linalg.inv(M[n_a:, n_a:]), M[n_a:, :n_a]
+        K, C = np.diag(self.arm.stiffness), np.diag(self.arm.damping)
+        m = n - n_a
+
+        def rhs(time, x):
+            acc = self.motor(np.array([time]), 2)[0] if time < self.tf else np.zeros(n_a)
+            return np.concatenate([x[m:], -Mpp_inv @ (Mpa @ acc + C @ x[m:] + K @ x[:m])])
+
+        x0 = np.concatenate([self.q_start[n_a:], np.zeros(m)])
+        self._pieces = [self._solve(rhs, 0.0, self.tf, x0, rtol, atol)]
+        x_tf = self._pieces[0].y[:, -1]
+        if t_after > 0:
+            self._pieces.append(self._solve(rhs, self.tf, self.t_end, x_tf, rtol, atol))
+        self._x_tf = x_tf
+
+    @staticmethod
+    def _solve(rhs, t0, t1, x0, rtol, atol):
+        sol = integrate.solve_ivp(rhs, (t0, t1), x0, method="DOP853", rtol=rtol, atol=atol, dense_output=True)
+        if not sol.success:
+            raise FlatarmError(f"the servo motion failed between {t0:g} and {t1:g} s: {sol.message}")
+        return sol
+
+    def state(self, t) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles and velocities at times ``t`` (N,) in [0, tf + t_after]; each (N, n) (rad, rad/s)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if t.size and (t.min() < 0 or t.max() > self.t_end * (1 + 1e-12)):
+            raise FlatarmError(f"t must be within [0, {self.t_end:g}] s, the span this servo motion was integrated")
+        m = self.arm.n_passive
+        x = np.empty((t.size, 2 * m))
+        inside = t <= self.tf
+        x[inside] = self._pieces[0].sol(t[inside]).T
+        if np.any(~inside):
+            x[~inside] = self._pieces[1].sol(t[~inside]).T
+        tm = np.clip(t, 0.0, self.tf)
+        q = np.column_stack([self.motor(tm, 0), x[:, :m]])
+        dq = np.column_stack([np.where((t < self.tf)[:, None], self.motor(tm, 1), 0.0), x[:, m:]])
+        return q, dq
+
+    @property
+    def residual_amplitude(self) -> float:
+        """Envelope amplitude of the passive joints' free vibration after tf, the motors holding (rad)."""
+        m = self.arm.n_passive
+        return locked_amplitude(self.arm, self._x_tf[:m], self._x_tf[m:])

@@ -1,0 +1,85 @@
+"""Servo drive, input shapers and robust flat plans: checked against textbook bands and independent integrations."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy import integrate
+
+from flatarm.dynamics import ClosedFormMotion
+from flatarm.errors import FlatarmError
+from flatarm.robust import robust_plan
+from flatarm.servo import ServoMotion
+from flatarm.shaping import impulses, residual_vibration, shaped_profile, shaper_band
+
+
+@pytest.mark.parametrize("name, width", [("zv", 0.064), ("zvd", 0.287), ("ei", 0.400)])
+def test_textbook_5_percent_bands_of_an_undamped_mode(name, width):
+    low, high = shaper_band(name)
+    assert high - low == pytest.approx(width, abs=1e-3) and low < 1 < high
+
+
+def test_shapers_cancel_their_own_damped_mode():
+    for name in ("zv", "zvd"):
+        A, t = impulses(name, 3.0, 0.1)
+        assert residual_vibration(A, t, [3.0], 0.1)[0] < 1e-12 and A.sum() == pytest.approx(1.0)
+
+
+def perturbed(arm, error):
+    """The arm with its stiffness off by ``error`` (relative), the damping coefficient kept."""
+    return arm.with_spring(arm.stiffness[0] * (1 + error), damping=arm.damping)
+
+
+def independent_servo_residual(plan, arm):
+    """The passive link J q'' + c q' + k q = -J a(t), a the previous link's planned acceleration, by LSODA."""
+    J, k, c = arm.link_inertias[-1], arm.stiffness[0], arm.damping[0]
+    accel = lambda t: np.cumsum(plan.q(np.array([t]), 2)[0])[-2]  # noqa: E731
+    sol = integrate.solve_ivp(lambda t, x: [x[1], -accel(t) - (c * x[1] + k * x[0]) / J], (0, plan.tf), [0.0, 0.0],
+                              method="LSODA", rtol=1e-11, atol=1e-13)
+    q, dq = sol.y[:, -1]
+    s, wd = c / (2 * J), np.sqrt(k / J - (c / (2 * J)) ** 2)
+    return float(np.hypot(q, (dq + s * q) / wd))
+
+
+@pytest.mark.parametrize("error", [-0.1, 0.03])
+def test_servo_and_torque_residuals_against_independent_integrations(paper, error):
+    plan, arm = paper.plan(), perturbed(paper.arm, error)
+    assert ServoMotion(plan, arm=arm).residual_amplitude == pytest.approx(independent_servo_residual(plan, arm),
+                                                                        rel=1e-6)
+    from flatarm.motions import OdeMotion
+
+    torque = ClosedFormMotion(plan, arm=arm)
+    ode = OdeMotion(replace(plan, arm=arm, _cache={}), rtol=1e-12, atol=1e-14)  # the plan's torques, the real arm
+    assert torque.q([plan.tf]) == pytest.approx(ode.q([plan.tf]), abs=1e-8)
+
+
+def test_servo_follows_the_plan_on_the_nominal_arm(paper):
+    plan = paper.plan()
+    motion = ServoMotion(plan)
+    t = np.linspace(0, plan.tf, 21)
+    assert np.abs(motion.q(t) - plan.q(t)).max() < 1e-9 and motion.residual_amplitude < 1e-9
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_robust_plans_end_at_rest_and_flatten_the_residual(paper, order):
+    plan = robust_plan(paper, order)
+    swing = np.abs(plan.q(np.linspace(0, paper.tf, 2001))[:, 2]).max()
+    assert np.abs(plan.q([paper.tf])[0] - paper.q_end).max() < 1e-11 * max(1.0, swing)  # the plan's own rounding
+    # the nominal torque-driven arm ends at rest, to 1e-9 of the passive swing (order 2 swings ~100 rad at tf = 0.6 s)
+    assert np.abs(ClosedFormMotion(plan).q([paper.tf])[0] - paper.q_end).max() < 1e-9 * max(1.0, swing)
+    assert ServoMotion(plan).residual_amplitude < 1e-9
+    plain = paper.plan()
+    small, double = (ServoMotion(plan, arm=perturbed(paper.arm, e)).residual_amplitude for e in (0.01, 0.02))
+    plain_small = ServoMotion(plain, arm=perturbed(paper.arm, 0.01)).residual_amplitude
+    assert small < 0.1 * plain_small  # insensitive: far below the plain plan's residual
+    assert double / small == pytest.approx(2 ** (order + 1), rel=0.15)  # the residual grows as error^(order + 1)
+
+
+def test_shaped_profile_and_its_errors():
+    s = shaped_profile("zvd", omega=2 * np.pi, zeta=0.0, tf=1.5)
+    t = np.linspace(0, 1.5, 7)
+    assert s(t)[0] == 0 and s(t)[-1] == pytest.approx(1.0)
+    with pytest.raises(FlatarmError, match="shaper zvd lasts 1 s .* longer than tf = 0.6 s"):
+        shaped_profile("zvd", omega=2 * np.pi, zeta=0.0, tf=0.6)
+    with pytest.raises(FlatarmError, match="robustness order = 4 must be 1, 2 or 3"):
+        robust_plan(None, 4)
