@@ -16,7 +16,7 @@ LAYERS = [
     ("dynamics", {"closed_form", "dynamics", "motions", "servo"}),
     ("geometry", {"geometry"}),
     ("scenario", {"scenario"}),
-    ("studies", {"evaluate", "executors", "batch", "valley", "mintime", "design"}),
+    ("studies", {"evaluate", "executors", "batch", "valley", "mintime", "design", "robustness"}),
     ("bench", {"bench"}),
     ("drawing", {"plotting", "outputs"}),
     ("paper", {"paper"}),

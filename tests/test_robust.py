@@ -83,3 +83,32 @@ def test_shaped_profile_and_its_errors():
         shaped_profile("zvd", omega=2 * np.pi, zeta=0.0, tf=0.6)
     with pytest.raises(FlatarmError, match="robustness order = 4 must be 1, 2 or 3"):
         robust_plan(None, 4)
+
+
+def test_robustness_command(tmp_path, capsys):
+    import json
+
+    from flatarm.cli import main
+
+    assert main(["robustness", "--robust", "1", "--shaper", "zv", "--stiffness-error=-0.2:0.2:9", "--json",
+                 "--out", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert {"stiffness_error", "residual_amplitude_rad", "residual_pct", "band_5pct", "peak_torque_nm"} <= set(out)
+    plain = out["compared"]["plain"]["band_5pct"]
+    assert plain[0] > -0.05 and plain[1] < 0.05  # the plain flat plan tolerates a few percent
+    assert out["band_5pct"][0] < -0.15 and out["band_5pct"][1] > 0.15  # robust order 1: about +-20 %
+    assert (tmp_path / "robustness.png").stat().st_size > 1000 and (tmp_path / "robustness.csv").exists()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--robust", "4"], "robustness order = 4 must be 1, 2 or 3"),
+    (["--shaper", "zvd"], "shaper zvd lasts"),
+    (["--stiffness-error", "0.1"], "must be START:STOP:N"),
+    (["--stiffness-error=-1.5:0.1:3"], "stiffness_error = -1.5 must be a finite relative error > -1"),
+])
+def test_bad_robustness_input(capsys, argv, message):
+    from flatarm.cli import main
+
+    assert main(["robustness", *argv]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err

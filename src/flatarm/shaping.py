@@ -114,18 +114,18 @@ def shaped_profile(name: str, omega: float, zeta: float, tf: float):
         raise FlatarmError(f"shaper {name} lasts {t_i[-1]:.4g} s for this mode (natural period "
                            f"{2 * math.pi / omega:.4g} s): longer than tf = {tf:.4g} s; give a longer tf")
     coef = rest_to_rest_polynomial(2)  # in u = t / base, 0 to 1
-    d2 = np.polynomial.polynomial.polyder(coef, 2)
+    P = np.polynomial.polynomial
 
     def value(t, order=0):
+        """The shaped profile (order 0) or its first or second time derivative at ``t`` (s)."""
         t = np.asarray(t, float)
+        d = P.polyder(coef, order) if order else coef
         out = np.zeros_like(t)
         for a, ti in zip(A, t_i):
             u = np.clip((t - ti) / base, 0.0, 1.0)
             inside = (t - ti > 0) & (t - ti < base)
-            if order == 0:
-                out += a * np.polynomial.polynomial.polyval(u, coef)
-            else:
-                out += a * np.where(inside, np.polynomial.polynomial.polyval(u, d2) / base ** 2, 0.0)
+            part = P.polyval(u, d) / base ** order
+            out += a * (part if order == 0 else np.where(inside, part, 0.0))
         return out
 
     return value

@@ -11,11 +11,11 @@ import sys
 import warnings
 
 from ..errors import FlatarmError
-from . import bench, design, simulate, studies
+from . import bench, design, robustness, simulate, studies
 from .common import Parser
 
 #: Modules registering sub-commands, in the order of ``flatarm --help``.
-COMMANDS = (simulate, design, studies, bench)
+COMMANDS = (simulate, design, robustness, studies, bench)
 
 
 def build_parser() -> Parser:

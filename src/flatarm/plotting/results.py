@@ -103,3 +103,23 @@ def front_figure(front: list[dict], clearance_needed: float, winner_ratio: float
     ax.set_title("Trade-off: clearance and motion time against tf / T")
     fig.tight_layout()
     return fig
+
+
+def sensitivity_figure(errors, curves: dict, tol_pct: float = 5.0):
+    """V (%) against the relative stiffness error, one curve per plan or shaped command, the 5 % line marked."""
+    from . import _COLORS, _plt
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for i, (name, v) in enumerate(curves.items()):
+        ax.plot(np.asarray(errors) * 100, v, "-o", ms=2.5, color=_COLORS[i % len(_COLORS)], label=name)
+    ax.axhline(tol_pct, color="black", ls=":", lw=1, label=f"{tol_pct:g} %")
+    ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_ylim(bottom=0.0)
+    ax.set_xlabel("stiffness error of the real arm (%)")
+    ax.set_ylabel("V: residual / rigid plan's residual (%)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("Residual vibration against the spring's error")
+    fig.tight_layout()
+    return fig

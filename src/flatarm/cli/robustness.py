@@ -1,0 +1,77 @@
+"""``flatarm robustness``: the residual swing on arms whose spring is off, against the rigid plan and shapers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .common import add_scenario_options, print_json, print_summary, scenario_from_args
+
+
+def _commands(scenario, args) -> tuple[str, dict]:
+    """The plan examined (plain or robust) first, then what it is compared with."""
+    from ..robust import robust_plan
+    from ..robustness import shaped_motor
+
+    commands = {"plain": scenario.plan()}
+    main = "plain"
+    if args.robust:
+        main = f"robust order {args.robust}"
+        commands[main] = robust_plan(scenario, args.robust)
+    if args.shaper:
+        commands[args.shaper.upper()] = shaped_motor(scenario, args.shaper)
+    return main, commands
+
+
+def cmd_robustness(args) -> int:
+    """`flatarm robustness`: residual, V and the 5 % band over a range of stiffness errors."""
+    from ..batch import parse_range
+    from ..extrema import max_abs
+    from ..robustness import band, sensitivity
+
+    scenario = scenario_from_args(args)
+    errors = parse_range(args.stiffness_error, "stiffness-error")
+    main, commands = _commands(scenario, args)
+    rows = sensitivity(scenario, commands, errors, drive=args.drive)
+    plan = commands[main]
+    summary = {"plan": main, "drive": args.drive, "stiffness_error": list(errors),
+               "residual_amplitude_rad": [r["residual_amplitude_rad"] for r in rows[main]],
+               "residual_pct": [r["residual_pct"] for r in rows[main]], "band_5pct": band(rows[main]),
+               "peak_torque_nm": max_abs(plan.torque, 0.0, plan.tf).tolist(),
+               "max_passive_rad": float(max_abs(lambda t: plan.q(t)[:, plan.arm.n_motors:], 0.0, plan.tf).max()),
+               "compared": {name: {"band_5pct": band(r), "residual_pct": [x["residual_pct"] for x in r]}
+                            for name, r in rows.items() if name != main}}
+    if args.out:
+        _write(args.out, rows, errors)
+    print_json(summary) if args.json else print_summary({k: v for k, v in summary.items() if k != "compared"})
+    return 0
+
+
+def _write(out: Path, rows: dict, errors) -> None:
+    from .. import plotting
+    from ..io import write_csv
+    from ..plotting.results import sensitivity_figure
+
+    out.mkdir(parents=True, exist_ok=True)
+    names = list(rows)
+    data = np.column_stack([errors] + [[r["residual_pct"] for r in rows[n]] for n in names])
+    write_csv(out / "robustness.csv", ["stiffness_error"] + [f"V_{n.replace(' ', '_')} [%]" for n in names], data)
+    plotting.save_figure(sensitivity_figure(errors, {n: [r["residual_pct"] for r in rows[n]] for n in names}),
+                         out / "robustness")
+
+
+def register(sub) -> None:
+    """The ``robustness`` sub-command."""
+    p = sub.add_parser("robustness", help="residual swing when the real spring is off, against the rigid plan")
+    add_scenario_options(p)
+    p.add_argument("--drive", choices=("torque", "servo"), default="servo",
+                   help="how the motors are driven: the planned torques open loop, or position control (default)")
+    p.add_argument("--stiffness-error", default="-0.3:0.3:25", metavar="A:B:N",
+                   help="relative stiffness errors of the real arm, START:STOP:N (default -0.3:0.3:25)")
+    p.add_argument("--robust", type=int, default=0, help="examine the plan robust to this order (1-3)")
+    p.add_argument("--shaper", choices=("zv", "zvd", "ei"), default=None,
+                   help="compare with the rigid command shaped by this input shaper (servo drive)")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument("--out", type=Path, default=None, help="write robustness.csv and robustness.png here")
+    p.set_defaults(func=cmd_robustness)

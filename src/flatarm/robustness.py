@@ -1,0 +1,163 @@
+"""How much spring error a plan tolerates: residual swing on perturbed arms, against the rigid plan and shapers.
+
+The residual of a motion is the envelope amplitude of the passive joints'
+free vibration after tf.  On an arm whose parameters differ from the plan's
+(a stiffness error changes k only; the damping coefficient c stays), the
+percentage residual vibration is ``V = residual / residual of the unshaped
+rigid plan`` (every joint on the straight line in joint space with the
+degree-5 rest-to-rest profile of eq. (22), same tf, same drive, same
+perturbed arm): the input-shaping convention.  The 5 % band is the range of
+stiffness errors around 0 where ``V <= 5 %``.
+
+Examples
+--------
+>>> from flatarm import load_preset
+>>> s = load_preset("paper")
+>>> rows = sensitivity(s, {"plain": s.plan()}, [-0.02, 0.0, 0.02], drive="servo")
+>>> [round(r["residual_pct"], 1) for r in rows["plain"]]
+[2.5, 0.0, 2.6]
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import integrate
+
+from .errors import FlatarmError
+
+DRIVES = ("torque", "servo")
+
+
+def perturbed_arm(arm, *, stiffness_error: float = 0.0, damping_error: float = 0.0, inertia_error: float = 0.0):
+    """The arm with its springs, dampers and last link's inertia off by the relative errors (c kept under a k error)."""
+    from dataclasses import replace
+
+    for name, e in (("stiffness_error", stiffness_error), ("damping_error", damping_error),
+                    ("inertia_error", inertia_error)):
+        if not (math.isfinite(e) and e > -1):
+            raise FlatarmError(f"{name} = {e!r} must be a finite relative error > -1")
+    out = arm.with_spring(tuple(k * (1 + stiffness_error) for k in arm.stiffness),
+                          damping=tuple(c * (1 + damping_error) for c in arm.damping))
+    if inertia_error:
+        J = arm.link_inertias.copy()
+        J[-1] *= 1 + inertia_error
+        out = replace(out, inertias=tuple(float(x) for x in np.cumsum(J[::-1])[::-1]))
+    return out
+
+
+def rigid_motor(scenario):
+    """``motor(t, order)``: the motors on the straight line in joint space, degree-5 profile, over the scenario's tf."""
+    from .planning import rest_to_rest_polynomial
+
+    coef = rest_to_rest_polynomial(2)
+    n_a, tf = scenario.arm.n_motors, scenario.tf
+    q0, q1 = np.asarray(scenario.q_start[:n_a], float), np.asarray(scenario.q_end[:n_a], float)
+
+    def motor(t, order=0):
+        u = np.clip(np.asarray(t, float) / tf, 0.0, 1.0)
+        d = np.polynomial.polynomial.polyder(coef, order) if order else coef
+        s = np.polynomial.polynomial.polyval(u, d)[:, None] / tf ** order
+        return (q0 if order == 0 else 0.0) + s * (q1 - q0)
+
+    return motor
+
+
+def _torque_driven_residual(arm, motor, tf: float, q_start) -> float:
+    """Residual of the torque-driven arm under the torques that move the rigid arm along ``motor`` (rad)."""
+    from .dynamics import free_vibration_amplitude
+
+    n, n_a = arm.n_links, arm.n_motors
+    M = arm.mass_matrix
+    M_inv, Maa, K, C = np.linalg.inv(M), M[:n_a, :n_a], arm.stiffness_matrix, arm.damping_matrix
+
+    def rhs(t, x):
+        force = -C @ x[n:] - K @ x[:n]
+        if t < tf:
+            force[:n_a] += Maa @ motor(np.array([t]), 2)[0]
+        return np.concatenate([x[n:], M_inv @ force])
+
+    sol = integrate.solve_ivp(rhs, (0.0, tf), np.r_[np.asarray(q_start, float), np.zeros(n)], method="DOP853",
+                              rtol=1e-11, atol=1e-13)
+    x = sol.y[:, -1]
+    return free_vibration_amplitude(arm, 0.5 * tf, np.r_[x[n_a:n], x[n + n_a:] * 0.5 * tf])
+
+
+def residual(command, arm, drive: str, scenario=None) -> float:
+    """Residual swing (rad) of a plan, or of a motor trajectory ``motor(t, order)``, on ``arm`` under ``drive``."""
+    from .dynamics import ClosedFormMotion
+    from .servo import ServoMotion
+
+    if drive not in DRIVES:
+        raise FlatarmError(f"drive = {drive!r} must be one of {DRIVES}")
+    if callable(command):  # a motor trajectory of the scenario's duration
+        if drive == "servo":
+            return ServoMotion(arm=arm, motor=command, tf=scenario.tf, q_start=scenario.q_start).residual_amplitude
+        return _torque_driven_residual(arm, command, scenario.tf, scenario.q_start)
+    if drive == "servo":
+        return ServoMotion(command, arm=arm).residual_amplitude
+    return ClosedFormMotion(command, arm=arm).residual_amplitude
+
+
+def sensitivity(scenario, commands: dict, stiffness_errors, *, drive: str = "servo") -> dict:
+    """Residual and V of each command (a plan or a motor trajectory) over the stiffness errors.
+
+    Returns
+    -------
+    dict
+        name -> list of ``{"stiffness_error", "residual_amplitude_rad", "residual_pct"}``.
+    """
+    rigid = rigid_motor(scenario)
+    out = {name: [] for name in commands}
+    for e in stiffness_errors:
+        arm = perturbed_arm(scenario.arm, stiffness_error=float(e))
+        reference = residual(rigid, arm, drive, scenario)
+        for name, command in commands.items():
+            r = residual(command, arm, drive, scenario)
+            out[name].append({"stiffness_error": float(e), "residual_amplitude_rad": r,
+                              "residual_pct": 100.0 * r / reference if reference > 0 else math.nan})
+    return out
+
+
+def band(rows: list[dict], tol_pct: float = 5.0) -> list[float] | None:
+    """The stiffness errors ``[low, high]`` around 0 where V stays within ``tol_pct`` (linear between grid points).
+
+    None when V exceeds the tolerance at the nominal spring; an edge at the
+    grid's end means the band reaches at least that far.
+    """
+    e = np.array([r["stiffness_error"] for r in rows])
+    v = np.array([r["residual_pct"] for r in rows])
+    order = np.argsort(e)
+    e, v = e[order], v[order]
+    i0 = int(np.argmin(np.abs(e)))
+    if not v[i0] <= tol_pct:
+        return None
+
+    def edge(step):
+        i = i0
+        while 0 <= i + step < len(e) and v[i + step] <= tol_pct:
+            i += step
+        if not 0 <= i + step < len(e):
+            return float(e[i])
+        j = i + step  # v[i] <= tol < v[j]
+        return float(e[i] + (tol_pct - v[i]) / (v[j] - v[i]) * (e[j] - e[i]))
+
+    return [edge(-1), edge(1)]
+
+
+def shaped_motor(scenario, shaper: str):
+    """The rigid straight-line command shaped by ``shaper`` for the nominal arm's lowest mode (motors locked)."""
+    from .shaping import shaped_profile
+
+    arm = scenario.arm
+    J, k, c = arm.link_inertias[-1], arm.stiffness[0], arm.damping[0]
+    omega, zeta = math.sqrt(k / J), c / (2 * math.sqrt(k * J))
+    profile = shaped_profile(shaper, omega, zeta, scenario.tf)
+    n_a = arm.n_motors
+    q0, q1 = np.asarray(scenario.q_start[:n_a], float), np.asarray(scenario.q_end[:n_a], float)
+
+    def motor(t, order=0):
+        return (q0 if order == 0 else 0.0) + profile(t, order)[:, None] * (q1 - q0)
+
+    return motor
