@@ -81,3 +81,13 @@ def test_bad_motion_requests(paper):
         make_motion(plan, "closed-form", joint_torques=FRICTION)
     with pytest.raises(FlatarmError, match=r"t must be within \[0, 0.6\] s"):
         OdeMotion(plan).q([0.7])
+
+
+def test_motions_evaluate_at_times_all_after_tf(paper):
+    """A request wholly past tf (the free vibration) is answered, not refused by an empty first piece."""
+    from flatarm.servo import ServoMotion
+
+    plan = paper.plan()
+    for motion in (OdeMotion(plan, t_after=0.5), ServoMotion(plan, t_after=0.5)):
+        q = motion.q([paper.tf + 0.25, paper.tf + 0.5])
+        assert q.shape == (2, 3) and np.abs(q - paper.q_end).max() < 1e-8

@@ -101,7 +101,7 @@ def test_robustness_command(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--robust", "4"], "robustness order = 4 must be 1, 2 or 3"),
+    (["--robust", "4"], "--robust = 4 must be an order in [0, 3]"),
     (["--shaper", "zvd"], "shaper zvd lasts"),
     (["--stiffness-error", "0.1"], "must be START:STOP:N"),
     (["--stiffness-error=-1.5:0.1:3"], "stiffness_error = -1.5 must be a finite relative error > -1"),
@@ -112,3 +112,45 @@ def test_bad_robustness_input(capsys, argv, message):
     assert main(["robustness", *argv]) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
+
+
+def test_servo_drive_wherever_a_motion_is_simulated(paper, tmp_path, capsys):
+    import json
+
+    from flatarm import evaluate
+    from flatarm.batch import Study, run_study
+    from flatarm.cli import main
+
+    ev = evaluate(paper, motion="servo", area=False)
+    assert ev.motion.method == "servo" and ev.summary()["residual_amplitude_rad"] < 1e-9
+    ds = run_study(Study(paper, {"tf": (0.5, 0.6)}, outputs=("residual_amplitude_rad",), motion="servo"),
+                   tmp_path / "s.nc", workers=1)
+    assert (ds.status == 1).all() and float(ds.residual_amplitude_rad.max()) < 1e-9
+    assert main(["simulate", "--drive", "servo", "--no-area", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["residual_amplitude_rad"] < 1e-9
+    assert main(["simulate", "--drive", "servo", "--motion", "ode", "--no-area"]) == 2
+    assert "--drive servo is its own motion model" in capsys.readouterr().err
+
+
+def test_robustness_and_friction_from_the_scenario_file(paper, tmp_path):
+    from flatarm import evaluate, load_scenario
+    from flatarm.motions import OdeMotion, joint_torque
+    from flatarm.scenario import scenario_to_toml
+
+    text = scenario_to_toml(paper).replace("[motion]\n", "[motion]\nrobustness = { order = 1 }\n", 1)
+    text = text.replace("[spring]\n", "[spring]\ncoulomb_friction_nm = 2e-4\n", 1)
+    path = tmp_path / "arm.toml"
+    path.write_text(text)
+    s = load_scenario(path)
+    assert s.robust_order == 1 and s.torque_spec == {"coulomb_friction": {"torque_nm": 2e-4}}
+    again = tmp_path / "again.toml"
+    again.write_text(scenario_to_toml(s))
+    assert load_scenario(again) == s
+    ev = evaluate(replace(s, robust_order=0), area=False, t_after=1.0)
+    assert ev.motion.method == "ode"  # the friction in the file makes the ODE carry it
+    offset = ev.summary()["final_passive_offset_rad"][0]
+    dead_band = 2e-4 / s.arm.stiffness[0]
+    independent = OdeMotion(replace(s, robust_order=0).plan(),
+                            extra_torque=joint_torque(s.arm, s.torque_spec), t_after=1.0, rtol=1e-11, atol=1e-13)
+    assert abs(offset) <= 1.05 * dead_band
+    assert offset == pytest.approx(independent.q([s.tf + 1.0])[0, 2], abs=0.05 * dead_band)

@@ -89,6 +89,7 @@ class Evaluation:
             "rms_torque_nm": m.rms_torque.tolist(),
             "energy_j": m.energy.tolist(),
             key["max_abs_passive"]: float(m.max_abs_passive.max()),
+            "final_passive_offset_rad": r.q[-1, arm.n_motors:].tolist(),
         }
         if self.area is not None:
             out["swept_area_m2"] = self.area.area
@@ -246,6 +247,9 @@ def evaluate(
 
     plan = scenario.plan() if plan is None else plan
     model = motion
+    if scenario.joint_torques:  # friction or a stiffening spring in the scenario: the ODE carries them
+        joint_torques = {**scenario.torque_spec, **(joint_torques or {})}
+        model = "ode" if model == "closed-form" else model
     motion = make_motion(plan, model, joint_torques=joint_torques, t_after=t_after)
     result = simulate(plan, samples=samples, t_after=t_after, linear_range=scenario.linear_range, motion=motion)
     merit = figures_of_merit(plan, result, motion)

@@ -24,7 +24,7 @@ from .planning import Plan
 from .polynomials import polyval_rows
 
 #: Motion models by name, as ``evaluate(..., motion=...)`` and studies take them.
-MOTION_MODELS = ("closed-form", "ode")
+MOTION_MODELS = ("closed-form", "ode", "servo")
 #: Most right-hand-side evaluations an ODE motion may take (a few seconds): beyond, the joint torques make it
 #: too stiff for an explicit integrator, and it stops with an error instead of running for hours.
 MAX_RHS_CALLS = 200_000
@@ -185,7 +185,8 @@ class OdeMotion(MotionMethods):
         n = self.arm.n_links
         x = np.empty((t.size, 2 * n))
         inside = t <= self.plan.tf
-        x[inside] = self._pieces[0].sol(t[inside]).T
+        if np.any(inside):  # solutions of solve_ivp refuse an empty time array
+            x[inside] = self._pieces[0].sol(t[inside]).T
         if np.any(~inside):
             x[~inside] = self._pieces[1].sol(t[~inside]).T
         return x[:, :n], x[:, n:]
@@ -203,7 +204,9 @@ def make_motion(plan: Plan, model: str = "closed-form", *, joint_torques: dict |
     Parameters
     ----------
     plan : Plan
-    model : {'closed-form', 'ode'}
+    model : {'closed-form', 'ode', 'servo'}
+        The torque-driven arm in closed form or by the ODE, or the servo-driven arm
+        (:class:`flatarm.servo.ServoMotion`).
     joint_torques : dict, optional
         ``{name: {parameter: value}}`` of :data:`JOINT_TORQUES` (``model='ode'`` only).
     t_after : float
@@ -226,6 +229,12 @@ def make_motion(plan: Plan, model: str = "closed-form", *, joint_torques: dict |
     """
     if model not in MOTION_MODELS:
         raise FlatarmError(f"motion = {model!r} must be one of {MOTION_MODELS}")
+    if model == "servo":
+        from .servo import ServoMotion
+
+        if joint_torques:
+            raise FlatarmError("nonlinear joint torques need motion = 'ode' (the servo motion is linear)")
+        return ServoMotion(plan, t_after=t_after)
     if model == "closed-form":
         if joint_torques:
             raise FlatarmError("nonlinear joint torques need motion = 'ode' (the closed form is the linear model)")

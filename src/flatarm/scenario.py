@@ -75,6 +75,10 @@ class Scenario:
         Points passed through without stopping (``[[motion.via]]``).
     limits : Limits
         Torque, speed, passive range and clearance limits (``[limits]``).
+    robust_order : int
+        Order of robustness to the passive spring's error (0: the plain flat plan; ``[motion] robustness``).
+    joint_torques : tuple
+        Nonlinear passive joint torques (``[spring] coulomb_friction_nm``, ``stiffening_per_rad2``).
     """
 
     name: str
@@ -90,11 +94,22 @@ class Scenario:
     obstacles: tuple = field(default=(), compare=False)
     via: tuple[Via, ...] = ()
     limits: Limits = Limits()
+    robust_order: int = 0
+    joint_torques: tuple = ()  # ((name, ((parameter, value), ...)), ...): hashable, in a fixed order
 
     def plan(self) -> Plan:
-        """Plan this scenario's motion (through its via points)."""
+        """Plan this scenario's motion (through its via points; robust to the spring's error if asked)."""
+        if self.robust_order:
+            from .robust import robust_plan
+
+            return robust_plan(self, self.robust_order)
         return plan_motion(self.arm, self.q_start, self.q_end, self.tf, damping_model=self.damping_model,
                            smoothness=self.smoothness, via=self.via)
+
+    @property
+    def torque_spec(self) -> dict:
+        """The nonlinear joint torques as ``{name: {parameter: value}}`` (see :mod:`flatarm.motions`)."""
+        return {name: dict(params) for name, params in self.joint_torques}
 
     def with_changes(
         self,
@@ -198,6 +213,8 @@ def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | 
         via=tuple(Via(v.t_s, q=v.q_rad, dq=v.dq_rad_s, tip=v.tip_m, elbow=v.elbow, orientation=v.orientation_rad,
                       label=v.name or f"via {k + 1}") for k, v in enumerate(motion.via)),
         limits=_limits_from(doc.limits, arm, f"{where} [limits]"),
+        robust_order=motion.robustness.order if motion.robustness else 0,
+        joint_torques=_joint_torques_from(doc.spring),
     )
     try:
         scenario.plan()  # validate the motion now, so errors name the file
@@ -217,6 +234,16 @@ def _limits_from(table, arm: Arm, where: str) -> Limits:
     except FlatarmError as exc:
         raise ConfigError(f"{where}: {str(exc).removeprefix('limits: ')}") from None
     return limits
+
+
+def _joint_torques_from(spring) -> tuple:
+    """The ``[spring]`` table's nonlinear torques, as ``Scenario.joint_torques``."""
+    out = []
+    if spring.coulomb_friction_nm:
+        out.append(("coulomb_friction", (("torque_nm", spring.coulomb_friction_nm),)))
+    if spring.stiffening_per_rad2:
+        out.append(("stiffening_spring", (("beta_per_rad2", spring.stiffening_per_rad2),)))
+    return tuple(out)
 
 
 def _damping_ratio(spring) -> float | None:
@@ -292,6 +319,11 @@ def scenario_to_dict(scenario: Scenario) -> dict:
         doc["arm"]["outlines"] = shaped
     if scenario.via:
         doc["motion"]["via"] = [_via_to_dict(v) for v in scenario.via]
+    if scenario.robust_order:
+        doc["motion"]["robustness"] = {"order": scenario.robust_order}
+    keys = {"coulomb_friction": "coulomb_friction_nm", "stiffening_spring": "stiffening_per_rad2"}
+    for name, params in scenario.joint_torques:
+        doc["spring"][keys[name]] = params[0][1]
     limits = {k: list(v) if isinstance(v, tuple) else v for k, v in vars(scenario.limits).items() if v is not None}
     if limits:
         doc["limits"] = limits

@@ -131,6 +131,8 @@ class SpringTable(Table):
     damping_ratio: Annotated[Finite, Field(ge=0, lt=1)] | None = None
     damping_nm_s_per_rad: Numbers | None = None
     linear_range_rad: Positive | None = None
+    coulomb_friction_nm: NonNegative | None = None
+    stiffening_per_rad2: Finite | None = None
 
     @model_validator(mode="after")
     def _one_damping(self):
@@ -165,6 +167,12 @@ class LimitsTable(Table):
     clearance_m: NonNegative | None = None
 
 
+class RobustnessTable(Table):
+    """``[motion] robustness = {order = r}``: a plan robust to the passive spring's error to order r (servo drive)."""
+
+    order: Annotated[int, Field(ge=1, le=3)]
+
+
 class MotionTable(Table):
     """``[motion]``: motion time, start and end (joint angles or tip targets), smoothness, damping model."""
 
@@ -180,6 +188,7 @@ class MotionTable(Table):
     smoothness: Annotated[list[Annotated[int, Field(ge=1)]], Field(min_length=2, max_length=2)] = [5, 2]
     damping_model: Literal["exact", "paper"] = "exact"
     via: list[ViaTable] = []
+    robustness: RobustnessTable | None = None
 
     @model_validator(mode="after")
     def _ends(self):

@@ -96,13 +96,26 @@ class ServoMotion(MotionMethods):
         m = self.arm.n_passive
         x = np.empty((t.size, 2 * m))
         inside = t <= self.tf
-        x[inside] = self._pieces[0].sol(t[inside]).T
+        if np.any(inside):  # solutions of solve_ivp refuse an empty time array
+            x[inside] = self._pieces[0].sol(t[inside]).T
         if np.any(~inside):
             x[~inside] = self._pieces[1].sol(t[~inside]).T
         tm = np.clip(t, 0.0, self.tf)
         q = np.column_stack([self.motor(tm, 0), x[:, :m]])
         dq = np.column_stack([np.where((t < self.tf)[:, None], self.motor(tm, 1), 0.0), x[:, m:]])
         return q, dq
+
+    @property
+    def q_end(self) -> np.ndarray:
+        """Joint angles at tf (rad)."""
+        return self.state([self.tf])[0][0]
+
+    @property
+    def dq_end(self) -> np.ndarray:
+        """Joint velocities at tf (rad/s); the motors at rest."""
+        dq = self.state([self.tf])[1][0]
+        dq[: self.arm.n_motors] = 0.0
+        return dq
 
     @property
     def residual_amplitude(self) -> float:

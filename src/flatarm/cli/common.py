@@ -46,6 +46,8 @@ def add_scenario_options(p: argparse.ArgumentParser, *, grid: bool = False) -> N
     for name in SCENARIO_QUANTITIES:
         if not (grid and name in GRID_QUANTITIES):
             add_quantity_option(p, name)
+    p.add_argument("--robust", type=int, default=None, metavar="ORDER",
+                   help="plan robust to the passive spring's error to this order (1-3, servo drive; 0: plain)")
 
 
 def scenario_from_args(args):
@@ -54,7 +56,14 @@ def scenario_from_args(args):
 
     scenario = load_scenario(args.config) if args.config else load_preset(args.preset or "paper")
     values = {name: getattr(args, name, None) for name in SCENARIO_QUANTITIES}
-    return scenario.with_changes(**values)
+    scenario = scenario.with_changes(**values)
+    if getattr(args, "robust", None) is not None:
+        from dataclasses import replace
+
+        if not 0 <= args.robust <= 3:
+            raise FlatarmError(f"--robust = {args.robust} must be an order in [0, 3] (0: the plain flat plan)")
+        scenario = replace(scenario, robust_order=args.robust)
+    return scenario
 
 
 def print_json(obj) -> None:

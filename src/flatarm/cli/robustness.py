@@ -14,11 +14,13 @@ def _commands(scenario, args) -> tuple[str, dict]:
     from ..robust import robust_plan
     from ..robustness import shaped_motor
 
-    commands = {"plain": scenario.plan()}
+    from dataclasses import replace
+
+    commands = {"plain": replace(scenario, robust_order=0).plan()}
     main = "plain"
-    if args.robust:
-        main = f"robust order {args.robust}"
-        commands[main] = robust_plan(scenario, args.robust)
+    if scenario.robust_order:
+        main = f"robust order {scenario.robust_order}"
+        commands[main] = robust_plan(scenario, scenario.robust_order)
     if args.shaper:
         commands[args.shaper.upper()] = shaped_motor(scenario, args.shaper)
     return main, commands
@@ -69,7 +71,6 @@ def register(sub) -> None:
                    help="how the motors are driven: the planned torques open loop, or position control (default)")
     p.add_argument("--stiffness-error", default="-0.3:0.3:25", metavar="A:B:N",
                    help="relative stiffness errors of the real arm, START:STOP:N (default -0.3:0.3:25)")
-    p.add_argument("--robust", type=int, default=0, help="examine the plan robust to this order (1-3)")
     p.add_argument("--shaper", choices=("zv", "zvd", "ei"), default=None,
                    help="compare with the rigid command shaped by this input shaper (servo drive)")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import FlatarmError
 from .common import add_scenario_options, print_json, print_summary, scenario_from_args
 
 
@@ -27,7 +28,10 @@ def cmd_simulate(args) -> int:
         torques["coulomb_friction"] = {"torque_nm": args.coulomb_friction}
     if args.stiffening is not None:
         torques["stiffening_spring"] = {"beta_per_rad2": args.stiffening}
-    motion = args.motion or ("ode" if torques else "closed-form")
+    motion = args.motion or ("ode" if torques else "servo" if args.drive == "servo" else "closed-form")
+    if args.drive == "servo" and motion != "servo":
+        raise FlatarmError(f"--drive servo is its own motion model; it cannot be combined with --motion {motion} or "
+                           "nonlinear joint torques")
     ev = evaluate(scenario, samples=args.samples, t_after=args.t_after, area=not args.no_area, rtol=args.rtol,
                   obstacles=obstacles, motion=motion, joint_torques=torques or None)
     if args.out:
@@ -87,8 +91,11 @@ def register(sub) -> None:
     p.add_argument("--obstacles", type=Path, default=None, help="obstacles: TOML with [[obstacles]] or a DXF file")
     p.add_argument("--linear-range", type=float, default=None,
                    help="the spring's linear range (rad): warn when the passive joint goes beyond it")
-    p.add_argument("--motion", choices=("closed-form", "ode"), default=None,
-                   help="motion model: the exact linear closed form (default) or the ODE")
+    p.add_argument("--motion", choices=("closed-form", "ode", "servo"), default=None,
+                   help="motion model: the exact linear closed form (default), the ODE, or the servo-driven arm")
+    p.add_argument("--drive", choices=("torque", "servo"), default="torque",
+                   help="torque: the planned torques applied open loop (default); servo: the motors' joints follow "
+                        "the plan (position control)")
     p.add_argument("--coulomb-friction", type=float, default=None, metavar="N_M",
                    help="Coulomb friction torque in the passive joints (N m); implies --motion ode")
     p.add_argument("--stiffening", type=float, default=None, metavar="PER_RAD2",
