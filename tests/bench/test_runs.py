@@ -158,3 +158,25 @@ def test_paper_with_measured_runs(tmp_path):
     assert all(math.isfinite(float(r["area_measured_m2"])) for r in rows)
     assert all(abs(float(r["area_error_pct"])) < 2 for r in rows)
     assert "measured tip" in (out / "figures" / "figure14.svg").read_text()
+
+
+def test_identify_then_replan_brings_the_residual_to_the_noise(tmp_path, capsys):
+    """Synthetic bench: a 5 % spring error; identify, write the scenario, re-plan: the real arm barely swings."""
+    import json
+
+    from flatarm import load_scenario
+    from flatarm.cli import main
+    from flatarm.dynamics import ClosedFormMotion
+
+    run = tmp_path / "run"
+    assert main(["experiment", "synth", "--out", str(run), "--stiffness-error", "0.05", "--seed", "3"]) == 0
+    assert main(["experiment", "identify", str(run), "--interpolate-gaps", "--json",
+                 "--write-scenario", str(tmp_path / "identified.toml")]) == 0
+    fit = json.loads(capsys.readouterr().out.split("\n", 1)[1])
+    truth = json.loads((run / "truth.json").read_text())
+    nominal, identified = load_scenario(run / "arm.toml"), load_scenario(tmp_path / "identified.toml")
+    assert identified.arm.stiffness[0] == pytest.approx(fit["stiffness_nm_per_rad"], rel=1e-12)
+    real = nominal.arm.with_spring(truth["stiffness_nm_per_rad"], damping=truth["damping_nm_s_per_rad"])
+    before = ClosedFormMotion(nominal.plan(), arm=real).residual_amplitude
+    after = ClosedFormMotion(identified.plan(), arm=real).residual_amplitude
+    assert before > 0.1 and after < 0.02 * before and after < 3 * fit["expected_noise_rad"]

@@ -1,4 +1,4 @@
-"""Drive profiles: a plan's motor torques (and currents) on a drive's fixed sample clock."""
+"""Drive profiles: a plan's motor torques (and currents) and joint set-points on a drive's fixed sample clock."""
 
 from __future__ import annotations
 
@@ -62,3 +62,13 @@ def drive_profile(plan, rate: float, *, torque_constant: float | None = None, ge
 
 
 __all__ = ["drive_profile", "DRIVE_SAMPLES"]
+
+
+def setpoints(plan, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Position and velocity set-points of the motor joints at times ``t`` (N,): each (N, n - m) (rad, rad/s).
+
+    What a position-controlled drive follows; with the torques of
+    :func:`drive_profile` as feed-forward it runs the plan as planned.
+    """
+    n_a = plan.arm.n_motors
+    return plan.q(t)[:, :n_a], plan.q(t, 1)[:, :n_a]

@@ -5,6 +5,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import numpy as np
+
+from ..errors import FlatarmError
 from .common import Parser, add_quantity_option, print_json, print_summary, refuse_nonempty
 
 
@@ -57,12 +60,35 @@ def cmd_experiment_identify(args) -> int:
     """`flatarm experiment identify`: fit the spring and damper to measured runs."""
     from ..bench.identification import identify_run
 
-    results = [identify_run(run, fit_inertia=args.fit_inertia) for run in _runs(args)]
+    runs = _runs(args)
+    results = [identify_run(run, fit_inertia=args.fit_inertia) for run in runs]
+    if args.write_scenario:
+        _write_identified(args.write_scenario, runs, results)
     _print_results([r.summary() for r in results], args.json)
     warned = [w for r in results for w in r.warnings]
     for w in warned:
         print(f"flatarm: warning: {w}", file=sys.stderr)
     return 1 if warned and args.strict else 0
+
+
+def _write_identified(path: Path, runs, results) -> None:
+    """The run's scenario with the identified spring and damper (and inertia), as a scenario file."""
+    from dataclasses import replace
+
+    from ..io import write_text
+    from ..scenario import scenario_to_toml
+
+    if len(runs) != 1:
+        raise FlatarmError(f"--write-scenario needs one run folder; {len(runs)} were given")
+    scenario, fit = runs[0].scenario, results[0]
+    arm = scenario.arm.with_spring(fit.stiffness_nm_per_rad, damping=fit.damping_nm_s_per_rad)
+    if fit.inertia_kg_m2 is not None:
+        J = arm.link_inertias.copy()
+        J[-1] = fit.inertia_kg_m2
+        arm = replace(arm, inertias=tuple(float(x) for x in np.cumsum(J[::-1])[::-1]))
+    identified = replace(scenario, arm=arm, damping_ratio=None, name=f"{scenario.name}-identified",
+                         description=f"{scenario.description} Spring and damper identified from {runs[0].folder}.")
+    write_text(path, scenario_to_toml(identified))
 
 
 def _register_synth(esub) -> None:
@@ -101,4 +127,6 @@ def register(sub) -> None:
             c.add_argument("--fit-inertia", action="store_true", help="also fit the passive link's inertia")
             c.add_argument("--strict", action="store_true",
                            help="exit with status 1 when the fit leaves a warning (a residual far above the noise)")
+            c.add_argument("--write-scenario", type=Path, default=None, metavar="FILE",
+                           help="write the run's scenario with the identified spring and damper (to re-plan with)")
         c.set_defaults(func=func)

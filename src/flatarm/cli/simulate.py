@@ -48,7 +48,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_export_torques(args) -> int:
     """`flatarm export-torques`: the drive profile as CSV."""
-    from ..bench.drive import drive_profile
+    from ..bench.drive import drive_profile, setpoints
     from ..io import write_csv
     from ..outputs import plan_comments
 
@@ -63,6 +63,10 @@ def cmd_export_torques(args) -> int:
         data.append(current)
         comments.append(f"motor current = tau / (kt * N), kt = {args.torque_constant:g} N m/A, "
                         f"gear ratio N = {args.gear_ratio:g}")
+    position, velocity = setpoints(plan, t)
+    cols += [f"q{i + 1} [rad]" for i in range(tau.shape[1])] + [f"dq{i + 1} [rad/s]" for i in range(tau.shape[1])]
+    data += [position, velocity]
+    comments.append("q, dq: position and velocity set-points of the motor joints; tau: the torque feed-forward")
     path = write_csv(args.out, cols, np.hstack(data), comments=comments)
     print(f"wrote {path} ({len(t)} samples)")
     return 0
@@ -104,7 +108,8 @@ def register(sub) -> None:
     p.add_argument("--out", type=Path, default=None, help="write CSV, JSON, figures and region exports here")
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("export-torques", help="torque profile (and motor current) at a drive's sample rate, as CSV")
+    p = sub.add_parser("export-torques", help="drive profile at a drive's sample rate, as CSV: torque feed-forward "
+                                              "(and current), position and velocity set-points")
     add_scenario_options(p)
     p.add_argument("--rate", type=float, default=1000.0, help="sample rate (Hz), default 1000")
     p.add_argument("--torque-constant", type=float, default=None, help="motor torque constant kt (N m/A)")
