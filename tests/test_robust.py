@@ -154,3 +154,30 @@ def test_robustness_and_friction_from_the_scenario_file(paper, tmp_path):
                             extra_torque=joint_torque(s.arm, s.torque_spec), t_after=1.0, rtol=1e-11, atol=1e-13)
     assert abs(offset) <= 1.05 * dead_band
     assert offset == pytest.approx(independent.q([s.tf + 1.0])[0, 2], abs=0.05 * dead_band)
+
+
+def test_monte_carlo_over_uncertain_arms(paper, tmp_path, capsys):
+    import json
+
+    from flatarm.cli import main
+    from flatarm.robustness import monte_carlo
+    from flatarm.schema import UncertaintyTable
+
+    plan = paper.plan()
+    exact = monte_carlo(paper, plan, UncertaintyTable(), 3, area=False)
+    assert exact["residual_p95_rad"] < 1e-9  # no uncertainty: the nominal arm every time
+    spread = monte_carlo(paper, plan, UncertaintyTable(stiffness_rel=0.03, seed=2), 40, area=False)
+    assert 0 < spread["residual_p50_rad"] < spread["residual_p95_rad"]
+    # a 3 % standard deviation: the median |error| is 0.67 sigma = 2 %, whose residual is about 0.07 rad
+    assert 0.03 < spread["residual_p50_rad"] < 0.12
+    f = tmp_path / "u.toml"
+    f.write_text("[uncertainty]\nstiffness_rel = 0.03\nsed = 1\n")
+    assert main(["robustness", "--monte-carlo", "5", "--uncertainty", str(f), "--stiffness-error=-0.1:0.1:3"]) == 2
+    assert "unknown key 'sed'" in capsys.readouterr().err
+    assert main(["robustness", "--monte-carlo", "5", "--stiffness-error=-0.1:0.1:3"]) == 2
+    assert "--monte-carlo needs --uncertainty FILE" in capsys.readouterr().err
+    f.write_text("[uncertainty]\nstiffness_rel = 0.03\n")
+    assert main(["robustness", "--monte-carlo", "5", "--uncertainty", str(f), "--stiffness-error=-0.1:0.1:3",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)["monte_carlo"]
+    assert {"residual_p50_rad", "residual_p95_rad", "swept_area_p95_m2"} <= set(out) and len(out["residual_rad"]) == 5

@@ -161,3 +161,56 @@ def shaped_motor(scenario, shaper: str):
         return (q0 if order == 0 else 0.0) + profile(t, order)[:, None] * (q1 - q0)
 
     return motor
+
+
+def _arm_samples(uncertainty, samples: int):
+    """Relative errors (samples, 3): stiffness, damping, inertia, drawn as ``uncertainty`` says."""
+    rng = np.random.default_rng(uncertainty.seed)
+    sigma = np.array([uncertainty.stiffness_rel, uncertainty.damping_rel, uncertainty.inertia_rel])
+    if uncertainty.distribution == "normal":
+        draws = rng.normal(0.0, 1.0, (samples, 3)) * sigma
+    else:  # uniform with the same standard deviation
+        draws = rng.uniform(-1.0, 1.0, (samples, 3)) * sigma * math.sqrt(3.0)
+    return np.clip(draws, -0.9, None)
+
+
+def monte_carlo(scenario, plan, uncertainty, samples: int, *, drive: str = "servo", area: bool = True) -> dict:
+    """Distributions over perturbed arms: residual swing, final joint error, swept-area change.
+
+    Parameters
+    ----------
+    uncertainty : flatarm.schema.UncertaintyTable
+        Standard deviations of the relative stiffness, damping and inertia errors.
+    samples : int
+        Arms drawn (1 to 100000).
+
+    Returns
+    -------
+    dict
+        ``residual_p50_rad``, ``residual_p95_rad``, ``final_error_p95_rad`` (the largest joint error at tf;
+        on the servo-driven arm the passive joints'), ``swept_area_p95_m2`` and ``swept_area_change_p95_pct``
+        (with ``area``), the ``samples`` and the raw ``residual_rad`` list.
+    """
+    from .dynamics import ClosedFormMotion
+    from .evaluate import motion_swept_area
+    from .servo import ServoMotion
+
+    if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= 100_000:
+        raise FlatarmError(f"--monte-carlo = {samples!r} must be an integer in [1, 100000] (arms drawn)")
+    nominal_area = motion_swept_area(scenario.arm, ClosedFormMotion(plan)).area if area else math.nan
+    residuals, errors, areas = [], [], []
+    for ek, ec, ej in _arm_samples(uncertainty, samples):
+        arm = perturbed_arm(scenario.arm, stiffness_error=ek, damping_error=ec, inertia_error=ej)
+        motion = ServoMotion(plan, arm=arm) if drive == "servo" else ClosedFormMotion(plan, arm=arm)
+        residuals.append(motion.residual_amplitude)
+        errors.append(float(np.max(np.abs(motion.q_end - plan.q_end))))
+        if area:
+            areas.append(motion_swept_area(arm, motion).area)
+    out = {"samples": samples, "residual_p50_rad": float(np.percentile(residuals, 50)),
+           "residual_p95_rad": float(np.percentile(residuals, 95)),
+           "final_error_p95_rad": float(np.percentile(errors, 95)), "residual_rad": residuals}
+    if area:
+        change = 100.0 * (np.asarray(areas) / nominal_area - 1.0)
+        out.update(swept_area_p95_m2=float(np.percentile(areas, 95)),
+                   swept_area_change_p95_pct=float(np.percentile(np.abs(change), 95)))
+    return out

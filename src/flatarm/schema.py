@@ -352,6 +352,22 @@ class CalibrationFile(Table):
     camera: CameraSection
 
 
+class UncertaintyTable(Table):
+    """``[uncertainty]``: standard deviations of the real arm's relative errors, and the sampling."""
+
+    stiffness_rel: NonNegative = 0.0
+    damping_rel: NonNegative = 0.0
+    inertia_rel: NonNegative = 0.0
+    distribution: Literal["normal", "uniform"] = "normal"
+    seed: Annotated[int, Field(ge=0)] = 0
+
+
+class UncertaintyFile(Table):
+    """An uncertainty file for ``flatarm robustness --monte-carlo`` (see :func:`flatarm.robustness.monte_carlo`)."""
+
+    uncertainty: UncertaintyTable
+
+
 # ---------------------------------------------------------------------------
 # the one error formatter
 

@@ -44,10 +44,25 @@ def cmd_robustness(args) -> int:
                "max_passive_rad": float(max_abs(lambda t: plan.q(t)[:, plan.arm.n_motors:], 0.0, plan.tf).max()),
                "compared": {name: {"band_5pct": band(r), "residual_pct": [x["residual_pct"] for x in r]}
                             for name, r in rows.items() if name != main}}
+    if args.monte_carlo:
+        summary["monte_carlo"] = _monte_carlo(args, scenario, plan)
     if args.out:
         _write(args.out, rows, errors)
     print_json(summary) if args.json else print_summary({k: v for k, v in summary.items() if k != "compared"})
     return 0
+
+
+def _monte_carlo(args, scenario, plan) -> dict:
+    from ..errors import FlatarmError
+    from ..io import read_toml
+    from ..robustness import monte_carlo
+    from ..schema import UncertaintyFile, validated
+
+    if args.uncertainty is None:
+        raise FlatarmError("--monte-carlo needs --uncertainty FILE ([uncertainty] stiffness_rel = 0.05, ...)")
+    table = validated(UncertaintyFile, read_toml(args.uncertainty), where=str(args.uncertainty)).uncertainty
+    result = monte_carlo(scenario, plan, table, args.monte_carlo, drive=args.drive)
+    return {k: v for k, v in result.items() if k != "residual_rad"} if not args.json else result
 
 
 def _write(out: Path, rows: dict, errors) -> None:
@@ -73,6 +88,11 @@ def register(sub) -> None:
                    help="relative stiffness errors of the real arm, START:STOP:N (default -0.3:0.3:25)")
     p.add_argument("--shaper", choices=("zv", "zvd", "ei"), default=None,
                    help="compare with the rigid command shaped by this input shaper (servo drive)")
+    p.add_argument("--monte-carlo", type=int, default=0, metavar="N",
+                   help="also draw N arms from --uncertainty and give the residual, final error and area percentiles")
+    p.add_argument("--uncertainty", type=Path, default=None, metavar="FILE",
+                   help="TOML: [uncertainty] stiffness_rel, damping_rel, inertia_rel (standard deviations), "
+                        "distribution = 'normal' | 'uniform', seed")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.add_argument("--out", type=Path, default=None, help="write robustness.csv and robustness.png here")
     p.set_defaults(func=cmd_robustness)
