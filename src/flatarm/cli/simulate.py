@@ -125,3 +125,41 @@ def register(sub) -> None:
     p.add_argument("--rtol", type=float, default=1e-4, help="relative tolerance of swept areas (default 1e-4)")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.set_defaults(func=cmd_area)
+    register_animate(sub)
+
+
+def cmd_animate(args) -> int:
+    """`flatarm animate`: the arm moving, as GIF or MP4."""
+    from ..motions import make_motion
+    from ..plotting.animation import animate
+    from .common import progress_for
+
+    scenario = scenario_from_args(args)
+    model = "servo" if args.drive == "servo" else "closed-form"
+    motion = make_motion(scenario.plan(), model, t_after=args.t_after)
+    progress = progress_for(args, "frames")
+    try:
+        result = animate(motion, args.out, obstacles=scenario.obstacles, t_end=scenario.tf + args.t_after,
+                         fps=args.fps, duration=args.duration, size=(args.width, args.height), progress=progress)
+    finally:
+        if progress is not None:
+            progress.close()
+    if not args.quiet:
+        print(f"wrote {result.path} ({len(result.frame_times)} frames)")
+    return 0
+
+
+def register_animate(sub) -> None:
+    """The ``animate`` sub-command."""
+    p = sub.add_parser("animate", help="the arm moving, its swept region growing, as GIF or MP4")
+    add_scenario_options(p)
+    p.add_argument("--drive", choices=("torque", "servo"), default="torque", help="how the motors are driven")
+    p.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="playback length (s); default real time; longer plays the motion slowed down")
+    p.add_argument("--t-after", type=float, default=0.0, help="also show this long past tf (s)")
+    p.add_argument("--width", type=int, default=720, help="width (px)")
+    p.add_argument("--height", type=int, default=560, help="height (px)")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument("--out", type=Path, required=True, help="FILE.gif, or FILE.mp4 (needs ffmpeg)")
+    p.set_defaults(func=cmd_animate)
