@@ -91,10 +91,12 @@ def _tf_for(candidate: Candidate, tf_ref: float, limits, tf_range) -> float | No
 
 
 def _violations(c: Candidate, tf: float | None, tf_ref: float, limits, tf_range) -> dict:
-    """Each constraint's shortfall (0 when met), in its own unit."""
-    out = {"clearance_m": max(0.0, (limits.clearance_m or 0.0) - c.clearance) if math.isfinite(c.clearance) else 0.0}
+    """Each constraint's shortfall (0 when met), relative to its limit (the clearance to 1 mm at least)."""
+    need = limits.clearance_m or 0.0
+    short = max(0.0, need - c.clearance) if math.isfinite(c.clearance) else 0.0
+    out = {"clearance_m": short / max(need, 1e-3)}
     if limits.passive_range_rad is not None:
-        out["passive_range_rad"] = max(0.0, c.passive - min(limits.passive_range_rad))
+        out["passive_range_rad"] = max(0.0, c.passive / min(limits.passive_range_rad) - 1.0)
     if tf is None:  # the torques need more than the longest motion time allowed
         usage = np.max(np.asarray(c.peak_torque) / np.asarray(limits.torque_nm)) * (tf_ref / tf_range[1]) ** 2
         out["torque_nm"] = float(usage - 1.0)
@@ -364,7 +366,8 @@ def _closest_miss(scored, obstacles) -> str:
     blocking = max(violations, key=violations.get)
     return (f"no feasible design for r = tf / T in [{RATIO_RANGE[0]:g}, {RATIO_RANGE[1]:g}]: the closest miss is "
             f"r = {c.ratio:.4g} (clearance {c.clearance * 1e3:.3g} mm to {len(obstacles)} obstacle(s)), blocked by "
-            f"{blocking} (short by {violations[blocking]:.3g}); relax it, move the obstacle, or allow longer motions")
+            f"{blocking} (short by {100 * violations[blocking]:.3g} % of it); relax it, move the obstacle, or allow "
+            "longer motions")
 
 
 def _verified(design, obstacles, objective: str, value: float, evaluations: int):

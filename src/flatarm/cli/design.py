@@ -22,8 +22,10 @@ def _range(text: str, flag: str, unit: str) -> tuple[float, float]:
     parts = text.split(":")
     if len(parts) != 2:
         raise FlatarmError(f"{flag} = {text!r} must be LOW:HIGH ({unit}), e.g. 1e-3:1e-2")
-    low, high = _numbers(",".join(parts), flag)
-    return low, high
+    try:
+        return float(parts[0]), float(parts[1])
+    except ValueError:
+        raise FlatarmError(f"{flag} = {text!r} must be LOW:HIGH ({unit}) with two numbers, e.g. 1e-3:1e-2") from None
 
 
 def _write_outputs(out: Path, scenario, result, summary: dict, degree: int) -> None:
