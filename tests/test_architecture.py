@@ -20,7 +20,7 @@ LAYERS = [
     ("bench", {"bench"}),
     ("drawing", {"plotting", "outputs"}),
     ("paper", {"paper"}),
-    ("edge", {"cli", "__init__"}),
+    ("edge", {"cli", "explorer", "__init__"}),
 ]
 #: Longest module (lines), as ARCHITECTURE.md says.
 MODULE_LINES = 500

@@ -126,6 +126,7 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.set_defaults(func=cmd_area)
     register_animate(sub)
+    register_explore(sub)
 
 
 def cmd_animate(args) -> int:
@@ -163,3 +164,22 @@ def register_animate(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.add_argument("--out", type=Path, required=True, help="FILE.gif, or FILE.mp4 (needs ffmpeg)")
     p.set_defaults(func=cmd_animate)
+
+
+def cmd_explore(args) -> int:
+    """`flatarm explore`: the interactive page, on loopback."""
+    from ..explorer import serve
+
+    scenario = scenario_from_args(args)
+    print(f"flatarm explorer on http://127.0.0.1:{args.port}/ (Ctrl-C to stop)", flush=True)
+    serve(scenario, port=args.port, open_browser=not args.no_browser)
+    return 0
+
+
+def register_explore(sub) -> None:
+    """The ``explore`` sub-command."""
+    p = sub.add_parser("explore", help="an interactive page in the browser: change the spring, see the region")
+    add_scenario_options(p)
+    p.add_argument("--port", type=int, default=5006, help="loopback port (default 5006)")
+    p.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    p.set_defaults(func=cmd_explore)
