@@ -70,13 +70,17 @@ def test_export_torques(tmp_path, capsys):
     assert status == 0
     text = out.read_text()
     assert "tf = 0.6 s" in text and "kt = 0.05" in text
-    data = np.loadtxt(out, delimiter=",", comments="#", skiprows=7)
-    assert data.shape == (301, 5)
+    lines = [line for line in text.splitlines() if not line.startswith("#")]
+    assert lines[0].split(",")[:5] == ["t [s]", "tau1 [N m]", "tau2 [N m]", "current1 [A]", "current2 [A]"]
+    data = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+    assert data.shape == (301, 9)  # t, torques, currents, position and velocity set-points
     assert data[:, 3] == pytest.approx(data[:, 1] / 0.5)
     from flatarm import load_preset
 
     plan = load_preset("paper").plan()
     assert data[:, 1:3] == pytest.approx(plan.torque(data[:, 0]), abs=1e-12)
+    assert data[:, 5:7] == pytest.approx(plan.q(data[:, 0])[:, :2], abs=1e-10)
+    assert data[:, 7:9] == pytest.approx(plan.q(data[:, 0], 1)[:, :2], abs=1e-9)
 
 
 def test_area_of_trajectory_csv(tmp_path, capsys):
