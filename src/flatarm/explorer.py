@@ -2,8 +2,10 @@
 
 Built on Panel (HoloViz, on Bokeh): a well-kept framework for scientific
 apps that serves plain Python callbacks over a websocket, with no
-JavaScript of ours, and renders matplotlib figures (so the explorer draws
-exactly the figures of :mod:`flatarm.plotting`).  Every change re-plans,
+JavaScript of ours.  The figure is a Bokeh plot whose data sources are
+updated in place, so a change sends only the new region and paths to the
+browser (a matplotlib image had to be encoded as a PNG every time, which
+took most of the redraw).  Every change re-plans,
 re-simulates and re-measures the scenario with :func:`flatarm.evaluate`; a
 value the library refuses shows its one-line message on the page.
 """
@@ -12,23 +14,50 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import numpy as np
+
 from .errors import FlatarmError
 
+#: How far the drawn region may stray from the computed one (m): a tenth of a millimetre, below a pixel.
+DRAW_TOLERANCE_M = 1e-4
 #: CSS classes the page's parts carry (what a browser test looks for).
 AREA_CLASS, MESSAGE_CLASS = "flatarm-area", "flatarm-message"
 
 
-def _figure(ev):
-    """Figure 7 for one evaluation: the swept region, tip and back-end paths, start and end poses."""
-    from .kinematics import link_outlines
-    from .plotting import plot_swept_region
+def _region_data(ev) -> dict:
+    """The swept region, paths and poses of an evaluation as Bokeh column data (mm)."""
+    import shapely
 
+    from .kinematics import link_outlines
+
+    # drawn simplified to 0.1 mm (far below a pixel): fewer vertices to send; the area shown is the exact one
+    shape = shapely.simplify(ev.area.region.geometry, DRAW_TOLERANCE_M)
+    polys = [g for g in shapely.get_parts(shape) if g.geom_type == "Polygon" and not g.is_empty]
+    xs = [[[np.asarray(r.coords)[:, 0] * 1e3 for r in (poly.exterior, *poly.interiors)]] for poly in polys]
+    ys = [[[np.asarray(r.coords)[:, 1] * 1e3 for r in (poly.exterior, *poly.interiors)]] for poly in polys]
     arm = ev.plan.arm
-    poses = [[p[0] for p in link_outlines(arm, q[None, :])] for q in (ev.plan.q_start, ev.motion.q_end)]
-    fig = plot_swept_region(ev.area.region.rings, ev.result.tip, ev.result.back_end, poses,
-                            obstacles=ev.scenario.obstacles, area=ev.area.area, title=ev.scenario.name)
-    fig.set_size_inches(6.0, 5.0)
-    fig.subplots_adjust(left=0.12, right=0.97, bottom=0.1, top=0.9)  # fixed margins: no tight bounding box to find
+    poses = [o[0] * 1e3 for q in (ev.plan.q_start, ev.motion.q_end) for o in link_outlines(arm, q[None, :])]
+    return {"region": {"xs": xs, "ys": ys},
+            "tip": {"x": ev.result.tip[:, 0] * 1e3, "y": ev.result.tip[:, 1] * 1e3},
+            "back": {"x": ev.result.back_end[:, 0] * 1e3, "y": ev.result.back_end[:, 1] * 1e3},
+            "poses": {"xs": [p[:, 0] for p in poses], "ys": [p[:, 1] for p in poses]}}
+
+
+def _bokeh_figure(sources: dict, reach_mm: float, obstacles):
+    """A Bokeh figure of the swept region (as Figure 7) drawn from column data sources updated in place."""
+    from bokeh.plotting import figure
+
+    fig = figure(width=620, height=520, match_aspect=True, x_range=(-reach_mm, reach_mm),
+                 y_range=(-0.75 * reach_mm, reach_mm), x_axis_label="x (mm)", y_axis_label="y (mm)",
+                 toolbar_location="above", tools="pan,wheel_zoom,reset,save")
+    for ob in obstacles:
+        p = np.asarray(ob.polygon) * 1e3
+        fig.patch(p[:, 0], p[:, 1], fill_color="#bbbbbb", line_color="#444444", hatch_pattern="/")
+    fig.multi_polygons("xs", "ys", source=sources["region"], fill_color="#9ecae1", line_color="#3182bd")
+    fig.line("x", "y", source=sources["tip"], color="red", line_width=1.5, legend_label="tip")
+    fig.line("x", "y", source=sources["back"], color="blue", line_width=1.5, legend_label="back-end")
+    fig.multi_line("xs", "ys", source=sources["poses"], color="black", line_width=3)
+    fig.legend.location = "bottom_center"
     return fig
 
 
@@ -43,12 +72,8 @@ def area_text(summary: dict) -> str:
 
 def build_app(scenario):
     """The explorer's Panel layout for ``scenario``: inputs, the numbers, a message line and the figure."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import panel as pn
 
-    from . import plotting
     from .evaluate import evaluate
 
     k = pn.widgets.FloatInput(name="stiffness (N m/rad)", value=scenario.arm.stiffness[0], step=1e-4,
@@ -59,20 +84,23 @@ def build_app(scenario):
     model = pn.widgets.Select(name="damping model", options=["exact", "paper"], value=scenario.damping_model)
     numbers = pn.pane.Markdown("", css_classes=[AREA_CLASS], width=320)
     message = pn.pane.Markdown("", css_classes=[MESSAGE_CLASS], width=320, styles={"color": "#b00020"})
-    figure = pn.pane.Matplotlib(None, dpi=80, tight=False)  # a tight bounding box would double the PNG's cost
+    from bokeh.models import ColumnDataSource
+
+    sources = {name: ColumnDataSource(data) for name, data in
+               {"region": {"xs": [], "ys": []}, "tip": {"x": [], "y": []}, "back": {"x": [], "y": []},
+                "poses": {"xs": [], "ys": []}}.items()}
+    figure = pn.pane.Bokeh(_bokeh_figure(sources, 1.1e3 * sum(scenario.arm.lengths), scenario.obstacles))
 
     def update(*_):
         try:
             s = scenario.with_changes(stiffness=float(k.value), tf=float(tf.value), damping_ratio=float(zeta.value),
                                       damping_model=model.value)
-            ev = evaluate(replace(s, linear_range=None), samples=400)
+            ev = evaluate(replace(s, linear_range=None), samples=240)  # 240 path samples: smooth on screen
         except (FlatarmError, TypeError, ValueError) as exc:  # shown on the page, never a dead page
             message.object = f"{exc}"
             return
-        old = figure.object
-        figure.object = _figure(ev)
-        if old is not None:
-            plotting._plt().close(old)
+        for name, data in _region_data(ev).items():  # only the data travel to the browser: no image to encode
+            sources[name].data = data
         numbers.object = area_text(ev.summary())
         message.object = ""
 
