@@ -413,7 +413,7 @@ class Merit:
     energy : ndarray, shape (n - m,)
         ``int_0^tf |tau_i q_i'| dt`` per motor along the planned motion (J).
     max_abs_passive : ndarray, shape (m,)
-        Largest |q| of each passive joint in the simulation (rad).
+        Largest abs(q) of each passive joint in the simulation (rad).
     """
 
     torque_cost: float

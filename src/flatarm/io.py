@@ -79,7 +79,7 @@ def write_csv(path: str | Path, columns: Sequence[str], data: np.ndarray, *, com
         Column names, with their unit in brackets, e.g. ``"t [s]"``.
     data : ndarray, shape (N, len(columns))
     comments : sequence of str
-        Lines written first, each prefixed with ``# ``.
+        Lines written first, each prefixed with ``#`` and a space.
     """
     data = np.asarray(data, dtype=float)
     lines = [f"# {c}" for c in comments]

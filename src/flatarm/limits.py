@@ -45,11 +45,11 @@ class Limits:
     Attributes
     ----------
     torque_nm : tuple of float, optional
-        Largest |torque| of each motor (one value: every motor) (N m).
+        Largest abs(torque) of each motor (one value: every motor) (N m).
     speed_rad_s : tuple of float, optional
-        Largest |joint speed| of each joint (one value: every joint) (rad/s).
+        Largest abs(joint speed) of each joint (one value: every joint) (rad/s).
     passive_range_rad : tuple of float, optional
-        Largest |deflection| of each passive joint: the spring's linear range (rad).
+        Largest abs(deflection) of each passive joint: the spring's linear range (rad).
     clearance_m : float, optional
         Smallest distance the links may come to an obstacle (m); 0: no contact.
     """

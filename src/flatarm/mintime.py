@@ -64,7 +64,7 @@ class MinTime:
 
     @property
     def peak_torque(self) -> np.ndarray:
-        """Continuous peak |torque| per motor at ``tf`` (N m)."""
+        """Continuous peak abs(torque) per motor at ``tf`` (N m)."""
         return max_abs(self.plan.torque, 0.0, self.plan.tf)
 
     def summary(self, bound_tf: float | None = None) -> dict:
@@ -128,7 +128,7 @@ def _linear_rows(planner, limits: Limits, t: np.ndarray):
 
 
 def least_usage_plan(scenario, tf: float, limits: Limits, extra_terms: int):
-    """The plan of ``tf`` whose largest sampled |quantity| / limit is least (a linear program), and its usage."""
+    """The plan of ``tf`` whose largest sampled abs(quantity) / limit is least (a linear program), and its usage."""
     from scipy.optimize import linprog
 
     from .planning import plan_from

@@ -4,9 +4,9 @@ A shaper is a train of impulses ``(A_i, t_i)`` (amplitudes summing to 1)
 designed for a mode of natural frequency ``omega`` and damping ratio
 ``zeta`` (Singer and Seering 1990; Singhose's reviews); a command convolved
 with it leaves no residual vibration of that mode.  The percentage residual
-vibration of a mode of another frequency is
+vibration of a mode of another frequency is::
 
-    V(r) = exp(-zeta w t_n) | sum_i A_i exp(zeta w t_i) exp(i w_d t_i) |,   w = r omega,
+    V(r) = exp(-zeta w t_n) abs(sum_i A_i exp(zeta w t_i) exp(i w_d t_i)),   w = r omega,
 
 and the 5 % band is the range of frequency ratios ``r`` where V <= 5 %.
 

@@ -1,0 +1,91 @@
+"""Sphinx configuration of flatarm's documentation: ``sphinx-build -W -b html docs docs/_build/html``.
+
+The build makes its own API pages (one per module), the CLI reference from the parser, and the figures and
+animation frames it shows, from the installed package.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import pkgutil
+from pathlib import Path
+
+HERE = Path(__file__).parent
+GENERATED = HERE / "_generated"
+
+project = "flatarm"
+author = "the flatarm developers"
+extensions = ["sphinx.ext.autodoc", "sphinx.ext.napoleon"]
+napoleon_numpy_docstring = True
+napoleon_google_docstring = False
+autodoc_typehints = "none"
+autodoc_member_order = "bysource"
+html_theme = "furo"
+html_title = "flatarm"
+exclude_patterns = ["_build"]
+# attribute names such as ``t`` recur across classes: an ambiguous cross-reference is not an error of the docs
+suppress_warnings = ["ref.python"]
+html_static_path: list[str] = []
+
+
+def _api_page() -> None:
+    """One section per module; packages are listed without their re-exported members (documented at home)."""
+    import flatarm
+
+    modules = sorted(m.name for m in pkgutil.walk_packages(flatarm.__path__, "flatarm.")
+                     if not m.name.endswith("__main__"))
+    packages = {m.name for m in pkgutil.walk_packages(flatarm.__path__, "flatarm.") if m.ispkg}
+    lines = ["API reference", "=============", "", "Every public module, generated from its docstrings.", ""]
+    for name in modules:
+        lines += [name, "-" * len(name), "", f".. automodule:: {name}"]
+        lines += [] if name in packages else ["   :members:"]
+        lines.append("")
+    (GENERATED / "api.rst").write_text("\n".join(lines))
+
+
+def _cli_page() -> None:
+    """``flatarm --help`` and every sub-command's help, from the parser itself."""
+    import argparse
+
+    from flatarm.cli import build_parser
+
+    parser = build_parser()
+    lines = ["Command line reference", "======================", "", "Generated from the parser.", ""]
+
+    def section(p: argparse.ArgumentParser, title: str) -> None:
+        nonlocal lines
+        lines += [title, "-" * len(title), "", ".. code-block:: text", ""]
+        lines += ["   " + line for line in p.format_help().splitlines()] + [""]
+        for action in p._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for name, sub in action.choices.items():
+                    section(sub, f"{title} {name}")
+
+    section(parser, "flatarm")
+    (GENERATED / "cli.rst").write_text("\n".join(lines))
+
+
+def _figures() -> None:
+    """The figures the pages show: a swept region and frames of an animation, made by this build."""
+    from PIL import Image
+
+    from flatarm import evaluate, load_preset
+    from flatarm.outputs import write_simulation_outputs
+    from flatarm.plotting.animation import animate
+
+    scenario = load_preset("paper")
+    ev = evaluate(scenario)
+    with contextlib.redirect_stdout(io.StringIO()):
+        write_simulation_outputs(ev, GENERATED / "simulate")
+    gif = animate(ev.motion, GENERATED / "arm.gif", fps=5, size=(480, 380))
+    frames = Image.open(gif.path)
+    for name, k in (("start", 0), ("middle", frames.n_frames // 2), ("end", frames.n_frames - 1)):
+        frames.seek(k)
+        frames.convert("RGB").save(GENERATED / f"frame_{name}.png")
+
+
+GENERATED.mkdir(exist_ok=True)
+_api_page()
+_cli_page()
+_figures()
