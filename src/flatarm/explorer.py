@@ -76,11 +76,16 @@ def build_app(scenario):
 
     from .evaluate import evaluate
 
-    k = pn.widgets.FloatInput(name="stiffness (N m/rad)", value=scenario.arm.stiffness[0], step=1e-4,
-                              css_classes=["flatarm-stiffness"], format="0.00000")
-    tf = pn.widgets.FloatInput(name="motion time tf (s)", value=scenario.tf, step=0.01, css_classes=["flatarm-tf"])
-    zeta = pn.widgets.FloatInput(name="damping ratio", value=scenario.damping_ratio or 0.0, step=0.01,
-                                 css_classes=["flatarm-zeta"])
+    k0, tf0 = scenario.arm.stiffness[0], scenario.tf
+    # sliders over a useful span, each with a box to type any value (the library checks it)
+    k = pn.widgets.EditableFloatSlider(name="stiffness (N m/rad)", value=k0, start=k0 / 4, end=k0 * 4, step=k0 / 100,
+                                       fixed_start=None, fixed_end=None, css_classes=["flatarm-stiffness"],
+                                       format="0.00000")
+    tf = pn.widgets.EditableFloatSlider(name="motion time tf (s)", value=tf0, start=tf0 / 3, end=tf0 * 3,
+                                        step=tf0 / 100, fixed_start=None, fixed_end=None, css_classes=["flatarm-tf"])
+    zeta = pn.widgets.EditableFloatSlider(name="damping ratio", value=scenario.damping_ratio or 0.0, start=0.0,
+                                          end=0.5, step=0.005, fixed_start=None, fixed_end=None,
+                                          css_classes=["flatarm-zeta"])
     model = pn.widgets.Select(name="damping model", options=["exact", "paper"], value=scenario.damping_model)
     numbers = pn.pane.Markdown("", css_classes=[AREA_CLASS], width=320)
     message = pn.pane.Markdown("", css_classes=[MESSAGE_CLASS], width=320, styles={"color": "#b00020"})
