@@ -10,7 +10,7 @@ from flatarm import load_scenario
 from flatarm.cli import main
 from flatarm.errors import FlatarmError
 from flatarm.limits import Limits
-from flatarm.mintime import bang_bang_bound, min_time
+from flatarm.mintime import bang_bang_bound, least_usage_plan, min_time
 
 LIMITS = Limits(torque_nm=(0.3, 0.1))
 #: A minimum-time plan's peak may sit this far below its limit (the bisection's width, 1e-4 s, in usage).
@@ -28,7 +28,7 @@ def test_min_time_plans_touch_their_limit_and_a_shorter_one_breaks_it(paper, deg
     usage = dense_peak(result.plan) / np.asarray(LIMITS.torque_nm)
     assert 1 - TOUCH_RTOL < usage.max() <= 1 + 1e-9  # an independent dense check of the continuous peak
     shorter = (paper.with_changes(tf=result.tf - 1e-4).plan() if degree == 0 else
-               min_time.__globals__["least_usage_plan"](paper, result.tf - 1e-4, LIMITS, degree)[0])
+               least_usage_plan(paper, result.tf - 1e-4, LIMITS, degree)[0])
     assert (dense_peak(shorter) / np.asarray(LIMITS.torque_nm)).max() > 1.0
     assert result.limiting == "torque_nm" and result.usage_below > 1.0
 

@@ -339,6 +339,12 @@ class Arm:
         inertia = np.asarray(self.inertias, dtype=float)
         return inertia - np.append(inertia[1:], 0.0)
 
+    def with_last_link_inertia(self, inertia: float) -> Arm:
+        """A copy whose last link has inertia ``J_n = inertia`` (kg m^2), the other links' ``J_i`` kept."""
+        J = self.link_inertias.copy()
+        J[-1] = inertia
+        return replace(self, inertias=tuple(float(x) for x in np.cumsum(J[::-1])[::-1]))
+
     @property
     def mass_matrix(self) -> np.ndarray:
         """Joint-space mass matrix of eq. (1), ``M[a, b] = I*_{max(a,b)}``, shape (n, n)."""

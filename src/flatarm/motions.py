@@ -16,10 +16,10 @@ from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-from scipy import integrate
 
 from .dynamics import ClosedFormMotion, MotionMethods, free_vibration_amplitude
 from .errors import FlatarmError, check_nonnegative
+from .integration import PiecewiseSolution
 from .planning import Plan
 from .polynomials import polyval_rows
 
@@ -157,38 +157,21 @@ class OdeMotion(MotionMethods):
             return np.concatenate([dq, M_inv @ force])
 
         x0 = np.concatenate([plan.q_start, np.zeros(n)])
-        solve = lambda a, b, x: self._solve(rhs, a, b, x, rtol, atol, integrator)  # noqa: E731
-        try:
-            self._pieces = [solve(0.0, plan.tf, x0)]
-            x_tf = self._pieces[0].y[:, -1]
-            if t_after > 0:  # the torque switch-off at tf is a step boundary
-                self._pieces.append(solve(plan.tf, plan.tf + t_after, x_tf))
+        try:  # the torque switch-off at tf is a step boundary: two pieces
+            self._solution = PiecewiseSolution(rhs, x0, plan.tf, plan.tf + t_after, rtol=rtol, atol=atol,
+                                               method=integrator, what="ODE motion")
         except _TooStiff:
             raise FlatarmError(f"the ODE motion needs more than {MAX_RHS_CALLS} evaluations: the joint torques make it "
                                "too stiff (a smaller friction torque or a larger smoothing_rad_s)") from None
+        x_tf = self._solution.x_split
         self.t_end = plan.tf + t_after
         self.q_end, self.dq_end = x_tf[:n], x_tf[n:]
         self._y_end = np.concatenate([x_tf[n_a:n], x_tf[n + n_a:] * plan.half])
 
-    @staticmethod
-    def _solve(rhs, t0, t1, x0, rtol, atol, integrator):
-        sol = integrate.solve_ivp(rhs, (t0, t1), x0, method=integrator, rtol=rtol, atol=atol, dense_output=True)
-        if not sol.success:
-            raise FlatarmError(f"the ODE motion failed between {t0:g} and {t1:g} s: {sol.message}")
-        return sol
-
     def state(self, t) -> tuple[np.ndarray, np.ndarray]:
         """Joint angles and velocities at times ``t`` (N,) in [0, tf + t_after]; each (N, n) (rad, rad/s)."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        if t.size and (t.min() < 0 or t.max() > self.t_end * (1 + 1e-12)):
-            raise FlatarmError(f"t must be within [0, {self.t_end:g}] s, the span this ODE motion was integrated")
+        x = self._solution(t)
         n = self.arm.n_links
-        x = np.empty((t.size, 2 * n))
-        inside = t <= self.plan.tf
-        if np.any(inside):  # solutions of solve_ivp refuse an empty time array
-            x[inside] = self._pieces[0].sol(t[inside]).T
-        if np.any(~inside):
-            x[~inside] = self._pieces[1].sol(t[~inside]).T
         return x[:, :n], x[:, n:]
 
     @property

@@ -32,7 +32,6 @@ DRIVES = ("torque", "servo")
 
 def perturbed_arm(arm, *, stiffness_error: float = 0.0, damping_error: float = 0.0, inertia_error: float = 0.0):
     """The arm with its springs, dampers and last link's inertia off by the relative errors (c kept under a k error)."""
-    from dataclasses import replace
 
     for name, e in (("stiffness_error", stiffness_error), ("damping_error", damping_error),
                     ("inertia_error", inertia_error)):
@@ -41,9 +40,7 @@ def perturbed_arm(arm, *, stiffness_error: float = 0.0, damping_error: float = 0
     out = arm.with_spring(tuple(k * (1 + stiffness_error) for k in arm.stiffness),
                           damping=tuple(c * (1 + damping_error) for c in arm.damping))
     if inertia_error:
-        J = arm.link_inertias.copy()
-        J[-1] *= 1 + inertia_error
-        out = replace(out, inertias=tuple(float(x) for x in np.cumsum(J[::-1])[::-1]))
+        out = out.with_last_link_inertia(arm.link_inertias[-1] * (1 + inertia_error))
     return out
 
 

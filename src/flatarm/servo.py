@@ -12,10 +12,9 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy import integrate
-
 from .dynamics import MotionMethods
 from .errors import FlatarmError, check_nonnegative
+from .integration import PiecewiseSolution
 
 
 def locked_amplitude(arm, q_p: np.ndarray, dq_p: np.ndarray) -> float:
@@ -75,31 +74,14 @@ class ServoMotion(MotionMethods):
             return np.concatenate([x[m:], -Mpp_inv @ (Mpa @ acc + C @ x[m:] + K @ x[:m])])
 
         x0 = np.concatenate([self.q_start[n_a:], np.zeros(m)])
-        self._pieces = [self._solve(rhs, 0.0, self.tf, x0, rtol, atol)]
-        x_tf = self._pieces[0].y[:, -1]
-        if t_after > 0:
-            self._pieces.append(self._solve(rhs, self.tf, self.t_end, x_tf, rtol, atol))
-        self._x_tf = x_tf
-
-    @staticmethod
-    def _solve(rhs, t0, t1, x0, rtol, atol):
-        sol = integrate.solve_ivp(rhs, (t0, t1), x0, method="DOP853", rtol=rtol, atol=atol, dense_output=True)
-        if not sol.success:
-            raise FlatarmError(f"the servo motion failed between {t0:g} and {t1:g} s: {sol.message}")
-        return sol
+        self._solution = PiecewiseSolution(rhs, x0, self.tf, self.t_end, rtol=rtol, atol=atol, what="servo motion")
+        self._x_tf = self._solution.x_split
 
     def state(self, t) -> tuple[np.ndarray, np.ndarray]:
         """Joint angles and velocities at times ``t`` (N,) in [0, tf + t_after]; each (N, n) (rad, rad/s)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        if t.size and (t.min() < 0 or t.max() > self.t_end * (1 + 1e-12)):
-            raise FlatarmError(f"t must be within [0, {self.t_end:g}] s, the span this servo motion was integrated")
+        x = self._solution(t)
         m = self.arm.n_passive
-        x = np.empty((t.size, 2 * m))
-        inside = t <= self.tf
-        if np.any(inside):  # solutions of solve_ivp refuse an empty time array
-            x[inside] = self._pieces[0].sol(t[inside]).T
-        if np.any(~inside):
-            x[~inside] = self._pieces[1].sol(t[~inside]).T
         tm = np.clip(t, 0.0, self.tf)
         q = np.column_stack([self.motor(tm, 0), x[:, :m]])
         dq = np.column_stack([np.where((t < self.tf)[:, None], self.motor(tm, 1), 0.0), x[:, m:]])

@@ -184,9 +184,6 @@ def _marker_spread(run: Run) -> float:
 
 def _arm_with(arm, k: float, c: float, J_last: float):
     """The arm with another spring, damper and inertia of its last link (the others' J kept)."""
-    J = arm.link_inertias.copy()
-    J[-1] = J_last
-    inertias = tuple(float(x) for x in np.cumsum(J[::-1])[::-1])
-    return replace(arm, inertias=inertias, stiffness=(float(k),), damping=(float(c),))
+    return replace(arm.with_last_link_inertia(J_last), stiffness=(float(k),), damping=(float(c),))
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numpy as np
 
 from ..errors import FlatarmError
 from .common import Parser, add_quantity_option, print_json, print_summary, refuse_nonempty
@@ -83,9 +82,7 @@ def _write_identified(path: Path, runs, results) -> None:
     scenario, fit = runs[0].scenario, results[0]
     arm = scenario.arm.with_spring(fit.stiffness_nm_per_rad, damping=fit.damping_nm_s_per_rad)
     if fit.inertia_kg_m2 is not None:
-        J = arm.link_inertias.copy()
-        J[-1] = fit.inertia_kg_m2
-        arm = replace(arm, inertias=tuple(float(x) for x in np.cumsum(J[::-1])[::-1]))
+        arm = arm.with_last_link_inertia(fit.inertia_kg_m2)
     identified = replace(scenario, arm=arm, damping_ratio=None, name=f"{scenario.name}-identified",
                          description=f"{scenario.description} Spring and damper identified from {runs[0].folder}.")
     write_text(path, scenario_to_toml(identified))

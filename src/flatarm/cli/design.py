@@ -49,14 +49,12 @@ def _write_outputs(out: Path, scenario, result, summary: dict, degree: int) -> N
 
 def cmd_min_time(args) -> int:
     """`flatarm min-time`: the shortest feasible tf, for the scenario's spring or with the spring free."""
-    from ..limits import Limits
     from ..mintime import bang_bang_bound, min_time, min_time_over_stiffness
 
     scenario = scenario_from_args(args)
     limits = scenario.limits
     if args.torque_limit is not None:
-        limits = replace(limits, torque_nm=_numbers(args.torque_limit, "--torque-limit"))
-        limits = Limits(**vars(limits))  # validated again
+        limits = replace(limits, torque_nm=_numbers(args.torque_limit, "--torque-limit"))  # validated by __post_init__
     if args.degree < 0:
         raise FlatarmError(f"--degree = {args.degree} must be an integer >= 0 (free coefficients per flat output)")
     if args.stiffness_range:
