@@ -192,6 +192,45 @@ def _equivalent_cached(chain, n_a: int, q_start: tuple, q_end: tuple, rtol: floa
                                 0.0, 1.0, rtol=rtol)
 
 
+@dataclass(frozen=True, eq=False)
+class EquivalentArmMotion:
+    """The equivalent fully actuated arm moving from ``q_start`` to ``q_end`` in ``tf``, as a motion to draw.
+
+    Every joint of the fused chain (:func:`flatarm.kinematics.fused_chain`)
+    follows the straight line in joint space with the degree-5 rest-to-rest
+    profile of eq. (22); it has no torques of its own (``plan`` is None).
+
+    Examples
+    --------
+    >>> from flatarm import load_preset
+    >>> s = load_preset("paper")
+    >>> m = EquivalentArmMotion.of(s.arm, s.q_start, s.q_end, s.tf)
+    >>> bool(np.allclose(m.q([0.0, s.tf]), [s.q_start[:2], [s.q_end[0], sum(s.q_end[1:])]]))
+    True
+    """
+
+    arm: object
+    q_start: np.ndarray
+    q_end: np.ndarray
+    tf: float
+    plan: None = None
+
+    @classmethod
+    def of(cls, arm, q_start, q_end, tf: float) -> "EquivalentArmMotion":
+        """The equivalent arm of ``arm`` between joint configurations of ``arm`` (rad), over ``tf`` (s)."""
+        n_a = arm.n_motors
+        fuse = lambda q: np.concatenate([np.asarray(q[: n_a - 1], float), [float(np.sum(q[n_a - 1:]))]])  # noqa: E731
+        return cls(fused_chain(arm), fuse(q_start), fuse(q_end), float(tf))
+
+    def q(self, t) -> np.ndarray:
+        """Joint angles of the fused chain (N, n_motors) (rad) at times ``t`` (s), at rest outside [0, tf]."""
+        from .planning import rest_to_rest_polynomial
+
+        u = np.clip(np.asarray(t, dtype=float) / self.tf, 0.0, 1.0)
+        s = np.polynomial.polynomial.polyval(u, rest_to_rest_polynomial(2))
+        return self.q_start + s[:, None] * (self.q_end - self.q_start)
+
+
 def evaluate(
     scenario: Scenario,
     *,

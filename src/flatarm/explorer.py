@@ -104,10 +104,11 @@ def build_app(scenario):
         except (FlatarmError, TypeError, ValueError) as exc:  # shown on the page, never a dead page
             message.object = f"{exc}"
             return
-        for name, data in _region_data(ev).items():  # only the data travel to the browser: no image to encode
-            sources[name].data = data
-        numbers.object = area_text(ev.summary())
-        message.object = ""
+        with pn.io.hold():  # one message to the browser for all of it
+            for name, data in _region_data(ev).items():  # only the data travel: no image to encode
+                sources[name].data = data
+            numbers.object = area_text(ev.summary())
+            message.object = ""
 
     for widget in (k, tf, zeta, model):
         widget.param.watch(update, "value")

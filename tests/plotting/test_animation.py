@@ -40,3 +40,32 @@ def test_animate_command_and_its_errors(tmp_path, capsys):
     with pytest.raises(FlatarmError, match="at most 5000 frames"):
         animate(ClosedFormMotion(__import__("flatarm").load_preset("paper").plan()), tmp_path / "x.gif",
                 fps=100, duration=100)
+
+
+def test_side_by_side_plain_and_equivalent_arm_end_on_their_final_poses(paper, tmp_path):
+    from flatarm.evaluate import EquivalentArmMotion
+
+    equivalent = EquivalentArmMotion.of(paper.arm, paper.q_start, paper.q_end, paper.tf)
+    result = animate([ClosedFormMotion(paper.plan()), equivalent], tmp_path / "two.gif", labels=["flat", "rigid"],
+                     fps=10, duration=0.6, size=(400, 340))
+    gif = Image.open(result.path)
+    assert gif.size == (800, 340) and gif.n_frames == len(result.frame_times) == 7
+    assert result.tip_pixels.shape == (7, 2, 2)
+    last = result.tip_pixels[-1]
+    assert last[0][0] < 400 <= last[1][0]  # each tip in its own panel
+    gif.seek(gif.n_frames - 1)
+    assert dark_near(gif, last[0]) and dark_near(gif, last[1])
+    gif.seek(0)
+    assert not dark_near(gif, last[0]) and not dark_near(gif, last[1])
+    # both arms reach the same tip at the end: the fused chain is the arm with its passive joint straight
+    assert np.allclose(last[1] - last[0], [400, 0], atol=1.5)
+
+
+def test_animate_compare_option(tmp_path, capsys):
+    out = tmp_path / "c.gif"
+    assert main(["animate", "--fps", "5", "--compare", "robust1", "--out", str(out), "--quiet"]) == 0
+    assert Image.open(out).size == (1440, 560)
+    assert main(["animate", "--compare", "nonsense", "--out", str(out)]) == 2
+    assert "--compare = 'nonsense' must be equivalent, plain, robust1" in capsys.readouterr().err
+    with pytest.raises(FlatarmError, match="1 to 3 motions"):
+        animate([], tmp_path / "x.gif")

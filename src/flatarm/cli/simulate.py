@@ -129,18 +129,48 @@ def register(sub) -> None:
     register_explore(sub)
 
 
+def _compared_motion(args, scenario, model: str):
+    """The motion ``--compare`` names, drawn beside the scenario's, and its label."""
+    from dataclasses import replace
+
+    from ..evaluate import EquivalentArmMotion
+    from ..motions import make_motion
+    from ..scenario import load_scenario
+
+    what = args.compare
+    if what == "equivalent":
+        return EquivalentArmMotion.of(scenario.arm, scenario.q_start, scenario.q_end, scenario.tf), \
+            "equivalent fully actuated arm"
+    if what in ("plain", "robust1", "robust2", "robust3"):
+        order = 0 if what == "plain" else int(what[-1])
+        other = replace(scenario, robust_order=order)
+        return make_motion(other.plan(), model, t_after=args.t_after), \
+            "plain flat plan" if order == 0 else f"robust flat plan, order {order}"
+    path = Path(what)
+    if path.suffix != ".toml" or not path.is_file():
+        raise FlatarmError(f"--compare = {what!r} must be equivalent, plain, robust1, robust2, robust3 or an "
+                           "existing scenario file (.toml)")
+    return make_motion(load_scenario(path).plan(), model, t_after=args.t_after), path.stem
+
+
 def cmd_animate(args) -> int:
-    """`flatarm animate`: the arm moving, as GIF or MP4."""
+    """`flatarm animate`: the arm moving, as GIF or MP4 (beside a second motion with ``--compare``)."""
     from ..motions import make_motion
     from ..plotting.animation import animate
     from .common import progress_for
 
     scenario = scenario_from_args(args)
     model = "servo" if args.drive == "servo" else "closed-form"
-    motion = make_motion(scenario.plan(), model, t_after=args.t_after)
+    motions = [make_motion(scenario.plan(), model, t_after=args.t_after)]
+    labels = None
+    if args.compare:
+        other, label = _compared_motion(args, scenario, model)
+        motions.append(other)
+        labels = [f"robust flat plan, order {scenario.robust_order}" if scenario.robust_order else "flat plan", label]
     progress = progress_for(args, "frames")
     try:
-        result = animate(motion, args.out, obstacles=scenario.obstacles, t_end=scenario.tf + args.t_after,
+        result = animate(motions, args.out, labels=labels, obstacles=scenario.obstacles,
+                         t_end=max(scenario.tf, getattr(motions[-1], "tf", scenario.tf)) + args.t_after,
                          fps=args.fps, duration=args.duration, size=(args.width, args.height), progress=progress)
     finally:
         if progress is not None:
@@ -162,6 +192,9 @@ def register_animate(sub) -> None:
     p.add_argument("--width", type=int, default=720, help="width (px)")
     p.add_argument("--height", type=int, default=560, help="height (px)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument("--compare", default=None, metavar="WHAT",
+                   help="draw a second motion side by side: equivalent (the equivalent fully actuated arm), plain, "
+                        "robust1, robust2, robust3 (the same move planned so), or a scenario FILE.toml")
     p.add_argument("--out", type=Path, required=True, help="FILE.gif, or FILE.mp4 (needs ffmpeg)")
     p.set_defaults(func=cmd_animate)
 
