@@ -9,6 +9,8 @@ from __future__ import annotations
 import contextlib
 import io
 import pkgutil
+import shutil
+from dataclasses import replace
 from pathlib import Path
 
 HERE = Path(__file__).parent
@@ -71,6 +73,7 @@ def _figures() -> None:
     from PIL import Image
 
     from flatarm import evaluate, load_preset
+    from flatarm.dynamics import ClosedFormMotion
     from flatarm.outputs import write_simulation_outputs
     from flatarm.plotting.animation import animate
 
@@ -83,9 +86,33 @@ def _figures() -> None:
     for name, k in (("start", 0), ("middle", frames.n_frames // 2), ("end", frames.n_frames - 1)):
         frames.seek(k)
         frames.convert("RGB").save(GENERATED / f"frame_{name}.png")
+    robust = replace(scenario, robust_order=1)
+    pair = animate([ev.motion, ClosedFormMotion(robust.plan())], GENERATED / "plain_robust.gif",
+                   labels=["plain flat plan", "robust flat plan, order 1"], fps=5, size=(480, 380))
+    frames = Image.open(pair.path)
+    frames.seek(frames.n_frames // 2)
+    frames.convert("RGB").save(GENERATED / "frame_side_by_side.png")
+
+
+def _explorer_screenshot() -> None:
+    """A screenshot of ``flatarm explore`` in headless Chromium, made by this build (a warning, and so an error
+    under ``-W``, where Chromium or Playwright is missing)."""
+    from sphinx.util import logging
+
+    from flatarm import load_preset
+    from flatarm.errors import FlatarmError
+    from flatarm.explorer import screenshot
+
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            screenshot(load_preset("paper"), GENERATED / "explorer.png")
+    except FlatarmError as exc:
+        logging.getLogger(__name__).warning(f"no explorer screenshot: {exc}; showing the committed one")
+        shutil.copyfile(HERE / "images" / "explorer.png", GENERATED / "explorer.png")
 
 
 GENERATED.mkdir(exist_ok=True)
 _api_page()
 _cli_page()
 _figures()
+_explorer_screenshot()

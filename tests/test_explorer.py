@@ -93,17 +93,95 @@ def test_stiffness_change_redraws_the_area_of_flatarm_simulate(explorer, tmp_pat
     assert pixels.std() > 10  # not blank: text, axes and the region are drawn
 
 
-def test_bad_value_shows_a_message_not_a_dead_page():
-    from flatarm import load_preset
-    from flatarm.explorer import build_app
+def test_bad_value_shows_a_message_not_a_dead_page(explorer_app):
+    e = explorer_app
+    e.stiffness.value = -1.0
+    assert "stiffness" in e.message.object and "must" in e.message.object
+    e.stiffness.value = 2.0e-3
+    assert e.message.object == ""
+    e.q_end.value = "180, 45"
+    assert e.message.object == "end joints = '180, 45' must be 3 finite angles in degrees"
+    e.q_end.value = "180, 45, 0"
+    e.via.value = "0.9, 100, 200"
+    assert e.message.object == "via point 1: t = 0.9 s must be inside the motion, in (0, tf = 0.6) s"
+    e.via.value = "0.3 x 1"
+    assert "must be three numbers" in e.message.object
+    e.via.value = ""
+    e.obstacles.filename, e.obstacles.value = "cell.toml", b"[[obstacles]]\npolygon = 1\n"
+    assert "cell.toml [obstacles #1]: unknown key 'polygon'" in e.message.object
+    assert e.message.object.count("\n") == 0  # one line
 
-    app = build_app(load_preset("paper"))
-    column = app[0]
-    k, message = column[1], column[6]
-    k.value = -1.0
-    assert "stiffness" in message.object and "must" in message.object
-    k.value = 2.0e-3
-    assert message.object == ""
+
+@pytest.fixture
+def explorer_app():
+    from flatarm import load_preset
+    from flatarm.explorer import Explorer
+
+    return Explorer(load_preset("paper"))
+
+
+def shown_area(e) -> float:
+    return float(e.numbers.object.split("**swept area**")[1].split("m²")[0])
+
+
+def test_dragging_the_end_tip_replans_to_the_inverse_kinematics(explorer_app):
+    from flatarm.kinematics import tip_and_back_end
+
+    e = explorer_app
+    old = dict(e.sources["handles"].data)
+    new = {k: list(v) for k, v in old.items()}
+    new["x"][1], new["y"][1] = 100.0, 200.0  # the red handle: the end tip (mm)
+    e._dragged("data", old, new)
+    assert e.message.object == ""
+    q_end = e.scenario().q_end
+    assert tip_and_back_end(e.base.arm, np.array([q_end]))[0][0] * 1e3 == pytest.approx([100, 200], abs=0.02)
+    assert e.sources["handles"].data["x"][1] == pytest.approx(100, abs=0.02)  # redrawn where it was dropped
+    new["x"][1], new["y"][1] = 900.0, 0.0
+    e._dragged("data", old, new)
+    assert "tip" in e.message.object and "reach" in e.message.object
+
+
+def test_via_point_robust_order_and_obstacles_change_what_is_shown(explorer_app):
+    from dataclasses import replace
+
+    from flatarm.evaluate import evaluate
+    from flatarm.geometry.obstacles import Obstacle
+
+    e = explorer_app
+    plain = shown_area(e)
+    e.via.value = "0.3, 0, 250"
+    assert e.message.object == "" and shown_area(e) != plain
+    s = e.scenario()
+    assert len(s.via) == 1 and s.via[0].tip == pytest.approx((0.0, 0.25))
+    assert shown_area(e) == round(evaluate(s).summary()["swept_area_m2"], 4)
+    e.via.value = ""
+    e.robust.value = "robust, order 1"
+    assert e.scenario().robust_order == 1 and shown_area(e) == round(
+        evaluate(replace(e.scenario())).summary()["swept_area_m2"], 4)
+    e.robust.value = "plain flat plan"
+    e.obstacles.filename = "post.toml"
+    e.obstacles.value = b"[[obstacles]]\npolygon_m = [[0.0, 0.25], [0.02, 0.25], [0.02, 0.27], [0.0, 0.27]]\n"
+    assert e.scenario().obstacles == (Obstacle(((0.0, 0.25), (0.02, 0.25), (0.02, 0.27), (0.0, 0.27)),
+                                               "obstacle 1"),)
+    assert "**obstacles** collision" in e.numbers.object
+    assert len(e.sources["obstacles"].data["xs"]) == 1
+
+
+def test_map_marker_sits_at_the_design_and_the_curve_is_the_map(explorer_app):
+    from flatarm.valley import area_over_time_ratio
+
+    e = explorer_app
+    s = e.scenario()
+    assert e.map_sources["marker"].data == {"x": [s.tf], "y": [s.arm.natural_period]}
+    e.tf.value = 0.5
+    assert e.map_sources["marker"].data["x"] == [0.5]
+    # the map is one curve of tf / T: scaling tf and T together (same damping ratio) keeps the area
+    doubled = s.with_changes(tf=2 * s.tf, natural_period=2 * s.arm.natural_period)
+    r = s.tf / s.arm.natural_period
+    assert area_over_time_ratio(doubled, [r])[0] == pytest.approx(area_over_time_ratio(s, [r])[0], rel=2e-4)
+    image = e.map_sources["image"].data["image"][0]
+    assert image.shape == (120, 120) and np.isfinite(image).mean() > 0.95
+    assert len(e.map_sources["valley"].data["xs"]) >= 1
 
 
 def test_bad_port_is_refused(capsys):

@@ -1,18 +1,24 @@
-"""``flatarm explore``: an interactive page on loopback: change the spring or the motion time, see the region change.
+"""``flatarm explore``: an interactive page on loopback: change the spring, the motion or the cell, see the region change.
 
 Built on Panel (HoloViz, on Bokeh): a well-kept framework for scientific
 apps that serves plain Python callbacks over a websocket, with no
-JavaScript of ours.  The figure is a Bokeh plot whose data sources are
-updated in place, so a change sends only the new region and paths to the
-browser (a matplotlib image had to be encoded as a PNG every time, which
-took most of the redraw).  Every change re-plans,
-re-simulates and re-measures the scenario with :func:`flatarm.evaluate`; a
-value the library refuses shows its one-line message on the page.
+JavaScript of ours.  The figures are Bokeh plots whose data sources are
+updated in place, so a change sends only the new region, paths and curves
+to the browser (a matplotlib image had to be encoded as a PNG every time,
+which took most of the redraw), all in one message.  Every change
+re-plans, re-simulates and re-measures the scenario with
+:func:`flatarm.evaluate`; a value the library refuses shows its one-line
+message on the page.  The (tf, T) map is one curve of the time ratio
+(:func:`flatarm.valley.area_over_time_ratio`), recomputed only when what it
+depends on changes, after the redraw, so dragging the stiffness or the
+motion time only moves its marker.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
@@ -22,98 +28,372 @@ from .errors import FlatarmError
 DRAW_TOLERANCE_M = 1e-4
 #: CSS classes the page's parts carry (what a browser test looks for).
 AREA_CLASS, MESSAGE_CLASS = "flatarm-area", "flatarm-message"
+#: Time ratios tf/T of the map's curve, and its grid (cells per side).
+MAP_RATIOS, MAP_CELLS = 28, 120
+#: Panel waits this long (ms) after a change from the browser before handling it (its default, 50 ms, was a
+#: third of the redraw); changes that arrive meanwhile are still merged into one, so a drag stays smooth.
+DEBOUNCE_MS = 5
+ROBUST_OPTIONS = {"plain flat plan": 0, "robust, order 1": 1, "robust, order 2": 2, "robust, order 3": 3}
+
+
+def _rings_xy(geometry) -> tuple[list, list]:
+    """Bokeh multi-polygon columns (mm) of a shapely (multi)polygon, simplified below a pixel."""
+    import shapely
+
+    shape = shapely.simplify(geometry, DRAW_TOLERANCE_M)
+    polys = [g for g in shapely.get_parts(shape) if g.geom_type == "Polygon" and not g.is_empty]
+    rings = [[[np.asarray(r.coords) * 1e3 for r in (p.exterior, *p.interiors)]] for p in polys]
+    return [[[r[:, 0] for r in poly[0]]] for poly in rings], [[[r[:, 1] for r in poly[0]]] for poly in rings]
 
 
 def _region_data(ev) -> dict:
-    """The swept region, paths and poses of an evaluation as Bokeh column data (mm)."""
-    import shapely
+    """The swept regions, paths, poses, tip handles and time curves of an evaluation as Bokeh column data."""
+    from .kinematics import link_outlines, tip_and_back_end
 
-    from .kinematics import link_outlines
-
-    # drawn simplified to 0.1 mm (far below a pixel): fewer vertices to send; the area shown is the exact one
-    shape = shapely.simplify(ev.area.region.geometry, DRAW_TOLERANCE_M)
-    polys = [g for g in shapely.get_parts(shape) if g.geom_type == "Polygon" and not g.is_empty]
-    xs = [[[np.asarray(r.coords)[:, 0] * 1e3 for r in (poly.exterior, *poly.interiors)]] for poly in polys]
-    ys = [[[np.asarray(r.coords)[:, 1] * 1e3 for r in (poly.exterior, *poly.interiors)]] for poly in polys]
-    arm = ev.plan.arm
-    poses = [o[0] * 1e3 for q in (ev.plan.q_start, ev.motion.q_end) for o in link_outlines(arm, q[None, :])]
-    return {"region": {"xs": xs, "ys": ys},
+    arm, plan = ev.plan.arm, ev.plan
+    xs, ys = _rings_xy(ev.area.region.geometry)
+    exs, eys = _rings_xy(ev.equivalent_area.region.geometry) if ev.equivalent_area else ([], [])
+    ends = np.array([plan.q_start, plan.q_end])
+    poses = [o[0] * 1e3 for q in (plan.q_start, ev.motion.q_end) for o in link_outlines(arm, q[None, :])]
+    tips = tip_and_back_end(arm, ends)[0] * 1e3
+    t = ev.result.t
+    curves = {"t": t, **{f"q{i + 1}": ev.result.q[:, i] for i in range(arm.n_links)},
+              **{f"tau{i + 1}": plan.torque(np.clip(t, 0, plan.tf))[:, i] * (t <= plan.tf)
+                 for i in range(arm.n_motors)}}
+    return {"region": {"xs": xs, "ys": ys}, "equivalent": {"xs": exs, "ys": eys},
             "tip": {"x": ev.result.tip[:, 0] * 1e3, "y": ev.result.tip[:, 1] * 1e3},
             "back": {"x": ev.result.back_end[:, 0] * 1e3, "y": ev.result.back_end[:, 1] * 1e3},
-            "poses": {"xs": [p[:, 0] for p in poses], "ys": [p[:, 1] for p in poses]}}
-
-
-def _bokeh_figure(sources: dict, reach_mm: float, obstacles):
-    """A Bokeh figure of the swept region (as Figure 7) drawn from column data sources updated in place."""
-    from bokeh.plotting import figure
-
-    fig = figure(width=620, height=520, match_aspect=True, x_range=(-reach_mm, reach_mm),
-                 y_range=(-0.75 * reach_mm, reach_mm), x_axis_label="x (mm)", y_axis_label="y (mm)",
-                 toolbar_location="above", tools="pan,wheel_zoom,reset,save")
-    for ob in obstacles:
-        p = np.asarray(ob.polygon) * 1e3
-        fig.patch(p[:, 0], p[:, 1], fill_color="#bbbbbb", line_color="#444444", hatch_pattern="/")
-    fig.multi_polygons("xs", "ys", source=sources["region"], fill_color="#9ecae1", line_color="#3182bd")
-    fig.line("x", "y", source=sources["tip"], color="red", line_width=1.5, legend_label="tip")
-    fig.line("x", "y", source=sources["back"], color="blue", line_width=1.5, legend_label="back-end")
-    fig.multi_line("xs", "ys", source=sources["poses"], color="black", line_width=3)
-    fig.legend.location = "bottom_center"
-    return fig
+            "poses": {"xs": [p[:, 0] for p in poses], "ys": [p[:, 1] for p in poses]},
+            "handles": {"x": tips[:, 0], "y": tips[:, 1], "color": ["#2ca02c", "#d62728"]},
+            "curves": curves}
 
 
 def area_text(summary: dict) -> str:
     """The numbers shown beside the figure (4 significant decimals, as ``flatarm simulate`` prints them)."""
-    return (f"**swept area** {summary['swept_area_m2']:.4f} m²  \n"
+    text = (f"**swept area** {summary['swept_area_m2']:.4f} m²  \n"
             f"**equivalent fully actuated arm** {summary['equivalent_area_m2']:.4f} m²  \n"
             f"**reduction** {summary['area_reduction_pct']:.2f} %  \n"
             f"**peak torques** {', '.join(f'{x:.3f}' for x in summary['peak_torque_nm'])} N m  \n"
             f"**max passive swing** {summary['max_abs_passive_rad']:.3f} rad")
+    if "min_clearance_m" in summary:
+        text += (f"  \n**obstacles** {'collision' if summary['collision'] else 'clear'}, "
+                 f"min clearance {summary['min_clearance_m'] * 1e3:.1f} mm")
+    return text
+
+
+def degrees_text(q) -> str:
+    """Joint angles (rad) as the text of a joints field: degrees to 1e-4 (a tip within a micrometre)."""
+    return ", ".join(f"{round(math.degrees(v), 4):g}" for v in q)
+
+
+def parse_joints(text: str, arm, name: str) -> tuple[float, ...]:
+    """Joint angles (rad) from ``text``: the arm's n angles in degrees, separated by commas or spaces."""
+    parts = [p for p in text.replace(",", " ").split() if p]
+    try:
+        values = [math.radians(float(p)) for p in parts]
+    except ValueError:
+        raise FlatarmError(f"{name} = {text!r} must be {arm.n_links} angles in degrees") from None
+    if len(values) != arm.n_links or not all(map(math.isfinite, values)):
+        raise FlatarmError(f"{name} = {text!r} must be {arm.n_links} finite angles in degrees")
+    return tuple(values)
+
+
+def parse_vias(text: str, tf: float) -> tuple:
+    """Tip via points from ``text``: one per line, ``t (s), x (mm), y (mm)``."""
+    from .via import Via
+
+    out = []
+    for i, line in enumerate(ln for ln in text.splitlines() if ln.strip()):
+        parts = line.replace(",", " ").split()
+        try:
+            t, x, y = (float(p) for p in parts)
+        except ValueError:
+            raise FlatarmError(f"via point {i + 1}: {line.strip()!r} must be three numbers: t (s), x (mm), "
+                               "y (mm)") from None
+        if not 0.0 < t < tf:
+            raise FlatarmError(f"via point {i + 1}: t = {t:g} s must be inside the motion, in (0, tf = {tf:g}) s")
+        out.append(Via(t=t, tip=(x * 1e-3, y * 1e-3), label=f"via point {i + 1}"))
+    return tuple(out)
+
+
+def parse_obstacles(filename: str, content: bytes) -> tuple:
+    """Obstacles from an uploaded file's bytes: a TOML obstacles file, or a DXF drawing."""
+    import tempfile
+    import tomllib
+
+    from .geometry.obstacles import load_obstacles, obstacles_from_document
+
+    if filename.lower().endswith(".dxf"):
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / Path(filename).name
+            path.write_bytes(content)
+            return load_obstacles(path)
+    try:
+        doc = tomllib.loads(content.decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise FlatarmError(f"{filename}: not a valid TOML obstacles file ({exc})") from None
+    return obstacles_from_document(doc, where=filename, base_dir=Path.cwd())
+
+
+def _map_data(scenario, k_span, tf_span, curve) -> dict:
+    """The (tf, T) map as an image of ``area(tf/T)`` over the sliders' span, and the valley ``tf = r* T``."""
+    ratios, areas = curve
+    J = scenario.arm.link_inertias[-1]
+    periods = np.sort(2 * np.pi * np.sqrt(J / np.asarray(k_span, float)))
+    tf_grid = np.linspace(*tf_span, MAP_CELLS)
+    T_grid = np.linspace(*periods, MAP_CELLS)
+    finite = np.isfinite(areas)
+    image = np.interp(np.log(tf_grid[None, :] / T_grid[:, None]), np.log(ratios[finite]), areas[finite],
+                      left=np.nan, right=np.nan)
+    inner = np.flatnonzero((areas[1:-1] < areas[:-2]) & (areas[1:-1] <= areas[2:])) + 1  # local minima of the curve
+    lines = []
+    for r in ratios[inner]:  # the line tf = r* T, clipped to the map
+        T = np.linspace(max(periods[0], tf_span[0] / r), min(periods[1], tf_span[1] / r), 2)
+        if T[0] < T[1]:
+            lines.append((r * T, T))
+    return {"image": {"image": [image], "x": [tf_span[0]], "y": [periods[0]], "dw": [tf_span[1] - tf_span[0]],
+                      "dh": [periods[1] - periods[0]]},
+            "valley": {"xs": [list(x) for x, _ in lines], "ys": [list(y) for _, y in lines]}}
+
+
+def _figures(sources: dict, scenario, map_sources: dict, k_span, tf_span):
+    """The Bokeh figures: the swept region (as Figure 7) with draggable tips, the time curves and the (tf, T) map."""
+    from bokeh.models import ColorBar, LinearColorMapper, PointDrawTool, Range1d
+    from bokeh.palettes import Category10, Viridis256
+    from bokeh.plotting import figure
+
+    reach = 1.1e3 * sum(scenario.arm.lengths)
+    region = figure(width=560, height=470, match_aspect=True, x_range=(-reach, reach), y_range=(-0.75 * reach, reach),
+                    x_axis_label="x (mm)", y_axis_label="y (mm)", toolbar_location="above",
+                    tools="pan,wheel_zoom,reset,save", title="swept region (drag the green start or red end tip)")
+    region.patches("xs", "ys", source=sources["obstacles"], fill_color="#bbbbbb", line_color="#444444",
+                   hatch_pattern="/")
+    region.multi_polygons("xs", "ys", source=sources["region"], fill_color="#9ecae1", line_color="#3182bd")
+    region.multi_polygons("xs", "ys", source=sources["equivalent"], fill_alpha=0.0, line_color="#636363",
+                          line_dash="dashed", legend_label="equivalent fully actuated arm")
+    region.line("x", "y", source=sources["tip"], color="red", line_width=1.5, legend_label="tip")
+    region.line("x", "y", source=sources["back"], color="blue", line_width=1.5, legend_label="back-end")
+    region.multi_line("xs", "ys", source=sources["poses"], color="black", line_width=3)
+    handles = region.scatter("x", "y", source=sources["handles"], size=13, color="color", line_color="black")
+    drag = PointDrawTool(renderers=[handles], add=False, drag=True)
+    region.add_tools(drag)
+    region.toolbar.active_tap = drag
+    region.legend.location = "bottom_center"
+    region.legend.label_text_font_size = "9pt"
+    n, n_a = scenario.arm.n_links, scenario.arm.n_motors
+    # fixed ranges, set with the data: auto-ranging made every redraw lay the page out again (about 40 ms)
+    joints = figure(width=380, height=220, x_axis_label="t (s)", y_axis_label="joint angle (rad)",
+                    toolbar_location=None, x_range=Range1d(0, 1), y_range=Range1d(-1, 1))
+    torques = figure(width=380, height=220, x_axis_label="t (s)", y_axis_label="motor torque (N m)",
+                     toolbar_location=None, x_range=joints.x_range, y_range=Range1d(-1, 1))
+    colors = Category10[10]
+    for i in range(n):
+        joints.line("t", f"q{i + 1}", source=sources["curves"], color=colors[i], legend_label=f"q{i + 1}")
+    for i in range(n_a):
+        torques.line("t", f"tau{i + 1}", source=sources["curves"], color=colors[i], legend_label=f"τ{i + 1}")
+    for f in (joints, torques):
+        f.legend.location = "top_right"
+        f.legend.label_text_font_size = "8pt"
+    periods = np.sort(2 * np.pi * np.sqrt(scenario.arm.link_inertias[-1] / np.asarray(k_span, float)))
+    atlas = figure(width=380, height=300, x_axis_label="motion time tf (s)", y_axis_label="natural period T (s)",
+                   toolbar_location=None, title="swept area (m²), plain plans; valley dashed",
+                   x_range=tuple(tf_span), y_range=tuple(periods))
+    mapper = LinearColorMapper(palette=Viridis256, nan_color="white")
+    atlas.image("image", x="x", y="y", dw="dw", dh="dh", source=map_sources["image"], color_mapper=mapper)
+    atlas.add_layout(ColorBar(color_mapper=mapper, width=8), "right")
+    atlas.multi_line("xs", "ys", source=map_sources["valley"], color="white", line_dash="dashed", line_width=2)
+    atlas.scatter("x", "y", source=map_sources["marker"], size=12, marker="x", color="red", line_width=3)
+    return region, joints, torques, atlas
+
+
+class Explorer:
+    """The explorer's widgets, sources and callbacks for a scenario; :attr:`layout` is the page.
+
+    Attributes
+    ----------
+    stiffness, tf, damping_ratio, damping_model, q_start, q_end, via, robust, obstacles
+        The input widgets (Panel); setting a value redraws.
+    numbers, message : panel.pane.Markdown
+        The numbers shown, and the last refused value's message (empty when none).
+    sources, map_sources : dict of bokeh.models.ColumnDataSource
+        What the figures draw.
+    """
+
+    def __init__(self, scenario):
+        import panel as pn
+        from bokeh.models import ColumnDataSource
+
+        self.base = scenario
+        k0, tf0 = scenario.arm.stiffness[0], scenario.tf
+        self.k_span, self.tf_span = (k0 / 4, k0 * 4), (tf0 / 3, tf0 * 3)
+        slider = dict(fixed_start=None, fixed_end=None)
+        # sliders over a useful span, each with a box to type any value (the library checks it)
+        self.stiffness = pn.widgets.EditableFloatSlider(name="stiffness (N m/rad)", value=k0, start=self.k_span[0],
+                                                        end=self.k_span[1], step=k0 / 100, format="0.00000",
+                                                        css_classes=["flatarm-stiffness"], **slider)
+        self.tf = pn.widgets.EditableFloatSlider(name="motion time tf (s)", value=tf0, start=self.tf_span[0],
+                                                 end=self.tf_span[1], step=tf0 / 100, css_classes=["flatarm-tf"],
+                                                 **slider)
+        self.damping_ratio = pn.widgets.EditableFloatSlider(name="damping ratio", value=scenario.damping_ratio or 0.0,
+                                                            start=0.0, end=0.5, step=0.005,
+                                                            css_classes=["flatarm-zeta"], **slider)
+        self.damping_model = pn.widgets.Select(name="damping model", options=["exact", "paper"],
+                                               value=scenario.damping_model)
+        self.q_start = pn.widgets.TextInput(name="start joints (deg)", value=degrees_text(scenario.q_start),
+                                            css_classes=["flatarm-start"])
+        self.q_end = pn.widgets.TextInput(name="end joints (deg)", value=degrees_text(scenario.q_end),
+                                          css_classes=["flatarm-end"])
+        self.via = pn.widgets.TextAreaInput(name="tip via points: t (s), x (mm), y (mm) per line", value="",
+                                            height=70, css_classes=["flatarm-via"])
+        self.robust = pn.widgets.Select(name="robustness to the spring's error", options=list(ROBUST_OPTIONS),
+                                        value=next(k for k, v in ROBUST_OPTIONS.items()
+                                                   if v == scenario.robust_order))
+        self.obstacles = pn.widgets.FileInput(accept=".toml,.dxf", css_classes=["flatarm-obstacles"])
+        self.obstacle_items = tuple(scenario.obstacles)
+        self.numbers = pn.pane.Markdown("", css_classes=[AREA_CLASS], width=330, height=150)  # fixed: no re-layout
+        self.message = pn.pane.Markdown("", css_classes=[MESSAGE_CLASS], width=330, height=90,
+                                       styles={"color": "#b00020"})
+        empty = {"region": {"xs": [], "ys": []}, "equivalent": {"xs": [], "ys": []}, "tip": {"x": [], "y": []},
+                 "back": {"x": [], "y": []}, "poses": {"xs": [], "ys": []},
+                 "handles": {"x": [], "y": [], "color": []}, "obstacles": {"xs": [], "ys": []},
+                 "curves": {"t": [], **{f"q{i + 1}": [] for i in range(scenario.arm.n_links)},
+                            **{f"tau{i + 1}": [] for i in range(scenario.arm.n_motors)}}}
+        self.sources = {name: ColumnDataSource(data) for name, data in empty.items()}
+        self.map_sources = {"image": ColumnDataSource({"image": [], "x": [], "y": [], "dw": [], "dh": []}),
+                            "valley": ColumnDataSource({"xs": [], "ys": []}),
+                            "marker": ColumnDataSource({"x": [], "y": []})}
+        self._map_key = None
+        self._syncing = False
+        self._sent_ends = None
+        figures = _figures(self.sources, scenario, self.map_sources, self.k_span, self.tf_span)
+        self._curve_figures = figures[1:3]
+        for widget in (self.stiffness, self.tf, self.damping_ratio, self.damping_model, self.q_start, self.q_end,
+                       self.via, self.robust):
+            widget.param.watch(self.update, "value")
+        self.obstacles.param.watch(self._load_obstacles, "value")
+        self.sources["handles"].on_change("data", self._dragged)
+        self._draw_obstacles()
+        self.update()
+        doc = pn.state.curdoc  # served: the page first, the map on the next tick
+        doc.add_next_tick_callback(self.update_map) if doc is not None else self.update_map()
+        controls = pn.Column("## flatarm explorer", self.stiffness, self.tf, self.damping_ratio, self.damping_model,
+                             self.q_start, self.q_end, self.via, self.robust, "obstacles file (TOML or DXF)",
+                             self.obstacles, self.numbers, self.message, width=350)
+        self.layout = pn.Row(controls, pn.pane.Bokeh(figures[0]),
+                             pn.Column(pn.pane.Bokeh(figures[1]), pn.pane.Bokeh(figures[2]),
+                                       pn.pane.Bokeh(figures[3])))
+        for widget in self.layout.select(pn.widgets.Widget):  # the sliders' inner number boxes too
+            widget._debounce = DEBOUNCE_MS
+
+    def scenario(self):
+        """The scenario the inputs describe (raises FlatarmError for a refused value)."""
+        s = self.base.with_changes(stiffness=float(self.stiffness.value), tf=float(self.tf.value),
+                                   damping_ratio=float(self.damping_ratio.value),
+                                   damping_model=self.damping_model.value)
+        return replace(s, q_start=parse_joints(self.q_start.value, s.arm, "start joints"),
+                       q_end=parse_joints(self.q_end.value, s.arm, "end joints"),
+                       via=parse_vias(self.via.value, s.tf), robust_order=ROBUST_OPTIONS[self.robust.value],
+                       obstacles=self.obstacle_items, linear_range=None)
+
+    def update(self, *_):
+        """Re-plan, re-simulate and redraw; a refused value shows its message instead."""
+        import panel as pn
+
+        from .evaluate import evaluate
+
+        try:
+            s = self.scenario()
+            ev = evaluate(s, samples=240)  # 240 path samples: smooth on screen
+        except (FlatarmError, TypeError, ValueError) as exc:  # shown on the page, never a dead page
+            self.message.object = f"{exc}"
+            return
+        with pn.io.hold():  # one message to the browser for all of it
+            self._syncing = True
+            try:
+                ends = (s.q_start, s.q_end)
+                for name, data in _region_data(ev).items():  # only the data travel: no image to encode
+                    if name in ("equivalent", "handles") and self._sent_ends == ends:
+                        continue  # these depend on the end poses only: nothing new to send or draw
+                    self.sources[name].data = data
+                self._sent_ends = ends
+                self._set_curve_ranges(self.sources["curves"].data)
+            finally:
+                self._syncing = False
+            self.map_sources["marker"].data = {"x": [s.tf], "y": [s.arm.natural_period]}
+            self.numbers.object = area_text(ev.summary())
+            self.message.object = ""
+        key = (s.damping_ratio, s.damping_model, s.q_start, s.q_end)
+        if self._map_key is not None and key != self._map_key:  # the map changes too: after this redraw is sent
+            doc = pn.state.curdoc
+            doc.add_next_tick_callback(self.update_map) if doc is not None else self.update_map()
+
+    def _set_curve_ranges(self, curves: dict) -> None:
+        """Fit the time curves' fixed ranges to their data (5 % margins)."""
+        t = curves["t"]
+        self._curve_figures[0].x_range.update(start=float(t[0]), end=float(t[-1]))
+        for fig, prefix in zip(self._curve_figures, ("q", "tau")):
+            values = np.concatenate([np.asarray(v) for k, v in curves.items() if k.startswith(prefix)])
+            lo, hi = float(values.min()), float(values.max())
+            pad = 0.05 * max(hi - lo, 1e-9)
+            fig.y_range.update(start=lo - pad, end=hi + pad)
+
+    def update_map(self):
+        """Recompute the (tf, T) map's curve for the current inputs (:data:`MAP_RATIOS` swept areas)."""
+        from .valley import area_over_time_ratio
+
+        try:
+            s = self.scenario()
+        except FlatarmError:
+            return
+        key = (s.damping_ratio, s.damping_model, s.q_start, s.q_end)
+        s = replace(s, robust_order=0)  # the paper's map, of plain flat plans (robust ones at tf << T are violent)
+        J = s.arm.link_inertias[-1]
+        periods = 2 * np.pi * np.sqrt(J / np.asarray(self.k_span))
+        lo, hi = self.tf_span[0] / periods.max(), self.tf_span[1] / periods.min()
+        ratios = np.geomspace(lo, hi, MAP_RATIOS)
+        curve = (ratios, area_over_time_ratio(s, ratios))
+        for name, data in _map_data(s, self.k_span, self.tf_span, curve).items():
+            self.map_sources[name].data = data
+        self._map_key = key
+
+    def _dragged(self, attr, old, new):
+        """A tip handle was dragged: the inverse kinematics sets that end's joints (passive joints straight)."""
+        from .kinematics import inverse_kinematics
+
+        if self._syncing:
+            return
+        moved = [i for i in range(min(len(old["x"]), len(new["x"])))
+                 if (old["x"][i], old["y"][i]) != (new["x"][i], new["y"][i])]
+        if not moved:
+            return
+        i = moved[0]
+        field = self.q_start if i == 0 else self.q_end
+        try:
+            current = parse_joints(field.value, self.base.arm, "joints")
+            elbow = "ccw" if self.base.arm.n_motors < 2 or current[1] >= 0 else "cw"
+            q = inverse_kinematics(self.base.arm, (new["x"][i] * 1e-3, new["y"][i] * 1e-3), elbow=elbow)
+        except FlatarmError as exc:
+            self.message.object = f"{exc}"
+            return
+        field.value = degrees_text(q)
+
+    def _load_obstacles(self, *_):
+        try:
+            self.obstacle_items = parse_obstacles(self.obstacles.filename or "obstacles.toml", self.obstacles.value)
+        except FlatarmError as exc:
+            self.message.object = f"{exc}"
+            return
+        self._draw_obstacles()
+        self.update()
+
+    def _draw_obstacles(self):
+        polys = [np.asarray(ob.polygon) * 1e3 for ob in self.obstacle_items]
+        self.sources["obstacles"].data = {"xs": [p[:, 0] for p in polys], "ys": [p[:, 1] for p in polys]}
 
 
 def build_app(scenario):
-    """The explorer's Panel layout for ``scenario``: inputs, the numbers, a message line and the figure."""
-    import panel as pn
-
-    from .evaluate import evaluate
-
-    k0, tf0 = scenario.arm.stiffness[0], scenario.tf
-    # sliders over a useful span, each with a box to type any value (the library checks it)
-    k = pn.widgets.EditableFloatSlider(name="stiffness (N m/rad)", value=k0, start=k0 / 4, end=k0 * 4, step=k0 / 100,
-                                       fixed_start=None, fixed_end=None, css_classes=["flatarm-stiffness"],
-                                       format="0.00000")
-    tf = pn.widgets.EditableFloatSlider(name="motion time tf (s)", value=tf0, start=tf0 / 3, end=tf0 * 3,
-                                        step=tf0 / 100, fixed_start=None, fixed_end=None, css_classes=["flatarm-tf"])
-    zeta = pn.widgets.EditableFloatSlider(name="damping ratio", value=scenario.damping_ratio or 0.0, start=0.0,
-                                          end=0.5, step=0.005, fixed_start=None, fixed_end=None,
-                                          css_classes=["flatarm-zeta"])
-    model = pn.widgets.Select(name="damping model", options=["exact", "paper"], value=scenario.damping_model)
-    numbers = pn.pane.Markdown("", css_classes=[AREA_CLASS], width=320)
-    message = pn.pane.Markdown("", css_classes=[MESSAGE_CLASS], width=320, styles={"color": "#b00020"})
-    from bokeh.models import ColumnDataSource
-
-    sources = {name: ColumnDataSource(data) for name, data in
-               {"region": {"xs": [], "ys": []}, "tip": {"x": [], "y": []}, "back": {"x": [], "y": []},
-                "poses": {"xs": [], "ys": []}}.items()}
-    figure = pn.pane.Bokeh(_bokeh_figure(sources, 1.1e3 * sum(scenario.arm.lengths), scenario.obstacles))
-
-    def update(*_):
-        try:
-            s = scenario.with_changes(stiffness=float(k.value), tf=float(tf.value), damping_ratio=float(zeta.value),
-                                      damping_model=model.value)
-            ev = evaluate(replace(s, linear_range=None), samples=240)  # 240 path samples: smooth on screen
-        except (FlatarmError, TypeError, ValueError) as exc:  # shown on the page, never a dead page
-            message.object = f"{exc}"
-            return
-        with pn.io.hold():  # one message to the browser for all of it
-            for name, data in _region_data(ev).items():  # only the data travel: no image to encode
-                sources[name].data = data
-            numbers.object = area_text(ev.summary())
-            message.object = ""
-
-    for widget in (k, tf, zeta, model):
-        widget.param.watch(update, "value")
-    update()
-    return pn.Row(pn.Column("## flatarm explorer", k, tf, zeta, model, numbers, message, width=340), figure)
+    """The explorer's Panel layout for ``scenario``."""
+    return Explorer(scenario).layout
 
 
 def serve(scenario, *, port: int = 5006, open_browser: bool = True) -> None:
@@ -125,3 +405,64 @@ def serve(scenario, *, port: int = 5006, open_browser: bool = True) -> None:
     origins = [f"127.0.0.1:{port}", f"localhost:{port}"]
     pn.serve(lambda: build_app(scenario), port=port, address="127.0.0.1", show=open_browser,
              websocket_origin=origins, title="flatarm explorer", threaded=False, print=False)
+
+
+def find_chromium() -> str | None:
+    """The path of Debian's ``chromium`` (or ``chromium-browser``), or None."""
+    import shutil
+
+    return shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def screenshot(scenario, path, *, size=(1400, 900), timeout: float = 120.0) -> Path:
+    """Serve the explorer for ``scenario`` on a free loopback port, load it in headless Chromium, save a PNG.
+
+    Waits for the numbers and the (tf, T) map to be drawn.  Needs Playwright
+    for Python and Debian's ``chromium`` (browser downloads are not used).
+
+    Raises
+    ------
+    FlatarmError
+        When Chromium or Playwright is missing, or the page does not draw within ``timeout`` seconds.
+    """
+    import socket
+    import time
+
+    import panel as pn
+
+    chromium = find_chromium()
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        sync_playwright = None
+    if chromium is None or sync_playwright is None:
+        raise FlatarmError("a screenshot needs Debian's chromium (apt-get install chromium) and Playwright for Python "
+                           "(pip install playwright)")
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    apps = []
+    server = pn.serve(lambda: apps.append(Explorer(scenario)) or apps[-1].layout, port=port, address="127.0.0.1",
+                      show=False, threaded=True, start=True, websocket_origin=[f"127.0.0.1:{port}"], print=False)
+    path = Path(path)
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=chromium, args=["--no-sandbox"])
+            try:
+                page = browser.new_page(viewport={"width": size[0], "height": size[1]})
+                page.goto(f"http://127.0.0.1:{port}/", timeout=timeout * 1e3)
+                deadline = time.monotonic() + timeout
+                while not (apps and apps[-1]._map_key is not None and "swept area" in apps[-1].numbers.object):
+                    if time.monotonic() > deadline:
+                        raise FlatarmError(f"the explorer did not draw within {timeout:g} s")
+                    time.sleep(0.2)
+                time.sleep(1.5)  # the map's data reach the browser and are painted
+                path.parent.mkdir(parents=True, exist_ok=True)
+                tmp = path.with_name(f".{path.stem}.partial.png")
+                page.screenshot(path=str(tmp))
+                tmp.replace(path)  # atomic
+            finally:
+                browser.close()
+    finally:
+        server.stop()
+    return path

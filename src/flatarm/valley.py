@@ -66,3 +66,50 @@ def add_valley(ds):
                                {"units": "s", "long_name": "natural period minimising the area, per tf"}),
         area_min_per_tf=("tf", by_tf["area_min"].values, {"units": "m^2"}),
     )
+
+
+def area_over_time_ratio(scenario, ratios, *, rtol: float = 1e-3) -> np.ndarray:
+    """Converged swept area (m²) of ``scenario``'s move at each motion time ``tf = r T`` (natural periods).
+
+    With a constant damping ratio, the passive joint's path, and so the swept
+    area, depends on ``tf`` and the natural period ``T`` only through
+    ``r = tf / T`` (time scales out of the dimensionless equations), so this
+    one curve is the whole (tf, T) map: ``area(tf, T) = curve(tf / T)``, and
+    its minima are the map's valley ``tf = r* T``.  Via points fix times, not
+    ratios, so they are left out.
+
+    Parameters
+    ----------
+    ratios : array_like (N,)
+        Motion times in natural periods.
+
+    Returns
+    -------
+    ndarray (N,)
+        NaN where a motion cannot be planned.
+
+    Examples
+    --------
+    >>> from flatarm import load_preset
+    >>> s = load_preset("paper")
+    >>> r0 = s.tf / s.arm.natural_period
+    >>> a = area_over_time_ratio(s, [r0])
+    >>> bool(abs(a[0] - 0.1533) < 2e-4)
+    True
+    """
+    from dataclasses import replace
+
+    from .errors import FlatarmError
+    from .evaluate import motion_swept_area
+    from .motions import make_motion
+
+    base = replace(scenario, via=(), linear_range=None)
+    period = scenario.arm.natural_period
+    out = []
+    for r in np.asarray(ratios, dtype=float):
+        try:
+            s = base.with_changes(tf=float(r) * period)
+            out.append(motion_swept_area(s.arm, make_motion(s.plan(), "closed-form"), rtol=rtol).area)
+        except FlatarmError:
+            out.append(np.nan)
+    return np.array(out)

@@ -204,6 +204,11 @@ def cmd_explore(args) -> int:
     from ..explorer import serve
 
     scenario = scenario_from_args(args)
+    if args.screenshot is not None:
+        from ..explorer import screenshot
+
+        print(f"wrote {screenshot(scenario, args.screenshot)}")
+        return 0
     print(f"flatarm explorer on http://127.0.0.1:{args.port}/ (Ctrl-C to stop)", flush=True)
     serve(scenario, port=args.port, open_browser=not args.no_browser)
     return 0
@@ -215,4 +220,6 @@ def register_explore(sub) -> None:
     add_scenario_options(p)
     p.add_argument("--port", type=int, default=5006, help="loopback port (default 5006)")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    p.add_argument("--screenshot", type=Path, default=None, metavar="FILE.png",
+                   help="serve the page on a free loopback port, save a screenshot from headless chromium, and exit")
     p.set_defaults(func=cmd_explore)

@@ -60,15 +60,21 @@ def obstacles_from_config(items, *, where: str, base_dir: Path) -> tuple[Obstacl
 def load_obstacles(path: str | Path) -> tuple[Obstacle, ...]:
     """Obstacles from a TOML file with ``[[obstacles]]`` tables, or from a DXF file (closed outlines)."""
     from ..io import read_toml
-    from ..schema import ObstaclesFile, validated
     from .cad import polygons_from_dxf
 
     path = Path(path)
     if path.suffix.lower() == ".dxf":
         return tuple(Obstacle(tuple(map(tuple, p)), f"{path.stem} #{j + 1}")
                      for j, p in enumerate(polygons_from_dxf(path)))
-    doc = validated(ObstaclesFile, read_toml(path), where=str(path))
-    return obstacles_from_config(doc.obstacles, where=f"{path} [obstacles]", base_dir=path.parent)
+    return obstacles_from_document(read_toml(path), where=str(path), base_dir=path.parent)
+
+
+def obstacles_from_document(doc: dict, *, where: str, base_dir: Path) -> tuple[Obstacle, ...]:
+    """Obstacles from a parsed obstacles file (``[[obstacles]]`` tables), checked by the schema."""
+    from ..schema import ObstaclesFile, validated
+
+    return obstacles_from_config(validated(ObstaclesFile, doc, where=where).obstacles, where=f"{where} [obstacles]",
+                                 base_dir=base_dir)
 
 
 @dataclass(frozen=True)
