@@ -89,7 +89,7 @@ class Evaluation:
             "rms_torque_nm": m.rms_torque.tolist(),
             "energy_j": m.energy.tolist(),
             key["max_abs_passive"]: float(m.max_abs_passive.max()),
-            "final_passive_offset_rad": r.q[-1, arm.n_motors:].tolist(),
+            "final_passive_offset_rad": self.final_passive_offset(),
         }
         if self.area is not None:
             out["swept_area_m2"] = self.area.area
@@ -103,6 +103,26 @@ class Evaluation:
                        min_clearance_m=c.min_clearance, first_contact_s=c.first_contact_time)
         out.update(self.work_cell())
         return with_legacy_keys(out)
+
+    def final_passive_offset(self) -> list[float]:
+        """Where each passive joint comes to rest after the motion (rad).
+
+        A linear (or stiffening) spring without friction brings it back to 0.
+        With Coulomb friction in the passive joint of a torque-driven arm, the
+        exact stick-slip decay from the state at tf
+        (:func:`flatarm.settling.rest_offsets`).  With friction and a
+        stiffening spring together, or a servo drive with friction, no closed
+        form: the angles at the last simulated time.
+        """
+        from .settling import rest_offsets
+
+        spec = getattr(self.motion, "joint_torques", None) or {}
+        n_a = self.plan.arm.n_motors
+        if "coulomb_friction" not in spec:
+            return [0.0] * self.plan.arm.n_passive
+        if set(spec) == {"coulomb_friction"} and self.motion.method == "ode":
+            return rest_offsets(self.motion, spec["coulomb_friction"]["torque_nm"])
+        return self.result.q[-1, n_a:].tolist()
 
     def work_cell(self) -> dict:
         """Via-point errors and limit margins (empty without via points and limits).

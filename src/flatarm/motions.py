@@ -133,6 +133,8 @@ class OdeMotion(MotionMethods):
     """
 
     method = "ode"
+    #: The named joint torques ``extra_torque`` is made of, when :func:`make_motion` made it (read-only).
+    joint_torques: dict = {}
 
     def __init__(self, plan: Plan, *, extra_torque: Callable | None = None, t_after: float = 0.0,
                  rtol: float = 1e-10, atol: float = 1e-12, integrator: str = "DOP853"):
@@ -222,7 +224,9 @@ def make_motion(plan: Plan, model: str = "closed-form", *, joint_torques: dict |
         if joint_torques:
             raise FlatarmError("nonlinear joint torques need motion = 'ode' (the closed form is the linear model)")
         return ClosedFormMotion(plan)
-    return OdeMotion(plan, extra_torque=joint_torque(plan.arm, joint_torques), t_after=t_after)
+    motion = OdeMotion(plan, extra_torque=joint_torque(plan.arm, joint_torques), t_after=t_after)
+    motion.joint_torques = dict(joint_torques or {})  # what the extra torque is made of (the rest offset reads it)
+    return motion
 
 
 __all__ = ["JOINT_TORQUES", "MOTION_MODELS", "Motion", "OdeMotion", "coulomb_friction", "joint_torque",
