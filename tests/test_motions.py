@@ -91,3 +91,35 @@ def test_motions_evaluate_at_times_all_after_tf(paper):
     for motion in (OdeMotion(plan, t_after=0.5), ServoMotion(plan, t_after=0.5)):
         q = motion.q([paper.tf + 0.25, paper.tf + 0.5])
         assert q.shape == (2, 3) and np.abs(q - paper.q_end).max() < 1e-8
+
+
+def test_hard_stops_hold_the_passive_swing_near_the_stop(paper, tmp_path, capsys):
+    import json
+
+    from flatarm.cli import main
+    from flatarm.motions import STOP_STIFFNESS_FACTOR, hard_stops
+    from flatarm.scenario import load_scenario, scenario_to_toml
+
+    plan = paper.plan()
+    free = make_motion(plan, "ode")
+    stopped = make_motion(plan, "ode", joint_torques={"hard_stops": {"stops_rad": 1.0}})
+    t = np.linspace(0.0, paper.tf, 20001)
+    swing_free, swing = np.abs(free.q(t)[:, 2]).max(), np.abs(stopped.q(t)[:, 2]).max()
+    assert swing_free == pytest.approx(2.0956, abs=1e-3)  # the plan swings 2.1 rad: it reaches the stops
+    # an elastic contact of stiffness f k: the joint reaches the stop, and its overshoot shrinks as the contact's
+    # compliance, 1 / sqrt(f) (measured 0.119 rad at f = 1e3, 0.035 rad at the default 1e4)
+    assert 1.0 < swing < 1.05
+    softer = make_motion(plan, "ode", joint_torques={"hard_stops": {"stops_rad": 1.0, "stiffness_factor": 1e3}})
+    ratio = (np.abs(softer.q(t)[:, 2]).max() - 1.0) / (swing - 1.0)
+    assert np.sqrt(10) * 0.8 < ratio < np.sqrt(10) * 1.3
+    torque = hard_stops(paper.arm, stops_rad=1.0)
+    assert torque(0.0, np.array([0, 0, 1.2]), np.zeros(3))[2] == pytest.approx(-STOP_STIFFNESS_FACTOR
+                                                                             * paper.arm.stiffness[0] * 0.2)
+    assert torque(0.0, np.array([0, 0, -0.5]), np.zeros(3))[2] == 0.0
+    with pytest.raises(FlatarmError, match="stops_rad = -1.0 must be a positive angle"):
+        hard_stops(paper.arm, stops_rad=-1.0)
+    path = tmp_path / "stops.toml"
+    path.write_text(scenario_to_toml(paper).replace("[spring]\n", "[spring]\nstops_rad = 1.0\n", 1))
+    assert load_scenario(path).torque_spec == {"hard_stops": {"stops_rad": 1.0}}
+    assert main(["simulate", "--stops", "1.0", "--json", "--no-area"]) == 0
+    assert json.loads(capsys.readouterr().out)["max_abs_passive_rad"] == pytest.approx(swing, rel=1e-3)

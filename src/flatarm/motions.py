@@ -91,8 +91,33 @@ def stiffening_spring(arm, *, beta_per_rad2: float) -> Callable:
     return torque
 
 
+#: Stiffness of a hard stop, in multiples of the joint's spring (a stiff contact the integrator still resolves).
+STOP_STIFFNESS_FACTOR = 1e4
+
+
+def hard_stops(arm, *, stops_rad: float, stiffness_factor: float = STOP_STIFFNESS_FACTOR) -> Callable:
+    """Hard stops at ``|q| = stops_rad`` in every passive joint: beyond them a contact spring
+    ``-stiffness_factor k (q - sign(q) stops_rad)`` pushes the joint back (elastic, no energy lost)."""
+    stop = float(stops_rad)
+    if not (np.isfinite(stop) and stop > 0):
+        raise FlatarmError(f"hard_stops.stops_rad = {stops_rad!r} must be a positive angle (rad)")
+    factor = float(stiffness_factor)
+    if not (np.isfinite(factor) and 1 <= factor <= 1e6):
+        raise FlatarmError(f"hard_stops.stiffness_factor = {stiffness_factor!r} must be in [1, 1e6]")
+    k, n_a = np.asarray(arm.stiffness), arm.n_motors
+
+    def torque(t, q, dq):
+        out = np.zeros_like(q)
+        beyond = np.abs(q[n_a:]) - stop
+        out[n_a:] = -factor * k * np.sign(q[n_a:]) * np.maximum(beyond, 0.0)
+        return out
+
+    return torque
+
+
 #: Nonlinear joint torques by name: ``name -> factory(arm, **parameters) -> torque(t, q, dq) -> (n,)``.
-JOINT_TORQUES: dict[str, Callable] = {"coulomb_friction": coulomb_friction, "stiffening_spring": stiffening_spring}
+JOINT_TORQUES: dict[str, Callable] = {"coulomb_friction": coulomb_friction, "stiffening_spring": stiffening_spring,
+                                      "hard_stops": hard_stops}
 
 
 def joint_torque(arm, spec: dict | None) -> Callable | None:
@@ -229,5 +254,5 @@ def make_motion(plan: Plan, model: str = "closed-form", *, joint_torques: dict |
     return motion
 
 
-__all__ = ["JOINT_TORQUES", "MOTION_MODELS", "Motion", "OdeMotion", "coulomb_friction", "joint_torque",
-           "make_motion", "stiffening_spring"]
+__all__ = ["JOINT_TORQUES", "MOTION_MODELS", "Motion", "OdeMotion", "coulomb_friction", "hard_stops",
+           "joint_torque", "make_motion", "stiffening_spring"]

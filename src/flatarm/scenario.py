@@ -78,7 +78,7 @@ class Scenario:
     robust_order : int
         Order of robustness to the passive spring's error (0: the plain flat plan; ``[motion] robustness``).
     joint_torques : tuple
-        Nonlinear passive joint torques (``[spring] coulomb_friction_nm``, ``stiffening_per_rad2``).
+        Nonlinear passive joint torques (``[spring] coulomb_friction_nm``, ``stiffening_per_rad2``, ``stops_rad``).
     """
 
     name: str
@@ -243,6 +243,8 @@ def _joint_torques_from(spring) -> tuple:
         out.append(("coulomb_friction", (("torque_nm", spring.coulomb_friction_nm),)))
     if spring.stiffening_per_rad2:
         out.append(("stiffening_spring", (("beta_per_rad2", spring.stiffening_per_rad2),)))
+    if spring.stops_rad:
+        out.append(("hard_stops", (("stops_rad", spring.stops_rad),)))
     return tuple(out)
 
 
@@ -321,7 +323,8 @@ def scenario_to_dict(scenario: Scenario) -> dict:
         doc["motion"]["via"] = [_via_to_dict(v) for v in scenario.via]
     if scenario.robust_order:
         doc["motion"]["robustness"] = {"order": scenario.robust_order}
-    keys = {"coulomb_friction": "coulomb_friction_nm", "stiffening_spring": "stiffening_per_rad2"}
+    keys = {"coulomb_friction": "coulomb_friction_nm", "stiffening_spring": "stiffening_per_rad2",
+            "hard_stops": "stops_rad"}
     for name, params in scenario.joint_torques:
         doc["spring"][keys[name]] = params[0][1]
     limits = {k: list(v) if isinstance(v, tuple) else v for k, v in vars(scenario.limits).items() if v is not None}

@@ -133,6 +133,7 @@ class SpringTable(Table):
     linear_range_rad: Positive | None = None
     coulomb_friction_nm: NonNegative | None = None
     stiffening_per_rad2: Finite | None = None
+    stops_rad: Positive | None = None
 
     @model_validator(mode="after")
     def _one_damping(self):

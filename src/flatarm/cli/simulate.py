@@ -28,6 +28,8 @@ def cmd_simulate(args) -> int:
         torques["coulomb_friction"] = {"torque_nm": args.coulomb_friction}
     if args.stiffening is not None:
         torques["stiffening_spring"] = {"beta_per_rad2": args.stiffening}
+    if args.stops is not None:
+        torques["hard_stops"] = {"stops_rad": args.stops}
     motion = args.motion or ("ode" if torques else "servo" if args.drive == "servo" else "closed-form")
     if args.drive == "servo" and motion != "servo":
         raise FlatarmError(f"--drive servo is its own motion model; it cannot be combined with --motion {motion} or "
@@ -104,6 +106,9 @@ def register(sub) -> None:
                    help="Coulomb friction torque in the passive joints (N m); implies --motion ode")
     p.add_argument("--stiffening", type=float, default=None, metavar="PER_RAD2",
                    help="stiffening spring k (1 + beta q^2): beta (1/rad^2); implies --motion ode")
+    p.add_argument("--stops", type=float, default=None, metavar="RAD",
+                   help="hard stops of the passive joints at +-RAD (an elastic contact 1e4 times as stiff as the "
+                        "spring); implies --motion ode")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--out", type=Path, default=None, help="write CSV, JSON, figures and region exports here")
     p.set_defaults(func=cmd_simulate)
