@@ -17,21 +17,44 @@ import numpy as np
 from flatarm import load_preset
 from flatarm.errors import FlatarmError
 from flatarm.evaluate import motion_swept_area
-from flatarm.robust import robust_plan
+from flatarm.robust import band_robust_plan, robust_plan
 from flatarm.robustness import band, sensitivity, shaped_motor
 from flatarm.servo import ServoMotion
 
 ERRORS = np.linspace(-0.45, 0.45, 91)
 
 
-def commands(s):
-    out = {"plain flat": s.plan(), "robust flat, order 1": robust_plan(s, 1), "robust flat, order 2": robust_plan(s, 2)}
+def commands(s, band_plan):
+    out = {"plain flat": s.plan(), "robust flat, order 1": robust_plan(s, 1), "robust flat, order 2": robust_plan(s, 2),
+           band_plan[0]: band_plan[1]}
     for name in ("zv", "zvd", "ei"):
         try:
             out[f"{name.upper()} shaper"] = shaped_motor(s, name)
         except FlatarmError as exc:
             out[f"{name.upper()} shaper"] = str(exc)
     return out
+
+
+def band_plans(s):
+    """The band LP's plan for this tf (and a line on what the issue's goal would need), as (name, plan), text."""
+    plain = s.plan()
+    t = np.linspace(0.0, s.tf, 4001)
+    if s.tf < s.arm.natural_period:  # the paper's tf: swing <= plain, torque <= 1.5 plain
+        plan, worst = band_robust_plan(s, (-0.075, 0.075))
+        _, goal = band_robust_plan(s, (-0.3, 0.3))
+        text = (f"The band LP (`flatarm.robust.band_robust_plan`, swing <= plain, peak torque <= 1.5x plain) over "
+                f"-7.5 % to +7.5 %: worst V {worst:.2f} %. Over the goal's -30 % to +30 % its least worst V is "
+                f"{goal:.1f} %: no plan of this family meets V <= 5 % there within the swing and torque caps.")
+        return ("robust flat, band LP +-7.5 %", plan), text
+    ei = shaped_motor(s, "ei")
+    cap = float(np.abs(ei(t, 2)).max())
+    lo, hi = 0.70 ** 2 - 1, 1.30 ** 2 - 1  # frequency ratio 0.70-1.30 as stiffness errors
+    plan, worst = band_robust_plan(s, (lo, hi), swing_factor=10.0, torque_factor=10.0, accel_cap=cap)
+    text = (f"The band LP over the goal's frequency ratio 0.70-1.30 (stiffness {lo * 100:+.0f} % to {hi * 100:+.0f} %)"
+            f" with the motor acceleration capped at the EI command's peak ({cap:.1f} rad/s²): least worst V "
+            f"{worst:.1f} %, with V against the rigid plan of the same tf (the issue's definition). Peak torque "
+            f"{np.abs(plan.torque(t)).max() / np.abs(plain.torque(t)).max():.2f}x the plain plan's.")
+    return ("robust flat, band LP ratio 0.70-1.30", plan), text
 
 
 def row(s, name, command, rows):
@@ -63,7 +86,8 @@ def main() -> None:
     print("Made by `python benchmarks/robustness_table.py`; relative errors from -45 % to +45 % in steps of 1 %.\n")
     for tf in (base.tf, 2 * base.arm.natural_period):
         s = base.with_changes(tf=tf)
-        cmds = commands(s)
+        band_plan, bound = band_plans(s)
+        cmds = commands(s, band_plan)
         plans = {k: v for k, v in cmds.items() if not isinstance(v, str)}
         rows = sensitivity(s, plans, ERRORS, drive="servo")
         print(f"## tf = {tf:.4g} s ({tf / base.arm.natural_period:.2f} natural periods)\n")
@@ -73,6 +97,7 @@ def main() -> None:
         for name, command in cmds.items():
             print(row(s, name, command, rows.get(name, [])))
         print()
+        print(bound + "\n")
 
 
 if __name__ == "__main__":

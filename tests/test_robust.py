@@ -181,3 +181,23 @@ def test_monte_carlo_over_uncertain_arms(paper, tmp_path, capsys):
                  "--json"]) == 0
     out = json.loads(capsys.readouterr().out)["monte_carlo"]
     assert {"residual_p50_rad", "residual_p95_rad", "swept_area_p95_m2"} <= set(out) and len(out["residual_rad"]) == 5
+
+
+def test_band_robust_plan_meets_its_caps_and_its_worst_v_on_an_independent_integration(paper):
+    from flatarm.robust import band_robust_plan
+    from flatarm.robustness import band, sensitivity
+
+    plan, worst = band_robust_plan(paper, (-0.08, 0.08))
+    plain = paper.plan()
+    t = np.linspace(0.0, paper.tf, 20001)
+    assert np.abs(plan.q([paper.tf])[0] - paper.q_end).max() < 1e-9  # still exactly at rest on the nominal arm
+    # the caps hold between the linear program's samples too (0.2 % for the peaks between them)
+    assert np.abs(plan.q(t)[:, 2]).max() <= 1.002 * np.abs(plain.q(t)[:, 2]).max()
+    assert np.abs(plan.torque(t)).max() <= 1.5 * 1.002 * np.abs(plain.torque(t)).max()
+    rows = sensitivity(paper, {"band": plan, "plain": plain}, np.linspace(-0.08, 0.08, 9), drive="servo")
+    v = [r["residual_pct"] for r in rows["band"]]
+    assert max(v) <= worst * 1.03 + 0.05  # the polygon bounds the amplitude within 1 %, the quadrature far better
+    assert max(v) >= 0.9 * worst  # and the program's value is what the arm does
+    assert band(rows["band"])[1] > 1.7 * band(rows["plain"])[1]  # a wider 5 % band than the plain plan's
+    with pytest.raises(FlatarmError, match=r"band = \[0.1, 0.3\] must be stiffness errors"):
+        band_robust_plan(paper, (0.1, 0.3))

@@ -81,6 +81,11 @@ def _torque_driven_residual(arm, motor, tf: float, q_start) -> float:
     return free_vibration_amplitude(arm, 0.5 * tf, np.r_[x[n_a:n], x[n + n_a:] * 0.5 * tf])
 
 
+#: Tolerances of the servo-driven integration of the residual.  High-degree plans (the band LP's, degree 27)
+#: carry rounding noise of about 1e-9 in their monomial coefficients: tighter tolerances only chase it.
+SERVO_TOLERANCES = (1e-9, 1e-11)
+
+
 def residual(command, arm, drive: str, scenario=None) -> float:
     """Residual swing (rad) of a plan, or of a motor trajectory ``motor(t, order)``, on ``arm`` under ``drive``."""
     from .dynamics import ClosedFormMotion
@@ -90,10 +95,11 @@ def residual(command, arm, drive: str, scenario=None) -> float:
         raise FlatarmError(f"drive = {drive!r} must be one of {DRIVES}")
     if callable(command):  # a motor trajectory of the scenario's duration
         if drive == "servo":
-            return ServoMotion(arm=arm, motor=command, tf=scenario.tf, q_start=scenario.q_start).residual_amplitude
+            return ServoMotion(arm=arm, motor=command, tf=scenario.tf, q_start=scenario.q_start,
+                               rtol=SERVO_TOLERANCES[0], atol=SERVO_TOLERANCES[1]).residual_amplitude
         return _torque_driven_residual(arm, command, scenario.tf, scenario.q_start)
     if drive == "servo":
-        return ServoMotion(command, arm=arm).residual_amplitude
+        return ServoMotion(command, arm=arm, rtol=SERVO_TOLERANCES[0], atol=SERVO_TOLERANCES[1]).residual_amplitude
     return ClosedFormMotion(command, arm=arm).residual_amplitude
 
 
