@@ -17,7 +17,8 @@ import numpy as np
 from flatarm import load_preset
 from flatarm.errors import FlatarmError
 from flatarm.evaluate import motion_swept_area
-from flatarm.robust import band_robust_plan, robust_plan
+from flatarm.robust import robust_plan
+from flatarm.robustness import band_robust_plan
 from flatarm.robustness import band, sensitivity, shaped_motor
 from flatarm.servo import ServoMotion
 
@@ -42,7 +43,7 @@ def band_plans(s):
     if s.tf < s.arm.natural_period:  # the paper's tf: swing <= plain, torque <= 1.5 plain
         plan, worst = band_robust_plan(s, (-0.075, 0.075))
         _, goal = band_robust_plan(s, (-0.3, 0.3))
-        text = (f"The band LP (`flatarm.robust.band_robust_plan`, swing <= plain, peak torque <= 1.5x plain) over "
+        text = (f"The band LP (`flatarm.robustness.band_robust_plan`, swing <= plain, peak torque <= 1.5x plain) over "
                 f"-7.5 % to +7.5 %: worst V {worst:.2f} %. Over the goal's -30 % to +30 % its least worst V is "
                 f"{goal:.1f} %: no plan of this family meets V <= 5 % there within the swing and torque caps.")
         return ("robust flat, band LP +-7.5 %", plan), text

@@ -13,7 +13,7 @@ LAYERS = [
     ("model", {"model"}),
     ("kinematics", {"kinematics"}),
     ("planning", {"flatness", "planning", "via", "robust", "shaping"}),
-    ("dynamics", {"closed_form", "dynamics", "motions", "servo", "integration", "settling"}),
+    ("dynamics", {"closed_form", "dynamics", "motions", "servo", "integration", "settling", "gravity"}),
     ("geometry", {"geometry"}),
     ("scenario", {"scenario"}),
     ("studies", {"evaluate", "executors", "batch", "valley", "mintime", "design", "robustness"}),

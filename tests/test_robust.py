@@ -184,7 +184,7 @@ def test_monte_carlo_over_uncertain_arms(paper, tmp_path, capsys):
 
 
 def test_band_robust_plan_meets_its_caps_and_its_worst_v_on_an_independent_integration(paper):
-    from flatarm.robust import band_robust_plan
+    from flatarm.robustness import band_robust_plan
     from flatarm.robustness import band, sensitivity
 
     plan, worst = band_robust_plan(paper, (-0.08, 0.08))

@@ -217,3 +217,117 @@ def monte_carlo(scenario, plan, uncertainty, samples: int, *, drive: str = "serv
         out.update(swept_area_p95_m2=float(np.percentile(areas, 95)),
                    swept_area_change_p95_pct=float(np.percentile(np.abs(change), 95)))
     return out
+
+
+#: Stiffness errors the band LP holds V at, directions of the amplitude polygon, and samples of the caps.
+BAND_POINTS, POLYGON_SIDES, CAP_SAMPLES = 13, 24, 399
+#: Free terms (of z, of the motor output) the band LP spends: more gain little (5.86 % -> 5.40 % worst V over
+#: +-8 %) and cost the monomial coefficients their precision (an end error of 3e-9 rad at (16, 6)).
+BAND_TERMS = (10, 4)
+
+
+def _residual_rows(planner, arm, errors, reference):
+    """Rows ``G w + g`` (per error, per polygon side) bounding V = residual / reference of the servo-driven arm."""
+    from .robust import _nodes
+
+    t, w = _nodes(planner.tf, 160)
+    rows = [planner.link_row(arm.n_links - 2, float(ti), 2) for ti in t]
+    R, const = np.array([r for r, _ in rows]), np.array([c for _, c in rows])
+    J, c = arm.link_inertias[-1], arm.damping[0]
+    phis = np.linspace(0.0, 2 * np.pi, POLYGON_SIDES, endpoint=False)
+    G, g = [], []
+    for e, ref in zip(errors, reference):
+        k = arm.stiffness[0] * (1 + e)
+        sig = c / (2 * J)
+        wd = np.sqrt(k / J - sig ** 2)
+        tau = planner.tf - t
+        # the passive state at tf: convolution of -a(t) with the impulse response and its derivative
+        h = np.exp(-sig * tau) * np.sin(wd * tau) / wd
+        dh = np.exp(-sig * tau) * (wd * np.cos(wd * tau) - sig * np.sin(wd * tau)) / wd
+        q_row, q_c = -(w * h) @ R, -(w * h) @ const
+        v_row, v_c = -(w * dh) @ R, -(w * dh) @ const
+        c1, c2 = (q_row, q_c), ((v_row + sig * q_row) / wd, (v_c + sig * q_c) / wd)  # envelope (cos, sin) parts
+        for p in phis:
+            G.append((np.cos(p) * c1[0] + np.sin(p) * c2[0]) / ref)
+            g.append((np.cos(p) * c1[1] + np.sin(p) * c2[1]) / ref)
+    return np.array(G), np.array(g)
+
+
+def band_robust_plan(scenario, band=(-0.3, 0.3), *, swing_factor: float = 1.0, torque_factor: float = 1.5,
+                     accel_cap: float | None = None, terms=BAND_TERMS):
+    """The plan whose worst percentage residual vibration V over a band of stiffness errors is least (servo drive).
+
+    Where :func:`flatarm.robust.robust_plan` makes derivatives of the residual vanish at the
+    nominal spring (and so buys its band with swing and torque), this one
+    minimises ``max V`` over ``BAND_POINTS`` stiffness errors spread over
+    ``band``, a linear program (HiGHS) over the planner's free coefficients:
+    V is linear in them through the passive state at tf, its envelope
+    amplitude is bounded by a ``POLYGON_SIDES``-sided polygon (within 1 %),
+    and the passive swing and the motor torques are capped at ``swing_factor``
+    and ``torque_factor`` times the plain flat plan's (sampled at
+    ``CAP_SAMPLES`` times), and the motors' accelerations at ``accel_cap``
+    (rad/s², when given: say an EI-shaped command's peak).  The plan still
+    ends exactly at rest on the nominal arm.
+
+    Returns
+    -------
+    plan : Plan
+    worst_pct : float
+        The linear program's worst V over the band (%); check it on a
+        finer grid with :func:`flatarm.robustness.sensitivity`.
+
+    Raises
+    ------
+    FlatarmError
+        For a band that does not contain 0 or leaves (-0.9, 10), bad factors, or a failed program.
+    """
+    from scipy.optimize import linprog
+
+    from .planning import flat_planner, plan_from
+    from .via import add_via_conditions, free_terms
+
+    lo, hi = (float(x) for x in band)
+    if not (-0.9 < lo < 0.0 < hi < 10.0):
+        raise FlatarmError(f"band = {list(band)!r} must be stiffness errors [low, high] with -0.9 < low < 0 < high < 10")
+    for name, f in (("swing_factor", swing_factor), ("torque_factor", torque_factor)):
+        if not (np.isfinite(f) and f > 0):
+            raise FlatarmError(f"{name} = {f!r} must be a positive factor of the plain plan's")
+    arm = scenario.arm
+    if arm.n_passive != 1:
+        raise FlatarmError(f"robust plans are for one passive joint; this arm has {arm.n_passive}")
+    plain = scenario.plan()
+    t_caps = np.linspace(0.0, scenario.tf, CAP_SAMPLES + 2)[1:-1]
+    swing_cap = swing_factor * float(np.abs(plain.q(t_caps)[:, -1]).max())
+    torque_cap = torque_factor * float(np.abs(plain.torque(t_caps)).max())
+    k_z, k_y = free_terms(arm, scenario.via)
+    planner = flat_planner(arm, scenario.q_start, scenario.q_end, scenario.tf, damping_model=scenario.damping_model,
+                           smoothness=scenario.smoothness, free=(k_z + terms[0], k_y + terms[1]))
+    add_via_conditions(planner, arm, scenario.via)
+    errors = np.linspace(lo, hi, BAND_POINTS)
+    rigid = rigid_motor(scenario)
+    reference = [residual(rigid, perturbed_arm(arm, stiffness_error=float(e)), "servo", scenario) for e in errors]
+    G_v, g_v = _residual_rows(planner, arm, errors, reference)
+
+    def capped(w):
+        p = plan_from(planner, w)
+        parts = [p.q(t_caps)[:, -1] / swing_cap, p.torque(t_caps).reshape(-1) / torque_cap]
+        if accel_cap is not None:
+            parts.append(p.q(t_caps, 2)[:, :arm.n_motors].reshape(-1) / accel_cap)
+        return np.concatenate(parts)
+
+    base = capped(np.zeros(planner.size))
+    G_c = np.column_stack([capped(e) - base for e in np.eye(planner.size)])
+    size = planner.size
+    scale = np.maximum(np.abs(np.vstack([G_v, G_c])).max(axis=0), 1e-300)  # columns of unit size, for HiGHS
+    A_ub = np.vstack([np.hstack([G_v / scale, -np.ones((len(g_v), 1))]),
+                      np.hstack([G_c / scale, np.zeros((len(base), 1))]),
+                      np.hstack([-G_c / scale, np.zeros((len(base), 1))])])
+    b_ub = np.concatenate([-g_v, 1.0 - base, 1.0 + base])
+    eq = planner.conditions
+    res = linprog(np.r_[np.zeros(size), 1.0], A_ub=A_ub, b_ub=b_ub,
+                  A_eq=np.array([np.r_[c.row / scale, 0.0] for c in eq]) if eq else None,
+                  b_eq=np.array([c.value for c in eq]) if eq else None,
+                  bounds=[(None, None)] * size + [(0, None)], method="highs")
+    if res.status != 0:
+        raise FlatarmError(f"the band-robust plan's linear program failed: {res.message}")
+    return plan_from(planner, res.x[:size] / scale), 100.0 * float(res.x[-1])
