@@ -81,12 +81,22 @@ def test_stiffness_change_redraws_the_area_of_flatarm_simulate(explorer, tmp_pat
             after = text_of(page, ".flatarm-area")
             shot = tmp_path / "explorer.png"
             page.screenshot(path=str(shot))
+            # the slider itself: one arrow-key step of its handle (k0 / 100) from the typed value
+            page.locator(".flatarm-stiffness .noUi-handle").press("ArrowRight")
+            wait_for(lambda: text_of(page, ".flatarm-area"), lambda text: text != after)
+            slid = text_of(page, ".flatarm-area")
+            k_slid = float(page.locator(".flatarm-stiffness input").input_value())
         finally:
             browser.close()
     shown = float(after.split("swept area")[1].split("m²")[0])
     assert main(["simulate", "--k3", "1.5e-3", "--json", "--samples", "400"]) == 0
     expected = json.loads(capsys.readouterr().out)["swept_area_m2"]
     assert shown == pytest.approx(round(expected, 4), abs=5e-5)  # to the displayed precision
+    # one step of k0 / 100 on the slider's grid (start k0 / 4): the box shows the value to 1e-10 N m/rad
+    assert 1.5e-3 < k_slid <= 1.5e-3 + 2 * 2.6e-3 / 100
+    assert main(["simulate", "--k3", repr(k_slid), "--json", "--samples", "400"]) == 0
+    expected_slid = json.loads(capsys.readouterr().out)["swept_area_m2"]
+    assert float(slid.split("swept area")[1].split("m²")[0]) == pytest.approx(round(expected_slid, 4), abs=5e-5)
     from PIL import Image
 
     pixels = np.asarray(Image.open(shot).convert("L"), dtype=float)

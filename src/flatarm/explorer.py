@@ -229,7 +229,7 @@ class Explorer:
         slider = dict(fixed_start=None, fixed_end=None)
         # sliders over a useful span, each with a box to type any value (the library checks it)
         self.stiffness = pn.widgets.EditableFloatSlider(name="stiffness (N m/rad)", value=k0, start=self.k_span[0],
-                                                        end=self.k_span[1], step=k0 / 100, format="0.00000",
+                                                        end=self.k_span[1], step=k0 / 100, format="0.0000000",
                                                         css_classes=["flatarm-stiffness"], **slider)
         self.tf = pn.widgets.EditableFloatSlider(name="motion time tf (s)", value=tf0, start=self.tf_span[0],
                                                  end=self.tf_span[1], step=tf0 / 100, css_classes=["flatarm-tf"],
