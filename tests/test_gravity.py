@@ -60,3 +60,58 @@ def test_a_centre_of_mass_offset_leaves_a_residual_that_grows_with_it(balanced, 
     assert errors[1] / errors[0] == pytest.approx(2.0, rel=0.15) and errors[2] / errors[1] == pytest.approx(2.0, rel=0.15)
     with pytest.raises(FlatarmError, match="links: 2 given for an arm of 3 links"):
         simulate_lagrangian(plan, links[:2])
+
+
+def _vertical_toml(links, tmp_path, name="vertical.toml", extra=""):
+    """A scenario file of ``links`` in a vertical plane, the paper's move."""
+    import math
+
+    rows = "".join(f"[[arm.links]]\nmass_kg = {x.mass!r}\ncounterbalance_mass_kg = {x.counterbalance_mass!r}\n"
+                   f"inertia_cog_kg_m2 = {x.inertia_cog!r}\nlength_m = {x.length!r}\ncog_distance_m = {x.cog_distance!r}\n"
+                   f"counterbalance_distance_m = {x.counterbalance_distance!r}\n" for x in links)
+    path = tmp_path / name
+    path.write_text(f"name = 'vertical'\n[arm]\n{extra}{rows}[spring]\nstiffness_nm_per_rad = 2.6e-3\n"
+                    f"damping_ratio = 0.03\n[motion]\ntf_s = 0.6\nstart_rad = [0.0, {-math.pi / 3!r}, 0.0]\n"
+                    f"end_rad = [{math.pi!r}, {math.pi / 4!r}, 0.0]\n[environment]\nplane = 'vertical'\n")
+    return path
+
+
+def test_vertical_plane_from_the_scenario_file_and_in_simulate_json(balanced, tmp_path, capsys):
+    import json
+
+    from flatarm.cli import main
+    from flatarm.scenario import load_scenario, scenario_to_toml
+
+    links, _ = balanced
+    path = _vertical_toml(links, tmp_path)
+    s = load_scenario(path)
+    assert s.gravity_m_s2 == pytest.approx(9.80665) and s.arm.links == tuple(links)
+    again = tmp_path / "again.toml"
+    again.write_text(scenario_to_toml(s))
+    assert load_scenario(again) == s and load_scenario(again).gravity_m_s2 == s.gravity_m_s2
+    assert main(["simulate", "--config", str(path), "--json", "--no-area"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["vertical_final_joint_error_rad"] < 1e-8
+    assert out["gravity_peak_torque_nm"][0] > 1.3 * out["peak_torque_nm"][0]  # gravity loads the first motor
+    assert out["gravity_peak_torque_nm"][1] == pytest.approx(out["peak_torque_nm"][1], rel=1e-6)  # and not the second
+    # Table 1 as printed breaks the mass conditions: gravity then moves the passive joint, a residual is reported
+    doc = tomllib.loads(preset_path("paper-table1").read_text())
+    printed = [LinkMass(x["mass_kg"], x["counterbalance_mass_kg"], x["inertia_cog_kg_m2"], x["length_m"],
+                        x["cog_distance_m"], x["counterbalance_distance_m"]) for x in doc["arm"]["links"]]
+    bad = _vertical_toml(printed, tmp_path, "printed.toml", extra="enforce_mass_conditions = false\n")
+    assert main(["simulate", "--config", str(bad), "--json", "--no-area"]) == 0
+    assert json.loads(capsys.readouterr().out)["vertical_final_joint_error_rad"] > 1e-3
+
+
+def test_a_vertical_plane_needs_the_links_masses(paper, tmp_path, capsys):
+    from flatarm.cli import main
+    from flatarm.scenario import scenario_to_toml
+
+    path = tmp_path / "inertias.toml"
+    path.write_text(scenario_to_toml(paper) + "\n[environment]\nplane = 'vertical'\n")
+    assert main(["simulate", "--config", str(path), "--no-area"]) == 2
+    err = capsys.readouterr().err
+    assert "[environment]: plane = 'vertical' needs the links' masses" in err and err.count("\n") == 1
+    path.write_text(scenario_to_toml(paper) + "\n[environment]\nplane = 'slanted'\n")
+    assert main(["simulate", "--config", str(path), "--no-area"]) == 2
+    assert "plane" in capsys.readouterr().err

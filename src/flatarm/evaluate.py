@@ -102,7 +102,29 @@ class Evaluation:
             out.update(collision=c.collision, intersection_area_m2=c.intersection_area,
                        min_clearance_m=c.min_clearance, first_contact_s=c.first_contact_time)
         out.update(self.work_cell())
+        out.update(self.vertical_plane())
         return with_legacy_keys(out)
+
+    def vertical_plane(self) -> dict:
+        """In a vertical plane: gravity, the gravity-compensated motor torques' peaks and the full model's check.
+
+        The plan's motion is the arm's when gravity is compensated and the mass
+        conditions hold; ``vertical_final_joint_error_rad`` is how far the
+        general Lagrangian chain (:func:`flatarm.gravity.simulate_lagrangian`)
+        ends from the target under those torques: 0 to rounding with the
+        mass conditions, the residual of a centre-of-mass offset without them.
+        """
+        g = self.scenario.gravity_m_s2
+        if not g:
+            return {}
+        from .gravity import compensated_torque, simulate_lagrangian
+
+        plan, links = self.plan, self.plan.arm.links
+        t = np.linspace(0.0, plan.tf, 2001)
+        peak = np.abs(compensated_torque(plan, links, g)(t)).max(axis=0)
+        x = simulate_lagrangian(plan, links, g=g)
+        return {"gravity_m_s2": g, "gravity_peak_torque_nm": peak.tolist(),
+                "vertical_final_joint_error_rad": float(np.abs(x[:plan.arm.n_links] - plan.q_end).max())}
 
     def final_passive_offset(self) -> list[float]:
         """Where each passive joint comes to rest after the motion (rad).

@@ -145,6 +145,8 @@ class Arm:
     outlines: tuple[Outline, ...]
     name: str = "arm"
     source: str = field(default="inertias", compare=False)
+    #: The links' mass properties when built from them (:meth:`from_links`): what gravity needs.
+    links: tuple = field(default=(), compare=False)
 
     def __post_init__(self) -> None:
         n, m = len(self.inertias), self.n_passive
@@ -270,7 +272,7 @@ class Arm:
             inertias, stiffness, damping=damping, damping_ratio=damping_ratio,
             lengths=[link.length for link in links], outlines=outlines, name=name,
         )
-        return replace(arm, source="links")
+        return replace(arm, source="links", links=tuple(links))
 
     def with_spring(
         self,

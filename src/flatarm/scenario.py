@@ -77,6 +77,9 @@ class Scenario:
         Torque, speed, passive range and clearance limits (``[limits]``).
     robust_order : int
         Order of robustness to the passive spring's error (0: the plain flat plan; ``[motion] robustness``).
+    gravity_m_s2 : float
+        Gravity along -y in a vertical plane (``[environment] plane = "vertical"``); 0 in a horizontal one.
+        Needs an arm built from its links' masses (``[[arm.links]]``).
     joint_torques : tuple
         Nonlinear passive joint torques (``[spring] coulomb_friction_nm``, ``stiffening_per_rad2``, ``stops_rad``).
     """
@@ -96,6 +99,7 @@ class Scenario:
     limits: Limits = Limits()
     robust_order: int = 0
     joint_torques: tuple = ()  # ((name, ((parameter, value), ...)), ...): hashable, in a fixed order
+    gravity_m_s2: float = 0.0  # > 0: a vertical plane, gravity along -y ([environment])
 
     def plan(self) -> Plan:
         """Plan this scenario's motion (through its via points; robust to the spring's error if asked)."""
@@ -215,6 +219,7 @@ def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | 
         limits=_limits_from(doc.limits, arm, f"{where} [limits]"),
         robust_order=motion.robustness.order if motion.robustness else 0,
         joint_torques=_joint_torques_from(doc.spring),
+        gravity_m_s2=_gravity_from(doc.environment, arm, where),
     )
     try:
         scenario.plan()  # validate the motion now, so errors name the file
@@ -223,6 +228,16 @@ def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | 
     except FlatarmError as exc:
         raise ConfigError(f"{where} [motion]: {exc}") from None
     return scenario
+
+
+def _gravity_from(environment, arm: Arm, where: str) -> float:
+    """Gravity (m/s²) of a validated ``[environment]`` table: 0 in a horizontal plane."""
+    if environment.plane == "horizontal":
+        return 0.0
+    if not arm.links:
+        raise ConfigError(f"{where} [environment]: plane = 'vertical' needs the links' masses: give the arm as "
+                          "[[arm.links]] tables (mass_kg, cog_distance_m, ...), not as inertias")
+    return float(environment.gravity_m_s2)
 
 
 def _limits_from(table, arm: Arm, where: str) -> Limits:
@@ -298,7 +313,8 @@ def _end_from(arm: Arm, motion, end: str, where: str) -> tuple[float, ...]:
 def scenario_to_dict(scenario: Scenario) -> dict:
     """The TOML document (as a dict) that :func:`scenario_from_dict` reads back into ``scenario``.
 
-    The arm is written by its inertias ``I_i*``; outlines that are not the
+    The arm is written by its inertias ``I_i*`` (by its links' masses when built from them, as gravity needs
+    them); outlines that are not the
     plain segment of their link are written as ``[[arm.outlines]]`` polygons.
     """
     arm = scenario.arm
@@ -327,6 +343,14 @@ def scenario_to_dict(scenario: Scenario) -> dict:
             "hard_stops": "stops_rad"}
     for name, params in scenario.joint_torques:
         doc["spring"][keys[name]] = params[0][1]
+    if arm.links:  # the masses gravity needs (the inertias follow from them)
+        doc["arm"] = {**{k: v for k, v in doc["arm"].items() if k == "outlines"}, "enforce_mass_conditions": False,
+                      "links": [
+            {"mass_kg": x.mass, "counterbalance_mass_kg": x.counterbalance_mass, "inertia_cog_kg_m2": x.inertia_cog,
+             "length_m": x.length, "cog_distance_m": x.cog_distance,
+             "counterbalance_distance_m": x.counterbalance_distance} for x in arm.links]}
+    if scenario.gravity_m_s2:
+        doc["environment"] = {"plane": "vertical", "gravity_m_s2": scenario.gravity_m_s2}
     limits = {k: list(v) if isinstance(v, tuple) else v for k, v in vars(scenario.limits).items() if v is not None}
     if limits:
         doc["limits"] = limits

@@ -204,6 +204,13 @@ class ObstacleTable(ShapeTable):
     name: str | None = None
 
 
+class EnvironmentTable(Table):
+    """``[environment]``: the plane the arm moves in; in a vertical one, gravity along -y."""
+
+    plane: Literal["horizontal", "vertical"] = "horizontal"
+    gravity_m_s2: Positive = 9.80665
+
+
 class ScenarioFile(Table):
     """A scenario file (see :mod:`flatarm.scenario`)."""
 
@@ -213,6 +220,7 @@ class ScenarioFile(Table):
     spring: SpringTable
     motion: MotionTable
     limits: LimitsTable = LimitsTable()
+    environment: EnvironmentTable = EnvironmentTable()
     obstacles: list[ObstacleTable] = []
 
 
