@@ -135,11 +135,20 @@ def parse_obstacles(filename: str, content: bytes) -> tuple:
     return obstacles_from_document(doc, where=filename, base_dir=Path.cwd())
 
 
+def period_span(arm, k_span) -> np.ndarray:
+    """The natural periods (s) of the stiffness slider's ends, ascending (one passive joint)."""
+    return np.sort(2 * np.pi * np.sqrt(arm.link_inertias[-1] / np.asarray(k_span, dtype=float)))
+
+
+def _map_inputs(s) -> tuple:
+    """What the (tf, T) map depends on besides tf and T."""
+    return s.damping_ratio, s.damping_model, s.q_start, s.q_end
+
+
 def _map_data(scenario, k_span, tf_span, curve) -> dict:
     """The (tf, T) map as an image of ``area(tf/T)`` over the sliders' span, and the valley ``tf = r* T``."""
     ratios, areas = curve
-    J = scenario.arm.link_inertias[-1]
-    periods = np.sort(2 * np.pi * np.sqrt(J / np.asarray(k_span, float)))
+    periods = period_span(scenario.arm, k_span)
     tf_grid = np.linspace(*tf_span, MAP_CELLS)
     T_grid = np.linspace(*periods, MAP_CELLS)
     finite = np.isfinite(areas)
@@ -154,6 +163,17 @@ def _map_data(scenario, k_span, tf_span, curve) -> dict:
     return {"image": {"image": [image], "x": [tf_span[0]], "y": [periods[0]], "dw": [tf_span[1] - tf_span[0]],
                       "dh": [periods[1] - periods[0]]},
             "valley": {"xs": [list(x) for x, _ in lines], "ys": [list(y) for _, y in lines]}}
+
+
+def _after_redraw(callback) -> None:
+    """Run ``callback`` once the current change has reached the browser (served), or now (no server)."""
+    import panel as pn
+
+    doc = pn.state.curdoc
+    if doc is not None:
+        doc.add_next_tick_callback(callback)
+    else:
+        callback()
 
 
 def _figures(sources: dict, scenario, map_sources: dict, k_span, tf_span):
@@ -194,7 +214,7 @@ def _figures(sources: dict, scenario, map_sources: dict, k_span, tf_span):
     for f in (joints, torques):
         f.legend.location = "top_right"
         f.legend.label_text_font_size = "8pt"
-    periods = np.sort(2 * np.pi * np.sqrt(scenario.arm.link_inertias[-1] / np.asarray(k_span, float)))
+    periods = period_span(scenario.arm, k_span)
     atlas = figure(width=380, height=300, x_axis_label="motion time tf (s)", y_axis_label="natural period T (s)",
                    toolbar_location=None, title="swept area (m²), plain plans; valley dashed",
                    x_range=tuple(tf_span), y_range=tuple(periods))
@@ -274,8 +294,7 @@ class Explorer:
         self.sources["handles"].on_change("data", self._dragged)
         self._draw_obstacles()
         self.update()
-        doc = pn.state.curdoc  # served: the page first, the map on the next tick
-        doc.add_next_tick_callback(self.update_map) if doc is not None else self.update_map()
+        _after_redraw(self.update_map)  # served: the page first, the map on the next tick
         controls = pn.Column("## flatarm explorer", self.stiffness, self.tf, self.damping_ratio, self.damping_model,
                              self.q_start, self.q_end, self.via, self.robust, "obstacles file (TOML or DXF)",
                              self.obstacles, self.numbers, self.message, width=350)
@@ -322,10 +341,8 @@ class Explorer:
             self.map_sources["marker"].data = {"x": [s.tf], "y": [s.arm.natural_period]}
             self.numbers.object = area_text(ev.summary())
             self.message.object = ""
-        key = (s.damping_ratio, s.damping_model, s.q_start, s.q_end)
-        if self._map_key is not None and key != self._map_key:  # the map changes too: after this redraw is sent
-            doc = pn.state.curdoc
-            doc.add_next_tick_callback(self.update_map) if doc is not None else self.update_map()
+        if self._map_key is not None and _map_inputs(s) != self._map_key:  # the map changes too: after this redraw
+            _after_redraw(self.update_map)
 
     def _set_curve_ranges(self, curves: dict) -> None:
         """Fit the time curves' fixed ranges to their data (5 % margins)."""
@@ -345,11 +362,10 @@ class Explorer:
             s = self.scenario()
         except FlatarmError:
             return
-        key = (s.damping_ratio, s.damping_model, s.q_start, s.q_end)
+        key = _map_inputs(s)
         s = replace(s, robust_order=0)  # the paper's map, of plain flat plans (robust ones at tf << T are violent)
-        J = s.arm.link_inertias[-1]
-        periods = 2 * np.pi * np.sqrt(J / np.asarray(self.k_span))
-        lo, hi = self.tf_span[0] / periods.max(), self.tf_span[1] / periods.min()
+        periods = period_span(s.arm, self.k_span)
+        lo, hi = self.tf_span[0] / periods[1], self.tf_span[1] / periods[0]
         ratios = np.geomspace(lo, hi, MAP_RATIOS)
         curve = (ratios, area_over_time_ratio(s, ratios))
         for name, data in _map_data(s, self.k_span, self.tf_span, curve).items():

@@ -109,10 +109,9 @@ def _planner(scenario, tf: float, extra_terms: int):
 
 def _linear_rows(planner, limits: Limits, t: np.ndarray):
     """The limited quantities at ``t`` as ``base + G w`` over the free coefficients, each row over its limit."""
-    from .planning import plan_from
+    from .planning import linearised
 
-    def quantities(w):
-        plan = plan_from(planner, w)
+    def quantities(plan):
         parts = []
         if limits.torque_nm is not None:
             parts.append(plan.torque(t) / np.asarray(limits.torque_nm))
@@ -122,9 +121,7 @@ def _linear_rows(planner, limits: Limits, t: np.ndarray):
             parts.append(plan.q(t)[:, planner.spec["arm"].n_motors:] / np.asarray(limits.passive_range_rad))
         return np.hstack(parts).reshape(-1)
 
-    base = quantities(np.zeros(planner.size))
-    G = np.column_stack([quantities(e) - base for e in np.eye(planner.size)])
-    return base, G
+    return linearised(planner, quantities)
 
 
 def least_usage_plan(scenario, tf: float, limits: Limits, extra_terms: int):

@@ -149,6 +149,9 @@ class OdeMotion(MotionMethods):
     extra_torque : callable, optional
         ``extra_torque(t, q, dq) -> (n,)`` generalised joint torques (N m),
         e.g. from :func:`joint_torque`.
+    joint_torques : dict, optional
+        Instead of ``extra_torque``: named torques ``{name: {parameter: value}}``
+        of :data:`JOINT_TORQUES`, kept as :attr:`joint_torques`.
     t_after : float
         How long past ``tf`` the motion is integrated (s).
     rtol, atol : float
@@ -158,11 +161,13 @@ class OdeMotion(MotionMethods):
     """
 
     method = "ode"
-    #: The named joint torques ``extra_torque`` is made of, when :func:`make_motion` made it (read-only).
-    joint_torques: dict = {}
 
-    def __init__(self, plan: Plan, *, extra_torque: Callable | None = None, t_after: float = 0.0,
-                 rtol: float = 1e-10, atol: float = 1e-12, integrator: str = "DOP853"):
+    def __init__(self, plan: Plan, *, extra_torque: Callable | None = None, joint_torques: dict | None = None,
+                 t_after: float = 0.0, rtol: float = 1e-10, atol: float = 1e-12, integrator: str = "DOP853"):
+        if extra_torque is not None and joint_torques:
+            raise FlatarmError("give extra_torque or joint_torques, not both")
+        self.joint_torques = dict(joint_torques or {})  # by name: what the rest offset reads
+        extra_torque = extra_torque if extra_torque is not None else joint_torque(plan.arm, self.joint_torques)
         self.plan, self.arm = plan, plan.arm
         arm, n, n_a = plan.arm, plan.arm.n_links, plan.arm.n_motors
         t_after = check_nonnegative("t_after", t_after, unit="s")
@@ -249,9 +254,7 @@ def make_motion(plan: Plan, model: str = "closed-form", *, joint_torques: dict |
         if joint_torques:
             raise FlatarmError("nonlinear joint torques need motion = 'ode' (the closed form is the linear model)")
         return ClosedFormMotion(plan)
-    motion = OdeMotion(plan, extra_torque=joint_torque(plan.arm, joint_torques), t_after=t_after)
-    motion.joint_torques = dict(joint_torques or {})  # what the extra torque is made of (the rest offset reads it)
-    return motion
+    return OdeMotion(plan, joint_torques=joint_torques, t_after=t_after)
 
 
 __all__ = ["JOINT_TORQUES", "MOTION_MODELS", "Motion", "OdeMotion", "coulomb_friction", "hard_stops",

@@ -437,6 +437,18 @@ def plan_from(planner: FlatPlanner, w: np.ndarray) -> Plan:
     return Plan(theta_coef=pad_rows(theta_rows), z_coef=z, **spec)
 
 
+def linearised(planner: FlatPlanner, quantities) -> tuple[np.ndarray, np.ndarray]:
+    """``quantities(plan) -> (M,)`` as ``base + G w`` over the planner's free coefficients: (M,) and (M, size).
+
+    Exact for anything linear in the plan (angles, their derivatives, the
+    torques): every plan is its flat outputs, linear in ``w``.
+    """
+    base = np.asarray(quantities(plan_from(planner, np.zeros(planner.size))), dtype=float)
+    G = np.column_stack([np.asarray(quantities(plan_from(planner, e)), dtype=float) - base
+                         for e in np.eye(planner.size)]) if planner.size else np.zeros((base.size, 0))
+    return base, G
+
+
 def check_time_scales(arm: Arm, tf: float) -> None:
     """Raise :class:`FlatarmError` unless ``tf`` spans :data:`TIME_SCALE_RANGE` natural periods of ``arm``.
 

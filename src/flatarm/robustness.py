@@ -234,7 +234,8 @@ def _residual_rows(planner, arm, errors, reference):
     rows = [planner.link_row(arm.n_links - 2, float(ti), 2) for ti in t]
     R, const = np.array([r for r, _ in rows]), np.array([c for _, c in rows])
     J, c = arm.link_inertias[-1], arm.damping[0]
-    phis = np.linspace(0.0, 2 * np.pi, POLYGON_SIDES, endpoint=False)
+    sides = np.linspace(0.0, 2 * np.pi, POLYGON_SIDES, endpoint=False)
+    cos, sin = np.cos(sides)[:, None], np.sin(sides)[:, None]
     G, g = [], []
     for e, ref in zip(errors, reference):
         k = arm.stiffness[0] * (1 + e)
@@ -246,11 +247,10 @@ def _residual_rows(planner, arm, errors, reference):
         dh = np.exp(-sig * tau) * (wd * np.cos(wd * tau) - sig * np.sin(wd * tau)) / wd
         q_row, q_c = -(w * h) @ R, -(w * h) @ const
         v_row, v_c = -(w * dh) @ R, -(w * dh) @ const
-        c1, c2 = (q_row, q_c), ((v_row + sig * q_row) / wd, (v_c + sig * q_c) / wd)  # envelope (cos, sin) parts
-        for p in phis:
-            G.append((np.cos(p) * c1[0] + np.sin(p) * c2[0]) / ref)
-            g.append((np.cos(p) * c1[1] + np.sin(p) * c2[1]) / ref)
-    return np.array(G), np.array(g)
+        # the envelope's (cos, sin) parts, projected on each side of the polygon
+        G.append((cos * q_row + sin * (v_row + sig * q_row) / wd) / ref)
+        g.append((cos[:, 0] * q_c + sin[:, 0] * (v_c + sig * q_c) / wd) / ref)
+    return np.vstack(G), np.concatenate(g)
 
 
 def band_robust_plan(scenario, band=(-0.3, 0.3), *, swing_factor: float = 1.0, torque_factor: float = 1.5,
@@ -283,7 +283,7 @@ def band_robust_plan(scenario, band=(-0.3, 0.3), *, swing_factor: float = 1.0, t
     """
     from scipy.optimize import linprog
 
-    from .planning import flat_planner, plan_from
+    from .planning import flat_planner, linearised, plan_from
     from .via import add_via_conditions, free_terms
 
     lo, hi = (float(x) for x in band)
@@ -308,15 +308,13 @@ def band_robust_plan(scenario, band=(-0.3, 0.3), *, swing_factor: float = 1.0, t
     reference = [residual(rigid, perturbed_arm(arm, stiffness_error=float(e)), "servo", scenario) for e in errors]
     G_v, g_v = _residual_rows(planner, arm, errors, reference)
 
-    def capped(w):
-        p = plan_from(planner, w)
+    def capped(p):
         parts = [p.q(t_caps)[:, -1] / swing_cap, p.torque(t_caps).reshape(-1) / torque_cap]
         if accel_cap is not None:
             parts.append(p.q(t_caps, 2)[:, :arm.n_motors].reshape(-1) / accel_cap)
         return np.concatenate(parts)
 
-    base = capped(np.zeros(planner.size))
-    G_c = np.column_stack([capped(e) - base for e in np.eye(planner.size)])
+    base, G_c = linearised(planner, capped)
     size = planner.size
     scale = np.maximum(np.abs(np.vstack([G_v, G_c])).max(axis=0), 1e-300)  # columns of unit size, for HiGHS
     A_ub = np.vstack([np.hstack([G_v / scale, -np.ones((len(g_v), 1))]),
