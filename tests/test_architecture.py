@@ -12,7 +12,7 @@ LAYERS = [
     ("base", {"errors", "extrema", "io", "parameters", "schema", "limits", "polynomials"}),
     ("model", {"model"}),
     ("kinematics", {"kinematics"}),
-    ("planning", {"flatness", "planning", "via", "robust", "shaping"}),
+    ("planning", {"flatness", "planning", "via", "robust", "robust_bounds", "shaping"}),
     ("dynamics", {"closed_form", "dynamics", "motions", "servo", "integration", "settling", "gravity"}),
     ("geometry", {"geometry"}),
     ("scenario", {"scenario"}),

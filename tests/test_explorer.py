@@ -168,6 +168,9 @@ def test_via_point_robust_order_and_obstacles_change_what_is_shown(explorer_app)
     e.robust.value = "robust, order 1"
     assert e.scenario().robust_order == 1 and shown_area(e) == round(
         evaluate(replace(e.scenario())).summary()["swept_area_m2"], 4)
+    e.robust.value = "band-robust, -30 % to +30 %"
+    assert e.scenario().robust_band.high == 0.3 and shown_area(e) == round(
+        evaluate(e.scenario()).summary()["swept_area_m2"], 4)
     e.robust.value = "plain flat plan"
     e.obstacles.filename = "post.toml"
     e.obstacles.value = b"[[obstacles]]\npolygon_m = [[0.0, 0.25], [0.02, 0.25], [0.02, 0.27], [0.0, 0.27]]\n"

@@ -184,10 +184,10 @@ def test_monte_carlo_over_uncertain_arms(paper, tmp_path, capsys):
 
 
 def test_band_robust_plan_meets_its_caps_and_its_worst_v_on_an_independent_integration(paper):
-    from flatarm.robustness import band_robust_plan
+    from flatarm.robust import RobustBand, band_robust_plan
     from flatarm.robustness import band, sensitivity
 
-    plan, worst = band_robust_plan(paper, (-0.08, 0.08))
+    plan, worst = band_robust_plan(paper, RobustBand(-0.08, 0.08))
     plain = paper.plan()
     t = np.linspace(0.0, paper.tf, 20001)
     assert np.abs(plan.q([paper.tf])[0] - paper.q_end).max() < 1e-9  # still exactly at rest on the nominal arm
@@ -200,4 +200,77 @@ def test_band_robust_plan_meets_its_caps_and_its_worst_v_on_an_independent_integ
     assert max(v) >= 0.9 * worst  # and the program's value is what the arm does
     assert band(rows["band"])[1] > 1.7 * band(rows["plain"])[1]  # a wider 5 % band than the plain plan's
     with pytest.raises(FlatarmError, match=r"band = \[0.1, 0.3\] must be stiffness errors"):
-        band_robust_plan(paper, (0.1, 0.3))
+        RobustBand(0.1, 0.3)
+
+
+@pytest.mark.parametrize("error", [-0.45, -0.2, 0.0, 0.3, 1.0])
+def test_rigid_residual_quadrature_against_the_servo_ode(paper, error):
+    from flatarm.robust import rigid_residuals
+    from flatarm.robustness import perturbed_arm, residual, rigid_motor
+
+    arm = perturbed_arm(paper.arm, stiffness_error=error)
+    ode = residual(rigid_motor(paper), arm, "servo", paper)
+    quadrature = rigid_residuals(paper.arm, paper.q_start, paper.q_end, paper.tf, [error])[0]
+    assert quadrature == pytest.approx(ode, rel=1e-8)
+
+
+def test_band_robust_plan_from_the_scenario_file_and_the_command_line(paper, tmp_path, capsys):
+    import json
+
+    from flatarm import load_scenario
+    from flatarm.cli import main
+    from flatarm.robust import RobustBand, band_robust_plan
+    from flatarm.scenario import scenario_to_toml
+
+    band = RobustBand(-0.2, 0.25, swing_factor=1.2, torque_factor=2.0)
+    text = scenario_to_toml(paper).replace(
+        "[motion]\n", "[motion]\nrobustness = { band = [-0.2, 0.25], swing_factor = 1.2, torque_factor = 2.0 }\n", 1)
+    path = tmp_path / "band.toml"
+    path.write_text(text)
+    s = load_scenario(path)
+    assert s.robust_band == band and s.robust_order == 0
+    expected, _ = band_robust_plan(paper, band)
+    assert np.array_equal(s.plan().theta_coef, expected.theta_coef)
+    again = tmp_path / "again.toml"
+    again.write_text(scenario_to_toml(s))
+    assert load_scenario(again) == s
+    # the option keeps the file's caps and sets the band; the plain plan is the comparison
+    assert main(["robustness", "--config", str(path), "--robust-band=-0.1:0.1", "--stiffness-error=-0.1:0.1:5",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    plan, worst = band_robust_plan(paper, RobustBand(-0.1, 0.1, swing_factor=1.2, torque_factor=2.0))
+    assert out["plan"] == "band-robust flat plan, -10% to +10%"
+    assert max(out["residual_pct"]) == pytest.approx(worst, rel=0.05)
+    assert max(out["compared"]["plain"]["residual_pct"]) > 2 * worst
+    assert main(["simulate", "--robust-band=-0.3:0.3", "--no-area", "--json"]) == 0
+    assert max(json.loads(capsys.readouterr().out)["final_joint_error_rad"]) < 1e-9
+
+
+@pytest.mark.parametrize("robustness, message", [
+    ("{ order = 1, band = [-0.1, 0.1] }", "give exactly one of order, band"),
+    ("{ band = [0.1, 0.3] }", "band = [0.1, 0.3] must be stiffness errors [low, high] with -0.9 < low < 0 < high"),
+    ("{ order = 1, torque_factor = 3.0 }", "go with band, not with order"),
+    ("{ band = [-0.1, 0.1], swing_factor = 0 }", "swing_factor"),
+])
+def test_bad_band_robustness_in_a_file(paper, tmp_path, capsys, robustness, message):
+    from flatarm.cli import main
+    from flatarm.scenario import scenario_to_toml
+
+    path = tmp_path / "bad.toml"
+    path.write_text(scenario_to_toml(paper).replace("[motion]\n", f"[motion]\nrobustness = {robustness}\n", 1))
+    assert main(["simulate", "--config", str(path), "--no-area"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "robustness" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--robust-band", "0.3"], "--robust-band = '0.3' must be LOW:HIGH"),
+    (["--robust-band=-0.3:-0.1"], "band = [-0.3, -0.1] must be stiffness errors"),
+    (["--robust-band=-0.3:0.3", "--robust", "1"], "not allowed with argument"),
+])
+def test_bad_robust_band_option(capsys, argv, message):
+    from flatarm.cli import main
+
+    assert main(["simulate", "--no-area", *argv]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err

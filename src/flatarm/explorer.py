@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import FlatarmError
+from .robust import RobustBand
 
 #: How far the drawn region may stray from the computed one (m): a tenth of a millimetre, below a pixel.
 DRAW_TOLERANCE_M = 1e-4
@@ -33,7 +34,9 @@ MAP_RATIOS, MAP_CELLS = 28, 120
 #: Panel waits this long (ms) after a change from the browser before handling it (its default, 50 ms, was a
 #: third of the redraw); changes that arrive meanwhile are still merged into one, so a drag stays smooth.
 DEBOUNCE_MS = 5
-ROBUST_OPTIONS = {"plain flat plan": 0, "robust, order 1": 1, "robust, order 2": 2, "robust, order 3": 3}
+#: The robustness select's choices: (order, band) as ``Scenario.with_robustness`` takes them.
+ROBUST_OPTIONS = {"plain flat plan": (0, None), "robust, order 1": (1, None), "robust, order 2": (2, None),
+                  "robust, order 3": (3, None), "band-robust, -30 % to +30 %": (0, RobustBand(-0.3, 0.3))}
 
 
 def _rings_xy(geometry) -> tuple[list, list]:
@@ -266,8 +269,9 @@ class Explorer:
         self.via = pn.widgets.TextAreaInput(name="tip via points: t (s), x (mm), y (mm) per line", value="",
                                             height=70, css_classes=["flatarm-via"])
         self.robust = pn.widgets.Select(name="robustness to the spring's error", options=list(ROBUST_OPTIONS),
-                                        value=next(k for k, v in ROBUST_OPTIONS.items()
-                                                   if v == scenario.robust_order))
+                                        value=next((k for k, v in ROBUST_OPTIONS.items()
+                                                    if v == (scenario.robust_order, scenario.robust_band)),
+                                                   "plain flat plan"))
         self.obstacles = pn.widgets.FileInput(accept=".toml,.dxf", css_classes=["flatarm-obstacles"])
         self.obstacle_items = tuple(scenario.obstacles)
         self.numbers = pn.pane.Markdown("", css_classes=[AREA_CLASS], width=330, height=150)  # fixed: no re-layout
@@ -309,10 +313,10 @@ class Explorer:
         s = self.base.with_changes(stiffness=float(self.stiffness.value), tf=float(self.tf.value),
                                    damping_ratio=float(self.damping_ratio.value),
                                    damping_model=self.damping_model.value)
+        s = s.with_robustness(*ROBUST_OPTIONS[self.robust.value])
         return replace(s, q_start=parse_joints(self.q_start.value, s.arm, "start joints"),
                        q_end=parse_joints(self.q_end.value, s.arm, "end joints"),
-                       via=parse_vias(self.via.value, s.tf), robust_order=ROBUST_OPTIONS[self.robust.value],
-                       obstacles=self.obstacle_items, linear_range=None)
+                       via=parse_vias(self.via.value, s.tf), obstacles=self.obstacle_items, linear_range=None)
 
     def update(self, *_):
         """Re-plan, re-simulate and redraw; a refused value shows its message instead."""
@@ -363,7 +367,7 @@ class Explorer:
         except FlatarmError:
             return
         key = _map_inputs(s)
-        s = replace(s, robust_order=0)  # the paper's map, of plain flat plans (robust ones at tf << T are violent)
+        s = s.with_robustness()  # the paper's map, of plain flat plans (robust ones at tf << T are violent)
         periods = period_span(s.arm, self.k_span)
         lo, hi = self.tf_span[0] / periods[1], self.tf_span[1] / periods[0]
         ratios = np.geomspace(lo, hi, MAP_RATIOS)

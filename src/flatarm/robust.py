@@ -22,9 +22,20 @@ Examples
 >>> plan = robust_plan(s, order=1)
 >>> bool(abs(plan.q([s.tf])[0] - s.q_end).max() < 1e-9)
 True
+
+Where orders buy their band with swing and torque, :func:`band_robust_plan`
+minimises the worst percentage residual vibration over a band of stiffness
+errors under caps on the swing and the torques (a linear program):
+
+>>> plan, worst = band_robust_plan(s, RobustBand(-0.075, 0.075))
+>>> round(worst, 1)
+5.5
 """
 
 from __future__ import annotations
+
+import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -106,3 +117,170 @@ def robust_plan(scenario, order: int, *, cost: str = "swing"):
     add_robust_conditions(planner, scenario.arm, order)
     return plan_from(planner, planner.solve(swing_cost(planner, scenario.arm) if cost == "swing" else None))
 
+
+
+@dataclass(frozen=True)
+class RobustBand:
+    """``[motion] robustness = {band = [low, high], ...}``: what :func:`band_robust_plan` minimises and caps.
+
+    Attributes
+    ----------
+    low, high : float
+        Relative stiffness errors the worst V is taken over, ``-0.9 < low < 0 < high < 10``.
+    swing_factor, torque_factor : float
+        Caps on the passive swing and the motor torques, as factors of the plain flat plan's (> 0).
+    accel_cap : float or None
+        Cap on the motors' accelerations (rad/s², > 0), say an EI-shaped command's peak.
+    """
+
+    low: float = -0.3
+    high: float = 0.3
+    swing_factor: float = 1.0
+    torque_factor: float = 1.5
+    accel_cap: float | None = None
+
+    def __post_init__(self):
+        lo, hi = self.low, self.high
+        if not (math.isfinite(lo) and math.isfinite(hi) and -0.9 < lo < 0.0 < hi < 10.0):
+            raise FlatarmError(f"robustness band = [{lo!r}, {hi!r}] must be stiffness errors [low, high] "
+                               "with -0.9 < low < 0 < high < 10")
+        for name in ("swing_factor", "torque_factor", "accel_cap"):
+            f = getattr(self, name)
+            if f is not None and not (math.isfinite(f) and f > 0):
+                raise FlatarmError(f"robustness {name} = {f!r} must be a positive number")
+
+
+def rigid_residuals(arm, q_start, q_end, tf: float, stiffness_errors) -> np.ndarray:
+    """Residual (rad) of the servo-driven rigid plan on arms whose spring is off by ``stiffness_errors``.
+
+    The rigid plan moves every joint on the straight line in joint space with
+    the degree-5 profile of eq. (22); the passive joint's state at tf is its
+    convolution, so this is a quadrature (``flatarm.robustness.residual``
+    integrates the same arm as an ODE).  Shape ``(len(stiffness_errors),)``.
+    """
+    from .planning import rest_to_rest_polynomial
+
+    n_a = arm.n_motors
+    t, w = _nodes(tf, 2 * QUADRATURE_NODES)
+    profile = np.polynomial.polynomial.polyval(t / tf, np.polynomial.polynomial.polyder(rest_to_rest_polynomial(2), 2))
+    accel = profile / tf ** 2 * float(np.sum(np.asarray(q_end[:n_a], float) - np.asarray(q_start[:n_a], float)))
+    return np.array([float(np.hypot(*_passive_state_rows(arm, e, tf, t, w) @ accel)) for e in stiffness_errors])
+
+
+def _passive_state_rows(arm, stiffness_error: float, tf: float, t, w) -> np.ndarray:
+    """Rows (2, nodes) taking the driving acceleration at the nodes to the envelope's (cos, sin) parts at tf."""
+    J, c = arm.link_inertias[-1], arm.damping[0]
+    k = arm.stiffness[0] * (1 + stiffness_error)
+    sig = c / (2 * J)
+    wd = math.sqrt(k / J - sig ** 2)
+    tau = tf - t
+    # the passive state at tf: convolution of -a(t) with the impulse response and its derivative
+    h = np.exp(-sig * tau) * np.sin(wd * tau) / wd
+    dh = np.exp(-sig * tau) * (wd * np.cos(wd * tau) - sig * np.sin(wd * tau)) / wd
+    q, v = -w * h, -w * dh
+    return np.array([q, (v + sig * q) / wd])
+
+
+#: Stiffness errors the band LP holds V at, directions of the amplitude polygon, and samples of the caps.
+BAND_POINTS, POLYGON_SIDES, CAP_SAMPLES = 13, 24, 399
+#: Free terms (of z, of the motor output) the band LP spends: more gain little (5.86 % -> 5.40 % worst V over
+#: +-8 %) and cost the monomial coefficients their precision (an end error of 3e-9 rad at (16, 6)).
+BAND_TERMS = (10, 4)
+
+
+def _residual_rows(planner, arm, errors, reference):
+    """Rows ``G w + g`` (per error, per polygon side) bounding V = residual / reference of the servo-driven arm."""
+    t, w = _nodes(planner.tf, 160)
+    rows = [planner.link_row(arm.n_links - 2, float(ti), 2) for ti in t]
+    R, const = np.array([r for r, _ in rows]), np.array([c for _, c in rows])
+    sides = np.linspace(0.0, 2 * np.pi, POLYGON_SIDES, endpoint=False)
+    directions = np.column_stack([np.cos(sides), np.sin(sides)])
+    G, g = [], []
+    for e, ref in zip(errors, reference):
+        parts = directions @ _passive_state_rows(arm, float(e), planner.tf, t, w)  # (sides, nodes)
+        G.append(parts @ R / ref)
+        g.append(parts @ const / ref)
+    return np.vstack(G), np.concatenate(g)
+
+
+def band_robust_plan(scenario, band: RobustBand = RobustBand(), *, terms=BAND_TERMS):
+    """The plan whose worst percentage residual vibration V over a band of stiffness errors is least (servo drive).
+
+    Where :func:`robust_plan` makes derivatives of the residual vanish at the
+    nominal spring (and so buys its band with swing and torque), this one
+    minimises ``max V`` over ``BAND_POINTS`` stiffness errors spread over the
+    band, a linear program (HiGHS) over the planner's free coefficients: V is
+    linear in them through the passive state at tf (V is against the rigid
+    plan, :func:`rigid_residuals`), its envelope amplitude is bounded by a
+    ``POLYGON_SIDES``-sided polygon (within 1 %), and the passive swing, the
+    motor torques and (when given) the motors' accelerations are capped as
+    ``band`` says, sampled at ``CAP_SAMPLES`` times.  The plan still ends
+    exactly at rest on the nominal arm.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The arm, motion (with its via points) and damping model.
+    band : RobustBand
+        The stiffness errors and the caps.
+
+    Returns
+    -------
+    plan : Plan
+    worst_pct : float
+        The linear program's worst V over the band (%); check it on a
+        finer grid with :func:`flatarm.robustness.sensitivity`.
+
+    Raises
+    ------
+    FlatarmError
+        For several passive joints or a failed program (caps the motion cannot meet).
+    """
+    from scipy.optimize import linprog
+
+    from .planning import flat_planner, linearised, plan_from, plan_motion
+    from .via import add_via_conditions, free_terms
+
+    arm = scenario.arm
+    if arm.n_passive != 1:
+        raise FlatarmError(f"robust plans are for one passive joint; this arm has {arm.n_passive}")
+    plain = plan_motion(arm, scenario.q_start, scenario.q_end, scenario.tf, damping_model=scenario.damping_model,
+                        smoothness=scenario.smoothness, via=scenario.via)
+    k_z, k_y = free_terms(arm, scenario.via)
+    planner = flat_planner(arm, scenario.q_start, scenario.q_end, scenario.tf, damping_model=scenario.damping_model,
+                           smoothness=scenario.smoothness, free=(k_z + terms[0], k_y + terms[1]))
+    add_via_conditions(planner, arm, scenario.via)
+    errors = np.linspace(band.low, band.high, BAND_POINTS)
+    reference = rigid_residuals(arm, scenario.q_start, scenario.q_end, scenario.tf, errors)
+    G_v, g_v = _residual_rows(planner, arm, errors, reference)
+    base, G_c = linearised(planner, _cap_rows(plain, band, scenario.tf))
+    size = planner.size
+    scale = np.maximum(np.abs(np.vstack([G_v, G_c])).max(axis=0), 1e-300)  # columns of unit size, for HiGHS
+    A_ub = np.vstack([np.hstack([G_v / scale, -np.ones((len(g_v), 1))]),
+                      np.hstack([G_c / scale, np.zeros((len(base), 1))]),
+                      np.hstack([-G_c / scale, np.zeros((len(base), 1))])])
+    b_ub = np.concatenate([-g_v, 1.0 - base, 1.0 + base])
+    eq = planner.conditions
+    res = linprog(np.r_[np.zeros(size), 1.0], A_ub=A_ub, b_ub=b_ub,
+                  A_eq=np.array([np.r_[c.row / scale, 0.0] for c in eq]) if eq else None,
+                  b_eq=np.array([c.value for c in eq]) if eq else None,
+                  bounds=[(None, None)] * size + [(0, None)], method="highs")
+    if res.status != 0:
+        raise FlatarmError(f"the band-robust plan's linear program failed: {res.message}")
+    return plan_from(planner, res.x[:size] / scale), 100.0 * float(res.x[-1])
+
+
+def _cap_rows(plain, band: RobustBand, tf: float):
+    """``capped(plan)``: the swing, torques and accelerations at the cap samples, each divided by its cap."""
+    t_caps = np.linspace(0.0, tf, CAP_SAMPLES + 2)[1:-1]
+    n_a = plain.arm.n_motors
+    swing_cap = band.swing_factor * float(np.abs(plain.q(t_caps)[:, n_a:]).max())
+    torque_cap = band.torque_factor * float(np.abs(plain.torque(t_caps)).max())
+
+    def capped(p):
+        parts = [p.q(t_caps)[:, n_a:].reshape(-1) / swing_cap, p.torque(t_caps).reshape(-1) / torque_cap]
+        if band.accel_cap is not None:
+            parts.append(p.q(t_caps, 2)[:, :n_a].reshape(-1) / band.accel_cap)
+        return np.concatenate(parts)
+
+    return capped

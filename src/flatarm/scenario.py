@@ -44,6 +44,7 @@ from .geometry.obstacles import obstacles_from_config
 from .geometry.outlines import outlines_from_config
 from .model import Arm, LinkMass, Outline
 from .planning import DAMPING_MODELS, Plan, inverse_kinematics, plan_motion
+from .robust import RobustBand, band_robust_plan, robust_plan
 from .limits import Limits
 from .schema import ScenarioFile, validated
 from .via import Via
@@ -77,6 +78,8 @@ class Scenario:
         Torque, speed, passive range and clearance limits (``[limits]``).
     robust_order : int
         Order of robustness to the passive spring's error (0: the plain flat plan; ``[motion] robustness``).
+    robust_band : RobustBand or None
+        The band-robust plan's stiffness errors and caps instead (``[motion] robustness = {band = ...}``).
     gravity_m_s2 : float
         Gravity along -y in a vertical plane (``[environment] plane = "vertical"``); 0 in a horizontal one.
         Needs an arm built from its links' masses (``[[arm.links]]``).
@@ -98,15 +101,16 @@ class Scenario:
     via: tuple[Via, ...] = ()
     limits: Limits = Limits()
     robust_order: int = 0
+    robust_band: RobustBand | None = None
     joint_torques: tuple = ()  # ((name, ((parameter, value), ...)), ...): hashable, in a fixed order
     gravity_m_s2: float = 0.0  # > 0: a vertical plane, gravity along -y ([environment])
 
     def plan(self) -> Plan:
         """Plan this scenario's motion (through its via points; robust to the spring's error if asked)."""
         if self.robust_order:
-            from .robust import robust_plan
-
             return robust_plan(self, self.robust_order)
+        if self.robust_band:
+            return band_robust_plan(self, self.robust_band)[0]
         return plan_motion(self.arm, self.q_start, self.q_end, self.tf, damping_model=self.damping_model,
                            smoothness=self.smoothness, via=self.via)
 
@@ -114,6 +118,21 @@ class Scenario:
     def torque_spec(self) -> dict:
         """The nonlinear joint torques as ``{name: {parameter: value}}`` (see :mod:`flatarm.motions`)."""
         return {name: dict(params) for name, params in self.joint_torques}
+
+    @property
+    def plan_label(self) -> str:
+        """What :meth:`plan` plans, in words (for legends and summaries)."""
+        if self.robust_order:
+            return f"robust flat plan, order {self.robust_order}"
+        if self.robust_band:
+            return f"band-robust flat plan, {self.robust_band.low:+.0%} to {self.robust_band.high:+.0%}"
+        return "flat plan"
+
+    def with_robustness(self, order: int = 0, band: RobustBand | None = None) -> Scenario:
+        """A copy planned plainly (the defaults), robust to ``order`` (1-3) or band-robust over ``band``."""
+        if isinstance(order, bool) or not isinstance(order, int) or not 0 <= order <= 3 or (order and band):
+            raise FlatarmError(f"robustness order = {order!r} must be 0-3, and 0 with a band (got band {band!r})")
+        return replace(self, robust_order=order, robust_band=band)
 
     def with_changes(
         self,
@@ -217,7 +236,8 @@ def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | 
         via=tuple(Via(v.t_s, q=v.q_rad, dq=v.dq_rad_s, tip=v.tip_m, elbow=v.elbow, orientation=v.orientation_rad,
                       label=v.name or f"via {k + 1}") for k, v in enumerate(motion.via)),
         limits=_limits_from(doc.limits, arm, f"{where} [limits]"),
-        robust_order=motion.robustness.order if motion.robustness else 0,
+        robust_order=motion.robustness.order or 0 if motion.robustness else 0,
+        robust_band=_robust_band_from(motion.robustness, f"{where} [motion] robustness"),
         joint_torques=_joint_torques_from(doc.spring),
         gravity_m_s2=_gravity_from(doc.environment, arm, where),
     )
@@ -228,6 +248,17 @@ def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | 
     except FlatarmError as exc:
         raise ConfigError(f"{where} [motion]: {exc}") from None
     return scenario
+
+
+def _robust_band_from(robustness, where: str) -> RobustBand | None:
+    """The band-robust plan's settings of ``[motion] robustness = {band = ...}``, or None."""
+    if robustness is None or robustness.band is None:
+        return None
+    try:
+        return RobustBand(*robustness.band, swing_factor=robustness.swing_factor,
+                          torque_factor=robustness.torque_factor, accel_cap=robustness.accel_cap_rad_s2)
+    except FlatarmError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
 
 
 def _gravity_from(environment, arm: Arm, where: str) -> float:
@@ -339,6 +370,12 @@ def scenario_to_dict(scenario: Scenario) -> dict:
         doc["motion"]["via"] = [_via_to_dict(v) for v in scenario.via]
     if scenario.robust_order:
         doc["motion"]["robustness"] = {"order": scenario.robust_order}
+    elif scenario.robust_band:
+        b = scenario.robust_band
+        doc["motion"]["robustness"] = {"band": [b.low, b.high], "swing_factor": b.swing_factor,
+                                       "torque_factor": b.torque_factor}
+        if b.accel_cap is not None:
+            doc["motion"]["robustness"]["accel_cap_rad_s2"] = b.accel_cap
     keys = {"coulomb_friction": "coulomb_friction_nm", "stiffening_spring": "stiffening_per_rad2",
             "hard_stops": "stops_rad"}
     for name, params in scenario.joint_torques:

@@ -46,8 +46,12 @@ def add_scenario_options(p: argparse.ArgumentParser, *, grid: bool = False) -> N
     for name in SCENARIO_QUANTITIES:
         if not (grid and name in GRID_QUANTITIES):
             add_quantity_option(p, name)
-    p.add_argument("--robust", type=int, default=None, metavar="ORDER",
-                   help="plan robust to the passive spring's error to this order (1-3, servo drive; 0: plain)")
+    robust = p.add_mutually_exclusive_group()
+    robust.add_argument("--robust", type=int, default=None, metavar="ORDER",
+                        help="plan robust to the passive spring's error to this order (1-3, servo drive; 0: plain)")
+    robust.add_argument("--robust-band", default=None, metavar="LOW:HIGH",
+                        help="plan with the least worst residual over these relative stiffness errors (say -0.3:0.3; "
+                             "swing <= plain, torque <= 1.5x plain unless the scenario's [motion] robustness says)")
 
 
 def scenario_from_args(args):
@@ -58,12 +62,26 @@ def scenario_from_args(args):
     values = {name: getattr(args, name, None) for name in SCENARIO_QUANTITIES}
     scenario = scenario.with_changes(**values)
     if getattr(args, "robust", None) is not None:
-        from dataclasses import replace
-
         if not 0 <= args.robust <= 3:
             raise FlatarmError(f"--robust = {args.robust} must be an order in [0, 3] (0: the plain flat plan)")
-        scenario = replace(scenario, robust_order=args.robust)
+        scenario = scenario.with_robustness(args.robust)
+    if getattr(args, "robust_band", None) is not None:
+        scenario = scenario.with_robustness(band=_robust_band(args.robust_band, scenario.robust_band))
     return scenario
+
+
+def _robust_band(text: str, given):
+    """``--robust-band LOW:HIGH`` as a RobustBand (with the scenario's caps, if it has a band already)."""
+    from dataclasses import replace
+
+    from ..robust import RobustBand
+
+    try:
+        low, high = (float(x) for x in text.split(":"))
+    except ValueError:
+        raise FlatarmError(f"--robust-band = {text!r} must be LOW:HIGH, relative stiffness errors "
+                           "with -0.9 < LOW < 0 < HIGH < 10 (say -0.3:0.3)") from None
+    return replace(given, low=low, high=high) if given else RobustBand(low, high)
 
 
 def print_json(obj) -> None:

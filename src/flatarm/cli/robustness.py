@@ -11,16 +11,13 @@ from .common import add_scenario_options, print_json, print_summary, scenario_fr
 
 def _commands(scenario, args) -> tuple[str, dict]:
     """The plan examined (plain or robust) first, then what it is compared with."""
-    from ..robust import robust_plan
     from ..robustness import shaped_motor
 
-    from dataclasses import replace
-
-    commands = {"plain": replace(scenario, robust_order=0).plan()}
+    commands = {"plain": scenario.with_robustness().plan()}
     main = "plain"
-    if scenario.robust_order:
-        main = f"robust order {scenario.robust_order}"
-        commands[main] = robust_plan(scenario, scenario.robust_order)
+    if scenario.robust_order or scenario.robust_band:
+        main = scenario.plan_label
+        commands[main] = scenario.plan()
     if args.shaper:
         commands[args.shaper.upper()] = shaped_motor(scenario, args.shaper)
     return main, commands

@@ -136,7 +136,6 @@ def register(sub) -> None:
 
 def _compared_motion(args, scenario, model: str):
     """The motion ``--compare`` names, drawn beside the scenario's, and its label."""
-    from dataclasses import replace
 
     from ..evaluate import EquivalentArmMotion
     from ..motions import make_motion
@@ -148,9 +147,9 @@ def _compared_motion(args, scenario, model: str):
             "equivalent fully actuated arm"
     if what in ("plain", "robust1", "robust2", "robust3"):
         order = 0 if what == "plain" else int(what[-1])
-        other = replace(scenario, robust_order=order)
+        other = scenario.with_robustness(order)
         return make_motion(other.plan(), model, t_after=args.t_after), \
-            "plain flat plan" if order == 0 else f"robust flat plan, order {order}"
+            "plain flat plan" if order == 0 else other.plan_label
     path = Path(what)
     if path.suffix != ".toml" or not path.is_file():
         raise FlatarmError(f"--compare = {what!r} must be equivalent, plain, robust1, robust2, robust3 or an "
@@ -171,7 +170,7 @@ def cmd_animate(args) -> int:
     if args.compare:
         other, label = _compared_motion(args, scenario, model)
         motions.append(other)
-        labels = [f"robust flat plan, order {scenario.robust_order}" if scenario.robust_order else "flat plan", label]
+        labels = [scenario.plan_label, label]
     progress = progress_for(args, "frames")
     try:
         result = animate(motions, args.out, labels=labels, obstacles=scenario.obstacles,
