@@ -115,3 +115,92 @@ def test_a_vertical_plane_needs_the_links_masses(paper, tmp_path, capsys):
     path.write_text(scenario_to_toml(paper) + "\n[environment]\nplane = 'slanted'\n")
     assert main(["simulate", "--config", str(path), "--no-area"]) == 2
     assert "plane" in capsys.readouterr().err
+
+
+def _offset(links, metres=1e-3):
+    """The links with the passive link's centre of mass ``metres`` beyond its joint's counterbalanced point."""
+    return links[:2] + [replace(links[2], cog_distance=links[2].cog_distance + metres)]
+
+
+@pytest.mark.parametrize("drive", ["torque", "servo"])
+def test_vertical_motion_is_the_plan_under_the_mass_conditions(balanced, paper, drive):
+    from flatarm.evaluate import motion_swept_area
+    from flatarm.dynamics import ClosedFormMotion
+    from flatarm.gravity import VerticalMotion
+
+    links, arm = balanced
+    plan = plan_motion(arm, paper.q_start, paper.q_end, paper.tf)
+    motion = VerticalMotion(plan, links, drive=drive, t_after=0.3)
+    t = np.linspace(0.0, paper.tf + 0.3, 701)
+    assert np.abs(motion.q(t) - ClosedFormMotion(plan).q(np.minimum(t, paper.tf))).max() < 1e-8
+    assert motion.residual_amplitude < 1e-8 and motion.rest_offset == pytest.approx([0.0], abs=1e-15)
+    vertical, plain = motion_swept_area(arm, motion), motion_swept_area(arm, ClosedFormMotion(plan))
+    assert vertical.area == pytest.approx(plain.area, rel=vertical.rel_error + plain.rel_error)
+
+
+def test_servo_in_a_vertical_plane_inverse_then_forward_dynamics_agree(balanced, paper):
+    from flatarm.gravity import VerticalMotion
+
+    links, arm = balanced
+    plan = plan_motion(arm, paper.q_start, paper.q_end, paper.tf)
+    off = _offset(links)
+    servo = VerticalMotion(plan, off, drive="servo")
+    assert servo.q_end[:2] == pytest.approx(paper.q_end[:2], abs=1e-12)  # the motors are on the plan
+    assert abs(servo.q_end[2]) > 1e-3  # and the passive joint is not
+    # the torques the servo takes, applied open loop to the torque-driven general model, make the same motion
+    x = simulate_lagrangian(plan, off, torque=lambda t: servo.motor_torque(np.minimum(np.atleast_1d(t), plan.tf)))
+    assert x[:3] == pytest.approx(servo.q_end, abs=1e-8) and x[3:] == pytest.approx(servo.dq_end, abs=1e-7)
+    torque = VerticalMotion(plan, off, drive="torque")
+    assert torque.q_end == pytest.approx(simulate_lagrangian(plan, off)[:3], abs=1e-9)
+
+
+def test_the_rest_offset_is_where_a_damped_servo_arm_settles(balanced, paper):
+    from flatarm.gravity import VerticalMotion
+
+    links, _ = balanced
+    off = _offset(links)
+    arm = Arm.from_links(off, 2.6e-3, damping_ratio=0.5, enforce_mass_conditions=False)
+    plan = plan_motion(arm, paper.q_start, paper.q_end, paper.tf)
+    motion = VerticalMotion(plan, off, drive="servo", t_after=12.0)
+    rest = motion.rest_offset
+    assert abs(rest[0]) > 1e-3
+    assert motion.q([paper.tf + 12.0])[0, 2] == pytest.approx(rest[0], abs=1e-6)
+
+
+def test_a_vertical_arm_off_its_mass_conditions_is_evaluated_on_its_own_motion(balanced, tmp_path, capsys):
+    import json
+
+    from flatarm import evaluate, load_scenario
+    from flatarm.batch import Study, run_study
+    from flatarm.cli import main
+    from flatarm.dynamics import ClosedFormMotion
+    from flatarm.evaluate import motion_swept_area
+
+    links, _ = balanced
+    path = _vertical_toml(_offset(links), tmp_path, extra="enforce_mass_conditions = false\n")
+    s = load_scenario(path)
+    ev = evaluate(s, equivalent=False)
+    summary = ev.summary()
+    assert ev.motion.method == "vertical-torque"
+    assert summary["final_joint_error_rad"] == pytest.approx((ev.motion.q_end - s.q_end).tolist(), abs=1e-12)
+    assert np.abs(summary["final_joint_error_rad"]).max() == pytest.approx(summary["vertical_final_joint_error_rad"])
+    assert summary["final_passive_offset_rad"] == pytest.approx(ev.motion.rest_offset.tolist())
+    planned = motion_swept_area(s.arm, ClosedFormMotion(s.plan())).area
+    assert abs(summary["swept_area_m2"] - planned) > 10 * summary["swept_area_rel_error"] * planned
+    ds = run_study(Study(s, {"tf": (0.6, 0.8)}, outputs=("final_joint_error_rad",)), tmp_path / "v.nc", workers=1)
+    assert (ds.status == 1).all() and float(abs(ds.final_joint_error_rad).max()) > 1e-3
+    assert main(["simulate", "--config", str(path), "--drive", "servo", "--json", "--no-area"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert abs(out["final_joint_error_rad"][0]) < 1e-12 and abs(out["final_joint_error_rad"][2]) > 1e-3
+
+
+def test_robustness_refuses_a_vertical_arm_off_its_mass_conditions(balanced, tmp_path, capsys):
+    from flatarm.cli import main
+
+    links, _ = balanced
+    path = _vertical_toml(_offset(links), tmp_path, extra="enforce_mass_conditions = false\n")
+    assert main(["robustness", "--config", str(path), "--stiffness-error=-0.1:0.1:3"]) == 2
+    err = capsys.readouterr().err
+    assert "robustness in a vertical plane needs the mass conditions" in err and "link(s) 3" in err
+    balanced_path = _vertical_toml(links, tmp_path, "balanced.toml")
+    assert main(["robustness", "--config", str(balanced_path), "--stiffness-error=-0.1:0.1:3", "--json"]) == 0

@@ -106,25 +106,23 @@ class Evaluation:
         return with_legacy_keys(out)
 
     def vertical_plane(self) -> dict:
-        """In a vertical plane: gravity, the gravity-compensated motor torques' peaks and the full model's check.
+        """In a vertical plane: gravity, the motor torques' peaks with gravity and the general model's end error.
 
-        The plan's motion is the arm's when gravity is compensated and the mass
-        conditions hold; ``vertical_final_joint_error_rad`` is how far the
-        general Lagrangian chain (:func:`flatarm.gravity.simulate_lagrangian`)
-        ends from the target under those torques: 0 to rounding with the
-        mass conditions, the residual of a centre-of-mass offset without them.
+        The motion evaluated is the general chain's own
+        (:class:`flatarm.gravity.VerticalMotion`): exactly the plan's when the
+        mass conditions hold, off it by what a centre-of-mass offset does
+        otherwise.  ``gravity_peak_torque_nm``: the peaks of the torques that
+        motion takes (compensated plan torques, or the servo's inverse
+        dynamics); ``vertical_final_joint_error_rad``: its largest joint error
+        at tf.
         """
         g = self.scenario.gravity_m_s2
         if not g:
             return {}
-        from .gravity import compensated_torque, simulate_lagrangian
-
-        plan, links = self.plan, self.plan.arm.links
-        t = np.linspace(0.0, plan.tf, 2001)
-        peak = np.abs(compensated_torque(plan, links, g)(t)).max(axis=0)
-        x = simulate_lagrangian(plan, links, g=g)
-        return {"gravity_m_s2": g, "gravity_peak_torque_nm": peak.tolist(),
-                "vertical_final_joint_error_rad": float(np.abs(x[:plan.arm.n_links] - plan.q_end).max())}
+        t = np.linspace(0.0, self.plan.tf, 2001)
+        return {"gravity_m_s2": g,
+                "gravity_peak_torque_nm": np.abs(self.motion.motor_torque(t)).max(axis=0).tolist(),
+                "vertical_final_joint_error_rad": float(np.abs(self.motion.q_end - self.plan.q_end).max())}
 
     def final_passive_offset(self) -> list[float]:
         """Where each passive joint comes to rest after the motion (rad).
@@ -134,12 +132,16 @@ class Evaluation:
         exact stick-slip decay from the state at tf
         (:func:`flatarm.settling.rest_offsets`).  With friction and a
         stiffening spring together, or a servo drive with friction, no closed
-        form: the angles at the last simulated time.
+        form: the angles at the last simulated time.  In a vertical plane
+        without friction: where gravity and the linear spring balance, the
+        motors at their end angles (:attr:`flatarm.gravity.VerticalMotion.rest_offset`).
         """
         from .settling import rest_offsets
 
         spec = getattr(self.motion, "joint_torques", None) or {}
         n_a = self.plan.arm.n_motors
+        if self.scenario.gravity_m_s2 and "coulomb_friction" not in spec:  # where gravity and the spring balance
+            return self.motion.rest_offset.tolist()
         if "coulomb_friction" not in spec:
             return [0.0] * self.plan.arm.n_passive
         if set(spec) == {"coulomb_friction"} and self.motion.method == "ode":
@@ -331,7 +333,8 @@ def evaluate(
     if scenario.joint_torques:  # friction or a stiffening spring in the scenario: the ODE carries them
         joint_torques = {**scenario.torque_spec, **(joint_torques or {})}
         model = "ode" if model == "closed-form" else model
-    motion = make_motion(plan, model, joint_torques=joint_torques, t_after=t_after)
+    motion = make_motion(plan, model, joint_torques=joint_torques, t_after=t_after,
+                         gravity_m_s2=scenario.gravity_m_s2)
     result = simulate(plan, samples=samples, t_after=t_after, linear_range=scenario.linear_range, motion=motion)
     merit = figures_of_merit(plan, result, motion)
     swept = equivalent_area = report = None

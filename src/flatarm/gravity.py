@@ -17,6 +17,12 @@ torques plus the gravity torque along the planned motion move the real arm
 exactly as planned (:func:`compensated_torque`, checked by
 :func:`simulate_lagrangian`).  A centre of mass off its joint leaves a
 residual swing, which :func:`simulate_lagrangian` measures.
+
+:class:`VerticalMotion` is that arm's own motion, torque-driven (the
+compensated torques open loop) or servo-driven (the motors follow the plan,
+the passive joints obey their rows of the general model), a Motion like any
+other: swept areas, collisions and studies of a vertical arm whose mass
+conditions fail are those of the motion it really makes.
 """
 
 from __future__ import annotations
@@ -24,7 +30,9 @@ from __future__ import annotations
 import numpy as np
 from scipy import integrate
 
-from .errors import FlatarmError
+from .dynamics import MotionMethods
+from .errors import FlatarmError, check_nonnegative
+from .integration import PiecewiseSolution
 
 #: Gravity (m/s²) unless given.
 STANDARD_GRAVITY = 9.80665
@@ -126,5 +134,151 @@ def simulate_lagrangian(plan, links, *, g: float = STANDARD_GRAVITY, torque=None
     return sol.y[:, -1]
 
 
-__all__ = ["STANDARD_GRAVITY", "accelerations", "compensated_torque", "gravity_torque", "joint_space_model",
-           "simulate_lagrangian"]
+#: Drives of a vertical-plane motion.
+DRIVES = ("torque", "servo")
+
+
+class VerticalMotion(MotionMethods):
+    """The general chain in a vertical plane moved by a plan: torque-driven or servo-driven.
+
+    Parameters
+    ----------
+    plan : Plan
+    links : sequence of LinkMass, optional
+        The real arm's links (default the plan's arm's): a centre of mass off
+        its joint is what this motion shows.
+    g : float
+        Gravity along -y (m/s²).
+    drive : {'torque', 'servo'}
+        ``torque``: the motors get :func:`compensated_torque` open loop (held
+        at its value at tf after it).  ``servo``: the motors follow the plan's
+        joints exactly and hold their end angles after tf; the passive joints
+        obey ``M_pa q_a'' + M_pp q_p'' + h_p + G_p = -K_p q_p - C_p q_p'``.
+    joint_torques : dict, optional
+        Named nonlinear joint torques (:data:`flatarm.motions.JOINT_TORQUES`).
+    t_after : float
+        How long past tf the motion is integrated (s).
+    """
+
+    def __init__(self, plan, links=None, *, g: float = STANDARD_GRAVITY, drive: str = "torque",
+                 joint_torques: dict | None = None, t_after: float = 0.0, rtol: float = 1e-10, atol: float = 1e-12):
+        from .motions import joint_torque
+
+        if drive not in DRIVES:
+            raise FlatarmError(f"drive = {drive!r} must be one of {DRIVES}")
+        self.plan, self.arm, self.drive = plan, plan.arm, drive
+        self.links = tuple(plan.arm.links if links is None else links)
+        if len(self.links) != self.arm.n_links:
+            raise FlatarmError(f"links: {len(self.links)} given for an arm of {self.arm.n_links} links (a vertical "
+                               "plane needs the arm's links' masses)")
+        self.g, self.method = float(g), f"vertical-{drive}"
+        self.joint_torques = dict(joint_torques or {})
+        self._extra = joint_torque(self.arm, self.joint_torques)
+        self.t_end = plan.tf + check_nonnegative("t_after", t_after, unit="s")
+        rhs, x0 = self._torque_driven() if drive == "torque" else self._servo_driven()
+        self._solution = PiecewiseSolution(rhs, x0, plan.tf, self.t_end, rtol=rtol, atol=atol,
+                                           what=f"vertical-plane {drive}-driven motion")
+        self.q_end, self.dq_end = (x[0] for x in self.state([plan.tf]))
+
+    def _passive_torque(self, t, q, dq) -> np.ndarray:
+        tau = -self.arm.stiffness_matrix @ q - self.arm.damping_matrix @ dq
+        return tau if self._extra is None else tau + np.asarray(self._extra(t, q, dq), float)
+
+    def _torque_driven(self):
+        n, n_a = self.arm.n_links, self.arm.n_motors
+        motors = compensated_torque(self.plan, self.links, self.g)
+
+        def rhs(t, x):
+            q, dq = x[:n], x[n:]
+            tau = self._passive_torque(t, q, dq)
+            tau[:n_a] += motors(t)[0]
+            return np.concatenate([dq, accelerations(self.links, q, dq, tau, self.g)])
+
+        return rhs, np.concatenate([np.asarray(self.plan.q_start, float), np.zeros(n)])
+
+    def _servo_driven(self):
+        n_a, m = self.arm.n_motors, self.arm.n_passive
+
+        def rhs(t, x):
+            q, dq, ddq_a = self._motors(np.array([t]), x[None, :m], x[None, m:])
+            return np.concatenate([x[m:], self._passive_acceleration(t, q[0], dq[0], ddq_a[0])])
+
+        return rhs, np.concatenate([np.asarray(self.plan.q_start, float)[n_a:], np.zeros(m)])
+
+    def _motors(self, t, q_p, dq_p):
+        """Full joint angles and velocities (N, n) and motor accelerations (N, n_a), the motors on the plan."""
+        plan, n_a = self.plan, self.arm.n_motors
+        tm = np.clip(t, 0.0, plan.tf)
+        moving = (t < plan.tf)[:, None]
+        q = np.column_stack([plan.q(tm)[:, :n_a], q_p])
+        dq = np.column_stack([np.where(moving, plan.q(tm, 1)[:, :n_a], 0.0), dq_p])
+        return q, dq, np.where(moving, plan.q(tm, 2)[:, :n_a], 0.0)
+
+    def _passive_acceleration(self, t, q, dq, ddq_a) -> np.ndarray:
+        """The passive rows of the general model solved for q_p'' with the motors' q_a'' prescribed."""
+        n_a = self.arm.n_motors
+        M, S, G = joint_space_model(self.links, q[None, :], self.g)
+        T = np.tril(np.ones((len(q), len(q))))
+        rest = T.T @ (S[0] @ np.cumsum(dq) ** 2) + G[0] - self._passive_torque(t, q, dq)
+        return np.linalg.solve(M[0][n_a:, n_a:], -(M[0][n_a:, :n_a] @ ddq_a) - rest[n_a:])
+
+    def state(self, t) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles and velocities at times ``t`` (N,) in [0, tf + t_after]; each (N, n) (rad, rad/s)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        x = self._solution(t)
+        if self.drive == "torque":
+            n = self.arm.n_links
+            return x[:, :n], x[:, n:]
+        m = self.arm.n_passive
+        q, dq, _ = self._motors(t, x[:, :m], x[:, m:])
+        return q, dq
+
+    def motor_torque(self, t) -> np.ndarray:
+        """Motor torques (N, n_motors) the motion takes at times ``t`` (N m): the inverse dynamics of the general model."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if self.drive == "torque":
+            return compensated_torque(self.plan, self.links, self.g)(t)
+        n_a, m = self.arm.n_motors, self.arm.n_passive
+        x = self._solution(t)
+        q, dq, ddq_a = self._motors(t, x[:, :m], x[:, m:])
+        out = []
+        for ti, qi, dqi, ai in zip(t, q, dq, ddq_a):
+            M, S, G = joint_space_model(self.links, qi[None, :], self.g)
+            ddq = np.concatenate([ai, self._passive_acceleration(ti, qi, dqi, ai)])
+            T = np.tril(np.ones((len(qi), len(qi))))
+            tau = M[0] @ ddq + T.T @ (S[0] @ np.cumsum(dqi) ** 2) + G[0]
+            out.append(tau[:n_a] - self._passive_torque(ti, qi, dqi)[:n_a])
+        return np.array(out)
+
+    @property
+    def rest_offset(self) -> np.ndarray:
+        """Where the passive joints come to rest (rad), the motors at their end angles: ``K q_p + G_p(q) = 0``."""
+        from scipy.optimize import root
+
+        n_a = self.arm.n_motors
+        q_a = np.asarray(self.plan.q_end, float)[:n_a]
+        K = np.asarray(self.arm.stiffness, float)
+
+        def balance(q_p):
+            return K * q_p + gravity_torque(self.links, np.r_[q_a, q_p][None, :], self.g)[0, n_a:]
+
+        sol = root(balance, np.zeros(self.arm.n_passive), tol=1e-14)
+        if not sol.success:
+            raise FlatarmError(f"no rest angle of the passive joints under gravity: {sol.message}")
+        return sol.x
+
+    @property
+    def residual_amplitude(self) -> float:
+        """Envelope amplitude of the passive joints' free vibration after tf about their rest angle (rad).
+
+        The linear vibration of the passive joints with the motors locked
+        (:func:`flatarm.servo.locked_amplitude`), from the state at tf.
+        """
+        from .servo import locked_amplitude
+
+        n_a = self.arm.n_motors
+        return locked_amplitude(self.arm, self.q_end[n_a:] - self.rest_offset, self.dq_end[n_a:])
+
+
+__all__ = ["DRIVES", "STANDARD_GRAVITY", "VerticalMotion", "accelerations", "compensated_torque", "gravity_torque",
+           "joint_space_model", "simulate_lagrangian"]

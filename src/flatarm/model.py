@@ -248,22 +248,15 @@ class Arm:
         ``i+1``), which is what the paper's tables imply.
         """
         links = list(links)
-        if enforce_mass_conditions:
-            residual = mass_condition_residuals(links)
-            scale = max(max(abs(link.mass * link.cog_distance), link.mass * link.length) for link in links)
-            bad = [i for i, r in enumerate(residual) if i >= 1 and abs(r) > MASS_CONDITION_RTOL * scale]
-            if bad:
-                need = required_counterbalance_masses(links)
-                parts = []
-                for i in bad:
-                    link = links[i]
-                    parts.append(
-                        f"link {i + 1}: centre of mass of links {i + 1}..{len(links)} is {residual[i] / _chain_mass(links, i):+.4g} m "
-                        f"from joint {i + 1}; counterbalance_mass = {link.counterbalance_mass:g} kg at "
-                        f"{link.counterbalance_distance:g} m, needs {need[i]:.4g} kg"
-                    )
-                raise MassConditionError("flatness mass conditions violated (" + "; ".join(parts) +
-                                         "); fix the masses or pass enforce_mass_conditions=False")
+        bad = unbalanced_links(links) if enforce_mass_conditions else []
+        if bad:
+            residual, need = mass_condition_residuals(links), required_counterbalance_masses(links)
+            parts = [f"link {i + 1}: centre of mass of links {i + 1}..{len(links)} is "
+                     f"{residual[i] / _chain_mass(links, i):+.4g} m from joint {i + 1}; counterbalance_mass = "
+                     f"{links[i].counterbalance_mass:g} kg at {links[i].counterbalance_distance:g} m, needs {need[i]:.4g} kg"
+                     for i in bad]
+            raise MassConditionError("flatness mass conditions violated (" + "; ".join(parts) +
+                                     "); fix the masses or pass enforce_mass_conditions=False")
         J = link_inertias_from_masses(links)
         inertias = np.cumsum(J[::-1])[::-1]
         if outlines is None:
@@ -462,6 +455,13 @@ def mass_condition_residuals(links: Sequence[LinkMass]) -> np.ndarray:
         after = _chain_mass(links, i + 1) if i + 1 < n else 0.0
         out[i] = link.mass * link.cog_distance - link.counterbalance_mass * link.counterbalance_distance + after * link.length
     return out
+
+
+def unbalanced_links(links: Sequence[LinkMass]) -> list[int]:
+    """Indices of the links (from the second) whose mass condition fails beyond ``MASS_CONDITION_RTOL``."""
+    residual = mass_condition_residuals(links)
+    scale = max(max(abs(link.mass * link.cog_distance), link.mass * link.length) for link in links)
+    return [i for i, r in enumerate(residual) if i >= 1 and abs(r) > MASS_CONDITION_RTOL * scale]
 
 
 def required_counterbalance_masses(links: Sequence[LinkMass]) -> np.ndarray:

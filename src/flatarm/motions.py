@@ -213,7 +213,7 @@ class OdeMotion(MotionMethods):
 
 
 def make_motion(plan: Plan, model: str = "closed-form", *, joint_torques: dict | None = None,
-                t_after: float = 0.0) -> Motion:
+                t_after: float = 0.0, gravity_m_s2: float = 0.0) -> Motion:
     """The plan's motion under ``model`` (one of :data:`MOTION_MODELS`), with named nonlinear joint torques.
 
     Parameters
@@ -226,6 +226,10 @@ def make_motion(plan: Plan, model: str = "closed-form", *, joint_torques: dict |
         ``{name: {parameter: value}}`` of :data:`JOINT_TORQUES` (``model='ode'`` only).
     t_after : float
         Time past tf the ODE motion covers (s).
+    gravity_m_s2 : float
+        Above 0, the arm is in a vertical plane: the general chain of its links
+        (:class:`flatarm.gravity.VerticalMotion`), torque-driven for
+        'closed-form' and 'ode', servo-driven for 'servo'.
 
     Returns
     -------
@@ -244,6 +248,11 @@ def make_motion(plan: Plan, model: str = "closed-form", *, joint_torques: dict |
     """
     if model not in MOTION_MODELS:
         raise FlatarmError(f"motion = {model!r} must be one of {MOTION_MODELS}")
+    if gravity_m_s2:
+        from .gravity import VerticalMotion
+
+        return VerticalMotion(plan, g=gravity_m_s2, drive="servo" if model == "servo" else "torque",
+                              joint_torques=joint_torques, t_after=t_after)
     if model == "servo":
         from .servo import ServoMotion
 

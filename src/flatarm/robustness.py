@@ -103,6 +103,16 @@ def residual(command, arm, drive: str, scenario=None) -> float:
     return ClosedFormMotion(command, arm=arm).residual_amplitude
 
 
+def check_horizontal(scenario) -> None:
+    """Refuse a vertical-plane arm off its mass conditions: the perturbed arms here are the horizontal model's."""
+    from .model import unbalanced_links
+
+    if scenario.gravity_m_s2 and unbalanced_links(scenario.arm.links):
+        bad = ", ".join(str(i + 1) for i in unbalanced_links(scenario.arm.links))
+        raise FlatarmError(f"robustness in a vertical plane needs the mass conditions (gravity then loads the first "
+                           f"motor only); link(s) {bad} break them: balance them or use plane = 'horizontal'")
+
+
 def sensitivity(scenario, commands: dict, stiffness_errors, *, drive: str = "servo") -> dict:
     """Residual and V of each command (a plan or a motor trajectory) over the stiffness errors.
 
@@ -111,6 +121,7 @@ def sensitivity(scenario, commands: dict, stiffness_errors, *, drive: str = "ser
     dict
         name -> list of ``{"stiffness_error", "residual_amplitude_rad", "residual_pct"}``.
     """
+    check_horizontal(scenario)
     rigid = rigid_motor(scenario)
     out = {name: [] for name in commands}
     for e in stiffness_errors:
@@ -200,6 +211,7 @@ def monte_carlo(scenario, plan, uncertainty, samples: int, *, drive: str = "serv
 
     if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= 100_000:
         raise FlatarmError(f"--monte-carlo = {samples!r} must be an integer in [1, 100000] (arms drawn)")
+    check_horizontal(scenario)
     nominal_area = motion_swept_area(scenario.arm, ClosedFormMotion(plan)).area if area else math.nan
     residuals, errors, areas = [], [], []
     for ek, ec, ej in _arm_samples(uncertainty, samples):
