@@ -102,6 +102,7 @@ def test_robustness_command(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv, message", [
     (["--robust", "4"], "--robust = 4 must be an order in [0, 3]"),
+    (["--robust", "3"], "robustness order 3 needs a longer motion than tf = 0.6 s"),
     (["--shaper", "zvd"], "shaper zvd lasts"),
     (["--stiffness-error", "0.1"], "must be START:STOP:N"),
     (["--stiffness-error=-1.5:0.1:3"], "stiffness_error = -1.5 must be a finite relative error > -1"),
@@ -274,3 +275,155 @@ def test_bad_robust_band_option(capsys, argv, message):
     assert main(["simulate", "--no-area", *argv]) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_torque_drive_robust_plans_flatten_the_torque_driven_residual(paper, order):
+    plan = robust_plan(paper, order, drive="torque")
+    swing = np.abs(plan.q(np.linspace(0, paper.tf, 2001))[:, 2]).max()  # order 2 swings 86 rad at tf = 0.6 s
+    assert np.abs(ClosedFormMotion(plan).q([paper.tf])[0] - paper.q_end).max() < 1e-9 * max(1.0, swing)
+    # the closed form of the whole perturbed arm (motors free) is independent of the reduced oscillator behind the plan
+    small, double = (ClosedFormMotion(plan, arm=perturbed(paper.arm, e)).residual_amplitude for e in (0.01, 0.02))
+    plain_small = ClosedFormMotion(paper.plan(), arm=perturbed(paper.arm, 0.01)).residual_amplitude
+    servo_small = ClosedFormMotion(robust_plan(paper, order), arm=perturbed(paper.arm, 0.01)).residual_amplitude
+    assert small < 0.1 * plain_small and small < 0.5 * servo_small  # the drive's own plan is the flatter one
+    assert double / small == pytest.approx(2 ** (order + 1), rel=0.15)
+
+
+@pytest.mark.parametrize("drive", ["servo", "torque"])
+def test_rigid_residuals_in_closed_form_for_both_drives(paper, drive):
+    from flatarm.robust import rigid_residuals
+    from flatarm.robustness import perturbed_arm, residual, rigid_motor
+
+    for error in (-0.3, 0.25):
+        ode = residual(rigid_motor(paper), perturbed_arm(paper.arm, stiffness_error=error), drive, paper)
+        assert rigid_residuals(paper.arm, paper.q_start, paper.q_end, paper.tf, [error], drive)[0] == pytest.approx(
+            ode, rel=1e-8)
+
+
+def test_torque_drive_band_plan_and_its_scenario_key(paper, tmp_path, capsys):
+    import json
+
+    from flatarm import load_scenario
+    from flatarm.cli import main
+    from flatarm.robust import RobustBand, band_robust_plan
+    from flatarm.robustness import sensitivity
+    from flatarm.scenario import scenario_to_toml
+
+    plan, worst = band_robust_plan(paper, RobustBand(-0.1, 0.1), drive="torque")
+    rows = sensitivity(paper, {"band": plan}, np.linspace(-0.1, 0.1, 9), drive="torque")["band"]
+    assert worst * 0.9 <= max(r["residual_pct"] for r in rows) <= worst * 1.03 + 0.05
+    path = tmp_path / "t.toml"
+    path.write_text(scenario_to_toml(paper).replace("[motion]\n", "[motion]\nrobustness = { order = 1, drive = 'torque' }\n", 1))
+    s = load_scenario(path)
+    assert s.robust_drive == "torque" and np.array_equal(s.plan().theta_coef,
+                                                         robust_plan(paper, 1, drive="torque").theta_coef)
+    again = tmp_path / "again.toml"
+    again.write_text(scenario_to_toml(s))
+    assert load_scenario(again) == s
+    # --robust on a command plans for that command's --drive
+    assert main(["robustness", "--drive", "torque", "--robust", "1", "--stiffness-error=-0.1:0.1:3", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["plan"] == "robust flat plan, order 1 (torque drive)"
+
+
+def test_damping_and_inertia_errors_on_the_command_line(paper, capsys):
+    import json
+
+    from flatarm.cli import main
+    from flatarm.robustness import perturbed_arm
+
+    assert main(["robustness", "--stiffness-error=-0.1:0.1:3", "--damping-error=-0.5:0.5:3",
+                 "--inertia-error=-0.1:0.1:3", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    plan = paper.plan()
+    assert out["damping"]["damping_error"] == [-0.5, 0.0, 0.5]
+    for parameter in ("damping", "inertia"):
+        rows = out[parameter]
+        for e, r in zip(rows[f"{parameter}_error"], rows["residual_amplitude_rad"]):
+            arm = perturbed_arm(paper.arm, **{f"{parameter}_error": e})
+            assert r == pytest.approx(independent_servo_residual(plan, arm), rel=1e-5, abs=1e-9)
+    # the plain plan shrugs off a damping error (c is small) far more than an inertia error
+    assert out["damping"]["band_5pct"] == [-0.5, 0.5] and out["inertia"]["band_5pct"][1] < 0.1
+    assert main(["robustness", "--inertia-error=-1.5:0.1:3"]) == 2
+    assert "inertia_error = -1.5 must be a finite relative error > -1" in capsys.readouterr().err
+
+
+def test_finite_servo_gains_bracket_the_torque_drive_and_the_ideal_servo(paper):
+    from flatarm.robustness import perturbed_arm, residual, rigid_motor
+    from flatarm.servo import PDServoMotion
+
+    plan, arm = paper.plan(), perturbed_arm(paper.arm, stiffness_error=0.05)
+    t = np.linspace(0.0, paper.tf, 31)
+    nominal = PDServoMotion(plan, kp=1.0, kd=0.05)  # the feed-forward is exact on the nominal arm: no tracking error
+    assert np.abs(nominal.q(t) - plan.q(t)).max() < 1e-8 and nominal.residual_amplitude < 1e-8
+    loose = PDServoMotion(plan, kp=0.0, kd=0.0, arm=arm)  # no feedback: the torque-driven arm
+    torque = ClosedFormMotion(plan, arm=arm)
+    assert loose.q_end == pytest.approx(torque.q_end, abs=1e-8)
+    assert loose.residual_amplitude == pytest.approx(torque.residual_amplitude, rel=1e-7)
+    stiff = PDServoMotion(plan, kp=1000.0, kd=10.0, arm=arm)  # stiff loops: the ideal servo
+    assert stiff.residual_amplitude == pytest.approx(ServoMotion(plan, arm=arm).residual_amplitude, rel=1e-4)
+    rigid = rigid_motor(paper)  # a motor command: feed-forward M_aa q'' plus PD; zero gains: the torque drive's
+    assert residual(rigid, arm, "servo", paper, servo_gains=(0.0, 0.0)) == pytest.approx(
+        residual(rigid, arm, "torque", paper), rel=1e-7)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["simulate", "--servo-gains", "1,0.05"], "--servo-gains needs --drive servo"),
+    (["simulate", "--drive", "servo", "--servo-gains", "1"], "--servo-gains = '1' must be KP,KD"),
+    (["robustness", "--servo-gains=-1,0.05"], "--servo-gains = '-1,0.05' must be KP,KD"),
+])
+def test_bad_servo_gains(capsys, argv, message):
+    from flatarm.cli import main
+
+    assert main([*argv, "--no-area"] if argv[0] == "simulate" else argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_an_order_the_motion_time_cannot_support(paper, tmp_path, capsys):
+    from flatarm.cli import main
+    from flatarm.robust import END_TOLERANCE
+    from flatarm.scenario import scenario_to_toml
+
+    with pytest.raises(FlatarmError, match=r"order 3 needs a longer motion than tf = 0.6 s: .* order 2 fits this tf"):
+        robust_plan(paper, 3)
+    longer = paper.with_changes(tf=1.2)  # and a longer motion supports it, ending at rest as promised
+    plan = robust_plan(longer, 3)
+    assert np.abs(plan.q([1.2])[0] - longer.q_end).max() <= END_TOLERANCE
+    path = tmp_path / "order3.toml"
+    path.write_text(scenario_to_toml(paper).replace("[motion]\n", "[motion]\nrobustness = { order = 3 }\n", 1))
+    assert main(["simulate", "--config", str(path), "--no-area"]) == 2
+    err = capsys.readouterr().err
+    assert "order3.toml [motion]: robustness order 3 needs a longer motion" in err and err.count("\n") == 1
+
+
+def test_a_band_plan_meets_v_5_percent_over_the_goals_range_in_the_textbook_convention(paper):
+    from flatarm.robust import RobustBand, band_robust_plan
+    from flatarm.robustness import sensitivity, shaped_motor
+
+    s = paper.with_changes(tf=2 * paper.arm.natural_period)
+    t = np.linspace(0.0, s.tf, 20001)
+    ei = shaped_motor(s, "ei")
+    cap = 2.0 * float(np.abs(ei(t, 2)).max())  # twice the EI command's peak motor acceleration
+    band = (0.70 ** 2 - 1, 1.30 ** 2 - 1)  # frequency ratio 0.70-1.30
+    plan, worst = band_robust_plan(s, RobustBand(*band, swing_factor=10.0, torque_factor=10.0, accel_cap=cap,
+                                                 reference="step"))
+    assert np.abs(plan.q([s.tf])[0] - s.q_end).max() < 1e-9 and np.abs(plan.q(t, 2)[:, :2]).max() <= cap * 1.002
+    errors = np.linspace(*band, 15)
+    rows = sensitivity(s, {"band": plan, "ei": ei}, errors, drive="servo", reference="step")
+    v = [r["residual_pct"] for r in rows["band"]]
+    assert max(v) <= 5.0 and max(v) == pytest.approx(worst, rel=0.05)  # the ODE agrees with the program
+    assert max(r["residual_pct"] for r in rows["ei"]) > 5.0  # which EI, at half the acceleration, does not reach
+
+
+def test_robustness_against_the_step(paper, capsys):
+    import json
+
+    from flatarm.cli import main
+    from flatarm.robust import reference_residuals
+
+    assert main(["robustness", "--reference", "step", "--stiffness-error=-0.2:0.2:3", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    step = reference_residuals(paper, out["stiffness_error"], "step")
+    assert out["reference"] == "step"
+    assert out["residual_pct"] == pytest.approx(list(100 * np.asarray(out["residual_amplitude_rad"]) / step), rel=1e-9)

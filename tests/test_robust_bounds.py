@@ -75,3 +75,32 @@ def test_the_bound_converges_with_the_grid_and_its_two_forms_agree(paper):
 def test_bad_bound_arguments(paper, call, message):
     with pytest.raises(FlatarmError, match=message):
         call(paper)
+
+
+def test_the_step_reference_is_a_very_fast_rigid_move(paper):
+    from flatarm.robust import reference_residuals
+    from flatarm.robustness import perturbed_arm, residual, rigid_motor
+
+    fast = paper.with_changes(tf=0.002)  # a rigid move far shorter than the period: a step
+    for drive in ("servo", "torque"):
+        for error in (-0.4, 0.5):
+            ode = residual(rigid_motor(fast), perturbed_arm(paper.arm, stiffness_error=error), drive, fast)
+            assert reference_residuals(paper, [error], "step", drive)[0] == pytest.approx(ode, rel=1e-3)
+
+
+def test_no_shaped_command_beats_the_bound_in_the_textbook_convention(paper):
+    from flatarm.robust import reference_residuals
+    from flatarm.robust_bounds import BAND_SAMPLES
+    from flatarm.robustness import perturbed_arm, residual, shaped_motor
+
+    s = paper.with_changes(tf=2 * paper.arm.natural_period)
+    band = (0.7 ** 2 - 1, 1.3 ** 2 - 1)
+    ei = shaped_motor(s, "ei")
+    peak = float(np.abs(ei(np.linspace(0.0, s.tf, 20001), 2).sum(axis=1)).max())
+    errors = np.linspace(*band, BAND_SAMPLES)
+    step = reference_residuals(s, errors, "step")
+    v = [100 * residual(ei, perturbed_arm(s.arm, stiffness_error=e), "servo", s) / r for e, r in zip(errors, step)]
+    bound = least_worst_v(s, band, accel=peak, reference="step")
+    assert bound <= max(v) * (1 + 1e-6) and 5.0 < bound < 10.0  # out of reach, if narrowly (6.5 %)
+    with pytest.raises(FlatarmError, match="reference = 'impulse' must be one of"):
+        least_worst_v(s, band, accel=peak, reference="impulse")

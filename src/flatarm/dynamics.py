@@ -158,6 +158,16 @@ class MotionMethods:
         return self.state(t)[1]
 
 
+class FullStateMethods(MotionMethods):
+    """``state(t)`` of a motion integrated in the whole arm's state ``(q, dq)``, kept as ``self._solution``."""
+
+    def state(self, t) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles and velocities at times ``t`` (N,) in [0, tf + t_after]; each (N, n) (rad, rad/s)."""
+        x = self._solution(t)
+        n = self.arm.n_links
+        return x[:, :n], x[:, n:]
+
+
 def free_vibration_amplitude(arm, half: float, y: np.ndarray) -> float:
     """Largest envelope amplitude of the passive joints' free (linear) vibration from state y = (q_p, dq_p/dv) (rad)."""
     system = _passive_system(arm, half)

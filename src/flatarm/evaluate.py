@@ -287,6 +287,7 @@ def evaluate(
     plan: Plan | None = None,
     motion: str = "closed-form",
     joint_torques: dict | None = None,
+    servo_gains=None,
 ) -> Evaluation:
     """Plan, simulate and measure one scenario.
 
@@ -314,6 +315,8 @@ def evaluate(
     joint_torques : dict, optional
         Nonlinear joint torques by name, ``{name: {parameter: value}}``
         (``motion='ode'`` only), e.g. ``{"coulomb_friction": {"torque_nm": 1e-4}}``.
+    servo_gains : (kp, kd), optional
+        Finite PD gains of the servo drive (``motion='servo'``; N m/rad, N m s/rad).
 
     Returns
     -------
@@ -334,7 +337,7 @@ def evaluate(
         joint_torques = {**scenario.torque_spec, **(joint_torques or {})}
         model = "ode" if model == "closed-form" else model
     motion = make_motion(plan, model, joint_torques=joint_torques, t_after=t_after,
-                         gravity_m_s2=scenario.gravity_m_s2)
+                         gravity_m_s2=scenario.gravity_m_s2, servo_gains=servo_gains)
     result = simulate(plan, samples=samples, t_after=t_after, linear_range=scenario.linear_range, motion=motion)
     merit = figures_of_merit(plan, result, motion)
     swept = equivalent_area = report = None

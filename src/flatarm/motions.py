@@ -17,7 +17,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .dynamics import ClosedFormMotion, MotionMethods, free_vibration_amplitude
+from .dynamics import ClosedFormMotion, FullStateMethods, free_vibration_amplitude
 from .errors import FlatarmError, check_nonnegative
 from .integration import PiecewiseSolution
 from .planning import Plan
@@ -139,7 +139,7 @@ def joint_torque(arm, spec: dict | None) -> Callable | None:
 # the ODE motion
 
 
-class OdeMotion(MotionMethods):
+class OdeMotion(FullStateMethods):
     """Eq. (1) plus nonlinear joint torques, integrated once by ``solve_ivp`` (DOP853), evaluable at any time.
 
     Parameters
@@ -200,12 +200,6 @@ class OdeMotion(MotionMethods):
         self.q_end, self.dq_end = x_tf[:n], x_tf[n:]
         self._y_end = np.concatenate([x_tf[n_a:n], x_tf[n + n_a:] * plan.half])
 
-    def state(self, t) -> tuple[np.ndarray, np.ndarray]:
-        """Joint angles and velocities at times ``t`` (N,) in [0, tf + t_after]; each (N, n) (rad, rad/s)."""
-        x = self._solution(t)
-        n = self.arm.n_links
-        return x[:, :n], x[:, n:]
-
     @property
     def residual_amplitude(self) -> float:
         """Envelope amplitude of the passive joints' linear free vibration from the state at tf (rad)."""
@@ -213,7 +207,7 @@ class OdeMotion(MotionMethods):
 
 
 def make_motion(plan: Plan, model: str = "closed-form", *, joint_torques: dict | None = None,
-                t_after: float = 0.0, gravity_m_s2: float = 0.0) -> Motion:
+                t_after: float = 0.0, gravity_m_s2: float = 0.0, servo_gains=None) -> Motion:
     """The plan's motion under ``model`` (one of :data:`MOTION_MODELS`), with named nonlinear joint torques.
 
     Parameters
@@ -230,6 +224,9 @@ def make_motion(plan: Plan, model: str = "closed-form", *, joint_torques: dict |
         Above 0, the arm is in a vertical plane: the general chain of its links
         (:class:`flatarm.gravity.VerticalMotion`), torque-driven for
         'closed-form' and 'ode', servo-driven for 'servo'.
+    servo_gains : (kp, kd), optional
+        Finite PD gains of the servo drive (N m/rad, N m s/rad; one or one per
+        motor): :class:`flatarm.servo.PDServoMotion`.  Default: ideal tracking.
 
     Returns
     -------
@@ -253,11 +250,15 @@ def make_motion(plan: Plan, model: str = "closed-form", *, joint_torques: dict |
 
         return VerticalMotion(plan, g=gravity_m_s2, drive="servo" if model == "servo" else "torque",
                               joint_torques=joint_torques, t_after=t_after)
+    if servo_gains is not None and (model != "servo" or gravity_m_s2):
+        raise FlatarmError("servo gains go with the servo drive in a horizontal plane (motion = 'servo')")
     if model == "servo":
-        from .servo import ServoMotion
+        from .servo import PDServoMotion, ServoMotion
 
         if joint_torques:
             raise FlatarmError("nonlinear joint torques need motion = 'ode' (the servo motion is linear)")
+        if servo_gains is not None:
+            return PDServoMotion(plan, kp=servo_gains[0], kd=servo_gains[1], t_after=t_after)
         return ServoMotion(plan, t_after=t_after)
     if model == "closed-form":
         if joint_torques:

@@ -1,9 +1,18 @@
 """Robust flat plans: a residual swing insensitive to the passive spring's error, to a chosen order.
 
-On the servo-driven arm the passive joint obeys ``J q'' + c q' + k q = -J a(t)``
-with ``a`` the acceleration of the link it hangs from, which is linear in
-the flat output's coefficients.  Its state at tf, and so its residual swing,
-is ``integral_0^tf exp(lam (tf - t)) a(t) dt`` along each mode ``lam(k)``;
+The passive joint (the last) is a damped oscillator driven by a quantity
+linear in the flat output's coefficients, ``J q'' + c q' + k q = -J a(t)``:
+
+* servo drive (motors follow the plan): ``J`` is the passive link's
+  inertia and ``a`` the acceleration of the link it hangs from;
+* torque drive (the planned torques open loop, motors free): ``J`` is the
+  reduced inertia ``J_p J_h / (J_p + J_h)`` of the passive link and the
+  link ``h`` it hangs from, and ``a = tau_h / J_h`` with ``tau_h`` the last
+  motor's torque (the paper's mass conditions make the mass matrix diagonal
+  in absolute angles, which is what decouples it).
+
+Its state at tf, and so its residual swing, is
+``integral_0^tf exp(lam (tf - t)) a(t) dt`` along each mode ``lam(k)``;
 the flat plan makes it zero at the nominal ``k``.  A stiffness error changes
 ``lam`` (the damping coefficient ``c`` stays), and the first ``r``
 derivatives of the residual with respect to ``k`` vanish when the moments
@@ -46,6 +55,9 @@ from .flatness import FlatPlanner
 QUADRATURE_NODES = 96
 #: Free coefficients of z per order of robustness, beyond the two conditions it adds.
 EXTRA_TERMS = 3
+#: How close to its target a robust plan must end (rad): beyond, the motion time is too short for the order (its
+#: swing grows so fast as tf shrinks that the flat outputs' coefficients lose the precision to end at rest).
+END_TOLERANCE = 1e-9
 
 
 def _nodes(tf: float, count: int = QUADRATURE_NODES) -> tuple[np.ndarray, np.ndarray]:
@@ -53,17 +65,40 @@ def _nodes(tf: float, count: int = QUADRATURE_NODES) -> tuple[np.ndarray, np.nda
     return 0.5 * tf * (x + 1.0), 0.5 * tf * w
 
 
-def add_robust_conditions(planner: FlatPlanner, arm, order: int) -> None:
-    """Add the moment conditions of orders 1..``order`` (real and imaginary parts) to ``planner``."""
+#: Drive models a robust plan is made for.
+DRIVES = ("servo", "torque")
+
+
+def drive_inertia(arm, drive: str) -> float:
+    """Inertia (kg m²) of the passive joint's oscillator under ``drive``: see the module's text."""
+    if drive not in DRIVES:
+        raise FlatarmError(f"drive = {drive!r} must be one of {DRIVES}")
     if arm.n_passive != 1:
         raise FlatarmError(f"robust plans are for one passive joint; this arm has {arm.n_passive}")
+    J_p, J_h = arm.link_inertias[-1], arm.link_inertias[-2]
+    return J_p if drive == "servo" else J_p * J_h / (J_p + J_h)
+
+
+def drive_rows(planner: FlatPlanner, arm, t, drive: str) -> tuple[np.ndarray, np.ndarray]:
+    """Rows (N, size) and constants (N,) of the oscillator's input ``a`` at times ``t`` over the free coefficients."""
     n = arm.n_links
-    J, k, c = arm.link_inertias[-1], arm.stiffness[0], arm.damping[0]
+    rows = [planner.link_row(n - 2, float(ti), 2) for ti in t]  # acceleration of the link the passive one hangs from
+    R, const = np.array([r for r, _ in rows]), np.array([c for _, c in rows])
+    if drive == "torque":  # tau_h / J_h = that acceleration minus the spring's and damper's pull on it
+        J_h, k, c = arm.link_inertias[-2], arm.stiffness[0], arm.damping[0]
+        for order, coef in ((0, k), (1, c)):
+            pr = [planner.joint_row(n - 1, float(ti), order) for ti in t]
+            R = R - coef / J_h * np.array([r for r, _ in pr])
+            const = const - coef / J_h * np.array([cc for _, cc in pr])
+    return R, const
+
+
+def add_robust_conditions(planner: FlatPlanner, arm, order: int, drive: str = "servo") -> None:
+    """Add the moment conditions of orders 1..``order`` (real and imaginary parts) for ``drive`` to ``planner``."""
+    J, k, c = drive_inertia(arm, drive), arm.stiffness[0], arm.damping[0]
     lam = complex(-c / (2 * J), np.sqrt(max(k / J - (c / (2 * J)) ** 2, 0.0)))
     t, w = _nodes(planner.tf)
-    rows = [planner.link_row(n - 2, float(ti), 2) for ti in t]  # acceleration of the link the passive one hangs from
-    R = np.array([r for r, _ in rows])
-    const = np.array([cst for _, cst in rows])
+    R, const = drive_rows(planner, arm, t, drive)
     tau = planner.tf - t
     for j in range(1, order + 1):
         weight = w * tau ** j * np.exp(lam * tau)
@@ -83,8 +118,8 @@ def swing_cost(planner: FlatPlanner, arm) -> tuple[np.ndarray, np.ndarray]:
     return (R.T * w) @ R, (R.T * w) @ const
 
 
-def robust_plan(scenario, order: int, *, cost: str = "swing"):
-    """The scenario's plan, robust to the passive spring's error to ``order`` (1, 2 or 3) on the servo-driven arm.
+def robust_plan(scenario, order: int, *, cost: str = "swing", drive: str = "servo"):
+    """The scenario's plan, robust to the passive spring's error to ``order`` (1, 2 or 3) under ``drive``.
 
     Parameters
     ----------
@@ -95,26 +130,47 @@ def robust_plan(scenario, order: int, *, cost: str = "swing"):
     cost : {'swing', 'smooth'}
         What the free coefficients minimise: the passive swing (default) or
         the flat outputs' smoothness.
+    drive : {'servo', 'torque'}
+        The drive model the residual is made insensitive for.
 
     Raises
     ------
     FlatarmError
-        For an order outside 1-3, several passive joints, or conditions the
-        motion cannot meet.
+        For an order outside 1-3, several passive joints, conditions the
+        motion cannot meet, or an order the motion time cannot support (the
+        plan would end more than ``END_TOLERANCE`` from its target).
     """
-    from .planning import flat_planner, plan_from
-    from .via import add_via_conditions, free_terms
-
     if isinstance(order, bool) or not isinstance(order, int) or not 1 <= order <= 3:
         raise FlatarmError(f"robustness order = {order!r} must be 1, 2 or 3")
     if cost not in ("swing", "smooth"):
         raise FlatarmError(f"cost = {cost!r} must be 'swing' or 'smooth'")
+    plan = _robust_plan(scenario, order, cost, drive)
+    error = _end_error(plan, scenario)
+    if error > END_TOLERANCE:
+        fits = [r for r in range(order - 1, 0, -1)
+                if _end_error(_robust_plan(scenario, r, cost, drive), scenario) <= END_TOLERANCE]
+        swing = float(np.abs(plan.q(np.linspace(0.0, scenario.tf, 2001))[:, -1]).max())
+        raise FlatarmError(f"robustness order {order} needs a longer motion than tf = {scenario.tf:g} s: its plan would "
+                           f"end {error:.1e} rad off its target (at most {END_TOLERANCE:g}; the passive joint would "
+                           f"swing {swing:.3g} rad); " + (f"order {fits[0]} fits this tf" if fits else
+                                                         "no order fits this tf"))
+    return plan
+
+
+def _end_error(plan, scenario) -> float:
+    return float(np.abs(plan.q([scenario.tf])[0] - np.asarray(scenario.q_end, float)).max())
+
+
+def _robust_plan(scenario, order: int, cost: str, drive: str):
+    from .planning import flat_planner, plan_from
+    from .via import add_via_conditions, free_terms
+
     k_z, k_y = free_terms(scenario.arm, scenario.via)
     planner = flat_planner(scenario.arm, scenario.q_start, scenario.q_end, scenario.tf,
                            damping_model=scenario.damping_model, smoothness=scenario.smoothness,
                            free=(k_z + 2 * order + EXTRA_TERMS, k_y))
     add_via_conditions(planner, scenario.arm, scenario.via)
-    add_robust_conditions(planner, scenario.arm, order)
+    add_robust_conditions(planner, scenario.arm, order, drive)
     return plan_from(planner, planner.solve(swing_cost(planner, scenario.arm) if cost == "swing" else None))
 
 
@@ -131,6 +187,8 @@ class RobustBand:
         Caps on the passive swing and the motor torques, as factors of the plain flat plan's (> 0).
     accel_cap : float or None
         Cap on the motors' accelerations (rad/s², > 0), say an EI-shaped command's peak.
+    reference : {'rigid', 'step'}
+        What V is relative to (:func:`reference_residuals`): the rigid plan of the same tf, or the step.
     """
 
     low: float = -0.3
@@ -138,6 +196,7 @@ class RobustBand:
     swing_factor: float = 1.0
     torque_factor: float = 1.5
     accel_cap: float | None = None
+    reference: str = "rigid"
 
     def __post_init__(self):
         lo, hi = self.low, self.high
@@ -148,28 +207,66 @@ class RobustBand:
             f = getattr(self, name)
             if f is not None and not (math.isfinite(f) and f > 0):
                 raise FlatarmError(f"robustness {name} = {f!r} must be a positive number")
+        if self.reference not in REFERENCES:
+            raise FlatarmError(f"robustness reference = {self.reference!r} must be one of {REFERENCES}")
 
 
-def rigid_residuals(arm, q_start, q_end, tf: float, stiffness_errors) -> np.ndarray:
-    """Residual (rad) of the servo-driven rigid plan on arms whose spring is off by ``stiffness_errors``.
+def rigid_residuals(arm, q_start, q_end, tf: float, stiffness_errors, drive: str = "servo") -> np.ndarray:
+    """Residual (rad) of the rigid plan on arms whose spring is off by ``stiffness_errors``, under ``drive``.
 
     The rigid plan moves every joint on the straight line in joint space with
-    the degree-5 profile of eq. (22); the passive joint's state at tf is its
-    convolution, so this is a quadrature (``flatarm.robustness.residual``
-    integrates the same arm as an ODE).  Shape ``(len(stiffness_errors),)``.
+    the degree-5 profile of eq. (22) (the torque drive applies the torques
+    that move the rigid arm so, ``M_aa q_a''``); the passive joint's state at
+    tf is a convolution, so this is a quadrature (``flatarm.robustness.residual``
+    integrates the same arms as ODEs).  Shape ``(len(stiffness_errors),)``.
     """
     from .planning import rest_to_rest_polynomial
 
-    n_a = arm.n_motors
+    J, n_a = drive_inertia(arm, drive), arm.n_motors
     t, w = _nodes(tf, 2 * QUADRATURE_NODES)
     profile = np.polynomial.polynomial.polyval(t / tf, np.polynomial.polynomial.polyder(rest_to_rest_polynomial(2), 2))
-    accel = profile / tf ** 2 * float(np.sum(np.asarray(q_end[:n_a], float) - np.asarray(q_start[:n_a], float)))
-    return np.array([float(np.hypot(*_passive_state_rows(arm, e, tf, t, w) @ accel)) for e in stiffness_errors])
+    delta = np.asarray(q_end[:n_a], float) - np.asarray(q_start[:n_a], float)
+    gain = float(np.sum(delta)) if drive == "servo" else float(arm.mass_matrix[n_a - 1, :n_a] @ delta
+                                                               / arm.link_inertias[-2])
+    accel = profile / tf ** 2 * gain
+    return np.array([float(np.hypot(*_passive_state_rows(arm, e, tf, t, w, J) @ accel)) for e in stiffness_errors])
 
 
-def _passive_state_rows(arm, stiffness_error: float, tf: float, t, w) -> np.ndarray:
-    """Rows (2, nodes) taking the driving acceleration at the nodes to the envelope's (cos, sin) parts at tf."""
-    J, c = arm.link_inertias[-1], arm.damping[0]
+#: What V is relative to: the rigid plan of the same tf (the issue's definition), or the step (the
+#: input-shaping textbooks': the parent link moved by the whole angle at once, where the EI and ZVD bands are quoted).
+REFERENCES = ("rigid", "step")
+
+
+def reference_residuals(scenario, errors, reference: str = "rigid", drive: str = "servo") -> np.ndarray:
+    """The residual (rad) V is measured against on each perturbed arm, shape ``(len(errors),)``.
+
+    ``rigid``: :func:`rigid_residuals`.  ``step``: the free vibration from
+    the passive joint displaced by the whole move of the link it hangs from,
+    ``delta``, at rest (servo drive; for the torque drive the reduced
+    oscillator's, from ``delta`` times the last motor's share).
+    """
+    if reference not in REFERENCES:
+        raise FlatarmError(f"reference = {reference!r} must be one of {REFERENCES}")
+    arm = scenario.arm
+    if reference == "rigid":
+        return rigid_residuals(arm, scenario.q_start, scenario.q_end, scenario.tf, errors, drive)
+    J, n_a, c = drive_inertia(arm, drive), arm.n_motors, arm.damping[0]
+    delta = np.asarray(scenario.q_end[:n_a], float) - np.asarray(scenario.q_start[:n_a], float)
+    # the step of the oscillator's input a (its double time integral): the parent link's move, or the torque drive's
+    jump = abs(float(np.sum(delta)) if drive == "servo" else float(arm.mass_matrix[n_a - 1, :n_a] @ delta
+                                                                    / arm.link_inertias[-2]))
+    sig = c / (2 * J)
+    wd = np.sqrt(arm.stiffness[0] * (1 + np.asarray(errors, float)) / J - sig ** 2)
+    return jump * np.hypot(1.0, sig / wd)
+
+
+def _passive_state_rows(arm, stiffness_error: float, tf: float, t, w, inertia: float | None = None) -> np.ndarray:
+    """Rows (2, nodes) taking the oscillator's input at the nodes to the envelope's (cos, sin) parts at tf.
+
+    ``inertia``: the oscillator's (default the passive link's, the servo drive's).
+    """
+    J = arm.link_inertias[-1] if inertia is None else inertia
+    c = arm.damping[0]
     k = arm.stiffness[0] * (1 + stiffness_error)
     sig = c / (2 * J)
     wd = math.sqrt(k / J - sig ** 2)
@@ -188,23 +285,23 @@ BAND_POINTS, POLYGON_SIDES, CAP_SAMPLES = 13, 24, 399
 BAND_TERMS = (10, 4)
 
 
-def _residual_rows(planner, arm, errors, reference):
-    """Rows ``G w + g`` (per error, per polygon side) bounding V = residual / reference of the servo-driven arm."""
+def _residual_rows(planner, arm, errors, reference, drive: str):
+    """Rows ``G w + g`` (per error, per polygon side) bounding V = residual / reference under ``drive``."""
     t, w = _nodes(planner.tf, 160)
-    rows = [planner.link_row(arm.n_links - 2, float(ti), 2) for ti in t]
-    R, const = np.array([r for r, _ in rows]), np.array([c for _, c in rows])
+    R, const = drive_rows(planner, arm, t, drive)
+    J = drive_inertia(arm, drive)
     sides = np.linspace(0.0, 2 * np.pi, POLYGON_SIDES, endpoint=False)
     directions = np.column_stack([np.cos(sides), np.sin(sides)])
     G, g = [], []
     for e, ref in zip(errors, reference):
-        parts = directions @ _passive_state_rows(arm, float(e), planner.tf, t, w)  # (sides, nodes)
+        parts = directions @ _passive_state_rows(arm, float(e), planner.tf, t, w, J)  # (sides, nodes)
         G.append(parts @ R / ref)
         g.append(parts @ const / ref)
     return np.vstack(G), np.concatenate(g)
 
 
-def band_robust_plan(scenario, band: RobustBand = RobustBand(), *, terms=BAND_TERMS):
-    """The plan whose worst percentage residual vibration V over a band of stiffness errors is least (servo drive).
+def band_robust_plan(scenario, band: RobustBand = RobustBand(), *, drive: str = "servo", terms=BAND_TERMS):
+    """The plan whose worst percentage residual vibration V over a band of stiffness errors is least.
 
     Where :func:`robust_plan` makes derivatives of the residual vanish at the
     nominal spring (and so buys its band with swing and torque), this one
@@ -223,6 +320,8 @@ def band_robust_plan(scenario, band: RobustBand = RobustBand(), *, terms=BAND_TE
         The arm, motion (with its via points) and damping model.
     band : RobustBand
         The stiffness errors and the caps.
+    drive : {'servo', 'torque'}
+        The drive model V is minimised for.
 
     Returns
     -------
@@ -251,8 +350,8 @@ def band_robust_plan(scenario, band: RobustBand = RobustBand(), *, terms=BAND_TE
                            smoothness=scenario.smoothness, free=(k_z + terms[0], k_y + terms[1]))
     add_via_conditions(planner, arm, scenario.via)
     errors = np.linspace(band.low, band.high, BAND_POINTS)
-    reference = rigid_residuals(arm, scenario.q_start, scenario.q_end, scenario.tf, errors)
-    G_v, g_v = _residual_rows(planner, arm, errors, reference)
+    reference = reference_residuals(scenario, errors, band.reference, drive)
+    G_v, g_v = _residual_rows(planner, arm, errors, reference, drive)
     base, G_c = linearised(planner, _cap_rows(plain, band, scenario.tf))
     size = planner.size
     scale = np.maximum(np.abs(np.vstack([G_v, G_c])).max(axis=0), 1e-300)  # columns of unit size, for HiGHS
@@ -267,7 +366,11 @@ def band_robust_plan(scenario, band: RobustBand = RobustBand(), *, terms=BAND_TE
                   bounds=[(None, None)] * size + [(0, None)], method="highs")
     if res.status != 0:
         raise FlatarmError(f"the band-robust plan's linear program failed: {res.message}")
-    return plan_from(planner, res.x[:size] / scale), 100.0 * float(res.x[-1])
+    plan = plan_from(planner, res.x[:size] / scale)
+    if _end_error(plan, scenario) > END_TOLERANCE:
+        raise FlatarmError(f"the band-robust plan would end {_end_error(plan, scenario):.1e} rad off its target (at "
+                           f"most {END_TOLERANCE:g}): its {terms} free terms are too many for tf = {scenario.tf:g} s")
+    return plan, 100.0 * float(res.x[-1])
 
 
 def _cap_rows(plain, band: RobustBand, tf: float):

@@ -19,8 +19,10 @@ grid's value converges from above, to 2e-4 relative at the default grid on
 the paper's arm).  With the drive acceleration ``|a| <= accel`` instead,
 the program is over ``a`` (moments ``integral a dt = 0``,
 ``integral (tf - t) a dt = delta``, nominal end at rest).  Every plan,
-polynomial or not, at any torque, does no better; V is against the rigid
-plan (:func:`flatarm.robust.rigid_residuals`).  One passive joint.
+polynomial or not, at any torque, does no better.  V is against the rigid
+plan (:func:`flatarm.robust.rigid_residuals`, the issue's definition) or,
+with ``reference='step'``, against the step (the input-shaping textbooks'
+convention, where the EI and ZVD bands are quoted).  One passive joint.
 
 Examples
 --------
@@ -39,14 +41,12 @@ import math
 import numpy as np
 
 from .errors import FlatarmError
-from .robust import _passive_state_rows, rigid_residuals
+from .robust import _passive_state_rows, reference_residuals
 
 #: Cells of the grid the trajectory is piecewise constant on, stiffness errors over the band, polygon sides.
 CELLS, BAND_SAMPLES, SIDES = 600, 25, 24
 KINDS = ("swing", "accel")
-
-
-def _program(scenario, band, kind: str, cells: int):
+def _program(scenario, band, kind: str, cells: int, reference: str = "rigid"):
     """Residual rows (V per unit, per error and polygon side), equality rows and values, over the grid values."""
     arm, tf = scenario.arm, scenario.tf
     if arm.n_passive != 1:
@@ -62,7 +62,7 @@ def _program(scenario, band, kind: str, cells: int):
     delta = float(np.sum(np.asarray(scenario.q_end[:arm.n_motors], float)
                          - np.asarray(scenario.q_start[:arm.n_motors], float)))
     errors = np.linspace(lo, hi, BAND_SAMPLES)
-    reference = rigid_residuals(arm, scenario.q_start, scenario.q_end, tf, errors)
+    reference = reference_residuals(scenario, errors, reference)
     sides = np.linspace(0.0, 2 * np.pi, SIDES, endpoint=False)
     directions = np.column_stack([np.cos(sides), np.sin(sides)])
     # the polygon's sides bound the envelope amplitude from below: the program's V never exceeds the arm's
@@ -87,7 +87,7 @@ def _solve(c, A_ub, b_ub, A_eq, b_eq, bounds, what: str):
 
 
 def least_worst_v(scenario, band, *, swing: float | None = None, accel: float | None = None,
-                  cells: int = CELLS) -> float:
+                  reference: str = "rigid", cells: int = CELLS) -> float:
     """The least worst V (%) over ``band`` that any servo-driven plan can have within a swing or drive limit.
 
     Parameters
@@ -100,6 +100,8 @@ def least_worst_v(scenario, band, *, swing: float | None = None, accel: float | 
         Largest passive swing allowed (rad).
     accel : float, optional
         Largest acceleration of the link the passive one hangs from (rad/s²).  Give exactly one limit.
+    reference : {'rigid', 'step'}
+        What V is relative to (:func:`reference_residuals`).
     cells : int
         Grid cells over [0, tf].
 
@@ -113,7 +115,7 @@ def least_worst_v(scenario, band, *, swing: float | None = None, accel: float | 
     if len(given) != 1 or not (math.isfinite(given[0][1]) and given[0][1] > 0):
         raise FlatarmError(f"give exactly one positive limit, swing (rad) or accel (rad/s²); got {dict(given)!r}")
     kind, limit = given[0]
-    G, A_eq, b_eq = _program(scenario, band, kind, cells)
+    G, A_eq, b_eq = _program(scenario, band, kind, cells, reference)
     A_ub = np.hstack([G, -np.ones((len(G), 1))])
     A_eq = np.hstack([A_eq, np.zeros((len(A_eq), 1))])
     bounds = [(-limit, limit)] * cells + [(0.0, None)]
@@ -121,7 +123,7 @@ def least_worst_v(scenario, band, *, swing: float | None = None, accel: float | 
                           f"the worst V within {kind} {limit!r}")
 
 
-def least_limit(scenario, band, v_pct: float, kind: str, *, cells: int = CELLS) -> float:
+def least_limit(scenario, band, v_pct: float, kind: str, *, reference: str = "rigid", cells: int = CELLS) -> float:
     """The least passive swing (rad, ``kind='swing'``) or drive acceleration (rad/s², ``'accel'``) for V <= ``v_pct``.
 
     Every servo-driven plan that keeps V within ``v_pct`` over the band's
@@ -130,7 +132,7 @@ def least_limit(scenario, band, v_pct: float, kind: str, *, cells: int = CELLS) 
     """
     if not (math.isfinite(v_pct) and v_pct > 0):
         raise FlatarmError(f"v_pct = {v_pct!r} must be a positive percentage")
-    G, A_eq, b_eq = _program(scenario, band, kind, cells)
+    G, A_eq, b_eq = _program(scenario, band, kind, cells, reference)
     eye = np.eye(cells)
     A_ub = np.vstack([np.hstack([G, np.zeros((len(G), 1))]),
                       np.hstack([eye, -np.ones((cells, 1))]), np.hstack([-eye, -np.ones((cells, 1))])])

@@ -21,6 +21,7 @@ Examples
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from scipy import integrate
@@ -86,13 +87,24 @@ def _torque_driven_residual(arm, motor, tf: float, q_start) -> float:
 SERVO_TOLERANCES = (1e-9, 1e-11)
 
 
-def residual(command, arm, drive: str, scenario=None) -> float:
-    """Residual swing (rad) of a plan, or of a motor trajectory ``motor(t, order)``, on ``arm`` under ``drive``."""
+def residual(command, arm, drive: str, scenario=None, servo_gains=None) -> float:
+    """Residual swing (rad) of a plan, or of a motor trajectory ``motor(t, order)``, on ``arm`` under ``drive``.
+
+    ``servo_gains``: finite PD gains ``(kp, kd)`` of the servo drive (:class:`flatarm.servo.PDServoMotion`).
+    """
     from .dynamics import ClosedFormMotion
-    from .servo import ServoMotion
+    from .servo import PDServoMotion, ServoMotion
 
     if drive not in DRIVES:
         raise FlatarmError(f"drive = {drive!r} must be one of {DRIVES}")
+    if servo_gains is not None:
+        if drive != "servo":
+            raise FlatarmError("servo gains go with drive = 'servo'")
+        kp, kd = servo_gains
+        if callable(command):
+            return PDServoMotion(arm=arm, motor=command, tf=scenario.tf, q_start=scenario.q_start, kp=kp, kd=kd,
+                                 ).residual_amplitude
+        return PDServoMotion(command, arm=arm, kp=kp, kd=kd).residual_amplitude
     if callable(command):  # a motor trajectory of the scenario's duration
         if drive == "servo":
             return ServoMotion(arm=arm, motor=command, tf=scenario.tf, q_start=scenario.q_start,
@@ -113,34 +125,63 @@ def check_horizontal(scenario) -> None:
                            f"motor only); link(s) {bad} break them: balance them or use plane = 'horizontal'")
 
 
-def sensitivity(scenario, commands: dict, stiffness_errors, *, drive: str = "servo") -> dict:
-    """Residual and V of each command (a plan or a motor trajectory) over the stiffness errors.
+#: Parameters a sensitivity study perturbs, each as a relative error of :func:`perturbed_arm`.
+PARAMETERS = ("stiffness", "damping", "inertia")
+
+
+def sensitivity(scenario, commands: dict, errors, *, drive: str = "servo", parameter: str = "stiffness",
+                servo_gains=None, reference: str = "rigid") -> dict:
+    """Residual and V of each command (a plan or a motor trajectory) over relative errors of one parameter.
+
+    Parameters
+    ----------
+    errors : sequence of float
+        Relative errors of ``parameter`` (``stiffness``: k only; ``damping``:
+        c; ``inertia``: the last link's), each > -1.
+    servo_gains : (kp, kd), optional
+        Finite PD gains of the servo drive (default: ideal tracking).
+    reference : {'rigid', 'step'}
+        V against the rigid plan on the same perturbed arm (integrated like the
+        commands), or against the step (the textbooks' convention,
+        :func:`flatarm.robust.reference_residuals`).
 
     Returns
     -------
     dict
-        name -> list of ``{"stiffness_error", "residual_amplitude_rad", "residual_pct"}``.
+        name -> list of ``{"<parameter>_error", "residual_amplitude_rad", "residual_pct"}``.
     """
+    from .robust import REFERENCES, reference_residuals
+
+    if parameter not in PARAMETERS:
+        raise FlatarmError(f"parameter = {parameter!r} must be one of {PARAMETERS}")
+    if reference not in REFERENCES:
+        raise FlatarmError(f"reference = {reference!r} must be one of {REFERENCES}")
     check_horizontal(scenario)
     rigid = rigid_motor(scenario)
+    key = f"{parameter}_error"
     out = {name: [] for name in commands}
-    for e in stiffness_errors:
-        arm = perturbed_arm(scenario.arm, stiffness_error=float(e))
-        reference = residual(rigid, arm, drive, scenario)
+    for e in errors:
+        arm = perturbed_arm(scenario.arm, **{key: float(e)})
+        if reference == "rigid":
+            ref = residual(rigid, arm, drive, scenario, servo_gains)
+        else:  # the step's residual on this perturbed arm
+            ref = float(reference_residuals(replace(scenario, arm=arm), [0.0], "step", drive)[0])
         for name, command in commands.items():
-            r = residual(command, arm, drive, scenario)
-            out[name].append({"stiffness_error": float(e), "residual_amplitude_rad": r,
-                              "residual_pct": 100.0 * r / reference if reference > 0 else math.nan})
+            r = residual(command, arm, drive, scenario, servo_gains)
+            out[name].append({key: float(e), "residual_amplitude_rad": r,
+                              "residual_pct": 100.0 * r / ref if ref > 0 else math.nan})
     return out
 
 
 def band(rows: list[dict], tol_pct: float = 5.0) -> list[float] | None:
-    """The stiffness errors ``[low, high]`` around 0 where V stays within ``tol_pct`` (linear between grid points).
+    """The errors ``[low, high]`` around 0 where V stays within ``tol_pct`` (linear between grid points).
 
-    None when V exceeds the tolerance at the nominal spring; an edge at the
-    grid's end means the band reaches at least that far.
+    ``rows`` as :func:`sensitivity` gives them, for any one parameter.  None
+    when V exceeds the tolerance at the nominal arm; an edge at the grid's
+    end means the band reaches at least that far.
     """
-    e = np.array([r["stiffness_error"] for r in rows])
+    key = next(k for k in rows[0] if k.endswith("_error"))
+    e = np.array([r[key] for r in rows])
     v = np.array([r["residual_pct"] for r in rows])
     order = np.argsort(e)
     e, v = e[order], v[order]

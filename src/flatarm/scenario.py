@@ -44,7 +44,7 @@ from .geometry.obstacles import obstacles_from_config
 from .geometry.outlines import outlines_from_config
 from .model import Arm, LinkMass, Outline
 from .planning import DAMPING_MODELS, Plan, inverse_kinematics, plan_motion
-from .robust import RobustBand, band_robust_plan, robust_plan
+from .robust import DRIVES, RobustBand, band_robust_plan, robust_plan
 from .limits import Limits
 from .schema import ScenarioFile, validated
 from .via import Via
@@ -80,6 +80,8 @@ class Scenario:
         Order of robustness to the passive spring's error (0: the plain flat plan; ``[motion] robustness``).
     robust_band : RobustBand or None
         The band-robust plan's stiffness errors and caps instead (``[motion] robustness = {band = ...}``).
+    robust_drive : {'servo', 'torque'}
+        The drive model the robust plan is made for (``[motion] robustness = {..., drive = ...}``).
     gravity_m_s2 : float
         Gravity along -y in a vertical plane (``[environment] plane = "vertical"``); 0 in a horizontal one.
         Needs an arm built from its links' masses (``[[arm.links]]``).
@@ -102,15 +104,16 @@ class Scenario:
     limits: Limits = Limits()
     robust_order: int = 0
     robust_band: RobustBand | None = None
+    robust_drive: str = "servo"
     joint_torques: tuple = ()  # ((name, ((parameter, value), ...)), ...): hashable, in a fixed order
     gravity_m_s2: float = 0.0  # > 0: a vertical plane, gravity along -y ([environment])
 
     def plan(self) -> Plan:
         """Plan this scenario's motion (through its via points; robust to the spring's error if asked)."""
         if self.robust_order:
-            return robust_plan(self, self.robust_order)
+            return robust_plan(self, self.robust_order, drive=self.robust_drive)
         if self.robust_band:
-            return band_robust_plan(self, self.robust_band)[0]
+            return band_robust_plan(self, self.robust_band, drive=self.robust_drive)[0]
         return plan_motion(self.arm, self.q_start, self.q_end, self.tf, damping_model=self.damping_model,
                            smoothness=self.smoothness, via=self.via)
 
@@ -122,17 +125,22 @@ class Scenario:
     @property
     def plan_label(self) -> str:
         """What :meth:`plan` plans, in words (for legends and summaries)."""
+        drive = "" if self.robust_drive == "servo" else f" ({self.robust_drive} drive)"
         if self.robust_order:
-            return f"robust flat plan, order {self.robust_order}"
+            return f"robust flat plan, order {self.robust_order}{drive}"
         if self.robust_band:
-            return f"band-robust flat plan, {self.robust_band.low:+.0%} to {self.robust_band.high:+.0%}"
+            return f"band-robust flat plan, {self.robust_band.low:+.0%} to {self.robust_band.high:+.0%}{drive}"
         return "flat plan"
 
-    def with_robustness(self, order: int = 0, band: RobustBand | None = None) -> Scenario:
-        """A copy planned plainly (the defaults), robust to ``order`` (1-3) or band-robust over ``band``."""
+    def with_robustness(self, order: int = 0, band: RobustBand | None = None, drive: str | None = None) -> Scenario:
+        """A copy planned plainly (the defaults), robust to ``order`` (1-3) or band-robust over ``band``, for
+        ``drive`` (default: the scenario's)."""
         if isinstance(order, bool) or not isinstance(order, int) or not 0 <= order <= 3 or (order and band):
             raise FlatarmError(f"robustness order = {order!r} must be 0-3, and 0 with a band (got band {band!r})")
-        return replace(self, robust_order=order, robust_band=band)
+        drive = self.robust_drive if drive is None else drive
+        if drive not in DRIVES:
+            raise FlatarmError(f"robustness drive = {drive!r} must be one of {DRIVES}")
+        return replace(self, robust_order=order, robust_band=band, robust_drive=drive)
 
     def with_changes(
         self,
@@ -238,6 +246,7 @@ def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | 
         limits=_limits_from(doc.limits, arm, f"{where} [limits]"),
         robust_order=motion.robustness.order or 0 if motion.robustness else 0,
         robust_band=_robust_band_from(motion.robustness, f"{where} [motion] robustness"),
+        robust_drive=motion.robustness.drive if motion.robustness else "servo",
         joint_torques=_joint_torques_from(doc.spring),
         gravity_m_s2=_gravity_from(doc.environment, arm, where),
     )
@@ -256,7 +265,8 @@ def _robust_band_from(robustness, where: str) -> RobustBand | None:
         return None
     try:
         return RobustBand(*robustness.band, swing_factor=robustness.swing_factor,
-                          torque_factor=robustness.torque_factor, accel_cap=robustness.accel_cap_rad_s2)
+                          torque_factor=robustness.torque_factor, accel_cap=robustness.accel_cap_rad_s2,
+                          reference=robustness.reference)
     except FlatarmError as exc:
         raise ConfigError(f"{where}: {exc}") from None
 
@@ -376,6 +386,10 @@ def scenario_to_dict(scenario: Scenario) -> dict:
                                        "torque_factor": b.torque_factor}
         if b.accel_cap is not None:
             doc["motion"]["robustness"]["accel_cap_rad_s2"] = b.accel_cap
+        if b.reference != "rigid":
+            doc["motion"]["robustness"]["reference"] = b.reference
+    if "robustness" in doc["motion"] and scenario.robust_drive != "servo":
+        doc["motion"]["robustness"]["drive"] = scenario.robust_drive
     keys = {"coulomb_friction": "coulomb_friction_nm", "stiffening_spring": "stiffening_per_rad2",
             "hard_stops": "stops_rad"}
     for name, params in scenario.joint_torques:

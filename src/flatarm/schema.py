@@ -169,12 +169,14 @@ class LimitsTable(Table):
 
 
 class RobustnessTable(Table):
-    """``[motion] robustness``: a plan robust to the passive spring's error (servo drive).
+    """``[motion] robustness``: a plan robust to the passive spring's error.
 
     ``{order = r}`` makes the residual's first r derivatives vanish (:func:`flatarm.robust.robust_plan`);
+    ``drive`` (``"servo"`` or ``"torque"``) says for which drive model;
     ``{band = [low, high]}`` minimises the worst V over those stiffness errors, the swing and the torques
     capped at ``swing_factor`` and ``torque_factor`` times the plain plan's and, if given, the motors'
-    accelerations at ``accel_cap_rad_s2`` (:func:`flatarm.robust.band_robust_plan`).
+    accelerations at ``accel_cap_rad_s2``, V against the rigid plan or the step (``reference``)
+    (:func:`flatarm.robust.band_robust_plan`).
     """
 
     order: Annotated[int, Field(ge=1, le=3)] | None = None
@@ -182,12 +184,15 @@ class RobustnessTable(Table):
     swing_factor: Positive = 1.0
     torque_factor: Positive = 1.5
     accel_cap_rad_s2: Positive | None = None
+    reference: Literal["rigid", "step"] = "rigid"
+    drive: Literal["servo", "torque"] = "servo"
 
     @model_validator(mode="after")
     def _one_kind(self):
         _exactly_one(self, "order", "band")
-        if self.order is not None and (self.swing_factor, self.torque_factor, self.accel_cap_rad_s2) != (1.0, 1.5, None):
-            raise ValueError("swing_factor, torque_factor and accel_cap_rad_s2 go with band, not with order")
+        if self.order is not None and (self.swing_factor, self.torque_factor, self.accel_cap_rad_s2,
+                                       self.reference) != (1.0, 1.5, None, "rigid"):
+            raise ValueError("swing_factor, torque_factor, accel_cap_rad_s2 and reference go with band, not with order")
         return self
 
 

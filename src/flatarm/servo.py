@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from .dynamics import MotionMethods
+from .dynamics import FullStateMethods, MotionMethods
 from .errors import FlatarmError, check_nonnegative
 from .integration import PiecewiseSolution
 
@@ -30,6 +30,19 @@ def locked_amplitude(arm, q_p: np.ndarray, dq_p: np.ndarray) -> float:
     lam, V = np.linalg.eig(A)
     modal = np.linalg.solve(V, np.concatenate([q_p, dq_p]).astype(complex))
     return float(np.max(np.sum(np.abs(V[: len(M)] * modal), axis=1)))
+
+
+def _follow(motion, plan, arm, motor, tf, q_start, t_after) -> None:
+    """Set what a servo motion follows: the plan's motor joints, or ``motor`` with its ``tf``, ``arm``, ``q_start``."""
+    if plan is None and (motor is None or tf is None or arm is None or q_start is None):
+        raise FlatarmError("a servo motion needs a plan, or a motor trajectory with its tf, arm and q_start")
+    motion.plan = plan
+    motion.arm = arm if arm is not None else plan.arm
+    n_a = motion.arm.n_motors
+    motion.motor = motor or (lambda t, order=0: plan.q(t, order)[:, :n_a])
+    motion.tf = float(plan.tf if tf is None else tf)
+    motion.t_end = motion.tf + check_nonnegative("t_after", t_after, unit="s")
+    motion.q_start = np.asarray(plan.q_start if q_start is None else q_start, float)
 
 
 class ServoMotion(MotionMethods):
@@ -55,15 +68,8 @@ class ServoMotion(MotionMethods):
 
     def __init__(self, plan=None, *, arm=None, motor: Callable | None = None, tf: float | None = None,
                  q_start=None, t_after: float = 0.0, rtol: float = 1e-11, atol: float = 1e-13):
-        if plan is None and (motor is None or tf is None or arm is None or q_start is None):
-            raise FlatarmError("a servo motion needs a plan, or a motor trajectory with its tf, arm and q_start")
-        self.plan = plan
-        self.arm = arm if arm is not None else plan.arm
+        _follow(self, plan, arm, motor, tf, q_start, t_after)
         n_a, n = self.arm.n_motors, self.arm.n_links
-        self.motor = motor or (lambda t, order=0: plan.q(t, order)[:, :n_a])
-        self.tf = float(plan.tf if tf is None else tf)
-        self.t_end = self.tf + check_nonnegative("t_after", t_after, unit="s")
-        self.q_start = np.asarray(plan.q_start if q_start is None else q_start, float)
         M = self.arm.mass_matrix
         Mpp_inv, Mpa = np.linalg.inv(M[n_a:, n_a:]), M[n_a:, :n_a]
         K, C = np.diag(self.arm.stiffness), np.diag(self.arm.damping)
@@ -104,3 +110,81 @@ class ServoMotion(MotionMethods):
         """Envelope amplitude of the passive joints' free vibration after tf, the motors holding (rad)."""
         m = self.arm.n_passive
         return locked_amplitude(self.arm, self._x_tf[:m], self._x_tf[m:])
+
+
+def _gain_vector(name: str, value, n_a: int) -> np.ndarray:
+    g = np.broadcast_to(np.asarray(value, dtype=float), (n_a,)).copy() if np.ndim(value) <= 1 else None
+    if g is None or g.shape != (n_a,) or not (np.all(np.isfinite(g)) and np.all(g >= 0)):
+        raise FlatarmError(f"{name} = {value!r} must be one non-negative gain or one per motor ({n_a})")
+    return g
+
+
+class PDServoMotion(FullStateMethods):
+    """A position-controlled drive with finite gains: torque feed-forward plus PD on the motor joints.
+
+    The motors get ``tau_ff(t) + kp (q_ref - q_a) + kd (dq_ref - dq_a)`` and
+    the whole arm responds (eq. (1) of the real arm).  ``tau_ff`` is the
+    plan's torque (the nominal model's inverse dynamics), or for a motor
+    trajectory ``M_aa q_ref''``; after tf the references hold their end
+    values and the feed-forward stops.  Zero gains give the torque-driven
+    arm; infinite gains the ideal servo (:class:`ServoMotion`).
+
+    Parameters
+    ----------
+    plan : Plan, optional
+        The plan followed (or ``motor`` with ``tf``, ``arm`` and ``q_start``, as :class:`ServoMotion`).
+    kp : float or sequence of float
+        Proportional gain per motor (N m/rad, >= 0).
+    kd : float or sequence of float
+        Derivative gain per motor (N m s/rad, >= 0).
+    arm : Arm, optional
+        The arm that really moves (default the plan's).
+    """
+
+    method = "servo-pd"
+
+    def __init__(self, plan=None, *, kp, kd, arm=None, motor: Callable | None = None, tf: float | None = None,
+                 q_start=None, t_after: float = 0.0, rtol: float = 1e-10, atol: float = 1e-12):
+        _follow(self, plan, arm, motor, tf, q_start, t_after)
+        n_a, n = self.arm.n_motors, self.arm.n_links
+        self.kp, self.kd = _gain_vector("kp", kp, n_a), _gain_vector("kd", kd, n_a)
+        M = self.arm.mass_matrix
+        M_inv, K, C = np.linalg.inv(M), self.arm.stiffness_matrix, self.arm.damping_matrix
+        nominal_Maa = (plan.arm if plan is not None else self.arm).mass_matrix[:n_a, :n_a]
+        feed = (lambda t: plan.torque(np.array([t]))[0]) if motor is None else \
+            (lambda t: nominal_Maa @ self.motor(np.array([t]), 2)[0])
+
+        def rhs(time, x):
+            q, dq = x[:n], x[n:]
+            tm = np.array([min(time, self.tf)])
+            moving = time < self.tf
+            force = -C @ dq - K @ q
+            force[:n_a] += self.kp * (self.motor(tm, 0)[0] - q[:n_a]) + \
+                self.kd * ((self.motor(tm, 1)[0] if moving else 0.0) - dq[:n_a]) + (feed(time) if moving else 0.0)
+            return np.concatenate([dq, M_inv @ force])
+
+        self._solution = PiecewiseSolution(rhs, np.concatenate([self.q_start, np.zeros(n)]), self.tf, self.t_end,
+                                           rtol=rtol, atol=atol, method="LSODA", what="PD servo motion")  # stiff gains
+        x_tf = self._solution.x_split
+        self.q_end, self.dq_end = x_tf[:n], x_tf[n:]
+
+    @property
+    def residual_amplitude(self) -> float:
+        """Envelope amplitude of the passive joints' free vibration after tf, the motors on their PD loops (rad).
+
+        The sum over the closed loop's modes of each mode's amplitude in the
+        passive joints (the largest over them), from the state at tf relative
+        to the rest pose.
+        """
+        arm, n_a, n = self.arm, self.arm.n_motors, self.arm.n_links
+        M_inv = np.linalg.inv(arm.mass_matrix)
+        K = arm.stiffness_matrix + np.diag(np.r_[self.kp, np.zeros(n - n_a)])
+        C = arm.damping_matrix + np.diag(np.r_[self.kd, np.zeros(n - n_a)])
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-M_inv @ K, -M_inv @ C]])
+        lam, V = np.linalg.eig(A)
+        rest = np.r_[self.motor(np.array([self.tf]), 0)[0], np.zeros(n - n_a)]
+        modal = np.linalg.solve(V, np.r_[self.q_end - rest, self.dq_end].astype(complex))
+        amplitude = np.abs(V[:n] * modal)
+        if np.any(np.abs(lam) < 1e-12):  # zero gains: the motors' rigid modes carry no passive swing
+            amplitude[:, np.abs(lam) < 1e-12] = 0.0
+        return float(np.max(np.sum(amplitude[n_a:], axis=1)))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import re
 import sys
 from pathlib import Path
@@ -48,7 +49,8 @@ def add_scenario_options(p: argparse.ArgumentParser, *, grid: bool = False) -> N
             add_quantity_option(p, name)
     robust = p.add_mutually_exclusive_group()
     robust.add_argument("--robust", type=int, default=None, metavar="ORDER",
-                        help="plan robust to the passive spring's error to this order (1-3, servo drive; 0: plain)")
+                        help="plan robust to the passive spring's error to this order (1-3, for the command's "
+                             "--drive, else the scenario's; 0: plain)")
     robust.add_argument("--robust-band", default=None, metavar="LOW:HIGH",
                         help="plan with the least worst residual over these relative stiffness errors (say -0.3:0.3; "
                              "swing <= plain, torque <= 1.5x plain unless the scenario's [motion] robustness says)")
@@ -61,13 +63,38 @@ def scenario_from_args(args):
     scenario = load_scenario(args.config) if args.config else load_preset(args.preset or "paper")
     values = {name: getattr(args, name, None) for name in SCENARIO_QUANTITIES}
     scenario = scenario.with_changes(**values)
+    drive = getattr(args, "drive", None)  # a robust plan asked for here is for the drive the command simulates
     if getattr(args, "robust", None) is not None:
         if not 0 <= args.robust <= 3:
             raise FlatarmError(f"--robust = {args.robust} must be an order in [0, 3] (0: the plain flat plan)")
-        scenario = scenario.with_robustness(args.robust)
+        scenario = scenario.with_robustness(args.robust, drive=drive)
     if getattr(args, "robust_band", None) is not None:
-        scenario = scenario.with_robustness(band=_robust_band(args.robust_band, scenario.robust_band))
+        scenario = scenario.with_robustness(band=_robust_band(args.robust_band, scenario.robust_band), drive=drive)
     return scenario
+
+
+def add_servo_gains_option(p) -> None:
+    """``--servo-gains KP,KD``: finite PD gains of the servo drive."""
+    p.add_argument("--servo-gains", default=None, metavar="KP,KD",
+                   help="finite PD gains of the servo drive (N m/rad, N m s/rad; with --drive servo): torque "
+                        "feed-forward plus PD on the motors instead of ideal tracking")
+
+
+def servo_gains_from(args):
+    """``(kp, kd)`` of ``--servo-gains``, or None; it needs ``--drive servo``."""
+    text = getattr(args, "servo_gains", None)
+    if text is None:
+        return None
+    try:
+        kp, kd = (float(x) for x in text.split(","))
+    except ValueError:
+        raise FlatarmError(f"--servo-gains = {text!r} must be KP,KD: two non-negative gains (N m/rad, N m s/rad)") \
+            from None
+    if not (math.isfinite(kp) and math.isfinite(kd) and kp >= 0 and kd >= 0):
+        raise FlatarmError(f"--servo-gains = {text!r} must be KP,KD: two non-negative gains (N m/rad, N m s/rad)")
+    if getattr(args, "drive", None) != "servo":
+        raise FlatarmError("--servo-gains needs --drive servo")
+    return kp, kd
 
 
 def _robust_band(text: str, given):

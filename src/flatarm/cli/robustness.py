@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import add_scenario_options, print_json, print_summary, scenario_from_args
+from .common import (add_scenario_options, add_servo_gains_option, print_json, print_summary, scenario_from_args,
+                     servo_gains_from)
 
 
 def _commands(scenario, args) -> tuple[str, dict]:
@@ -32,15 +33,26 @@ def cmd_robustness(args) -> int:
     scenario = scenario_from_args(args)
     errors = parse_range(args.stiffness_error, "stiffness-error")
     main, commands = _commands(scenario, args)
-    rows = sensitivity(scenario, commands, errors, drive=args.drive)
+    gains = servo_gains_from(args)
+    rows = sensitivity(scenario, commands, errors, drive=args.drive, servo_gains=gains, reference=args.reference)
     plan = commands[main]
-    summary = {"plan": main, "drive": args.drive, "stiffness_error": list(errors),
+    summary = {"plan": main, "drive": args.drive, "servo_gains": gains, "reference": args.reference,
+               "stiffness_error": list(errors),
                "residual_amplitude_rad": [r["residual_amplitude_rad"] for r in rows[main]],
                "residual_pct": [r["residual_pct"] for r in rows[main]], "band_5pct": band(rows[main]),
                "peak_torque_nm": max_abs(plan.torque, 0.0, plan.tf).tolist(),
                "max_passive_rad": float(max_abs(lambda t: plan.q(t)[:, plan.arm.n_motors:], 0.0, plan.tf).max()),
                "compared": {name: {"band_5pct": band(r), "residual_pct": [x["residual_pct"] for x in r]}
                             for name, r in rows.items() if name != main}}
+    for parameter in ("damping", "inertia"):
+        text = getattr(args, f"{parameter}_error")
+        if text is not None:
+            values = parse_range(text, f"{parameter}-error")
+            r = sensitivity(scenario, {main: plan}, values, drive=args.drive, parameter=parameter,
+                            servo_gains=gains, reference=args.reference)[main]
+            summary[parameter] = {f"{parameter}_error": list(values),
+                                  "residual_amplitude_rad": [x["residual_amplitude_rad"] for x in r],
+                                  "residual_pct": [x["residual_pct"] for x in r], "band_5pct": band(r)}
     if args.monte_carlo:
         summary["monte_carlo"] = _monte_carlo(args, scenario, plan)
     if args.out:
@@ -81,8 +93,15 @@ def register(sub) -> None:
     add_scenario_options(p)
     p.add_argument("--drive", choices=("torque", "servo"), default="servo",
                    help="how the motors are driven: the planned torques open loop, or position control (default)")
+    add_servo_gains_option(p)
+    p.add_argument("--reference", choices=("rigid", "step"), default="rigid",
+                   help="V against the rigid straight-line plan of the same tf (default) or against the step, the "
+                        "input-shaping textbooks' convention")
     p.add_argument("--stiffness-error", default="-0.3:0.3:25", metavar="A:B:N",
                    help="relative stiffness errors of the real arm, START:STOP:N (default -0.3:0.3:25)")
+    for parameter, what in (("damping", "damping coefficient"), ("inertia", "last link's inertia")):
+        p.add_argument(f"--{parameter}-error", default=None, metavar="A:B:N",
+                       help=f"also the residual over relative errors of the {what}, START:STOP:N (say -0.3:0.3:7)")
     p.add_argument("--shaper", choices=("zv", "zvd", "ei"), default=None,
                    help="compare with the rigid command shaped by this input shaper (servo drive)")
     p.add_argument("--monte-carlo", type=int, default=0, metavar="N",

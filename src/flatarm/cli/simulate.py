@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FlatarmError
-from .common import add_scenario_options, print_json, print_summary, scenario_from_args
+from .common import (add_scenario_options, add_servo_gains_option, print_json, print_summary, scenario_from_args,
+                     servo_gains_from)
 
 
 def cmd_simulate(args) -> int:
@@ -35,7 +36,8 @@ def cmd_simulate(args) -> int:
         raise FlatarmError(f"--drive servo is its own motion model; it cannot be combined with --motion {motion} or "
                            "nonlinear joint torques")
     ev = evaluate(scenario, samples=args.samples, t_after=args.t_after, area=not args.no_area, rtol=args.rtol,
-                  obstacles=obstacles, motion=motion, joint_torques=torques or None)
+                  obstacles=obstacles, motion=motion, joint_torques=torques or None,
+                  servo_gains=servo_gains_from(args))
     if args.out:
         write_simulation_outputs(ev, args.out, obstacles)
     summary = ev.summary()
@@ -102,6 +104,7 @@ def register(sub) -> None:
     p.add_argument("--drive", choices=("torque", "servo"), default="torque",
                    help="torque: the planned torques applied open loop (default); servo: the motors' joints follow "
                         "the plan (position control)")
+    add_servo_gains_option(p)
     p.add_argument("--coulomb-friction", type=float, default=None, metavar="N_M",
                    help="Coulomb friction torque in the passive joints (N m); implies --motion ode")
     p.add_argument("--stiffening", type=float, default=None, metavar="PER_RAD2",
@@ -147,7 +150,7 @@ def _compared_motion(args, scenario, model: str):
             "equivalent fully actuated arm"
     if what in ("plain", "robust1", "robust2", "robust3"):
         order = 0 if what == "plain" else int(what[-1])
-        other = scenario.with_robustness(order)
+        other = scenario.with_robustness(order, drive=args.drive)
         return make_motion(other.plan(), model, t_after=args.t_after), \
             "plain flat plan" if order == 0 else other.plan_label
     path = Path(what)

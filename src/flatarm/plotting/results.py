@@ -105,7 +105,8 @@ def front_figure(front: list[dict], clearance_needed: float, winner_ratio: float
     return fig
 
 
-def sensitivity_figure(errors, curves: dict, tol_pct: float = 5.0):
+def sensitivity_figure(errors, curves: dict, tol_pct: float = 5.0, title: str = "Residual vibration against the "
+                       "spring's error"):
     """V (%) against the relative stiffness error, one curve per plan or shaped command, the 5 % line marked."""
     from . import _COLORS, _plt
 
@@ -120,6 +121,6 @@ def sensitivity_figure(errors, curves: dict, tol_pct: float = 5.0):
     ax.set_ylabel("V: residual / rigid plan's residual (%)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title("Residual vibration against the spring's error")
+    ax.set_title(title)
     fig.tight_layout()
     return fig
