@@ -84,11 +84,8 @@ def nominal_columns(s, command) -> str:
         motion = ServoMotion(command, t_after=0.0)
     t = np.linspace(0, s.tf, 4001)
     accel = command(t, 2) if callable(command) else command.q(t, 2)[:, :2]
-    q, dq = motion.state(t)
-    M, K, C = s.arm.mass_matrix, s.arm.stiffness[0], s.arm.damping[0]
-    passive_accel = -(M[2, :2] @ accel.T + C * dq[:, 2] + K * q[:, 2]) / M[2, 2]
-    torque = accel @ M[:2, :2].T + passive_accel[:, None] * M[:2, 2]  # the servo's inverse dynamics
-    swing = np.abs(q[:, 2]).max()
+    torque = motion.motor_torque(t)  # the servo's inverse dynamics
+    swing = np.abs(motion.q(t)[:, 2]).max()
     return (f"{np.abs(torque).max():.3f} | {np.abs(accel).max():.1f} | {swing:.3f} | "
             f"{motion_swept_area(s.arm, motion).area:.4f}")
 

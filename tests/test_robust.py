@@ -167,8 +167,11 @@ def test_monte_carlo_over_uncertain_arms(paper, tmp_path, capsys):
     plan = paper.plan()
     exact = monte_carlo(paper, plan, UncertaintyTable(), 3, area=False)
     assert exact["residual_p95_rad"] < 1e-9  # no uncertainty: the nominal arm every time
+    peak = np.abs(plan.torque(np.linspace(0.0, paper.tf, 20001))).max(axis=0)
+    assert exact["peak_torque_p95_nm"] == pytest.approx(peak, rel=1e-6)  # and the servo delivers the plan's torques
     spread = monte_carlo(paper, plan, UncertaintyTable(stiffness_rel=0.03, seed=2), 40, area=False)
     assert 0 < spread["residual_p50_rad"] < spread["residual_p95_rad"]
+    assert spread["peak_torque_p95_nm"][0] != pytest.approx(peak[0], rel=1e-4)  # another spring: other torques
     # a 3 % standard deviation: the median |error| is 0.67 sigma = 2 %, whose residual is about 0.07 rad
     assert 0.03 < spread["residual_p50_rad"] < 0.12
     f = tmp_path / "u.toml"
@@ -427,3 +430,21 @@ def test_robustness_against_the_step(paper, capsys):
     step = reference_residuals(paper, out["stiffness_error"], "step")
     assert out["reference"] == "step"
     assert out["residual_pct"] == pytest.approx(list(100 * np.asarray(out["residual_amplitude_rad"]) / step), rel=1e-9)
+
+
+def test_the_servo_drives_torques_are_the_real_arms_inverse_dynamics(paper):
+    from flatarm.motions import OdeMotion
+    from flatarm.robustness import perturbed_arm
+
+    plan, arm = paper.plan(), perturbed_arm(paper.arm, stiffness_error=0.1)
+    servo = ServoMotion(plan, arm=arm)
+    t = np.linspace(0.0, paper.tf, 401)
+    assert np.abs(ServoMotion(plan).motor_torque(t) - plan.torque(t)).max() < 1e-9  # the nominal arm: the plan's
+    # those torques applied open loop to the perturbed arm reproduce the servo's motion
+    def beyond_plan(tt, q, dq):  # the servo's torques less the plan's, which the ODE motion applies itself
+        if tt > plan.tf:
+            return np.zeros(3)
+        return np.r_[servo.motor_torque([tt])[0] - plan.torque([tt])[0], 0.0]
+
+    ode = OdeMotion(replace(plan, arm=arm, _cache={}), rtol=1e-11, atol=1e-13, extra_torque=beyond_plan)
+    assert ode.q([paper.tf])[0] == pytest.approx(servo.q_end, abs=1e-7)

@@ -234,7 +234,7 @@ class VerticalMotion(MotionMethods):
         return q, dq
 
     def motor_torque(self, t) -> np.ndarray:
-        """Motor torques (N, n_motors) the motion takes at times ``t`` (N m): the inverse dynamics of the general model."""
+        """Motor torques (N, n_motors) the motion takes at times ``t`` (N m): the general model's inverse dynamics."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         if self.drive == "torque":
             return compensated_torque(self.plan, self.links, self.g)(t)

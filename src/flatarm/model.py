@@ -253,8 +253,8 @@ class Arm:
             residual, need = mass_condition_residuals(links), required_counterbalance_masses(links)
             parts = [f"link {i + 1}: centre of mass of links {i + 1}..{len(links)} is "
                      f"{residual[i] / _chain_mass(links, i):+.4g} m from joint {i + 1}; counterbalance_mass = "
-                     f"{links[i].counterbalance_mass:g} kg at {links[i].counterbalance_distance:g} m, needs {need[i]:.4g} kg"
-                     for i in bad]
+                     f"{links[i].counterbalance_mass:g} kg at {links[i].counterbalance_distance:g} m, "
+                     f"needs {need[i]:.4g} kg" for i in bad]
             raise MassConditionError("flatness mass conditions violated (" + "; ".join(parts) +
                                      "); fix the masses or pass enforce_mass_conditions=False")
         J = link_inertias_from_masses(links)

@@ -243,28 +243,34 @@ def monte_carlo(scenario, plan, uncertainty, samples: int, *, drive: str = "serv
     -------
     dict
         ``residual_p50_rad``, ``residual_p95_rad``, ``final_error_p95_rad`` (the largest joint error at tf;
-        on the servo-driven arm the passive joints'), ``swept_area_p95_m2`` and ``swept_area_change_p95_pct``
+        on the servo-driven arm the passive joints'), ``peak_torque_p95_nm`` (per motor: on the servo-driven
+        arm the torques its drive delivers, on the torque-driven one the plan's), ``swept_area_p95_m2`` and
+        ``swept_area_change_p95_pct``
         (with ``area``), the ``samples`` and the raw ``residual_rad`` list.
     """
     from .dynamics import ClosedFormMotion
     from .evaluate import motion_swept_area
+    from .extrema import max_abs
     from .servo import ServoMotion
 
     if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= 100_000:
         raise FlatarmError(f"--monte-carlo = {samples!r} must be an integer in [1, 100000] (arms drawn)")
     check_horizontal(scenario)
     nominal_area = motion_swept_area(scenario.arm, ClosedFormMotion(plan)).area if area else math.nan
-    residuals, errors, areas = [], [], []
+    residuals, errors, areas, torques = [], [], [], []
+    planned_peak = max_abs(plan.torque, 0.0, plan.tf)  # the torque drive applies the plan's torques on any arm
     for ek, ec, ej in _arm_samples(uncertainty, samples):
         arm = perturbed_arm(scenario.arm, stiffness_error=ek, damping_error=ec, inertia_error=ej)
         motion = ServoMotion(plan, arm=arm) if drive == "servo" else ClosedFormMotion(plan, arm=arm)
         residuals.append(motion.residual_amplitude)
+        torques.append(max_abs(motion.motor_torque, 0.0, plan.tf) if drive == "servo" else planned_peak)
         errors.append(float(np.max(np.abs(motion.q_end - plan.q_end))))
         if area:
             areas.append(motion_swept_area(arm, motion).area)
     out = {"samples": samples, "residual_p50_rad": float(np.percentile(residuals, 50)),
            "residual_p95_rad": float(np.percentile(residuals, 95)),
-           "final_error_p95_rad": float(np.percentile(errors, 95)), "residual_rad": residuals}
+           "final_error_p95_rad": float(np.percentile(errors, 95)),
+           "peak_torque_p95_nm": np.percentile(np.array(torques), 95, axis=0).tolist(), "residual_rad": residuals}
     if area:
         change = 100.0 * (np.asarray(areas) / nominal_area - 1.0)
         out.update(swept_area_p95_m2=float(np.percentile(areas, 95)),

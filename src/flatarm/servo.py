@@ -93,6 +93,21 @@ class ServoMotion(MotionMethods):
         dq = np.column_stack([np.where((t < self.tf)[:, None], self.motor(tm, 1), 0.0), x[:, m:]])
         return q, dq
 
+    def motor_torque(self, t) -> np.ndarray:
+        """Motor torques (N, n_motors) the drive delivers at times ``t`` (N m): the real arm's inverse dynamics.
+
+        ``M_aa q_a'' + M_ap q_p''`` with the passive acceleration from its own
+        rows; on the nominal arm, the plan's torques.
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        arm, n_a = self.arm, self.arm.n_motors
+        M = arm.mass_matrix
+        q, dq = self.state(t)
+        accel = np.where((t < self.tf)[:, None], self.motor(np.clip(t, 0.0, self.tf), 2), 0.0)
+        passive = -np.linalg.solve(M[n_a:, n_a:], M[n_a:, :n_a] @ accel.T + np.diag(arm.damping) @ dq[:, n_a:].T
+                                   + np.diag(arm.stiffness) @ q[:, n_a:].T).T
+        return accel @ M[:n_a, :n_a].T + passive @ M[:n_a, n_a:].T
+
     @property
     def q_end(self) -> np.ndarray:
         """Joint angles at tf (rad)."""
