@@ -70,10 +70,32 @@ def test_design_file_reproduces_the_design(found, tmp_path, capsys):
     assert load_scenario(tmp_path / "design.toml").tf == found.scenario.tf
 
 
-def test_shortest_time_design_uses_the_torque(cell):
-    d = design_search(cell, objective="tf", workers=1)
+@pytest.fixture(scope="module")
+def fastest(cell):
+    return design_search(cell, objective="tf", workers=1)
+
+
+def test_shortest_time_design_uses_the_torque(cell, fastest):
+    d = fastest
     usage = np.max(np.asarray(d.summary["peak_torque_nm"]) / np.asarray(cell.limits.torque_nm))
     assert usage == pytest.approx(1.0, rel=1e-6) and d.scenario.tf < cell.tf
+
+
+def test_speeds_scale_as_one_over_tf_and_a_speed_limit_sets_the_shortest_time(cell, fastest):
+    a = evaluate(cell.with_changes(natural_period=0.8, tf=0.6), area=False).summary()
+    b = evaluate(cell.with_changes(natural_period=1.6, tf=1.2), area=False).summary()
+    assert np.asarray(b["peak_speed_rad_s"]) == pytest.approx(np.asarray(a["peak_speed_rad_s"]) / 2, rel=1e-9)
+    # a speed limit the torque-limited design breaks by 2 %: the shortest design is slower, within every limit, and
+    # at one of them (speeds scale as 1 / tf, torques as 1 / tf^2, so the shortest tf meets one exactly)
+    limit = float(np.max(fastest.summary["peak_speed_rad_s"][:2])) / 1.02
+    slow = replace(cell, limits=replace(cell.limits, speed_rad_s=(limit, limit, 1e3)))
+    d = design_search(slow, objective="tf", workers=1)
+    speed = np.asarray(d.summary["peak_speed_rad_s"])
+    t = np.linspace(0.0, d.scenario.tf, 200001)  # the verified design, checked on a dense grid of its plan
+    dense = np.abs(d.scenario.plan().q(t, 1)).max(axis=0)
+    usage = max(np.max(speed[:2]) / limit, np.max(np.asarray(d.summary["peak_torque_nm"]) / cell.limits.torque_nm))
+    assert dense == pytest.approx(speed, rel=1e-8) and np.max(speed[:2]) <= limit * (1 + 1e-6)
+    assert d.summary["limits_ok"] and d.scenario.tf > fastest.scenario.tf and usage == pytest.approx(1.0, rel=1e-6)
 
 
 def test_nothing_feasible_names_the_closest_miss(cell):
@@ -103,7 +125,7 @@ def test_bad_design_input(capsys, argv, message):
 
 
 def test_limits_need_a_torque_limit_for_the_shortest_time(cell):
-    with pytest.raises(Exception, match="objective 'tf' needs torque limits"):
+    with pytest.raises(Exception, match="objective 'tf' needs torque or speed limits"):
         design_search(replace(cell, limits=Limits(clearance_m=0.005)), objective="tf", workers=1)
 
 

@@ -36,6 +36,7 @@ OUTPUTS: dict[str, tuple[str | None, str]] = {
     "peak_torque_nm": ("motor", "N m"),
     "rms_torque_nm": ("motor", "N m"),
     "energy_j": ("motor", "J"),
+    "peak_speed_rad_s": ("joint", "rad/s"),
     "final_joint_error_rad": ("joint", "rad"),
     "final_tip_error_m": (None, "m"),
     "residual_amplitude_rad": (None, "rad"),

@@ -5,11 +5,11 @@ ratio the planned motion in normalised time ``u = t / tf`` depends on tf and
 the natural period T only through ``r = tf / T`` (``q_n = -(J_n / k) z''``
 scales as ``(T / tf)^2``, ``c / k = zeta T / pi``), so the swept path, the
 clearance to every obstacle and the passive deflection are functions of
-``r`` alone, while every torque scales exactly as ``1 / tf^2`` at fixed
-``r``.  So the search scans ``r`` with the study engine (processes or Dask)
+``r`` alone, while every torque scales exactly as ``1 / tf^2`` and every
+joint speed as ``1 / tf`` at fixed ``r``.  So the search scans ``r`` with the study engine (processes or Dask)
 at one reference motion time, refines the best feasible ``r`` with
 ``scipy.optimize.minimize_scalar``, and only then chooses tf: the shortest
-one the torque limits allow (objective ``tf``), or the cell's cycle time
+one the torque and speed limits allow (objective ``tf``), or the cell's cycle time
 ``tf_max`` (every other objective falls as tf grows).  The winner is verified
 by a fresh evaluation with converged areas and by a dense clearance check.
 """
@@ -40,9 +40,10 @@ class InfeasibleDesign(FlatarmError):
 class Candidate:
     """One ratio ``r = tf / T`` of the scan, at the reference motion time.
 
-    ``clearance`` (m), ``passive`` (rad) and ``peak_torque`` (N m, per motor)
-    are those of the reference motion time; the torques scale as
-    ``(tf_ref / tf)^2`` to any other motion time.
+    ``clearance`` (m), ``passive`` (rad), ``peak_torque`` (N m, per motor)
+    and ``peak_speed`` (rad/s, per joint) are those of the reference motion
+    time; the torques scale as ``(tf_ref / tf)^2`` to any other motion time,
+    the speeds as ``tf_ref / tf``.
     """
 
     ratio: float
@@ -52,6 +53,7 @@ class Candidate:
     torque_cost: float
     energy: float
     swept_area: float
+    peak_speed: tuple[float, ...] = ()
     via: tuple = ()  # ((u = t / tf, (q_motor, ...)), ...): via points in normalised time
 
 
@@ -81,12 +83,19 @@ class Design:
     front: list
 
 
-def _tf_for(candidate: Candidate, tf_ref: float, limits, tf_range) -> float | None:
-    """Shortest tf in ``tf_range`` the torque limits allow at this ratio (torques scale as tf^-2), or None."""
-    tf = tf_range[0]
+def _shortest_tf(candidate: Candidate, tf_ref: float, limits) -> float:
+    """Shortest tf the torque and speed limits allow at this ratio (torques scale as tf^-2, speeds as tf^-1)."""
+    tf = 0.0
     if limits.torque_nm is not None:
-        usage = np.max(np.asarray(candidate.peak_torque) / np.asarray(limits.torque_nm))
-        tf = max(tf, tf_ref * math.sqrt(usage))
+        tf = tf_ref * math.sqrt(np.max(np.asarray(candidate.peak_torque) / np.asarray(limits.torque_nm)))
+    if limits.speed_rad_s is not None:
+        tf = max(tf, tf_ref * float(np.max(np.asarray(candidate.peak_speed) / np.asarray(limits.speed_rad_s))))
+    return tf * (1 + 1e-9)  # a hair above the exact limit: rounding never puts the verified design over it
+
+
+def _tf_for(candidate: Candidate, tf_ref: float, limits, tf_range) -> float | None:
+    """Shortest tf in ``tf_range`` the torque and speed limits allow at this ratio, or None."""
+    tf = max(tf_range[0], _shortest_tf(candidate, tf_ref, limits))
     return tf if tf <= tf_range[1] * (1 + 1e-12) else None
 
 
@@ -97,9 +106,12 @@ def _violations(c: Candidate, tf: float | None, tf_ref: float, limits, tf_range)
     out = {"clearance_m": short / max(need, 1e-3)}
     if limits.passive_range_rad is not None:
         out["passive_range_rad"] = max(0.0, c.passive / min(limits.passive_range_rad) - 1.0)
-    if tf is None:  # the torques need more than the longest motion time allowed
+    if tf is None and limits.torque_nm is not None:  # the limits need more than the longest motion time allowed
         usage = np.max(np.asarray(c.peak_torque) / np.asarray(limits.torque_nm)) * (tf_ref / tf_range[1]) ** 2
-        out["torque_nm"] = float(usage - 1.0)
+        out["torque_nm"] = max(0.0, float(usage - 1.0))
+    if tf is None and limits.speed_rad_s is not None:
+        usage = np.max(np.asarray(c.peak_speed) / np.asarray(limits.speed_rad_s)) * tf_ref / tf_range[1]
+        out["speed_rad_s"] = max(0.0, float(usage - 1.0))
     return out
 
 
@@ -121,7 +133,8 @@ def _scan(base, ratios, tf_ref: float, obstacles, objective: str, workers, sched
     """Candidates of every ratio, evaluated by the study engine at ``tf_ref``."""
     from .batch import Study, run_study
 
-    outputs = ("collision", "min_clearance_m", "peak_torque_nm", "torque_cost", "energy_j", "max_abs_passive_rad")
+    outputs = ("collision", "min_clearance_m", "peak_torque_nm", "torque_cost", "energy_j", "max_abs_passive_rad",
+               "peak_speed_rad_s")
     outputs += ("swept_area_m2",) if objective == "swept_area" else ()
     study = Study(scenario=base.with_changes(tf=tf_ref), parameters={"natural_period": tuple(tf_ref / ratios)},
                   outputs=outputs, obstacles=tuple(obstacles), chunk_size=4, name="design-scan")
@@ -136,7 +149,7 @@ def _scan(base, ratios, tf_ref: float, obstacles, objective: str, workers, sched
         area = float(get("swept_area_m2")) if objective == "swept_area" else math.nan
         rows.append(Candidate(float(r), float(get("min_clearance_m")), float(get("max_abs_passive_rad")),
                               tuple(float(x) for x in get("peak_torque_nm")), float(get("torque_cost")),
-                              float(np.sum(get("energy_j"))), area))
+                              float(np.sum(get("energy_j"))), area, tuple(float(x) for x in get("peak_speed_rad_s"))))
     return rows
 
 
@@ -157,7 +170,7 @@ def _candidate(base, ratio: float, tf_ref: float, obstacles, objective: str, via
     sm = evaluate(s, area=objective == "swept_area", equivalent=False, obstacles=obstacles, samples=200).summary()
     return Candidate(ratio, sm["min_clearance_m"] if obstacles else math.inf, sm["max_abs_passive_rad"],
                      tuple(sm["peak_torque_nm"]), sm["torque_cost"], float(np.sum(sm["energy_j"])),
-                     sm.get("swept_area_m2", math.nan), via)
+                     sm.get("swept_area_m2", math.nan), tuple(sm["peak_speed_rad_s"]), via)
 
 
 def _score(c: Candidate, objective: str, tf_ref: float, limits, tf_range):
@@ -202,6 +215,29 @@ def _refine(base, scored, tf_ref, obstacles, objective, limits, tf_range) -> tup
     feasible = [(c, s) for c, s in found.values() if s[0]]
     c, _ = min(feasible, key=lambda cs: cs[1][1])
     return c, int(res.nfev)
+
+
+def _rescue(base, scored, tf_ref, obstacles, objective, limits, tf_range) -> tuple[list, int]:
+    """No scanned ratio is feasible: search for one between the closest miss's neighbours (least shortfall).
+
+    Returns the scan with every feasible ratio found merged in (in ratio order) and the evaluations spent.
+    """
+    from scipy.optimize import minimize_scalar
+
+    ratios = [c.ratio for c, _ in scored]
+    miss = min(range(len(scored)), key=lambda i: scored[i][1][1])
+    found = []
+
+    def f(log_r):
+        c = _candidate(base, float(np.exp(log_r)), tf_ref, obstacles, objective)
+        score = _score(c, objective, tf_ref, limits, tf_range)
+        if score[0]:
+            found.append((c, score))
+        return -1.0 if score[0] else score[1]  # every feasible ratio below every shortfall
+
+    lo, hi = ratios[max(miss - 1, 0)], ratios[min(miss + 1, len(ratios) - 1)]
+    res = minimize_scalar(f, bounds=(math.log(lo), math.log(hi)), method="bounded", options={"xatol": 1e-4})
+    return sorted(scored + found, key=lambda cs: cs[0].ratio), int(res.nfev)
 
 
 def dense_clearance(scenario, obstacles, samples: int = 4001) -> float:
@@ -301,8 +337,9 @@ def design_search(base, *, objective: str = "torque_cost", obstacles=None, tf_ra
     tf_range = tuple(float(x) for x in (tf_range or (base.tf / 2, base.tf)))
     if not (0 < tf_range[0] <= tf_range[1] and math.isfinite(tf_range[1])):
         raise FlatarmError(f"tf range = {list(tf_range)} s must be 0 < low <= high")
-    if objective == "tf" and limits.torque_nm is None:
-        raise FlatarmError("objective 'tf' needs torque limits ([limits] torque_nm): without them any tf is possible")
+    if objective == "tf" and limits.torque_nm is None and limits.speed_rad_s is None:
+        raise FlatarmError("objective 'tf' needs torque or speed limits ([limits] torque_nm, speed_rad_s): without "
+                           "them any tf is possible")
     check_end_poses(base, obstacles, limits.clearance_m or 0.0)
     tf_ref = tf_range[1]
     ratios = np.geomspace(*RATIO_RANGE, points)
@@ -311,8 +348,11 @@ def design_search(base, *, objective: str = "torque_cost", obstacles=None, tf_ra
         raise FlatarmError(f"via_count = {via_count!r} must be an integer in [0, 4]")
     scored = [(c, _score(c, objective, tf_ref, limits, tf_range)) for c in cands]
     winner, refinements = None, 0
+    if scored and not any(s[0] for _, s in scored):  # a feasible window narrower than the scan's step, perhaps
+        scored, refinements = _rescue(base, scored, tf_ref, obstacles, objective, limits, tf_range)
     if any(s[0] for _, s in scored):
-        winner, refinements = _refine(base, scored, tf_ref, obstacles, objective, limits, tf_range)
+        winner, spent = _refine(base, scored, tf_ref, obstacles, objective, limits, tf_range)
+        refinements += spent
     if via_count:
         start = winner or min(scored, key=lambda cs: cs[1][1])[0]
         through, spent = _via_search(base, start, via_count, tf_ref, obstacles, objective, limits, tf_range)
@@ -331,13 +371,14 @@ def design_search(base, *, objective: str = "torque_cost", obstacles=None, tf_ra
 
 
 def _front(scored, tf_ref: float, limits, tf_range) -> list[dict]:
-    """The trade-off per scanned ratio: clearance, shortest tf the torque limits allow, torque usage at tf_max."""
+    """The trade-off per scanned ratio: clearance, shortest tf the torque and speed limits allow, torque usage at
+    tf_max."""
     rows = []
+    limited = limits.torque_nm is not None or limits.speed_rad_s is not None
     for c, (feasible, _, _, _) in scored:
         usage = np.asarray(c.peak_torque) / np.asarray(limits.torque_nm) if limits.torque_nm is not None else None
-        tf_min = _tf_for(c, tf_ref, limits, (0.0, math.inf))
         rows.append({"ratio_tf_over_period": c.ratio, "min_clearance_m": c.clearance,
-                     "shortest_tf_s": tf_min if limits.torque_nm is not None else math.nan,
+                     "shortest_tf_s": _shortest_tf(c, tf_ref, limits) if limited else math.nan,
                      "torque_usage_at_tf_max": float(np.max(usage)) * (tf_ref / tf_range[1]) ** 2
                      if usage is not None else math.nan,
                      "peak_torque_at_tf_max_nm": float(np.max(c.peak_torque)) * (tf_ref / tf_range[1]) ** 2,
@@ -385,7 +426,8 @@ def _verified(design, obstacles, objective: str, value: float, evaluations: int)
                            f"{sm.get('min_clearance_m', math.nan):.6g} m (dense {dense:.6g} m), limits_ok = "
                            f"{sm.get('limits_ok')}; this is a defect, please report it")
     keys = ("tf_s", "stiffness_nm_per_rad", "natural_period_s", "damping_nm_s_per_rad", "min_clearance_m",
-            "peak_torque_nm", "torque_cost", "energy_j", "swept_area_m2", "swept_area_rel_error", "limits_ok")
+            "peak_torque_nm", "peak_speed_rad_s", "torque_cost", "energy_j", "swept_area_m2", "swept_area_rel_error",
+            "limits_ok")
     out = {"feasible": True, **{k: sm[k] for k in keys if k in sm}, "dense_clearance_m": dense, "via": [],
            "objective": {"name": objective, "value": value}, "evaluations": evaluations}
     return ev, with_legacy_keys(out)

@@ -88,6 +88,7 @@ class Evaluation:
             "peak_torque_nm": m.peak_torque.tolist(),
             "rms_torque_nm": m.rms_torque.tolist(),
             "energy_j": m.energy.tolist(),
+            "peak_speed_rad_s": self.peak_speed.tolist(),
             key["max_abs_passive"]: float(m.max_abs_passive.max()),
             "final_passive_offset_rad": self.final_passive_offset(),
         }
@@ -124,6 +125,13 @@ class Evaluation:
                 "gravity_peak_torque_nm": np.abs(self.motion.motor_torque(t)).max(axis=0).tolist(),
                 "vertical_final_joint_error_rad": float(np.abs(self.motion.q_end - self.plan.q_end).max())}
 
+    @functools.cached_property
+    def peak_speed(self) -> np.ndarray:
+        """Largest |joint speed| of each joint over [0, tf] (rad/s), of the continuous motion, shape (n,)."""
+        from .extrema import max_abs
+
+        return max_abs(self.motion.dq, 0.0, self.plan.tf)
+
     def final_passive_offset(self) -> list[float]:
         """Where each passive joint comes to rest after the motion (rad).
 
@@ -157,7 +165,6 @@ class Evaluation:
         margins of :func:`flatarm.limits.margins` (peaks of the continuous
         motion over ``[0, tf]``), ``limits_ok`` and ``limiting``.
         """
-        from .extrema import max_abs
         from .limits import margins
         from .via import via_errors
 
@@ -165,7 +172,7 @@ class Evaluation:
         if s.via:
             out["via_error_rad"], out["via_tip_error_m"] = via_errors(s.arm, s.via, self.motion.q)
         if s.limits:
-            speed = max_abs(self.motion.dq, 0.0, self.plan.tf)
+            speed = self.peak_speed
             clearance = self.collision.min_clearance if self.collision is not None else None
             out.update(margins(s.limits, peak_torque_nm=self.merit.peak_torque, peak_speed_rad_s=speed,
                                max_passive_rad=self.merit.max_abs_passive, min_clearance_m=clearance))
