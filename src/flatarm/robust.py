@@ -174,7 +174,6 @@ def _robust_plan(scenario, order: int, cost: str, drive: str):
     return plan_from(planner, planner.solve(swing_cost(planner, scenario.arm) if cost == "swing" else None))
 
 
-
 @dataclass(frozen=True)
 class RobustBand:
     """``[motion] robustness = {band = [low, high], ...}``: what :func:`band_robust_plan` minimises and caps.
@@ -222,13 +221,10 @@ def rigid_residuals(arm, q_start, q_end, tf: float, stiffness_errors, drive: str
     """
     from .planning import rest_to_rest_polynomial
 
-    J, n_a = drive_inertia(arm, drive), arm.n_motors
+    J = drive_inertia(arm, drive)
     t, w = _nodes(tf, 2 * QUADRATURE_NODES)
     profile = np.polynomial.polynomial.polyval(t / tf, np.polynomial.polynomial.polyder(rest_to_rest_polynomial(2), 2))
-    delta = np.asarray(q_end[:n_a], float) - np.asarray(q_start[:n_a], float)
-    gain = float(np.sum(delta)) if drive == "servo" else float(arm.mass_matrix[n_a - 1, :n_a] @ delta
-                                                               / arm.link_inertias[-2])
-    accel = profile / tf ** 2 * gain
+    accel = profile / tf ** 2 * _input_step(arm, q_start, q_end, drive)
     return np.array([float(np.hypot(*_passive_state_rows(arm, e, tf, t, w, J) @ accel)) for e in stiffness_errors])
 
 
@@ -250,14 +246,24 @@ def reference_residuals(scenario, errors, reference: str = "rigid", drive: str =
     arm = scenario.arm
     if reference == "rigid":
         return rigid_residuals(arm, scenario.q_start, scenario.q_end, scenario.tf, errors, drive)
-    J, n_a, c = drive_inertia(arm, drive), arm.n_motors, arm.damping[0]
-    delta = np.asarray(scenario.q_end[:n_a], float) - np.asarray(scenario.q_start[:n_a], float)
-    # the step of the oscillator's input a (its double time integral): the parent link's move, or the torque drive's
-    jump = abs(float(np.sum(delta)) if drive == "servo" else float(arm.mass_matrix[n_a - 1, :n_a] @ delta
-                                                                    / arm.link_inertias[-2]))
+    J, c = drive_inertia(arm, drive), arm.damping[0]
+    jump = abs(_input_step(arm, scenario.q_start, scenario.q_end, drive))
     sig = c / (2 * J)
     wd = np.sqrt(arm.stiffness[0] * (1 + np.asarray(errors, float)) / J - sig ** 2)
     return jump * np.hypot(1.0, sig / wd)
+
+
+def _input_step(arm, q_start, q_end, drive: str) -> float:
+    """The rigid move's step of the oscillator's input ``a`` (its double time integral, rad).
+
+    Servo drive: the move of the link the passive one hangs from; torque drive: ``M_ha delta / J_h`` for the
+    torques ``M_aa q_a''`` that move the rigid arm.
+    """
+    n_a = arm.n_motors
+    delta = np.asarray(q_end[:n_a], float) - np.asarray(q_start[:n_a], float)
+    if drive == "servo":
+        return float(np.sum(delta))
+    return float(arm.mass_matrix[n_a - 1, :n_a] @ delta / arm.link_inertias[-2])
 
 
 def _passive_state_rows(arm, stiffness_error: float, tf: float, t, w, inertia: float | None = None) -> np.ndarray:
@@ -308,7 +314,7 @@ def band_robust_plan(scenario, band: RobustBand = RobustBand(), *, drive: str = 
     minimises ``max V`` over ``BAND_POINTS`` stiffness errors spread over the
     band, a linear program (HiGHS) over the planner's free coefficients: V is
     linear in them through the passive state at tf (V is against the rigid
-    plan, :func:`rigid_residuals`), its envelope amplitude is bounded by a
+    plan or the step, as ``band.reference`` says), its envelope amplitude is bounded by a
     ``POLYGON_SIDES``-sided polygon (within 1 %), and the passive swing, the
     motor torques and (when given) the motors' accelerations are capped as
     ``band`` says, sampled at ``CAP_SAMPLES`` times.  The plan still ends

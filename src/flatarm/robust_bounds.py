@@ -46,6 +46,8 @@ from .robust import _passive_state_rows, reference_residuals
 #: Cells of the grid the trajectory is piecewise constant on, stiffness errors over the band, polygon sides.
 CELLS, BAND_SAMPLES, SIDES = 600, 25, 24
 KINDS = ("swing", "accel")
+
+
 def _program(scenario, band, kind: str, cells: int, reference: str = "rigid"):
     """Residual rows (V per unit, per error and polygon side), equality rows and values, over the grid values."""
     arm, tf = scenario.arm, scenario.tf
@@ -101,7 +103,7 @@ def least_worst_v(scenario, band, *, swing: float | None = None, accel: float | 
     accel : float, optional
         Largest acceleration of the link the passive one hangs from (rad/s²).  Give exactly one limit.
     reference : {'rigid', 'step'}
-        What V is relative to (:func:`reference_residuals`).
+        What V is relative to (:func:`flatarm.robust.reference_residuals`).
     cells : int
         Grid cells over [0, tf].
 

@@ -6,6 +6,7 @@ import argparse
 import math
 import re
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from ..errors import FlatarmError
@@ -69,7 +70,10 @@ def scenario_from_args(args):
             raise FlatarmError(f"--robust = {args.robust} must be an order in [0, 3] (0: the plain flat plan)")
         scenario = scenario.with_robustness(args.robust, drive=drive)
     if getattr(args, "robust_band", None) is not None:
-        scenario = scenario.with_robustness(band=_robust_band(args.robust_band, scenario.robust_band), drive=drive)
+        band = _robust_band(args.robust_band, scenario.robust_band)
+        if getattr(args, "reference", None):  # the band plan minimises the V the command reports
+            band = replace(band, reference=args.reference)
+        scenario = scenario.with_robustness(band=band, drive=drive)
     return scenario
 
 
@@ -99,8 +103,6 @@ def servo_gains_from(args):
 
 def _robust_band(text: str, given):
     """``--robust-band LOW:HIGH`` as a RobustBand (with the scenario's caps, if it has a band already)."""
-    from dataclasses import replace
-
     from ..robust import RobustBand
 
     try:
