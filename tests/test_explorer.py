@@ -200,3 +200,21 @@ def test_map_marker_sits_at_the_design_and_the_curve_is_the_map(explorer_app):
 def test_bad_port_is_refused(capsys):
     assert main(["explore", "--port", "80", "--no-browser"]) == 2
     assert "--port = 80 must be in [1024, 65535]" in capsys.readouterr().err
+
+
+def test_the_robustness_curve_is_the_integrated_v_and_follows_the_plan(explorer_app):
+    from flatarm.robustness import band, sensitivity
+
+    e = explorer_app
+    for choice in ("plain flat plan", "robust, order 1"):
+        e.robust.value = choice
+        data = e.sources["robustness"].data
+        picks = [0, 15, 45, 60]  # -30 %, -15 %, +15 %, +30 %
+        errors = np.asarray(data["error_pct"])[picks] / 100
+        rows = sensitivity(e.scenario(), {"p": e.scenario().plan()}, errors, drive="servo")["p"]
+        assert np.asarray(data["v_pct"])[picks] == pytest.approx([r["residual_pct"] for r in rows], rel=1e-6)
+    # the band shown is the band of the integrated arm's V (order 1: about -20 % to +19 %)
+    low, high = (float(x.split("%")[0]) for x in e.numbers.object.split("**5 % band** ")[1].split(" to "))
+    fine = np.linspace(-0.3, 0.3, 61)
+    integrated = band(sensitivity(e.scenario(), {"p": e.scenario().plan()}, fine, drive="servo")["p"])
+    assert (low, high) == pytest.approx((100 * integrated[0], 100 * integrated[1]), abs=0.05)

@@ -448,3 +448,16 @@ def test_the_servo_drives_torques_are_the_real_arms_inverse_dynamics(paper):
 
     ode = OdeMotion(replace(plan, arm=arm, _cache={}), rtol=1e-11, atol=1e-13, extra_torque=beyond_plan)
     assert ode.q([paper.tf])[0] == pytest.approx(servo.q_end, abs=1e-7)
+
+
+@pytest.mark.parametrize("drive, reference", [("servo", "rigid"), ("torque", "rigid"), ("servo", "step")])
+def test_the_closed_form_v_curve_is_the_integrated_one(paper, drive, reference):
+    from flatarm.robust import residual_curve
+    from flatarm.robustness import sensitivity
+
+    errors = np.array([-0.3, -0.05, 0.0, 0.1, 0.4])
+    for plan in (paper.plan(), robust_plan(paper, 1, drive=drive)):
+        ode = [r["residual_pct"] for r in sensitivity(paper, {"p": plan}, errors, drive=drive,
+                                                      reference=reference)["p"]]
+        assert residual_curve(plan, errors, drive=drive, reference=reference) == pytest.approx(ode, rel=1e-6,
+                                                                                                abs=1e-6)

@@ -253,6 +253,25 @@ def reference_residuals(scenario, errors, reference: str = "rigid", drive: str =
     return jump * np.hypot(1.0, sig / wd)
 
 
+def residual_curve(plan, stiffness_errors, *, drive: str = "servo", reference: str = "rigid") -> np.ndarray:
+    """V (%) of ``plan`` on arms whose spring is off by ``stiffness_errors``, in closed form (a quadrature).
+
+    The same V as :func:`flatarm.robustness.sensitivity` (which integrates each
+    perturbed arm), in a few milliseconds: what the explorer draws.  Shape
+    ``(len(stiffness_errors),)``.
+    """
+    arm, n_a = plan.arm, plan.arm.n_motors
+    J = drive_inertia(arm, drive)
+    t, w = _nodes(plan.tf, 2 * QUADRATURE_NODES)
+    if drive == "servo":  # the acceleration of the link the passive one hangs from
+        a = plan.q(t, 2)[:, :n_a].sum(axis=1)
+    else:
+        a = plan.torque(t)[:, n_a - 1] / arm.link_inertias[-2]
+    residual = np.array([float(np.hypot(*_passive_state_rows(arm, float(e), plan.tf, t, w, J) @ a))
+                         for e in stiffness_errors])
+    return 100.0 * residual / reference_residuals(plan, stiffness_errors, reference, drive)
+
+
 def _input_step(arm, q_start, q_end, drive: str) -> float:
     """The rigid move's step of the oscillator's input ``a`` (its double time integral, rad).
 

@@ -1,29 +1,14 @@
-"""``flatarm explore``: an interactive page on loopback: change the spring, the motion or the cell, see the region change.
-
-Built on Panel (HoloViz, on Bokeh): a well-kept framework for scientific
-apps that serves plain Python callbacks over a websocket, with no
-JavaScript of ours.  The figures are Bokeh plots whose data sources are
-updated in place, so a change sends only the new region, paths and curves
-to the browser (a matplotlib image had to be encoded as a PNG every time,
-which took most of the redraw), all in one message.  Every change
-re-plans, re-simulates and re-measures the scenario with
-:func:`flatarm.evaluate`; a value the library refuses shows its one-line
-message on the page.  The (tf, T) map is one curve of the time ratio
-(:func:`flatarm.valley.area_over_time_ratio`), recomputed only when what it
-depends on changes, after the redraw, so dragging the stiffness or the
-motion time only moves its marker.
-"""
+"""The explorer's page: its widgets, callbacks and Bokeh figures (see :mod:`flatarm.explorer`)."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
-from .errors import FlatarmError
-from .robust import RobustBand
+from ..errors import FlatarmError
+from ..robust import RobustBand
+from .inputs import area_text, degrees_text, parse_joints, parse_obstacles, parse_vias
 
 #: How far the drawn region may stray from the computed one (m): a tenth of a millimetre, below a pixel.
 DRAW_TOLERANCE_M = 1e-4
@@ -34,6 +19,8 @@ MAP_RATIOS, MAP_CELLS = 28, 120
 #: Panel waits this long (ms) after a change from the browser before handling it (its default, 50 ms, was a
 #: third of the redraw); changes that arrive meanwhile are still merged into one, so a drag stays smooth.
 DEBOUNCE_MS = 5
+#: Stiffness errors the V curve spans, and its points (an odd count: the nominal spring is one of them).
+ROBUSTNESS_SPAN, ROBUSTNESS_POINTS = (-0.3, 0.3), 61
 #: The robustness select's choices: (order, band) as ``Scenario.with_robustness`` takes them.
 ROBUST_OPTIONS = {"plain flat plan": (0, None), "robust, order 1": (1, None), "robust, order 2": (2, None),
                   "robust, order 3": (3, None), "band-robust, -30 % to +30 %": (0, RobustBand(-0.3, 0.3))}
@@ -51,7 +38,7 @@ def _rings_xy(geometry) -> tuple[list, list]:
 
 def _region_data(ev) -> dict:
     """The swept regions, paths, poses, tip handles and time curves of an evaluation as Bokeh column data."""
-    from .kinematics import link_outlines, tip_and_back_end
+    from ..kinematics import link_outlines, tip_and_back_end
 
     arm, plan = ev.plan.arm, ev.plan
     xs, ys = _rings_xy(ev.area.region.geometry)
@@ -69,73 +56,6 @@ def _region_data(ev) -> dict:
             "poses": {"xs": [p[:, 0] for p in poses], "ys": [p[:, 1] for p in poses]},
             "handles": {"x": tips[:, 0], "y": tips[:, 1], "color": ["#2ca02c", "#d62728"]},
             "curves": curves}
-
-
-def area_text(summary: dict) -> str:
-    """The numbers shown beside the figure (4 significant decimals, as ``flatarm simulate`` prints them)."""
-    text = (f"**swept area** {summary['swept_area_m2']:.4f} m²  \n"
-            f"**equivalent fully actuated arm** {summary['equivalent_area_m2']:.4f} m²  \n"
-            f"**reduction** {summary['area_reduction_pct']:.2f} %  \n"
-            f"**peak torques** {', '.join(f'{x:.3f}' for x in summary['peak_torque_nm'])} N m  \n"
-            f"**max passive swing** {summary['max_abs_passive_rad']:.3f} rad")
-    if "min_clearance_m" in summary:
-        text += (f"  \n**obstacles** {'collision' if summary['collision'] else 'clear'}, "
-                 f"min clearance {summary['min_clearance_m'] * 1e3:.1f} mm")
-    return text
-
-
-def degrees_text(q) -> str:
-    """Joint angles (rad) as the text of a joints field: degrees to 1e-4 (a tip within a micrometre)."""
-    return ", ".join(f"{round(math.degrees(v), 4):g}" for v in q)
-
-
-def parse_joints(text: str, arm, name: str) -> tuple[float, ...]:
-    """Joint angles (rad) from ``text``: the arm's n angles in degrees, separated by commas or spaces."""
-    parts = [p for p in text.replace(",", " ").split() if p]
-    try:
-        values = [math.radians(float(p)) for p in parts]
-    except ValueError:
-        raise FlatarmError(f"{name} = {text!r} must be {arm.n_links} angles in degrees") from None
-    if len(values) != arm.n_links or not all(map(math.isfinite, values)):
-        raise FlatarmError(f"{name} = {text!r} must be {arm.n_links} finite angles in degrees")
-    return tuple(values)
-
-
-def parse_vias(text: str, tf: float) -> tuple:
-    """Tip via points from ``text``: one per line, ``t (s), x (mm), y (mm)``."""
-    from .via import Via
-
-    out = []
-    for i, line in enumerate(ln for ln in text.splitlines() if ln.strip()):
-        parts = line.replace(",", " ").split()
-        try:
-            t, x, y = (float(p) for p in parts)
-        except ValueError:
-            raise FlatarmError(f"via point {i + 1}: {line.strip()!r} must be three numbers: t (s), x (mm), "
-                               "y (mm)") from None
-        if not 0.0 < t < tf:
-            raise FlatarmError(f"via point {i + 1}: t = {t:g} s must be inside the motion, in (0, tf = {tf:g}) s")
-        out.append(Via(t=t, tip=(x * 1e-3, y * 1e-3), label=f"via point {i + 1}"))
-    return tuple(out)
-
-
-def parse_obstacles(filename: str, content: bytes) -> tuple:
-    """Obstacles from an uploaded file's bytes: a TOML obstacles file, or a DXF drawing."""
-    import tempfile
-    import tomllib
-
-    from .geometry.obstacles import load_obstacles, obstacles_from_document
-
-    if filename.lower().endswith(".dxf"):
-        with tempfile.TemporaryDirectory() as tmp:
-            path = Path(tmp) / Path(filename).name
-            path.write_bytes(content)
-            return load_obstacles(path)
-    try:
-        doc = tomllib.loads(content.decode("utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise FlatarmError(f"{filename}: not a valid TOML obstacles file ({exc})") from None
-    return obstacles_from_document(doc, where=filename, base_dir=Path.cwd())
 
 
 def period_span(arm, k_span) -> np.ndarray:
@@ -226,7 +146,33 @@ def _figures(sources: dict, scenario, map_sources: dict, k_span, tf_span):
     atlas.add_layout(ColorBar(color_mapper=mapper, width=8), "right")
     atlas.multi_line("xs", "ys", source=map_sources["valley"], color="white", line_dash="dashed", line_width=2)
     atlas.scatter("x", "y", source=map_sources["marker"], size=12, marker="x", color="red", line_width=3)
-    return region, joints, torques, atlas
+    return region, joints, torques, atlas, _robustness_figure(sources["robustness"])
+
+
+def _robustness_figure(source):
+    """V against the spring's error for the plan shown (servo drive), the 5 % line marked."""
+    from bokeh.models import Range1d, Span
+    from bokeh.plotting import figure
+
+    lo, hi = ROBUSTNESS_SPAN
+    fig = figure(width=560, height=210, y_axis_type="log", x_range=Range1d(100 * lo, 100 * hi),
+                 y_range=Range1d(0.1, 300.0), toolbar_location=None, x_axis_label="stiffness error of the real arm (%)",
+                 y_axis_label="V (%)", title="residual vibration against the spring's error (servo drive)")
+    fig.line("error_pct", "v_pct", source=source, color="#d62728", line_width=2)
+    fig.add_layout(Span(location=5.0, dimension="width", line_dash="dotted", line_color="black"))
+    return fig
+
+
+def _robustness_data(plan) -> tuple[dict, list | None]:
+    """V (%) of ``plan`` over :data:`ROBUSTNESS_SPAN` (closed form, servo drive) as column data, and its 5 % band."""
+    from ..robust import residual_curve
+    from ..robustness import band
+
+    errors = np.linspace(*ROBUSTNESS_SPAN, ROBUSTNESS_POINTS)
+    v = residual_curve(plan, errors)
+    shown = np.where(v > 1e-3, v, np.nan)  # the log axis has no zero: the nominal spring's V = 0 is left out
+    return ({"error_pct": 100 * errors, "v_pct": shown},
+            band([{"stiffness_error": e, "residual_pct": x} for e, x in zip(errors, v)]))
 
 
 class Explorer:
@@ -274,14 +220,15 @@ class Explorer:
                                                    "plain flat plan"))
         self.obstacles = pn.widgets.FileInput(accept=".toml,.dxf", css_classes=["flatarm-obstacles"])
         self.obstacle_items = tuple(scenario.obstacles)
-        self.numbers = pn.pane.Markdown("", css_classes=[AREA_CLASS], width=330, height=150)  # fixed: no re-layout
+        self.numbers = pn.pane.Markdown("", css_classes=[AREA_CLASS], width=330, height=175)  # fixed: no re-layout
         self.message = pn.pane.Markdown("", css_classes=[MESSAGE_CLASS], width=330, height=90,
                                        styles={"color": "#b00020"})
         empty = {"region": {"xs": [], "ys": []}, "equivalent": {"xs": [], "ys": []}, "tip": {"x": [], "y": []},
                  "back": {"x": [], "y": []}, "poses": {"xs": [], "ys": []},
                  "handles": {"x": [], "y": [], "color": []}, "obstacles": {"xs": [], "ys": []},
                  "curves": {"t": [], **{f"q{i + 1}": [] for i in range(scenario.arm.n_links)},
-                            **{f"tau{i + 1}": [] for i in range(scenario.arm.n_motors)}}}
+                            **{f"tau{i + 1}": [] for i in range(scenario.arm.n_motors)}},
+                 "robustness": {"error_pct": [], "v_pct": []}}
         self.sources = {name: ColumnDataSource(data) for name, data in empty.items()}
         self.map_sources = {"image": ColumnDataSource({"image": [], "x": [], "y": [], "dw": [], "dh": []}),
                             "valley": ColumnDataSource({"xs": [], "ys": []}),
@@ -302,7 +249,7 @@ class Explorer:
         controls = pn.Column("## flatarm explorer", self.stiffness, self.tf, self.damping_ratio, self.damping_model,
                              self.q_start, self.q_end, self.via, self.robust, "obstacles file (TOML or DXF)",
                              self.obstacles, self.numbers, self.message, width=350)
-        self.layout = pn.Row(controls, pn.pane.Bokeh(figures[0]),
+        self.layout = pn.Row(controls, pn.Column(pn.pane.Bokeh(figures[0]), pn.pane.Bokeh(figures[4])),
                              pn.Column(pn.pane.Bokeh(figures[1]), pn.pane.Bokeh(figures[2]),
                                        pn.pane.Bokeh(figures[3])))
         for widget in self.layout.select(pn.widgets.Widget):  # the sliders' inner number boxes too
@@ -322,11 +269,12 @@ class Explorer:
         """Re-plan, re-simulate and redraw; a refused value shows its message instead."""
         import panel as pn
 
-        from .evaluate import evaluate
+        from ..evaluate import evaluate
 
         try:
             s = self.scenario()
             ev = evaluate(s, samples=240)  # 240 path samples: smooth on screen
+            curve, band_5pct = _robustness_data(ev.plan)
         except (FlatarmError, TypeError, ValueError) as exc:  # shown on the page, never a dead page
             self.message.object = f"{exc}"
             return
@@ -342,8 +290,9 @@ class Explorer:
                 self._set_curve_ranges(self.sources["curves"].data)
             finally:
                 self._syncing = False
+            self.sources["robustness"].data = curve
             self.map_sources["marker"].data = {"x": [s.tf], "y": [s.arm.natural_period]}
-            self.numbers.object = area_text(ev.summary())
+            self.numbers.object = area_text(ev.summary(), band_5pct)
             self.message.object = ""
         if self._map_key is not None and _map_inputs(s) != self._map_key:  # the map changes too: after this redraw
             _after_redraw(self.update_map)
@@ -360,7 +309,7 @@ class Explorer:
 
     def update_map(self):
         """Recompute the (tf, T) map's curve for the current inputs (:data:`MAP_RATIOS` swept areas)."""
-        from .valley import area_over_time_ratio
+        from ..valley import area_over_time_ratio
 
         try:
             s = self.scenario()
@@ -378,7 +327,7 @@ class Explorer:
 
     def _dragged(self, attr, old, new):
         """A tip handle was dragged: the inverse kinematics sets that end's joints (passive joints straight)."""
-        from .kinematics import inverse_kinematics
+        from ..kinematics import inverse_kinematics
 
         if self._syncing:
             return
@@ -414,75 +363,3 @@ class Explorer:
 def build_app(scenario):
     """The explorer's Panel layout for ``scenario``."""
     return Explorer(scenario).layout
-
-
-def serve(scenario, *, port: int = 5006, open_browser: bool = True) -> None:
-    """Serve the explorer on ``127.0.0.1:port`` until interrupted."""
-    import panel as pn
-
-    if not 1024 <= port <= 65535:
-        raise FlatarmError(f"--port = {port} must be in [1024, 65535]")
-    origins = [f"127.0.0.1:{port}", f"localhost:{port}"]
-    pn.serve(lambda: build_app(scenario), port=port, address="127.0.0.1", show=open_browser,
-             websocket_origin=origins, title="flatarm explorer", threaded=False, print=False)
-
-
-def find_chromium() -> str | None:
-    """The path of Debian's ``chromium`` (or ``chromium-browser``), or None."""
-    import shutil
-
-    return shutil.which("chromium") or shutil.which("chromium-browser")
-
-
-def screenshot(scenario, path, *, size=(1400, 900), timeout: float = 120.0) -> Path:
-    """Serve the explorer for ``scenario`` on a free loopback port, load it in headless Chromium, save a PNG.
-
-    Waits for the numbers and the (tf, T) map to be drawn.  Needs Playwright
-    for Python and Debian's ``chromium`` (browser downloads are not used).
-
-    Raises
-    ------
-    FlatarmError
-        When Chromium or Playwright is missing, or the page does not draw within ``timeout`` seconds.
-    """
-    import socket
-    import time
-
-    import panel as pn
-
-    chromium = find_chromium()
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        sync_playwright = None
-    if chromium is None or sync_playwright is None:
-        raise FlatarmError("a screenshot needs Debian's chromium (apt-get install chromium) and Playwright for Python "
-                           "(pip install playwright)")
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port = sock.getsockname()[1]
-    apps = []
-    server = pn.serve(lambda: apps.append(Explorer(scenario)) or apps[-1].layout, port=port, address="127.0.0.1",
-                      show=False, threaded=True, start=True, websocket_origin=[f"127.0.0.1:{port}"], print=False)
-    path = Path(path)
-    try:
-        with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=chromium, args=["--no-sandbox"])
-            try:
-                page = browser.new_page(viewport={"width": size[0], "height": size[1]})
-                page.goto(f"http://127.0.0.1:{port}/", timeout=timeout * 1e3)
-                deadline = time.monotonic() + timeout
-                while not (apps and apps[-1]._map_key is not None and "swept area" in apps[-1].numbers.object):
-                    if time.monotonic() > deadline:
-                        raise FlatarmError(f"the explorer did not draw within {timeout:g} s")
-                    time.sleep(0.2)
-                time.sleep(1.5)  # the map's data reach the browser and are painted
-                path.parent.mkdir(parents=True, exist_ok=True)
-                tmp = path.with_name(f".{path.stem}.partial.png")
-                page.screenshot(path=str(tmp))
-                tmp.replace(path)  # atomic
-            finally:
-                browser.close()
-    finally:
-        server.stop()
-    return path
