@@ -127,7 +127,7 @@ class Evaluation:
 
     @functools.cached_property
     def peak_speed(self) -> np.ndarray:
-        """Largest |joint speed| of each joint over [0, tf] (rad/s), of the continuous motion, shape (n,)."""
+        """Largest absolute speed of each joint over [0, tf] (rad/s), of the continuous motion, shape (n,)."""
         from .extrema import max_abs
 
         return max_abs(self.motion.dq, 0.0, self.plan.tf)
