@@ -43,6 +43,7 @@ errors under caps on the swing and the torques (a linear program):
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -60,8 +61,16 @@ EXTRA_TERMS = 3
 END_TOLERANCE = 1e-9
 
 
-def _nodes(tf: float, count: int = QUADRATURE_NODES) -> tuple[np.ndarray, np.ndarray]:
+@functools.lru_cache(maxsize=8)
+def _legendre(count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [-1, 1] (an eigenvalue problem: computed once per count)."""
     x, w = np.polynomial.legendre.leggauss(count)
+    x.flags.writeable = w.flags.writeable = False
+    return x, w
+
+
+def _nodes(tf: float, count: int = QUADRATURE_NODES) -> tuple[np.ndarray, np.ndarray]:
+    x, w = _legendre(count)
     return 0.5 * tf * (x + 1.0), 0.5 * tf * w
 
 
@@ -225,7 +234,8 @@ def rigid_residuals(arm, q_start, q_end, tf: float, stiffness_errors, drive: str
     t, w = _nodes(tf, 2 * QUADRATURE_NODES)
     profile = np.polynomial.polynomial.polyval(t / tf, np.polynomial.polynomial.polyder(rest_to_rest_polynomial(2), 2))
     accel = profile / tf ** 2 * _input_step(arm, q_start, q_end, drive)
-    return np.array([float(np.hypot(*_passive_state_rows(arm, e, tf, t, w, J) @ accel)) for e in stiffness_errors])
+    parts = _passive_state_rows(arm, np.asarray(stiffness_errors, float), tf, t, w, J) @ accel  # (E, 2)
+    return np.hypot(parts[:, 0], parts[:, 1])
 
 
 #: What V is relative to: the rigid plan of the same tf (the issue's definition), or the step (the
@@ -267,8 +277,8 @@ def residual_curve(plan, stiffness_errors, *, drive: str = "servo", reference: s
         a = plan.q(t, 2)[:, :n_a].sum(axis=1)
     else:
         a = plan.torque(t)[:, n_a - 1] / arm.link_inertias[-2]
-    residual = np.array([float(np.hypot(*_passive_state_rows(arm, float(e), plan.tf, t, w, J) @ a))
-                         for e in stiffness_errors])
+    parts = _passive_state_rows(arm, np.asarray(stiffness_errors, float), plan.tf, t, w, J) @ a  # (E, 2)
+    residual = np.hypot(parts[:, 0], parts[:, 1])
     return 100.0 * residual / reference_residuals(plan, stiffness_errors, reference, drive)
 
 
@@ -285,22 +295,23 @@ def _input_step(arm, q_start, q_end, drive: str) -> float:
     return float(arm.mass_matrix[n_a - 1, :n_a] @ delta / arm.link_inertias[-2])
 
 
-def _passive_state_rows(arm, stiffness_error: float, tf: float, t, w, inertia: float | None = None) -> np.ndarray:
+def _passive_state_rows(arm, stiffness_error, tf: float, t, w, inertia: float | None = None) -> np.ndarray:
     """Rows (2, nodes) taking the oscillator's input at the nodes to the envelope's (cos, sin) parts at tf.
 
-    ``inertia``: the oscillator's (default the passive link's, the servo drive's).
+    ``inertia``: the oscillator's (default the passive link's, the servo drive's).  For an array of
+    stiffness errors (E,), the rows of each, shape (E, 2, nodes).
     """
     J = arm.link_inertias[-1] if inertia is None else inertia
     c = arm.damping[0]
-    k = arm.stiffness[0] * (1 + stiffness_error)
+    k = arm.stiffness[0] * (1 + np.asarray(stiffness_error, dtype=float)[..., None, None])
     sig = c / (2 * J)
-    wd = math.sqrt(k / J - sig ** 2)
+    wd = np.sqrt(k / J - sig ** 2)
     tau = tf - t
     # the passive state at tf: convolution of -a(t) with the impulse response and its derivative
     h = np.exp(-sig * tau) * np.sin(wd * tau) / wd
     dh = np.exp(-sig * tau) * (wd * np.cos(wd * tau) - sig * np.sin(wd * tau)) / wd
     q, v = -w * h, -w * dh
-    return np.array([q, (v + sig * q) / wd])
+    return np.concatenate([q, (v + sig * q) / wd], axis=-2)
 
 
 #: Stiffness errors the band LP holds V at, directions of the amplitude polygon, and samples of the caps.
