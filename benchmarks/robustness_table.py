@@ -128,7 +128,7 @@ def bounds(s, plain, lp) -> None:
     """What any servo-driven plan can do over the goal's range, next to what the band LP's polynomials reach."""
     lo, hi = goal(s)
     t = np.linspace(0.0, s.tf, 20001)
-    print("### What any plan can do (servo drive; `flatarm.robust_bounds`)\n")
+    print("### What any plan can do (`flatarm.robust_bounds`; servo drive unless said)\n")
     if s.tf < s.arm.natural_period:
         swing = float(np.abs(plain.q(t)[:, 2]).max())
         reached = band_robust_plan(s, RobustBand(lo, hi))[1]
@@ -142,6 +142,9 @@ def bounds(s, plain, lp) -> None:
               f"({need / swing:.1f}x the plain plan's) and a drive acceleration of at least "
               f"{least_limit(s, (lo, hi), 5.0, 'accel'):.0f} rad/s² (the plain plan's peak: "
               f"{np.abs(plain.q(t, 2)[:, :2].sum(axis=1)).max():.0f}).")
+        print(f"- On the torque drive the bound is {least_worst_v(s, (lo, hi), swing=swing, drive='torque'):.1f} % "
+              f"within the plain plan's swing, and V <= 5 % needs "
+              f"{least_limit(s, (lo, hi), 5.0, 'swing', drive='torque'):.1f} rad of swing.")
         print(f"- In the input-shaping textbooks' convention (V against the step, not the rigid plan) the bound is "
               f"{least_worst_v(s, (lo, hi), swing=swing, reference='step'):.1f} %, and V <= 5 % needs a swing of "
               f"{least_limit(s, (lo, hi), 5.0, 'swing', reference='step'):.2f} rad.")

@@ -26,17 +26,18 @@ def test_the_moments_the_bound_rests_on_hold_for_the_plain_plan(paper):
     assert w @ (t * q) == pytest.approx(J * delta / k, rel=1e-10)
 
 
+@pytest.mark.parametrize("drive", ["servo", "torque"])
 @pytest.mark.parametrize("kind", ["plain", "order 1", "band"])
-def test_no_real_plan_beats_the_bound_at_its_own_swing(paper, kind):
+def test_no_real_plan_beats_the_bound_at_its_own_swing(paper, kind, drive):
     from flatarm.robust import RobustBand, band_robust_plan, robust_plan
     from flatarm.robustness import sensitivity
     from flatarm.robust_bounds import BAND_SAMPLES
 
-    plan = {"plain": paper.plan, "order 1": lambda: robust_plan(paper, 1),
-            "band": lambda: band_robust_plan(paper, RobustBand(*BAND))[0]}[kind]()
-    bound = least_worst_v(paper, BAND, swing=_swing(plan))
-    errors = np.linspace(*BAND, BAND_SAMPLES)  # the bound's own samples, through an independent ODE
-    worst = max(r["residual_pct"] for r in sensitivity(paper, {"p": plan}, errors, drive="servo")["p"])
+    plan = {"plain": paper.plan, "order 1": lambda: robust_plan(paper, 1, drive=drive),
+            "band": lambda: band_robust_plan(paper, RobustBand(*BAND), drive=drive)[0]}[kind]()
+    bound = least_worst_v(paper, BAND, swing=_swing(plan), drive=drive)
+    errors = np.linspace(*BAND, BAND_SAMPLES)  # the bound's own samples, through the drive's own model of the arm
+    worst = max(r["residual_pct"] for r in sensitivity(paper, {"p": plan}, errors, drive=drive)["p"])
     assert bound <= worst * (1 + 1e-6)
     assert bound > 5.0  # and at these swings the goal's 5 % over +-30 % is out of reach
 
@@ -71,6 +72,7 @@ def test_the_bound_converges_with_the_grid_and_its_two_forms_agree(paper):
     (lambda s: least_worst_v(s, (0.1, 0.3), swing=1.0), r"band = \[0.1, 0.3\] must be stiffness errors"),
     (lambda s: least_limit(s, BAND, 5.0, "torque"), "kind = 'torque' must be one of"),
     (lambda s: least_limit(s, BAND, 0.0, "swing"), "v_pct = 0.0 must be a positive percentage"),
+    (lambda s: least_worst_v(s, BAND, accel=10.0, drive="torque"), "the drive-acceleration bound is for the servo"),
 ])
 def test_bad_bound_arguments(paper, call, message):
     with pytest.raises(FlatarmError, match=message):

@@ -24,6 +24,12 @@ plan (:func:`flatarm.robust.rigid_residuals`, the issue's definition) or,
 with ``reference='step'``, against the step (the input-shaping textbooks'
 convention, where the EI and ZVD bands are quoted).  One passive joint.
 
+On the torque drive the passive joint is the reduced oscillator of
+:mod:`flatarm.robust` (inertia ``mu = J_p J_h / (J_p + J_h)``): the deviation
+obeys ``mu d'' + c d' + k (1 + e) d = -e k q`` and the same two moments hold
+(link ``h`` moves by ``delta`` at rest at both ends), so the swing bound
+covers it too.
+
 Examples
 --------
 >>> from flatarm import load_preset
@@ -41,20 +47,24 @@ import math
 import numpy as np
 
 from .errors import FlatarmError
-from .robust import _passive_state_rows, reference_residuals
+from .robust import _passive_state_rows, drive_inertia, reference_residuals
 
 #: Cells of the grid the trajectory is piecewise constant on, stiffness errors over the band, polygon sides.
 CELLS, BAND_SAMPLES, SIDES = 600, 25, 24
 KINDS = ("swing", "accel")
 
 
-def _program(scenario, band, kind: str, cells: int, reference: str = "rigid"):
+def _program(scenario, band, kind: str, cells: int, reference: str = "rigid", drive: str = "servo"):
     """Residual rows (V per unit, per error and polygon side), equality rows and values, over the grid values."""
     arm, tf = scenario.arm, scenario.tf
     if arm.n_passive != 1:
         raise FlatarmError(f"robustness bounds are for one passive joint; this arm has {arm.n_passive}")
     if kind not in KINDS:
         raise FlatarmError(f"kind = {kind!r} must be one of {KINDS}")
+    if kind == "accel" and drive != "servo":
+        raise FlatarmError(f"the drive-acceleration bound is for the servo drive (drive = {drive!r}); the swing "
+                           "bound covers both drives")
+    mu = drive_inertia(arm, drive)  # the oscillator's inertia: the passive link's, or the reduced one
     lo, hi = (float(x) for x in band)
     if not (-0.9 < lo <= 0.0 <= hi < 10.0 and hi > lo):
         raise FlatarmError(f"band = {list(band)!r} must be stiffness errors [low, high] with -0.9 < low <= 0 <= high < 10")
@@ -64,12 +74,12 @@ def _program(scenario, band, kind: str, cells: int, reference: str = "rigid"):
     delta = float(np.sum(np.asarray(scenario.q_end[:arm.n_motors], float)
                          - np.asarray(scenario.q_start[:arm.n_motors], float)))
     errors = np.linspace(lo, hi, BAND_SAMPLES)
-    reference = reference_residuals(scenario, errors, reference)
+    reference = reference_residuals(scenario, errors, reference, drive)
     sides = np.linspace(0.0, 2 * np.pi, SIDES, endpoint=False)
     directions = np.column_stack([np.cos(sides), np.sin(sides)])
     # the polygon's sides bound the envelope amplitude from below: the program's V never exceeds the arm's
-    if kind == "swing":
-        G = [directions @ _passive_state_rows(arm, float(e), tf, t, w) * (e * k / J) / r
+    if kind == "swing":  # the same moments under either drive; the deviation is the drive's oscillator's
+        G = [directions @ _passive_state_rows(arm, float(e), tf, t, w, mu) * (e * k / mu) / r
              for e, r in zip(errors, reference)]
         A_eq, b_eq = np.array([w, w * t]), np.array([0.0, J * delta / k])
     else:
@@ -89,8 +99,8 @@ def _solve(c, A_ub, b_ub, A_eq, b_eq, bounds, what: str):
 
 
 def least_worst_v(scenario, band, *, swing: float | None = None, accel: float | None = None,
-                  reference: str = "rigid", cells: int = CELLS) -> float:
-    """The least worst V (%) over ``band`` that any servo-driven plan can have within a swing or drive limit.
+                  reference: str = "rigid", drive: str = "servo", cells: int = CELLS) -> float:
+    """The least worst V (%) over ``band`` that any plan can have within a swing or drive limit.
 
     Parameters
     ----------
@@ -104,6 +114,8 @@ def least_worst_v(scenario, band, *, swing: float | None = None, accel: float | 
         Largest acceleration of the link the passive one hangs from (rad/s²).  Give exactly one limit.
     reference : {'rigid', 'step'}
         What V is relative to (:func:`flatarm.robust.reference_residuals`).
+    drive : {'servo', 'torque'}
+        The drive the arm is moved by (the swing bound only for the torque drive).
     cells : int
         Grid cells over [0, tf].
 
@@ -117,7 +129,7 @@ def least_worst_v(scenario, band, *, swing: float | None = None, accel: float | 
     if len(given) != 1 or not (math.isfinite(given[0][1]) and given[0][1] > 0):
         raise FlatarmError(f"give exactly one positive limit, swing (rad) or accel (rad/s²); got {dict(given)!r}")
     kind, limit = given[0]
-    G, A_eq, b_eq = _program(scenario, band, kind, cells, reference)
+    G, A_eq, b_eq = _program(scenario, band, kind, cells, reference, drive)
     A_ub = np.hstack([G, -np.ones((len(G), 1))])
     A_eq = np.hstack([A_eq, np.zeros((len(A_eq), 1))])
     bounds = [(-limit, limit)] * cells + [(0.0, None)]
@@ -125,16 +137,17 @@ def least_worst_v(scenario, band, *, swing: float | None = None, accel: float | 
                           f"the worst V within {kind} {limit!r}")
 
 
-def least_limit(scenario, band, v_pct: float, kind: str, *, reference: str = "rigid", cells: int = CELLS) -> float:
+def least_limit(scenario, band, v_pct: float, kind: str, *, reference: str = "rigid", drive: str = "servo",
+                cells: int = CELLS) -> float:
     """The least passive swing (rad, ``kind='swing'``) or drive acceleration (rad/s², ``'accel'``) for V <= ``v_pct``.
 
-    Every servo-driven plan that keeps V within ``v_pct`` over the band's
+    Every plan that keeps V within ``v_pct`` over the band's
     samples swings (or accelerates the passive link's parent) at least this
     much.  See :func:`least_worst_v` for the other arguments.
     """
     if not (math.isfinite(v_pct) and v_pct > 0):
         raise FlatarmError(f"v_pct = {v_pct!r} must be a positive percentage")
-    G, A_eq, b_eq = _program(scenario, band, kind, cells, reference)
+    G, A_eq, b_eq = _program(scenario, band, kind, cells, reference, drive)
     eye = np.eye(cells)
     A_ub = np.vstack([np.hstack([G, np.zeros((len(G), 1))]),
                       np.hstack([eye, -np.ones((cells, 1))]), np.hstack([-eye, -np.ones((cells, 1))])])
