@@ -56,10 +56,9 @@ def _point_masses(links) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def joint_space_model(links, q, g: float = 0.0):
     """Mass matrix (N, n, n), velocity-product torques and gravity torques (N, n) in joint angles ``q`` (N, n).
 
-    ``M(q) q'' + h(q, q') + G(q) = tau``; call with ``dq`` through
-    :func:`accelerations`.  Returns ``(M, coriolis_matrix, G)`` where the
-    velocity-product torque is ``D^T (S(theta) theta'^2)`` with the returned
-    (N, n, n) matrix ``S``.
+    ``M(q) q'' + h(q, q') + G(q) = tau``.  Returns ``(M, S, G)``: the
+    velocity-product torque ``h`` is ``D^T (S(theta) theta'^2)`` with the
+    returned (N, n, n) matrix ``S`` (:func:`velocity_torque`).
     """
     q = np.atleast_2d(np.asarray(q, dtype=float))
     masses, levers, inertia = _point_masses(links)
@@ -74,13 +73,17 @@ def joint_space_model(links, q, g: float = 0.0):
     return M, S, G_theta @ T
 
 
+def velocity_torque(S, dq) -> np.ndarray:
+    """Velocity-product torques ``D^T (S theta'^2)`` (N, n) from :func:`joint_space_model`'s ``S`` and ``dq`` (N, n)."""
+    dtheta = np.cumsum(dq, axis=1)
+    h_theta = np.einsum("njk,nk->nj", S, dtheta ** 2)
+    return np.cumsum(h_theta[:, ::-1], axis=1)[:, ::-1]  # D^T: the sum over the links beyond each joint
+
+
 def accelerations(links, q, dq, tau, g: float = 0.0) -> np.ndarray:
     """Joint accelerations (n,) of the chain at (q, dq) under generalised torques ``tau`` (n,) (N m)."""
     M, S, G = joint_space_model(links, q[None, :], g)
-    dtheta = np.cumsum(dq)
-    T = np.tril(np.ones((len(q), len(q))))
-    h = T.T @ (S[0] @ dtheta ** 2)
-    return np.linalg.solve(M[0], tau - h - G[0])
+    return np.linalg.solve(M[0], tau - velocity_torque(S, dq[None, :])[0] - G[0])
 
 
 def gravity_torque(links, q, g: float = STANDARD_GRAVITY) -> np.ndarray:
@@ -181,8 +184,11 @@ class VerticalMotion(MotionMethods):
         self.q_end, self.dq_end = (x[0] for x in self.state([plan.tf]))
 
     def _passive_torque(self, t, q, dq) -> np.ndarray:
-        tau = -self.arm.stiffness_matrix @ q - self.arm.damping_matrix @ dq
-        return tau if self._extra is None else tau + np.asarray(self._extra(t, q, dq), float)
+        """Spring, damper and named joint torques (N, n) at times ``t`` (N,) and states ``q, dq`` (N, n)."""
+        tau = -q @ self.arm.stiffness_matrix.T - dq @ self.arm.damping_matrix.T
+        if self._extra is not None:
+            tau = tau + np.array([self._extra(ti, qi, dqi) for ti, qi, dqi in zip(t, q, dq)], dtype=float)
+        return tau
 
     def _torque_driven(self):
         n, n_a = self.arm.n_links, self.arm.n_motors
@@ -190,7 +196,7 @@ class VerticalMotion(MotionMethods):
 
         def rhs(t, x):
             q, dq = x[:n], x[n:]
-            tau = self._passive_torque(t, q, dq)
+            tau = self._passive_torque([t], q[None, :], dq[None, :])[0]
             tau[:n_a] += motors(t)[0]
             return np.concatenate([dq, accelerations(self.links, q, dq, tau, self.g)])
 
@@ -201,7 +207,7 @@ class VerticalMotion(MotionMethods):
 
         def rhs(t, x):
             q, dq, ddq_a = self._motors(np.array([t]), x[None, :m], x[None, m:])
-            return np.concatenate([x[m:], self._passive_acceleration(t, q[0], dq[0], ddq_a[0])])
+            return np.concatenate([x[m:], self._passive_acceleration([t], q, dq, ddq_a)[0]])
 
         return rhs, np.concatenate([np.asarray(self.plan.q_start, float)[n_a:], np.zeros(m)])
 
@@ -214,13 +220,16 @@ class VerticalMotion(MotionMethods):
         dq = np.column_stack([np.where(moving, plan.q(tm, 1)[:, :n_a], 0.0), dq_p])
         return q, dq, np.where(moving, plan.q(tm, 2)[:, :n_a], 0.0)
 
-    def _passive_acceleration(self, t, q, dq, ddq_a) -> np.ndarray:
-        """The passive rows of the general model solved for q_p'' with the motors' q_a'' prescribed."""
+    def _passive_acceleration(self, t, q, dq, ddq_a, model=None) -> np.ndarray:
+        """The passive rows of the general model solved for q_p'' (N, n_p), the motors' q_a'' (N, n_a) prescribed.
+
+        ``model``: :func:`joint_space_model` at ``q`` if already computed.
+        """
         n_a = self.arm.n_motors
-        M, S, G = joint_space_model(self.links, q[None, :], self.g)
-        T = np.tril(np.ones((len(q), len(q))))
-        rest = T.T @ (S[0] @ np.cumsum(dq) ** 2) + G[0] - self._passive_torque(t, q, dq)
-        return np.linalg.solve(M[0][n_a:, n_a:], -(M[0][n_a:, :n_a] @ ddq_a) - rest[n_a:])
+        M, S, G = joint_space_model(self.links, q, self.g) if model is None else model
+        rest = velocity_torque(S, dq) + G - self._passive_torque(t, q, dq)
+        rhs = -np.einsum("npa,na->np", M[:, n_a:, :n_a], ddq_a) - rest[:, n_a:]
+        return np.linalg.solve(M[:, n_a:, n_a:], rhs[..., None])[..., 0]
 
     def state(self, t) -> tuple[np.ndarray, np.ndarray]:
         """Joint angles and velocities at times ``t`` (N,) in [0, tf + t_after]; each (N, n) (rad, rad/s)."""
@@ -241,14 +250,10 @@ class VerticalMotion(MotionMethods):
         n_a, m = self.arm.n_motors, self.arm.n_passive
         x = self._solution(t)
         q, dq, ddq_a = self._motors(t, x[:, :m], x[:, m:])
-        out = []
-        for ti, qi, dqi, ai in zip(t, q, dq, ddq_a):
-            M, S, G = joint_space_model(self.links, qi[None, :], self.g)
-            ddq = np.concatenate([ai, self._passive_acceleration(ti, qi, dqi, ai)])
-            T = np.tril(np.ones((len(qi), len(qi))))
-            tau = M[0] @ ddq + T.T @ (S[0] @ np.cumsum(dqi) ** 2) + G[0]
-            out.append(tau[:n_a] - self._passive_torque(ti, qi, dqi)[:n_a])
-        return np.array(out)
+        M, S, G = model = joint_space_model(self.links, q, self.g)
+        ddq = np.column_stack([ddq_a, self._passive_acceleration(t, q, dq, ddq_a, model)])
+        tau = np.einsum("nij,nj->ni", M, ddq) + velocity_torque(S, dq) + G
+        return tau[:, :n_a] - self._passive_torque(t, q, dq)[:, :n_a]
 
     @property
     def rest_offset(self) -> np.ndarray:
@@ -281,4 +286,4 @@ class VerticalMotion(MotionMethods):
 
 
 __all__ = ["DRIVES", "STANDARD_GRAVITY", "VerticalMotion", "accelerations", "compensated_torque", "gravity_torque",
-           "joint_space_model", "simulate_lagrangian"]
+           "joint_space_model", "simulate_lagrangian", "velocity_torque"]

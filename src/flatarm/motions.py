@@ -62,18 +62,23 @@ class Motion(Protocol):
 # nonlinear joint torques
 
 
-def coulomb_friction(arm, *, torque_nm: float, smoothing_rad_s: float = 1e-4) -> Callable:
-    """Coulomb friction ``-tau_c tanh(dq / eps)`` in every passive joint (N m), smoothed over ``eps`` rad/s."""
-    tau = check_nonnegative("coulomb_friction.torque_nm", torque_nm, unit="N m")
-    eps = check_nonnegative("coulomb_friction.smoothing_rad_s", smoothing_rad_s, unit="rad/s") or 1e-12
+def _in_passive_joints(arm, passive_torque: Callable) -> Callable:
+    """``torque(t, q, dq) -> (n,)``: ``passive_torque(q_p, dq_p)`` in the passive joints, zero in the motors'."""
     n_a = arm.n_motors
 
     def torque(t, q, dq):
         out = np.zeros_like(q)
-        out[n_a:] = -tau * np.tanh(dq[n_a:] / eps)
+        out[n_a:] = passive_torque(q[n_a:], dq[n_a:])
         return out
 
     return torque
+
+
+def coulomb_friction(arm, *, torque_nm: float, smoothing_rad_s: float = 1e-4) -> Callable:
+    """Coulomb friction ``-tau_c tanh(dq / eps)`` in every passive joint (N m), smoothed over ``eps`` rad/s."""
+    tau = check_nonnegative("coulomb_friction.torque_nm", torque_nm, unit="N m")
+    eps = check_nonnegative("coulomb_friction.smoothing_rad_s", smoothing_rad_s, unit="rad/s") or 1e-12
+    return _in_passive_joints(arm, lambda q, dq: -tau * np.tanh(dq / eps))
 
 
 def stiffening_spring(arm, *, beta_per_rad2: float) -> Callable:
@@ -81,14 +86,8 @@ def stiffening_spring(arm, *, beta_per_rad2: float) -> Callable:
     beta = float(beta_per_rad2)
     if not (np.isfinite(beta) and 0 <= beta <= 1e6):
         raise FlatarmError(f"stiffening_spring.beta_per_rad2 = {beta_per_rad2!r} must be in [0, 1e6] (1/rad^2)")
-    k, n_a = np.asarray(arm.stiffness), arm.n_motors
-
-    def torque(t, q, dq):
-        out = np.zeros_like(q)
-        out[n_a:] = -k * beta * q[n_a:] ** 3
-        return out
-
-    return torque
+    k = np.asarray(arm.stiffness)
+    return _in_passive_joints(arm, lambda q, dq: -k * beta * q ** 3)
 
 
 #: Stiffness of a hard stop, in multiples of the joint's spring (a stiff contact the integrator still resolves).
@@ -104,15 +103,8 @@ def hard_stops(arm, *, stops_rad: float, stiffness_factor: float = STOP_STIFFNES
     factor = float(stiffness_factor)
     if not (np.isfinite(factor) and 1 <= factor <= 1e6):
         raise FlatarmError(f"hard_stops.stiffness_factor = {stiffness_factor!r} must be in [1, 1e6]")
-    k, n_a = np.asarray(arm.stiffness), arm.n_motors
-
-    def torque(t, q, dq):
-        out = np.zeros_like(q)
-        beyond = np.abs(q[n_a:]) - stop
-        out[n_a:] = -factor * k * np.sign(q[n_a:]) * np.maximum(beyond, 0.0)
-        return out
-
-    return torque
+    k = np.asarray(arm.stiffness)
+    return _in_passive_joints(arm, lambda q, dq: -factor * k * np.sign(q) * np.maximum(np.abs(q) - stop, 0.0))
 
 
 #: Nonlinear joint torques by name: ``name -> factory(arm, **parameters) -> torque(t, q, dq) -> (n,)``.

@@ -328,12 +328,9 @@ def _residual_rows(planner, arm, errors, reference, drive: str):
     J = drive_inertia(arm, drive)
     sides = np.linspace(0.0, 2 * np.pi, POLYGON_SIDES, endpoint=False)
     directions = np.column_stack([np.cos(sides), np.sin(sides)])
-    G, g = [], []
-    for e, ref in zip(errors, reference):
-        parts = directions @ _passive_state_rows(arm, float(e), planner.tf, t, w, J)  # (sides, nodes)
-        G.append(parts @ R / ref)
-        g.append(parts @ const / ref)
-    return np.vstack(G), np.concatenate(g)
+    parts = directions @ _passive_state_rows(arm, np.asarray(errors, float), planner.tf, t, w, J)  # (E, sides, N)
+    parts = parts / np.asarray(reference, float)[:, None, None]
+    return (parts @ R).reshape(-1, R.shape[1]), (parts @ const).reshape(-1)
 
 
 def band_robust_plan(scenario, band: RobustBand = RobustBand(), *, drive: str = "servo", terms=BAND_TERMS):

@@ -78,15 +78,15 @@ def _program(scenario, band, kind: str, cells: int, reference: str = "rigid", dr
     sides = np.linspace(0.0, 2 * np.pi, SIDES, endpoint=False)
     directions = np.column_stack([np.cos(sides), np.sin(sides)])
     # the polygon's sides bound the envelope amplitude from below: the program's V never exceeds the arm's
-    if kind == "swing":  # the same moments under either drive; the deviation is the drive's oscillator's
-        G = [directions @ _passive_state_rows(arm, float(e), tf, t, w, mu) * (e * k / mu) / r
-             for e, r in zip(errors, reference)]
+    # the deviation is the drive's oscillator's, driven by e k q / mu (swing) or by a itself (accel)
+    scale = (errors * k / mu if kind == "swing" else np.ones_like(errors)) / reference
+    G = (directions @ _passive_state_rows(arm, errors, tf, t, w, mu)) * scale[:, None, None]  # (E, sides, cells)
+    if kind == "swing":  # the same moments under either drive
         A_eq, b_eq = np.array([w, w * t]), np.array([0.0, J * delta / k])
     else:
-        G = [directions @ _passive_state_rows(arm, float(e), tf, t, w) / r for e, r in zip(errors, reference)]
         A_eq = np.vstack([w, w * (tf - t), _passive_state_rows(arm, 0.0, tf, t, w)])
         b_eq = np.array([0.0, delta, 0.0, 0.0])
-    return np.vstack(G), A_eq, b_eq
+    return G.reshape(-1, cells), A_eq, b_eq
 
 
 def _solve(c, A_ub, b_ub, A_eq, b_eq, bounds, what: str):

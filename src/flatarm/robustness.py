@@ -119,10 +119,10 @@ def check_horizontal(scenario) -> None:
     """Refuse a vertical-plane arm off its mass conditions: the perturbed arms here are the horizontal model's."""
     from .model import unbalanced_links
 
-    if scenario.gravity_m_s2 and unbalanced_links(scenario.arm.links):
-        bad = ", ".join(str(i + 1) for i in unbalanced_links(scenario.arm.links))
+    bad = unbalanced_links(scenario.arm.links) if scenario.gravity_m_s2 else []
+    if bad:
         raise FlatarmError(f"robustness in a vertical plane needs the mass conditions (gravity then loads the first "
-                           f"motor only); link(s) {bad} break them: balance them or use plane = 'horizontal'")
+                           f"motor only); link(s) {', '.join(str(i + 1) for i in bad)} break them: balance them or use plane = 'horizontal'")
 
 
 #: Parameters a sensitivity study perturbs, each as a relative error of :func:`perturbed_arm`.

@@ -69,15 +69,11 @@ class ServoMotion(MotionMethods):
     def __init__(self, plan=None, *, arm=None, motor: Callable | None = None, tf: float | None = None,
                  q_start=None, t_after: float = 0.0, rtol: float = 1e-11, atol: float = 1e-13):
         _follow(self, plan, arm, motor, tf, q_start, t_after)
-        n_a, n = self.arm.n_motors, self.arm.n_links
-        M = self.arm.mass_matrix
-        Mpp_inv, Mpa = np.linalg.inv(M[n_a:, n_a:]), M[n_a:, :n_a]
-        K, C = np.diag(self.arm.stiffness), np.diag(self.arm.damping)
-        m = n - n_a
+        n_a, m = self.arm.n_motors, self.arm.n_passive
 
         def rhs(time, x):
-            acc = self.motor(np.array([time]), 2)[0] if time < self.tf else np.zeros(n_a)
-            return np.concatenate([x[m:], -Mpp_inv @ (Mpa @ acc + C @ x[m:] + K @ x[:m])])
+            acc = self.motor(np.array([time]), 2) if time < self.tf else np.zeros((1, n_a))
+            return np.concatenate([x[m:], self._passive_acceleration(acc, x[None, :m], x[None, m:])[0]])
 
         x0 = np.concatenate([self.q_start[n_a:], np.zeros(m)])
         self._solution = PiecewiseSolution(rhs, x0, self.tf, self.t_end, rtol=rtol, atol=atol, what="servo motion")
@@ -93,6 +89,12 @@ class ServoMotion(MotionMethods):
         dq = np.column_stack([np.where((t < self.tf)[:, None], self.motor(tm, 1), 0.0), x[:, m:]])
         return q, dq
 
+    def _passive_acceleration(self, accel, q_p, dq_p) -> np.ndarray:
+        """``q_p''`` (N, n_p) from the passive rows ``M_pp q_p'' + C_p q_p' + K_p q_p = -M_pa q_a''``."""
+        n_a, M = self.arm.n_motors, self.arm.mass_matrix
+        force = accel @ M[n_a:, :n_a].T + dq_p * np.asarray(self.arm.damping) + q_p * np.asarray(self.arm.stiffness)
+        return -np.linalg.solve(M[n_a:, n_a:], force.T).T
+
     def motor_torque(self, t) -> np.ndarray:
         """Motor torques (N, n_motors) the drive delivers at times ``t`` (N m): the real arm's inverse dynamics.
 
@@ -100,12 +102,10 @@ class ServoMotion(MotionMethods):
         rows; on the nominal arm, the plan's torques.
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        arm, n_a = self.arm, self.arm.n_motors
-        M = arm.mass_matrix
+        n_a, M = self.arm.n_motors, self.arm.mass_matrix
         q, dq = self.state(t)
         accel = np.where((t < self.tf)[:, None], self.motor(np.clip(t, 0.0, self.tf), 2), 0.0)
-        passive = -np.linalg.solve(M[n_a:, n_a:], M[n_a:, :n_a] @ accel.T + np.diag(arm.damping) @ dq[:, n_a:].T
-                                   + np.diag(arm.stiffness) @ q[:, n_a:].T).T
+        passive = self._passive_acceleration(accel, q[:, n_a:], dq[:, n_a:])
         return accel @ M[:n_a, :n_a].T + passive @ M[:n_a, n_a:].T
 
     @property
@@ -128,8 +128,11 @@ class ServoMotion(MotionMethods):
 
 
 def _gain_vector(name: str, value, n_a: int) -> np.ndarray:
-    g = np.broadcast_to(np.asarray(value, dtype=float), (n_a,)).copy() if np.ndim(value) <= 1 else None
-    if g is None or g.shape != (n_a,) or not (np.all(np.isfinite(g)) and np.all(g >= 0)):
+    try:
+        g = np.broadcast_to(np.asarray(value, dtype=float), (n_a,)).copy()
+    except ValueError:  # not a number, or neither one nor one per motor
+        g = None
+    if g is None or not (np.all(np.isfinite(g)) and np.all(g >= 0)):
         raise FlatarmError(f"{name} = {value!r} must be one non-negative gain or one per motor ({n_a})")
     return g
 
