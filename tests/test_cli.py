@@ -78,7 +78,11 @@ def test_export_torques(tmp_path, capsys):
     from flatarm import load_preset
 
     plan = load_preset("paper").plan()
-    assert data[:, 1:3] == pytest.approx(plan.torque(data[:, 0]), abs=1e-12)
+    from flatarm.bench.drive import interpolation_correction
+
+    rows = plan.torque(data[:, 0]) + interpolation_correction(plan.torque, data[:, 0], plan.tf)  # rows for a drive
+    assert data[:, 1:3] == pytest.approx(rows, abs=1e-12)  # that interpolates linearly, within 1e-4 N m of the torque
+    assert data[:, 1:3] == pytest.approx(plan.torque(data[:, 0]), abs=1e-4)
     assert data[:, 5:7] == pytest.approx(plan.q(data[:, 0])[:, :2], abs=1e-10)
     assert data[:, 7:9] == pytest.approx(plan.q(data[:, 0], 1)[:, :2], abs=1e-9)
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from flatarm.errors import FlatarmError
-from flatarm.gravity import joint_space_model, simulate_lagrangian
+from flatarm.gravity import compensated_torque, joint_space_model, simulate_lagrangian
 from flatarm.model import Arm, LinkMass, required_counterbalance_masses
 from flatarm.planning import plan_motion
 from flatarm.scenario import preset_path
@@ -92,8 +92,12 @@ def test_vertical_plane_from_the_scenario_file_and_in_simulate_json(balanced, tm
     assert main(["simulate", "--config", str(path), "--json", "--no-area"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["vertical_final_joint_error_rad"] < 1e-8
-    assert out["gravity_peak_torque_nm"][0] > 1.3 * out["peak_torque_nm"][0]  # gravity loads the first motor
-    assert out["gravity_peak_torque_nm"][1] == pytest.approx(out["peak_torque_nm"][1], rel=1e-6)  # and not the second
+    # the motor torques reported are the ones the vertical arm needs: the plan's plus gravity's, on a fine raster
+    t = np.linspace(0.0, s.tf, 200_001)
+    needed = np.abs(compensated_torque(s.plan(), links, s.gravity_m_s2)(t)).max(axis=0)
+    assert out["peak_torque_nm"] == pytest.approx(needed.tolist(), rel=1e-8)  # raster step 3e-6 s: 1e-10 off a peak
+    assert out["peak_torque_nm"][0] > 1.3 * np.abs(s.plan().torque(t)[:, 0]).max()  # gravity loads the first motor
+    assert "gravity_peak_torque_nm" not in out  # one set of keys for the motor torques
     # Table 1 as printed breaks the mass conditions: gravity then moves the passive joint, a residual is reported
     doc = tomllib.loads(preset_path("paper-table1").read_text())
     printed = [LinkMass(x["mass_kg"], x["counterbalance_mass_kg"], x["inertia_cog_kg_m2"], x["length_m"],

@@ -67,7 +67,8 @@ def test_min_time_command_writes_a_design_that_reproduces(tmp_path, capsys):
     assert dense_peak(design.plan()).tolist() == pytest.approx(out["peak_torque_nm"], rel=1e-9)
     rows = [line for line in (tmp_path / "drive.csv").read_text().splitlines() if not line.startswith("#")][1:]
     drive = np.array([[float(v) for v in row.split(",")] for row in rows])
-    assert np.abs(drive[:, 1:]).max(axis=0).max() <= 0.3 + 1e-9
+    # the torque columns; their rows are for linear interpolation (10 kHz): at most 1e-6 N m off the torque
+    assert np.abs(drive[:, 1:3]).max(axis=0).max() <= 0.3 + 1e-6
 
 
 @pytest.mark.parametrize("argv, message", [

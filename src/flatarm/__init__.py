@@ -15,7 +15,8 @@ Quick start::
 """
 
 from .batch import Study, load_study, run_study
-from .dynamics import ClosedFormMotion, SimulationResult, figures_of_merit, simulate, simulate_ode
+from .dynamics import ClosedFormMotion, SimulationResult, simulate, simulate_ode
+from .merit import figures_of_merit
 from .errors import ConfigError, FlatarmError, GeometryError, MassConditionError, MeasurementError, ReachError
 from .evaluate import Evaluation, equivalent_swept_area, evaluate, motion_swept_area
 from .model import Arm, LinkMass, Outline

@@ -28,7 +28,6 @@ from dataclasses import dataclass
 from collections.abc import Callable
 
 import numpy as np
-from numpy.polynomial import polynomial as P
 from .closed_form import PolynomialResponse, polynomial_response
 
 from .errors import FlatarmError, check_nonnegative, check_positive
@@ -71,7 +70,9 @@ class SimulationResult:
     q, dq : ndarray, shape (N, n)
         Joint angles (rad) and velocities (rad/s).
     torque : ndarray, shape (N, n - m)
-        Motor torques applied (N m); zero after ``tf``.
+        Motor torques the motion applies (N m): the plan's (zero after ``tf``)
+        for the torque-driven horizontal arm, gravity included in a vertical
+        plane (the holding torque after ``tf``), a servo's inverse dynamics.
     tip, back_end : ndarray, shape (N, 2)
         Positions of the last link's tip and back-end (m).
     final_joint_error : ndarray, shape (n,)
@@ -143,7 +144,19 @@ def _modal_amplitude(response: PolynomialResponse, y: np.ndarray, m: int) -> flo
 
 
 class MotionMethods:
-    """What every motion derives from its ``state(t)``: joint angles and absolute link angles alone."""
+    """What every motion derives from its ``state(t)``: joint angles and absolute link angles alone.
+
+    The default :meth:`motor_torque` is the torque-driven arm's: the plan's
+    torques applied open loop (:attr:`applies_plan_torque`); a drive that
+    takes other torques (a servo, gravity) overrides both.
+    """
+
+    #: The motors apply exactly the plan's polynomial torques (zero after tf): figures of merit are then exact.
+    applies_plan_torque = True
+
+    def motor_torque(self, t) -> np.ndarray:
+        """Motor torques (N, n_motors) the motion applies at times ``t`` (N m): the plan's, zero after tf."""
+        return self.plan.torque(np.atleast_1d(np.asarray(t, dtype=float)))
 
     def q(self, t) -> np.ndarray:
         """Joint angles at times ``t``, shape (N, n) (rad)."""
@@ -324,7 +337,7 @@ def simulate(
     if linear_range is not None:  # the continuous motion's excursion, not the samples'
         peak = float(np.max(max_abs(lambda tt: motion.q(tt)[:, plan.arm.n_motors:], float(t[0]), float(t[-1]))))
     return _result(plan, t, q, dq, motion.q_end, motion.dq_end, motion.residual_amplitude,
-                   getattr(motion, "method", "closed-form"), linear_range, peak)
+                   getattr(motion, "method", "closed-form"), linear_range, peak, motion.motor_torque(t))
 
 
 def max_samples(plan: Plan) -> int:
@@ -351,7 +364,7 @@ def _time_grid(plan: Plan, t, samples: int, t_after: float) -> np.ndarray:
     return t
 
 
-def _result(plan, t, q, dq, q_end, dq_end, amplitude, method, linear_range, peak=None) -> SimulationResult:
+def _result(plan, t, q, dq, q_end, dq_end, amplitude, method, linear_range, peak=None, torque=None) -> SimulationResult:
     arm = plan.arm
     tips, backs = tip_and_back_end(arm, np.vstack([q, q_end, plan.q_end]))
     tip, back, tip_end, tip_target = tips[:-2], backs[:-2], tips[-2:-1], tips[-1:]
@@ -361,7 +374,7 @@ def _result(plan, t, q, dq, q_end, dq_end, amplitude, method, linear_range, peak
         if peak > linear_range:
             warnings.warn(f"passive joint reaches |q| = {peak:.3f} rad, beyond the spring's linear range "
                           f"{linear_range:.3f} rad", SpringRangeWarning, stacklevel=3)
-    torque = plan.torque(t)
+    torque = plan.torque(t) if torque is None else torque
     return SimulationResult(
         t=t, q=q, dq=dq, torque=torque, tip=tip, back_end=back,
         final_joint_error=q_end - plan.q_end, final_velocity=dq_end,
@@ -406,82 +419,4 @@ def simulate_ode(
     return _result(plan, t, q, dq, motion.q_end, motion.dq_end, motion.residual_amplitude, "ode", linear_range)
 
 
-# ---------------------------------------------------------------------------
-# figures of merit
-
-
-@dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
-class Merit:
-    """Figures of merit of a planned and simulated motion.
-
-    Attributes
-    ----------
-    torque_cost : float
-        ``sum_i int_0^tf tau_i^2 dt`` (N^2 m^2 s), section 5.
-    peak_torque, rms_torque : ndarray, shape (n - m,)
-        Per motor (N m).
-    energy : ndarray, shape (n - m,)
-        ``int_0^tf |tau_i q_i'| dt`` per motor along the planned motion (J).
-    max_abs_passive : ndarray, shape (m,)
-        Largest abs(q) of each passive joint in the simulation (rad).
-    """
-
-    torque_cost: float
-    peak_torque: np.ndarray
-    rms_torque: np.ndarray
-    energy: np.ndarray
-    max_abs_passive: np.ndarray
-
-
-def _abs_integral(coef: np.ndarray) -> float:
-    """Exact ``int_{-1}^{1} |p(v)| dv`` of a polynomial: split at its real roots in (-1, 1)."""
-    coef = np.trim_zeros(coef, "b")
-    if coef.size == 0:
-        return 0.0
-    roots = P.polyroots(coef) if coef.size > 1 else np.array([])
-    real = np.sort(roots.real[(np.abs(roots.imag) < 1e-9) & (roots.real > -1) & (roots.real < 1)])
-    knots = np.concatenate([[-1.0], real, [1.0]])
-    antider = P.polyint(coef)
-    return float(np.sum(np.abs(np.diff(P.polyval(knots, antider)))))
-
-
-def _abs_max(coef: np.ndarray) -> float:
-    """Exact ``max_{-1<=v<=1} |p(v)|``: at the ends or a root of p' in (-1, 1)."""
-    d = P.polyder(coef)
-    roots = P.polyroots(d) if np.any(d) and d.size > 1 else np.array([])
-    inside = (np.abs(roots.imag) < 1e-9) & (roots.real > -1) & (roots.real < 1)
-    cand = np.concatenate([[-1.0, 1.0], roots.real[inside]])
-    return float(np.max(np.abs(P.polyval(cand, coef))))
-
-
-def figures_of_merit(plan: Plan, result: SimulationResult, motion=None) -> Merit:
-    """Torque cost, peak and RMS torques, energy and passive-joint excursion.
-
-    Torque cost, peaks, RMS and energy are exact (polynomial roots and
-    integrals over the plan).  The passive excursion is the largest ``|q|``
-    of the continuous motion over the span of ``result`` (refined at every
-    turning point, so it does not depend on the output sampling); ``motion``
-    defaults to the plan's closed form, and only an ODE result without a
-    motion falls back to its samples.
-    """
-    tau = plan.torque_poly()
-    dq = plan.q_poly(1)[: plan.arm.n_motors]
-    cost = plan.torque_integrals()
-    n_a = plan.arm.n_motors
-    if motion is None and result.method == "closed-form":  # an ODE result without its motion: its samples
-        motion = ClosedFormMotion(plan)
-    if motion is not None:
-        passive = max_abs(lambda t: motion.q(t)[:, n_a:], float(result.t[0]), float(result.t[-1]))
-    else:
-        passive = np.max(np.abs(result.q[:, n_a:]), axis=0)
-    return Merit(
-        torque_cost=float(cost.sum()),
-        peak_torque=np.array([_abs_max(r) for r in tau]),
-        rms_torque=np.sqrt(cost / plan.tf),
-        energy=np.array([_abs_integral(P.polymul(a, b)) for a, b in zip(tau, dq)]) * plan.half,
-        max_abs_passive=passive,
-    )
-
-
-__all__ = ["ClosedFormMotion", "SimulationResult", "Merit", "SpringRangeWarning", "simulate", "simulate_ode",
-           "figures_of_merit"]
+__all__ = ["ClosedFormMotion", "SimulationResult", "SpringRangeWarning", "simulate", "simulate_ode"]

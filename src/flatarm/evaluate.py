@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .dynamics import Merit, SimulationResult, figures_of_merit, simulate
+from .dynamics import SimulationResult, simulate
+from .merit import Merit, figures_of_merit
 from .geometry.obstacles import CollisionReport, collision_report
 from .geometry.convergence import AREA_RTOL, ConvergedArea, converged_swept_area
 from .kinematics import fused_chain, link_outlines
@@ -107,22 +108,20 @@ class Evaluation:
         return with_legacy_keys(out)
 
     def vertical_plane(self) -> dict:
-        """In a vertical plane: gravity, the motor torques' peaks with gravity and the general model's end error.
+        """In a vertical plane: gravity and the general model's end error.
 
         The motion evaluated is the general chain's own
         (:class:`flatarm.gravity.VerticalMotion`): exactly the plan's when the
         mass conditions hold, off it by what a centre-of-mass offset does
-        otherwise.  ``gravity_peak_torque_nm``: the peaks of the torques that
-        motion takes (compensated plan torques, or the servo's inverse
-        dynamics); ``vertical_final_joint_error_rad``: its largest joint error
-        at tf.
+        otherwise.  Its motor torques (compensated plan torques, or the
+        servo's inverse dynamics) are the ones ``peak_torque_nm``,
+        ``rms_torque_nm``, ``torque_cost`` and ``energy_j`` report;
+        ``vertical_final_joint_error_rad``: its largest joint error at tf.
         """
         g = self.scenario.gravity_m_s2
         if not g:
             return {}
-        t = np.linspace(0.0, self.plan.tf, 2001)
         return {"gravity_m_s2": g,
-                "gravity_peak_torque_nm": np.abs(self.motion.motor_torque(t)).max(axis=0).tolist(),
                 "vertical_final_joint_error_rad": float(np.abs(self.motion.q_end - self.plan.q_end).max())}
 
     @functools.cached_property

@@ -1,4 +1,4 @@
-"""Local extrema of sampled continuous functions, refined on the function itself.
+"""Local extrema and integrals of continuous functions, refined on the function itself.
 
 Used wherever a figure must not depend on a sampling: the largest passive
 deflection of a motion, and the turning points of every link, where a
@@ -69,4 +69,45 @@ def max_abs(f: Callable[[np.ndarray], np.ndarray], t0: float, t1: float, *, prob
     return peak
 
 
-__all__ = ["local_extrema", "max_abs"]
+#: Panels and Gauss-Legendre nodes per panel of :func:`integral` (on a smooth integrand, exact to rounding).
+QUADRATURE_PANELS, QUADRATURE_NODES = 64, 12
+#: Bisection steps refining a sign change of :func:`integral`'s integrand (to 2^-60 of a probe step).
+ROOT_BISECTIONS = 60
+
+
+def _sign_changes(f: Callable[[np.ndarray], np.ndarray], t0: float, t1: float, probe: int) -> np.ndarray:
+    """Times (K,) in (t0, t1) where a column of ``f`` changes sign, refined by vectorised bisection."""
+    t = np.linspace(t0, t1, probe)
+    y = np.atleast_2d(f(t)).reshape(probe, -1)
+    idx, cols = np.nonzero(np.sign(y[:-1]) * np.sign(y[1:]) < 0)
+    lo, hi, y_lo = t[idx], t[idx + 1], y[idx, cols]
+    for _ in range(ROOT_BISECTIONS if idx.size else 0):
+        mid = 0.5 * (lo + hi)
+        y_mid = np.atleast_2d(f(mid)).reshape(mid.size, -1)[np.arange(mid.size), cols]
+        same = np.sign(y_mid) == np.sign(y_lo)
+        lo, y_lo, hi = np.where(same, mid, lo), np.where(same, y_mid, y_lo), np.where(same, hi, mid)
+    return np.unique(0.5 * (lo + hi))
+
+
+def integral(f: Callable[[np.ndarray], np.ndarray], t0: float, t1: float, *, absolute: bool = False,
+             probe: int = 2049) -> np.ndarray:
+    """``int_t0^t1 f dt`` (or ``int |f| dt``) of every column of a continuous ``f(times) -> (N, k)``, shape (k,).
+
+    Composite Gauss-Legendre (:data:`QUADRATURE_PANELS` panels of
+    :data:`QUADRATURE_NODES` nodes); for ``absolute``, the panels are also
+    split where a column changes sign (found on ``probe`` points and
+    bisected), so the kinks of ``|f|`` fall on panel ends and the rule stays
+    exact for a smooth ``f``.
+    """
+    knots = np.linspace(t0, t1, QUADRATURE_PANELS + 1)
+    if absolute:
+        knots = np.union1d(knots, _sign_changes(f, t0, t1, probe))
+    x, w = np.polynomial.legendre.leggauss(QUADRATURE_NODES)
+    a, b = knots[:-1, None], knots[1:, None]
+    nodes = (0.5 * (a + b) + 0.5 * (b - a) * x).reshape(-1)
+    weights = (0.5 * (b - a) * w).reshape(-1)
+    y = np.atleast_2d(f(nodes)).reshape(nodes.size, -1)
+    return weights @ (np.abs(y) if absolute else y)
+
+
+__all__ = ["integral", "local_extrema", "max_abs"]

@@ -109,6 +109,20 @@ def compensated_torque(plan, links, g: float = STANDARD_GRAVITY):
     return torque
 
 
+def drive_torque(plan, *, g: float = 0.0, links=None):
+    """``torque(t) -> (N, n_motors)``: the motor torques a plan needs (N m), gravity included when ``g > 0``.
+
+    What leaves flatarm for a drive (``export-torques``, ``drive.csv``, the
+    servo drive's feed-forward): in a horizontal plane the plan's torques,
+    zero outside [0, tf]; in a vertical plane :func:`compensated_torque`
+    along the plan of the arm's ``links`` (default the plan's arm's), which
+    holds the end pose after tf.
+    """
+    if not g:
+        return plan.torque
+    return compensated_torque(plan, plan.arm.links if links is None else links, g)
+
+
 def simulate_lagrangian(plan, links, *, g: float = STANDARD_GRAVITY, torque=None, t_end: float | None = None,
                         rtol: float = 1e-11, atol: float = 1e-13) -> np.ndarray:
     """State ``(q, dq)`` (2 n,) at ``t_end`` (default tf) of the general chain in a vertical plane, torque-driven.
@@ -242,6 +256,8 @@ class VerticalMotion(MotionMethods):
         q, dq, _ = self._motors(t, x[:, :m], x[:, m:])
         return q, dq
 
+    applies_plan_torque = False
+
     def motor_torque(self, t) -> np.ndarray:
         """Motor torques (N, n_motors) the motion takes at times ``t`` (N m): the general model's inverse dynamics."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -285,5 +301,6 @@ class VerticalMotion(MotionMethods):
         return locked_amplitude(self.arm, self.q_end[n_a:] - self.rest_offset, self.dq_end[n_a:])
 
 
-__all__ = ["DRIVES", "STANDARD_GRAVITY", "VerticalMotion", "accelerations", "compensated_torque", "gravity_torque",
+__all__ = ["DRIVES", "STANDARD_GRAVITY", "VerticalMotion", "accelerations", "compensated_torque", "drive_torque",
+           "gravity_torque",
            "joint_space_model", "simulate_lagrangian", "velocity_torque"]

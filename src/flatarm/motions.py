@@ -237,13 +237,17 @@ def make_motion(plan: Plan, model: str = "closed-form", *, joint_torques: dict |
     """
     if model not in MOTION_MODELS:
         raise FlatarmError(f"motion = {model!r} must be one of {MOTION_MODELS}")
+    if servo_gains is not None and gravity_m_s2:
+        raise FlatarmError(f"servo gains = {tuple(servo_gains)!r} with gravity_m_s2 = {gravity_m_s2!r}: finite servo "
+                           "gains are modelled in a horizontal plane only (the vertical arm's servo tracks ideally)")
+    if servo_gains is not None and model != "servo":
+        raise FlatarmError(f"servo gains = {tuple(servo_gains)!r} go with the servo drive (motion = 'servo', not "
+                           f"{model!r})")
     if gravity_m_s2:
         from .gravity import VerticalMotion
 
         return VerticalMotion(plan, g=gravity_m_s2, drive="servo" if model == "servo" else "torque",
                               joint_torques=joint_torques, t_after=t_after)
-    if servo_gains is not None and (model != "servo" or gravity_m_s2):
-        raise FlatarmError("servo gains go with the servo drive in a horizontal plane (motion = 'servo')")
     if model == "servo":
         from .servo import PDServoMotion, ServoMotion
 

@@ -31,6 +31,42 @@ def plan_comments(scenario, plan) -> list[str]:
     ]
 
 
+#: Sample rate of the drive files ``min-time`` and ``design`` write (Hz): torques interpolated linearly between
+#: its rows reproduce the motion to 1e-6 rad (tests/test_outputs.py); 1 kHz leaves about 1e-3 rad.
+DRIVE_FILE_RATE_HZ = 10_000.0
+
+
+def write_drive_profile(path: str | Path, scenario, plan, rate: float = DRIVE_FILE_RATE_HZ, *, torque_constant: float | None = None,
+                        gear_ratio: float = 1.0) -> tuple[Path, int]:
+    """A drive profile as CSV: times, the torques the arm needs (gravity included in a vertical plane), motor
+    currents (with ``torque_constant``) and the motor joints' position and velocity set-points.
+
+    The one writer of ``export-torques``, and of ``drive.csv`` of ``min-time``
+    and ``design``.  Returns the path written and the number of samples.
+    """
+    from .bench.drive import drive_profile, setpoints
+    from .gravity import drive_torque
+
+    t, tau, current = drive_profile(plan, rate, torque_constant=torque_constant, gear_ratio=gear_ratio,
+                                    torque=drive_torque(plan, g=scenario.gravity_m_s2, links=scenario.arm.links))
+    n_a = tau.shape[1]
+    gravity = f", gravity {scenario.gravity_m_s2:g} m/s^2 included (vertical plane)" if scenario.gravity_m_s2 else ""
+    cols = ["t [s]"] + [f"tau{i + 1} [N m]" for i in range(n_a)]
+    data = [t[:, None], tau]
+    comments = plan_comments(scenario, plan) + [f"sample rate {rate:g} Hz; torques at the joint (load side){gravity}"]
+    if current is not None:
+        cols += [f"current{i + 1} [A]" for i in range(n_a)]
+        data.append(current)
+        comments.append(f"motor current = tau / (kt * N), kt = {torque_constant:g} N m/A, gear ratio N = {gear_ratio:g}")
+    position, velocity = setpoints(plan, t)
+    cols += [f"q{i + 1} [rad]" for i in range(n_a)] + [f"dq{i + 1} [rad/s]" for i in range(n_a)]
+    data += [position, velocity]
+    comments.append("q, dq: position and velocity set-points of the motor joints; tau: the torque feed-forward, "
+                    "rows for linear interpolation (the torque minus h^2/12 of its second derivative); after the last "
+                    "row, hold it")
+    return write_csv(path, cols, np.hstack(data), comments=comments), len(t)
+
+
 def write_simulation_outputs(evaluation, out: str | Path, obstacles=None) -> list[Path]:
     """``timeseries.csv``, ``summary.json``, figures (PNG) and the swept region (DXF, GeoJSON) into ``out``."""
     from . import plotting
@@ -64,7 +100,9 @@ def write_design_outputs(design, default_evaluation, out: str | Path) -> list[Pa
     out.mkdir(parents=True, exist_ok=True)
     design_file = write_text(out / "design.toml", scenario_to_toml(design.scenario))
     design.summary["design_file"] = str(design_file)
-    files = [design_file, write_json(out / "design.json", design.summary)]
+    drive_file, _ = write_drive_profile(out / "drive.csv", design.scenario, design.evaluation.plan)
+    design.summary["drive_file"] = str(drive_file)
+    files = [design_file, drive_file, write_json(out / "design.json", design.summary)]
     ev, obstacles = design.evaluation, design.scenario.obstacles
     default_rings = default_evaluation.area.region.rings if default_evaluation.area is not None else []
     fig = design_figure(ev.area.region.rings, default_rings, obstacles, ev.result.tip, clearance_segment(ev, obstacles),

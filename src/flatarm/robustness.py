@@ -157,6 +157,9 @@ def sensitivity(scenario, commands: dict, errors, *, drive: str = "servo", param
     if reference not in REFERENCES:
         raise FlatarmError(f"reference = {reference!r} must be one of {REFERENCES}")
     check_horizontal(scenario)
+    if servo_gains is not None and scenario.gravity_m_s2:  # the PD drive's feed-forward and loop are horizontal ones
+        raise FlatarmError(f"servo gains = {tuple(servo_gains)!r} with gravity_m_s2 = {scenario.gravity_m_s2!r}: finite "
+                           "servo gains are modelled in a horizontal plane only (the vertical arm's servo tracks ideally)")
     rigid = rigid_motor(scenario)
     key = f"{parameter}_error"
     out = {name: [] for name in commands}

@@ -95,6 +95,8 @@ class ServoMotion(MotionMethods):
         force = accel @ M[n_a:, :n_a].T + dq_p * np.asarray(self.arm.damping) + q_p * np.asarray(self.arm.stiffness)
         return -np.linalg.solve(M[n_a:, n_a:], force.T).T
 
+    applies_plan_torque = False
+
     def motor_torque(self, t) -> np.ndarray:
         """Motor torques (N, n_motors) the drive delivers at times ``t`` (N m): the real arm's inverse dynamics.
 
@@ -166,25 +168,41 @@ class PDServoMotion(FullStateMethods):
         _follow(self, plan, arm, motor, tf, q_start, t_after)
         n_a, n = self.arm.n_motors, self.arm.n_links
         self.kp, self.kd = _gain_vector("kp", kp, n_a), _gain_vector("kd", kd, n_a)
-        M = self.arm.mass_matrix
-        M_inv, K, C = np.linalg.inv(M), self.arm.stiffness_matrix, self.arm.damping_matrix
-        nominal_Maa = (plan.arm if plan is not None else self.arm).mass_matrix[:n_a, :n_a]
-        feed = (lambda t: plan.torque(np.array([t]))[0]) if motor is None else \
-            (lambda t: nominal_Maa @ self.motor(np.array([t]), 2)[0])
+        M_inv, K, C = np.linalg.inv(self.arm.mass_matrix), self.arm.stiffness_matrix, self.arm.damping_matrix
+        self._nominal_Maa = (plan.arm if plan is not None else self.arm).mass_matrix[:n_a, :n_a]
+        self._feed_from_plan = motor is None
 
         def rhs(time, x):
             q, dq = x[:n], x[n:]
-            tm = np.array([min(time, self.tf)])
-            moving = time < self.tf
             force = -C @ dq - K @ q
-            force[:n_a] += self.kp * (self.motor(tm, 0)[0] - q[:n_a]) + \
-                self.kd * ((self.motor(tm, 1)[0] if moving else 0.0) - dq[:n_a]) + (feed(time) if moving else 0.0)
+            force[:n_a] += self._drive_torque(np.array([time]), q[None, :n_a], dq[None, :n_a])[0]
             return np.concatenate([dq, M_inv @ force])
 
         self._solution = PiecewiseSolution(rhs, np.concatenate([self.q_start, np.zeros(n)]), self.tf, self.t_end,
                                            rtol=rtol, atol=atol, method="LSODA", what="PD servo motion")  # stiff gains
         x_tf = self._solution.x_split
         self.q_end, self.dq_end = x_tf[:n], x_tf[n:]
+
+    applies_plan_torque = False
+
+    def _drive_torque(self, t, q_a, dq_a) -> np.ndarray:
+        """``tau_ff + kp (q_ref - q_a) + kd (dq_ref - dq_a)`` (N, n_a) at times ``t`` (N,) and motor states (N, n_a).
+
+        The feed-forward is the plan's torque (or ``M_aa q_ref''`` for a motor
+        trajectory) and stops at tf, where the references hold their end values.
+        """
+        tm = np.minimum(t, self.tf)
+        moving = (t < self.tf)[:, None]
+        feed = self.plan.torque(tm) if self._feed_from_plan else self.motor(tm, 2) @ self._nominal_Maa.T
+        return (self.kp * (self.motor(tm, 0) - q_a) + self.kd * (np.where(moving, self.motor(tm, 1), 0.0) - dq_a)
+                + np.where(moving, feed, 0.0))
+
+    def motor_torque(self, t) -> np.ndarray:
+        """Motor torques (N, n_motors) the PD drive applies at times ``t`` (N m): feed-forward plus feedback."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        q, dq = self.state(t)
+        n_a = self.arm.n_motors
+        return self._drive_torque(t, q[:, :n_a], dq[:, :n_a])
 
     @property
     def residual_amplitude(self) -> float:

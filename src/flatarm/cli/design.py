@@ -29,18 +29,12 @@ def _range(text: str, flag: str, unit: str) -> tuple[float, float]:
 
 
 def _write_outputs(out: Path, scenario, result, summary: dict, degree: int) -> None:
-    from ..bench.drive import drive_profile
-    from ..io import write_csv, write_json, write_text
-    from ..outputs import plan_comments
+    from ..io import write_json, write_text
+    from ..outputs import write_drive_profile
     from ..scenario import scenario_to_toml
 
-    import numpy as np
-
     out.mkdir(parents=True, exist_ok=True)
-    t, tau, _ = drive_profile(result.plan, 1000.0)
-    cols = ["t [s]"] + [f"tau{i + 1} [N m]" for i in range(tau.shape[1])]
-    summary["drive_file"] = str(write_csv(out / "drive.csv", cols, np.column_stack([t, tau]),
-                                          comments=plan_comments(scenario, result.plan)))
+    summary["drive_file"] = str(write_drive_profile(out / "drive.csv", scenario, result.plan)[0])
     if degree == 0:  # the scenario's own polynomial: a scenario file reproduces it
         design = scenario.with_changes(tf=result.tf, stiffness=result.stiffness)
         summary["design_file"] = str(write_text(out / "design.toml", scenario_to_toml(design)))

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 
 from ..errors import FlatarmError
 from .common import (add_scenario_options, add_servo_gains_option, print_json, print_summary, scenario_from_args,
@@ -52,27 +51,12 @@ def cmd_simulate(args) -> int:
 
 def cmd_export_torques(args) -> int:
     """`flatarm export-torques`: the drive profile as CSV."""
-    from ..bench.drive import drive_profile, setpoints
-    from ..io import write_csv
-    from ..outputs import plan_comments
+    from ..outputs import write_drive_profile
 
     scenario = scenario_from_args(args)
-    plan = scenario.plan()
-    t, tau, current = drive_profile(plan, args.rate, torque_constant=args.torque_constant, gear_ratio=args.gear_ratio)
-    cols = ["t [s]"] + [f"tau{i + 1} [N m]" for i in range(tau.shape[1])]
-    data = [t[:, None], tau]
-    comments = plan_comments(scenario, plan) + [f"sample rate {args.rate:g} Hz; torques at the joint (load side)"]
-    if current is not None:
-        cols += [f"current{i + 1} [A]" for i in range(tau.shape[1])]
-        data.append(current)
-        comments.append(f"motor current = tau / (kt * N), kt = {args.torque_constant:g} N m/A, "
-                        f"gear ratio N = {args.gear_ratio:g}")
-    position, velocity = setpoints(plan, t)
-    cols += [f"q{i + 1} [rad]" for i in range(tau.shape[1])] + [f"dq{i + 1} [rad/s]" for i in range(tau.shape[1])]
-    data += [position, velocity]
-    comments.append("q, dq: position and velocity set-points of the motor joints; tau: the torque feed-forward")
-    path = write_csv(args.out, cols, np.hstack(data), comments=comments)
-    print(f"wrote {path} ({len(t)} samples)")
+    path, samples = write_drive_profile(args.out, scenario, scenario.plan(), args.rate,
+                                        torque_constant=args.torque_constant, gear_ratio=args.gear_ratio)
+    print(f"wrote {path} ({samples} samples)")
     return 0
 
 
