@@ -208,3 +208,47 @@ def test_robustness_refuses_a_vertical_arm_off_its_mass_conditions(balanced, tmp
     assert "robustness in a vertical plane needs the mass conditions" in err and "link(s) 3" in err
     balanced_path = _vertical_toml(links, tmp_path, "balanced.toml")
     assert main(["robustness", "--config", str(balanced_path), "--stiffness-error=-0.1:0.1:3", "--json"]) == 0
+
+
+def test_a_vertical_arms_limits_are_checked_on_the_torques_with_gravity(balanced, tmp_path, capsys):
+    """The issue's probe: a 0.6 N m limit reported as met while the arm needs 0.80 N m with gravity."""
+    import json
+
+    from flatarm.cli import main
+
+    links, _ = balanced
+    path = _vertical_toml(links, tmp_path)
+    path.write_text(path.read_text() + "[limits]\ntorque_nm = [0.6, 0.5]\n")
+    assert main(["simulate", "--config", str(path), "--json", "--no-area"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    plan = load_scenario_from(path).plan()
+    t = np.linspace(0.0, plan.tf, 200_001)
+    needed = np.abs(compensated_torque(plan, links, 9.80665)(t)).max(axis=0)
+    assert needed[0] > 0.6 > np.abs(plan.torque(t)[:, 0]).max()  # only gravity breaks the limit
+    assert out["limits_ok"] is False and "torque_nm" in out["limiting"]
+    assert out["peak_torque_nm"][0] == pytest.approx(needed[0], rel=1e-8)
+
+
+def load_scenario_from(path):
+    from flatarm.scenario import load_scenario
+
+    return load_scenario(path)
+
+
+@pytest.mark.parametrize("where", ["api", "cli", "robustness"])
+def test_servo_gains_in_a_vertical_plane_are_refused_in_one_line(balanced, tmp_path, capsys, where):
+    """Finite gains are a horizontal model; a vertical arm used to drop them silently (identical results)."""
+    from flatarm.cli import main
+    from flatarm.motions import make_motion
+
+    links, _ = balanced
+    path = _vertical_toml(links, tmp_path)
+    if where == "api":
+        with pytest.raises(FlatarmError, match=r"servo gains = \(10.0, 1.0\) with gravity_m_s2 = 9.8"):
+            make_motion(load_scenario_from(path).plan(), "servo", gravity_m_s2=9.81, servo_gains=(10.0, 1.0))
+        return
+    command = "simulate" if where == "cli" else "robustness"
+    argv = [command, "--config", str(path), "--drive", "servo", "--servo-gains", "10,1"]
+    assert main(argv + (["--no-area"] if where == "cli" else [])) == 2
+    err = capsys.readouterr().err
+    assert "servo gains = (10.0, 1.0) with gravity_m_s2 = 9.80665" in err and err.count("\n") == 1
