@@ -8,7 +8,7 @@ from scipy import integrate
 
 from flatarm.dynamics import ClosedFormMotion
 from flatarm.errors import FlatarmError
-from flatarm.robust import robust_plan
+from flatarm.robust import RobustBand, band_robust_plan, robust_plan
 from flatarm.servo import ServoMotion
 from flatarm.shaping import impulses, residual_vibration, shaped_profile, shaper_band
 
@@ -187,17 +187,56 @@ def test_monte_carlo_over_uncertain_arms(paper, tmp_path, capsys):
     assert {"residual_p50_rad", "residual_p95_rad", "swept_area_p95_m2"} <= set(out) and len(out["residual_rad"]) == 5
 
 
+#: The band LP holds each cap at the continuous peaks to ``flatarm.robust.CAP_TOLERANCE`` (1e-9 relative); the
+#: peaks found below (roots of the derivative) agree with the LP's own (probes and Newton) to ~1e-12.
+CAP_RTOL = 1e-9 + 1e-11
+#: And the caps bind: refined at the peaks, not tightened by a margin (the sampled LP of issue 19 ended the torque
+#: 0.2 % over its cap, a margin for the gap between samples would have left as much under it).
+CAP_BINDS = 1e-6
+
+
+def continuous_peak(rows) -> float:
+    """Largest ``|p|`` over v in [-1, 1] of polynomial rows (k, d) in v, at the real roots of p' and at the ends.
+
+    The roots are the Chebyshev colleague matrix's eigenvalues (well conditioned on [-1, 1]): independent of
+    the probes and Newton steps the band LP finds its peaks with.
+    """
+    P = np.polynomial
+    peaks = []
+    for row in np.atleast_2d(rows):
+        roots = P.Polynomial(row).deriv().convert(kind=P.Chebyshev).roots()
+        v = np.r_[roots.real[(np.abs(roots.imag) < 1e-6) & (np.abs(roots.real) <= 1.0)], -1.0, 1.0]
+        peaks.append(np.abs(P.polynomial.polyval(v, row)).max())
+    return float(max(peaks))
+
+
+@pytest.mark.parametrize("band, drive", [
+    (RobustBand(-0.075, 0.075), "servo"),  # issue 19: 0.85919 N m against a cap of 1.5 x 0.57166 = 0.85748 N m
+    (RobustBand(-0.075, 0.075), "torque"),
+    (RobustBand(-0.2, 0.25, swing_factor=1.2, torque_factor=2.0), "servo"),
+    (RobustBand(-0.1, 0.1), "torque"),
+])
+def test_band_plans_hold_their_caps_on_the_continuous_motion(paper, band, drive):
+    plan, _ = band_robust_plan(paper, band, drive=drive)
+    plain = paper.plan()
+    # the caps are factors of the plain plan's continuous peaks, and hold at the band plan's continuous peaks
+    torque_cap = band.torque_factor * continuous_peak(plain.torque_poly())
+    swing_cap = band.swing_factor * continuous_peak(plain.q_poly()[2:])
+    torque, swing = continuous_peak(plan.torque_poly()), continuous_peak(plan.q_poly()[2:])
+    assert torque_cap * (1 - CAP_BINDS) <= torque <= torque_cap * (1 + CAP_RTOL)
+    assert swing_cap * (1 - CAP_BINDS) <= swing <= swing_cap * (1 + CAP_RTOL)
+    assert np.abs(plan.q([paper.tf])[0] - paper.q_end).max() < 1e-9  # still exactly at rest on the nominal arm
+
+
 def test_band_robust_plan_meets_its_caps_and_its_worst_v_on_an_independent_integration(paper):
-    from flatarm.robust import RobustBand, band_robust_plan
     from flatarm.robustness import band, sensitivity
 
     plan, worst = band_robust_plan(paper, RobustBand(-0.08, 0.08))
     plain = paper.plan()
-    t = np.linspace(0.0, paper.tf, 20001)
     assert np.abs(plan.q([paper.tf])[0] - paper.q_end).max() < 1e-9  # still exactly at rest on the nominal arm
-    # the caps hold between the linear program's samples too (0.2 % for the peaks between them)
-    assert np.abs(plan.q(t)[:, 2]).max() <= 1.002 * np.abs(plain.q(t)[:, 2]).max()
-    assert np.abs(plan.torque(t)).max() <= 1.5 * 1.002 * np.abs(plain.torque(t)).max()
+    # the caps hold between the linear program's samples too
+    assert continuous_peak(plan.q_poly()[2:]) <= continuous_peak(plain.q_poly()[2:]) * (1 + CAP_RTOL)
+    assert continuous_peak(plan.torque_poly()) <= 1.5 * continuous_peak(plain.torque_poly()) * (1 + CAP_RTOL)
     rows = sensitivity(paper, {"band": plan, "plain": plain}, np.linspace(-0.08, 0.08, 9), drive="servo")
     v = [r["residual_pct"] for r in rows["band"]]
     assert max(v) <= worst * 1.03 + 0.05  # the polygon bounds the amplitude within 1 %, the quadrature far better
@@ -411,7 +450,8 @@ def test_a_band_plan_meets_v_5_percent_over_the_goals_range_in_the_textbook_conv
     band = (0.70 ** 2 - 1, 1.30 ** 2 - 1)  # frequency ratio 0.70-1.30
     plan, worst = band_robust_plan(s, RobustBand(*band, swing_factor=10.0, torque_factor=10.0, accel_cap=cap,
                                                  reference="step"))
-    assert np.abs(plan.q([s.tf])[0] - s.q_end).max() < 1e-9 and np.abs(plan.q(t, 2)[:, :2]).max() <= cap * 1.002
+    assert np.abs(plan.q([s.tf])[0] - s.q_end).max() < 1e-9
+    assert continuous_peak(plan.q_poly(2)[:2]) <= cap * (1 + CAP_RTOL)  # the motors' accelerations, continuously
     errors = np.linspace(*band, 15)
     rows = sensitivity(s, {"band": plan, "ei": ei}, errors, drive="servo", reference="step")
     v = [r["residual_pct"] for r in rows["band"]]

@@ -314,11 +314,18 @@ def _passive_state_rows(arm, stiffness_error, tf: float, t, w, inertia: float | 
     return np.concatenate([q, (v + sig * q) / wd], axis=-2)
 
 
-#: Stiffness errors the band LP holds V at, directions of the amplitude polygon, and samples of the caps.
-BAND_POINTS, POLYGON_SIDES, CAP_SAMPLES = 13, 24, 399
+#: Stiffness errors the band LP holds V at, directions of the amplitude polygon, and the caps' first samples.
+BAND_POINTS, POLYGON_SIDES, CAP_SAMPLES = 13, 24, 199
 #: Free terms (of z, of the motor output) the band LP spends: more gain little (5.86 % -> 5.40 % worst V over
 #: +-8 %) and cost the monomial coefficients their precision (an end error of 3e-9 rad at (16, 6)).
 BAND_TERMS = (10, 4)
+#: How far (relative) a continuous peak may exceed its cap (on samples alone the paper preset's torque ended 0.2 %
+#: over, issue 19); solves before the band LP gives up (the presets need 6 to 8); probes the peaks are found from.
+CAP_TOLERANCE, CAP_ROUNDS, CAP_PROBES = 1e-9, 25, 2049
+#: Peaks within this fraction of their cap get rows too, at these offsets (probe steps) both sides: the next peak
+#: moves an unknown distance, geometric offsets bound its bulge at any (rows at the peaks alone took 11 to 14
+#: solves); HiGHS's default feasibility, 1e-7, would cross a cap (each row of size 1) by over ``CAP_TOLERANCE``.
+CAP_NEAR, CAP_OFFSETS, LP_FEASIBILITY = 0.1, 2.0 * 4.0 ** -np.arange(6), 1e-10
 
 
 def _residual_rows(planner, arm, errors, reference, drive: str):
@@ -339,13 +346,14 @@ def band_robust_plan(scenario, band: RobustBand = RobustBand(), *, drive: str = 
     Where :func:`robust_plan` makes derivatives of the residual vanish at the
     nominal spring (and so buys its band with swing and torque), this one
     minimises ``max V`` over ``BAND_POINTS`` stiffness errors spread over the
-    band, a linear program (HiGHS) over the planner's free coefficients: V is
-    linear in them through the passive state at tf (V is against the rigid
-    plan or the step, as ``band.reference`` says), its envelope amplitude is bounded by a
-    ``POLYGON_SIDES``-sided polygon (within 1 %), and the passive swing, the
-    motor torques and (when given) the motors' accelerations are capped as
-    ``band`` says, sampled at ``CAP_SAMPLES`` times.  The plan still ends
-    exactly at rest on the nominal arm.
+    band, a linear program (HiGHS) over the planner's free coefficients: V is linear
+    in them through the passive state at tf (V against the rigid plan or the step,
+    as ``band.reference`` says), its envelope amplitude bounded by a ``POLYGON_SIDES``-sided
+    polygon (within 1 %), and the passive swing, the motor torques and (when given) the
+    motors' accelerations capped as ``band`` says, on the continuous motion: factors of the
+    plain plan's continuous peaks, held at ``CAP_SAMPLES`` times, then at each solution's
+    peaks until none exceeds its cap by more than ``CAP_TOLERANCE``.  The plan ends
+    exactly at rest on the nominal arm, which either drive moves as planned.
 
     Parameters
     ----------
@@ -368,9 +376,7 @@ def band_robust_plan(scenario, band: RobustBand = RobustBand(), *, drive: str = 
     FlatarmError
         For several passive joints or a failed program (caps the motion cannot meet).
     """
-    from scipy.optimize import linprog
-
-    from .planning import flat_planner, linearised, plan_from, plan_motion
+    from .planning import flat_planner, plan_from, plan_motion
     from .via import add_via_conditions, free_terms
 
     arm = scenario.arm
@@ -385,38 +391,110 @@ def band_robust_plan(scenario, band: RobustBand = RobustBand(), *, drive: str = 
     errors = np.linspace(band.low, band.high, BAND_POINTS)
     reference = reference_residuals(scenario, errors, band.reference, drive)
     G_v, g_v = _residual_rows(planner, arm, errors, reference, drive)
-    base, G_c = linearised(planner, _cap_rows(plain, band, scenario.tf))
-    size = planner.size
-    scale = np.maximum(np.abs(np.vstack([G_v, G_c])).max(axis=0), 1e-300)  # columns of unit size, for HiGHS
-    A_ub = np.vstack([np.hstack([G_v / scale, -np.ones((len(g_v), 1))]),
-                      np.hstack([G_c / scale, np.zeros((len(base), 1))]),
-                      np.hstack([-G_c / scale, np.zeros((len(base), 1))])])
-    b_ub = np.concatenate([-g_v, 1.0 - base, 1.0 + base])
-    eq = planner.conditions
-    res = linprog(np.r_[np.zeros(size), 1.0], A_ub=A_ub, b_ub=b_ub,
-                  A_eq=np.array([np.r_[c.row / scale, 0.0] for c in eq]) if eq else None,
-                  b_eq=np.array([c.value for c in eq]) if eq else None,
-                  bounds=[(None, None)] * size + [(0, None)], method="highs")
-    if res.status != 0:
-        raise FlatarmError(f"the band-robust plan's linear program failed: {res.message}")
-    plan = plan_from(planner, res.x[:size] / scale)
+    w, worst = _capped_program(planner, G_v, g_v, _Caps(plain, planner, band))
+    plan = plan_from(planner, w)
     if _end_error(plan, scenario) > END_TOLERANCE:
         raise FlatarmError(f"the band-robust plan would end {_end_error(plan, scenario):.1e} rad off its target (at "
                            f"most {END_TOLERANCE:g}): its {terms} free terms are too many for tf = {scenario.tf:g} s")
-    return plan, 100.0 * float(res.x[-1])
+    return plan, 100.0 * worst
 
 
-def _cap_rows(plain, band: RobustBand, tf: float):
-    """``capped(plan)``: the swing, torques and accelerations at the cap samples, each divided by its cap."""
-    t_caps = np.linspace(0.0, tf, CAP_SAMPLES + 2)[1:-1]
-    n_a = plain.arm.n_motors
-    swing_cap = band.swing_factor * float(np.abs(plain.q(t_caps)[:, n_a:]).max())
-    torque_cap = band.torque_factor * float(np.abs(plain.torque(t_caps)).max())
+def _capped_program(planner, G_v, g_v, caps: _Caps) -> tuple[np.ndarray, float]:
+    """Free coefficients (size,) and worst V (a fraction) of the least worst V with ``caps`` held continuously.
 
-    def capped(p):
-        parts = [p.q(t_caps)[:, n_a:].reshape(-1) / swing_cap, p.torque(t_caps).reshape(-1) / torque_cap]
-        if band.accel_cap is not None:
-            parts.append(p.q(t_caps, 2)[:, :n_a].reshape(-1) / band.accel_cap)
-        return np.concatenate(parts)
+    Rows at ``CAP_SAMPLES`` times, then at and around each solution's peaks near or over a cap, solved again
+    (an exchange method) until no continuous peak exceeds its cap by over ``CAP_TOLERANCE``: no margin is lost.
+    """
+    from .planning import plan_from
 
-    return capped
+    v = np.repeat(np.linspace(-1.0, 1.0, CAP_SAMPLES + 2)[1:-1], caps.caps.size)
+    G, g = caps.rows(v, np.tile(np.arange(caps.caps.size), CAP_SAMPLES))
+    A_c, b_c = np.vstack([G, -G]), np.concatenate([1.0 - g, 1.0 + g])
+    offsets = np.r_[0.0, CAP_OFFSETS, -CAP_OFFSETS] * 2.0 / (CAP_PROBES - 1)
+    for _ in range(CAP_ROUNDS):
+        w, worst = _band_program(planner, G_v, g_v, A_c, b_c)
+        v, cols, values = _turns(caps.polynomials(plan_from(planner, w)))
+        excess = float(np.abs(values).max()) - 1.0
+        if excess <= CAP_TOLERANCE:
+            return w, worst
+        near = np.abs(values) > 1.0 - CAP_NEAR
+        sign = np.repeat(np.sign(values[near]), offsets.size)
+        G, g = caps.rows(np.clip(v[near][:, None] + offsets, -1.0, 1.0).reshape(-1), np.repeat(cols[near], offsets.size))
+        A_c, b_c = np.vstack([A_c, sign[:, None] * G]), np.concatenate([b_c, 1.0 - sign * g])
+    raise FlatarmError(f"the band-robust plan's caps did not converge in {CAP_ROUNDS} programs: a peak stays "
+                       f"{excess:.1e} of its cap over it; raise swing_factor or torque_factor")
+
+
+def _band_program(planner, G_v, g_v, A_c, b_c) -> tuple[np.ndarray, float]:
+    """Least ``V`` with ``G_v w + g_v <= V`` and ``A_c w <= b_c`` under the planner's conditions (HiGHS)."""
+    from scipy.optimize import linprog
+
+    size = planner.size
+    scale = np.maximum(np.abs(np.vstack([G_v, A_c])).max(axis=0), 1e-300)  # columns of unit size, for HiGHS
+    A_ub = np.vstack([np.hstack([G_v / scale, -np.ones((len(g_v), 1))]),
+                      np.hstack([A_c / scale, np.zeros((len(b_c), 1))])])
+    eq = planner.conditions
+    res = linprog(np.r_[np.zeros(size), 1.0], A_ub=A_ub, b_ub=np.concatenate([-g_v, b_c]),
+                  A_eq=np.array([np.r_[c.row / scale, 0.0] for c in eq]) if eq else None,
+                  b_eq=np.array([c.value for c in eq]) if eq else None,
+                  bounds=[(None, None)] * size + [(0, None)], method="highs",
+                  options={"primal_feasibility_tolerance": LP_FEASIBILITY})
+    if res.status != 0:
+        raise FlatarmError(f"the band-robust plan's linear program failed: {res.message}")
+    return res.x[:size] / scale, float(res.x[-1])
+
+
+class _Caps:
+    """The band plan's capped quantities, each over its cap, as polynomials in v linear in the free coefficients.
+
+    Rows: the passive angles (cap ``swing_factor`` times the plain plan's continuous peak swing), the motor
+    torques (``torque_factor`` times its continuous peak torque) and, with ``accel_cap``, the motors' accelerations.
+    """
+
+    def __init__(self, plain, planner, band: RobustBand):
+        from .planning import linearised, plan_from
+
+        n_a, n_p, self.accel = plain.arm.n_motors, plain.arm.n_passive, band.accel_cap is not None
+        self.caps, self.width = np.ones(n_p + n_a + (n_a if self.accel else 0)), 1
+        _, cols, values = _turns(self.polynomials(plain))
+        peak = np.array([np.abs(values[cols == i]).max() for i in range(self.caps.size)])  # the ends are in each
+        self.caps = np.repeat([band.swing_factor * peak[:n_p].max(), band.torque_factor * peak[n_p:n_p + n_a].max(),
+                               band.accel_cap or 1.0], [n_p, n_a, n_a if self.accel else 0])
+        self.width = self.polynomials(plan_from(planner, np.ones(planner.size))).shape[1]  # every free term's
+        base, G = linearised(planner, lambda p: self.polynomials(p).reshape(-1))
+        self.base, self.G = base.reshape(self.caps.size, -1), G.reshape(self.caps.size, self.width, -1)
+
+    def polynomials(self, plan) -> np.ndarray:
+        """Each capped quantity of ``plan`` over its cap, coefficients in v (at least ``width``), shape (Q, d)."""
+        from .polynomials import pad_rows
+
+        n_a = plan.arm.n_motors
+        rows = [*plan.q_poly()[n_a:], *plan.torque_poly(), *(plan.q_poly(2)[:n_a] if self.accel else [])]
+        return pad_rows([*rows, np.zeros(self.width)])[:-1] / self.caps[:, None]
+
+    def rows(self, v, cols) -> tuple[np.ndarray, np.ndarray]:
+        """Rows (N, size) and constants (N,) of quantity ``cols[i]`` at normalised time ``v[i]``, both shape (N,)."""
+        from .polynomials import powers
+
+        V = powers(v, self.width - 1)  # (N, d)
+        return np.einsum("nd,nds->ns", V, self.G[cols]), np.einsum("nd,nd->n", V, self.base[cols])
+
+
+def _turns(coef: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where (v), in which row and what value each polynomial row (Q, d) has at its turns in [-1, 1] and its ends."""
+    from .extrema import local_extrema
+    from .polynomials import polyder_rows, polyval_rows, powers
+
+    (count, d), u = coef.shape, np.linspace(-1.0, 1.0, CAP_PROBES)
+    y = polyval_rows(coef, u)
+    vertex, cols, values = local_extrema(lambda x: polyval_rows(coef, x), u, y)
+    slope, bend = (np.pad(polyder_rows(coef, k), ((0, 0), (0, k)))[cols] for k in (1, 2))
+    at = lambda rows, x: np.einsum("nd,nd->n", powers(x, d - 1), rows)  # noqa: E731  (row i at x[i])
+    v = vertex
+    for _ in range(2):  # Newton on the slope: the parabola's vertex is off by up to 1e-7 of a cap here
+        v = np.clip(v - at(slope, v) / at(bend, v), -1.0, 1.0)
+    polished = at(coef[cols], v)
+    better = np.abs(polished) >= np.abs(values)  # else Newton wandered off: the parabola's vertex
+    ends, end_cols = np.repeat([0, CAP_PROBES - 1], count), np.tile(np.arange(count), 2)
+    return (np.r_[np.where(better, v, vertex), u[ends]], np.r_[cols, end_cols],
+            np.r_[np.where(better, polished, values), y[ends, end_cols]])
