@@ -447,9 +447,8 @@ def _band_program(planner, G_v, g_v, A_c, b_c) -> tuple[np.ndarray, float]:
 class _Caps:
     """The band plan's capped quantities, each over its cap, as polynomials in v linear in the free coefficients.
 
-    Rows: the passive angles (cap ``swing_factor`` times the plain plan's continuous peak swing), the motor
-    torques (``torque_factor`` times its continuous peak torque) and, with ``accel_cap``, the motors' accelerations.
-    """
+    Passive angles (cap ``swing_factor`` x the plain plan's continuous peak), motor torques (``torque_factor`` x its
+    continuous peak) and, with ``accel_cap``, the motors' accelerations."""
 
     def __init__(self, plain, planner, band: RobustBand):
         from .planning import linearised, plan_from
@@ -489,10 +488,11 @@ def _turns(coef: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     y = polyval_rows(coef, u)
     vertex, cols, values = local_extrema(lambda x: polyval_rows(coef, x), u, y)
     slope, bend = (np.pad(polyder_rows(coef, k), ((0, 0), (0, k)))[cols] for k in (1, 2))
-    at = lambda rows, x: np.einsum("nd,nd->n", powers(x, d - 1), rows)  # noqa: E731  (row i at x[i])
+    at = lambda rows, x: np.einsum("nd,nd->n", powers(x, d - 1), rows)  # row i at x[i]
     v = vertex
-    for _ in range(2):  # Newton on the slope: the parabola's vertex is off by up to 1e-7 of a cap here
-        v = np.clip(v - at(slope, v) / at(bend, v), -1.0, 1.0)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a flat turn's nan is not ``better`` below
+        for _ in range(2):  # Newton on the slope: the parabola's vertex is off by up to 1e-7 of a cap here
+            v = np.clip(v - at(slope, v) / at(bend, v), -1.0, 1.0)
     polished = at(coef[cols], v)
     better = np.abs(polished) >= np.abs(values)  # else Newton wandered off: the parabola's vertex
     ends, end_cols = np.repeat([0, CAP_PROBES - 1], count), np.tile(np.arange(count), 2)
