@@ -18,3 +18,22 @@ def test_swept_area_depends_on_tf_over_T_only(paper):
 def test_summary_has_no_area_keys_without_area(paper):
     s = evaluate(paper, samples=20, area=False).summary()
     assert "swept_area_m2" not in s and s["torque_cost"] > 0
+
+
+def test_a_tiny_move_has_the_equivalent_area_of_its_own_size(paper):
+    """A 1e-9 rad move used to be taken as a closed trajectory: an equivalent area of 0 and no reduction."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    def moved(d):
+        end = tuple(np.asarray(paper.q_start, float) + [d, 0.0, 0.0])
+        return evaluate(replace(paper, q_end=end), samples=20).summary()
+
+    tiny, small = moved(1e-9), moved(1e-5)
+    # a rigid rotation by a small angle sweeps an area proportional to it (to O(angle) relative)
+    assert tiny["equivalent_area_m2"] == pytest.approx(small["equivalent_area_m2"] * 1e-4, rel=1e-4)
+    # so small a move bends no spring: the arm sweeps what its rigid equivalent does, within the areas' 1e-4
+    assert abs(tiny["area_reduction_pct"]) < 2e-2
+    still = moved(0.0)
+    assert still["equivalent_area_m2"] == 0.0 and still["area_reduction_pct"] is None  # no move, no reduction

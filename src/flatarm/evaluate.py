@@ -22,9 +22,10 @@ from .planning import Plan
 from .scenario import Scenario
 
 
-#: End configurations closer than this are one configuration (a closed trajectory), whose equivalent arm
-#: does not move; an area 1e-20 of the arm's is not worth a refinement that cannot resolve it (rad).
-SAME_CONFIGURATION_RAD = 1e-9
+#: End configurations closer than this are one configuration (a closed trajectory), whose equivalent arm does not
+#: move: the rounding of angles of order pi (7e-16 rad) over a few operations.  Any larger move is a move: its
+#: equivalent area is resolved down to about 1e-9 rad, below which the swept area reports its rounding floor.
+SAME_CONFIGURATION_RAD = 1e-14
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
