@@ -26,8 +26,8 @@ def free_port() -> int:
 @pytest.fixture
 def explorer():
     if CHROMIUM is None:
-        if os.environ.get("CI"):
-            pytest.fail("CI must install Debian's chromium (.ci/run does)")
+        if os.environ.get("CI") or os.environ.get("FLATARM_REQUIRE_BROWSER"):
+            pytest.fail("the README's test command (tools/test) installs Debian's chromium; it is missing")
         pytest.skip("Debian's chromium is not installed")
     port = free_port()
     proc = subprocess.Popen([sys.executable, "-m", "flatarm.cli", "explore", "--no-browser", "--port", str(port)],
