@@ -210,7 +210,7 @@ def test_robustness_refuses_a_vertical_arm_off_its_mass_conditions(balanced, tmp
     assert main(["robustness", "--config", str(balanced_path), "--stiffness-error=-0.1:0.1:3", "--json"]) == 0
 
 
-def test_a_vertical_arms_limits_are_checked_on_the_torques_with_gravity(balanced, tmp_path, capsys):
+def test_drive_vertical_limits_are_checked_on_the_torques_with_gravity(balanced, tmp_path, capsys):
     """The issue's probe: a 0.6 N m limit reported as met while the arm needs 0.80 N m with gravity."""
     import json
 
@@ -236,7 +236,7 @@ def load_scenario_from(path):
 
 
 @pytest.mark.parametrize("where", ["api", "cli", "robustness"])
-def test_servo_gains_in_a_vertical_plane_are_refused_in_one_line(balanced, tmp_path, capsys, where):
+def test_drive_servo_gains_in_a_vertical_plane_are_refused_in_one_line(balanced, tmp_path, capsys, where):
     """Finite gains are a horizontal model; a vertical arm used to drop them silently (identical results)."""
     from flatarm.cli import main
     from flatarm.motions import make_motion

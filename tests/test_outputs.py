@@ -90,7 +90,7 @@ def vertical(balanced, tmp_path_factory):  # noqa: F811
     return links, load_scenario(path), path, folder
 
 
-def test_every_torque_file_drives_an_independent_vertical_arm_onto_its_target(vertical):
+def test_export_every_torque_file_drives_an_independent_vertical_arm_onto_its_target(vertical):
     links, s, path, folder = vertical
     arm, g = s.arm, s.gravity_m_s2
     files = {}
@@ -107,7 +107,7 @@ def test_every_torque_file_drives_an_independent_vertical_arm_onto_its_target(ve
         assert np.abs(q - np.asarray(s.q_end)).max() <= atol, (name, q - np.asarray(s.q_end))
 
 
-def test_the_time_series_records_the_torques_the_vertical_arm_needs(vertical):
+def test_export_time_series_records_the_torques_the_vertical_arm_needs(vertical):
     links, s, path, folder = vertical
     assert main(["simulate", "--config", str(path), "--samples", "601", "--no-area", "--t-after", "0.2",
                  "--out", str(folder / "sim601")]) == 0
@@ -121,7 +121,7 @@ def test_the_time_series_records_the_torques_the_vertical_arm_needs(vertical):
     assert tau == pytest.approx(needed, abs=1e-9)  # 12 digits written; inverse dynamics of the independent model
 
 
-def test_the_horizontal_torques_leave_the_vertical_arm_far_off(vertical):
+def test_export_of_horizontal_torques_would_leave_the_vertical_arm_far_off(vertical):
     """The replay can fail: the plan's torques without gravity's end radians off (what export-torques wrote)."""
     links, s, _, _ = vertical
     plan = s.plan()

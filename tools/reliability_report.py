@@ -22,7 +22,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-#: Class -> (what it covers, the tests' name prefix, file).
+#: Class -> (what it covers, the tests' name prefixes separated by |, the files separated by spaces).
 CLASSES = {
     "numeric": ("CLI numbers at the edges (0, negative, NaN, +-inf, 1e-300, 1e300, random floats)", "test_numeric_",
                 "tests/test_hostile.py"),
@@ -37,6 +37,14 @@ CLASSES = {
     "api": ("the library's array inputs (property tests)", "test_api_", "tests/test_hostile.py"),
     "interruption": ("kill -9 of serial, process and Dask studies, resume equal to an uninterrupted run, no "
                      "orphans; a second writer refused", "test_kill_|test_second_writer", "tests/test_batch.py"),
+    "exports": ("what leaves flatarm for a real arm (export-torques, timeseries.csv, min-time's drive.csv), replayed "
+                "on an independent model of the vertical arm: on target, or shown to fail without gravity",
+                "test_export_", "tests/test_outputs.py tests/test_cli.py"),
+    "drives": ("drive and plane combinations: limits on the torques the drive really applies, servo gains where "
+               "they are not modelled refused on every path", "test_drive_", "tests/test_gravity.py"),
+    "durations": ("motions of any length (stick-slip friction for 30 s) and work bounded before it starts "
+                  "(stiff servo gains, error grids, map sizes, gravity)", "test_duration_",
+                  "tests/test_motions.py tests/test_settling.py tests/test_hostile.py tests/test_robust.py"),
 }
 
 
@@ -46,15 +54,16 @@ def main() -> int:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         xml = Path(tmp) / "junit.xml"
-        files = sorted({c[2] for c in CLASSES.values()})
+        files = sorted({f for c in CLASSES.values() for f in c[2].split()})
         cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", f"--junitxml={xml}", *files]
         subprocess.run(cmd, cwd=ROOT, check=False)
         cases = ET.parse(xml).getroot().iter("testcase")
         counts = collections.defaultdict(lambda: [0, 0])
         for case in cases:
             name = case.get("name")
-            for cls, (_, prefix, file) in CLASSES.items():
-                if Path(file).stem in case.get("classname", "") and any(name.startswith(p) for p in prefix.split("|")):
+            for cls, (_, prefix, files) in CLASSES.items():
+                stems = {Path(f).stem for f in files.split()}
+                if case.get("classname", "").split(".")[-1] in stems and any(name.startswith(p) for p in prefix.split("|")):
                     counts[cls][0] += 1
                     counts[cls][1] += not any(child.tag in ("failure", "error", "skipped") for child in case)
     rows = ["| class | what | cases | passed | outcome |", "| --- | --- | --- | --- | --- |"]
