@@ -13,7 +13,7 @@ LAYERS = [
     ("model", {"model"}),
     ("kinematics", {"kinematics"}),
     ("planning", {"flatness", "planning", "via", "robust", "robust_bounds", "shaping"}),
-    ("dynamics", {"closed_form", "dynamics", "motions", "servo", "integration", "settling", "gravity"}),
+    ("dynamics", {"closed_form", "dynamics", "motions", "servo", "integration", "settling", "stick_slip", "gravity"}),
     ("geometry", {"geometry"}),
     ("scenario", {"scenario"}),
     ("studies", {"evaluate", "executors", "batch", "valley", "mintime", "design", "robustness"}),

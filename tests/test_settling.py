@@ -96,3 +96,47 @@ def test_no_friction_rests_at_zero_and_bad_values_are_refused(paper):
         coulomb_rest_angle(0.1, 0.0, inertia=1, stiffness=1, damping=3, friction=0.01)
     with pytest.raises(FlatarmError, match="positive inertia"):
         coulomb_rest_angle(0.1, math.nan, inertia=1, stiffness=1, damping=0, friction=0.01)
+
+
+#: The closed-form trajectory against the event ODE (rtol 1e-12): measured below 1e-11 rad and 1e-10 rad/s.
+DECAY_ATOL = 1e-9
+
+
+def test_stick_slip_decay_is_the_free_decay_at_every_time():
+    """The whole stick-slip motion after tf in closed form, against slip half-cycles integrated one by one."""
+    from flatarm.settling import StickSlipDecay
+
+    rng = np.random.default_rng(5)
+    J, k, c, tau = 2e-4, 3e-3, 2e-5, 1e-4
+    for q0, v0 in [*rng.normal(0.0, [0.5, 3.0], size=(4, 2)), (0.3, 0.0), (0.01, 0.0)]:
+        decay = StickSlipDecay(q0, v0, inertia=J, stiffness=k, damping=c, friction=tau)
+        times, states, t, x = [], [], 0.0, np.array([q0, v0])
+        for _ in range(10_000):  # slip half-cycles until a turning point lies in the dead band
+            if x[1] == 0.0 and abs(x[0]) <= tau / k:
+                break
+            s = np.sign(x[1]) or -np.sign(x[0])
+            event = lambda tt, xx, s=s: xx[1]  # noqa: E731
+            event.terminal, event.direction = True, -s
+            sol = integrate.solve_ivp(lambda tt, xx, s=s: [xx[1], -(k * xx[0] + c * xx[1] + tau * s) / J],
+                                      (t, t + 100.0), x, events=event, rtol=1e-12, atol=1e-14, dense_output=True)
+            grid = np.linspace(t, sol.t[-1], 50)
+            times.append(grid), states.append(sol.sol(grid))
+            t, x = sol.t[-1], np.array([sol.y[0, -1], 0.0])
+        times.append(t + np.array([0.0, 1.0, 1e6])), states.append(np.repeat(x[:, None], 3, axis=1))
+        y, v = decay(np.concatenate(times))
+        truth = np.concatenate(states, axis=1)
+        assert np.abs(y - truth[0]).max() <= DECAY_ATOL and np.abs(v - truth[1]).max() <= DECAY_ATOL
+        assert decay.t_rest == pytest.approx(t, abs=1e-9) and decay.rest_angle == pytest.approx(x[0], abs=DECAY_ATOL)
+
+
+def test_rest_angle_of_a_friction_below_the_swing_s_rounding():
+    """An undamped joint loses 2 tau_c / k per half-cycle: a friction of 1e-320 N m would take 1e319 of them."""
+    from fractions import Fraction
+
+    assert abs(coulomb_rest_angle(0.1, 0.0, inertia=1.0, stiffness=1.0, damping=0.0, friction=1e-320)) <= 1e-320
+    band = 1e-12  # 5e10 half-cycles: counted exactly, the rest angle from exact rational arithmetic
+    u0, width = Fraction(0.1), Fraction(band)
+    count = -(-(u0 - width) // (2 * width))  # the first j with u0 - 2 j band <= band
+    rest = (u0 - 2 * count * width) * (-1) ** count
+    assert coulomb_rest_angle(0.1, 0.0, inertia=1.0, stiffness=1.0, damping=0.0, friction=band) == pytest.approx(
+        float(rest), abs=1e-16)

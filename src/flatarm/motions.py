@@ -8,6 +8,14 @@ closed form does.  Implementations: :class:`flatarm.dynamics.ClosedFormMotion`
 (exact, the linear model) and :class:`OdeMotion` (``solve_ivp``'s dense
 output, with additive joint torques registered by name in
 :data:`JOINT_TORQUES`, parameters from a dict).
+
+Coulomb friction is simulated exactly, not smoothed: a ``tanh`` friction of
+smoothing ``eps`` makes the ODE stiff once a joint sticks (its steps shrink
+to about ``eps / |q''|``) and lets the joint creep where the real one rests,
+so :class:`OdeMotion` integrates the stick and slip phases as a hybrid system
+(:mod:`flatarm.stick_slip`).  ``smoothing_rad_s`` stays accepted: above 0 it
+asks for the smoothed model (within its stiffness limit, for comparison);
+absent or 0, the exact friction that :mod:`flatarm.settling` assumes.
 """
 
 from __future__ import annotations
@@ -22,12 +30,13 @@ from .errors import FlatarmError, check_nonnegative
 from .integration import PiecewiseSolution
 from .planning import Plan
 from .polynomials import polyval_rows
+from .stick_slip import MAX_RHS_CALLS, StickSlipSolution
 
 #: Motion models by name, as ``evaluate(..., motion=...)`` and studies take them.
 MOTION_MODELS = ("closed-form", "ode", "servo")
-#: Most right-hand-side evaluations an ODE motion may take (a few seconds): beyond, the joint torques make it
-#: too stiff for an explicit integrator, and it stops with an error instead of running for hours.
-MAX_RHS_CALLS = 200_000
+#: Most right-hand-side evaluations an ODE motion may take (a few seconds), :data:`flatarm.stick_slip.MAX_RHS_CALLS`:
+#: beyond, the joint torques make it too stiff for an explicit integrator, and it stops with an error instead of
+#: running for hours.
 
 
 class _TooStiff(Exception):
@@ -74,10 +83,31 @@ def _in_passive_joints(arm, passive_torque: Callable) -> Callable:
     return torque
 
 
-def coulomb_friction(arm, *, torque_nm: float, smoothing_rad_s: float = 1e-4) -> Callable:
-    """Coulomb friction ``-tau_c tanh(dq / eps)`` in every passive joint (N m), smoothed over ``eps`` rad/s."""
+#: Smoothing of the Coulomb friction as a smooth joint torque (rad/s), when it is not given: what a motion that
+#: only takes smooth torques (the vertical plane's) integrates.  :class:`OdeMotion` simulates it exactly instead.
+DEFAULT_SMOOTHING_RAD_S = 1e-4
+
+
+def coulomb_parameters(*, torque_nm: float, smoothing_rad_s: float | None = None) -> tuple[float, float | None]:
+    """The Coulomb friction torque (N m) and its smoothing (rad/s; None: exact), checked."""
     tau = check_nonnegative("coulomb_friction.torque_nm", torque_nm, unit="N m")
-    eps = check_nonnegative("coulomb_friction.smoothing_rad_s", smoothing_rad_s, unit="rad/s") or 1e-12
+    if smoothing_rad_s is None:
+        return tau, None
+    return tau, check_nonnegative("coulomb_friction.smoothing_rad_s", smoothing_rad_s, unit="rad/s")
+
+
+def coulomb_friction(arm, *, torque_nm: float, smoothing_rad_s: float | None = None) -> Callable:
+    """Coulomb friction ``-tau_c tanh(dq / eps)`` in every passive joint (N m), smoothed over ``eps`` rad/s.
+
+    As a smooth torque (for a motion that takes only those, or
+    ``OdeMotion(extra_torque=...)``) it needs a smoothing:
+    :data:`DEFAULT_SMOOTHING_RAD_S` unless given (0 is taken as 1e-12 rad/s).
+    ``OdeMotion(joint_torques={'coulomb_friction': ...})`` does not call it:
+    it simulates the exact friction (:mod:`flatarm.stick_slip`) unless a
+    smoothing above 0 is given.
+    """
+    tau, eps = coulomb_parameters(torque_nm=torque_nm, smoothing_rad_s=smoothing_rad_s)
+    eps = DEFAULT_SMOOTHING_RAD_S if eps is None else eps or 1e-12
     return _in_passive_joints(arm, lambda q, dq: -tau * np.tanh(dq / eps))
 
 
@@ -131,8 +161,45 @@ def joint_torque(arm, spec: dict | None) -> Callable | None:
 # the ODE motion
 
 
+def _exact_friction(spec: dict) -> tuple[dict, float]:
+    """The smooth part of a joint-torque spec and the Coulomb friction simulated exactly (N m, 0 if none).
+
+    The friction is exact unless a smoothing above 0 rad/s is asked for
+    (then it stays in the smooth part, as ``tanh``).
+    """
+    if "coulomb_friction" not in spec:
+        return spec, 0.0
+    tau, eps = coulomb_parameters(**dict(spec["coulomb_friction"]))
+    if eps:
+        return spec, 0.0
+    return {name: params for name, params in spec.items() if name != "coulomb_friction"}, tau
+
+
+def _smooth_forces(plan: Plan, extra_torque: Callable | None) -> tuple[Callable, Callable]:
+    """The smooth generalised forces ``f(t, q, dq) -> (n,)`` (N m) up to tf and after it."""
+    arm, n_a = plan.arm, plan.arm.n_motors
+    K, C, tau_poly = arm.stiffness_matrix, arm.damping_matrix, plan.torque_poly()
+
+    def after(time, q, dq):
+        force = -C @ dq - K @ q
+        return force if extra_torque is None else force + np.asarray(extra_torque(time, q, dq), dtype=float)
+
+    def during(time, q, dq):
+        force = after(time, q, dq)
+        force[:n_a] += polyval_rows(tau_poly, plan.normalised_time([time]))[0]
+        return force
+
+    return during, after
+
+
 class OdeMotion(FullStateMethods):
     """Eq. (1) plus nonlinear joint torques, integrated once by ``solve_ivp`` (DOP853), evaluable at any time.
+
+    Exact Coulomb friction makes it a hybrid system, integrated phase by
+    phase between stick and slip events; with one passive joint and friction
+    alone its motion after tf is the closed form
+    :class:`flatarm.settling.StickSlipDecay`, so it comes to rest exactly at
+    :func:`flatarm.settling.coulomb_rest_angle`.
 
     Parameters
     ----------
@@ -143,7 +210,12 @@ class OdeMotion(FullStateMethods):
         e.g. from :func:`joint_torque`.
     joint_torques : dict, optional
         Instead of ``extra_torque``: named torques ``{name: {parameter: value}}``
-        of :data:`JOINT_TORQUES`, kept as :attr:`joint_torques`.
+        of :data:`JOINT_TORQUES`, kept as :attr:`joint_torques`.  Coulomb
+        friction is exact (the hybrid stick-slip integration of
+        :class:`flatarm.stick_slip.StickSlipSolution`, any duration, any
+        friction: a large one locks the joint) unless ``smoothing_rad_s > 0``
+        asks for the smoothed ``tanh`` model; the others are smooth torques
+        added in every stick or slip phase.
     t_after : float
         How long past ``tf`` the motion is integrated (s).
     rtol, atol : float
@@ -159,38 +231,42 @@ class OdeMotion(FullStateMethods):
         if extra_torque is not None and joint_torques:
             raise FlatarmError("give extra_torque or joint_torques, not both")
         self.joint_torques = dict(joint_torques or {})  # by name: what the rest offset reads
-        extra_torque = extra_torque if extra_torque is not None else joint_torque(plan.arm, self.joint_torques)
+        joint_torque(plan.arm, self.joint_torques)  # every name and parameter checked
+        smooth, friction_nm = _exact_friction(self.joint_torques)
+        extra_torque = extra_torque if extra_torque is not None else joint_torque(plan.arm, smooth)
         self.plan, self.arm = plan, plan.arm
         arm, n, n_a = plan.arm, plan.arm.n_links, plan.arm.n_motors
-        t_after = check_nonnegative("t_after", t_after, unit="s")
-        M_inv = np.linalg.inv(arm.mass_matrix)
-        K, C, tau_poly = arm.stiffness_matrix, arm.damping_matrix, plan.torque_poly()
+        self.t_end = plan.tf + check_nonnegative("t_after", t_after, unit="s")
+        during, after = _smooth_forces(plan, extra_torque)
+        x0 = np.concatenate([plan.q_start, np.zeros(n)])
+        if friction_nm:  # exact Coulomb friction: the hybrid stick-slip integration
+            friction = np.where(np.arange(n) >= n_a, friction_nm, 0.0)
+            self._solution = StickSlipSolution(arm, (during, after), x0, plan.tf, self.t_end, friction=friction,
+                                               closed_form_after=arm.n_passive == 1 and extra_torque is None,
+                                               rtol=rtol, atol=atol, method=integrator)
+        else:
+            self._solution = self._smooth(during, after, x0, rtol, atol, integrator)
+        x_tf = self._solution.x_split
+        self.q_end, self.dq_end = x_tf[:n], x_tf[n:]
+        self._y_end = np.concatenate([x_tf[n_a:n], x_tf[n + n_a:] * plan.half])
 
-        calls = [0]
+    def _smooth(self, during: Callable, after: Callable, x0, rtol: float, atol: float, integrator: str):
+        """The motion under smooth torques alone: one ``solve_ivp`` each side of tf."""
+        n, tf, calls = self.arm.n_links, self.plan.tf, [0]
+        M_inv = np.linalg.inv(self.arm.mass_matrix)
 
         def rhs(time, x):
             calls[0] += 1
             if calls[0] > MAX_RHS_CALLS:
                 raise _TooStiff
-            q, dq = x[:n], x[n:]
-            force = -C @ dq - K @ q
-            if time <= plan.tf:
-                force[:n_a] += polyval_rows(tau_poly, plan.normalised_time([time]))[0]
-            if extra_torque is not None:
-                force = force + np.asarray(extra_torque(time, q, dq), dtype=float)
-            return np.concatenate([dq, M_inv @ force])
+            return np.concatenate([x[n:], M_inv @ (during if time <= tf else after)(time, x[:n], x[n:])])
 
-        x0 = np.concatenate([plan.q_start, np.zeros(n)])
         try:  # the torque switch-off at tf is a step boundary: two pieces
-            self._solution = PiecewiseSolution(rhs, x0, plan.tf, plan.tf + t_after, rtol=rtol, atol=atol,
-                                               method=integrator, what="ODE motion")
+            return PiecewiseSolution(rhs, x0, tf, self.t_end, rtol=rtol, atol=atol, method=integrator,
+                                     what="ODE motion")
         except _TooStiff:
             raise FlatarmError(f"the ODE motion needs more than {MAX_RHS_CALLS} evaluations: the joint torques make it "
-                               "too stiff (a smaller friction torque or a larger smoothing_rad_s)") from None
-        x_tf = self._solution.x_split
-        self.t_end = plan.tf + t_after
-        self.q_end, self.dq_end = x_tf[:n], x_tf[n:]
-        self._y_end = np.concatenate([x_tf[n_a:n], x_tf[n + n_a:] * plan.half])
+                               "too stiff (smaller stiffening or stops; no smoothing_rad_s: exact friction)") from None
 
     @property
     def residual_amplitude(self) -> float:
