@@ -6,6 +6,8 @@ Prints the time per trajectory (median of repeats) of
   * flatarm: plan_motion + simulate (closed form), 1000 samples, paper arm (3 links, 2 motors);
   * flatarm: the same for the single-motor prototype;
   * flatarm: the ODE path (solve_ivp, DOP853, rtol 1e-12) on the prototype, as a reference;
+  * flatarm: the ODE motion with exact Coulomb friction (2e-4 N m, the stick-slip integration of issue 19) on the
+    prototype over tf + 30 s, 1000 samples, with the last sample's distance from the predicted rest angle;
   * python-control: LinearFlatSystem + point_to_point + input_output_response on the prototype,
     with the final joint error each method leaves.
 """
@@ -31,6 +33,17 @@ def timed(fn, repeat: int) -> float:
         fn()
         runs.append(time.perf_counter() - t0)
     return statistics.median(runs)
+
+
+def friction_prototype(scenario, friction_nm=2e-4, t_after=30.0):
+    """The prototype with exact Coulomb friction over tf + t_after: the last sample's distance from its rest angle."""
+    from flatarm.motions import OdeMotion
+    from flatarm.settling import rest_offsets
+
+    plan = scenario.plan()
+    motion = OdeMotion(plan, joint_torques={"coulomb_friction": {"torque_nm": friction_nm}}, t_after=t_after)
+    result = simulate(plan, samples=1000, t_after=t_after, motion=motion)
+    return abs(result.q[-1, -1] - rest_offsets(motion, friction_nm)[0])
 
 
 def python_control_prototype(scenario, samples=1000):
@@ -69,6 +82,9 @@ def main(repeat: int = 200) -> None:
     t_ode = timed(lambda: simulate_ode(proto.plan(), samples=1000), max(3, repeat // 10))
     rows.append(("flatarm ODE path (solve_ivp DOP853, rtol 1e-12), prototype", t_ode,
                  np.abs(simulate_ode(proto.plan(), samples=10).final_joint_error).max()))
+    t_friction = timed(lambda: friction_prototype(proto), max(3, repeat // 10))
+    rows.append(("flatarm exact Coulomb friction 2e-4 N m (stick-slip), prototype, tf + 30 s", t_friction,
+                 friction_prototype(proto)))
     try:
         err = python_control_prototype(proto)
         t_ct = timed(lambda: python_control_prototype(proto), 3)
