@@ -12,6 +12,7 @@ from flatarm import Arm, evaluate
 from flatarm.dynamics import ClosedFormMotion
 from flatarm.errors import FlatarmError
 from flatarm.motions import OdeMotion, coulomb_friction
+from flatarm.stick_slip import negligible_friction
 
 from .test_settling import stick_slip
 
@@ -26,8 +27,8 @@ EVENT_ODE_ATOL = 2e-8
 #: velocities then differ by a few eps and the angles drift apart at most at that rate over the span: 2 eps per
 #: second (measured 0.23 eps / s on the prototype, 1.1 eps / s with two passive joints), shrinking with eps.
 SMOOTHED_RATE = 2.0
-#: A friction of 1e-300 N m against the frictionless closed form: measured 1.4e-9 (prototype), 2.4e-9 (paper) and
-#: 2.3e-8 rad (two passive joints: a 1e-9 rad/s error in the motor's velocity at tf, 2e-12 of its peak, drifts 30 s).
+#: A friction of 1e-14 N m against the frictionless closed form: measured 1.4e-9 (prototype), 2.3e-9 (paper) and
+#: 3e-8 rad (two passive joints: a 1e-9 rad/s error in the motor's velocity at tf, 2e-12 of its peak, drifts 30 s).
 TINY_FRICTION_ATOL = 1e-7
 #: Two motions that should be the same to the integrator's tolerance (rtol 1e-10, velocities of 10-400 rad/s).
 INTEGRATOR_ATOL = 1e-8
@@ -51,7 +52,8 @@ def test_issue_19_thirty_seconds_after_the_motion_rest_at_the_predicted_offset(p
     from flatarm.scenario import scenario_to_toml
 
     path = tmp_path / "friction.toml"
-    path.write_text(scenario_to_toml(prototype).replace("[spring]\n", f"[spring]\ncoulomb_friction_nm = {FRICTION_NM}\n"))
+    text = scenario_to_toml(prototype).replace("[spring]\n", f"[spring]\ncoulomb_friction_nm = {FRICTION_NM}\n")
+    path.write_text(text)
     assert main(["simulate", "--config", str(path), "--t-after", "30", "--json", "--no-area"]) == 0
     offset = json.loads(capsys.readouterr().out)["final_passive_offset_rad"]
     ev = evaluate(prototype, area=False, equivalent=False, motion="ode", joint_torques=with_friction(),
@@ -90,13 +92,17 @@ def test_the_smoothed_friction_converges_to_the_exact_one(prototype):
     assert np.abs(frictionless.q(t) - exact.q(t)).max() > 100 * errors[2]  # the check sees the friction
 
 
-def test_tiny_friction_is_the_frictionless_motion(paper, prototype, two_passive):
-    """1e-300 N m never holds a joint: its velocity only touches zero (the two-passive arm stalled there once)."""
+@pytest.mark.parametrize("friction_nm", [1e-300, 1e-14])
+def test_tiny_friction_is_the_frictionless_motion(paper, prototype, two_passive, friction_nm):
+    """A friction that never holds a joint: its velocity only touches zero (1e-14 N m stalled the two-passive arm
+    there once; 1e-300 N m, below the integrator's resolution there, is integrated as none)."""
     for scenario in (paper, prototype, two_passive):
         plan = scenario.plan()
         t = np.linspace(0.0, plan.tf + 30.0, 3001)
-        motion = OdeMotion(plan, joint_torques={"coulomb_friction": {"torque_nm": 1e-300}}, t_after=30.0)
+        motion = OdeMotion(plan, joint_torques={"coulomb_friction": {"torque_nm": friction_nm}}, t_after=30.0)
         assert np.abs(motion.q(t) - ClosedFormMotion(plan).q(t)).max() <= TINY_FRICTION_ATOL
+    assert negligible_friction(two_passive.arm, 1e-300, plan.tf + 30.0, 1e-12)
+    assert not negligible_friction(two_passive.arm, 1e-14, plan.tf + 30.0, 1e-12)
 
 
 def _holding_torque_when_locked(plan, t):

@@ -30,7 +30,7 @@ from .errors import FlatarmError, check_nonnegative
 from .integration import PiecewiseSolution
 from .planning import Plan
 from .polynomials import polyval_rows
-from .stick_slip import MAX_RHS_CALLS, StickSlipSolution
+from .stick_slip import MAX_RHS_CALLS, StickSlipSolution, negligible_friction
 
 #: Motion models by name, as ``evaluate(..., motion=...)`` and studies take them.
 MOTION_MODELS = ("closed-form", "ode", "servo")
@@ -40,7 +40,7 @@ MOTION_MODELS = ("closed-form", "ode", "servo")
 
 
 class _TooStiff(Exception):
-    """Raised inside the integrator when :data:`MAX_RHS_CALLS` is reached."""
+    """Raised inside the integrator when :data:`MAX_RHS_CALLS` is reached, with the time reached (s)."""
 
 
 @runtime_checkable
@@ -239,11 +239,14 @@ class OdeMotion(FullStateMethods):
         self.t_end = plan.tf + check_nonnegative("t_after", t_after, unit="s")
         during, after = _smooth_forces(plan, extra_torque)
         x0 = np.concatenate([plan.q_start, np.zeros(n)])
+        closed_form_after = arm.n_passive == 1 and extra_torque is None  # the stick-slip decay after tf
+        if extra_torque is None and not closed_form_after and negligible_friction(arm, friction_nm, self.t_end, atol):
+            friction_nm = 0.0  # it moves no joint by atol over the whole span: the linear motion, without events
         if friction_nm:  # exact Coulomb friction: the hybrid stick-slip integration
             friction = np.where(np.arange(n) >= n_a, friction_nm, 0.0)
             self._solution = StickSlipSolution(arm, (during, after), x0, plan.tf, self.t_end, friction=friction,
-                                               closed_form_after=arm.n_passive == 1 and extra_torque is None,
-                                               rtol=rtol, atol=atol, method=integrator)
+                                               closed_form_after=closed_form_after, rtol=rtol, atol=atol,
+                                               method=integrator)
         else:
             self._solution = self._smooth(during, after, x0, rtol, atol, integrator)
         x_tf = self._solution.x_split
@@ -258,15 +261,17 @@ class OdeMotion(FullStateMethods):
         def rhs(time, x):
             calls[0] += 1
             if calls[0] > MAX_RHS_CALLS:
-                raise _TooStiff
+                raise _TooStiff(time)
             return np.concatenate([x[n:], M_inv @ (during if time <= tf else after)(time, x[:n], x[n:])])
 
         try:  # the torque switch-off at tf is a step boundary: two pieces
             return PiecewiseSolution(rhs, x0, tf, self.t_end, rtol=rtol, atol=atol, method=integrator,
                                      what="ODE motion")
-        except _TooStiff:
-            raise FlatarmError(f"the ODE motion needs more than {MAX_RHS_CALLS} evaluations: the joint torques make it "
-                               "too stiff (smaller stiffening or stops; no smoothing_rad_s: exact friction)") from None
+        except _TooStiff as stop:
+            raise FlatarmError(f"the ODE motion needs more than {MAX_RHS_CALLS} evaluations by t = "
+                               f"{stop.args[0]:.6g} s (of {self.t_end:g} s): a shorter t_after, or the joint torques "
+                               "make it too stiff (smaller stiffening or stops; exact friction: no smoothing_rad_s)"
+                               ) from None
 
     @property
     def residual_amplitude(self) -> float:

@@ -34,12 +34,27 @@ from .settling import StickSlipDecay
 
 #: Most right-hand-side evaluations of one motion (a few seconds), as for the smooth ODE motion.
 MAX_RHS_CALLS = 200_000
-#: Most stick or slip switches of one motion: each restarts the integrator (about a millisecond).
-MAX_SWITCHES = 20_000
+#: Most stick or slip switches of one motion: each restarts the integrator (1 to 5 ms), so a few seconds.
+MAX_SWITCHES = 2_000
 #: A phase shorter than this (s, relative to t) made no progress: its event was the previous one's rounding.
 STALL_TIME = 1e-13
 #: Most phases in a row without progress before the motion is refused (a joint that cannot choose a direction).
 MAX_STALLS = 4
+
+
+def negligible_friction(arm, friction_nm: float, span: float, atol: float) -> bool:
+    """Whether a Coulomb friction of ``friction_nm`` in every passive joint cannot move any joint by ``atol``.
+
+    The friction is a torque of at most ``tau_c`` in each passive joint; in
+    the linear arm its effect on any angle over a span ``T`` is at most that
+    of the largest inverse inertia on a free mass, ``n max|M^-1| tau_c T^2 / 2``
+    (the elastic modes respond less than the rigid-body one).  Below the
+    integrator's ``atol`` it is no friction at all, and the motion is
+    integrated without its events (a 1e-300 N m friction would otherwise
+    switch at every turn of the free vibration, however long).
+    """
+    bound = arm.n_links * np.abs(np.linalg.inv(arm.mass_matrix)).max() * friction_nm * span ** 2 / 2.0
+    return bool(bound <= atol)
 
 
 class _Mode:
@@ -86,6 +101,15 @@ class StickSlipSolution:
         Integrator tolerances.
     method : str
         A ``solve_ivp`` method.
+
+    Attributes
+    ----------
+    x_split : ndarray, shape (2n,)
+        The state at the split.
+    segments : list of (float, float, callable)
+        Each integrated stick or slip phase: start, end (s), dense output.
+    switches : int
+        How many times a joint stuck or slipped anew.
     """
 
     def __init__(self, arm, forces: tuple[Callable, Callable], x0, split: float, end: float, *, friction,
@@ -97,9 +121,10 @@ class StickSlipSolution:
         self._calls, self.switches = 0, 0
         self.segments: list[tuple[float, float, Callable]] = []  # (start, end, dense output of x)
         x0 = np.asarray(x0, dtype=float)
-        mode, x = self._next_mode(forces[0], 0.0, x0, np.zeros(self.n, bool), np.sign(x0[self.n:]) * (self.friction > 0))
+        at_rest = np.zeros(self.n, bool)  # every passive joint at rest is tested for sticking
+        mode, x = self._next_mode(forces[0], 0.0, x0, at_rest, np.sign(x0[self.n:]) * (self.friction > 0))
         x, mode = self._integrate(forces[0], 0.0, self.split, x, mode)
-        self.x_split, self.mode_split = x, mode
+        self.x_split = x
         self._decay = None
         if self.end > self.split:
             if closed_form_after and self._underdamped():
@@ -107,7 +132,6 @@ class StickSlipSolution:
             else:
                 mode, x = self._next_mode(forces[1], self.split, x, mode.stuck, mode.sign)
                 self._integrate(forces[1], self.split, self.end, x, mode)
-        self.x_end = self(np.array([self.end]))[0]
 
     # -- the hybrid integration ---------------------------------------------------------------------------------
 
@@ -125,11 +149,11 @@ class StickSlipSolution:
             self.switches += 1
             stalls = stalls + 1 if stalled else 0
             if self.switches > MAX_SWITCHES:
-                raise FlatarmError(f"the stick-slip motion switches between stick and slip more than {MAX_SWITCHES} "
-                                   f"times by t = {t:.6g} s (of {self.end:g} s): a shorter t_after")
+                raise FlatarmError(f"coulomb_friction: the stick-slip motion switches between stick and slip more than "
+                                   f"{MAX_SWITCHES} times by t = {t:.6g} s (of {self.end:g} s): a shorter t_after")
             if stalls > MAX_STALLS:
-                raise FlatarmError(f"the stick-slip motion stalls at t = {t:.6g} s: a passive joint can neither stick "
-                                   "nor slip (a larger friction torque, or none)")
+                raise FlatarmError(f"coulomb_friction: the stick-slip motion stalls at t = {t:.6g} s: a passive joint "
+                                   "can neither stick nor slip (a larger friction torque, or none)")
             fired = np.flatnonzero([te.size > 0 for te in sol.t_events])
             mode, x = self._after_event(force, t, x, mode, fired, stalled)
         return x, mode
@@ -164,12 +188,13 @@ class StickSlipSolution:
         def rhs(t, x):
             self._calls += 1
             if self._calls > MAX_RHS_CALLS:
-                raise FlatarmError(f"the stick-slip motion needs more than {MAX_RHS_CALLS} evaluations by t = "
-                                   f"{t:.6g} s (of {self.end:g} s): a shorter t_after")
+                raise FlatarmError(f"coulomb_friction: the stick-slip motion needs more than {MAX_RHS_CALLS} "
+                                   f"evaluations by t = {t:.6g} s (of {self.end:g} s): a shorter t_after")
             return np.concatenate([x[n:], mode.accelerations(force(t, x[:n], x[n:]))[0]])
 
         events = [self._hold_event(force, mode, i) for i in range(mode.S.size)]
-        events += [self._stop_event(j, mode.sign[j]) for j in np.flatnonzero(~mode.stuck & (mode.sign != 0))]
+        events += [self._stop_event(j, mode.sign[j], t0 if x[n + j] == 0.0 else None)
+                   for j in np.flatnonzero(~mode.stuck & (mode.sign != 0))]
         sol = integrate.solve_ivp(rhs, (t0, t1), x, dense_output=True, events=events or None, **self._options)
         if sol.status == -1:
             raise FlatarmError(f"the stick-slip motion failed between {t0:g} and {t1:g} s: {sol.message}")
@@ -187,12 +212,19 @@ class StickSlipSolution:
         event.terminal, event.direction = True, 1
         return event
 
-    def _stop_event(self, j: int, sign: float):
-        """Slipping joint j's velocity coming back to zero (from the side it slips to)."""
+    def _stop_event(self, j: int, sign: float, start: float | None):
+        """Slipping joint j's velocity coming back to zero (from the side it slips to).
+
+        A joint that starts to slip from rest at ``start`` is counted as moving
+        there: its zero velocity at the start is not the event, so the root
+        finder looks for the next zero (a velocity that only touches zero
+        before turning back), or, if it goes the wrong way at once, finds the
+        start again (a stall: it then slips the other way).
+        """
         n = self.n
 
         def event(t, x):
-            return sign * x[n + j]
+            return 1.0 if t == start else sign * x[n + j]
 
         event.terminal, event.direction = True, -1
         return event
@@ -270,4 +302,4 @@ class StickSlipSolution:
         return x
 
 
-__all__ = ["MAX_RHS_CALLS", "MAX_SWITCHES", "StickSlipSolution"]
+__all__ = ["MAX_RHS_CALLS", "MAX_SWITCHES", "StickSlipSolution", "negligible_friction"]
