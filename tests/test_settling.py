@@ -63,7 +63,8 @@ def test_final_offset_within_5_percent_of_the_dead_band_of_an_exact_stick_slip_o
     dead_band = friction_nm / paper.arm.stiffness[0]  # half-width: |q| <= tau_c / k holds the joint
     assert abs(truth[2 + 3]) == 0.0 and abs(truth[2]) <= dead_band  # the reference did come to rest in the band
     assert abs(predicted) <= dead_band
-    # the issue's goal is 5 % of the dead band; measured: below 0.1 % (the smoothed friction before tf)
+    # the issue's goal is 5 % of the dead band; measured below 0.1 % while the motion before tf had a smoothed
+    # friction, 1.3e-8 of it since it has the exact one (issue 19: flatarm.stick_slip); the 1 % bound is kept
     assert abs(predicted - truth[2]) <= 0.01 * dead_band
 
 
