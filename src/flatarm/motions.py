@@ -34,9 +34,9 @@ from .stick_slip import MAX_RHS_CALLS, StickSlipSolution, negligible_friction
 
 #: Motion models by name, as ``evaluate(..., motion=...)`` and studies take them.
 MOTION_MODELS = ("closed-form", "ode", "servo")
-#: Most right-hand-side evaluations an ODE motion may take (a few seconds), :data:`flatarm.stick_slip.MAX_RHS_CALLS`:
-#: beyond, the joint torques make it too stiff for an explicit integrator, and it stops with an error instead of
-#: running for hours.
+# MAX_RHS_CALLS (from stick_slip, shared by the smooth and the stick-slip integrations): the most right-hand-side
+# evaluations an ODE motion may take (a few seconds); beyond, the joint torques make it too stiff for an explicit
+# integrator (or the span too long), and it stops with an error instead of running for hours.
 
 
 class _TooStiff(Exception):

@@ -187,7 +187,9 @@ def rest_offsets(motion, friction_nm: float) -> list[float]:
     One passive joint: the exact stick-slip decay from the motion's state at
     tf (:func:`coulomb_rest_angle`, with ``J_eff = 1 / (M^-1)_pp``).
     Several passive joints are coupled through the mass matrix and have no
-    such closed form: their angles at the motion's last time are returned.
+    such closed form: their angles at the motion's last time are returned
+    (the exact stick-slip motion of :class:`flatarm.motions.OdeMotion` has
+    them at rest there once every velocity is exactly zero).
     """
     arm = motion.arm
     n_a = arm.n_motors

@@ -32,7 +32,8 @@ from scipy import integrate
 from .errors import FlatarmError
 from .settling import StickSlipDecay
 
-#: Most right-hand-side evaluations of one motion (a few seconds), as for the smooth ODE motion.
+#: Most right-hand-side evaluations of one ODE motion, smooth (:class:`flatarm.motions.OdeMotion`) or stick-slip (a
+#: few seconds): beyond, the motion is refused instead of running for minutes.
 MAX_RHS_CALLS = 200_000
 #: Most stick or slip switches of one motion: each restarts the integrator (1 to 5 ms), so a few seconds.
 MAX_SWITCHES = 2_000
