@@ -46,7 +46,7 @@ def two_passive(paper):
     return replace(paper, arm=arm, q_start=(0.0, 0.0, 0.0), q_end=(paper.q_end[0], 0.0, 0.0))
 
 
-def test_issue_19_thirty_seconds_after_the_motion_rest_at_the_predicted_offset(prototype, tmp_path, capsys):
+def test_duration_thirty_seconds_after_the_motion_rest_at_the_predicted_offset(prototype, tmp_path, capsys):
     """`flatarm simulate --config <prototype with friction> --t-after 30` ran out of evaluations (exit 2)."""
     from flatarm.cli import main
     from flatarm.scenario import scenario_to_toml
@@ -93,7 +93,7 @@ def test_the_smoothed_friction_converges_to_the_exact_one(prototype):
 
 
 @pytest.mark.parametrize("friction_nm", [1e-300, 1e-14])
-def test_tiny_friction_is_the_frictionless_motion(paper, prototype, two_passive, friction_nm):
+def test_duration_tiny_friction_is_the_frictionless_motion(paper, prototype, two_passive, friction_nm):
     """A friction that never holds a joint: its velocity only touches zero (1e-14 N m stalled the two-passive arm
     there once; 1e-300 N m, below the integrator's resolution there, is integrated as none)."""
     for scenario in (paper, prototype, two_passive):
@@ -112,7 +112,7 @@ def _holding_torque_when_locked(plan, t):
 
 
 @pytest.mark.parametrize("preset", ["prototype", "paper"])
-def test_a_large_friction_locks_the_joint_and_a_smaller_one_does_not(preset):
+def test_duration_a_large_friction_locks_the_joint_and_a_smaller_one_does_not(preset):
     from flatarm import load_preset
 
     scenario = load_preset(preset)
@@ -209,7 +209,7 @@ def test_a_smoothing_asks_for_the_smoothed_model(prototype):
         OdeMotion(plan, joint_torques=with_friction(smoothing_rad_s=-1.0))
 
 
-def test_too_many_switches_are_refused_with_the_way_out(two_passive, monkeypatch):
+def test_duration_too_many_switches_are_refused_with_the_way_out(two_passive, monkeypatch):
     from flatarm import stick_slip
 
     monkeypatch.setattr(stick_slip, "MAX_SWITCHES", 5)

@@ -136,7 +136,7 @@ class Evaluation:
         """Where each passive joint comes to rest after the motion (rad).
 
         A linear (or stiffening) spring without friction brings it back to 0.
-        With Coulomb friction in the passive joint of a torque-driven arm, the
+        With exact Coulomb friction in the passive joint of a torque-driven arm, the
         exact stick-slip decay from the state at tf
         (:func:`flatarm.settling.rest_offsets`).  With friction and a
         stiffening spring together, or a servo drive with friction, no closed
@@ -152,7 +152,8 @@ class Evaluation:
             return self.motion.rest_offset.tolist()
         if "coulomb_friction" not in spec:
             return [0.0] * self.plan.arm.n_passive
-        if set(spec) == {"coulomb_friction"} and self.motion.method == "ode":
+        exact = not spec["coulomb_friction"].get("smoothing_rad_s")  # a smoothed friction has no dead band
+        if set(spec) == {"coulomb_friction"} and self.motion.method == "ode" and exact:
             return rest_offsets(self.motion, spec["coulomb_friction"]["torque_nm"])
         return self.result.q[-1, n_a:].tolist()
 
