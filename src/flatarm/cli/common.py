@@ -18,12 +18,21 @@ SCENARIO_QUANTITIES = ("stiffness", "natural_period", "tf", "damping_ratio", "da
 GRID_QUANTITIES = ("stiffness", "natural_period", "tf")
 
 
+#: A number as Python's float() reads it (no sign).
+_NUMBER = r"(?:(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?|inf(?:inity)?|nan)"
+#: A value that starts with a minus sign and is no option: ``-1e-3``, ``-0.3:0.3:7``, ``-0.3:-0.1``, ``-1,2``.
+NEGATIVE_VALUE = re.compile(rf"^-{_NUMBER}(?:[:,][-+]?{_NUMBER})*$", re.I)
+
+
 class Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line (exit status 2), and which reads ``-1e-3`` as a number."""
+    """An argument parser whose errors are one line (exit status 2), and which reads a value that starts with a
+    minus sign (``-1e-3``, a range ``-0.3:0.3:7``, ``-0.3:0.3``, a list ``-1,2``) as a value, not an option."""
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
-        self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|nan)$", re.I)
+        # argparse takes anything that starts with '-' for an option unless this matcher says it is a number;
+        # every sub-parser is a Parser (parser_class=Parser), so every command reads ranges as typed
+        self._negative_number_matcher = NEGATIVE_VALUE
 
     def error(self, message):
         self.exit(2, f"flatarm: error: {self.prog}: {message} (see {self.prog} --help)\n")
@@ -101,15 +110,38 @@ def servo_gains_from(args):
     return kp, kd
 
 
+def parse_interval(text: str, flag: str, what: str) -> tuple[float, float]:
+    """``(low, high)`` of a ``LOW:HIGH`` option, the one parser of every such option.
+
+    Parameters
+    ----------
+    text : str
+        The option's value, say ``"-0.3:0.3"``.
+    flag : str
+        The option, say ``"--robust-band"``, named in the error.
+    what : str
+        What the bounds are, with their unit and an example, named in the error.
+
+    Returns
+    -------
+    (float, float)
+        The two numbers as given; the library checks their range.
+    """
+    parts = text.split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        return float(parts[0]), float(parts[1])
+    except ValueError:
+        raise FlatarmError(f"{flag} = {text!r} must be LOW:HIGH, two numbers: {what}") from None
+
+
 def _robust_band(text: str, given):
     """``--robust-band LOW:HIGH`` as a RobustBand (with the scenario's caps, if it has a band already)."""
     from ..robust import RobustBand
 
-    try:
-        low, high = (float(x) for x in text.split(":"))
-    except ValueError:
-        raise FlatarmError(f"--robust-band = {text!r} must be LOW:HIGH, relative stiffness errors "
-                           "with -0.9 < LOW < 0 < HIGH < 10 (say -0.3:0.3)") from None
+    low, high = parse_interval(text, "--robust-band",
+                               "relative stiffness errors with -0.9 < LOW < 0 < HIGH < 10 (say -0.3:0.3)")
     return replace(given, low=low, high=high) if given else RobustBand(low, high)
 
 

@@ -6,7 +6,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..errors import FlatarmError
-from .common import add_scenario_options, print_json, print_summary, scenario_from_args
+from .common import add_scenario_options, parse_interval, print_json, print_summary, scenario_from_args
 
 
 def _numbers(text: str, flag: str) -> tuple[float, ...]:
@@ -15,17 +15,6 @@ def _numbers(text: str, flag: str) -> tuple[float, ...]:
     except ValueError:
         raise FlatarmError(f"{flag} = {text!r} must be numbers separated by commas, e.g. 0.3,0.1") from None
     return values
-
-
-def _range(text: str, flag: str, unit: str) -> tuple[float, float]:
-    """(low, high) of a ``LOW:HIGH`` option."""
-    parts = text.split(":")
-    if len(parts) != 2:
-        raise FlatarmError(f"{flag} = {text!r} must be LOW:HIGH ({unit}), e.g. 1e-3:1e-2")
-    try:
-        return float(parts[0]), float(parts[1])
-    except ValueError:
-        raise FlatarmError(f"{flag} = {text!r} must be LOW:HIGH ({unit}) with two numbers, e.g. 1e-3:1e-2") from None
 
 
 def _write_outputs(out: Path, scenario, result, summary: dict, degree: int) -> None:
@@ -58,8 +47,9 @@ def cmd_min_time(args) -> int:
     if args.degree < 0:
         raise FlatarmError(f"--degree = {args.degree} must be an integer >= 0 (free coefficients per flat output)")
     if args.stiffness_range:
-        result = min_time_over_stiffness(scenario, _range(args.stiffness_range, "--stiffness-range", "N m/rad"), limits,
-                                         extra_terms=args.degree)
+        stiffness_range = parse_interval(args.stiffness_range, "--stiffness-range",
+                                         "stiffnesses (N m/rad), say 1e-3:1e-2")
+        result = min_time_over_stiffness(scenario, stiffness_range, limits, extra_terms=args.degree)
     else:
         result = min_time(scenario, limits, extra_terms=args.degree)
     bound = None
@@ -94,7 +84,7 @@ def cmd_design(args) -> int:
     via_count = args.via_count if "via" in free else 0
     if "via" in free and via_count < 1:
         raise FlatarmError("--free via needs --via-count N (1 to 4): how many via points to search")
-    tf_range = _range(args.tf_range, "--tf-range", "s") if args.tf_range else None
+    tf_range = parse_interval(args.tf_range, "--tf-range", "motion times (s), say 0.3:0.6") if args.tf_range else None
     if "tf" not in free:
         tf_range = (scenario.tf, scenario.tf)
     result = design_search(scenario, objective=args.objective, tf_range=tf_range, workers=args.workers,
