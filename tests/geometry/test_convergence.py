@@ -147,5 +147,42 @@ def test_vanishing_motion_gives_a_clear_error(paper):
 
     from flatarm import evaluate
 
-    with pytest.raises(FlatarmError, match="did not converge .* rounding floor .* give a larger rtol"):
+    # the rounding floor (0.19 relative) is above every valid rtol: advising "a larger rtol" would be untrue
+    with pytest.raises(FlatarmError, match=r"did not converge .* rounding floor .* no rtol in \[1e-12, 0.1\] helps"):
         evaluate(replace(paper, q_start=(0.0, -1.0, 0.0), q_end=(1e-12, -1.0, 0.0)), equivalent=False)
+
+
+#: Samples a level may hold in the advice test: the rod's sixth level (2513 samples) is refused, the fifth is not.
+SMALL_SAMPLE_CAP = 2000
+
+
+def _quarter_turn_rod(t):
+    a = np.pi / 2 * t
+    return [np.stack([np.zeros((t.size, 2)), np.column_stack([np.cos(a), np.sin(a)])], axis=1)]
+
+
+def test_the_rtol_advised_when_samples_run_out_converges(monkeypatch):
+    """Issue 19: the advice names the rtol that stops at the error reached, and that rtol does (area pi/4)."""
+    import re
+
+    from flatarm.geometry import convergence
+
+    monkeypatch.setattr(convergence, "MAX_SAMPLES", SMALL_SAMPLE_CAP)
+    theta = lambda t: (np.pi / 2 * t)[:, None]  # noqa: E731
+    with pytest.raises(FlatarmError, match="more than 2000; an rtol >= ") as info:
+        converged_swept_area(_quarter_turn_rod, theta, 0.0, 1.0, rtol=1e-12)
+    advised = float(re.search(r"an rtol >= (\S+) ", str(info.value)).group(1))
+    res = converged_swept_area(_quarter_turn_rod, theta, 0.0, 1.0, rtol=advised)
+    assert res.rel_error <= advised
+    assert abs(res.area / (np.pi / 4) - 1) <= res.rel_error
+
+
+def test_no_rtol_is_advised_when_none_helps(paper):
+    """Issue 19: tf = 0.01 s spins the passive link ~4800 turns; the first level alone is over the sample cap,
+    whatever the rtol, so "give a larger rtol" (at rtol = 0.1, the largest) was untrue."""
+    from flatarm import evaluate
+
+    with pytest.raises(FlatarmError, match=r"rtol = 0.1: the links turn .* turns\).* no rtol in \[1e-12, 0.1\] "
+                                           r"helps: skip the swept area") as info:
+        evaluate(paper.with_changes(tf=0.01), equivalent=False, rtol=0.1)
+    assert "larger rtol" not in str(info.value)

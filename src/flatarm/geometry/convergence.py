@@ -42,6 +42,14 @@ TIME_BLEND = 0.5
 MIN_SAMPLES = 16
 
 
+#: Loosest relative tolerance of a swept area; :func:`converged_swept_area` refuses a larger one.
+MAX_RTOL = 0.1
+
+
+class SamplingLimitError(FlatarmError):
+    """A grid would need more than :data:`MAX_SAMPLES` samples: the links turn too far for the angle step."""
+
+
 @dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
 class ConvergedArea:
     """A swept area converged in the sampling of a continuous motion.
@@ -114,9 +122,9 @@ class RotationProbe:
         s = s / max(s[-1], 1e-300) + TIME_BLEND * np.linspace(0.0, 1.0, s.size)
         n = max(min_samples, int(math.ceil((1 + TIME_BLEND) * total / angle_step)) + 1)
         if n > MAX_SAMPLES:
-            raise FlatarmError(f"the motion needs {n} samples per link for an angle step of {angle_step:.3g} rad, "
-                               f"more than {MAX_SAMPLES}: give a larger rtol (swept-area tolerance; valid "
-                               f"rtol in [1e-12, 0.1], this motion needs a looser one)")
+            raise SamplingLimitError(f"the links turn {total:.3g} rad ({total / (2 * math.pi):.3g} turns), which "
+                                     f"needs {n} samples per link for an angle step of {angle_step:.3g} rad, more "
+                                     f"than {MAX_SAMPLES}")
         times = np.interp(np.linspace(s[0], s[-1], n), s, self.t)
         if self.turning.size == 0:
             return times
@@ -205,15 +213,21 @@ def converged_swept_area(
     >>> abs(res.area / (np.pi / 4) - 1) < 1e-6
     True
     """
-    if isinstance(rtol, bool) or not (isinstance(rtol, (int, float)) and 1e-12 <= rtol <= 0.1):
-        raise FlatarmError(f"rtol = {rtol!r} must be a number in [1e-12, 0.1] (relative tolerance of the swept area)")
+    if isinstance(rtol, bool) or not (isinstance(rtol, (int, float)) and 1e-12 <= rtol <= MAX_RTOL):
+        raise FlatarmError(f"rtol = {rtol!r} must be a number in [1e-12, {MAX_RTOL:g}] (relative tolerance of the "
+                           "swept area)")
     if not (math.isfinite(t0) and math.isfinite(t1) and t1 > t0):
         raise FlatarmError(f"the time span [{t0!r}, {t1!r}] must be finite with t1 > t0 (s)")
     probe = RotationProbe(theta, t0, t1)
     levels, prev = [], None
     step = float(INITIAL_ANGLE_STEP if angle_step is None else angle_step)
+    err = math.inf  # the error estimate of the last level; none before two levels
     for level in range(max_levels):
-        region, samples = _per_link_region(outlines_at, probe, step, chain, check, engine, MIN_SAMPLES * 2 ** level)
+        try:
+            region, samples = _per_link_region(outlines_at, probe, step, chain, check, engine,
+                                               MIN_SAMPLES * 2 ** level)
+        except SamplingLimitError as exc:
+            raise FlatarmError(f"swept area at rtol = {rtol:g}: {exc}; {_advice(err)}") from None
         levels.append((samples, region.area))
         if prev is not None:
             diff = region.area - prev
@@ -229,7 +243,28 @@ def converged_swept_area(
     floor = region.rounding_error / max(region.area, 1e-300)
     raise FlatarmError(f"swept area did not converge to rtol = {rtol:g} in {max_levels} levels "
                        f"(last estimates {levels[-2][1]:.8g}, {levels[-1][1]:.8g} m^2; rounding floor {floor:.2g} "
-                       "relative: the links barely move against their size); give a larger rtol")
+                       f"relative: the links barely move against their size); {_advice(err)}")
 
 
-__all__ = ["AREA_RTOL", "ConvergedArea", "RotationProbe", "converged_swept_area", "MIN_SAMPLES"]
+def _round_up(x: float) -> float:
+    """``x > 0`` rounded up to two significant digits, so that the tolerance printed is never below ``x``."""
+    unit = 10.0 ** (math.floor(math.log10(x)) - 1)
+    return math.ceil(x * (1 + 1e-9) / unit) * unit
+
+
+def _advice(err: float) -> str:
+    """What to do when the area stops short of its tolerance, having reached the relative error ``err``.
+
+    An rtol of ``err`` (or more) would have stopped at the level that reached it, so that is the advice when it is
+    a valid tolerance; when it is not (or no level had an estimate yet) no tolerance helps, and saying "a larger
+    rtol" would send the user round in circles.
+    """
+    if err <= MAX_RTOL:
+        return f"an rtol >= {_round_up(err):.2g} (at most {MAX_RTOL:g}) stops at the error reached"
+    reached = "no estimate of its error was reached" if math.isinf(err) else f"the error reached is {err:.2g}"
+    return (f"{reached} and no rtol in [1e-12, {MAX_RTOL:g}] helps: skip the swept area (--no-area, area=False) or "
+            "make the motion move less (a longer tf turns the passive link less)")
+
+
+__all__ = ["AREA_RTOL", "ConvergedArea", "MAX_RTOL", "RotationProbe", "SamplingLimitError", "converged_swept_area",
+           "MIN_SAMPLES"]
