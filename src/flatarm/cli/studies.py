@@ -19,6 +19,23 @@ def _grid(text: str | None, flag: str):
     return values[0], values[-1], len(values)
 
 
+#: Longest checkpoint interval (s): a day; beyond it an interruption may lose a day of points, which no user
+#: asking for checkpoints means.
+MAX_CHECKPOINT_S = 86400.0
+
+
+def _checkpoint(args) -> float:
+    """``--checkpoint`` (s), refused unless a finite interval in [0, MAX_CHECKPOINT_S]: a NaN or infinite one
+    would never rewrite the result before the end, and a negative one means nothing."""
+    from ..errors import FlatarmError
+
+    value = args.checkpoint
+    if not 0 <= value <= MAX_CHECKPOINT_S:  # False for NaN too
+        raise FlatarmError(f"--checkpoint = {value!r} must be seconds in [0, {MAX_CHECKPOINT_S:g}] between rewrites "
+                           "of the result file (0: after every chunk)")
+    return value
+
+
 def cmd_paper(args) -> int:
     """`flatarm paper`: the reproduction of the paper (or `--redraw` from saved data)."""
     from ..paper import load_paper_data, reproduce_paper, write_report
@@ -26,11 +43,12 @@ def cmd_paper(args) -> int:
     if args.redraw:
         path = write_report(load_paper_data(args.out), args.out)
     else:
+        write_every = _checkpoint(args)
         progress = progress_for(args, "map")
         path = reproduce_paper(args.out, damping_model=args.damping_model, quick=args.quick,
                                map_tf=_grid(args.map_tf, "map-tf"), map_period=_grid(args.map_period, "map-period"),
                                workers=args.workers, scheduler=args.scheduler, resume=args.resume, progress=progress,
-                               measured=args.measured)
+                               measured=args.measured, write_every=write_every)
     if not args.quiet:
         print(f"wrote {path}")
     return 0
@@ -39,10 +57,11 @@ def cmd_paper(args) -> int:
 def _run_study(study, args) -> int:
     from ..batch import STATUS_FAILED, run_study
 
+    write_every = _checkpoint(args)
     progress = progress_for(args, study.name)
     try:
         ds = run_study(study, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-                       progress=progress, write_every=args.checkpoint)
+                       progress=progress, write_every=write_every)
     finally:
         if progress is not None:
             progress.close()

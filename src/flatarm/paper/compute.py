@@ -60,7 +60,8 @@ def _grid(given, default, quick: bool) -> np.ndarray:
 
 def compute_paper(out: str | Path, *, damping_model: str = "exact", quick: bool = False,
                   map_tf=None, map_period=None, workers: int | None = None, scheduler: str | None = None,
-                  resume: bool = False, progress=None, measured: str | Path | None = None) -> PaperData:
+                  resume: bool = False, progress=None, measured: str | Path | None = None,
+                  write_every: float = 1.0) -> PaperData:
     """Run every study of the paper and save the data under ``out/data``.
 
     Parameters
@@ -80,6 +81,9 @@ def compute_paper(out: str | Path, *, damping_model: str = "exact", quick: bool 
         (e.g. :class:`flatarm.cli.common.Progress`).
     measured : path, optional
         Folder of measured prototype runs (see :mod:`flatarm.bench.runs`).
+    write_every : float
+        The map's result file is rewritten at most every this many seconds (s; see
+        :func:`flatarm.batch.run_study`).
     """
     data_dir = Path(out) / "data"
     data_dir.mkdir(parents=True, exist_ok=True)
@@ -109,7 +113,7 @@ def compute_paper(out: str | Path, *, damping_model: str = "exact", quick: bool 
         map_path.unlink()
     map_ds = saved(period_time_map(paper, _grid(map_tf, MAP_TF, quick), _grid(map_period, MAP_PERIOD, quick),
                                    out=map_path, workers=workers, scheduler=scheduler, resume=resume,
-                                   progress=progress), "map")
+                                   write_every=write_every, progress=progress), "map")
     step("tables 2, 6 and the sampling check")
     extra = {"format": DATA_FORMAT, "table2": table2_rows(paper), "one_dof_area_m2": one_dof_area(proto),
              "sampling": sampling_table(paper), "damping_model": damping_model}

@@ -98,8 +98,10 @@ def motion_time_study(scenario: Scenario, tf_values=FIGURE8_TF, **kw):
 
 def period_time_map(scenario: Scenario, tf_values, period_values, *, out, rtol: float = AREA_RTOL,
                     workers: int | None = None, scheduler: str | None = None, resume: bool = False,
-                    progress=None, chunk_size: int = 8):
+                    progress=None, chunk_size: int = 8, write_every: float = 1.0):
     """Section 5: torque cost and swept area over (tf, T) (Figure 12), with the valley of minima.
+
+    ``out`` is rewritten at most every ``write_every`` seconds (see :func:`flatarm.batch.run_study`).
 
     The valley: for every T the tf minimising the area (``tf_at_min``) and
     for every tf the T (``natural_period_at_min``), refined by a parabola through the
@@ -107,7 +109,8 @@ def period_time_map(scenario: Scenario, tf_values, period_values, *, out, rtol: 
     """
     study = Study(scenario=scenario, parameters={"natural_period": tuple(period_values), "tf": tuple(tf_values)},
                   outputs=MAP_OUTPUTS, rtol=rtol, chunk_size=chunk_size, name="period-time-map")
-    ds = run_study(study, out, workers=workers, scheduler=scheduler, resume=resume, progress=progress)
+    ds = run_study(study, out, workers=workers, scheduler=scheduler, resume=resume, progress=progress,
+                   write_every=write_every)
     return add_valley(ds)
 
 
