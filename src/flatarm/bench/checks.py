@@ -8,14 +8,18 @@ a thousand times too long: a wrong unit) with a message naming the file.
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import MeasurementError
 from .pose import rigid_fit
-from .readers import MarkerTrack
+
+if TYPE_CHECKING:  # the readers call the checks: no import of them at run time
+    from .readers import MarkerTrack
 
 #: Spike rejection: threshold in robust standard deviations of the second differences.
 SPIKE_SIGMAS = 8.0
@@ -25,6 +29,14 @@ OUTLIER_FRAME_FACTOR = 10.0
 RIGID_FIT_LIMIT = 0.05
 #: Largest ratio between the measured and the planned duration of the motor's move.
 TIME_SCALE_LIMIT = 3.0
+#: Largest ratio between the measured and the planned range of the motor's angle: a real motor follows its plan
+#: within 5 % even with the spring off by -50 % to +100 % or the passive inertia by +-50 % (synthetic runs); a wrong
+#: unit is off by 2 pi (rev and rad), 57.3 (deg and rad) or counts_per_rev / 360 (counts read as degrees).
+MOVE_RATIO_LIMIT = 2.0
+#: Largest gap (in sample periods) between the start or end of the motion and a record's first or last sample:
+#: the rest-to-rest plan barely moves in its first and last few milliseconds, which padding with the rest poses
+#: then covers.
+EDGE_PERIODS = 3.0
 
 
 def reject_spikes(angle: np.ndarray, step: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -106,4 +118,76 @@ def check_time_spans(path: Path, t_enc: np.ndarray, t_cam: np.ndarray) -> None:
                                "check the time columns' units (t [s] or t [ms])")
 
 
-__all__ = ["check_rigid_fit", "check_time_scale", "check_time_spans", "drop_outlier_frames", "reject_spikes"]
+def check_angle_unit(path: Path, column: str, unit: str, written: np.ndarray, angle: np.ndarray,
+                     planned_range: float, counts_per_rev: float | None = None) -> None:
+    """Refuse a motor angle whose range is far from the plan's: a column in the wrong unit (say encoder counts
+    under ``angle [deg]``), or a scenario that is not the plan that was run.
+
+    Parameters
+    ----------
+    path : Path
+        The encoder file, named in the error.
+    column, unit : str
+        The column's name and its declared unit.
+    written : ndarray (N,)
+        The values as written in the file.
+    angle : ndarray (N,)
+        The same read in that unit (rad).
+    planned_range : float
+        Range (max - min) of the plan's motor angle over the motion (rad); 0 skips the check (no planned move).
+    counts_per_rev : float, optional
+        The run's encoder resolution, to say what the values give read as counts.
+    """
+    measured = float(np.ptp(angle))
+    if planned_range <= 0 or 1 / MOVE_RATIO_LIMIT <= measured / planned_range <= MOVE_RATIO_LIMIT:
+        return
+    looks = _what_the_values_look_like(written, unit, measured / planned_range, planned_range, counts_per_rev)
+    raise MeasurementError(f"{path}: column {column!r} [{unit}]: the motor moves {measured:.4g} rad "
+                           f"({float(np.ptp(written)):.4g} {unit} as written), {measured / planned_range:.3g} times the "
+                           f"plan's {planned_range:.4g} rad: {looks}; check the column's unit and that the scenario "
+                           "is the plan that was run")
+
+
+def _what_the_values_look_like(written: np.ndarray, unit: str, ratio: float, planned_range: float,
+                               counts_per_rev: float | None) -> str:
+    """A phrase saying which unit the values fit: counts (integers), degrees or radians, or none."""
+    span = float(np.ptp(written))
+    if unit == "counts":
+        return (f"[encoder] counts_per_rev = {counts_per_rev:g} in run.toml looks wrong: about "
+                f"{span * 2 * math.pi / planned_range:.4g} would give the plan's move")
+    if span >= 100 and np.all(written == np.round(written)):
+        fits = (f"at counts_per_rev = {counts_per_rev:g} they give {span / counts_per_rev * 2 * math.pi:.4g} rad): "
+                "name the column 'counts'") if counts_per_rev else \
+            "): name the column 'counts' and give [encoder] counts_per_rev in run.toml"
+        return f"they look like encoder counts (whole numbers spanning {span:.6g}{'; ' if counts_per_rev else ''}{fits}"
+    for other, factor in (("rad", 1.0), ("deg", math.pi / 180)):
+        if other != unit and 1 / MOVE_RATIO_LIMIT <= span * factor / planned_range <= MOVE_RATIO_LIMIT:
+            return f"they look like {'radians' if other == 'rad' else 'degrees'}: write the column as [{other}]"
+    return f"they fit no angle unit ({ratio:.3g} times too {'large' if ratio > 1 else 'small'})"
+
+
+def check_motion_covered(path: Path, t: np.ndarray, tf: float, clock: str) -> None:
+    """Refuse a record that does not cover the motion ``[0, tf]`` on the trigger's clock.
+
+    Parameters
+    ----------
+    path : Path
+        The record's file, named in the error.
+    t : ndarray (N,)
+        Its sample times on the trigger's clock (s), increasing.
+    tf : float
+        The motion time (s).
+    clock : str
+        How ``t`` was put on the trigger's clock, named in the error (say "camera time minus an offset of 0 s").
+    """
+    edge = EDGE_PERIODS * float(np.median(np.diff(t)))
+    if t[0] <= edge and t[-1] >= tf - edge:
+        return
+    overlap = "does not overlap it" if t[0] > tf or t[-1] < 0 else "covers only part of it"
+    raise MeasurementError(f"{path}: the samples span {t[0]:.4g} to {t[-1]:.4g} s on the trigger's clock ({clock}), "
+                           f"the motion 0 to {tf:.4g} s: the record {overlap} (at most {edge:.3g} s may be missing "
+                           "at either end); check the time column and [timing] in run.toml")
+
+
+__all__ = ["check_angle_unit", "check_motion_covered", "check_rigid_fit", "check_time_scale", "check_time_spans", "drop_outlier_frames",
+           "reject_spikes"]

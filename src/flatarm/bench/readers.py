@@ -13,21 +13,32 @@ from ..io import read_csv_table
 from .camera import Calibration
 
 
-def read_encoder(path: str | Path, *, counts_per_rev: float | None = None, offset: float = 0.0):
-    """Times (N,) and motor angle (N,) (s, rad) from ``t, counts`` or ``t, angle`` columns (units honoured)."""
+def read_encoder(path: str | Path, *, counts_per_rev: float | None = None, offset: float = 0.0,
+                 planned_range: float | None = None):
+    """Times (N,) and motor angle (N,) (s, rad) from ``t, counts`` or ``t, angle`` columns (units honoured).
+
+    With ``planned_range`` (the range of the plan's motor angle, rad), a record whose range is far from it is
+    refused (:func:`flatarm.bench.checks.check_angle_unit`): encoder counts under ``angle [deg]``, say.
+    """
+    from .checks import check_angle_unit
+
     table = read_csv_table(path, what="encoder data")
     if not table.has("t"):
         raise MeasurementError(f"{path}: missing column 't'; need t and counts or angle")
     t = table.column("t", "time", "s")
     if table.has("angle"):
-        angle = table.column("angle", "angle", "rad")
+        column, angle = "angle", table.column("angle", "angle", "rad")
     elif table.has("counts"):
         if not counts_per_rev:
             raise MeasurementError(f"{path}: a counts column needs [encoder] counts_per_rev in run.toml")
-        angle = table.column("counts", "counts", "counts") / counts_per_rev * 2 * math.pi
+        column, angle = "counts", table.column("counts", "counts", "counts") / counts_per_rev * 2 * math.pi
     else:
         raise MeasurementError(f"{path}: missing column 'counts' or 'angle'")
     table.check_increasing(t)
+    if planned_range is not None:
+        i = table.names.index(column)
+        check_angle_unit(Path(path), column, table.units[i] or ("rad" if column == "angle" else "counts"),
+                         table.data[:, i], angle, planned_range, counts_per_rev)
     return t, angle + offset
 
 

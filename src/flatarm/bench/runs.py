@@ -23,7 +23,7 @@ A measured run is a folder::
     link = 2                       # the link carrying the three markers (1-based)
     positions_link_m = [[0.02, 0.005], [0.05, -0.005], [0.075, 0.0]]   # in that link's frame
     [timing]
-    align = "xcorr"                # or "trigger": camera time already on the trigger's clock
+    align = "xcorr"                # camera clock found (any origin), or "trigger": camera time on the trigger's clock
     camera_offset_s = 0.0          # with "trigger": camera time minus trigger time
 
 ``calibration.toml``: see :mod:`flatarm.bench.camera`.
@@ -46,7 +46,8 @@ from ..errors import MeasurementError
 from ..io import read_toml
 from ..schema import RunFile, validated
 from .camera import read_calibration
-from .checks import check_rigid_fit, check_time_scale, check_time_spans, drop_outlier_frames, reject_spikes
+from .checks import (check_motion_covered, check_rigid_fit, check_time_scale, check_time_spans, drop_outlier_frames,
+                     reject_spikes)
 from .clock import estimate_camera_offset
 from .pose import rigid_fit
 from .readers import MarkerTrack, read_encoder, read_markers
@@ -120,7 +121,8 @@ def load_run(folder: str | Path, *, arm_file: str | Path | None = None, interpol
     _check_plan(cfg, scenario, where)
     encoder_file, markers_file = folder / cfg.run.encoder, folder / cfg.run.markers
     t_enc, motor = read_encoder(encoder_file, counts_per_rev=cfg.encoder.counts_per_rev,
-                                offset=cfg.encoder.angle_offset_rad)
+                                offset=cfg.encoder.angle_offset_rad,
+                                planned_range=_planned_motor_range(scenario) if cfg.run.kind == "driven" else None)
     calibration = read_calibration(folder / cfg.run.calibration) if cfg.run.calibration else None
     track = read_markers(markers_file, calibration, interpolate_gaps=interpolate_gaps)
     for name, count in ((encoder_file, t_enc.size), (markers_file, track.t.size)):
@@ -138,9 +140,30 @@ def load_run(folder: str | Path, *, arm_file: str | Path | None = None, interpol
     check_time_spans(markers_file, t_enc, track.t)
     run = Run(folder, scenario, t_enc, motor, track, link, local, angle, origin, residual, cfg.timing.align,
               cfg.timing.camera_offset_s, cfg.run.kind, int(spikes.size), outliers)
-    if cfg.timing.align == "xcorr" and cfg.run.kind == "driven":
-        run = replace(run, camera_offset=estimate_camera_offset(run))
+    if cfg.run.kind == "driven":
+        run = _aligned_and_covered(run, encoder_file, markers_file)
     return run
+
+
+def _aligned_and_covered(run: Run, encoder_file: Path, markers_file: Path) -> Run:
+    """The camera aligned (by cross-correlation, unless on the trigger's clock), then both records checked to cover
+    the motion: a camera clock 10 s late is found and corrected; a record that misses the motion is refused."""
+    tf = run.scenario.tf
+    check_motion_covered(encoder_file, run.t_enc, tf, "encoder time")
+    if run.align == "xcorr":
+        run = replace(run, camera_offset=estimate_camera_offset(run))
+        clock = f"camera time minus the offset {run.camera_offset:.6g} s found by cross-correlation"
+    else:
+        clock = f"camera time minus [timing] camera_offset_s = {run.camera_offset:g} s"
+    check_motion_covered(markers_file, run.markers.t - run.camera_offset, tf, clock)
+    return run
+
+
+def _planned_motor_range(scenario) -> float:
+    """Range (max - min) of the plan's motor angle over the motion (rad); sampled, as the check it feeds only
+    tells a factor of 2 from 1."""
+    t = np.linspace(0.0, scenario.tf, 2001)
+    return float(np.ptp(scenario.plan().q(t)[:, 0]))
 
 
 def _check_plan(cfg, scenario, where: str) -> None:
