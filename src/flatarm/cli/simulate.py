@@ -137,66 +137,79 @@ def register(sub) -> None:
     register_explore(sub)
 
 
-def _compared_motion(args, scenario, model: str):
-    """The motion ``--compare`` names, drawn beside the scenario's, and its label."""
-
-    from ..evaluate import EquivalentArmMotion
-    from ..motions import make_motion
+def _compared_scenario(args, scenario):
+    """The scenario ``--compare`` names (None for the equivalent arm) and its label."""
     from ..scenario import load_scenario
 
     what = args.compare
     if what == "equivalent":
-        return EquivalentArmMotion.of(scenario.arm, scenario.q_start, scenario.q_end, scenario.tf), \
-            "equivalent fully actuated arm"
+        return None, "equivalent fully actuated arm"
     if what in ("plain", "robust1", "robust2", "robust3"):
         order = 0 if what == "plain" else int(what[-1])
         other = scenario.with_robustness(order, drive=args.drive)
-        return make_motion(other.plan(), model, t_after=args.t_after), \
-            "plain flat plan" if order == 0 else other.plan_label
+        return other, "plain flat plan" if order == 0 else other.plan_label
     path = Path(what)
     if path.suffix != ".toml" or not path.is_file():
         raise FlatarmError(f"--compare = {what!r} must be equivalent, plain, robust1, robust2, robust3 or an "
                            "existing scenario file (.toml)")
-    return make_motion(load_scenario(path).plan(), model, t_after=args.t_after), path.stem
+    return load_scenario(path), path.stem
 
 
 def cmd_animate(args) -> int:
-    """`flatarm animate`: the arm moving, as GIF or MP4 (beside a second motion with ``--compare``)."""
+    """`flatarm animate`: the arm moving and settling after tf, as GIF or MP4 (beside a second motion with
+    ``--compare``)."""
+    from ..evaluate import EquivalentArmMotion
     from ..motions import make_motion
-    from ..plotting.animation import animate
+    from ..plotting.animation import DEFAULT_SPEED, animate, default_settle_time
     from .common import progress_for
 
     scenario = scenario_from_args(args)
+    compared, label = _compared_scenario(args, scenario) if args.compare else (None, None)
+    tf = max(scenario.tf, compared.tf if compared is not None else 0.0)
+    t_after = default_settle_time(scenario.arm, tf) if args.t_after is None else args.t_after
+    if not (t_after >= 0 and t_after < float("inf")):
+        raise FlatarmError(f"--t-after = {t_after!r} s must be >= 0 (the time shown after tf)")
+    t_end = tf + t_after
     model = "servo" if args.drive == "servo" else "closed-form"
-    motions = [make_motion(scenario.plan(), model, t_after=args.t_after)]
+    # every motion is simulated to the same last time, so none is drawn past the end of its solution
+    motion_of = lambda s: make_motion(s.plan(), model, t_after=t_end - s.tf,  # noqa: E731
+                                      gravity_m_s2=s.gravity_m_s2)
+    motions = [motion_of(scenario)]
     labels = None
     if args.compare:
-        other, label = _compared_motion(args, scenario, model)
-        motions.append(other)
+        motions.append(motion_of(compared) if compared is not None else
+                       EquivalentArmMotion.of(scenario.arm, scenario.q_start, scenario.q_end, scenario.tf))
         labels = [scenario.plan_label, label]
+    speed = DEFAULT_SPEED if args.speed is None and args.duration is None else args.speed
     progress = progress_for(args, "frames")
     try:
-        result = animate(motions, args.out, labels=labels, obstacles=scenario.obstacles,
-                         t_end=max(scenario.tf, getattr(motions[-1], "tf", scenario.tf)) + args.t_after,
-                         fps=args.fps, duration=args.duration, size=(args.width, args.height), progress=progress)
+        result = animate(motions, args.out, labels=labels, obstacles=scenario.obstacles, t_end=t_end, fps=args.fps,
+                         duration=args.duration, speed=speed, size=(args.width, args.height), progress=progress)
     finally:
         if progress is not None:
             progress.close()
     if not args.quiet:
-        print(f"wrote {result.path} ({len(result.frame_times)} frames)")
+        print(f"wrote {result.path} ({len(result.frame_times)} frames, 0 to {t_end:.3g} s of motion)")
     return 0
 
 
 def register_animate(sub) -> None:
     """The ``animate`` sub-command."""
-    p = sub.add_parser("animate", help="the arm moving, its swept region growing, as GIF or MP4")
+    from ..plotting.animation import DEFAULT_SPEED, SETTLE_MAX_TF, SETTLE_PERIODS
+
+    p = sub.add_parser("animate", help="the arm moving and settling, its swept region growing, as GIF or MP4")
     add_scenario_options(p)
     p.add_argument("--drive", choices=("torque", "servo"), default="torque", help="how the motors are driven")
     p.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
-    p.add_argument("--duration", type=float, default=None,
-                   help="playback length (s); default real time; longer plays the motion slowed down")
-    p.add_argument("--t-after", type=float, default=0.0, help="also show this long past tf (s)")
-    p.add_argument("--width", type=int, default=720, help="width (px)")
+    speed = p.add_mutually_exclusive_group()
+    speed.add_argument("--speed", type=float, default=None,
+                       help=f"playback speed: seconds of motion per second of video (default {DEFAULT_SPEED:g}; "
+                            "0.25: slow motion, 1: real time)")
+    speed.add_argument("--duration", type=float, default=None, help="playback length (s), instead of --speed")
+    p.add_argument("--t-after", type=float, default=None,
+                   help=f"also show this long past tf (s); default {SETTLE_PERIODS:g} natural periods (at most "
+                        f"{SETTLE_MAX_TF:g} tf): the settling")
+    p.add_argument("--width", type=int, default=720, help="width of a panel (px)")
     p.add_argument("--height", type=int, default=560, help="height (px)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.add_argument("--compare", default=None, metavar="WHAT",
