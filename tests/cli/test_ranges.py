@@ -89,8 +89,11 @@ def test_robustness_with_separate_words_equals_with_equals_sign(capsys):
     (["design", "--preset", "paper-cell", "--tf-range", "-0.3:0.6"], "tf range = [-0.3, 0.6] s"),
     (["simulate", "--drive", "servo", "--servo-gains", "-1,2"], "--servo-gains = '-1,2' must be KP,KD"),
     (["simulate", "--robust-band", "-0.95:0.3"], "robustness band = [-0.95, 0.3]"),
-    (["simulate", "--robust-band", "-0.3"], "--robust-band = '-0.3' must be LOW:HIGH, two numbers"),
-    (["design", "--preset", "paper-cell", "--tf-range", "-0.3:0.4:0.5"], "--tf-range = '-0.3:0.4:0.5' must be LOW"),
+    (["simulate", "--robust-band", "-0.3"], "--robust-band = '-0.3' must be LOW:HIGH (relative stiffness errors"),
+    (["design", "--preset", "paper-cell", "--tf-range", "-0.3:0.4:0.5"],
+     "--tf-range = '-0.3:0.4:0.5' must be LOW:HIGH (s), two numbers such as 0.3:0.6"),
+    (["min-time", "--stiffness-range", "-1e-3"], "--stiffness-range = '-1e-3' must be LOW:HIGH (N m/rad), two "
+                                                 "numbers such as 1e-3:1e-2"),
 ])
 def test_the_value_reaches_its_check(capsys, argv, message):
     """A negative value is no longer refused by argparse but by the check that knows its range."""
@@ -101,10 +104,10 @@ def test_the_value_reaches_its_check(capsys, argv, message):
 
 @pytest.mark.parametrize("text, expected", [("-0.3:0.3", (-0.3, 0.3)), ("1e-3:1e-2", (1e-3, 1e-2))])
 def test_parse_interval(text, expected):
-    assert parse_interval(text, "--x", "what") == expected
+    assert parse_interval(text, "--x", "s", "1:2") == expected
 
 
 @pytest.mark.parametrize("text", ["0.3", "a:b", "1:2:3", ""])
 def test_parse_interval_refuses(text):
-    with pytest.raises(FlatarmError, match=r"--x = .* must be LOW:HIGH, two numbers: what"):
-        parse_interval(text, "--x", "what")
+    with pytest.raises(FlatarmError, match=r"--x = .* must be LOW:HIGH \(s\), two numbers such as 1:2"):
+        parse_interval(text, "--x", "s", "1:2")

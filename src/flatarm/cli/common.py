@@ -110,7 +110,7 @@ def servo_gains_from(args):
     return kp, kd
 
 
-def parse_interval(text: str, flag: str, what: str) -> tuple[float, float]:
+def parse_interval(text: str, flag: str, unit: str, example: str) -> tuple[float, float]:
     """``(low, high)`` of a ``LOW:HIGH`` option, the one parser of every such option.
 
     Parameters
@@ -119,8 +119,10 @@ def parse_interval(text: str, flag: str, what: str) -> tuple[float, float]:
         The option's value, say ``"-0.3:0.3"``.
     flag : str
         The option, say ``"--robust-band"``, named in the error.
-    what : str
-        What the bounds are, with their unit and an example, named in the error.
+    unit : str
+        What the bounds are (their unit, any range), named in the error.
+    example : str
+        A valid value, named in the error.
 
     Returns
     -------
@@ -133,15 +135,15 @@ def parse_interval(text: str, flag: str, what: str) -> tuple[float, float]:
             raise ValueError
         return float(parts[0]), float(parts[1])
     except ValueError:
-        raise FlatarmError(f"{flag} = {text!r} must be LOW:HIGH, two numbers: {what}") from None
+        raise FlatarmError(f"{flag} = {text!r} must be LOW:HIGH ({unit}), two numbers such as {example}") from None
 
 
 def _robust_band(text: str, given):
     """``--robust-band LOW:HIGH`` as a RobustBand (with the scenario's caps, if it has a band already)."""
     from ..robust import RobustBand
 
-    low, high = parse_interval(text, "--robust-band",
-                               "relative stiffness errors with -0.9 < LOW < 0 < HIGH < 10 (say -0.3:0.3)")
+    low, high = parse_interval(text, "--robust-band", "relative stiffness errors, -0.9 < LOW < 0 < HIGH < 10",
+                               "-0.3:0.3")
     return replace(given, low=low, high=high) if given else RobustBand(low, high)
 
 

@@ -47,8 +47,7 @@ def cmd_min_time(args) -> int:
     if args.degree < 0:
         raise FlatarmError(f"--degree = {args.degree} must be an integer >= 0 (free coefficients per flat output)")
     if args.stiffness_range:
-        stiffness_range = parse_interval(args.stiffness_range, "--stiffness-range",
-                                         "stiffnesses (N m/rad), say 1e-3:1e-2")
+        stiffness_range = parse_interval(args.stiffness_range, "--stiffness-range", "N m/rad", "1e-3:1e-2")
         result = min_time_over_stiffness(scenario, stiffness_range, limits, extra_terms=args.degree)
     else:
         result = min_time(scenario, limits, extra_terms=args.degree)
@@ -84,7 +83,7 @@ def cmd_design(args) -> int:
     via_count = args.via_count if "via" in free else 0
     if "via" in free and via_count < 1:
         raise FlatarmError("--free via needs --via-count N (1 to 4): how many via points to search")
-    tf_range = parse_interval(args.tf_range, "--tf-range", "motion times (s), say 0.3:0.6") if args.tf_range else None
+    tf_range = parse_interval(args.tf_range, "--tf-range", "s", "0.3:0.6") if args.tf_range else None
     if "tf" not in free:
         tf_range = (scenario.tf, scenario.tf)
     result = design_search(scenario, objective=args.objective, tf_range=tf_range, workers=args.workers,
