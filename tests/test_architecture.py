@@ -16,7 +16,7 @@ LAYERS = [
     ("dynamics", {"closed_form", "dynamics", "motions", "servo", "integration", "settling", "gravity"}),
     ("geometry", {"geometry"}),
     ("scenario", {"scenario"}),
-    ("studies", {"evaluate", "executors", "batch", "valley", "mintime", "design", "robustness"}),
+    ("studies", {"evaluate", "executors", "batch", "valley", "mintime", "design", "design_scaling", "robustness"}),
     ("bench", {"bench"}),
     ("drawing", {"plotting", "outputs"}),
     ("paper", {"paper"}),

@@ -117,11 +117,17 @@ def test_obstacle_on_the_start_pose_is_refused(cell):
     (["--preset", "paper-cell", "--free", "k3,mass"], "must name some of k3"),
     (["--preset", "paper-cell", "--tf-range", "0.5"], "--tf-range = '0.5' must be LOW:HIGH (s)"),
     (["--preset", "paper-cell", "--tf-range", "0.6:0.3"], "must be 0 < low <= high"),
+    # --free is authoritative: an option the search would ignore is refused
+    (["--preset", "paper-cell", "--via-count", "2"], "--via-count = 2 needs via in --free"),
+    (["--preset", "paper-cell", "--stiffness", "1e-3"], "--stiffness = 0.001: flatarm design chooses the spring"),
+    (["--preset", "paper-cell", "--natural-period", "0.7"], "--natural-period = 0.7: flatarm design chooses"),
+    (["--preset", "paper-cell", "--free", "k3", "--tf-range", "0.3:0.5"], "--tf-range = '0.3:0.5' needs tf in --free"),
+    (["--preset", "paper-cell", "--tf", "0.5", "--tf-range", "0.3:0.5"], "--tf = 0.5 with --tf-range = '0.3:0.5'"),
 ])
 def test_bad_design_input(capsys, argv, message):
     assert main(["design", *argv, "--workers", "1"]) == 2
     err = capsys.readouterr().err
-    assert message in err and "Traceback" not in err
+    assert message in err and "Traceback" not in err and err.count("\n") == 1
 
 
 def test_limits_need_a_torque_limit_for_the_shortest_time(cell):
@@ -139,3 +145,164 @@ def test_a_via_point_searched_too_improves_the_design(cell, found, tmp_path, cap
     assert len(design.via) == 1 and independent_clearance(design) >= cell.limits.clearance_m - 1e-6
     summary = evaluate(design, area=False).summary()
     assert summary["via_error_rad"] < 1e-9 and summary["limits_ok"]
+
+
+# --- issue 19 -------------------------------------------------------------------------------------------------------
+
+#: A short scan keeps each search below a few seconds; the refinement still lands on the feasible window.
+SHORT_SCAN = 12
+#: Dense samples of a plan: a sampled peak within ~1e-9 relative of the continuous one (polynomials of degree 11).
+DENSE = 200001
+#: The design aims a hair (1e-9) inside each limit; a dense check of it may read up to this much over.
+AT_LIMIT_RTOL = 1e-6
+#: Simpson on the search's 2049 probe points across the kinks of |tau omega| (O(h^2) there; measured 3e-6).
+ENERGY_RTOL = 1e-5
+
+
+def dense_peak_torque(scenario):
+    """Largest |motor torque| (n_motors,) of the scenario's plan on a dense grid, gravity's included if vertical."""
+    from flatarm.gravity import compensated_torque
+
+    t = np.linspace(0.0, scenario.tf, DENSE)
+    plan = scenario.plan()
+    tau = compensated_torque(plan, scenario.arm.links, scenario.gravity_m_s2)(t) if scenario.gravity_m_s2 \
+        else plan.torque(t)
+    return np.abs(tau).max(axis=0)
+
+
+@pytest.fixture(scope="module")
+def two_passive_cell(cell):
+    """One motor, two passive joints (springs 2.6e-2 and 4e-2 N m/rad), a post at 45 degrees near the reach: the
+    links must lag enough to clear it, and the motor may not exceed 1 N m."""
+    import math
+
+    from flatarm import Arm
+
+    arm = Arm.from_inertias(cell.arm.inertias, [2.6e-2, 4e-2], damping_ratio=0.03, lengths=cell.arm.lengths,
+                            back_lengths=[0.0, 0.01, 0.08], n_passive=2)
+    post = Obstacle(((0.2354, 0.2354), (0.2454, 0.2354), (0.2454, 0.2454), (0.2354, 0.2454)), "post at 45 degrees")
+    return replace(cell, arm=arm, q_start=(0.0, 0.0, 0.0), q_end=(math.pi, 0.0, 0.0), obstacles=(post,),
+                   limits=Limits(torque_nm=(1.0,), clearance_m=0.005))
+
+
+def test_two_passive_joints_scale_both_springs_and_the_design_passes_the_post(two_passive_cell):
+    base = two_passive_cell
+    d = design_search(base, workers=1, points=SHORT_SCAN)
+    k = np.asarray(d.scenario.arm.stiffness)
+    assert k[0] / k[1] == pytest.approx(2.6 / 4.0, rel=1e-12)  # one common scale: the springs' ratio kept
+    assert d.scenario.tf / d.scenario.arm.natural_period == pytest.approx(d.summary["ratio_tf_over_period"], rel=1e-9)
+    assert independent_clearance(d.scenario) >= base.limits.clearance_m - 1e-6
+    assert dense_peak_torque(d.scenario)[0] <= 1.0 * (1 + AT_LIMIT_RTOL)
+    assert d.summary["limits_ok"] and d.summary["stiffness_nm_per_rad"] == pytest.approx(k.tolist(), rel=1e-12)
+
+
+@pytest.mark.parametrize("limits", [Limits(torque_nm=(0.7, 0.3)), Limits()], ids=["no clearance limit", "no limits"])
+def test_without_a_clearance_limit_the_design_still_never_touches_the_post(cell, limits):
+    d = design_search(replace(cell, limits=limits), workers=1, points=SHORT_SCAN)
+    assert not d.summary.get("collision") and d.summary["min_clearance_m"] > 0
+    assert independent_clearance(d.scenario) > 0  # dense GEOS distances on the simulated motion: no contact
+    if limits.torque_nm is not None:
+        assert np.all(dense_peak_torque(d.scenario) <= np.asarray(limits.torque_nm) * (1 + AT_LIMIT_RTOL))
+
+
+def test_no_evaluation_is_spent_on_a_ratio_whose_plan_already_breaks_a_limit(cell, monkeypatch):
+    """A robust plan at low tf / T swings the passive joint hundreds of radians (r = 0.25: 1070 rad, an evaluation of
+    80 s); its torques at tf_max are far over the limit already, which no shorter motion can meet, and its swing is
+    past a full turn: the search must not evaluate it (the spy refuses such evaluations at once and counts them)."""
+    import importlib
+    import math
+
+    from flatarm.errors import FlatarmError
+
+    full_turn = 2 * math.pi  # the swing a design admits without [limits] passive_range_rad (MAX_PASSIVE_SWING_RAD)
+
+    evaluate_module = importlib.import_module("flatarm.evaluate")  # the package exports the function under this name
+    real, wound = evaluate_module.evaluate, []
+
+    def spy(scenario, **kwargs):
+        plan = kwargs.get("plan") or scenario.plan()
+        swing = float(np.abs(plan.q(np.linspace(0.0, scenario.tf, 20001))[:, -1]).max())
+        if swing > full_turn:
+            wound.append((round(scenario.tf / scenario.arm.natural_period, 4), swing))
+            raise FlatarmError("refused by the spy: the real evaluation takes seconds to minutes")
+        return real(scenario, **kwargs)
+
+    monkeypatch.setattr(evaluate_module, "evaluate", spy)
+    with pytest.raises(InfeasibleDesign, match="blocked by clearance_m"):  # order 1 strikes the post at every ratio
+        design_search(cell.with_robustness(1), workers=1, points=6)
+    assert wound == []
+
+
+@pytest.fixture(scope="module")
+def vertical_cell(cell):
+    """Table 1's links with the counterbalances the mass conditions need, the paper-cell's move and post, in a
+    vertical plane: gravity loads motor 1 by up to 0.44 N m (at the start and end poses) on top of its inertia's."""
+    import tomllib
+
+    from flatarm.model import Arm, LinkMass, required_counterbalance_masses
+    from flatarm.scenario import preset_path
+
+    doc = tomllib.loads(preset_path("paper-table1").read_text())
+    links = [LinkMass(x["mass_kg"], x["counterbalance_mass_kg"], x["inertia_cog_kg_m2"], x["length_m"],
+                      x["cog_distance_m"], x["counterbalance_distance_m"]) for x in doc["arm"]["links"]]
+    need = required_counterbalance_masses(links)
+    links = [link if i == 0 else replace(link, counterbalance_mass=float(need[i])) for i, link in enumerate(links)]
+    return replace(cell, arm=Arm.from_links(links, 2.6e-3, damping_ratio=0.03), gravity_m_s2=9.80665)
+
+
+def test_gravity_torques_of_a_ratio_at_any_motion_time(vertical_cell):
+    """At fixed tf / T the motors' torques at tf are (tf_ref / tf)^2 times the plan's at tf_ref plus gravity's along
+    the same path: checked against the gravity-compensated torques of the plan made at tf itself."""
+    from flatarm.design import MotorTorques, at_ratio
+    from flatarm.gravity import compensated_torque
+
+    s, g = vertical_cell, vertical_cell.gravity_m_s2
+    torques = MotorTorques(at_ratio(s, 1.1, 0.6).plan(), s.arm.links, g)
+    plan = at_ratio(s, 1.1, 0.45).plan()
+    t = np.linspace(0.0, 0.45, DENSE)
+    tau = compensated_torque(plan, s.arm.links, g)(t)
+    scale = (0.6 / 0.45) ** 2
+    assert torques.peak(scale) == pytest.approx(np.abs(tau).max(axis=0), rel=1e-9)  # refined peak vs dense grid
+    assert torques.cost(scale) == pytest.approx(np.trapezoid(tau ** 2, t, axis=0).sum(), rel=1e-8)
+    power = np.abs(tau * plan.q(t, 1)[:, :2])  # |tau omega|: kinks where it changes sign, trapezoid error ~1e-9
+    assert torques.energy(scale) == pytest.approx(np.trapezoid(power, t, axis=0), rel=ENERGY_RTOL)
+
+
+def test_vertical_design_within_a_tight_motor_limit_is_refused_with_the_gravity_included_shortfall(vertical_cell):
+    tight = replace(vertical_cell, limits=Limits(torque_nm=(0.6, 0.3), clearance_m=0.005))
+    with pytest.raises(InfeasibleDesign, match=r"blocked by torque_nm") as err:
+        design_search(tight, workers=1, points=SHORT_SCAN)
+    import re
+
+    from flatarm.design import at_ratio
+
+    ratio, short = map(float, re.search(r"r = ([\d.]+) .*short by ([\d.]+) %", str(err.value)).groups())
+    from flatarm.extrema import max_abs
+    from flatarm.gravity import compensated_torque
+
+    def motor_one_peak(tf):  # the continuous peak of the plan made at tf, gravity-compensated
+        plan = at_ratio(tight, ratio, tf).plan()
+        return max_abs(compensated_torque(plan, tight.arm.links, tight.gravity_m_s2), 0.0, tf)[0]
+
+    # independently: at that ratio no motion time in [0.3, 0.6] s keeps motor 1 within 0.6 N m, gravity included,
+    # and the least it needs is what the message says (a 4 significant digit ratio, a grid of 31 motion times)
+    least = min(motor_one_peak(tf) for tf in np.linspace(0.3, 0.6, 31))
+    assert least > 0.6 and least / 0.6 - 1 == pytest.approx(short / 100, rel=5e-3)
+
+
+def test_shortest_vertical_design_puts_motor_one_at_its_limit_gravity_included(vertical_cell):
+    limited = replace(vertical_cell, limits=Limits(torque_nm=(0.85, 0.3), clearance_m=0.005))
+    d = design_search(limited, objective="tf", workers=1, points=SHORT_SCAN)
+    peak = dense_peak_torque(d.scenario)  # compensated_torque of the design's own plan, on a dense grid
+    assert peak[0] == pytest.approx(0.85, rel=AT_LIMIT_RTOL) and peak[1] <= 0.3
+    assert d.summary["peak_torque_nm"] == pytest.approx(peak.tolist(), rel=1e-8) and d.summary["limits_ok"]
+    from flatarm.gravity import compensated_torque
+
+    t = np.linspace(0.0, d.scenario.tf, DENSE)  # the summary's cost and energy are the motors' own, gravity's included
+    tau = compensated_torque(d.scenario.plan(), limited.arm.links, limited.gravity_m_s2)(t)
+    assert d.summary["torque_cost"] == pytest.approx(np.trapezoid(tau ** 2, t, axis=0).sum(), rel=1e-8)
+    power = np.abs(tau * d.scenario.plan().q(t, 1)[:, :2])
+    assert d.summary["energy_j"] == pytest.approx(np.trapezoid(power, t, axis=0), rel=1e-7)
+    plain = np.abs(d.scenario.plan().torque(np.linspace(0.0, d.scenario.tf, DENSE))).max(axis=0)
+    assert plain[0] < 0.7 * 0.85  # without gravity's torque motor 1 would have room to spare: the 1/tf^2 scaling
+    assert d.scenario.tf < limited.tf and independent_clearance(d.scenario) >= 0.005 - 1e-6

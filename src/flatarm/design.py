@@ -5,24 +5,43 @@ ratio the planned motion in normalised time ``u = t / tf`` depends on tf and
 the natural period T only through ``r = tf / T`` (``q_n = -(J_n / k) z''``
 scales as ``(T / tf)^2``, ``c / k = zeta T / pi``), so the swept path, the
 clearance to every obstacle and the passive deflection are functions of
-``r`` alone, while every torque scales exactly as ``1 / tf^2`` and every
-joint speed as ``1 / tf`` at fixed ``r``.  So the search scans ``r`` with the study engine (processes or Dask)
+``r`` alone, while every inertial torque scales exactly as ``1 / tf^2`` and every
+joint speed as ``1 / tf`` at fixed ``r``.  With several passive joints the search
+frees one common scale of every spring (their ratios, and so the ratios of the
+modes' periods, are the scenario's) and T is the lowest mode's period; the
+stiffness-proportional damping keeps every modal damping ratio, so the same holds.
+So the search scans ``r`` with the study engine (processes or Dask)
 at one reference motion time, refines the best feasible ``r`` with
 ``scipy.optimize.minimize_scalar``, and only then chooses tf: the shortest
 one the torque and speed limits allow (objective ``tf``), or the cell's cycle time
 ``tf_max`` (every other objective falls as tf grows).  The winner is verified
 by a fresh evaluation with converged areas and by a dense clearance check.
+
+In a vertical plane gravity's torque does not scale with tf: the torque limit
+then gives an interval of motion times at each ratio, found on the continuous
+gravity-included peak (:mod:`flatarm.design_scaling`); the search evaluates
+the horizontal twin, whose motion is the vertical arm's when the flatness mass
+conditions hold (the search needs them), and verifies the real vertical arm.
+
+A ratio is not evaluated (the scan's work is bounded) when its plan at
+``tf_max`` already breaks a limit no shorter motion can meet: torque (without
+gravity) or speed above the limit, or the passive swing above the passive
+range; without ``[limits] passive_range_rad`` the design admits a swing of
+at most :data:`MAX_PASSIVE_SWING_RAD`.  Contact with an obstacle is never
+feasible, with or without a clearance limit.
 """
 
 from __future__ import annotations
 
 import math
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from .design_scaling import (MAX_PASSIVE_SWING_RAD, VERIFY_PROBE, Candidate, MotorTorques, at_ratio, score,
+                             shortest_tf)
 from .errors import FlatarmError
 
 #: Objectives a design minimises.
@@ -30,31 +49,12 @@ OBJECTIVES = ("torque_cost", "peak_torque", "tf", "swept_area", "energy")
 #: Range of r = tf / T scanned, and the scan's points.
 RATIO_RANGE = (0.25, 3.0)
 SCAN_POINTS = 48
+#: Samples of the plan that decide whether a ratio is worth evaluating (its sampled peaks are lower bounds).
+SCREEN_SAMPLES = 513
 
 
 class InfeasibleDesign(FlatarmError):
     """No design in the searched range meets every constraint; the message names the closest miss."""
-
-
-@dataclass(frozen=True)
-class Candidate:
-    """One ratio ``r = tf / T`` of the scan, at the reference motion time.
-
-    ``clearance`` (m), ``passive`` (rad), ``peak_torque`` (N m, per motor)
-    and ``peak_speed`` (rad/s, per joint) are those of the reference motion
-    time; the torques scale as ``(tf_ref / tf)^2`` to any other motion time,
-    the speeds as ``tf_ref / tf``.
-    """
-
-    ratio: float
-    clearance: float
-    passive: float
-    peak_torque: tuple[float, ...]
-    torque_cost: float
-    energy: float
-    swept_area: float
-    peak_speed: tuple[float, ...] = ()
-    via: tuple = ()  # ((u = t / tf, (q_motor, ...)), ...): via points in normalised time
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,104 +83,97 @@ class Design:
     front: list
 
 
-def _shortest_tf(candidate: Candidate, tf_ref: float, limits) -> float:
-    """Shortest tf the torque and speed limits allow at this ratio (torques scale as tf^-2, speeds as tf^-1)."""
-    tf = 0.0
-    if limits.torque_nm is not None:
-        tf = tf_ref * math.sqrt(np.max(np.asarray(candidate.peak_torque) / np.asarray(limits.torque_nm)))
+def _search_scenario(base):
+    """The scenario the search evaluates: ``base``, or in a vertical plane its horizontal twin (the same motion when
+    the mass conditions hold, which the search needs; gravity's torques come from :class:`MotorTorques`)."""
+    from .model import unbalanced_links
+
+    if not base.gravity_m_s2:
+        return base
+    bad = unbalanced_links(base.arm.links)
+    if bad:
+        raise FlatarmError(f"the design search needs a vertical arm that meets the flatness mass conditions; links "
+                           f"{[i + 1 for i in bad]} do not (off them gravity swings the passive joints and the motion "
+                           "depends on tf and T apart, not on tf / T): balance them "
+                           "(flatarm.model.required_counterbalance_masses)")
+    return replace(base, gravity_m_s2=0.0)
+
+
+def _screen(search, ratio: float, tf_ref: float, limits, base, via: tuple = ()):
+    """The plan of one ratio at ``tf_ref`` and, when it already breaks a limit no shorter motion meets, a Candidate
+    with its sampled peaks (``evaluated=False``); else None.  Returns (plan, screened Candidate or None, motors)."""
+    scenario = with_vias(at_ratio(search, ratio, tf_ref), tf_ref, via)
+    plan = scenario.plan()
+    motors = MotorTorques(plan, base.arm.links, base.gravity_m_s2) if base.gravity_m_s2 else None
+    t = np.linspace(0.0, tf_ref, SCREEN_SAMPLES)
+    n_a = plan.arm.n_motors
+    swing = float(np.abs(plan.q(t)[:, n_a:]).max())
+    torque, speed = np.abs(plan.torque(t)).max(axis=0), np.abs(plan.q(t, 1)).max(axis=0)
+    over = swing > min(limits.passive_range_rad or (MAX_PASSIVE_SWING_RAD,))
+    if limits.torque_nm is not None and motors is None:  # inertial torques only grow as tf shrinks
+        over |= bool(np.any(torque > np.asarray(limits.torque_nm) * (1 + 1e-9)))
     if limits.speed_rad_s is not None:
-        tf = max(tf, tf_ref * float(np.max(np.asarray(candidate.peak_speed) / np.asarray(limits.speed_rad_s))))
-    return tf * (1 + 1e-9)  # a hair above the exact limit: rounding never puts the verified design over it
+        over |= bool(np.any(speed > np.asarray(limits.speed_rad_s) * (1 + 1e-9)))
+    screened = Candidate(ratio, math.nan, swing, tuple(torque), math.nan, math.nan, math.nan, tuple(speed), via,
+                         evaluated=False, motors=motors) if over else None
+    return plan, screened, motors
 
 
-def _tf_for(candidate: Candidate, tf_ref: float, limits, tf_range) -> float | None:
-    """Shortest tf in ``tf_range`` the torque and speed limits allow at this ratio, or None."""
-    tf = max(tf_range[0], _shortest_tf(candidate, tf_ref, limits))
-    return tf if tf <= tf_range[1] * (1 + 1e-12) else None
-
-
-def _violations(c: Candidate, tf: float | None, tf_ref: float, limits, tf_range) -> dict:
-    """Each constraint's shortfall (0 when met), relative to its limit (the clearance to 1 mm at least)."""
-    need = limits.clearance_m or 0.0
-    short = max(0.0, need - c.clearance) if math.isfinite(c.clearance) else 0.0
-    out = {"clearance_m": short / max(need, 1e-3)}
-    if limits.passive_range_rad is not None:
-        out["passive_range_rad"] = max(0.0, c.passive / min(limits.passive_range_rad) - 1.0)
-    if tf is None and limits.torque_nm is not None:  # the limits need more than the longest motion time allowed
-        usage = np.max(np.asarray(c.peak_torque) / np.asarray(limits.torque_nm)) * (tf_ref / tf_range[1]) ** 2
-        out["torque_nm"] = max(0.0, float(usage - 1.0))
-    if tf is None and limits.speed_rad_s is not None:
-        usage = np.max(np.asarray(c.peak_speed) / np.asarray(limits.speed_rad_s)) * tf_ref / tf_range[1]
-        out["speed_rad_s"] = max(0.0, float(usage - 1.0))
-    return out
-
-
-def _objective(c: Candidate, tf: float, tf_ref: float, objective: str, limits) -> float:
-    scale = (tf_ref / tf) ** 2  # torques at tf from those at tf_ref
-    if objective == "tf":
-        return tf
-    if objective == "peak_torque":
-        peak = np.asarray(c.peak_torque) * scale
-        return float(np.max(peak / np.asarray(limits.torque_nm)) if limits.torque_nm is not None else np.max(peak))
-    if objective == "torque_cost":  # sum int tau^2 dt: tau^2 scales as tf^-4, dt as tf
-        return c.torque_cost * scale ** 2 * (tf / tf_ref)
-    if objective == "energy":  # int |tau omega| dt: tau ~ tf^-2, omega ~ tf^-1, dt ~ tf
-        return c.energy * scale / (tf / tf_ref)
-    return c.swept_area
-
-
-def _scan(base, ratios, tf_ref: float, obstacles, objective: str, workers, scheduler, out: Path | None):
-    """Candidates of every ratio, evaluated by the study engine at ``tf_ref``."""
+def _scan(search, ratios, tf_ref: float, obstacles, objective: str, workers, scheduler, out: Path | None):
+    """Candidates of every ratio, evaluated by the study engine at ``tf_ref`` (several passive joints: at
+    ``tf = r T`` with the base's springs, the values then scaled to ``tf_ref`` at the same ratio)."""
     from .batch import Study, run_study
 
     outputs = ("collision", "min_clearance_m", "peak_torque_nm", "torque_cost", "energy_j", "max_abs_passive_rad",
                "peak_speed_rad_s")
     outputs += ("swept_area_m2",) if objective == "swept_area" else ()
-    study = Study(scenario=base.with_changes(tf=tf_ref), parameters={"natural_period": tuple(tf_ref / ratios)},
-                  outputs=outputs, obstacles=tuple(obstacles), chunk_size=4, name="design-scan")
+    if search.arm.n_passive == 1:
+        x = np.ones_like(ratios)  # tf of each point / tf_ref
+        scan, parameters = search.with_changes(tf=tf_ref), {"natural_period": tuple(tf_ref / ratios)}
+    else:  # no one period sets several springs: vary tf at the base's springs, the same ratios
+        x = ratios * search.arm.natural_period / tf_ref  # tf of each point / tf_ref
+        scan, parameters = search, {"tf": tuple(x * tf_ref)}
+    study = Study(scenario=scan, parameters=parameters, outputs=outputs, obstacles=tuple(obstacles), chunk_size=4,
+                  name="design-scan")
     with tempfile.TemporaryDirectory() as tmp:
         ds = run_study(study, (out or Path(tmp)) / "design_scan.nc", workers=workers, scheduler=scheduler,
                        resume=out is not None and (out / "design_scan.nc").exists())
-    rows = []
+    rows, failures = [], []
     for i, r in enumerate(ratios):
         if ds["status"].values[i] != 1:
+            failures.append(f"r = {r:.4g}: {ds['message'].values[i]}" if "message" in ds else f"r = {r:.4g}")
             continue
         get = lambda name: ds[name].values[i]  # noqa: E731
         area = float(get("swept_area_m2")) if objective == "swept_area" else math.nan
         rows.append(Candidate(float(r), float(get("min_clearance_m")), float(get("max_abs_passive_rad")),
-                              tuple(float(x) for x in get("peak_torque_nm")), float(get("torque_cost")),
-                              float(np.sum(get("energy_j"))), area, tuple(float(x) for x in get("peak_speed_rad_s"))))
-    return rows
+                              tuple(float(v) * x[i] ** 2 for v in get("peak_torque_nm")),  # torques ~ tf^-2
+                              float(get("torque_cost")) * x[i] ** 3, float(np.sum(get("energy_j"))) * x[i] ** 2, area,
+                              tuple(float(v) * x[i] for v in get("peak_speed_rad_s")),
+                              collision=bool(get("collision"))))
+    return rows, failures
 
 
 def with_vias(scenario, tf: float, via: tuple):
     """The scenario at ``tf`` through via points given in normalised time ``((u, q_motors), ...)``."""
-    from dataclasses import replace
-
     from .via import Via
 
     return replace(scenario, via=tuple(Via(u * tf, q=tuple(q), label=f"via {k + 1}") for k, (u, q) in enumerate(via)))
 
 
-def _candidate(base, ratio: float, tf_ref: float, obstacles, objective: str, via: tuple = ()) -> Candidate:
-    """One ratio (and via points) evaluated directly (the refinement's evaluations)."""
+def _candidate(search, ratio: float, tf_ref: float, obstacles, objective: str, limits, base, via: tuple = ()):
+    """One ratio (and via points) evaluated directly (the refinement's evaluations), unless its plan screens it out."""
     from .evaluate import evaluate
 
-    s = with_vias(base.with_changes(tf=tf_ref, natural_period=tf_ref / ratio), tf_ref, via)
-    sm = evaluate(s, area=objective == "swept_area", equivalent=False, obstacles=obstacles, samples=200).summary()
+    plan, screened, motors = _screen(search, ratio, tf_ref, limits, base, via)
+    if screened is not None:
+        return screened
+    s = with_vias(at_ratio(search, ratio, tf_ref), tf_ref, via)
+    sm = evaluate(s, area=objective == "swept_area", equivalent=False, obstacles=obstacles, samples=200,
+                  plan=plan).summary()
     return Candidate(ratio, sm["min_clearance_m"] if obstacles else math.inf, sm["max_abs_passive_rad"],
                      tuple(sm["peak_torque_nm"]), sm["torque_cost"], float(np.sum(sm["energy_j"])),
-                     sm.get("swept_area_m2", math.nan), tuple(sm["peak_speed_rad_s"]), via)
-
-
-def _score(c: Candidate, objective: str, tf_ref: float, limits, tf_range):
-    """(feasible, objective value or total shortfall, tf, violations) of a candidate."""
-    tf = _tf_for(c, tf_ref, limits, tf_range)
-    violations = _violations(c, tf, tf_ref, limits, tf_range)
-    if tf is None or any(v > 0 for v in violations.values()):
-        return False, sum(violations.values()), tf, violations
-    chosen = tf if objective == "tf" else tf_range[1]
-    return True, _objective(c, chosen, tf_ref, objective, limits), chosen, violations
+                     sm.get("swept_area_m2", math.nan), tuple(sm["peak_speed_rad_s"]), via,
+                     collision=bool(sm.get("collision", False)), motors=motors)
 
 
 def check_end_poses(scenario, obstacles, clearance: float) -> None:
@@ -197,47 +190,27 @@ def check_end_poses(scenario, obstacles, clearance: float) -> None:
                                        f"{clearance * 1e3:g} mm needed): no motion between these poses can avoid it")
 
 
-def _refine(base, scored, tf_ref, obstacles, objective, limits, tf_range) -> tuple[Candidate, int]:
-    """The best feasible ratio, refined between its scan neighbours; returns it and the evaluations spent."""
-    from scipy.optimize import minimize_scalar
+def _bracketed(evaluate_ratio, scored, centre: int, rescue: bool) -> tuple[list, int]:
+    """Bounded ``minimize_scalar`` over log r between the scan neighbours of ``scored[centre]``.
 
-    ratios = [c.ratio for c, _ in scored]
-    best = min((i for i, (_, s) in enumerate(scored) if s[0]), key=lambda i: scored[i][1][1])
-    found = {scored[best][0].ratio: scored[best]}
-
-    def f(log_r):
-        c = _candidate(base, float(np.exp(log_r)), tf_ref, obstacles, objective)
-        s = _score(c, objective, tf_ref, limits, tf_range)
-        found[c.ratio] = (c, s)
-        return s[1] if s[0] else 1e300
-    lo, hi = ratios[max(best - 1, 0)], ratios[min(best + 1, len(ratios) - 1)]
-    res = minimize_scalar(f, bounds=(math.log(lo), math.log(hi)), method="bounded", options={"xatol": 1e-4})
-    feasible = [(c, s) for c, s in found.values() if s[0]]
-    c, _ = min(feasible, key=lambda cs: cs[1][1])
-    return c, int(res.nfev)
-
-
-def _rescue(base, scored, tf_ref, obstacles, objective, limits, tf_range) -> tuple[list, int]:
-    """No scanned ratio is feasible: search for one between the closest miss's neighbours (least shortfall).
-
-    Returns the scan with every feasible ratio found merged in (in ratio order) and the evaluations spent.
+    Minimises the objective of feasible ratios (``rescue``: the shortfall, every feasible ratio below every
+    shortfall); returns every (Candidate, score) met and the evaluations spent.
     """
     from scipy.optimize import minimize_scalar
 
-    ratios = [c.ratio for c, _ in scored]
-    miss = min(range(len(scored)), key=lambda i: scored[i][1][1])
     found = []
 
     def f(log_r):
-        c = _candidate(base, float(np.exp(log_r)), tf_ref, obstacles, objective)
-        score = _score(c, objective, tf_ref, limits, tf_range)
-        if score[0]:
-            found.append((c, score))
-        return -1.0 if score[0] else score[1]  # every feasible ratio below every shortfall
+        try:
+            c, s = evaluate_ratio(float(np.exp(log_r)))
+        except FlatarmError:  # a ratio the planner refuses (a spring out of range, an order tf cannot support)
+            return 1e300
+        found.append((c, s))
+        return (-1.0 if s[0] else s[1]) if rescue else (s[1] if s[0] else 1e300)
 
-    lo, hi = ratios[max(miss - 1, 0)], ratios[min(miss + 1, len(ratios) - 1)]
+    lo, hi = scored[max(centre - 1, 0)][0].ratio, scored[min(centre + 1, len(scored) - 1)][0].ratio
     res = minimize_scalar(f, bounds=(math.log(lo), math.log(hi)), method="bounded", options={"xatol": 1e-4})
-    return sorted(scored + found, key=lambda cs: cs[0].ratio), int(res.nfev)
+    return found, int(res.nfev)
 
 
 def dense_clearance(scenario, obstacles, samples: int = 4001) -> float:
@@ -257,7 +230,7 @@ def dense_clearance(scenario, obstacles, samples: int = 4001) -> float:
     return float(min(np.min(shapely.distance(g, ob.geometry)) for g in geoms for ob in obstacles))
 
 
-def _via_search(base, start: Candidate, via_count: int, tf_ref, obstacles, objective, limits, tf_range,
+def _via_search(search, start: Candidate, via_count: int, tf_ref, score_of, candidate_of,
                 max_evaluations: int = 150) -> tuple[Candidate | None, int]:
     """Nelder-Mead over tf/T and ``via_count`` via points (time and motor angles), from ``start``.
 
@@ -267,8 +240,8 @@ def _via_search(base, start: Candidate, via_count: int, tf_ref, obstacles, objec
     """
     from scipy.optimize import minimize
 
-    n_a = base.arm.n_motors
-    plan = base.with_changes(tf=tf_ref, natural_period=tf_ref / start.ratio).plan()
+    n_a = search.arm.n_motors
+    plan = at_ratio(search, start.ratio, tf_ref).plan()
     x0 = [math.log(start.ratio)]
     for k in range(via_count):
         u = (k + 1) / (via_count + 1)
@@ -281,10 +254,10 @@ def _via_search(base, start: Candidate, via_count: int, tf_ref, obstacles, objec
         via = tuple((float(np.clip(x[1 + k * width], 0.05, 0.95)), tuple(x[2 + k * width:1 + (k + 1) * width]))
                     for k in range(via_count))
         try:
-            c = _candidate(base, float(np.exp(x[0])), tf_ref, obstacles, objective, via)
+            c = candidate_of(float(np.exp(x[0])), via)
         except FlatarmError:
             return 1e6
-        score = _score(c, objective, tf_ref, limits, tf_range)
+        score = score_of(c)
         seen.append((c, score))
         return score[1] if score[0] else 1e3 * (1.0 + score[1])
 
@@ -296,6 +269,57 @@ def _via_search(base, start: Candidate, via_count: int, tf_ref, obstacles, objec
     return (min(feasible, key=lambda cs: cs[1][1])[0] if feasible else None), int(res.nfev)
 
 
+def _screen_all(search, ratios, tf_ref: float, limits, base):
+    """The ratios worth evaluating, the screened-out Candidates, the refused ratios' messages, gravity's torques.
+
+    A screened ratio next to one worth evaluating is evaluated too: the first
+    ratio past a limit tells the rescue where the feasible window ends.
+    """
+    planned, failures, motors = [], [], {}
+    for r in map(float, ratios):
+        try:
+            _, dropped, motors[r] = _screen(search, r, tf_ref, limits, base)
+        except FlatarmError as exc:  # a ratio the planner refuses: its spring out of range, an order tf cannot hold
+            failures.append(f"r = {r:.4g}: {exc}")
+            continue
+        planned.append((r, dropped))
+    keep = [d is None for _, d in planned]
+    keep = [k or any(keep[j] for j in (i - 1, i + 1) if 0 <= j < len(keep)) for i, k in enumerate(keep)]
+    kept = np.array([r for (r, _), k in zip(planned, keep) if k])
+    return kept, [d for (_, d), k in zip(planned, keep) if not k], failures, motors
+
+
+def _scanned(search, base, points: int, tf_ref: float, obstacles, objective: str, score_of, executor):
+    """The scan's evaluated Candidates and every ratio's (Candidate, score), in ratio order (screened ones too:
+    not evaluated, their plan breaking a limit, so a refinement between them and the evaluated ones stays bounded)."""
+    limits = base.limits
+    kept, screened, failures, motors = _screen_all(search, np.geomspace(*RATIO_RANGE, points), tf_ref, limits, base)
+    cands, failed = _scan(search, kept, tf_ref, obstacles, objective, *executor) if kept.size else ([], [])
+    cands = [replace(c, motors=motors[c.ratio]) for c in cands]
+    refused = failures + failed
+    if not cands and not screened:
+        raise InfeasibleDesign(f"no ratio r = tf / T in [{RATIO_RANGE[0]:g}, {RATIO_RANGE[1]:g}] can be planned and "
+                               f"evaluated ({len(refused)} of {points} refused), e.g. {refused[0]}")
+    return cands, sorted([(c, score_of(c)) for c in cands + screened], key=lambda cs: cs[0].ratio)
+
+
+def _winner(scored, evaluate_ratio) -> tuple[Candidate | None, list, int]:
+    """The best feasible ratio refined between its scan neighbours (after a rescue when none is feasible), the scan
+    with the rescue's feasible ratios merged in, and the evaluations spent."""
+    spent = 0
+    miss = _closest(scored)
+    if not any(s[0] for _, s in scored) and not scored[miss][0].collision:  # a feasible window narrower than the
+        # scan's step, perhaps: followed down the shortfall (a miss in contact has none to follow: contact is 100 %)
+        found, spent = _bracketed(evaluate_ratio, scored, miss, rescue=True)
+        scored = sorted(scored + [cs for cs in found if cs[1][0]], key=lambda cs: cs[0].ratio)
+    if not any(s[0] for _, s in scored):
+        return None, scored, spent
+    best = min((i for i, (_, s) in enumerate(scored) if s[0]), key=lambda i: scored[i][1][1])
+    found, more = _bracketed(evaluate_ratio, scored, best, rescue=False)
+    winner = min([cs for cs in [scored[best], *found] if cs[1][0]], key=lambda cs: cs[1][1])[0]
+    return winner, scored, spent + more
+
+
 def design_search(base, *, objective: str = "torque_cost", obstacles=None, tf_range=None, workers=None,
                   scheduler=None, out: Path | None = None, points: int = SCAN_POINTS, via_count: int = 0) -> Design:
     """A spring and motion time that pass the obstacles within the scenario's limits, best for ``objective``.
@@ -304,10 +328,12 @@ def design_search(base, *, objective: str = "torque_cost", obstacles=None, tf_ra
     ----------
     base : Scenario
         The arm, motion, limits (``[limits]``) and obstacles of the cell; its
-        damping ratio is kept.
+        damping ratio is kept.  Several passive joints: their stiffness
+        ratios are kept and one common scale searched.  A vertical plane: the
+        arm must meet the flatness mass conditions; its torques include gravity.
     objective : {'torque_cost', 'peak_torque', 'tf', 'swept_area', 'energy'}
     obstacles : sequence of Obstacle, optional
-        Default: the scenario's.
+        Default: the scenario's.  Contact is never feasible.
     tf_range : (float, float), optional
         Motion times allowed (s); default from half the scenario's tf to it
         (the cell's cycle time).
@@ -315,6 +341,9 @@ def design_search(base, *, objective: str = "torque_cost", obstacles=None, tf_ra
         The scan's executor (see :func:`flatarm.batch.run_study`).
     out : Path, optional
         Folder for the scan's result file (resumable); default: a temporary one.
+    points : int
+        Ratios scanned over :data:`RATIO_RANGE`; those whose plan at the
+        longest tf already breaks a limit are not evaluated.
     via_count : int
         Via points to search too (their times and motor angles, by
         Nelder-Mead from the best scanned ratio); 0: the spring and tf only.
@@ -332,6 +361,8 @@ def design_search(base, *, objective: str = "torque_cost", obstacles=None, tf_ra
         raise FlatarmError(f"objective = {objective!r} must be one of {OBJECTIVES}")
     if base.damping_ratio is None:
         raise FlatarmError("the design search keeps the damping ratio: give [spring] damping_ratio (or --zeta)")
+    if isinstance(via_count, bool) or not isinstance(via_count, int) or not 0 <= via_count <= 4:
+        raise FlatarmError(f"via_count = {via_count!r} must be an integer in [0, 4]")
     obstacles = tuple(base.obstacles if obstacles is None else obstacles)
     limits = base.limits
     tf_range = tuple(float(x) for x in (tf_range or (base.tf / 2, base.tf)))
@@ -340,48 +371,48 @@ def design_search(base, *, objective: str = "torque_cost", obstacles=None, tf_ra
     if objective == "tf" and limits.torque_nm is None and limits.speed_rad_s is None:
         raise FlatarmError("objective 'tf' needs torque or speed limits ([limits] torque_nm, speed_rad_s): without "
                            "them any tf is possible")
+    search = _search_scenario(base)
     check_end_poses(base, obstacles, limits.clearance_m or 0.0)
     tf_ref = tf_range[1]
-    ratios = np.geomspace(*RATIO_RANGE, points)
-    cands = _scan(base, ratios, tf_ref, obstacles, objective, workers, scheduler, out)
-    if isinstance(via_count, bool) or not isinstance(via_count, int) or not 0 <= via_count <= 4:
-        raise FlatarmError(f"via_count = {via_count!r} must be an integer in [0, 4]")
-    scored = [(c, _score(c, objective, tf_ref, limits, tf_range)) for c in cands]
-    winner, refinements = None, 0
-    if scored and not any(s[0] for _, s in scored):  # a feasible window narrower than the scan's step, perhaps
-        scored, refinements = _rescue(base, scored, tf_ref, obstacles, objective, limits, tf_range)
-    if any(s[0] for _, s in scored):
-        winner, spent = _refine(base, scored, tf_ref, obstacles, objective, limits, tf_range)
-        refinements += spent
+    score_of = lambda c: score(c, objective, tf_ref, limits, tf_range)  # noqa: E731
+    candidate_of = lambda r, via=(): _candidate(search, r, tf_ref, obstacles, objective, limits, base,  # noqa: E731
+                                                via)
+    cands, scored = _scanned(search, base, points, tf_ref, obstacles, objective, score_of, (workers, scheduler, out))
+    winner, scored, evaluations = _winner(scored, lambda r: (lambda c: (c, score_of(c)))(candidate_of(r)))
+    evaluations += len(cands)
     if via_count:
-        start = winner or min(scored, key=lambda cs: cs[1][1])[0]
-        through, spent = _via_search(base, start, via_count, tf_ref, obstacles, objective, limits, tf_range)
-        refinements += spent
-        score = lambda c: _score(c, objective, tf_ref, limits, tf_range)[1]  # noqa: E731
-        if through is not None and (winner is None or score(through) < score(winner)):
+        start = winner or scored[_closest(scored)][0]
+        through, spent = _via_search(search, start, via_count, tf_ref, score_of, candidate_of)
+        evaluations += spent
+        if through is not None and (winner is None or score_of(through)[1] < score_of(winner)[1]):
             winner = through
     if winner is None:
-        raise InfeasibleDesign(_closest_miss(scored, obstacles))
-    _, value, tf, _ = _score(winner, objective, tf_ref, limits, tf_range)
-    design = with_vias(base.with_changes(tf=tf, natural_period=tf / winner.ratio), tf, winner.via)
-    evaluation, summary = _verified(design, obstacles, objective, value, len(cands) + refinements)
+        raise InfeasibleDesign(_closest_miss(scored, obstacles, limits))
+    _, value, tf, _ = score_of(winner)
+    design = with_vias(at_ratio(base, winner.ratio, tf), tf, winner.via)
+    evaluation, summary = _verified(design, obstacles, objective, value, evaluations)
     summary["ratio_tf_over_period"] = winner.ratio
     summary["via"] = [{"t_s": v.t, "q_rad": list(v.q)} for v in design.via]
-    return Design(design, summary, evaluation, tuple(cands), tf_ref, _front(scored, tf_ref, limits, tf_range))
+    front = _front([cs for cs in scored if cs[0].evaluated], tf_ref, limits, tf_range)
+    return Design(design, summary, evaluation, tuple(cands), tf_ref, front)
 
 
 def _front(scored, tf_ref: float, limits, tf_range) -> list[dict]:
-    """The trade-off per scanned ratio: clearance, shortest tf the torque and speed limits allow, torque usage at
-    tf_max."""
+    """The trade-off per scanned ratio: clearance, shortest tf the torque and speed limits allow (with gravity:
+    within the tf range, NaN if none), torque usage at tf_max."""
+    from .design_scaling import peak_torque_at, time_window
+
     rows = []
     limited = limits.torque_nm is not None or limits.speed_rad_s is not None
     for c, (feasible, _, _, _) in scored:
-        usage = np.asarray(c.peak_torque) / np.asarray(limits.torque_nm) if limits.torque_nm is not None else None
-        rows.append({"ratio_tf_over_period": c.ratio, "min_clearance_m": c.clearance,
-                     "shortest_tf_s": _shortest_tf(c, tf_ref, limits) if limited else math.nan,
-                     "torque_usage_at_tf_max": float(np.max(usage)) * (tf_ref / tf_range[1]) ** 2
-                     if usage is not None else math.nan,
-                     "peak_torque_at_tf_max_nm": float(np.max(c.peak_torque)) * (tf_ref / tf_range[1]) ** 2,
+        at_max = peak_torque_at(c, tf_range[1], tf_ref)
+        if c.motors is None:
+            shortest = shortest_tf(c, tf_ref, limits) if limited else math.nan
+        else:
+            shortest = (time_window(c, tf_ref, limits, tf_range)[0] or (math.nan,))[0]
+        usage = float(np.max(at_max / np.asarray(limits.torque_nm))) if limits.torque_nm is not None else math.nan
+        rows.append({"ratio_tf_over_period": c.ratio, "min_clearance_m": c.clearance, "shortest_tf_s": shortest,
+                     "torque_usage_at_tf_max": usage, "peak_torque_at_tf_max_nm": float(np.max(at_max)),
                      "passive_rad": c.passive, "feasible": bool(feasible)})
     return rows
 
@@ -402,32 +433,61 @@ def clearance_segment(evaluation, obstacles) -> np.ndarray | None:
     return np.asarray(shapely.shortest_line(a, b).coords)
 
 
-def _closest_miss(scored, obstacles) -> str:
-    c, (_, shortfall, _, violations) = min(scored, key=lambda cs: cs[1][1])
+def _closest(scored) -> int:
+    """Index of the least total shortfall among the evaluated ratios (among the screened ones if none is: their
+    clearance is unknown, so their shortfalls do not compare with the evaluated ones')."""
+    pool = [i for i, (c, _) in enumerate(scored) if c.evaluated] or range(len(scored))
+    return min(pool, key=lambda i: scored[i][1][1])
+
+
+def _closest_miss(scored, obstacles, limits) -> str:
+    c, (_, shortfall, _, violations) = scored[_closest(scored)]
     blocking = max(violations, key=violations.get)
+    if blocking == "passive_range_rad" and limits.passive_range_rad is None:
+        blocking += f" (without [limits] passive_range_rad a swing of at most {MAX_PASSIVE_SWING_RAD:.4g} rad)"
+    where = (f"clearance {c.clearance * 1e3:.3g} mm to {len(obstacles)} obstacle(s)" if c.evaluated else
+             "not evaluated: its plan at the longest tf already breaks a limit")
     return (f"no feasible design for r = tf / T in [{RATIO_RANGE[0]:g}, {RATIO_RANGE[1]:g}]: the closest miss is "
-            f"r = {c.ratio:.4g} (clearance {c.clearance * 1e3:.3g} mm to {len(obstacles)} obstacle(s)), blocked by "
-            f"{blocking} (short by {100 * violations[blocking]:.3g} % of it); relax it, move the obstacle, or allow "
-            "longer motions")
+            f"r = {c.ratio:.4g} ({where}), blocked by {blocking} (short by "
+            f"{100 * max(violations.values()):.3g} % of it); relax it, move the obstacle, or allow longer motions")
+
+
+def _motor_torques(design, evaluation) -> tuple[np.ndarray, dict]:
+    """The design's continuous peak motor torques (N m) and, in a vertical plane, the summary keys with gravity's
+    torques included (``flatarm.gravity.compensated_torque`` along the plan)."""
+    from .extrema import max_abs
+    from .gravity import compensated_torque
+
+    if not design.gravity_m_s2:
+        return evaluation.merit.peak_torque, {}
+    links, g = design.arm.links, design.gravity_m_s2
+    peak = max_abs(compensated_torque(evaluation.plan, links, g), 0.0, design.tf)
+    torques = MotorTorques(evaluation.plan, links, g, probe=VERIFY_PROBE)
+    return peak, {"peak_torque_nm": peak.tolist(), "torque_cost": torques.cost(1.0),
+                  "energy_j": torques.energy(1.0).tolist(), "gravity_m_s2": g}
 
 
 def _verified(design, obstacles, objective: str, value: float, evaluations: int):
-    """The design's evaluation and summary, from a fresh evaluation with converged areas and a dense clearance."""
+    """The design's evaluation and summary, from a fresh evaluation with converged areas and a dense clearance;
+    the limits checked against the motors' own torques (gravity included in a vertical plane)."""
     from .evaluate import evaluate
+    from .limits import margins
     from .parameters import with_legacy_keys
 
     ev = evaluate(design, equivalent=False, obstacles=obstacles)
     sm = ev.summary()
     dense = dense_clearance(design, obstacles) if obstacles else math.inf
-    need = design.limits.clearance_m or 0.0
-    if sm.get("collision") or (obstacles and min(sm["min_clearance_m"], dense) < need - 1e-9) or not sm.get(
-            "limits_ok", True):
+    clearance = min(sm["min_clearance_m"], dense) if obstacles else None
+    peak, with_gravity = _motor_torques(design, ev)
+    work = margins(design.limits, peak_torque_nm=peak, peak_speed_rad_s=ev.peak_speed,
+                   max_passive_rad=ev.merit.max_abs_passive, min_clearance_m=clearance)
+    if sm.get("collision") or (obstacles and not clearance > 0) or not work["limits_ok"]:
         raise FlatarmError(f"the design found (tf = {design.tf:.6g} s) fails its verification: clearance "
                            f"{sm.get('min_clearance_m', math.nan):.6g} m (dense {dense:.6g} m), limits_ok = "
-                           f"{sm.get('limits_ok')}; this is a defect, please report it")
+                           f"{work['limits_ok']} (limiting {work['limiting']}); this is a defect, please report it")
     keys = ("tf_s", "stiffness_nm_per_rad", "natural_period_s", "damping_nm_s_per_rad", "min_clearance_m",
-            "peak_torque_nm", "peak_speed_rad_s", "torque_cost", "energy_j", "swept_area_m2", "swept_area_rel_error",
-            "limits_ok")
-    out = {"feasible": True, **{k: sm[k] for k in keys if k in sm}, "dense_clearance_m": dense, "via": [],
-           "objective": {"name": objective, "value": value}, "evaluations": evaluations}
+            "peak_torque_nm", "peak_speed_rad_s", "torque_cost", "energy_j", "swept_area_m2", "swept_area_rel_error")
+    out = {"feasible": True, **{k: sm[k] for k in keys if k in sm}, **with_gravity, "limits_ok": work["limits_ok"],
+           "dense_clearance_m": dense, "via": [], "objective": {"name": objective, "value": value},
+           "evaluations": evaluations}
     return ev, with_legacy_keys(out)

@@ -74,6 +74,34 @@ def cmd_min_time(args) -> int:
     return 0
 
 
+def _free(args) -> set[str]:
+    """What ``--free`` frees, refusing every option it would make the search ignore (``--free`` is authoritative)."""
+    from ..parameters import QUANTITIES
+
+    free = set(args.free.split(","))
+    if not free <= {"k3", "stiffness", "tf", "via"}:
+        raise FlatarmError(f"--free = {args.free!r} must name some of k3 (the spring), tf and via")
+    if not free & {"k3", "stiffness"}:
+        raise FlatarmError(f"--free = {args.free!r}: the search always frees the spring (k3); add it")
+    for name in ("stiffness", "natural_period"):  # the search sets the spring from tf / T: these would be ignored
+        if getattr(args, name, None) is not None:
+            raise FlatarmError(f"{QUANTITIES[name].cli_flags[0]} = {getattr(args, name):g}: flatarm design chooses the "
+                               "spring (k3 is always in --free) and would ignore it; drop it (several passive joints: "
+                               "the scenario's stiffness ratios are kept, their common scale is searched)")
+    if "via" in free and args.via_count < 1:
+        raise FlatarmError("--free via needs --via-count N (1 to 4): how many via points to search")
+    if args.via_count and "via" not in free:
+        raise FlatarmError(f"--via-count = {args.via_count} needs via in --free (e.g. --free k3,tf,via): without it "
+                           "no via point is searched")
+    if args.tf_range and "tf" not in free:
+        raise FlatarmError(f"--tf-range = {args.tf_range!r} needs tf in --free: without it the motion time is the "
+                           "scenario's (--tf)")
+    if args.tf_range and args.tf is not None:
+        raise FlatarmError(f"--tf = {args.tf:g} with --tf-range = {args.tf_range!r}: give one (--tf sets the cycle "
+                           "time, the range's top, when --tf-range is not given)")
+    return free
+
+
 def cmd_design(args) -> int:
     """`flatarm design`: a spring and motion time that pass the obstacles within the limits."""
     from ..design import design_search
@@ -86,14 +114,8 @@ def cmd_design(args) -> int:
         scenario = replace(scenario, obstacles=load_obstacles(args.obstacles))
     if not scenario.obstacles:
         raise FlatarmError("flatarm design needs obstacles: a scenario with [[obstacles]] or --obstacles FILE")
-    free = set(args.free.split(","))
-    if not free <= {"k3", "stiffness", "tf", "via"}:
-        raise FlatarmError(f"--free = {args.free!r} must name some of k3 (the spring), tf and via")
-    if not free & {"k3", "stiffness"}:
-        raise FlatarmError(f"--free = {args.free!r}: the search always frees the spring (k3); add it")
+    free = _free(args)
     via_count = args.via_count if "via" in free else 0
-    if "via" in free and via_count < 1:
-        raise FlatarmError("--free via needs --via-count N (1 to 4): how many via points to search")
     tf_range = _range(args.tf_range, "--tf-range", "s") if args.tf_range else None
     if "tf" not in free:
         tf_range = (scenario.tf, scenario.tf)
@@ -114,7 +136,8 @@ def register(sub) -> None:
     p.add_argument("--obstacles", type=Path, default=None, help="obstacles (TOML or DXF) instead of the scenario's")
     p.add_argument("--objective", choices=OBJECTIVES, default="torque_cost", help="what the design minimises")
     p.add_argument("--free", default="k3,tf",
-                   help="what the search may change: k3 (the spring), tf, via (default k3,tf)")
+                   help="what the search may change: k3 (the spring, always; not with --stiffness or "
+                        "--natural-period), tf (with --tf-range), via (with --via-count) (default k3,tf)")
     p.add_argument("--via-count", type=int, default=0, help="via points to search with --free ...,via (1 to 4)")
     p.add_argument("--tf-range", default=None, metavar="LOW:HIGH",
                    help="motion times allowed (s); default from half the scenario's tf to it (its cycle time)")

@@ -1,0 +1,234 @@
+"""How one ratio ``r = tf / T`` of the design search reaches every motion time: its limits, objectives and score.
+
+At fixed ``r`` (and damping ratio) the motion in ``u = t / tf`` does not
+depend on tf, so a :class:`Candidate` evaluated once at ``tf_ref`` gives
+everything at any tf: inertial torques scale as ``(tf_ref / tf)^2``, speeds
+as ``tf_ref / tf``, the torque cost as ``tf^-3``, the energy as ``tf^-2``.
+In a vertical plane gravity's torque does not scale: the motors' torques are
+``s tau(u) + G(q(u))`` with ``s = (tf_ref / tf)^2`` (:class:`MotorTorques`),
+whose peak is convex in ``s``; the motion times within the torque limit are
+then one interval, its ends found by bisection on the continuous peak, and
+the objectives are computed from those torques and minimised over it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: Largest passive swing a design may have without ``[limits] passive_range_rad`` (rad): a spring wound beyond a
+#: full turn is past any linear range, and evaluating such motions costs minutes (their swept regions wind).
+MAX_PASSIVE_SWING_RAD = 2 * math.pi
+#: Torque usage a design aims at, a hair inside the limit: rounding never puts the verified design over it.
+TORQUE_TARGET = 1 - 1e-9
+#: Probe points of the continuous torque peaks with gravity (refined at every turning point, as extrema.max_abs).
+TORQUE_PROBE = 2049
+#: Probe points of a verified design's gravity-included torque cost and energy (the energy's error ~1e-8 relative).
+VERIFY_PROBE = 64001
+
+
+class MotorTorques:
+    """The motors' torques of one ratio ``r = tf / T`` at every motion time, gravity included (vertical plane).
+
+    At fixed ``r`` the motion in ``u = t / tf`` does not depend on tf, so the
+    torque at tf is ``s tau_ref + G(q)`` with ``s = (tf_ref / tf)^2``: the
+    plan's torques at ``tf_ref`` scaled, plus gravity's along the same path,
+    which does not scale.  ``plan`` is the plan at ``tf_ref``; ``links`` and
+    ``g`` (m/s^2) those of :func:`flatarm.gravity.compensated_torque`.  The
+    integrals are Simpson's on ``probe`` points: the torque cost's error is
+    ~1e-12 relative at the default, the energy's ~1e-5 (``abs(tau omega)`` has
+    kinks where the power changes sign, O(h^2) there).
+    """
+
+    def __init__(self, plan, links, g: float, probe: int = TORQUE_PROBE):
+        self.plan, self.links, self.g = plan, tuple(links), float(g)
+        self.t = np.linspace(0.0, plan.tf, probe)
+        self.inertial, self.gravity = plan.torque(self.t), self._gravity(self.t)  # (P, n_motors) each, N m
+        self.speed = plan.q(self.t, 1)[:, :plan.arm.n_motors]  # motor speeds at tf_ref (P, n_motors), rad/s
+
+    def _gravity(self, t):
+        from .gravity import gravity_torque
+
+        return gravity_torque(self.links, self.plan.q(t), self.g)[:, :self.plan.arm.n_motors]
+
+    def peak(self, scale: float) -> np.ndarray:
+        """Largest abs(torque) of each motor (n_motors,) (N m) at ``s = scale``, of the continuous motion."""
+        from .extrema import local_extrema
+
+        y = scale * self.inertial + self.gravity
+        peak = np.max(np.abs(y), axis=0)
+        times, cols, values = local_extrema(lambda t: scale * self.plan.torque(t) + self._gravity(t), self.t, y)
+        if times.size:
+            np.maximum.at(peak, cols, np.abs(values))
+        return peak
+
+    def cost(self, scale: float) -> float:
+        """Torque cost ``sum int tau^2 dt`` at ``s = scale`` (N^2 m^2 s): ``dt`` scales as ``s^-1/2``."""
+        from scipy.integrate import simpson
+
+        return float(np.sum(simpson((scale * self.inertial + self.gravity) ** 2, x=self.t, axis=0))) / math.sqrt(scale)
+
+    def energy(self, scale: float) -> np.ndarray:
+        """``int abs(tau omega) dt`` of each motor (n_motors,) at ``s = scale`` (J): omega scales as ``s^1/2``,
+        dt as ``s^-1/2``."""
+        from scipy.integrate import simpson
+
+        return simpson(np.abs((scale * self.inertial + self.gravity) * self.speed), x=self.t, axis=0)
+
+    def window(self, limit, tf_ref: float, tf_range) -> tuple[tuple[float, float] | None, float]:
+        """(shortest, longest) motion time in ``tf_range`` within ``limit`` (or None) and the least usage there.
+
+        The peak is a maximum over time of ``abs(s a + b)``, convex in ``s``:
+        the times within the limit are one interval, its ends found by bisection.
+        """
+        from scipy.optimize import minimize_scalar
+
+        usage = lambda s: float(np.max(self.peak(s) / np.asarray(limit)))  # noqa: E731
+        s_lo, s_hi = (tf_ref / tf_range[1]) ** 2, (tf_ref / tf_range[0]) ** 2
+        at_lo, at_hi = usage(s_lo), usage(s_hi)
+        least, inside = min(at_lo, at_hi), s_lo if at_lo <= TORQUE_TARGET else s_hi if at_hi <= TORQUE_TARGET else None
+        if inside is None and s_hi > s_lo:
+            res = minimize_scalar(usage, bounds=(s_lo, s_hi), method="bounded", options={"xatol": 1e-9 * s_hi})
+            least, inside = min(least, float(res.fun)), float(res.x) if res.fun <= TORQUE_TARGET else None
+        if inside is None:
+            return None, least
+        s_a = s_lo if at_lo <= TORQUE_TARGET else _edge(usage, inside, s_lo)
+        s_b = s_hi if at_hi <= TORQUE_TARGET else _edge(usage, inside, s_hi)
+        return (tf_ref / math.sqrt(s_b), tf_ref / math.sqrt(s_a)), least
+
+
+def _edge(usage, inside: float, outside: float, rtol: float = 1e-10) -> float:
+    """The end of the interval ``usage <= TORQUE_TARGET`` between ``inside`` (in it) and ``outside``: its inner side."""
+    while abs(outside - inside) > rtol * max(inside, outside):
+        mid = 0.5 * (inside + outside)
+        inside, outside = (mid, outside) if usage(mid) <= TORQUE_TARGET else (inside, mid)
+    return inside
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One ratio ``r = tf / T`` of the scan, at the reference motion time.
+
+    ``clearance`` (m), ``passive`` (rad), ``peak_torque`` (N m, per motor)
+    and ``peak_speed`` (rad/s, per joint) are those of the reference motion
+    time; the torques scale as ``(tf_ref / tf)^2`` to any other motion time,
+    the speeds as ``tf_ref / tf``.  ``collision``: a link touches an obstacle.
+    ``motors``: the torques with gravity (vertical plane), which do not scale.
+    ``evaluated`` is False for a ratio screened out on its plan alone (its
+    peaks then are the plan's sampled ones, its clearance NaN).
+    """
+
+    ratio: float
+    clearance: float
+    passive: float
+    peak_torque: tuple[float, ...]
+    torque_cost: float
+    energy: float
+    swept_area: float
+    peak_speed: tuple[float, ...] = ()
+    via: tuple = ()  # ((u = t / tf, (q_motor, ...)), ...): via points in normalised time
+    collision: bool = False
+    evaluated: bool = True
+    motors: MotorTorques | None = field(default=None, compare=False, repr=False)
+
+
+def at_ratio(scenario, ratio: float, tf: float):
+    """``scenario`` at motion time ``tf`` (s) with its lowest natural period ``tf / ratio``.
+
+    One passive joint: the stiffness of eq. (24).  Several: every spring
+    scaled by one factor, so their ratios (and the modes' period ratios) stay.
+    """
+    period = tf / ratio
+    if scenario.arm.n_passive == 1:
+        return scenario.with_changes(tf=tf, natural_period=period)
+    scale = (scenario.arm.natural_period / period) ** 2  # every omega^2 scales with the springs
+    return scenario.with_changes(tf=tf, stiffness=tuple(k * scale for k in scenario.arm.stiffness))
+
+
+def peak_torque_at(c: Candidate, tf: float, tf_ref: float) -> np.ndarray:
+    """Peak torque of each motor (N m) at motion time ``tf``."""
+    scale = (tf_ref / tf) ** 2
+    return c.motors.peak(scale) if c.motors is not None else np.asarray(c.peak_torque) * scale
+
+
+def shortest_tf(candidate: Candidate, tf_ref: float, limits) -> float:
+    """Shortest tf the torque and speed limits allow at this ratio (torques scale as tf^-2, speeds as tf^-1)."""
+    tf = 0.0
+    if limits.torque_nm is not None:
+        tf = tf_ref * math.sqrt(np.max(np.asarray(candidate.peak_torque) / np.asarray(limits.torque_nm)))
+    if limits.speed_rad_s is not None:
+        tf = max(tf, tf_ref * float(np.max(np.asarray(candidate.peak_speed) / np.asarray(limits.speed_rad_s))))
+    return tf * (1 + 1e-9)  # a hair above the exact limit: rounding never puts the verified design over it
+
+
+def time_window(c: Candidate, tf_ref: float, limits, tf_range) -> tuple[tuple[float, float] | None, dict]:
+    """(shortest, longest) tf in ``tf_range`` the torque and speed limits allow at this ratio (or None), and the
+    shortfall of each limit (relative, 0 when met; the torque's at the times the speed allows, if any)."""
+    lo, hi = tf_range
+    out, blocked = {}, False
+    if limits.speed_rad_s is not None:  # speeds scale as 1 / tf, gravity or not
+        tf_speed = tf_ref * float(np.max(np.asarray(c.peak_speed) / np.asarray(limits.speed_rad_s)))
+        out["speed_rad_s"] = max(0.0, tf_speed / hi - 1.0)
+        blocked = tf_speed * (1 + 1e-9) > hi
+        lo = lo if blocked else max(lo, tf_speed * (1 + 1e-9))
+    if limits.torque_nm is not None and c.motors is not None:
+        window, least = c.motors.window(limits.torque_nm, tf_ref, (lo, hi))
+        out["torque_nm"] = max(0.0, least - 1.0)
+        lo, hi = window or (math.inf, hi)
+    elif limits.torque_nm is not None:
+        usage = float(np.max(np.asarray(c.peak_torque) / np.asarray(limits.torque_nm)))  # at tf_ref
+        out["torque_nm"] = max(0.0, usage * (tf_ref / hi) ** 2 - 1.0)
+        lo = max(lo, tf_ref * math.sqrt(usage) * (1 + 1e-9))  # a hair above the exact limit, as shortest_tf
+    fits = not blocked and lo <= hi * (1 + 1e-12)
+    return ((lo, max(lo, hi)) if fits else None), out
+
+
+def violations(c: Candidate, limits, shortfalls: dict) -> dict:
+    """Each constraint's shortfall (0 when met), relative to its limit (the clearance to 1 mm at least)."""
+    need = limits.clearance_m or 0.0
+    short = max(0.0, need - c.clearance) / max(need, 1e-3) if math.isfinite(c.clearance) else 0.0
+    out = {"clearance_m": max(short, 1.0) if c.collision else short}  # contact: no limit allows it
+    passive_limit = min(limits.passive_range_rad or (MAX_PASSIVE_SWING_RAD,))
+    out["passive_range_rad"] = max(0.0, c.passive / passive_limit - 1.0)
+    return {**out, **shortfalls}
+
+
+def objective_value(c: Candidate, tf: float, tf_ref: float, objective: str, limits) -> float:
+    """The value of ``objective`` (see :data:`flatarm.design.OBJECTIVES`) at motion time ``tf`` (s)."""
+    scale = (tf_ref / tf) ** 2  # torques at tf from those at tf_ref
+    if objective == "tf":
+        return tf
+    if objective == "peak_torque":
+        peak = peak_torque_at(c, tf, tf_ref)
+        return float(np.max(peak / np.asarray(limits.torque_nm)) if limits.torque_nm is not None else np.max(peak))
+    if objective == "torque_cost":  # sum int tau^2 dt: tau^2 scales as tf^-4, dt as tf
+        return c.motors.cost(scale) if c.motors is not None else c.torque_cost * scale ** 2 * (tf / tf_ref)
+    if objective == "energy":  # int |tau omega| dt: tau ~ tf^-2, omega ~ tf^-1, dt ~ tf
+        return float(np.sum(c.motors.energy(scale))) if c.motors is not None else c.energy * scale / (tf / tf_ref)
+    return c.swept_area
+
+
+def best_tf(c: Candidate, window, tf_ref: float, objective: str, limits) -> float:
+    """The motion time in ``window`` the objective prefers: the shortest for 'tf', else the longest (every other
+    objective falls as tf grows) unless gravity's torques make it a search (a bounded minimisation over the window)."""
+    from scipy.optimize import minimize_scalar
+
+    if objective == "tf":
+        return window[0]
+    if c.motors is None or objective == "swept_area" or window[1] <= window[0]:
+        return window[1]
+    f = lambda tf: objective_value(c, tf, tf_ref, objective, limits)  # noqa: E731
+    res = minimize_scalar(f, bounds=window, method="bounded", options={"xatol": 1e-7 * window[1]})
+    return min((window[1], window[0], float(res.x)), key=f)
+
+
+def score(c: Candidate, objective: str, tf_ref: float, limits, tf_range):
+    """(feasible, objective value or total shortfall, tf, violations) of a candidate."""
+    window, shortfalls = time_window(c, tf_ref, limits, tf_range)
+    short = violations(c, limits, shortfalls)
+    if window is None or not c.evaluated or any(v > 0 for v in short.values()):
+        return False, sum(short.values()), None, short
+    chosen = best_tf(c, window, tf_ref, objective, limits)
+    return True, objective_value(c, chosen, tf_ref, objective, limits), chosen, short
