@@ -196,6 +196,12 @@ def test_two_passive_joints_scale_both_springs_and_the_design_passes_the_post(tw
     assert d.summary["limits_ok"] and d.summary["stiffness_nm_per_rad"] == pytest.approx(k.tolist(), rel=1e-12)
 
 
+def test_a_cell_no_ratio_of_which_can_be_planned_is_refused_in_one_line(two_passive_cell):
+    with pytest.raises(InfeasibleDesign, match=r"no ratio r = tf / T in \[0.25, 3\] can be planned and evaluated "
+                                               r"\(12 of 12 refused\), e.g. r = 0.25: robust plans are for one passive"):
+        design_search(two_passive_cell.with_robustness(1), workers=1, points=SHORT_SCAN)
+
+
 @pytest.mark.parametrize("limits", [Limits(torque_nm=(0.7, 0.3)), Limits()], ids=["no clearance limit", "no limits"])
 def test_without_a_clearance_limit_the_design_still_never_touches_the_post(cell, limits):
     d = design_search(replace(cell, limits=limits), workers=1, points=SHORT_SCAN)
@@ -306,3 +312,16 @@ def test_shortest_vertical_design_puts_motor_one_at_its_limit_gravity_included(v
     plain = np.abs(d.scenario.plan().torque(np.linspace(0.0, d.scenario.tf, DENSE))).max(axis=0)
     assert plain[0] < 0.7 * 0.85  # without gravity's torque motor 1 would have room to spare: the 1/tf^2 scaling
     assert d.scenario.tf < limited.tf and independent_clearance(d.scenario) >= 0.005 - 1e-6
+
+
+def test_a_vertical_arm_off_its_mass_conditions_is_refused(vertical_cell):
+    """Off the mass conditions gravity swings the passive joint, the motion depends on tf and T apart and the
+    search's reduction to tf / T does not hold: refused in one line, before any evaluation."""
+    from flatarm.errors import FlatarmError
+    from flatarm.model import Arm
+
+    links = list(vertical_cell.arm.links)
+    links[1] = replace(links[1], counterbalance_mass=0.9 * links[1].counterbalance_mass)
+    off = replace(vertical_cell, arm=Arm.from_links(links, 2.6e-3, damping_ratio=0.03, enforce_mass_conditions=False))
+    with pytest.raises(FlatarmError, match=r"needs a vertical arm that meets the flatness mass conditions; links \[2\]"):
+        design_search(off, workers=1, points=4)
