@@ -9,7 +9,7 @@ from flatarm.batch import load_study
 from flatarm.errors import ConfigError, MeasurementError
 from flatarm.geometry.obstacles import load_obstacles
 from flatarm.scenario import preset_path
-from flatarm.schema import StudyFile, grid_values, validated
+from flatarm.schema import CalibrationFile, RunFile, StudyFile, UncertaintyFile, grid_values, validated
 
 PAPER_TOML = preset_path("paper").read_text()
 
@@ -48,7 +48,7 @@ def test_scenario_rules_across_keys(tmp_path):
     with pytest.raises(ConfigError, match=r"\[motion\]: give exactly one of start_rad, start_tip_m \(got start_rad, "
                                           r"start_tip_m\)"):
         load_scenario(scenario_with(tmp_path, start, start + "\nstart_tip_m = [0.2, 0.1]"))
-    with pytest.raises(ConfigError, match=r"arm\.toml: missing key 'spring'"):
+    with pytest.raises(ConfigError, match=r"arm\.toml: unknown key 'springs' \(did you mean 'spring'\?\)$"):
         load_scenario(scenario_with(tmp_path, "[spring]", "[springs]"))
 
 
@@ -102,3 +102,54 @@ def test_bench_files_raise_measurement_errors(synthetic_run, tmp_path):
     (run / "calibration.toml").write_text("[camera]\nmm_per_px = 0.3\nhomography = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\n")
     with pytest.raises(MeasurementError, match=r"\[camera\]: give exactly one of mm_per_px, homography"):
         load_run(run)
+
+
+# ---------------------------------------------------------------------------
+# issue 19: a misspelt key is named first, with the key it was meant to be (not "missing key" for the right one)
+
+TABLE1_TOML = preset_path("paper-table1").read_text()
+
+
+@pytest.mark.parametrize("text, old, new, table, typo, meant", [
+    (PAPER_TOML, "stiffness_nm_per_rad =", "stifness_nm_per_rad =", "spring", "stifness_nm_per_rad",
+     "stiffness_nm_per_rad"),  # a required key: it was reported as missing
+    (PAPER_TOML, "tf_s = 0.6", "tf = 0.6", "motion", "tf", "tf_s"),
+    (PAPER_TOML, "lengths_m =", "lenghts_m =", "arm", "lenghts_m", "lengths_m"),
+    (PAPER_TOML, "damping_ratio =", "damping_ration =", "spring", "damping_ration", "damping_ratio"),  # optional
+    (PAPER_TOML, 'damping_model = "exact"', 'damping_model = "exact"\nrobustness = {oder = 1}', "motion.robustness",
+     "oder", "order"),
+    (PAPER_TOML, "n_passive = 1", "n_passive = 1\n[limits]\ntorque_n = 0.5", "limits", "torque_n", "torque_nm"),
+    (PAPER_TOML, "n_passive = 1", "n_passive = 1\n[environment]\nplan = 'vertical'", "environment", "plan", "plane"),
+    (TABLE1_TOML, "inertia_cog_kg_m2 = 4.5e-5", "inertia_cog_kg_m = 4.5e-5", "arm.links #1", "inertia_cog_kg_m",
+     "inertia_cog_kg_m2"),
+])
+def test_a_misspelt_scenario_key_is_named_with_the_closest_key(tmp_path, text, old, new, table, typo, meant):
+    assert old in text
+    path = tmp_path / "arm.toml"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(ConfigError) as info:
+        load_scenario(path)
+    assert str(info.value) == f"{path} [{table}]: unknown key {typo!r} (did you mean {meant!r}?)"
+
+
+@pytest.mark.parametrize("model, data, where, table, typo, meant", [
+    (StudyFile, {"study": {"chunksize": 4}, "parameters": {"tf": [0.5]}}, "s.toml", "study", "chunksize", "chunk_size"),
+    (RunFile, {"markers": {"positions_link": [[0, 0], [1, 0], [0, 1]]}}, "run.toml", "markers", "positions_link",
+     "positions_link_m"),
+    (CalibrationFile, {"camera": {"mm_per_pix": 0.3}}, "calibration.toml", "camera", "mm_per_pix", "mm_per_px"),
+    (UncertaintyFile, {"uncertainty": {"stiffnes_rel": 0.1}}, "u.toml", "uncertainty", "stiffnes_rel", "stiffness_rel"),
+])
+def test_a_misspelt_key_of_any_file_is_named_with_the_closest_key(model, data, where, table, typo, meant):
+    error = MeasurementError if model in (RunFile, CalibrationFile) else ConfigError
+    with pytest.raises(error) as info:
+        validated(model, data, where=where, error=error)
+    assert str(info.value) == f"{where} [{table}]: unknown key {typo!r} (did you mean {meant!r}?)"
+
+
+def test_a_misspelt_grid_key_and_an_unknown_key_with_nothing_close(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text("[parameters]\ntf = {start = 0.4, stop = 0.8, nmu = 3}\n")
+    with pytest.raises(ConfigError, match=r"\[parameters\]: tf: unknown key 'nmu' \(did you mean 'num'\?\)$"):
+        load_study(path)
+    with pytest.raises(ConfigError, match=r"\[spring\]: unknown key 'colour'; allowed keys: coulomb_friction_nm, "):
+        load_scenario(scenario_with(tmp_path, "damping_ratio = 0.03", "damping_ratio = 0.03\ncolour = 'red'"))

@@ -33,6 +33,13 @@ DAMPING_RATIO_RANGE = (0.0, 1.0)
 #: (T / tf)^2 times the move (1e6 at the bound) and the closed form loses accuracy; above, the spring is
 #: so stiff that the arm is rigid for all purposes and the time scales no longer fit one float.
 TIME_SCALE_RANGE = (1e-3, 1e5)
+#: Standard gravity (m/s²): a vertical plane's gravity unless its scenario file says otherwise.
+STANDARD_GRAVITY_M_S2 = 9.80665
+#: Gravity of a vertical plane (m/s²): (0, 10 g], which holds every planet's surface (Jupiter: 2.5 g).  Beyond,
+#: the open-loop gravity-compensated motion, whose rounding errors grow at a rate rising as sqrt(g), is no longer
+#: resolved: the paper's balanced arm's independent Lagrangian check ends 4e-9 rad from the target at 10 g,
+#: 8e-7 rad at 20 g, 2e-3 rad at 50 g, and at 1e6 m/s² the integration runs for minutes.
+GRAVITY_RANGE = (0.0, 98.0665)  # 10 g
 #: Prefix of the study dimensions that vary one link's length: ``length_1`` .. ``length_n``.
 LENGTH_PREFIX = "length_"
 
@@ -177,5 +184,5 @@ def with_legacy_keys(summary: dict, prefixes: tuple[str, ...] = ("", "nominal_")
 
 
 __all__ = ["Quantity", "QUANTITIES", "SPRING_RANGE", "DAMPING_RATIO_RANGE", "TIME_SCALE_RANGE", "LENGTH_PREFIX",
-           "STUDY_ALIASES", "OUTPUT_ALIASES", "canonical_study_name", "canonical_output", "study_unit",
-           "with_legacy_keys"]
+           "GRAVITY_RANGE", "STANDARD_GRAVITY_M_S2", "STUDY_ALIASES", "OUTPUT_ALIASES", "canonical_study_name",
+           "canonical_output", "study_unit", "with_legacy_keys"]

@@ -7,7 +7,10 @@ be finite TOML numbers (not strings, not booleans), and cross-key rules
 file, the key path, the value and what is allowed (:func:`validated`)::
 
     arm.toml [spring]: damping_ratio = 1.5 must be < 1
-    arm.toml [arm]: unknown key 'stifness'; allowed keys: back_lengths_m, ...
+    arm.toml [spring]: unknown key 'stifness_nm_per_rad' (did you mean 'stiffness_nm_per_rad'?)
+
+An unknown key comes first (a misspelt key leaves the one it meant missing),
+with the closest allowed key, or the allowed keys when none is close.
 
 The models only check the form; ranges that need the physics (a stiffness
 in :data:`flatarm.parameters.SPRING_RANGE`, a reachable tip target) are
@@ -23,14 +26,16 @@ flatarm.errors.ConfigError: arm.toml [spring]: stiffness_nm_per_rad item 1 = 'so
 
 from __future__ import annotations
 
+import difflib
 import math
-from typing import Annotated, Any, ClassVar, Literal
+from typing import Annotated, Any, ClassVar, Literal, get_args
 
 import numpy as np
 from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, field_validator,
                       model_validator)
 
 from .errors import ConfigError
+from .parameters import STANDARD_GRAVITY_M_S2
 
 Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 Positive = Annotated[Finite, Field(gt=0)]
@@ -227,10 +232,11 @@ class ObstacleTable(ShapeTable):
 
 
 class EnvironmentTable(Table):
-    """``[environment]``: the plane the arm moves in; in a vertical one, gravity along -y."""
+    """``[environment]``: the plane the arm moves in; in a vertical one, gravity along -y (m/s²; its range,
+    :data:`~flatarm.parameters.GRAVITY_RANGE`, is checked where the scenario is built)."""
 
     plane: Literal["horizontal", "vertical"] = "horizontal"
-    gravity_m_s2: Positive = 9.80665
+    gravity_m_s2: Positive = STANDARD_GRAVITY_M_S2
 
 
 class ScenarioFile(Table):
@@ -431,9 +437,7 @@ def _where(loc: tuple, where: str, table: str | None, whole: bool = False) -> tu
 
 def _allowed(model: type[BaseModel], loc: tuple) -> list[str]:
     """Keys allowed at ``loc`` (a path of field names and indices) in ``model``."""
-    for part in loc:
-        if isinstance(part, int):
-            continue
+    for part in (p for p in loc if isinstance(p, str)):
         field = model.model_fields.get(part)
         nested = [t for t in _model_types(field.annotation)] if field else []
         if not nested:
@@ -443,21 +447,23 @@ def _allowed(model: type[BaseModel], loc: tuple) -> list[str]:
 
 
 def _model_types(annotation) -> list[type[BaseModel]]:
-    import typing
-
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
         return [annotation]
-    return [m for arg in typing.get_args(annotation) for m in _model_types(arg)]
+    return [m for arg in get_args(annotation) for m in _model_types(arg)]
 
 
 def format_error(exc: ValidationError, model: type[BaseModel], *, where: str, table: str | None = None) -> str:
     """One line for the first error of ``exc``: file, key path, value, what is allowed."""
-    err = exc.errors(include_url=False)[0]
+    errors = exc.errors(include_url=False)
+    err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])  # a typo first: it explains the rest
     loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and ("[" in p or p in ("str", "float", "int"))))
     kind = err["type"]
     prefix, key = _where(loc, where, table, whole=kind == "value_error")
     if kind == "extra_forbidden":
-        return f"{prefix}: unknown key {key!r}; allowed keys: {', '.join(_allowed(model, loc[:-1]))}"
+        allowed = _allowed(model, loc[:-1])
+        close = difflib.get_close_matches(key, allowed, n=1)
+        return f"{prefix}: unknown key {key!r}" + (f" (did you mean {close[0]!r}?)" if close else
+                                                   f"; allowed keys: {', '.join(allowed)}")
     if kind == "missing":
         return f"{prefix}: missing key {key!r}" if key else f"{prefix}: missing"
     ctx = err.get("ctx", {})
