@@ -204,3 +204,49 @@ def test_robustness_refuses_a_vertical_arm_off_its_mass_conditions(balanced, tmp
     assert "robustness in a vertical plane needs the mass conditions" in err and "link(s) 3" in err
     balanced_path = _vertical_toml(links, tmp_path, "balanced.toml")
     assert main(["robustness", "--config", str(balanced_path), "--stiffness-error=-0.1:0.1:3", "--json"]) == 0
+
+
+# ---------------------------------------------------------------------------
+# issue 19: gravity only where it acts, and only as much as the motion can be resolved under
+
+#: End error of the vertical arm's independent check at 10 g, the top of GRAVITY_RANGE: the bound at 1 g above
+#: (measured 4e-9 rad at 10 g; 8e-7 rad at 20 g and 2e-3 rad at 50 g, which is why the range stops at 10 g).
+EDGE_GRAVITY_END_ERROR_RAD = 1e-8
+
+
+def test_gravity_is_bounded_to_where_the_compensated_motion_is_resolved(balanced, tmp_path, capsys):
+    import json
+
+    from flatarm.cli import main
+    from flatarm.parameters import GRAVITY_RANGE
+
+    links, _ = balanced
+    path = _vertical_toml(links, tmp_path)
+    vertical = path.read_text()
+    path.write_text(vertical + f"gravity_m_s2 = {GRAVITY_RANGE[1]!r}\n")
+    assert main(["simulate", "--config", str(path), "--json", "--no-area"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["gravity_m_s2"] == GRAVITY_RANGE[1] == pytest.approx(10 * 9.80665, rel=1e-15)
+    assert out["vertical_final_joint_error_rad"] < EDGE_GRAVITY_END_ERROR_RAD
+    for g in (100.0, 1e6):  # 1e6 m/s^2 integrated for minutes
+        path.write_text(vertical + f"gravity_m_s2 = {g!r}\n")
+        assert main(["simulate", "--config", str(path), "--json", "--no-area"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err
+        assert f"{path} [environment]: gravity_m_s2 = {g!r} must be in (0, 98.0665] m/s² (up to 10 g" in err
+
+
+def test_gravity_in_a_horizontal_plane_is_refused(paper, tmp_path, capsys):
+    from flatarm.cli import main
+    from flatarm.scenario import scenario_to_toml
+
+    path = tmp_path / "flat.toml"
+    for table in ("[environment]\ngravity_m_s2 = 9.81\n", "[environment]\nplane = 'horizontal'\ngravity_m_s2 = 9.81\n"):
+        path.write_text(scenario_to_toml(paper) + "\n" + table)
+        assert main(["simulate", "--config", str(path), "--no-area", "--json"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err
+        assert (f"{path} [environment]: gravity_m_s2 = 9.81 does nothing in plane = 'horizontal' (gravity is normal to "
+                "it): remove it, or set plane = 'vertical'") in err
+    path.write_text(scenario_to_toml(paper) + "\n[environment]\nplane = 'horizontal'\n")
+    assert main(["simulate", "--config", str(path), "--no-area", "--json"]) == 0

@@ -46,6 +46,7 @@ from .model import Arm, LinkMass, Outline
 from .planning import DAMPING_MODELS, Plan, inverse_kinematics, plan_motion
 from .robust import DRIVES, RobustBand, band_robust_plan, robust_plan
 from .limits import Limits
+from .parameters import GRAVITY_RANGE
 from .schema import ScenarioFile, validated
 from .via import Via
 
@@ -272,9 +273,16 @@ def _robust_band_from(robustness, where: str) -> RobustBand | None:
 
 
 def _gravity_from(environment, arm: Arm, where: str) -> float:
-    """Gravity (m/s²) of a validated ``[environment]`` table: 0 in a horizontal plane."""
+    """Gravity (m/s²) of a validated ``[environment]`` table: 0 in a horizontal plane (where giving it is an error)."""
     if environment.plane == "horizontal":
+        if "gravity_m_s2" in environment.model_fields_set:  # gravity is normal to the plane: it does no work
+            raise ConfigError(f"{where} [environment]: gravity_m_s2 = {environment.gravity_m_s2!r} does nothing in "
+                              "plane = 'horizontal' (gravity is normal to it): remove it, or set plane = 'vertical'")
         return 0.0
+    low, high = GRAVITY_RANGE
+    if not low < environment.gravity_m_s2 <= high:
+        raise ConfigError(f"{where} [environment]: gravity_m_s2 = {environment.gravity_m_s2!r} must be in ({low:g}, "
+                          f"{high:g}] m/s² (up to 10 g: beyond, the open-loop compensated motion is not resolved)")
     if not arm.links:
         raise ConfigError(f"{where} [environment]: plane = 'vertical' needs the links' masses: give the arm as "
                           "[[arm.links]] tables (mass_kg, cog_distance_m, ...), not as inertias")
