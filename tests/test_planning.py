@@ -217,3 +217,45 @@ def test_conflicting_conditions_are_named(paper):
     rigid.add(rigid.joint_row(1, 0.2), 0.3, "via C")
     with pytest.raises(ConditionError, match="'via C': the plan has no free coefficients"):
         rigid.solve()
+
+
+# ---------------------------------------------------------------------------
+# issue 19: smoothness orders are integers in a range, not truncated by int()
+
+#: End error of the exact plan at the highest smoothness order: the closed form's promise at the paper's (5, 2)
+#: (measured 1.1e-10 rad at (12, 2) on the paper's arm, 2.6e-5 rad at (26, 2), which is why the orders stop at 12).
+TOP_ORDER_END_ERROR_RAD = 1e-9
+
+
+@pytest.mark.parametrize("smoothness, name", [((5.5, 2), "smoothness[0] = 5.5"), ((5, 2.0), "smoothness[1] = 2.0"),
+                                              ((True, 2), "smoothness[0] = True"), ((13, 2), "smoothness[0] = 13"),
+                                              ((5, 13), "smoothness[1] = 13"), ((2, 2), "smoothness[0] = 2")])
+def test_smoothness_must_be_integers_in_their_range(paper, smoothness, name):
+    from dataclasses import replace
+
+    with pytest.raises(FlatarmError) as info:
+        plan_motion(paper.arm, paper.q_start, paper.q_end, paper.tf, smoothness=smoothness)
+    low = 1 if name.startswith("smoothness[1]") else 3  # the exact model of one passive joint needs z''' at rest
+    assert str(info.value).startswith(f"{name} must be an integer in [{low}, 12]")
+    with pytest.raises(FlatarmError, match=r"must be an integer in \["):
+        replace(paper, smoothness=smoothness).plan()
+
+
+def test_the_highest_smoothness_still_ends_at_the_target(paper):
+    from flatarm import simulate
+    from flatarm.planning import MAX_SMOOTHNESS
+
+    plan = plan_motion(paper.arm, paper.q_start, paper.q_end, paper.tf, smoothness=(MAX_SMOOTHNESS, MAX_SMOOTHNESS))
+    assert plan.smoothness == (12, 12)
+    assert np.abs(simulate(plan, samples=50).final_joint_error).max() < TOP_ORDER_END_ERROR_RAD
+    assert plan_motion(paper.arm, paper.q_start, paper.q_end, paper.tf, smoothness=np.array([6, 2])).smoothness == (6, 2)
+
+
+def test_a_file_smoothness_out_of_range_names_the_file(tmp_path):
+    from flatarm import ConfigError, load_scenario
+    from flatarm.scenario import preset_path
+
+    path = tmp_path / "arm.toml"
+    path.write_text(preset_path("paper").read_text().replace("smoothness = [5, 2]", "smoothness = [13, 2]"))
+    with pytest.raises(ConfigError, match=rf"^{path} \[motion\]: smoothness\[0\] = 13 must be an integer in \[3, 12\]"):
+        load_scenario(path)

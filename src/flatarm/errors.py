@@ -35,6 +35,10 @@ class MeasurementError(FlatarmError):
     """A measurement file is malformed."""
 
 
+class ResultFileError(FlatarmError):
+    """A result file (NetCDF) is missing, damaged, or cannot be read; it is never overwritten."""
+
+
 def check_finite(name: str, value: Any) -> None:
     """Raise :class:`FlatarmError` if any element of ``value`` is NaN or infinite."""
     import numpy as np
@@ -64,3 +68,15 @@ def check_nonnegative(name: str, value: Any, *, unit: str = "") -> float:
     if not math.isfinite(x) or x < 0:
         raise FlatarmError(f"{name} = {value!r} must be finite and >= 0{unit and ' ' + unit}")
     return x
+
+
+def check_integer(name: str, value: Any, low: int, high: int, *, why: str = "") -> int:
+    """Return ``value`` as an int, raising unless it is an integer (not a bool, not 5.5 or 5.0) in [low, high].
+
+    ``why`` (say ``" (...)"``) is appended to the message: where the range comes from.
+    """
+    import numbers
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not low <= value <= high:
+        raise FlatarmError(f"{name} = {value!r} must be an integer in [{low}, {high}]{why}")
+    return int(value)

@@ -35,7 +35,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.polynomial import polynomial as P
 
-from .errors import FlatarmError, check_finite, check_positive
+from .errors import FlatarmError, check_finite, check_integer, check_positive
 from .flatness import FlatPlanner
 from .parameters import TIME_SCALE_RANGE
 from .polynomials import pad_rows, polyder_rows, polyval_rows
@@ -48,6 +48,10 @@ DAMPING_MODELS = ("exact", "paper")
 #: Paper defaults: y_1 has derivatives 1..5 zero at both ends (degree 11),
 #: the other flat outputs derivatives 1..2 (degree 5), eq. (21)-(22).
 PAPER_SMOOTHNESS = (5, 2)
+#: Highest smoothness order: beyond, the rest-to-rest polynomials (degree 2 r + 1 and more) lose the end state in
+#: rounding, silently (measured end error: paper arm 1e-10 rad at (12, 2), 2.6e-5 rad at (26, 2); an arm with two
+#: passive joints 6e-9 rad at (12, 2), 4e-7 rad at (16, 2)).
+MAX_SMOOTHNESS = 12
 
 
 #: Remainder allowed when dividing operator polynomials that must divide exactly.
@@ -373,16 +377,15 @@ def _checked(arm: Arm, q_start, q_end, tf, damping_model, smoothness):
                                "their spring's rest angle 0 for a rest-to-rest motion")
     if damping_model not in DAMPING_MODELS:
         raise FlatarmError(f"damping_model = {damping_model!r} must be one of {DAMPING_MODELS}")
-    smooth = tuple(int(s) for s in smoothness)
-    if len(smooth) != 2:
+    if isinstance(smoothness, (str, bytes)) or not isinstance(smoothness, Sequence | np.ndarray) or len(smoothness) != 2:
         raise FlatarmError(f"smoothness = {smoothness!r} must be two integers (first flat output, others)")
     operators = _exact_operators(arm) if damping_model == "exact" else _paper_operators(arm)
     needed = max(len(op) for op in operators)  # derivatives of z that enter the link velocities
-    if smooth[0] < needed:
-        raise FlatarmError(f"smoothness[0] = {smooth[0]} must be >= {needed} for damping_model = "
-                           f"{damping_model!r} with {arm.n_passive} passive joint(s), so that the motion starts at rest")
-    if smooth[1] < 1:
-        raise FlatarmError(f"smoothness[1] = {smooth[1]} must be >= 1")
+    cap = f"at most {MAX_SMOOTHNESS}: higher orders lose the end state in rounding"
+    smooth = (check_integer("smoothness[0]", smoothness[0], needed, MAX_SMOOTHNESS,
+                            why=f" (at least {needed} for damping_model = {damping_model!r} with {arm.n_passive} "
+                                f"passive joint(s), so that the motion starts at rest; {cap})"),
+              check_integer("smoothness[1]", smoothness[1], 1, MAX_SMOOTHNESS, why=f" ({cap})"))
     return q0, q1, tf, smooth, operators
 
 
