@@ -18,7 +18,9 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on success it replaces ``path`` atomically.
 
     A reader never sees a half-written file, and an interrupted write leaves
-    the previous file (if any) intact.
+    the previous file (if any) intact.  The file gets the permissions a plain
+    ``open(path, "w")`` would give it: those of the file it replaces, or
+    ``0o666`` less the umask for a new one (not ``mkstemp``'s private 0o600).
     """
     from .errors import FlatarmError
 
@@ -33,10 +35,24 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     os.close(fd)
     try:
         yield Path(tmp)
+        os.chmod(tmp, _plain_open_mode(path))  # after the write: a writer may have made the file anew
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
+
+
+def _plain_open_mode(path: Path) -> int:
+    """Permission bits ``open(path, "w")`` leaves: the existing file's, else ``0o666 & ~umask``."""
+    import stat
+
+    try:
+        return stat.S_IMODE(os.stat(path).st_mode)
+    except FileNotFoundError:
+        pass
+    umask = os.umask(0o077)  # the only way to read it; restrictive meanwhile, should another thread create a file
+    os.umask(umask)
+    return 0o666 & ~umask
 
 
 def write_text(path: str | Path, text: str) -> Path:
@@ -102,6 +118,66 @@ def read_toml(path: str | Path, *, error=None) -> dict:
         raise error(f"{path}: cannot read ({exc.strerror})") from None
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{path}: not valid TOML ({exc})") from None
+
+
+#: Attribute of a NetCDF file written by :func:`write_netcdf`: the SHA-256 of its contents, checked on reading.
+CHECKSUM_ATTR = "flatarm_content_sha256"
+
+
+def write_netcdf(ds, path: str | Path) -> Path:
+    """Write an xarray Dataset to NetCDF (h5netcdf) atomically, with its content checksum (:data:`CHECKSUM_ATTR`)."""
+    with atomic_path(path) as tmp:
+        ds.assign_attrs({CHECKSUM_ATTR: content_checksum(ds)}).to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=False)
+    return Path(path)
+
+
+def read_netcdf(path: str | Path):
+    """A NetCDF file read fully into memory (and closed), its content checksum verified and dropped.
+
+    Raises
+    ------
+    ResultFileError
+        When the file is missing, or unreadable or damaged (bytes changed, truncated, not NetCDF): the
+        message names the file and says to move it away, for it is never overwritten.
+    """
+    import xarray as xr
+
+    from .errors import ResultFileError
+
+    path = Path(path)
+    if not path.exists():
+        raise ResultFileError(f"{path}: no such result file")
+    try:
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            ds = ds.load()
+        stored = ds.attrs.pop(CHECKSUM_ATTR, None)  # files of earlier versions have none
+        problem = None if stored in (None, content_checksum(ds)) else "its contents do not match their checksum"
+    except Exception as exc:  # noqa: BLE001 - h5py reports damage as OSError, KeyError, RuntimeError, ValueError...
+        problem = " ".join(f"{type(exc).__name__}: {exc}".split())[:200]
+    if problem:
+        raise ResultFileError(f"{path} is damaged or not a flatarm result ({problem}); it was left untouched: move it "
+                              f"away (mv {path} {path}.damaged) or write to another file (--out)")
+    return ds
+
+
+def content_checksum(ds) -> str:
+    """SHA-256 (hex) of a Dataset's variables: names, dimensions and values as they read back from NetCDF.
+
+    Numbers are hashed as float64 (a variable may read back in another width) with every NaN alike, strings
+    as text, so that a file read back has the checksum of the Dataset written.
+    """
+    import hashlib
+
+    digest = hashlib.sha256()
+    for name in sorted(map(str, ds.variables)):
+        values = np.asarray(ds.variables[name].values)
+        digest.update(f"{name}{ds.variables[name].dims}{values.shape}".encode())
+        if values.dtype.kind in "biuf":
+            numbers = values.astype(np.float64)
+            digest.update(np.where(np.isnan(numbers), np.nan, numbers).tobytes())
+        else:  # strings (and anything else) as text
+            digest.update("\0".join(map(str, values.reshape(-1))).encode())
+    return digest.hexdigest()
 
 
 #: Units a CSV header may give in brackets: the quantity and the factor to SI (s, rad, m; counts and px as is).
