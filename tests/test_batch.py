@@ -291,3 +291,98 @@ def test_underflow_is_not_a_failure(paper):
                                                     outputs=("torque_cost", "swept_area_m2")), 0)
     assert status == STATUS_OK, message
     assert outputs["swept_area_m2"] > 0.19
+
+
+# ---------------------------------------------------------------------------
+# issue 19: a damaged result is named and never overwritten; a dead worker is one line with the resume command
+
+#: 120 quick points and 8 outputs: a result of about 38 kB, so that offset 30000 (the issue's) lies inside it.
+DAMAGE_STUDY = ('[study]\nscenario = "paper"\noutputs = ["torque_cost", "peak_torque_nm", "rms_torque_nm", "energy_j", '
+                '"peak_speed_rad_s", "final_joint_error_rad", "max_abs_passive_rad", "natural_period_s"]\n'
+                'chunk_size = 8\n[parameters]\nk3 = [1.5e-3, 2.6e-3, 5e-3, 0.0]\ntf = {start = 0.4, stop = 0.9, num = 30}\n')
+
+
+@pytest.fixture(scope="module")
+def damage_result(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("damage")
+    study_file = folder / "s.toml"
+    study_file.write_text(DAMAGE_STUDY)
+    run_study(load_study(study_file), folder / "s.nc", workers=1)
+    return study_file, folder / "s.nc"
+
+
+def _damaged(clean: Path, damage: str) -> bytes:
+    """The bytes of ``clean`` with one kind of damage."""
+    import h5py
+
+    data = bytearray(clean.read_bytes())
+    with h5py.File(clean, "r") as f:
+        raw, header = f["torque_cost"].id.get_offset(), h5py.h5o.get_info(f["torque_cost"].id).addr
+    at = {"zeros at 30000": 30000, "zeros in raw values": raw, "zeros in an object header": header + 16}.get(damage)
+    if at is None:
+        return bytes(data[:len(data) // 2])  # truncated
+    assert len(data) > at + 4 and data[at:at + 4] != bytes(4), "the damage would change nothing"
+    data[at:at + 4] = bytes(4)
+    return bytes(data)
+
+
+@pytest.mark.parametrize("damage", ["zeros at 30000", "zeros in raw values", "zeros in an object header", "truncated"])
+def test_a_damaged_result_is_named_and_never_overwritten(damage_result, tmp_path, capsys, damage):
+    """Resume gave 'RuntimeError: Link iteration failed', or read damaged values and wrote them back over the file."""
+    from flatarm.cli import main
+
+    study_file, clean = damage_result
+    out = tmp_path / "s.nc"
+    damaged = _damaged(clean, damage)
+    out.write_bytes(damaged)
+    for argv in (["study", "run", str(study_file), "--out", str(out), "--workers", "1", "--quiet", "--resume"],
+                 ["study", "plot", str(out), "--out", str(tmp_path / "plots")]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err
+        assert err.startswith(f"flatarm: error: {out} is damaged or not a flatarm result (")
+        assert f"it was left untouched: move it away (mv {out} {out}.damaged) or write to another file (--out)" in err
+        assert out.read_bytes() == damaged  # hours of work, maybe: never overwritten
+    assert load_dataset(clean)["torque_cost"].notnull().sum() == 90  # the undamaged file reads (k3 = 0 fails)
+
+
+#: A study slow enough (areas to 1e-6: 0.3 s a point, 60 of them; k3 = 0 fails at once) that the pool is still busy
+#: when the first points are written (a worker killed once the pool has finished every chunk loses nothing).
+WORKER_STUDY = ('[study]\nscenario = "paper"\noutputs = ["swept_area_m2", "torque_cost"]\nchunk_size = 2\nrtol = 1e-6\n'
+                '[parameters]\nk3 = [1.5e-3, 2.6e-3, 5e-3, 0.0]\ntf = {start = 0.4, stop = 0.9, num = 20}\n')
+
+
+@pytest.mark.slow
+def test_a_killed_worker_is_one_line_with_the_resume_command(tmp_path):
+    """kill -9 of one pool worker gave a BrokenProcessPool traceback; the finished chunks are kept, resume finishes."""
+    import psutil
+
+    study_file = tmp_path / "s.toml"
+    study_file.write_text(WORKER_STUDY)
+    out = tmp_path / "r.nc"
+    argv = ["study", "run", str(study_file), "--out", str(out), "--workers", "2", "--quiet"]
+    proc = subprocess.Popen(_cli(*argv), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline, workers = time.monotonic() + 120, []
+    while time.monotonic() < deadline and proc.poll() is None and not workers:
+        time.sleep(0.05)
+        try:
+            if out.exists() and (load_dataset(out)["status"].values != 0).sum() >= 2:
+                workers = [p for p in psutil.Process(proc.pid).children(recursive=True)
+                           if any("spawn_main" in part for part in p.cmdline())]  # not the resource tracker
+        except (FlatarmError, psutil.Error):
+            continue
+    assert workers, "the study was not caught part-way"
+    workers[0].send_signal(signal.SIGKILL)
+    _, err = proc.communicate(timeout=120)
+    partial = load_dataset(out)
+    finished = partial["status"].values != 0
+    assert proc.returncode == 2 and "Traceback" not in err and err.count("\n") == 1, err
+    assert err.startswith("flatarm: error: a worker process died (killed, or out of memory); the "
+                          f"{int(finished.sum())} of 80 points finished are kept in {out}; resume the study to "
+                          f"evaluate the rest: flatarm {' '.join(argv)} --resume\n"), err
+    assert 2 <= finished.sum() < 80
+    resumed = subprocess.run(_cli(*argv, "--resume"), capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    ds = load_dataset(out)
+    assert (ds["status"].values != 0).all() and (ds["status"].values[:3] == STATUS_OK).all()
+    np.testing.assert_array_equal(ds["swept_area_m2"].values[finished], partial["swept_area_m2"].values[finished])

@@ -22,7 +22,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from .errors import ConfigError, FlatarmError
-from .executors import OutputLock, make_executor
+from .executors import OutputLock, WorkerLostError, make_executor
 from .parameters import LENGTH_PREFIX, QUANTITIES, canonical_output, canonical_study_name, study_unit
 from .scenario import Scenario, load_preset, load_scenario
 
@@ -300,27 +300,23 @@ def _store(ds, index: int, outputs: dict, status: int, message: str, shape) -> N
 
 
 def write_dataset(ds, path: str | Path) -> Path:
-    """Write a Dataset to NetCDF (h5netcdf) atomically."""
-    from .io import atomic_path
+    """Write a Dataset to NetCDF (h5netcdf) atomically, with its content checksum (:func:`flatarm.io.write_netcdf`)."""
+    from .io import write_netcdf
 
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        ds.to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=False)
-    return path
+    return write_netcdf(ds, path)
 
 
 def load_dataset(path: str | Path):
-    """Load a NetCDF result fully into memory (the file is closed afterwards)."""
-    import xarray as xr
+    """Load a NetCDF result fully into memory (the file is closed afterwards).
 
-    path = Path(path)
-    if not path.exists():
-        raise FlatarmError(f"{path}: no such result file")
-    try:
-        with xr.open_dataset(path, engine="h5netcdf") as ds:
-            ds = ds.load()
-    except (OSError, ValueError) as exc:
-        raise FlatarmError(f"{path}: not a readable NetCDF file ({exc})") from None
+    Raises
+    ------
+    ResultFileError
+        The file is missing or damaged (:func:`flatarm.io.read_netcdf`); it is left as it is.
+    """
+    from .io import read_netcdf
+
+    ds = read_netcdf(path)
     if "message" in ds:  # NetCDF hands strings back fixed-width; a resumed study must not cut new messages
         ds["message"] = ds["message"].astype(object)
     return ds
@@ -386,7 +382,7 @@ def run_study(
 
 def _evaluate_pending(study: Study, ds, out: Path, executor, progress, write_every: float) -> None:
     """Evaluate the points of ``ds`` still pending, writing ``out`` as chunks finish and at the end."""
-    todo = [i for i in range(study.size) if ds["status"].values.reshape(-1)[i] == STATUS_PENDING]
+    todo = np.flatnonzero(ds["status"].values.reshape(-1) == STATUS_PENDING).tolist()
     chunks = [todo[i:i + study.chunk_size] for i in range(0, len(todo), study.chunk_size)]
     last = time.monotonic()
     try:
@@ -398,6 +394,10 @@ def _evaluate_pending(study: Study, ds, out: Path, executor, progress, write_eve
             if time.monotonic() - last >= write_every:
                 write_dataset(ds, out)
                 last = time.monotonic()
+    except WorkerLostError as exc:
+        done = int((ds["status"].values != STATUS_PENDING).sum())
+        raise WorkerLostError(f"{exc}; the {done} of {study.size} points finished are kept in {out}; resume the "
+                              "study to evaluate the rest") from None
     finally:
         write_dataset(ds, out)
         executor.close()

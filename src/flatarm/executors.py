@@ -23,6 +23,10 @@ PARENT_POLL_S = 0.25
 DASK_CONNECT_TIMEOUT_S = 10
 
 
+class WorkerLostError(FlatarmError):
+    """A worker process died (killed, out of memory) while the study ran; the chunks finished before are kept."""
+
+
 def _exit_with_parent(parent: int) -> None:
     """Worker initializer: a daemon thread ends this process as soon as ``parent`` is gone."""
 
@@ -53,11 +57,22 @@ class _Processes:
                                            initializer=_exit_with_parent, initargs=(os.getpid(),))
 
     def map_chunks(self, func, payload, chunks):
+        """Yield each chunk's result as it finishes; a dead worker raises :class:`WorkerLostError` once every
+        chunk finished before it has been yielded."""
         import concurrent.futures as cf
+        from concurrent.futures.process import BrokenProcessPool
 
         futures = [self.pool.submit(func, payload, chunk) for chunk in chunks]
+        lost = None
         for fut in cf.as_completed(futures):
-            yield fut.result()
+            try:
+                result = fut.result()
+            except BrokenProcessPool as exc:
+                lost = lost or exc
+                continue
+            yield result
+        if lost is not None:
+            raise WorkerLostError("a worker process died (killed, or out of memory)") from lost
 
     def close(self):
         self.pool.shutdown(cancel_futures=True)
@@ -82,12 +97,15 @@ class _Dask:
                                    "such as tcp://127.0.0.1:8786, or 'local'") from None
 
     def map_chunks(self, func, payload, chunks):
-        from distributed import as_completed
+        from distributed import KilledWorker, as_completed
 
         payload_future = self.client.scatter(payload, broadcast=True)
         futures = [self.client.submit(func, payload_future, chunk, pure=False) for chunk in chunks]
         for fut in as_completed(futures):
-            yield fut.result()
+            try:
+                yield fut.result()
+            except KilledWorker as exc:  # Dask retries a lost worker's task; this is a task that killed several
+                raise WorkerLostError(f"Dask workers died running a chunk: {exc}") from None
 
     def close(self):
         self.client.close()
@@ -176,4 +194,4 @@ class OutputLock:
         self._fd = None
 
 
-__all__ = ["make_executor", "OutputLock", "MAX_WORKERS"]
+__all__ = ["make_executor", "OutputLock", "MAX_WORKERS", "WorkerLostError"]

@@ -7,10 +7,12 @@ error with exit status 2 (a study where every point failed exits with 1).
 
 from __future__ import annotations
 
+import shlex
 import sys
 import warnings
 
 from ..errors import FlatarmError
+from ..executors import WorkerLostError
 from . import bench, design, robustness, simulate, studies
 from .common import Parser
 
@@ -31,10 +33,13 @@ def build_parser() -> Parser:
     return parser
 
 
-def _run(args) -> int:
+def _run(args, argv: list[str]) -> int:
     """Run the chosen command; library errors become one line and exit status 2."""
     try:
         return args.func(args)
+    except WorkerLostError as exc:  # a study's worker died: say how to resume it
+        again = ["flatarm", *argv] + ([] if "--resume" in argv else ["--resume"])
+        print(f"flatarm: error: {exc}: {shlex.join(again)}", file=sys.stderr)
     except FlatarmError as exc:
         print(f"flatarm: error: {exc}", file=sys.stderr)
     except OSError as exc:  # a path the user gave cannot be written or read
@@ -55,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            return _run(args)
+            return _run(args, list(sys.argv[1:] if argv is None else argv))
         finally:
             for w in caught:
                 if not issubclass(w.category, (DeprecationWarning, PendingDeprecationWarning)):
