@@ -1,8 +1,42 @@
-"""The valley of minimum swept area of a (natural period, motion time) map, refined between grid points."""
+"""The (natural period, motion time) map as a study, and its valley of minimum swept area, refined between points."""
 
 from __future__ import annotations
 
 import numpy as np
+
+#: Most points of a map: 100 x 100 (the paper's is 60 x 60).  At the measured 0.07 s a point (the paper's arm, areas
+#: to rtol 1e-4, one core) that is about 12 minutes; a larger grid is a study (``flatarm study run``, resumable, on
+#: local processes or a Dask cluster).
+MAX_MAP_POINTS = 10_000
+
+
+def check_map_grid(n_periods: int, n_tfs: int) -> None:
+    """Raise :class:`~flatarm.errors.FlatarmError` unless a map of ``n_periods`` x ``n_tfs`` points is within
+    :data:`MAX_MAP_POINTS`, naming its size, the range and the study that computes a larger one instead."""
+    from .errors import FlatarmError
+
+    size = n_periods * n_tfs
+    if not 1 <= size <= MAX_MAP_POINTS:
+        raise FlatarmError(f"map grid = {n_periods} natural periods x {n_tfs} motion times = {size} points must be "
+                           f"1 to {MAX_MAP_POINTS} (about 12 min on one core at 0.07 s a point); for a larger grid "
+                           "write a study file ([parameters] natural_period, tf) and run it with flatarm study run "
+                           "FILE --out OUT --workers N (or --scheduler for Dask): it is resumable")
+
+
+def map_study(scenario, natural_periods, tfs, *, rtol: float = 1e-4, chunk_size: int = 8, name: str = "map"):
+    """The :class:`~flatarm.batch.Study` of a map over ``natural_periods`` (s) x ``tfs`` (s), at most
+    :data:`MAX_MAP_POINTS` points, with :data:`~flatarm.batch.MAP_OUTPUTS`.
+
+    Raises
+    ------
+    FlatarmError
+        For a larger grid, naming its size, the range and the study that computes it instead.
+    """
+    from .batch import MAP_OUTPUTS, Study
+
+    check_map_grid(len(natural_periods), len(tfs))
+    return Study(scenario=scenario, parameters={"natural_period": tuple(natural_periods), "tf": tuple(tfs)},
+                 outputs=MAP_OUTPUTS, rtol=rtol, chunk_size=chunk_size, name=name)
 
 
 def valley_of_minima(area, *, along: str, other: str):

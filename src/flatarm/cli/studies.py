@@ -58,11 +58,11 @@ def _run_study(study, args) -> int:
 
 def cmd_map(args) -> int:
     """`flatarm map`: the (natural period, tf) map as a resumable study, with its valley of minima."""
-    from ..batch import MAP_OUTPUTS, Study, add_valley_to_file, parse_range
+    from ..batch import add_valley_to_file, parse_range
+    from ..valley import map_study
 
-    study = Study(scenario=scenario_from_args(args), outputs=MAP_OUTPUTS, rtol=args.rtol, chunk_size=8, name="map",
-                  parameters={"natural_period": parse_range(args.period_range, "natural-period"),
-                              "tf": parse_range(args.tf_range, "tf")})
+    study = map_study(scenario_from_args(args), parse_range(args.period_range, "natural-period"),
+                      parse_range(args.tf_range, "tf"), rtol=args.rtol)
     status = _run_study(study, args)
     add_valley_to_file(args.out)
     return status

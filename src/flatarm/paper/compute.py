@@ -11,7 +11,7 @@ from ..batch import load_dataset, write_dataset
 from ..errors import FlatarmError
 from ..io import write_json
 from ..scenario import Scenario, load_preset
-from ..valley import add_valley
+from ..valley import add_valley, check_map_grid
 from .reference import MAP_PERIOD, MAP_TF, PAPER, QUICK_MAP
 from .studies import (motion_time_study, one_dof_area, period_time_map, prototype_study, sampling_table,
                       stiffness_study, table2_rows)
@@ -81,6 +81,8 @@ def compute_paper(out: str | Path, *, damping_model: str = "exact", quick: bool 
     measured : path, optional
         Folder of measured prototype runs (see :mod:`flatarm.bench.runs`).
     """
+    map_tf, map_period = _grid(map_tf, MAP_TF, quick), _grid(map_period, MAP_PERIOD, quick)
+    check_map_grid(len(map_period), len(map_tf))  # before the other studies: refuse now, not after minutes
     data_dir = Path(out) / "data"
     data_dir.mkdir(parents=True, exist_ok=True)
     other = other_model(damping_model)
@@ -107,9 +109,8 @@ def compute_paper(out: str | Path, *, damping_model: str = "exact", quick: bool 
     map_path = data_dir / "map.nc"
     if map_path.exists() and not resume:
         map_path.unlink()
-    map_ds = saved(period_time_map(paper, _grid(map_tf, MAP_TF, quick), _grid(map_period, MAP_PERIOD, quick),
-                                   out=map_path, workers=workers, scheduler=scheduler, resume=resume,
-                                   progress=progress), "map")
+    map_ds = saved(period_time_map(paper, map_tf, map_period, out=map_path, workers=workers, scheduler=scheduler,
+                                   resume=resume, progress=progress), "map")
     step("tables 2, 6 and the sampling check")
     extra = {"format": DATA_FORMAT, "table2": table2_rows(paper), "one_dof_area_m2": one_dof_area(proto),
              "sampling": sampling_table(paper), "damping_model": damping_model}
@@ -138,7 +139,11 @@ def load_paper_data(out: str | Path) -> PaperData:
                            f"reads format {DATA_FORMAT}: run flatarm paper --out {out} again")
     model = extra["damping_model"]
     other = other_model(model)
-    meas = json.loads((d / "measured.json").read_text()) if (d / "measured.json").exists() else None
+    try:
+        meas = json.loads((d / "measured.json").read_text()) if (d / "measured.json").exists() else None
+    except (OSError, ValueError) as exc:
+        raise FlatarmError(f"{d / 'measured.json'} is damaged ({exc}); it was left untouched: move it away, or run "
+                           f"flatarm paper --out {out} --measured FOLDER again") from None
     return PaperData(model, load_dataset(d / "stiffness.nc"), load_dataset(d / "motion_time.nc"),
                      load_dataset(d / f"stiffness_{other}.nc"), load_dataset(d / f"motion_time_{other}.nc"),
                      add_valley(load_dataset(d / "map.nc")), load_dataset(d / "prototype.nc"), extra["table2"],

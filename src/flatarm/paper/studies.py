@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..batch import MAP_OUTPUTS, Study, run_study
+from ..batch import run_study
 from ..dynamics import ClosedFormMotion
 from ..errors import FlatarmError
 from ..evaluate import equivalent_swept_area, evaluate, motion_swept_area
@@ -19,7 +19,7 @@ from ..kinematics import fused_chain, link_outlines
 from ..model import Arm, LinkMass
 from ..planning import rest_to_rest_polynomial
 from ..scenario import Scenario
-from ..valley import add_valley
+from ..valley import add_valley, map_study
 from .reference import FIGURE3_STIFFNESS, FIGURE8_TF, PAPER, PAPER_SAMPLES, SAMPLING_COUNTS
 
 
@@ -105,8 +105,7 @@ def period_time_map(scenario: Scenario, tf_values, period_values, *, out, rtol: 
     for every tf the T (``natural_period_at_min``), refined by a parabola through the
     three grid values around the minimum.
     """
-    study = Study(scenario=scenario, parameters={"natural_period": tuple(period_values), "tf": tuple(tf_values)},
-                  outputs=MAP_OUTPUTS, rtol=rtol, chunk_size=chunk_size, name="period-time-map")
+    study = map_study(scenario, period_values, tf_values, rtol=rtol, chunk_size=chunk_size, name="period-time-map")
     ds = run_study(study, out, workers=workers, scheduler=scheduler, resume=resume, progress=progress)
     return add_valley(ds)
 
