@@ -502,3 +502,66 @@ def test_api_plan_motion(paper, q, tf):
         return
     res = simulate(plan, samples=20)
     assert np.abs(res.final_joint_error).max() <= 1e-6 * max(1.0, np.abs(res.q).max())
+
+
+# ---------------------------------------------------------------------------
+# file (issue 19): misspelt keys, smoothness orders that are not integers, gravity where it does nothing or too much
+
+def _preset_text(name: str) -> str:
+    from flatarm.scenario import preset_path
+
+    return preset_path(name).read_text()
+
+
+def _preset_keys(name: str) -> list[str]:
+    """Every key the preset's tables set, in file order."""
+    import tomllib
+
+    return [key for table in tomllib.loads(_preset_text(name)).values() if isinstance(table, dict) for key in table]
+
+
+@pytest.mark.parametrize("key", _preset_keys("paper"))
+def test_file_misspelt_key_names_the_key_meant(capsys, tmp_path, key):
+    """One letter dropped from any key of a scenario: named, with the key meant (a required one was 'missing')."""
+    typo = key[:2] + key[3:]
+    path = tmp_path / "s.toml"
+    path.write_text(_preset_text("paper").replace(f"\n{key} =", f"\n{typo} =", 1))
+    status, _, err = run(capsys, "simulate", "--config", path, "--no-area")
+    assert_clear_error(status, err, f"unknown key {typo!r} (did you mean {key!r}?)")
+
+
+@pytest.mark.parametrize("smoothness", ["[5.5, 2]", "[5, 2.0]", "[true, 2]", "[13, 2]", "[5, 13]", "[0, 2]", "[5, -1]",
+                                        "5", "[5]", "['5', 2]", "[5, 2, 1]"])
+def test_file_smoothness_must_be_integers_in_range(capsys, tmp_path, smoothness):
+    """[5.5, 2] was planned as [5, 2] through the API; every form that is not two integers in range is refused."""
+    path = tmp_path / "s.toml"
+    path.write_text(_preset_text("paper").replace("smoothness = [5, 2]", f"smoothness = {smoothness}"))
+    status, _, err = run(capsys, "simulate", "--config", path, "--no-area")
+    assert_clear_error(status, err, "smoothness")
+    assert str(path) in err
+
+
+#: The cases of the next test inside (0, 10 g] of a vertical plane; the others must be refused.  (Table 1's printed,
+#: unbalanced arm has no rest angle at 10 g; test_gravity.py runs a balanced arm at 10 g.)
+GRAVITY_ACCEPTED = {("vertical", "9.81"), ("vertical", "1e-300"), ("vertical", None)}
+
+
+@pytest.mark.parametrize("plane, gravity", [("horizontal", "9.81"), (None, "9.81"), ("horizontal", "0"),
+                                            ("vertical", "0"), ("vertical", "-1"), ("vertical", "nan"),
+                                            ("vertical", "inf"), ("vertical", "1e300"), ("vertical", "100"),
+                                            ("vertical", "1e6"), ("vertical", '"x"'), ("vertical", "true"),
+                                            ("vertical", "9.81"), ("vertical", "1e-300"), ("vertical", None)])
+def test_file_environment_gravity(capsys, tmp_path, plane, gravity):
+    """Gravity is refused where it does nothing (a horizontal plane) and beyond 10 g (1e6 ran for minutes)."""
+    table = "[environment]\n" + (f"plane = '{plane}'\n" if plane else "") + (f"gravity_m_s2 = {gravity}\n" if gravity else "")
+    path = tmp_path / "s.toml"
+    path.write_text(_preset_text("paper-table1") + "\n" + table)
+    status, out, err = run(capsys, "simulate", "--config", path, "--no-area", "--json")
+    if (plane, gravity) in GRAVITY_ACCEPTED:
+        assert status == 0, err
+        summary = json.loads(out)
+        assert summary["gravity_m_s2"] == (9.80665 if gravity is None else float(gravity))
+        assert math.isfinite(summary["vertical_final_joint_error_rad"])
+    else:
+        assert_clear_error(status, err, "gravity_m_s2")
+        assert f"{path} [environment]" in err
