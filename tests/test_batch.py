@@ -386,3 +386,22 @@ def test_a_killed_worker_is_one_line_with_the_resume_command(tmp_path):
     ds = load_dataset(out)
     assert (ds["status"].values != 0).all() and (ds["status"].values[:3] == STATUS_OK).all()
     np.testing.assert_array_equal(ds["swept_area_m2"].values[finished], partial["swept_area_m2"].values[finished])
+
+
+def test_a_study_grid_is_bounded_by_memory(paper, tmp_path):
+    """num = 10**12 in a study file, or --tf 0.3:1:1000000000000, raised numpy's MemoryError from linspace."""
+    from flatarm.batch import parse_range
+
+    path = tmp_path / "s.toml"
+    path.write_text("[parameters]\ntf = {start = 0.4, stop = 0.8, num = 1000000000000}\n")
+    with pytest.raises(ConfigError, match=rf"^{path} \[parameters\]: tf: num = 1000000000000 must be <= 10000000$"):
+        load_study(path)
+    with pytest.raises(FlatarmError, match=r"^the grid 10000 x 1001 = 10010000 points must be at most 10000000"):
+        Study(paper, {"tf": tuple(np.linspace(0.4, 0.8, 10_000)), "damping_ratio": tuple(np.linspace(0, 0.1, 1001))})
+    edge = Study(paper, {"tf": tuple(np.linspace(0.4, 0.8, 10_000)), "damping_ratio": tuple(np.linspace(0, 0.1, 1000))})
+    from flatarm.parameters import MAX_STUDY_POINTS
+
+    assert edge.size == MAX_STUDY_POINTS  # built, not run
+    with pytest.raises(FlatarmError, match=r"N must be in \[1, 10000000\]"):
+        parse_range("0.3:1:1000000000000", "tf")
+    assert len(parse_range("0.3:1:3", "tf")) == 3

@@ -23,7 +23,8 @@ import numpy as np
 
 from .errors import ConfigError, FlatarmError
 from .executors import OutputLock, WorkerLostError, make_executor
-from .parameters import LENGTH_PREFIX, QUANTITIES, canonical_output, canonical_study_name, study_unit
+from .parameters import (LENGTH_PREFIX, MAX_STUDY_POINTS, QUANTITIES, canonical_output, canonical_study_name,
+                         study_unit)
 from .scenario import Scenario, load_preset, load_scenario
 
 #: Outputs a study can ask for, with their extra dimension (None: scalar) and unit.
@@ -114,6 +115,9 @@ class Study:
         for key, values in self.parameters.items():
             if len(values) < 1:
                 raise FlatarmError(f"parameter {key!r} needs at least one value")
+        if self.size > MAX_STUDY_POINTS:  # its results live in memory (parameters.MAX_STUDY_POINTS)
+            raise FlatarmError(f"the grid {' x '.join(map(str, self.shape))} = {self.size} points must be at most "
+                               f"{MAX_STUDY_POINTS} (about 100 bytes a point in memory): split the study")
         if "stiffness" in self.parameters and "natural_period" in self.parameters:
             raise FlatarmError("vary stiffness or natural_period, not both")
         n = self.scenario.arm.n_links
@@ -238,7 +242,7 @@ def evaluate_point(study: Study, index: int) -> tuple[dict, int, str]:
 
 def evaluate_chunk(study: Study, indices: Sequence[int]) -> list[tuple[int, dict, int, str]]:
     """Evaluate several grid points (one task of an executor)."""
-    return [(i, *evaluate_point(study, i)) for i in indices]
+    return [(int(i), *evaluate_point(study, int(i))) for i in indices]
 
 
 # ---------------------------------------------------------------------------
@@ -382,7 +386,7 @@ def run_study(
 
 def _evaluate_pending(study: Study, ds, out: Path, executor, progress, write_every: float) -> None:
     """Evaluate the points of ``ds`` still pending, writing ``out`` as chunks finish and at the end."""
-    todo = np.flatnonzero(ds["status"].values.reshape(-1) == STATUS_PENDING).tolist()
+    todo = np.flatnonzero(ds["status"].values.reshape(-1) == STATUS_PENDING)  # an array: no Python int a point
     chunks = [todo[i:i + study.chunk_size] for i in range(0, len(todo), study.chunk_size)]
     last = time.monotonic()
     try:
@@ -434,12 +438,15 @@ def parse_range(text: str, name: str) -> tuple[float, ...]:
     """Values of ``START:STOP:N`` (a linspace) as given on the command line."""
     try:
         start, stop, num = text.split(":")
-        num_i = int(num)
-        vals = np.linspace(float(start), float(stop), num_i)
+        low, high, num_i = float(start), float(stop), int(num)
     except ValueError:
         raise FlatarmError(f"--{name} = {text!r} must be START:STOP:N, e.g. 0.3:1.0:30") from None
-    if num_i < 1 or not np.all(np.isfinite(vals)):
-        raise FlatarmError(f"--{name} = {text!r}: N must be >= 1 and the bounds finite")
+    if not 1 <= num_i <= MAX_STUDY_POINTS:  # before linspace allocates N values
+        raise FlatarmError(f"--{name} = {text!r}: N must be in [1, {MAX_STUDY_POINTS}] (the most points of a study)")
+    with np.errstate(all="ignore"):  # infinite bounds (or a span beyond a float) are refused just below
+        vals = np.linspace(low, high, num_i)
+    if not np.all(np.isfinite(vals)):
+        raise FlatarmError(f"--{name} = {text!r}: the bounds must be finite")
     return tuple(float(v) for v in vals)
 
 

@@ -35,7 +35,7 @@ from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, ValidationE
                       model_validator)
 
 from .errors import ConfigError
-from .parameters import STANDARD_GRAVITY_M_S2
+from .parameters import MAX_STUDY_POINTS, STANDARD_GRAVITY_M_S2
 
 Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 Positive = Annotated[Finite, Field(gt=0)]
@@ -267,7 +267,7 @@ class GridRange(Table):
 
     start: Finite
     stop: Finite
-    num: Annotated[int, Field(ge=1)]
+    num: Annotated[int, Field(ge=1, le=MAX_STUDY_POINTS)]
 
 
 class StudyTable(Table):
