@@ -61,8 +61,19 @@ def commands(s, lp, drive: str = "servo") -> dict:
         try:
             out[f"{name.upper()} shaper"] = shaped_motor(s, name)
         except FlatarmError as exc:
-            out[f"{name.upper()} shaper"] = str(exc)
+            out[f"{name.upper()} shaper"] = too_long(s, name, exc)
     return out
+
+
+def too_long(s, name: str, exc: FlatarmError) -> str:
+    """Why a shaper does not fit in tf, naming the period it is tuned to: the locked-motor one, not eq. (24)'s."""
+    from flatarm.shaping import impulses
+
+    length = impulses(name, 2 * math.pi / s.arm.locked_period, s.arm.locked_damping_ratio)[1][-1]
+    if length < s.tf:  # it fits: the failure is another one
+        raise exc
+    return (f"the {name.upper()} shaper lasts {length:.4g} s (tuned to the locked-motor period "
+            f"{s.arm.locked_period:.4g} s, motors held): longer than tf = {s.tf:.4g} s")
 
 
 def band_text(rows) -> str:
@@ -170,10 +181,18 @@ def bounds(s, plain, lp) -> None:
           "cannot be met by any plan in either convention; in the textbook one it is narrowly out of reach.\n")
 
 
+def periods_note(arm) -> str:
+    """Which period is which: eq. (24)'s counts the motion times, the locked-motor one tunes the shapers."""
+    return (f"Two periods, not to be confused: the natural period T = {arm.natural_period:.4g} s of eq. (24) (motors "
+            f"free), which the tf's below count; and the locked-motor period {arm.locked_period:.4g} s (motors held: "
+            "the servo-driven arm's passive mode, 2 pi sqrt(J3 / k3)), which the shapers are tuned to.")
+
+
 def main() -> None:
     base = load_preset("paper")
     print("# Robustness to the spring's error (issue 12)\n")
     print(__doc__.split("\n\n", 2)[2].strip().replace("\n", " ") + "\n")
+    print(periods_note(base.arm) + "\n")
     print(f"Made by `python benchmarks/robustness_table.py`; relative stiffness errors from {ERRORS[0]:+.0%} to "
           f"{ERRORS[-1]:+.0%} in steps of 1 %.\n")
     for tf in (base.tf, 2 * base.arm.natural_period):

@@ -218,3 +218,22 @@ def test_the_robustness_curve_is_the_integrated_v_and_follows_the_plan(explorer_
     fine = np.linspace(-0.3, 0.3, 61)
     integrated = band(sensitivity(e.scenario(), {"p": e.scenario().plan()}, fine, drive="servo")["p"])
     assert (low, high) == pytest.approx((100 * integrated[0], 100 * integrated[1]), abs=0.05)
+
+
+#: The map's period axis and the model's natural period are one computation (eq. (24) by the model's conversion):
+#: they agree to rounding; the locked-motor period the axis once used is 3.5 % off.
+PERIOD_RTOL = 1e-12
+
+
+def test_map_period_axis_is_the_models_natural_period_at_the_sliders_stiffness(explorer_app):
+    from flatarm.explorer.app import period_span
+
+    e = explorer_app
+    image = e.map_sources["image"].data
+    shortest, longest = image["y"][0], image["y"][0] + image["dh"][0]
+    at = lambda k: e.base.with_changes(stiffness=k).arm.natural_period  # noqa: E731 - what the marker shows
+    assert (shortest, longest) == pytest.approx((at(e.stiffness.end), at(e.stiffness.start)), rel=PERIOD_RTOL)
+    for k in (e.stiffness.start, e.stiffness.value, 1.7e-3, e.stiffness.end):  # anywhere on the slider
+        assert period_span(e.base.arm, [k, k])[0] == pytest.approx(at(k), rel=PERIOD_RTOL)
+    e.stiffness.value = 1.7e-3
+    assert e.map_sources["marker"].data["y"][0] == pytest.approx(at(1.7e-3), rel=PERIOD_RTOL)

@@ -61,6 +61,39 @@ def test_period_roundtrip_eq24():
     assert arm.with_spring(k).natural_period == pytest.approx(0.9, rel=1e-12)
 
 
+#: One period computed two ways (an eigen solve against the closed form of eq. (24)) agrees to rounding: 1e-12 is
+#: far above the ~1e-15 they differ by and far below the 3.5 % between eq. (24) and the locked-motor period.
+PERIOD_RTOL = 1e-12
+
+
+def test_stiffness_and_natural_period_convert_by_eq24_both_ways():
+    arm = Arm.from_inertias(TABLE2_INERTIAS, 2.6e-3, lengths=LENGTHS)
+    I1, I2, I3 = TABLE2_INERTIAS
+    k = np.array([1e-4, 1.5e-3, 2.6e-3, 0.5])
+    eq24 = 2 * np.pi * np.sqrt(I3 * (I2 - I3) / (k * I2))
+    assert arm.period_at_stiffness(k) == pytest.approx(eq24, rel=PERIOD_RTOL)  # vectorised
+    assert [arm.with_spring(x).natural_period for x in k] == pytest.approx(eq24, rel=PERIOD_RTOL)
+    assert [arm.stiffness_for_period(T) for T in eq24] == pytest.approx(k, rel=PERIOD_RTOL)
+    assert arm.period_at_stiffness(arm.stiffness_for_period(0.9)) == pytest.approx(0.9, rel=PERIOD_RTOL)
+    # several passive joints: every spring at k, the lowest mode of the joint-space eigenproblem
+    four = Arm.from_inertias([2e-2, 4e-3, 1e-3, 2e-4], [3e-3, 1e-3], lengths=[0.1] * 4)
+    for x in (1e-3, 7e-3):
+        assert four.period_at_stiffness(x) == pytest.approx(four.with_spring(x).natural_period, rel=PERIOD_RTOL)
+
+
+def test_locked_motor_period_is_the_last_link_on_its_spring_not_eq24():
+    """Motors held: ``J3 q3'' + c3 q3' + k3 q3 = 0`` (one passive joint); several: the passive rows of eq. (1)."""
+    arm = Arm.from_inertias(TABLE2_INERTIAS, 2.6e-3, damping_ratio=0.03, lengths=LENGTHS)
+    J3, k, c = TABLE2_INERTIAS[2], 2.6e-3, arm.damping[0]
+    assert arm.locked_period == pytest.approx(2 * np.pi * math.sqrt(J3 / k), rel=PERIOD_RTOL)
+    assert arm.locked_damping_ratio == pytest.approx(c / (2 * math.sqrt(k * J3)), rel=PERIOD_RTOL)
+    assert arm.locked_period / arm.natural_period == pytest.approx(math.sqrt(TABLE2_INERTIAS[1] / (
+        TABLE2_INERTIAS[1] - J3)), rel=PERIOD_RTOL)  # sqrt(I2* / J2): longer than eq. (24)'s
+    four = Arm.from_inertias([2e-2, 4e-3, 1e-3, 2e-4], [3e-3, 1e-3], lengths=[0.1] * 4)
+    w2 = linalg.eigvals(np.diag(four.stiffness), four.mass_matrix[2:, 2:]).real
+    assert four.locked_period == pytest.approx(2 * np.pi / math.sqrt(w2.min()), rel=PERIOD_RTOL)
+
+
 def test_table1_violates_mass_conditions_and_names_the_counterbalance():
     with pytest.raises(MassConditionError, match=r"link 2.*needs 0\.294"):
         Arm.from_links(TABLE1, 2.6e-3)

@@ -356,22 +356,22 @@ class Arm:
         """Joint-space damping matrix, diagonal, shape (n, n) (N m s / rad)."""
         return np.diag(np.concatenate([np.zeros(self.n_motors), self.damping]))
 
+    def _modes(self, locked: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """The elastic modes' squared angular frequencies (m,) (rad^2/s^2), ascending, and damping ratios (m,).
+
+        Motors free: links ``n-m..n`` in absolute angles (eq. 4), rigid mode dropped; ``locked``: the passive joints."""
+        m, n_a = self.n_passive, self.n_motors
+        D = np.eye(m + 1)[1:] - np.eye(m + 1)[:-1]  # q_j = theta_j - theta_{j-1}
+        M, T = (self.mass_matrix[n_a:, n_a:], np.eye(m)) if locked else (np.diag(self.link_inertias[n_a - 1:]), D)
+        w2, V = linalg.eigh(T.T @ np.diag(self.stiffness) @ T, M)  # V.T M V = 1: modal damping below
+        keep = np.argsort(w2)[-m:]  # motors free: the lowest is the rigid-body mode
+        w2, V = np.clip(w2[keep], 0.0, None), V[:, keep]
+        return w2, np.einsum("ir,ij,jr->r", V, T.T @ np.diag(self.damping) @ T, V) / (2 * np.sqrt(w2))
+
     @property
     def natural_frequencies(self) -> np.ndarray:
-        """Undamped natural frequencies with the motors free, shape (m,) (Hz).
-
-        These are eq. (4) generalised: the free vibration of links
-        ``n-m..n`` (the last motor-driven link and the passive links), with
-        the motor torques and dampers set to zero.  Links before them carry no
-        spring and only add rigid-body modes.
-        """
-        m = self.n_passive
-        J = self.link_inertias[self.n_motors - 1:]
-        D = np.eye(m + 1)[1:] - np.eye(m + 1)[:-1]  # q_j = theta_j - theta_{j-1}
-        K = D.T @ np.diag(self.stiffness) @ D
-        omega2 = linalg.eigh(K, np.diag(J), eigvals_only=True)
-        omega2 = np.sort(omega2)[1:]  # drop the rigid-body mode
-        return np.sqrt(np.clip(omega2, 0.0, None)) / (2 * math.pi)
+        """Undamped natural frequencies with the motors free, shape (m,) (Hz): eq. (4) generalised."""
+        return np.sqrt(self._modes()[0]) / (2 * math.pi)
 
     @property
     def natural_period(self) -> float:
@@ -381,31 +381,35 @@ class Arm:
     @property
     def damping_ratios(self) -> np.ndarray:
         """Modal damping ratios, shape (m,); for m = 1, ``c / (2 sqrt(k J_eff))`` (eq. 23)."""
-        m = self.n_passive
-        J = self.link_inertias[self.n_motors - 1:]
-        D = np.eye(m + 1)[1:] - np.eye(m + 1)[:-1]
-        K = D.T @ np.diag(self.stiffness) @ D
-        C = D.T @ np.diag(self.damping) @ D
-        w2, V = linalg.eigh(K, np.diag(J))
-        order = np.argsort(w2)[1:]
-        w = np.sqrt(w2[order])
-        modal_c = np.einsum("ir,ij,jr->r", V[:, order], C, V[:, order])
-        return modal_c / (2 * w)
+        return self._modes()[1]
+
+    @property
+    def locked_period(self) -> float:
+        """Period (s) of the lowest mode with the motors held (a servo's, the shapers'): ``2 pi sqrt(J_n / k)``, m = 1."""
+        return 2 * math.pi / math.sqrt(self._modes(locked=True)[0][0])
+
+    @property
+    def locked_damping_ratio(self) -> float:
+        """Damping ratio of that mode (``c / (2 sqrt(k J_n))`` for one passive joint)."""
+        return float(self._modes(locked=True)[1][0])
+
+    def period_at_stiffness(self, stiffness):
+        """Natural period (s), eq. (24), were every spring ``stiffness`` (N m/rad), any shape.
+
+        ``T = T_1 / sqrt(k)``, ``T_1`` at unit springs; m = 1: ``2 pi sqrt(I3* (I2* - I3*) / (k I2*))``."""
+        return replace(self, stiffness=(1.0,) * self.n_passive).natural_period / np.sqrt(np.asarray(stiffness, float))
 
     def stiffness_for_period(self, period: float) -> float:
-        """Stiffness ``k`` giving natural period ``period`` (s), eq. (24); one passive joint only."""
+        """Stiffness ``k`` giving natural period ``period`` (s), eq. (24): the inverse of :meth:`period_at_stiffness`."""
         check_positive("period", period, unit="s")
         if self.n_passive != 1:
             raise FlatarmError("stiffness_for_period needs an arm with one passive joint")
-        J = self.link_inertias
-        j_eff = J[-1] * J[-2] / (J[-1] + J[-2])  # = I3*(I2*-I3*)/I2*
         with np.errstate(over="ignore", under="ignore"):
-            k = float(j_eff * (2 * math.pi / np.float64(period)) ** 2)
+            k = float((self.period_at_stiffness(1.0) / np.float64(period)) ** 2)
         lo, hi = SPRING_RANGE
         if not lo <= k <= hi:
             raise FlatarmError(f"period = {period!r} s gives the stiffness {k:.4g} N m/rad, outside [{lo:g}, {hi:g}]: "
-                               f"give a period in [{2 * math.pi * math.sqrt(j_eff / hi):.4g}, "
-                               f"{2 * math.pi * math.sqrt(j_eff / lo):.4g}] s")
+                               f"give a period in [{self.period_at_stiffness(hi):.4g}, {self.period_at_stiffness(lo):.4g}] s")
         return k
 
     def describe(self) -> dict:
@@ -421,8 +425,6 @@ class Arm:
             "natural_frequency_hz": float(f[0]) if len(f) == 1 else f.tolist(),
             "natural_period_s": self.natural_period,
         }
-
-
 
 
 def _check_spring(k_name, k, c_name=None, c=None) -> None:

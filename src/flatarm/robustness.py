@@ -202,13 +202,15 @@ def band(rows: list[dict], tol_pct: float = 5.0) -> list[float] | None:
 
 
 def shaped_motor(scenario, shaper: str):
-    """The rigid straight-line command shaped by ``shaper`` for the nominal arm's lowest mode (motors locked)."""
+    """The rigid straight-line command shaped by ``shaper`` for the nominal arm's lowest mode with the motors held.
+
+    Tuned to :attr:`flatarm.model.Arm.locked_period` (the servo drive's passive mode), not to the natural period
+    of eq. (24) (motors free).
+    """
     from .shaping import shaped_profile
 
     arm = scenario.arm
-    J, k, c = arm.link_inertias[-1], arm.stiffness[0], arm.damping[0]
-    omega, zeta = math.sqrt(k / J), c / (2 * math.sqrt(k * J))
-    profile = shaped_profile(shaper, omega, zeta, scenario.tf)
+    profile = shaped_profile(shaper, 2 * math.pi / arm.locked_period, arm.locked_damping_ratio, scenario.tf)
     n_a = arm.n_motors
     q0, q1 = np.asarray(scenario.q_start[:n_a], float), np.asarray(scenario.q_end[:n_a], float)
 

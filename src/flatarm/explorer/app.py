@@ -59,8 +59,12 @@ def _region_data(ev) -> dict:
 
 
 def period_span(arm, k_span) -> np.ndarray:
-    """The natural periods (s) of the stiffness slider's ends, ascending (one passive joint)."""
-    return np.sort(2 * np.pi * np.sqrt(arm.link_inertias[-1] / np.asarray(k_span, dtype=float)))
+    """The natural periods (s), eq. (24), of the stiffness slider's ends, ascending: the map's period axis.
+
+    The model's conversion (:meth:`flatarm.model.Arm.period_at_stiffness`), so the axis is the ``natural_period``
+    of the arm at the slider's stiffness, where the marker and the map's curve of tf/T put it.
+    """
+    return np.sort(arm.period_at_stiffness(np.asarray(k_span, dtype=float)))
 
 
 def _map_inputs(s) -> tuple:
