@@ -237,3 +237,54 @@ def test_map_period_axis_is_the_models_natural_period_at_the_sliders_stiffness(e
         assert period_span(e.base.arm, [k, k])[0] == pytest.approx(at(k), rel=PERIOD_RTOL)
     e.stiffness.value = 1.7e-3
     assert e.map_sources["marker"].data["y"][0] == pytest.approx(at(1.7e-3), rel=PERIOD_RTOL)
+
+
+#: The curve is the motion's torque at the sampled times, the same computation: equal to rounding (N m).
+TORQUE_ATOL = 1e-12
+
+
+@pytest.fixture
+def vertical():
+    """The paper's move in a vertical plane: Table 1's links balanced (as tests/test_gravity.py builds them)."""
+    import tomllib
+    from dataclasses import replace
+
+    from flatarm import load_preset
+    from flatarm.model import Arm, LinkMass, required_counterbalance_masses
+    from flatarm.scenario import preset_path
+
+    doc = tomllib.loads(preset_path("paper-table1").read_text())
+    links = [LinkMass(x["mass_kg"], x["counterbalance_mass_kg"], x["inertia_cog_kg_m2"], x["length_m"],
+                      x["cog_distance_m"], x["counterbalance_distance_m"]) for x in doc["arm"]["links"]]
+    need = required_counterbalance_masses(links)
+    links = [link if i == 0 else replace(link, counterbalance_mass=float(need[i])) for i, link in enumerate(links)]
+    return replace(load_preset("paper"), arm=Arm.from_links(links, 2.6e-3, damping_ratio=0.03), gravity_m_s2=9.80665)
+
+
+def test_torque_curves_are_what_the_motors_apply_gravity_included(vertical):
+    from flatarm.explorer import Explorer
+    from flatarm.gravity import compensated_torque
+
+    e = Explorer(vertical)
+    assert e.message.object == ""
+    curves = e.sources["curves"].data
+    t = np.asarray(curves["t"])
+    s = e.scenario()
+    expected = compensated_torque(s.plan(), s.arm.links, s.gravity_m_s2)(t)
+    shown = np.column_stack([curves["tau1"], curves["tau2"]])
+    assert np.abs(shown - expected).max() <= TORQUE_ATOL
+    # gravity's share is what the plan's torques lack: the first motor holds the arm up, even at rest after tf
+    assert np.abs(shown[:, 0] - s.plan().torque(np.clip(t, 0, s.tf))[:, 0] * (t <= s.tf)).max() > 0.01
+    e.stiffness.value = 3.0e-3  # redrawn with the new spring
+    s = e.scenario()
+    t = np.asarray(e.sources["curves"].data["t"])
+    assert np.asarray(e.sources["curves"].data["tau1"]) == pytest.approx(
+        compensated_torque(s.plan(), s.arm.links, s.gravity_m_s2)(t)[:, 0], abs=TORQUE_ATOL)
+
+
+def test_torque_curves_of_the_horizontal_arm_are_the_plans(explorer_app):
+    e = explorer_app
+    curves = e.sources["curves"].data
+    t, plan = np.asarray(curves["t"]), e.scenario().plan()
+    shown = np.column_stack([curves["tau1"], curves["tau2"]])
+    assert t[-1] == pytest.approx(plan.tf) and np.abs(shown - plan.torque(t)).max() <= TORQUE_ATOL

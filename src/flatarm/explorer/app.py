@@ -47,15 +47,29 @@ def _region_data(ev) -> dict:
     poses = [o[0] * 1e3 for q in (plan.q_start, ev.motion.q_end) for o in link_outlines(arm, q[None, :])]
     tips = tip_and_back_end(arm, ends)[0] * 1e3
     t = ev.result.t
+    torque = motor_torques(ev, t)
     curves = {"t": t, **{f"q{i + 1}": ev.result.q[:, i] for i in range(arm.n_links)},
-              **{f"tau{i + 1}": plan.torque(np.clip(t, 0, plan.tf))[:, i] * (t <= plan.tf)
-                 for i in range(arm.n_motors)}}
+              **{f"tau{i + 1}": torque[:, i] for i in range(arm.n_motors)}}
     return {"region": {"xs": xs, "ys": ys}, "equivalent": {"xs": exs, "ys": eys},
             "tip": {"x": ev.result.tip[:, 0] * 1e3, "y": ev.result.tip[:, 1] * 1e3},
             "back": {"x": ev.result.back_end[:, 0] * 1e3, "y": ev.result.back_end[:, 1] * 1e3},
             "poses": {"xs": [p[:, 0] for p in poses], "ys": [p[:, 1] for p in poses]},
             "handles": {"x": tips[:, 0], "y": tips[:, 1], "color": ["#2ca02c", "#d62728"]},
             "curves": curves}
+
+
+def motor_torques(ev, t) -> np.ndarray:
+    """The torques the motors apply at times ``t`` (N,), shape (N, n_motors) (N m): what the torque curves show.
+
+    The evaluated motion's own (``Motion.motor_torque``): gravity-compensated in a vertical plane, the inverse
+    dynamics of a servo drive.  A motion without them is torque-driven in the horizontal plane, whose motors apply
+    the plan's torques, zero after tf.
+    """
+    motor_torque = getattr(ev.motion, "motor_torque", None)
+    if motor_torque is not None:
+        return motor_torque(t)
+    plan = ev.plan
+    return plan.torque(np.clip(t, 0.0, plan.tf)) * (t <= plan.tf)[:, None]
 
 
 def period_span(arm, k_span) -> np.ndarray:
