@@ -46,20 +46,16 @@ def perturbed_arm(arm, *, stiffness_error: float = 0.0, damping_error: float = 0
 
 
 def rigid_motor(scenario):
-    """``motor(t, order)``: the motors on the straight line in joint space, degree-5 profile, over the scenario's tf."""
-    from .planning import rest_to_rest_polynomial
+    """``motor(t, order)``: the motors on the straight line in joint space, degree-5 profile, over the scenario's tf.
 
-    coef = rest_to_rest_polynomial(2)
-    n_a, tf = scenario.arm.n_motors, scenario.tf
+    A :class:`flatarm.servo.PolynomialMotor`, which the PD servo solves in closed form.
+    """
+    from .planning import rest_to_rest_step
+    from .servo import PolynomialMotor
+
+    n_a, step = scenario.arm.n_motors, rest_to_rest_step(2)  # in v = 2 t / tf - 1
     q0, q1 = np.asarray(scenario.q_start[:n_a], float), np.asarray(scenario.q_end[:n_a], float)
-
-    def motor(t, order=0):
-        u = np.clip(np.asarray(t, float) / tf, 0.0, 1.0)
-        d = np.polynomial.polynomial.polyder(coef, order) if order else coef
-        s = np.polynomial.polynomial.polyval(u, d)[:, None] / tf ** order
-        return (q0 if order == 0 else 0.0) + s * (q1 - q0)
-
-    return motor
+    return PolynomialMotor(q0[:, None] * np.eye(1, step.size) + (q1 - q0)[:, None] * step, scenario.tf)
 
 
 def _torque_driven_residual(arm, motor, tf: float, q_start) -> float:
@@ -113,6 +109,40 @@ def residual(command, arm, drive: str, scenario=None, servo_gains=None) -> float
     if drive == "servo":
         return ServoMotion(command, arm=arm, rtol=SERVO_TOLERANCES[0], atol=SERVO_TOLERANCES[1]).residual_amplitude
     return ClosedFormMotion(command, arm=arm).residual_amplitude
+
+
+#: The longest a robustness study may run (s): beyond it the command refuses, with the range, rather than run for
+#: minutes (the CLI's ``--stiffness-error``, ``--damping-error``, ``--inertia-error``).
+STUDY_BUDGET_S = 60.0
+#: About how long one residual takes (s; measured on the 2-core machine the tests run on, shared): a closed form (a
+#: plan on the torque drive; a plan or a polynomial command under a PD servo with kp > 0), one integration of the
+#: perturbed arm (the ideal servo; the torque drive of a polynomial command), an input-shaped command's integration
+#: (its profile sums a copy per impulse: 0.47-0.54 s measured), and a PD servo's integration of one (1-6 s, at most
+#: :data:`flatarm.servo.PD_MAX_EVALUATIONS` evaluations).
+RESIDUAL_SECONDS = {"closed form": 0.01, "integrated": 0.15, "shaped": 0.6, "integrated, PD servo": 2.0}
+
+
+def residual_seconds(command, drive: str, servo_gains=None) -> float:
+    """About how long :func:`residual` takes for ``command`` under ``drive`` (s): its :data:`RESIDUAL_SECONDS`."""
+    from .servo import PolynomialMotor
+
+    polynomial = not callable(command) or isinstance(command, PolynomialMotor)
+    if servo_gains is not None and drive == "servo":
+        closed = polynomial and bool(np.all(np.asarray(servo_gains[0], dtype=float) > 0))
+        return RESIDUAL_SECONDS["closed form" if closed else "integrated, PD servo"]
+    if not callable(command) and drive == "torque":
+        return RESIDUAL_SECONDS["closed form"]
+    return RESIDUAL_SECONDS["integrated" if polynomial else "shaped"]
+
+
+def error_budget(scenario, commands: dict, *, drive: str = "servo", servo_gains=None,
+                 reference: str = "rigid") -> tuple[int, float]:
+    """Most errors a :func:`sensitivity` study of ``commands`` may take within :data:`STUDY_BUDGET_S`, and the seconds
+    each takes (every command's residual, and the rigid reference's with ``reference = 'rigid'``)."""
+    each = sum(residual_seconds(c, drive, servo_gains) for c in commands.values())
+    if reference == "rigid":
+        each += residual_seconds(rigid_motor(scenario), drive, servo_gains)
+    return max(1, int(STUDY_BUDGET_S // each)), each
 
 
 def check_horizontal(scenario) -> None:

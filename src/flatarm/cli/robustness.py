@@ -24,16 +24,37 @@ def _commands(scenario, args) -> tuple[str, dict]:
     return main, commands
 
 
+def _errors(text: str, option: str, seconds_left: float, each: float) -> tuple[float, ...]:
+    """The values of ``START:STOP:N``, refused (before any is made) beyond what ``seconds_left`` allows at ``each``."""
+    from ..batch import parse_range
+    from ..errors import FlatarmError
+    from ..robustness import STUDY_BUDGET_S
+
+    limit = max(int(seconds_left // each), 0)
+    try:
+        count = int(text.split(":")[2]) if text.count(":") == 2 else None
+    except ValueError:  # parse_range says what is wrong
+        count = None
+    if count is not None and count > limit:
+        budget = f"a {STUDY_BUDGET_S:g} s budget" + ("" if seconds_left >= STUDY_BUDGET_S else
+                                                     f", {seconds_left:.0f} s of it left by --stiffness-error")
+        valid = f"must be in [1, {limit}]" if limit else "leaves no time for one: give --stiffness-error fewer errors"
+        raise FlatarmError(f"--{option} = {text!r}: N = {count} {valid}: each error takes about {each:.2g} s here "
+                           f"(every command's residual and the reference's), within {budget}")
+    return parse_range(text, option)
+
+
 def cmd_robustness(args) -> int:
     """`flatarm robustness`: residual, V and the 5 % band over a range of stiffness errors."""
-    from ..batch import parse_range
     from ..extrema import max_abs
-    from ..robustness import band, sensitivity
+    from ..robustness import STUDY_BUDGET_S, band, error_budget, sensitivity
 
     scenario = scenario_from_args(args)
-    errors = parse_range(args.stiffness_error, "stiffness-error")
     main, commands = _commands(scenario, args)
     gains = servo_gains_from(args)
+    each = error_budget(scenario, commands, drive=args.drive, servo_gains=gains, reference=args.reference)[1]
+    errors = _errors(args.stiffness_error, "stiffness-error", STUDY_BUDGET_S, each)
+    left = STUDY_BUDGET_S - len(errors) * each
     rows = sensitivity(scenario, commands, errors, drive=args.drive, servo_gains=gains, reference=args.reference)
     plan = commands[main]
     summary = {"plan": main, "drive": args.drive, "servo_gains": gains, "reference": args.reference,
@@ -47,7 +68,9 @@ def cmd_robustness(args) -> int:
     for parameter in ("damping", "inertia"):
         text = getattr(args, f"{parameter}_error")
         if text is not None:
-            values = parse_range(text, f"{parameter}-error")
+            one = error_budget(scenario, {main: plan}, drive=args.drive, servo_gains=gains, reference=args.reference)[1]
+            values = _errors(text, f"{parameter}-error", left, one)
+            left -= len(values) * one
             r = sensitivity(scenario, {main: plan}, values, drive=args.drive, parameter=parameter,
                             servo_gains=gains, reference=args.reference)[main]
             summary[parameter] = {f"{parameter}_error": list(values),
