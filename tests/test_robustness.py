@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from flatarm.cli import main
+from flatarm.errors import FlatarmError
 from flatarm.planning import rest_to_rest_polynomial
 from flatarm.robustness import RESIDUAL_SECONDS, STUDY_BUDGET_S, error_budget, rigid_motor, sensitivity
 from flatarm.servo import PDServoMotion, PolynomialMotor
@@ -67,3 +68,19 @@ def test_the_rigid_reference_is_the_degree_5_profile_as_a_polynomial_in_v(paper)
         s = np.polynomial.polynomial.polyval(u, np.polynomial.polynomial.polyder(coef, order)) / paper.tf ** order
         expected = (q0 if order == 0 else 0.0) + s[:, None] * (q1 - q0)
         assert np.abs(rigid(t, order) - expected).max() <= POLY_ATOL * 10 ** (2 * order)  # rad/s^order
+
+
+def test_monte_carlo_arms_are_bounded_by_what_the_errors_leave(paper, tmp_path, capsys):
+    from flatarm.robustness import AREA_SECONDS, check_samples
+
+    table = tmp_path / "u.toml"
+    table.write_text("[uncertainty]\nstiffness_rel = 0.03\n")
+    left = STUDY_BUDGET_S - 25 * 2 * RESIDUAL_SECONDS["integrated"]  # the default 25 errors, plan and reference
+    limit = int(left // (RESIDUAL_SECONDS["integrated"] + AREA_SECONDS))  # one servo-driven arm and its area each
+    err = refusal(capsys, ["robustness", "--monte-carlo", "100000", "--uncertainty", str(table)])
+    assert f"--monte-carlo = 100000 must be an integer in [1, {limit}]" in err and f"{left:.0f} s" in err
+    check_samples(limit, budget_s=left)  # the edge is allowed
+    torque = int(STUDY_BUDGET_S // (RESIDUAL_SECONDS["closed form"] + AREA_SECONDS))  # closed form, area: 0.08 s
+    check_samples(torque, drive="torque")
+    with pytest.raises(FlatarmError, match=rf"--monte-carlo = {torque + 1} must be an integer in \[1, {torque}\]"):
+        check_samples(torque + 1, drive="torque")

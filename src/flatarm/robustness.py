@@ -120,6 +120,8 @@ STUDY_BUDGET_S = 60.0
 #: (its profile sums a copy per impulse: 0.47-0.54 s measured), and a PD servo's integration of one (1-6 s, at most
 #: :data:`flatarm.servo.PD_MAX_EVALUATIONS` evaluations).
 RESIDUAL_SECONDS = {"closed form": 0.01, "integrated": 0.15, "shaped": 0.6, "integrated, PD servo": 2.0}
+#: About how long the swept area of one drawn arm's motion takes (s; 0.036-0.065 s measured, as above).
+AREA_SECONDS = 0.07
 
 
 def residual_seconds(command, drive: str, servo_gains=None) -> float:
@@ -261,7 +263,18 @@ def _arm_samples(uncertainty, samples: int):
     return np.clip(draws, -0.9, None)
 
 
-def monte_carlo(scenario, plan, uncertainty, samples: int, *, drive: str = "servo", area: bool = True) -> dict:
+def check_samples(samples: int, *, drive: str = "servo", area: bool = True, budget_s: float = STUDY_BUDGET_S) -> None:
+    """Refuse a :func:`monte_carlo` count of arms beyond what ``budget_s`` (s) allows (one at least)."""
+    each = RESIDUAL_SECONDS["integrated" if drive == "servo" else "closed form"] + (AREA_SECONDS if area else 0.0)
+    limit = max(int(budget_s // each), 1)
+    if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= limit:
+        raise FlatarmError(f"--monte-carlo = {samples!r} must be an integer in [1, {limit}] (arms drawn; each takes "
+                           f"about {each:.2g} s here, within the {budget_s:.0f} s the study has left of its "
+                           f"{STUDY_BUDGET_S:g} s budget)")
+
+
+def monte_carlo(scenario, plan, uncertainty, samples: int, *, drive: str = "servo", area: bool = True,
+                budget_s: float = STUDY_BUDGET_S) -> dict:
     """Distributions over perturbed arms: residual swing, final joint error, swept-area change.
 
     Parameters
@@ -269,7 +282,8 @@ def monte_carlo(scenario, plan, uncertainty, samples: int, *, drive: str = "serv
     uncertainty : flatarm.schema.UncertaintyTable
         Standard deviations of the relative stiffness, damping and inertia errors.
     samples : int
-        Arms drawn (1 to 100000).
+        Arms drawn: 1 to as many as ``budget_s`` (s) allows, at :data:`RESIDUAL_SECONDS` (and :data:`AREA_SECONDS`)
+        each.
 
     Returns
     -------
@@ -285,8 +299,7 @@ def monte_carlo(scenario, plan, uncertainty, samples: int, *, drive: str = "serv
     from .extrema import max_abs
     from .servo import ServoMotion
 
-    if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= 100_000:
-        raise FlatarmError(f"--monte-carlo = {samples!r} must be an integer in [1, 100000] (arms drawn)")
+    check_samples(samples, drive=drive, area=area, budget_s=budget_s)
     check_horizontal(scenario)
     nominal_area = motion_swept_area(scenario.arm, ClosedFormMotion(plan)).area if area else math.nan
     residuals, errors, areas, torques = [], [], [], []

@@ -44,17 +44,36 @@ def _errors(text: str, option: str, seconds_left: float, each: float) -> tuple[f
     return parse_range(text, option)
 
 
+def _ranges(args, scenario, main: str, commands: dict, gains) -> tuple[tuple, dict, float]:
+    """The stiffness errors and the other parameters' errors asked for, each checked against what the study's budget
+    leaves before any is run; and the seconds left after them."""
+    from ..robustness import STUDY_BUDGET_S, error_budget
+
+    budget = dict(drive=args.drive, servo_gains=gains, reference=args.reference)
+    each = error_budget(scenario, commands, **budget)[1]
+    errors = _errors(args.stiffness_error, "stiffness-error", STUDY_BUDGET_S, each)
+    left, others = STUDY_BUDGET_S - len(errors) * each, {}
+    one = error_budget(scenario, {main: commands[main]}, **budget)[1]
+    for parameter in ("damping", "inertia"):
+        text = getattr(args, f"{parameter}_error")
+        if text is not None:
+            others[parameter] = _errors(text, f"{parameter}-error", left, one)
+            left -= len(others[parameter]) * one
+    return errors, others, max(left, 0.0)
+
+
 def cmd_robustness(args) -> int:
     """`flatarm robustness`: residual, V and the 5 % band over a range of stiffness errors."""
     from ..extrema import max_abs
-    from ..robustness import STUDY_BUDGET_S, band, error_budget, sensitivity
+    from ..robustness import band, check_samples, monte_carlo, sensitivity
 
     scenario = scenario_from_args(args)
     main, commands = _commands(scenario, args)
     gains = servo_gains_from(args)
-    each = error_budget(scenario, commands, drive=args.drive, servo_gains=gains, reference=args.reference)[1]
-    errors = _errors(args.stiffness_error, "stiffness-error", STUDY_BUDGET_S, each)
-    left = STUDY_BUDGET_S - len(errors) * each
+    errors, others, left = _ranges(args, scenario, main, commands, gains)
+    uncertainty = _uncertainty(args)
+    if uncertainty is not None:
+        check_samples(args.monte_carlo, drive=args.drive, budget_s=left)  # before any work
     rows = sensitivity(scenario, commands, errors, drive=args.drive, servo_gains=gains, reference=args.reference)
     plan = commands[main]
     summary = {"plan": main, "drive": args.drive, "servo_gains": gains, "reference": args.reference,
@@ -65,36 +84,32 @@ def cmd_robustness(args) -> int:
                "max_passive_rad": float(max_abs(lambda t: plan.q(t)[:, plan.arm.n_motors:], 0.0, plan.tf).max()),
                "compared": {name: {"band_5pct": band(r), "residual_pct": [x["residual_pct"] for x in r]}
                             for name, r in rows.items() if name != main}}
-    for parameter in ("damping", "inertia"):
-        text = getattr(args, f"{parameter}_error")
-        if text is not None:
-            one = error_budget(scenario, {main: plan}, drive=args.drive, servo_gains=gains, reference=args.reference)[1]
-            values = _errors(text, f"{parameter}-error", left, one)
-            left -= len(values) * one
-            r = sensitivity(scenario, {main: plan}, values, drive=args.drive, parameter=parameter,
-                            servo_gains=gains, reference=args.reference)[main]
-            summary[parameter] = {f"{parameter}_error": list(values),
-                                  "residual_amplitude_rad": [x["residual_amplitude_rad"] for x in r],
-                                  "residual_pct": [x["residual_pct"] for x in r], "band_5pct": band(r)}
-    if args.monte_carlo:
-        summary["monte_carlo"] = _monte_carlo(args, scenario, plan)
+    for parameter, values in others.items():
+        r = sensitivity(scenario, {main: plan}, values, drive=args.drive, parameter=parameter,
+                        servo_gains=gains, reference=args.reference)[main]
+        summary[parameter] = {f"{parameter}_error": list(values),
+                              "residual_amplitude_rad": [x["residual_amplitude_rad"] for x in r],
+                              "residual_pct": [x["residual_pct"] for x in r], "band_5pct": band(r)}
+    if uncertainty is not None:
+        result = monte_carlo(scenario, plan, uncertainty, args.monte_carlo, drive=args.drive, budget_s=left)
+        summary["monte_carlo"] = result if args.json else {k: v for k, v in result.items() if k != "residual_rad"}
     if args.out:
         _write(args.out, rows, errors)
     print_json(summary) if args.json else print_summary({k: v for k, v in summary.items() if k != "compared"})
     return 0
 
 
-def _monte_carlo(args, scenario, plan) -> dict:
+def _uncertainty(args):
+    """The ``[uncertainty]`` table of ``--uncertainty`` when ``--monte-carlo`` asks for arms, else None."""
     from ..errors import FlatarmError
     from ..io import read_toml
-    from ..robustness import monte_carlo
     from ..schema import UncertaintyFile, validated
 
+    if not args.monte_carlo:
+        return None
     if args.uncertainty is None:
         raise FlatarmError("--monte-carlo needs --uncertainty FILE ([uncertainty] stiffness_rel = 0.05, ...)")
-    table = validated(UncertaintyFile, read_toml(args.uncertainty), where=str(args.uncertainty)).uncertainty
-    result = monte_carlo(scenario, plan, table, args.monte_carlo, drive=args.drive)
-    return {k: v for k, v in result.items() if k != "residual_rad"} if not args.json else result
+    return validated(UncertaintyFile, read_toml(args.uncertainty), where=str(args.uncertainty)).uncertainty
 
 
 def _write(out: Path, rows: dict, errors) -> None:
