@@ -46,20 +46,16 @@ def perturbed_arm(arm, *, stiffness_error: float = 0.0, damping_error: float = 0
 
 
 def rigid_motor(scenario):
-    """``motor(t, order)``: the motors on the straight line in joint space, degree-5 profile, over the scenario's tf."""
-    from .planning import rest_to_rest_polynomial
+    """``motor(t, order)``: the motors on the straight line in joint space, degree-5 profile, over the scenario's tf.
 
-    coef = rest_to_rest_polynomial(2)
-    n_a, tf = scenario.arm.n_motors, scenario.tf
+    A :class:`flatarm.servo.PolynomialMotor`, which the PD servo solves in closed form.
+    """
+    from .planning import rest_to_rest_step
+    from .servo import PolynomialMotor
+
+    n_a, step = scenario.arm.n_motors, rest_to_rest_step(2)  # in v = 2 t / tf - 1
     q0, q1 = np.asarray(scenario.q_start[:n_a], float), np.asarray(scenario.q_end[:n_a], float)
-
-    def motor(t, order=0):
-        u = np.clip(np.asarray(t, float) / tf, 0.0, 1.0)
-        d = np.polynomial.polynomial.polyder(coef, order) if order else coef
-        s = np.polynomial.polynomial.polyval(u, d)[:, None] / tf ** order
-        return (q0 if order == 0 else 0.0) + s * (q1 - q0)
-
-    return motor
+    return PolynomialMotor(q0[:, None] * np.eye(1, step.size) + (q1 - q0)[:, None] * step, scenario.tf)
 
 
 def _torque_driven_residual(arm, motor, tf: float, q_start) -> float:
@@ -113,6 +109,42 @@ def residual(command, arm, drive: str, scenario=None, servo_gains=None) -> float
     if drive == "servo":
         return ServoMotion(command, arm=arm, rtol=SERVO_TOLERANCES[0], atol=SERVO_TOLERANCES[1]).residual_amplitude
     return ClosedFormMotion(command, arm=arm).residual_amplitude
+
+
+#: The longest a robustness study may run (s): beyond it the command refuses, with the range, rather than run for
+#: minutes (the CLI's ``--stiffness-error``, ``--damping-error``, ``--inertia-error``).
+STUDY_BUDGET_S = 60.0
+#: About how long one residual takes (s; measured on the 2-core machine the tests run on, shared): a closed form (a
+#: plan on the torque drive; a plan or a polynomial command under a PD servo with kp > 0), one integration of the
+#: perturbed arm (the ideal servo; the torque drive of a polynomial command), an input-shaped command's integration
+#: (its profile sums a copy per impulse: 0.47-0.54 s measured), and a PD servo's integration of one (1-6 s, at most
+#: :data:`flatarm.servo.PD_MAX_EVALUATIONS` evaluations).
+RESIDUAL_SECONDS = {"closed form": 0.01, "integrated": 0.15, "shaped": 0.6, "integrated, PD servo": 2.0}
+#: About how long the swept area of one drawn arm's motion takes (s; 0.036-0.065 s measured, as above).
+AREA_SECONDS = 0.07
+
+
+def residual_seconds(command, drive: str, servo_gains=None) -> float:
+    """About how long :func:`residual` takes for ``command`` under ``drive`` (s): its :data:`RESIDUAL_SECONDS`."""
+    from .servo import PolynomialMotor
+
+    polynomial = not callable(command) or isinstance(command, PolynomialMotor)
+    if servo_gains is not None and drive == "servo":
+        closed = polynomial and bool(np.all(np.asarray(servo_gains[0], dtype=float) > 0))
+        return RESIDUAL_SECONDS["closed form" if closed else "integrated, PD servo"]
+    if not callable(command) and drive == "torque":
+        return RESIDUAL_SECONDS["closed form"]
+    return RESIDUAL_SECONDS["integrated" if polynomial else "shaped"]
+
+
+def error_budget(scenario, commands: dict, *, drive: str = "servo", servo_gains=None,
+                 reference: str = "rigid") -> tuple[int, float]:
+    """Most errors a :func:`sensitivity` study of ``commands`` may take within :data:`STUDY_BUDGET_S`, and the seconds
+    each takes (every command's residual, and the rigid reference's with ``reference = 'rigid'``)."""
+    each = sum(residual_seconds(c, drive, servo_gains) for c in commands.values())
+    if reference == "rigid":
+        each += residual_seconds(rigid_motor(scenario), drive, servo_gains)
+    return max(1, int(STUDY_BUDGET_S // each)), each
 
 
 def check_horizontal(scenario) -> None:
@@ -205,13 +237,15 @@ def band(rows: list[dict], tol_pct: float = 5.0) -> list[float] | None:
 
 
 def shaped_motor(scenario, shaper: str):
-    """The rigid straight-line command shaped by ``shaper`` for the nominal arm's lowest mode (motors locked)."""
+    """The rigid straight-line command shaped by ``shaper`` for the nominal arm's lowest mode with the motors held.
+
+    Tuned to :attr:`flatarm.model.Arm.locked_period` (the servo drive's passive mode), not to the natural period
+    of eq. (24) (motors free).
+    """
     from .shaping import shaped_profile
 
     arm = scenario.arm
-    J, k, c = arm.link_inertias[-1], arm.stiffness[0], arm.damping[0]
-    omega, zeta = math.sqrt(k / J), c / (2 * math.sqrt(k * J))
-    profile = shaped_profile(shaper, omega, zeta, scenario.tf)
+    profile = shaped_profile(shaper, 2 * math.pi / arm.locked_period, arm.locked_damping_ratio, scenario.tf)
     n_a = arm.n_motors
     q0, q1 = np.asarray(scenario.q_start[:n_a], float), np.asarray(scenario.q_end[:n_a], float)
 
@@ -232,7 +266,18 @@ def _arm_samples(uncertainty, samples: int):
     return np.clip(draws, -0.9, None)
 
 
-def monte_carlo(scenario, plan, uncertainty, samples: int, *, drive: str = "servo", area: bool = True) -> dict:
+def check_samples(samples: int, *, drive: str = "servo", area: bool = True, budget_s: float = STUDY_BUDGET_S) -> None:
+    """Refuse a :func:`monte_carlo` count of arms beyond what ``budget_s`` (s) allows (one at least)."""
+    each = RESIDUAL_SECONDS["integrated" if drive == "servo" else "closed form"] + (AREA_SECONDS if area else 0.0)
+    limit = max(int(budget_s // each), 1)
+    if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= limit:
+        raise FlatarmError(f"--monte-carlo = {samples!r} must be an integer in [1, {limit}] (arms drawn; each takes "
+                           f"about {each:.2g} s here, within the {budget_s:.0f} s the study has left of its "
+                           f"{STUDY_BUDGET_S:g} s budget)")
+
+
+def monte_carlo(scenario, plan, uncertainty, samples: int, *, drive: str = "servo", area: bool = True,
+                budget_s: float = STUDY_BUDGET_S) -> dict:
     """Distributions over perturbed arms: residual swing, final joint error, swept-area change.
 
     Parameters
@@ -240,7 +285,8 @@ def monte_carlo(scenario, plan, uncertainty, samples: int, *, drive: str = "serv
     uncertainty : flatarm.schema.UncertaintyTable
         Standard deviations of the relative stiffness, damping and inertia errors.
     samples : int
-        Arms drawn (1 to 100000).
+        Arms drawn: 1 to as many as ``budget_s`` (s) allows, at :data:`RESIDUAL_SECONDS` (and :data:`AREA_SECONDS`)
+        each.
 
     Returns
     -------
@@ -256,8 +302,7 @@ def monte_carlo(scenario, plan, uncertainty, samples: int, *, drive: str = "serv
     from .extrema import max_abs
     from .servo import ServoMotion
 
-    if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= 100_000:
-        raise FlatarmError(f"--monte-carlo = {samples!r} must be an integer in [1, 100000] (arms drawn)")
+    check_samples(samples, drive=drive, area=area, budget_s=budget_s)
     check_horizontal(scenario)
     nominal_area = motion_swept_area(scenario.arm, ClosedFormMotion(plan)).area if area else math.nan
     residuals, errors, areas, torques = [], [], [], []

@@ -24,16 +24,56 @@ def _commands(scenario, args) -> tuple[str, dict]:
     return main, commands
 
 
+def _errors(text: str, option: str, seconds_left: float, each: float) -> tuple[float, ...]:
+    """The values of ``START:STOP:N``, refused (before any is made) beyond what ``seconds_left`` allows at ``each``."""
+    from ..batch import parse_range
+    from ..errors import FlatarmError
+    from ..robustness import STUDY_BUDGET_S
+
+    limit = max(int(seconds_left // each), 0)
+    try:
+        count = int(text.split(":")[2]) if text.count(":") == 2 else None
+    except ValueError:  # parse_range says what is wrong
+        count = None
+    if count is not None and count > limit:
+        budget = f"a {STUDY_BUDGET_S:g} s budget" + ("" if seconds_left >= STUDY_BUDGET_S else
+                                                     f", {seconds_left:.0f} s of it left by --stiffness-error")
+        valid = f"must be in [1, {limit}]" if limit else "leaves no time for one: give --stiffness-error fewer errors"
+        raise FlatarmError(f"--{option} = {text!r}: N = {count} {valid}: each error takes about {each:.2g} s here "
+                           f"(every command's residual and the reference's), within {budget}")
+    return parse_range(text, option)
+
+
+def _ranges(args, scenario, main: str, commands: dict, gains) -> tuple[tuple, dict, float]:
+    """The stiffness errors and the other parameters' errors asked for, each checked against what the study's budget
+    leaves before any is run; and the seconds left after them."""
+    from ..robustness import STUDY_BUDGET_S, error_budget
+
+    budget = dict(drive=args.drive, servo_gains=gains, reference=args.reference)
+    each = error_budget(scenario, commands, **budget)[1]
+    errors = _errors(args.stiffness_error, "stiffness-error", STUDY_BUDGET_S, each)
+    left, others = STUDY_BUDGET_S - len(errors) * each, {}
+    one = error_budget(scenario, {main: commands[main]}, **budget)[1]
+    for parameter in ("damping", "inertia"):
+        text = getattr(args, f"{parameter}_error")
+        if text is not None:
+            others[parameter] = _errors(text, f"{parameter}-error", left, one)
+            left -= len(others[parameter]) * one
+    return errors, others, max(left, 0.0)
+
+
 def cmd_robustness(args) -> int:
     """`flatarm robustness`: residual, V and the 5 % band over a range of stiffness errors."""
-    from ..batch import parse_range
     from ..extrema import max_abs
-    from ..robustness import band, sensitivity
+    from ..robustness import band, check_samples, monte_carlo, sensitivity
 
     scenario = scenario_from_args(args)
-    errors = parse_range(args.stiffness_error, "stiffness-error")
     main, commands = _commands(scenario, args)
     gains = servo_gains_from(args)
+    errors, others, left = _ranges(args, scenario, main, commands, gains)
+    uncertainty = _uncertainty(args)
+    if uncertainty is not None:
+        check_samples(args.monte_carlo, drive=args.drive, budget_s=left)  # before any work
     rows = sensitivity(scenario, commands, errors, drive=args.drive, servo_gains=gains, reference=args.reference)
     plan = commands[main]
     summary = {"plan": main, "drive": args.drive, "servo_gains": gains, "reference": args.reference,
@@ -44,34 +84,32 @@ def cmd_robustness(args) -> int:
                "max_passive_rad": float(max_abs(lambda t: plan.q(t)[:, plan.arm.n_motors:], 0.0, plan.tf).max()),
                "compared": {name: {"band_5pct": band(r), "residual_pct": [x["residual_pct"] for x in r]}
                             for name, r in rows.items() if name != main}}
-    for parameter in ("damping", "inertia"):
-        text = getattr(args, f"{parameter}_error")
-        if text is not None:
-            values = parse_range(text, f"{parameter}-error")
-            r = sensitivity(scenario, {main: plan}, values, drive=args.drive, parameter=parameter,
-                            servo_gains=gains, reference=args.reference)[main]
-            summary[parameter] = {f"{parameter}_error": list(values),
-                                  "residual_amplitude_rad": [x["residual_amplitude_rad"] for x in r],
-                                  "residual_pct": [x["residual_pct"] for x in r], "band_5pct": band(r)}
-    if args.monte_carlo:
-        summary["monte_carlo"] = _monte_carlo(args, scenario, plan)
+    for parameter, values in others.items():
+        r = sensitivity(scenario, {main: plan}, values, drive=args.drive, parameter=parameter,
+                        servo_gains=gains, reference=args.reference)[main]
+        summary[parameter] = {f"{parameter}_error": list(values),
+                              "residual_amplitude_rad": [x["residual_amplitude_rad"] for x in r],
+                              "residual_pct": [x["residual_pct"] for x in r], "band_5pct": band(r)}
+    if uncertainty is not None:
+        result = monte_carlo(scenario, plan, uncertainty, args.monte_carlo, drive=args.drive, budget_s=left)
+        summary["monte_carlo"] = result if args.json else {k: v for k, v in result.items() if k != "residual_rad"}
     if args.out:
         _write(args.out, rows, errors)
     print_json(summary) if args.json else print_summary({k: v for k, v in summary.items() if k != "compared"})
     return 0
 
 
-def _monte_carlo(args, scenario, plan) -> dict:
+def _uncertainty(args):
+    """The ``[uncertainty]`` table of ``--uncertainty`` when ``--monte-carlo`` asks for arms, else None."""
     from ..errors import FlatarmError
     from ..io import read_toml
-    from ..robustness import monte_carlo
     from ..schema import UncertaintyFile, validated
 
+    if not args.monte_carlo:
+        return None
     if args.uncertainty is None:
         raise FlatarmError("--monte-carlo needs --uncertainty FILE ([uncertainty] stiffness_rel = 0.05, ...)")
-    table = validated(UncertaintyFile, read_toml(args.uncertainty), where=str(args.uncertainty)).uncertainty
-    result = monte_carlo(scenario, plan, table, args.monte_carlo, drive=args.drive)
-    return {k: v for k, v in result.items() if k != "residual_rad"} if not args.json else result
+    return validated(UncertaintyFile, read_toml(args.uncertainty), where=str(args.uncertainty)).uncertainty
 
 
 def _write(out: Path, rows: dict, errors) -> None:

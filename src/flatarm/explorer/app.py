@@ -47,9 +47,9 @@ def _region_data(ev) -> dict:
     poses = [o[0] * 1e3 for q in (plan.q_start, ev.motion.q_end) for o in link_outlines(arm, q[None, :])]
     tips = tip_and_back_end(arm, ends)[0] * 1e3
     t = ev.result.t
+    torque = motor_torques(ev, t)
     curves = {"t": t, **{f"q{i + 1}": ev.result.q[:, i] for i in range(arm.n_links)},
-              **{f"tau{i + 1}": plan.torque(np.clip(t, 0, plan.tf))[:, i] * (t <= plan.tf)
-                 for i in range(arm.n_motors)}}
+              **{f"tau{i + 1}": torque[:, i] for i in range(arm.n_motors)}}
     return {"region": {"xs": xs, "ys": ys}, "equivalent": {"xs": exs, "ys": eys},
             "tip": {"x": ev.result.tip[:, 0] * 1e3, "y": ev.result.tip[:, 1] * 1e3},
             "back": {"x": ev.result.back_end[:, 0] * 1e3, "y": ev.result.back_end[:, 1] * 1e3},
@@ -58,9 +58,27 @@ def _region_data(ev) -> dict:
             "curves": curves}
 
 
+def motor_torques(ev, t) -> np.ndarray:
+    """The torques the motors apply at times ``t`` (N,), shape (N, n_motors) (N m): what the torque curves show.
+
+    The evaluated motion's own (``Motion.motor_torque``): gravity-compensated in a vertical plane, the inverse
+    dynamics of a servo drive.  A motion without them is torque-driven in the horizontal plane, whose motors apply
+    the plan's torques, zero after tf.
+    """
+    motor_torque = getattr(ev.motion, "motor_torque", None)
+    if motor_torque is not None:
+        return motor_torque(t)
+    plan = ev.plan
+    return plan.torque(np.clip(t, 0.0, plan.tf)) * (t <= plan.tf)[:, None]
+
+
 def period_span(arm, k_span) -> np.ndarray:
-    """The natural periods (s) of the stiffness slider's ends, ascending (one passive joint)."""
-    return np.sort(2 * np.pi * np.sqrt(arm.link_inertias[-1] / np.asarray(k_span, dtype=float)))
+    """The natural periods (s), eq. (24), of the stiffness slider's ends, ascending: the map's period axis.
+
+    The model's conversion (:meth:`flatarm.model.Arm.period_at_stiffness`), so the axis is the ``natural_period``
+    of the arm at the slider's stiffness, where the marker and the map's curve of tf/T put it.
+    """
+    return np.sort(arm.period_at_stiffness(np.asarray(k_span, dtype=float)))
 
 
 def _map_inputs(s) -> tuple:
