@@ -96,3 +96,27 @@ def test_a_shaped_command_under_a_lightly_damped_stiff_loop_is_refused_with_the_
     assert damped.solver == "ode"
     ideal = ServoMotion(arm=s.arm, motor=zv, tf=s.tf, q_start=s.q_start, rtol=1e-12, atol=1e-14)
     assert damped.residual_amplitude == pytest.approx(ideal.residual_amplitude, abs=STIFF_LIMIT_ATOL_RAD)
+
+
+def test_pd_servo_motor_torques_drive_the_arm_as_the_loop_does(paper):
+    """``motor_torque`` is what the PD drive applies: fed open loop to eq. (1), it makes the same motion."""
+    plan = paper.plan()
+    motion = PDServoMotion(plan, kp=5.0, kd=0.05, t_after=0.3)
+    arm, n_a = paper.arm, paper.arm.n_motors
+    M_inv, K, C = np.linalg.inv(arm.mass_matrix), arm.stiffness_matrix, arm.damping_matrix
+
+    def rhs(t, x):
+        q, dq = x[:3], x[3:]
+        force = -K @ q - C @ dq
+        force[:n_a] += motion.motor_torque([t])[0]
+        return np.concatenate([dq, M_inv @ force])
+
+    t_end = plan.tf + 0.3
+    sol = integrate.solve_ivp(rhs, (0.0, t_end), np.r_[plan.q_start, np.zeros(3)], method="DOP853", rtol=1e-11,
+                              atol=1e-13, max_step=0.01)
+    assert sol.y[:3, -1] == pytest.approx(motion.q([t_end])[0], abs=1e-8)
+    from flatarm import evaluate
+
+    summary = evaluate(paper, motion="servo", servo_gains=(5.0, 0.05), area=False).summary()
+    t = np.linspace(0.0, plan.tf, 100_001)
+    assert summary["peak_torque_nm"] == pytest.approx(np.abs(motion.motor_torque(t)).max(axis=0).tolist(), rel=1e-7)
