@@ -298,3 +298,30 @@ def test_gravity_in_a_horizontal_plane_is_refused(paper, tmp_path, capsys):
                 "it): remove it, or set plane = 'vertical'") in err
     path.write_text(scenario_to_toml(paper) + "\n[environment]\nplane = 'horizontal'\n")
     assert main(["simulate", "--config", str(path), "--no-area", "--json"]) == 0
+
+
+def test_duration_friction_on_a_balanced_vertical_arm_is_exact_for_any_time(balanced, paper):
+    """The smoothed friction took 127 s for 1 s after the motion; the stick-slip integration takes any span.
+
+    Under the mass conditions link 1's equation holds no friction and gravity is compensated along the plan, so
+    the vertical arm moves exactly as the horizontal one with the same friction (to the integrations' tolerance).
+    """
+    import time
+
+    from flatarm.gravity import VerticalMotion
+    from flatarm.motions import OdeMotion
+
+    links, arm = balanced
+    plan = plan_motion(arm, paper.q_start, paper.q_end, paper.tf)
+    friction = {"coulomb_friction": {"torque_nm": 2e-4}}
+    start = time.perf_counter()
+    vertical = VerticalMotion(plan, links, joint_torques=friction, t_after=30.0)
+    assert time.perf_counter() - start < 30.0  # a bound against the minutes of the smoothed model, not a timing
+    flat = OdeMotion(plan, joint_torques=friction, t_after=30.0)
+    t = np.linspace(0.0, plan.tf + 30.0, 3001)
+    assert np.abs(vertical.q(t) - flat.q(t)).max() < 1e-7
+    assert vertical.dq([plan.tf + 30.0])[0, 2] == 0.0  # stuck in its dead band by then
+    with pytest.raises(FlatarmError, match="not for the servo drive"):
+        VerticalMotion(plan, links, drive="servo", joint_torques=friction)
+    with pytest.raises(FlatarmError, match=r"link\(s\) 3 break the mass conditions"):
+        VerticalMotion(plan, _offset(links), joint_torques=friction)

@@ -151,6 +151,12 @@ def simulate_lagrangian(plan, links, *, g: float = STANDARD_GRAVITY, torque=None
     return sol.y[:, -1]
 
 
+def _exact_friction(spec: dict) -> bool:
+    """Whether named joint torques hold Coulomb friction without a smoothing (the exact, stick-slip model)."""
+    friction = spec.get("coulomb_friction")
+    return bool(friction) and not friction.get("smoothing_rad_s")
+
+
 #: Drives of a vertical-plane motion.
 DRIVES = ("torque", "servo")
 
@@ -192,10 +198,37 @@ class VerticalMotion(MotionMethods):
         self.joint_torques = dict(joint_torques or {})
         self._extra = joint_torque(self.arm, self.joint_torques)
         self.t_end = plan.tf + check_nonnegative("t_after", t_after, unit="s")
-        rhs, x0 = self._torque_driven() if drive == "torque" else self._servo_driven()
-        self._solution = PiecewiseSolution(rhs, x0, plan.tf, self.t_end, rtol=rtol, atol=atol,
-                                           what=f"vertical-plane {drive}-driven motion")
+        if _exact_friction(self.joint_torques):
+            self._solution = self._stick_slip(drive, t_after, rtol, atol)
+        else:
+            rhs, x0 = self._torque_driven() if drive == "torque" else self._servo_driven()
+            self._solution = PiecewiseSolution(rhs, x0, plan.tf, self.t_end, rtol=rtol, atol=atol,
+                                               what=f"vertical-plane {drive}-driven motion")
         self.q_end, self.dq_end = (x[0] for x in self.state([plan.tf]))
+
+    def _stick_slip(self, drive: str, t_after: float, rtol: float, atol: float):
+        """Exact Coulomb friction (:class:`flatarm.motions.OdeMotion`'s stick-slip integration), gravity's residual
+        as a smooth torque: the mass conditions keep the mass matrix constant, which that integration needs."""
+        from .model import unbalanced_links
+        from .motions import OdeMotion
+
+        bad = unbalanced_links(self.links)
+        if drive != "torque" or bad:
+            why = f"link(s) {', '.join(str(i + 1) for i in bad)} break the mass conditions" if bad else \
+                "the servo drive"
+            raise FlatarmError(f"coulomb friction in a vertical plane is simulated exactly for the torque drive of an "
+                               f"arm that meets the mass conditions, not for {why}: balance the arm, use the torque "
+                               "drive, or give the friction a smoothing_rad_s")
+        links, g, plan, n_a = self.links, self.g, self.plan, self.arm.n_motors
+        held = lambda t: plan.q(np.array([min(t, plan.tf)]))  # noqa: E731  (the pose the motors' torques hold)
+
+        def gravity_left(t, q, dq):  # the motors' compensation along the plan, less gravity where the arm is
+            out = -gravity_torque(links, q[None, :], g)[0]
+            out[:n_a] += gravity_torque(links, held(t), g)[0, :n_a]
+            return out
+
+        return OdeMotion(plan, extra_torque=gravity_left, joint_torques=self.joint_torques, t_after=t_after,
+                         rtol=rtol, atol=atol)._solution
 
     def _passive_torque(self, t, q, dq) -> np.ndarray:
         """Spring, damper and named joint torques (N, n) at times ``t`` (N,) and states ``q, dq`` (N, n)."""

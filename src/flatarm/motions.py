@@ -207,9 +207,9 @@ class OdeMotion(FullStateMethods):
         Its torques drive the arm from rest; zero after ``tf``.
     extra_torque : callable, optional
         ``extra_torque(t, q, dq) -> (n,)`` generalised joint torques (N m),
-        e.g. from :func:`joint_torque`.
+        e.g. from :func:`joint_torque`, or gravity's on a balanced vertical arm.
     joint_torques : dict, optional
-        Instead of ``extra_torque``: named torques ``{name: {parameter: value}}``
+        Beside ``extra_torque``: named torques ``{name: {parameter: value}}``
         of :data:`JOINT_TORQUES`, kept as :attr:`joint_torques`.  Coulomb
         friction is exact (the hybrid stick-slip integration of
         :class:`flatarm.stick_slip.StickSlipSolution`, any duration, any
@@ -228,12 +228,14 @@ class OdeMotion(FullStateMethods):
 
     def __init__(self, plan: Plan, *, extra_torque: Callable | None = None, joint_torques: dict | None = None,
                  t_after: float = 0.0, rtol: float = 1e-10, atol: float = 1e-12, integrator: str = "DOP853"):
-        if extra_torque is not None and joint_torques:
-            raise FlatarmError("give extra_torque or joint_torques, not both")
         self.joint_torques = dict(joint_torques or {})  # by name: what the rest offset reads
         joint_torque(plan.arm, self.joint_torques)  # every name and parameter checked
         smooth, friction_nm = _exact_friction(self.joint_torques)
-        extra_torque = extra_torque if extra_torque is not None else joint_torque(plan.arm, smooth)
+        named = joint_torque(plan.arm, smooth)
+        if extra_torque is not None and named is not None:  # both: their sum, the friction exact beside them
+            given = extra_torque
+            extra_torque = lambda t, q, dq: given(t, q, dq) + named(t, q, dq)  # noqa: E731
+        extra_torque = extra_torque if extra_torque is not None else named
         self.plan, self.arm = plan, plan.arm
         arm, n, n_a = plan.arm, plan.arm.n_links, plan.arm.n_motors
         self.t_end = plan.tf + check_nonnegative("t_after", t_after, unit="s")
