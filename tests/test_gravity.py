@@ -262,7 +262,7 @@ def test_drive_servo_gains_in_a_vertical_plane_are_refused_in_one_line(balanced,
 EDGE_GRAVITY_END_ERROR_RAD = 1e-8
 
 
-def test_gravity_is_bounded_to_where_the_compensated_motion_is_resolved(balanced, tmp_path, capsys):
+def test_duration_gravity_is_bounded_to_where_the_compensated_motion_is_resolved(balanced, tmp_path, capsys):
     import json
 
     from flatarm.cli import main

@@ -25,7 +25,7 @@ def refusal(capsys, argv) -> str:
     return err
 
 
-def test_the_number_of_errors_is_bounded_by_the_time_they_take(paper, capsys):
+def test_duration_the_number_of_errors_is_bounded_by_the_time_they_take(paper, capsys):
     # the plain plan and the rigid reference, each one integration of the servo-driven arm per error
     limit, each = error_budget(paper, {"plain": paper.plan()})
     assert each == pytest.approx(2 * RESIDUAL_SECONDS["integrated"]) and limit == int(STUDY_BUDGET_S // each) == 200
@@ -43,7 +43,7 @@ def test_the_number_of_errors_is_bounded_by_the_time_they_take(paper, capsys):
         STUDY_BUDGET_S // (2 * RESIDUAL_SECONDS["closed form"]))
 
 
-def test_stiff_servo_gains_run_in_closed_form_and_give_the_ideal_servos_v(paper, capsys):
+def test_duration_stiff_servo_gains_run_in_closed_form_and_give_the_ideal_servos_v(paper, capsys):
     """``--servo-gains 1e6,1e3`` integrated each perturbed arm for 40 s; both commands are polynomials: exact."""
     plan, rigid = paper.plan(), rigid_motor(paper)
     assert PDServoMotion(plan, kp=1e6, kd=1e3).solver == "closed-form"
@@ -70,7 +70,7 @@ def test_the_rigid_reference_is_the_degree_5_profile_as_a_polynomial_in_v(paper)
         assert np.abs(rigid(t, order) - expected).max() <= POLY_ATOL * 10 ** (2 * order)  # rad/s^order
 
 
-def test_monte_carlo_arms_are_bounded_by_what_the_errors_leave(paper, tmp_path, capsys):
+def test_duration_monte_carlo_arms_are_bounded_by_what_the_errors_leave(paper, tmp_path, capsys):
     from flatarm.robustness import AREA_SECONDS, check_samples
 
     table = tmp_path / "u.toml"

@@ -74,7 +74,7 @@ def test_stiff_gains_are_solved_exactly_and_approach_the_ideal_servo(paper):
     assert gaps[2] < 1e-9
 
 
-def test_a_shaped_command_under_a_lightly_damped_stiff_loop_is_refused_with_the_kd_that_damps_it(paper):
+def test_duration_a_shaped_command_under_a_lightly_damped_stiff_loop_is_refused_with_the_kd_that_damps_it(paper):
     s = paper.with_changes(tf=1.2)
     zv = shaped_motor(s, "zv")
     with pytest.raises(FlatarmError) as refused:

@@ -13,7 +13,7 @@ MAP_POINT_S = 0.07
 MAP_BUDGET_S = 15 * 60
 
 
-def test_the_map_grid_is_bounded_by_its_run_time(paper):
+def test_duration_the_map_grid_is_bounded_by_its_run_time(paper):
     from flatarm.valley import MAX_MAP_POINTS, map_study
 
     assert MAX_MAP_POINTS * MAP_POINT_S <= MAP_BUDGET_S
@@ -26,7 +26,7 @@ def test_the_map_grid_is_bounded_by_its_run_time(paper):
                                       "study file")
 
 
-def test_flatarm_map_refuses_two_million_points_at_once(tmp_path, capsys, monkeypatch):
+def test_duration_flatarm_map_refuses_two_million_points_at_once(tmp_path, capsys, monkeypatch):
     """`flatarm map` with 2,000,000 points ran for hours; it is refused before anything is evaluated."""
     import flatarm.batch
     from flatarm.cli import main

@@ -44,7 +44,7 @@ CLASSES = {
                "they are not modelled refused on every path", "test_drive_", "tests/test_gravity.py"),
     "durations": ("motions of any length (stick-slip friction for 30 s) and work bounded before it starts "
                   "(stiff servo gains, error grids, map sizes, gravity)", "test_duration_",
-                  "tests/test_stick_slip.py tests/test_hostile.py tests/test_robust.py"),
+                  "tests/test_stick_slip.py tests/test_gravity.py tests/test_robustness.py tests/test_servo.py tests/test_valley.py"),
 }
 
 
