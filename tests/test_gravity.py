@@ -325,3 +325,18 @@ def test_duration_friction_on_a_balanced_vertical_arm_is_exact_for_any_time(bala
         VerticalMotion(plan, links, drive="servo", joint_torques=friction)
     with pytest.raises(FlatarmError, match=r"link\(s\) 3 break the mass conditions"):
         VerticalMotion(plan, _offset(links), joint_torques=friction)
+
+
+@pytest.mark.parametrize("g", [0.0, -9.81, 1e6, float("nan")])
+def test_duration_the_api_bounds_gravity_as_the_file_does(balanced, paper, g):
+    from flatarm.motions import make_motion
+
+    links, arm = balanced
+    plan = plan_motion(arm, paper.q_start, paper.q_end, paper.tf)
+    from flatarm.gravity import VerticalMotion
+
+    with pytest.raises(FlatarmError, match=r"g = .* m/s² must be in \(0, 98.0665\]"):
+        VerticalMotion(plan, links, g=g)
+    if g:  # 0 is the horizontal plane for make_motion
+        with pytest.raises(FlatarmError, match=r"must be in \(0, 98.0665\]"):
+            make_motion(plan, gravity_m_s2=g)

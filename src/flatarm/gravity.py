@@ -189,6 +189,11 @@ class VerticalMotion(MotionMethods):
 
         if drive not in DRIVES:
             raise FlatarmError(f"drive = {drive!r} must be one of {DRIVES}")
+        from .parameters import GRAVITY_RANGE
+
+        if not (np.isfinite(g) and GRAVITY_RANGE[0] < g <= GRAVITY_RANGE[1]):  # as the scenario file's bound
+            raise FlatarmError(f"g = {g!r} m/s² must be in ({GRAVITY_RANGE[0]:g}, {GRAVITY_RANGE[1]:g}] (up to 10 g, "
+                               "where the compensated motion is still resolved)")
         self.plan, self.arm, self.drive = plan, plan.arm, drive
         self.links = tuple(plan.arm.links if links is None else links)
         if len(self.links) != self.arm.n_links:
