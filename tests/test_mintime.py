@@ -95,3 +95,148 @@ def test_stiffness_free_is_no_slower_than_the_scenario_spring(paper):
 def test_unbounded_limits_are_refused(paper):
     with pytest.raises(FlatarmError, match="do not bound the motion time"):
         min_time(replace(paper, via=()), Limits(torque_nm=(1e30,)))
+
+
+# ---------------------------------------------------------------------------
+# issue 19: the least-usage plans of each degree, robust plans and gravity
+
+MIN_TIME_TOL = 1e-4  # the bisection's width, min_time's default (s)
+#: Dense samples of the independent lower bound: any set of samples relaxes the continuous limits, so the least
+#: sampled usage over the family bounds its continuous one from below.
+BOUND_SAMPLES = 8001
+#: The highest degree accepted (flatarm.mintime.MAX_EXTRA_TERMS), and those searched on paper-cell up to it.
+MAX_DEGREE = 14
+DEGREES = (0, 4, 8, 12, MAX_DEGREE)
+#: How far from its target a plan may end (rad): a tenth of flatarm.dynamics.END_STATE_ATOL, the simulation's.
+END_ATOL = 1e-8
+
+
+def family_lower_bound(scenario, tf, degree, limits):
+    """Least largest |torque| / limit on dense samples over every plan of ``degree`` free terms (a linear program)."""
+    from scipy.optimize import linprog
+
+    from flatarm.planning import flat_planner, linearised
+
+    planner = flat_planner(scenario.arm, scenario.q_start, scenario.q_end, tf, damping_model=scenario.damping_model,
+                           smoothness=scenario.smoothness, free=(degree, degree))
+    t = np.linspace(0.0, tf, BOUND_SAMPLES)[1:-1]
+    base, G = linearised(planner, lambda plan: (plan.torque(t) / np.asarray(limits.torque_nm)).reshape(-1))
+    k = G.shape[1]
+    ones = np.ones((len(base), 1))
+    res = linprog(np.r_[np.zeros(k), 1.0], A_ub=np.vstack([np.hstack([G, -ones]), np.hstack([-G, -ones])]),
+                  b_ub=np.r_[-base, base], bounds=[(None, None)] * k + [(0, None)], method="highs")
+    assert res.status == 0
+    return res.fun
+
+
+@pytest.fixture(scope="module")
+def cell_by_degree():
+    from flatarm import load_preset
+
+    cell = load_preset("paper-cell")
+    return cell, {d: min_time(cell, extra_terms=d) for d in DEGREES}
+
+
+def test_each_degree_gives_the_minimum_of_its_family_with_a_limit_touched(cell_by_degree):
+    """Issue 19: --degree 40 gave 0.888 s with no limit touched where 20 gave 0.454 s."""
+    cell, results = cell_by_degree
+    limit = np.asarray(cell.limits.torque_nm)
+    times = [results[d].tf for d in DEGREES]
+    assert all(b <= a for a, b in zip(times, times[1:]))  # nested families: a higher degree is never slower
+    assert times[-1] < 0.462  # measured 0.46119 s at 14 (0.55157 s at 0, the bang-bang bound 0.4410 s)
+    for d in DEGREES:
+        result = results[d]
+        assert 1 - TOUCH_RTOL < (dense_peak(result.plan) / limit).max() <= 1 + 1e-9
+        end = np.abs(result.plan.q([result.tf])[0] - result.plan.q_end).max()
+        assert result.usage_below > 1.0 and end <= END_ATOL
+        if d:  # no plan of the family is within the limits a little earlier (the search found the family's least)
+            assert family_lower_bound(cell, result.tf - 2 * MIN_TIME_TOL, d, cell.limits) > 1.0
+
+
+def test_degrees_beyond_the_verified_range_are_refused(capsys):
+    from flatarm import load_preset
+
+    with pytest.raises(FlatarmError, match=rf"degree \(extra terms\) = {MAX_DEGREE + 1} must be an integer in "
+                                           rf"\[0, {MAX_DEGREE}\]"):
+        min_time(load_preset("paper-cell"), extra_terms=MAX_DEGREE + 1)
+    assert main(["min-time", "--preset", "paper-cell", "--degree", "40"]) == 2
+    err = capsys.readouterr().err
+    assert f"--degree = 40 must be an integer in [0, {MAX_DEGREE}]" in err and err.count("\n") == 1
+
+
+def test_robust_min_time_scans_only_the_times_its_order_supports(capsys):
+    """Issue 19: --robust 1 failed on 'tf = 0.024 s', a time of the scan's own."""
+    from flatarm import load_preset
+
+    robust = load_preset("paper-cell").with_robustness(1)
+    result = min_time(robust)
+    assert result.plan == robust.with_changes(tf=result.tf).plan()  # the robust plan of that time
+    limit = np.asarray(robust.limits.torque_nm)
+    assert 1 - TOUCH_RTOL < (dense_peak(result.plan) / limit).max() <= 1 + 1e-9
+    shorter = robust.with_changes(tf=result.tf - MIN_TIME_TOL).plan()
+    assert (dense_peak(shorter) / limit).max() > 1.0
+    # limits loose enough that only the order bounds the time: refused, naming the order and the limits
+    assert main(["min-time", "--preset", "paper-cell", "--robust", "3", "--torque-limit", "100,100"]) == 2
+    err = capsys.readouterr().err
+    assert "robust to order 3" in err and "torque_nm = [100.0, 100.0]" in err and err.count("\n") == 1
+
+
+@pytest.fixture(scope="module")
+def vertical():
+    """The paper's move on Table 1's links balanced to the mass conditions, in a vertical plane."""
+    import tomllib
+
+    from flatarm import Arm, load_preset
+    from flatarm.gravity import STANDARD_GRAVITY
+    from flatarm.model import LinkMass, required_counterbalance_masses
+    from flatarm.scenario import preset_path
+
+    doc = tomllib.loads(preset_path("paper-table1").read_text())
+    links = [LinkMass(x["mass_kg"], x["counterbalance_mass_kg"], x["inertia_cog_kg_m2"], x["length_m"],
+                      x["cog_distance_m"], x["counterbalance_distance_m"]) for x in doc["arm"]["links"]]
+    need = required_counterbalance_masses(links)
+    links = [link if i == 0 else replace(link, counterbalance_mass=float(need[i])) for i, link in enumerate(links)]
+    return replace(load_preset("paper"), arm=Arm.from_links(links, 2.6e-3, damping_ratio=0.03),
+                   gravity_m_s2=STANDARD_GRAVITY)
+
+
+VERTICAL_LIMITS = Limits(torque_nm=(0.6, 0.5))
+
+
+def gravity_peak(scenario, plan):
+    """Dense peak |torque| / limit of a torque-driven vertical arm along ``plan``, gravity's included."""
+    from flatarm.gravity import compensated_torque
+
+    t = np.linspace(0.0, plan.tf, 400001)
+    torque = compensated_torque(plan, scenario.arm.links, scenario.gravity_m_s2)(t)
+    return (np.abs(torque).max(axis=0) / np.asarray(VERTICAL_LIMITS.torque_nm)).max()
+
+
+@pytest.mark.parametrize("degree", [0, 2])
+def test_min_time_of_a_vertical_arm_counts_gravity(vertical, degree):
+    """Issue 19: 0.4925 s 'within' 0.6 N m, where the arm needs 1.04 N m with gravity; measured 0.8459 s (0.7556 s
+    at degree 2)."""
+    result = min_time(vertical, VERTICAL_LIMITS, extra_terms=degree)
+    assert 1 - TOUCH_RTOL < gravity_peak(vertical, result.plan) <= 1 + 1e-9
+    assert result.usage["torque_nm"] == pytest.approx(gravity_peak(vertical, result.plan), abs=1e-9)
+    if degree == 0:
+        assert gravity_peak(vertical, vertical.with_changes(tf=result.tf - MIN_TIME_TOL).plan()) > 1.0
+    else:
+        assert result.tf < 0.80 and result.usage_below > 1.0
+
+
+def test_min_time_command_writes_gravitys_torques(vertical, tmp_path, capsys):
+    from flatarm.gravity import gravity_torque
+    from flatarm.scenario import scenario_to_toml
+
+    path = tmp_path / "vertical.toml"
+    path.write_text(scenario_to_toml(vertical))
+    assert main(["min-time", "--config", str(path), "--torque-limit", "0.6,0.5", "--json", "--out",
+                 str(tmp_path / "out")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["peak_torque_nm"][0] == pytest.approx(0.6, rel=TOUCH_RTOL) and "bound_tf_s" not in out
+    rows = [line for line in (tmp_path / "out" / "drive.csv").read_text().splitlines() if not line.startswith("#")]
+    drive = np.array([[float(v) for v in row.split(",")] for row in rows[1:]])
+    holding = gravity_torque(vertical.arm.links, np.asarray(vertical.q_start)[None, :], vertical.gravity_m_s2)[0, :2]
+    np.testing.assert_allclose(drive[0, 1:], holding, atol=1e-12)  # at rest at the start, the motors hold the arm
+    assert 0.6 * (1 - 1e-2) < np.abs(drive[:, 1]).max() <= 0.6 * (1 + 1e-9)

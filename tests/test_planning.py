@@ -259,3 +259,33 @@ def test_a_file_smoothness_out_of_range_names_the_file(tmp_path):
     path.write_text(preset_path("paper").read_text().replace("smoothness = [5, 2]", "smoothness = [13, 2]"))
     with pytest.raises(ConfigError, match=rf"^{path} \[motion\]: smoothness\[0\] = 13 must be an integer in \[3, 12\]"):
         load_scenario(path)
+
+
+#: Rows of a degree-70 term are values of size 1 (and their derivatives of size degree^2k / half^k): evaluated as
+#: Chebyshev series they are right to round-off; through the monomials (coefficients near 1e20) they were off by 1e6.
+HIGH_DEGREE_ROW_ATOL = 1e-12
+
+
+def test_free_terms_rows_stay_exact_at_high_degree(paper):
+    """Issue 19: the rows over 60 free terms against Legendre's recurrence times the bump, evaluated directly."""
+    from numpy.polynomial import legendre as L
+
+    from flatarm.planning import flat_planner
+
+    planner = flat_planner(paper.arm, paper.q_start, paper.q_end, paper.tf, free=(60, 0))
+    t = np.array([0.01, 0.2, 0.35, 0.59])
+    v = 2 * t / paper.tf - 1
+    bump = (1 - v ** 2) ** (paper.smoothness[0] + 1)
+    expected = np.column_stack([L.legval(v, np.eye(60)[j]) * bump for j in range(60)])
+    rows = np.array([planner.output_row(0, float(ti), series=True)[0] for ti in t])
+    assert np.abs(rows - expected).max() < HIGH_DEGREE_ROW_ATOL
+    # an array of times gives the rows of each time, and the same constants
+    for i, ti in enumerate(t):
+        for series in (False, True):
+            row, const = planner.output_row(0, float(ti), 2, series=series)
+            assert np.array_equal(planner.output_row(0, t, 2, series=series)[0][i], row)
+            assert planner.output_row(0, t, 2, series=series)[1][i] == const
+    with pytest.raises(FlatarmError, match="must be inside the motion"):
+        planner.output_row(0, np.array([0.1, paper.tf]))
+    with pytest.raises(FlatarmError, match="must be inside the motion"):
+        planner.output_row(0, "0.3")

@@ -11,7 +11,11 @@ polynomials of degree ``0..K - 1``: every choice of the free coefficients
 ``w`` keeps the boundary conditions exactly, so a plan with no free
 coefficients *is* today's rest-to-rest plan, bit for bit, and no
 ill-conditioned boundary system is ever solved (the monomial one has a
-condition number near 1e7 at degree 21 and 1e9 at degree 25).
+condition number near 1e7 at degree 21 and 1e9 at degree 25).  The rows of
+conditions can evaluate the free terms as Chebyshev series (``series=True``)
+rather than through their monomial coefficients: those of a degree-d term
+reach ``(1 + sqrt 2)^d`` (1e19 at degree 50), so summing them loses every
+digit, while the series' coefficients stay of the size of the term.
 
 Every joint angle is linear in ``w``: ``theta_l = Theta_l(s) z`` on the
 elastic sub-chain (``s = d/dt``, the operators of :mod:`flatarm.planning`),
@@ -25,10 +29,12 @@ Contradictory conditions are named in the error.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.polynomial import chebyshev as C
 from numpy.polynomial import legendre as L
 from numpy.polynomial import polynomial as P
 
@@ -53,25 +59,66 @@ class Condition:
 
 @dataclass(frozen=True, eq=False)
 class _Output:
-    """One flat output: its rest-to-rest polynomial and its free terms, monomial coefficients in v."""
+    """One flat output: its rest-to-rest polynomial and its free terms, monomial coefficients in v.
+
+    ``series`` holds the same free terms as Chebyshev series in v, shape
+    (K, d + 1): what the rows of conditions evaluate.
+    """
 
     rest: np.ndarray  # (d + 1,)
     terms: np.ndarray  # (K, d + 1)
+    series: np.ndarray  # (K, d + 1)
+
+
+def _legendre_series(count: int) -> list[np.ndarray]:
+    """Legendre polynomials ``P_0 .. P_{count-1}`` as Chebyshev series, by their three-term recurrence."""
+    out = [np.array([1.0]), np.array([0.0, 1.0])][:count]
+    for j in range(1, count - 1):  # (j + 1) P_{j+1} = (2 j + 1) v P_j - j P_{j-1}
+        out.append(C.chebsub((2 * j + 1) * C.chebmulx(out[j]), j * out[j - 1]) / (j + 1))
+    return out
+
+
+@functools.lru_cache(maxsize=64)
+def _free_terms(order: int, free: int) -> tuple[np.ndarray, np.ndarray]:
+    """The free terms ``(1 - v^2)^(order+1) P_j(v)``, j < ``free``: monomials (free, d) and Chebyshev series (free, d).
+
+    The same for every motion time: made once (read-only).
+    """
+    bump = P.polypow([1.0, 0.0, -1.0], order + 1)  # (1 - v^2)^(r+1): order + 1 zeros at each end
+    width = len(bump) + free - 1 if free else 0
+    terms = np.zeros((free, width))
+    series = np.zeros((free, width))
+    bump_series = C.poly2cheb(bump)  # degree 2 r + 2, small integers: exact enough
+    for j, legendre in enumerate(_legendre_series(free)):
+        term = P.polymul(bump, L.leg2poly(np.eye(free)[j]))
+        terms[j, :len(term)] = term
+        product = C.chebmul(bump_series, legendre)
+        series[j, :len(product)] = product
+    terms.flags.writeable = series.flags.writeable = False
+    return terms, series
 
 
 def _output(rest: np.ndarray, order: int, free: int) -> _Output:
     """A flat output at rest to ``order`` at both ends with ``free`` free terms."""
-    bump = P.polypow([1.0, 0.0, -1.0], order + 1)  # (1 - v^2)^(r+1): order + 1 zeros at each end
-    terms = [P.polymul(bump, L.leg2poly(np.eye(free)[j])) for j in range(free)]
-    width = max([len(rest)] + [len(t) for t in terms])
-    pad = lambda c: np.pad(c, (0, width - len(c)))  # noqa: E731
-    return _Output(pad(np.asarray(rest, dtype=float)), np.array([pad(t) for t in terms]).reshape(free, width))
+    terms, series = _free_terms(int(order), int(free))
+    width = max(len(rest), terms.shape[1])
+    pad = lambda c: np.pad(c, [(0, 0)] * (c.ndim - 1) + [(0, width - c.shape[-1])])
+    return _Output(pad(np.asarray(rest, dtype=float)), pad(terms), pad(series))
 
 
-def _derivative(coef: np.ndarray, v: float, order: int, half: float) -> np.ndarray:
-    """``d^order/dt^order`` at v of each row of ``coef`` (k, d) in v, with ``t = half (v + 1)``; shape (k,)."""
+def _derivative(coef: np.ndarray, v, order: int, half: float) -> np.ndarray:
+    """``d^order/dt^order`` at v (scalar or (N,)) of each row of ``coef`` (k, d) in v, with ``t = half (v + 1)``.
+
+    Returns shape (k,) for a scalar v, (k, N) for an array.
+    """
     d = P.polyder(coef, order, scl=1.0 / half, axis=1) if order else coef
     return P.polyval(v, d.T)
+
+
+def _series_derivative(series: np.ndarray, v: np.ndarray, order: int, half: float) -> np.ndarray:
+    """``d^order/dt^order`` at v (N,) of each Chebyshev series row of ``series`` (k, d); shape (N, k)."""
+    d = C.chebder(series, order, scl=1.0 / half, axis=1) if order else series
+    return C.chebval(v, d.T).reshape(series.shape[0], -1).T
 
 
 class FlatPlanner:
@@ -101,37 +148,57 @@ class FlatPlanner:
         self.conditions: list[Condition] = []
 
     # ----------------------------------------------------------------- rows
-    def _v(self, t: float) -> float:
-        if not (isinstance(t, (int, float)) and math.isfinite(t) and 0.0 < t < self.tf):
+    def _v(self, t):
+        """Centred times ``v`` of ``t`` (a float, or an array (N,) of them), all inside the motion."""
+        number = isinstance(t, (int, float, np.integer, np.floating)) and not isinstance(t, bool)
+        array = isinstance(t, np.ndarray) and t.ndim == 1 and t.dtype.kind in "iuf"
+        times = np.asarray(t, dtype=float) if number or array else np.array(np.nan)
+        if not (np.all(np.isfinite(times)) and np.all((0.0 < times) & (times < self.tf))):
             raise ConditionError(f"t = {t!r} s must be inside the motion, in (0, tf = {self.tf:g}) s")
-        return 2.0 * t / self.tf - 1.0
+        return 2.0 * float(times) / self.tf - 1.0 if number else 2.0 * times / self.tf - 1.0
 
-    def output_row(self, output: int, t: float, order: int = 0) -> tuple[np.ndarray, float]:
-        """Row over w and constant of flat output ``output`` (0: z) or a time derivative of it at ``t`` (s)."""
+    def output_row(self, output: int, t, order: int = 0, *, series: bool = False) -> tuple[np.ndarray, float]:
+        """Row over w and constant of flat output ``output`` (0: z) or a time derivative of it at ``t`` (s).
+
+        ``t`` a float gives a row (size,) and a float; an array (N,) gives rows (N, size) and constants (N,).
+        By default the free terms are evaluated from their monomial coefficients, the plan's own representation
+        (a condition then holds on the plan as stored); ``series=True`` evaluates their Chebyshev series
+        instead, right to round-off at any degree (the monomials lose every digit past degree 40 or so).
+        """
         v, o = self._v(t), self.outputs[output]
-        row = np.zeros(self.size)
         start = sum(self.sizes[:output])
-        row[start:start + self.sizes[output]] = _derivative(o.terms, v, order, self.half) if o.terms.size else []
-        return row, float(_derivative(o.rest[None, :], v, order, self.half)[0])
+        rows = np.zeros((np.size(v), self.size))
+        if o.terms.size:
+            rows[:, start:start + self.sizes[output]] = (
+                _series_derivative(o.series, np.atleast_1d(v), order, self.half) if series
+                else np.atleast_2d(_derivative(o.terms, v, order, self.half).T))
+        const = _derivative(o.rest[None, :], v, order, self.half)[0]
+        return (rows[0], float(const)) if np.ndim(v) == 0 else (rows, const)
 
-    def link_row(self, link: int, t: float, order: int = 0) -> tuple[np.ndarray, float]:
-        """Row and constant of the absolute angle of ``link`` (0-based) or its time derivative at ``t`` (s)."""
+    def link_row(self, link: int, t, order: int = 0, *, series: bool = False) -> tuple[np.ndarray, float]:
+        """Row and constant of the absolute angle of ``link`` (0-based) or its time derivative at ``t`` (s).
+
+        ``t`` and ``series`` as in :meth:`output_row`.
+        """
         first_elastic = len(self.outputs) - 1
         if link >= first_elastic:
             row, const = np.zeros(self.size), 0.0
             for r, a in enumerate(self.operators[link - first_elastic]):
                 if a:
-                    rr, cc = self.output_row(0, t, order + r)
+                    rr, cc = self.output_row(0, t, order + r, series=series)
                     row, const = row + a * rr, const + a * cc
             return row, const
-        parts = [self.output_row(i + 1, t, order) for i in range(link + 1)]
+        parts = [self.output_row(i + 1, t, order, series=series) for i in range(link + 1)]
         return sum(p[0] for p in parts), sum(p[1] for p in parts)
 
-    def joint_row(self, joint: int, t: float, order: int = 0) -> tuple[np.ndarray, float]:
-        """Row and constant of joint angle ``q_joint`` (0-based) or its time derivative at ``t`` (s)."""
-        row, const = self.link_row(joint, t, order)
+    def joint_row(self, joint: int, t, order: int = 0, *, series: bool = False) -> tuple[np.ndarray, float]:
+        """Row and constant of joint angle ``q_joint`` (0-based) or its time derivative at ``t`` (s).
+
+        ``t`` and ``series`` as in :meth:`output_row`.
+        """
+        row, const = self.link_row(joint, t, order, series=series)
         if joint:
-            prev_row, prev_const = self.link_row(joint - 1, t, order)
+            prev_row, prev_const = self.link_row(joint - 1, t, order, series=series)
             row, const = row - prev_row, const - prev_const
         return row, const
 

@@ -32,21 +32,22 @@ def _write_outputs(out: Path, scenario, result, summary: dict, degree: int) -> N
 
 def cmd_min_time(args) -> int:
     """`flatarm min-time`: the shortest feasible tf, for the scenario's spring or with the spring free."""
-    from ..mintime import bang_bang_bound, min_time, min_time_over_stiffness
+    from ..mintime import MAX_EXTRA_TERMS, bang_bang_bound, min_time, min_time_over_stiffness
 
     scenario = scenario_from_args(args)
     limits = scenario.limits
     if args.torque_limit is not None:
         limits = replace(limits, torque_nm=_numbers(args.torque_limit, "--torque-limit"))  # validated by __post_init__
-    if args.degree < 0:
-        raise FlatarmError(f"--degree = {args.degree} must be an integer >= 0 (free coefficients per flat output)")
+    if not 0 <= args.degree <= MAX_EXTRA_TERMS:
+        raise FlatarmError(f"--degree = {args.degree} must be an integer in [0, {MAX_EXTRA_TERMS}] (free coefficients "
+                           "per flat output; more cannot be verified in double precision)")
     if args.stiffness_range:
         stiffness_range = parse_interval(args.stiffness_range, "--stiffness-range", "N m/rad", "1e-3:1e-2")
         result = min_time_over_stiffness(scenario, stiffness_range, limits, extra_terms=args.degree)
     else:
         result = min_time(scenario, limits, extra_terms=args.degree)
     bound = None
-    if limits.torque_nm is not None:
+    if limits.torque_nm is not None and not scenario.gravity_m_s2:  # the bound is the horizontal arm's
         arm = scenario.with_changes(stiffness=result.stiffness).arm
         bound = bang_bang_bound(arm, scenario.q_start, scenario.q_end, limits.torque_nm, tf_high=result.tf)
     summary = result.summary(bound)
