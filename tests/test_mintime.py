@@ -167,6 +167,7 @@ def test_degrees_beyond_the_verified_range_are_refused(capsys):
 def test_robust_min_time_scans_only_the_times_its_order_supports(capsys):
     """Issue 19: --robust 1 failed on 'tf = 0.024 s', a time of the scan's own."""
     from flatarm import load_preset
+    from flatarm.robust import RobustBand
 
     robust = load_preset("paper-cell").with_robustness(1)
     result = min_time(robust)
@@ -175,6 +176,10 @@ def test_robust_min_time_scans_only_the_times_its_order_supports(capsys):
     assert 1 - TOUCH_RTOL < (dense_peak(result.plan) / limit).max() <= 1 + 1e-9
     shorter = robust.with_changes(tf=result.tf - MIN_TIME_TOL).plan()
     assert (dense_peak(shorter) / limit).max() > 1.0
+    # free terms on top of the order's conditions: no slower; and a band-robust plan (it failed on 'tf = 0.0265 s')
+    assert min_time(robust, extra_terms=4).tf < result.tf  # measured 0.7693 s against 0.8408 s
+    band = min_time(load_preset("paper-cell").with_robustness(band=RobustBand(-0.05, 0.05)))
+    assert 1 - TOUCH_RTOL < (dense_peak(band.plan) / limit).max() <= 1 + 1e-9  # measured tf = 0.9515 s
     # limits loose enough that only the order bounds the time: refused, naming the order and the limits
     assert main(["min-time", "--preset", "paper-cell", "--robust", "3", "--torque-limit", "100,100"]) == 2
     err = capsys.readouterr().err
@@ -240,3 +245,16 @@ def test_min_time_command_writes_gravitys_torques(vertical, tmp_path, capsys):
     holding = gravity_torque(vertical.arm.links, np.asarray(vertical.q_start)[None, :], vertical.gravity_m_s2)[0, :2]
     np.testing.assert_allclose(drive[0, 1:], holding, atol=1e-12)  # at rest at the start, the motors hold the arm
     assert 0.6 * (1 - 1e-2) < np.abs(drive[:, 1]).max() <= 0.6 * (1 + 1e-9)
+
+
+def test_min_time_through_a_via_point_scans_past_times_it_does_not_fit(paper):
+    """Issue 19: like a robust order, a via point at 0.3 s stopped the scan at 'tf = 0.012 s', a time of its own."""
+    from flatarm.via import Via
+
+    through = replace(paper, via=(Via(0.3, q=(1.5, 0.2)),))
+    limits = Limits(torque_nm=(0.7, 0.3))
+    result = min_time(through, limits)
+    assert result.plan == through.with_changes(tf=result.tf).plan()  # passes the via point
+    assert 1 - TOUCH_RTOL < (dense_peak(result.plan) / np.asarray(limits.torque_nm)).max() <= 1 + 1e-9
+    shorter = through.with_changes(tf=result.tf - MIN_TIME_TOL).plan()
+    assert (dense_peak(shorter) / np.asarray(limits.torque_nm)).max() > 1.0  # measured tf = 0.5808 s

@@ -107,7 +107,7 @@ class MinTime:
 def _evaluate(scenario, tf: float, limits: Limits, extra_terms: int, warm: dict, decide: bool = True):
     """The plan of ``tf`` and its usage, or ``(None, None)`` when no plan of this family can be made at ``tf``.
 
-    With ``decide`` the linear programs stop once they know whether the usage is within 1 (the scan's question);
+    Why not is left in ``warm['why']``.  With ``decide`` the linear programs stop once they know whether the usage is within 1 (the scan's question);
     without, the plan is the least-usage one.
     """
     try:
@@ -116,11 +116,12 @@ def _evaluate(scenario, tf: float, limits: Limits, extra_terms: int, warm: dict,
         else:
             planner = family_planner(scenario, tf, extra_terms)
             plan, _ = exchange(planner, scenario, limits, warm, 1.0 if decide else None)
-    except FlatarmError:
-        if not (scenario.robust_order or scenario.robust_band):
-            raise
-        return None, None  # this tf is too short for the robustness asked
-    if end_error(plan) > (ROBUST_END_TOLERANCE if scenario.robust_order else END_TOLERANCE_RAD):
+    except FlatarmError as exc:  # too short for the robustness asked, or for the via points' conditions
+        warm["why"] = f"at tf = {tf:.6g} s: {exc}"
+        return None, None
+    tolerance = ROBUST_END_TOLERANCE if scenario.robust_order else END_TOLERANCE_RAD
+    if end_error(plan) > tolerance:
+        warm["why"] = f"at tf = {tf:.6g} s: it would end {end_error(plan):.2g} rad off its target"
         return None, None
     return plan, usage(plan, limits, motor_torque(plan, scenario))
 
@@ -148,7 +149,8 @@ def _scan(worst, grid: np.ndarray, robust: bool) -> list[bool]:
     """Which motion times of ``grid`` are feasible, scanned from the longest down.
 
     For a robust plan the scan stops at the first time the plan cannot be made: a robustness order fits the
-    longer motions only (robust.py), and the times below are not searched.
+    longer motions only (robust.py), and the times below are not searched.  Times the plan cannot be made at
+    (via points' conditions that no longer hold) are infeasible.
     """
     feasible = [False] * len(grid)
     for i in range(len(grid) - 1, -1, -1):
@@ -206,9 +208,9 @@ def min_time(scenario, limits: Limits | None = None, *, extra_terms: int = 0, to
     hi = min(max(scenario.tf, lo_bound * 10), hi_bound)
     while (top := worst(hi))[2] > 1.0:
         if hi >= hi_bound:
-            made = "it cannot be made" if top[1] is None else f"its usage is {top[2]:.3g}"
+            made = f"it cannot be made {warm['why']}" if top[1] is None else f"its usage is {top[2]:.3g} there"
             raise FlatarmError(f"{family}: no motion time up to {hi_bound:.6g} s ({TIME_SCALE_RANGE[1]:g} natural "
-                               f"periods) meets the limits {_limit_words(limits)} ({made} there)")
+                               f"periods) meets the limits {_limit_words(limits)} ({made})")
         hi = min(hi * 2.0, hi_bound)
     grid = np.geomspace(max(hi / 50.0, lo_bound), hi, SCAN_POINTS)
     feasible = _scan(worst, grid, bool(scenario.robust_order or scenario.robust_band))
@@ -216,10 +218,7 @@ def min_time(scenario, limits: Limits | None = None, *, extra_terms: int = 0, to
     if first == 0:
         raise FlatarmError(f"the limits hold down to tf = {grid[0]:.6g} s, the shortest motion searched "
                            f"({grid[0] / period:.3g} natural periods): they do not bound the motion time")
-    a, b = float(grid[first - 1]), float(grid[first])  # a infeasible, b feasible
-    while b - a > tol:
-        mid = 0.5 * (a + b)
-        a, b = (a, mid) if worst(mid)[2] <= 1.0 else (mid, b)
+    b = _bisect(worst, float(grid[first - 1]), float(grid[first]), tol)
     plan, use, _ = worst(b)
     below = worst(max(b - tol, lo_bound), decide=False)
     if below[1] is None:
@@ -228,6 +227,14 @@ def min_time(scenario, limits: Limits | None = None, *, extra_terms: int = 0, to
                            "the limits, bounds the motion time; ask less of the plan or tighten the limits")
     return MinTime(b, scenario.arm.stiffness, plan, use, max(use, key=use.get), below[2], count[0],
                    motor_torque(plan, scenario))
+
+
+def _bisect(worst, a: float, b: float, tol: float) -> float:
+    """The feasible end of the bracket [a, b] (a infeasible, b feasible) once it is ``tol`` wide (s)."""
+    while b - a > tol:
+        mid = 0.5 * (a + b)
+        a, b = (a, mid) if worst(mid)[2] <= 1.0 else (mid, b)
+    return b
 
 
 def min_time_over_stiffness(scenario, stiffness_range: tuple[float, float], limits: Limits | None = None, *,

@@ -184,7 +184,16 @@ def _solve_lp(planner, base: np.ndarray, G: np.ndarray, level: float | None = No
         if polish:
             return None, level
         raise FlatarmError(f"minimum time: the linear program at tf = {planner.tf:.6g} s failed: {res.message}")
-    return res.x[:k] / scale, (level if polish else float(res.x[k]))
+    return _meet_conditions(planner, res.x[:k] / scale), (level if polish else float(res.x[k]))
+
+
+def _meet_conditions(planner, w: np.ndarray) -> np.ndarray:
+    """``w`` moved the least that makes the planner's conditions hold to round-off, not to HiGHS's 1e-7."""
+    if not planner.conditions:
+        return w
+    A = np.array([c.row for c in planner.conditions])
+    b = np.array([c.value for c in planner.conditions])
+    return w + np.linalg.lstsq(A, b - A @ w, rcond=None)[0]
 
 
 def _samples(tf: float) -> np.ndarray:
@@ -215,7 +224,7 @@ def exchange(planner, scenario, limits: Limits, warm: dict, threshold: float | N
     w = (planner.solve() if scenario.gravity_m_s2 else np.zeros(planner.size)) if w is None else w
     best, missed = (math.inf, None), np.zeros(0)
 
-    def judge(w_new):  # the plan's continuous peak, and the times of its extrema above the level
+    def judge(w_new, level):  # the plan's continuous peak, and the times of its extrema above the level
         plan = plan_from(planner, w_new)
         f = _quantities(plan, scenario, limits)
         y = f(probe)
@@ -229,13 +238,13 @@ def exchange(planner, scenario, limits: Limits, warm: dict, threshold: float | N
         w_new, level = _solve_lp(planner, *rows)
         if threshold is not None and level > threshold and not scenario.gravity_m_s2:
             warm["fractions"] = np.setdiff1d(times, base) / tf
-            return judge(w_new)[0][1], max(level, best[0])  # certainly above
-        found, missed = judge(w_new)
+            return judge(w_new, level)[0][1], max(level, best[0])  # certainly above
+        found, missed = judge(w_new, level)
         if found[0] > level * (1 + EXCHANGE_RTOL) and (threshold is None or found[0] > threshold >= level):
             polished = _solve_lp(planner, *rows, level=level)[0]  # the first vertex overshoots between samples
             if polished is not None:
                 w_new = polished
-                found, missed = min((judge(polished), (found, missed)), key=lambda x: x[0][0])
+                found, missed = min((judge(polished, level), (found, missed)), key=lambda x: x[0][0])
         best = min(best, found, key=lambda b: b[0])
         if threshold is not None and best[0] <= threshold:
             break  # a plan within the limits: this tf is feasible
