@@ -107,8 +107,8 @@ class MinTime:
 def _evaluate(scenario, tf: float, limits: Limits, extra_terms: int, warm: dict, decide: bool = True):
     """The plan of ``tf`` and its usage, or ``(None, None)`` when no plan of this family can be made at ``tf``.
 
-    Why not is left in ``warm['why']``.  With ``decide`` the linear programs stop once they know whether the usage is within 1 (the scan's question);
-    without, the plan is the least-usage one.
+    Why not is left in ``warm['why']``.  With ``decide`` the linear programs stop once they know whether the
+    usage is within 1 (the scan's question); without, the plan is the least-usage one.
     """
     try:
         if extra_terms == 0:
