@@ -243,8 +243,10 @@ def test_min_time_command_writes_gravitys_torques(vertical, tmp_path, capsys):
     rows = [line for line in (tmp_path / "out" / "drive.csv").read_text().splitlines() if not line.startswith("#")]
     drive = np.array([[float(v) for v in row.split(",")] for row in rows[1:]])
     holding = gravity_torque(vertical.arm.links, np.asarray(vertical.q_start)[None, :], vertical.gravity_m_s2)[0, :2]
-    np.testing.assert_allclose(drive[0, 1:], holding, atol=1e-12)  # at rest at the start, the motors hold the arm
-    assert 0.6 * (1 - 1e-2) < np.abs(drive[:, 1]).max() <= 0.6 * (1 + 1e-9)
+    # the torque columns (rows for linear interpolation: at most 1e-6 N m off the torque); at rest at the start
+    # the motors hold the arm
+    np.testing.assert_allclose(drive[0, 1:3], holding, atol=1e-6)
+    assert 0.6 * (1 - 1e-2) < np.abs(drive[:, 1]).max() <= 0.6 + 1e-6
 
 
 def test_min_time_through_a_via_point_scans_past_times_it_does_not_fit(paper):
