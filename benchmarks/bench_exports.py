@@ -41,17 +41,10 @@ def best(f, repeat: int = 5) -> float:
 
 
 def balanced_plan():
-    from dataclasses import replace
+    from tests.conftest import balanced_table1_links
+    from flatarm.model import Arm
 
-    from flatarm.model import Arm, LinkMass, required_counterbalance_masses
-    from flatarm.scenario import preset_path
-    import tomllib
-
-    doc = tomllib.loads(preset_path("paper-table1").read_text())
-    links = [LinkMass(x["mass_kg"], x["counterbalance_mass_kg"], x["inertia_cog_kg_m2"], x["length_m"],
-                      x["cog_distance_m"], x["counterbalance_distance_m"]) for x in doc["arm"]["links"]]
-    need = required_counterbalance_masses(links)
-    links = [x if i == 0 else replace(x, counterbalance_mass=float(need[i])) for i, x in enumerate(links)]
+    links = balanced_table1_links()
     paper = flatarm.load_preset("paper")
     arm = Arm.from_links(links, 2.6e-3, damping_ratio=0.03)
     return links, flatarm.plan_motion(arm, paper.q_start, paper.q_end, paper.tf)

@@ -24,6 +24,40 @@ Q_START = np.array([0.0, -np.pi / 3, 0.0])
 Q_END = np.array([np.pi, np.pi / 4, 0.0])
 
 
+def balanced_table1_links():
+    """Table 1's links with the counterbalances the mass conditions need (a vertical plane keeps them flat)."""
+    import tomllib
+    from dataclasses import replace
+
+    from flatarm.model import LinkMass, required_counterbalance_masses
+    from flatarm.scenario import preset_path
+
+    doc = tomllib.loads(preset_path("paper-table1").read_text())
+    links = [LinkMass(x["mass_kg"], x["counterbalance_mass_kg"], x["inertia_cog_kg_m2"], x["length_m"],
+                      x["cog_distance_m"], x["counterbalance_distance_m"]) for x in doc["arm"]["links"]]
+    need = required_counterbalance_masses(links)
+    return [link if i == 0 else replace(link, counterbalance_mass=float(need[i])) for i, link in enumerate(links)]
+
+
+@pytest.fixture(scope="session")
+def balanced():
+    """Table 1's balanced links, and the arm built from them (k3 = 2.6e-3 N m/rad, zeta = 0.03)."""
+    from flatarm.model import Arm
+
+    links = balanced_table1_links()
+    return links, Arm.from_links(links, 2.6e-3, damping_ratio=0.03)
+
+
+@pytest.fixture(scope="session")
+def vertical_paper(paper, balanced):
+    """The paper's move on the balanced arm in a vertical plane (standard gravity)."""
+    from dataclasses import replace
+
+    from flatarm.gravity import STANDARD_GRAVITY
+
+    return replace(paper, arm=balanced[1], gravity_m_s2=STANDARD_GRAVITY)
+
+
 @pytest.fixture(scope="session")
 def synthetic_run(tmp_path_factory):
     """A synthetic measured run of the prototype (seed 4); copy it before editing its files."""

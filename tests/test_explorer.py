@@ -244,21 +244,9 @@ TORQUE_ATOL = 1e-12
 
 
 @pytest.fixture
-def vertical():
-    """The paper's move in a vertical plane: Table 1's links balanced (as tests/test_gravity.py builds them)."""
-    import tomllib
-    from dataclasses import replace
-
-    from flatarm import load_preset
-    from flatarm.model import Arm, LinkMass, required_counterbalance_masses
-    from flatarm.scenario import preset_path
-
-    doc = tomllib.loads(preset_path("paper-table1").read_text())
-    links = [LinkMass(x["mass_kg"], x["counterbalance_mass_kg"], x["inertia_cog_kg_m2"], x["length_m"],
-                      x["cog_distance_m"], x["counterbalance_distance_m"]) for x in doc["arm"]["links"]]
-    need = required_counterbalance_masses(links)
-    links = [link if i == 0 else replace(link, counterbalance_mass=float(need[i])) for i, link in enumerate(links)]
-    return replace(load_preset("paper"), arm=Arm.from_links(links, 2.6e-3, damping_ratio=0.03), gravity_m_s2=9.80665)
+def vertical(vertical_paper):
+    """The paper's move in a vertical plane on Table 1's balanced links (tests/conftest.py)."""
+    return vertical_paper
 
 
 def test_torque_curves_are_what_the_motors_apply_gravity_included(vertical):

@@ -8,20 +8,9 @@ import pytest
 
 from flatarm.errors import FlatarmError
 from flatarm.gravity import compensated_torque, joint_space_model, simulate_lagrangian
-from flatarm.model import Arm, LinkMass, required_counterbalance_masses
+from flatarm.model import Arm, LinkMass
 from flatarm.planning import plan_motion
 from flatarm.scenario import preset_path
-
-
-@pytest.fixture(scope="module")
-def balanced():
-    """Table 1's links with the counterbalances the mass conditions need, and the arm built from them."""
-    doc = tomllib.loads(preset_path("paper-table1").read_text())
-    links = [LinkMass(x["mass_kg"], x["counterbalance_mass_kg"], x["inertia_cog_kg_m2"], x["length_m"],
-                      x["cog_distance_m"], x["counterbalance_distance_m"]) for x in doc["arm"]["links"]]
-    need = required_counterbalance_masses(links)
-    links = [link if i == 0 else replace(link, counterbalance_mass=float(need[i])) for i, link in enumerate(links)]
-    return links, Arm.from_links(links, 2.6e-3, damping_ratio=0.03)
 
 
 def test_mass_conditions_make_the_general_model_the_papers(balanced):

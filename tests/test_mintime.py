@@ -186,23 +186,10 @@ def test_robust_min_time_scans_only_the_times_its_order_supports(capsys):
     assert "robust to order 3" in err and "torque_nm = [100.0, 100.0]" in err and err.count("\n") == 1
 
 
-@pytest.fixture(scope="module")
-def vertical():
-    """The paper's move on Table 1's links balanced to the mass conditions, in a vertical plane."""
-    import tomllib
-
-    from flatarm import Arm, load_preset
-    from flatarm.gravity import STANDARD_GRAVITY
-    from flatarm.model import LinkMass, required_counterbalance_masses
-    from flatarm.scenario import preset_path
-
-    doc = tomllib.loads(preset_path("paper-table1").read_text())
-    links = [LinkMass(x["mass_kg"], x["counterbalance_mass_kg"], x["inertia_cog_kg_m2"], x["length_m"],
-                      x["cog_distance_m"], x["counterbalance_distance_m"]) for x in doc["arm"]["links"]]
-    need = required_counterbalance_masses(links)
-    links = [link if i == 0 else replace(link, counterbalance_mass=float(need[i])) for i, link in enumerate(links)]
-    return replace(load_preset("paper"), arm=Arm.from_links(links, 2.6e-3, damping_ratio=0.03),
-                   gravity_m_s2=STANDARD_GRAVITY)
+@pytest.fixture
+def vertical(vertical_paper):
+    """The paper's move in a vertical plane on Table 1's balanced links (tests/conftest.py)."""
+    return vertical_paper
 
 
 VERTICAL_LIMITS = Limits(torque_nm=(0.6, 0.5))

@@ -18,7 +18,7 @@ import pytest
 from flatarm.cli import main
 from flatarm.scenario import load_scenario
 
-from .test_gravity import _vertical_toml, balanced  # noqa: F401  (a fixture)
+from .test_gravity import _vertical_toml
 
 #: End error allowed of a replayed 10 kHz file (rad): the issue's bound.  Linear interpolation of the torques
 #: leaves about h^2 / 8 |tau''| of torque error per step, which integrates to ~1e-8 rad at h = 1e-4 s.
@@ -83,7 +83,7 @@ def _torque_columns(path):
 
 
 @pytest.fixture(scope="module")
-def vertical(balanced, tmp_path_factory):  # noqa: F811
+def vertical(balanced, tmp_path_factory):
     links, _ = balanced
     folder = tmp_path_factory.mktemp("vertical")
     path = _vertical_toml(links, folder, extra="")
