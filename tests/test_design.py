@@ -325,3 +325,16 @@ def test_a_vertical_arm_off_its_mass_conditions_is_refused(vertical_cell):
     off = replace(vertical_cell, arm=Arm.from_links(links, 2.6e-3, damping_ratio=0.03, enforce_mass_conditions=False))
     with pytest.raises(FlatarmError, match=r"needs a vertical arm that meets the flatness mass conditions; links \[2\]"):
         design_search(off, workers=1, points=4)
+
+
+def test_the_energy_objective_scales_as_the_evaluated_energy(paper):
+    """int |tau omega| dt scales as tf^-2 at a fixed tf / T (it was taken as tf^-3)."""
+    from flatarm.design import Candidate
+    from flatarm.design_scaling import objective_value
+    from flatarm.evaluate import evaluate
+
+    ratio = paper.tf / paper.arm.natural_period
+    energy = lambda tf: float(np.sum(evaluate(paper.with_changes(tf=tf, natural_period=tf / ratio),  # noqa: E731
+                                              area=False).summary()["energy_j"]))
+    c = Candidate(ratio, np.inf, 1.0, (1.0, 1.0), 1.0, energy(paper.tf), np.nan, (1.0, 1.0), ())
+    assert objective_value(c, 0.45, paper.tf, "energy", None) == pytest.approx(energy(0.45), rel=1e-9)

@@ -8,7 +8,7 @@ import pytest
 
 from flatarm.errors import FlatarmError
 from flatarm.gravity import compensated_torque, joint_space_model, simulate_lagrangian
-from flatarm.model import Arm, LinkMass
+from flatarm.model import Arm, LinkMass, required_counterbalance_masses
 from flatarm.planning import plan_motion
 from flatarm.scenario import preset_path
 
@@ -314,6 +314,11 @@ def test_duration_friction_on_a_balanced_vertical_arm_is_exact_for_any_time(bala
         VerticalMotion(plan, links, drive="servo", joint_torques=friction)
     with pytest.raises(FlatarmError, match=r"link\(s\) 3 break the mass conditions"):
         VerticalMotion(plan, _offset(links), joint_torques=friction)
+    heavier = links[:2] + [replace(links[2], mass=1.5 * links[2].mass, counterbalance_mass=1.5 * links[2].mass)]
+    need = required_counterbalance_masses(heavier)  # balanced again: the mass conditions hold, the inertias differ
+    heavier = [x if i == 0 else replace(x, counterbalance_mass=float(need[i])) for i, x in enumerate(heavier)]
+    with pytest.raises(FlatarmError, match="not for links other than the plan's arm's"):  # balanced, but not the plan's
+        VerticalMotion(plan, heavier, joint_torques=friction)
 
 
 @pytest.mark.parametrize("g", [0.0, -9.81, 1e6, float("nan")])

@@ -206,7 +206,7 @@ def objective_value(c: Candidate, tf: float, tf_ref: float, objective: str, limi
     if objective == "torque_cost":  # sum int tau^2 dt: tau^2 scales as tf^-4, dt as tf
         return c.motors.cost(scale) if c.motors is not None else c.torque_cost * scale ** 2 * (tf / tf_ref)
     if objective == "energy":  # int |tau omega| dt: tau ~ tf^-2, omega ~ tf^-1, dt ~ tf
-        return float(np.sum(c.motors.energy(scale))) if c.motors is not None else c.energy * scale / (tf / tf_ref)
+        return float(np.sum(c.motors.energy(scale))) if c.motors is not None else c.energy * scale
     return c.swept_area
 
 

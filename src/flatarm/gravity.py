@@ -218,9 +218,11 @@ class VerticalMotion(MotionMethods):
         from .motions import OdeMotion
 
         bad = unbalanced_links(self.links)
-        if drive != "torque" or bad:
+        M = joint_space_model(self.links, np.asarray(self.plan.q_start, float)[None, :])[0][0]
+        other = not np.allclose(M, self.arm.mass_matrix, rtol=1e-9, atol=0.0)  # the integration uses the plan's arm
+        if drive != "torque" or bad or other:
             why = f"link(s) {', '.join(str(i + 1) for i in bad)} break the mass conditions" if bad else \
-                "the servo drive"
+                "links other than the plan's arm's" if other else "the servo drive"
             raise FlatarmError(f"coulomb friction in a vertical plane is simulated exactly for the torque drive of an "
                                f"arm that meets the mass conditions, not for {why}: balance the arm, use the torque "
                                "drive, or give the friction a smoothing_rad_s")

@@ -381,8 +381,9 @@ def _checked(arm: Arm, q_start, q_end, tf, damping_model, smoothness):
         raise FlatarmError(f"smoothness = {smoothness!r} must be two integers (first flat output, others)")
     operators = _exact_operators(arm) if damping_model == "exact" else _paper_operators(arm)
     needed = max(len(op) for op in operators)  # derivatives of z that enter the link velocities
-    cap = f"at most {MAX_SMOOTHNESS}: higher orders lose the end state in rounding"
-    smooth = (check_integer("smoothness[0]", smoothness[0], needed, MAX_SMOOTHNESS,
+    top = max(needed, MAX_SMOOTHNESS)  # many passive joints need more than the cap: their least order is allowed
+    cap = f"at most {top}: higher orders lose the end state in rounding"
+    smooth = (check_integer("smoothness[0]", smoothness[0], needed, top,
                             why=f" (at least {needed} for damping_model = {damping_model!r} with {arm.n_passive} "
                                 f"passive joint(s), so that the motion starts at rest; {cap})"),
               check_integer("smoothness[1]", smoothness[1], 1, MAX_SMOOTHNESS, why=f" ({cap})"))

@@ -214,6 +214,9 @@ def min_time(scenario, limits: Limits | None = None, *, extra_terms: int = 0, to
         hi = min(hi * 2.0, hi_bound)
     grid = np.geomspace(max(hi / 50.0, lo_bound), hi, SCAN_POINTS)
     feasible = _scan(worst, grid, bool(scenario.robust_order or scenario.robust_band))
+    if True not in feasible:  # the scan's top was checked feasible above; a warm start may judge it again otherwise
+        raise FlatarmError(f"{family}: no scanned motion time in [{grid[0]:.6g}, {grid[-1]:.6g}] s meets the limits "
+                           f"{_limit_words(limits)}")
     first = feasible.index(True)
     if first == 0:
         raise FlatarmError(f"the limits hold down to tf = {grid[0]:.6g} s, the shortest motion searched "

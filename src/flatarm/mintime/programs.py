@@ -37,16 +37,11 @@ PROBE_POINTS = 2049
 
 
 def motor_torque(plan, scenario):
-    """``torque(t) -> (N, n_motors)``: what the motors apply along ``plan`` (N m).
+    """``torque(t) -> (N, n_motors)``: what the motors apply along ``plan`` (N m), gravity's included in a vertical
+    plane (:func:`flatarm.gravity.drive_torque`)."""
+    from ..gravity import drive_torque
 
-    The plan's torques in a horizontal plane; in a vertical one (``scenario.gravity_m_s2 > 0``) plus gravity's,
-    :func:`flatarm.gravity.compensated_torque` (held at the end after tf).
-    """
-    if not scenario.gravity_m_s2:
-        return plan.torque
-    from ..gravity import compensated_torque
-
-    return compensated_torque(plan, scenario.arm.links, scenario.gravity_m_s2)
+    return drive_torque(plan, g=scenario.gravity_m_s2, links=scenario.arm.links)
 
 
 def usage(plan, limits: Limits, torque=None) -> dict:
@@ -238,7 +233,7 @@ def exchange(planner, scenario, limits: Limits, warm: dict, threshold: float | N
         w_new, level = _solve_lp(planner, *rows)
         if threshold is not None and level > threshold and not scenario.gravity_m_s2:
             warm["fractions"] = np.setdiff1d(times, base) / tf
-            return judge(w_new, level)[0][1], max(level, best[0])  # certainly above
+            return judge(w_new, level)[0][1], level  # certainly above: the LP's least level already is
         found, missed = judge(w_new, level)
         if found[0] > level * (1 + EXCHANGE_RTOL) and (threshold is None or found[0] > threshold >= level):
             polished = _solve_lp(planner, *rows, level=level)[0]  # the first vertex overshoots between samples
