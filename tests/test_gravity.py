@@ -329,8 +329,8 @@ def test_duration_the_api_bounds_gravity_as_the_file_does(balanced, paper, g):
     plan = plan_motion(arm, paper.q_start, paper.q_end, paper.tf)
     from flatarm.gravity import VerticalMotion
 
-    with pytest.raises(FlatarmError, match=r"g = .* m/s² must be in \(0, 98.0665\]"):
+    with pytest.raises(FlatarmError, match=r"g = .* must be in \(0, 98.0665\] m/s²"):
         VerticalMotion(plan, links, g=g)
     if g:  # 0 is the horizontal plane for make_motion
-        with pytest.raises(FlatarmError, match=r"must be in \(0, 98.0665\]"):
+        with pytest.raises(FlatarmError, match=r"must be in \(0, 98.0665\] m/s²"):
             make_motion(plan, gravity_m_s2=g)

@@ -33,9 +33,10 @@ from scipy import integrate
 from .dynamics import MotionMethods
 from .errors import FlatarmError, check_nonnegative
 from .integration import PiecewiseSolution
+from .parameters import STANDARD_GRAVITY_M_S2
 
 #: Gravity (m/s²) unless given.
-STANDARD_GRAVITY = 9.80665
+STANDARD_GRAVITY = STANDARD_GRAVITY_M_S2
 
 
 def _point_masses(links) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -189,11 +190,9 @@ class VerticalMotion(MotionMethods):
 
         if drive not in DRIVES:
             raise FlatarmError(f"drive = {drive!r} must be one of {DRIVES}")
-        from .parameters import GRAVITY_RANGE
+        from .parameters import check_gravity
 
-        if not (np.isfinite(g) and GRAVITY_RANGE[0] < g <= GRAVITY_RANGE[1]):  # as the scenario file's bound
-            raise FlatarmError(f"g = {g!r} m/s² must be in ({GRAVITY_RANGE[0]:g}, {GRAVITY_RANGE[1]:g}] (up to 10 g, "
-                               "where the compensated motion is still resolved)")
+        g = check_gravity("g", g)  # as the scenario file's bound
         self.plan, self.arm, self.drive = plan, plan.arm, drive
         self.links = tuple(plan.arm.links if links is None else links)
         if len(self.links) != self.arm.n_links:

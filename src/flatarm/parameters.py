@@ -40,6 +40,18 @@ STANDARD_GRAVITY_M_S2 = 9.80665
 #: resolved: the paper's balanced arm's independent Lagrangian check ends 4e-9 rad from the target at 10 g,
 #: 8e-7 rad at 20 g, 2e-3 rad at 50 g, and at 1e6 m/s² the integration runs for minutes.
 GRAVITY_RANGE = (0.0, 98.0665)  # 10 g
+
+
+def check_gravity(name: str, g, error=None) -> float:
+    """``g`` (m/s²) as a float if it lies in :data:`GRAVITY_RANGE` (low end open), else ``error`` (default
+    :class:`flatarm.errors.FlatarmError`) naming ``name``, the value and the range."""
+    from .errors import FlatarmError
+
+    low, high = GRAVITY_RANGE
+    if not (isinstance(g, (int, float)) and not isinstance(g, bool) and low < g <= high):
+        raise (error or FlatarmError)(f"{name} = {g!r} must be in ({low:g}, {high:g}] m/s² (up to 10 g: beyond, the "
+                                      "open-loop compensated motion is not resolved)")
+    return float(g)
 #: Most points of a study grid (so also values of one grid axis): its results stay in memory while it runs, about
 #: 100 bytes a point with the default outputs (1 GB at the bound), and at 0.07 s a point it is 8 days on one core.
 MAX_STUDY_POINTS = 10_000_000
@@ -187,5 +199,5 @@ def with_legacy_keys(summary: dict, prefixes: tuple[str, ...] = ("", "nominal_")
 
 
 __all__ = ["Quantity", "QUANTITIES", "SPRING_RANGE", "DAMPING_RATIO_RANGE", "TIME_SCALE_RANGE", "LENGTH_PREFIX",
-           "GRAVITY_RANGE", "MAX_STUDY_POINTS", "STANDARD_GRAVITY_M_S2", "STUDY_ALIASES", "OUTPUT_ALIASES", "canonical_study_name",
+           "GRAVITY_RANGE", "MAX_STUDY_POINTS", "check_gravity", "STANDARD_GRAVITY_M_S2", "STUDY_ALIASES", "OUTPUT_ALIASES", "canonical_study_name",
            "canonical_output", "study_unit", "with_legacy_keys"]

@@ -46,7 +46,7 @@ from .model import Arm, LinkMass, Outline
 from .planning import DAMPING_MODELS, Plan, inverse_kinematics, plan_motion
 from .robust import DRIVES, RobustBand, band_robust_plan, robust_plan
 from .limits import Limits
-from .parameters import GRAVITY_RANGE
+from .parameters import check_gravity
 from .schema import ScenarioFile, validated
 from .via import Via
 
@@ -279,10 +279,7 @@ def _gravity_from(environment, arm: Arm, where: str) -> float:
             raise ConfigError(f"{where} [environment]: gravity_m_s2 = {environment.gravity_m_s2!r} does nothing in "
                               "plane = 'horizontal' (gravity is normal to it): remove it, or set plane = 'vertical'")
         return 0.0
-    low, high = GRAVITY_RANGE
-    if not low < environment.gravity_m_s2 <= high:
-        raise ConfigError(f"{where} [environment]: gravity_m_s2 = {environment.gravity_m_s2!r} must be in ({low:g}, "
-                          f"{high:g}] m/s² (up to 10 g: beyond, the open-loop compensated motion is not resolved)")
+    check_gravity(f"{where} [environment]: gravity_m_s2", environment.gravity_m_s2, ConfigError)
     if not arm.links:
         raise ConfigError(f"{where} [environment]: plane = 'vertical' needs the links' masses: give the arm as "
                           "[[arm.links]] tables (mass_kg, cog_distance_m, ...), not as inertias")
