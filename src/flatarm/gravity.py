@@ -152,12 +152,6 @@ def simulate_lagrangian(plan, links, *, g: float = STANDARD_GRAVITY, torque=None
     return sol.y[:, -1]
 
 
-def _exact_friction(spec: dict) -> bool:
-    """Whether named joint torques hold Coulomb friction without a smoothing (the exact, stick-slip model)."""
-    friction = spec.get("coulomb_friction")
-    return bool(friction) and not friction.get("smoothing_rad_s")
-
-
 #: Drives of a vertical-plane motion.
 DRIVES = ("torque", "servo")
 
@@ -202,7 +196,9 @@ class VerticalMotion(MotionMethods):
         self.joint_torques = dict(joint_torques or {})
         self._extra = joint_torque(self.arm, self.joint_torques)
         self.t_end = plan.tf + check_nonnegative("t_after", t_after, unit="s")
-        if _exact_friction(self.joint_torques):
+        from .motions import exact_friction
+
+        if exact_friction(self.joint_torques)[1]:  # Coulomb friction without a smoothing: the stick-slip model
             self._solution = self._stick_slip(drive, t_after, rtol, atol)
         else:
             rhs, x0 = self._torque_driven() if drive == "torque" else self._servo_driven()

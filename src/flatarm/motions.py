@@ -161,7 +161,7 @@ def joint_torque(arm, spec: dict | None) -> Callable | None:
 # the ODE motion
 
 
-def _exact_friction(spec: dict) -> tuple[dict, float]:
+def exact_friction(spec: dict) -> tuple[dict, float]:
     """The smooth part of a joint-torque spec and the Coulomb friction simulated exactly (N m, 0 if none).
 
     The friction is exact unless a smoothing above 0 rad/s is asked for
@@ -230,7 +230,7 @@ class OdeMotion(FullStateMethods):
                  t_after: float = 0.0, rtol: float = 1e-10, atol: float = 1e-12, integrator: str = "DOP853"):
         self.joint_torques = dict(joint_torques or {})  # by name: what the rest offset reads
         joint_torque(plan.arm, self.joint_torques)  # every name and parameter checked
-        smooth, friction_nm = _exact_friction(self.joint_torques)
+        smooth, friction_nm = exact_friction(self.joint_torques)
         named = joint_torque(plan.arm, smooth)
         if extra_torque is not None and named is not None:  # both: their sum, the friction exact beside them
             given = extra_torque
@@ -346,5 +346,5 @@ def make_motion(plan: Plan, model: str = "closed-form", *, joint_torques: dict |
     return OdeMotion(plan, joint_torques=joint_torques, t_after=t_after)
 
 
-__all__ = ["JOINT_TORQUES", "MOTION_MODELS", "Motion", "OdeMotion", "coulomb_friction", "hard_stops",
+__all__ = ["JOINT_TORQUES", "MOTION_MODELS", "Motion", "OdeMotion", "coulomb_friction", "exact_friction", "hard_stops",
            "joint_torque", "make_motion", "stiffening_spring"]
