@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .design_scaling import (MAX_PASSIVE_SWING_RAD, VERIFY_PROBE, Candidate, MotorTorques, at_ratio, score,
+from .design_scaling import (MAX_PASSIVE_SWING_RAD, Candidate, MotorTorques, at_ratio, score,
                              shortest_tf)
 from .errors import FlatarmError
 
@@ -452,21 +452,6 @@ def _closest_miss(scored, obstacles, limits) -> str:
             f"{100 * max(violations.values()):.3g} % of it); relax it, move the obstacle, or allow longer motions")
 
 
-def _motor_torques(design, evaluation) -> tuple[np.ndarray, dict]:
-    """The design's continuous peak motor torques (N m) and, in a vertical plane, the summary keys with gravity's
-    torques included (``flatarm.gravity.compensated_torque`` along the plan)."""
-    from .extrema import max_abs
-    from .gravity import compensated_torque
-
-    if not design.gravity_m_s2:
-        return evaluation.merit.peak_torque, {}
-    links, g = design.arm.links, design.gravity_m_s2
-    peak = max_abs(compensated_torque(evaluation.plan, links, g), 0.0, design.tf)
-    torques = MotorTorques(evaluation.plan, links, g, probe=VERIFY_PROBE)
-    return peak, {"peak_torque_nm": peak.tolist(), "torque_cost": torques.cost(1.0),
-                  "energy_j": torques.energy(1.0).tolist(), "gravity_m_s2": g}
-
-
 def _verified(design, obstacles, objective: str, value: float, evaluations: int):
     """The design's evaluation and summary, from a fresh evaluation with converged areas and a dense clearance;
     the limits checked against the motors' own torques (gravity included in a vertical plane)."""
@@ -478,8 +463,9 @@ def _verified(design, obstacles, objective: str, value: float, evaluations: int)
     sm = ev.summary()
     dense = dense_clearance(design, obstacles) if obstacles else math.inf
     clearance = min(sm["min_clearance_m"], dense) if obstacles else None
-    peak, with_gravity = _motor_torques(design, ev)
-    work = margins(design.limits, peak_torque_nm=peak, peak_speed_rad_s=ev.peak_speed,
+    # the evaluation's merit is of the torques its motion's motors apply: gravity's included in a vertical plane
+    with_gravity = {"gravity_m_s2": design.gravity_m_s2} if design.gravity_m_s2 else {}
+    work = margins(design.limits, peak_torque_nm=ev.merit.peak_torque, peak_speed_rad_s=ev.peak_speed,
                    max_passive_rad=ev.merit.max_abs_passive, min_clearance_m=clearance)
     if sm.get("collision") or (obstacles and not clearance > 0) or not work["limits_ok"]:
         raise FlatarmError(f"the design found (tf = {design.tf:.6g} s) fails its verification: clearance "

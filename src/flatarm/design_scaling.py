@@ -25,8 +25,6 @@ MAX_PASSIVE_SWING_RAD = 2 * math.pi
 TORQUE_TARGET = 1 - 1e-9
 #: Probe points of the continuous torque peaks with gravity (refined at every turning point, as extrema.max_abs).
 TORQUE_PROBE = 2049
-#: Probe points of a verified design's gravity-included torque cost and energy (the energy's error ~1e-8 relative).
-VERIFY_PROBE = 64001
 
 
 class MotorTorques:
