@@ -78,7 +78,7 @@ def main() -> int:
         "argument, the value and the valid range. Property tests run 25 to 60 generated inputs per case.", "",
         *rows, "",
         f"Made by `python tools/reliability_report.py` on {stamp}, Python {platform.python_version()}, "
-        f"{platform.machine()}. The same tests run in CI as part of `python -m pytest -q`.", ""])
+        f"{platform.machine()}. The same tests run in CI as part of the README's test command, `bash tools/test`.", ""])
     from flatarm.io import write_text
 
     write_text(args.out, text)
