@@ -46,10 +46,8 @@ def _plain_open_mode(path: Path) -> int:
     """Permission bits ``open(path, "w")`` leaves: the existing file's, else ``0o666 & ~umask``."""
     import stat
 
-    try:
+    if path.exists():
         return stat.S_IMODE(os.stat(path).st_mode)
-    except FileNotFoundError:
-        pass
     umask = os.umask(0o077)  # the only way to read it; restrictive meanwhile, should another thread create a file
     os.umask(umask)
     return 0o666 & ~umask
