@@ -46,11 +46,12 @@ def _plain_open_mode(path: Path) -> int:
     """Permission bits ``open(path, "w")`` leaves: the existing file's, else ``0o666 & ~umask``."""
     import stat
 
-    if path.exists():
+    try:
         return stat.S_IMODE(os.stat(path).st_mode)
-    umask = os.umask(0o077)  # the only way to read it; restrictive meanwhile, should another thread create a file
-    os.umask(umask)
-    return 0o666 & ~umask
+    except FileNotFoundError:  # a new file: what the umask leaves of 0o666
+        umask = os.umask(0o077)  # the only way to read it; restrictive meanwhile, should another thread create a file
+        os.umask(umask)
+        return 0o666 & ~umask
 
 
 def write_text(path: str | Path, text: str) -> Path:
