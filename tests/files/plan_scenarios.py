@@ -1,0 +1,26 @@
+"""Scenarios the trajectory exports are checked on: the paper preset, the balanced arm in a vertical plane, and a
+four-link arm with two passive joints (tests/conftest.py has the first two as fixtures)."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from flatarm.model import Arm
+
+
+def four_link(paper):
+    """Two motors and two passive joints (springs 1e-2 and 2.6e-3 N m/rad, zeta = 0.03), the paper's move."""
+    arm = Arm.from_inertias([9.8e-3, 5.3e-4, 1.5e-4, 3.5e-5], [1e-2, 2.6e-3], damping_ratio=0.03,
+                            lengths=[0.13, 0.13, 0.1, 0.08], name="four-link")
+    return replace(paper, name="four-link", arm=arm, q_start=(0.0, -1.0, 0.0, 0.0), q_end=(np.pi, 0.7, 0.0, 0.0))
+
+
+#: The scenario fixtures' names, for ``pytest.mark.parametrize(..., indirect=True)``-free use through ``scenario``.
+SCENARIOS = ("paper", "vertical_paper", "four_link")
+
+
+@pytest.fixture(params=SCENARIOS)
+def scenario(request, paper, vertical_paper):
+    """Each scenario in turn."""
+    return {"paper": paper, "vertical_paper": vertical_paper, "four_link": four_link(paper)}[request.param]
