@@ -4,7 +4,6 @@ four-link arm with two passive joints (tests/conftest.py has the first two as fi
 from dataclasses import replace
 
 import numpy as np
-import pytest
 
 from flatarm.model import Arm
 
@@ -16,11 +15,10 @@ def four_link(paper):
     return replace(paper, name="four-link", arm=arm, q_start=(0.0, -1.0, 0.0, 0.0), q_end=(np.pi, 0.7, 0.0, 0.0))
 
 
-#: The scenario fixtures' names, for ``pytest.mark.parametrize(..., indirect=True)``-free use through ``scenario``.
+#: The scenarios every format is checked on: tests/conftest.py's fixtures, and :func:`four_link`.
 SCENARIOS = ("paper", "vertical_paper", "four_link")
 
 
-@pytest.fixture(params=SCENARIOS)
-def scenario(request, paper, vertical_paper):
-    """Each scenario in turn."""
-    return {"paper": paper, "vertical_paper": vertical_paper, "four_link": four_link(paper)}[request.param]
+def scenario_named(name: str, request):
+    """The scenario ``name`` of :data:`SCENARIOS` (``request``: the test's pytest request, for the fixtures)."""
+    return four_link(request.getfixturevalue("paper")) if name == "four_link" else request.getfixturevalue(name)

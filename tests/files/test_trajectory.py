@@ -15,7 +15,7 @@ from flatarm.files import trajectory
 from flatarm.files.trajectory import Provenance, joint_trajectory, sample_times
 from flatarm.gravity import drive_torque, joint_space_model, velocity_torque
 
-from .plan_scenarios import four_link, scenario  # noqa: F401  (the fixture)
+from .plan_scenarios import SCENARIOS, four_link, scenario_named
 
 #: Positions against ``simulate`` (rad): its closed form rounds to 1e-13 rad on these arms (its own error bound is
 #: of that order), the YAML's decimal floats are exact (``repr``).
@@ -93,9 +93,11 @@ def test_too_many_samples_are_refused():
 
 
 # ------------------------------------------------------------------------------------------------------------- CSV
-def test_csv_rows_are_the_plan_and_the_torques_the_general_model_needs(scenario, tmp_path):
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_csv_rows_are_the_plan_and_the_torques_the_general_model_needs(name, request, tmp_path):
     """Every row's torques balance the general Lagrangian chain (gravity included in a vertical plane) at the
     row's q, dq, ddq: the efforts are what the arm needs, checked on a model other than the flat one."""
+    scenario = scenario_named(name, request)
     plan = scenario.plan()
     path = trajectory.write_csv(tmp_path / "plan.csv", plan, provenance=PROVENANCE, rate=250.0, **_gravity(scenario))
     text = path.read_text()
@@ -121,9 +123,11 @@ def test_csv_rows_are_the_plan_and_the_torques_the_general_model_needs(scenario,
 
 
 # ----------------------------------------------------------------------------------------------------------- YAML
-def test_ros2_yaml_is_a_joint_trajectory_whose_positions_are_simulates(scenario, tmp_path):
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_ros2_yaml_is_a_joint_trajectory_whose_positions_are_simulates(name, request, tmp_path):
     from rosbags.typesys import Stores, get_typestore
 
+    scenario = scenario_named(name, request)
     plan = scenario.plan()
     path = trajectory.write_ros2_yaml(tmp_path / "plan.yaml", plan, provenance=PROVENANCE, **_gravity(scenario))
     docs = {name: read(path.read_text()) for name, read in _yaml_readers().items()}
@@ -168,12 +172,14 @@ def test_a_tf_off_the_nanosecond_grid_ends_with_the_plans_end(paper):
 
 
 # ----------------------------------------------------------------------------------------------------------- MCAP
-def test_mcap_opens_with_rosbags_and_mcap_and_holds_the_yaml_message(scenario, tmp_path):
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_mcap_opens_with_rosbags_and_mcap_and_holds_the_yaml_message(name, request, tmp_path):
     from mcap.reader import make_reader
     from rosbags.highlevel import AnyReader
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
 
+    scenario = scenario_named(name, request)
     plan = scenario.plan()
     path = trajectory.write_mcap(tmp_path / "plan.mcap", plan, provenance=PROVENANCE, **_gravity(scenario))
     messages = []

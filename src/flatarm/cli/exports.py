@@ -31,7 +31,8 @@ def _writer(fmt: str):
 
 def cmd_export_plan(args) -> int:
     """`flatarm export-plan`: write the plan in one format; print the file's name."""
-    from .. import __version__
+    from flatarm import __version__  # the package's own (edge layer, as this module)
+
     from ..files.trajectory import Provenance
 
     if args.rate is not None and args.format not in SAMPLED:

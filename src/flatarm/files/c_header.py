@@ -71,11 +71,11 @@ def _preamble(plan, provenance: Provenance, gravity_m_s2: float) -> list[str]:
              f"  t: time from the start of the motion (s), tf = {plan.tf!r} s",
              f"  q, dq, ddq: joints 1..{n} (rad, rad/s, rad/s^2), the last {arm.n_passive} passive (elastic)",
              f"  tau: {tau}",
-             "  outside [0, tf] the arm is at rest: the start before, the end after, dq = ddq = 0, the holding "
-             "torque; a NaN t gives NaN",
+             ("  outside [0, tf] the arm is at rest: the start before, the end after, dq = ddq = 0, the holding "
+              "torque; a NaN t gives NaN"),
              "polynomials in v = 2 t / tf - 1, ascending coefficients (exact hexadecimal doubles), Horner's rule",
-             f"damping model {plan.damping_model}; {n_a} motor joint(s), stiffness {list(arm.stiffness)} N m/rad, "
-             f"damping {list(arm.damping)} N m s/rad"]
+             (f"damping model {plan.damping_model}; {n_a} motor joint(s), stiffness {list(arm.stiffness)} N m/rad, "
+              f"damping {list(arm.damping)} N m s/rad")]
     return ["/* " + lines[0]] + [(" * " + line).rstrip() for line in lines[1:]] + [" */"]
 
 
@@ -133,8 +133,8 @@ def c_source(plan, *, provenance: Provenance, gravity_m_s2: float = 0.0, links=N
             *[f"            {name}[i] = flatarm_horner_({name}_coef[i], {rows.shape[1]}, v);"
               for name, rows in zip(("q", "dq", "ddq"), q_rows)],
             "        }",
-            "        for (i = 0; i < FLATARM_N_MOTORS; ++i) "
-            f"tau[i] = flatarm_horner_(tau_coef[i], {tau_rows.shape[1]}, v);",
+            ("        for (i = 0; i < FLATARM_N_MOTORS; ++i) "
+             f"tau[i] = flatarm_horner_(tau_coef[i], {tau_rows.shape[1]}, v);"),
             "    }"]
     out += ["    flatarm_add_gravity_(q, tau);"] if gravity_m_s2 else []
     out += ["}", "", f"#endif /* {GUARD} */", ""]

@@ -168,18 +168,18 @@ def write_poly5(path: str | Path, plan, *, provenance: Provenance, tolerance: fl
     units = ["rad", "rad/s", "rad/s^2", "rad/s^3", "rad/s^4", "rad/s^5"]
     cols = ["segment", "t0 [s]", "t1 [s]"] + [f"c{i}_{name} [{units[i]}]" for name in names for i in range(6)]
     h = np.diff(table.knots)
-    lists = lambda x: "[" + ", ".join(f"{v:.3g}" for v in x) + "]"  # noqa: E731
+    lists = lambda x: "[" + ", ".join(f"{v:.3g}" for v in x) + "]"
     comments = [
         provenance.line(f"PLC cam table of quintic segments (poly5) of the motor joints {', '.join(names)}"),
-        "master: time from the start of the motion (s); slaves: the motor joints (rad); after t1 of the last row "
-        "the arm is at rest",
+        ("master: time from the start of the motion (s); slaves: the motor joints (rad); after t1 of the last row "
+         "the arm is at rest"),
         "row k on [t0, t1]: q_j(t) = sum_i ci_j (t - t0)^i; position, velocity and acceleration continuous at the knots",
-        "a row's (t0, c0, c1, 2 c2), and the last row's end, are the points of a CODESYS SMC_CAM_TYPE.XYVA cam or "
-        "Beckhoff MC_MotionFunctionPoint (MasterPos, SlavePos, SlaveVelo, SlaveAcc) with MOTIONFUNCTYPE_POLYNOM5_MM",
-        f"{len(h)} segments of {h[0]!r} s from tolerance {tolerance:g} rad (quintic Hermite bound "
-        "max|q^(6)| h^6 / 46080)",
-        f"measured max deviation from the plan per joint: position {lists(table.deviation)} rad, velocity "
-        f"{lists(table.velocity_deviation)} rad/s, acceleration {lists(table.acceleration_deviation)} rad/s^2",
+        ("a row's (t0, c0, c1, 2 c2), and the last row's end, are the points of a CODESYS SMC_CAM_TYPE.XYVA cam or "
+         "Beckhoff MC_MotionFunctionPoint (MasterPos, SlavePos, SlaveVelo, SlaveAcc) with MOTIONFUNCTYPE_POLYNOM5_MM"),
+        (f"{len(h)} segments of {float(h[0])!r} s from tolerance {tolerance:g} rad (quintic Hermite bound "
+         "max|q^(6)| h^6 / 46080)"),
+        (f"measured max deviation from the plan per joint: position {lists(table.deviation)} rad, velocity "
+         f"{lists(table.velocity_deviation)} rad/s, acceleration {lists(table.acceleration_deviation)} rad/s^2"),
     ]
     rows = [",".join([str(k), _number(table.knots[k]), _number(table.knots[k + 1])]
                      + [_number(c) for c in table.coefficients[k].reshape(-1)]) for k in range(len(h))]

@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FlatarmError
-from ..io import atomic_path, write_csv as write_table, write_text
+from ..io import atomic_path, write_text
+from ..io import write_csv as write_table
 
 #: Sample rate of the sampled formats unless given (Hz).
 DEFAULT_RATE_HZ = 100.0
@@ -173,7 +174,7 @@ def _yaml_float(x: float) -> str:
 
 def _yaml_text(message: dict, comments: list[str]) -> str:
     """The message as YAML (block mappings, flow sequences of numbers), after ``#`` comment lines."""
-    flow = lambda values: "[" + ", ".join(_yaml_float(v) for v in values) + "]"  # noqa: E731
+    flow = lambda values: "[" + ", ".join(_yaml_float(v) for v in values) + "]"
     stamp = message["header"]["stamp"]
     lines = [f"# {c}" for c in comments]
     lines += ["header:", f"  stamp: {{sec: {stamp['sec']}, nanosec: {stamp['nanosec']}}}", "  frame_id: ''",
@@ -202,11 +203,11 @@ def interpolation_deviation(plan, message: dict) -> float:
 def _comments(plan, provenance: Provenance, rate: float, gravity_m_s2: float, message: dict, what: str) -> list[str]:
     n_a = plan.arm.n_motors
     return [provenance.line(f"{MESSAGE_TYPE} of the motor joints {', '.join(joint_names(n_a))}; {what}"),
-            f"{len(message['points'])} points at {rate:g} Hz from 0, the last at tf = {plan.tf!r} s, the end; "
-            "positions rad, velocities rad/s, accelerations rad/s^2, effort N m",
+            (f"{len(message['points'])} points at {rate:g} Hz from 0, the last at tf = {plan.tf!r} s, the end; "
+             "positions rad, velocities rad/s, accelerations rad/s^2, effort N m"),
             f"effort: {_torque_note(gravity_m_s2)}; the passive joints {n_a + 1}..{plan.arm.n_links} follow by their springs",
-            "a quintic spline through the points (a JointTrajectoryController's, given positions, velocities and "
-            f"accelerations) is at most {interpolation_deviation(plan, message):.3g} rad from the plan"]
+            ("a quintic spline through the points (a JointTrajectoryController's, given positions, velocities and "
+             f"accelerations) is at most {interpolation_deviation(plan, message):.3g} rad from the plan")]
 
 
 def write_ros2_yaml(path: str | Path, plan, *, provenance: Provenance, rate: float = DEFAULT_RATE_HZ,
