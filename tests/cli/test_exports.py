@@ -54,9 +54,9 @@ def test_the_options_reach_the_plan_and_a_vertical_scenario_its_gravity(capsys, 
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--format", "csv", "--rate", "0"], "rate = 0.0 Hz must be in (0, 1e+06] Hz"),
-    (["--format", "ros2-yaml", "--rate", "-5"], "rate = -5.0 Hz must be in (0, 1e+06] Hz"),
-    (["--format", "mcap", "--rate", "1e9"], "rate = 1000000000.0 Hz must be in (0, 1e+06] Hz"),
+    (["--format", "csv", "--rate", "0"], "rate = 0.0 Hz must be in (0, 166667] Hz"),
+    (["--format", "ros2-yaml", "--rate", "-5"], "rate = -5.0 Hz must be in (0, 166667] Hz"),
+    (["--format", "mcap", "--rate", "1e9"], "rate = 1000000000.0 Hz must be in (0, 166667] Hz"),
     (["--format", "csv", "--rate", "nan"], "rate = nan Hz"),
     (["--format", "c", "--rate", "100"], "--rate applies to the sampled formats csv, ros2-yaml, mcap"),
     (["--format", "csv", "--tolerance", "1e-6"], "--tolerance applies to --format poly5"),

@@ -83,13 +83,15 @@ def test_samples_are_k_over_rate_then_tf():
 
 @pytest.mark.parametrize("rate", [0.0, -100.0, float("nan"), float("inf"), 2e6, True, "100"])
 def test_bad_rates_are_refused_naming_the_range(rate):
-    with pytest.raises(FlatarmError, match=r"rate = .* Hz must be in \(0, 1e\+06\] Hz"):
+    with pytest.raises(FlatarmError, match=r"rate = .* Hz must be in \(0, 166667\] Hz"):  # 1e5 samples over 0.6 s
         sample_times(0.6, rate)
 
 
-def test_too_many_samples_are_refused():
-    with pytest.raises(FlatarmError, match="1000000 samples over tf = 2 s"):
-        sample_times(2.0, 6e5)
+def test_too_many_samples_and_too_fast_rates_are_refused():
+    with pytest.raises(FlatarmError, match=r"\(0, 50000\] Hz: at most 1e\+06 Hz and 100000 samples over tf = 2 s"):
+        sample_times(2.0, 6e4)
+    with pytest.raises(FlatarmError, match=r"\(0, 1e\+06\] Hz"):  # a short motion: the 1 us period is the limit
+        sample_times(0.01, 2e6)
 
 
 # ------------------------------------------------------------------------------------------------------------- CSV
@@ -239,7 +241,18 @@ def test_the_yaml_names_its_provenance_and_how_to_publish(paper, tmp_path):
                                            "trajectory_msgs/msg/JointTrajectory of the motor joints joint1, joint2")
     assert 'ros2 topic pub --once /joint_trajectory_controller/joint_trajectory' in text
     spline = float(text.split("is at most ")[1].split(" rad")[0])
-    assert 0 < spline < 1e-7  # 100 Hz quintic segments: the Hermite bound is 1.3e-8 rad on the paper's q2
+    assert 0 < spline < 1e-7 and "rad from the plan (measured)" in text  # the Hermite bound: 1.3e-8 rad on q2
+
+
+def test_many_points_give_the_hermite_bound_of_the_spline(paper, monkeypatch):
+    from flatarm.files import cam_table
+
+    plan = paper.plan()
+    message = joint_trajectory(plan)
+    measured, how = trajectory.interpolation_deviation(plan, message)
+    monkeypatch.setattr(cam_table, "MAX_SEGMENTS", 10)
+    bound, bound_how = trajectory.interpolation_deviation(plan, message)
+    assert (how, bound_how) == ("measured", "bound") and measured <= bound <= 1.2 * measured
 
 
 def test_four_link_exports_its_two_motors(paper, tmp_path):

@@ -26,8 +26,8 @@ from ..io import write_csv as write_table
 DEFAULT_RATE_HZ = 100.0
 #: Highest sample rate (Hz): a 1 us period, beyond any drive's cycle; it keeps ROS's nanosecond times distinct.
 MAX_RATE_HZ = 1e6
-#: Most samples in one file (memory, and what a controller's goal buffer takes).
-MAX_SAMPLES = 1_000_000
+#: Most samples in one file: 10 kHz for 10 s, beyond a controller's goal; writing them takes about 3 s.
+MAX_SAMPLES = 100_000
 #: A regular sample closer than this fraction of a period to tf is dropped: tf itself follows.
 END_MARGIN = 1e-3
 #: The message and the topic of ros2_control's JointTrajectoryController (its ``~/joint_trajectory`` subscription).
@@ -187,17 +187,24 @@ def _yaml_text(message: dict, comments: list[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def interpolation_deviation(plan, message: dict) -> float:
-    """Largest distance (rad) between the plan's motor joints and the quintic spline through ``message``'s points.
+def interpolation_deviation(plan, message: dict) -> tuple[float, str]:
+    """How far (rad) the quintic spline through ``message``'s points may be from the plan's motor joints, and how
+    that was found (``"measured"``, or ``"bound"`` beyond :data:`flatarm.files.cam_table.MAX_SEGMENTS` points).
 
     The spline a JointTrajectoryController interpolates with when positions, velocities and accelerations
-    are given (quintic segments continuous in all three).
+    are given (quintic segments continuous in all three): measured on the continuous functions, or the quintic
+    Hermite bound ``max|q^(6)| h^6 / 46080`` of the longest interval.
     """
-    from .cam_table import hermite_table
+    from ..extrema import max_abs
+    from .cam_table import HERMITE_DIVISOR, MAX_SEGMENTS, hermite_table
 
     times = np.array([p["time_from_start"]["sec"] * 10 ** 9 + p["time_from_start"]["nanosec"]
                       for p in message["points"]]) / 1e9
-    return float(np.max(hermite_table(plan, times).deviation))
+    times[-1] = plan.tf  # the last point holds the plan at tf
+    if len(times) - 1 <= MAX_SEGMENTS:
+        return float(np.max(hermite_table(plan, times).deviation)), "measured"
+    sixth = float(np.max(max_abs(lambda t: plan.q(t, 6)[:, :plan.arm.n_motors], 0.0, plan.tf)))
+    return sixth * float(np.max(np.diff(times))) ** 6 / HERMITE_DIVISOR, "bound"
 
 
 def _comments(plan, provenance: Provenance, rate: float, gravity_m_s2: float, message: dict, what: str) -> list[str]:
@@ -207,7 +214,7 @@ def _comments(plan, provenance: Provenance, rate: float, gravity_m_s2: float, me
              "positions rad, velocities rad/s, accelerations rad/s^2, effort N m"),
             f"effort: {_torque_note(gravity_m_s2)}; the passive joints {n_a + 1}..{plan.arm.n_links} follow by their springs",
             ("a quintic spline through the points (a JointTrajectoryController's, given positions, velocities and "
-             f"accelerations) is at most {interpolation_deviation(plan, message):.3g} rad from the plan")]
+             "accelerations) is at most {:.3g} rad from the plan ({})".format(*interpolation_deviation(plan, message)))]
 
 
 def write_ros2_yaml(path: str | Path, plan, *, provenance: Provenance, rate: float = DEFAULT_RATE_HZ,
