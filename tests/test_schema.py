@@ -153,3 +153,49 @@ def test_a_misspelt_grid_key_and_an_unknown_key_with_nothing_close(tmp_path):
         load_study(path)
     with pytest.raises(ConfigError, match=r"\[spring\]: unknown key 'colour'; allowed keys: coulomb_friction_nm, "):
         load_scenario(scenario_with(tmp_path, "damping_ratio = 0.03", "damping_ratio = 0.03\ncolour = 'red'"))
+
+
+# ---------------------------------------------------------------------------
+# [limits] motors: DC motor lines, one table of exactly three keys per motor
+
+MOTOR = "{stall_torque_nm = 0.02, no_load_speed_rad_s = 600.0, gear_ratio = 25.0}"
+
+
+@pytest.mark.parametrize("motors, message", [
+    (f"[{MOTOR}]", r"arm\.toml \[limits\]: motors has 1 motor line\(s\), needs 2 \(one per motor, in joint order\)"),
+    (f"[{MOTOR}, {MOTOR}, {MOTOR}]", r"arm\.toml \[limits\]: motors has 3 motor line\(s\), needs 2"),
+    (f"[{MOTOR}, {MOTOR.replace('0.02', '-0.02')}]",
+     r"arm\.toml \[limits\.motors #2\]: stall_torque_nm = -0\.02 must be > 0"),
+    (f"[{MOTOR.replace('gear_ratio', 'gear_ration')}, {MOTOR}]",
+     r"arm\.toml \[limits\.motors #1\]: unknown key 'gear_ration' \(did you mean 'gear_ratio'\?\)"),
+    (f"[{MOTOR.replace('}', ', current_a = 1.0}')}, {MOTOR}]",
+     r"\[limits\.motors #1\]: unknown key 'current_a'; allowed keys: gear_ratio, no_load_speed_rad_s, stall_torque_nm"),
+    (f"[{MOTOR.replace('600.0', 'inf')}, {MOTOR}]",
+     r"\[limits\.motors #1\]: no_load_speed_rad_s = inf must be a finite number"),
+    (f"[{MOTOR.replace('600.0', 'nan')}, {MOTOR}]", r"\[limits\.motors #1\]: no_load_speed_rad_s = nan must be a finite"),
+    (f"[{MOTOR.replace(', gear_ratio = 25.0', '')}, {MOTOR}]", r"\[limits\.motors #1\]: missing key 'gear_ratio'"),
+    ("[]", r"\[limits\]: motors = \[\] needs at least 1 values"),
+    (MOTOR, r"\[limits\]: motors = \{.*\} must be a list"),
+])
+def test_bad_motor_lines_give_one_line_and_exit_2(tmp_path, capsys, motors, message):
+    from flatarm.cli import main
+
+    path = scenario_with(tmp_path, 'damping_model = "exact"', f'damping_model = "exact"\n\n[limits]\nmotors = {motors}')
+    with pytest.raises(ConfigError, match=message):
+        load_scenario(path)
+    assert main(["simulate", "--config", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err and "motors" in err
+
+
+def test_motor_lines_round_trip_through_a_scenario_file(tmp_path):
+    from flatarm.scenario import scenario_to_toml
+
+    path = scenario_with(tmp_path, 'damping_model = "exact"',
+                         f'damping_model = "exact"\n\n[limits]\ntorque_nm = 0.4\nmotors = [{MOTOR}, '
+                         '{stall_torque_nm = 0.005, no_load_speed_rad_s = 800.0, gear_ratio = 30.0}]')
+    scenario = load_scenario(path)
+    assert [m.load_stall_torque_nm for m in scenario.limits.motors] == pytest.approx([0.5, 0.15], rel=1e-15)
+    again = tmp_path / "again.toml"
+    again.write_text(scenario_to_toml(scenario))
+    assert load_scenario(again).limits == scenario.limits

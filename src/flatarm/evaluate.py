@@ -176,8 +176,21 @@ class Evaluation:
             speed = self.peak_speed
             clearance = self.collision.min_clearance if self.collision is not None else None
             out.update(margins(s.limits, peak_torque_nm=self.merit.peak_torque, peak_speed_rad_s=speed,
-                               max_passive_rad=self.merit.max_abs_passive, min_clearance_m=clearance))
+                               max_passive_rad=self.merit.max_abs_passive, min_clearance_m=clearance,
+                               line_peak_nm=self.line_peak))
         return out
+
+    @functools.cached_property
+    def line_peak(self) -> np.ndarray | None:
+        """``max_t (|tau| + s |omega|)`` of each motor over [0, tf] (N m), (n_motors,), of the torques its motors
+        apply and the motor joints' speeds of the continuous motion (:func:`flatarm.limits.line_peaks`); None
+        without ``[limits] motors``."""
+        from .limits import line_peaks
+
+        motors, n_a = self.scenario.limits.motors, self.plan.arm.n_motors
+        if motors is None:
+            return None
+        return line_peaks(motors, self.motion.motor_torque, lambda t: self.motion.dq(t)[:, :n_a], 0.0, self.plan.tf)
 
 
 def area_reduction_pct(area: float, equivalent_area: float) -> float | None:

@@ -34,7 +34,7 @@ three-motor arm, ``start_orientation_rad`` (likewise for ``end``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
@@ -45,7 +45,7 @@ from .geometry.outlines import outlines_from_config
 from .model import Arm, LinkMass, Outline
 from .planning import DAMPING_MODELS, Plan, inverse_kinematics, plan_motion
 from .robust import DRIVES, RobustBand, band_robust_plan, robust_plan
-from .limits import Limits
+from .limits import Limits, MotorLine
 from .parameters import check_gravity
 from .schema import ScenarioFile, validated
 from .via import Via
@@ -76,7 +76,7 @@ class Scenario:
     via : tuple of Via
         Points passed through without stopping (``[[motion.via]]``).
     limits : Limits
-        Torque, speed, passive range and clearance limits (``[limits]``).
+        Torque, DC motor line, speed, passive range and clearance limits (``[limits]``).
     robust_order : int
         Order of robustness to the passive spring's error (0: the plain flat plan; ``[motion] robustness``).
     robust_band : RobustBand or None
@@ -289,7 +289,8 @@ def _gravity_from(environment, arm: Arm, where: str) -> float:
 def _limits_from(table, arm: Arm, where: str) -> Limits:
     """The limits of a validated ``[limits]`` table, checked against the arm's motor and joint counts."""
     try:
-        limits = Limits(torque_nm=table.torque_nm, speed_rad_s=table.speed_rad_s,
+        motors = None if table.motors is None else tuple(MotorLine(**m.model_dump()) for m in table.motors)
+        limits = Limits(torque_nm=table.torque_nm, speed_rad_s=table.speed_rad_s, motors=motors,
                         passive_range_rad=table.passive_range_rad, clearance_m=table.clearance_m)
         limits.check_arm(arm)
     except FlatarmError as exc:
@@ -408,6 +409,8 @@ def scenario_to_dict(scenario: Scenario) -> dict:
     if scenario.gravity_m_s2:
         doc["environment"] = {"plane": "vertical", "gravity_m_s2": scenario.gravity_m_s2}
     limits = {k: list(v) if isinstance(v, tuple) else v for k, v in vars(scenario.limits).items() if v is not None}
+    if "motors" in limits:
+        limits["motors"] = [asdict(m) for m in scenario.limits.motors]
     if limits:
         doc["limits"] = limits
     if scenario.obstacles:
