@@ -247,3 +247,145 @@ def test_min_time_through_a_via_point_scans_past_times_it_does_not_fit(paper):
     assert 1 - TOUCH_RTOL < (dense_peak(result.plan) / np.asarray(limits.torque_nm)).max() <= 1 + 1e-9
     shorter = through.with_changes(tf=result.tf - MIN_TIME_TOL).plan()
     assert (dense_peak(shorter) / np.asarray(limits.torque_nm)).max() > 1.0  # measured tf = 0.5808 s
+
+
+# ---------------------------------------------------------------------------
+# issue 22: DC motor lines |tau| <= T (1 - |omega| / W) at the joint, in the linear programs and the bound
+
+from flatarm.limits import MotorLine  # noqa: E402
+from flatarm.mintime import line_rest_to_rest_time  # noqa: E402
+
+#: The paper arm's motors (tests/test_limits.py): T = 0.5 N m, W = 24 rad/s at joint 1; T = 0.15, W = 26.7 at
+#: joint 2.  At the minimum time the motors reach 10 and 16 rad/s: the line, not only the stall, binds.
+PAPER_LINES = (MotorLine(0.02, 600.0, 25.0), MotorLine(0.005, 800.0, 30.0))
+LINE_LIMITS = Limits(motors=PAPER_LINES)
+#: The ODE of the bang-bang law is integrated to this relative tolerance; the closed form must agree to a few of it.
+ODE_RTOL = 1e-11
+#: The bound's piecewise-constant torques (120 intervals, the midpoint rule) against the rigid closed form: the
+#: stiff spring's zero-vibration condition and the intervals (h^2) leave about 1.2e-4 (measured).
+RIGID_BOUND_RTOL = 1e-3
+
+
+def line_dense_usage(plan, lines=PAPER_LINES):
+    """Dense max of (|tau| + s |omega|) / T over the motors: an independent check of the continuous line."""
+    t = np.linspace(0.0, plan.tf, 400001)
+    s = np.array([m.slope_nm_s_per_rad for m in lines])
+    T = np.array([m.load_stall_torque_nm for m in lines])
+    return ((np.abs(plan.torque(t)) + s * np.abs(plan.q(t, 1)[:, :len(lines)])) / T).max()
+
+
+def bang_bang_ode(inertia, angle, line):
+    """Rest to rest under the bang-bang law J omega' = +-T (1 - |omega| / W), switched at half the angle: (tf, end)."""
+    from scipy.integrate import solve_ivp
+
+    T, W = line.load_stall_torque_nm, line.load_no_load_speed_rad_s
+    law = lambda sign: lambda t, x: [x[1], sign * T * (1 - abs(x[1]) / W) / inertia]  # noqa: E731
+    half = lambda t, x: x[0] - angle / 2  # noqa: E731
+    half.terminal = True
+    rest = lambda t, x: x[1]  # noqa: E731
+    rest.terminal, rest.direction = True, -1
+    a = solve_ivp(law(1.0), (0, 1e3), [0.0, 0.0], events=half, rtol=ODE_RTOL, atol=1e-14 * angle)
+    b = solve_ivp(law(-1.0), (a.t[-1], 1e3), a.y[:, -1], events=rest, rtol=ODE_RTOL, atol=1e-14 * angle)
+    return b.t_events[0][0], b.y_events[0][0]
+
+
+@pytest.mark.parametrize("inertia, angle, line", [
+    (9.8e-3, np.pi, PAPER_LINES[0]),  # the paper's I1* over half a turn: the line cuts the torque by half
+    (5.3e-4, 1.8, PAPER_LINES[1]),
+    (1.0, 1e-3, MotorLine(0.05, 3000.0, 10.0)),  # a short move: the speed stays low, the double integrator's time
+    # a long one: it reaches 98.8 % of W.  (Longer moves come within exp(-c) of W, where the braking torque of the
+    # line, T (1 - |omega| / W), vanishes and the ODE's switch, not the closed form, loses the digits.)
+    (2e-5, 10.0, MotorLine(0.01, 300.0, 5.0)),
+])
+def test_the_line_closed_form_is_the_ode_of_the_bang_bang_law(inertia, angle, line):
+    tf, end = bang_bang_ode(inertia, angle, line)
+    assert line_rest_to_rest_time(inertia, angle, line) == pytest.approx(tf, rel=100 * ODE_RTOL)
+    assert end[0] == pytest.approx(angle, rel=100 * ODE_RTOL) and abs(end[1]) < 1e-9 * angle / tf
+    rigid = 2 * np.sqrt(angle * inertia / line.load_stall_torque_nm)  # without the line: a lower bound of it
+    assert tf > rigid
+
+
+def test_the_line_closed_form_limits():
+    line = PAPER_LINES[0]
+    T, W = line.load_stall_torque_nm, line.load_no_load_speed_rad_s
+    # a short move never nears W: the double integrator's 2 sqrt(angle J / T), to the first correction sqrt(2c) / 6
+    angle = 1e-10
+    c = angle * T / (2 * W ** 2)
+    assert line_rest_to_rest_time(1.0, angle, line) == pytest.approx(2 * np.sqrt(angle / T) * (1 + np.sqrt(2 * c) / 6),
+                                                                     rel=1e-12)
+    # a long one runs at W but for the two ramps, each of x = 1 + c + W0(-exp(-1-c)) ~ 1 + c time constants J W / T
+    assert line_rest_to_rest_time(1e-4, 1e3, line) == pytest.approx(1e3 / W + 2 * 1e-4 * W / T, rel=1e-12)
+    assert line_rest_to_rest_time(1.0, 0.0, line) == 0.0
+    with pytest.raises(FlatarmError, match=r"inertia = -1\.0 kg m\^2 must be finite and > 0"):
+        line_rest_to_rest_time(-1.0, 1.0, line)
+
+
+def test_the_bound_with_a_line_is_the_closed_form_on_a_nearly_rigid_arm(prototype):
+    """A stiff spring makes the prototype one inertia I1*: its bound is the line's bang-bang time, not the stall's."""
+    arm = prototype.arm.with_spring(5.0)
+    line = MotorLine(0.005, 200.0, 10.0)  # T = 0.05 N m, W = 20 rad/s: the rigid move would reach 17 rad/s
+    angle = abs(prototype.q_end[0] - prototype.q_start[0])
+    closed = line_rest_to_rest_time(arm.inertias[0], angle, line)
+    bound = bang_bang_bound(arm, prototype.q_start, prototype.q_end, motors=(line,), intervals=200,
+                            tf_high=1.2 * closed, tol=1e-5)
+    assert bound == pytest.approx(closed, rel=RIGID_BOUND_RTOL)  # measured 0.42579 against 0.42574 s
+    assert closed > 1.15 * 2 * np.sqrt(angle * arm.inertias[0] / 0.05)  # the line costs 17 % over the stall alone
+
+
+@pytest.fixture(scope="module")
+def line_results():
+    from flatarm import load_preset
+
+    paper = load_preset("paper")
+    bound = bang_bang_bound(paper.arm, paper.q_start, paper.q_end, motors=PAPER_LINES, tf_high=0.6)
+    return paper, bound, {d: min_time(paper, LINE_LIMITS, extra_terms=d) for d in (0, 8)}
+
+
+def test_min_time_with_motor_lines_meets_the_line_on_the_continuous_motion(line_results):
+    paper, _, results = line_results
+    for degree, result in results.items():
+        assert result.limiting == "motors" and 1 - TOUCH_RTOL < result.usage["motors"] <= 1 + 1e-9
+        assert 1 - TOUCH_RTOL < line_dense_usage(result.plan) <= 1 + 1e-9  # independent of the refined extrema
+        shorter = (paper.with_changes(tf=result.tf - MIN_TIME_TOL).plan() if degree == 0 else
+                   least_usage_plan(paper, result.tf - MIN_TIME_TOL, LINE_LIMITS, degree)[0])
+        assert line_dense_usage(shorter) > 1.0 and result.usage_below > 1.0
+
+
+def test_min_time_with_motor_lines_comes_within_10_percent_of_the_bound_that_honours_them(line_results):
+    """Measured on the paper: the line's bound 0.56155 s (the stall's alone, 0.5 and 0.15 N m: 0.51995 s); min-time
+    0.67260 s at degree 0 (1.198), 0.59486 s at degree 8 (1.059)."""
+    paper, bound, results = line_results
+    stall_only = bang_bang_bound(paper.arm, paper.q_start, paper.q_end, (0.5, 0.15), tf_high=0.6)
+    assert bound > 1.05 * stall_only  # the line binds, not only the stall
+    assert bound < results[8].tf < results[0].tf
+    assert results[8].tf / bound < 1.10 < results[0].tf / bound
+
+
+def test_min_time_command_with_motor_lines_reports_their_bound(tmp_path, capsys):
+    from flatarm.scenario import preset_path
+
+    path = tmp_path / "motors.toml"
+    path.write_text(preset_path("paper").read_text() + "\n[limits]\nmotors = [" + ", ".join(
+        f"{{stall_torque_nm = {m.stall_torque_nm}, no_load_speed_rad_s = {m.no_load_speed_rad_s}, gear_ratio = "
+        f"{m.gear_ratio}}}" for m in PAPER_LINES) + "]\n")
+    assert main(["min-time", "--config", str(path), "--degree", "8", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["limiting"] == "motors" and out["bound_tf_s"] == pytest.approx(0.56155, abs=2e-4)
+    assert out["ratio_to_bound"] < 1.10
+
+
+@pytest.mark.parametrize("degree", [0, 2])
+def test_min_time_with_motor_lines_on_a_vertical_arm_counts_gravity(vertical, degree):
+    """The line holds for the torque the motors apply, gravity's included (linearised in the programs, exact in
+    the usage); measured tf = 0.5834 s at degree 0, 0.5493 s at degree 2."""
+    from flatarm.gravity import compensated_torque
+
+    lines = (MotorLine(0.05, 600.0, 25.0), MotorLine(0.01, 800.0, 30.0))  # T = 1.25 and 0.3 N m
+    result = min_time(vertical, Limits(motors=lines), extra_terms=degree)
+    t = np.linspace(0.0, result.tf, 400001)
+    tau = compensated_torque(result.plan, vertical.arm.links, vertical.gravity_m_s2)(t)
+    s = np.array([m.slope_nm_s_per_rad for m in lines])
+    T = np.array([m.load_stall_torque_nm for m in lines])
+    dense = ((np.abs(tau) + s * np.abs(result.plan.q(t, 1)[:, :2])) / T).max()
+    assert result.limiting == "motors" and 1 - TOUCH_RTOL < dense <= 1 + 1e-9
+    assert result.usage["motors"] == pytest.approx(dense, abs=1e-9) and result.usage_below > 1.0

@@ -47,9 +47,11 @@ def cmd_min_time(args) -> int:
     else:
         result = min_time(scenario, limits, extra_terms=args.degree)
     bound = None
-    if limits.torque_nm is not None and not scenario.gravity_m_s2:  # the bound is the horizontal arm's
+    limited = limits.torque_nm is not None or limits.motors is not None
+    if limited and not scenario.gravity_m_s2:  # the bound is the horizontal arm's
         arm = scenario.with_changes(stiffness=result.stiffness).arm
-        bound = bang_bang_bound(arm, scenario.q_start, scenario.q_end, limits.torque_nm, tf_high=result.tf)
+        bound = bang_bang_bound(arm, scenario.q_start, scenario.q_end, limits.torque_nm, motors=limits.motors,
+                                tf_high=result.tf)
     summary = result.summary(bound)
     summary["degree"] = args.degree
     if args.out:

@@ -21,8 +21,9 @@ not support, a plan that would not end at its target to
 :data:`END_TOLERANCE_RAD`) counts as infeasible; when such times, not the
 limits, bound the search, the search is refused naming the order and degree.
 :func:`bang_bang_bound` is the time-optimal zero-vibration bound for the same
-torque limits: a linear program over piecewise-constant torques on the
-exact linear arm.
+torque limits and DC motor lines: a linear program over piecewise-constant
+torques on the exact linear arm (:func:`line_rest_to_rest_time`, one
+inertia under one line, its closed form in the rigid limit).
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ from ..extrema import max_abs
 from ..limits import Limits
 from ..parameters import TIME_SCALE_RANGE
 from ..robust import END_TOLERANCE as ROBUST_END_TOLERANCE
-from .bound import bang_bang_bound
+from .bound import bang_bang_bound, line_rest_to_rest_time
 from .programs import end_error, exchange, family_planner, least_usage_plan, motor_torque, usage
 
 #: Grid of the scan of tf before bisection.
@@ -65,7 +66,8 @@ class MinTime:
         Passive joint stiffness of the plan (N m/rad).
     plan : Plan
     usage : dict
-        Peak over limit per limit name ('torque_nm', 'speed_rad_s', 'passive_range_rad'), at ``tf``.
+        Peak over limit per limit name ('torque_nm', 'motors' (the DC lines), 'speed_rad_s', 'passive_range_rad'), at
+        ``tf``.
     limiting : str
         The limit with the largest usage (the active one).
     usage_below : float
@@ -165,6 +167,9 @@ def _limit_words(limits: Limits) -> str:
     """The limits in words, for messages."""
     parts = [f"{name} = {list(value)}" for name, value in (("torque_nm", limits.torque_nm),
              ("speed_rad_s", limits.speed_rad_s), ("passive_range_rad", limits.passive_range_rad)) if value]
+    if limits.motors:
+        parts.append("motor lines T = " + ", ".join(f"{m.load_stall_torque_nm:.4g} N m at rest, 0 at "
+                                                     f"{m.load_no_load_speed_rad_s:.4g} rad/s" for m in limits.motors))
     return ", ".join(parts)
 
 
@@ -274,4 +279,4 @@ def min_time_over_stiffness(scenario, stiffness_range: tuple[float, float], limi
 
 
 __all__ = ["END_TOLERANCE_RAD", "MAX_EXTRA_TERMS", "MinTime", "bang_bang_bound", "end_error", "least_usage_plan",
-           "min_time", "min_time_over_stiffness", "motor_torque", "usage"]
+           "line_rest_to_rest_time", "min_time", "min_time_over_stiffness", "motor_torque", "usage"]

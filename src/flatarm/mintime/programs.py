@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import FlatarmError
 from ..extrema import local_extrema, max_abs
-from ..limits import Limits
+from ..limits import Limits, line_peaks
 
 #: Samples of the motion the first linear program constrains (the exchange adds the peaks it misses).
 LP_SAMPLES = 256
@@ -51,9 +51,14 @@ def usage(plan, limits: Limits, torque=None) -> dict:
     :func:`motor_torque` for a vertical arm).
     """
     out = {}
+    torque = plan.torque if torque is None else torque
     if limits.torque_nm is not None:
-        peak = max_abs(plan.torque if torque is None else torque, 0.0, plan.tf)
+        peak = max_abs(torque, 0.0, plan.tf)
         out["torque_nm"] = float(np.max(peak / np.asarray(limits.torque_nm)))
+    if limits.motors is not None:  # max (|tau| + s |omega|) / T, refined on the plan
+        n_a = plan.arm.n_motors
+        peak = line_peaks(limits.motors, torque, lambda t: plan.q(t, 1)[:, :n_a], 0.0, plan.tf)
+        out["motors"] = float(np.max(peak / limits.line_torque_nm))
     if limits.speed_rad_s is not None:
         speed = max_abs(lambda t: plan.q(t, 1), 0.0, plan.tf)
         out["speed_rad_s"] = float(np.max(speed / np.asarray(limits.speed_rad_s)))
@@ -61,7 +66,8 @@ def usage(plan, limits: Limits, torque=None) -> dict:
         passive = max_abs(lambda t: plan.q(t)[:, plan.arm.n_motors:], 0.0, plan.tf)
         out["passive_range_rad"] = float(np.max(passive / np.asarray(limits.passive_range_rad)))
     if not out:
-        raise FlatarmError("minimum time needs a torque, speed or passive-range limit (--torque-limit or [limits])")
+        raise FlatarmError("minimum time needs a torque, speed or passive-range limit, or motor lines (--torque-limit "
+                           "or [limits])")
     return out
 
 
@@ -110,7 +116,7 @@ def _limit_rows(planner, scenario, limits: Limits, t: np.ndarray, w0: np.ndarray
     need_angles = scenario.gravity_m_s2 or limits.passive_range_rad is not None
     joints = [planner.joint_row(j, t, 0, series=True) for j in range(n)] if need_angles else None
     rows, consts = [], []
-    if limits.torque_nm is not None:  # tau_i = sum over links l >= i of J_l theta_l''
+    if limits.torque_nm is not None or limits.motors is not None:  # tau_i = sum over links l >= i of J_l theta_l''
         acc = [planner.link_row(link, t, 2, series=True) for link in range(n)]
         R = np.cumsum(np.stack([a[0] * J for a, J in zip(acc, arm.link_inertias)], 1)[:, ::-1], axis=1)[:, ::-1]
         c = np.cumsum(np.stack([a[1] * J for a, J in zip(acc, arm.link_inertias)], 1)[:, ::-1], axis=1)[:, ::-1]
@@ -119,10 +125,18 @@ def _limit_rows(planner, scenario, limits: Limits, t: np.ndarray, w0: np.ndarray
             gr, gc = _gravity_rows(scenario, np.stack([j[0] for j in joints], 1), np.stack([j[1] for j in joints], 1),
                                    w0)
             R, c = R + gr, c + gc
+    if limits.torque_nm is not None:
         limit = np.asarray(limits.torque_nm)
         rows.append(R / limit[:, None]), consts.append(c / limit)
-    if limits.speed_rad_s is not None:
+    if limits.speed_rad_s is not None or limits.motors is not None:
         speed = [planner.joint_row(j, t, 1, series=True) for j in range(n)]
+    if limits.motors is not None:  # the four lines +-tau +- s omega <= T as |tau + s omega| / T and |tau - s omega| / T
+        T, slope = limits.line_torque_nm, limits.line_slope_nm_s_per_rad
+        S = np.stack([s[0] for s in speed[:n_a]], 1) * slope[:, None]  # (N, n_motors, size): s omega
+        d = np.stack([s[1] for s in speed[:n_a]], 1) * slope
+        rows += [(R + S) / T[:, None], (R - S) / T[:, None]]
+        consts += [(c + d) / T, (c - d) / T]
+    if limits.speed_rad_s is not None:
         limit = np.broadcast_to(np.asarray(limits.speed_rad_s), (n,))
         rows.append(np.stack([s[0] for s in speed], 1) / limit[:, None])
         consts.append(np.stack([s[1] for s in speed], 1) / limit)
@@ -141,6 +155,9 @@ def _quantities(plan, scenario, limits: Limits):
         parts = []
         if limits.torque_nm is not None:
             parts.append(torque(t) / np.asarray(limits.torque_nm))
+        if limits.motors is not None:
+            tau, s_omega = torque(t), plan.q(t, 1)[:, :plan.arm.n_motors] * limits.line_slope_nm_s_per_rad
+            parts += [(tau + s_omega) / limits.line_torque_nm, (tau - s_omega) / limits.line_torque_nm]
         if limits.speed_rad_s is not None:
             parts.append(plan.q(t, 1) / np.asarray(limits.speed_rad_s))
         if limits.passive_range_rad is not None:
