@@ -338,3 +338,66 @@ def test_the_energy_objective_scales_as_the_evaluated_energy(paper):
                                               area=False).summary()["energy_j"]))
     c = Candidate(ratio, np.inf, 1.0, (1.0, 1.0), 1.0, energy(paper.tf), np.nan, (1.0, 1.0), ())
     assert objective_value(c, 0.45, paper.tf, "energy", None) == pytest.approx(energy(0.45), rel=1e-9)
+
+
+# ---------------------------------------------------------------------------
+# issue 22: DC motor lines |tau| + s |omega| <= T in the design search, scaled with tf at fixed tf / T
+
+from flatarm.limits import MotorLine  # noqa: E402
+
+#: Motors for the paper-cell: T = 1.0 N m, W = 36 rad/s at joint 1; T = 0.3 N m, W = 50 rad/s at joint 2 (the
+#: designs drive joint 2 at 28 to 29 rad/s: its line, not its stall, binds: the shortest design takes 0.5748 s,
+#: 0.5064 s with the stalls alone as torque limits).
+CELL_LINES = (MotorLine(0.04, 900.0, 25.0), MotorLine(0.01, 1500.0, 30.0))
+
+
+def dense_line_usage(scenario, lines=CELL_LINES):
+    """Dense (|tau| + s |omega|) / T of each motor (n_motors,) on the scenario's plan, gravity's torque included."""
+    from flatarm.gravity import compensated_torque
+
+    plan = scenario.plan()
+    t = np.linspace(0.0, scenario.tf, DENSE)
+    tau = compensated_torque(plan, scenario.arm.links, scenario.gravity_m_s2)(t) if scenario.gravity_m_s2 else \
+        plan.torque(t)
+    s = np.array([m.slope_nm_s_per_rad for m in lines])
+    T = np.array([m.load_stall_torque_nm for m in lines])
+    return ((np.abs(tau) + s * np.abs(plan.q(t, 1)[:, :len(lines)])) / T).max(axis=0)
+
+
+@pytest.mark.parametrize("plane", ["horizontal", "vertical"])
+def test_motor_line_use_of_a_ratio_at_any_motion_time(cell, vertical_cell, plane):
+    """At fixed tf / T the line's use at tf comes from the plan at tf_ref: torques (tf_ref / tf)^2 (plus gravity's),
+    speeds tf_ref / tf; checked against the plan made at tf itself, densely sampled."""
+    from flatarm.design import MotorLines, at_ratio
+
+    s = cell if plane == "horizontal" else vertical_cell
+    lines = MotorLines(at_ratio(s, 1.1, 0.6).plan(), CELL_LINES, s.arm.links, s.gravity_m_s2)
+    for tf in (0.45, 0.6, 0.8):
+        dense = dense_line_usage(at_ratio(s, 1.1, tf), CELL_LINES).max()
+        assert lines.usage((0.6 / tf) ** 2) == pytest.approx(dense, rel=1e-9)
+
+
+def test_shortest_design_within_motor_lines_puts_a_motor_on_its_line(cell):
+    lined = replace(cell, limits=Limits(motors=CELL_LINES, clearance_m=0.005))
+    d = design_search(lined, objective="tf", workers=1)
+    usage = dense_line_usage(d.scenario)
+    assert usage.max() == pytest.approx(1.0, rel=AT_LIMIT_RTOL) and usage.max() <= 1 + 1e-9  # measured tf 0.57476 s
+    assert d.summary["limits_ok"] and min(d.summary["motor_line_margin_nm"]) == pytest.approx(0.0, abs=1e-8)
+    peak = np.abs(d.scenario.plan().torque(np.linspace(0.0, d.scenario.tf, DENSE))).max(axis=0)
+    assert peak[1] < 0.8 * CELL_LINES[1].load_stall_torque_nm  # the line binds at speed, far from the stall
+    assert independent_clearance(d.scenario) >= 0.005 - 1e-6 and d.scenario.tf < cell.tf
+
+
+def test_shortest_vertical_design_within_motor_lines_counts_gravity(vertical_cell):
+    lined = replace(vertical_cell, limits=Limits(motors=CELL_LINES, clearance_m=0.005))
+    d = design_search(lined, objective="tf", workers=1, points=SHORT_SCAN)
+    usage = dense_line_usage(d.scenario)  # gravity-compensated torques: motor 1 is on its line (measured 0.53617 s)
+    assert usage.max() == pytest.approx(1.0, rel=AT_LIMIT_RTOL) and usage.max() <= 1 + 1e-9
+    assert d.summary["limits_ok"] and independent_clearance(d.scenario) >= 0.005 - 1e-6
+
+
+def test_motor_lines_no_motion_in_the_cell_meets_are_the_blocking_constraint(cell):
+    weak = (MotorLine(0.02, 600.0, 25.0), MotorLine(0.005, 800.0, 30.0))  # T = 0.5, 0.15 N m; W = 24, 26.7 rad/s
+    with pytest.raises(InfeasibleDesign, match=r"not evaluated: its plan at the longest tf already breaks a limit\), "
+                                               r"blocked by motors \(short by"):
+        design_search(replace(cell, limits=Limits(motors=weak, clearance_m=0.005)), workers=1)

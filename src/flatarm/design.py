@@ -24,8 +24,8 @@ the horizontal twin, whose motion is the vertical arm's when the flatness mass
 conditions hold (the search needs them), and verifies the real vertical arm.
 
 A ratio is not evaluated (the scan's work is bounded) when its plan at
-``tf_max`` already breaks a limit no shorter motion can meet: torque (without
-gravity) or speed above the limit, or the passive swing above the passive
+``tf_max`` already breaks a limit no shorter motion can meet: torque or a DC
+motor line (without gravity), or speed above the limit, or the passive swing above the passive
 range; without ``[limits] passive_range_rad`` the design admits a swing of
 at most :data:`MAX_PASSIVE_SWING_RAD`.  Contact with an obstacle is never
 feasible, with or without a clearance limit.
@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .design_scaling import (MAX_PASSIVE_SWING_RAD, Candidate, MotorTorques, at_ratio, score,
+from .design_scaling import (MAX_PASSIVE_SWING_RAD, Candidate, MotorLines, MotorTorques, at_ratio, score,
                              shortest_tf)
 from .errors import FlatarmError
 
@@ -99,12 +99,22 @@ def _search_scenario(base):
     return replace(base, gravity_m_s2=0.0)
 
 
+def _drives(plan, limits, base) -> dict:
+    """What a Candidate keeps of its plan at ``tf_ref`` for other motion times: gravity's torques (vertical plane,
+    ``motors``) and the use of the DC motor lines (``lines``), each None when not needed."""
+    g, links = base.gravity_m_s2, base.arm.links
+    return {"motors": MotorTorques(plan, links, g) if g else None,
+            "lines": MotorLines(plan, limits.motors, links, g) if limits.motors is not None else None}
+
+
 def _screen(search, ratio: float, tf_ref: float, limits, base, via: tuple = ()):
     """The plan of one ratio at ``tf_ref`` and, when it already breaks a limit no shorter motion meets, a Candidate
-    with its sampled peaks (``evaluated=False``); else None.  Returns (plan, screened Candidate or None, motors)."""
+    with its sampled peaks (``evaluated=False``); else None.  Returns (plan, screened Candidate or None, drives:
+    :func:`_drives`)."""
     scenario = with_vias(at_ratio(search, ratio, tf_ref), tf_ref, via)
     plan = scenario.plan()
-    motors = MotorTorques(plan, base.arm.links, base.gravity_m_s2) if base.gravity_m_s2 else None
+    drives = _drives(plan, limits, base)
+    motors = drives["motors"]
     t = np.linspace(0.0, tf_ref, SCREEN_SAMPLES)
     n_a = plan.arm.n_motors
     swing = float(np.abs(plan.q(t)[:, n_a:]).max())
@@ -114,9 +124,11 @@ def _screen(search, ratio: float, tf_ref: float, limits, base, via: tuple = ()):
         over |= bool(np.any(torque > np.asarray(limits.torque_nm) * (1 + 1e-9)))
     if limits.speed_rad_s is not None:
         over |= bool(np.any(speed > np.asarray(limits.speed_rad_s) * (1 + 1e-9)))
+    if drives["lines"] is not None and motors is None:  # without gravity a line's use only grows as tf shrinks
+        over |= drives["lines"].usage(1.0) > 1 + 1e-9
     screened = Candidate(ratio, math.nan, swing, tuple(torque), math.nan, math.nan, math.nan, tuple(speed), via,
-                         evaluated=False, motors=motors) if over else None
-    return plan, screened, motors
+                         evaluated=False, **drives) if over else None
+    return plan, screened, drives
 
 
 def _scan(search, ratios, tf_ref: float, obstacles, objective: str, workers, scheduler, out: Path | None):
@@ -164,7 +176,7 @@ def _candidate(search, ratio: float, tf_ref: float, obstacles, objective: str, l
     """One ratio (and via points) evaluated directly (the refinement's evaluations), unless its plan screens it out."""
     from .evaluate import evaluate
 
-    plan, screened, motors = _screen(search, ratio, tf_ref, limits, base, via)
+    plan, screened, drives = _screen(search, ratio, tf_ref, limits, base, via)
     if screened is not None:
         return screened
     s = with_vias(at_ratio(search, ratio, tf_ref), tf_ref, via)
@@ -173,7 +185,7 @@ def _candidate(search, ratio: float, tf_ref: float, obstacles, objective: str, l
     return Candidate(ratio, sm["min_clearance_m"] if obstacles else math.inf, sm["max_abs_passive_rad"],
                      tuple(sm["peak_torque_nm"]), sm["torque_cost"], float(np.sum(sm["energy_j"])),
                      sm.get("swept_area_m2", math.nan), tuple(sm["peak_speed_rad_s"]), via,
-                     collision=bool(sm.get("collision", False)), motors=motors)
+                     collision=bool(sm.get("collision", False)), **drives)
 
 
 def check_end_poses(scenario, obstacles, clearance: float) -> None:
@@ -270,15 +282,16 @@ def _via_search(search, start: Candidate, via_count: int, tf_ref, score_of, cand
 
 
 def _screen_all(search, ratios, tf_ref: float, limits, base):
-    """The ratios worth evaluating, the screened-out Candidates, the refused ratios' messages, gravity's torques.
+    """The ratios worth evaluating, the screened-out Candidates, the refused ratios' messages, their drives (gravity's
+    torques, the motor lines: :func:`_drives`).
 
     A screened ratio next to one worth evaluating is evaluated too: the first
     ratio past a limit tells the rescue where the feasible window ends.
     """
-    planned, failures, motors = [], [], {}
+    planned, failures, drives = [], [], {}
     for r in map(float, ratios):
         try:
-            _, dropped, motors[r] = _screen(search, r, tf_ref, limits, base)
+            _, dropped, drives[r] = _screen(search, r, tf_ref, limits, base)
         except FlatarmError as exc:  # a ratio the planner refuses: its spring out of range, an order tf cannot hold
             failures.append(f"r = {r:.4g}: {exc}")
             continue
@@ -286,16 +299,16 @@ def _screen_all(search, ratios, tf_ref: float, limits, base):
     keep = [d is None for _, d in planned]
     keep = [k or any(keep[j] for j in (i - 1, i + 1) if 0 <= j < len(keep)) for i, k in enumerate(keep)]
     kept = np.array([r for (r, _), k in zip(planned, keep) if k])
-    return kept, [d for (_, d), k in zip(planned, keep) if not k], failures, motors
+    return kept, [d for (_, d), k in zip(planned, keep) if not k], failures, drives
 
 
 def _scanned(search, base, points: int, tf_ref: float, obstacles, objective: str, score_of, executor):
     """The scan's evaluated Candidates and every ratio's (Candidate, score), in ratio order (screened ones too:
     not evaluated, their plan breaking a limit, so a refinement between them and the evaluated ones stays bounded)."""
     limits = base.limits
-    kept, screened, failures, motors = _screen_all(search, np.geomspace(*RATIO_RANGE, points), tf_ref, limits, base)
+    kept, screened, failures, drives = _screen_all(search, np.geomspace(*RATIO_RANGE, points), tf_ref, limits, base)
     cands, failed = _scan(search, kept, tf_ref, obstacles, objective, *executor) if kept.size else ([], [])
-    cands = [replace(c, motors=motors[c.ratio]) for c in cands]
+    cands = [replace(c, **drives[c.ratio]) for c in cands]
     refused = failures + failed
     if not cands and not screened:
         raise InfeasibleDesign(f"no ratio r = tf / T in [{RATIO_RANGE[0]:g}, {RATIO_RANGE[1]:g}] can be planned and "
@@ -368,9 +381,9 @@ def design_search(base, *, objective: str = "torque_cost", obstacles=None, tf_ra
     tf_range = tuple(float(x) for x in (tf_range or (base.tf / 2, base.tf)))
     if not (0 < tf_range[0] <= tf_range[1] and math.isfinite(tf_range[1])):
         raise FlatarmError(f"tf range = {list(tf_range)} s must be 0 < low <= high")
-    if objective == "tf" and limits.torque_nm is None and limits.speed_rad_s is None:
-        raise FlatarmError("objective 'tf' needs torque or speed limits ([limits] torque_nm, speed_rad_s): without "
-                           "them any tf is possible")
+    if objective == "tf" and all(x is None for x in (limits.torque_nm, limits.motors, limits.speed_rad_s)):
+        raise FlatarmError("objective 'tf' needs torque or speed limits, or motor lines ([limits] torque_nm, "
+                           "speed_rad_s, motors): without them any tf is possible")
     search = _search_scenario(base)
     check_end_poses(base, obstacles, limits.clearance_m or 0.0)
     tf_ref = tf_range[1]
@@ -403,7 +416,7 @@ def _front(scored, tf_ref: float, limits, tf_range) -> list[dict]:
     from .design_scaling import peak_torque_at, time_window
 
     rows = []
-    limited = limits.torque_nm is not None or limits.speed_rad_s is not None
+    limited = any(x is not None for x in (limits.torque_nm, limits.motors, limits.speed_rad_s))
     for c, (feasible, _, _, _) in scored:
         at_max = peak_torque_at(c, tf_range[1], tf_ref)
         if c.motors is None:
@@ -466,7 +479,7 @@ def _verified(design, obstacles, objective: str, value: float, evaluations: int)
     # the evaluation's merit is of the torques its motion's motors apply: gravity's included in a vertical plane
     with_gravity = {"gravity_m_s2": design.gravity_m_s2} if design.gravity_m_s2 else {}
     work = margins(design.limits, peak_torque_nm=ev.merit.peak_torque, peak_speed_rad_s=ev.peak_speed,
-                   max_passive_rad=ev.merit.max_abs_passive, min_clearance_m=clearance)
+                   max_passive_rad=ev.merit.max_abs_passive, min_clearance_m=clearance, line_peak_nm=ev.line_peak)
     if sm.get("collision") or (obstacles and not clearance > 0) or not work["limits_ok"]:
         raise FlatarmError(f"the design found (tf = {design.tf:.6g} s) fails its verification: clearance "
                            f"{sm.get('min_clearance_m', math.nan):.6g} m (dense {dense:.6g} m), limits_ok = "
@@ -474,6 +487,7 @@ def _verified(design, obstacles, objective: str, value: float, evaluations: int)
     keys = ("tf_s", "stiffness_nm_per_rad", "natural_period_s", "damping_nm_s_per_rad", "min_clearance_m",
             "peak_torque_nm", "peak_speed_rad_s", "torque_cost", "energy_j", "swept_area_m2", "swept_area_rel_error")
     out = {"feasible": True, **{k: sm[k] for k in keys if k in sm}, **with_gravity, "limits_ok": work["limits_ok"],
+           **{k: work[k] for k in ("motor_line_margin_nm",) if k in work},
            "dense_clearance_m": dense, "via": [], "objective": {"name": objective, "value": value},
            "evaluations": evaluations}
     return ev, with_legacy_keys(out)

@@ -9,6 +9,10 @@ In a vertical plane gravity's torque does not scale: the motors' torques are
 whose peak is convex in ``s``; the motion times within the torque limit are
 then one interval, its ends found by bisection on the continuous peak, and
 the objectives are computed from those torques and minimised over it.
+A DC motor line ties torque and speed, ``|tau| + k |omega| <= T``: its use
+at tf is ``max_u (|s tau + G| + k sqrt(s) |omega|) / T`` (:class:`MotorLines`),
+refined on the plan, and its window of motion times is intersected with the
+others'.
 """
 
 from __future__ import annotations
@@ -25,6 +29,9 @@ MAX_PASSIVE_SWING_RAD = 2 * math.pi
 TORQUE_TARGET = 1 - 1e-9
 #: Probe points of the continuous torque peaks with gravity (refined at every turning point, as extrema.max_abs).
 TORQUE_PROBE = 2049
+#: Motion times over the tf range on which a ratio's motor-line window is first looked for (then bisected): with
+#: gravity the usage need not be monotone in tf (inertia and gravity can cancel), so the feasible run is read off it.
+LINE_GRID = 17
 
 
 class MotorTorques:
@@ -97,6 +104,90 @@ class MotorTorques:
         return (tf_ref / math.sqrt(s_b), tf_ref / math.sqrt(s_a)), least
 
 
+class MotorLines:
+    """How much of its DC motor lines one ratio ``r = tf / T`` uses at every motion time.
+
+    At fixed ``r`` the motion in ``u = t / tf`` does not depend on tf: with
+    ``s = (tf_ref / tf)^2`` the motors' torques are ``s tau_ref(u) + G(q(u))``
+    (G: gravity's, in a vertical plane; else 0) and their speeds
+    ``sqrt(s) omega_ref(u)``, so the line's usage at tf is
+    ``max_u (|s tau_ref + G| + k sqrt(s) |omega_ref|) / T`` (k: the line's slope
+    ``T / W``), refined at every turning point on the plan itself.  Without
+    gravity it grows with s (both terms do), so the motion times within the
+    lines are those from one shortest tf up; with gravity its window is found
+    on a grid of motion times and its ends bisected.
+
+    Parameters
+    ----------
+    plan : Plan
+        The ratio's plan at ``tf_ref``.
+    lines : sequence of MotorLine
+        One per motor (:class:`flatarm.limits.MotorLine`).
+    links, g
+        Those of :func:`flatarm.gravity.compensated_torque` (``g = 0``: a horizontal plane).
+    """
+
+    def __init__(self, plan, lines, links=(), g: float = 0.0, probe: int = TORQUE_PROBE):
+        self.plan, self.links, self.g, self.n_a = plan, tuple(links), float(g), plan.arm.n_motors
+        self.T = np.array([m.load_stall_torque_nm for m in lines])
+        self.slope = np.array([m.slope_nm_s_per_rad for m in lines])
+        self.t = np.linspace(0.0, plan.tf, probe)
+        self._parts = self._split(self.t)
+        self._windows: dict = {}
+
+    def _split(self, t):
+        """Inertial torque, gravity's torque and k omega of each motor at the plan's times ``t``, (N, n_motors) each."""
+        from .gravity import gravity_torque
+
+        gravity = (gravity_torque(self.links, self.plan.q(t), self.g)[:, :self.n_a] if self.g else
+                   np.zeros((t.size, self.n_a)))
+        return self.plan.torque(t), gravity, self.slope * self.plan.q(t, 1)[:, :self.n_a]
+
+    def usage(self, scale: float) -> float:
+        """``max (|tau| + k |omega|) / T`` over the motors and the continuous motion at ``s = scale``."""
+        from .extrema import local_extrema
+
+        def both(parts):  # |a| + |b| = max(|a + b|, |a - b|), each refined as a smooth function
+            tau, speed = scale * parts[0] + parts[1], math.sqrt(scale) * parts[2]
+            return np.hstack([(tau + speed) / self.T, (tau - speed) / self.T])
+
+        y = both(self._parts)
+        _, _, values = local_extrema(lambda t: both(self._split(t)), self.t, y)
+        return float(max(np.abs(y).max(), np.abs(values).max(initial=0.0)))
+
+    def window(self, tf_ref: float, tf_range) -> tuple[tuple[float, float] | None, float]:
+        """(shortest, longest) motion time in ``tf_range`` within the lines (or None), and the least usage there.
+
+        The scales of a grid over ``tf_range`` (:data:`LINE_GRID`), the run of
+        those within the lines that holds the longest such tf, its ends bisected.
+        """
+        key = (float(tf_ref), tuple(map(float, tf_range)))
+        if key not in self._windows:
+            s_lo, s_hi = (tf_ref / tf_range[1]) ** 2, (tf_ref / tf_range[0]) ** 2
+            grid = np.geomspace(s_lo, s_hi, LINE_GRID if s_hi > s_lo else 1)
+            use = [self.usage(s) for s in grid]
+            ok = [u <= TORQUE_TARGET for u in use]
+            if True not in ok:
+                self._windows[key] = None, min(use)
+            else:
+                a = ok.index(True)
+                b = a + (ok[a:] + [False]).index(False) - 1
+                s_a = grid[a] if a == 0 else _edge(self.usage, grid[a], grid[a - 1])
+                s_b = grid[b] if b == grid.size - 1 else _edge(self.usage, grid[b], grid[b + 1])
+                self._windows[key] = (tf_ref / math.sqrt(s_b), tf_ref / math.sqrt(s_a)), min(use)
+        return self._windows[key]
+
+    def shortest(self, tf_ref: float) -> float:
+        """Without gravity: the shortest tf (s) within the lines (the usage grows with ``s``, so it is one edge)."""
+        outside = 1.0
+        while self.usage(outside) <= TORQUE_TARGET:
+            outside *= 4.0
+        inside = outside / 4.0
+        while self.usage(inside) > TORQUE_TARGET:
+            inside /= 4.0
+        return tf_ref / math.sqrt(_edge(self.usage, inside, outside))
+
+
 def _edge(usage, inside: float, outside: float, rtol: float = 1e-10) -> float:
     """The end of the interval ``usage <= TORQUE_TARGET`` between ``inside`` (in it) and ``outside``: its inner side."""
     while abs(outside - inside) > rtol * max(inside, outside):
@@ -114,6 +205,7 @@ class Candidate:
     time; the torques scale as ``(tf_ref / tf)^2`` to any other motion time,
     the speeds as ``tf_ref / tf``.  ``collision``: a link touches an obstacle.
     ``motors``: the torques with gravity (vertical plane), which do not scale.
+    ``lines``: the use of the DC motor lines at any motion time (``[limits] motors``).
     ``evaluated`` is False for a ratio screened out on its plan alone (its
     peaks then are the plan's sampled ones, its clearance NaN).
     """
@@ -130,6 +222,7 @@ class Candidate:
     collision: bool = False
     evaluated: bool = True
     motors: MotorTorques | None = field(default=None, compare=False, repr=False)
+    lines: MotorLines | None = field(default=None, compare=False, repr=False)
 
 
 def at_ratio(scenario, ratio: float, tf: float):
@@ -152,18 +245,21 @@ def peak_torque_at(c: Candidate, tf: float, tf_ref: float) -> np.ndarray:
 
 
 def shortest_tf(candidate: Candidate, tf_ref: float, limits) -> float:
-    """Shortest tf the torque and speed limits allow at this ratio (torques scale as tf^-2, speeds as tf^-1)."""
+    """Shortest tf the torque, speed and motor-line limits allow at this ratio (torques scale as tf^-2, speeds as
+    tf^-1), without gravity."""
     tf = 0.0
     if limits.torque_nm is not None:
         tf = tf_ref * math.sqrt(np.max(np.asarray(candidate.peak_torque) / np.asarray(limits.torque_nm)))
     if limits.speed_rad_s is not None:
         tf = max(tf, tf_ref * float(np.max(np.asarray(candidate.peak_speed) / np.asarray(limits.speed_rad_s))))
+    if limits.motors is not None and candidate.lines is not None:
+        tf = max(tf, candidate.lines.shortest(tf_ref))
     return tf * (1 + 1e-9)  # a hair above the exact limit: rounding never puts the verified design over it
 
 
 def time_window(c: Candidate, tf_ref: float, limits, tf_range) -> tuple[tuple[float, float] | None, dict]:
-    """(shortest, longest) tf in ``tf_range`` the torque and speed limits allow at this ratio (or None), and the
-    shortfall of each limit (relative, 0 when met; the torque's at the times the speed allows, if any)."""
+    """(shortest, longest) tf in ``tf_range`` the torque, speed and motor-line limits allow at this ratio (or None),
+    and the shortfall of each limit (relative, 0 when met; the torque's at the times the speed allows, if any)."""
     lo, hi = tf_range
     out, blocked = {}, False
     if limits.speed_rad_s is not None:  # speeds scale as 1 / tf, gravity or not
@@ -179,6 +275,10 @@ def time_window(c: Candidate, tf_ref: float, limits, tf_range) -> tuple[tuple[fl
         usage = float(np.max(np.asarray(c.peak_torque) / np.asarray(limits.torque_nm)))  # at tf_ref
         out["torque_nm"] = max(0.0, usage * (tf_ref / hi) ** 2 - 1.0)
         lo = max(lo, tf_ref * math.sqrt(usage) * (1 + 1e-9))  # a hair above the exact limit, as shortest_tf
+    if limits.motors is not None and c.lines is not None:  # torques and speeds together: the lines' own window
+        window, least = c.lines.window(tf_ref, tf_range)
+        out["motors"] = max(0.0, least - 1.0)
+        lo, hi = (max(lo, window[0]), min(hi, window[1])) if window else (math.inf, hi)
     fits = not blocked and lo <= hi * (1 + 1e-12)
     return ((lo, max(lo, hi)) if fits else None), out
 
