@@ -159,21 +159,21 @@ class Limits:
     ----------
     torque_nm : tuple of float, optional
         Largest abs(torque) of each motor (one value: every motor) (N m).
-    motors : tuple of MotorLine, optional
-        Each motor's DC line and gear, one per motor (mappings of the three fields are read as MotorLines).
     speed_rad_s : tuple of float, optional
         Largest abs(joint speed) of each joint (one value: every joint) (rad/s).
     passive_range_rad : tuple of float, optional
         Largest abs(deflection) of each passive joint: the spring's linear range (rad).
     clearance_m : float, optional
         Smallest distance the links may come to an obstacle (m); 0: no contact.
+    motors : tuple of MotorLine, optional
+        Each motor's DC line and gear, one per motor (mappings of the three fields are read as MotorLines).
     """
 
     torque_nm: tuple[float, ...] | None = None
-    motors: tuple[MotorLine, ...] | None = None
     speed_rad_s: tuple[float, ...] | None = None
     passive_range_rad: tuple[float, ...] | None = None
     clearance_m: float | None = None
+    motors: tuple[MotorLine, ...] | None = None  # last: earlier positional calls keep their meaning
 
     def __post_init__(self) -> None:
         for name in ("torque_nm", "speed_rad_s", "passive_range_rad"):
