@@ -375,6 +375,9 @@ def test_motor_line_use_of_a_ratio_at_any_motion_time(cell, vertical_cell, plane
     for tf in (0.45, 0.6, 0.8):
         dense = dense_line_usage(at_ratio(s, 1.1, tf), CELL_LINES).max()
         assert lines.usage((0.6 / tf) ** 2) == pytest.approx(dense, rel=1e-9)
+    if plane == "horizontal":  # the shortest tf within the lines: the plan made there touches them
+        shortest = lines.shortest(0.6)
+        assert dense_line_usage(at_ratio(s, 1.1, shortest), CELL_LINES).max() == pytest.approx(1.0, rel=AT_LIMIT_RTOL)
 
 
 def test_shortest_design_within_motor_lines_puts_a_motor_on_its_line(cell):

@@ -178,12 +178,17 @@ class MotorLines:
         return self._windows[key]
 
     def shortest(self, tf_ref: float) -> float:
-        """Without gravity: the shortest tf (s) within the lines (the usage grows with ``s``, so it is one edge)."""
+        """Without gravity: the shortest tf (s) within the lines (the usage grows with ``s``, so it is one edge);
+        0 for a motion that uses nothing of them up to ``s = 4^40`` (it does not move its motors)."""
         outside = 1.0
-        while self.usage(outside) <= TORQUE_TARGET:
+        for _ in range(40):
+            if self.usage(outside) > TORQUE_TARGET:
+                break
             outside *= 4.0
+        else:
+            return 0.0
         inside = outside / 4.0
-        while self.usage(inside) > TORQUE_TARGET:
+        while self.usage(inside) > TORQUE_TARGET:  # ends: without gravity the usage falls to 0 with s
             inside /= 4.0
         return tf_ref / math.sqrt(_edge(self.usage, inside, outside))
 
