@@ -13,11 +13,11 @@ import warnings
 
 from ..errors import FlatarmError
 from ..executors import WorkerLostError
-from . import bench, design, robustness, simulate, studies
+from . import bench, design, models, robustness, simulate, studies
 from .common import Parser
 
 #: Modules registering sub-commands, in the order of ``flatarm --help``.
-COMMANDS = (simulate, design, robustness, studies, bench)
+COMMANDS = (simulate, design, robustness, studies, bench, models)
 
 
 def build_parser() -> Parser:
