@@ -13,6 +13,7 @@ from flatarm.cli import main  # noqa: E402
 from flatarm.engines import mujoco_replay  # noqa: E402
 from flatarm.engines.mujoco_replay import replay  # noqa: E402
 from flatarm.errors import FlatarmError  # noqa: E402
+from flatarm.gravity import STANDARD_GRAVITY  # noqa: E402
 from flatarm.limits import Limits  # noqa: E402
 from flatarm.model import Arm  # noqa: E402
 from flatarm.scenario import Scenario  # noqa: E402
@@ -55,10 +56,15 @@ def test_four_link_arm_with_two_passive_joints_replays_within_1e_9():
     assert np.abs(result.q_flatarm[:, 2:]).max() > 1e-2  # both passive joints move
 
 
-def test_balanced_vertical_arm_replays_within_1e_9(vertical_paper):
-    result = replay(vertical_paper, t_after=0.5)
-    assert result.max_joint_difference_rad <= REPLAY_RAD
+@pytest.mark.parametrize("damping_model", ["exact", "paper"])
+def test_balanced_vertical_arm_replays_within_1e_9(vertical_paper, damping_model):
+    """Also the paper's damping model, whose residual swing after tf moves the passive joint under gravity: with two
+    motors joint 1 does not feel it, so the compensated torques stay exact and the closed form is the reference."""
+    result = replay(vertical_paper.with_changes(damping_model=damping_model), t_after=0.5)
+    assert result.max_joint_difference_rad <= REPLAY_RAD and result.reference == "closed-form"
     assert result.summary()["mujoco_options"]["gravity"] == [0.0, -vertical_paper.gravity_m_s2, 0.0]
+    if damping_model == "paper":
+        assert np.abs(result.q_mujoco[result.t > vertical_paper.tf, 2]).max() > 1e-4  # it does swing
 
 
 def test_torques_held_over_each_step_miss_by_far_more():
@@ -131,6 +137,39 @@ def test_a_torque_limit_the_plan_exceeds_is_reported():
 def test_what_the_replay_cannot_honour_is_refused(change, options, match):
     with pytest.raises(FlatarmError, match=match):
         replay(replace(load_preset("prototype"), **change), **options)
+
+
+def one_motor_vertical():
+    """A one-motor arm in a vertical plane: Table 1's links 2 and 3, the first without its counterbalance (its
+    centre off joint 1, so gravity loads the motor), the second balanced."""
+    from ..conftest import balanced_table1_links
+
+    links = balanced_table1_links()[1:]
+    links[0] = replace(links[0], counterbalance_mass=0.0)
+    arm = Arm.from_links(links, 2.6e-3, damping_ratio=0.03, name="one-motor")
+    return replace(load_preset("prototype"), arm=arm, gravity_m_s2=STANDARD_GRAVITY)
+
+
+@pytest.mark.parametrize("damping_model, reference", [("exact", "closed-form"), ("paper", "vertical-torque")])
+def test_one_motor_arm_in_a_vertical_plane(damping_model, reference):
+    """With one motor the passive spring acts on joint 1, which gravity loads: the paper model's residual then moves
+    the motor off the plan, gravity's torque differs from the compensation, and the closed form is not the arm's
+    motion (1e-2 rad off); the vertical motion's own is the reference."""
+    from flatarm.dynamics import ClosedFormMotion
+
+    scenario = one_motor_vertical().with_changes(damping_model=damping_model)
+    result = replay(scenario, t_after=1.0)
+    assert result.reference == reference and result.max_joint_difference_rad <= REPLAY_RAD
+    closed_form_off = np.abs(result.q_mujoco - ClosedFormMotion(scenario.plan()).q(result.t)).max()
+    assert closed_form_off > 1e-3 if damping_model == "paper" else closed_form_off <= REPLAY_RAD
+
+
+def test_coulomb_friction_in_a_vertical_plane_is_compared_with_the_exact_vertical_motion(vertical_paper):
+    scenario = replace(vertical_paper, joint_torques=(("coulomb_friction", (("torque_nm", 2e-4),)),))
+    s = replay(scenario, t_after=2.0).summary()
+    assert s["reference"] == "vertical-torque" and s["final_passive_dq_flatarm_rad_s"] == [0.0]
+    assert s["rest_flatarm_rad"] == s["final_passive_q_flatarm_rad"]  # no closed form of the rest under gravity
+    assert s["rest_difference_share_of_dead_band"][0] <= FRICTION_REST_SHARE
 
 
 def test_an_unbalanced_vertical_arm_is_refused(vertical_paper):

@@ -27,12 +27,16 @@ from ..errors import FlatarmError, check_nonnegative
 SETTLE_PERIODS = 3.0
 #: ...but no more than this many motion times.
 SETTLE_MAX_TF = 4.0
-#: Most MuJoCo steps a replay may take (a few seconds of MuJoCo): beyond, a shorter t_after or a larger timestep.
+#: Most MuJoCo steps a replay may take (about 10 s of MuJoCo at 20 us a step): beyond, a shorter t_after or a
+#: larger timestep.
 MAX_STEPS = 500_000
 #: Most comparison samples.
 MAX_SAMPLES = 1_000_000
 #: Comparison samples unless given.
 DEFAULT_SAMPLES = 2001
+#: Tolerances of the vertical motion's integration when it is the reference (no closed form): a hundredth of
+#: its defaults, so that it is not what limits the replay's 1e-9 rad.
+VERTICAL_RTOL, VERTICAL_ATOL = 1e-12, 1e-14
 #: Drives a replay takes: the torque-driven arm (a servo drive needs a position loop MuJoCo is not given).
 DRIVES = ("torque",)
 
@@ -179,21 +183,34 @@ def _grid(scenario, plan, t_after, samples, timestep) -> tuple[float, int, np.nd
     h = tf / during
     steps = during + math.ceil(t_after / h - 1e-9)
     if steps > MAX_STEPS:
+        shorter = f"a t_after below {MAX_STEPS * h - tf:.4g} s or " if MAX_STEPS * h > tf else ""
         raise FlatarmError(f"the replay needs {steps} MuJoCo steps of {h:.3g} s over {tf + t_after:.4g} s (at most "
-                           f"{MAX_STEPS}): a t_after below {MAX_STEPS * h - tf:.4g} s or a larger timestep")
+                           f"{MAX_STEPS}): {shorter}a larger timestep")
     at = np.unique(np.round(np.linspace(0, steps, samples)).astype(int))
     return steps * h - tf, steps, at, h
 
 
 def _reference(plan, scenario, friction: float, t_after: float):
-    """flatarm's motion: the closed form, or the exact stick-slip motion with Coulomb friction."""
+    """flatarm's motion: the closed form, or the exact stick-slip motion with Coulomb friction.
+
+    In a vertical plane gravity loads joint 1 alone, through ``theta_1 = q_1``, whose equation
+    ``J_1 theta_1'' = tau_1 - G_1 - tau_2`` holds no passive joint when joint 2 has a motor: the torques
+    compensated along the plan then move the arm exactly as the closed form does.  With one motor the spring
+    of joint 2 enters it, so a plan that does not end exactly (the paper's damping model) gets the vertical
+    motion's own (:class:`flatarm.gravity.VerticalMotion`).
+    """
     from ..dynamics import ClosedFormMotion
     from ..motions import make_motion
 
-    if not friction:
+    one_motor_inexact = plan.arm.n_motors == 1 and plan.damping_model != "exact"
+    if not friction and not (scenario.gravity_m_s2 and one_motor_inexact):
         return ClosedFormMotion(plan)
-    return make_motion(plan, "ode", joint_torques=scenario.torque_spec, t_after=t_after,
-                       gravity_m_s2=scenario.gravity_m_s2)
+    if scenario.gravity_m_s2:
+        from ..gravity import VerticalMotion
+
+        return VerticalMotion(plan, g=scenario.gravity_m_s2, joint_torques=scenario.torque_spec or None,
+                              t_after=t_after, rtol=VERTICAL_RTOL, atol=VERTICAL_ATOL)
+    return make_motion(plan, "ode", joint_torques=scenario.torque_spec, t_after=t_after)
 
 
 def _torque_table(plan, scenario, h: float, steps: int) -> np.ndarray:
@@ -267,7 +284,7 @@ def replay(scenario, *, t_after: float | None = None, samples: int = DEFAULT_SAM
         mujoco.set_mjcb_control(previous)
     nq = model.nq
     t, q_mujoco, dq_mujoco = states[:, 0], states[:, 1:1 + nq], states[:, 1 + nq:1 + nq + model.nv]
-    start = time.perf_counter()
+    start = time.perf_counter()  # flatarm's time: the plan anew, its motion, evaluated at MuJoCo's times
     reference = _reference(scenario.plan(), scenario, friction, t_after)
     q_flatarm, dq_flatarm = reference.state(t)
     flatarm_s = time.perf_counter() - start
@@ -279,7 +296,10 @@ def replay(scenario, *, t_after: float | None = None, samples: int = DEFAULT_SAM
         options.update(frictionloss_nm=friction, solreffriction=list(friction_solref(h)),
                        solimpfriction=list(FRICTION_SOLIMP), noslip_iterations=int(model.opt.noslip_iterations))
         dead_band = tuple(friction / k for k in arm.stiffness)
-        rest = tuple(rest_offsets(reference, friction))
+        if reference.method == "ode":  # the torque-driven horizontal arm: the exact stick-slip decay's rest angle
+            rest = tuple(rest_offsets(reference, friction))
+        else:  # no closed form under gravity: where the exact motion is at the end
+            rest = tuple(q_flatarm[-1, arm.n_motors:].tolist())
     return ReplayResult(scenario=scenario.name, t=t, q_flatarm=q_flatarm, q_mujoco=q_mujoco,
                         dq_flatarm_end=dq_flatarm[-1], dq_mujoco_end=dq_mujoco[-1], n_motors=arm.n_motors,
                         reference=reference.method, timestep=h, steps=steps, mujoco_options=options,

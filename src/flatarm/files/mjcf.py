@@ -62,8 +62,9 @@ STEPS_PER_PERIOD = 2000
 REPLAY_TOLERANCE_RAD = 1e-10
 #: MuJoCo's RK4 error on a plan (rad) over ``h^4 int_0^tf max_j |q_j^(6)| dt``: measured between 4e-5 and
 #: 5.2e-4 on the paper arm (tf 0.3-1.5 s, k 1e-3-1e-2 N m/rad, both damping models), the prototype, a 4-link arm
-#: with 2 passive joints (tf 0.8, 2 s) and the balanced vertical arm; twice the largest.
-RK4_ERROR_CONSTANT = 1e-3
+#: with 2 passive joints (tf 0.8, 2 s) and the balanced vertical arm; 7.3e-3 on a one-motor arm in a vertical
+#: plane, whose held torque after tf balances gravity only marginally (the error grows after tf); twice that.
+RK4_ERROR_CONSTANT = 1.5e-2
 #: Samples of the sixth derivative over [0, tf] for its integral (trapezoids; a polynomial of degree < 30).
 SIXTH_DERIVATIVE_SAMPLES = 2001
 #: Gravity (m/s^2) normal to the plane of a horizontal arm: it does no work on hinges about z.
