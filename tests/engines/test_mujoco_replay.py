@@ -164,6 +164,12 @@ def test_one_motor_arm_in_a_vertical_plane(damping_model, reference):
     assert closed_form_off > 1e-3 if damping_model == "paper" else closed_form_off <= REPLAY_RAD
 
 
+def test_the_default_step_holds_where_gravity_amplifies_the_error():
+    """Held against gravity after tf, the one-motor arm's error grows over the default span (tf + 3 periods): the
+    default step's error constant is set from this arm (1.2e-9 rad with the other arms' constant, 8.8e-11 now)."""
+    assert replay(one_motor_vertical()).max_joint_difference_rad <= REPLAY_RAD
+
+
 def test_coulomb_friction_in_a_vertical_plane_is_compared_with_the_exact_vertical_motion(vertical_paper):
     scenario = replace(vertical_paper, joint_torques=(("coulomb_friction", (("torque_nm", 2e-4),)),))
     s = replay(scenario, t_after=2.0).summary()
