@@ -13,12 +13,11 @@ import warnings
 
 from ..errors import FlatarmError
 from ..executors import WorkerLostError
-from . import bench, design, robustness, simulate, studies
-from . import exports
+from . import bench, design, exports, models, robustness, simulate, studies
 from .common import Parser
 
 #: Modules registering sub-commands, in the order of ``flatarm --help``.
-COMMANDS = (simulate, design, robustness, studies, bench, exports)
+COMMANDS = (simulate, design, robustness, studies, bench, models, exports)
 
 
 def build_parser() -> Parser:
