@@ -96,3 +96,20 @@ def test_damping_coefficient_has_the_damping_ratio_range(paper):
 
 def test_numerical_error_is_a_flatarm_error():
     assert issubclass(NumericalError, FlatarmError)
+
+
+def test_modal_back_substitution_is_the_scalar_one_for_every_mode_at_once():
+    from flatarm.closed_form import EPS, _back_substitution, _modal_back_substitution
+
+    rng = np.random.default_rng(3)
+    lam = np.array([-0.1 + 2.7j, -0.1 - 2.7j, -5.0 + 0j, 0.3 + 40j])
+    g = rng.normal(size=(4, 11)) + 1j * rng.normal(size=(4, 11))
+    P, bound, start = _modal_back_substitution(lam, g)
+    for j, lj in enumerate(lam):
+        poly, own = _back_substitution(np.array([[lj]]), g[j:j + 1])
+        np.testing.assert_allclose(P[j], poly[0], rtol=1e-14)
+        assert start[j] == pytest.approx(np.sum(poly[0] * (-1.0) ** np.arange(11)), rel=1e-14)
+        assert bound[j] == pytest.approx(own + EPS * abs(start[j]), rel=1e-12)
+        # the particular solution solves P' = lam P + g
+        dP = np.append(P[j, 1:] * np.arange(1, 11), 0.0)
+        np.testing.assert_allclose(dP, lj * P[j] + g[j], atol=1e-12 * np.abs(g[j]).max())

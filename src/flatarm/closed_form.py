@@ -90,6 +90,40 @@ def _back_substitution(A: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, float]
     return P, total + EPS * d * float(np.max(_l1(P)))
 
 
+def _modal_back_substitution(lam: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_back_substitution` of every scalar mode at once: ``P_j' = lam_j P_j + g_j``.
+
+    Parameters
+    ----------
+    lam : ndarray (k,) complex
+        Non-zero eigenvalues.
+    g : ndarray (k, d) complex
+        Modal forcing, coefficients in v.
+
+    Returns
+    -------
+    P : ndarray (k, d) complex
+    bound : ndarray (k,)
+        Each mode's rounding bound, as :func:`_back_substitution` gives it, plus that of its value at v = -1.
+    start : ndarray (k,) complex
+        ``P_j(-1)``.
+    """
+    k, d = g.shape
+    P = np.zeros_like(g)
+    nxt = np.zeros(k, dtype=g.dtype)
+    inv = np.array([np.linalg.inv(np.array([[x]]))[0, 0] for x in lam])  # as the matrix path does, bit for bit
+    gain = np.abs(inv)
+    err, total = np.zeros(k), np.zeros(k)
+    for j in range(d - 1, -1, -1):  # (j + 1) P_{j+1} = lam P_j + g_j, every mode at once
+        rhs = (j + 1) * nxt - g[:, j]
+        P[:, j] = inv * rhs
+        err = gain * ((j + 1) * err + 2 * EPS * np.abs(rhs)) + EPS * np.abs(P[:, j])
+        total += err
+        nxt = P[:, j]
+    start = np.sum(P * (-1.0) ** np.arange(d), axis=1)
+    return P, total + EPS * d * _l1(P) + EPS * np.abs(start), start
+
+
 @dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
 class PolynomialResponse:
     """``y(v) = Y(v) + free(v)`` on [-1, 1]: a real polynomial part and a free (exponential) part.
@@ -138,14 +172,16 @@ def polynomial_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray) -> Polynom
         V_inv = np.linalg.inv(V)
         g = V_inv @ F.astype(complex)
         polys, free, bounds = [], np.zeros(lam.size, dtype=complex), np.zeros(lam.size)
+        nonzero = np.abs(lam) > 0
+        back = _modal_back_substitution(lam[nonzero], g[nonzero]) if nonzero.any() else None
+        back_index = np.cumsum(nonzero) - 1
         for j, lj in enumerate(lam):
             options = []
             # |y| <= 2 ||g||_1 on [-1, 1] (Re lam <= 0): a bound far below that needs no other method
             good_enough = GOOD_ENOUGH * 2.0 * float(np.sum(np.abs(g[j])))
-            if abs(lj) > 0:
-                poly, bound = _back_substitution(np.array([[lj]]), g[j:j + 1])
-                start = np.sum(poly[0] * (-1.0) ** np.arange(poly.shape[-1]))
-                options.append((poly, bound + EPS * abs(start), -start))
+            if nonzero[j]:
+                i = back_index[j]
+                options.append((back[0][i:i + 1], float(back[1][i]), -back[2][i]))
             if abs(lj) <= TAYLOR_LAMBDA_MAX and not (options and options[0][1] <= good_enough):
                 poly, bound = _taylor(np.array([[lj]]), g[j:j + 1])
                 options.append((poly, bound, 0.0))
