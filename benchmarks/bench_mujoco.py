@@ -8,7 +8,8 @@ Prints, for the paper arm over [0, tf + 3 natural periods] (the replay's default
     half steps, looked up), at the largest timestep (tf / integer) whose largest joint difference from the
     closed form over every step is <= 1e-9 rad (found by bisection), the stepping timed (median of repeats;
     compilation and the torque table not counted);
-  * their ratio and both errors;
+  * flatarm's closed form alone, given the plan (as MuJoCo is given the plan's torques);
+  * the ratios (simulation against simulation, and with flatarm's planning counted) and both errors;
 and the cautionary numbers of naive exports:
   * MuJoCo's default integrator (Euler, implicit damping) at its default 2 ms: the residual swing of the passive
     joint after tf (flatarm's exact plan leaves none);
@@ -90,8 +91,9 @@ def equal_accuracy(scenario) -> dict:
     t_after = min(3.0 * scenario.arm.natural_period, 4.0 * scenario.tf)
     steps_in_tf, error, result = coarsest_accurate(scenario, t_after)
     h = scenario.tf / steps_in_tf
-    wall = {"mujoco": [], "flatarm": []}
-    cpu = {"mujoco": [], "flatarm": []}
+    wall = {"mujoco": [], "flatarm": [], "simulation": []}
+    cpu = {"mujoco": [], "flatarm": [], "simulation": []}
+    plan = scenario.plan()  # what both engines are given: MuJoCo its torques, flatarm the plan itself
     flatarm_at(scenario, result.t)
     for _ in range(REPEATS):
         start, start_cpu = time.perf_counter(), time.process_time()
@@ -105,12 +107,19 @@ def equal_accuracy(scenario) -> dict:
             flatarm_at(scenario, result.t)
         wall["flatarm"].append((time.perf_counter() - start) / 20)
         cpu["flatarm"].append((time.process_time() - start_cpu) / 20)
+        start, start_cpu = time.perf_counter(), time.process_time()
+        for _ in range(20):
+            ClosedFormMotion(plan).q(result.t)
+        wall["simulation"].append((time.perf_counter() - start) / 20)
+        cpu["simulation"].append((time.process_time() - start_cpu) / 20)
     med = {key: statistics.median(values) for key, values in wall.items()}
     med_cpu = {key: statistics.median(values) for key, values in cpu.items()}
     return dict(t_end=float(result.t[-1]), h=h, steps=result.steps, samples=result.t.size, mujoco_error=error,
                 flatarm_error=float(ClosedFormMotion(scenario.plan()).error_bound), mujoco_s=med["mujoco"],
                 flatarm_s=med["flatarm"], ratio=med["mujoco"] / med["flatarm"],
-                cpu_ratio=med_cpu["mujoco"] / med_cpu["flatarm"])
+                cpu_ratio=med_cpu["mujoco"] / med_cpu["flatarm"], simulation_s=med["simulation"],
+                simulation_ratio=med["mujoco"] / med["simulation"],
+                simulation_cpu_ratio=med_cpu["mujoco"] / med_cpu["simulation"])
 
 
 def step_loop(model, plan, steps: int, torque_at):
@@ -191,7 +200,11 @@ def main() -> int:
           f"max joint difference {r['mujoco_error']:.3g} rad, {r['mujoco_s'] * 1e3:.1f} ms")
     print(f"  flatarm plan + closed form at the same {r['samples']} times: {r['flatarm_s'] * 1e3:.2f} ms "
           f"(rounding bound {r['flatarm_error']:.2g} rad)")
-    print(f"  flatarm is {r['ratio']:.1f}x faster in wall time, {r['cpu_ratio']:.1f}x in CPU time (goal >= 30x)")
+    print(f"  flatarm closed form given the plan (as MuJoCo is given its torques): {r['simulation_s'] * 1e3:.2f} ms")
+    print(f"  simulation against simulation: flatarm is {r['simulation_ratio']:.1f}x faster in wall time, "
+          f"{r['simulation_cpu_ratio']:.1f}x in CPU time (goal >= 30x)")
+    print(f"  with flatarm's planning counted too (MuJoCo's model compilation not): {r['ratio']:.1f}x in wall time, "
+          f"{r['cpu_ratio']:.1f}x in CPU time")
     t_after = min(3.0 * paper.arm.natural_period, 4.0 * paper.tf)
     e = default_euler(paper, t_after)
     print(f"\nMuJoCo's default Euler at 2 ms: residual swing of q3 after tf {e['swing']:.3g} rad (flatarm "
