@@ -190,3 +190,26 @@ def test_bad_options_are_named(options, match):
         warnings.simplefilter("error")
         with pytest.raises(FlatarmError, match=match):
             mjcf_text(load_preset("paper").arm, **options)
+
+
+def test_a_dc_motor_line_is_the_stall_range_and_its_voltage_actuator_is_the_line():
+    from flatarm.files.mjcf import mjcf_text
+    from flatarm.limits import MotorLine
+
+    arm = load_preset("paper").arm
+    lines = (MotorLine(0.02, 600.0, 25.0), MotorLine(0.005, 800.0, 30.0))  # T = 0.5 and 0.15 N m at the joints
+    text = mjcf_text(arm, limits=Limits(torque_nm=(0.4, 0.3), motors=lines), timestep=1e-4)
+    model = mujoco.MjModel.from_xml_string(text)
+    np.testing.assert_array_equal(model.actuator_ctrlrange, [[-0.4, 0.4], [-0.15, 0.15]])  # the smaller of the two
+    # the <general> actuator the comment gives, put in place of the motors, is the line under voltage control
+    general = re.findall(r"<general [^>]*/>", text)
+    assert len(general) == 2
+    swapped = re.sub(r"<actuator>.*</actuator>", "<actuator>" + "".join(general) + "</actuator>", text, flags=re.S)
+    model = mujoco.MjModel.from_xml_string(swapped)
+    data = mujoco.MjData(model)
+    omega = np.array([7.0, -4.0])
+    data.qvel[:2], data.ctrl[:] = omega, 1.0
+    mujoco.mj_forward(model, data)
+    expected = [line.load_stall_torque_nm * (1 - omega[i] / line.load_no_load_speed_rad_s) for i, line in enumerate(lines)]
+    np.testing.assert_allclose(data.actuator_force, expected, rtol=1e-14)
+    assert expected[0] == pytest.approx(lines[0].peak_torque_nm(omega[0]))  # driving: the line itself

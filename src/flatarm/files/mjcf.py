@@ -19,7 +19,9 @@ flatarm's gravity torques in a vertical one.
 * Passive joints carry ``stiffness`` = k, ``springref="0"``, ``damping`` = c; motor joints neither.
   Motor joints get ``<motor name="motorI" joint="jointI" gear="1"/>`` with ``ctrlrange`` = +-``torque_nm`` of
   ``[limits]`` when it is set (MuJoCo then clamps the control: a plan beyond the limit is not replayed as
-  planned).
+  planned), or +- a DC motor line's stall torque at the joint if that is smaller; MuJoCo has no torque actuator
+  whose limit falls with speed, so the line itself, and the ``<general>`` actuator that is the motor under
+  voltage control, are written in a comment beside the actuator.
 * ``<option integrator="RK4" timestep=...>``: flatarm's motion is smooth between the start, tf and the end,
   and RK4 is MuJoCo's only fourth-order integrator; its error falls as ``h^4``.  The timestep
   (:func:`default_timestep`): :data:`STEPS_PER_PERIOD` steps per shortest natural period of the free arm, and
@@ -234,15 +236,40 @@ def _body_lines(bodies: tuple[Body, ...], arm, friction_nm: float) -> tuple[list
     return lines, assets
 
 
+def _control_limits(arm, limits) -> np.ndarray | None:
+    """Each motor's largest torque (n_motors,) (N m): ``torque_nm`` and the DC line's stall at the joint, the smaller."""
+    if limits is None:
+        return None
+    limits.check_arm(arm)
+    bounds = []
+    if limits.torque_nm is not None:
+        bounds.append(np.broadcast_to(np.asarray(limits.torque_nm, dtype=float), (arm.n_motors,)))
+    if limits.motors is not None:
+        bounds.append(np.array([line.load_stall_torque_nm for line in limits.motors]))
+    return np.minimum.reduce(bounds) if bounds else None
+
+
 def _actuators(arm, limits) -> list[str]:
-    """One ``<motor>`` per motor joint, with ``ctrlrange`` +-``limits.torque_nm`` when it is set."""
-    torque = getattr(limits, "torque_nm", None) if limits is not None else None
-    if torque is not None:
-        limits.check_arm(arm)
-        torque = np.broadcast_to(np.asarray(torque, dtype=float), (arm.n_motors,))
+    """One ``<motor>`` per motor joint, ``ctrlrange`` +- its largest torque (:func:`_control_limits`) when one is set.
+
+    MuJoCo has no torque-controlled actuator whose force limit falls with speed, so a DC motor line
+    (``[limits] motors``) gives the control range its stall torque at the joint, ``T``, and a comment the line
+    itself and the ``<general>`` actuator that is the motor's own line under voltage control (``tau = T u - s
+    omega``, ``|u| <= 1``): equal to flatarm's line when driving, looser when braking.
+    """
+    torque = _control_limits(arm, limits)
     lines = []
     for i in range(1, arm.n_motors + 1):
         limit = "" if torque is None else f' ctrlrange="{_nums((-torque[i - 1], torque[i - 1]))}"'
+        if limits is not None and limits.motors is not None:
+            line = limits.motors[i - 1]
+            T, s = line.load_stall_torque_nm, line.slope_nm_s_per_rad
+            lines.append("    " + _comment(
+                f"motor{i}: DC line |tau| <= {T!r} (1 - |omega| / {line.load_no_load_speed_rad_s!r}) N m at the joint "
+                f"(stall {line.stall_torque_nm!r} N m, no-load {line.no_load_speed_rad_s!r} rad/s, gear "
+                f"{line.gear_ratio!r}); MuJoCo's torque actuator cannot follow the speed term; under voltage control "
+                f'the motor is <general joint="joint{i}" gainprm="{T!r}" biastype="affine" biasprm="0 0 {-s!r}" '
+                f'ctrlrange="-1 1"/>'))
         lines.append(f'    <motor name="motor{i}" joint="joint{i}" gear="1"{limit}/>')
     return lines
 
