@@ -9,7 +9,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1] / "src" / "flatarm"
 
 #: The layers of ARCHITECTURE.md, lowest first; a module may import only from its own layer or below.
 LAYERS = [
-    ("base", {"errors", "extrema", "io", "parameters", "schema", "limits", "polynomials"}),
+    ("base", {"errors", "extrema", "io", "parameters", "schema", "schema_errors", "limits", "polynomials"}),
     ("model", {"model"}),
     ("kinematics", {"kinematics"}),
     ("planning", {"flatness", "planning", "via", "robust", "robust_bounds", "shaping"}),
