@@ -101,7 +101,8 @@ class OutlineTable(ShapeTable):
 
 
 class ArmTable(Table):
-    """``[arm]``: inertias ``I_i*`` with lengths, or ``[[arm.links]]``; outlines."""
+    """``[arm]``: inertias ``I_i*`` with lengths, or ``[[arm.links]]``, or a ``model_file`` (URDF, MJCF, SDF,
+    relative to the scenario file) with its ``passive_joints``; outlines."""
 
     inertias_kg_m2: Annotated[list[Finite], Field(min_length=2)] | None = None
     lengths_m: list[Finite] | None = None
@@ -110,9 +111,19 @@ class ArmTable(Table):
     links: Annotated[list[LinkTable], Field(min_length=2)] | None = None
     enforce_mass_conditions: bool = True
     outlines: list[OutlineTable] = []
+    model_file: Annotated[str, Field(min_length=1)] | None = None
+    passive_joints: Annotated[list[Annotated[str, Field(min_length=1)]], Field(min_length=1)] | None = None
 
     @model_validator(mode="after")
     def _one_form(self):
+        if self.model_file is not None:  # the file gives the arm: any other form of it would be ignored
+            given = [k for k in ("inertias_kg_m2", "lengths_m", "back_lengths_m", "n_passive", "links",
+                                 "enforce_mass_conditions") if k in self.model_fields_set]
+            if given:
+                raise ValueError(f"model_file = {self.model_file!r} gives the arm: remove {', '.join(given)}")
+            return self
+        if self.passive_joints is not None:
+            raise ValueError("passive_joints names the passive joints of a model_file: give model_file too")
         if (self.links is None) == (self.inertias_kg_m2 is None):
             raise ValueError("give inertias_kg_m2 + lengths_m or [[arm.links]], not both and not neither")
         if self.inertias_kg_m2 is not None:
@@ -144,6 +155,13 @@ class SpringTable(Table):
         if self.damping_ratio is not None and self.damping_nm_s_per_rad is not None:
             raise ValueError("give damping_ratio or damping_nm_s_per_rad, not both")
         return self
+
+
+class ModelSpringTable(SpringTable):
+    """``[spring]`` beside ``[arm] model_file``: optional, and so is its stiffness (the file gives the springs;
+    what is given here overrides them)."""
+
+    stiffness_nm_per_rad: Numbers | None = None
 
 
 class ViaTable(Table):
@@ -249,6 +267,18 @@ class ScenarioFile(Table):
     limits: LimitsTable = LimitsTable()
     environment: EnvironmentTable = EnvironmentTable()
     obstacles: list[ObstacleTable] = []
+
+
+class ModelScenarioFile(ScenarioFile):
+    """A scenario file whose ``[arm]`` is a ``model_file``: its ``[spring]`` table only overrides the file's."""
+
+    spring: ModelSpringTable = ModelSpringTable()
+
+
+def scenario_model(data) -> type[ScenarioFile]:
+    """The model that validates a parsed scenario document: :class:`ModelScenarioFile` when its arm is a model file."""
+    arm = data.get("arm") if isinstance(data, dict) else None
+    return ModelScenarioFile if isinstance(arm, dict) and "model_file" in arm else ScenarioFile
 
 
 class ObstaclesFile(Table):
