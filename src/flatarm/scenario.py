@@ -47,7 +47,7 @@ from .planning import DAMPING_MODELS, Plan, inverse_kinematics, plan_motion
 from .robust import DRIVES, RobustBand, band_robust_plan, robust_plan
 from .limits import Limits
 from .parameters import check_gravity
-from .schema import ScenarioFile, validated
+from .schema import scenario_model, validated
 from .via import Via
 
 PRESETS = ("paper", "prototype", "paper-table1", "paper-cell")
@@ -230,8 +230,9 @@ def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | 
     name ``where``, the table and the key.
     """
     base_dir = base_dir or Path.cwd()
-    doc = validated(ScenarioFile, data, where=where)
-    arm, back = _arm_from(doc, where)
+    doc = validated(scenario_model(data), data, where=where)
+    imported = _imported(doc, where, base_dir)
+    arm, back = (imported.arm, [0.0] * imported.arm.n_links) if imported else _arm_from(doc, where)
     if doc.arm.outlines:
         arm = replace(arm, outlines=outlines_from_config(doc.arm.outlines, arm, back, where=f"{where} [arm.outlines]",
                                                          base_dir=base_dir))
@@ -239,17 +240,17 @@ def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | 
     ends = {end: _end_from(arm, motion, end, f"{where} [motion]") for end in ("start", "end")}
     scenario = Scenario(
         name=doc.name, description=doc.description, arm=arm, q_start=ends["start"], q_end=ends["end"],
-        tf=motion.tf_s, damping_ratio=_damping_ratio(doc.spring), damping_model=motion.damping_model,
+        tf=motion.tf_s, damping_ratio=_damping_ratio(doc.spring, imported), damping_model=motion.damping_model,
         smoothness=tuple(motion.smoothness), linear_range=doc.spring.linear_range_rad,
         obstacles=obstacles_from_config(doc.obstacles, where=f"{where} [obstacles]", base_dir=base_dir),
         via=tuple(Via(v.t_s, q=v.q_rad, dq=v.dq_rad_s, tip=v.tip_m, elbow=v.elbow, orientation=v.orientation_rad,
                       label=v.name or f"via {k + 1}") for k, v in enumerate(motion.via)),
-        limits=_limits_from(doc.limits, arm, f"{where} [limits]"),
+        limits=_limits_from(doc.limits, arm, f"{where} [limits]", imported),
         robust_order=motion.robustness.order or 0 if motion.robustness else 0,
         robust_band=_robust_band_from(motion.robustness, f"{where} [motion] robustness"),
         robust_drive=motion.robustness.drive if motion.robustness else "servo",
-        joint_torques=_joint_torques_from(doc.spring),
-        gravity_m_s2=_gravity_from(doc.environment, arm, where),
+        joint_torques=_joint_torques_from(doc.spring, imported, where),
+        gravity_m_s2=_gravity_from(doc.environment, arm, where, imported, "environment" in doc.model_fields_set),
     )
     try:
         scenario.plan()  # validate the motion now, so errors name the file
@@ -272,8 +273,26 @@ def _robust_band_from(robustness, where: str) -> RobustBand | None:
         raise ConfigError(f"{where}: {exc}") from None
 
 
-def _gravity_from(environment, arm: Arm, where: str) -> float:
-    """Gravity (m/s²) of a validated ``[environment]`` table: 0 in a horizontal plane (where giving it is an error)."""
+def _imported(doc, where: str, base_dir: Path):
+    """The model of ``[arm] model_file`` (its arm named as the scenario), or None when the arm is given otherwise."""
+    if doc.arm.model_file is None:
+        return None
+    from .files.model_import import arm_from_table
+
+    imported = arm_from_table(doc.arm, doc.spring, where=where, base_dir=base_dir)
+    return replace(imported, arm=replace(imported.arm, name=doc.name))
+
+
+def _gravity_from(environment, arm: Arm, where: str, imported=None, given: bool = True) -> float:
+    """Gravity (m/s²) of a validated ``[environment]`` table: 0 in a horizontal plane (where giving it is an error);
+    without the table, a model file's gravity in its plane of motion, when it gives one."""
+    if imported is not None and imported.gravity_m_s2 is not None and not given:
+        if imported.gravity_m_s2 and not arm.links:
+            raise ConfigError(f"{where} [arm]: the model file has gravity in the plane of motion "
+                              f"({imported.gravity_m_s2:.6g} m/s^2), and link 1's centre off its link axis, which "
+                              "flatarm's gravity model cannot take; add [environment] plane = 'horizontal' to ignore it")
+        return check_gravity(f"{where} [arm] model_file: gravity", imported.gravity_m_s2, ConfigError) \
+            if imported.gravity_m_s2 else 0.0
     if environment.plane == "horizontal":
         if "gravity_m_s2" in environment.model_fields_set:  # gravity is normal to the plane: it does no work
             raise ConfigError(f"{where} [environment]: gravity_m_s2 = {environment.gravity_m_s2!r} does nothing in "
@@ -286,10 +305,12 @@ def _gravity_from(environment, arm: Arm, where: str) -> float:
     return float(environment.gravity_m_s2)
 
 
-def _limits_from(table, arm: Arm, where: str) -> Limits:
-    """The limits of a validated ``[limits]`` table, checked against the arm's motor and joint counts."""
+def _limits_from(table, arm: Arm, where: str, imported=None) -> Limits:
+    """The limits of a validated ``[limits]`` table, checked against the arm's motor and joint counts; without a
+    ``torque_nm``, a model file's torque limits."""
+    torque = table.torque_nm if table.torque_nm is not None or imported is None else imported.torque_limits_nm
     try:
-        limits = Limits(torque_nm=table.torque_nm, speed_rad_s=table.speed_rad_s,
+        limits = Limits(torque_nm=torque, speed_rad_s=table.speed_rad_s,
                         passive_range_rad=table.passive_range_rad, clearance_m=table.clearance_m)
         limits.check_arm(arm)
     except FlatarmError as exc:
@@ -297,11 +318,18 @@ def _limits_from(table, arm: Arm, where: str) -> Limits:
     return limits
 
 
-def _joint_torques_from(spring) -> tuple:
-    """The ``[spring]`` table's nonlinear torques, as ``Scenario.joint_torques``."""
-    out = []
-    if spring.coulomb_friction_nm:
-        out.append(("coulomb_friction", (("torque_nm", spring.coulomb_friction_nm),)))
+def _joint_torques_from(spring, imported=None, where: str = "") -> tuple:
+    """The ``[spring]`` table's nonlinear torques, as ``Scenario.joint_torques`` (without its Coulomb friction, a
+    model file's: one value for every passive joint)."""
+    out, friction = [], spring.coulomb_friction_nm
+    if friction is None and imported is not None and imported.coulomb_friction_nm:
+        if len(set(imported.coulomb_friction_nm)) > 1:
+            raise ConfigError(f"{where} [arm]: the model file's passive joints have the Coulomb friction "
+                              f"{list(imported.coulomb_friction_nm)} N m; flatarm's is one value for all: give "
+                              "[spring] coulomb_friction_nm")
+        friction = imported.coulomb_friction_nm[0]
+    if friction:
+        out.append(("coulomb_friction", (("torque_nm", friction),)))
     if spring.stiffening_per_rad2:
         out.append(("stiffening_spring", (("beta_per_rad2", spring.stiffening_per_rad2),)))
     if spring.stops_rad:
@@ -309,9 +337,9 @@ def _joint_torques_from(spring) -> tuple:
     return tuple(out)
 
 
-def _damping_ratio(spring) -> float | None:
-    """The damping ratio to keep (None when damping coefficients are given; 0 when neither is)."""
-    if spring.damping_nm_s_per_rad is not None:
+def _damping_ratio(spring, imported=None) -> float | None:
+    """The damping ratio to keep (None when damping coefficients are given, or a model file's; else 0)."""
+    if spring.damping_nm_s_per_rad is not None or (imported is not None and spring.damping_ratio is None):
         return None
     return 0.0 if spring.damping_ratio is None else spring.damping_ratio
 

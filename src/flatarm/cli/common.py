@@ -53,10 +53,16 @@ def add_scenario_options(p: argparse.ArgumentParser, *, grid: bool = False) -> N
     from ..scenario import PRESETS
 
     src.add_argument("--preset", default=None, help=f"shipped scenario: {', '.join(PRESETS)} (default paper)")
-    src.add_argument("--config", type=Path, default=None, help="scenario TOML file (same form as the presets)")
+    src.add_argument("--config", type=Path, default=None,
+                     help="scenario TOML file (same form as the presets), or a model file (.urdf, .xml for MJCF, .sdf): "
+                          "its arm moves from rest at zero (the chain straight) to --end-rad in --tf (default: one "
+                          "natural period)")
     for name in SCENARIO_QUANTITIES:
         if not (grid and name in GRID_QUANTITIES):
             add_quantity_option(p, name)
+    p.add_argument("--end-rad", default=None, metavar="Q1,Q2,...",
+                   help="joint angles at the end of the motion, one per joint, comma-separated (rad): replace the "
+                        "scenario's end (a model file's motion ends at zero without it)")
     robust = p.add_mutually_exclusive_group()
     robust.add_argument("--robust", type=int, default=None, metavar="ORDER",
                         help="plan robust to the passive spring's error to this order (1-3, for the command's "
@@ -68,11 +74,17 @@ def add_scenario_options(p: argparse.ArgumentParser, *, grid: bool = False) -> N
 
 def scenario_from_args(args):
     """The scenario named by --preset/--config with the overrides applied."""
+    from ..files.model_import import READERS
     from ..scenario import load_preset, load_scenario
 
-    scenario = load_scenario(args.config) if args.config else load_preset(args.preset or "paper")
+    if args.config and args.config.suffix.lower() in READERS:
+        scenario = model_file_scenario(args.config)
+    else:
+        scenario = load_scenario(args.config) if args.config else load_preset(args.preset or "paper")
     values = {name: getattr(args, name, None) for name in SCENARIO_QUANTITIES}
     scenario = scenario.with_changes(**values)
+    if getattr(args, "end_rad", None) is not None:
+        scenario = replace(scenario, q_end=_angles(args.end_rad, "--end-rad", scenario.arm.n_links))
     drive = getattr(args, "drive", None)  # a robust plan asked for here is for the drive the command simulates
     if getattr(args, "robust", None) is not None:
         if not 0 <= args.robust <= 3:
@@ -84,6 +96,30 @@ def scenario_from_args(args):
             band = replace(band, reference=args.reference)
         scenario = scenario.with_robustness(band=band, drive=drive)
     return scenario
+
+
+def model_file_scenario(path: Path):
+    """The scenario of a model file given as ``--config``: its arm (passive joints as the file names them), at
+    rest at zero, to zero in one natural period; the options then change it."""
+    from ..files.model_import import read_model_file
+    from ..scenario import scenario_from_dict
+
+    arm = read_model_file(path).arm
+    zeros = [0.0] * arm.n_links
+    doc = {"name": path.stem, "description": f"the arm of {path}", "arm": {"model_file": str(Path(path).resolve())},
+           "motion": {"tf_s": arm.natural_period, "start_rad": zeros, "end_rad": zeros}}
+    return scenario_from_dict(doc, where=str(path), base_dir=Path(path).parent)
+
+
+def _angles(text: str, flag: str, count: int) -> tuple[float, ...]:
+    """``count`` finite angles of a comma-separated option (rad)."""
+    try:
+        values = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        raise FlatarmError(f"{flag} = {text!r} must be {count} finite joint angles (rad), comma-separated, one per joint")
+    return values
 
 
 def add_servo_gains_option(p) -> None:
