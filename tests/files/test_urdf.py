@@ -245,7 +245,8 @@ REFUSED = {
                                 '<joint name="elbow"/></transmission>'), r'<transmission name="t">: type = .*Differ'),
     "driven passive": (dict(extra='<transmission name="t"><type>transmission_interface/SimpleTransmission</type>'
                                   '<joint name="wrist"/></transmission>'), r'<joint name="wrist">: is passive but'),
-    "not finite": (dict(elbow_origin='xyz="0.3 nan 0.02"'), r'<joint name="elbow">: .*not finite'),
+    "not finite": (dict(elbow_origin='xyz="0.3 nan 0.02"'), r'<joint name="elbow"> <origin>: xyz = \'0\.3 nan 0\.02\' '
+                                                            r"must be finite numbers"),
     "no inertia": (dict(fore_inertial=""), r'<link name="fore">: has no mass'),
     "unbalanced": (dict(fore_inertial=f'<inertial><mass value="0.5"/><inertia {_inertia(I2)}/></inertial>'),
                    r"centre of mass of links 2\.\.3 is \(0\.0344828, 0\) m from joint 2"),  # m3 a2 / (m2 + m3)

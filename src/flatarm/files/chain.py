@@ -233,8 +233,8 @@ def _plane(raw: RawModel, hinges, world):
         tilt = math.asin(min(1.0, float(np.linalg.norm(np.cross(n, u)))))
         if tilt > ANGLE_TOL:
             raise refuse(raw.where, j.element, f"axis {np.round(u, 9).tolist()} (in the world) is {tilt:.3g} rad "
-                         f"off {hinges[0].name!r}'s {np.round(n, 9).tolist()}: a spatial chain; flatarm's arms are "
-                         f"planar (parallel axes, to {ANGLE_TOL:g} rad)")
+                         f"off the axis {np.round(n, 9).tolist()} of {hinges[0].name!r}: a spatial chain; flatarm's "
+                         f"arms are planar (parallel axes, to {ANGLE_TOL:g} rad)")
         signs.append(1 if float(u @ n) > 0 else -1)
     gravity = None
     ey = None
@@ -355,7 +355,10 @@ def _passive(raw: RawModel, names, passive_joints):
         raise ConfigError(f"{raw.where}: passive_joints = {list(passive)}: {unknown[0]!r} is not one of the file's "
                           f"hinges {list(names)}")
     m = len(set(passive))
-    if m == 0 or m == len(names) or set(passive) != set(names[len(names) - m:]):
+    if m == 0:
+        raise ConfigError(f"{raw.where}: no passive joint among the hinges {list(names)} (every one has an actuator): "
+                          "flatarm's arms end in passive, elastic joints")
+    if m == len(names) or set(passive) != set(names[len(names) - m:]):
         raise ConfigError(f"{raw.where}: passive joints {list(passive)} of the hinges {list(names)}: flatarm's arms "
                           "have motor joints first and passive ones after, at least one of each")
     return names[len(names) - m:]

@@ -33,7 +33,7 @@ from ..io import write_text
 from .bodies import bodies_of
 from .chain import ImportedModel, RawBody, RawJoint, RawModel, build_model, refuse
 from .shapes import Shape
-from .xml_model import (FLATARM_NS, attr, extension_text, gravity_vector, joint_physics, num, nums, number,
+from .xml_model import (FLATARM_NS, attr, extension_text, gravity_vector, joint_physics, num, number, numbers, nums,
                         outline_shapes, parse_xml, provenance_comment, read_extension)
 
 #: The value written for a limit URDF requires and the scenario does not give (SDFormat's "unlimited").
@@ -114,6 +114,22 @@ def write_model(path, arm, **options) -> Path:
 
 def _label(kind: str, name) -> str:
     return f"<{kind} name={attr(name)}>"
+
+
+#: Attributes of URDF elements that hold numbers (checked finite before yourdfpy reads them).
+NUMERIC = ("xyz", "rpy", "value", "ixx", "ixy", "ixz", "iyy", "iyz", "izz", "damping", "friction", "effort",
+           "velocity", "lower", "upper", "size", "radius", "length", "scale", "multiplier", "offset")
+
+
+def _check_numbers(root, where: str) -> None:
+    """Every numeric attribute of every link and joint finite, or a one-line error naming it."""
+    for kind in ("link", "joint"):
+        for owner in root.findall(kind):
+            for element in owner.iter():
+                for key in NUMERIC:
+                    if element.get(key) is not None:
+                        label = _label(kind, owner.get("name")) + (f" <{element.tag}>" if element is not owner else "")
+                        numbers(element.get(key), None, where, label, key)
 
 
 def _springs(root, where: str) -> dict:
@@ -232,6 +248,7 @@ def read_urdf(path, *, passive_joints=None, stiffness=None, damping=None, dampin
     root = parse_xml(path, "URDF")
     if root.tag != "robot":
         raise ConfigError(f"{where}: the root element is <{root.tag}>, a URDF's is <robot>")
+    _check_numbers(root, where)
     try:
         robot = yourdfpy.URDF.load(where, build_scene_graph=False, load_meshes=False,
                                    build_collision_scene_graph=False, load_collision_meshes=False).robot

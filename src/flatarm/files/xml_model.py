@@ -192,7 +192,13 @@ def numbers(text, count: int | None, where: str, element: str, what: str) -> np.
     parts = (text or "").split()
     if count is not None and len(parts) != count:
         raise ConfigError(f"{where} {element}: {what} = {text!r} needs {count} numbers")
-    return np.array([number(p, where, element, what) for p in parts])
+    try:
+        values = np.array([float(p) for p in parts])
+    except ValueError:
+        raise ConfigError(f"{where} {element}: {what} = {text!r} must be numbers") from None
+    if not np.all(np.isfinite(values)):
+        raise ConfigError(f"{where} {element}: {what} = {text!r} must be finite numbers")
+    return values
 
 
 def read_extension(root: ElementTree.Element, where: str) -> dict:
