@@ -104,3 +104,57 @@ def test_synthesize_any_one_motor_scenario(tmp_path):
     with pytest.raises(FlatarmError, match="one-motor arm"):
         synthesize(tmp_path / "p", scenario=load_preset("paper"))
     assert not (tmp_path / "p").exists()
+
+
+# ------------------------------------------------------------------------------------- [arm] model_file
+
+MODEL_MOTION = '[motion]\ntf_s = 0.6\nstart_rad = [0.0, -1.0471975511965976, 0.0]\nend_rad = [3.141592653589793, 0.7853981633974483, 0.0]\n'
+
+
+def _model_scenario(tmp_path, arm_lines, rest="", limits=None, friction=0.0):
+    from flatarm.files.urdf import write_model
+    from flatarm.limits import Limits
+
+    torques = (("coulomb_friction", (("torque_nm", friction),)),) if friction else ()
+    write_model(tmp_path / "robot.urdf", load_preset("paper").arm, limits=limits or Limits(), joint_torques=torques)
+    return _write(tmp_path, "[arm]\n" + arm_lines + "\n" + rest + MODEL_MOTION)
+
+
+def test_a_scenario_takes_its_arm_from_a_model_file(tmp_path, paper):
+    from dataclasses import replace
+
+    from flatarm.limits import Limits
+
+    scenario = load_scenario(_model_scenario(tmp_path, 'model_file = "robot.urdf"', limits=Limits(torque_nm=(0.7, 0.3)),
+                                             friction=1e-4))
+    assert scenario.arm.name == "scenario"  # the scenario's name, as for any arm
+    assert replace(scenario.arm, name="paper") == paper.arm  # the passive joints of the file's extension element
+    assert scenario.limits.torque_nm == (0.7, 0.3)  # the file's efforts: the TOML gives none
+    assert scenario.joint_torques == (("coulomb_friction", (("torque_nm", 1e-4),)),)
+    assert scenario.damping_ratio is None  # the file's damping coefficients are kept when the spring changes
+    toml = _model_scenario(tmp_path, 'model_file = "robot.urdf"', rest="[limits]\ntorque_nm = 0.5\n")
+    assert load_scenario(toml).limits.torque_nm == (0.5,)  # the TOML's limits win
+
+
+@pytest.mark.parametrize("arm_lines, match", [
+    ('model_file = "robot.urdf"\ninertias_kg_m2 = [1.0, 0.5]\nlengths_m = [1.0, 1.0]',
+     r"\[arm\]: model_file = 'robot.urdf' gives the arm: remove inertias_kg_m2, lengths_m"),
+    ('inertias_kg_m2 = [1.0, 0.5]\nlengths_m = [1.0, 1.0]\npassive_joints = ["joint2"]',
+     r"\[arm\]: passive_joints names the passive joints of a model_file: give model_file too"),
+    ('model_file = "missing.urdf"', r"arm\.toml \[arm\]: model_file = '.*missing\.urdf': no such file"),
+    ('model_file = "robot.step"', r"arm\.toml \[arm\]: model_file = '.*robot\.step': the suffix must be one of"),
+    ('model_file = "robot.urdf"\npassive_joints = ["joint9"]', r"'joint9' is not one of the file's hinges"),
+    ('model_file = "robot.urdf"\n[[arm.outlines]]\nlink = 2\nwidth_m = 0.01',
+     r"\[arm.outlines\] #1: link = 2: the model file gives that link's outline \(flatarm outline\)"),
+])
+def test_a_model_file_scenario_refuses_in_one_line(tmp_path, arm_lines, match):
+    with pytest.raises(ConfigError, match=match) as info:
+        load_scenario(_model_scenario(tmp_path, arm_lines))
+    assert "\n" not in str(info.value)
+
+
+def test_a_model_files_spring_is_overridden_by_the_scenarios(tmp_path):
+    scenario = load_scenario(_model_scenario(tmp_path, 'model_file = "robot.urdf"',
+                                             rest="[spring]\nstiffness_nm_per_rad = 0.004\ndamping_ratio = 0.05\n"))
+    assert scenario.arm.stiffness == (0.004,) and scenario.damping_ratio == 0.05
+    assert scenario.arm.damping_ratios[0] == pytest.approx(0.05, rel=1e-12)

@@ -153,7 +153,7 @@ def test_a_vertical_sdf_scenario_gets_the_files_gravity(tmp_path):
 REFUSED = {
     "version": (dict(version="1.6"), r"<sdf>: version = '1\.6': flatarm reads SDFormat 1\.7 or newer"),
     "ball": (dict(j2_type="ball"), r'<joint name="j2">: type = \'ball\''),
-    "no inertial": (dict(l2_inertial=""), r'<link name="l2">: has no mass'),
+    "no inertial": (dict(l2_inertial=""), r'<link name="l2">: has no <inertial>, which SDFormat reads as 1 kg'),
     "nested": (dict(extra='<model name="inner"/>'), r"<model>: a nested model"),
 }
 

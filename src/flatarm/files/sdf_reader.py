@@ -170,7 +170,7 @@ def _body(frames: _Frames, link, base: Path, where: str) -> RawBody:
     label = f"<link name={attr(name)}>"
     inertial = link.find("inertial")
     shapes = _shapes(frames, link, base, where)
-    if inertial is None:  # SDFormat's default is 1 kg with a unit inertia: a moving link must say what it weighs
+    if inertial is None:  # SDFormat's default is 1 kg with a unit inertia: refused unless the link is the base
         return RawBody(name, label, shapes=shapes)
     pose = pose_matrix(inertial.find("pose"), where, label + " <inertial>")
     mass = _value(inertial, "mass", where, label, 1.0)
@@ -246,6 +246,10 @@ def read_sdf(path, *, passive_joints=None, stiffness=None, damping=None, damping
     if not roots:
         raise ConfigError(f"{where}: every link is some joint's child: no fixed base")
     bodies = tuple(_body(frames, link, path.parent, where) for link in frames.links.values())
+    for b in bodies:
+        if b.mass is None and b.name != roots[0]:
+            raise refuse(where, b.element, "has no <inertial>, which SDFormat reads as 1 kg with a unit inertia: give "
+                         "its <inertial> (a tip is a <frame name='tip'>)")
     if roots[0] != "world" and gravity is not None:  # the base link's frame is the chain's world
         gravity = frames.pose_in("world", roots[0])[:3, :3] @ gravity
     tip = None
