@@ -290,7 +290,8 @@ def _gravity_from(environment, arm: Arm, where: str, imported=None, given: bool 
         if imported.gravity_m_s2 and not arm.links:
             raise ConfigError(f"{where} [arm]: the model file has gravity in the plane of motion "
                               f"({imported.gravity_m_s2:.6g} m/s^2), and link 1's centre off its link axis, which "
-                              "flatarm's gravity model cannot take; add [environment] plane = 'horizontal' to ignore it")
+                              "flatarm's gravity model cannot take; add [environment] plane = 'horizontal' to ignore "
+                              "it")
         return check_gravity(f"{where} [arm] model_file: gravity", imported.gravity_m_s2, ConfigError) \
             if imported.gravity_m_s2 else 0.0
     if environment.plane == "horizontal":

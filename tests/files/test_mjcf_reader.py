@@ -137,6 +137,8 @@ REFUSED = {
     "site actuator": (dict(actuators='<general site="tip" gear="1 0 0 0 0 0"/>'), r"drives a tendon, site or body"),
     "two joints": (dict(l3_extra='<body name="b2" pos="0.1 0 0"><joint name="ja" axis="0 0 1"/><joint name="jb" '
                                  'axis="0 1 0"/><geom size="0.01"/></body>'), r'<body name="b2">: has 2 joints'),
+    "not finite": (dict(l2_inertial='<inertial pos="0 nan 0" mass="0.5" diaginertia="0.001 0.001 0.002"/>'),
+                   r"<inertial>: pos = '0 nan 0' must be finite numbers"),
     "no compile": (dict(j2="slider"), r"MuJoCo cannot compile it \(XML Error: invalid keyword: 'slider'"),
 }
 

@@ -155,6 +155,8 @@ REFUSED = {
     "ball": (dict(j2_type="ball"), r'<joint name="j2">: type = \'ball\''),
     "no inertial": (dict(l2_inertial=""), r'<link name="l2">: has no <inertial>, which SDFormat reads as 1 kg'),
     "nested": (dict(extra='<model name="inner"/>'), r"<model>: a nested model"),
+    "not finite": (dict(l2_inertial='<inertial><mass>nan</mass></inertial>'),
+                   r"<link name=\"l2\">: mass = 'nan' must be a finite number"),
 }
 
 

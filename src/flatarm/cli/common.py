@@ -54,9 +54,9 @@ def add_scenario_options(p: argparse.ArgumentParser, *, grid: bool = False) -> N
 
     src.add_argument("--preset", default=None, help=f"shipped scenario: {', '.join(PRESETS)} (default paper)")
     src.add_argument("--config", type=Path, default=None,
-                     help="scenario TOML file (same form as the presets), or a model file (.urdf, .xml for MJCF, .sdf): "
-                          "its arm moves from rest at zero (the chain straight) to --end-rad in --tf (default: one "
-                          "natural period)")
+                     help="scenario TOML file (same form as the presets), or a model file (.urdf, .xml for MJCF, "
+                          ".sdf): its arm moves from rest at zero (the chain straight) to --end-rad in --tf "
+                          "(default: one natural period)")
     for name in SCENARIO_QUANTITIES:
         if not (grid and name in GRID_QUANTITIES):
             add_quantity_option(p, name)
@@ -118,7 +118,8 @@ def _angles(text: str, flag: str, count: int) -> tuple[float, ...]:
     except ValueError:
         values = ()
     if len(values) != count or not all(math.isfinite(v) for v in values):
-        raise FlatarmError(f"{flag} = {text!r} must be {count} finite joint angles (rad), comma-separated, one per joint")
+        raise FlatarmError(f"{flag} = {text!r} must be {count} finite joint angles (rad), comma-separated, one per "
+                           "joint")
     return values
 
 

@@ -255,7 +255,8 @@ def _plane(raw: RawModel, hinges, world):
 
 
 def _tip(raw: RawModel, last_group, local):
-    """The tip's position (3,) in the last link's first body: the file's tip, a body 'tip', or a single massless body."""
+    """The tip's position (3,) in the last link's first body: the file's tip, a body 'tip', or the one massless
+    body."""
     bodies = {b.name: b for b in raw.bodies}
     if raw.tip is not None:
         body, point = raw.tip
@@ -383,8 +384,8 @@ def _springs(raw: RawModel, hinges, passive, offsets, signs, stiffness):
         rest = _wrap(offsets[i] + signs[i] * j.spring_reference)
         if abs(rest) > ANGLE_TOL:
             raise refuse(raw.where, j.element, f"spring reference = {j.spring_reference!r} rad rests the spring "
-                         f"{rest:.6g} rad from the straight chain (the file's angle {_wrap(-signs[i] * offsets[i]):.9g} "
-                         "rad): flatarm's springs rest with the links in line")
+                         f"{rest:.6g} rad from the straight chain (the file's angle "
+                         f"{_wrap(-signs[i] * offsets[i]):.9g} rad): flatarm's springs rest with the links in line")
         k_file.append((j, j.stiffness))
     m = len(k_file)
     if stiffness is not None:

@@ -59,8 +59,9 @@ def _shapes(model, body: int, where: str) -> tuple:
     for g in np.flatnonzero(model.geom_bodyid == body):
         kind, size = GEOM_KINDS.get(int(model.geom_type[g])), model.geom_size[g]
         if kind is None:
-            raise refuse(where, _label(model, "geom", g), f"type {int(model.geom_type[g])} (a plane, height field or SDF) "
-                         "on a moving body: flatarm projects spheres, capsules, ellipsoids, cylinders, boxes, meshes")
+            raise refuse(where, _label(model, "geom", g), f"type {int(model.geom_type[g])} (a plane, height field or "
+                         "SDF) on a moving body: flatarm projects spheres, capsules, ellipsoids, cylinders, boxes and "
+                         "meshes")
         sizes = {"sphere": (size[0],), "capsule": (size[0], 2 * size[1]), "ellipsoid": tuple(size),
                  "cylinder": (size[0], 2 * size[1]), "box": tuple(2 * size), "mesh": ()}[kind]
         vertices = None
@@ -141,6 +142,30 @@ def _texts(model) -> dict:
     return out
 
 
+#: MJCF attributes that hold names or text, not numbers (skipped by the scan for non-finite numbers).
+TEXT_ATTRIBUTES = {"name", "class", "childclass", "file", "joint", "joint1", "joint2", "body", "body1", "body2", "site",
+                   "tendon", "mesh", "material", "texture", "hfield", "target", "prefix", "meshdir", "texturedir",
+                   "assetdir", "content_type", "data", "model", "type", "objtype", "objname"}
+
+
+def _scan_numbers(path: Path, where: str) -> None:
+    """Refuse a non-finite number in the file's attributes before MuJoCo reads it (it would only warn)."""
+    from .xml_model import parse_xml
+
+    for element in parse_xml(path, "MJCF").iter():
+        for key, text in element.attrib.items():
+            if key in TEXT_ATTRIBUTES:
+                continue
+            try:
+                values = [float(t) for t in text.split()]
+            except ValueError:
+                continue
+            if not all(np.isfinite(values)):
+                name = element.get("name")
+                label = f"<{element.tag}" + (f" name={attr(name)}" if name else "") + ">"
+                raise refuse(where, label, f"{key} = {text!r} must be finite numbers")
+
+
 def _compile(path: Path):
     import mujoco
 
@@ -171,6 +196,7 @@ def read_mjcf(path, *, passive_joints=None, stiffness=None, damping=None, dampin
     if passive_joints is not None:
         raise ConfigError(f"{where}: passive_joints = {list(passive_joints)}: an MJCF file's passive joints are its "
                           "hinges without an actuator; remove passive_joints")
+    _scan_numbers(path, where)
     model = _compile(path)
     _check_finite(model, where)
     for count, tag in ((model.neq, "<equality>"), (model.ntendon, "<tendon>")):
@@ -189,7 +215,8 @@ def read_mjcf(path, *, passive_joints=None, stiffness=None, damping=None, dampin
         label = f"<text name={attr(OUTLINE_TEXT + link)}>"
         values = numbers(data, None, where, label, "data")
         if len(values) < 4 or len(values) % 2:
-            raise ConfigError(f"{where} {label}: data needs an even count >= 4 of numbers (x y pairs), got {len(values)}")
+            raise ConfigError(f"{where} {label}: data needs an even count >= 4 of numbers (x y pairs), got "
+                              f"{len(values)}")
         outlines[link] = values.reshape(-1, 2)
     model_name = bytes(model.names).split(b"\0", 1)[0].decode() or path.stem
     raw = RawModel(where=where, name=model_name, root=_name(model, "body", 0), bodies=bodies, joints=joints, tip=tip,

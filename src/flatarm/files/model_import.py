@@ -60,6 +60,7 @@ def arm_from_table(table, spring, *, where: str, base_dir: Path) -> ImportedMode
     for k, item in enumerate(table.outlines):
         source = imported.outline_sources[item.link - 1] if item.link <= imported.arm.n_links else "none"
         if source != "none":
+            what = "flatarm" if source == "flatarm" else "its " + source
             raise ConfigError(f"{where} [arm.outlines] #{k + 1}: link = {item.link}: the model file gives that "
-                              f"link's outline ({'flatarm' if source == 'flatarm' else 'its ' + source} outline); remove this table")
+                              f"link's outline ({what} outline); remove this table")
     return imported

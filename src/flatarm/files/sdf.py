@@ -59,7 +59,8 @@ def _joint_lines(i: int, phys: dict) -> list[str]:
             "</dynamics>", "        </axis>", "      </joint>"]
 
 
-def sdf_text(arm, *, limits=None, gravity_m_s2: float = 0.0, joint_torques=(), provenance: str = "") -> str:
+def sdf_text(arm, *, limits=None, gravity_m_s2: float = 0.0, joint_torques=(), provenance: str = "",
+             timestep: float | None = None) -> str:
     """The SDF of ``arm`` (see the module docstring); the arguments are :func:`flatarm.files.urdf.urdf_text`'s."""
     bodies = bodies_of(arm)
     physics = joint_physics(arm, limits, joint_torques, "SDF")
@@ -71,7 +72,8 @@ def sdf_text(arm, *, limits=None, gravity_m_s2: float = 0.0, joint_torques=(), p
                 f'      <pose relative_to="link{i}">{nums((arm.lengths[i - 1],) + (0.0,) * 5)}</pose>')
         inertia = num(body.inertia_zz)
         lines += [f'      <link name="link{i + 1}">', "  " + pose, "        <inertial>",
-                  f"          <pose>{nums((*body.com,) + (0.0,) * 4)}</pose>", f"          <mass>{num(body.mass)}</mass>",
+                  f"          <pose>{nums((*body.com,) + (0.0,) * 4)}</pose>",
+                  f"          <mass>{num(body.mass)}</mass>",
                   f"          <inertia><ixx>{inertia}</ixx><ixy>0.0</ixy><ixz>0.0</ixz><iyy>{inertia}</iyy>"
                   f"<iyz>0.0</iyz><izz>{inertia}</izz></inertia>", "        </inertial>",
                   *_geometry_lines(arm.outlines[i], "        "), "      </link>", *_joint_lines(i, phys)]

@@ -66,7 +66,8 @@ def _joint_lines(i: int, parent: str, x: float, phys: dict) -> list[str]:
     return lines
 
 
-def urdf_text(arm, *, limits=None, gravity_m_s2: float = 0.0, joint_torques=(), provenance: str = "") -> str:
+def urdf_text(arm, *, limits=None, gravity_m_s2: float = 0.0, joint_torques=(), provenance: str = "",
+              timestep: float | None = None) -> str:
     """The URDF of ``arm`` (see the module docstring).
 
     Parameters
@@ -80,6 +81,8 @@ def urdf_text(arm, *, limits=None, gravity_m_s2: float = 0.0, joint_torques=(), 
         The scenario's nonlinear joint torques: Coulomb friction becomes ``friction``; any other is refused.
     provenance : str
         The scenario's name, for the provenance comment.
+    timestep : float, optional
+        Ignored: the model writers' common signature (:mod:`flatarm.files.model_export`) has it for MJCF.
     """
     bodies = bodies_of(arm)
     physics = joint_physics(arm, limits, joint_torques, "URDF")

@@ -217,6 +217,7 @@ def read_extension(root: ElementTree.Element, where: str) -> dict:
         link, label = item.get("link"), f"<flatarm:outline link={attr(item.get('link'))}>"
         values = numbers(item.get("data"), None, where, label, "data")
         if len(values) < 4 or len(values) % 2:
-            raise ConfigError(f"{where} {label}: data needs an even count >= 4 of numbers (x y pairs), got {len(values)}")
+            raise ConfigError(f"{where} {label}: data needs an even count >= 4 of numbers (x y pairs), got "
+                              f"{len(values)}")
         out["outlines"][link] = values.reshape(-1, 2)
     return out
