@@ -22,6 +22,8 @@ ROUND_TRIP_RTOL = 1e-12
 CLOSED_FORM_RTOL = 1e-12
 #: Two closed-form simulations of arms equal to ~1e-16: their joint angles agree to rounding (rad).
 SIMULATION_ATOL = 1e-12
+#: STL stores single-precision vertices: 6e-8 of 0.12 m, and then some (m).
+STL_ATOL = 1e-8
 
 
 def four_link_arm():
@@ -299,3 +301,20 @@ def test_a_flatarm_urdf_on_the_command_line_moves_to_end_rad(tmp_path, capsys):
     paper = load_preset("paper")  # the same move from rest at zero: the file's start
     want = evaluate(replace(paper, q_start=(0.0, 0.0, 0.0)), area=False).summary()
     assert from_file["peak_torque_nm"] == pytest.approx(want["peak_torque_nm"], rel=ROUND_TRIP_RTOL)
+
+
+def test_a_mesh_is_projected_onto_the_plane(tmp_path):
+    import trimesh
+
+    trimesh.creation.box(extents=(0.12, 0.02, 0.01)).export(tmp_path / "hand.stl")
+    mesh = '<collision><origin xyz="0.06 0 0"/><geometry><mesh filename="hand.stl"/></geometry></collision>'
+    (tmp_path / "hand.urdf").write_text(hand_urdf().replace("  </link>\n  <joint name=\"tool\"",
+                                                            f"    {mesh}\n  </link>\n  <joint name=\"tool\""))
+    imported = read_urdf(tmp_path / "hand.urdf", passive_joints=["wrist"], stiffness=STIFFNESS)
+    assert imported.outline_sources[2] == "collision"  # collision geometry before the visual box
+    np.testing.assert_allclose(sorted(imported.arm.outlines[2].points), [(0, -0.01), (0, 0.01), (0.12, -0.01),
+                                                                         (0.12, 0.01)], atol=STL_ATOL)
+    (tmp_path / "hand.urdf").write_text((tmp_path / "hand.urdf").read_text().replace('"hand.stl"',
+                                                                                     '"package://arm/hand.stl"'))
+    with pytest.raises(ConfigError, match=r'<link name="hand">: mesh filename = \'package://arm/hand.stl\': package://'):
+        read_urdf(tmp_path / "hand.urdf", passive_joints=["wrist"], stiffness=STIFFNESS)
