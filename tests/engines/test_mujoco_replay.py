@@ -227,7 +227,7 @@ def test_replay_prints_a_short_table(capsys):
     (["replay", "--engine", "mujoco", "--t-after", "-1"], "--t-after = -1.0 s must be a finite time >= 0"),
     (["replay", "--engine", "mujoco", "--samples", "1"], "--samples = 1 must be an integer >= 2"),
     (["replay", "--preset", "paper"], "the following arguments are required: --engine"),
-    (["export-model", "--format", "urdf", "--out", "x.urdf"], "the URDF writer is not built yet"),
+    (["export-model", "--format", "urdf", "--stiffness", "-1", "--out", "x.urdf"], "stiffness[0] = -1.0 must be finite and > 0"),
     (["export-model", "--format", "step", "--out", "x.step"], "argument --format: invalid choice: 'step'"),
     (["export-model", "--preset", "paper", "--format", "mjcf"], "the following arguments are required: --out"),
 ])

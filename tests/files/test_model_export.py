@@ -27,9 +27,17 @@ def test_a_scenario_file_gets_the_timestep_its_plan_needs(tmp_path):
     assert "scenario paper;" in (tmp_path / "arm.xml").read_text().splitlines()[0]
 
 
-@pytest.mark.parametrize("fmt, match", [("urdf", "URDF writer is not built yet"), ("sdf", "SDF writer is not built"),
-                                        ("step", r"format = 'step' must be one of \('mjcf', 'urdf', 'sdf'\)")])
-def test_unknown_or_missing_formats_are_named(tmp_path, fmt, match):
-    with pytest.raises(FlatarmError, match=match):
-        write_model(tmp_path / "arm", fmt, load_preset("paper").arm)
+@pytest.mark.parametrize("fmt, suffix", [("mjcf", ".xml"), ("urdf", ".urdf"), ("sdf", ".sdf")])
+def test_every_format_reads_back_into_the_scenarios_arm(tmp_path, fmt, suffix):
+    from flatarm.files.model_import import read_model_file
+
+    scenario = load_preset("paper")
+    path = write_scenario_model(tmp_path / f"arm{suffix}", fmt, scenario)
+    arm = read_model_file(path).arm  # flatarm's own files name their passive joints
+    assert arm == scenario.arm  # inertias, springs, dampers, lengths and outlines, every float
+
+
+def test_an_unknown_format_is_named(tmp_path):
+    with pytest.raises(FlatarmError, match=r"format = 'step' must be one of \('mjcf', 'urdf', 'sdf'\)"):
+        write_model(tmp_path / "arm", "step", load_preset("paper").arm)
     assert not list(tmp_path.iterdir())

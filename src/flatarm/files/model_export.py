@@ -7,15 +7,15 @@ and writes atomically; a format may ignore the options it has no element for (``
 
 from __future__ import annotations
 
-import importlib
 from pathlib import Path
 
 from ..errors import FlatarmError
+from . import mjcf, sdf, urdf
 
-#: Model formats by name, in the order ``--format`` lists them.
-MODEL_FORMATS = ("mjcf", "urdf", "sdf")
-#: The module of :mod:`flatarm.files` that writes each format built so far.
-WRITERS = {"mjcf": "mjcf"}
+#: The writer of each format, in the order ``--format`` lists them.
+WRITERS = {"mjcf": mjcf.write_model, "urdf": urdf.write_model, "sdf": sdf.write_model}
+#: Model formats by name.
+MODEL_FORMATS = tuple(WRITERS)
 
 
 def write_model(path: str | Path, fmt: str, arm, **options) -> Path:
@@ -26,13 +26,9 @@ def write_model(path: str | Path, fmt: str, arm, **options) -> Path:
     Path
         The file written.
     """
-    if fmt not in MODEL_FORMATS:
-        raise FlatarmError(f"format = {fmt!r} must be one of {MODEL_FORMATS}")
     if fmt not in WRITERS:
-        raise FlatarmError(f"format = {fmt!r}: the {fmt.upper()} writer is not built yet; use one of "
-                           f"{tuple(WRITERS)}")
-    module = importlib.import_module(f"{__package__}.{WRITERS[fmt]}")
-    return module.write_model(path, arm, **options)
+        raise FlatarmError(f"format = {fmt!r} must be one of {MODEL_FORMATS}")
+    return WRITERS[fmt](path, arm, **options)
 
 
 def write_scenario_model(path: str | Path, fmt: str, scenario) -> Path:
@@ -41,9 +37,7 @@ def write_scenario_model(path: str | Path, fmt: str, scenario) -> Path:
     options = dict(limits=scenario.limits, gravity_m_s2=scenario.gravity_m_s2, joint_torques=scenario.joint_torques,
                    provenance=scenario.name)
     if fmt == "mjcf":
-        from .mjcf import default_timestep
-
-        options["timestep"] = default_timestep(scenario.arm, scenario.plan())
+        options["timestep"] = mjcf.default_timestep(scenario.arm, scenario.plan())
     return write_model(path, fmt, scenario.arm, **options)
 
 
