@@ -88,6 +88,9 @@ class Scenario:
         Needs an arm built from its links' masses (``[[arm.links]]``).
     joint_torques : tuple
         Nonlinear passive joint torques (``[spring] coulomb_friction_nm``, ``stiffening_per_rad2``, ``stops_rad``).
+    model : ImportedModel or None
+        What ``[arm] model_file`` says beyond the arm (:class:`flatarm.files.chain.ImportedModel`): the robot's
+        joint names and how its angles relate to flatarm's, for files that go back to that robot.
     """
 
     name: str
@@ -108,6 +111,7 @@ class Scenario:
     robust_drive: str = "servo"
     joint_torques: tuple = ()  # ((name, ((parameter, value), ...)), ...): hashable, in a fixed order
     gravity_m_s2: float = 0.0  # > 0: a vertical plane, gravity along -y ([environment])
+    model: object = field(default=None, compare=False)  # the ImportedModel of [arm] model_file: its joints' names, frames
 
     def plan(self) -> Plan:
         """Plan this scenario's motion (through its via points; robust to the spring's error if asked)."""
@@ -251,6 +255,7 @@ def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | 
         robust_drive=motion.robustness.drive if motion.robustness else "servo",
         joint_torques=_joint_torques_from(doc.spring, imported, where),
         gravity_m_s2=_gravity_from(doc.environment, arm, where, imported, "environment" in doc.model_fields_set),
+        model=imported,
     )
     try:
         scenario.plan()  # validate the motion now, so errors name the file

@@ -318,3 +318,29 @@ def test_a_mesh_is_projected_onto_the_plane(tmp_path):
                                                                                      '"package://arm/hand.stl"'))
     with pytest.raises(ConfigError, match=r'<link name="hand">: mesh filename = \'package://arm/hand.stl\': package://'):
         read_urdf(tmp_path / "hand.urdf", passive_joints=["wrist"], stiffness=STIFFNESS)
+
+
+def test_a_trajectory_for_the_robot_is_in_its_own_angles_and_names(tmp_path, capsys):
+    import yaml
+
+    config = write_hand(tmp_path)
+    scenario = load_scenario(config)
+    model = scenario.model
+    assert model.axis_signs == (1, -1, 1) and model.zero_offsets_rad[0] == pytest.approx(0.3)
+    out = tmp_path / "plan.yaml"
+    assert main(["export-plan", "--config", str(config), "--format", "ros2-yaml", "--out", str(out)]) == 0
+    message = yaml.safe_load(out.read_text())
+    assert message["joint_names"] == list(model.joint_names[:2])
+    t = np.array([p["time_from_start"]["sec"] + p["time_from_start"]["nanosec"] * 1e-9 for p in message["points"]])
+    t[-1] = scenario.tf
+    plan = scenario.plan()
+    want = model.to_file_angles(plan.q(t))[:, :2]
+    np.testing.assert_allclose([p["positions"] for p in message["points"]], want, rtol=0, atol=SIMULATION_ATOL)
+    np.testing.assert_allclose([p["velocities"] for p in message["points"]], plan.q(t, 1)[:, :2] * [1, -1],
+                               rtol=0, atol=SIMULATION_ATOL)
+    assert abs(want[0, 0] - plan.q_start[0]) == pytest.approx(0.3)  # the file's zero is turned: not flatarm's angle
+    capsys.readouterr()
+    # the C header holds flatarm's angles: refused for this robot, in one line
+    assert main(["export-plan", "--config", str(config), "--format", "c", "--out", str(tmp_path / "plan.h")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not flatarm's straight chain" in err[0] and not (tmp_path / "plan.h").exists()

@@ -33,7 +33,7 @@ def cmd_export_plan(args) -> int:
     """`flatarm export-plan`: write the plan in one format; print the file's name."""
     from flatarm import __version__  # the package's own (edge layer, as this module)
 
-    from ..files.trajectory import Provenance
+    from ..files.trajectory import JointFrame, Provenance, check_flatarm_frame
 
     if args.rate is not None and args.format not in SAMPLED:
         raise FlatarmError(f"--rate applies to the sampled formats {', '.join(SAMPLED)}, not --format {args.format} "
@@ -46,6 +46,11 @@ def cmd_export_plan(args) -> int:
         warnings.warn(f"the scenario's joint torques ({names}) are not in the plan: an arm with them will not "
                       "follow the exported motion exactly")
     options = dict(provenance=Provenance(scenario.name, scenario.arm.name, __version__))
+    frame = JointFrame.of(scenario.model, scenario.arm.n_links)
+    if args.format in SAMPLED:
+        options["frame"] = frame
+    else:
+        check_flatarm_frame(frame, args.format)
     if args.format != "poly5":
         options.update(gravity_m_s2=scenario.gravity_m_s2, links=scenario.arm.links)
     if args.rate is not None:

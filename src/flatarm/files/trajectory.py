@@ -72,6 +72,53 @@ def joint_names(n: int) -> list[str]:
     return [f"joint{i + 1}" for i in range(n)]
 
 
+@dataclass(frozen=True)
+class JointFrame:
+    """A robot's joints as its model file has them: names from the base out, and ``q_file = signs (q - offsets)``.
+
+    A model file whose chain is not straight at its zero, or whose hinge axes point the other way, has other
+    angles than flatarm's (:class:`flatarm.files.chain.ImportedModel`); a trajectory for that robot must be in its
+    own angles and under its own joint names.
+
+    Attributes
+    ----------
+    names : tuple of str, length n
+    offsets_rad : tuple of float, length n
+        flatarm's angle at the file's zero (rad).
+    signs : tuple of int, length n
+        +1 where the file's axis is flatarm's, -1 where it is reversed.
+    """
+
+    names: tuple[str, ...]
+    offsets_rad: tuple[float, ...]
+    signs: tuple[int, ...]
+
+    @classmethod
+    def of(cls, model, n: int) -> JointFrame:
+        """The frame of an imported model (``Scenario.model``), or flatarm's own (``joint1``.., straight at zero)."""
+        if model is None:
+            return cls(tuple(joint_names(n)), (0.0,) * n, (1,) * n)
+        return cls(tuple(model.joint_names), tuple(model.zero_offsets_rad), tuple(model.axis_signs))
+
+    @property
+    def is_flatarms(self) -> bool:
+        """True when the file's angles are flatarm's (zero offsets, the same axes)."""
+        return not any(self.offsets_rad) and all(sign == 1 for sign in self.signs)
+
+    def file_samples(self, q, dq, ddq, tau):
+        """flatarm's samples (N, n) and torques (N, n_motors) in the file's angles and axes."""
+        sign = np.asarray(self.signs, dtype=float)
+        return (sign * (q - np.asarray(self.offsets_rad)), sign * dq, sign * ddq, sign[:tau.shape[1]] * tau)
+
+
+def check_flatarm_frame(frame: JointFrame | None, fmt: str) -> None:
+    """Refuse, in one line, a format that holds flatarm's angles only for a robot whose angles are others."""
+    if frame is not None and not frame.is_flatarms:
+        raise FlatarmError(f"--format {fmt} holds flatarm's joint angles, and the model file's zero is not flatarm's "
+                           f"straight chain (offsets {list(frame.offsets_rad)} rad, axis signs {list(frame.signs)}): "
+                           "use csv, ros2-yaml or mcap, which are written in the file's own angles")
+
+
 def sample_times(tf: float, rate, *, name: str = "rate") -> np.ndarray:
     """Times (N,) (s): 0 and ``k / rate`` below ``tf`` (none within :data:`END_MARGIN` of a period of it), then ``tf``.
 
@@ -111,7 +158,7 @@ def _torque_note(gravity_m_s2: float) -> str:
 
 
 def write_csv(path: str | Path, plan, *, provenance: Provenance, rate: float = DEFAULT_RATE_HZ,
-              gravity_m_s2: float = 0.0, links=None) -> Path:
+              gravity_m_s2: float = 0.0, links=None, frame: JointFrame | None = None) -> Path:
     """Every joint's angle, velocity and acceleration and the motors' torques at ``rate``, as CSV with units.
 
     Parameters
@@ -126,6 +173,8 @@ def write_csv(path: str | Path, plan, *, provenance: Provenance, rate: float = D
         Gravity along -y of a vertical plane (m/s^2); 0 in a horizontal one.
     links : sequence of LinkMass, optional
         The links gravity acts on (default the plan's arm's).
+    frame : JointFrame, optional
+        The robot's joints (default flatarm's own): the angles, rates and torques are written in its axes.
 
     Returns
     -------
@@ -133,29 +182,36 @@ def write_csv(path: str | Path, plan, *, provenance: Provenance, rate: float = D
     """
     check_exportable(plan)
     t = sample_times(plan.tf, rate)
-    q, dq, ddq, tau = plan_samples(plan, t, gravity_m_s2=gravity_m_s2, links=links)
     n = plan.arm.n_links
+    frame = frame or JointFrame.of(None, n)
+    q, dq, ddq, tau = frame.file_samples(*plan_samples(plan, t, gravity_m_s2=gravity_m_s2, links=links))
     cols = ["t [s]"] + [f"q{i + 1} [rad]" for i in range(n)] + [f"dq{i + 1} [rad/s]" for i in range(n)]
     cols += [f"ddq{i + 1} [rad/s^2]" for i in range(n)] + [f"tau{i + 1} [N m]" for i in range(plan.arm.n_motors)]
     comments = [provenance.line("the plan sampled: every joint's angle, velocity and acceleration, the motors' torques"),
                 f"{len(t)} samples at {rate:g} Hz from 0, the last at tf = {plan.tf!r} s, the end; 12 significant digits",
-                f"joints 1..{n}; the last {plan.arm.n_passive} passive (elastic); tau: {_torque_note(gravity_m_s2)}"]
+                f"joints 1..{n} ({', '.join(frame.names)}); the last {plan.arm.n_passive} passive (elastic); tau: "
+                f"{_torque_note(gravity_m_s2)}"]
+    if not frame.is_flatarms:
+        comments.append(f"angles in the model file's frame: q_file = {list(frame.signs)} (q - {list(frame.offsets_rad)})")
     return write_table(path, cols, np.column_stack([t, q, dq, ddq, tau]), comments=comments)
 
 
-def joint_trajectory(plan, *, rate: float = DEFAULT_RATE_HZ, gravity_m_s2: float = 0.0, links=None) -> dict:
+def joint_trajectory(plan, *, rate: float = DEFAULT_RATE_HZ, gravity_m_s2: float = 0.0, links=None,
+                     frame: JointFrame | None = None) -> dict:
     """The motor joints' ``trajectory_msgs/msg/JointTrajectory`` as plain data (its fields, nested dicts and lists).
 
     Points at :func:`sample_times`, each time rounded to the message's whole nanoseconds and the plan
     evaluated at that rounded time, but the last: the plan at tf itself (its end, where a plan whose
     accelerations do not vanish at the ends has the left limit), stamped with the nearest nanosecond.
-    ``header.stamp`` zero (a JointTrajectoryController starts such a trajectory on receipt).
+    ``header.stamp`` zero (a JointTrajectoryController starts such a trajectory on receipt).  The joints are
+    ``frame``'s (default flatarm's ``joint1``..), in its angles and axes.
     """
     check_exportable(plan)
     ns = np.rint(sample_times(plan.tf, rate) * 1e9).astype(np.int64)
     at = ns / 1e9
     at[-1] = plan.tf
-    q, dq, ddq, tau = plan_samples(plan, at, gravity_m_s2=gravity_m_s2, links=links)
+    frame = frame or JointFrame.of(None, plan.arm.n_links)
+    q, dq, ddq, tau = frame.file_samples(*plan_samples(plan, at, gravity_m_s2=gravity_m_s2, links=links))
     n_a = plan.arm.n_motors
     fields = {"positions": q[:, :n_a], "velocities": dq[:, :n_a], "accelerations": ddq[:, :n_a], "effort": tau}
     rows = {key: value.tolist() for key, value in fields.items()}
@@ -163,7 +219,7 @@ def joint_trajectory(plan, *, rate: float = DEFAULT_RATE_HZ, gravity_m_s2: float
                "time_from_start": {"sec": int(ns[k] // 10 ** 9), "nanosec": int(ns[k] % 10 ** 9)}}
               for k in range(len(ns))]
     return {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ""},
-            "joint_names": joint_names(n_a), "points": points}
+            "joint_names": list(frame.names[:n_a]), "points": points}
 
 
 def _yaml_float(x: float) -> str:
@@ -209,7 +265,7 @@ def interpolation_deviation(plan, message: dict) -> tuple[float, str]:
 
 def _comments(plan, provenance: Provenance, rate: float, gravity_m_s2: float, message: dict, what: str) -> list[str]:
     n_a = plan.arm.n_motors
-    return [provenance.line(f"{MESSAGE_TYPE} of the motor joints {', '.join(joint_names(n_a))}; {what}"),
+    return [provenance.line(f"{MESSAGE_TYPE} of the motor joints {', '.join(message['joint_names'])}; {what}"),
             (f"{len(message['points'])} points at {rate:g} Hz from 0, the last at tf = {plan.tf!r} s, the end; "
              "positions rad, velocities rad/s, accelerations rad/s^2, effort N m"),
             f"effort: {_torque_note(gravity_m_s2)}; the passive joints {n_a + 1}..{plan.arm.n_links} follow by their springs",
@@ -218,7 +274,7 @@ def _comments(plan, provenance: Provenance, rate: float, gravity_m_s2: float, me
 
 
 def write_ros2_yaml(path: str | Path, plan, *, provenance: Provenance, rate: float = DEFAULT_RATE_HZ,
-                    gravity_m_s2: float = 0.0, links=None) -> Path:
+                    gravity_m_s2: float = 0.0, links=None, frame: JointFrame | None = None) -> Path:
     """The motor joints' ``trajectory_msgs/msg/JointTrajectory`` as YAML, the form ``ros2 topic pub`` takes.
 
     Parameters as :func:`write_csv`; see :func:`joint_trajectory` for the points.  Publish with
@@ -229,7 +285,7 @@ def write_ros2_yaml(path: str | Path, plan, *, provenance: Provenance, rate: flo
     -------
     Path
     """
-    message = joint_trajectory(plan, rate=rate, gravity_m_s2=gravity_m_s2, links=links)
+    message = joint_trajectory(plan, rate=rate, gravity_m_s2=gravity_m_s2, links=links, frame=frame)
     comments = _comments(plan, provenance, rate, gravity_m_s2, message, "YAML of the message's fields")
     comments.append(f'publish: ros2 topic pub --once {TOPIC} {MESSAGE_TYPE} "$(cat {Path(path).name})"')
     return write_text(path, _yaml_text(message, comments))
@@ -249,7 +305,7 @@ def ros_message(message: dict, store):
 
 
 def write_mcap(path: str | Path, plan, *, provenance: Provenance, rate: float = DEFAULT_RATE_HZ,
-               gravity_m_s2: float = 0.0, links=None, topic: str = TOPIC) -> Path:
+               gravity_m_s2: float = 0.0, links=None, topic: str = TOPIC, frame: JointFrame | None = None) -> Path:
     """One JointTrajectory message (:func:`joint_trajectory`) on ``topic`` in a single MCAP file.
 
     Profile ``ros2``, the ``ros2msg`` schema of ROS 2 Humble's definition and the message CDR-serialised
@@ -265,7 +321,7 @@ def write_mcap(path: str | Path, plan, *, provenance: Provenance, rate: float = 
         from rosbags.typesys import Stores, get_typestore
     except ImportError as exc:
         raise FlatarmError(f"the mcap format needs the 'ros' extra (pip install 'flatarm[ros]'): {exc}") from None
-    message = joint_trajectory(plan, rate=rate, gravity_m_s2=gravity_m_s2, links=links)
+    message = joint_trajectory(plan, rate=rate, gravity_m_s2=gravity_m_s2, links=links, frame=frame)
     store = get_typestore(Stores(f"ros2_{ROS_DISTRIBUTION}"))
     data = bytes(store.serialize_cdr(ros_message(message, store), MESSAGE_TYPE))
     definition = store.generate_msgdef(MESSAGE_TYPE, ros_version=2)[0]
