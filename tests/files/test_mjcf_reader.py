@@ -164,3 +164,20 @@ def test_mjcf_says_which_joints_are_passive(tmp_path):
     with pytest.raises(ConfigError, match=r"passive_joints = \['j3'\]: an MJCF file's passive joints are its hinges "
                                           "without an actuator"):
         load_scenario(toml)
+
+
+@pytest.mark.parametrize("name", list(ARMS))
+def test_flatarms_own_mjcf_writer_reads_back_the_same_arm(tmp_path, name):
+    from flatarm.files.mjcf import write_model
+    from flatarm.limits import Limits
+
+    arm = ARMS[name]()
+    gravity = 9.81 if arm.links else 0.0
+    path = write_model(tmp_path / "arm.xml", arm, limits=Limits(torque_nm=(0.7,) * arm.n_motors),
+                       gravity_m_s2=gravity, joint_torques={"coulomb_friction": {"torque_nm": 2e-4}})
+    imported = read_mjcf(path)
+    assert_same_arm(imported.arm, arm)
+    assert imported.torque_limits_nm == (0.7,) * arm.n_motors
+    assert imported.coulomb_friction_nm == (2e-4,) * arm.n_passive
+    assert imported.gravity_m_s2 == gravity
+    assert imported.zero_offsets_rad == (0.0,) * arm.n_links and imported.axis_signs == (1,) * arm.n_links
