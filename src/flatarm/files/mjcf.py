@@ -56,6 +56,8 @@ import numpy as np
 from ..errors import FlatarmError
 from ..io import write_text
 from .bodies import Body, bodies_of
+from .xml_model import (OUTLINE_RADIUS_M, comment, coulomb_friction_nm, gravity_vector, num, nums,
+                        provenance_comment)
 
 #: Steps of the RK4 integrator per shortest natural period of the free arm, at least: RK4's phase error on a
 #: free vibration is about ``(2 pi / STEPS)^4 2 pi / 120`` of its amplitude per period, 5e-12 here.
@@ -69,10 +71,6 @@ REPLAY_TOLERANCE_RAD = 1e-10
 RK4_ERROR_CONSTANT = 1.5e-2
 #: Samples of the sixth derivative over [0, tf] for its integral (trapezoids; a polynomial of degree < 30).
 SIXTH_DERIVATIVE_SAMPLES = 2001
-#: Gravity (m/s^2) normal to the plane of a horizontal arm: it does no work on hinges about z.
-HORIZONTAL_GRAVITY_M_S2 = 9.81
-#: Radius of the capsule drawn for a segment outline, and half the thickness of a polygon's prism (m).
-OUTLINE_RADIUS_M = 1e-3
 #: ``solimpfriction``: impedance 0.9999 at every violation, MuJoCo's largest (it clamps any larger value to it;
 #: 1 would be a rigid, singular constraint).
 FRICTION_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
@@ -84,18 +82,6 @@ FRICTION_DAMPING_RATIO = 1.0
 NOSLIP_ITERATIONS = 10
 #: The smallest time constant MuJoCo takes for a soft constraint, in timesteps (its ``refsafe`` rule).
 FRICTION_TIMECONST_STEPS = 2.0
-
-
-def _num(x: float) -> str:
-    """``repr(float(x))``: the shortest text that reads back as the same float."""
-    value = float(x) + 0.0  # -0.0 becomes 0.0
-    if not math.isfinite(value):
-        raise FlatarmError(f"MJCF: the number {value!r} is not finite")
-    return repr(value)
-
-
-def _nums(values) -> str:
-    return " ".join(_num(v) for v in values)
 
 
 def default_timestep(arm, plan=None, *, tolerance: float = REPLAY_TOLERANCE_RAD) -> float:
@@ -118,41 +104,6 @@ def default_timestep(arm, plan=None, *, tolerance: float = REPLAY_TOLERANCE_RAD)
 def friction_solref(timestep: float) -> tuple[float, float]:
     """``solreffriction`` (time constant (s), damping ratio) for ``timestep`` (s): the hardest MuJoCo honours."""
     return FRICTION_TIMECONST_STEPS * float(timestep), FRICTION_DAMPING_RATIO
-
-
-def flatarm_version() -> str:
-    """flatarm's version, for provenance (the package is imported before any of its modules)."""
-    import flatarm
-
-    return flatarm.__version__
-
-
-def coulomb_friction_nm(joint_torques) -> float:
-    """The Coulomb friction (N m) of a joint-torque spec (``Scenario.joint_torques`` or ``{name: params}``).
-
-    Only Coulomb friction has an MJCF equivalent (``frictionloss``); any other named torque is refused.
-    """
-    spec = {name: dict(params) for name, params in (joint_torques.items() if isinstance(joint_torques, dict)
-                                                     else joint_torques)}
-    other = sorted(set(spec) - {"coulomb_friction"})
-    if other:
-        raise FlatarmError(f"joint torques {other} have no MJCF equivalent (MuJoCo's joints have linear springs and "
-                           "Coulomb friction only): export the scenario without them")
-    if not spec:
-        return 0.0
-    from ..motions import coulomb_parameters
-
-    params = dict(spec["coulomb_friction"])
-    params.pop("smoothing_rad_s", None)  # a numerical option of flatarm's ODE; the physics is the torque
-    return coulomb_parameters(**params)[0]
-
-
-def _gravity(gravity_m_s2: float) -> tuple[float, float, float]:
-    g = float(gravity_m_s2)
-    if not (math.isfinite(g) and g >= 0):
-        raise FlatarmError(f"gravity_m_s2 = {gravity_m_s2!r} must be a finite number >= 0 (m/s^2; 0: horizontal "
-                           "plane)")
-    return (0.0, -g, 0.0) if g else (0.0, 0.0, -HORIZONTAL_GRAVITY_M_S2)
 
 
 def _box(points) -> tuple[tuple[float, float], tuple[float, float]] | None:
@@ -192,15 +143,15 @@ def _geometry(i: int, outline) -> tuple[str, str]:
     common = f'name="outline{i}" contype="0" conaffinity="0" group="1" rgba="0.4 0.5 0.8 1"'
     if outline.is_segment:
         (x1, y1), (x2, y2) = outline.points
-        return (f'<geom {common} type="capsule" size="{_num(OUTLINE_RADIUS_M)}" '
-                f'fromto="{_nums((x1, y1, 0.0, x2, y2, 0.0))}"/>', "")
+        return (f'<geom {common} type="capsule" size="{num(OUTLINE_RADIUS_M)}" '
+                f'fromto="{nums((x1, y1, 0.0, x2, y2, 0.0))}"/>', "")
     box = _box(outline.points)
     if box is not None:
         (cx, cy), (hx, hy) = box
-        return (f'<geom {common} type="box" pos="{_nums((cx, cy, 0.0))}" '
-                f'size="{_nums((hx, hy, OUTLINE_RADIUS_M))}"/>', "")
+        return (f'<geom {common} type="box" pos="{nums((cx, cy, 0.0))}" '
+                f'size="{nums((hx, hy, OUTLINE_RADIUS_M))}"/>', "")
     vertices, faces = _prism(outline.points)
-    mesh = (f'<mesh name="outline{i}" vertex="{_nums(vertices.ravel())}" '
+    mesh = (f'<mesh name="outline{i}" vertex="{nums(vertices.ravel())}" '
             f'face="{" ".join(str(int(k)) for k in faces.ravel())}"/>')
     return f'<geom {common} type="mesh" mesh="outline{i}"/>', mesh
 
@@ -211,9 +162,9 @@ def _joint(i: int, arm, friction_nm: float) -> str:
     j = i - 1 - arm.n_motors
     if j < 0:
         return text + "/>"
-    text += f' stiffness="{_num(arm.stiffness[j])}" springref="0" damping="{_num(arm.damping[j])}"'
+    text += f' stiffness="{num(arm.stiffness[j])}" springref="0" damping="{num(arm.damping[j])}"'
     if friction_nm:
-        text += f' frictionloss="{_num(friction_nm)}"'
+        text += f' frictionloss="{num(friction_nm)}"'
     return text + "/>"
 
 
@@ -225,13 +176,13 @@ def _body_lines(bodies: tuple[Body, ...], arm, friction_nm: float) -> tuple[list
         pos = (0.0, 0.0, 0.0) if i == 1 else (bodies[i - 2].length, 0.0, 0.0)
         geom, mesh = _geometry(i, arm.outlines[i - 1])
         assets += [mesh] if mesh else []
-        lines += [f'{pad}<body name="link{i}" pos="{_nums(pos)}">',
+        lines += [f'{pad}<body name="link{i}" pos="{nums(pos)}">',
                   f'{pad}  {_joint(i, arm, friction_nm)}',
-                  f'{pad}  <inertial pos="{_nums((*body.com, 0.0))}" mass="{_num(body.mass)}" '
-                  f'diaginertia="{_nums((body.inertia_zz,) * 3)}"/>',
+                  f'{pad}  <inertial pos="{nums((*body.com, 0.0))}" mass="{num(body.mass)}" '
+                  f'diaginertia="{nums((body.inertia_zz,) * 3)}"/>',
                   f'{pad}  {geom}']
         if i == n:
-            lines.append(f'{pad}  <site name="tip" pos="{_nums((body.length, 0.0, 0.0))}" size="0.002"/>')
+            lines.append(f'{pad}  <site name="tip" pos="{nums((body.length, 0.0, 0.0))}" size="0.002"/>')
     lines += ["  " * (i + 1) + "</body>" for i in range(n, 0, -1)]
     return lines, assets
 
@@ -260,11 +211,11 @@ def _actuators(arm, limits) -> list[str]:
     torque = _control_limits(arm, limits)
     lines = []
     for i in range(1, arm.n_motors + 1):
-        limit = "" if torque is None else f' ctrlrange="{_nums((-torque[i - 1], torque[i - 1]))}"'
+        limit = "" if torque is None else f' ctrlrange="{nums((-torque[i - 1], torque[i - 1]))}"'
         if limits is not None and limits.motors is not None:
             line = limits.motors[i - 1]
             T, s = line.load_stall_torque_nm, line.slope_nm_s_per_rad
-            lines.append("    " + _comment(
+            lines.append("    " + comment(
                 f"motor{i}: DC line |tau| <= {T!r} (1 - |omega| / {line.load_no_load_speed_rad_s!r}) N m at the joint "
                 f"(stall {line.stall_torque_nm!r} N m, no-load {line.no_load_speed_rad_s!r} rad/s, gear "
                 f"{line.gear_ratio!r}); MuJoCo's torque actuator cannot follow the speed term; under voltage control "
@@ -272,11 +223,6 @@ def _actuators(arm, limits) -> list[str]:
                 f'ctrlrange="-1 1"/>'))
         lines.append(f'    <motor name="motor{i}" joint="joint{i}" gear="1"{limit}/>')
     return lines
-
-
-def _comment(text: str) -> str:
-    """An XML comment of ``text`` (a double hyphen is not allowed inside one)."""
-    return "<!-- " + text.replace("--", "- -") + " -->"
 
 
 def mjcf_text(arm, *, limits=None, gravity_m_s2: float = 0.0, joint_torques=(), timestep: float | None = None,
@@ -303,8 +249,8 @@ def mjcf_text(arm, *, limits=None, gravity_m_s2: float = 0.0, joint_torques=(), 
     str
         The MJCF document, ending with a newline.
     """
-    friction = coulomb_friction_nm(joint_torques)
-    gravity = _gravity(gravity_m_s2)
+    friction = coulomb_friction_nm(joint_torques, "MJCF")
+    gravity = gravity_vector(gravity_m_s2)
     h = default_timestep(arm) if timestep is None else float(timestep)
     if not (math.isfinite(h) and 0 < h <= 0.1):
         raise FlatarmError(f"timestep = {timestep!r} s must be in (0, 0.1] s")
@@ -313,17 +259,17 @@ def mjcf_text(arm, *, limits=None, gravity_m_s2: float = 0.0, joint_torques=(), 
     holds = (f"MJCF of {arm.n_links} links ({arm.n_motors} motor joints, {arm.n_passive} passive), RK4 at "
              f"{h:.4g} s, gravity {'in' if gravity_m_s2 else 'normal to'} the plane"
              + (f", Coulomb friction {friction:g} N m" if friction else ""))
-    lines = [_comment(f"flatarm {flatarm_version()}; scenario {provenance or '-'}; model {arm.name}; {holds}"),
+    lines = [provenance_comment(arm, provenance, holds),
              f"<mujoco model={quoteattr(arm.name)}>",
              '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
-             f'  <option integrator="RK4" timestep="{_num(h)}" gravity="{_nums(gravity)}"'
+             f'  <option integrator="RK4" timestep="{num(h)}" gravity="{nums(gravity)}"'
              + (f' noslip_iterations="{NOSLIP_ITERATIONS}"/>' if friction else "/>")]
     if friction:
         solref = friction_solref(h)
-        lines.append(f'  <default><joint solreffriction="{_nums(solref)}" '
-                     f'solimpfriction="{_nums(FRICTION_SOLIMP)}"/></default>')
+        lines.append(f'  <default><joint solreffriction="{nums(solref)}" '
+                     f'solimpfriction="{nums(FRICTION_SOLIMP)}"/></default>')
     lines.append("  <custom>")
-    lines += [f'    <text name="flatarm_outline_link{i}" data="{_nums(np.ravel(o.points))}"/>'
+    lines += [f'    <text name="flatarm_outline_link{i}" data="{nums(np.ravel(o.points))}"/>'
               for i, o in enumerate(arm.outlines, start=1)]
     lines.append("  </custom>")
     if meshes:
@@ -338,5 +284,5 @@ def write_model(path: str | Path, arm, **options) -> Path:
     return write_text(path, mjcf_text(arm, **options))
 
 
-__all__ = ["FRICTION_SOLIMP", "NOSLIP_ITERATIONS", "STEPS_PER_PERIOD", "coulomb_friction_nm", "default_timestep", "friction_solref",
+__all__ = ["FRICTION_SOLIMP", "NOSLIP_ITERATIONS", "STEPS_PER_PERIOD", "default_timestep", "friction_solref",
            "mjcf_text", "write_model"]

@@ -50,12 +50,16 @@ def attr(value) -> str:
     return quoteattr(str(value))
 
 
+def comment(text: str) -> str:
+    """An XML comment of ``text`` (a double hyphen is not allowed inside one)."""
+    return "<!-- " + text.replace("--", "- -") + " -->"
+
+
 def provenance_comment(arm, provenance: str, content: str) -> str:
     """``<!-- flatarm <version>; scenario <name>; model <arm.name>; <content> -->``."""
     import flatarm
 
-    text = f"flatarm {flatarm.__version__}; scenario {provenance or '-'}; model {arm.name}; {content}"
-    return "<!-- " + text.replace("--", "- -") + " -->"
+    return comment(f"flatarm {flatarm.__version__}; scenario {provenance or '-'}; model {arm.name}; {content}")
 
 
 def gravity_vector(gravity_m_s2: float) -> tuple[float, float, float]:
