@@ -135,3 +135,12 @@ def test_output_samples_bounded_by_memory(paper):
 
     with pytest.raises(FlatarmError, match=r"samples = 100000000 must be an integer in \[2, \d+\]"):
         simulate(paper.plan(), samples=100_000_000)
+
+
+def test_a_huge_move_ends_on_target_to_the_rounding_of_its_travel(paper):
+    # found by the hostile property test: a 2.4e7 rad motor move ends 1.5e-7 rad off by rounding alone (6e-15 of it)
+    from flatarm import plan_motion, simulate
+
+    plan = plan_motion(paper.arm, paper.q_start, [0.0, 24206526.0, 0.0], 997.0)
+    error = np.abs(simulate(plan, samples=20).final_joint_error).max()
+    assert error <= 1e-13 * 24206526.0

@@ -43,6 +43,9 @@ CLOSED_FORM_ATOL = 1e-9
 CLOSED_FORM_RTOL = 1e-8
 #: Largest end-state error of an exact-model plan's simulated motion (rad): it must end at the target.
 END_STATE_ATOL = 1e-7
+#: And relative to the move (the largest joint travel): the motors' end angles are double integrals of the
+#: torque polynomials, rounded in proportion to the travel (6e-15 of a 2.4e7 rad move seen; 1e-12 is 4500 eps).
+END_STATE_MOVE_RTOL = 1e-12
 
 
 #: Memory a simulation's output may take (bytes).
@@ -248,7 +251,8 @@ class ClosedFormMotion(MotionMethods):
                                  f"{self.error_bound:.3g} rad > {limit:.3g} rad")
         if target is not None and self.plan.damping_model == "exact":
             off = float(np.max(np.abs(self.q_end - target)))
-            if not off <= END_STATE_ATOL + 1e-2 * CLOSED_FORM_RTOL * swing:
+            move = float(np.max(np.abs(np.asarray(target) - self.plan.q_start)))
+            if not off <= END_STATE_ATOL + 1e-2 * CLOSED_FORM_RTOL * swing + END_STATE_MOVE_RTOL * move:
                 raise NumericalError(f"closed-form simulation ends {off:.3g} rad from the planned target at {where}")
 
     def _forced(self, v: np.ndarray):
