@@ -109,17 +109,19 @@ def _modal_back_substitution(lam: np.ndarray, g: np.ndarray) -> tuple[np.ndarray
         ``P_j(-1)``.
     """
     k, d = g.shape
-    P = np.zeros_like(g)
-    nxt = np.zeros(k, dtype=g.dtype)
-    inv = np.array([np.linalg.inv(np.array([[x]]))[0, 0] for x in lam])  # as the matrix path does, bit for bit
-    gain = np.abs(inv)
-    err, total = np.zeros(k), np.zeros(k)
-    for j in range(d - 1, -1, -1):  # (j + 1) P_{j+1} = lam P_j + g_j, every mode at once
-        rhs = (j + 1) * nxt - g[:, j]
-        P[:, j] = inv * rhs
-        err = gain * ((j + 1) * err + 2 * EPS * np.abs(rhs)) + EPS * np.abs(P[:, j])
-        total += err
-        nxt = P[:, j]
+    P = np.zeros((k, d), dtype=complex)
+    total, eps = np.zeros(k), float(EPS)
+    # Python complex scalars: a few modes of a dozen coefficients, where each numpy call costs more than its
+    # arithmetic (the same operations as the matrix path, in the same order)
+    inverses = np.linalg.inv(lam.reshape(-1, 1, 1)).reshape(-1).tolist()  # as the matrix path has them, bit for bit
+    for i, (inv, row) in enumerate(zip(inverses, g.tolist())):
+        gain, nxt, err, summed, out = abs(inv), 0j, 0.0, 0.0, [0j] * d
+        for j in range(d - 1, -1, -1):  # (j + 1) P_{j+1} = lam P_j + g_j
+            rhs = (j + 1) * nxt - row[j]
+            nxt = out[j] = inv * rhs
+            err = gain * ((j + 1) * err + 2 * eps * abs(rhs)) + eps * abs(nxt)
+            summed += err
+        P[i], total[i] = out, summed
     start = np.sum(P * (-1.0) ** np.arange(d), axis=1)
     return P, total + EPS * d * _l1(P) + EPS * np.abs(start), start
 
@@ -158,6 +160,42 @@ class PolynomialResponse:
         x = self.free0 if start is None else start
         return np.einsum("nij,j->ni", linalg.expm(u[:, None, None] * self.A), x)
 
+    def free_rows(self, u: np.ndarray) -> np.ndarray:
+        """The free part at every u (N,) as rows, shape (k, N): :meth:`free` transposed, without the transposes."""
+        if self.modes is None:
+            return self.free(u).T
+        return np.real(self.modes @ (np.exp(self.eigvals[:, None] * u) * self.free0[:, None]))
+
+
+def _modal_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray, lam: np.ndarray, V: np.ndarray):
+    """:func:`polynomial_response` of a diagonalisable ``A = V diag(lam) V^-1``: each mode by the better method."""
+    V_inv = np.linalg.inv(V)
+    g = V_inv @ F.astype(complex)
+    polys, free, bounds = [], np.zeros(lam.size, dtype=complex), np.zeros(lam.size)
+    nonzero = np.abs(lam) > 0
+    back = _modal_back_substitution(lam[nonzero], g[nonzero]) if nonzero.any() else None
+    back_index = np.cumsum(nonzero) - 1
+    # |y| <= 2 ||g||_1 on [-1, 1] (Re lam <= 0): a bound far below that needs no other method
+    good_enough = GOOD_ENOUGH * 2.0 * np.abs(g).sum(axis=1)
+    for j, lj in enumerate(lam.tolist()):
+        options = []
+        if nonzero[j]:
+            i = back_index[j]
+            options.append((back[0][i], float(back[1][i]), -back[2][i]))
+        if abs(lj) <= TAYLOR_LAMBDA_MAX and not (options and options[0][1] <= good_enough[j]):
+            poly, bound = _taylor(np.array([[lj]]), g[j:j + 1])
+            options.append((poly[0], bound, 0.0))
+        poly, bounds[j], free[j] = min(options, key=lambda o: o[1])
+        polys.append(poly)
+    modal = np.zeros((lam.size, max(p.size for p in polys)), dtype=complex)
+    for j, poly in enumerate(polys):
+        modal[j, :poly.size] = poly
+    scale = np.abs(V).sum(axis=1)  # how a modal error reaches each coordinate
+    Y = np.real(V @ modal)
+    free = free + V_inv @ y0
+    bound = float(np.max(scale * bounds.max())) if bounds.size else 0.0
+    return PolynomialResponse(A, Y, lam, V, V_inv, free, bound)
+
 
 def polynomial_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray) -> PolynomialResponse:
     """Solve ``y' = A y + F(v)``, ``y(-1) = y0``, for a polynomial ``F`` (k, d) in v.
@@ -168,32 +206,9 @@ def polynomial_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray) -> Polynom
         With a bound on its rounding error; see the module notes.
     """
     lam, V = np.linalg.eig(A)
-    if np.linalg.cond(V) <= MODAL_CONDITION_LIMIT:
-        V_inv = np.linalg.inv(V)
-        g = V_inv @ F.astype(complex)
-        polys, free, bounds = [], np.zeros(lam.size, dtype=complex), np.zeros(lam.size)
-        nonzero = np.abs(lam) > 0
-        back = _modal_back_substitution(lam[nonzero], g[nonzero]) if nonzero.any() else None
-        back_index = np.cumsum(nonzero) - 1
-        for j, lj in enumerate(lam):
-            options = []
-            # |y| <= 2 ||g||_1 on [-1, 1] (Re lam <= 0): a bound far below that needs no other method
-            good_enough = GOOD_ENOUGH * 2.0 * float(np.sum(np.abs(g[j])))
-            if nonzero[j]:
-                i = back_index[j]
-                options.append((back[0][i:i + 1], float(back[1][i]), -back[2][i]))
-            if abs(lj) <= TAYLOR_LAMBDA_MAX and not (options and options[0][1] <= good_enough):
-                poly, bound = _taylor(np.array([[lj]]), g[j:j + 1])
-                options.append((poly, bound, 0.0))
-            poly, bounds[j], free[j] = min(options, key=lambda o: o[1])
-            polys.append(poly[0])
-        width = max(p.size for p in polys)
-        modal = np.array([np.pad(p, (0, width - p.size)) for p in polys])
-        scale = np.abs(V).sum(axis=1)  # how a modal error reaches each coordinate
-        Y = np.real(V @ modal)
-        free = free + V_inv @ y0
-        bound = float(np.max(scale * bounds.max())) if bounds.size else 0.0
-        return PolynomialResponse(A, Y, lam, V, V_inv, free, bound)
+    singular = np.linalg.svd(V, compute_uv=False)  # np.linalg.cond(V), without its wrapper's cost
+    if singular[-1] > 0 and singular[0] / singular[-1] <= MODAL_CONDITION_LIMIT:
+        return _modal_response(A, F, y0, lam, V)
     options = []
     if float(np.max(np.abs(lam))) <= TAYLOR_LAMBDA_MAX:
         poly, bound = _taylor(A, F.astype(float))

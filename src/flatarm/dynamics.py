@@ -34,7 +34,7 @@ from .errors import FlatarmError, check_nonnegative, check_positive
 from .extrema import max_abs
 from .kinematics import tip_and_back_end
 from .planning import Plan
-from .polynomials import polyint_rows, polyval_rows, powers
+from .polynomials import polyint_rows, power_rows
 
 #: Largest rounding bound allowed in a closed-form motion (rad), and relative to the passive swing (the l1 norm
 #: of its coefficients).  The bounds are worst cases, typically 100-1000 times the actual error: these catch a
@@ -121,17 +121,39 @@ class _PassiveSystem:
     forcing_gain: np.ndarray  # (2m, n_a): F = forcing_gain @ tau
 
 
+#: The arm-dependent matrices of the passive systems of arms simulated recently (bounded: cleared when full).
+_ARM_MATRICES: dict = {}
+_ARM_MATRICES_MAX = 256
+
+
+def _arm_matrices(arm) -> tuple[np.ndarray, ...]:
+    """``Maa^-1, Map, Mpa, S^-1, K_p, C_p`` of ``arm`` (read-only), made once per arm: every plan of it needs them."""
+    key = (arm.inertias, arm.n_passive, arm.stiffness, arm.damping)
+    if key not in _ARM_MATRICES:
+        n_a = arm.n_motors
+        M = arm.mass_matrix
+        Maa, Map, Mpa, Mpp = M[:n_a, :n_a], M[:n_a, n_a:], M[n_a:, :n_a], M[n_a:, n_a:]
+        Maa_inv = np.linalg.inv(Maa)
+        matrices = (Maa_inv, Map, Mpa, np.linalg.inv(Mpp - Mpa @ Maa_inv @ Map), np.diag(arm.stiffness),
+                    np.diag(arm.damping))
+        for matrix in matrices:
+            matrix.flags.writeable = False
+        if len(_ARM_MATRICES) >= _ARM_MATRICES_MAX:
+            _ARM_MATRICES.clear()
+        _ARM_MATRICES[key] = matrices
+    return _ARM_MATRICES[key]
+
+
 def _passive_system(arm, half: float) -> _PassiveSystem:
     """The passive joints' first-order system in the normalised time v (``t = half * (v + 1)``)."""
     n_a, m = arm.n_motors, arm.n_passive
-    M = arm.mass_matrix
-    Maa, Map, Mpa, Mpp = M[:n_a, :n_a], M[:n_a, n_a:], M[n_a:, :n_a], M[n_a:, n_a:]
-    Maa_inv = np.linalg.inv(Maa)
-    S = Mpp - Mpa @ Maa_inv @ Map
-    S_inv = np.linalg.inv(S)
-    Kp, Cp = np.diag(arm.stiffness), np.diag(arm.damping)
-    A = np.block([[np.zeros((m, m)), np.eye(m)], [-half * half * S_inv @ Kp, -half * S_inv @ Cp]])
-    gain = np.vstack([np.zeros((m, n_a)), -half * half * S_inv @ Mpa @ Maa_inv])
+    Maa_inv, Map, Mpa, S_inv, Kp, Cp = _arm_matrices(arm)
+    A = np.zeros((2 * m, 2 * m))  # [[0, 1], [-half^2 S^-1 K_p, -half S^-1 C_p]]
+    A[:m, m:] = np.eye(m)
+    A[m:, :m] = -half * half * S_inv @ Kp
+    A[m:, m:] = -half * S_inv @ Cp
+    gain = np.zeros((2 * m, n_a))
+    gain[m:] = -half * half * S_inv @ Mpa @ Maa_inv
     return _PassiveSystem(A, Maa_inv, Map, gain)
 
 
@@ -222,11 +244,19 @@ class ClosedFormMotion(MotionMethods):
         self._y0 = np.concatenate([plan.q_start[n_a:], np.zeros(m)])  # at rest at v = -1
         self.response = polynomial_response(self.system.A, self.system.forcing_gain @ tau_v, self._y0)
         self._Y = self.response.Y
-        self._int1 = polyint_rows(tau_v) * half  # int_0^t tau dt
-        self._int2 = polyint_rows(polyint_rows(tau_v)) * half * half  # twice
         self._coupling = self.system.Map.T @ self.system.Maa_inv.T  # (m, n_a)
-        q_end, dq_end, y_end = self._forced(np.array([1.0]))
-        self.q_end, self.dq_end, self._y_end = q_end[0], dq_end[0], y_end[0]
+        # every polynomial a sample needs, as rows of one array (one product with the powers of v): the passive
+        # state's polynomial part (2m), the motor torques integrated twice (int_0^t int_0^t tau) and once, the torques
+        rows = [self._Y, polyint_rows(polyint_rows(tau_v)) * half * half, polyint_rows(tau_v) * half, tau_v]
+        self._rows = np.zeros((sum(len(r) for r in rows), max(r.shape[1] for r in rows)))
+        self._slices, start = [], 0
+        for r in rows:
+            self._rows[start:start + len(r), :r.shape[1]] = r
+            self._slices.append(slice(start, start + len(r)))
+            start += len(r)
+        self._rows.flags.writeable = False
+        q_end, dq_end, y_end, _ = self._forced(np.array([1.0]))
+        self.q_end, self.dq_end, self._y_end = q_end[:, 0], dq_end[:, 0], y_end[:, 0]
         self._check(plan.q_end if arm is plan.arm else None)
 
     @property
@@ -239,29 +269,44 @@ class ClosedFormMotion(MotionMethods):
         """Refuse a motion whose rounding bound or (exact model, planned arm) end state is off."""
         swing = float(np.max(np.sum(np.abs(self._Y[: self._m]), axis=1))) if self._Y.size else 0.0  # l1, as the bound
         limit = CLOSED_FORM_ATOL + CLOSED_FORM_RTOL * swing
-        where = (f"k = {list(self.arm.stiffness)} N m/rad, c = {list(self.arm.damping)} N m s/rad, "
-                 f"tf = {self.plan.tf:g} s")
+        where = lambda: (f"k = {list(self.arm.stiffness)} N m/rad, c = {list(self.arm.damping)} N m s/rad, "
+                         f"tf = {self.plan.tf:g} s")  # formatted only for a message: it costs more than the checks
         if not (np.all(np.isfinite(self.q_end)) and np.all(np.isfinite(self._Y))):
-            raise NumericalError(f"closed-form simulation overflows at {where}")
+            raise NumericalError(f"closed-form simulation overflows at {where()}")
         if not self.error_bound <= limit:
-            raise NumericalError(f"closed-form simulation is ill-conditioned at {where}: rounding error up to "
+            raise NumericalError(f"closed-form simulation is ill-conditioned at {where()}: rounding error up to "
                                  f"{self.error_bound:.3g} rad > {limit:.3g} rad")
         if target is not None and self.plan.damping_model == "exact":
             off = float(np.max(np.abs(self.q_end - target)))
             if not off <= END_STATE_ATOL + 1e-2 * CLOSED_FORM_RTOL * swing:
-                raise NumericalError(f"closed-form simulation ends {off:.3g} rad from the planned target at {where}")
+                raise NumericalError(f"closed-form simulation ends {off:.3g} rad from the planned target at {where()}")
 
     def _forced(self, v: np.ndarray):
-        """Joint angles and velocities (N, n), passive state (N, 2m), for -1 <= v <= 1."""
-        half, m, n_a = self.plan.half, self._m, self._n_a
-        V = powers(v, max(self._Y.shape[1], self._int2.shape[1]) - 1)
-        y = polyval_rows(self._Y, v, V) + self.response.free(v + 1.0)
-        qp, dqp = y[:, :m], y[:, m:] / half
-        qa0 = self.plan.q_start[:n_a]
-        Maa_inv_T = self.system.Maa_inv.T
-        qa = qa0 + polyval_rows(self._int2, v, V) @ Maa_inv_T - (qp - self._y0[:m]) @ self._coupling
-        dqa = polyval_rows(self._int1, v, V) @ Maa_inv_T - dqp @ self._coupling
-        return np.hstack([qa, qp]), np.hstack([dqa, dqp]), y
+        """Joint angles and velocities (n, N), passive state (2m, N), motor torques (n_a, N), for -1 <= v <= 1.
+
+        Rows, not columns: every step below is then a contiguous product over the N samples.
+        """
+        half, m = self.plan.half, self._m
+        values = self._rows @ power_rows(v, self._rows.shape[1] - 1)
+        polys, angle2, angle1, torque = (values[rows] for rows in self._slices)
+        y = polys + self.response.free_rows(v + 1.0)
+        qp, dqp = y[:m], y[m:] / half
+        qa0 = self.plan.q_start[:self._n_a, None]
+        coupling_T, Maa_inv = self._coupling.T, self.system.Maa_inv
+        qa = qa0 + Maa_inv @ angle2 - coupling_T @ (qp - self._y0[:m, None])
+        dqa = Maa_inv @ angle1 - coupling_T @ dqp
+        return np.vstack([qa, qp]), np.vstack([dqa, dqp]), y, torque
+
+    def sampled(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Joint angles, velocities (N, n) and motor torques (N, n - m) at times ``t`` (N,) >= 0: what
+        :func:`simulate` records, from one product with the powers of v (rad, rad/s, N m)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        v = self.plan.normalised_time(t)
+        if t.size and v[-1] <= 1.0 and np.all(v <= 1.0):  # the common case: every sample within the motion
+            q, dq, _, torque = self._forced(v)
+            return q.T, dq.T, torque.T
+        q, dq = self.state(t)
+        return q, dq, self.motor_torque(t)
 
     def state(self, t) -> tuple[np.ndarray, np.ndarray]:
         """Joint angles and velocities at times ``t`` (N,) >= 0; each (N, n) (rad, rad/s)."""
@@ -271,7 +316,10 @@ class ClosedFormMotion(MotionMethods):
         q = np.empty((t.size, self.arm.n_links))
         dq = np.empty_like(q)
         inside = v <= 1.0
-        q[inside], dq[inside], _ = self._forced(v[inside])
+        if np.all(inside):
+            q, dq = self._forced(v)[:2]
+            return q.T, dq.T
+        q[inside], dq[inside] = (x.T for x in self._forced(v[inside])[:2])
         if not np.all(inside):
             dv = v[~inside] - 1.0
             y = self.response.free(dv, start=self._y_end)
@@ -332,12 +380,15 @@ def simulate(
     """
     t = _time_grid(plan, t, samples, t_after)
     motion = ClosedFormMotion(plan) if motion is None else motion
-    q, dq = motion.state(t)
+    if isinstance(motion, ClosedFormMotion):  # the samples and the torques from one product with the powers of v
+        q, dq, torque = motion.sampled(t)
+    else:
+        (q, dq), torque = motion.state(t), motion.motor_torque(t)
     peak = None
     if linear_range is not None:  # the continuous motion's excursion, not the samples'
         peak = float(np.max(max_abs(lambda tt: motion.q(tt)[:, plan.arm.n_motors:], float(t[0]), float(t[-1]))))
     return _result(plan, t, q, dq, motion.q_end, motion.dq_end, motion.residual_amplitude,
-                   getattr(motion, "method", "closed-form"), linear_range, peak, motion.motor_torque(t))
+                   getattr(motion, "method", "closed-form"), linear_range, peak, torque)
 
 
 def max_samples(plan: Plan) -> int:

@@ -18,7 +18,7 @@ reach ``(1 + sqrt 2)^d`` (1e19 at degree 50), so summing them loses every
 digit, while the series' coefficients stay of the size of the term.
 
 Every joint angle is linear in ``w``: ``theta_l = Theta_l(s) z`` on the
-elastic sub-chain (``s = d/dt``, the operators of :mod:`flatarm.planning`),
+elastic sub-chain (``s = d/dt``, the operators made at the end of this module, once per arm),
 ``theta_l = y_1 + ... + y_l`` before it.  So a condition on a flat output, a
 link or joint angle or a derivative of one, at any time inside the motion,
 is one linear row; :meth:`FlatPlanner.solve` meets all of them and spends
@@ -39,6 +39,8 @@ from numpy.polynomial import legendre as L
 from numpy.polynomial import polynomial as P
 
 from .errors import FlatarmError
+from .model import Arm
+from .polynomials import add_series, mul_series, trim_series
 
 #: A condition's residual beyond this (relative to its size) makes the set contradictory.
 CONSISTENCY_RTOL = 1e-9
@@ -102,8 +104,14 @@ def _output(rest: np.ndarray, order: int, free: int) -> _Output:
     """A flat output at rest to ``order`` at both ends with ``free`` free terms."""
     terms, series = _free_terms(int(order), int(free))
     width = max(len(rest), terms.shape[1])
-    pad = lambda c: np.pad(c, [(0, 0)] * (c.ndim - 1) + [(0, width - c.shape[-1])])
-    return _Output(pad(np.asarray(rest, dtype=float)), pad(terms), pad(series))
+    return _Output(_padded(np.asarray(rest, dtype=float), width), _padded(terms, width), _padded(series, width))
+
+
+def _padded(coef: np.ndarray, width: int) -> np.ndarray:
+    """``coef`` (..., d) with zero coefficients appended up to ``width``: a new array (np.pad costs 20 us here)."""
+    out = np.zeros(coef.shape[:-1] + (width,))
+    out[..., :coef.shape[-1]] = coef
+    return out
 
 
 def _derivative(coef: np.ndarray, v, order: int, half: float) -> np.ndarray:
@@ -277,4 +285,104 @@ class FlatPlanner:
         return out
 
 
-__all__ = ["Condition", "ConditionError", "FlatPlanner"]
+# ------------------------------------------------------------ the operators Theta_l(s)
+
+#: Remainder allowed when dividing operator polynomials that must divide exactly.
+_DIVISION_RTOL = 1e-9
+
+
+def exact_operators(arm: Arm) -> list[np.ndarray]:
+    """Operator polynomials ``Theta_l(s)`` (ascending powers of s) of links n-m..n, exact damping.
+
+    Normalised so that ``Theta_l(0) = 1``: at rest every link of the elastic
+    sub-chain points along ``z``.
+    """
+    J = arm.link_inertias
+    n, m = arm.n_links, arm.n_passive
+    k = np.asarray(arm.stiffness)
+    c = np.asarray(arm.damping)
+    theta = np.array([1.0])
+    for kj, cj in zip(k, c):
+        theta = mul_series(theta, np.array([1.0, cj / kj]))
+    thetas = [theta]
+    torque = J[n - 1] * _times_s2(theta)  # tau_n = J_n s^2 theta_n
+    for j in range(n - 1, n - m - 1, -1):  # passive joint index (0-based) j, between links j-1 and j
+        kj, cj = k[j - (n - m)], c[j - (n - m)]
+        q_j = -_divide_linear(torque, kj, cj)
+        theta = add_series(thetas[0], -q_j)  # theta_{j-1} = theta_j - q_j
+        thetas.insert(0, theta)
+        torque = add_series(torque, J[j - 1] * _times_s2(theta))
+    return thetas
+
+
+def _times_s2(operator: np.ndarray) -> np.ndarray:
+    """``s^2 operator(s)`` (ascending coefficients), as numpy.polynomial's ``polymulx`` twice (same values)."""
+    operator = trim_series(operator)
+    if operator.size == 1 and operator[0] == 0:
+        return operator
+    return np.concatenate([operator[:1] * 0, operator[:1] * 0, operator])
+
+
+#: Operators of the arms planned recently, keyed by the numbers they depend on (bounded: cleared when full).
+_OPERATORS: dict = {}
+_OPERATORS_MAX = 256
+
+
+def operators_of(arm: Arm, damping_model: str) -> list[np.ndarray]:
+    """:func:`exact_operators` or :func:`paper_operators` of ``arm``, made once per arm (read-only arrays).
+
+    They depend on the inertias, springs and dampers only; a study plans the same arm many times.
+    """
+    key = (arm.inertias, arm.n_passive, arm.stiffness, arm.damping, damping_model)
+    if key not in _OPERATORS:
+        operators = exact_operators(arm) if damping_model == "exact" else paper_operators(arm)
+        for op in operators:
+            op.flags.writeable = False
+        if len(_OPERATORS) >= _OPERATORS_MAX:
+            _OPERATORS.clear()
+        _OPERATORS[key] = operators
+    return list(_OPERATORS[key])
+
+
+def _divide_linear(num: np.ndarray, k: float, c: float) -> np.ndarray:
+    """Exact quotient of ``num(s) / (k + c s)`` (ascending coefficients), known to divide.
+
+    Divided from the lowest power up (a power series in ``c/k``), which is
+    stable for the small ``c/k`` of real dampers, unlike long division from
+    the top, which divides by ``c``.
+    """
+    if c == 0:
+        return num / k
+    q = np.zeros(len(num) - 1)
+    prev = 0.0
+    for i in range(len(q)):
+        prev = q[i] = (num[i] - c * prev) / k
+    remainder = num[-1] - c * prev
+    if abs(remainder) > _DIVISION_RTOL * np.max(np.abs(num)):
+        raise FlatarmError("internal: operator division left a remainder")  # pragma: no cover
+    return q
+
+
+def paper_operators(arm: Arm) -> list[np.ndarray]:
+    """Operator polynomials of links n-1, n with the Taylor damping model, eq. (14)-(17)."""
+    if arm.n_passive != 1:
+        raise FlatarmError(f"damping_model = 'paper' needs one passive joint, the arm has {arm.n_passive}; use 'exact'")
+    J_n = arm.link_inertias[-1]
+    k, c = arm.stiffness[0], arm.damping[0]
+    q_n = -(J_n / k) * np.array([0.0, 0.0, 1.0, -c / k])
+    return [add_series(np.array([1.0]), -q_n), np.array([1.0])]
+
+
+def apply_operator(operator: np.ndarray, z: np.ndarray, half: float) -> np.ndarray:
+    """Coefficients in v of ``operator(s) z`` where s = d/dt = (1/half) d/dv, ``half = tf / 2``."""
+    out = np.zeros(max(len(z), 1))
+    deriv = np.asarray(z, dtype=float)
+    for r, a in enumerate(operator):
+        if r:  # d/dv, then 1/half: numpy.polynomial's polyder followed by the division, the same values
+            deriv = deriv[1:] * np.arange(1, len(deriv)) / half
+        out[: len(deriv)] += a * deriv
+    return trim_series(out)
+
+
+__all__ = ["Condition", "ConditionError", "FlatPlanner", "apply_operator", "exact_operators", "operators_of",
+           "paper_operators"]

@@ -216,15 +216,8 @@ class Arm:
                 raise FlatarmError(f"back_lengths needs {len(lengths)} values, got {len(back)}")
             outlines = tuple(Outline.segment(check_nonnegative(f"back_lengths[{i}]", b, unit="m"), a)
                              for i, (b, a) in enumerate(zip(back, lengths)))
-        arm = cls(
-            inertias=tuple(float(x) for x in inertias),
-            n_passive=m,
-            stiffness=stiffness,
-            damping=(0.0,) * len(stiffness),
-            lengths=lengths,
-            outlines=tuple(outlines),
-            name=name,
-        )
+        arm = cls(inertias=tuple(float(x) for x in inertias), n_passive=m, stiffness=stiffness,
+                  damping=(0.0,) * len(stiffness), lengths=lengths, outlines=tuple(outlines), name=name)
         return arm.with_spring(damping=damping, damping_ratio=damping_ratio)
 
     @classmethod
@@ -359,14 +352,21 @@ class Arm:
     def _modes(self, locked: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """The elastic modes' squared angular frequencies (m,) (rad^2/s^2), ascending, and damping ratios (m,).
 
-        Motors free: links ``n-m..n`` in absolute angles (eq. 4), rigid mode dropped; ``locked``: the passive joints."""
+        Motors free: links ``n-m..n`` in absolute angles (eq. 4), rigid mode dropped; ``locked``: the passive joints.
+        Solved once per arm (it is frozen; ``replace`` makes a new one) and read-only: a plan asks several times."""
+        cache = self.__dict__.setdefault("_modes_cache", {})  # not a field: equality, hash and repr ignore it
+        if locked in cache:
+            return cache[locked]
         m, n_a = self.n_passive, self.n_motors
         D = np.eye(m + 1)[1:] - np.eye(m + 1)[:-1]  # q_j = theta_j - theta_{j-1}
         M, T = (self.mass_matrix[n_a:, n_a:], np.eye(m)) if locked else (np.diag(self.link_inertias[n_a - 1:]), D)
         w2, V = linalg.eigh(T.T @ np.diag(self.stiffness) @ T, M)  # V.T M V = 1: modal damping below
         keep = np.argsort(w2)[-m:]  # motors free: the lowest is the rigid-body mode
         w2, V = np.clip(w2[keep], 0.0, None), V[:, keep]
-        return w2, np.einsum("ir,ij,jr->r", V, T.T @ np.diag(self.damping) @ T, V) / (2 * np.sqrt(w2))
+        ratios = np.einsum("ir,ij,jr->r", V, T.T @ np.diag(self.damping) @ T, V) / (2 * np.sqrt(w2))
+        w2.flags.writeable = ratios.flags.writeable = False
+        cache[locked] = w2, ratios
+        return w2, ratios
 
     @property
     def natural_frequencies(self) -> np.ndarray:
@@ -381,7 +381,7 @@ class Arm:
     @property
     def damping_ratios(self) -> np.ndarray:
         """Modal damping ratios, shape (m,); for m = 1, ``c / (2 sqrt(k J_eff))`` (eq. 23)."""
-        return self._modes()[1]
+        return self._modes()[1].copy()
 
     @property
     def locked_period(self) -> float:

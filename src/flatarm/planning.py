@@ -11,7 +11,7 @@ applied to one planned polynomial ``z(t)``::
 
 * ``exact`` (default): the damped chain is exactly flat.  For one passive
   joint ``theta_n = (1 + (c/k) s) z`` and ``q_n = -(J_n/k) s^2 z``; for several
-  passive joints the recursion of :func:`_exact_operators` keeps every
+  passive joints the recursion of :func:`flatarm.flatness.exact_operators` keeps every
   operator polynomial, so the plan ends exactly at rest at the target.
 * ``paper``: eq. (14)-(17), the first-order Taylor expansion of
   ``1/(k + c s)``; ``z = y_1 = theta_n`` and ``q_n = -(J_n/k)(1 - (c/k) s) s^2 y_1``.
@@ -27,6 +27,7 @@ round-off, which monomials in ``t`` or even ``t / tf`` do not.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Literal
@@ -36,7 +37,7 @@ import numpy as np
 from numpy.polynomial import polynomial as P
 
 from .errors import FlatarmError, check_finite, check_integer, check_positive
-from .flatness import FlatPlanner
+from .flatness import FlatPlanner, apply_operator, operators_of
 from .parameters import TIME_SCALE_RANGE
 from .polynomials import pad_rows, polyder_rows, polyval_rows
 from .kinematics import inverse_kinematics  # noqa: F401 - re-exported where it lived before
@@ -52,10 +53,6 @@ PAPER_SMOOTHNESS = (5, 2)
 #: rounding, silently (measured end error: paper arm 1e-10 rad at (12, 2), 2.6e-5 rad at (26, 2); an arm with two
 #: passive joints 6e-9 rad at (12, 2), 4e-7 rad at (16, 2)).
 MAX_SMOOTHNESS = 12
-
-
-#: Remainder allowed when dividing operator polynomials that must divide exactly.
-_DIVISION_RTOL = 1e-9
 
 
 def rest_to_rest_polynomial(order: int) -> np.ndarray:
@@ -77,14 +74,19 @@ def rest_to_rest_polynomial(order: int) -> np.ndarray:
     -------
     ndarray, shape (2 * order + 2,)
     """
-    if not isinstance(order, (int, np.integer)) or order < 1:
-        raise FlatarmError(f"smoothness order = {order!r} must be an integer >= 1")
-    r = int(order)
+    r = _checked_order(order)
     poly = np.zeros(1)
     one_minus_u = np.array([1.0, -1.0])
     for j in range(r + 1):
         poly = P.polyadd(poly, math.comb(r + j, j) * P.polypow(one_minus_u, j))
     return P.polymulx(np.concatenate([np.zeros(r), poly]))  # times u^(r+1)
+
+
+def _checked_order(order) -> int:
+    """``order`` as an int, raising :class:`FlatarmError` unless it is an integer >= 1."""
+    if not isinstance(order, (int, np.integer)) or order < 1:
+        raise FlatarmError(f"smoothness order = {order!r} must be an integer >= 1")
+    return int(order)
 
 
 def rest_to_rest_step(order: int) -> np.ndarray:
@@ -94,76 +96,18 @@ def rest_to_rest_step(order: int) -> np.ndarray:
     same polynomial as :func:`rest_to_rest_polynomial` with ``u = (v + 1)/2``,
     built directly so its coefficients carry no cancellation.
     """
-    rest_to_rest_polynomial(order)  # validates order
-    r = int(order)
+    return _rest_to_rest_step(_checked_order(order)).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _rest_to_rest_step(r: int) -> np.ndarray:
+    """:func:`rest_to_rest_step` of a valid order, made once per order (read-only): every plan needs one or two."""
     bump = np.zeros(2 * r + 1)
     bump[::2] = [math.comb(r, j) * (-1) ** j for j in range(r + 1)]  # (1 - w^2)^r
     step = P.polyint(bump, lbnd=-1)
-    return step / P.polyval(1.0, step)
-
-
-def _exact_operators(arm: Arm) -> list[np.ndarray]:
-    """Operator polynomials ``Theta_l(s)`` (ascending powers of s) of links n-m..n, exact damping.
-
-    Normalised so that ``Theta_l(0) = 1``: at rest every link of the elastic
-    sub-chain points along ``z``.
-    """
-    J = arm.link_inertias
-    n, m = arm.n_links, arm.n_passive
-    k = np.asarray(arm.stiffness)
-    c = np.asarray(arm.damping)
-    theta = np.array([1.0])
-    for kj, cj in zip(k, c):
-        theta = P.polymul(theta, [1.0, cj / kj])
-    thetas = [theta]
-    torque = J[n - 1] * P.polymulx(P.polymulx(theta))  # tau_n = J_n s^2 theta_n
-    for j in range(n - 1, n - m - 1, -1):  # passive joint index (0-based) j, between links j-1 and j
-        kj, cj = k[j - (n - m)], c[j - (n - m)]
-        q_j = -_divide_linear(torque, kj, cj)
-        theta = P.polysub(thetas[0], q_j)  # theta_{j-1} = theta_j - q_j
-        thetas.insert(0, theta)
-        torque = P.polyadd(torque, J[j - 1] * P.polymulx(P.polymulx(theta)))
-    return thetas
-
-
-def _divide_linear(num: np.ndarray, k: float, c: float) -> np.ndarray:
-    """Exact quotient of ``num(s) / (k + c s)`` (ascending coefficients), known to divide.
-
-    Divided from the lowest power up (a power series in ``c/k``), which is
-    stable for the small ``c/k`` of real dampers, unlike long division from
-    the top, which divides by ``c``.
-    """
-    if c == 0:
-        return num / k
-    q = np.zeros(len(num) - 1)
-    prev = 0.0
-    for i in range(len(q)):
-        prev = q[i] = (num[i] - c * prev) / k
-    remainder = num[-1] - c * prev
-    if abs(remainder) > _DIVISION_RTOL * np.max(np.abs(num)):
-        raise FlatarmError("internal: operator division left a remainder")  # pragma: no cover
-    return q
-
-
-def _paper_operators(arm: Arm) -> list[np.ndarray]:
-    """Operator polynomials of links n-1, n with the Taylor damping model, eq. (14)-(17)."""
-    if arm.n_passive != 1:
-        raise FlatarmError(f"damping_model = 'paper' needs one passive joint, the arm has {arm.n_passive}; use 'exact'")
-    J_n = arm.link_inertias[-1]
-    k, c = arm.stiffness[0], arm.damping[0]
-    q_n = -(J_n / k) * np.array([0.0, 0.0, 1.0, -c / k])
-    return [P.polysub([1.0], q_n), np.array([1.0])]
-
-
-def _apply_operator(operator: np.ndarray, z: np.ndarray, half: float) -> np.ndarray:
-    """Coefficients in v of ``operator(s) z`` where s = d/dt = (1/half) d/dv, ``half = tf / 2``."""
-    out = np.zeros(1)
-    deriv = z
-    for r, a in enumerate(operator):
-        if r:
-            deriv = P.polyder(deriv) / half
-        out = P.polyadd(out, a * deriv)
-    return out
+    step = step / P.polyval(1.0, step)
+    step.flags.writeable = False
+    return step
 
 
 @dataclass(frozen=True, eq=False)
@@ -379,7 +323,7 @@ def _checked(arm: Arm, q_start, q_end, tf, damping_model, smoothness):
         raise FlatarmError(f"damping_model = {damping_model!r} must be one of {DAMPING_MODELS}")
     if isinstance(smoothness, (str, bytes)) or not isinstance(smoothness, Sequence | np.ndarray) or len(smoothness) != 2:
         raise FlatarmError(f"smoothness = {smoothness!r} must be two integers (first flat output, others)")
-    operators = _exact_operators(arm) if damping_model == "exact" else _paper_operators(arm)
+    operators = operators_of(arm, damping_model)
     needed = max(len(op) for op in operators)  # derivatives of z that enter the link velocities
     top = max(needed, MAX_SMOOTHNESS)  # many passive joints need more than the cap: their least order is allowed
     cap = f"at most {top}: higher orders lose the end state in rounding"
@@ -417,11 +361,11 @@ def flat_planner(arm: Arm, q_start, q_end, tf: float, *, damping_model: DampingM
         raise FlatarmError(f"free = {free!r} must be two integers >= 0 (free terms of z and of the other outputs)")
     n_a = arm.n_motors
     theta0, theta1 = np.cumsum(q0), np.cumsum(q1)
-    z = (theta1[-1] - theta0[-1]) * rest_to_rest_step(smooth[0])
+    z = (theta1[-1] - theta0[-1]) * _rest_to_rest_step(smooth[0])
     z[0] += theta0[-1]
     rests, orders, counts = [z], [smooth[0]], [int(free[0])]
     for i in range(n_a - 1):  # first motor joints: q_i itself is a flat output
-        row = (q1[i] - q0[i]) * rest_to_rest_step(smooth[1])
+        row = (q1[i] - q0[i]) * _rest_to_rest_step(smooth[1])
         row[0] += q0[i]
         rests.append(row)
         orders.append(smooth[1])
@@ -437,7 +381,7 @@ def plan_from(planner: FlatPlanner, w: np.ndarray) -> Plan:
     z, *ys = planner.polynomials(w)
     q_rows = np.cumsum(pad_rows(ys), axis=0) if ys else np.zeros((0, 1))
     theta_rows = [row for row in q_rows]
-    theta_rows += [_apply_operator(op, z, spec["tf"] / 2) for op in planner.operators]
+    theta_rows += [apply_operator(op, z, spec["tf"] / 2) for op in planner.operators]
     return Plan(theta_coef=pad_rows(theta_rows), z_coef=z, **spec)
 
 
