@@ -113,3 +113,22 @@ def test_modal_back_substitution_is_the_scalar_one_for_every_mode_at_once():
         # the particular solution solves P' = lam P + g
         dP = np.append(P[j, 1:] * np.arange(1, 11), 0.0)
         np.testing.assert_allclose(dP, lj * P[j] + g[j], atol=1e-12 * np.abs(g[j]).max())
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_free_part_computes_one_exponential_per_conjugate_pair(seed):
+    """Issue 23: exp of a pair's second eigenvalue is the conjugate of the first's, to the bit; the free part
+    (rows or columns) is then the matrix exponential's, for real and complex modes mixed."""
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(6, 6)) - 1.5 * np.eye(6)  # real: pairs and real eigenvalues
+    resp = polynomial_response(A, rng.normal(size=(6, 4)), rng.normal(size=6))
+    assert resp.modes is not None
+    u = np.linspace(0.0, 2.0, 257)
+    computed, twins = resp._conjugate_twins
+    assert twins and len(computed) + len(twins) == 6
+    np.testing.assert_array_equal(resp._exponentials(u), np.exp(np.outer(resp.eigvals, u)))
+    x0 = resp.free(np.zeros(1))[0]
+    reference = np.array([linalg.expm(A * ui) @ x0 for ui in u])  # expm(A u) applied to the free part at u = 0
+    np.testing.assert_allclose(resp.free(u), reference, rtol=0, atol=1e-12 * np.abs(reference).max())
+    np.testing.assert_array_equal(resp.free_rows(u), np.real(resp.modes @ (np.exp(np.outer(resp.eigvals, u))
+                                                                          * resp.free0[:, None])))

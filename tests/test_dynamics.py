@@ -135,3 +135,65 @@ def test_output_samples_bounded_by_memory(paper):
 
     with pytest.raises(FlatarmError, match=r"samples = 100000000 must be an integer in \[2, \d+\]"):
         simulate(paper.plan(), samples=100_000_000)
+
+
+# ---------------------------------------------------------------------------
+# issue 23: the samples from one product with the powers of v, against a plain evaluation
+
+#: Two evaluations of the same polynomials (Horner's rule against the Vandermonde product, expm against the
+#: modes) differ by round-off: a few eps per term of the l1 norm of what is summed (45 eps).
+EVALUATION_RTOL = 1e-14
+
+
+def _reference_samples(motion, t):
+    """q, dq (N, n), torques (N, n_a) of a closed-form motion on [0, tf], evaluated plainly: Horner's rule
+    (numpy.polynomial) on each polynomial, the free part by expm, the motors from q_a'' = M_aa^-1 (tau - M_ap q_p'')."""
+    from numpy.polynomial import polynomial as P
+    from scipy import linalg
+
+    plan, arm, resp = motion.plan, motion.arm, motion.response
+    n_a, m, half = arm.n_motors, arm.n_passive, plan.half
+    v, M = plan.normalised_time(t), arm.mass_matrix
+    Maa_inv, Map = np.linalg.inv(M[:n_a, :n_a]), M[:n_a, n_a:]
+    x0 = resp.free(np.zeros(1))[0]
+    y = P.polyval(v, resp.Y.T).T + np.array([linalg.expm(resp.A * (vi + 1.0)) @ x0 for vi in v])
+    qp, dqp = y[:, :m], y[:, m:] / half
+    tau = plan.torque_poly()
+    twice, once = (P.polyval(v, (P.polyint(tau, k, lbnd=-1, axis=1) * half ** k).T).T for k in (2, 1))
+    qa = plan.q_start[:n_a] + (twice - (qp - plan.q_start[n_a:]) @ Map.T) @ Maa_inv.T
+    dqa = (once - dqp @ Map.T) @ Maa_inv.T
+    scale = np.abs(resp.Y).sum(axis=1).max() + np.abs(twice).max() + np.abs(tau).sum(axis=1).max()
+    return np.hstack([qa, qp]), np.hstack([dqa, dqp]), P.polyval(v, tau.T).T, scale
+
+
+@pytest.mark.parametrize("change", [dict(), dict(damping_model="paper"), dict(stiffness=5e-3, tf=0.45),
+                                    dict(damping=5.8e-4), dict(stiffness=1e-6)], ids=str)
+def test_simulation_samples_are_the_plain_evaluation(paper, change):
+    """q, dq, torques, tip and back end of simulate() against the plain evaluation of the same closed form."""
+    from flatarm.dynamics import ClosedFormMotion
+    from flatarm.kinematics import joint_positions
+
+    plan = paper.with_changes(**change).plan()
+    result = simulate(plan, samples=201)
+    q, dq, torque, scale = _reference_samples(ClosedFormMotion(plan), result.t)
+    for ours, reference, unit in ((result.q, q, 1.0), (result.dq, dq, 1.0 / plan.half), (result.torque, torque, 1.0)):
+        np.testing.assert_allclose(ours, reference, rtol=0, atol=EVALUATION_RTOL * scale * unit)
+    joints = joint_positions(plan.arm.lengths, np.cumsum(result.q, axis=1))
+    np.testing.assert_array_equal(result.tip, joints[:, -1])  # the same sums, link by link
+
+
+def test_samples_past_the_motion_are_the_state_and_the_torques(paper):
+    """sampled() past tf (the free vibration) is state() and the plan's torques (zero after tf)."""
+    from flatarm.dynamics import ClosedFormMotion
+
+    motion = ClosedFormMotion(paper.plan())
+    t = np.linspace(0.0, 2.0 * paper.tf, 301)
+    q, dq, torque = motion.sampled(t)
+    state = motion.state(t)
+    np.testing.assert_array_equal(q, state[0])
+    np.testing.assert_array_equal(dq, state[1])
+    np.testing.assert_array_equal(torque, paper.plan().torque(t))
+    inside = t <= paper.tf
+    q_in, dq_in, torque_in = motion.sampled(t[inside])
+    np.testing.assert_array_equal(q_in, q[inside])
+    assert np.all(torque[~inside] == 0.0)

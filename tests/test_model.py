@@ -140,3 +140,30 @@ def test_bad_damping_ratio():
     arm = Arm.from_inertias(TABLE2_INERTIAS, 2.6e-3, lengths=LENGTHS)
     with pytest.raises(FlatarmError, match=r"damping_ratio = 1\.5 must be in \[0, 1\)"):
         arm.with_spring(damping_ratio=1.5)
+
+
+def test_modes_are_solved_once_per_arm(monkeypatch):
+    """Issue 23: a plan and its simulation asked for the natural frequencies three times, each an eigenproblem.
+
+    The frozen arm keeps them (read-only); a changed arm (``replace``, ``with_spring``) solves its own.
+    """
+    import flatarm.model as model
+
+    calls = []
+    eigh = model.linalg.eigh
+    monkeypatch.setattr(model.linalg, "eigh", lambda *a, **k: calls.append(1) or eigh(*a, **k))
+    arm = Arm.from_inertias(TABLE2_INERTIAS, 2.6e-3, damping_ratio=0.03, lengths=LENGTHS)
+    calls.clear()
+    first = arm.natural_frequencies
+    assert (arm.natural_period, arm.damping_ratios[0]) == (1 / first[0], pytest.approx(0.03, rel=1e-12))
+    assert len(calls) == 1
+    assert arm.locked_period == arm.locked_period and len(calls) == 2
+    with pytest.raises(ValueError, match="read-only"):
+        arm._modes()[0][0] = 1.0
+    ratios = arm.damping_ratios
+    ratios[0] = 9.0  # a copy: the arm's own stay
+    assert arm.damping_ratios[0] == pytest.approx(0.03, rel=1e-12)
+    stiffer = arm.with_spring(4 * 2.6e-3)
+    assert stiffer.natural_frequencies[0] == pytest.approx(2 * first[0], rel=1e-12)  # f ~ sqrt(k)
+    assert stiffer == Arm.from_inertias(TABLE2_INERTIAS, 4 * 2.6e-3, damping=arm.damping, lengths=LENGTHS)
+    assert "_modes_cache" not in repr(arm)

@@ -289,3 +289,84 @@ def test_free_terms_rows_stay_exact_at_high_degree(paper):
         planner.output_row(0, np.array([0.1, paper.tf]))
     with pytest.raises(FlatarmError, match="must be inside the motion"):
         planner.output_row(0, "0.3")
+
+
+# ---------------------------------------------------------------------------
+# issue 23: the same plans, without numpy.polynomial on the hot path
+
+#: A plan against the straightforward construction: both make the same coefficients by the same operations, and
+#: the angles then differ only by Horner's rule against the Vandermonde product (a few eps of the l1 norm).
+REFERENCE_PLAN_RTOL = 1e-15
+
+
+def _reference_step(order):
+    """The rest-to-rest step in v with numpy.polynomial: ``int_{-1}^v (1 - w^2)^r dw``, normalised."""
+    step = P.polyint(P.polypow([1.0, 0.0, -1.0], order), lbnd=-1)
+    return step / P.polyval(1.0, step)
+
+
+def _reference_theta(arm, q_start, q_end, tf, damping_model, smoothness):
+    """Link angles in v (n, d) of the rest-to-rest plan, built plainly with numpy.polynomial (before issue 23)."""
+    from .test_flatness import reference_apply, reference_operators
+
+    theta0, theta1 = np.cumsum(q_start), np.cumsum(q_end)
+    z = (theta1[-1] - theta0[-1]) * _reference_step(smoothness[0])
+    z[0] += theta0[-1]
+    rows = []
+    for i in range(arm.n_motors - 1):
+        y = (q_end[i] - q_start[i]) * _reference_step(smoothness[1])
+        y[0] += q_start[i]
+        rows.append(P.polyadd(rows[-1], y) if rows else y)
+    rows += [reference_apply(op, z, tf / 2) for op in reference_operators(arm, damping_model)]
+    out = np.zeros((len(rows), max(len(r) for r in rows)))
+    for i, r in enumerate(rows):
+        out[i, :len(r)] = r
+    return out
+
+
+PLANS = {
+    "paper": dict(),
+    "paper model": dict(damping_model="paper"),
+    "stiff, fast": dict(stiffness=5e-3, tf=0.45),
+    "heavy damper": dict(damping=5.8e-4),
+    "smoother": dict(smoothness=(8, 4)),
+}
+
+
+@pytest.mark.parametrize("name", PLANS)
+def test_plans_are_the_straightforward_construction(paper, name):
+    """Issue 23: the direct coefficient arithmetic and the caches leave every plan as it was."""
+    s = paper.with_changes(**{k: v for k, v in PLANS[name].items() if k != "smoothness"})
+    smoothness = PLANS[name].get("smoothness", (5, 2))
+    plan = plan_motion(s.arm, s.q_start, s.q_end, s.tf, damping_model=s.damping_model, smoothness=smoothness)
+    reference = _reference_theta(s.arm, np.asarray(s.q_start), np.asarray(s.q_end), s.tf, s.damping_model, smoothness)
+    np.testing.assert_allclose(plan.theta_coef, reference, rtol=0, atol=REFERENCE_PLAN_RTOL * np.abs(reference).max())
+    t = np.linspace(0.0, s.tf, 301)
+    q = np.diff(P.polyval(plan.normalised_time(t), reference.T).T, axis=1, prepend=0.0)
+    scale = np.abs(reference).sum(axis=1).max()  # what the evaluation sums
+    assert np.abs(plan.q(t) - q).max() <= 4 * REFERENCE_PLAN_RTOL * scale
+
+
+def test_two_passive_plan_is_the_straightforward_construction():
+    arm = Arm.from_inertias([2e-2, 4e-3, 1e-3, 2e-4], [3e-3, 1e-3], damping_ratio=0.05, lengths=[0.1] * 4)
+    q0, q1 = np.array([0, 0.2, 0, 0]), np.array([1.0, -0.5, 0, 0])
+    plan = plan_motion(arm, q0, q1, 0.8, smoothness=(7, 2))
+    reference = _reference_theta(arm, q0, q1, 0.8, "exact", (7, 2))
+    np.testing.assert_allclose(plan.theta_coef, reference, rtol=0, atol=REFERENCE_PLAN_RTOL * np.abs(reference).max())
+
+
+def test_plan_and_simulation_call_no_numpy_polynomial_helper(paper, monkeypatch):
+    """Issue 23: numpy.polynomial's argument checks took a third of a plan; what is made once per order (the
+    rest-to-rest steps) may use it, a plan and its closed-form simulation then never do."""
+    import flatarm
+    from flatarm import flatness, planning
+
+    scenarios = (paper, paper.with_changes(stiffness=4e-3, damping_model="paper"))
+    before = [flatarm.simulate(s.plan(), samples=1000) for s in scenarios]  # and the steps of their orders made
+    for module in (planning, flatness):
+        for name in ("polyadd", "polysub", "polymul", "polymulx", "polypow", "polyder", "polyint", "polyval"):
+            monkeypatch.setattr(module.P, name, lambda *a, **k: pytest.fail("numpy.polynomial called"))
+    for s, expected in zip(scenarios, before):
+        result = flatarm.simulate(s.with_changes(tf=s.tf).plan(), samples=1000)
+        np.testing.assert_array_equal(result.q, expected.q)
+        np.testing.assert_array_equal(result.torque, expected.torque)

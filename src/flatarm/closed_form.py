@@ -25,6 +25,7 @@ final bound is returned so that callers refuse a result that is off.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -156,7 +157,7 @@ class PolynomialResponse:
         """``expm(A u) x`` for every u (N,), shape (N, k); ``x`` is ``start`` (a state) or the free part."""
         if self.modes is not None:
             coeff = self.free0 if start is None else self.modes_inv @ start
-            return np.real((np.exp(np.outer(u, self.eigvals)) * coeff) @ self.modes.T)
+            return np.real((self._exponentials(u).T * coeff) @ self.modes.T)
         x = self.free0 if start is None else start
         return np.einsum("nij,j->ni", linalg.expm(u[:, None, None] * self.A), x)
 
@@ -164,7 +165,29 @@ class PolynomialResponse:
         """The free part at every u (N,) as rows, shape (k, N): :meth:`free` transposed, without the transposes."""
         if self.modes is None:
             return self.free(u).T
-        return np.real(self.modes @ (np.exp(self.eigvals[:, None] * u) * self.free0[:, None]))
+        return np.real(self.modes @ (self._exponentials(u) * self.free0[:, None]))
+
+    def _exponentials(self, u: np.ndarray) -> np.ndarray:
+        """``exp(lam_j u)`` for every mode and u (N,), shape (k, N) complex.
+
+        A real ``A``'s complex eigenvalues come in exactly conjugate pairs (LAPACK returns them so, side by
+        side); ``exp`` of the second of a pair is the conjugate of the first's, bit for bit, so only the first
+        is computed: half the complex exponentials, the dearest step of a sample.
+        """
+        lam, (computed, twins) = self.eigvals, self._conjugate_twins
+        if not twins:
+            return np.exp(lam[:, None] * u)
+        out = np.empty((lam.size, np.size(u)), dtype=complex)
+        out[computed] = np.exp(lam[computed, None] * u)
+        out[twins] = np.conj(out[[j - 1 for j in twins]])
+        return out
+
+    @functools.cached_property
+    def _conjugate_twins(self) -> tuple[list[int], list[int]]:
+        """Modes whose exponentials are computed, and the second of each conjugate pair (its conjugate's follows)."""
+        lam = self.eigvals.tolist()
+        twins = [j for j in range(1, len(lam)) if lam[j].imag < 0 and lam[j] == lam[j - 1].conjugate()]
+        return [j for j in range(len(lam)) if j not in twins], twins
 
 
 def _modal_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray, lam: np.ndarray, V: np.ndarray):

@@ -247,7 +247,8 @@ class ClosedFormMotion(MotionMethods):
         self._coupling = self.system.Map.T @ self.system.Maa_inv.T  # (m, n_a)
         # every polynomial a sample needs, as rows of one array (one product with the powers of v): the passive
         # state's polynomial part (2m), the motor torques integrated twice (int_0^t int_0^t tau) and once, the torques
-        rows = [self._Y, polyint_rows(polyint_rows(tau_v)) * half * half, polyint_rows(tau_v) * half, tau_v]
+        integral = polyint_rows(tau_v)
+        rows = [self._Y, polyint_rows(integral) * half * half, integral * half, tau_v]
         self._rows = np.zeros((sum(len(r) for r in rows), max(r.shape[1] for r in rows)))
         self._slices, start = [], 0
         for r in rows:

@@ -78,11 +78,15 @@ def tip_and_back_end(arm, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     the rearmost point of the last link's outline along its axis.
     """
     q = np.atleast_2d(np.asarray(q, dtype=float))
-    theta = np.cumsum(q, axis=-1)
-    joints = joint_positions(arm.lengths, theta)
-    back = arm.outlines[-1].back
-    axis = np.stack([np.cos(theta[:, -1]), np.sin(theta[:, -1])], axis=-1)
-    return joints[:, -1, :], joints[:, -2, :] - back * axis
+    # link by link, each a row of samples: the sums of joint_positions in its order (the same values), without
+    # its (N, n + 1, 2) stack and its cumulative sums along the short axes (a third of the time)
+    theta, joint = q[:, 0], np.zeros((2, len(q)))  # joint n's position, (x, y) rows
+    for i in range(q.shape[-1]):
+        theta = theta + q[:, i] if i else theta
+        direction = np.stack([np.cos(theta), np.sin(theta)])  # (2, N)
+        if i < q.shape[-1] - 1:
+            joint = joint + direction * arm.lengths[i]
+    return (joint + direction * arm.lengths[-1]).T, (joint - arm.outlines[-1].back * direction).T
 
 
 @dataclass(frozen=True)
