@@ -110,21 +110,30 @@ def _modal_back_substitution(lam: np.ndarray, g: np.ndarray) -> tuple[np.ndarray
         ``P_j(-1)``.
     """
     k, d = g.shape
-    P = np.zeros((k, d), dtype=complex)
-    total, eps = np.zeros(k), float(EPS)
+    rows, totals, eps = [], [], float(EPS)
     # Python complex scalars: a few modes of a dozen coefficients, where each numpy call costs more than its
     # arithmetic (the same operations as the matrix path, in the same order)
     inverses = np.linalg.inv(lam.reshape(-1, 1, 1)).reshape(-1).tolist()  # as the matrix path has them, bit for bit
-    for i, (inv, row) in enumerate(zip(inverses, g.tolist())):
+    for inv, row in zip(inverses, g.tolist()):
         gain, nxt, err, summed, out = abs(inv), 0j, 0.0, 0.0, [0j] * d
         for j in range(d - 1, -1, -1):  # (j + 1) P_{j+1} = lam P_j + g_j
             rhs = (j + 1) * nxt - row[j]
             nxt = out[j] = inv * rhs
             err = gain * ((j + 1) * err + 2 * eps * abs(rhs)) + eps * abs(nxt)
             summed += err
-        P[i], total[i] = out, summed
-    start = np.sum(P * (-1.0) ** np.arange(d), axis=1)
-    return P, total + EPS * d * _l1(P) + EPS * np.abs(start), start
+        rows.append(out)
+        totals.append(summed)
+    P = np.array(rows, dtype=complex).reshape(k, d)
+    start = np.sum(P * _alternating_signs(d), axis=1)
+    return P, np.array(totals) + EPS * d * _l1(P) + EPS * np.abs(start), start
+
+
+@functools.lru_cache(maxsize=64)
+def _alternating_signs(d: int) -> np.ndarray:
+    """``(-1) ** j`` for ``j < d`` (read-only): a polynomial's value at v = -1 is its coefficients times these."""
+    signs = (-1.0) ** np.arange(d)
+    signs.flags.writeable = False
+    return signs
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
@@ -175,7 +184,7 @@ class PolynomialResponse:
         is computed: half the complex exponentials, the dearest step of a sample.
         """
         lam, (computed, twins) = self.eigvals, self._conjugate_twins
-        if not twins:
+        if not twins or np.size(u) < 16:  # a few points: the indexing below costs more than the exponentials
             return np.exp(lam[:, None] * u)
         out = np.empty((lam.size, np.size(u)), dtype=complex)
         out[computed] = np.exp(lam[computed, None] * u)
@@ -190,16 +199,55 @@ class PolynomialResponse:
         return [j for j in range(len(lam)) if j not in twins], twins
 
 
-def _modal_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray, lam: np.ndarray, V: np.ndarray):
+#: Eigen-decompositions of the system matrices solved recently, by their bytes (bounded: cleared when full).
+_EIGEN: dict = {}
+_EIGEN_MAX = 256
+
+
+def _eigen(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """``A``'s eigenvalues (k,), eigenvectors (k, k) and their inverse, None when near-defective; read-only.
+
+    Made once per matrix: every plan of a scenario (the same arm and motion time) has the same ``A``.
+    """
+    key = (A.shape, A.tobytes())
+    if key not in _EIGEN:
+        lam, V = np.linalg.eig(A)
+        singular = np.linalg.svd(V, compute_uv=False)  # np.linalg.cond(V), without its wrapper's cost
+        modal = singular[-1] > 0 and singular[0] / singular[-1] <= MODAL_CONDITION_LIMIT
+        V_inv = np.linalg.inv(V) if modal else None
+        for x in (lam, V) + ((V_inv,) if modal else ()):
+            x.flags.writeable = False
+        if len(_EIGEN) >= _EIGEN_MAX:
+            _EIGEN.clear()
+        _EIGEN[key] = lam, V, V_inv
+    return _EIGEN[key]
+
+
+def _modal_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray, lam: np.ndarray, V: np.ndarray,
+                    V_inv: np.ndarray) -> PolynomialResponse:
     """:func:`polynomial_response` of a diagonalisable ``A = V diag(lam) V^-1``: each mode by the better method."""
-    V_inv = np.linalg.inv(V)
     g = V_inv @ F.astype(complex)
-    polys, free, bounds = [], np.zeros(lam.size, dtype=complex), np.zeros(lam.size)
     nonzero = np.abs(lam) > 0
-    back = _modal_back_substitution(lam[nonzero], g[nonzero]) if nonzero.any() else None
-    back_index = np.cumsum(nonzero) - 1
+    everywhere = bool(nonzero.all())
+    back = (_modal_back_substitution(lam, g) if everywhere else
+            _modal_back_substitution(lam[nonzero], g[nonzero]) if nonzero.any() else None)
     # |y| <= 2 ||g||_1 on [-1, 1] (Re lam <= 0): a bound far below that needs no other method
     good_enough = GOOD_ENOUGH * 2.0 * np.abs(g).sum(axis=1)
+    if everywhere and np.all(back[1] <= good_enough):  # what the loop below would choose
+        modal, bounds, free = back[0], back[1], -back[2]
+    else:
+        modal, bounds, free = _choose_per_mode(lam, g, nonzero, back, good_enough)
+    scale = np.abs(V).sum(axis=1)  # how a modal error reaches each coordinate
+    Y = np.real(V @ modal)
+    free = free + V_inv @ y0
+    bound = float(np.max(scale * bounds.max())) if bounds.size else 0.0
+    return PolynomialResponse(A, Y, lam, V, V_inv, free, bound)
+
+
+def _choose_per_mode(lam, g, nonzero, back, good_enough) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each mode's particular solution (k, d) by the method with the smaller rounding bound (k,); its free part (k,)."""
+    polys, free, bounds = [], np.zeros(lam.size, dtype=complex), np.zeros(lam.size)
+    back_index = np.cumsum(nonzero) - 1
     for j, lj in enumerate(lam.tolist()):
         options = []
         if nonzero[j]:
@@ -213,11 +261,7 @@ def _modal_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray, lam: np.ndarra
     modal = np.zeros((lam.size, max(p.size for p in polys)), dtype=complex)
     for j, poly in enumerate(polys):
         modal[j, :poly.size] = poly
-    scale = np.abs(V).sum(axis=1)  # how a modal error reaches each coordinate
-    Y = np.real(V @ modal)
-    free = free + V_inv @ y0
-    bound = float(np.max(scale * bounds.max())) if bounds.size else 0.0
-    return PolynomialResponse(A, Y, lam, V, V_inv, free, bound)
+    return modal, bounds, free
 
 
 def polynomial_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray) -> PolynomialResponse:
@@ -228,10 +272,9 @@ def polynomial_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray) -> Polynom
     PolynomialResponse
         With a bound on its rounding error; see the module notes.
     """
-    lam, V = np.linalg.eig(A)
-    singular = np.linalg.svd(V, compute_uv=False)  # np.linalg.cond(V), without its wrapper's cost
-    if singular[-1] > 0 and singular[0] / singular[-1] <= MODAL_CONDITION_LIMIT:
-        return _modal_response(A, F, y0, lam, V)
+    lam, V, V_inv = _eigen(A)
+    if V_inv is not None:
+        return _modal_response(A, F, y0, lam, V, V_inv)
     options = []
     if float(np.max(np.abs(lam))) <= TAYLOR_LAMBDA_MAX:
         poly, bound = _taylor(A, F.astype(float))

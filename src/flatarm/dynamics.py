@@ -144,8 +144,18 @@ def _arm_matrices(arm) -> tuple[np.ndarray, ...]:
     return _ARM_MATRICES[key]
 
 
+#: The passive systems of the (arm, motion time) pairs simulated recently (bounded: cleared when full).
+_SYSTEMS: dict = {}
+
+
 def _passive_system(arm, half: float) -> _PassiveSystem:
-    """The passive joints' first-order system in the normalised time v (``t = half * (v + 1)``)."""
+    """The passive joints' first-order system in the normalised time v (``t = half * (v + 1)``), read-only.
+
+    Made once per arm and motion time: every plan of a scenario (and each motion of one plan) has the same.
+    """
+    key = (arm.inertias, arm.n_passive, arm.stiffness, arm.damping, float(half))
+    if key in _SYSTEMS:
+        return _SYSTEMS[key]
     n_a, m = arm.n_motors, arm.n_passive
     Maa_inv, Map, Mpa, S_inv, Kp, Cp = _arm_matrices(arm)
     A = np.zeros((2 * m, 2 * m))  # [[0, 1], [-half^2 S^-1 K_p, -half S^-1 C_p]]
@@ -154,7 +164,11 @@ def _passive_system(arm, half: float) -> _PassiveSystem:
     A[m:, m:] = -half * S_inv @ Cp
     gain = np.zeros((2 * m, n_a))
     gain[m:] = -half * half * S_inv @ Mpa @ Maa_inv
-    return _PassiveSystem(A, Maa_inv, Map, gain)
+    A.flags.writeable = gain.flags.writeable = False
+    if len(_SYSTEMS) >= _ARM_MATRICES_MAX:
+        _SYSTEMS.clear()
+    _SYSTEMS[key] = system = _PassiveSystem(A, Maa_inv, Map, gain)
+    return system
 
 
 def _modal_amplitude(response: PolynomialResponse, y: np.ndarray, m: int) -> float:
@@ -268,17 +282,18 @@ class ClosedFormMotion(MotionMethods):
 
     def _check(self, target) -> None:
         """Refuse a motion whose rounding bound or (exact model, planned arm) end state is off."""
-        swing = float(np.max(np.sum(np.abs(self._Y[: self._m]), axis=1))) if self._Y.size else 0.0  # l1, as the bound
+        swing = float(np.abs(self._Y[: self._m]).sum(axis=1).max()) if self._Y.size else 0.0  # l1, as the bound
         limit = CLOSED_FORM_ATOL + CLOSED_FORM_RTOL * swing
         where = lambda: (f"k = {list(self.arm.stiffness)} N m/rad, c = {list(self.arm.damping)} N m s/rad, "
                          f"tf = {self.plan.tf:g} s")  # formatted only for a message: it costs more than the checks
-        if not (np.all(np.isfinite(self.q_end)) and np.all(np.isfinite(self._Y))):
+        if not (np.isfinite(self.q_end).all() and np.isfinite(self._Y).all()):
             raise NumericalError(f"closed-form simulation overflows at {where()}")
-        if not self.error_bound <= limit:
+        bound = self.error_bound
+        if not bound <= limit:
             raise NumericalError(f"closed-form simulation is ill-conditioned at {where()}: rounding error up to "
-                                 f"{self.error_bound:.3g} rad > {limit:.3g} rad")
+                                 f"{bound:.3g} rad > {limit:.3g} rad")
         if target is not None and self.plan.damping_model == "exact":
-            off = float(np.max(np.abs(self.q_end - target)))
+            off = float(np.abs(self.q_end - target).max())
             if not off <= END_STATE_ATOL + 1e-2 * CLOSED_FORM_RTOL * swing:
                 raise NumericalError(f"closed-form simulation ends {off:.3g} rad from the planned target at {where()}")
 

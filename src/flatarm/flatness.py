@@ -375,14 +375,28 @@ def paper_operators(arm: Arm) -> list[np.ndarray]:
 
 def apply_operator(operator: np.ndarray, z: np.ndarray, half: float) -> np.ndarray:
     """Coefficients in v of ``operator(s) z`` where s = d/dt = (1/half) d/dv, ``half = tf / 2``."""
-    out = np.zeros(max(len(z), 1))
-    deriv = np.asarray(z, dtype=float)
-    for r, a in enumerate(operator):
-        if r:  # d/dv, then 1/half: numpy.polynomial's polyder followed by the division, the same values
-            deriv = deriv[1:] * np.arange(1, len(deriv)) / half
-        out[: len(deriv)] += a * deriv
-    return trim_series(out)
+    return apply_operators([operator], z, half)[0]
 
 
-__all__ = ["Condition", "ConditionError", "FlatPlanner", "apply_operator", "exact_operators", "operators_of",
-           "paper_operators"]
+def apply_operators(operators, z: np.ndarray, half: float) -> list[np.ndarray]:
+    """:func:`apply_operator` of each operator, the time derivatives of ``z`` made once for all of them.
+
+    In Python floats: a dozen coefficients and a few terms, where each numpy call costs more than its arithmetic;
+    the operations of numpy.polynomial's polyder (``j c_j``), the division by ``half`` and the sums, in its order.
+    """
+    derivatives = [np.asarray(z, dtype=float).tolist()]
+    for _ in range(1, max((len(op) for op in operators), default=1)):
+        d = derivatives[-1]
+        derivatives.append([j * d[j] / half for j in range(1, len(d))])
+    out = []
+    for operator in operators:
+        total = [0.0] * max(len(z), 1)
+        for a, deriv in zip(np.asarray(operator, dtype=float).tolist(), derivatives):
+            for j, c in enumerate(deriv):
+                total[j] += a * c
+        out.append(trim_series(np.array(total)))
+    return out
+
+
+__all__ = ["Condition", "ConditionError", "FlatPlanner", "apply_operator", "apply_operators", "exact_operators",
+           "operators_of", "paper_operators"]

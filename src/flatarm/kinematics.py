@@ -80,13 +80,20 @@ def tip_and_back_end(arm, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     q = np.atleast_2d(np.asarray(q, dtype=float))
     # link by link, each a row of samples: the sums of joint_positions in its order (the same values), without
     # its (N, n + 1, 2) stack and its cumulative sums along the short axes (a third of the time)
-    theta, joint = q[:, 0], np.zeros((2, len(q)))  # joint n's position, (x, y) rows
-    for i in range(q.shape[-1]):
-        theta = theta + q[:, i] if i else theta
-        direction = np.stack([np.cos(theta), np.sin(theta)])  # (2, N)
-        if i < q.shape[-1] - 1:
-            joint = joint + direction * arm.lengths[i]
-    return (joint + direction * arm.lengths[-1]).T, (joint - arm.outlines[-1].back * direction).T
+    n = q.shape[-1]
+    theta = np.empty((n, len(q)))  # absolute angles, a row per link
+    theta[0] = q[:, 0]
+    for i in range(1, n):
+        np.add(theta[i - 1], q[:, i], out=theta[i])
+    cos, sin = np.cos(theta), np.sin(theta)
+    x, y = cos[0] * arm.lengths[0], sin[0] * arm.lengths[0]  # joint i + 1, after link i
+    for i in range(1, n - 1):
+        x, y = x + cos[i] * arm.lengths[i], y + sin[i] * arm.lengths[i]
+    if n == 1:
+        x, y = np.zeros(len(q)), np.zeros(len(q))
+    back, length = arm.outlines[-1].back, arm.lengths[-1]
+    return (np.stack([x + cos[-1] * length, y + sin[-1] * length], axis=-1),
+            np.stack([x - back * cos[-1], y - back * sin[-1]], axis=-1))
 
 
 @dataclass(frozen=True)

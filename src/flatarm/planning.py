@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import functools
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Literal
 from collections.abc import Sequence
@@ -37,7 +38,7 @@ import numpy as np
 from numpy.polynomial import polynomial as P
 
 from .errors import FlatarmError, check_finite, check_integer, check_positive
-from .flatness import FlatPlanner, apply_operator, operators_of
+from .flatness import FlatPlanner, apply_operators, operators_of
 from .parameters import TIME_SCALE_RANGE
 from .polynomials import pad_rows, polyder_rows, polyval_rows
 from .kinematics import inverse_kinematics  # noqa: F401 - re-exported where it lived before
@@ -315,8 +316,9 @@ def _checked(arm: Arm, q_start, q_end, tf, damping_model, smoothness):
     for name, q in (("q_start", q0), ("q_end", q1)):
         if q.shape != (n,):
             raise FlatarmError(f"{name} needs {n} joint angles, got {q.size}")
-        check_finite(name, q)
-        if np.any(q[n_a:] != 0.0):
+        if not np.isfinite(q).all():
+            check_finite(name, q)  # its message
+        if q[n_a:].any():  # finite: any nonzero
             raise FlatarmError(f"{name} = {q.tolist()}: passive joints {list(range(n_a + 1, n + 1))} must be at "
                                "their spring's rest angle 0 for a rest-to-rest motion")
     if damping_model not in DAMPING_MODELS:
@@ -326,12 +328,19 @@ def _checked(arm: Arm, q_start, q_end, tf, damping_model, smoothness):
     operators = operators_of(arm, damping_model)
     needed = max(len(op) for op in operators)  # derivatives of z that enter the link velocities
     top = max(needed, MAX_SMOOTHNESS)  # many passive joints need more than the cap: their least order is allowed
+    if _is_order(smoothness[0], needed, top) and _is_order(smoothness[1], 1, MAX_SMOOTHNESS):
+        return q0, q1, tf, (int(smoothness[0]), int(smoothness[1])), operators  # the messages below cost more
     cap = f"at most {top}: higher orders lose the end state in rounding"
     smooth = (check_integer("smoothness[0]", smoothness[0], needed, top,
                             why=f" (at least {needed} for damping_model = {damping_model!r} with {arm.n_passive} "
                                 f"passive joint(s), so that the motion starts at rest; {cap})"),
               check_integer("smoothness[1]", smoothness[1], 1, MAX_SMOOTHNESS, why=f" ({cap})"))
-    return q0, q1, tf, smooth, operators
+    return q0, q1, tf, smooth, operators  # pragma: no cover - check_integer raised
+
+
+def _is_order(value, low: int, high: int) -> bool:
+    """What :func:`flatarm.errors.check_integer` accepts: an integer, not a bool, in [low, high]."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool) and low <= value <= high
 
 
 def flat_planner(arm: Arm, q_start, q_end, tf: float, *, damping_model: DampingModel = "exact",
@@ -381,7 +390,7 @@ def plan_from(planner: FlatPlanner, w: np.ndarray) -> Plan:
     z, *ys = planner.polynomials(w)
     q_rows = np.cumsum(pad_rows(ys), axis=0) if ys else np.zeros((0, 1))
     theta_rows = [row for row in q_rows]
-    theta_rows += [apply_operator(op, z, spec["tf"] / 2) for op in planner.operators]
+    theta_rows += apply_operators(planner.operators, z, spec["tf"] / 2)
     return Plan(theta_coef=pad_rows(theta_rows), z_coef=z, **spec)
 
 
@@ -403,10 +412,9 @@ def check_time_scales(arm: Arm, tf: float) -> None:
     The message gives the valid motion times for this spring and the valid
     stiffness for this motion time (one passive joint).
     """
-    freq = arm.natural_frequencies
+    freq = arm.natural_frequencies.tolist()
     lo, hi = TIME_SCALE_RANGE
-    with np.errstate(divide="ignore", over="ignore"):
-        slow, fast = 1.0 / float(freq.min()), 1.0 / float(freq.max())  # longest and shortest period (s)
+    slow, fast = 1.0 / min(freq), 1.0 / max(freq)  # longest and shortest period (s); Python floats: inf past 1e308
     if np.isfinite(slow) and slow > 0 and lo <= tf / slow and tf / fast <= hi:
         return
     msg = (f"tf = {tf:g} s is {tf / slow:.3g} natural periods (T = {slow:.4g} s, k = {list(arm.stiffness)} N m/rad); "

@@ -7,6 +7,7 @@ work on all rows at once.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -64,8 +65,17 @@ def polyint_rows(coef: np.ndarray, lbnd: float = -1.0) -> np.ndarray:
     """Antiderivative of every row of ``coef`` (k, d) that vanishes at ``lbnd``; returns (k, d + 1)."""
     out = np.zeros((coef.shape[0], coef.shape[1] + 1))
     out[:, 1:] = coef / np.arange(1, coef.shape[1] + 1)
-    out[:, 0] = -polyval_rows(out, np.array([lbnd]))[0]
+    at = _powers_at(float(lbnd), out.shape[1])  # np.vander's row at lbnd, made once (the same values)
+    out[:, 0] = -(at @ out.T)[0]
     return out
+
+
+@functools.lru_cache(maxsize=256)
+def _powers_at(u: float, width: int) -> np.ndarray:
+    """``u ** arange(width)`` as one row (1, width), formed as :func:`powers` forms it (read-only)."""
+    row = powers(np.array([u]), width - 1)
+    row.flags.writeable = False
+    return row
 
 
 def polyder_rows(coef: np.ndarray, order: int = 1) -> np.ndarray:
@@ -75,11 +85,18 @@ def polyder_rows(coef: np.ndarray, order: int = 1) -> np.ndarray:
     d = coef.shape[1]
     if order >= d:
         return np.zeros((coef.shape[0], 1))
+    return coef[:, order:] * _derivative_factors(d, order)
+
+
+@functools.lru_cache(maxsize=256)
+def _derivative_factors(d: int, order: int) -> np.ndarray:
+    """``j (j - 1) ... (j - order + 1)`` for ``j = order .. d - 1``, made once per size (read-only)."""
     j = np.arange(order, d)
     factor = np.ones(d - order)
     for i in range(order):
         factor *= j - i
-    return coef[:, order:] * factor
+    factor.flags.writeable = False
+    return factor
 
 
 def trim_series(coef: np.ndarray) -> np.ndarray:
