@@ -187,6 +187,10 @@ class PolynomialResponse:
         if not twins or np.size(u) < 16:  # a few points: the indexing below costs more than the exponentials
             return np.exp(lam[:, None] * u)
         out = np.empty((lam.size, np.size(u)), dtype=complex)
+        if len(twins) * 2 == lam.size:  # pairs only, side by side (LAPACK's order): strided rows, no fancy indexing
+            np.exp(lam[::2, None] * u, out=out[::2])
+            np.conjugate(out[::2], out=out[1::2])
+            return out
         out[computed] = np.exp(lam[computed, None] * u)
         out[twins] = np.conj(out[[j - 1 for j in twins]])
         return out
@@ -210,7 +214,8 @@ def _eigen(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     Made once per matrix: every plan of a scenario (the same arm and motion time) has the same ``A``.
     """
     key = (A.shape, A.tobytes())
-    if key not in _EIGEN:
+    known = _EIGEN.get(key)  # one lookup: safe if another thread clears the cache meanwhile
+    if known is None:
         lam, V = np.linalg.eig(A)
         singular = np.linalg.svd(V, compute_uv=False)  # np.linalg.cond(V), without its wrapper's cost
         modal = singular[-1] > 0 and singular[0] / singular[-1] <= MODAL_CONDITION_LIMIT
@@ -219,8 +224,8 @@ def _eigen(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
             x.flags.writeable = False
         if len(_EIGEN) >= _EIGEN_MAX:
             _EIGEN.clear()
-        _EIGEN[key] = lam, V, V_inv
-    return _EIGEN[key]
+        _EIGEN[key] = known = lam, V, V_inv
+    return known
 
 
 def _modal_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray, lam: np.ndarray, V: np.ndarray,
@@ -237,10 +242,10 @@ def _modal_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray, lam: np.ndarra
         modal, bounds, free = back[0], back[1], -back[2]
     else:
         modal, bounds, free = _choose_per_mode(lam, g, nonzero, back, good_enough)
-    scale = np.abs(V).sum(axis=1)  # how a modal error reaches each coordinate
+    scale = float(np.abs(V).sum(axis=1).max())  # how a modal error reaches each coordinate, at most
     Y = np.real(V @ modal)
     free = free + V_inv @ y0
-    bound = float(np.max(scale * bounds.max())) if bounds.size else 0.0
+    bound = float(bounds.max()) * scale if bounds.size else 0.0  # max(scale_i b) = b max(scale_i), rounding monotone
     return PolynomialResponse(A, Y, lam, V, V_inv, free, bound)
 
 

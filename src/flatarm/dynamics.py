@@ -34,7 +34,7 @@ from .errors import FlatarmError, check_nonnegative, check_positive
 from .extrema import max_abs
 from .kinematics import tip_and_back_end
 from .planning import Plan
-from .polynomials import polyint_rows, power_rows
+from .polynomials import powers_at, polyint_rows, power_rows
 
 #: Largest rounding bound allowed in a closed-form motion (rad), and relative to the passive swing (the l1 norm
 #: of its coefficients).  The bounds are worst cases, typically 100-1000 times the actual error: these catch a
@@ -129,7 +129,8 @@ _ARM_MATRICES_MAX = 256
 def _arm_matrices(arm) -> tuple[np.ndarray, ...]:
     """``Maa^-1, Map, Mpa, S^-1, K_p, C_p`` of ``arm`` (read-only), made once per arm: every plan of it needs them."""
     key = (arm.inertias, arm.n_passive, arm.stiffness, arm.damping)
-    if key not in _ARM_MATRICES:
+    matrices = _ARM_MATRICES.get(key)  # one lookup: safe if another thread clears the cache meanwhile
+    if matrices is None:
         n_a = arm.n_motors
         M = arm.mass_matrix
         Maa, Map, Mpa, Mpp = M[:n_a, :n_a], M[:n_a, n_a:], M[n_a:, :n_a], M[n_a:, n_a:]
@@ -141,7 +142,7 @@ def _arm_matrices(arm) -> tuple[np.ndarray, ...]:
         if len(_ARM_MATRICES) >= _ARM_MATRICES_MAX:
             _ARM_MATRICES.clear()
         _ARM_MATRICES[key] = matrices
-    return _ARM_MATRICES[key]
+    return matrices
 
 
 #: The passive systems of the (arm, motion time) pairs simulated recently (bounded: cleared when full).
@@ -154,8 +155,9 @@ def _passive_system(arm, half: float) -> _PassiveSystem:
     Made once per arm and motion time: every plan of a scenario (and each motion of one plan) has the same.
     """
     key = (arm.inertias, arm.n_passive, arm.stiffness, arm.damping, float(half))
-    if key in _SYSTEMS:
-        return _SYSTEMS[key]
+    system = _SYSTEMS.get(key)
+    if system is not None:
+        return system
     n_a, m = arm.n_motors, arm.n_passive
     Maa_inv, Map, Mpa, S_inv, Kp, Cp = _arm_matrices(arm)
     A = np.zeros((2 * m, 2 * m))  # [[0, 1], [-half^2 S^-1 K_p, -half S^-1 C_p]]
@@ -270,7 +272,7 @@ class ClosedFormMotion(MotionMethods):
             self._slices.append(slice(start, start + len(r)))
             start += len(r)
         self._rows.flags.writeable = False
-        q_end, dq_end, y_end, _ = self._forced(np.array([1.0]))
+        q_end, dq_end, y_end, _ = self._forced(np.array([1.0]), powers_at(1.0, self._rows.shape[1]).T)
         self.q_end, self.dq_end, self._y_end = q_end[:, 0], dq_end[:, 0], y_end[:, 0]
         self._check(plan.q_end if arm is plan.arm else None)
 
@@ -297,28 +299,29 @@ class ClosedFormMotion(MotionMethods):
             if not off <= END_STATE_ATOL + 1e-2 * CLOSED_FORM_RTOL * swing:
                 raise NumericalError(f"closed-form simulation ends {off:.3g} rad from the planned target at {where()}")
 
-    def _forced(self, v: np.ndarray):
+    def _forced(self, v: np.ndarray, powers: np.ndarray | None = None):
         """Joint angles and velocities (n, N), passive state (2m, N), motor torques (n_a, N), for -1 <= v <= 1.
 
-        Rows, not columns: every step below is then a contiguous product over the N samples.
+        Rows, not columns: every step below is then a contiguous product over the N samples.  ``powers`` are
+        :func:`power_rows` of v, if already made.
         """
-        half, m = self.plan.half, self._m
-        values = self._rows @ power_rows(v, self._rows.shape[1] - 1)
+        half, m, n_a = self.plan.half, self._m, self._n_a
+        values = self._rows @ (power_rows(v, self._rows.shape[1] - 1) if powers is None else powers)
         polys, angle2, angle1, torque = (values[rows] for rows in self._slices)
         y = polys + self.response.free_rows(v + 1.0)
-        qp, dqp = y[:m], y[m:] / half
-        qa0 = self.plan.q_start[:self._n_a, None]
+        q, dq = np.empty((n_a + m, v.size)), np.empty((n_a + m, v.size))
+        q[n_a:], dq[n_a:] = y[:m], y[m:] / half
         coupling_T, Maa_inv = self._coupling.T, self.system.Maa_inv
-        qa = qa0 + Maa_inv @ angle2 - coupling_T @ (qp - self._y0[:m, None])
-        dqa = Maa_inv @ angle1 - coupling_T @ dqp
-        return np.vstack([qa, qp]), np.vstack([dqa, dqp]), y, torque
+        q[:n_a] = self.plan.q_start[:n_a, None] + Maa_inv @ angle2 - coupling_T @ (q[n_a:] - self._y0[:m, None])
+        dq[:n_a] = Maa_inv @ angle1 - coupling_T @ dq[n_a:]
+        return q, dq, y, torque
 
     def sampled(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Joint angles, velocities (N, n) and motor torques (N, n - m) at times ``t`` (N,) >= 0: what
         :func:`simulate` records, from one product with the powers of v (rad, rad/s, N m)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         v = self.plan.normalised_time(t)
-        if t.size and v[-1] <= 1.0 and np.all(v <= 1.0):  # the common case: every sample within the motion
+        if t.size and v.max() <= 1.0:  # the common case: every sample within the motion
             q, dq, _, torque = self._forced(v)
             return q.T, dq.T, torque.T
         q, dq = self.state(t)

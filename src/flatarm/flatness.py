@@ -334,14 +334,15 @@ def operators_of(arm: Arm, damping_model: str) -> list[np.ndarray]:
     They depend on the inertias, springs and dampers only; a study plans the same arm many times.
     """
     key = (arm.inertias, arm.n_passive, arm.stiffness, arm.damping, damping_model)
-    if key not in _OPERATORS:
+    operators = _OPERATORS.get(key)  # one lookup: safe if another thread clears the cache meanwhile
+    if operators is None:
         operators = exact_operators(arm) if damping_model == "exact" else paper_operators(arm)
         for op in operators:
             op.flags.writeable = False
         if len(_OPERATORS) >= _OPERATORS_MAX:
             _OPERATORS.clear()
         _OPERATORS[key] = operators
-    return list(_OPERATORS[key])
+    return list(operators)
 
 
 def _divide_linear(num: np.ndarray, k: float, c: float) -> np.ndarray:

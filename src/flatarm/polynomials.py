@@ -65,13 +65,13 @@ def polyint_rows(coef: np.ndarray, lbnd: float = -1.0) -> np.ndarray:
     """Antiderivative of every row of ``coef`` (k, d) that vanishes at ``lbnd``; returns (k, d + 1)."""
     out = np.zeros((coef.shape[0], coef.shape[1] + 1))
     out[:, 1:] = coef / np.arange(1, coef.shape[1] + 1)
-    at = _powers_at(float(lbnd), out.shape[1])  # np.vander's row at lbnd, made once (the same values)
+    at = powers_at(float(lbnd), out.shape[1])  # np.vander's row at lbnd, made once (the same values)
     out[:, 0] = -(at @ out.T)[0]
     return out
 
 
 @functools.lru_cache(maxsize=256)
-def _powers_at(u: float, width: int) -> np.ndarray:
+def powers_at(u: float, width: int) -> np.ndarray:
     """``u ** arange(width)`` as one row (1, width), formed as :func:`powers` forms it (read-only)."""
     row = powers(np.array([u]), width - 1)
     row.flags.writeable = False
@@ -101,6 +101,8 @@ def _derivative_factors(d: int, order: int) -> np.ndarray:
 
 def trim_series(coef: np.ndarray) -> np.ndarray:
     """``coef`` (d,) without its trailing exact zeros, at least one coefficient kept (numpy.polynomial's trim)."""
+    if coef.size and coef[-1] != 0:  # the usual case, without a search
+        return coef
     nonzero = np.flatnonzero(coef)
     return coef[: nonzero[-1] + 1 if nonzero.size else 1]
 
