@@ -324,8 +324,8 @@ class Arm:
     @property
     def link_inertias(self) -> np.ndarray:
         """``J_i = I_i* - I_{i+1}*``, shape (n,) (kg m^2)."""
-        inertia = np.asarray(self.inertias, dtype=float)
-        return inertia - np.append(inertia[1:], 0.0)
+        inertia = np.array((*self.inertias, 0.0), dtype=float)  # np.append cost more than a plan's arithmetic
+        return inertia[:-1] - inertia[1:]
 
     def with_last_link_inertia(self, inertia: float) -> Arm:
         """A copy whose last link has inertia ``J_n = inertia`` (kg m^2), the other links' ``J_i`` kept."""
