@@ -25,6 +25,7 @@ final bound is returned so that callers refuse a result that is off.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,19 +110,30 @@ def _modal_back_substitution(lam: np.ndarray, g: np.ndarray) -> tuple[np.ndarray
         ``P_j(-1)``.
     """
     k, d = g.shape
-    P = np.zeros_like(g)
-    nxt = np.zeros(k, dtype=g.dtype)
-    inv = np.array([np.linalg.inv(np.array([[x]]))[0, 0] for x in lam])  # as the matrix path does, bit for bit
-    gain = np.abs(inv)
-    err, total = np.zeros(k), np.zeros(k)
-    for j in range(d - 1, -1, -1):  # (j + 1) P_{j+1} = lam P_j + g_j, every mode at once
-        rhs = (j + 1) * nxt - g[:, j]
-        P[:, j] = inv * rhs
-        err = gain * ((j + 1) * err + 2 * EPS * np.abs(rhs)) + EPS * np.abs(P[:, j])
-        total += err
-        nxt = P[:, j]
-    start = np.sum(P * (-1.0) ** np.arange(d), axis=1)
-    return P, total + EPS * d * _l1(P) + EPS * np.abs(start), start
+    rows, totals, eps = [], [], float(EPS)
+    # Python complex scalars: a few modes of a dozen coefficients, where each numpy call costs more than its
+    # arithmetic (the same operations as the matrix path, in the same order)
+    inverses = np.linalg.inv(lam.reshape(-1, 1, 1)).reshape(-1).tolist()  # as the matrix path has them, bit for bit
+    for inv, row in zip(inverses, g.tolist()):
+        gain, nxt, err, summed, out = abs(inv), 0j, 0.0, 0.0, [0j] * d
+        for j in range(d - 1, -1, -1):  # (j + 1) P_{j+1} = lam P_j + g_j
+            rhs = (j + 1) * nxt - row[j]
+            nxt = out[j] = inv * rhs
+            err = gain * ((j + 1) * err + 2 * eps * abs(rhs)) + eps * abs(nxt)
+            summed += err
+        rows.append(out)
+        totals.append(summed)
+    P = np.array(rows, dtype=complex).reshape(k, d)
+    start = np.sum(P * _alternating_signs(d), axis=1)
+    return P, np.array(totals) + EPS * d * _l1(P) + EPS * np.abs(start), start
+
+
+@functools.lru_cache(maxsize=64)
+def _alternating_signs(d: int) -> np.ndarray:
+    """``(-1) ** j`` for ``j < d`` (read-only): a polynomial's value at v = -1 is its coefficients times these."""
+    signs = (-1.0) ** np.arange(d)
+    signs.flags.writeable = False
+    return signs
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
@@ -154,9 +166,107 @@ class PolynomialResponse:
         """``expm(A u) x`` for every u (N,), shape (N, k); ``x`` is ``start`` (a state) or the free part."""
         if self.modes is not None:
             coeff = self.free0 if start is None else self.modes_inv @ start
-            return np.real((np.exp(np.outer(u, self.eigvals)) * coeff) @ self.modes.T)
+            return np.real((self._exponentials(u).T * coeff) @ self.modes.T)
         x = self.free0 if start is None else start
         return np.einsum("nij,j->ni", linalg.expm(u[:, None, None] * self.A), x)
+
+    def free_rows(self, u: np.ndarray) -> np.ndarray:
+        """The free part at every u (N,) as rows, shape (k, N): :meth:`free` transposed, without the transposes."""
+        if self.modes is None:
+            return self.free(u).T
+        return np.real(self.modes @ (self._exponentials(u) * self.free0[:, None]))
+
+    def _exponentials(self, u: np.ndarray) -> np.ndarray:
+        """``exp(lam_j u)`` for every mode and u (N,), shape (k, N) complex.
+
+        A real ``A``'s complex eigenvalues come in exactly conjugate pairs (LAPACK returns them so, side by
+        side); ``exp`` of the second of a pair is the conjugate of the first's, bit for bit, so only the first
+        is computed: half the complex exponentials, the dearest step of a sample.
+        """
+        lam, (computed, twins) = self.eigvals, self._conjugate_twins
+        if not twins or np.size(u) < 16:  # a few points: the indexing below costs more than the exponentials
+            return np.exp(lam[:, None] * u)
+        out = np.empty((lam.size, np.size(u)), dtype=complex)
+        if len(twins) * 2 == lam.size:  # pairs only, side by side (LAPACK's order): strided rows, no fancy indexing
+            np.exp(lam[::2, None] * u, out=out[::2])
+            np.conjugate(out[::2], out=out[1::2])
+            return out
+        out[computed] = np.exp(lam[computed, None] * u)
+        out[twins] = np.conj(out[[j - 1 for j in twins]])
+        return out
+
+    @functools.cached_property
+    def _conjugate_twins(self) -> tuple[list[int], list[int]]:
+        """Modes whose exponentials are computed, and the second of each conjugate pair (its conjugate's follows)."""
+        lam = self.eigvals.tolist()
+        twins = [j for j in range(1, len(lam)) if lam[j].imag < 0 and lam[j] == lam[j - 1].conjugate()]
+        return [j for j in range(len(lam)) if j not in twins], twins
+
+
+#: Eigen-decompositions of the system matrices solved recently, by their bytes (bounded: cleared when full).
+_EIGEN: dict = {}
+_EIGEN_MAX = 256
+
+
+def _eigen(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """``A``'s eigenvalues (k,), eigenvectors (k, k) and their inverse, None when near-defective; read-only.
+
+    Made once per matrix: every plan of a scenario (the same arm and motion time) has the same ``A``.
+    """
+    key = (A.shape, A.tobytes())
+    known = _EIGEN.get(key)  # one lookup: safe if another thread clears the cache meanwhile
+    if known is None:
+        lam, V = np.linalg.eig(A)
+        singular = np.linalg.svd(V, compute_uv=False)  # np.linalg.cond(V), without its wrapper's cost
+        modal = singular[-1] > 0 and singular[0] / singular[-1] <= MODAL_CONDITION_LIMIT
+        V_inv = np.linalg.inv(V) if modal else None
+        for x in (lam, V) + ((V_inv,) if modal else ()):
+            x.flags.writeable = False
+        if len(_EIGEN) >= _EIGEN_MAX:
+            _EIGEN.clear()
+        _EIGEN[key] = known = lam, V, V_inv
+    return known
+
+
+def _modal_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray, lam: np.ndarray, V: np.ndarray,
+                    V_inv: np.ndarray) -> PolynomialResponse:
+    """:func:`polynomial_response` of a diagonalisable ``A = V diag(lam) V^-1``: each mode by the better method."""
+    g = V_inv @ F.astype(complex)
+    nonzero = np.abs(lam) > 0
+    everywhere = bool(nonzero.all())
+    back = (_modal_back_substitution(lam, g) if everywhere else
+            _modal_back_substitution(lam[nonzero], g[nonzero]) if nonzero.any() else None)
+    # |y| <= 2 ||g||_1 on [-1, 1] (Re lam <= 0): a bound far below that needs no other method
+    good_enough = GOOD_ENOUGH * 2.0 * np.abs(g).sum(axis=1)
+    if everywhere and np.all(back[1] <= good_enough):  # what the loop below would choose
+        modal, bounds, free = back[0], back[1], -back[2]
+    else:
+        modal, bounds, free = _choose_per_mode(lam, g, nonzero, back, good_enough)
+    scale = float(np.abs(V).sum(axis=1).max())  # how a modal error reaches each coordinate, at most
+    Y = np.real(V @ modal)
+    free = free + V_inv @ y0
+    bound = float(bounds.max()) * scale if bounds.size else 0.0  # max(scale_i b) = b max(scale_i), rounding monotone
+    return PolynomialResponse(A, Y, lam, V, V_inv, free, bound)
+
+
+def _choose_per_mode(lam, g, nonzero, back, good_enough) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each mode's particular solution (k, d) by the method with the smaller rounding bound (k,); its free part (k,)."""
+    polys, free, bounds = [], np.zeros(lam.size, dtype=complex), np.zeros(lam.size)
+    back_index = np.cumsum(nonzero) - 1
+    for j, lj in enumerate(lam.tolist()):
+        options = []
+        if nonzero[j]:
+            i = back_index[j]
+            options.append((back[0][i], float(back[1][i]), -back[2][i]))
+        if abs(lj) <= TAYLOR_LAMBDA_MAX and not (options and options[0][1] <= good_enough[j]):
+            poly, bound = _taylor(np.array([[lj]]), g[j:j + 1])
+            options.append((poly[0], bound, 0.0))
+        poly, bounds[j], free[j] = min(options, key=lambda o: o[1])
+        polys.append(poly)
+    modal = np.zeros((lam.size, max(p.size for p in polys)), dtype=complex)
+    for j, poly in enumerate(polys):
+        modal[j, :poly.size] = poly
+    return modal, bounds, free
 
 
 def polynomial_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray) -> PolynomialResponse:
@@ -167,33 +277,9 @@ def polynomial_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray) -> Polynom
     PolynomialResponse
         With a bound on its rounding error; see the module notes.
     """
-    lam, V = np.linalg.eig(A)
-    if np.linalg.cond(V) <= MODAL_CONDITION_LIMIT:
-        V_inv = np.linalg.inv(V)
-        g = V_inv @ F.astype(complex)
-        polys, free, bounds = [], np.zeros(lam.size, dtype=complex), np.zeros(lam.size)
-        nonzero = np.abs(lam) > 0
-        back = _modal_back_substitution(lam[nonzero], g[nonzero]) if nonzero.any() else None
-        back_index = np.cumsum(nonzero) - 1
-        for j, lj in enumerate(lam):
-            options = []
-            # |y| <= 2 ||g||_1 on [-1, 1] (Re lam <= 0): a bound far below that needs no other method
-            good_enough = GOOD_ENOUGH * 2.0 * float(np.sum(np.abs(g[j])))
-            if nonzero[j]:
-                i = back_index[j]
-                options.append((back[0][i:i + 1], float(back[1][i]), -back[2][i]))
-            if abs(lj) <= TAYLOR_LAMBDA_MAX and not (options and options[0][1] <= good_enough):
-                poly, bound = _taylor(np.array([[lj]]), g[j:j + 1])
-                options.append((poly, bound, 0.0))
-            poly, bounds[j], free[j] = min(options, key=lambda o: o[1])
-            polys.append(poly[0])
-        width = max(p.size for p in polys)
-        modal = np.array([np.pad(p, (0, width - p.size)) for p in polys])
-        scale = np.abs(V).sum(axis=1)  # how a modal error reaches each coordinate
-        Y = np.real(V @ modal)
-        free = free + V_inv @ y0
-        bound = float(np.max(scale * bounds.max())) if bounds.size else 0.0
-        return PolynomialResponse(A, Y, lam, V, V_inv, free, bound)
+    lam, V, V_inv = _eigen(A)
+    if V_inv is not None:
+        return _modal_response(A, F, y0, lam, V, V_inv)
     options = []
     if float(np.max(np.abs(lam))) <= TAYLOR_LAMBDA_MAX:
         poly, bound = _taylor(A, F.astype(float))

@@ -78,11 +78,22 @@ def tip_and_back_end(arm, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     the rearmost point of the last link's outline along its axis.
     """
     q = np.atleast_2d(np.asarray(q, dtype=float))
-    theta = np.cumsum(q, axis=-1)
-    joints = joint_positions(arm.lengths, theta)
-    back = arm.outlines[-1].back
-    axis = np.stack([np.cos(theta[:, -1]), np.sin(theta[:, -1])], axis=-1)
-    return joints[:, -1, :], joints[:, -2, :] - back * axis
+    # link by link, each a row of samples: the sums of joint_positions in its order (the same values), without
+    # its (N, n + 1, 2) stack and its cumulative sums along the short axes (a third of the time)
+    n = q.shape[-1]
+    theta = np.empty((n, len(q)))  # absolute angles, a row per link
+    theta[0] = q[:, 0]
+    for i in range(1, n):
+        np.add(theta[i - 1], q[:, i], out=theta[i])
+    cos, sin = np.cos(theta), np.sin(theta)
+    x, y = cos[0] * arm.lengths[0], sin[0] * arm.lengths[0]  # joint i + 1, after link i
+    for i in range(1, n - 1):
+        x, y = x + cos[i] * arm.lengths[i], y + sin[i] * arm.lengths[i]
+    if n == 1:
+        x, y = np.zeros(len(q)), np.zeros(len(q))
+    back, length = arm.outlines[-1].back, arm.lengths[-1]
+    return (np.stack([x + cos[-1] * length, y + sin[-1] * length], axis=-1),
+            np.stack([x - back * cos[-1], y - back * sin[-1]], axis=-1))
 
 
 @dataclass(frozen=True)
