@@ -2,6 +2,7 @@
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -43,8 +44,8 @@ def test_outlines_in_config(tmp_path):
     from flatarm import evaluate
 
     wide = evaluate(s, samples=50).area.area
-    thin = evaluate(s.__class__(**{**s.__dict__, "arm": s.arm.__class__(**{**s.arm.__dict__, "outlines": (
-        Outline.segment(0, 0.13), Outline.segment(0.01, 0.13), Outline.segment(0.08, 0.08))})}), samples=50).area.area
+    segments = (Outline.segment(0, 0.13), Outline.segment(0.01, 0.13), Outline.segment(0.08, 0.08))
+    thin = evaluate(replace(s, arm=replace(s.arm, outlines=segments)), samples=50).area.area
     assert wide > thin
 
 
