@@ -405,3 +405,131 @@ def test_a_study_grid_is_bounded_by_memory(paper, tmp_path):
     with pytest.raises(FlatarmError, match=r"N must be in \[1, 10000000\]"):
         parse_range("0.3:1:1000000000000", "tf")
     assert len(parse_range("0.3:1:3", "tf")) == 3
+
+
+# ---------------------------------------------------------------------------
+# issue 23: a checkpoint writes the points it adds (the journal), not the whole result; kill -9 keeps the journal
+
+#: 60 cheap points in chunks of 4 (a serial run keeps the chunk size: 15 chunks).
+JOURNAL_STUDY = ('[study]\nscenario = "paper"\noutputs = ["torque_cost", "peak_torque_nm"]\nchunk_size = 4\n'
+                 '[parameters]\nk3 = [2e-3, 2.6e-3, 5e-3]\ntf = {start = 0.4, stop = 0.9, num = 20}\n')
+#: A study run in a process that dies as by kill -9 (``os._exit``: no cleanup, no last snapshot) once
+#: ``sys.argv[3]`` points are done, with no snapshot but the first: every point it keeps is in the journal.
+DIE_PART_WAY = """
+import os, sys
+import flatarm.executors as executors
+from flatarm.batch import load_study, run_study
+executors.SNAPSHOT_COST_RATIO = float("inf")
+done = 0
+def progress(n, total):
+    global done
+    done += n
+    if done >= int(sys.argv[3]):
+        os._exit(9)
+run_study(load_study(sys.argv[1]), sys.argv[2], workers=1, write_every=0.0, progress=progress)
+"""
+
+
+@pytest.fixture
+def journal_study(tmp_path):
+    study_file = tmp_path / "j.toml"
+    study_file.write_text(JOURNAL_STUDY)
+    clean = tmp_path / "clean.nc"
+    run_study(load_study(study_file), clean, workers=1)
+    return study_file, clean
+
+
+def _die_part_way(study_file: Path, out: Path, points: int) -> None:
+    proc = subprocess.run([sys.executable, "-c", DIE_PART_WAY, str(study_file), str(out), str(points)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 9, proc.stderr[-2000:]
+
+
+def test_a_checkpoint_writes_the_points_it_adds_not_the_whole_result(journal_study, tmp_path, monkeypatch):
+    """Every checkpoint rewrote the whole NetCDF: O(points) each, 0.7 s at a million points, every second."""
+    import flatarm.batch as batch
+    import flatarm.executors as executors
+
+    study_file, clean = journal_study
+    rewrites, journaled = [], []
+    write_dataset, write_journal = batch.write_dataset, executors.write_journal
+    monkeypatch.setattr(batch, "write_dataset", lambda ds, path: rewrites.append(path) or write_dataset(ds, path))
+    monkeypatch.setattr(executors, "write_journal", lambda out, seq, fp, columns: journaled.append(
+        columns["index"].copy()) or write_journal(out, seq, fp, columns))
+    monkeypatch.setattr(executors, "SNAPSHOT_COST_RATIO", float("inf"))  # the snapshots a slow machine may add
+    out = tmp_path / "j.nc"
+    run_study(load_study(study_file), out, workers=1, write_every=0.0)
+    assert len(rewrites) == 2  # the start and the end
+    assert [len(i) for i in journaled] == [4] * 15  # every chunk, as it finished
+    assert sorted(np.concatenate(journaled)) == list(range(60))  # each point once
+    assert not executors.journal_folder(out).exists()  # the end's snapshot holds the journal's points
+    assert load_dataset(out).identical(load_dataset(clean))
+
+
+def test_kill_9_keeps_the_journal_and_resume_evaluates_only_the_rest(journal_study, tmp_path):
+    from flatarm.executors import journal_files
+    from flatarm.io import read_netcdf
+
+    study_file, clean = journal_study
+    out = tmp_path / "j.nc"
+    _die_part_way(study_file, out, 24)
+    assert (read_netcdf(out)["status"].values == 0).all()  # the snapshot: the study's start
+    assert len(journal_files(out)) == 6  # 6 chunks of 4
+    partial = load_dataset(out)
+    finished = partial["status"].values != 0
+    assert finished.sum() == 24
+    reference = load_dataset(clean)
+    for name in ("torque_cost", "peak_torque_nm", "status"):
+        np.testing.assert_array_equal(partial[name].values[finished], reference[name].values[finished])
+    evaluated = []
+    resumed = run_study(load_study(study_file), out, workers=1, resume=True, progress=lambda n, _: evaluated.append(n))
+    assert sum(evaluated) == 36
+    assert resumed.identical(reference) and load_dataset(out).identical(reference)
+    assert journal_files(out) == []
+
+
+def test_a_damaged_journal_file_is_named_and_never_overwritten(journal_study, tmp_path, capsys):
+    from flatarm.cli import main
+    from flatarm.executors import journal_files
+
+    study_file, _ = journal_study
+    out = tmp_path / "j.nc"
+    _die_part_way(study_file, out, 12)
+    damaged = journal_files(out)[1]
+    data = damaged.read_bytes()
+    damaged.write_bytes(data[:len(data) // 2])
+    before = {p: p.read_bytes() for p in [out, *journal_files(out)]}
+    for argv in (["study", "run", str(study_file), "--out", str(out), "--workers", "1", "--quiet", "--resume"],
+                 ["study", "plot", str(out), "--out", str(tmp_path / "plots")]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err, err
+        assert err.startswith(f"flatarm: error: {damaged} is damaged or not a journal of {out} ("), err
+        assert f"move it away (mv {damaged} {damaged}.damaged) and resume the study" in err
+    assert {p: p.read_bytes() for p in [out, *journal_files(out)]} == before
+    damaged.rename(damaged.with_name(damaged.name + ".damaged"))  # as the message says: its 4 points again
+    evaluated = []
+    run_study(load_study(study_file), out, workers=1, resume=True, progress=lambda n, _: evaluated.append(n))
+    assert sum(evaluated) == 60 - 8
+
+
+def test_a_journal_of_another_study_is_refused(journal_study, tmp_path):
+    from flatarm.errors import ResultFileError
+    from flatarm.executors import journal_files, journal_folder
+
+    study_file, _ = journal_study
+    out, other = tmp_path / "j.nc", tmp_path / "other.nc"
+    _die_part_way(study_file, out, 8)
+    other_file = tmp_path / "other.toml"
+    other_file.write_text(JOURNAL_STUDY.replace("num = 20", "num = 21"))
+    _die_part_way(other_file, other, 4)
+    stray = journal_folder(out) / "000000099.npz"
+    stray.write_bytes(journal_files(other)[0].read_bytes())
+    with pytest.raises(ResultFileError, match=rf"^{stray} is damaged or not a journal of {out} \(its points are "
+                                              r"of another study than the result's\)"):
+        load_dataset(out)
+    out.unlink()
+    with pytest.raises(FlatarmError, match=rf"^{out} is gone but its journal {journal_folder(out)} is not"):
+        run_study(load_study(study_file), out, workers=1, resume=True)
+    with pytest.raises(FlatarmError, match=rf"^{out} exists: pass resume=True"):
+        run_study(load_study(study_file), out, workers=1)

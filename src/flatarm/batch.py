@@ -2,8 +2,8 @@
 
 A study is a base scenario and a grid of parameters (the outer product of
 their values).  Points are evaluated in chunks, serially, in local processes
-or on a Dask cluster; every finished chunk is written into the result file
-(an xarray Dataset in NetCDF, rewritten atomically, with a ``done`` mask),
+or on a Dask cluster; finished chunks go into the result's journal (small
+files beside the NetCDF result, :class:`flatarm.executors.Checkpoints`),
 so an interrupted study (Ctrl-C, ``kill -9``, a lost worker) resumes with
 ``resume=True`` and evaluates only the missing points.  A point that fails
 (a numerical failure, an invalid combination) is recorded with its reason in
@@ -14,7 +14,6 @@ runs give identical results.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from collections.abc import Callable, Sequence
@@ -22,7 +21,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from .errors import ConfigError, FlatarmError
-from .executors import OutputLock, WorkerLostError, make_executor
+from .executors import (Checkpoints, OutputLock, WorkerLostError, journal_files, journal_folder, make_executor,
+                        pending_chunks, store_columns)
 from .parameters import (LENGTH_PREFIX, MAX_STUDY_POINTS, QUANTITIES, canonical_output, canonical_study_name,
                          study_unit)
 from .scenario import Scenario, load_preset, load_scenario
@@ -78,7 +78,7 @@ class Study:
     rtol : float
         Relative tolerance of swept areas.
     chunk_size : int
-        Points evaluated per task (and per write of the result file).
+        Points of a task at first; processes grow it to 0.2 s a task, Dask to 1 s (``executors.TaskSizes``).
     name : str
     obstacles : tuple of Obstacle
     motion : {'closed-form', 'ode'}
@@ -240,9 +240,27 @@ def evaluate_point(study: Study, index: int) -> tuple[dict, int, str]:
         return {}, STATUS_FAILED, f"{type(exc).__name__}: {exc}"
 
 
-def evaluate_chunk(study: Study, indices: Sequence[int]) -> list[tuple[int, dict, int, str]]:
-    """Evaluate several grid points (one task of an executor)."""
-    return [(int(i), *evaluate_point(study, int(i))) for i in indices]
+def evaluate_chunk(study: Study, indices: Sequence[int]) -> dict:
+    """Evaluate several grid points (one task of an executor), as columns: ``index`` (n,) int64 flat grid indices,
+    ``status`` (n,) int8, ``message`` (n,) str, every output (n,) or (n, motors or joints) float64, NaN where a
+    point failed: a few bytes a point to send back and store at once (:func:`flatarm.executors.store_columns`)."""
+    indices = np.asarray(indices, dtype=np.int64).reshape(-1)
+    results = [evaluate_point(study, int(i)) for i in indices]
+    columns = {"index": indices, "status": np.array([r[1] for r in results], dtype=np.int8),
+               "message": np.array([r[2] for r in results], dtype=str)}
+    for name in study.outputs:
+        column = np.full((len(indices), *_output_shape(study, name)), np.nan)
+        for row, (outputs, _, _) in zip(column.reshape(len(indices), -1), results):
+            if name in outputs:
+                row[:] = np.asarray(outputs[name], dtype=float).reshape(-1)
+        columns[name] = column
+    return columns
+
+
+def _output_shape(study: Study, name: str) -> tuple[int, ...]:
+    """The shape of one point's value of output ``name``: () or (motors,) or (joints,)."""
+    dim, arm = OUTPUTS[name][0], study.scenario.arm
+    return () if dim is None else ({"motor": arm.n_motors, "joint": arm.n_links}[dim],)
 
 
 # ---------------------------------------------------------------------------
@@ -261,15 +279,13 @@ def empty_dataset(study: Study):
     """A result Dataset with every output NaN, ``status`` pending, ``message`` empty."""
     import xarray as xr
 
-    arm = study.scenario.arm
     dims = list(study.parameters)
     coords = {k: _coord_values(k, v) for k, v in study.parameters.items()}
-    extra = {"motor": arm.n_motors, "joint": arm.n_links}
     data_vars = {}
     for name in study.outputs:
         dim, unit = OUTPUTS[name]
-        shape = study.shape + ((extra[dim],) if dim else ())
-        data_vars[name] = (dims + ([dim] if dim else []), np.full(shape, np.nan), {"units": unit})
+        data_vars[name] = (dims + ([dim] if dim else []), np.full(study.shape + _output_shape(study, name), np.nan),
+                           {"units": unit})
     data_vars["status"] = (dims, np.zeros(study.shape, dtype=np.int8),
                            {"flag_values": "0 pending, 1 ok, 2 failed"})
     data_vars["message"] = (dims, np.full(study.shape, "", dtype=object))
@@ -294,15 +310,6 @@ def empty_dataset(study: Study):
     return ds
 
 
-def _store(ds, index: int, outputs: dict, status: int, message: str, shape) -> None:
-    idx = np.unravel_index(index, shape)
-    for name, val in outputs.items():
-        arr = ds[name].values
-        arr[idx] = np.asarray(val, dtype=float) if not isinstance(val, bool) else float(val)
-    ds["status"].values[idx] = status
-    ds["message"].values[idx] = message
-
-
 def write_dataset(ds, path: str | Path) -> Path:
     """Write a Dataset to NetCDF (h5netcdf) atomically, with its content checksum (:func:`flatarm.io.write_netcdf`)."""
     from .io import write_netcdf
@@ -311,19 +318,20 @@ def write_dataset(ds, path: str | Path) -> Path:
 
 
 def load_dataset(path: str | Path):
-    """Load a NetCDF result fully into memory (the file is closed afterwards).
+    """Load a NetCDF result fully into memory (the file is closed afterwards), with the points of its journal.
+
+    A running or interrupted study's result is its last snapshot and the journal files written since
+    (:class:`flatarm.executors.Checkpoints`); both are read.
 
     Raises
     ------
     ResultFileError
-        The file is missing or damaged (:func:`flatarm.io.read_netcdf`); it is left as it is.
+        The file is missing or damaged (:func:`flatarm.io.read_netcdf`), or a journal file is
+        (:func:`flatarm.executors.read_journal`); it is left as it is.
     """
-    from .io import read_netcdf
+    from .executors import read_result
 
-    ds = read_netcdf(path)
-    if "message" in ds:  # NetCDF hands strings back fixed-width; a resumed study must not cut new messages
-        ds["message"] = ds["message"].astype(object)
-    return ds
+    return read_result(path)
 
 
 def run_study(
@@ -341,9 +349,9 @@ def run_study(
     Parameters
     ----------
     out : path
-        Result file; rewritten atomically as chunks finish (at most every
-        ``write_every`` seconds, and at the end): an interruption loses at
-        most the chunks of the last ``write_every`` seconds.
+        Result file (NetCDF); finished chunks go into its journal at most every
+        ``write_every`` seconds, so an interruption loses at most the chunks of
+        those seconds; it is rewritten whole at the start, now and then, and at the end.
     workers : int, optional
         1 for serial, more for local processes (default: all cores), or the
         number of local Dask workers with ``scheduler='local'``.
@@ -370,8 +378,11 @@ def run_study(
     """
     out = Path(out)
     with OutputLock(out):
-        if out.exists() and not resume:
+        if (out.exists() or journal_files(out)) and not resume:
             raise FlatarmError(f"{out} exists: pass resume=True (--resume) to continue it, or choose another file")
+        if not out.exists() and journal_files(out):
+            raise FlatarmError(f"{out} is gone but its journal {journal_folder(out)} is not: put the result back, "
+                               "or move the journal away to start again")
         ds = empty_dataset(study)
         if resume and out.exists():
             old = load_dataset(out)
@@ -385,25 +396,25 @@ def run_study(
 
 
 def _evaluate_pending(study: Study, ds, out: Path, executor, progress, write_every: float) -> None:
-    """Evaluate the points of ``ds`` still pending, writing ``out`` as chunks finish and at the end."""
-    todo = np.flatnonzero(ds["status"].values.reshape(-1) == STATUS_PENDING)  # an array: no Python int a point
-    chunks = [todo[i:i + study.chunk_size] for i in range(0, len(todo), study.chunk_size)]
-    last = time.monotonic()
+    """Evaluate the points of ``ds`` still pending, journaling them as chunks finish and writing ``out`` whole at the
+    start (a resumed study's file and journal merged), now and then (:class:`flatarm.executors.Checkpoints`), and at
+    the end."""
+    status = ds["status"].values.reshape(-1)
+    todo = int((status == STATUS_PENDING).sum())
+    checkpoints, sizes = Checkpoints(ds, out, write_dataset, write_every), executor.task_sizes(study.chunk_size, todo)
     try:
-        for results in executor.map_chunks(evaluate_chunk, study, chunks):
-            for index, outputs, status, message in results:
-                _store(ds, index, outputs, status, message, study.shape)
+        checkpoints.snapshot()
+        for columns in executor.map_chunks(evaluate_chunk, study, pending_chunks(status, sizes)):
+            store_columns(ds, columns)
+            checkpoints.add(columns)
             if progress is not None:
-                progress(len(results), len(todo))
-            if time.monotonic() - last >= write_every:
-                write_dataset(ds, out)
-                last = time.monotonic()
+                progress(len(columns["index"]), todo)
     except WorkerLostError as exc:
         done = int((ds["status"].values != STATUS_PENDING).sum())
         raise WorkerLostError(f"{exc}; the {done} of {study.size} points finished are kept in {out}; resume the "
                               "study to evaluate the rest") from None
     finally:
-        write_dataset(ds, out)
+        checkpoints.snapshot()
         executor.close()
 
 
