@@ -232,6 +232,33 @@ def kill_and_resume(points: int, workers: int, chunk_size: int, folder: Path, re
                 resume_rc=resumed.returncode, equal_to_uninterrupted=bool(equal), kill_time=t_kill)
 
 
+def memory_child(points: int, kind: str) -> dict:
+    """The client's memory holding a result of ``points`` points (no point evaluated: the values are filled in)
+    and writing its snapshot, with Dask imported as in a study's client; peak RSS from the kernel (ru_maxrss)."""
+    import resource
+
+    import distributed  # noqa: F401 - the client's baseline imports
+    from flatarm.batch import DEFAULT_OUTPUTS, empty_dataset, fingerprint, write_dataset
+
+    outputs = CHEAP if kind == "cheap" else DEFAULT_OUTPUTS
+    base = psutil.Process().memory_info().rss / 2**20
+    study = make_study(points, outputs, 16, f"memory-{points}")
+    ds = empty_dataset(study)
+    for name in study.outputs:
+        ds[name].values[...] = 0.5  # values as a study leaves them: any floats
+    ds["status"].values[...] = 1
+    ds.attrs["study_fingerprint"] = fingerprint(study)
+    held = psutil.Process().memory_info().rss / 2**20
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        write_dataset(ds, Path(tmp) / "m.nc")
+        seconds = time.perf_counter() - t0
+        size = (Path(tmp) / "m.nc").stat().st_size
+    return dict(kind=f"memory-{kind}", points=points, outputs=len(outputs), baseline_mib=base, held_mib=held,
+                peak_mib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, snapshot_s=seconds,
+                file_bytes_per_point=size / points)
+
+
 def row(r: dict) -> str:
     return (f"| {r['kind']} | {r['scheduler']} | {r['points']:.0e} | {r['serial_ms']:.2f} ({r['serial_cpu_ms']:.2f}) "
             f"| {r['cluster_ms_x_cores']:.2f} | {r['overhead_wall']:+.1%} | {r['overhead_cpu']:+.1%} "
@@ -246,6 +273,9 @@ HEADER = ("| output | executor | points | serial ms/pt (CPU) | cluster ms/pt x c
 
 
 def child_main(args) -> None:
+    if args.kind.startswith("memory-"):
+        print(json.dumps(memory_child(args.points, args.kind[len("memory-"):])))
+        return
     with tempfile.TemporaryDirectory() as tmp:
         result = run_child(args.points, args.kind, args.workers, args.chunk_size, args.sample, Path(tmp) / "r.nc",
                            None if args.processes else "local")
@@ -265,6 +295,8 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--chunk-size", type=int, default=None, help="points per task (default: the study's, 16)")
     ap.add_argument("--kill-resume", type=int, default=10_000, help="points of the kill -9 + resume run (0: none)")
+    ap.add_argument("--memory-at", type=int, nargs="*", default=[1_000_000, 10_000_000],
+                    help="sizes at which to measure the client's memory holding and writing a result (none evaluated)")
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--kind", default="cheap", help=argparse.SUPPRESS)
@@ -302,6 +334,19 @@ def main() -> None:
         print(row(results[-1]), flush=True)
         if kind == "cheap" and points == args.kill_resume and executor == "local":
             reference = keep
+    for points in args.memory_at:
+        for kind in ("cheap", "default"):
+            child = subprocess.run([sys.executable, __file__, "--child", "--kind", f"memory-{kind}", "--points",
+                                    str(points)], capture_output=True, text=True)
+            if child.returncode:
+                print(child.stderr[-3000:])
+                raise SystemExit(child.returncode)
+            m = json.loads(child.stdout.strip().splitlines()[-1])
+            results.append(m)
+            print(f"client memory, {m['points']:.0e} points of {m['outputs']} outputs ({kind}), none evaluated: "
+                  f"{m['baseline_mib']:.0f} MiB with the imports, {m['held_mib']:.0f} MiB holding the result, peak "
+                  f"{m['peak_mib']:.0f} MiB writing its snapshot ({m['snapshot_s']:.1f} s, "
+                  f"{m['file_bytes_per_point']:.0f} B a point)", flush=True)
     if args.kill_resume:
         kr = kill_and_resume(args.kill_resume, args.workers, args.chunk_size, folder, reference)
         results.append(dict(kind="kill-resume", **kr))

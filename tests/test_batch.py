@@ -533,3 +533,21 @@ def test_a_journal_of_another_study_is_refused(journal_study, tmp_path):
         run_study(load_study(study_file), out, workers=1, resume=True)
     with pytest.raises(FlatarmError, match=rf"^{out} exists: pass resume=True"):
         run_study(load_study(study_file), out, workers=1)
+
+
+@pytest.mark.slow
+def test_kill_9_of_a_dask_study_keeps_every_point_it_showed(tmp_path):
+    """kill -9 of a LocalCluster study at its default checkpoint (1 s): every point seen in the result before the
+    kill is kept (file and journal), no worker outlives it, and --resume finishes it equal to an uninterrupted run."""
+    study_file = tmp_path / "s.toml"
+    study_file.write_text(JOURNAL_STUDY.replace("num = 20", "num = 150"))  # 450 points
+    out, clean = tmp_path / "r.nc", tmp_path / "clean.nc"
+    argv = ["study", "run", str(study_file), "--out", str(out), "--quiet", "--scheduler", "local", "--workers", "2"]
+    seen, children = _kill_part_way(_cli(*argv), out, at_least=100)
+    assert 100 <= seen < 450, "the study was not caught part-way"
+    assert _no_process_left(children) == [], "worker processes outlived the killed study"
+    kept = int((load_dataset(out)["status"].values != 0).sum())
+    assert seen <= kept < 450
+    assert subprocess.run(_cli(*argv, "--resume"), capture_output=True).returncode == 0
+    run_study(load_study(study_file), clean, workers=1)
+    assert load_dataset(out).identical(load_dataset(clean))

@@ -15,9 +15,13 @@ def _scaled_squares(factor, chunk):
 
 @pytest.fixture(scope="module")
 def local_dask():
-    executor = make_executor(2, "local")
-    yield executor
-    executor.close()
+    """A local Dask executor started as in a fresh ``flatarm`` process: a nanny of Dask's defaults started earlier
+    in the same process (another test's) leaves MALLOC_TRIM_THRESHOLD_ in its environment, which workers inherit."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+        executor = make_executor(2, "local")
+        yield executor
+        executor.close()
 
 
 def _lead(executor, chunks: int) -> tuple[list, int]:
@@ -63,19 +67,23 @@ def test_a_local_cluster_runs_without_profiler_and_malloc_trim(local_dask):
     assert set(local_dask.client.run(settings).values()) == {(None, False, "1s")}
 
 
-def test_task_sizes_grow_to_the_target_and_stop_at_the_cap():
-    sizes = TaskSizes(16, 1.0, 1000)
+def test_task_sizes_grow_to_the_target_and_shrink_toward_the_end():
+    sizes = TaskSizes(16, 1.0, 10_000, 10)
+    assert sizes() == 16
     sizes.measured(16, 0.1)  # 6.25 ms a point: 160 points a second
     assert sizes() == 161
-    sizes.measured(161, 4.0)  # a slow task (a loaded machine) never shrinks the chunks back
+    sizes.measured(161, 4.0)  # a slow task never shrinks the chunks back
     assert sizes() == 161
-    capped = TaskSizes(16, 1.0, 100)
-    capped.measured(16, 0.001)
-    assert capped() == 100
-    serial = TaskSizes(16, 0.0, 1000)  # no target: the study's chunk size as it is
+    handed = 16 + 161 + 161
+    taken = []
+    while handed + sum(taken) < 10_000:
+        taken.append(sizes())
+    left = 10_000 - handed - np.cumsum([0] + taken[:-1])
+    assert taken == [max(16, min(161, int(n) // 10)) for n in left]  # at most the points left over the slots
+    assert taken[-1] == 16 and taken.count(161) > 40
+    serial = TaskSizes(16, 0.0, 10_000, 10)  # no target: the study's chunk size as it is
     serial.measured(16, 0.001)
     assert serial() == 16
-    assert TaskSizes(16, 1.0, 3)() == 16  # the cap never goes below the study's own chunk size
 
 
 def test_a_small_study_still_gets_several_tasks_per_worker():

@@ -29,8 +29,8 @@ DASK_CONNECT_TIMEOUT_S = 10
 #: that the client's memory (its futures, and the task states of a LocalCluster's scheduler, which runs in the client
 #: process) does not grow with the study: a million points are 62 500 chunks of 16.
 IN_FLIGHT_PER_WORKER = 4
-#: Chunk sizes grow until a task lasts an executor's ``task_seconds``, but never so far that there are fewer than this
-#: many tasks per chunk kept submitted: every worker gets several, and the last ones end close together.
+#: Chunk sizes grow until a task lasts an executor's ``task_seconds``, but a task never holds more than the points
+#: left over this many times the chunks kept submitted: every worker gets several, and the last ones end together.
 MIN_TASKS_PER_SLOT = 4
 #: The Dask configuration of a local cluster.  Off: the workers' statistical profiler (their stacks sampled every
 #: 10 ms), and the ``MALLOC_TRIM_THRESHOLD_`` the nannies give the workers (64 kB, which also fixes glibc's mmap
@@ -65,29 +65,34 @@ def _exit_with_parent(parent: int) -> None:
 
 
 def _timed(func, payload, chunk):
-    """``func(payload, chunk)`` and the seconds it took (run where the chunk runs)."""
-    start = time.perf_counter()
+    """``func(payload, chunk)`` and the CPU seconds it took in the thread that ran it (a loaded machine, which
+    stretches the wall time, does not shrink the chunks)."""
+    start = time.thread_time()
     result = func(payload, chunk)
-    return result, time.perf_counter() - start
+    return result, time.thread_time() - start
 
 
 class TaskSizes:
-    """Points per task: ``first`` (the study's chunk size), grown from the tasks' measured durations until a task
-    lasts ``target`` seconds (an executor's cost per task is then a small part of it), never beyond ``cap``.
+    """Points per task of a run of ``todo`` points: ``first`` (the study's chunk size), grown from the tasks'
+    measured durations until a task lasts ``target`` seconds (an executor's cost per task is then a small part of
+    it), but never more than the points not yet handed out over ``slots``, so that every worker gets several tasks
+    and the last ones, small again, end close together.
 
-    Callable: the size of the next chunk (see :func:`pending_chunks`).
+    Callable: the size of the next chunk, counted as handed out (see :func:`pending_chunks`).
     """
 
-    def __init__(self, first: int, target: float, cap: int):
-        self.size, self.target, self.cap = first, target, max(first, cap)
+    def __init__(self, first: int, target: float, todo: int, slots: int):
+        self.first, self.grown, self.target, self.left, self.slots = first, first, target, todo, max(slots, 1)
 
     def __call__(self) -> int:
-        return self.size
+        size = max(self.first, min(self.grown, self.left // self.slots))
+        self.left = max(self.left - size, 0)
+        return size
 
     def measured(self, points: int, seconds: float) -> None:
         """A task of ``points`` points took ``seconds``: grow the size toward ``target`` seconds a task."""
         if self.target and seconds > 0:
-            self.size = max(self.size, min(self.cap, int(self.target * points / seconds) + 1))
+            self.grown = max(self.grown, int(self.target * points / seconds) + 1)
 
 
 class _Executor:
@@ -97,9 +102,9 @@ class _Executor:
     window = 1
 
     def task_sizes(self, first: int, todo: int) -> TaskSizes:
-        """The chunk sizes of a run of ``todo`` points, measured by this executor as its tasks finish; at most one
-        task in :data:`MIN_TASKS_PER_SLOT` x window, so that every worker gets several tasks."""
-        self.sizes = TaskSizes(first, self.task_seconds, todo // (MIN_TASKS_PER_SLOT * self.window))
+        """The chunk sizes of a run of ``todo`` points, measured by this executor as its tasks finish; a task at most
+        the points left over :data:`MIN_TASKS_PER_SLOT` x window."""
+        self.sizes = TaskSizes(first, self.task_seconds, todo, MIN_TASKS_PER_SLOT * self.window)
         return self.sizes
 
     def _measured(self, chunk, seconds: float) -> None:
