@@ -466,6 +466,30 @@ def test_a_checkpoint_writes_the_points_it_adds_not_the_whole_result(journal_stu
     assert load_dataset(out).identical(load_dataset(clean))
 
 
+def test_the_journal_is_bounded_in_files(journal_study, tmp_path, monkeypatch):
+    """However cheap snapshots are made to look, one comes once the journal holds JOURNAL_FILES_MAX files."""
+    import flatarm.batch as batch
+    import flatarm.executors as executors
+
+    study_file, clean = journal_study
+    rewrites, most = [], []
+    write_dataset = batch.write_dataset
+
+    def counted(ds, path):
+        most.append(len(executors.journal_files(path)))
+        rewrites.append(path)
+        return write_dataset(ds, path)
+
+    monkeypatch.setattr(batch, "write_dataset", counted)
+    monkeypatch.setattr(executors, "SNAPSHOT_COST_RATIO", float("inf"))
+    monkeypatch.setattr(executors, "JOURNAL_FILES_MAX", 4)
+    out = tmp_path / "j.nc"
+    run_study(load_study(study_file), out, workers=1, write_every=0.0)
+    assert len(rewrites) == 2 + 15 // 5  # the start, the end, and one after every 4 journal files (the 5th chunk)
+    assert max(most) == 4
+    assert load_dataset(out).identical(load_dataset(clean))
+
+
 def test_kill_9_keeps_the_journal_and_resume_evaluates_only_the_rest(journal_study, tmp_path):
     from flatarm.executors import journal_files
     from flatarm.io import read_netcdf

@@ -317,6 +317,8 @@ JOURNAL_SUFFIX = ".chunks"
 #: A snapshot (the whole result rewritten, 0.7 s for a million points) comes once the time since the last is this
 #: many times what the last took: snapshots then take at most 1 % of the client's time, at any size.
 SNAPSHOT_COST_RATIO = 100
+#: Most files a journal holds before the next snapshot, whatever its cost: a reader reads every one.
+JOURNAL_FILES_MAX = 1000
 #: Times :func:`read_result` reads a result whose journal a running study replaced by a snapshot meanwhile.
 JOURNAL_READ_ATTEMPTS = 5
 #: The columns every journal file holds besides the outputs: flat grid indices, status and message of each point.
@@ -457,13 +459,14 @@ class Checkpoints:
     Finished chunks go into the journal at most every ``write_every`` seconds (a file of the points since the last
     one: a cost of the points, not of the study).  The whole result is rewritten (``write(ds, out)``, atomically)
     and the journal files it holds removed once the time since the last snapshot is :data:`SNAPSHOT_COST_RATIO`
-    times what that snapshot took: snapshots take at most 1 / ratio of the client's time at any size.
+    times what that snapshot took (snapshots take at most 1 / ratio of the client's time at any size), or once the
+    journal holds :data:`JOURNAL_FILES_MAX` files (every reader reads them all).
     """
 
     def __init__(self, ds, out: str | Path, write, write_every: float):
         self.ds, self.out, self.write, self.write_every = ds, Path(out), write, write_every
         self.buffer: list[dict] = []
-        self.sequence = 0
+        self.sequence = self.journaled = 0
         self.last_journal = self.last_snapshot = time.monotonic()
         self.snapshot_cost = 0.0
 
@@ -473,14 +476,16 @@ class Checkpoints:
         now = time.monotonic()
         if now - self.last_journal < self.write_every:
             return
-        if now - self.last_snapshot >= max(self.write_every, SNAPSHOT_COST_RATIO * self.snapshot_cost):
+        due = now - self.last_snapshot >= max(self.write_every, SNAPSHOT_COST_RATIO * self.snapshot_cost)
+        if due or self.journaled >= JOURNAL_FILES_MAX:
             self.snapshot()
         else:
             import numpy as np
 
             merged = {k: np.concatenate([c[k] for c in self.buffer]) for k in self.buffer[0]}
             write_journal(self.out, self.sequence, self.ds.attrs["study_fingerprint"], merged)
-            self.sequence, self.buffer, self.last_journal = self.sequence + 1, [], time.monotonic()
+            self.sequence, self.journaled, self.buffer = self.sequence + 1, self.journaled + 1, []
+            self.last_journal = time.monotonic()
 
     def snapshot(self) -> None:
         """Rewrite the whole result (every point stored so far), then remove the journal files it makes redundant."""
@@ -488,10 +493,10 @@ class Checkpoints:
         held = journal_files(self.out)
         self.write(self.ds, self.out)
         remove_journal(held)
-        self.buffer, self.last_journal = [], time.monotonic()
+        self.buffer, self.journaled, self.last_journal = [], 0, time.monotonic()
         self.last_snapshot, self.snapshot_cost = self.last_journal, self.last_journal - start
 
 
-__all__ = ["make_executor", "OutputLock", "MAX_WORKERS", "WorkerLostError", "Checkpoints", "journal_files",
-           "journal_folder", "pending_chunks", "TaskSizes", "read_journal", "read_result", "remove_journal", "replay_journal",
-           "store_columns", "write_journal"]
+__all__ = ["make_executor", "OutputLock", "MAX_WORKERS", "WorkerLostError", "Checkpoints", "TaskSizes",
+           "journal_files", "journal_folder", "pending_chunks", "read_journal", "read_result", "remove_journal",
+           "replay_journal", "store_columns", "write_journal"]

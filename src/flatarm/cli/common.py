@@ -240,7 +240,8 @@ def add_executor_options(p) -> None:
     p.add_argument("--resume", action="store_true", help="continue an interrupted run, keeping finished points")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.add_argument("--checkpoint", type=float, default=1.0,
-                   help="rewrite the result file at most every this many seconds (default 1; 0: every chunk)")
+                   help="write finished points (the result's journal) at most every this many seconds "
+                        "(default 1; 0: every chunk)")
 
 
 def refuse_nonempty(path: Path, overwrite: bool) -> None:

@@ -26,7 +26,7 @@ MAX_CHECKPOINT_S = 86400.0
 
 def _checkpoint(args) -> float:
     """``--checkpoint`` (s), refused unless a finite interval in [0, MAX_CHECKPOINT_S]: a NaN or infinite one
-    would never rewrite the result before the end, and a negative one means nothing."""
+    would never write a finished point before the end, and a negative one means nothing."""
     from ..errors import FlatarmError
 
     value = args.checkpoint
