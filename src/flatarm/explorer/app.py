@@ -8,17 +8,19 @@ import numpy as np
 
 from ..errors import FlatarmError
 from ..robust import RobustBand
+from .atlas import (cached_curve, map_curve, map_data, map_inputs, map_request, pending_curve, period_span,
+                    slider_spans, submit_curve)
 from .inputs import area_text, degrees_text, parse_joints, parse_obstacles, parse_vias
 
 #: How far the drawn region may stray from the computed one (m): a tenth of a millimetre, below a pixel.
 DRAW_TOLERANCE_M = 1e-4
 #: CSS classes the page's parts carry (what a browser test looks for).
 AREA_CLASS, MESSAGE_CLASS = "flatarm-area", "flatarm-message"
-#: Time ratios tf/T of the map's curve, and its grid (cells per side).
-MAP_RATIOS, MAP_CELLS = 28, 120
 #: Panel waits this long (ms) after a change from the browser before handling it (its default, 50 ms, was a
 #: third of the redraw); changes that arrive meanwhile are still merged into one, so a drag stays smooth.
 DEBOUNCE_MS = 5
+#: The map's title, and its title while its curve is computed.
+MAP_TITLE, MAP_COMPUTING_TITLE = "swept area (m²), plain plans; valley dashed", "computing the (tf, T) map..."
 #: Stiffness errors the V curve spans, and its points (an odd count: the nominal spring is one of them).
 ROBUSTNESS_SPAN, ROBUSTNESS_POINTS = (-0.3, 0.3), 61
 #: The robustness select's choices: (order, band) as ``Scenario.with_robustness`` takes them.
@@ -72,49 +74,12 @@ def motor_torques(ev, t) -> np.ndarray:
     return plan.torque(np.clip(t, 0.0, plan.tf)) * (t <= plan.tf)[:, None]
 
 
-def period_span(arm, k_span) -> np.ndarray:
-    """The natural periods (s), eq. (24), of the stiffness slider's ends, ascending: the map's period axis.
-
-    The model's conversion (:meth:`flatarm.model.Arm.period_at_stiffness`), so the axis is the ``natural_period``
-    of the arm at the slider's stiffness, where the marker and the map's curve of tf/T put it.
-    """
-    return np.sort(arm.period_at_stiffness(np.asarray(k_span, dtype=float)))
-
-
-def _map_inputs(s) -> tuple:
-    """What the (tf, T) map depends on besides tf and T."""
-    return s.damping_ratio, s.damping_model, s.q_start, s.q_end
-
-
-def _map_data(scenario, k_span, tf_span, curve) -> dict:
-    """The (tf, T) map as an image of ``area(tf/T)`` over the sliders' span, and the valley ``tf = r* T``."""
-    ratios, areas = curve
-    periods = period_span(scenario.arm, k_span)
-    tf_grid = np.linspace(*tf_span, MAP_CELLS)
-    T_grid = np.linspace(*periods, MAP_CELLS)
-    finite = np.isfinite(areas)
-    image = np.interp(np.log(tf_grid[None, :] / T_grid[:, None]), np.log(ratios[finite]), areas[finite],
-                      left=np.nan, right=np.nan)
-    inner = np.flatnonzero((areas[1:-1] < areas[:-2]) & (areas[1:-1] <= areas[2:])) + 1  # local minima of the curve
-    lines = []
-    for r in ratios[inner]:  # the line tf = r* T, clipped to the map
-        T = np.linspace(max(periods[0], tf_span[0] / r), min(periods[1], tf_span[1] / r), 2)
-        if T[0] < T[1]:
-            lines.append((r * T, T))
-    return {"image": {"image": [image], "x": [tf_span[0]], "y": [periods[0]], "dw": [tf_span[1] - tf_span[0]],
-                      "dh": [periods[1] - periods[0]]},
-            "valley": {"xs": [list(x) for x, _ in lines], "ys": [list(y) for _, y in lines]}}
-
-
-def _after_redraw(callback) -> None:
-    """Run ``callback`` once the current change has reached the browser (served), or now (no server)."""
-    import panel as pn
-
-    doc = pn.state.curdoc
-    if doc is not None:
-        doc.add_next_tick_callback(callback)
-    else:
-        callback()
+def _on_event_loop(doc, callback) -> None:
+    """Run ``callback`` on the event loop of the served document ``doc`` (from any thread)."""
+    try:
+        doc.add_next_tick_callback(callback)  # the one thread-safe way into a served document
+    except Exception:  # noqa: BLE001 - a session closed meanwhile refuses callbacks: nothing left to draw
+        pass
 
 
 def _figures(sources: dict, scenario, map_sources: dict, k_span, tf_span):
@@ -144,9 +109,9 @@ def _figures(sources: dict, scenario, map_sources: dict, k_span, tf_span):
     n, n_a = scenario.arm.n_links, scenario.arm.n_motors
     # fixed ranges, set with the data: auto-ranging made every redraw lay the page out again (about 40 ms)
     joints = figure(width=380, height=220, x_axis_label="t (s)", y_axis_label="joint angle (rad)",
-                    toolbar_location=None, x_range=Range1d(0, 1), y_range=Range1d(-1, 1))
+                    toolbar_location=None, tools="", x_range=Range1d(0, 1), y_range=Range1d(-1, 1))
     torques = figure(width=380, height=220, x_axis_label="t (s)", y_axis_label="motor torque (N m)",
-                     toolbar_location=None, x_range=joints.x_range, y_range=Range1d(-1, 1))
+                     toolbar_location=None, tools="", x_range=joints.x_range, y_range=Range1d(-1, 1))
     colors = Category10[10]
     for i in range(n):
         joints.line("t", f"q{i + 1}", source=sources["curves"], color=colors[i], legend_label=f"q{i + 1}")
@@ -157,7 +122,7 @@ def _figures(sources: dict, scenario, map_sources: dict, k_span, tf_span):
         f.legend.label_text_font_size = "8pt"
     periods = period_span(scenario.arm, k_span)
     atlas = figure(width=380, height=300, x_axis_label="motion time tf (s)", y_axis_label="natural period T (s)",
-                   toolbar_location=None, title="swept area (m²), plain plans; valley dashed",
+                   toolbar_location=None, tools="", title=MAP_TITLE,
                    x_range=tuple(tf_span), y_range=tuple(periods))
     mapper = LinearColorMapper(palette=Viridis256, nan_color="white")
     atlas.image("image", x="x", y="y", dw="dw", dh="dh", source=map_sources["image"], color_mapper=mapper)
@@ -174,7 +139,7 @@ def _robustness_figure(source):
 
     lo, hi = ROBUSTNESS_SPAN
     fig = figure(width=560, height=210, y_axis_type="log", x_range=Range1d(100 * lo, 100 * hi),
-                 y_range=Range1d(0.1, 300.0), toolbar_location=None, x_axis_label="stiffness error of the real arm (%)",
+                 y_range=Range1d(0.1, 300.0), toolbar_location=None, tools="", x_axis_label="stiffness error of the real arm (%)",
                  y_axis_label="V (%)", title="residual vibration against the spring's error (servo drive)")
     fig.line("error_pct", "v_pct", source=source, color="#d62728", line_width=2)
     fig.add_layout(Span(location=5.0, dimension="width", line_dash="dotted", line_color="black"))
@@ -204,15 +169,22 @@ class Explorer:
         The numbers shown, and the last refused value's message (empty when none).
     sources, map_sources : dict of bokeh.models.ColumnDataSource
         What the figures draw.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What the page shows first.
+    draw_map : bool
+        False: no (tf, T) map (a page built only to warm a server up, see :func:`flatarm.explorer.serving.warm_up`).
     """
 
-    def __init__(self, scenario):
+    def __init__(self, scenario, *, draw_map: bool = True):
         import panel as pn
         from bokeh.models import ColumnDataSource
 
         self.base = scenario
         k0, tf0 = scenario.arm.stiffness[0], scenario.tf
-        self.k_span, self.tf_span = (k0 / 4, k0 * 4), (tf0 / 3, tf0 * 3)
+        self.k_span, self.tf_span = slider_spans(scenario)  # a quarter to 4x k0, a third to 3x tf0
         slider = dict(fixed_start=None, fixed_end=None)
         # sliders over a useful span, each with a box to type any value (the library checks it)
         self.stiffness = pn.widgets.EditableFloatSlider(name="stiffness (N m/rad)", value=k0, start=self.k_span[0],
@@ -251,19 +223,19 @@ class Explorer:
         self.map_sources = {"image": ColumnDataSource({"image": [], "x": [], "y": [], "dw": [], "dh": []}),
                             "valley": ColumnDataSource({"xs": [], "ys": []}),
                             "marker": ColumnDataSource({"x": [], "y": []})}
-        self._map_key = None
+        self._map_key = self._map_wanted = None  # the map inputs of the map drawn, and of the one asked for
+        self._draws_map = draw_map
         self._syncing = False
         self._sent_ends = None
         figures = _figures(self.sources, scenario, self.map_sources, self.k_span, self.tf_span)
-        self._curve_figures = figures[1:3]
+        self._curve_figures, self._atlas = figures[1:3], figures[3]
         for widget in (self.stiffness, self.tf, self.damping_ratio, self.damping_model, self.q_start, self.q_end,
                        self.via, self.robust):
             widget.param.watch(self.update, "value")
         self.obstacles.param.watch(self._load_obstacles, "value")
         self.sources["handles"].on_change("data", self._dragged)
         self._draw_obstacles()
-        self.update()
-        _after_redraw(self.update_map)  # served: the page first, the map on the next tick
+        self.update()  # and the map: known, or computed once the page is painted
         controls = pn.Column("## flatarm explorer", self.stiffness, self.tf, self.damping_ratio, self.damping_model,
                              self.q_start, self.q_end, self.via, self.robust, "obstacles file (TOML or DXF)",
                              self.obstacles, self.numbers, self.message, width=350)
@@ -312,8 +284,8 @@ class Explorer:
             self.map_sources["marker"].data = {"x": [s.tf], "y": [s.arm.natural_period]}
             self.numbers.object = area_text(ev.summary(), band_5pct)
             self.message.object = ""
-        if self._map_key is not None and _map_inputs(s) != self._map_key:  # the map changes too: after this redraw
-            _after_redraw(self.update_map)
+            if map_inputs(s) != self._map_wanted:  # the map changes too: drawn now if known, else when computed
+                self._request_map(s)
 
     def _set_curve_ranges(self, curves: dict) -> None:
         """Fit the time curves' fixed ranges to their data (5 % margins)."""
@@ -326,22 +298,59 @@ class Explorer:
             fig.y_range.update(start=lo - pad, end=hi + pad)
 
     def update_map(self):
-        """Recompute the (tf, T) map's curve for the current inputs (:data:`MAP_RATIOS` swept areas)."""
-        from ..valley import area_over_time_ratio
-
+        """Compute the (tf, T) map's curve for the current inputs (:data:`flatarm.explorer.atlas.MAP_RATIOS` swept areas) and draw it."""
         try:
             s = self.scenario()
         except FlatarmError:
             return
-        key = _map_inputs(s)
-        s = s.with_robustness()  # the paper's map, of plain flat plans (robust ones at tf << T are violent)
-        periods = period_span(s.arm, self.k_span)
-        lo, hi = self.tf_span[0] / periods[1], self.tf_span[1] / periods[0]
-        ratios = np.geomspace(lo, hi, MAP_RATIOS)
-        curve = (ratios, area_over_time_ratio(s, ratios))
-        for name, data in _map_data(s, self.k_span, self.tf_span, curve).items():
+        request = map_request(s, self.k_span, self.tf_span)
+        self._map_wanted = map_inputs(s)
+        self._draw_map(self._map_wanted, request[1], map_curve(*request))
+
+    def _request_map(self, s) -> None:
+        """Draw the map of the inputs of ``s``: now if its curve is known, else once computed.
+
+        Without a server (a script, a test) it is computed here.  Served, it is computed by the map's worker
+        process (:mod:`flatarm.explorer.atlas`), the page's first one once the page is painted (unless the server
+        is computing it already), and drawn on the server's event loop when done, if still the one wanted.
+        """
+        import panel as pn
+
+        if not self._draws_map:
+            return
+        inputs = map_inputs(s)
+        self._map_wanted = inputs
+        request = map_request(s, self.k_span, self.tf_span)
+        curve = cached_curve(request[0]) if request[0] is not None else None
+        doc = pn.state.curdoc
+        if curve is not None or doc is None:
+            self._draw_map(inputs, request[1], curve if curve is not None else map_curve(*request))
+            return
+        self._atlas.title.text = MAP_COMPUTING_TITLE
+
+        def start():
+            future = submit_curve(*request)
+            future.add_done_callback(lambda f: _on_event_loop(doc, lambda: self._map_done(inputs, request[1], f)))
+
+        if self._map_key is None and pending_curve(request[0]) is None:
+            pn.state.onload(start)  # the page's first map: its first paint goes first
+        else:
+            start()
+
+    def _map_done(self, inputs, plain, future) -> None:
+        """A map's curve is computed (on the event loop): draw it, unless the inputs have moved on."""
+        if inputs != self._map_wanted or future.cancelled():
+            return
+        if future.exception() is not None:
+            self._atlas.title.text = f"the (tf, T) map could not be computed: {future.exception()}"
+            return
+        self._draw_map(inputs, plain, future.result())
+
+    def _draw_map(self, inputs, plain, curve) -> None:
+        for name, data in map_data(plain, self.k_span, self.tf_span, curve).items():
             self.map_sources[name].data = data
-        self._map_key = key
+        self._atlas.title.text = MAP_TITLE
+        self._map_key = inputs
 
     def _dragged(self, attr, old, new):
         """A tip handle was dragged: the inverse kinematics sets that end's joints (passive joints straight)."""

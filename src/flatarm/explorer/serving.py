@@ -9,14 +9,43 @@ from .app import Explorer, build_app
 
 
 def serve(scenario, *, port: int = 5006, open_browser: bool = True) -> None:
-    """Serve the explorer on ``127.0.0.1:port`` until interrupted."""
+    """Serve the explorer on ``127.0.0.1:port`` until interrupted.
+
+    Before anyone opens the page, the server starts the first page's (tf, T) map in the map's worker process
+    (:func:`flatarm.explorer.atlas.prefetch`) and, once listening, builds one page and drops it
+    (:func:`warm_up`), so that the first page is painted as fast as the next ones, its map with it if done.
+    """
     import panel as pn
+
+    from .atlas import prefetch
 
     if not 1024 <= port <= 65535:
         raise FlatarmError(f"--port = {port} must be in [1024, 65535]")
     origins = [f"127.0.0.1:{port}", f"localhost:{port}"]
-    pn.serve(lambda: build_app(scenario), port=port, address="127.0.0.1", show=open_browser,
-             websocket_origin=origins, title="flatarm explorer", threaded=False, print=False)
+    prefetch(scenario)
+    server = pn.serve(lambda: build_app(scenario), port=port, address="127.0.0.1", show=False,
+                      websocket_origin=origins, title="flatarm explorer", threaded=False, print=False, start=False)
+    server.io_loop.add_callback(warm_up, scenario)  # first on the event loop: a page asked for meanwhile waits
+    if open_browser:
+        server.io_loop.add_callback(server.show, "/")
+    server.start()
+    try:
+        server.io_loop.start()
+    except RuntimeError:  # the loop was stopped (Ctrl-C), as Panel's own serve() takes it
+        pass
+
+
+def warm_up(scenario) -> None:
+    """Build the explorer's page for ``scenario`` once (no map) and drop it.
+
+    What a server's first page would pay on top of the next ones' (about half a second): imports, the first use
+    of Panel's and Bokeh's models, the equivalent arm's area (cached by the library) and the V curve's nodes.
+    """
+    from bokeh.document import Document
+
+    layout = Explorer(scenario, draw_map=False).layout
+    root = layout.get_root(Document())
+    layout._cleanup(root)  # Panel keeps a page's models until told: nothing will show this one
 
 
 def find_chromium() -> str | None:
@@ -50,9 +79,12 @@ def screenshot(scenario, path, *, size=(1400, 900), timeout: float = 120.0) -> P
     if chromium is None or sync_playwright is None:
         raise FlatarmError("a screenshot needs Debian's chromium (apt-get install chromium) and Playwright for Python "
                            "(pip install playwright)")
+    from .atlas import prefetch
+
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]
+    prefetch(scenario)
     apps = []
     server = pn.serve(lambda: apps.append(Explorer(scenario)) or apps[-1].layout, port=port, address="127.0.0.1",
                       show=False, threaded=True, start=True, websocket_origin=[f"127.0.0.1:{port}"], print=False)
