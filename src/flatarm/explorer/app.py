@@ -38,26 +38,48 @@ def _rings_xy(geometry) -> tuple[list, list]:
     return [[[r[:, 0] for r in poly[0]]] for poly in rings], [[[r[:, 1] for r in poly[0]]] for poly in rings]
 
 
-def _region_data(ev) -> dict:
-    """The swept regions, paths, poses, tip handles and time curves of an evaluation as Bokeh column data."""
+def _as_lists(value):
+    """Column data with every numpy array made a list of floats (exact: Python's shortest repr round-trips).
+
+    Bokeh sends each array of a change as a websocket frame of its own, and a header frame: 70 frames per redraw,
+    each a write to the socket that wakes the browser, 40-65 ms of the server's time on a loaded machine.  As
+    lists they travel inside the message's one JSON frame, encoded in a few milliseconds.
+    """
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, dict):
+        return {k: _as_lists(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_as_lists(v) for v in value]
+    return value
+
+
+def _region_data(ev, *, ends_changed: bool = True) -> dict:
+    """The swept regions, paths, poses, tip handles and time curves of an evaluation as Bokeh column data.
+
+    ``ends_changed=False``: leave out what depends on the end poses only (the equivalent arm's region, the tip
+    handles), drawn already.
+    """
     from ..kinematics import link_outlines, tip_and_back_end
 
     arm, plan = ev.plan.arm, ev.plan
     xs, ys = _rings_xy(ev.area.region.geometry)
-    exs, eys = _rings_xy(ev.equivalent_area.region.geometry) if ev.equivalent_area else ([], [])
-    ends = np.array([plan.q_start, plan.q_end])
     poses = [o[0] * 1e3 for q in (plan.q_start, ev.motion.q_end) for o in link_outlines(arm, q[None, :])]
-    tips = tip_and_back_end(arm, ends)[0] * 1e3
     t = ev.result.t
     torque = motor_torques(ev, t)
     curves = {"t": t, **{f"q{i + 1}": ev.result.q[:, i] for i in range(arm.n_links)},
               **{f"tau{i + 1}": torque[:, i] for i in range(arm.n_motors)}}
-    return {"region": {"xs": xs, "ys": ys}, "equivalent": {"xs": exs, "ys": eys},
+    data = {"region": {"xs": xs, "ys": ys},
             "tip": {"x": ev.result.tip[:, 0] * 1e3, "y": ev.result.tip[:, 1] * 1e3},
             "back": {"x": ev.result.back_end[:, 0] * 1e3, "y": ev.result.back_end[:, 1] * 1e3},
             "poses": {"xs": [p[:, 0] for p in poses], "ys": [p[:, 1] for p in poses]},
-            "handles": {"x": tips[:, 0], "y": tips[:, 1], "color": ["#2ca02c", "#d62728"]},
             "curves": curves}
+    if ends_changed:
+        tips = tip_and_back_end(arm, np.array([plan.q_start, plan.q_end]))[0] * 1e3
+        exs, eys = _rings_xy(ev.equivalent_area.region.geometry) if ev.equivalent_area else ([], [])
+        data.update(equivalent={"xs": exs, "ys": eys},
+                    handles={"x": tips[:, 0], "y": tips[:, 1], "color": ["#2ca02c", "#d62728"]})
+    return data
 
 
 def motor_torques(ev, t) -> np.ndarray:
@@ -128,7 +150,9 @@ def _figures(sources: dict, scenario, map_sources: dict, k_span, tf_span):
     atlas.image("image", x="x", y="y", dw="dw", dh="dh", source=map_sources["image"], color_mapper=mapper)
     atlas.add_layout(ColorBar(color_mapper=mapper, width=8), "right")
     atlas.multi_line("xs", "ys", source=map_sources["valley"], color="white", line_dash="dashed", line_width=2)
-    atlas.scatter("x", "y", source=map_sources["marker"], size=12, marker="x", color="red", line_width=3)
+    # the marker moves with every change: on the overlay layer, the map under it is not painted again (~8 ms)
+    atlas.scatter("x", "y", source=map_sources["marker"], size=12, marker="x", color="red", line_width=3,
+                  level="overlay")
     return region, joints, torques, atlas, _robustness_figure(sources["robustness"])
 
 
@@ -236,6 +260,8 @@ class Explorer:
         self.sources["handles"].on_change("data", self._dragged)
         self._draw_obstacles()
         self.update()  # and the map: known, or computed once the page is painted
+        if pn.state.curdoc is not None:
+            pn.state.onload(self._after_first_paint)
         controls = pn.Column("## flatarm explorer", self.stiffness, self.tf, self.damping_ratio, self.damping_model,
                              self.q_start, self.q_end, self.via, self.robust, "obstacles file (TOML or DXF)",
                              self.obstacles, self.numbers, self.message, width=350)
@@ -272,15 +298,14 @@ class Explorer:
             self._syncing = True
             try:
                 ends = (s.q_start, s.q_end)
-                for name, data in _region_data(ev).items():  # only the data travel: no image to encode
-                    if name in ("equivalent", "handles") and self._sent_ends == ends:
-                        continue  # these depend on the end poses only: nothing new to send or draw
-                    self.sources[name].data = data
+                region = _region_data(ev, ends_changed=self._sent_ends != ends)  # unchanged: not sent, not drawn
+                self._set_curve_ranges(region["curves"])
+                for name, data in region.items():  # only the data travel: no image to encode
+                    self.sources[name].data = _as_lists(data)
                 self._sent_ends = ends
-                self._set_curve_ranges(self.sources["curves"].data)
             finally:
                 self._syncing = False
-            self.sources["robustness"].data = curve
+            self.sources["robustness"].data = _as_lists(curve)
             self.map_sources["marker"].data = {"x": [s.tf], "y": [s.arm.natural_period]}
             self.numbers.object = area_text(ev.summary(), band_5pct)
             self.message.object = ""
@@ -337,6 +362,15 @@ class Explorer:
         else:
             start()
 
+    def _after_first_paint(self) -> None:
+        """Once the page is painted: have Panel send now what it sends with the numbers' first change.
+
+        Panel gives the numbers' pane new style sheets on its first update after the page is served (the same
+        ones, new objects), which lays the whole page out again in the browser: 40-90 ms that fell in the first
+        redraw.  Re-sending the numbers as the page loads takes that out of it.
+        """
+        self.numbers.param.trigger("object")
+
     def _map_done(self, inputs, plain, future) -> None:
         """A map's curve is computed (on the event loop): draw it, unless the inputs have moved on."""
         if inputs != self._map_wanted or future.cancelled():
@@ -384,7 +418,7 @@ class Explorer:
 
     def _draw_obstacles(self):
         polys = [np.asarray(ob.polygon) * 1e3 for ob in self.obstacle_items]
-        self.sources["obstacles"].data = {"xs": [p[:, 0] for p in polys], "ys": [p[:, 1] for p in polys]}
+        self.sources["obstacles"].data = _as_lists({"xs": [p[:, 0] for p in polys], "ys": [p[:, 1] for p in polys]})
 
 
 def build_app(scenario):

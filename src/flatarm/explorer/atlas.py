@@ -9,61 +9,33 @@ it and the map follows; a curve already computed (by another session, or at
 server start by :func:`prefetch`) is drawn at once, as the same numbers:
 the cache is keyed by everything the curve depends on.
 
-The worker is a process of its own, at a lower priority (:data:`WORKER_NICENESS`):
-a thread of the server would hold Python's global lock for most of the
-map's two seconds and halve the speed of the page it is drawn for, and
-at equal priority it would take a core from the browser and the server.
+The worker is a process of its own (:mod:`flatarm.explorer.map_worker`), at a
+lower priority: a thread of the server would hold Python's global lock for
+most of the map's two seconds and halve the speed of the page it is drawn
+for, and at equal priority it would take a core from the browser and the
+server.
 """
 
 from __future__ import annotations
 
-import multiprocessing
-import os
 import threading
 from collections import OrderedDict
-from concurrent.futures import Future, ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
+from concurrent.futures import Future
 from dataclasses import replace
 
 import numpy as np
+
+from .map_worker import MapWorker, compute_curve
 
 #: Time ratios tf/T of the map's curve, and its grid (cells per side).
 MAP_RATIOS, MAP_CELLS = 28, 120
 #: Curves kept (each is 2 x MAP_RATIOS floats): the damping ratios and end poses a session tried lately.
 CACHE_SIZE = 64
-#: How much lower the map's worker process runs than the server (``nice``): pages and redraws go first.
-WORKER_NICENESS = 10
-#: How often (s) the worker looks whether its server is still there.
-WATCH_S = 1.0
 
 _lock = threading.Lock()
 _cache: OrderedDict = OrderedDict()  # key -> (ratios, areas)
 _pending: dict = {}  # key -> Future of the curve being computed
-_pool: ProcessPoolExecutor | None = None
-
-
-def _worker_start(server_pid: int) -> None:
-    """The worker's initializer: run below the server (and the browser), and end with the server.
-
-    A worker outlives a server that is killed (its pipes stay open in the worker itself), so it watches for
-    its parent to change and exits then.
-    """
-    import time
-
-    os.nice(WORKER_NICENESS)
-
-    def watch():
-        while os.getppid() == server_pid:
-            time.sleep(WATCH_S)
-        os._exit(0)
-
-    threading.Thread(target=watch, daemon=True, name="flatarm-map-watch").start()
-
-
-def _pool_context():
-    """Fork while the server has one thread (fast: nothing to import again); else spawn (forking a process that
-    runs threads can deadlock the child)."""
-    return multiprocessing.get_context("fork" if threading.active_count() == 1 else "spawn")
+_worker: MapWorker | None = None
 
 
 def slider_spans(scenario) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -104,12 +76,6 @@ def map_request(scenario, k_span, tf_span) -> tuple:
     return key, plain, ratios
 
 
-def _compute(plain, ratios) -> tuple[np.ndarray, np.ndarray]:
-    from ..valley import area_over_time_ratio
-
-    return ratios, area_over_time_ratio(plain, ratios)
-
-
 def cached_curve(key) -> tuple | None:
     """The curve of ``key`` if computed, else None."""
     with _lock:
@@ -123,7 +89,7 @@ def map_curve(key, plain, ratios) -> tuple[np.ndarray, np.ndarray]:
     """The curve ``(ratios (N,), areas (N,) m²)`` now, on the calling thread (cached)."""
     curve = cached_curve(key) if key is not None else None
     if curve is None:
-        curve = _compute(plain, ratios)
+        curve = compute_curve(plain, ratios)
         _store(key, curve)
     return curve
 
@@ -146,7 +112,7 @@ def pending_curve(key) -> Future | None:
 
 def submit_curve(key, plain, ratios) -> Future:
     """A future of the curve, computed by the map's worker process: done at once if cached, shared if pending."""
-    global _pool
+    global _worker
     curve = cached_curve(key) if key is not None else None
     if curve is not None:
         done: Future = Future()
@@ -155,17 +121,9 @@ def submit_curve(key, plain, ratios) -> Future:
     with _lock:
         if key is not None and key in _pending:
             return _pending[key]
-        for attempt in range(2):
-            if _pool is None:
-                _pool = ProcessPoolExecutor(max_workers=1, mp_context=_pool_context(), initializer=_worker_start,
-                                            initargs=(os.getpid(),))
-            try:
-                future = _pool.submit(_compute, plain, ratios)
-                break
-            except BrokenProcessPool:  # the worker died (killed, out of memory): start another once
-                _pool = None
-                if attempt:
-                    raise
+        if _worker is None or not _worker.alive:  # the first, or the last one died (killed, out of memory)
+            _worker = MapWorker()
+        future = _worker.submit(plain, ratios)
         if key is not None:
             _pending[key] = future
     future.add_done_callback(lambda f: _settle(key, f))

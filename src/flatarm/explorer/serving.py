@@ -25,7 +25,7 @@ def serve(scenario, *, port: int = 5006, open_browser: bool = True) -> None:
     prefetch(scenario)
     server = pn.serve(lambda: build_app(scenario), port=port, address="127.0.0.1", show=False,
                       websocket_origin=origins, title="flatarm explorer", threaded=False, print=False, start=False)
-    server.io_loop.add_callback(warm_up, scenario)  # first on the event loop: a page asked for meanwhile waits
+    server.io_loop.add_callback(_start_up, scenario)  # first on the event loop: a page asked for meanwhile waits
     if open_browser:
         server.io_loop.add_callback(server.show, "/")
     server.start()
@@ -33,6 +33,20 @@ def serve(scenario, *, port: int = 5006, open_browser: bool = True) -> None:
         server.io_loop.start()
     except RuntimeError:  # the loop was stopped (Ctrl-C), as Panel's own serve() takes it
         pass
+
+
+def _start_up(scenario) -> None:
+    """Warm the server up, then set aside for good what it holds so far from Python's cyclic garbage collector.
+
+    A full collection walks every object the process holds (some 200 000: Panel, Bokeh, SciPy...), 70 ms on a
+    loaded machine, and it fell now and then inside a redraw.  Frozen, the modules and the warm-up's leftovers
+    are never walked again; each page's own objects still are.
+    """
+    import gc
+
+    warm_up(scenario)
+    gc.collect()
+    gc.freeze()
 
 
 def warm_up(scenario) -> None:
