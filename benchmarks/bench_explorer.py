@@ -112,7 +112,8 @@ def _start_server(src: Path, port: int) -> tuple[subprocess.Popen, float]:
 
 
 def _first_paint(browser, url: str) -> tuple:
-    """A new context (empty cache) opens ``url``: (page, seconds to the numbers painted, seconds to the map)."""
+    """A new context (empty cache) opens ``url``: the page, and seconds to the numbers painted, to the map painted,
+    to the page's HTML received (the server built the session) and to the scripts run (DOMContentLoaded)."""
     context = browser.new_context(viewport={"width": 1400, "height": 900})
     context.add_init_script(FIRST_PAINT)
     page = context.new_page()
@@ -121,7 +122,9 @@ def _first_paint(browser, url: str) -> tuple:
     page.wait_for_function("() => window._first && window._first.map !== undefined && "
                            "window._first.numbers !== undefined", timeout=120_000, polling=100)
     first = page.evaluate("() => window._first")
-    return page, (first["numbers"] - t0) / 1e3, (first["map"] - t0) / 1e3
+    nav = page.evaluate("() => { const n = performance.getEntriesByType('navigation')[0]; "
+                        "return [performance.timeOrigin + n.responseEnd, performance.timeOrigin + n.domContentLoadedEventEnd]; }")
+    return page, *((x - t0) / 1e3 for x in (first["numbers"], first["map"], *nav))
 
 
 def _run(page, act, changes: int) -> tuple[np.ndarray, np.ndarray]:
@@ -164,11 +167,10 @@ def _round(browser, src: Path, changes: int) -> dict:
     proc, listen_s = _start_server(src, port)
     url = f"http://127.0.0.1:{port}/"
     try:
-        page, cold_numbers, cold_map = _first_paint(browser, url)
-        second, warm_numbers, warm_map = _first_paint(browser, url)
+        page, *cold = _first_paint(browser, url)
+        second, *warm = _first_paint(browser, url)
         second.context.close()
-        out = {"listen": listen_s, "cold": (cold_numbers, cold_map), "second": (warm_numbers, warm_map),
-               **_redraws(page, changes)}
+        out = {"listen": listen_s, "cold": cold, "second": warm, **_redraws(page, changes)}
         page.context.close()
         return out
     finally:
@@ -185,9 +187,8 @@ def _report(name: str, rounds: list[dict]) -> None:
     listen = ", ".join(f"{r['listen']:.2f}" for r in rounds)
     print(f"  server start to listening: {listen} s")
     for kind in ("cold", "second"):
-        numbers = ", ".join(f"{r[kind][0]:.2f}" for r in rounds)
-        drawn = ", ".join(f"{r[kind][1]:.2f}" for r in rounds)
-        print(f"  first paint, {kind:6s}: numbers {numbers} s; map {drawn} s")
+        numbers, drawn, html, scripts = (", ".join(f"{r[kind][i]:.2f}" for r in rounds) for i in range(4))
+        print(f"  first paint, {kind:6s}: numbers {numbers} s; map {drawn} s (HTML {html} s, scripts run {scripts} s)")
     for kind, label in (("typed", "typed into the number box"), ("slid", "slider handle moved")):
         print(f"  redraw, {label} (in the page): {_stats(np.concatenate([r[kind][0] for r in rounds]))}")
         print(f"     seen from Playwright: {_stats(np.concatenate([r[kind][1] for r in rounds]))}")

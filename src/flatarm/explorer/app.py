@@ -199,7 +199,8 @@ class Explorer:
     scenario : Scenario
         What the page shows first.
     draw_map : bool
-        False: no (tf, T) map (a page built only to warm a server up, see :func:`flatarm.explorer.serving.warm_up`).
+        False: no (tf, T) map yet (a page built ahead of its session, :class:`flatarm.explorer.serving.Pages`; its
+        :meth:`attach` draws it).
     """
 
     def __init__(self, scenario, *, draw_map: bool = True):
@@ -261,7 +262,7 @@ class Explorer:
         self._draw_obstacles()
         self.update()  # and the map: known, or computed once the page is painted
         if pn.state.curdoc is not None:
-            pn.state.onload(self._after_first_paint)
+            self.attach()
         controls = pn.Column("## flatarm explorer", self.stiffness, self.tf, self.damping_ratio, self.damping_model,
                              self.q_start, self.q_end, self.via, self.robust, "obstacles file (TOML or DXF)",
                              self.obstacles, self.numbers, self.message, width=350)
@@ -362,14 +363,34 @@ class Explorer:
         else:
             start()
 
-    def _after_first_paint(self) -> None:
-        """Once the page is painted: have Panel send now what it sends with the numbers' first change.
+    def attach(self) -> None:
+        """Serve this page in the session being built (Panel's current document).
 
-        Panel gives the numbers' pane new style sheets on its first update after the page is served (the same
-        ones, new objects), which lays the whole page out again in the browser: 40-90 ms that fell in the first
-        redraw.  Re-sending the numbers as the page loads takes that out of it.
+        Draws the map if it is not (a page built ahead, with ``draw_map=False``) and sets what follows the page's
+        first paint.
         """
-        self.numbers.param.trigger("object")
+        import panel as pn
+
+        self._draws_map = True
+        if self._map_wanted is None:
+            try:
+                self._request_map(self.scenario())
+            except FlatarmError:
+                pass  # the numbers show the message already
+        doc = pn.state.curdoc
+        doc.add_next_tick_callback(lambda: self._settle_styles(doc))
+
+    def _settle_styles(self, doc) -> None:
+        """Before the browser pulls the page: have Panel set now what it sets on the numbers' first update.
+
+        Panel builds the numbers' pane with style sheets of no document and gives it the document's own on its first
+        update (the same sheets, new objects), which made the browser lay the whole page out again: 40-90 ms of the
+        first redraw.  Updated on the next tick after the session is built, the page goes out with them.
+        """
+        from panel.io.state import set_curdoc
+
+        with set_curdoc(doc):
+            self.numbers.param.trigger("object")
 
     def _map_done(self, inputs, plain, future) -> None:
         """A map's curve is computed (on the event loop): draw it, unless the inputs have moved on."""

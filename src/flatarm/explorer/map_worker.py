@@ -1,6 +1,6 @@
 """The explorer's map worker: a process of its own that computes (tf, T) map curves for the server.
 
-Run as ``python -m flatarm.explorer.map_worker`` by :class:`MapWorker`.  It reads
+Started by :class:`MapWorker` (a new Python that lowers its priority, then runs :func:`serve_jobs`).  It reads
 jobs ``(job_id, scenario, ratios)`` pickled on its standard input, answers
 ``(job_id, ok, curve or message)`` pickled on the standard output it had at
 start (anything printed goes to its standard error instead), and exits when
@@ -45,8 +45,9 @@ class MapWorker:
 
         here = str(Path(__file__).resolve().parents[2])  # the folder holding this flatarm: the worker runs it too
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (here, os.environ.get("PYTHONPATH")) if p)}
-        self.process = subprocess.Popen([sys.executable, "-m", "flatarm.explorer.map_worker"], stdin=subprocess.PIPE,
-                                        stdout=subprocess.PIPE, env=env)
+        start = f"import os; os.nice({WORKER_NICENESS}); from flatarm.explorer.map_worker import serve_jobs; serve_jobs()"
+        self.process = subprocess.Popen([sys.executable, "-c", start], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                        env=env)  # lowered before its imports, which take a second too
         self._lock = threading.Lock()
         self._jobs: dict[int, Future] = {}
         self._next = 0
@@ -95,11 +96,10 @@ class MapWorker:
             self.process.stdin.close()
 
 
-def _serve_jobs() -> None:
-    """The worker's loop: read jobs until the input closes."""
+def serve_jobs() -> None:
+    """The worker's loop: read jobs on the standard input until it closes, answer on the standard output."""
     answers = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)  # a print anywhere goes to stderr, not into the answers
-    os.nice(WORKER_NICENESS)
     jobs = sys.stdin.buffer
     while True:
         try:
@@ -113,6 +113,3 @@ def _serve_jobs() -> None:
         pickle.dump(answer, answers)
         answers.flush()
 
-
-if __name__ == "__main__":
-    _serve_jobs()

@@ -11,9 +11,9 @@ from .app import Explorer, build_app
 def serve(scenario, *, port: int = 5006, open_browser: bool = True) -> None:
     """Serve the explorer on ``127.0.0.1:port`` until interrupted.
 
-    Before anyone opens the page, the server starts the first page's (tf, T) map in the map's worker process
-    (:func:`flatarm.explorer.atlas.prefetch`) and, once listening, builds one page and drops it
-    (:func:`warm_up`), so that the first page is painted as fast as the next ones, its map with it if done.
+    Before it listens, the server starts the first page's (tf, T) map in the map's worker process
+    (:func:`flatarm.explorer.atlas.prefetch`) and builds the first page (:class:`Pages`): a page opened once it
+    listens is served at once, its map with it if done.
     """
     import panel as pn
 
@@ -23,9 +23,9 @@ def serve(scenario, *, port: int = 5006, open_browser: bool = True) -> None:
         raise FlatarmError(f"--port = {port} must be in [1024, 65535]")
     origins = [f"127.0.0.1:{port}", f"localhost:{port}"]
     prefetch(scenario)
-    server = pn.serve(lambda: build_app(scenario), port=port, address="127.0.0.1", show=False,
-                      websocket_origin=origins, title="flatarm explorer", threaded=False, print=False, start=False)
-    server.io_loop.add_callback(_start_up, scenario)  # first on the event loop: a page asked for meanwhile waits
+    pages = Pages(scenario)
+    server = pn.serve(pages.__call__, port=port, address="127.0.0.1", show=False, websocket_origin=origins,
+                      title="flatarm explorer", threaded=False, print=False, start=False)  # a method: Panel calls it
     if open_browser:
         server.io_loop.add_callback(server.show, "/")
     server.start()
@@ -35,31 +35,42 @@ def serve(scenario, *, port: int = 5006, open_browser: bool = True) -> None:
         pass
 
 
-def _start_up(scenario) -> None:
-    """Warm the server up, then set aside for good what it holds so far from Python's cyclic garbage collector.
+class Pages:
+    """The server's page maker: the first page is built ahead (before the server listens), the next ones on demand.
 
-    A full collection walks every object the process holds (some 200 000: Panel, Bokeh, SciPy...), 70 ms on a
-    loaded machine, and it fell now and then inside a redraw.  Frozen, the modules and the warm-up's leftovers
-    are never walked again; each page's own objects still are.
+    Building a page (its widgets, five figures and first redraw) takes half a second, twice that for the first
+    one of a process (imports, first uses); built ahead, a page opened later does not wait for it.  What the
+    process holds once imported is also set aside for good from Python's cyclic garbage collector
+    (``gc.freeze``): a full collection walked some 200 000 objects, 70 ms on a loaded machine, and it fell now and
+    then inside a redraw; each page's own objects are still collected.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What every page shows first.
     """
-    import gc
 
-    warm_up(scenario)
-    gc.collect()
-    gc.freeze()
+    def __init__(self, scenario):
+        import gc
 
+        import bokeh.plotting  # noqa: F401 - imported before the freeze, with what a page uses
+        import panel  # noqa: F401
+        import shapely  # noqa: F401
 
-def warm_up(scenario) -> None:
-    """Build the explorer's page for ``scenario`` once (no map) and drop it.
+        from .. import evaluate, kinematics, robust, robustness  # noqa: F401
 
-    What a server's first page would pay on top of the next ones' (about half a second): imports, the first use
-    of Panel's and Bokeh's models, the equivalent arm's area (cached by the library) and the V curve's nodes.
-    """
-    from bokeh.document import Document
+        gc.collect()
+        gc.freeze()
+        self.scenario = scenario
+        self._ahead = Explorer(scenario, draw_map=False)
 
-    layout = Explorer(scenario, draw_map=False).layout
-    root = layout.get_root(Document())
-    layout._cleanup(root)  # Panel keeps a page's models until told: nothing will show this one
+    def __call__(self):
+        """The layout of a new session's page."""
+        explorer, self._ahead = self._ahead, None
+        if explorer is None:
+            return build_app(self.scenario)
+        explorer.attach()
+        return explorer.layout
 
 
 def find_chromium() -> str | None:
