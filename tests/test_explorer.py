@@ -276,3 +276,212 @@ def test_torque_curves_of_the_horizontal_arm_are_the_plans(explorer_app):
     t, plan = np.asarray(curves["t"]), e.scenario().plan()
     shown = np.column_stack([curves["tau1"], curves["tau2"]])
     assert t[-1] == pytest.approx(plan.tf) and np.abs(shown - plan.torque(t)).max() <= TORQUE_ATOL
+
+
+# --- issue 23: the map off the event loop, cached by content; a redraw in one frame; the first page built ahead ---
+
+#: A change's data go inside the message's JSON (Bokeh gives each numpy array a websocket frame of its own, and each
+#: frame is a write that wakes the browser): no binary buffer at all, the map's image aside (not sent on a redraw).
+REDRAW_BUFFERS = 0
+
+
+def served_explorer(scenario):
+    """An Explorer built as in a served session (Panel's current document set), its page added to the document."""
+    from bokeh.document import Document
+    from panel.io.state import set_curdoc
+
+    from flatarm.explorer import Explorer
+
+    doc = Document()
+    with set_curdoc(doc):
+        e = Explorer(scenario)
+        doc.add_root(e.layout.get_root(doc))
+    return e, doc
+
+
+def run_event_loop(doc):
+    """Run what waits for the server's event loop (its next-tick callbacks), as the loop would."""
+    from panel.io.state import set_curdoc
+
+    for callback in list(doc.session_callbacks):
+        with set_curdoc(doc):
+            callback.callback()
+
+
+@pytest.fixture
+def fresh_map_cache(monkeypatch):
+    """The map's cache and worker of a server just started; the worker ends with the test."""
+    from collections import OrderedDict
+
+    try:
+        from flatarm.explorer import atlas
+    except ImportError:  # before issue 23 there was neither: the tests' own assertions say what was wrong
+        yield None
+        return
+    monkeypatch.setattr(atlas, "_cache", OrderedDict())
+    monkeypatch.setattr(atlas, "_pending", {})
+    monkeypatch.setattr(atlas, "_worker", None)
+    yield atlas
+    if atlas._worker is not None:
+        atlas._worker.close()
+
+
+def test_a_served_page_goes_out_without_the_map_and_draws_the_librarys_curve_from_the_worker(fresh_map_cache,
+                                                                                          monkeypatch):
+    import flatarm.valley as valley
+    from flatarm import load_preset
+    from panel.io.state import state
+
+    library = valley.area_over_time_ratio
+    on_server = []  # the map computed on the server's own thread: what held the first paint back
+    monkeypatch.setattr(valley, "area_over_time_ratio", lambda *a, **k: on_server.append(a) or library(*a, **k))
+    e, doc = served_explorer(load_preset("paper"))
+    assert e.map_sources["image"].data["image"] == []  # the page is served without it
+    run_event_loop(doc)  # the session's next ticks: nothing of the map
+    state._on_load(doc)  # the browser has painted the page: the worker starts
+    deadline = time.monotonic() + 120
+    while e._map_key is None and time.monotonic() < deadline:
+        time.sleep(0.1)
+        run_event_loop(doc)  # the worker's answer waits for the event loop
+    assert on_server == [] and e._map_key is not None
+    from flatarm.explorer.atlas import map_data, map_request
+
+    _, plain, ratios = map_request(e.scenario(), e.k_span, e.tf_span)
+    expected = map_data(plain, e.k_span, e.tf_span, (ratios, library(plain, ratios)))["image"]["image"][0]
+    # the same computation in another process: equal to the last bit
+    assert np.array_equal(e.map_sources["image"].data["image"][0], expected, equal_nan=True)
+
+
+def test_a_second_page_draws_the_cached_map_at_once(fresh_map_cache, monkeypatch):
+    import flatarm.valley as valley
+    from flatarm import load_preset
+    from flatarm.explorer import Explorer
+
+    s = load_preset("paper")
+    first = Explorer(s)  # no server: computed here, and cached by content
+    calls = []
+    library = valley.area_over_time_ratio
+    monkeypatch.setattr(valley, "area_over_time_ratio", lambda *a, **k: calls.append(a) or library(*a, **k))
+    second, _ = served_explorer(s)
+    assert calls == [] and second._map_key is not None  # drawn with the page, nothing computed again
+    assert np.array_equal(second.map_sources["image"].data["image"][0], first.map_sources["image"].data["image"][0],
+                          equal_nan=True)
+    # a scenario differing in what the curve depends on is its own entry
+    from flatarm.explorer.atlas import map_curve, map_request
+
+    key, plain, ratios = map_request(s.with_changes(damping_ratio=0.1), second.k_span, second.tf_span)
+    assert fresh_map_cache.cached_curve(key) is None
+    assert map_curve(key, plain, ratios)[1] == pytest.approx(library(plain, ratios), rel=0, abs=0, nan_ok=True)
+
+
+def test_a_redraw_travels_as_json_with_the_exact_values(fresh_map_cache):
+    from bokeh.document.events import DocumentPatchedEvent
+    from bokeh.protocol import Protocol
+    from flatarm import load_preset
+    from flatarm.evaluate import evaluate
+    from flatarm.explorer.app import _region_data
+    from panel.io.state import set_curdoc, state
+
+    e, doc = served_explorer(load_preset("paper"))
+    state._on_load(doc)
+    with set_curdoc(doc):
+        e.stiffness.value = 1.5e-3
+    events = [ev for ev in doc.callbacks._held_events if isinstance(ev, DocumentPatchedEvent)]
+    assert len(events) >= 8  # region, paths, poses, curves, V curve, marker, ranges, numbers
+    assert len(Protocol().create("PATCH-DOC", events).buffers) == REDRAW_BUFFERS
+    ev = evaluate(e.scenario(), samples=240)
+    arrays = _region_data(ev)
+    for name in ("region", "tip", "back", "poses", "curves"):
+        shown = e.sources[name].data
+        for column, values in arrays[name].items():
+            flat = np.concatenate([np.ravel(np.asarray(v, dtype=float)) for v in np.ravel(np.asarray(values,
+                                                                                                     dtype=object))])
+            got = np.concatenate([np.ravel(np.asarray(v, dtype=float)) for v in np.ravel(np.asarray(shown[column],
+                                                                                                    dtype=object))])
+            assert np.array_equal(got, flat), (name, column)  # lists of Python floats: exact
+
+
+def test_map_worker_computes_the_librarys_curve_below_the_servers_priority_and_ends_with_its_input():
+    import os
+
+    from flatarm import load_preset
+    from flatarm.explorer.map_worker import WORKER_NICENESS, MapWorker
+    from flatarm.valley import area_over_time_ratio
+
+    s = load_preset("paper")
+    ratios = np.geomspace(0.3, 3.0, 4)
+    worker = MapWorker()
+    try:
+        answered, areas = worker.submit(s, ratios).result(timeout=120)
+        assert np.array_equal(answered, ratios) and np.array_equal(areas, area_over_time_ratio(s, ratios))
+        niceness = os.getpriority(os.PRIO_PROCESS, worker.process.pid) - os.getpriority(os.PRIO_PROCESS, 0)
+        assert niceness == min(WORKER_NICENESS, 19 - os.getpriority(os.PRIO_PROCESS, 0))
+        failed = worker.submit("not a scenario", ratios)  # a failing job is the server's to show
+        with pytest.raises(RuntimeError, match="TypeError: replace"):
+            failed.result(timeout=60)
+        assert worker.alive
+    finally:
+        worker.close()
+    assert worker.process.wait(timeout=30) == 0  # its input closed: it ends, as with the server
+
+
+def test_the_first_page_is_built_before_the_server_listens():
+    import gc
+
+    from bokeh.document import Document
+    from flatarm import load_preset
+    from flatarm.evaluate import evaluate
+    from flatarm.explorer.serving import Pages
+    from panel.io.state import set_curdoc
+
+    s = load_preset("paper")
+    try:
+        pages = Pages(s)
+        assert gc.get_freeze_count() > 100_000  # the imports set aside from the cyclic collector
+    finally:
+        gc.unfreeze()
+    ahead = pages._ahead
+    with set_curdoc(Document()):
+        first, second = pages(), pages()
+    assert first is ahead.layout and second is not first  # the first session takes it, the next ones build anew
+    assert shown_area(ahead) == round(evaluate(s).summary()["swept_area_m2"], 4)
+
+
+#: What the page's websocket receives, kept by a wrapper installed before the page's scripts run.
+RECORD_WEBSOCKET = """
+window._received = [];
+const Original = window.WebSocket;
+window.WebSocket = function (...args) {
+  const ws = new Original(...args);
+  ws.addEventListener('message', m => { if (typeof m.data === 'string') window._received.push(m.data); });
+  return ws;
+};
+window.WebSocket.prototype = Original.prototype;
+Object.assign(window.WebSocket, Original);
+"""
+
+
+def test_the_first_change_does_not_lay_the_page_out_again(explorer):
+    """Panel gave the numbers' pane new style sheets on its first update, and the browser laid out the whole page
+    again inside the first redraw (40-90 ms); they now go out with the page."""
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        try:
+            page = browser.new_page(viewport={"width": 1100, "height": 700})
+            page.add_init_script(RECORD_WEBSOCKET)
+            page.goto(explorer)
+            before = wait_for(lambda: text_of(page, ".flatarm-area"), lambda text: "swept area" in text)
+            page.evaluate("() => { window._received = []; }")
+            box = page.locator(".flatarm-stiffness input")
+            box.fill("0.002")
+            box.press("Enter")
+            wait_for(lambda: text_of(page, ".flatarm-area"), lambda text: text != before)
+            time.sleep(0.5)
+            received = page.evaluate("() => window._received")
+        finally:
+            browser.close()
+    changes = [event for frame in received if frame.startswith('{"events"') for event in json.loads(frame)["events"]]
+    assert any(event.get("attr") == "text" for event in changes)  # the numbers were redrawn
+    assert [event for event in changes if event.get("attr") == "stylesheets"] == []

@@ -165,7 +165,8 @@ def _robustness_figure(source):
     fig = figure(width=560, height=210, y_axis_type="log", x_range=Range1d(100 * lo, 100 * hi),
                  y_range=Range1d(0.1, 300.0), toolbar_location=None, tools="", x_axis_label="stiffness error of the real arm (%)",
                  y_axis_label="V (%)", title="residual vibration against the spring's error (servo drive)")
-    fig.line("error_pct", "v_pct", source=source, color="#d62728", line_width=2)
+    # on fixed ranges, only the curve changes: on the overlay layer its axes and labels are not painted again
+    fig.line("error_pct", "v_pct", source=source, color="#d62728", line_width=2, level="overlay")
     fig.add_layout(Span(location=5.0, dimension="width", line_dash="dotted", line_color="black"))
     return fig
 

@@ -110,6 +110,9 @@ def serve_jobs() -> None:
             answer = (job, True, compute_curve(scenario, ratios))
         except Exception as exc:  # noqa: BLE001 - any failure is the server's to show, the worker carries on
             answer = (job, False, f"{type(exc).__name__}: {exc}")
-        pickle.dump(answer, answers)
-        answers.flush()
+        try:
+            pickle.dump(answer, answers)
+            answers.flush()
+        except (BrokenPipeError, OSError):  # the server is gone: nobody to answer
+            return
 
