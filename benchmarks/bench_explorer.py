@@ -17,7 +17,9 @@ work would warm the server up). Then, in a browser context with an empty cache:
   re-plan, simulate, converged area, equivalent arm, the figures' data, websocket both ways and the browser's
   drawing. The figures' data arrive in the same message as the numbers. The redraws start once the map is
   drawn, and each change waits for the numbers in the page (polled every animation frame there, no
-  round trips from Python, which loaded the 2 cores the page and the server share).
+  round trips from Python, which loaded the 2 cores the page and the server share). Also given per change:
+  the server's CPU time, its share of the critical path, which a loaded machine inflates far less than
+  the latencies.
 
 ``--baseline REF`` also runs the server of the git commit REF (its ``src/flatarm``, extracted to a temporary
 folder), alternating with this tree's round by round, so both are timed on the same machine load.  Reports
@@ -127,26 +129,47 @@ def _first_paint(browser, url: str) -> tuple:
     return page, *((x - t0) / 1e3 for x in (first["numbers"], first["map"], *nav))
 
 
-def _run(page, act, changes: int) -> tuple[np.ndarray, np.ndarray]:
-    """Apply ``act(i)`` ``changes`` times, each waiting for the numbers to change; (in-page, Playwright) ms."""
+def _cpu_ms(pid: int) -> float:
+    """CPU time (ms) the server's main thread, its event loop, has used so far (its map worker excluded).
+
+    Linux's scheduler statistics (nanoseconds); elsewhere psutil's process times (10 ms ticks).
+    """
+    try:
+        with open(f"/proc/{pid}/schedstat") as f:
+            return int(f.read().split()[0]) / 1e6
+    except OSError:
+        import psutil
+
+        times = psutil.Process(pid).cpu_times()
+        return (times.user + times.system) * 1e3
+
+
+def _run(page, act, changes: int, server_pid: int) -> tuple[np.ndarray, ...]:
+    """Apply ``act(i)`` ``changes`` times, each waiting for the numbers to change.
+
+    Returns the in-page latencies (ms), those seen from Playwright (ms), and per change the server's CPU time (ms):
+    its share of the critical path, which the machine's load inflates far less than the latencies.
+    """
     area = page.locator(".flatarm-area")
     area.evaluate(MARKS)
     element = area.element_handle()
-    outside = []
+    outside, server_cpu = [], []
     for i in range(changes):
+        cpu0 = _cpu_ms(server_pid)
         before = area.evaluate("e => (e.shadowRoot || e).textContent")
         t0 = time.perf_counter()
         act(i)
         page.wait_for_function(CHANGED, arg=[element, before], polling="raf", timeout=60_000)
         outside.append(time.perf_counter() - t0)
         time.sleep(0.15)  # let the last frame paint before the next change
+        server_cpu.append(_cpu_ms(server_pid) - cpu0)
     marks = page.evaluate("() => window._marks")
     key, painted = np.array(marks["key"]), np.array(marks["painted"])
     inside = np.array([painted[painted > k].min() - k for k in key if np.any(painted > k)])
-    return inside, np.array(outside) * 1e3
+    return inside, np.array(outside) * 1e3, np.array(server_cpu)
 
 
-def _redraws(page, changes: int) -> dict:
+def _redraws(page, changes: int, server_pid: int) -> dict:
     """In-page and Playwright latencies (ms) of typed and slider changes of the stiffness."""
     box = page.locator(".flatarm-stiffness input")
     values = np.tile(np.linspace(1.5e-3, 5e-3, 5), changes)[:changes]
@@ -156,8 +179,8 @@ def _redraws(page, changes: int) -> dict:
         box.press("Enter")
 
     handle = page.locator(".flatarm-stiffness .noUi-handle")
-    typed_ms = _run(page, typed, changes)
-    slid_ms = _run(page, lambda i: handle.press("ArrowRight" if i % 2 == 0 else "ArrowLeft"), changes)
+    typed_ms = _run(page, typed, changes, server_pid)
+    slid_ms = _run(page, lambda i: handle.press("ArrowRight" if i % 2 == 0 else "ArrowLeft"), changes, server_pid)
     return {"typed": typed_ms, "slid": slid_ms}
 
 
@@ -170,7 +193,7 @@ def _round(browser, src: Path, changes: int) -> dict:
         page, *cold = _first_paint(browser, url)
         second, *warm = _first_paint(browser, url)
         second.context.close()
-        out = {"listen": listen_s, "cold": cold, "second": warm, **_redraws(page, changes)}
+        out = {"listen": listen_s, "cold": cold, "second": warm, **_redraws(page, changes, proc.pid)}
         page.context.close()
         return out
     finally:
@@ -192,6 +215,8 @@ def _report(name: str, rounds: list[dict]) -> None:
     for kind, label in (("typed", "typed into the number box"), ("slid", "slider handle moved")):
         print(f"  redraw, {label} (in the page): {_stats(np.concatenate([r[kind][0] for r in rounds]))}")
         print(f"     seen from Playwright: {_stats(np.concatenate([r[kind][1] for r in rounds]))}")
+        cpu = np.concatenate([r[kind][2] for r in rounds])
+        print(f"     server CPU per change: median {np.median(cpu):.0f} ms, p95 {np.percentile(cpu, 95):.0f} ms")
 
 
 def _extract(ref: str, into: Path) -> Path:
