@@ -8,17 +8,19 @@ import numpy as np
 
 from ..errors import FlatarmError
 from ..robust import RobustBand
+from .atlas import (cached_curve, map_curve, map_data, map_inputs, map_request, pending_curve, period_span,
+                    slider_spans, submit_curve)
 from .inputs import area_text, degrees_text, parse_joints, parse_obstacles, parse_vias
 
 #: How far the drawn region may stray from the computed one (m): a tenth of a millimetre, below a pixel.
 DRAW_TOLERANCE_M = 1e-4
 #: CSS classes the page's parts carry (what a browser test looks for).
 AREA_CLASS, MESSAGE_CLASS = "flatarm-area", "flatarm-message"
-#: Time ratios tf/T of the map's curve, and its grid (cells per side).
-MAP_RATIOS, MAP_CELLS = 28, 120
 #: Panel waits this long (ms) after a change from the browser before handling it (its default, 50 ms, was a
 #: third of the redraw); changes that arrive meanwhile are still merged into one, so a drag stays smooth.
 DEBOUNCE_MS = 5
+#: The map's title, and its title while its curve is computed.
+MAP_TITLE, MAP_COMPUTING_TITLE = "swept area (m²), plain plans; valley dashed", "computing the (tf, T) map..."
 #: Stiffness errors the V curve spans, and its points (an odd count: the nominal spring is one of them).
 ROBUSTNESS_SPAN, ROBUSTNESS_POINTS = (-0.3, 0.3), 61
 #: The robustness select's choices: (order, band) as ``Scenario.with_robustness`` takes them.
@@ -36,26 +38,48 @@ def _rings_xy(geometry) -> tuple[list, list]:
     return [[[r[:, 0] for r in poly[0]]] for poly in rings], [[[r[:, 1] for r in poly[0]]] for poly in rings]
 
 
-def _region_data(ev) -> dict:
-    """The swept regions, paths, poses, tip handles and time curves of an evaluation as Bokeh column data."""
+def _as_lists(value):
+    """Column data with every numpy array made a list of floats (exact: Python's shortest repr round-trips).
+
+    Bokeh sends each array of a change as a websocket frame of its own, and a header frame: 70 frames per redraw,
+    each a write to the socket that wakes the browser, 40-65 ms of the server's time on a loaded machine.  As
+    lists they travel inside the message's one JSON frame, encoded in a few milliseconds.
+    """
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, dict):
+        return {k: _as_lists(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_as_lists(v) for v in value]
+    return value
+
+
+def _region_data(ev, *, ends_changed: bool = True) -> dict:
+    """The swept regions, paths, poses, tip handles and time curves of an evaluation as Bokeh column data.
+
+    ``ends_changed=False``: leave out what depends on the end poses only (the equivalent arm's region, the tip
+    handles), drawn already.
+    """
     from ..kinematics import link_outlines, tip_and_back_end
 
     arm, plan = ev.plan.arm, ev.plan
     xs, ys = _rings_xy(ev.area.region.geometry)
-    exs, eys = _rings_xy(ev.equivalent_area.region.geometry) if ev.equivalent_area else ([], [])
-    ends = np.array([plan.q_start, plan.q_end])
     poses = [o[0] * 1e3 for q in (plan.q_start, ev.motion.q_end) for o in link_outlines(arm, q[None, :])]
-    tips = tip_and_back_end(arm, ends)[0] * 1e3
     t = ev.result.t
     torque = motor_torques(ev, t)
     curves = {"t": t, **{f"q{i + 1}": ev.result.q[:, i] for i in range(arm.n_links)},
               **{f"tau{i + 1}": torque[:, i] for i in range(arm.n_motors)}}
-    return {"region": {"xs": xs, "ys": ys}, "equivalent": {"xs": exs, "ys": eys},
+    data = {"region": {"xs": xs, "ys": ys},
             "tip": {"x": ev.result.tip[:, 0] * 1e3, "y": ev.result.tip[:, 1] * 1e3},
             "back": {"x": ev.result.back_end[:, 0] * 1e3, "y": ev.result.back_end[:, 1] * 1e3},
             "poses": {"xs": [p[:, 0] for p in poses], "ys": [p[:, 1] for p in poses]},
-            "handles": {"x": tips[:, 0], "y": tips[:, 1], "color": ["#2ca02c", "#d62728"]},
             "curves": curves}
+    if ends_changed:
+        tips = tip_and_back_end(arm, np.array([plan.q_start, plan.q_end]))[0] * 1e3
+        exs, eys = _rings_xy(ev.equivalent_area.region.geometry) if ev.equivalent_area else ([], [])
+        data.update(equivalent={"xs": exs, "ys": eys},
+                    handles={"x": tips[:, 0], "y": tips[:, 1], "color": ["#2ca02c", "#d62728"]})
+    return data
 
 
 def motor_torques(ev, t) -> np.ndarray:
@@ -72,49 +96,12 @@ def motor_torques(ev, t) -> np.ndarray:
     return plan.torque(np.clip(t, 0.0, plan.tf)) * (t <= plan.tf)[:, None]
 
 
-def period_span(arm, k_span) -> np.ndarray:
-    """The natural periods (s), eq. (24), of the stiffness slider's ends, ascending: the map's period axis.
-
-    The model's conversion (:meth:`flatarm.model.Arm.period_at_stiffness`), so the axis is the ``natural_period``
-    of the arm at the slider's stiffness, where the marker and the map's curve of tf/T put it.
-    """
-    return np.sort(arm.period_at_stiffness(np.asarray(k_span, dtype=float)))
-
-
-def _map_inputs(s) -> tuple:
-    """What the (tf, T) map depends on besides tf and T."""
-    return s.damping_ratio, s.damping_model, s.q_start, s.q_end
-
-
-def _map_data(scenario, k_span, tf_span, curve) -> dict:
-    """The (tf, T) map as an image of ``area(tf/T)`` over the sliders' span, and the valley ``tf = r* T``."""
-    ratios, areas = curve
-    periods = period_span(scenario.arm, k_span)
-    tf_grid = np.linspace(*tf_span, MAP_CELLS)
-    T_grid = np.linspace(*periods, MAP_CELLS)
-    finite = np.isfinite(areas)
-    image = np.interp(np.log(tf_grid[None, :] / T_grid[:, None]), np.log(ratios[finite]), areas[finite],
-                      left=np.nan, right=np.nan)
-    inner = np.flatnonzero((areas[1:-1] < areas[:-2]) & (areas[1:-1] <= areas[2:])) + 1  # local minima of the curve
-    lines = []
-    for r in ratios[inner]:  # the line tf = r* T, clipped to the map
-        T = np.linspace(max(periods[0], tf_span[0] / r), min(periods[1], tf_span[1] / r), 2)
-        if T[0] < T[1]:
-            lines.append((r * T, T))
-    return {"image": {"image": [image], "x": [tf_span[0]], "y": [periods[0]], "dw": [tf_span[1] - tf_span[0]],
-                      "dh": [periods[1] - periods[0]]},
-            "valley": {"xs": [list(x) for x, _ in lines], "ys": [list(y) for _, y in lines]}}
-
-
-def _after_redraw(callback) -> None:
-    """Run ``callback`` once the current change has reached the browser (served), or now (no server)."""
-    import panel as pn
-
-    doc = pn.state.curdoc
-    if doc is not None:
-        doc.add_next_tick_callback(callback)
-    else:
-        callback()
+def _on_event_loop(doc, callback) -> None:
+    """Run ``callback`` on the event loop of the served document ``doc`` (from any thread)."""
+    try:
+        doc.add_next_tick_callback(callback)  # the one thread-safe way into a served document
+    except Exception:  # noqa: BLE001 - a session closed meanwhile refuses callbacks: nothing left to draw
+        pass
 
 
 def _figures(sources: dict, scenario, map_sources: dict, k_span, tf_span):
@@ -144,9 +131,9 @@ def _figures(sources: dict, scenario, map_sources: dict, k_span, tf_span):
     n, n_a = scenario.arm.n_links, scenario.arm.n_motors
     # fixed ranges, set with the data: auto-ranging made every redraw lay the page out again (about 40 ms)
     joints = figure(width=380, height=220, x_axis_label="t (s)", y_axis_label="joint angle (rad)",
-                    toolbar_location=None, x_range=Range1d(0, 1), y_range=Range1d(-1, 1))
+                    toolbar_location=None, tools="", x_range=Range1d(0, 1), y_range=Range1d(-1, 1))
     torques = figure(width=380, height=220, x_axis_label="t (s)", y_axis_label="motor torque (N m)",
-                     toolbar_location=None, x_range=joints.x_range, y_range=Range1d(-1, 1))
+                     toolbar_location=None, tools="", x_range=joints.x_range, y_range=Range1d(-1, 1))
     colors = Category10[10]
     for i in range(n):
         joints.line("t", f"q{i + 1}", source=sources["curves"], color=colors[i], legend_label=f"q{i + 1}")
@@ -157,13 +144,15 @@ def _figures(sources: dict, scenario, map_sources: dict, k_span, tf_span):
         f.legend.label_text_font_size = "8pt"
     periods = period_span(scenario.arm, k_span)
     atlas = figure(width=380, height=300, x_axis_label="motion time tf (s)", y_axis_label="natural period T (s)",
-                   toolbar_location=None, title="swept area (m²), plain plans; valley dashed",
+                   toolbar_location=None, tools="", title=MAP_TITLE,
                    x_range=tuple(tf_span), y_range=tuple(periods))
     mapper = LinearColorMapper(palette=Viridis256, nan_color="white")
     atlas.image("image", x="x", y="y", dw="dw", dh="dh", source=map_sources["image"], color_mapper=mapper)
     atlas.add_layout(ColorBar(color_mapper=mapper, width=8), "right")
     atlas.multi_line("xs", "ys", source=map_sources["valley"], color="white", line_dash="dashed", line_width=2)
-    atlas.scatter("x", "y", source=map_sources["marker"], size=12, marker="x", color="red", line_width=3)
+    # the marker moves with every change: on the overlay layer, the map under it is not painted again (~8 ms)
+    atlas.scatter("x", "y", source=map_sources["marker"], size=12, marker="x", color="red", line_width=3,
+                  level="overlay")
     return region, joints, torques, atlas, _robustness_figure(sources["robustness"])
 
 
@@ -174,9 +163,10 @@ def _robustness_figure(source):
 
     lo, hi = ROBUSTNESS_SPAN
     fig = figure(width=560, height=210, y_axis_type="log", x_range=Range1d(100 * lo, 100 * hi),
-                 y_range=Range1d(0.1, 300.0), toolbar_location=None, x_axis_label="stiffness error of the real arm (%)",
+                 y_range=Range1d(0.1, 300.0), toolbar_location=None, tools="", x_axis_label="stiffness error of the real arm (%)",
                  y_axis_label="V (%)", title="residual vibration against the spring's error (servo drive)")
-    fig.line("error_pct", "v_pct", source=source, color="#d62728", line_width=2)
+    # on fixed ranges, only the curve changes: on the overlay layer its axes and labels are not painted again
+    fig.line("error_pct", "v_pct", source=source, color="#d62728", line_width=2, level="overlay")
     fig.add_layout(Span(location=5.0, dimension="width", line_dash="dotted", line_color="black"))
     return fig
 
@@ -204,15 +194,23 @@ class Explorer:
         The numbers shown, and the last refused value's message (empty when none).
     sources, map_sources : dict of bokeh.models.ColumnDataSource
         What the figures draw.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What the page shows first.
+    draw_map : bool
+        False: no (tf, T) map yet (a page built ahead of its session, :class:`flatarm.explorer.serving.Pages`; its
+        :meth:`attach` draws it).
     """
 
-    def __init__(self, scenario):
+    def __init__(self, scenario, *, draw_map: bool = True):
         import panel as pn
         from bokeh.models import ColumnDataSource
 
         self.base = scenario
         k0, tf0 = scenario.arm.stiffness[0], scenario.tf
-        self.k_span, self.tf_span = (k0 / 4, k0 * 4), (tf0 / 3, tf0 * 3)
+        self.k_span, self.tf_span = slider_spans(scenario)  # a quarter to 4x k0, a third to 3x tf0
         slider = dict(fixed_start=None, fixed_end=None)
         # sliders over a useful span, each with a box to type any value (the library checks it)
         self.stiffness = pn.widgets.EditableFloatSlider(name="stiffness (N m/rad)", value=k0, start=self.k_span[0],
@@ -251,19 +249,21 @@ class Explorer:
         self.map_sources = {"image": ColumnDataSource({"image": [], "x": [], "y": [], "dw": [], "dh": []}),
                             "valley": ColumnDataSource({"xs": [], "ys": []}),
                             "marker": ColumnDataSource({"x": [], "y": []})}
-        self._map_key = None
+        self._map_key = self._map_wanted = None  # the map inputs of the map drawn, and of the one asked for
+        self._draws_map = draw_map
         self._syncing = False
         self._sent_ends = None
         figures = _figures(self.sources, scenario, self.map_sources, self.k_span, self.tf_span)
-        self._curve_figures = figures[1:3]
+        self._curve_figures, self._atlas = figures[1:3], figures[3]
         for widget in (self.stiffness, self.tf, self.damping_ratio, self.damping_model, self.q_start, self.q_end,
                        self.via, self.robust):
             widget.param.watch(self.update, "value")
         self.obstacles.param.watch(self._load_obstacles, "value")
         self.sources["handles"].on_change("data", self._dragged)
         self._draw_obstacles()
-        self.update()
-        _after_redraw(self.update_map)  # served: the page first, the map on the next tick
+        self.update()  # and the map: known, or computed once the page is painted
+        if pn.state.curdoc is not None:
+            self.attach()
         controls = pn.Column("## flatarm explorer", self.stiffness, self.tf, self.damping_ratio, self.damping_model,
                              self.q_start, self.q_end, self.via, self.robust, "obstacles file (TOML or DXF)",
                              self.obstacles, self.numbers, self.message, width=350)
@@ -300,20 +300,19 @@ class Explorer:
             self._syncing = True
             try:
                 ends = (s.q_start, s.q_end)
-                for name, data in _region_data(ev).items():  # only the data travel: no image to encode
-                    if name in ("equivalent", "handles") and self._sent_ends == ends:
-                        continue  # these depend on the end poses only: nothing new to send or draw
-                    self.sources[name].data = data
+                region = _region_data(ev, ends_changed=self._sent_ends != ends)  # unchanged: not sent, not drawn
+                self._set_curve_ranges(region["curves"])
+                for name, data in region.items():  # only the data travel: no image to encode
+                    self.sources[name].data = _as_lists(data)
                 self._sent_ends = ends
-                self._set_curve_ranges(self.sources["curves"].data)
             finally:
                 self._syncing = False
-            self.sources["robustness"].data = curve
+            self.sources["robustness"].data = _as_lists(curve)
             self.map_sources["marker"].data = {"x": [s.tf], "y": [s.arm.natural_period]}
             self.numbers.object = area_text(ev.summary(), band_5pct)
             self.message.object = ""
-        if self._map_key is not None and _map_inputs(s) != self._map_key:  # the map changes too: after this redraw
-            _after_redraw(self.update_map)
+            if map_inputs(s) != self._map_wanted:  # the map changes too: drawn now if known, else when computed
+                self._request_map(s)
 
     def _set_curve_ranges(self, curves: dict) -> None:
         """Fit the time curves' fixed ranges to their data (5 % margins)."""
@@ -326,22 +325,88 @@ class Explorer:
             fig.y_range.update(start=lo - pad, end=hi + pad)
 
     def update_map(self):
-        """Recompute the (tf, T) map's curve for the current inputs (:data:`MAP_RATIOS` swept areas)."""
-        from ..valley import area_over_time_ratio
-
+        """Compute the (tf, T) map's curve for the current inputs (:data:`flatarm.explorer.atlas.MAP_RATIOS` swept areas) and draw it."""
         try:
             s = self.scenario()
         except FlatarmError:
             return
-        key = _map_inputs(s)
-        s = s.with_robustness()  # the paper's map, of plain flat plans (robust ones at tf << T are violent)
-        periods = period_span(s.arm, self.k_span)
-        lo, hi = self.tf_span[0] / periods[1], self.tf_span[1] / periods[0]
-        ratios = np.geomspace(lo, hi, MAP_RATIOS)
-        curve = (ratios, area_over_time_ratio(s, ratios))
-        for name, data in _map_data(s, self.k_span, self.tf_span, curve).items():
+        request = map_request(s, self.k_span, self.tf_span)
+        self._map_wanted = map_inputs(s)
+        self._draw_map(self._map_wanted, request[1], map_curve(*request))
+
+    def _request_map(self, s) -> None:
+        """Draw the map of the inputs of ``s``: now if its curve is known, else once computed.
+
+        Without a server (a script, a test) it is computed here.  Served, it is computed by the map's worker
+        process (:mod:`flatarm.explorer.atlas`), the page's first one once the page is painted (unless the server
+        is computing it already), and drawn on the server's event loop when done, if still the one wanted.
+        """
+        import panel as pn
+
+        if not self._draws_map:
+            return
+        inputs = map_inputs(s)
+        self._map_wanted = inputs
+        request = map_request(s, self.k_span, self.tf_span)
+        curve = cached_curve(request[0]) if request[0] is not None else None
+        doc = pn.state.curdoc
+        if curve is not None or doc is None:
+            self._draw_map(inputs, request[1], curve if curve is not None else map_curve(*request))
+            return
+        self._atlas.title.text = MAP_COMPUTING_TITLE
+
+        def start():
+            future = submit_curve(*request)
+            future.add_done_callback(lambda f: _on_event_loop(doc, lambda: self._map_done(inputs, request[1], f)))
+
+        if self._map_key is None and pending_curve(request[0]) is None:
+            pn.state.onload(start)  # the page's first map: its first paint goes first
+        else:
+            start()
+
+    def attach(self) -> None:
+        """Serve this page in the session being built (Panel's current document).
+
+        Draws the map if it is not (a page built ahead, with ``draw_map=False``) and sets what follows the page's
+        first paint.
+        """
+        import panel as pn
+
+        self._draws_map = True
+        if self._map_wanted is None:
+            try:
+                self._request_map(self.scenario())
+            except FlatarmError:
+                pass  # the numbers show the message already
+        doc = pn.state.curdoc
+        doc.add_next_tick_callback(lambda: self._settle_styles(doc))
+
+    def _settle_styles(self, doc) -> None:
+        """Before the browser pulls the page: have Panel set now what it sets on the numbers' first update.
+
+        Panel builds the numbers' pane with style sheets of no document and gives it the document's own on its first
+        update (the same sheets, new objects), which made the browser lay the whole page out again: 40-90 ms of the
+        first redraw.  Updated on the next tick after the session is built, the page goes out with them.
+        """
+        from panel.io.state import set_curdoc
+
+        with set_curdoc(doc):
+            self.numbers.param.trigger("object")
+
+    def _map_done(self, inputs, plain, future) -> None:
+        """A map's curve is computed (on the event loop): draw it, unless the inputs have moved on."""
+        if inputs != self._map_wanted or future.cancelled():
+            return
+        if future.exception() is not None:
+            self._atlas.title.text = f"the (tf, T) map could not be computed: {future.exception()}"
+            return
+        self._draw_map(inputs, plain, future.result())
+
+    def _draw_map(self, inputs, plain, curve) -> None:
+        for name, data in map_data(plain, self.k_span, self.tf_span, curve).items():
             self.map_sources[name].data = data
-        self._map_key = key
+        self._atlas.title.text = MAP_TITLE
+        self._map_key = inputs
 
     def _dragged(self, attr, old, new):
         """A tip handle was dragged: the inverse kinematics sets that end's joints (passive joints straight)."""
@@ -375,7 +440,7 @@ class Explorer:
 
     def _draw_obstacles(self):
         polys = [np.asarray(ob.polygon) * 1e3 for ob in self.obstacle_items]
-        self.sources["obstacles"].data = {"xs": [p[:, 0] for p in polys], "ys": [p[:, 1] for p in polys]}
+        self.sources["obstacles"].data = _as_lists({"xs": [p[:, 0] for p in polys], "ys": [p[:, 1] for p in polys]})
 
 
 def build_app(scenario):

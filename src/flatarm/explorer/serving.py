@@ -9,14 +9,68 @@ from .app import Explorer, build_app
 
 
 def serve(scenario, *, port: int = 5006, open_browser: bool = True) -> None:
-    """Serve the explorer on ``127.0.0.1:port`` until interrupted."""
+    """Serve the explorer on ``127.0.0.1:port`` until interrupted.
+
+    Before it listens, the server starts the first page's (tf, T) map in the map's worker process
+    (:func:`flatarm.explorer.atlas.prefetch`) and builds the first page (:class:`Pages`): a page opened once it
+    listens is served at once, its map with it if done.
+    """
     import panel as pn
+
+    from .atlas import prefetch
 
     if not 1024 <= port <= 65535:
         raise FlatarmError(f"--port = {port} must be in [1024, 65535]")
     origins = [f"127.0.0.1:{port}", f"localhost:{port}"]
-    pn.serve(lambda: build_app(scenario), port=port, address="127.0.0.1", show=open_browser,
-             websocket_origin=origins, title="flatarm explorer", threaded=False, print=False)
+    prefetch(scenario)
+    pages = Pages(scenario)
+    server = pn.serve(pages.__call__, port=port, address="127.0.0.1", show=False, websocket_origin=origins,
+                      title="flatarm explorer", threaded=False, print=False, start=False)  # a method: Panel calls it
+    if open_browser:
+        server.io_loop.add_callback(server.show, "/")
+    server.start()
+    try:
+        server.io_loop.start()
+    except RuntimeError:  # the loop was stopped (Ctrl-C), as Panel's own serve() takes it
+        pass
+
+
+class Pages:
+    """The server's page maker: the first page is built ahead (before the server listens), the next ones on demand.
+
+    Building a page (its widgets, five figures and first redraw) takes half a second, twice that for the first
+    one of a process (imports, first uses); built ahead, a page opened later does not wait for it.  What the
+    process holds once imported is also set aside for good from Python's cyclic garbage collector
+    (``gc.freeze``): a full collection walked some 200 000 objects, 70 ms on a loaded machine, and it fell now and
+    then inside a redraw; each page's own objects are still collected.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What every page shows first.
+    """
+
+    def __init__(self, scenario):
+        import gc
+
+        import bokeh.plotting  # noqa: F401 - imported before the freeze, with what a page uses
+        import panel  # noqa: F401
+        import shapely  # noqa: F401
+
+        from .. import evaluate, kinematics, robust, robustness  # noqa: F401
+
+        gc.collect()
+        gc.freeze()
+        self.scenario = scenario
+        self._ahead = Explorer(scenario, draw_map=False)
+
+    def __call__(self):
+        """The layout of a new session's page."""
+        explorer, self._ahead = self._ahead, None
+        if explorer is None:
+            return build_app(self.scenario)
+        explorer.attach()
+        return explorer.layout
 
 
 def find_chromium() -> str | None:
@@ -50,9 +104,12 @@ def screenshot(scenario, path, *, size=(1400, 900), timeout: float = 120.0) -> P
     if chromium is None or sync_playwright is None:
         raise FlatarmError("a screenshot needs Debian's chromium (apt-get install chromium) and Playwright for Python "
                            "(pip install playwright)")
+    from .atlas import prefetch
+
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]
+    prefetch(scenario)
     apps = []
     server = pn.serve(lambda: apps.append(Explorer(scenario)) or apps[-1].layout, port=port, address="127.0.0.1",
                       show=False, threaded=True, start=True, websocket_origin=[f"127.0.0.1:{port}"], print=False)
