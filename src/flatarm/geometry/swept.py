@@ -48,188 +48,17 @@ import shapely
 
 from ..errors import FlatarmError, GeometryError
 from .union import (CLIPPER_SCALE, UNION_ENGINES, UnionCheckError, check_union, drop_slits, geometry_to_rings,  # noqa: F401
-                    rings_area, rings_to_geometry, signed_area, uncovered_area, union_rings)
+                    ring_perimeter, rings_area, rings_to_geometry, signed_area, uncovered_area, union_rings)
+from .pieces import DEGENERATE_AREA, quad_pieces, sweep_paths, sweep_pieces  # noqa: F401
 
 #: Finest grid per engine (units across the extent): int64 Clipper2 and GEOS' float snap rounding
 #: stay exact far inside these.
 GRID_MAX = {"clipper": 1e14, "geos": 1e13}
 #: Rounding bound, relative to the area, that the grid is refined to meet.
 RESOLUTION_RTOL = 1e-7
-#: Pieces whose area is below this (relative to the extent squared) are degenerate, not swept area.
-DEGENERATE_AREA = 1e-28
 #: Extents (m) and offsets (extents from the origin) a region may have: beyond, float64 cannot hold it.
 EXTENT_RANGE = (1e-100, 1e100)
 OFFSET_MAX = 1e9
-
-
-# ---------------------------------------------------------------------------
-# pieces
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-
-
-def _crossing(p1, p2, p3, p4) -> tuple[np.ndarray, np.ndarray]:
-    """Whether segments p1p2 and p3p4 properly cross, and where; arrays (K,) and (K, 2)."""
-    d1, d2 = p2 - p1, p4 - p3
-    denom = _cross(d1, d2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = _cross(p3 - p1, d2) / denom
-        u = _cross(p3 - p1, d1) / denom
-    hit = (denom != 0) & (s > 0) & (s < 1) & (u > 0) & (u < 1)
-    point = p1 + np.where(hit, s, 0.0)[:, None] * d1
-    return hit, point
-
-
-@dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
-class _Steps:
-    """Quadrilaterals A-B-C-D between an edge's positions at consecutive samples, and their crossings."""
-
-    A: np.ndarray  # (K, 2): edge start at sample i
-    B: np.ndarray  # edge end at sample i
-    C: np.ndarray  # edge end at sample i + 1
-    D: np.ndarray  # edge start at sample i + 1
-    pivot: np.ndarray  # (K,) the two edge positions cross (the edge turns about a point X on it)
-    X: np.ndarray
-    paths_cross: np.ndarray  # (K,) the end points' paths cross, at Y
-    Y: np.ndarray
-
-    @classmethod
-    def of(cls, a: np.ndarray, b: np.ndarray) -> "_Steps":
-        A, B, C, D = a[:, 0], a[:, 1], b[:, 1], b[:, 0]
-        pivot, X = _crossing(A, B, D, C)
-        paths_cross, Y = _crossing(B, C, A, D)
-        return cls(A, B, C, D, pivot, X, paths_cross & ~pivot, Y)
-
-    def pieces(self, sel=slice(None)) -> np.ndarray:
-        """Simple counter-clockwise pieces of the selected steps, (P, 4, 2), in step order."""
-        A, B, C, D, X, Y = (v[sel] for v in (self.A, self.B, self.C, self.D, self.X, self.Y))
-        pivot, paths_cross = self.pivot[sel], self.paths_cross[sel]
-        simple = ~(pivot | paths_cross)
-        e = pivot[:, None, None]
-        first = np.where(simple[:, None, None], np.stack([A, B, C, D], axis=1),
-                         np.where(e, np.stack([A, X, D, D], axis=1), np.stack([A, B, Y, Y], axis=1)))
-        second = np.where(e, np.stack([X, B, C, C], axis=1), np.stack([Y, C, D, D], axis=1))
-        both = np.stack([first, second], axis=1)  # (K, 2, 4, 2)
-        out = both[np.stack([np.ones_like(simple), ~simple], axis=1)]
-        area = signed_area(out)
-        scale = np.max(np.abs(out)) if out.size else 1.0
-        keep = np.abs(area) > (DEGENERATE_AREA * scale * scale)
-        out, area = out[keep], area[keep]
-        out[area < 0] = out[area < 0, ::-1]
-        return out
-
-
-def quad_pieces(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Valid counter-clockwise pieces of the quadrilaterals joining edge ``a`` to edge ``b``.
-
-    Parameters
-    ----------
-    a, b : ndarray, shape (K, 2, 2)
-        The same K edges at two consecutive samples: edge, end point, x/y (m).
-
-    Returns
-    -------
-    ndarray, shape (P, 4, 2)
-        Simple, counter-clockwise pieces (a triangle repeats its last
-        vertex); degenerate pieces are dropped.  A bow-tie (the two edge
-        positions cross, or the two end-point paths cross) becomes two
-        triangles meeting at the crossing point.
-    """
-    return _Steps.of(a, b).pieces()
-
-
-def _runs(keys: np.ndarray) -> list[tuple[int, int]]:
-    """(start, stop) of the runs of equal rows of ``keys`` (K, ...)."""
-    if keys.shape[0] == 0:
-        return []
-    change = np.flatnonzero(np.any(keys[1:] != keys[:-1], axis=tuple(range(1, keys.ndim)))) + 1
-    bounds = np.r_[0, change, keys.shape[0]]
-    return list(zip(bounds[:-1], bounds[1:]))
-
-
-def _orientation(area: np.ndarray, scale: float) -> np.ndarray:
-    """Sign of each area, zero-area ones taking the sign before them (they join that run)."""
-    sign = np.where(np.abs(area) > DEGENERATE_AREA * scale * scale, np.sign(area), 0.0)
-    idx = np.where(sign != 0, np.arange(sign.size), 0)
-    return sign[np.maximum.accumulate(idx)] if sign.size else sign
-
-
-def _ribbon(P: np.ndarray, Q: np.ndarray, sign: float) -> np.ndarray:
-    """The path ``P_0, Q_0 .. Q_N, P_N .. P_1``: the sum of the quads (P_k, Q_k, Q_k+1, P_k+1)."""
-    path = np.concatenate([P[:1], Q, P[:0:-1]])
-    return path if sign >= 0 else path[::-1]
-
-
-def sweep_paths(edges: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
-    """Closed paths whose NonZero union is the union of the sweep pieces, with far fewer paths.
-
-    Winding numbers add, and edges traversed both ways cancel.  So a run of
-    consecutive simple quadrilaterals ``(A_k, B_k, B_k+1, A_k+1)`` of one edge
-    with the same orientation is replaced by its "ribbon" ``A_0, B_0 .. B_N,
-    A_N .. A_1``, whose winding number at a point is the number of the run's
-    pieces covering it: its NonZero fill is exactly their union, even where
-    it crosses itself.  A run of bow-tie steps, where the edge turns about a
-    point ``X_k`` on itself, is two such ribbons, with the pivots ``X_k`` as
-    the inner end: the quad ``(X_k, A_k, A_k+1, X_k+1)`` is the triangle
-    ``(X_k, A_k, A_k+1)`` plus a triangle of zero area (``X_k``, ``X_k+1``
-    and ``A_k+1`` all lie on the edge's position k+1).  Used by the Clipper
-    engine, which unites a few long paths much faster than many pieces.
-
-    Parameters
-    ----------
-    edges : ndarray, shape (N, E, 2, 2)
-
-    Returns
-    -------
-    pieces : ndarray (P, 4, 2)
-        The pieces, as :func:`sweep_pieces` (for the union's self-check).
-    paths : list of ndarray, each (k, 2)
-    """
-    out, pieces = [], []
-    for e in range(edges.shape[1]):
-        pts = edges[:, e]
-        A, B = pts[:, 0], pts[:, 1]
-        steps = _Steps.of(pts[:-1], pts[1:])
-        pieces.append(steps.pieces())
-        scale = max(float(np.max(np.abs(pts))), 1e-300)
-        X = steps.X
-        kind = np.where(steps.pivot, 1, np.where(steps.paths_cross, 2, 0))
-        sign_q = _orientation(signed_area(np.stack([A[:-1], B[:-1], B[1:], A[1:]], axis=1)), scale)
-        sign_a = _orientation(signed_area(np.stack([X, A[:-1], A[1:]], axis=1)), scale)
-        sign_b = _orientation(signed_area(np.stack([X, B[:-1], B[1:]], axis=1)), scale)
-        keys = np.stack([kind, np.where(kind == 0, sign_q, 0), np.where(kind == 1, sign_a, 0),
-                         np.where(kind == 1, sign_b, 0)], axis=1)
-        for start, stop in _runs(keys):
-            if kind[start] == 0:
-                out.append(_ribbon(A[start:stop + 1], B[start:stop + 1], sign_q[start]))
-            elif kind[start] == 1:
-                P = np.concatenate([X[start:stop], X[stop - 1:stop]])
-                out.append(_ribbon(P, A[start:stop + 1], sign_a[start]))
-                out.append(_ribbon(P, B[start:stop + 1], sign_b[start]))
-            else:  # the end points' paths cross (rare): the two triangles
-                out.extend(steps.pieces(slice(start, stop)))
-    return np.concatenate(pieces), out
-
-
-def sweep_pieces(edges: np.ndarray) -> np.ndarray:
-    """Pieces of the sweep of every edge between consecutive samples.
-
-    Parameters
-    ----------
-    edges : ndarray, shape (N, E, 2, 2)
-        Sample, edge, end point, x/y (m).
-
-    Returns
-    -------
-    ndarray, shape (P, 4, 2)
-        Ordered by step, so that consecutive pieces are neighbours.
-    """
-    n, e = edges.shape[:2]
-    a = edges[:-1].reshape(-1, 2, 2)
-    b = edges[1:].reshape(-1, 2, 2)
-    return quad_pieces(a, b)
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
@@ -347,8 +176,9 @@ def swept_region(segments=None, *, links=None, check: bool = True, engine: str =
 
 def _frame(edge_sets: list[np.ndarray]) -> tuple[np.ndarray, float]:
     """Centre (2,) and extent of the bounding box of all edges, checked against what float64 can hold."""
-    pts = np.concatenate([e.reshape(-1, 2) for e in edge_sets])
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    flat = np.concatenate([e.reshape(-1) for e in edge_sets])
+    x, y = flat[0::2], flat[1::2]  # reduced as flat strided views: several times faster than along an axis
+    lo, hi = np.array([x.min(), y.min()]), np.array([x.max(), y.max()])
     centre, extent = 0.5 * (lo + hi), float(np.max(hi - lo))
     if extent == 0:
         return centre, 0.0
@@ -362,23 +192,19 @@ def _frame(edge_sets: list[np.ndarray]) -> tuple[np.ndarray, float]:
 
 def _sweep(edge_sets, engine: str) -> tuple[np.ndarray, list | None]:
     """The sweep pieces of edge sets, and for ``clipper`` their ribbon paths (see :func:`sweep_paths`)."""
-    pieces, paths = [], []
-    for edges in edge_sets:
-        if engine == "clipper":
-            set_pieces, set_paths = sweep_paths(edges)
-            paths += set_paths
-        else:
-            set_pieces = sweep_pieces(edges)
-        pieces.append(set_pieces)
-    return np.concatenate(pieces), paths if engine == "clipper" else None
+    if engine == "clipper":
+        return sweep_paths(edge_sets)  # every set in one vectorised pass
+    return np.concatenate([sweep_pieces(edges) for edges in edge_sets]), None
 
 
 def _unite(pieces, paths, first, engine: str, grid: float):
     """Union rings, area and rounding bound of sweep pieces in unit coordinates, on one grid."""
-    rings = union_rings(pieces, first, engine=engine, paths=paths, grid=grid)
-    area = rings_area(rings)
-    rings = drop_slits(rings, area)
-    perimeter = sum(float(np.sum(np.linalg.norm(np.diff(np.vstack([r, r[:1]]), axis=0), axis=1))) for r in rings)
+    rings = [np.asarray(r) for r in union_rings(pieces, first, engine=engine, paths=paths, grid=grid)]
+    areas = [float(signed_area(r)) for r in rings]
+    area = float(sum(areas))
+    limit = 1e-12 * abs(area)  # as drop_slits: zero-area rings are slits where pieces only touch
+    rings = [r for r, a in zip(rings, areas) if abs(a) > limit]
+    perimeter = sum(ring_perimeter(r) for r in rings)
     bound = 2.0 * perimeter / grid
     if area == 0 and len(pieces):  # everything snapped away: the pieces' own area is what may be lost
         bound = max(bound, float(np.abs(signed_area(pieces)).sum()))

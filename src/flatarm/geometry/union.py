@@ -30,11 +30,29 @@ class UnionCheckError(GeometryError):
     """A polygon union failed its self-check (area lost or gained)."""
 
 
+#: Polygons with at most this many vertices get their shoelace sum term by term (numpy reduces a short last
+#: axis slowly: for the 4-vertex sweep pieces this is several times faster).
+SHORT_POLYGON = 8
+
+
 def signed_area(poly: np.ndarray) -> np.ndarray:
     """Signed (shoelace) area of polygons (..., k, 2), counter-clockwise positive."""
+    poly = np.asarray(poly)
     x, y = poly[..., 0], poly[..., 1]
+    k = poly.shape[-2]
+    if k <= SHORT_POLYGON:
+        twice = x[..., k - 1] * y[..., 0] - x[..., 0] * y[..., k - 1]
+        for i in range(k - 1):
+            twice = twice + (x[..., i] * y[..., i + 1] - x[..., i + 1] * y[..., i])
+        return 0.5 * twice
     inner = np.sum(x[..., :-1] * y[..., 1:] - x[..., 1:] * y[..., :-1], axis=-1)
     return 0.5 * (inner + x[..., -1] * y[..., 0] - x[..., 0] * y[..., -1])
+
+
+def ring_perimeter(ring: np.ndarray) -> float:
+    """Length of a closed ring (k, 2), its closing edge included (m)."""
+    closed = np.vstack([ring, ring[:1]])
+    return float(np.hypot(np.diff(closed[:, 0]), np.diff(closed[:, 1])).sum())
 
 
 def _clipper(paths: list[np.ndarray], grid: float = CLIPPER_SCALE) -> list[np.ndarray]:
@@ -159,6 +177,37 @@ def _interior_triangles(pieces: np.ndarray) -> np.ndarray:
     return np.where(diag02[:, None, None], first, second)
 
 
+def _interior_points(pieces: np.ndarray, grid: float) -> tuple[np.ndarray, np.ndarray]:
+    """A point strictly inside each simple CCW piece that is thicker than a few grid units; x and y (Q,).
+
+    A convex piece (all its turns left; a triangle stored with a repeated
+    vertex is one) has its vertex mean inside, at least a quarter of
+    ``2 area / perimeter`` from every edge; the others (rare) use the centroid
+    of the larger triangle on an interior diagonal (:func:`_interior_triangles`),
+    a third of that triangle's ``2 area / perimeter`` inside.  Pieces where that
+    depth is below 5 grid units are skipped: rounding to the grid may move
+    their boundary by one.
+    """
+    x = [pieces[:, i, 0] for i in range(4)]
+    y = [pieces[:, i, 1] for i in range(4)]
+    ex = [x[(i + 1) % 4] - x[i] for i in range(4)]
+    ey = [y[(i + 1) % 4] - y[i] for i in range(4)]
+    convex = np.ones(pieces.shape[0], bool)
+    for i in range(4):
+        convex &= ex[i] * ey[(i + 1) % 4] - ey[i] * ex[(i + 1) % 4] >= 0
+    perimeter = np.hypot(ex[0], ey[0]) + np.hypot(ex[1], ey[1]) + np.hypot(ex[2], ey[2]) + np.hypot(ex[3], ey[3])
+    depth = 0.5 * np.abs(signed_area(pieces)) / np.maximum(perimeter, 1e-300)
+    cx, cy = 0.25 * (x[0] + x[1] + x[2] + x[3]), 0.25 * (y[0] + y[1] + y[2] + y[3])
+    if not convex.all():
+        tri = _interior_triangles(pieces[~convex])
+        perim = np.sum(np.linalg.norm(tri - tri[:, [1, 2, 0]], axis=-1), axis=1)
+        centre = tri.mean(axis=1)
+        cx[~convex], cy[~convex] = centre[:, 0], centre[:, 1]
+        depth[~convex] = 2.0 / 3.0 * np.abs(signed_area(tri)) / np.maximum(perim, 1e-300)
+    thick = depth > 5.0 / grid
+    return cx[thick], cy[thick]
+
+
 def check_union(pieces: np.ndarray, rings: list[np.ndarray], area: float, grid: float = CLIPPER_SCALE) -> None:
     """Raise :class:`UnionCheckError` unless the union is consistent with its pieces.
 
@@ -166,22 +215,16 @@ def check_union(pieces: np.ndarray, rings: list[np.ndarray], area: float, grid: 
     that an interior point of every piece lies inside the union (parity of
     the result rings).  Slivers thinner than a few grid units are skipped.
     """
-    piece_area = np.abs(signed_area(pieces))
-    total = float(piece_area.sum())
+    total = float(np.abs(signed_area(pieces)).sum())
     # rounding to the integer grid moves the boundary by at most one grid unit
-    perimeter = sum(float(np.sum(np.linalg.norm(np.diff(np.vstack([r, r[:1]]), axis=0), axis=1))) for r in rings)
+    perimeter = sum(ring_perimeter(r) for r in rings)
     if area > total + 2 * perimeter / grid:
         raise UnionCheckError(f"union area {area:.12g} m^2 exceeds the pieces' total {total:.12g} m^2")
     if not rings or len(pieces) == 0:
         if total > 0:
             raise UnionCheckError("union is empty but the pieces are not")
         return
-    tri = _interior_triangles(pieces)
-    cx, cy = tri[..., 0].mean(axis=1), tri[..., 1].mean(axis=1)
-    tri_area = np.abs(signed_area(tri))
-    perim = np.sum(np.linalg.norm(tri - tri[:, [1, 2, 0]], axis=-1), axis=1)
-    thick = 2 * tri_area / np.maximum(perim, 1e-300) > 20 / grid
-    cx, cy = cx[thick], cy[thick]
+    cx, cy = _interior_points(pieces, grid)
     parity = np.zeros(cx.shape, dtype=int)
     for r in rings:
         parity += shapely.contains_xy(shapely.Polygon(r), cx, cy)
@@ -192,4 +235,4 @@ def check_union(pieces: np.ndarray, rings: list[np.ndarray], area: float, grid: 
 
 
 __all__ = ["CLIPPER_SCALE", "UNION_ENGINES", "UnionCheckError", "check_union", "drop_slits", "geometry_to_rings",
-           "rings_area", "rings_to_geometry", "signed_area", "uncovered_area", "union_rings"]
+           "ring_perimeter", "rings_area", "rings_to_geometry", "signed_area", "uncovered_area", "union_rings"]
