@@ -38,40 +38,17 @@ from collections.abc import Callable
 import numpy as np
 
 from ..errors import FlatarmError
-from ..extrema import NOISE_FRACTION, local_extrema
-from .swept import SweptRegion, _as_edges, _region, swept_region
+from .probes import MAX_SAMPLES as _MAX_SAMPLES, MIN_SAMPLES, CurvatureProbe, RotationProbe, SamplingLimitError, per_link
+from .swept import SweptRegion, _as_edges, _regions, swept_region  # noqa: F401
 
 #: Default relative tolerance of converged swept areas.
 AREA_RTOL = 1e-4
 #: First cap on each step's chord height, as the angle (rad) of a rotation of the motion's extent with that height.
-INITIAL_ANGLE_STEP = 0.06
+INITIAL_ANGLE_STEP = 0.03
 #: Hard cap on samples in the refinement (per halving level).
-MAX_SAMPLES = 200_000
-#: Weight of time against rotation in :meth:`RotationProbe.grid` (drawings of a motion's path).
-TIME_BLEND = 0.5
-#: Samples of the first level at least (the steps double at every level).
-MIN_SAMPLES = 16
-#: Probe points of a motion at first; doubled until the probe resolves the links' angles (see :class:`CurvatureProbe`).
-PROBE_POINTS = 513
-#: Most probe points (a motion this fast needs more samples than :data:`MAX_SAMPLES` anyway).
-PROBE_MAX = 65537
-#: Largest turn of a link between probe points (rad): the outlines' accelerations are measured on every
-#: :data:`CURVATURE_STRIDE`-th point, and a rotation of ``phi`` per step errs by ``phi^2 / 12`` there.
-PROBE_TURN = 0.05
-#: Largest second difference of a link angle over the probe (rad) for the probe to resolve it (its chord height / 8).
-PROBE_ANGLE_SAG = 2e-3
-#: Every this many probe points the outlines are evaluated to measure their accelerations.
-CURVATURE_STRIDE = 4
-#: Sample density floor, relative to the mean density: keeps the placement measure strictly increasing.
-DENSITY_FLOOR = 1e-3
-
-
+MAX_SAMPLES = _MAX_SAMPLES
 #: Loosest relative tolerance of a swept area; :func:`converged_swept_area` refuses a larger one.
 MAX_RTOL = 0.1
-
-
-class SamplingLimitError(FlatarmError):
-    """A grid would need more than :data:`MAX_SAMPLES` samples: the links turn too far for the angle step."""
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
@@ -103,160 +80,6 @@ class ConvergedArea:
     levels: list
 
 
-class RotationProbe:
-    """Cumulative link rotation of a continuous motion, measured once on a fine probe grid.
-
-    Placing samples equally spaced in the cumulative rotation keeps every
-    link's turn per step near a given cap; :meth:`grid` does that for the
-    links a link's pose depends on (links ``1..l`` of a serial chain), and
-    adds every link's turning points.
-
-    Parameters
-    ----------
-    theta : callable
-        ``theta(t) -> (N, n)`` absolute link angles (rad).
-    t0, t1 : float
-        Time span (s).
-    probe : int
-        Points of the probe grid.
-
-    Attributes
-    ----------
-    turning : ndarray (K,)
-        Times where some link reverses (its angular velocity changes sign) (s).
-    """
-
-    def __init__(self, theta: Callable[[np.ndarray], np.ndarray], t0: float, t1: float, *, probe: int = 4001,
-                 angles: np.ndarray | None = None):
-        self.t = np.linspace(t0, t1, probe)
-        angles = np.atleast_2d(theta(self.t) if angles is None else angles).reshape(probe, -1)
-        self.turn = np.abs(np.diff(angles, axis=0))  # (P-1, n)
-        times, _, _ = local_extrema(lambda tt: np.atleast_2d(theta(tt)).reshape(tt.size, -1), self.t, angles)
-        self.turning = np.unique(np.clip(times, t0, t1))
-
-    def rotation(self, links: int | None = None) -> float:
-        """Total rotation (rad) of the fastest of links ``1..links`` (all if None), summed step by step."""
-        return float(np.max(self.turn[:, :links], axis=1).sum())
-
-    def measure(self, links: int | None = None) -> tuple[np.ndarray, float]:
-        """Placement measure of links ``1..links`` (all if None) at the probe times, and its total.
-
-        Returns ``(s, total)``: ``s`` (P,) rises from 0 to 1; samples equally
-        spaced in ``s``, ``total / angle_step`` steps of them, turn links
-        ``1..links`` about ``angle_step`` per step at most.  The measure is the
-        largest link rotation blended with time (weight :data:`TIME_BLEND`): the
-        time step then halves with the angle step too, which a rotation cap
-        alone misses where the links nearly stop and the motion turns in pose
-        space (rotation, then translation).
-        """
-        ds = np.max(self.turn[:, :links], axis=1)
-        rotation = float(ds.sum())
-        time = np.linspace(0.0, 1.0, self.t.size)
-        if rotation == 0.0:
-            return time, 0.0
-        s = (np.concatenate([[0.0], np.cumsum(ds)]) / rotation + TIME_BLEND * time) / (1.0 + TIME_BLEND)
-        return s, (1.0 + TIME_BLEND) * rotation
-
-    def with_turning(self, times: np.ndarray) -> np.ndarray:
-        """``times`` (sorted) with every turning point added (one kept where a turning point is on a sample)."""
-        if self.turning.size == 0:
-            return times
-        merged = np.sort(np.concatenate([times, self.turning]))
-        keep = np.empty(merged.size, bool)
-        keep[0] = True
-        np.greater(merged[1:] - merged[:-1], 1e-12 * (self.t[-1] - self.t[0]), out=keep[1:])  # one of a pair kept
-        return merged[keep]
-
-    def grid(self, angle_step: float, links: int | None = None, *, min_samples: int = MIN_SAMPLES) -> np.ndarray:
-        """Times such that links ``1..links`` (all if None) turn at most about ``angle_step`` per step.
-
-        Every link's turning points are among the times.
-        """
-        s, total = self.measure(links)
-        n = max(min_samples, int(math.ceil(total / angle_step)) + 1)
-        if n > MAX_SAMPLES:
-            rotation = self.rotation(links)
-            raise SamplingLimitError(f"the links turn {rotation:.3g} rad ({rotation / (2 * math.pi):.3g} turns), "
-                                     f"which needs {n} samples per link for an angle step of {angle_step:.3g} rad, "
-                                     f"more than {MAX_SAMPLES}")
-        return self.with_turning(np.interp(np.linspace(0.0, 1.0, n), s, self.t))
-
-
-class CurvatureProbe(RotationProbe):
-    """A motion probed once: link angles and turning points, and the accelerations of every outline point.
-
-    The probe starts at :data:`PROBE_POINTS` points and is refined until the
-    second difference of every link angle is at most :data:`PROBE_ANGLE_SAG`
-    (the probe then resolves the motion; the turning points are found on
-    it as in :class:`RotationProbe`).  Every :data:`CURVATURE_STRIDE`-th probe
-    time the outlines are evaluated; the second differences of their points
-    give each link's largest acceleration ``a_l(t) = max |p''|`` over its
-    outline points, whose square root is the sample density that makes every
-    step's chord height ``a_l h^2 / 8`` the same.
-
-    Parameters
-    ----------
-    theta : callable
-        ``theta(t) -> (N, n)`` absolute link angles (rad).
-    outlines_at : callable
-        ``outlines_at(t)``: per-link outlines (N, k_l, 2) in a list, or
-        segments (N, L, 2, 2) (m).
-    t0, t1 : float
-        Time span (s).
-
-    Attributes
-    ----------
-    density : ndarray (M - 1, L)
-        ``sqrt(a_l)`` on each interval of the coarse probe ``t[::CURVATURE_STRIDE]`` (m^0.5 / s).
-    extent : float
-        Largest side of the bounding box of all outline points on the coarse probe (m).
-    """
-
-    def __init__(self, theta: Callable[[np.ndarray], np.ndarray], outlines_at, t0: float, t1: float):
-        points = PROBE_POINTS
-        while True:
-            t = np.linspace(t0, t1, points)
-            angles = np.atleast_2d(theta(t)).reshape(points, -1)
-            turn = float(np.max(np.abs(np.diff(angles, axis=0)), initial=0.0))
-            sag = float(np.max(np.abs(np.diff(angles, 2, axis=0)), initial=0.0))
-            need = max(turn / PROBE_TURN, math.sqrt(sag / PROBE_ANGLE_SAG))  # the sag goes as the step squared
-            if not need > 1.0 or points >= PROBE_MAX:  # a NaN stops too: the outlines refuse it
-                break
-            points = min(PROBE_MAX, (points - 1) * 2 ** math.ceil(math.log2(need)) + 1)
-        self.t, self.turn = t, np.abs(np.diff(angles, axis=0))
-        self.turning = np.unique(np.clip(_vertex_times(t, angles), t0, t1))
-        #: The probe resolves the motion; if not, samples are placed by rotation (:meth:`RotationProbe.measure`).
-        self.resolved = not need > 1.0
-        self.coarse = t[::CURVATURE_STRIDE]
-        links = _per_link(outlines_at(self.coarse))
-        accel = np.column_stack([_largest_second_difference(o) for o in links]) / (self.coarse[1] - self.coarse[0]) ** 2
-        accel = np.vstack([accel[:1], accel, accel[-1:]])  # (M, L): the ends take their neighbours'
-        self.density = np.sqrt(np.maximum(accel[1:], accel[:-1]))  # the larger end of each interval
-        flat = np.concatenate([o.reshape(-1) for o in links])
-        self.extent = float(max(np.ptp(flat[0::2]), np.ptp(flat[1::2])))
-
-    def placement(self, link: int | None) -> tuple[np.ndarray, np.ndarray, float]:
-        """Placement measure of one link's grid (all links' if None), and its total.
-
-        Returns ``(times, s, steps)``: ``s`` rises from 0 to 1 over ``times``;
-        ``steps / angle_step`` steps equally spaced in ``s`` give every step about
-        the chord height of a rotation of :attr:`extent` by ``angle_step``:
-        ``extent angle_step^2 / 8``.  A motion too fast for the probe to
-        resolve within :data:`PROBE_MAX` points is placed by rotation instead
-        (:meth:`RotationProbe.measure`, links ``1..link``).
-        """
-        if not self.resolved:
-            s, total = self.measure(None if link is None else link + 1)
-            return self.t, s, total
-        dens = self.density.max(axis=1) if link is None else self.density[:, link]
-        dens = dens + DENSITY_FLOOR * float(np.mean(dens)) if dens.size else dens
-        ds = dens * np.diff(self.coarse)
-        total = float(ds.sum())
-        if not (total > 0.0 and self.extent > 0.0):  # nothing accelerates: chords are exact, time steps will do
-            return self.coarse, np.linspace(0.0, 1.0, self.coarse.size), 0.0
-        return self.coarse, np.concatenate([[0.0], np.cumsum(ds)]) / total, total / math.sqrt(self.extent)
-
-
 class _NestedSampling:
     """The grids of every level of a refinement, each link's outlines evaluated once per sample time.
 
@@ -281,59 +104,45 @@ class _NestedSampling:
 
     def __init__(self, outlines_at, probe: CurvatureProbe, angle_step: float, chain: bool):
         self.outlines_at, self.probe, self.angle_step = outlines_at, probe, angle_step
-        self.links = list(range(probe.density.shape[1])) if chain else [None]
-        self.placements = [probe.placement(link) for link in self.links]
+        n_links = probe.density.shape[1]
+        self.links = [None]
+        self.placements = [probe.placement(None)]
+        if chain and n_links > 1:
+            own = [probe.placement(link) for link in range(n_links)]
+            # a sample costs about as much to evaluate (all links) as one link's piece to unite and check
+            per_link = 2 * sum(self._steps(p[2]) for p in own)
+            if per_link < (1 + n_links) * self._steps(self.placements[0][2]):
+                self.links, self.placements = list(range(n_links)), own
         self.cache = [(np.zeros(0), None) for _ in self.links]
-        self._times = {}
+        self._times, self._regions = {}, {}
+
+    def _steps(self, total: float, level: int = 0) -> int:
+        """Steps of a track whose placement total is ``total`` at ``level``."""
+        return max(MIN_SAMPLES - 1, int(math.ceil(total / self.angle_step))) * 2 ** level
 
     def times(self, track: int, level: int) -> np.ndarray:
         """Sample times (sorted) of one track at one level (s); raises :class:`SamplingLimitError`."""
         if (track, level) not in self._times:
-            self._times[track, level] = self._place(track, level)
+            times, s, total = self.placements[track]
+            steps = self._steps(total, level)
+            if steps + 1 > MAX_SAMPLES:
+                link = self.links[track]
+                rotation = self.probe.rotation(None if link is None else link + 1)
+                raise SamplingLimitError(f"the links turn {rotation:.3g} rad ({rotation / (2 * math.pi):.3g} "
+                                         f"turns), which needs {steps + 1} samples per link for an angle step of "
+                                         f"{self.angle_step / 2 ** level:.3g} rad, more than {MAX_SAMPLES}")
+            self._times[track, level] = self.probe.with_turning(np.interp(np.arange(steps + 1) / steps, s, times))
         return self._times[track, level]
 
-    def _place(self, track: int, level: int) -> np.ndarray:
-        """The times of :meth:`times`, computed."""
-        times, s, total = self.placements[track]
-        steps = max(MIN_SAMPLES - 1, int(math.ceil(total / self.angle_step))) * 2 ** level
-        if steps + 1 > MAX_SAMPLES:
-            link = self.links[track]
-            rotation = self.probe.rotation(None if link is None else link + 1)
-            raise SamplingLimitError(f"the links turn {rotation:.3g} rad ({rotation / (2 * math.pi):.3g} turns), "
-                                     f"which needs {steps + 1} samples per link for an angle step of "
-                                     f"{self.angle_step / 2 ** level:.3g} rad, more than {MAX_SAMPLES}")
-        return self.probe.with_turning(np.interp(np.arange(steps + 1) / steps, s, times))
-
     def outlines(self, level: int) -> list[tuple[np.ndarray, list[np.ndarray]]]:
-        """(times, per-link outlines) of every track at ``level``; the new times evaluated in one call.
-
-        Level 0 also evaluates level 1's new times (every refinement needs two levels): one call less.
-        """
+        """(times, per-link outlines) of every track at ``level``, evaluating (in one call) only what is not cached."""
         grids = [self.times(k, level) for k in range(len(self.links))]
-        if level == 0:
-            try:
-                finer = [self.times(k, 1) for k in range(len(self.links))]
-            except SamplingLimitError:  # level 0 alone may still fit
-                finer = None
-            if finer is not None:
-                self._evaluate(finer)
-                return [(t, self._subset(k, t)) for k, t in enumerate(grids)]
-        return self._evaluate(grids)
-
-    def _subset(self, k: int, t: np.ndarray) -> list[np.ndarray]:
-        """Cached outlines of track ``k`` at times ``t``, all of which are cached."""
-        cached_t, cached = self.cache[k]
-        pos = np.searchsorted(cached_t, t)
-        return [o[pos] for o in cached]
-
-    def _evaluate(self, grids: list[np.ndarray]) -> list[tuple[np.ndarray, list[np.ndarray]]]:
-        """(times, outlines) of every track on ``grids``, evaluating only what is not cached, then caching them."""
         found = []
         for (cached_t, _), t in zip(self.cache, grids):
             pos = np.minimum(np.searchsorted(cached_t, t), max(cached_t.size - 1, 0))
             found.append((cached_t[pos] == t) if cached_t.size else np.zeros(t.size, bool))
         new_t = np.concatenate([t[~f] for t, f in zip(grids, found)])
-        new = _per_link(self.outlines_at(new_t)) if new_t.size else []
+        new = per_link(self.outlines_at(new_t)) if new_t.size else []
         out, offset = [], 0
         for k, (t, f) in enumerate(zip(grids, found)):
             count = t.size - int(f.sum())
@@ -345,7 +154,10 @@ class _NestedSampling:
         return out
 
     def _merge(self, k: int, t: np.ndarray, found: np.ndarray, fresh) -> list[np.ndarray]:
-        """Outlines of track ``k`` at times ``t``: the cached ones where ``found``, ``fresh`` elsewhere; cached."""
+        """Outlines of track ``k`` at times ``t``: the cached ones where ``found``, ``fresh`` elsewhere.
+
+        The larger of the cached and the new grid stays cached (a finer level holds the coarser).
+        """
         cached_t, cached = self.cache[k]
         if cached is None or not found.any():
             merged = fresh
@@ -358,54 +170,34 @@ class _NestedSampling:
                 if fresh is not None:
                     arr[~found] = fresh[j]
                 merged.append(arr)
-        self.cache[k] = (t, merged)
+        if t.size > cached_t.size:
+            self.cache[k] = (t, merged)
         return merged
 
     def region(self, level: int, check: bool, engine: str) -> tuple[SweptRegion, int]:
-        """Swept region at ``level`` and its largest grid's sample count."""
-        edge_sets, first = [], []
-        tracks = self.outlines(level)
-        for _, outl in tracks:
-            edges, f = _as_edges(outl)
-            edge_sets.append(edges)
-            first += f
-        return _region(edge_sets, first, engine=engine, check=check), max(t.size for t, _ in tracks)
+        """Swept region at ``level`` and its largest grid's sample count.
 
-
-def _vertex_times(t: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """Times (K,) of the interior extrema of every column of ``angles`` (P, n) sampled at ``t``.
-
-    Each sign change of a column's steps is refined to the vertex of the
-    parabola through its three probe points, within O(h^3) of the extremum
-    (h the probe step) when the probe resolves the motion (see
-    :class:`CurvatureProbe`), as :func:`flatarm.extrema.local_extrema` does
-    before it checks the vertex on the function: a sample there is what the
-    grids need, and any time near the extremum serves.
-    """
-    d = np.diff(angles, axis=0)
-    scale = np.max(np.abs(d), axis=0, initial=0.0)
-    d = np.where(np.abs(d) > NOISE_FRACTION * scale, d, 0.0)
-    idx, cols = np.nonzero(d[:-1] * d[1:] < 0)
-    y0, y1, y2 = angles[idx, cols], angles[idx + 1, cols], angles[idx + 2, cols]
-    curvature = y0 - 2 * y1 + y2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        shift = np.where(curvature != 0, 0.5 * (y0 - y2) / curvature, 0.0)
-    return t[idx + 1] + np.clip(shift, -1.0, 1.0) * (t[idx + 1] - t[idx])
-
-
-def _largest_second_difference(outline: np.ndarray) -> np.ndarray:
-    """Largest length over a link's outline points of their second differences in time, (M - 2,) (m)."""
-    d2 = outline[2:] - 2.0 * outline[1:-1] + outline[:-2]  # (M - 2, k, 2)
-    size = np.hypot(d2[..., 0], d2[..., 1])
-    return np.maximum(size[:, 0], size[:, 1]) if size.shape[1] == 2 else size.max(axis=1)
-
-
-def _per_link(outlines) -> list[np.ndarray]:
-    """Per-link outline arrays (N, k_l, 2) of what ``outlines_at`` returns (a list, or segments (N, L, 2, 2))."""
-    if isinstance(outlines, (list, tuple)):
-        return [np.asarray(o, dtype=float) for o in outlines]
-    seg = np.asarray(outlines, dtype=float)
-    return [seg[:, link] for link in range(seg.shape[1])]
+        Level 0 is computed with level 1 (every refinement needs both): the finer level's outlines in one
+        call, the coarser's taken from them, both sweeps in one vectorised pass.
+        """
+        if level in self._regions:
+            return self._regions.pop(level)
+        levels = [level]
+        if level == 0:
+            try:
+                [self.times(k, 1) for k in range(len(self.links))]
+                levels = [1, 0]
+            except SamplingLimitError:  # level 0 alone may still fit
+                pass
+        groups, sizes = [], []
+        for lv in levels:  # finest first: the coarser level's outlines are then all cached
+            tracks = self.outlines(lv)
+            edges = [_as_edges(outl) for _, outl in tracks]
+            groups.append(([e for e, _ in edges], [r for _, f in edges for r in f]))
+            sizes.append(max(t.size for t, _ in tracks))
+        for lv, region, size in zip(levels, _regions(groups, engine=engine, check=check), sizes):
+            self._regions[lv] = (region, size)
+        return self._regions.pop(level)
 
 
 def converged_swept_area(

@@ -64,13 +64,13 @@ class _Steps:
         A, B, C, D, X, Y = (v[sel] for v in (self.A, self.B, self.C, self.D, self.X, self.Y))
         pivot, paths_cross = self.pivot[sel], self.paths_cross[sel]
         simple = ~(pivot | paths_cross)
-        e = pivot[:, None, None]
-        first = np.where(simple[:, None, None], np.stack([A, B, C, D], axis=1),
-                         np.where(e, np.stack([A, X, D, D], axis=1), np.stack([A, B, Y, Y], axis=1)))
-        if np.all(simple):  # the common case: no second triangles to interleave
-            out = first
-        else:
-            second = np.where(e, np.stack([X, B, C, C], axis=1), np.stack([Y, C, D, D], axis=1))
+        if np.all(simple):  # the common case: every step is its quadrilateral
+            out = np.stack([A, B, C, D], axis=1)
+        else:  # a bow-tie is two triangles (the last vertex repeated), following each other
+            e = pivot[:, None]
+            first = np.stack([A, np.where(e, X, B), np.where(e, D, Y), np.where(e, D, Y)], axis=1)
+            first[simple] = np.stack([A[simple], B[simple], C[simple], D[simple]], axis=1)
+            second = np.stack([np.where(e, X, Y), np.where(e, B, C), np.where(e, C, D), np.where(e, C, D)], axis=1)
             both = np.stack([first, second], axis=1)  # (K, 2, 4, 2)
             out = both[np.stack([np.ones_like(simple), ~simple], axis=1)]
         area = signed_area(out)
@@ -119,14 +119,18 @@ def _ribbon(P: np.ndarray, Q: np.ndarray, sign: float) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
 class _Tracks:
-    """Every edge of every edge set as one track of positions, concatenated, and the steps between them."""
+    """Every edge of every edge set as one track of positions, concatenated; the steps are between neighbours.
+
+    Step ``k`` joins positions ``k`` and ``k + 1`` (views, no copies): the step from a track's last position
+    to the next track's first is not one (``valid`` is False there).
+    """
 
     A: np.ndarray  # (M, 2): edge start at every position of every track
     B: np.ndarray  # (M, 2): edge end
-    start: np.ndarray  # (K,) index into A/B of each step's first position
-    track: np.ndarray  # (K,) track of each step
-    first: np.ndarray  # (K,) the step is its track's first
-    scale: np.ndarray  # (K,) largest coordinate of the step's edge set
+    valid: np.ndarray  # (M - 1,) step k joins two positions of one track
+    track: np.ndarray  # (M - 1,) track of each step (of its first position)
+    first: np.ndarray  # (M - 1,) the step is its track's first
+    scale: np.ndarray  # (M - 1,) largest coordinate of the step's edge set
 
     @classmethod
     def of(cls, edge_sets: list[np.ndarray]) -> "_Tracks":
@@ -140,14 +144,13 @@ class _Tracks:
             sizes += [n] * e
             scales += [max(float(flat.max(initial=0.0)), -float(flat.min(initial=0.0)), 1e-300)] * e
         sizes = np.asarray(sizes)
-        last = np.zeros(int(sizes.sum()), bool)
-        last[np.cumsum(sizes) - 1] = True
-        start = np.flatnonzero(~last)
-        steps = sizes - 1
-        first = np.zeros(start.size, bool)
-        first[(np.cumsum(steps) - steps)[steps > 0]] = True
-        return cls(np.concatenate(starts), np.concatenate(ends), start, np.repeat(np.arange(sizes.size), steps),
-                   first, np.repeat(np.asarray(scales), steps))
+        begins = np.cumsum(sizes) - sizes
+        valid = np.ones(int(sizes.sum()) - 1, bool)
+        valid[begins[1:] - 1] = False
+        first = np.zeros(valid.size, bool)
+        first[begins[sizes > 1]] = True
+        track = np.repeat(np.arange(sizes.size), sizes)[:-1]
+        return cls(np.concatenate(starts), np.concatenate(ends), valid, track, first, np.asarray(scales)[track])
 
 
 def sweep_paths(edge_sets: list[np.ndarray] | np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -178,8 +181,26 @@ def sweep_paths(edge_sets: list[np.ndarray] | np.ndarray) -> tuple[np.ndarray, l
     paths : list of ndarray, each (k, 2)
     """
     sets = [edge_sets] if isinstance(edge_sets, np.ndarray) else list(edge_sets)
-    tr = _Tracks.of(sets)
-    A0, B0, A1, B1 = tr.A[tr.start], tr.B[tr.start], tr.A[tr.start + 1], tr.B[tr.start + 1]
+    return grouped_sweep_paths(sets, [0] * len(sets))[0]
+
+
+def grouped_sweep_paths(edge_sets: list[np.ndarray], groups: list[int]) -> list[tuple[np.ndarray, list[np.ndarray]]]:
+    """:func:`sweep_paths` of several groups of edge sets (e.g. the levels of a refinement) in one pass.
+
+    Parameters
+    ----------
+    edge_sets : list of ndarray (N_i, E_i, 2, 2)
+    groups : list of int
+        The group (0, 1, ...) of each edge set.
+
+    Returns
+    -------
+    list of (pieces, paths)
+        One per group, as :func:`sweep_paths` returns them for its sets.
+    """
+    tr = _Tracks.of(edge_sets)
+    track_group = np.repeat(np.asarray(groups), [edges.shape[1] for edges in edge_sets])
+    A0, B0, A1, B1 = tr.A[:-1], tr.B[:-1], tr.A[1:], tr.B[1:]
     pivot, X = _crossing(A0, B0, A1, B1)  # the edge's two positions cross: it turns about X on itself
     paths_cross, Y = _crossing(B0, B1, A0, A1)
     paths_cross &= ~pivot
@@ -192,37 +213,50 @@ def sweep_paths(edge_sets: list[np.ndarray] | np.ndarray) -> tuple[np.ndarray, l
         sign_a = _orientation(0.5 * (_cross(X, A0) + _cross(A0, A1) + _cross(A1, X)), tr.scale, tr.first)
         sign_b = _orientation(0.5 * (_cross(X, B0) + _cross(B0, B1) + _cross(B1, X)), tr.scale, tr.first)
         key = (key * 3 + np.where(pivot, sign_a, 0).astype(int) + 1) * 3 + np.where(pivot, sign_b, 0).astype(int) + 1
+    key[~tr.valid] = -1  # not a step: a run of its own, skipped
     bounds = np.r_[0, np.flatnonzero(key[1:] != key[:-1]) + 1, key.size] if key.size else np.zeros(1, int)
     steps = _Steps(A0, B0, B1, A1, pivot, X, paths_cross, Y)
-    out = []
-    for start, stop in zip(bounds[:-1].tolist(), bounds[1:].tolist()):
-        p0, p1 = tr.start[start], tr.start[stop - 1] + 2  # the run's positions, contiguous in its track
-        if kind[start] == 0:
-            out.append(_ribbon(tr.A[p0:p1], tr.B[p0:p1], sign_q[start]))
+    n_groups = max(groups) + 1 if groups else 0
+    out = [[] for _ in range(n_groups)]
+    starts, stops = bounds[:-1], bounds[1:]
+    runs = tr.valid[starts] if key.size else np.zeros(0, bool)
+    run_groups = track_group[tr.track[starts[runs]]].tolist()
+    for start, stop, group in zip(starts[runs].tolist(), stops[runs].tolist(), run_groups):
+        paths = out[group]
+        if kind[start] == 0:  # the run's positions are start .. stop, contiguous in its track
+            paths.append(_ribbon(tr.A[start:stop + 1], tr.B[start:stop + 1], sign_q[start]))
         elif kind[start] == 1:
             P = np.concatenate([X[start:stop], X[stop - 1:stop]])
-            out.append(_ribbon(P, tr.A[p0:p1], sign_a[start]))
-            out.append(_ribbon(P, tr.B[p0:p1], sign_b[start]))
+            paths.append(_ribbon(P, tr.A[start:stop + 1], sign_a[start]))
+            paths.append(_ribbon(P, tr.B[start:stop + 1], sign_b[start]))
         else:  # the end points' paths cross (rare): the two triangles
-            out.extend(steps.pieces(slice(start, stop)))
-    return _check_pieces(steps, quad_area, kind), out
+            paths.extend(steps.pieces(slice(start, stop)))
+    if n_groups == 1:
+        return [(_check_pieces(steps, quad_area, kind, tr.valid, tr.scale), out[0])]
+    step_group = track_group[tr.track]
+    return [(_check_pieces(steps, quad_area, kind, tr.valid & (step_group == g), tr.scale), out[g])
+            for g in range(n_groups)]
 
 
-def _check_pieces(steps: _Steps, quad_area: np.ndarray, kind: np.ndarray) -> np.ndarray:
+def _check_pieces(steps: _Steps, quad_area: np.ndarray, kind: np.ndarray, sel: np.ndarray,
+                  scale: np.ndarray) -> np.ndarray:
     """The pieces of :func:`sweep_pieces` (unordered: they are for the union's self-check), (P, 4, 2).
 
-    Simple steps are their quadrilaterals, reoriented counter-clockwise; bow-ties their two triangles.
+    Simple steps are their quadrilaterals, reoriented counter-clockwise (degenerate ones, below
+    :data:`DEGENERATE_AREA` of their edge set's ``scale`` (K,) squared, dropped); bow-ties their two
+    triangles.  ``sel`` (K,) selects the steps.
     """
     simple = kind == 0
-    quads = np.stack([steps.A, steps.B, steps.C, steps.D], axis=1)[simple]
-    area = quad_area[simple]
-    scale = np.max(np.abs(quads)) if quads.size else 1.0
-    keep = np.abs(area) > DEGENERATE_AREA * scale * scale
-    quads, area = quads[keep], area[keep]
-    quads[area < 0] = quads[area < 0, ::-1]
-    if simple.all():
+    other = ~simple & sel
+    idx = np.flatnonzero(simple & sel & (np.abs(quad_area) > DEGENERATE_AREA * scale * scale))
+    quads = np.empty((idx.size, 4, 2))
+    for j, corner in enumerate((steps.A, steps.B, steps.C, steps.D)):
+        quads[:, j] = corner[idx]
+    clockwise = quad_area[idx] < 0
+    quads[clockwise] = quads[clockwise, ::-1]
+    if not other.any():
         return quads
-    return np.concatenate([quads, steps.pieces(~simple)])
+    return np.concatenate([quads, steps.pieces(other)])
 
 
 def sweep_pieces(edges: np.ndarray) -> np.ndarray:
@@ -243,4 +277,4 @@ def sweep_pieces(edges: np.ndarray) -> np.ndarray:
     return quad_pieces(a, b)
 
 
-__all__ = ["DEGENERATE_AREA", "quad_pieces", "sweep_paths", "sweep_pieces"]
+__all__ = ["DEGENERATE_AREA", "grouped_sweep_paths", "quad_pieces", "sweep_paths", "sweep_pieces"]

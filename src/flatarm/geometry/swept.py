@@ -49,7 +49,7 @@ import shapely
 from ..errors import FlatarmError, GeometryError
 from .union import (CLIPPER_SCALE, UNION_ENGINES, UnionCheckError, check_union, drop_slits, geometry_to_rings,  # noqa: F401
                     ring_perimeter, rings_area, rings_to_geometry, signed_area, uncovered_area, union_rings)
-from .pieces import DEGENERATE_AREA, quad_pieces, sweep_paths, sweep_pieces  # noqa: F401
+from .pieces import DEGENERATE_AREA, grouped_sweep_paths, quad_pieces, sweep_paths, sweep_pieces  # noqa: F401
 
 #: Finest grid per engine (units across the extent): int64 Clipper2 and GEOS' float snap rounding
 #: stay exact far inside these.
@@ -230,11 +230,15 @@ class _UnitUnion:
     grid: float
 
 
-def _unit_union(unit_sets, unit_first, engine: str, pieces=None) -> _UnitUnion:
-    """Unite on a grid refined until the rounding bound meets :data:`RESOLUTION_RTOL` of the area or the limit."""
-    paths = None
-    if pieces is None or engine == "clipper":
+def _unit_union(unit_sets, unit_first, engine: str, pieces=None, paths=None) -> _UnitUnion:
+    """Unite on a grid refined until the rounding bound meets :data:`RESOLUTION_RTOL` of the area or the limit.
+
+    ``pieces`` (and for ``clipper`` their ``paths``) may be given, made by :func:`_sweep` from ``unit_sets``.
+    """
+    if pieces is None or (engine == "clipper" and paths is None):
         pieces, paths = _sweep(unit_sets, engine)  # independent of the grid: made once
+    elif engine != "clipper":
+        paths = None
     grid = CLIPPER_SCALE
     while True:
         rings, area, bound = _unite(pieces, paths, unit_first, engine, grid)
@@ -256,21 +260,38 @@ def _region(edge_sets: list[np.ndarray], first: list[np.ndarray], *, engine: str
     accepted only if no region of it is left uncovered by the pieces beyond
     the rounding bound; otherwise GEOS unites them again.
     """
+    return _regions([(edge_sets, first)], engine=engine, check=check)[0]
+
+
+def _regions(groups: list[tuple[list[np.ndarray], list[np.ndarray]]], *, engine: str,
+             check: bool) -> list[SweptRegion]:
+    """:func:`_region` of several groups of edge sets and first poses (e.g. the levels of a refinement).
+
+    One frame for all (the area does not depend on it) and, for Clipper2, their pieces and ribbons made
+    in one vectorised pass; each group united and checked on its own.
+    """
     if engine not in UNION_ENGINES:
         raise FlatarmError(f"engine = {engine!r} must be one of {UNION_ENGINES}")
-    centre, extent = _frame(edge_sets + [r[None, :, None, :] for r in first])
+    centre, extent = _frame([e for sets, first in groups for e in sets + [r[None, :, None, :] for r in first]])
     if extent == 0:
-        return SweptRegion(area=0.0, rings=[], n_pieces=0, engine=engine)
-    unit_sets = [(e - centre) / extent for e in edge_sets]
-    unit_first = [(r - centre) / extent for r in first]
+        return [SweptRegion(area=0.0, rings=[], n_pieces=0, engine=engine) for _ in groups]
+    unit = [([(e - centre) / extent for e in sets], [(r - centre) / extent for r in first]) for sets, first in groups]
     used = "clipper" if engine == "auto" else engine
-    union = _unit_union(unit_sets, unit_first, used)
-    if engine == "auto" and uncovered_area(union.rings, union.paths + list(unit_first), union.grid) > 2 * union.bound:
-        union, used = _unit_union(unit_sets, unit_first, "geos", pieces=union.pieces), "geos (fallback)"
-    if check:  # on the final grid only: a coarser one may legitimately snap tiny pieces away
-        _check_region(union.pieces, unit_first, union.rings, union.area, union.grid)
-    return SweptRegion(area=union.area * extent ** 2, rings=[r * extent + centre for r in union.rings],
-                       n_pieces=len(union.pieces), rounding_error=union.bound * extent ** 2, engine=used)
+    swept = [(None, None)] * len(unit)
+    if used == "clipper":
+        swept = grouped_sweep_paths([e for sets, _ in unit for e in sets],
+                                    [g for g, (sets, _) in enumerate(unit) for _ in sets])
+    out = []
+    for (unit_sets, unit_first), (pieces, paths) in zip(unit, swept):
+        union, engine_used = _unit_union(unit_sets, unit_first, used, pieces, paths), used
+        if engine == "auto" and uncovered_area(union.rings, union.paths + list(unit_first), union.grid) > 2 * union.bound:
+            union, engine_used = _unit_union(unit_sets, unit_first, "geos", pieces=union.pieces), "geos (fallback)"
+        if check:  # on the final grid only: a coarser one may legitimately snap tiny pieces away
+            _check_region(union.pieces, unit_first, union.rings, union.area, union.grid)
+        out.append(SweptRegion(area=union.area * extent ** 2, rings=[r * extent + centre for r in union.rings],
+                               n_pieces=len(union.pieces), rounding_error=union.bound * extent ** 2,
+                               engine=engine_used))
+    return out
 
 
 def _tri_fan(ring: np.ndarray) -> np.ndarray:

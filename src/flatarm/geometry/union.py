@@ -24,6 +24,9 @@ CLIPPER_SCALE = 1e9
 #: results pairwise (measured: 24 is the fastest for paper motions, ~6x faster
 #: than one union of all pieces).
 CHUNK_PIECES = 24
+#: Ribbon paths (see :func:`flatarm.geometry.pieces.sweep_paths`) are united in chunks of this many (measured:
+#: twice as fast as 24 on a map corner whose passive link turns 15 times, the same on the paper's motions).
+CHUNK_PATHS = 8
 
 
 class UnionCheckError(GeometryError):
@@ -137,8 +140,8 @@ def union_rings(pieces: np.ndarray, extra: list[np.ndarray] = (), *, engine: str
         return geometry_to_rings(shapely.union_all(polys, grid_size=1.0 / grid))
     if engine != "clipper":
         raise FlatarmError(f"engine = {engine!r} must be one of {UNION_ENGINES}")
-    todo = list(pieces) if paths is None else paths
-    level = [_clipper(todo[i:i + CHUNK_PIECES], grid) for i in range(0, len(todo), CHUNK_PIECES)]
+    todo, chunk = (list(pieces), CHUNK_PIECES) if paths is None else (paths, CHUNK_PATHS)
+    level = [_clipper(todo[i:i + chunk], grid) for i in range(0, len(todo), chunk)]
     if len(extra):
         level.append(_clipper(list(extra), grid))
     while len(level) > 1:
@@ -188,15 +191,17 @@ def _interior_points(pieces: np.ndarray, grid: float) -> tuple[np.ndarray, np.nd
     depth is below 5 grid units are skipped: rounding to the grid may move
     their boundary by one.
     """
-    x = [pieces[:, i, 0] for i in range(4)]
-    y = [pieces[:, i, 1] for i in range(4)]
+    v = pieces.transpose(1, 2, 0).copy()  # (4, 2, P): each vertex coordinate a contiguous row, fast to combine
+    x, y = list(v[:, 0]), list(v[:, 1])
     ex = [x[(i + 1) % 4] - x[i] for i in range(4)]
     ey = [y[(i + 1) % 4] - y[i] for i in range(4)]
-    convex = np.ones(pieces.shape[0], bool)
-    for i in range(4):
+    convex = ex[0] * ey[1] - ey[0] * ex[1] >= 0
+    for i in range(1, 4):
         convex &= ex[i] * ey[(i + 1) % 4] - ey[i] * ex[(i + 1) % 4] >= 0
+    twice_area = ((x[0] * y[1] - x[1] * y[0]) + (x[1] * y[2] - x[2] * y[1]) + (x[2] * y[3] - x[3] * y[2])
+                  + (x[3] * y[0] - x[0] * y[3]))
     perimeter = np.hypot(ex[0], ey[0]) + np.hypot(ex[1], ey[1]) + np.hypot(ex[2], ey[2]) + np.hypot(ex[3], ey[3])
-    depth = 0.5 * np.abs(signed_area(pieces)) / np.maximum(perimeter, 1e-300)
+    depth = 0.25 * np.abs(twice_area) / np.maximum(perimeter, 1e-300)
     cx, cy = 0.25 * (x[0] + x[1] + x[2] + x[3]), 0.25 * (y[0] + y[1] + y[2] + y[3])
     if not convex.all():
         tri = _interior_triangles(pieces[~convex])
