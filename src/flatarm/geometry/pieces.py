@@ -242,21 +242,36 @@ def _check_pieces(steps: _Steps, quad_area: np.ndarray, kind: np.ndarray, sel: n
                   scale: np.ndarray) -> np.ndarray:
     """The pieces of :func:`sweep_pieces` (unordered: they are for the union's self-check), (P, 4, 2).
 
-    Simple steps are their quadrilaterals, reoriented counter-clockwise (degenerate ones, below
-    :data:`DEGENERATE_AREA` of their edge set's ``scale`` (K,) squared, dropped); bow-ties their two
-    triangles.  ``sel`` (K,) selects the steps.
+    Simple steps are their quadrilaterals, bow-ties their two triangles (a repeated last vertex), all
+    reoriented counter-clockwise; degenerate ones, below :data:`DEGENERATE_AREA` of their edge set's
+    ``scale`` (K,) squared, dropped.  ``sel`` (K,) selects the steps.
     """
-    simple = kind == 0
-    other = ~simple & sel
-    idx = np.flatnonzero(simple & sel & (np.abs(quad_area) > DEGENERATE_AREA * scale * scale))
-    quads = np.empty((idx.size, 4, 2))
-    for j, corner in enumerate((steps.A, steps.B, steps.C, steps.D)):
-        quads[:, j] = corner[idx]
-    clockwise = quad_area[idx] < 0
-    quads[clockwise] = quads[clockwise, ::-1]
-    if not other.any():
-        return quads
-    return np.concatenate([quads, steps.pieces(other)])
+    A, B, C, D, X, Y = steps.A, steps.B, steps.C, steps.D, steps.X, steps.Y
+    simple = np.flatnonzero((kind == 0) & sel)
+    pivot = np.flatnonzero((kind == 1) & sel)
+    cross = np.flatnonzero((kind == 2) & sel)
+    groups = [((A, B, C, D), simple)]
+    if pivot.size:
+        groups += [((A, X, D, D), pivot), ((X, B, C, C), pivot)]
+    if cross.size:
+        groups += [((A, B, Y, Y), cross), ((Y, C, D, D), cross)]
+    count = sum(idx.size for _, idx in groups)
+    layout = np.empty((4, 2, count))  # vertex-major: what the check reads (see union._interior_points)
+    offset = 0
+    for corners, idx in groups:
+        for j, corner in enumerate(corners):
+            for c in range(2):
+                layout[j, c, offset:offset + idx.size] = corner[idx, c]
+        offset += idx.size
+    x, y = layout[:, 0], layout[:, 1]
+    area = 0.5 * ((x[0] * y[1] - x[1] * y[0]) + (x[1] * y[2] - x[2] * y[1]) + (x[2] * y[3] - x[3] * y[2])
+                  + (x[3] * y[0] - x[0] * y[3]))
+    size = np.concatenate([scale[idx] for _, idx in groups]) if count else np.zeros(0)
+    keep = np.abs(area) > DEGENERATE_AREA * size * size
+    clockwise = area < 0
+    if clockwise.any():
+        layout[:, :, clockwise] = layout[::-1, :, clockwise]
+    return layout.transpose(2, 0, 1)[keep] if not keep.all() else layout.transpose(2, 0, 1)
 
 
 def sweep_pieces(edges: np.ndarray) -> np.ndarray:

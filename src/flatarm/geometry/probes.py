@@ -25,7 +25,7 @@ TIME_BLEND = 0.5
 #: Samples of a grid at least (of the first level of a refinement; the steps double at every level).
 MIN_SAMPLES = 16
 #: Probe points of a motion at first; doubled until the probe resolves the links' angles (see :class:`CurvatureProbe`).
-PROBE_POINTS = 513
+PROBE_POINTS = 257
 #: Most probe points (a motion this fast needs more samples than :data:`MAX_SAMPLES` anyway).
 PROBE_MAX = 65537
 #: Largest turn of a link between the points where the outlines' accelerations are measured (rad): their second

@@ -191,7 +191,7 @@ def _interior_points(pieces: np.ndarray, grid: float) -> tuple[np.ndarray, np.nd
     depth is below 5 grid units are skipped: rounding to the grid may move
     their boundary by one.
     """
-    v = pieces.transpose(1, 2, 0).copy()  # (4, 2, P): each vertex coordinate a contiguous row, fast to combine
+    v = np.ascontiguousarray(pieces.transpose(1, 2, 0))  # (4, 2, P): vertex coordinates as contiguous rows
     x, y = list(v[:, 0]), list(v[:, 1])
     ex = [x[(i + 1) % 4] - x[i] for i in range(4)]
     ey = [y[(i + 1) % 4] - y[i] for i in range(4)]
