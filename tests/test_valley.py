@@ -56,3 +56,21 @@ def test_the_paper_refuses_a_large_map_before_its_other_studies(tmp_path, monkey
     monkeypatch.setattr(flatarm.paper.compute, "stiffness_study", must_not_run)
     with pytest.raises(FlatarmError, match=r"^map grid = 200 natural periods x 200 motion times = 40000 points"):
         compute_paper(tmp_path, map_tf=(0.3, 1.0, 200), map_period=(0.4, 1.2, 200))
+
+
+def test_map_points_are_the_full_evaluation(paper):
+    """Issue 23: a study point evaluates two output samples and only the outputs asked for; every output is of the
+    continuous motion, so the values are the full evaluation's (1000 samples, every key), bit for bit."""
+    from flatarm.batch import OUTPUTS, Study, evaluate_point, scenario_at
+    from flatarm.evaluate import evaluate
+
+    outputs = tuple(k for k in OUTPUTS if k not in ("collision", "min_clearance_m", "intersection_area_m2"))
+    study = Study(scenario=paper, parameters={"natural_period": (0.5, 1.1), "tf": (0.4, 0.9)}, outputs=outputs)
+    for index in range(study.size):
+        got, status, message = evaluate_point(study, index)
+        assert status == 1, message
+        full = evaluate(scenario_at(paper, study.point(index)), samples=1000, rtol=study.rtol).summary()
+        for key in outputs:
+            np.testing.assert_array_equal(np.asarray(got[key], float), np.asarray(full[key], float), err_msg=key)
+    without_speed = Study(scenario=paper, parameters={"tf": (0.6,)}, outputs=("torque_cost",))
+    assert set(evaluate_point(without_speed, 0)[0]) == {"torque_cost"}

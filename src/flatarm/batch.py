@@ -231,10 +231,12 @@ def evaluate_point(study: Study, index: int) -> tuple[dict, int, str]:
         scenario = scenario_at(study.scenario, study.point(index))
         need_area = bool(set(study.outputs) & AREA_OUTPUTS)
         obstacles = (study.obstacles or scenario.obstacles) if set(study.outputs) & OBSTACLE_OUTPUTS else ()
+        # every output is of the continuous motion (its end state, figures of merit, areas), none of the output
+        # samples: two (the ends) serve, and only the outputs asked for are computed
         with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
-            summary = evaluate(scenario, samples=1000, area=need_area, rtol=study.rtol, obstacles=obstacles,
+            summary = evaluate(scenario, samples=2, area=need_area, rtol=study.rtol, obstacles=obstacles,
                                equivalent=bool({"equivalent_area_m2", "area_reduction_pct"} & set(study.outputs)),
-                               motion=study.motion, joint_torques=study.torque_spec).summary()
+                               motion=study.motion, joint_torques=study.torque_spec).summary(keys=set(study.outputs))
         return {k: summary[k] for k in study.outputs}, STATUS_OK, ""
     except Exception as exc:  # noqa: BLE001 - a failing point must never stop the others
         return {}, STATUS_FAILED, f"{type(exc).__name__}: {exc}"

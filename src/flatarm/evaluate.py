@@ -64,12 +64,14 @@ class Evaluation:
             return None
         return area_reduction_pct(self.area.area, self.equivalent_area.area)
 
-    def summary(self) -> dict:
+    def summary(self, keys=None) -> dict:
         """Plain-number summary; the keys of ``flatarm simulate --json`` and of study datasets.
 
         Keys are spelled by :mod:`flatarm.parameters`; the keys of earlier
         versions (``k3_nm_per_rad``, ``damping_c3``, ``max_abs_q3_rad``) are
-        written too, with the same values.
+        written too, with the same values.  ``keys`` (a study's outputs) may
+        name the keys wanted: ``peak_speed_rad_s`` (a refined maximum over the
+        motion) is then computed only if it is one of them.
         """
         arm, r, m = self.plan.arm, self.result, self.merit
         f = arm.natural_frequencies
@@ -90,10 +92,12 @@ class Evaluation:
             "peak_torque_nm": m.peak_torque.tolist(),
             "rms_torque_nm": m.rms_torque.tolist(),
             "energy_j": m.energy.tolist(),
-            "peak_speed_rad_s": self.peak_speed.tolist(),
+            "peak_speed_rad_s": self.peak_speed.tolist() if keys is None or "peak_speed_rad_s" in keys else None,
             key["max_abs_passive"]: float(m.max_abs_passive.max()),
             "final_passive_offset_rad": self.final_passive_offset(),
         }
+        if out["peak_speed_rad_s"] is None:
+            del out["peak_speed_rad_s"]
         if self.area is not None:
             out["swept_area_m2"] = self.area.area
             out["swept_area_rel_error"] = self.area.rel_error

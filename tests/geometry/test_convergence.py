@@ -186,3 +186,92 @@ def test_no_rtol_is_advised_when_none_helps(paper):
                                            r"helps: skip the swept area") as info:
         evaluate(paper.with_changes(tf=0.01), equivalent=False, rtol=0.1)
     assert "larger rtol" not in str(info.value)
+
+
+#: Uniform samplings of the dense references below, Richardson-extrapolated: their own error (the two samplings'
+#: difference over 3) is below 1e-7 on these motions, far below the 1e-4 tolerance.
+REFERENCE_SAMPLES = (20001, 40001)
+#: What the dense reference itself may be off by (relative): ten times its own error estimate at most.
+REFERENCE_RTOL = 1e-6
+
+
+def _smoothstep(u):
+    u = np.clip(u, 0.0, 1.0)
+    return u * u * u * (10 - 15 * u + 6 * u * u)
+
+
+def _stop_and_go_motion(seed):
+    """Random chain whose links move one after another, resting between: the motion turns in pose space (one
+    link's rotation, then another's, carrying the first along) where a link's own rotation is zero."""
+    rng = np.random.default_rng(1000 + seed)
+    n = int(rng.integers(2, 4))
+    lengths, backs = rng.uniform(0.05, 0.2, n), rng.uniform(0.0, 0.05, n)
+    k = int(rng.integers(2, 5))
+    starts = np.sort(rng.uniform(0, 0.8, (n, k)), axis=1)
+    durations, amplitudes = rng.uniform(0.05, 0.3, (n, k)), rng.uniform(-2.5, 2.5, (n, k))
+
+    def theta(t):
+        return np.sum(amplitudes * _smoothstep((np.asarray(t, float)[:, None, None] - starts) / durations), axis=2)
+
+    return lengths, backs, theta
+
+
+def _bars(lengths, backs, theta, width):
+    """Polygon outlines (bars of ``width`` around each link's segment) of a chain, per link (N, 4, 2)."""
+    def outlines(t):
+        seg = _chain(lengths, backs, theta(t))
+        d = seg[:, :, 1] - seg[:, :, 0]
+        normal = np.stack([-d[..., 1], d[..., 0]], -1) / np.linalg.norm(d, axis=-1, keepdims=True) * width / 2
+        return [np.stack([seg[:, i, 0] - normal[:, i], seg[:, i, 1] - normal[:, i], seg[:, i, 1] + normal[:, i],
+                          seg[:, i, 0] + normal[:, i]], axis=1) for i in range(seg.shape[1])]
+    return outlines
+
+
+def _richardson_reference(outlines_at):
+    """The motion on the dense uniform samplings of REFERENCE_SAMPLES over [0, 1], Richardson-extrapolated."""
+    areas = []
+    for n in REFERENCE_SAMPLES:
+        outl = outlines_at(np.linspace(0.0, 1.0, n))
+        areas.append(swept_area(links=outl, engine="clipper") if isinstance(outl, list) else
+                     swept_area(outl, engine="clipper"))
+    return areas[1] + (areas[1] - areas[0]) / 3
+
+
+@pytest.mark.parametrize("seed", [2, 24, 29, 38])
+def test_error_estimate_bounds_the_error_on_stop_and_go_motions(seed):
+    """Issue 23: sampled by rotation (and blended with time) these were 1.3 to 4.6 times outside their estimate;
+    placed by every link's chord height the estimate bounds the error."""
+    lengths, backs, theta = _stop_and_go_motion(seed)
+    outlines_at = lambda t: _chain(lengths, backs, theta(t))  # noqa: E731
+    res = converged_swept_area(outlines_at, theta, 0.0, 1.0, rtol=1e-4)
+    assert abs(res.area / _richardson_reference(outlines_at) - 1) <= res.rel_error + REFERENCE_RTOL
+
+
+@pytest.mark.parametrize("seed", [5, 20])
+def test_error_estimate_bounds_the_error_on_polygon_links(seed):
+    """Bars 3 cm wide on stop-and-go chains (their first poses united too); within 0.96 of the estimate before."""
+    lengths, backs, theta = _stop_and_go_motion(500 + seed)
+    outlines_at = _bars(lengths, backs, theta, 0.03)
+    res = converged_swept_area(outlines_at, theta, 0.0, 1.0, rtol=1e-4)
+    assert abs(res.area / _richardson_reference(outlines_at) - 1) <= res.rel_error + REFERENCE_RTOL
+
+
+def test_each_sample_time_is_evaluated_once():
+    """Issue 23: every level's grid holds the one before it; its outlines are evaluated only at its new times, all
+    links in one call, and level 0's come with level 1's (a refinement needs both)."""
+    lengths, backs, theta = _reversing_motion(3)
+    calls = []
+
+    def outlines_at(t):
+        calls.append(np.asarray(t).copy())
+        return _chain(lengths, backs, theta(t))
+
+    res = converged_swept_area(outlines_at, theta, 0.0, 1.0, rtol=1e-6)
+    levels = len(res.levels)
+    assert levels >= 3
+    probe, *grids = calls  # the probe's outlines, then one call for levels 0 and 1, one for each level after
+    assert len(grids) == levels - 1
+    for i, earlier in enumerate(grids):  # no level evaluates a time an earlier one did
+        for later in grids[i + 1:]:
+            assert np.intersect1d(earlier, later).size == 0
+    assert sum(g.size for g in grids) >= res.samples  # every sample of the finest grid was evaluated

@@ -106,13 +106,12 @@ class _NestedSampling:
         self.outlines_at, self.probe, self.angle_step = outlines_at, probe, angle_step
         n_links = probe.density.shape[1]
         self.links = [None]
-        self.placements = [probe.placement(None)]
         if chain and n_links > 1:
-            own = [probe.placement(link) for link in range(n_links)]
+            common, own = probe.totals()
             # a sample costs about as much to evaluate (all links) as one link's piece to unite and check
-            per_link = 2 * sum(self._steps(p[2]) for p in own)
-            if per_link < (1 + n_links) * self._steps(self.placements[0][2]):
-                self.links, self.placements = list(range(n_links)), own
+            if 2 * sum(self._steps(total) for total in own) < (1 + n_links) * self._steps(common):
+                self.links = list(range(n_links))
+        self.placements = [probe.placement(link) for link in self.links]
         self.cache = [(np.zeros(0), None) for _ in self.links]
         self._times, self._regions = {}, {}
 
@@ -161,6 +160,9 @@ class _NestedSampling:
         cached_t, cached = self.cache[k]
         if cached is None or not found.any():
             merged = fresh
+        elif found.all():  # a coarser level: all cached
+            pos = np.searchsorted(cached_t, t)
+            merged = [old[pos] for old in cached]
         else:
             pos = np.searchsorted(cached_t, t[found])
             merged = []

@@ -182,6 +182,15 @@ class CurvatureProbe(RotationProbe):
         flat = np.concatenate([o.reshape(-1) for o in links])
         self.extent = float(max(np.ptp(flat[0::2]), np.ptp(flat[1::2])))
 
+    def totals(self) -> tuple[float, np.ndarray]:
+        """The ``steps`` of :meth:`placement` for all links' grid, and for each link's own (L,), at once."""
+        if not self.resolved:
+            return self.placement(None)[2], np.array([self.placement(k)[2] for k in range(self.density.shape[1])])
+        dens = np.column_stack([self.density.max(axis=1), self.density])  # all links', then each link's
+        dens = dens + DENSITY_FLOOR * dens.mean(axis=0)
+        totals = np.diff(self.coarse) @ dens / math.sqrt(self.extent) if self.extent > 0 else 0.0 * dens[0]
+        return float(totals[0]), totals[1:]
+
     def placement(self, link: int | None) -> tuple[np.ndarray, np.ndarray, float]:
         """Placement measure of one link's grid (all links' if None), and its total.
 
