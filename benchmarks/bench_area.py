@@ -13,8 +13,9 @@ Run:  python benchmarks/bench_area.py [--repeat 21] [--profile]
 * reference: the same motion on 20001 and 40001 uniform samples, united by Clipper2, Richardson-extrapolated
   (its own error, the last two samplings' difference over 3, is printed too): every area's error against it.
 
-The two are timed interleaved (baseline, flatarm, baseline, ...) and the medians compared, so a load that
-changes during the run weighs on both; the load average is printed.
+The two are timed interleaved (baseline, flatarm, baseline, ...) in CPU time of this process (what other
+processes on a shared machine change least) and the medians compared, so a load that changes during the run
+weighs on both; the load average is printed.
 """
 
 from __future__ import annotations
@@ -68,9 +69,10 @@ def uniform_samples_needed(arm, motion, tf: float, converged: float) -> int:
 
 
 def timed(fn):
-    t0 = time.perf_counter()
+    """CPU time of ``fn()`` in this process (s), and its result."""
+    t0 = time.process_time()
     out = fn()
-    return time.perf_counter() - t0, out
+    return time.process_time() - t0, out
 
 
 def profile_top(fn, entries: int = 12) -> None:

@@ -275,3 +275,28 @@ def test_each_sample_time_is_evaluated_once():
         for later in grids[i + 1:]:
             assert np.intersect1d(earlier, later).size == 0
     assert sum(g.size for g in grids) >= res.samples  # every sample of the finest grid was evaluated
+
+
+#: Clipper2 against GEOS on the refinement's coarsest grid: equal to rounding (measured 8e-9 on 18 paper and map
+#: motions); the filled-hole defect (upstream #1109) reached 2e-3 only on 20-sample grids.
+CLIPPER_GEOS_RTOL = 1e-7
+
+
+@pytest.mark.parametrize("change", [dict(stiffness=1.5e-3), dict(stiffness=5.0e-3), dict(natural_period=1.2, tf=0.3)],
+                         ids=str)
+def test_clipper_agrees_with_geos_on_the_first_level(paper, change):
+    """The refinement unites with Clipper2 alone; on its first (coarsest) level GEOS finds the same area."""
+    from flatarm.dynamics import ClosedFormMotion
+    from flatarm.geometry.convergence import INITIAL_ANGLE_STEP, _NestedSampling
+    from flatarm.geometry.probes import CurvatureProbe
+    from flatarm.geometry.swept import _as_edges, _region
+    from flatarm.kinematics import link_outlines
+
+    s = paper.with_changes(**change)
+    motion = ClosedFormMotion(s.plan())
+    outlines_at = lambda t: link_outlines(s.arm, motion.q(t))  # noqa: E731
+    sampling = _NestedSampling(outlines_at, CurvatureProbe(motion.theta, outlines_at, 0.0, s.tf),
+                               INITIAL_ANGLE_STEP, True)
+    edge_sets = [_as_edges(outlines)[0] for _, outlines in sampling.outlines(0)]
+    clip, geos = (_region(edge_sets, [], engine=engine, check=True).area for engine in ("clipper", "geos"))
+    assert clip == pytest.approx(geos, rel=CLIPPER_GEOS_RTOL)

@@ -67,7 +67,8 @@ class ConvergedArea:
     samples : int
         Samples at the finest level.
     angle_step : float
-        Cap on each link's rotation per step at the finest level (rad).
+        Chord-height cap of the finest level, as the angle (rad) of a rotation of the motion's extent with
+        that chord height (see :meth:`flatarm.geometry.probes.CurvatureProbe.placement`).
     levels : list of (int, float)
         (samples, area) of every level computed.
     """
@@ -217,14 +218,16 @@ def converged_swept_area(
 ) -> ConvergedArea:
     """Swept area of a continuous motion, refined until it meets ``rtol``.
 
-    Each level samples the motion so that no link turns more than the
-    level's angle step between samples, and at every link's turning point;
-    for a serial chain (``chain=True``) link ``l`` is sampled on its own
-    grid, capped on links ``1..l``, which are all its pose depends on.  The
-    step is halved until the error estimate (the Richardson estimate, the
-    last two levels' difference over 3, the chord error being second order
-    in the step; at least the union's rounding bound) is below ``rtol``; the
-    extrapolated area is returned.
+    Each level samples the motion so that every step's chord height (the
+    most any outline point strays from its chord, ``max |p''| h^2 / 8``) is
+    about that of a rotation of the motion's extent by the level's angle
+    step, and at every link's turning point; each link may be sampled on its
+    own grid (its own outline's accelerations), or all links on one, which
+    ever costs less (``chain=False``: always one).  The step is halved until
+    the error estimate (the Richardson estimate, the last two levels'
+    difference over 3, the chord error being second order in the step; at
+    least the union's rounding bound) is below ``rtol``; the extrapolated
+    area is returned.
 
     Parameters
     ----------
@@ -239,10 +242,10 @@ def converged_swept_area(
     rtol : float
         Relative tolerance on the area (default 1e-4), in [1e-12, 0.1].
     angle_step : float, optional
-        Cap on each link's rotation per step at the first level (rad);
-        default :data:`INITIAL_ANGLE_STEP`.
+        Chord-height cap of the first level, as an angle (rad, see
+        ``ConvergedArea.angle_step``); default :data:`INITIAL_ANGLE_STEP`.
     chain : bool
-        Link ``l``'s pose depends only on ``theta_1..theta_l``.
+        Allow a grid per link (False: one grid for all links).
     engine : {'clipper', 'geos'}
         Union engine; ``clipper`` (default) for speed, see the module notes.
 

@@ -35,7 +35,9 @@ by its extent before the union (the area is invariant under translation and
 scaling), and the grid is refined for tiny motions until the rounding bound
 is negligible; :class:`SweptRegion` reports that bound.  The union engines
 live in :mod:`flatarm.geometry.union`; the converged area of a continuous
-motion in :mod:`flatarm.geometry.convergence`.
+motion in :mod:`flatarm.geometry.convergence`, where to sample it in
+:mod:`flatarm.geometry.probes`; the pieces and ribbons in
+:mod:`flatarm.geometry.pieces`.
 """
 
 from __future__ import annotations
