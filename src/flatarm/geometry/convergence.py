@@ -1,21 +1,32 @@
 """Swept area of a continuous motion, converged in its sampling, with an honest error estimate.
 
-The chord quadrilateral under-estimates what a rotating link sweeps (by
-about ``dtheta^2 / 6`` of the step's area).  :func:`converged_swept_area`
-therefore samples the motion with a cap on every link's rotation per step,
-halves the cap until two estimates agree to the tolerance, and
+The chord quadrilateral under-estimates what a moving link sweeps: between
+two samples ``h`` apart every point ``p(t)`` of a link strays from its chord
+by at most ``max |p''| h^2 / 8`` (the chord height), and so does the swept
+boundary.  :func:`converged_swept_area` therefore places samples so that
+every step's chord height is about the same (the density of samples goes
+as ``sqrt(max |p''|)`` over the link's outline points, measured on the
+motion), halves the steps until two estimates agree to the tolerance, and
 Richardson-extrapolates (the error is second order in the step).
 
-Two things keep that estimate honest:
+Three things keep that estimate honest:
 
+* the chord heights are equal across the motion, so the error is a smooth
+  function of the step whose two levels see every part of it shrink by 4:
+  a cap on the links' rotation alone leaves steps long where the links
+  nearly stop while the motion turns in pose space (rotation, then
+  translation), an error of first order there that the Richardson estimate
+  cannot see, and a kinked density whose error moves with the placement;
 * every grid holds every link's turning points (zeros of its angular
   velocity, found on the continuous motion): a link that reverses between
-  two samples sweeps beyond both, an error that does not shrink as the
-  step halves and that the Richardson estimate cannot see;
+  two samples sweeps beyond both;
 * the error reported is at least the union's rounding bound (perimeter
   times grid step), which dominates for tiny motions; and every level has
-  at least twice the samples of the one before, so two levels never
-  coincide and report a zero difference.
+  twice the steps of the one before, so two levels never coincide and
+  report a zero difference.
+
+Each level's grid holds the one before it, so only the new half of its
+times is evaluated, all links in one call.
 """
 
 from __future__ import annotations
@@ -27,27 +38,17 @@ from collections.abc import Callable
 import numpy as np
 
 from ..errors import FlatarmError
-from ..extrema import local_extrema
-from .swept import SweptRegion, _as_edges, _region, swept_region
+from .probes import MAX_SAMPLES as _MAX_SAMPLES, MIN_SAMPLES, CurvatureProbe, RotationProbe, SamplingLimitError, per_link
+from .swept import SweptRegion, _as_edges, _regions, swept_region  # noqa: F401
 
 #: Default relative tolerance of converged swept areas.
 AREA_RTOL = 1e-4
-#: First cap on each link's rotation per step (rad) of the refinement.
-INITIAL_ANGLE_STEP = 0.06
+#: First cap on each step's chord height, as the angle (rad) of a rotation of the motion's extent with that height.
+INITIAL_ANGLE_STEP = 0.03
 #: Hard cap on samples in the refinement (per halving level).
-MAX_SAMPLES = 200_000
-#: Weight of time against rotation in placing samples (see :meth:`RotationProbe.grid`).
-TIME_BLEND = 0.5
-#: Samples of the first level at least (doubled at every halving of the step).
-MIN_SAMPLES = 16
-
-
+MAX_SAMPLES = _MAX_SAMPLES
 #: Loosest relative tolerance of a swept area; :func:`converged_swept_area` refuses a larger one.
 MAX_RTOL = 0.1
-
-
-class SamplingLimitError(FlatarmError):
-    """A grid would need more than :data:`MAX_SAMPLES` samples: the links turn too far for the angle step."""
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
@@ -66,7 +67,8 @@ class ConvergedArea:
     samples : int
         Samples at the finest level.
     angle_step : float
-        Cap on each link's rotation per step at the finest level (rad).
+        Chord-height cap of the finest level, as the angle (rad) of a rotation of the motion's extent with
+        that chord height (see :meth:`flatarm.geometry.probes.CurvatureProbe.placement`).
     levels : list of (int, float)
         (samples, area) of every level computed.
     """
@@ -79,78 +81,126 @@ class ConvergedArea:
     levels: list
 
 
-class RotationProbe:
-    """Cumulative link rotation of a continuous motion, measured once on a fine probe grid.
+class _NestedSampling:
+    """The grids of every level of a refinement, each link's outlines evaluated once per sample time.
 
-    Placing samples equally spaced in the cumulative rotation keeps every
-    link's turn per step near a given cap; :meth:`grid` does that for the
-    links a link's pose depends on (links ``1..l`` of a serial chain), and
-    adds every link's turning points.
+    A grid family ("track": one link's, or all links' when not a chain)
+    places ``steps * 2**level`` steps equally spaced in its placement measure
+    (:meth:`CurvatureProbe.placement`), plus every turning point: each
+    level's grid holds the one before it, so only the new half of the times
+    is evaluated (all tracks in one ``outlines_at`` call).  Correctness never
+    depends on that: times are matched exactly, anything not cached is
+    evaluated.
 
     Parameters
     ----------
-    theta : callable
-        ``theta(t) -> (N, n)`` absolute link angles (rad).
-    t0, t1 : float
-        Time span (s).
-    probe : int
-        Points of the probe grid.
-
-    Attributes
-    ----------
-    turning : ndarray (K,)
-        Times where some link reverses (its angular velocity changes sign) (s).
+    outlines_at : callable
+        As :func:`converged_swept_area`.
+    probe : CurvatureProbe
+    angle_step : float
+        Chord-height cap at level 0, as an angle (rad): see :meth:`CurvatureProbe.placement`.
+    chain : bool
+        One track per link (its density its own outline's); else one track for all links.
     """
 
-    def __init__(self, theta: Callable[[np.ndarray], np.ndarray], t0: float, t1: float, *, probe: int = 4001):
-        self.t = np.linspace(t0, t1, probe)
-        angles = np.atleast_2d(theta(self.t)).reshape(probe, -1)
-        self.turn = np.abs(np.diff(angles, axis=0))  # (P-1, n)
-        times, _, _ = local_extrema(lambda tt: np.atleast_2d(theta(tt)).reshape(tt.size, -1), self.t, angles)
-        self.turning = np.unique(np.clip(times, t0, t1))
+    def __init__(self, outlines_at, probe: CurvatureProbe, angle_step: float, chain: bool):
+        self.outlines_at, self.probe, self.angle_step = outlines_at, probe, angle_step
+        n_links = probe.density.shape[1]
+        self.links = [None]
+        if chain and n_links > 1:
+            common, own = probe.totals()
+            # a sample costs about as much to evaluate (all links) as one link's piece to unite and check
+            if 2 * sum(self._steps(total) for total in own) < (1 + n_links) * self._steps(common):
+                self.links = list(range(n_links))
+        self.placements = [probe.placement(link) for link in self.links]
+        self.cache = [(np.zeros(0), None) for _ in self.links]
+        self._times, self._regions = {}, {}
 
-    def grid(self, angle_step: float, links: int | None = None, *, min_samples: int = MIN_SAMPLES) -> np.ndarray:
-        """Times such that links ``1..links`` (all if None) turn at most about ``angle_step`` per step.
+    def _steps(self, total: float, level: int = 0) -> int:
+        """Steps of a track whose placement total is ``total`` at ``level``."""
+        return max(MIN_SAMPLES - 1, int(math.ceil(total / self.angle_step))) * 2 ** level
 
-        Every link's turning points are among the times.
+    def times(self, track: int, level: int) -> np.ndarray:
+        """Sample times (sorted) of one track at one level (s); raises :class:`SamplingLimitError`."""
+        if (track, level) not in self._times:
+            times, s, total = self.placements[track]
+            steps = self._steps(total, level)
+            if steps + 1 > MAX_SAMPLES:
+                link = self.links[track]
+                rotation = self.probe.rotation(None if link is None else link + 1)
+                raise SamplingLimitError(f"the links turn {rotation:.3g} rad ({rotation / (2 * math.pi):.3g} "
+                                         f"turns), which needs {steps + 1} samples per link for an angle step of "
+                                         f"{self.angle_step / 2 ** level:.3g} rad, more than {MAX_SAMPLES}")
+            self._times[track, level] = self.probe.with_turning(np.interp(np.arange(steps + 1) / steps, s, times))
+        return self._times[track, level]
+
+    def outlines(self, level: int) -> list[tuple[np.ndarray, list[np.ndarray]]]:
+        """(times, per-link outlines) of every track at ``level``, evaluating (in one call) only what is not cached."""
+        grids = [self.times(k, level) for k in range(len(self.links))]
+        found = []
+        for (cached_t, _), t in zip(self.cache, grids):
+            pos = np.minimum(np.searchsorted(cached_t, t), max(cached_t.size - 1, 0))
+            found.append((cached_t[pos] == t) if cached_t.size else np.zeros(t.size, bool))
+        new_t = np.concatenate([t[~f] for t, f in zip(grids, found)])
+        new = per_link(self.outlines_at(new_t)) if new_t.size else []
+        out, offset = [], 0
+        for k, (t, f) in enumerate(zip(grids, found)):
+            count = t.size - int(f.sum())
+            fresh = [o[offset:offset + count] for o in new] if count else None
+            offset += count
+            if fresh is not None and self.links[k] is not None:
+                fresh = [fresh[self.links[k]]]
+            out.append((t, self._merge(k, t, f, fresh)))
+        return out
+
+    def _merge(self, k: int, t: np.ndarray, found: np.ndarray, fresh) -> list[np.ndarray]:
+        """Outlines of track ``k`` at times ``t``: the cached ones where ``found``, ``fresh`` elsewhere.
+
+        The larger of the cached and the new grid stays cached (a finer level holds the coarser).
         """
-        ds = np.max(self.turn[:, :links], axis=1)
-        total = float(ds.sum())
-        s = np.concatenate([[0.0], np.cumsum(ds)])
-        # blend with time: the time step then halves with the angle step too, which a rotation cap alone
-        # misses where the links nearly stop and the motion turns in pose space (rotation, then translation)
-        s = s / max(s[-1], 1e-300) + TIME_BLEND * np.linspace(0.0, 1.0, s.size)
-        n = max(min_samples, int(math.ceil((1 + TIME_BLEND) * total / angle_step)) + 1)
-        if n > MAX_SAMPLES:
-            raise SamplingLimitError(f"the links turn {total:.3g} rad ({total / (2 * math.pi):.3g} turns), which "
-                                     f"needs {n} samples per link for an angle step of {angle_step:.3g} rad, more "
-                                     f"than {MAX_SAMPLES}")
-        times = np.interp(np.linspace(s[0], s[-1], n), s, self.t)
-        if self.turning.size == 0:
-            return times
-        merged = np.union1d(times, self.turning)
-        span = self.t[-1] - self.t[0]
-        keep = np.r_[True, np.diff(merged) > 1e-12 * span]  # a turning point on a sample: keep one
-        return merged[keep]
+        cached_t, cached = self.cache[k]
+        if cached is None or not found.any():
+            merged = fresh
+        elif found.all():  # a coarser level: all cached
+            pos = np.searchsorted(cached_t, t)
+            merged = [old[pos] for old in cached]
+        else:
+            pos = np.searchsorted(cached_t, t[found])
+            merged = []
+            for j, old in enumerate(cached):
+                arr = np.empty((t.size,) + old.shape[1:])
+                arr[found] = old[pos]
+                if fresh is not None:
+                    arr[~found] = fresh[j]
+                merged.append(arr)
+        if t.size > cached_t.size:
+            self.cache[k] = (t, merged)
+        return merged
 
+    def region(self, level: int, check: bool, engine: str) -> tuple[SweptRegion, int]:
+        """Swept region at ``level`` and its largest grid's sample count.
 
-def _per_link_region(outlines_at, probe: RotationProbe, step: float, chain: bool, check: bool,
-                     engine: str, min_samples: int) -> tuple[SweptRegion, int]:
-    """Swept region with each link sampled on its own grid (capped on the links it hangs from)."""
-    if not chain:
-        grid = probe.grid(step, min_samples=min_samples)
-        outl = outlines_at(grid)
-        return swept_region(links=outl if isinstance(outl, list) else None,
-                            segments=None if isinstance(outl, list) else outl, check=check, engine=engine), grid.size
-    n_links = probe.turn.shape[1]
-    grids = [probe.grid(step, link + 1, min_samples=min_samples) for link in range(n_links)]
-    edge_sets, first = [], []
-    for link, t in enumerate(grids):
-        outl = outlines_at(t)
-        edges, f = _as_edges([outl[link] if isinstance(outl, list) else outl[:, link]])
-        edge_sets.append(edges)
-        first += f
-    return _region(edge_sets, first, engine=engine, check=check), max(g.size for g in grids)
+        Level 0 is computed with level 1 (every refinement needs both): the finer level's outlines in one
+        call, the coarser's taken from them, both sweeps in one vectorised pass.
+        """
+        if level in self._regions:
+            return self._regions.pop(level)
+        levels = [level]
+        if level == 0:
+            try:
+                [self.times(k, 1) for k in range(len(self.links))]
+                levels = [1, 0]
+            except SamplingLimitError:  # level 0 alone may still fit
+                pass
+        groups, sizes = [], []
+        for lv in levels:  # finest first: the coarser level's outlines are then all cached
+            tracks = self.outlines(lv)
+            edges = [_as_edges(outl) for _, outl in tracks]
+            groups.append(([e for e, _ in edges], [r for _, f in edges for r in f]))
+            sizes.append(max(t.size for t, _ in tracks))
+        for lv, region, size in zip(levels, _regions(groups, engine=engine, check=check), sizes):
+            self._regions[lv] = (region, size)
+        return self._regions.pop(level)
 
 
 def converged_swept_area(
@@ -168,14 +218,16 @@ def converged_swept_area(
 ) -> ConvergedArea:
     """Swept area of a continuous motion, refined until it meets ``rtol``.
 
-    Each level samples the motion so that no link turns more than the
-    level's angle step between samples, and at every link's turning point;
-    for a serial chain (``chain=True``) link ``l`` is sampled on its own
-    grid, capped on links ``1..l``, which are all its pose depends on.  The
-    step is halved until the error estimate (the Richardson estimate, the
-    last two levels' difference over 3, the chord error being second order
-    in the step; at least the union's rounding bound) is below ``rtol``; the
-    extrapolated area is returned.
+    Each level samples the motion so that every step's chord height (the
+    most any outline point strays from its chord, ``max |p''| h^2 / 8``) is
+    about that of a rotation of the motion's extent by the level's angle
+    step, and at every link's turning point; each link may be sampled on its
+    own grid (its own outline's accelerations), or all links on one, which
+    ever costs less (``chain=False``: always one).  The step is halved until
+    the error estimate (the Richardson estimate, the last two levels'
+    difference over 3, the chord error being second order in the step; at
+    least the union's rounding bound) is below ``rtol``; the extrapolated
+    area is returned.
 
     Parameters
     ----------
@@ -190,10 +242,10 @@ def converged_swept_area(
     rtol : float
         Relative tolerance on the area (default 1e-4), in [1e-12, 0.1].
     angle_step : float, optional
-        Cap on each link's rotation per step at the first level (rad);
-        default :data:`INITIAL_ANGLE_STEP`.
+        Chord-height cap of the first level, as an angle (rad, see
+        ``ConvergedArea.angle_step``); default :data:`INITIAL_ANGLE_STEP`.
     chain : bool
-        Link ``l``'s pose depends only on ``theta_1..theta_l``.
+        Allow a grid per link (False: one grid for all links).
     engine : {'clipper', 'geos'}
         Union engine; ``clipper`` (default) for speed, see the module notes.
 
@@ -218,14 +270,14 @@ def converged_swept_area(
                            "swept area)")
     if not (math.isfinite(t0) and math.isfinite(t1) and t1 > t0):
         raise FlatarmError(f"the time span [{t0!r}, {t1!r}] must be finite with t1 > t0 (s)")
-    probe = RotationProbe(theta, t0, t1)
+    probe = CurvatureProbe(theta, outlines_at, t0, t1)
     levels, prev = [], None
     step = float(INITIAL_ANGLE_STEP if angle_step is None else angle_step)
+    sampling = _NestedSampling(outlines_at, probe, step, chain)
     err = math.inf  # the error estimate of the last level; none before two levels
     for level in range(max_levels):
         try:
-            region, samples = _per_link_region(outlines_at, probe, step, chain, check, engine,
-                                               MIN_SAMPLES * 2 ** level)
+            region, samples = sampling.region(level, check, engine)
         except SamplingLimitError as exc:
             raise FlatarmError(f"swept area at rtol = {rtol:g}: {exc}; {_advice(err)}") from None
         levels.append((samples, region.area))
