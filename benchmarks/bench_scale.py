@@ -175,7 +175,8 @@ def run_child(points: int, kind: str, workers: int, chunk_size: int, n_sample: i
     serial_cpu = (before[1] + after[1]) / 2
     steady = window.summary()
     return dict(
-        kind=kind, points=points, workers=workers, scheduler=scheduler or "processes", chunk_size=chunk_size, sample=n_sample,
+        kind=kind, points=points, workers=workers, scheduler=scheduler or "processes", chunk_size=chunk_size,
+        sample=n_sample,
         ok=int((ds["status"].values == 1).sum()),
         serial_ms=serial_wall * 1e3, serial_ms_before=before[0] * 1e3, serial_ms_after=after[0] * 1e3,
         serial_cpu_ms=serial_cpu * 1e3,
@@ -263,11 +264,13 @@ def row(r: dict) -> str:
     return (f"| {r['kind']} | {r['scheduler']} | {r['points']:.0e} | {r['serial_ms']:.2f} ({r['serial_cpu_ms']:.2f}) "
             f"| {r['cluster_ms_x_cores']:.2f} | {r['overhead_wall']:+.1%} | {r['overhead_cpu']:+.1%} "
             f"| {r['workers_compute_ms_per_point']:.2f} + {r['workers_other_us_per_point']:.0f} us "
-            f"| {r['client_cpu_us_per_point']:.0f} | {r['points_per_s_per_core']:.1f} | {r['wall_s']:.0f} ({r['fixed_s']:.1f}) "
+            f"| {r['client_cpu_us_per_point']:.0f} | {r['points_per_s_per_core']:.1f} "
+            f"| {r['wall_s']:.0f} ({r['fixed_s']:.1f}) "
             f"| {r['peak_rss_mib']:.0f} | {r['max_abs_difference']:.0e} | {r['load_before'][0]:.2f} |")
 
 
-HEADER = ("| output | executor | points | serial ms/pt (CPU) | cluster ms/pt x cores | overhead (wall) | overhead (CPU) "
+HEADER = ("| output | executor | points | serial ms/pt (CPU) | cluster ms/pt x cores | overhead (wall) "
+          "| overhead (CPU) "
           "| workers CPU/pt: compute + other | client CPU us/pt | pts/s/core | wall s (fixed) | client peak RSS MiB "
           "| max abs diff | load |\n" + "| --- " * 14 + "|")
 

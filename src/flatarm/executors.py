@@ -39,13 +39,11 @@ MIN_TASKS_PER_SLOT = 4
 #: second).  Together 5 % of a core per worker and 3 % in the client, for a dashboard a study does not start (issue 23,
 #: BENCHMARKS.md); docs/studies.rst gives the same settings for ``dask worker`` on a cluster.
 LOCAL_DASK_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
-                     "distributed.admin.system-monitor.interval": "2s",
-                     "distributed.worker.memory.monitor-interval": "1s",
-                     "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+                     "distributed.admin.system-monitor.interval": "2s", "distributed.worker.memory.monitor-interval":
+                     "1s", "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
 #: How often a Dask run counts the cluster's worker threads again (s).
 WINDOW_REFRESH_S = 5.0
-#: The end of an iterator of chunks.
-_DONE = object()
+_DONE = object()  # the end of an iterator of chunks
 
 
 class WorkerLostError(FlatarmError):
