@@ -357,6 +357,9 @@ def main() -> None:
               f"kill, {kr['kept_after_kill']} kept after it, orphans {kr['orphans']}, resume {kr['resume_s']:.1f} s "
               f"(exit {kr['resume_rc']}), equal to the uninterrupted run: {kr['equal_to_uninterrupted']}")
     print(f"uptime after: {os.getloadavg()}")
+    import shutil
+
+    shutil.rmtree(folder, ignore_errors=True)
     if args.json:
         args.json.write_text(json.dumps(results, indent=1))
 
