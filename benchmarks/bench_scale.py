@@ -161,7 +161,7 @@ def run_child(points: int, kind: str, workers: int, chunk_size: int, n_sample: i
 
     outputs = CHEAP if kind == "cheap" else AREA
     study = make_study(points, outputs, chunk_size, f"{kind}-{points}")
-    sample = np.random.default_rng(0).choice(study.size, n_sample, replace=False)
+    sample = np.random.default_rng(0).choice(study.size, min(n_sample, study.size), replace=False)
     serial_cost(study, sample[:5])  # imports and caches warm
     before = serial_cost(study, sample)
     sampler = Sampler()
