@@ -68,7 +68,8 @@ def test_every_check_point_is_inside_its_piece():
     pieces[1::5, 3] = pieces[1::5, 2]  # triangles stored with a repeated vertex
     pieces = pieces[signed_area(pieces) > 0]  # a triangle spanning more than a half turn about the centre is not CCW
     assert len(pieces) > 250
-    x, y = _interior_points(pieces, grid=1e9)
+    x, y, total = _interior_points(pieces, grid=1e9)
     assert x.size == len(pieces)
+    assert total == pytest.approx(shapely.area(shapely.polygons(pieces)).sum(), rel=1e-12)
     assert all(shapely.contains_xy(shapely.Polygon(p), px, py) for p, px, py in zip(pieces, x, y))
     np.testing.assert_allclose(signed_area(pieces), shapely.area(shapely.polygons(pieces)), rtol=1e-12)

@@ -159,16 +159,17 @@ class CurvatureProbe(RotationProbe):
         points = PROBE_POINTS
         while True:
             t = np.linspace(t0, t1, points)
-            angles = np.atleast_2d(theta(t)).reshape(points, -1)
-            self.turn = np.abs(np.diff(angles, axis=0))
-            turn = float(np.max(self.turn, initial=0.0))
-            sag = float(np.max(np.abs(np.diff(angles, 2, axis=0)), initial=0.0))
+            angles = np.ascontiguousarray(np.atleast_2d(theta(t)).reshape(points, -1).T)  # (n, P): rows are fast
+            steps = angles[:, 1:] - angles[:, :-1]
+            self.turn = np.abs(steps).T  # (P - 1, n)
+            turn = float(self.turn.max(initial=0.0))
+            sag = float(np.abs(steps[:, 1:] - steps[:, :-1]).max(initial=0.0))
             need = max(turn / PROBE_TURN, math.sqrt(sag / PROBE_ANGLE_SAG))  # the sag goes as the step squared
             if not need > 1.0 or points >= PROBE_MAX:  # a NaN stops too: the outlines refuse it
                 break
             points = min(PROBE_MAX, (points - 1) * 2 ** math.ceil(math.log2(need)) + 1)
         self.t = t
-        self.turning = np.unique(np.clip(_vertex_times(t, angles), t0, t1))
+        self.turning = np.unique(np.clip(_vertex_times(t, angles, steps), t0, t1))
         #: The probe resolves the motion; if not, samples are placed by rotation (:meth:`RotationProbe.measure`).
         self.resolved = not need > 1.0
         stride = CURVATURE_STRIDE
@@ -213,21 +214,21 @@ class CurvatureProbe(RotationProbe):
         return self.coarse, np.concatenate([[0.0], np.cumsum(ds)]) / total, total / math.sqrt(self.extent)
 
 
-def _vertex_times(t: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """Times (K,) of the interior extrema of every column of ``angles`` (P, n) sampled at ``t``.
+def _vertex_times(t: np.ndarray, angles: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """Times (K,) of the interior extrema of every row of ``angles`` (n, P) sampled at ``t``.
 
-    Each sign change of a column's steps is refined to the vertex of the
-    parabola through its three probe points, within O(h^3) of the extremum
-    (h the probe step) when the probe resolves the motion (see
-    :class:`CurvatureProbe`), as :func:`flatarm.extrema.local_extrema` does
-    before it checks the vertex on the function: a sample there is what the
-    grids need, and any time near the extremum serves.
+    ``steps`` (n, P - 1) are the rows' differences.  Each sign change of a
+    row's steps is refined to the vertex of the parabola through its three
+    probe points, within O(h^3) of the extremum (h the probe step) when the
+    probe resolves the motion (see :class:`CurvatureProbe`), as
+    :func:`flatarm.extrema.local_extrema` does before it checks the vertex on
+    the function: a sample there is what the grids need, and any time near
+    the extremum serves.
     """
-    d = np.diff(angles, axis=0)
-    scale = np.max(np.abs(d), axis=0, initial=0.0)
-    d = np.where(np.abs(d) > NOISE_FRACTION * scale, d, 0.0)
-    idx, cols = np.nonzero(d[:-1] * d[1:] < 0)
-    y0, y1, y2 = angles[idx, cols], angles[idx + 1, cols], angles[idx + 2, cols]
+    scale = np.abs(steps).max(axis=1, initial=0.0)[:, None]
+    d = np.where(np.abs(steps) > NOISE_FRACTION * scale, steps, 0.0)
+    rows, idx = np.nonzero(d[:, :-1] * d[:, 1:] < 0)
+    y0, y1, y2 = angles[rows, idx], angles[rows, idx + 1], angles[rows, idx + 2]
     curvature = y0 - 2 * y1 + y2
     with np.errstate(divide="ignore", invalid="ignore"):
         shift = np.where(curvature != 0, 0.5 * (y0 - y2) / curvature, 0.0)

@@ -180,8 +180,9 @@ def _interior_triangles(pieces: np.ndarray) -> np.ndarray:
     return np.where(diag02[:, None, None], first, second)
 
 
-def _interior_points(pieces: np.ndarray, grid: float) -> tuple[np.ndarray, np.ndarray]:
-    """A point strictly inside each simple CCW piece that is thicker than a few grid units; x and y (Q,).
+def _interior_points(pieces: np.ndarray, grid: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """A point strictly inside each simple CCW piece that is thicker than a few grid units, x and y (Q,), and the
+    pieces' total area.
 
     A convex piece (all its turns left; a triangle stored with a repeated
     vertex is one) has its vertex mean inside, at least a quarter of
@@ -210,7 +211,7 @@ def _interior_points(pieces: np.ndarray, grid: float) -> tuple[np.ndarray, np.nd
         cx[~convex], cy[~convex] = centre[:, 0], centre[:, 1]
         depth[~convex] = 2.0 / 3.0 * np.abs(signed_area(tri)) / np.maximum(perim, 1e-300)
     thick = depth > 5.0 / grid
-    return cx[thick], cy[thick]
+    return cx[thick], cy[thick], 0.5 * float(np.abs(twice_area).sum())
 
 
 def check_union(pieces: np.ndarray, rings: list[np.ndarray], area: float, grid: float = CLIPPER_SCALE) -> None:
@@ -220,7 +221,7 @@ def check_union(pieces: np.ndarray, rings: list[np.ndarray], area: float, grid: 
     that an interior point of every piece lies inside the union (parity of
     the result rings).  Slivers thinner than a few grid units are skipped.
     """
-    total = float(np.abs(signed_area(pieces)).sum())
+    cx, cy, total = _interior_points(np.asarray(pieces, dtype=float).reshape(-1, 4, 2), grid)
     # rounding to the integer grid moves the boundary by at most one grid unit
     perimeter = sum(ring_perimeter(r) for r in rings)
     if area > total + 2 * perimeter / grid:
@@ -229,7 +230,6 @@ def check_union(pieces: np.ndarray, rings: list[np.ndarray], area: float, grid: 
         if total > 0:
             raise UnionCheckError("union is empty but the pieces are not")
         return
-    cx, cy = _interior_points(pieces, grid)
     parity = np.zeros(cx.shape, dtype=int)
     for r in rings:
         parity += shapely.contains_xy(shapely.Polygon(r), cx, cy)
