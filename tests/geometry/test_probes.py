@@ -48,7 +48,7 @@ def test_a_motion_too_fast_to_resolve_is_placed_by_rotation():
     outlines, theta = _spinning_rod(1e6)
     probe = CurvatureProbe(theta, outlines, 0.0, 1.0)
     assert not probe.resolved
-    times, s, total = probe.placement(0)
+    total = probe.placement(0)[2]
     assert total == pytest.approx(1.5 * probe.rotation(1), rel=1e-12)  # rotation blended with time, as RotationProbe
 
 

@@ -53,7 +53,7 @@ class _Steps:
     Y: np.ndarray
 
     @classmethod
-    def of(cls, a: np.ndarray, b: np.ndarray) -> "_Steps":
+    def of(cls, a: np.ndarray, b: np.ndarray) -> _Steps:
         A, B, C, D = a[:, 0], a[:, 1], b[:, 1], b[:, 0]
         pivot, X = _crossing(A, B, D, C)
         paths_cross, Y = _crossing(B, C, A, D)
@@ -133,7 +133,7 @@ class _Tracks:
     scale: np.ndarray  # (M - 1,) largest coordinate of the step's edge set
 
     @classmethod
-    def of(cls, edge_sets: list[np.ndarray]) -> "_Tracks":
+    def of(cls, edge_sets: list[np.ndarray]) -> _Tracks:
         starts, ends, sizes, scales = [], [], [], []
         for edges in edge_sets:
             n, e = edges.shape[:2]

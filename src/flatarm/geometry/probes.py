@@ -250,5 +250,5 @@ def per_link(outlines) -> list[np.ndarray]:
     return [seg[:, link] for link in range(seg.shape[1])]
 
 
-__all__ = ["CurvatureProbe", "MAX_SAMPLES", "MIN_SAMPLES", "RotationProbe", "SamplingLimitError", "TIME_BLEND",
+__all__ = ["MAX_SAMPLES", "MIN_SAMPLES", "TIME_BLEND", "CurvatureProbe", "RotationProbe", "SamplingLimitError",
            "per_link"]
