@@ -200,7 +200,7 @@ def _sweep(edge_sets, engine: str) -> tuple[np.ndarray, list | None]:
 
 
 def _unite(pieces, paths, first, engine: str, grid: float):
-    """Union rings, area and rounding bound of sweep pieces in unit coordinates, on one grid."""
+    """Union rings, area, rounding bound and perimeter of sweep pieces in unit coordinates, on one grid."""
     rings = [np.asarray(r) for r in union_rings(pieces, first, engine=engine, paths=paths, grid=grid)]
     areas = [float(signed_area(r)) for r in rings]
     area = float(sum(areas))
@@ -210,13 +210,13 @@ def _unite(pieces, paths, first, engine: str, grid: float):
     bound = 2.0 * perimeter / grid
     if area == 0 and len(pieces):  # everything snapped away: the pieces' own area is what may be lost
         bound = max(bound, float(np.abs(signed_area(pieces)).sum()))
-    return rings, area, bound
+    return rings, area, bound, perimeter
 
 
-def _check_region(pieces, first, rings, area: float, grid: float) -> None:
+def _check_region(pieces, first, rings, area: float, grid: float, perimeter: float) -> None:
     """:func:`check_union` on the sweep pieces and the triangulated first poses of polygon links."""
     all_pieces = pieces if not first else np.concatenate([pieces] + [_tri_fan(r) for r in first])
-    check_union(all_pieces, rings, area, grid)
+    check_union(all_pieces, rings, area, grid, perimeter=perimeter)
 
 
 @dataclass(frozen=True, eq=False)
@@ -230,6 +230,7 @@ class _UnitUnion:
     area: float
     bound: float
     grid: float
+    perimeter: float
 
 
 def _unit_union(unit_sets, unit_first, engine: str, pieces=None, paths=None) -> _UnitUnion:
@@ -243,7 +244,7 @@ def _unit_union(unit_sets, unit_first, engine: str, pieces=None, paths=None) -> 
         paths = None
     grid = CLIPPER_SCALE
     while True:
-        rings, area, bound = _unite(pieces, paths, unit_first, engine, grid)
+        rings, area, bound, perimeter = _unite(pieces, paths, unit_first, engine, grid)
         if bound <= RESOLUTION_RTOL * area or grid >= GRID_MAX[engine]:
             break
         need = grid * bound / (RESOLUTION_RTOL * area) if area > 0 else GRID_MAX[engine]
@@ -251,7 +252,7 @@ def _unit_union(unit_sets, unit_first, engine: str, pieces=None, paths=None) -> 
     if area == 0 and len(pieces):
         raise GeometryError(f"the swept pieces are too small to resolve: the union resolves 1/{GRID_MAX[engine]:g} "
                             "of the motion's span")
-    return _UnitUnion(pieces, paths, unit_first, rings, area, bound, grid)
+    return _UnitUnion(pieces, paths, unit_first, rings, area, bound, grid, perimeter)
 
 
 def _region(edge_sets: list[np.ndarray], first: list[np.ndarray], *, engine: str, check: bool) -> SweptRegion:
@@ -289,7 +290,7 @@ def _regions(groups: list[tuple[list[np.ndarray], list[np.ndarray]]], *, engine:
         if engine == "auto" and uncovered_area(union.rings, union.paths + list(unit_first), union.grid) > 2 * union.bound:
             union, engine_used = _unit_union(unit_sets, unit_first, "geos", pieces=union.pieces), "geos (fallback)"
         if check:  # on the final grid only: a coarser one may legitimately snap tiny pieces away
-            _check_region(union.pieces, unit_first, union.rings, union.area, union.grid)
+            _check_region(union.pieces, unit_first, union.rings, union.area, union.grid, union.perimeter)
         out.append(SweptRegion(area=union.area * extent ** 2, rings=[r * extent + centre for r in union.rings],
                                n_pieces=len(union.pieces), rounding_error=union.bound * extent ** 2,
                                engine=engine_used))

@@ -214,16 +214,18 @@ def _interior_points(pieces: np.ndarray, grid: float) -> tuple[np.ndarray, np.nd
     return cx[thick], cy[thick], 0.5 * float(np.abs(twice_area).sum())
 
 
-def check_union(pieces: np.ndarray, rings: list[np.ndarray], area: float, grid: float = CLIPPER_SCALE) -> None:
+def check_union(pieces: np.ndarray, rings: list[np.ndarray], area: float, grid: float = CLIPPER_SCALE, *,
+                perimeter: float | None = None) -> None:
     """Raise :class:`UnionCheckError` unless the union is consistent with its pieces.
 
     Checks that the union's area does not exceed the pieces' total area, and
     that an interior point of every piece lies inside the union (parity of
     the result rings).  Slivers thinner than a few grid units are skipped.
+    ``perimeter``: the rings' length, if known.
     """
     cx, cy, total = _interior_points(np.asarray(pieces, dtype=float).reshape(-1, 4, 2), grid)
     # rounding to the integer grid moves the boundary by at most one grid unit
-    perimeter = sum(ring_perimeter(r) for r in rings)
+    perimeter = sum(ring_perimeter(r) for r in rings) if perimeter is None else perimeter
     if area > total + 2 * perimeter / grid:
         raise UnionCheckError(f"union area {area:.12g} m^2 exceeds the pieces' total {total:.12g} m^2")
     if not rings or len(pieces) == 0:
