@@ -22,8 +22,9 @@ work would warm the server up). Then, in a browser context with an empty cache:
   the latencies.
 
 ``--baseline REF`` also runs the server of the git commit REF (its ``src/flatarm``, extracted to a temporary
-folder), alternating with this tree's round by round, so both are timed on the same machine load.  Reports
-medians and p95 over all rounds, with the load average.
+folder) beside this tree's, each on its own port and page: the first paints one after the other (who goes
+first alternates round by round), the redraws interleaved change by change, so both are timed on the same
+machine load.  Reports medians and p95 over all rounds, with the load average.
 """
 
 from __future__ import annotations
@@ -84,6 +85,8 @@ FIRST_PAINT = """(() => {
   requestAnimationFrame(tick);
 })();"""
 
+#: Stiffness values typed (N m/rad): jumps across the slider, the most violent motion (1.5e-3) among them.
+TYPED = np.linspace(1.5e-3, 5e-3, 5)
 #: The numbers' text differs from ``before``: polled in the page every animation frame.
 CHANGED = "([el, before]) => (el.shadowRoot || el).textContent !== before"
 
@@ -144,61 +147,72 @@ def _cpu_ms(pid: int) -> float:
         return (times.user + times.system) * 1e3
 
 
-def _run(page, act, changes: int, server_pid: int) -> tuple[np.ndarray, ...]:
-    """Apply ``act(i)`` ``changes`` times, each waiting for the numbers to change.
+class _Changes:
+    """Stiffness changes on one page, each waited for, timed in the page and from Playwright.
 
-    Returns the in-page latencies (ms), those seen from Playwright (ms), and per change the server's CPU time (ms):
-    its share of the critical path, which the machine's load inflates far less than the latencies.
+    Also the server's CPU time per change: its share of the critical path, which the machine's load inflates far
+    less than the latencies.
     """
-    area = page.locator(".flatarm-area")
-    area.evaluate(MARKS)
-    element = area.element_handle()
-    outside, server_cpu = [], []
-    for i in range(changes):
-        cpu0 = _cpu_ms(server_pid)
-        before = area.evaluate("e => (e.shadowRoot || e).textContent")
+
+    def __init__(self, page, server_pid: int):
+        self.page, self.server_pid = page, server_pid
+        self.area = page.locator(".flatarm-area")
+        self.area.evaluate(MARKS)
+        self.element = self.area.element_handle()
+        self.box = page.locator(".flatarm-stiffness input")
+        self.handle = page.locator(".flatarm-stiffness .noUi-handle")
+        self.outside, self.server_cpu = [], []
+
+    def change(self, kind: str, i: int) -> None:
+        """The ``i``-th change: typed into the number box (``typed``), or an arrow key on the handle (``slid``)."""
+        cpu0 = _cpu_ms(self.server_pid)
+        before = self.area.evaluate("e => (e.shadowRoot || e).textContent")
         t0 = time.perf_counter()
-        act(i)
-        page.wait_for_function(CHANGED, arg=[element, before], polling="raf", timeout=60_000)
-        outside.append(time.perf_counter() - t0)
+        if kind == "typed":
+            self.box.fill(f"{TYPED[i % len(TYPED)] + 1e-6 * i:.7f}")
+            self.box.press("Enter")
+        else:
+            self.handle.press("ArrowRight" if i % 2 == 0 else "ArrowLeft")
+        self.page.wait_for_function(CHANGED, arg=[self.element, before], polling="raf", timeout=60_000)
+        self.outside.append(time.perf_counter() - t0)
         time.sleep(0.15)  # let the last frame paint before the next change
-        server_cpu.append(_cpu_ms(server_pid) - cpu0)
-    marks = page.evaluate("() => window._marks")
-    key, painted = np.array(marks["key"]), np.array(marks["painted"])
-    inside = np.array([painted[painted > k].min() - k for k in key if np.any(painted > k)])
-    return inside, np.array(outside) * 1e3, np.array(server_cpu)
+        self.server_cpu.append(_cpu_ms(self.server_pid) - cpu0)
+
+    def result(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """In-page latencies, those seen from Playwright and the server's CPU per change (ms)."""
+        marks = self.page.evaluate("() => window._marks")
+        key, painted = np.array(marks["key"]), np.array(marks["painted"])
+        inside = np.array([painted[painted > k].min() - k for k in key if np.any(painted > k)])
+        return inside, np.array(self.outside) * 1e3, np.array(self.server_cpu)
 
 
-def _redraws(page, changes: int, server_pid: int) -> dict:
-    """In-page and Playwright latencies (ms) of typed and slider changes of the stiffness."""
-    box = page.locator(".flatarm-stiffness input")
-    values = np.tile(np.linspace(1.5e-3, 5e-3, 5), changes)[:changes]
-
-    def typed(i):
-        box.fill(f"{values[i] + 1e-6 * i:.7f}")
-        box.press("Enter")
-
-    handle = page.locator(".flatarm-stiffness .noUi-handle")
-    typed_ms = _run(page, typed, changes, server_pid)
-    slid_ms = _run(page, lambda i: handle.press("ArrowRight" if i % 2 == 0 else "ArrowLeft"), changes, server_pid)
-    return {"typed": typed_ms, "slid": slid_ms}
-
-
-def _round(browser, src: Path, changes: int) -> dict:
-    """One fresh server of ``src``: its start, first paints (cold and second page) and redraws."""
-    port = _free_port()
-    proc, listen_s = _start_server(src, port)
-    url = f"http://127.0.0.1:{port}/"
+def _round(browser, variants: dict, changes: int) -> dict:
+    """Fresh servers of every variant: their start, first paints (cold, then a second page), then redraws with the
+    variants' changes interleaved one by one (each sees the same load)."""
+    names, servers, out, pages = list(variants), {}, {}, {}
     try:
-        page, *cold = _first_paint(browser, url)
-        second, *warm = _first_paint(browser, url)
-        second.context.close()
-        out = {"listen": listen_s, "cold": cold, "second": warm, **_redraws(page, changes, proc.pid)}
-        page.context.close()
+        for name in names:
+            port = _free_port()
+            proc, listen_s = _start_server(variants[name], port)
+            servers[name] = (proc, f"http://127.0.0.1:{port}/")
+            out[name] = {"listen": listen_s}
+        for name in names:
+            pages[name], *out[name]["cold"] = _first_paint(browser, servers[name][1])
+        for name in names:
+            second, *out[name]["second"] = _first_paint(browser, servers[name][1])
+            second.context.close()
+        for kind in ("typed", "slid"):
+            runs = {name: _Changes(pages[name], servers[name][0].pid) for name in names}
+            for i in range(changes):
+                for name in (names if i % 2 == 0 else names[::-1]):
+                    runs[name].change(kind, i)
+            for name in names:
+                out[name][kind] = runs[name].result()
         return out
     finally:
-        proc.terminate()
-        proc.wait(timeout=20)
+        for proc, _ in servers.values():
+            proc.terminate()
+            proc.wait(timeout=20)
 
 
 def _stats(ms: np.ndarray) -> str:
@@ -245,9 +259,9 @@ def main() -> None:
             browser = p.chromium.launch(executable_path=shutil.which("chromium"), args=["--no-sandbox"])
             for r in range(args.rounds):
                 order = list(variants) if r % 2 == 0 else list(variants)[::-1]  # alternate who goes first
-                for name in order:
-                    loads.append(os.getloadavg()[0])
-                    results[name].append(_round(browser, variants[name], args.changes))
+                loads.append(os.getloadavg()[0])
+                for name, result in _round(browser, {name: variants[name] for name in order}, args.changes).items():
+                    results[name].append(result)
             browser.close()
     print(f"python {platform.python_version()}, {platform.machine()}, {os.cpu_count()} cores; the paper's arm, "
           f"stiffness changes; 1-min load average at each round's start: {', '.join(f'{x:.2f}' for x in loads)}")
