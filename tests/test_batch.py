@@ -63,7 +63,7 @@ def test_kill_and_resume(tmp_path, serial_result):
     """SIGKILL a study part-way; resume evaluates only the missing points; the result equals a clean run."""
     _, _ = serial_result
     out = tmp_path / "map.nc"
-    grid = ["--tf", "0.35:0.9:6", "--period", "0.5:1.1:5"]
+    grid = ["--tf", "0.35:0.9:12", "--period", "0.5:1.1:10"]  # 120 points: fast points must not all finish first
     cmd = [sys.executable, "-m", "flatarm.cli", "map", *grid, "--out", str(out), "--workers", "1", "--quiet",
            "--checkpoint", "0"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -80,13 +80,13 @@ def test_kill_and_resume(tmp_path, serial_result):
                 break
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    assert 8 <= done_before < 30, "the study was not caught part-way"
+    assert 8 <= done_before < 120, "the study was not caught part-way"
     partial = load_dataset(out)
     finished = partial["status"].values != 0
     from flatarm import load_preset
 
     study = Study(scenario=load_preset("paper"), parameters={
-        "T": tuple(np.linspace(0.5, 1.1, 5)), "tf": tuple(np.linspace(0.35, 0.9, 6))},
+        "T": tuple(np.linspace(0.5, 1.1, 10)), "tf": tuple(np.linspace(0.35, 0.9, 12))},
         outputs=("swept_area_m2", "swept_area_rel_error", "torque_cost", "peak_torque_nm", "max_abs_q3_rad",
                  "final_joint_error_rad"), rtol=1e-4, chunk_size=8, name="map")
     evaluated = []

@@ -33,7 +33,7 @@ def explorer():
     proc = subprocess.Popen([sys.executable, "-m", "flatarm.cli", "explore", "--no-browser", "--port", str(port)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     url = f"http://127.0.0.1:{port}/"
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 120  # a loaded 2-core machine: imports, the first page built before it listens
     while True:
         try:
             urllib.request.urlopen(url, timeout=2)

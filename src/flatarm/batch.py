@@ -1,15 +1,12 @@
 """Batch engine for large studies: grids of scenarios, executors, resumable NetCDF results.
 
-A study is a base scenario and a grid of parameters (the outer product of
-their values).  Points are evaluated in chunks, serially, in local processes
-or on a Dask cluster; finished chunks go into the result's journal (small
-files beside the NetCDF result, :class:`flatarm.executors.Checkpoints`),
-so an interrupted study (Ctrl-C, ``kill -9``, a lost worker) resumes with
-``resume=True`` and evaluates only the missing points.  A point that fails
-(a numerical failure, an invalid combination) is recorded with its reason in
-``status`` / ``message`` and does not stop the study.  Every point is a pure
-function of the scenario and its parameters, so serial, process and Dask
-runs give identical results.
+A study is a base scenario and a grid of parameters (the outer product of their values).  Points are evaluated
+in chunks, serially, in local processes or on a Dask cluster; finished chunks go into the result's journal (small
+files beside the NetCDF result, :class:`flatarm.executors.Checkpoints`), so an interrupted study (Ctrl-C,
+``kill -9``, a lost worker) resumes with ``resume=True`` and evaluates only the missing points.  A point that
+fails (a numerical failure, an invalid combination) is recorded with its reason in ``status`` / ``message`` and
+does not stop the study.  Every point is a pure function of the scenario and its parameters, so serial, process
+and Dask runs give identical results.
 """
 
 from __future__ import annotations
@@ -23,8 +20,7 @@ import numpy as np
 from .errors import ConfigError, FlatarmError
 from .executors import (Checkpoints, OutputLock, WorkerLostError, journal_files, journal_folder, make_executor,
                         pending_chunks, store_columns)
-from .parameters import (LENGTH_PREFIX, MAX_STUDY_POINTS, QUANTITIES, canonical_output, canonical_study_name,
-                         study_unit)
+from .parameters import LENGTH_PREFIX, MAX_STUDY_POINTS, QUANTITIES, canonical_output, canonical_study_name, study_unit
 from .scenario import Scenario, load_preset, load_scenario
 
 #: Outputs a study can ask for, with their extra dimension (None: scalar) and unit.
