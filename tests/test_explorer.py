@@ -485,3 +485,36 @@ def test_the_first_change_does_not_lay_the_page_out_again(explorer):
     changes = [event for frame in received if frame.startswith('{"events"') for event in json.loads(frame)["events"]]
     assert any(event.get("attr") == "text" for event in changes)  # the numbers were redrawn
     assert [event for event in changes if event.get("attr") == "stylesheets"] == []
+
+
+#: A killed server's map worker is gone within this (s): it looks for its server every 0.5 s.
+WORKER_END_S = 10.0
+
+
+def test_the_map_worker_ends_when_its_server_is_killed():
+    """Without the watch it went on with its job (here 1000 areas, a minute and more at a low priority) before it saw
+    its input close."""
+    import psutil
+
+    server_code = ("import time, numpy as np; from flatarm import load_preset; "
+                   "from flatarm.explorer.map_worker import MapWorker; w = MapWorker(); "
+                   "w.submit(load_preset('paper'), np.geomspace(0.2, 5.0, 1000)); print(w.process.pid, flush=True); "
+                   "time.sleep(120)")
+    server = subprocess.Popen([sys.executable, "-c", server_code], stdout=subprocess.PIPE)
+    try:
+        worker = psutil.Process(int(server.stdout.readline()))
+        time.sleep(1.0)  # the job has started
+    finally:
+        server.kill()  # as kill -9: no clean-up of any kind
+        server.wait(timeout=20)
+    deadline = time.monotonic() + WORKER_END_S
+    while time.monotonic() < deadline:
+        try:
+            if worker.status() == psutil.STATUS_ZOMBIE:
+                break
+        except psutil.NoSuchProcess:
+            break
+        time.sleep(0.1)
+    else:
+        worker.kill()
+        pytest.fail(f"the map worker outlived its killed server by {WORKER_END_S:g} s")

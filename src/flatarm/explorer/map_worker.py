@@ -4,7 +4,7 @@ Started by :class:`MapWorker` (a new Python that lowers its priority, then runs 
 jobs ``(job_id, scenario, ratios)`` pickled on its standard input, answers
 ``(job_id, ok, curve or message)`` pickled on the standard output it had at
 start (anything printed goes to its standard error instead), and exits when
-its input closes: with the server, however that ends.
+its input closes or its server is gone, however the server ends.
 
 A process rather than :mod:`multiprocessing`: a spawned pool imports the
 server's main module again (a script without a ``__main__`` guard then runs
@@ -22,6 +22,8 @@ from concurrent.futures import Future
 
 #: How much lower the worker runs than the server (``nice``): pages and redraws go first.
 WORKER_NICENESS = 10
+#: How often (s) the worker looks whether its server is still there.
+WATCH_S = 0.5
 
 
 def compute_curve(scenario, ratios):
@@ -45,7 +47,8 @@ class MapWorker:
 
         here = str(Path(__file__).resolve().parents[2])  # the folder holding this flatarm: the worker runs it too
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (here, os.environ.get("PYTHONPATH")) if p)}
-        start = f"import os; os.nice({WORKER_NICENESS}); from flatarm.explorer.map_worker import serve_jobs; serve_jobs()"
+        start = (f"import os; os.nice({WORKER_NICENESS}); from flatarm.explorer.map_worker import serve_jobs; "
+                 f"serve_jobs({os.getpid()})")
         self.process = subprocess.Popen([sys.executable, "-c", start], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                         env=env)  # lowered before its imports, which take a second too
         self._lock = threading.Lock()
@@ -96,8 +99,22 @@ class MapWorker:
             self.process.stdin.close()
 
 
-def serve_jobs() -> None:
-    """The worker's loop: read jobs on the standard input until it closes, answer on the standard output."""
+def _end_with(server_pid: int) -> None:
+    """Exit as soon as the server is gone (its pipe closes too, but only once the job at hand is done)."""
+    import time
+
+    while os.getppid() == server_pid:
+        time.sleep(WATCH_S)
+    os._exit(0)
+
+
+def serve_jobs(server_pid: int) -> None:
+    """The worker's loop: read jobs on the standard input until it closes, answer on the standard output.
+
+    ``server_pid``: the process that started it (given, not read: the server may be gone before the worker's
+    imports are done).
+    """
+    threading.Thread(target=_end_with, args=(server_pid,), daemon=True, name="flatarm-map-watch").start()
     answers = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)  # a print anywhere goes to stderr, not into the answers
     jobs = sys.stdin.buffer
