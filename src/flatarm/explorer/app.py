@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import replace
 
 import numpy as np
@@ -98,10 +99,9 @@ def motor_torques(ev, t) -> np.ndarray:
 
 def _on_event_loop(doc, callback) -> None:
     """Run ``callback`` on the event loop of the served document ``doc`` (from any thread)."""
-    try:
-        doc.add_next_tick_callback(callback)  # the one thread-safe way into a served document
-    except Exception:  # noqa: BLE001 - a session closed meanwhile refuses callbacks: nothing left to draw
-        pass
+    # the one thread-safe way into a served document; a session closed meanwhile refuses it: nothing left to draw
+    with contextlib.suppress(Exception):
+        doc.add_next_tick_callback(callback)
 
 
 def _figures(sources: dict, scenario, map_sources: dict, k_span, tf_span):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 from ..errors import FlatarmError
@@ -29,10 +30,8 @@ def serve(scenario, *, port: int = 5006, open_browser: bool = True) -> None:
     if open_browser:
         server.io_loop.add_callback(server.show, "/")
     server.start()
-    try:
+    with contextlib.suppress(RuntimeError):  # the loop was stopped (Ctrl-C), as Panel's own serve() takes it
         server.io_loop.start()
-    except RuntimeError:  # the loop was stopped (Ctrl-C), as Panel's own serve() takes it
-        pass
 
 
 class Pages:

@@ -31,6 +31,7 @@ times is evaluated, all links in one call.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 from collections.abc import Callable
@@ -187,11 +188,10 @@ class _NestedSampling:
             return self._regions.pop(level)
         levels = [level]
         if level == 0:
-            try:
-                [self.times(k, 1) for k in range(len(self.links))]
+            with contextlib.suppress(SamplingLimitError):  # level 0 alone may still fit
+                for k in range(len(self.links)):
+                    self.times(k, 1)
                 levels = [1, 0]
-            except SamplingLimitError:  # level 0 alone may still fit
-                pass
         groups, sizes = [], []
         for lv in levels:  # finest first: the coarser level's outlines are then all cached
             tracks = self.outlines(lv)
