@@ -30,10 +30,10 @@ import numpy as np
 import shapely
 
 from flatarm import load_preset
-from flatarm.dynamics import ClosedFormMotion
-from flatarm.evaluate import motion_swept_area
+from flatarm.dynamics.simulation import ClosedFormMotion
+from flatarm.analysis.evaluate import motion_swept_area
 from flatarm.geometry import swept_area
-from flatarm.kinematics import link_segments
+from flatarm.model.kinematics import link_segments
 
 #: Stiffnesses of the benchmark (N m/rad): the paper's Table 3 range at tf = 0.6 s.
 STIFFNESSES = (1.5e-3, 2.6e-3, 5.0e-3)

@@ -78,8 +78,8 @@ def plan_error(plan, result) -> float:
 
 def friction_prototype(scenario, friction_nm=2e-4, t_after=30.0):
     """The prototype with exact Coulomb friction over tf + t_after: the last sample's distance from its rest angle."""
-    from flatarm.motions import OdeMotion
-    from flatarm.settling import rest_offsets
+    from flatarm.dynamics.motions import OdeMotion
+    from flatarm.dynamics.settling import rest_offsets
 
     plan = scenario.plan()
     motion = OdeMotion(plan, joint_torques={"coulomb_friction": {"torque_nm": friction_nm}}, t_after=t_after)

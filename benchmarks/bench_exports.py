@@ -26,9 +26,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the tests' indep
 
 import flatarm  # noqa: E402
 from flatarm.bench.drive import drive_profile  # noqa: E402
-from flatarm.dynamics import ClosedFormMotion, simulate  # noqa: E402
-from flatarm.gravity import VerticalMotion, drive_torque  # noqa: E402
-from flatarm.merit import figures_of_merit  # noqa: E402
+from flatarm.dynamics.simulation import ClosedFormMotion, simulate  # noqa: E402
+from flatarm.dynamics.gravity import VerticalMotion, drive_torque  # noqa: E402
+from flatarm.dynamics.merit import figures_of_merit  # noqa: E402
 
 
 def best(f, repeat: int = 5) -> float:
@@ -42,7 +42,7 @@ def best(f, repeat: int = 5) -> float:
 
 def balanced_plan():
     from tests.conftest import balanced_table1_links
-    from flatarm.model import Arm
+    from flatarm.model.arm import Arm
 
     links = balanced_table1_links()
     paper = flatarm.load_preset("paper")

@@ -18,9 +18,9 @@ import shapely
 
 from bench_area import baseline_area, median_time
 from flatarm import load_preset
-from flatarm.dynamics import ClosedFormMotion
+from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.geometry import swept_region
-from flatarm.kinematics import link_segments
+from flatarm.model.kinematics import link_segments
 
 
 def main() -> None:

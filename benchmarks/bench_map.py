@@ -28,13 +28,13 @@ import shapely
 from scipy import integrate
 
 from flatarm import load_preset
-from flatarm.batch import MAP_OUTPUTS, Study, run_study
-from flatarm.kinematics import link_segments
+from flatarm.analysis.study import MAP_OUTPUTS, Study, run_study
+from flatarm.model.kinematics import link_segments
 
 
 def uniform_samples_needed(scenario, converged: float) -> int:
     """Smallest N in 256, 512, ... 8192 whose uniform sampling is within 1e-4 of the converged area."""
-    from flatarm.dynamics import ClosedFormMotion
+    from flatarm.dynamics.simulation import ClosedFormMotion
     from flatarm.geometry import swept_area
 
     motion = ClosedFormMotion(scenario.plan())
@@ -49,7 +49,7 @@ def uniform_samples_needed(scenario, converged: float) -> int:
 
 def reference_area(scenario) -> float:
     """Richardson over dense uniform samplings (Clipper2 unions) of the closed-form motion."""
-    from flatarm.dynamics import ClosedFormMotion
+    from flatarm.dynamics.simulation import ClosedFormMotion
     from flatarm.geometry import swept_area
 
     motion = ClosedFormMotion(scenario.plan())
@@ -96,7 +96,7 @@ def main() -> None:
                   chunk_size=8, name="map")
     print(f"python {platform.python_version()}, {os.cpu_count()} cores, {platform.machine()}; "
           f"map {args.n} x {args.n} = {study.size} points, {args.workers} workers")
-    from flatarm.batch import scenario_at
+    from flatarm.analysis.study import scenario_at
 
     rng = np.random.default_rng(0)
     picks = [int(i) for i in rng.choice(study.size, args.baseline_points, replace=False)]
@@ -112,7 +112,7 @@ def main() -> None:
             times[i] = (time.perf_counter() - t0, area, n)
 
     first, second = picks[: len(picks) // 2], picks[len(picks) // 2:]
-    from flatarm.evaluate import evaluate
+    from flatarm.analysis.evaluate import evaluate
 
     time_baseline(first, lambda i: evaluate(scenario_at(paper, study.point(i)), equivalent=False).area.area)
     with tempfile.TemporaryDirectory() as tmp:
@@ -148,8 +148,8 @@ def main() -> None:
 def serial_per_point(paper, study, count: int) -> None:
     """flatarm's study point (batch.evaluate_point) and the baseline's, one after the other on the same points, in
     CPU time of this process: a per-point ratio a machine's other load hardly changes (the map's wall does)."""
-    from flatarm.batch import evaluate_point, scenario_at
-    from flatarm.evaluate import evaluate
+    from flatarm.analysis.study import evaluate_point, scenario_at
+    from flatarm.analysis.evaluate import evaluate
 
     picks = [int(i) for i in np.random.default_rng(1).choice(study.size, count, replace=False)]
     ours, base = [], []

@@ -33,8 +33,8 @@ import numpy as np
 
 import mujoco
 from flatarm import load_preset
-from flatarm.dynamics import ClosedFormMotion
-from flatarm.engines.mujoco_replay import replay
+from flatarm.dynamics.simulation import ClosedFormMotion
+from flatarm.analysis.mujoco_replay import replay
 from flatarm.files.mjcf import mjcf_text
 
 #: The accuracy both must reach (rad): the issue's replay goal.
@@ -174,8 +174,8 @@ def friction_rest(scenario, friction_nm: float, t_after: float, soft: bool) -> d
         return dict(share=s["rest_difference_share_of_dead_band"][0], speed=s["final_passive_dq_mujoco_rad_s"][0],
                     h=s["mujoco_timestep_s"])
     from flatarm.files.mjcf import default_timestep
-    from flatarm.motions import make_motion
-    from flatarm.settling import rest_offsets
+    from flatarm.dynamics.motions import make_motion
+    from flatarm.dynamics.settling import rest_offsets
 
     plan = scenario.plan()
     h = plan.tf / np.ceil(plan.tf / default_timestep(scenario.arm, plan))

@@ -3,9 +3,9 @@
 Run:  python benchmarks/bench_robust.py [--repeat 3]
 
 * The rigid plan's residual on 13 perturbed arms (what the band LP is normalised by): the quadrature of
-  ``flatarm.robust.rigid_residuals`` against integrating each servo-driven arm (``robustness.residual``, DOP853).
+  ``flatarm.planning.robust.rigid_residuals`` against integrating each servo-driven arm (``robustness.residual``, DOP853).
 * The band-robust plan (one HiGHS linear program) and the lower bound over every trajectory
-  (``flatarm.robust_bounds``), at the paper's tf.
+  (``flatarm.planning.bounds``), at the paper's tf.
 * The servo drive with stiff finite PD gains (kp = 1000 N m/rad, kd = 10 N m s/rad) on a 5 % stiffer spring:
   ``PDServoMotion`` integrates with LSODA (stiff-aware) against the explicit DOP853 the other motions use.
 
@@ -22,9 +22,9 @@ import time
 import numpy as np
 
 from flatarm import load_preset
-from flatarm.robust import BAND_POINTS, RobustBand, band_robust_plan, rigid_residuals
-from flatarm.robust_bounds import least_limit, least_worst_v
-from flatarm.robustness import perturbed_arm, residual, rigid_motor
+from flatarm.planning.robust import BAND_POINTS, RobustBand, band_robust_plan, rigid_residuals
+from flatarm.planning.bounds import least_limit, least_worst_v
+from flatarm.analysis.sensitivity import perturbed_arm, residual, rigid_motor
 
 
 def best(f, repeat: int) -> tuple[float, object]:
@@ -38,7 +38,7 @@ def best(f, repeat: int) -> tuple[float, object]:
 
 def pd_servo(plan, arm, method: str):
     """The PD servo motion integrated by ``method``: the class, with its integrator swapped for the baseline."""
-    from flatarm import integration, servo
+    from flatarm.dynamics import integration, servo
 
     if method == "LSODA":
         return servo.PDServoMotion(plan, kp=1000.0, kd=10.0, arm=arm)

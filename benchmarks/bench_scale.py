@@ -70,7 +70,7 @@ def study_toml(points: int, outputs, chunk_size: int, name: str) -> str:
 
 def make_study(points: int, outputs, chunk_size: int, name: str):
     from flatarm import load_preset
-    from flatarm.batch import Study
+    from flatarm.analysis.study import Study
 
     return Study(load_preset("paper"), grid(points), outputs=tuple(outputs), chunk_size=chunk_size, name=name)
 
@@ -134,7 +134,7 @@ class SteadyWindow:
 
 def serial_cost(study, sample) -> tuple[float, float, list]:
     """Serial wall and CPU seconds per point of ``evaluate_point`` over ``sample``, and the points' outputs."""
-    from flatarm.batch import evaluate_point
+    from flatarm.analysis.study import evaluate_point
 
     t0, c0 = time.perf_counter(), time.process_time()
     results = [evaluate_point(study, int(i)) for i in sample]
@@ -157,7 +157,7 @@ def max_difference(ds, study, sample, serial) -> float:
 def run_child(points: int, kind: str, workers: int, chunk_size: int, n_sample: int, out: Path,
               scheduler: str | None) -> dict:
     """One configuration in this (fresh) client process; returns its measurements."""
-    from flatarm.batch import run_study
+    from flatarm.analysis.study import run_study
 
     outputs = CHEAP if kind == "cheap" else AREA
     study = make_study(points, outputs, chunk_size, f"{kind}-{points}")
@@ -196,7 +196,7 @@ def run_child(points: int, kind: str, workers: int, chunk_size: int, n_sample: i
 
 def kill_and_resume(points: int, workers: int, chunk_size: int, folder: Path, reference: Path | None) -> dict:
     """SIGKILL a command-line study part-way; resume it; compare with an uninterrupted run."""
-    from flatarm.batch import load_dataset, run_study
+    from flatarm.analysis.study import load_dataset, run_study
 
     study_file = folder / "kill.toml"
     study_file.write_text(study_toml(points, CHEAP, chunk_size, f"cheap-{points}"))
@@ -225,7 +225,7 @@ def kill_and_resume(points: int, workers: int, chunk_size: int, folder: Path, re
     resume_wall = time.perf_counter() - t0
     if reference is None:
         reference = folder / "reference.nc"
-        from flatarm.batch import load_study
+        from flatarm.analysis.study import load_study
 
         run_study(load_study(study_file), reference, workers=workers, scheduler="local")
     equal = resumed.returncode == 0 and load_dataset(out).equals(load_dataset(reference))
@@ -239,7 +239,7 @@ def memory_child(points: int, kind: str) -> dict:
     import resource
 
     import distributed  # noqa: F401 - the client's baseline imports
-    from flatarm.batch import DEFAULT_OUTPUTS, empty_dataset, fingerprint, write_dataset
+    from flatarm.analysis.study import DEFAULT_OUTPUTS, empty_dataset, fingerprint, write_dataset
 
     outputs = CHEAP if kind == "cheap" else DEFAULT_OUTPUTS
     base = psutil.Process().memory_info().rss / 2**20
@@ -309,7 +309,7 @@ def main() -> None:
     ap.add_argument("--processes", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.chunk_size is None:
-        from flatarm.batch import Study
+        from flatarm.analysis.study import Study
 
         args.chunk_size = Study.__dataclass_fields__["chunk_size"].default
     if args.child:

@@ -18,7 +18,7 @@ from dataclasses import replace
 import numpy as np
 
 from flatarm import FlatarmError, load_preset
-from flatarm.dynamics import ClosedFormMotion
+from flatarm.dynamics.simulation import ClosedFormMotion
 
 
 def main() -> None:

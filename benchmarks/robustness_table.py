@@ -6,7 +6,7 @@ Paper arm (k3 = 2.6e-3 N m/rad), at the paper's tf = 0.6 s and at tf equal to tw
 and torque-driven. For each command: the 5 % band in relative stiffness error (V = residual / residual of the
 rigid straight-line plan on the same perturbed arm and drive) and in frequency ratio sqrt(1 + error), the worst V
 over the goal's range, and on the servo-driven nominal arm the peak motor torque and acceleration, the largest
-passive swing and the swept area: what each plan buys (band) and what it costs. Then what any plan whatever can do (`flatarm.robust_bounds`): lower bounds over every
+passive swing and the swept area: what each plan buys (band) and what it costs. Then what any plan whatever can do (`flatarm.planning.bounds`): lower bounds over every
 trajectory, not only over polynomials.
 """
 
@@ -18,12 +18,12 @@ from pathlib import Path
 import numpy as np
 
 from flatarm import load_preset
-from flatarm.errors import FlatarmError
-from flatarm.evaluate import motion_swept_area
-from flatarm.robust import RobustBand, band_robust_plan, robust_plan
-from flatarm.robust_bounds import least_limit, least_worst_v
-from flatarm.robustness import band, sensitivity, shaped_motor
-from flatarm.servo import ServoMotion
+from flatarm.base.errors import FlatarmError
+from flatarm.analysis.evaluate import motion_swept_area
+from flatarm.planning.robust import RobustBand, band_robust_plan, robust_plan
+from flatarm.planning.bounds import least_limit, least_worst_v
+from flatarm.analysis.sensitivity import band, sensitivity, shaped_motor
+from flatarm.dynamics.servo import ServoMotion
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Relative stiffness errors, in steps of 1 %: they cover both goals' ranges (frequency ratio 0.70-1.30 is
@@ -67,7 +67,7 @@ def commands(s, lp, drive: str = "servo") -> dict:
 
 def too_long(s, name: str, exc: FlatarmError) -> str:
     """Why a shaper does not fit in tf, naming the period it is tuned to: the locked-motor one, not eq. (24)'s."""
-    from flatarm.shaping import impulses
+    from flatarm.planning.shapers import impulses
 
     length = impulses(name, 2 * math.pi / s.arm.locked_period, s.arm.locked_damping_ratio)[1][-1]
     if length < s.tf:  # it fits: the failure is another one
@@ -125,8 +125,8 @@ def table(s, cmds, drive: str, reference: str = "rigid") -> dict:
 
 def figure(s, rows, path: Path) -> None:
     """V against the stiffness error for every command of the servo table, saved as ``path`` (PNG)."""
-    from flatarm.plotting import save_figure
-    from flatarm.plotting.results import sensitivity_figure
+    from flatarm.drawing import save_figure
+    from flatarm.drawing.results import sensitivity_figure
 
     curves = {name: [r["residual_pct"] for r in r_] for name, r_ in rows.items()}
     fig = sensitivity_figure(ERRORS, curves, title=f"Servo drive, tf = {s.tf:.4g} s "
@@ -139,7 +139,7 @@ def bounds(s, plain, lp) -> None:
     """What any servo-driven plan can do over the goal's range, next to what the band LP's polynomials reach."""
     lo, hi = goal(s)
     t = np.linspace(0.0, s.tf, 20001)
-    print("### What any plan can do (`flatarm.robust_bounds`; servo drive unless said)\n")
+    print("### What any plan can do (`flatarm.planning.bounds`; servo drive unless said)\n")
     if s.tf < s.arm.natural_period:
         swing = float(np.abs(plain.q(t)[:, 2]).max())
         reached = band_robust_plan(s, RobustBand(lo, hi))[1]

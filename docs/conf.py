@@ -73,9 +73,9 @@ def _figures() -> None:
     from PIL import Image
 
     from flatarm import evaluate, load_preset
-    from flatarm.dynamics import ClosedFormMotion
-    from flatarm.outputs import write_simulation_outputs
-    from flatarm.plotting.animation import animate
+    from flatarm.dynamics.simulation import ClosedFormMotion
+    from flatarm.drawing.outputs import write_simulation_outputs
+    from flatarm.drawing.animation import animate
 
     scenario = load_preset("paper")
     ev = evaluate(scenario)
@@ -100,7 +100,7 @@ def _explorer_screenshot() -> None:
     from sphinx.util import logging
 
     from flatarm import load_preset
-    from flatarm.errors import FlatarmError
+    from flatarm.base.errors import FlatarmError
     from flatarm.explorer import screenshot
 
     try:

@@ -29,8 +29,8 @@ def balanced_table1_links():
     import tomllib
     from dataclasses import replace
 
-    from flatarm.model import LinkMass, required_counterbalance_masses
-    from flatarm.scenario import preset_path
+    from flatarm.model.arm import LinkMass, required_counterbalance_masses
+    from flatarm.files.scenario_file import preset_path
 
     doc = tomllib.loads(preset_path("paper-table1").read_text())
     links = [LinkMass(x["mass_kg"], x["counterbalance_mass_kg"], x["inertia_cog_kg_m2"], x["length_m"],
@@ -42,7 +42,7 @@ def balanced_table1_links():
 @pytest.fixture(scope="session")
 def balanced():
     """Table 1's balanced links, and the arm built from them (k3 = 2.6e-3 N m/rad, zeta = 0.03)."""
-    from flatarm.model import Arm
+    from flatarm.model.arm import Arm
 
     links = balanced_table1_links()
     return links, Arm.from_links(links, 2.6e-3, damping_ratio=0.03)
@@ -53,7 +53,7 @@ def vertical_paper(paper, balanced):
     """The paper's move on the balanced arm in a vertical plane (standard gravity)."""
     from dataclasses import replace
 
-    from flatarm.gravity import STANDARD_GRAVITY
+    from flatarm.dynamics.gravity import STANDARD_GRAVITY
 
     return replace(paper, arm=balanced[1], gravity_m_s2=STANDARD_GRAVITY)
 

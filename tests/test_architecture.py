@@ -9,17 +9,16 @@ ROOT = pathlib.Path(__file__).resolve().parents[1] / "src" / "flatarm"
 
 #: The layers of ARCHITECTURE.md, lowest first; a module may import only from its own layer or below.
 LAYERS = [
-    ("base", {"errors", "extrema", "io", "parameters", "schema", "schema_errors", "limits", "polynomials"}),
+    ("base", {"base"}),
     ("model", {"model"}),
-    ("kinematics", {"kinematics"}),
-    ("planning", {"flatness", "planning", "via", "robust", "robust_bounds", "shaping"}),
-    ("dynamics", {"closed_form", "dynamics", "motions", "servo", "integration", "settling", "stick_slip", "gravity", "merit"}),
+    ("planning", {"planning"}),
+    ("dynamics", {"dynamics"}),
+    ("control", {"control"}),
     ("geometry", {"geometry"}),
     ("files", {"files"}),
-    ("scenario", {"scenario"}),
-    ("studies", {"evaluate", "executors", "batch", "valley", "mintime", "design", "design_scaling", "robustness", "engines"}),
+    ("analysis", {"analysis"}),
     ("bench", {"bench"}),
-    ("drawing", {"plotting", "outputs"}),
+    ("drawing", {"drawing"}),
     ("paper", {"paper"}),
     ("edge", {"cli", "explorer", "__init__"}),
 ]

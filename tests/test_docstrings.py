@@ -33,12 +33,12 @@ def test_entry_points_have_numpydoc_sections(func):
 
 
 #: Public entry points whose docstrings carry a numpydoc Examples section (run below as doctests).
-WITH_EXAMPLES = ["flatarm.planning.plan_motion", "flatarm.planning.flat_planner", "flatarm.dynamics.simulate",
-                 "flatarm.evaluate.evaluate", "flatarm.evaluate.equivalent_swept_area", "flatarm.motions.make_motion",
-                 "flatarm.scenario.load_preset", "flatarm.scenario.Scenario.with_changes", "flatarm.batch.Study",
-                 "flatarm.batch.run_study", "flatarm.geometry.swept.swept_region",
-                 "flatarm.geometry.convergence.converged_swept_area", "flatarm.valley.valley_of_minima",
-                 "flatarm.parameters.with_legacy_keys", "flatarm.bench.drive.drive_profile"]
+WITH_EXAMPLES = ["flatarm.planning.plans.plan_motion", "flatarm.planning.plans.flat_planner", "flatarm.dynamics.simulation.simulate",
+                 "flatarm.analysis.evaluate.evaluate", "flatarm.analysis.evaluate.equivalent_swept_area", "flatarm.dynamics.motions.make_motion",
+                 "flatarm.files.scenario_file.load_preset", "flatarm.files.scenario_file.Scenario.with_changes", "flatarm.analysis.study.Study",
+                 "flatarm.analysis.study.run_study", "flatarm.geometry.swept.swept_region",
+                 "flatarm.geometry.convergence.converged_swept_area", "flatarm.analysis.valley.valley_of_minima",
+                 "flatarm.model.parameters.with_legacy_keys", "flatarm.bench.drive.drive_profile"]
 
 
 @pytest.mark.parametrize("path", WITH_EXAMPLES)

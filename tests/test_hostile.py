@@ -17,7 +17,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from flatarm.cli import main
-from flatarm.errors import FlatarmError
+from flatarm.base.errors import FlatarmError
 
 #: Numbers at the edges a hostile user types.
 EDGE = [0.0, -1.0, -0.0, math.nan, math.inf, -math.inf, 1e-300, 1e300, 1e-8, 1e8, 5e-324]
@@ -108,7 +108,7 @@ def test_numeric_export_torques(capsys, tmp_path, flag, value):
     extra = ["--torque-constant", "0.05"] if flag == "--gear-ratio" else []
     status, out, err = run(capsys, "export-torques", flag, repr(value), *extra, "--out", tmp_path / "d.csv")
     if status == 0:
-        from flatarm.io import read_csv_table
+        from flatarm.base.io import read_csv_table
 
         data = read_csv_table(tmp_path / "d.csv").data
         assert np.all(np.isfinite(data)) and data[0, 0] == 0.0 and data[-1, 0] >= 0.6 - 1e-12
@@ -119,7 +119,7 @@ def test_numeric_export_torques(capsys, tmp_path, flag, value):
 
 def test_numeric_json_is_strict(capsys):
     """--json printed Infinity or NaN (not JSON): a closed trajectory's undefined reduction is null."""
-    from flatarm.io import to_json
+    from flatarm.base.io import to_json
 
     assert json.loads(to_json({"a": math.nan, "b": [math.inf, 1.0]})) == {"a": None, "b": [None, 1.0]}
 
@@ -287,7 +287,7 @@ def test_bench_units_are_honoured(synthetic_run, tmp_path):
 @pytest.mark.parametrize("header, match", [("t [min],counts", "unknown unit 'min'"),
                                            ("t [rad],counts", "is in [rad], which is not a time unit")])
 def test_bench_bad_units(synthetic_run, tmp_path, header, match):
-    from flatarm.errors import MeasurementError
+    from flatarm.base.errors import MeasurementError
     from flatarm.bench import load_run
 
     run = _copy_run(synthetic_run, tmp_path / "r")
@@ -315,7 +315,7 @@ def test_bench_marker_outlier_is_dropped(synthetic_run, tmp_path):
 
 
 def test_bench_swapped_columns_refused(synthetic_run, tmp_path):
-    from flatarm.errors import MeasurementError
+    from flatarm.base.errors import MeasurementError
     from flatarm.bench import load_run
 
     run = _copy_run(synthetic_run, tmp_path / "r")
@@ -326,7 +326,7 @@ def test_bench_swapped_columns_refused(synthetic_run, tmp_path):
 
 
 def test_bench_time_axis_too_long_refused(synthetic_run, tmp_path):
-    from flatarm.errors import MeasurementError
+    from flatarm.base.errors import MeasurementError
     from flatarm.bench import load_run
 
     run = _copy_run(synthetic_run, tmp_path / "r")
@@ -368,7 +368,7 @@ def test_bench_encoder_spike_is_rejected(synthetic_run, tmp_path):
     (lambda t: t.replace("mm_per_px = 0.3", "mm_per_px = -1"), "mm_per_px = -1 must be > 0"),
 ])
 def test_bench_calibration_types(synthetic_run, tmp_path, edit, match):
-    from flatarm.errors import MeasurementError
+    from flatarm.base.errors import MeasurementError
     from flatarm.bench import load_run
 
     run = _copy_run(synthetic_run, tmp_path / "r")
@@ -378,7 +378,7 @@ def test_bench_calibration_types(synthetic_run, tmp_path, edit, match):
 
 
 def test_bench_run_tf_must_match(synthetic_run, tmp_path):
-    from flatarm.errors import MeasurementError
+    from flatarm.base.errors import MeasurementError
     from flatarm.bench import load_run
 
     run = _copy_run(synthetic_run, tmp_path / "r")
@@ -508,7 +508,7 @@ def test_api_plan_motion(paper, q, tf):
 # file (issue 19): misspelt keys, smoothness orders that are not integers, gravity where it does nothing or too much
 
 def _preset_text(name: str) -> str:
-    from flatarm.scenario import preset_path
+    from flatarm.files.scenario_file import preset_path
 
     return preset_path(name).read_text()
 

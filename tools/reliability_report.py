@@ -90,7 +90,7 @@ def main() -> int:
         *rows, "",
         f"Made by `python tools/reliability_report.py` on {stamp}, Python {platform.python_version()}, "
         f"{platform.machine()}. The same tests run in CI as part of the README's test command, `bash tools/test`.", ""])
-    from flatarm.io import write_text
+    from flatarm.base.io import write_text
 
     write_text(args.out, text)
     print(f"wrote {args.out}")

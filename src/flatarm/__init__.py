@@ -14,15 +14,18 @@ Quick start::
     print(ev.summary()["swept_area_m2"])
 """
 
-from .batch import Study, load_study, run_study
-from .dynamics import ClosedFormMotion, SimulationResult, simulate, simulate_ode
-from .merit import figures_of_merit
-from .errors import ConfigError, FlatarmError, GeometryError, MassConditionError, MeasurementError, ReachError
-from .evaluate import Evaluation, equivalent_swept_area, evaluate, motion_swept_area
-from .model import Arm, LinkMass, Outline
-from .motions import OdeMotion, make_motion
-from .planning import Plan, inverse_kinematics, plan_motion
-from .scenario import Scenario, load_preset, load_scenario
+from .base import deprecation
+from .analysis.study import Study, load_study, run_study
+from .dynamics.simulation import ClosedFormMotion, SimulationResult, simulate, simulate_ode
+from .dynamics.merit import figures_of_merit
+from .base.errors import ConfigError, FlatarmError, GeometryError, MassConditionError, MeasurementError, ReachError
+from .analysis.evaluate import Evaluation, equivalent_swept_area, evaluate, motion_swept_area
+from .model.arm import Arm, LinkMass, Outline
+from .dynamics.motions import OdeMotion, make_motion
+from .planning.plans import Plan, inverse_kinematics, plan_motion
+from .files.scenario_file import Scenario, load_preset, load_scenario
+
+deprecation.install()
 
 __version__ = "0.1.0"
 

@@ -7,7 +7,7 @@ import pytest
 from flatarm.bench import load_run
 from flatarm.bench.comparison import compare_run
 from flatarm.cli import main
-from flatarm.errors import MeasurementError
+from flatarm.base.errors import MeasurementError
 
 #: A camera clock that starts 10 s late (issue 19: an IndexError in compare).
 LATE_S = 10.0

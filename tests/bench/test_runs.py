@@ -166,7 +166,7 @@ def test_identify_then_replan_brings_the_residual_to_the_noise(tmp_path, capsys)
 
     from flatarm import load_scenario
     from flatarm.cli import main
-    from flatarm.dynamics import ClosedFormMotion
+    from flatarm.dynamics.simulation import ClosedFormMotion
 
     run = tmp_path / "run"
     assert main(["experiment", "synth", "--out", str(run), "--stiffness-error", "0.05", "--seed", "3"]) == 0

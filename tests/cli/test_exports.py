@@ -5,8 +5,8 @@ import pytest
 
 from flatarm import __version__, load_preset
 from flatarm.cli import main
-from flatarm.gravity import drive_torque
-from flatarm.scenario import scenario_to_toml
+from flatarm.dynamics.gravity import drive_torque
+from flatarm.files.scenario_file import scenario_to_toml
 
 #: The CSV's 12 significant digits (relative).
 CSV_RTOL = 5e-12

@@ -7,7 +7,7 @@ import pytest
 
 from flatarm.cli import build_parser, main
 from flatarm.cli.common import NEGATIVE_VALUE, parse_interval
-from flatarm.errors import FlatarmError
+from flatarm.base.errors import FlatarmError
 
 #: The exact flat plan leaves no swing on the nominal arm; its closed form's rounding is far below this (rad).
 NOMINAL_RESIDUAL_TOL_RAD = 1e-6

@@ -5,7 +5,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from flatarm.model import Arm
+from flatarm.model.arm import Arm
 
 
 def four_link(paper):

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from flatarm import load_preset
-from flatarm.errors import FlatarmError
+from flatarm.base.errors import FlatarmError
 from flatarm.files.bodies import (balanced_bodies, bodies_of, body_from_link, chain_inertias, check_balanced,
                                   mass_condition_offsets)
-from flatarm.model import Arm
+from flatarm.model.arm import Arm
 
 from ..conftest import balanced_table1_links
 

@@ -6,10 +6,10 @@ import subprocess
 import numpy as np
 import pytest
 
-from flatarm.errors import FlatarmError
+from flatarm.base.errors import FlatarmError
 from flatarm.files.c_header import c_source, gravity_moments, write_c
 from flatarm.files.trajectory import Provenance
-from flatarm.gravity import drive_torque, gravity_torque
+from flatarm.dynamics.gravity import drive_torque, gravity_torque
 
 from .plan_scenarios import SCENARIOS, scenario_named
 
@@ -99,7 +99,7 @@ def test_the_header_compiles_and_evaluates_as_python(name, request, tmp_path):
         floor = _floor(plan.q_poly(order))
         assert np.all(np.abs(got[:, :, order] - want) <= RTOL * np.abs(want) + floor), order
     # the torques the drive needs: Python's drive torque (gravity included); before t = 0 the start pose's
-    # holding torque (flatarm.gravity.compensated_torque holds the *end* pose there, which is wrong)
+    # holding torque (flatarm.dynamics.gravity.compensated_torque holds the *end* pose there, which is wrong)
     tau = drive_torque(plan, g=g, links=scenario.arm.links)(t)
     tau[t < 0] = gravity_torque(scenario.arm.links, plan.q_start[None, :], g)[0, :n_a] if g else 0.0
     floor = _floor(plan.torque_poly())
@@ -120,7 +120,7 @@ def test_a_nan_time_gives_nan(paper, tmp_path):
 
 
 def test_gravity_moments_give_gravitys_joint_torques(vertical_paper):
-    """``sum_{j >= i} moment_j cos(theta_j)`` is flatarm.gravity's torque at any configuration."""
+    """``sum_{j >= i} moment_j cos(theta_j)`` is flatarm.dynamics.gravity's torque at any configuration."""
     plan = vertical_paper.plan()
     moments = gravity_moments(plan, vertical_paper.gravity_m_s2)
     q = np.random.default_rng(3).uniform(-3, 3, (20, plan.arm.n_links))

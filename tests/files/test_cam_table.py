@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from numpy.polynomial import polynomial as P
 
-from flatarm.errors import FlatarmError
-from flatarm.extrema import max_abs
+from flatarm.base.errors import FlatarmError
+from flatarm.base.extrema import max_abs
 from flatarm.files import cam_table as cam
 from flatarm.files.trajectory import Provenance
 

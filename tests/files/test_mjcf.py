@@ -10,12 +10,12 @@ import pytest
 mujoco = pytest.importorskip("mujoco")
 
 from flatarm import load_preset  # noqa: E402
-from flatarm.errors import FlatarmError  # noqa: E402
+from flatarm.base.errors import FlatarmError  # noqa: E402
 from flatarm.files.mjcf import (FRICTION_SOLIMP, NOSLIP_ITERATIONS, default_timestep, friction_solref,  # noqa: E402
                                 mjcf_text, write_model)
-from flatarm.gravity import STANDARD_GRAVITY, gravity_torque  # noqa: E402
-from flatarm.limits import Limits  # noqa: E402
-from flatarm.model import Arm, Outline  # noqa: E402
+from flatarm.dynamics.gravity import STANDARD_GRAVITY, gravity_torque  # noqa: E402
+from flatarm.model.limits import Limits  # noqa: E402
+from flatarm.model.arm import Arm, Outline  # noqa: E402
 
 from ..conftest import balanced_table1_links  # noqa: E402
 
@@ -194,7 +194,7 @@ def test_bad_options_are_named(options, match):
 
 def test_a_dc_motor_line_is_the_stall_range_and_its_voltage_actuator_is_the_line():
     from flatarm.files.mjcf import mjcf_text
-    from flatarm.limits import MotorLine
+    from flatarm.model.limits import MotorLine
 
     arm = load_preset("paper").arm
     lines = (MotorLine(0.02, 600.0, 25.0), MotorLine(0.005, 800.0, 30.0))  # T = 0.5 and 0.15 N m at the joints

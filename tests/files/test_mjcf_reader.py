@@ -169,7 +169,7 @@ def test_mjcf_says_which_joints_are_passive(tmp_path):
 @pytest.mark.parametrize("name", list(ARMS))
 def test_flatarms_own_mjcf_writer_reads_back_the_same_arm(tmp_path, name):
     from flatarm.files.mjcf import write_model
-    from flatarm.limits import Limits
+    from flatarm.model.limits import Limits
 
     arm = ARMS[name]()
     gravity = 9.81 if arm.links else 0.0

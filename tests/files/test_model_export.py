@@ -3,7 +3,7 @@
 import pytest
 
 from flatarm import load_preset
-from flatarm.errors import FlatarmError
+from flatarm.base.errors import FlatarmError
 from flatarm.files.model_export import MODEL_FORMATS, WRITERS, write_model, write_scenario_model
 
 

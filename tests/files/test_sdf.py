@@ -11,7 +11,7 @@ from flatarm.cli import main
 from flatarm.files.sdf import sdf_text, write_model
 from flatarm.files.sdf_reader import read_sdf
 from flatarm.files.shapes import ROUND_SIDES
-from flatarm.limits import Limits
+from flatarm.model.limits import Limits
 
 from .test_urdf import ARMS, ROUND_TRIP_RTOL, assert_same_arm, four_link_arm
 

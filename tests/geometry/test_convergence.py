@@ -9,7 +9,7 @@ against a raster in test_swept.py).
 import numpy as np
 import pytest
 
-from flatarm.errors import FlatarmError, GeometryError
+from flatarm.base.errors import FlatarmError, GeometryError
 from flatarm.geometry import converged_swept_area, swept_area
 from flatarm.geometry.convergence import RotationProbe
 
@@ -286,11 +286,11 @@ CLIPPER_GEOS_RTOL = 1e-7
                          ids=str)
 def test_clipper_agrees_with_geos_on_the_first_level(paper, change):
     """The refinement unites with Clipper2 alone; on its first (coarsest) level GEOS finds the same area."""
-    from flatarm.dynamics import ClosedFormMotion
+    from flatarm.dynamics.simulation import ClosedFormMotion
     from flatarm.geometry.convergence import INITIAL_ANGLE_STEP, _NestedSampling
     from flatarm.geometry.probes import CurvatureProbe
     from flatarm.geometry.swept import _as_edges, _region
-    from flatarm.kinematics import link_outlines
+    from flatarm.model.kinematics import link_outlines
 
     s = paper.with_changes(**change)
     motion = ClosedFormMotion(s.plan())

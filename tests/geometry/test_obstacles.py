@@ -7,7 +7,8 @@ import pytest
 import shapely
 
 from flatarm import ConfigError, FlatarmError
-from flatarm.geometry.obstacles import Obstacle, collision_report, load_obstacles
+from flatarm.files.obstacles_file import load_obstacles
+from flatarm.geometry.obstacles import Obstacle, collision_report
 from flatarm.geometry.swept import swept_region
 
 
@@ -92,7 +93,7 @@ def _dense(outlines_at, obstacle, tf, n=200_001):
 def test_clearance_of_the_continuous_motion(paper):
     """Issue 10: min_clearance_m was the samples' minimum (26.31 mm against 26.02 mm), on the unsafe side."""
     from flatarm import evaluate
-    from flatarm.kinematics import link_outlines
+    from flatarm.model.kinematics import link_outlines
 
     box = Obstacle(((0.17, 0.22), (0.21, 0.22), (0.21, 0.26), (0.17, 0.26)))
     ev = evaluate(paper, obstacles=(box,), equivalent=False)
@@ -106,7 +107,7 @@ def test_first_contact_is_a_contact(paper):
     """Issue 10: the bisection reported 0.471 s, when the links were still clear (contact at 0.498 s)."""
     from flatarm import evaluate
     from flatarm.geometry.clearance import distances
-    from flatarm.kinematics import link_outlines
+    from flatarm.model.kinematics import link_outlines
 
     rod = Obstacle(((-0.05, 0.20), (0.05, 0.20), (0.05, 0.2005), (-0.05, 0.2005)))  # thinner than a sample step
     ev = evaluate(paper, obstacles=(rod,), equivalent=False)

@@ -112,9 +112,9 @@ def raster_area(segments_at, t, box, h):
 @pytest.mark.slow
 def test_paper_trajectory_against_raster(paper):
     """A 3-link paper trajectory: converged engine vs a 1 mm raster of the densely sampled motion."""
-    from flatarm.dynamics import ClosedFormMotion
-    from flatarm.evaluate import motion_swept_area
-    from flatarm.kinematics import link_segments
+    from flatarm.dynamics.simulation import ClosedFormMotion
+    from flatarm.analysis.evaluate import motion_swept_area
+    from flatarm.model.kinematics import link_segments
 
     scenario = paper.with_changes(stiffness=1.5e-3)
     motion = ClosedFormMotion(scenario.plan())
@@ -195,9 +195,9 @@ def test_properties(seed, n_links, n, angle, shift):
                                     dict(period=0.9, tf=0.45, damping_model="paper")], ids=str)
 def test_clipper_engine_agrees_with_geos_on_fine_samplings(paper, change):
     """Clipper2 can fill pinched-off holes (upstream #1109); on the samplings convergence uses it is harmless."""
-    from flatarm.dynamics import ClosedFormMotion
+    from flatarm.dynamics.simulation import ClosedFormMotion
     from flatarm.geometry.convergence import RotationProbe
-    from flatarm.kinematics import link_outlines
+    from flatarm.model.kinematics import link_outlines
 
     s = paper.with_changes(**change)
     motion = ClosedFormMotion(s.plan())

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from flatarm.errors import FlatarmError
+from flatarm.base.errors import FlatarmError
 
 
 def test_damaged_paper_data_is_named(tmp_path):
@@ -11,9 +11,9 @@ def test_damaged_paper_data_is_named(tmp_path):
     import h5py
     import xarray as xr
 
-    from flatarm.batch import write_dataset
-    from flatarm.errors import ResultFileError
-    from flatarm.io import write_json
+    from flatarm.analysis.study import write_dataset
+    from flatarm.base.errors import ResultFileError
+    from flatarm.base.io import write_json
     from flatarm.paper.compute import DATA_FORMAT, load_paper_data
 
     data = tmp_path / "data"

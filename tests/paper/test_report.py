@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from flatarm.batch import load_dataset
+from flatarm.analysis.study import load_dataset
 from flatarm.cli import main
 
 #: Our converged areas may differ from the paper's by up to this (%), see the report's explanations:

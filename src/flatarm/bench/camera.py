@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MeasurementError
-from ..io import read_toml
-from ..schema import CalibrationFile, validated
+from ..base.errors import MeasurementError
+from ..base.io import read_toml
+from ..files.schema import CalibrationFile, validated
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ class Calibration:
 
 
 def read_calibration(path: str | Path) -> Calibration:
-    """Read ``calibration.toml`` (see the module docstring), validated by :class:`flatarm.schema.CalibrationFile`."""
+    """Read ``calibration.toml`` (see the module docstring), validated by :class:`flatarm.files.schema.CalibrationFile`."""
     path = Path(path)
     cam = validated(CalibrationFile, read_toml(path, error=MeasurementError), where=str(path),
                     error=MeasurementError).camera

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import MeasurementError
+from ..base.errors import MeasurementError
 from .pose import rigid_fit
 
 if TYPE_CHECKING:  # the readers call the checks: no import of them at run time

@@ -12,7 +12,7 @@ REST_FRACTION = 1e-6
 
 def model_motion(scenario):
     """The closed-form motion of a scenario's plan (what the bench was driven with)."""
-    from ..dynamics import ClosedFormMotion
+    from ..dynamics.simulation import ClosedFormMotion
 
     return ClosedFormMotion(scenario.plan())
 

@@ -28,8 +28,8 @@ def compare_run(run: Run, *, rtol: float = 1e-4) -> Comparison:
         ``fit_residual_rms_m``, ``tf_s``, the paths ``tip_m``, ``back_end_m``
         and ``model_tip_m``, ``model_back_end_m`` (lists of [x, y]).
     """
-    from ..evaluate import equivalent_swept_area, motion_swept_area, sampled_motion_swept_area
-    from ..kinematics import tip_and_back_end
+    from ..analysis.evaluate import equivalent_swept_area, motion_swept_area, sampled_motion_swept_area
+    from ..model.kinematics import tip_and_back_end
 
     s = run.scenario
     t, q = measured_joint_angles(run)

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ..errors import FlatarmError
+from ..base.errors import FlatarmError
 
 
 #: Fewest samples a drive profile may have over the motion, and most (memory and drive buffers).
@@ -63,7 +63,7 @@ def drive_profile(plan, rate: float, *, torque_constant: float | None = None, ge
     torque : callable, optional
         ``torque(t) -> (N, n - m)``, the motor torques the arm needs (N m);
         default the plan's.  For a vertical plane,
-        :func:`flatarm.gravity.drive_torque` (gravity included).
+        :func:`flatarm.dynamics.gravity.drive_torque` (gravity included).
     interpolation : {'linear', 'none'}
         ``linear``: rows a drive interpolates linearly
         (:func:`interpolation_correction`: at most 2e-5 N m off the

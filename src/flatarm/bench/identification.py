@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from ..errors import FlatarmError
+from ..base.errors import FlatarmError
 from .records import Identification
 from .runs import Run, _arm_with, _marker_spread
 
@@ -164,7 +164,7 @@ def _kinematic_fit(run: Run, k0: float, c0: float, J0: float):
 
 def _dynamic_fit(run: Run, k0: float, c0: float, J0: float):
     """The same for the full arm driven by the planned torque, fitting encoder and camera together."""
-    from ..dynamics import ClosedFormMotion
+    from ..dynamics.simulation import ClosedFormMotion
 
     arm, plan = run.scenario.arm, run.scenario.plan()
     grid, motor = _encoder_grid(run)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import MeasurementError
+from ..base.errors import MeasurementError
 
 
 def rigid_fit(xy: np.ndarray, local: np.ndarray):

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MeasurementError
-from ..io import read_csv_table
+from ..base.errors import MeasurementError
+from ..base.io import read_csv_table
 from .camera import Calibration
 
 

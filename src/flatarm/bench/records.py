@@ -2,7 +2,7 @@
 
 A record's field names are its JSON keys (``stiffness_nm_per_rad``), so
 ``record.summary()`` is what ``--json`` prints (arrays as lists, unset
-optional fields left out, the earlier keys of :mod:`flatarm.parameters`
+optional fields left out, the earlier keys of :mod:`flatarm.model.parameters`
 beside the new ones) and ``record["k3_nm_per_rad"]`` reads it.
 """
 
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..parameters import with_legacy_keys
+from ..model.parameters import with_legacy_keys
 
 
 class Record:

@@ -42,9 +42,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MeasurementError
-from ..io import read_toml
-from ..schema import RunFile, validated
+from ..base.errors import MeasurementError
+from ..base.io import read_toml
+from ..files.schema import RunFile, validated
 from .camera import read_calibration
 from .checks import (check_motion_covered, check_rigid_fit, check_time_scale, check_time_spans, drop_outlier_frames,
                      reject_spikes)
@@ -107,11 +107,11 @@ class Run:
 def load_run(folder: str | Path, *, arm_file: str | Path | None = None, interpolate_gaps: bool = False) -> Run:
     """Read and check a measured run folder (see the module docstring).
 
-    ``run.toml`` is validated by :class:`flatarm.schema.RunFile`; then the
+    ``run.toml`` is validated by :class:`flatarm.files.schema.RunFile`; then the
     scenario, encoder, markers and calibration are read, checked against
     each other (:mod:`flatarm.bench.checks`) and the camera clock aligned.
     """
-    from ..scenario import load_scenario
+    from ..files.scenario_file import load_scenario
 
     folder = Path(folder)
     where = str(folder / "run.toml")

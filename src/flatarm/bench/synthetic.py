@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FlatarmError
-from ..parameters import with_legacy_keys
+from ..base.errors import FlatarmError
+from ..model.parameters import with_legacy_keys
 from .camera import Calibration
 from .runs import _arm_with
 
@@ -67,9 +67,9 @@ def synthesize(
     motor held at 0 and the passive link released from that deflection at
     rest, recorded for ``t_after`` seconds.
     """
-    from ..dynamics import ClosedFormMotion
-    from ..io import write_json, write_text
-    from ..scenario import load_preset, scenario_to_toml
+    from ..dynamics.simulation import ClosedFormMotion
+    from ..base.io import write_json, write_text
+    from ..files.scenario_file import load_preset, scenario_to_toml
 
     rng = np.random.default_rng(seed)
     out = Path(out)
@@ -121,7 +121,7 @@ def _toml(doc: dict) -> str:
 
 def _write_encoder(path: Path, motion_q, t_end: float, rate: float, counts_per_rev: int) -> None:
     """The motor angle sampled at ``rate`` and quantised to ``counts_per_rev``."""
-    from ..io import write_csv
+    from ..base.io import write_csv
 
     t = np.arange(0.0, t_end, 1.0 / rate)
     counts = np.round(motion_q(t)[:, 0] / (2 * math.pi) * counts_per_rev)
@@ -131,8 +131,8 @@ def _write_encoder(path: Path, motion_q, t_end: float, rate: float, counts_per_r
 
 def _write_markers(path: Path, rng, motion_q, t_end: float, arm, local: np.ndarray, calibration, camera: dict) -> None:
     """Three markers on the last link seen by a camera: its clock offset, dropped frames, noise, a lost marker."""
-    from ..io import write_csv
-    from ..kinematics import joint_positions
+    from ..base.io import write_csv
+    from ..model.kinematics import joint_positions
 
     t_cam = np.arange(camera["offset"], t_end, 1.0 / camera["fps"])
     t_cam = t_cam[rng.random(t_cam.size) >= camera["drop_rate"]]

@@ -1,6 +1,6 @@
 """The ``flatarm`` command line: it parses, calls the library and prints; the physics lives in the library.
 
-Options of scenario quantities are spelled from :mod:`flatarm.parameters`
+Options of scenario quantities are spelled from :mod:`flatarm.model.parameters`
 (``--stiffness``, alias ``--k3``); every error is one line on standard
 error with exit status 2 (a study where every point failed exits with 1).
 """
@@ -11,9 +11,9 @@ import shlex
 import sys
 import warnings
 
-from ..errors import FlatarmError
-from ..executors import WorkerLostError
-from . import bench, design, exports, models, robustness, simulate, studies
+from ..base.errors import FlatarmError
+from ..analysis.executors import WorkerLostError
+from . import experiment as bench, design, exports, models, robustness, simulate, studies
 from .common import Parser
 
 #: Modules registering sub-commands, in the order of ``flatarm --help``.

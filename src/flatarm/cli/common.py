@@ -9,10 +9,10 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from ..errors import FlatarmError
-from ..parameters import QUANTITIES
+from ..base.errors import FlatarmError
+from ..model.parameters import QUANTITIES
 
-#: Scenario quantities every scenario command takes as options (see :mod:`flatarm.parameters`).
+#: Scenario quantities every scenario command takes as options (see :mod:`flatarm.model.parameters`).
 SCENARIO_QUANTITIES = ("stiffness", "natural_period", "tf", "damping_ratio", "damping", "damping_model")
 #: Those a grid command (``flatarm map``) takes as ranges instead.
 GRID_QUANTITIES = ("stiffness", "natural_period", "tf")
@@ -50,7 +50,7 @@ def add_quantity_option(p: argparse.ArgumentParser, name: str, **overrides) -> N
 def add_scenario_options(p: argparse.ArgumentParser, *, grid: bool = False) -> None:
     """Scenario selection and overrides; with ``grid`` the grid quantities are left to the command."""
     src = p.add_mutually_exclusive_group()
-    from ..scenario import PRESETS
+    from ..files.scenario_file import PRESETS
 
     src.add_argument("--preset", default=None, help=f"shipped scenario: {', '.join(PRESETS)} (default paper)")
     src.add_argument("--config", type=Path, default=None,
@@ -75,7 +75,7 @@ def add_scenario_options(p: argparse.ArgumentParser, *, grid: bool = False) -> N
 def scenario_from_args(args):
     """The scenario named by --preset/--config with the overrides applied."""
     from ..files.model_import import READERS
-    from ..scenario import load_preset, load_scenario
+    from ..files.scenario_file import load_preset, load_scenario
 
     if args.config and args.config.suffix.lower() in READERS:
         scenario = model_file_scenario(args.config)
@@ -102,7 +102,7 @@ def model_file_scenario(path: Path):
     """The scenario of a model file given as ``--config``: its arm (passive joints as the file names them), at
     rest at zero, to zero in one natural period; the options then change it."""
     from ..files.model_import import read_model_file
-    from ..scenario import scenario_from_dict
+    from ..files.scenario_file import scenario_from_dict
 
     arm = read_model_file(path).arm
     zeros = [0.0] * arm.n_links
@@ -177,7 +177,7 @@ def parse_interval(text: str, flag: str, unit: str, example: str) -> tuple[float
 
 def _robust_band(text: str, given):
     """``--robust-band LOW:HIGH`` as a RobustBand (with the scenario's caps, if it has a band already)."""
-    from ..robust import RobustBand
+    from ..planning.robust import RobustBand
 
     low, high = parse_interval(text, "--robust-band", "relative stiffness errors, -0.9 < LOW < 0 < HIGH < 10",
                                "-0.3:0.3")
@@ -186,7 +186,7 @@ def _robust_band(text: str, given):
 
 def print_json(obj) -> None:
     """``obj`` as strict JSON on standard output."""
-    from ..io import to_json
+    from ..base.io import to_json
 
     print(to_json(obj))
 

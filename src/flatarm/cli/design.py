@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from ..errors import FlatarmError
+from ..base.errors import FlatarmError
 from .common import add_scenario_options, parse_interval, print_json, print_summary, scenario_from_args
 
 
@@ -18,9 +18,9 @@ def _numbers(text: str, flag: str) -> tuple[float, ...]:
 
 
 def _write_outputs(out: Path, scenario, result, summary: dict, degree: int) -> None:
-    from ..io import write_json, write_text
-    from ..outputs import write_drive_profile
-    from ..scenario import scenario_to_toml
+    from ..base.io import write_json, write_text
+    from ..drawing.outputs import write_drive_profile
+    from ..files.scenario_file import scenario_to_toml
 
     out.mkdir(parents=True, exist_ok=True)
     summary["drive_file"] = str(write_drive_profile(out / "drive.csv", scenario, result.plan)[0])
@@ -32,7 +32,7 @@ def _write_outputs(out: Path, scenario, result, summary: dict, degree: int) -> N
 
 def cmd_min_time(args) -> int:
     """`flatarm min-time`: the shortest feasible tf, for the scenario's spring or with the spring free."""
-    from ..mintime import MAX_EXTRA_TERMS, bang_bang_bound, min_time, min_time_over_stiffness
+    from ..analysis.min_time import MAX_EXTRA_TERMS, bang_bang_bound, min_time, min_time_over_stiffness
 
     scenario = scenario_from_args(args)
     limits = scenario.limits
@@ -62,7 +62,7 @@ def cmd_min_time(args) -> int:
 
 def _free(args) -> set[str]:
     """What ``--free`` frees, refusing every option it would make the search ignore (``--free`` is authoritative)."""
-    from ..parameters import QUANTITIES
+    from ..model.parameters import QUANTITIES
 
     free = set(args.free.split(","))
     if not free <= {"k3", "stiffness", "tf", "via"}:
@@ -90,10 +90,10 @@ def _free(args) -> set[str]:
 
 def cmd_design(args) -> int:
     """`flatarm design`: a spring and motion time that pass the obstacles within the limits."""
-    from ..design import design_search
-    from ..evaluate import evaluate
-    from ..geometry.obstacles import load_obstacles
-    from ..outputs import write_design_outputs
+    from ..analysis.design import design_search
+    from ..analysis.evaluate import evaluate
+    from ..files.obstacles_file import load_obstacles
+    from ..drawing.outputs import write_design_outputs
 
     scenario = scenario_from_args(args)
     if args.obstacles:
@@ -115,7 +115,7 @@ def cmd_design(args) -> int:
 
 def register(sub) -> None:
     """The ``min-time`` and ``design`` sub-commands."""
-    from ..design import OBJECTIVES
+    from ..analysis.design import OBJECTIVES
 
     p = sub.add_parser("design", help="a spring and motion time that pass the obstacles within the limits")
     add_scenario_options(p)

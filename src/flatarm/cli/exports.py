@@ -5,7 +5,7 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-from ..errors import FlatarmError
+from ..base.errors import FlatarmError
 from .common import add_scenario_options, scenario_from_args
 
 #: Formats sampled at ``--rate``.

@@ -43,8 +43,8 @@ def _print_replay(summary: dict) -> None:
 
 def cmd_replay(args) -> int:
     """`flatarm replay`: the scenario's motion replayed in an independent engine, against flatarm's."""
-    from ..engines.mujoco_replay import replay
-    from ..errors import FlatarmError
+    from ..analysis.mujoco_replay import replay
+    from ..base.errors import FlatarmError
 
     if args.t_after is not None and not 0 <= args.t_after < float("inf"):
         raise FlatarmError(f"--t-after = {args.t_after!r} s must be a finite time >= 0 (replayed past tf)")
@@ -58,7 +58,7 @@ def cmd_replay(args) -> int:
 
 def register(sub) -> None:
     """The ``export-model`` and ``replay`` sub-commands."""
-    from ..engines.mujoco_replay import DEFAULT_SAMPLES
+    from ..analysis.mujoco_replay import DEFAULT_SAMPLES
     from ..files.model_export import MODEL_FORMATS
 
     p = sub.add_parser("export-model", help="the scenario's arm as a model file (MJCF for MuJoCo): bodies, springs, "

@@ -12,7 +12,7 @@ from .common import (add_scenario_options, add_servo_gains_option, print_json, p
 
 def _commands(scenario, args) -> tuple[str, dict]:
     """The plan examined (plain or robust) first, then what it is compared with."""
-    from ..robustness import shaped_motor
+    from ..analysis.sensitivity import shaped_motor
 
     commands = {"plain": scenario.with_robustness().plan()}
     main = "plain"
@@ -26,9 +26,9 @@ def _commands(scenario, args) -> tuple[str, dict]:
 
 def _errors(text: str, option: str, seconds_left: float, each: float) -> tuple[float, ...]:
     """The values of ``START:STOP:N``, refused (before any is made) beyond what ``seconds_left`` allows at ``each``."""
-    from ..batch import parse_range
-    from ..errors import FlatarmError
-    from ..robustness import STUDY_BUDGET_S
+    from ..analysis.study import parse_range
+    from ..base.errors import FlatarmError
+    from ..analysis.sensitivity import STUDY_BUDGET_S
 
     limit = max(int(seconds_left // each), 0)
     try:
@@ -47,7 +47,7 @@ def _errors(text: str, option: str, seconds_left: float, each: float) -> tuple[f
 def _ranges(args, scenario, main: str, commands: dict, gains) -> tuple[tuple, dict, float]:
     """The stiffness errors and the other parameters' errors asked for, each checked against what the study's budget
     leaves before any is run; and the seconds left after them."""
-    from ..robustness import STUDY_BUDGET_S, error_budget
+    from ..analysis.sensitivity import STUDY_BUDGET_S, error_budget
 
     budget = dict(drive=args.drive, servo_gains=gains, reference=args.reference)
     each = error_budget(scenario, commands, **budget)[1]
@@ -64,8 +64,8 @@ def _ranges(args, scenario, main: str, commands: dict, gains) -> tuple[tuple, di
 
 def cmd_robustness(args) -> int:
     """`flatarm robustness`: residual, V and the 5 % band over a range of stiffness errors."""
-    from ..extrema import max_abs
-    from ..robustness import band, check_samples, monte_carlo, sensitivity
+    from ..base.extrema import max_abs
+    from ..analysis.sensitivity import band, check_samples, monte_carlo, sensitivity
 
     scenario = scenario_from_args(args)
     main, commands = _commands(scenario, args)
@@ -101,9 +101,9 @@ def cmd_robustness(args) -> int:
 
 def _uncertainty(args):
     """The ``[uncertainty]`` table of ``--uncertainty`` when ``--monte-carlo`` asks for arms, else None."""
-    from ..errors import FlatarmError
-    from ..io import read_toml
-    from ..schema import UncertaintyFile, validated
+    from ..base.errors import FlatarmError
+    from ..base.io import read_toml
+    from ..files.schema import UncertaintyFile, validated
 
     if not args.monte_carlo:
         return None
@@ -113,9 +113,9 @@ def _uncertainty(args):
 
 
 def _write(out: Path, rows: dict, errors) -> None:
-    from .. import plotting
-    from ..io import write_csv
-    from ..plotting.results import sensitivity_figure
+    from .. import drawing as plotting
+    from ..base.io import write_csv
+    from ..drawing.results import sensitivity_figure
 
     out.mkdir(parents=True, exist_ok=True)
     names = list(rows)

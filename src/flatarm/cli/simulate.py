@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 
-from ..errors import FlatarmError
+from ..base.errors import FlatarmError
 from .common import (add_scenario_options, add_servo_gains_option, print_json, print_summary, scenario_from_args,
                      servo_gains_from)
 
@@ -14,10 +14,10 @@ def cmd_simulate(args) -> int:
     """`flatarm simulate`: evaluate one scenario; print the summary, optionally write files."""
     from dataclasses import replace
 
-    from ..errors import check_positive
-    from ..evaluate import evaluate
-    from ..geometry.obstacles import load_obstacles
-    from ..outputs import write_simulation_outputs
+    from ..base.errors import check_positive
+    from ..analysis.evaluate import evaluate
+    from ..files.obstacles_file import load_obstacles
+    from ..drawing.outputs import write_simulation_outputs
 
     scenario = scenario_from_args(args)
     if args.linear_range is not None:
@@ -51,7 +51,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_export_torques(args) -> int:
     """`flatarm export-torques`: the drive profile as CSV."""
-    from ..outputs import write_drive_profile
+    from ..drawing.outputs import write_drive_profile
 
     scenario = scenario_from_args(args)
     path, samples = write_drive_profile(args.out, scenario, scenario.plan(), args.rate,
@@ -62,8 +62,8 @@ def cmd_export_torques(args) -> int:
 
 def cmd_area(args) -> int:
     """`flatarm area`: swept area of a preset motion or of a joint-trajectory CSV."""
-    from ..evaluate import area_summary
-    from ..io import read_joint_trajectory
+    from ..analysis.evaluate import area_summary
+    from ..base.io import read_joint_trajectory
 
     scenario = scenario_from_args(args)
     trajectory = read_joint_trajectory(args.trajectory, scenario.arm.n_links) if args.trajectory else None
@@ -123,7 +123,7 @@ def register(sub) -> None:
 
 def _compared_scenario(args, scenario):
     """The scenario ``--compare`` names (None for the equivalent arm) and its label."""
-    from ..scenario import load_scenario
+    from ..files.scenario_file import load_scenario
 
     what = args.compare
     if what == "equivalent":
@@ -142,9 +142,9 @@ def _compared_scenario(args, scenario):
 def cmd_animate(args) -> int:
     """`flatarm animate`: the arm moving and settling after tf, as GIF or MP4 (beside a second motion with
     ``--compare``)."""
-    from ..evaluate import EquivalentArmMotion
-    from ..motions import make_motion
-    from ..plotting.animation import DEFAULT_SPEED, animate, default_settle_time
+    from ..analysis.evaluate import EquivalentArmMotion
+    from ..dynamics.motions import make_motion
+    from ..drawing.animation import DEFAULT_SPEED, animate, default_settle_time
     from .common import progress_for
 
     scenario = scenario_from_args(args)
@@ -179,7 +179,7 @@ def cmd_animate(args) -> int:
 
 def register_animate(sub) -> None:
     """The ``animate`` sub-command."""
-    from ..plotting.animation import DEFAULT_SPEED, SETTLE_MAX_TF, SETTLE_PERIODS
+    from ..drawing.animation import DEFAULT_SPEED, SETTLE_MAX_TF, SETTLE_PERIODS
 
     p = sub.add_parser("animate", help="the arm moving and settling, its swept region growing, as GIF or MP4")
     add_scenario_options(p)

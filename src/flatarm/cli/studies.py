@@ -11,7 +11,7 @@ from .common import (Parser, add_executor_options, add_quantity_option, add_scen
 
 def _grid(text: str | None, flag: str):
     """(start, stop, num) of a ``START:STOP:N`` option, or None."""
-    from ..batch import parse_range
+    from ..analysis.study import parse_range
 
     if text is None:
         return None
@@ -27,7 +27,7 @@ MAX_CHECKPOINT_S = 86400.0
 def _checkpoint(args) -> float:
     """``--checkpoint`` (s), refused unless a finite interval in [0, MAX_CHECKPOINT_S]: a NaN or infinite one
     would never write a finished point before the end, and a negative one means nothing."""
-    from ..errors import FlatarmError
+    from ..base.errors import FlatarmError
 
     value = args.checkpoint
     if not 0 <= value <= MAX_CHECKPOINT_S:  # False for NaN too
@@ -55,7 +55,7 @@ def cmd_paper(args) -> int:
 
 
 def _run_study(study, args) -> int:
-    from ..batch import STATUS_FAILED, run_study
+    from ..analysis.study import STATUS_FAILED, run_study
 
     write_every = _checkpoint(args)
     progress = progress_for(args, study.name)
@@ -77,8 +77,8 @@ def _run_study(study, args) -> int:
 
 def cmd_map(args) -> int:
     """`flatarm map`: the (natural period, tf) map as a resumable study, with its valley of minima."""
-    from ..batch import add_valley_to_file, parse_range
-    from ..valley import map_study
+    from ..analysis.study import add_valley_to_file, parse_range
+    from ..analysis.valley import map_study
 
     study = map_study(scenario_from_args(args), parse_range(args.period_range, "natural-period"),
                       parse_range(args.tf_range, "tf"), rtol=args.rtol)
@@ -89,16 +89,16 @@ def cmd_map(args) -> int:
 
 def cmd_study_run(args) -> int:
     """`flatarm study run`: evaluate a study file."""
-    from ..batch import load_study
+    from ..analysis.study import load_study
 
     return _run_study(load_study(args.file), args)
 
 
 def cmd_study_plot(args) -> int:
     """`flatarm study plot`: contour maps (2-D) or line plots (1-D) of every output."""
-    from .. import plotting
-    from ..batch import load_dataset
-    from ..plotting.results import study_figures
+    from .. import drawing as plotting
+    from ..analysis.study import load_dataset
+    from ..drawing.results import study_figures
 
     out = args.out or args.result.with_suffix("")
     out.mkdir(parents=True, exist_ok=True)

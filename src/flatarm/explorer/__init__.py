@@ -9,7 +9,7 @@ which took most of the redraw), all in one message.  Every change
 re-plans, re-simulates and re-measures the scenario with
 :func:`flatarm.evaluate`; a value the library refuses shows its one-line
 message on the page.  The (tf, T) map is one curve of the time ratio
-(:func:`flatarm.valley.area_over_time_ratio`), recomputed only when what it
+(:func:`flatarm.analysis.valley.area_over_time_ratio`), recomputed only when what it
 depends on changes, so dragging the stiffness or the motion time only moves
 its marker; it is computed by a worker process of lower priority, cached by
 content and started as the server starts (:mod:`flatarm.explorer.atlas`), so

@@ -7,8 +7,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..errors import FlatarmError
-from ..robust import RobustBand
+from ..base.errors import FlatarmError
+from ..planning.robust import RobustBand
 from .atlas import (cached_curve, map_curve, map_data, map_inputs, map_request, pending_curve, period_span,
                     slider_spans, submit_curve)
 from .inputs import area_text, degrees_text, parse_joints, parse_obstacles, parse_vias
@@ -61,7 +61,7 @@ def _region_data(ev, *, ends_changed: bool = True) -> dict:
     ``ends_changed=False``: leave out what depends on the end poses only (the equivalent arm's region, the tip
     handles), drawn already.
     """
-    from ..kinematics import link_outlines, tip_and_back_end
+    from ..model.kinematics import link_outlines, tip_and_back_end
 
     arm, plan = ev.plan.arm, ev.plan
     xs, ys = _rings_xy(ev.area.region.geometry)
@@ -173,8 +173,8 @@ def _robustness_figure(source):
 
 def _robustness_data(plan) -> tuple[dict, list | None]:
     """V (%) of ``plan`` over :data:`ROBUSTNESS_SPAN` (closed form, servo drive) as column data, and its 5 % band."""
-    from ..robust import residual_curve
-    from ..robustness import band
+    from ..planning.robust import residual_curve
+    from ..analysis.sensitivity import band
 
     errors = np.linspace(*ROBUSTNESS_SPAN, ROBUSTNESS_POINTS)
     v = residual_curve(plan, errors)
@@ -287,7 +287,7 @@ class Explorer:
         """Re-plan, re-simulate and redraw; a refused value shows its message instead."""
         import panel as pn
 
-        from ..evaluate import evaluate
+        from ..analysis.evaluate import evaluate
 
         try:
             s = self.scenario()
@@ -410,7 +410,7 @@ class Explorer:
 
     def _dragged(self, attr, old, new):
         """A tip handle was dragged: the inverse kinematics sets that end's joints (passive joints straight)."""
-        from ..kinematics import inverse_kinematics
+        from ..model.kinematics import inverse_kinematics
 
         if self._syncing:
             return

@@ -1,6 +1,6 @@
 """The explorer's (tf, T) map: one curve of the time ratio, computed off the server's event loop, cached by content.
 
-The map is :func:`flatarm.valley.area_over_time_ratio` at :data:`MAP_RATIOS`
+The map is :func:`flatarm.analysis.valley.area_over_time_ratio` at :data:`MAP_RATIOS`
 ratios: 28 converged areas, one to two seconds, more on a loaded machine.
 Computed on the server's event loop it held back everything queued behind
 it, the page's first paint included (the browser's scripts are served by
@@ -47,7 +47,7 @@ def slider_spans(scenario) -> tuple[tuple[float, float], tuple[float, float]]:
 def period_span(arm, k_span) -> np.ndarray:
     """The natural periods (s), eq. (24), of the stiffness slider's ends, ascending: the map's period axis.
 
-    The model's conversion (:meth:`flatarm.model.Arm.period_at_stiffness`), so the axis is the ``natural_period``
+    The model's conversion (:meth:`flatarm.model.arm.Arm.period_at_stiffness`), so the axis is the ``natural_period``
     of the arm at the slider's stiffness, where the marker and the map's curve of tf/T put it.
     """
     return np.sort(arm.period_at_stiffness(np.asarray(k_span, dtype=float)))

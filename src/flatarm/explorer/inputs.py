@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from ..errors import FlatarmError
+from ..base.errors import FlatarmError
 
 
 def area_text(summary: dict, band_5pct=None) -> str:
@@ -45,7 +45,7 @@ def parse_joints(text: str, arm, name: str) -> tuple[float, ...]:
 
 def parse_vias(text: str, tf: float) -> tuple:
     """Tip via points from ``text``: one per line, ``t (s), x (mm), y (mm)``."""
-    from ..via import Via
+    from ..planning.via import Via
 
     out = []
     for i, line in enumerate(ln for ln in text.splitlines() if ln.strip()):
@@ -66,7 +66,7 @@ def parse_obstacles(filename: str, content: bytes) -> tuple:
     import tempfile
     import tomllib
 
-    from ..geometry.obstacles import load_obstacles, obstacles_from_document
+    from ..files.obstacles_file import load_obstacles, obstacles_from_document
 
     if filename.lower().endswith(".dxf"):
         with tempfile.TemporaryDirectory() as tmp:

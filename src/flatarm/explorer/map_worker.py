@@ -27,8 +27,8 @@ WATCH_S = 0.5
 
 
 def compute_curve(scenario, ratios):
-    """``(ratios, areas)`` of :func:`flatarm.valley.area_over_time_ratio`: what a job computes."""
-    from ..valley import area_over_time_ratio
+    """``(ratios, areas)`` of :func:`flatarm.analysis.valley.area_over_time_ratio`: what a job computes."""
+    from ..analysis.valley import area_over_time_ratio
 
     return ratios, area_over_time_ratio(scenario, ratios)
 

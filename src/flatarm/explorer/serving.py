@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 from pathlib import Path
 
-from ..errors import FlatarmError
+from ..base.errors import FlatarmError
 from .app import Explorer, build_app
 
 
@@ -56,7 +56,9 @@ class Pages:
         import panel  # noqa: F401
         import shapely  # noqa: F401
 
-        from .. import evaluate, kinematics, robust, robustness  # noqa: F401
+        from ..analysis import evaluate, sensitivity  # noqa: F401
+        from ..model import kinematics  # noqa: F401
+        from ..planning import robust  # noqa: F401
 
         gc.collect()
         gc.freeze()

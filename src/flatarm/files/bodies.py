@@ -21,8 +21,8 @@ import warnings
 
 import numpy as np
 
-from ..errors import FlatarmError
-from ..model import Arm, LinkMass, unbalanced_links
+from ..base.errors import FlatarmError
+from ..model.arm import Arm, LinkMass, unbalanced_links
 
 #: Share of each link inertia ``J_i`` (i < n) that :func:`balanced_bodies` gives to point masses (the
 #: later links lumped at the next joint, and the body's own offset centre); the rest is the body's inertia

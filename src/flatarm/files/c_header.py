@@ -2,13 +2,13 @@
 
 ``static inline void flatarm_plan_eval(double t, double q[], double dq[], double ddq[], double tau[])`` gives
 every joint's angle, velocity and acceleration and the motors' torques at ``t`` (s) by Horner's rule on the plan's
-own coefficients (in the normalised time ``v = 2 t / tf - 1``, as :class:`flatarm.planning.Plan` evaluates them),
+own coefficients (in the normalised time ``v = 2 t / tf - 1``, as :class:`flatarm.planning.plans.Plan` evaluates them),
 written as hexadecimal floating constants: C99 reads those exactly, while a decimal constant may be rounded to
 either neighbour (C99 6.4.4.2).  Outside [0, tf] the arm is at rest: the start before, the end after, no velocity
 or acceleration, the holding torque.
 
 In a vertical plane the torques include gravity's, which is not a polynomial in time: ``cos`` of the links'
-absolute angles times their first mass moments (:func:`flatarm.gravity.gravity_torque`), evaluated in C
+absolute angles times their first mass moments (:func:`flatarm.dynamics.gravity.gravity_torque`), evaluated in C
 (link with ``-lm``).
 """
 
@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FlatarmError
-from ..io import write_text
+from ..base.errors import FlatarmError
+from ..base.io import write_text
 from .trajectory import Provenance, check_exportable
 
 #: The include guard.
@@ -44,10 +44,10 @@ def _array(name: str, rows: np.ndarray) -> str:
 def gravity_moments(plan, gravity_m_s2: float, links=None) -> np.ndarray:
     """``g * sum_i m_i l_ij`` (n,) (N m): gravity's torque on each absolute link angle is this times ``cos(theta_j)``.
 
-    From :func:`flatarm.gravity.gravity_torque` at the straight pose (all ``cos = 1``, g = 1), whose joint
+    From :func:`flatarm.dynamics.gravity.gravity_torque` at the straight pose (all ``cos = 1``, g = 1), whose joint
     torques are the sums over the links beyond each joint.
     """
-    from ..gravity import gravity_torque
+    from ..dynamics.gravity import gravity_torque
 
     links = plan.arm.links if not links else links
     n = plan.arm.n_links

@@ -16,7 +16,7 @@ vendor's terms.  The master axis is time from the start of the motion (s); scale
 The segments are the quintic Hermite interpolants of the plan: on a segment of length ``h`` each one is within
 ``max |q^(6)| h^6 / 46080`` of the plan (the error ``q^(6)(xi) / 6! (t - t0)^3 (t - t1)^3``, largest at the
 middle); the knots are spaced from that bound and a tolerance, then the deviation is measured on the continuous
-functions (:func:`flatarm.extrema.max_abs`) and written in the header.
+functions (:func:`flatarm.base.extrema.max_abs`) and written in the header.
 """
 
 from __future__ import annotations
@@ -27,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FlatarmError
-from ..extrema import max_abs
-from ..io import write_text
+from ..base.errors import FlatarmError
+from ..base.extrema import max_abs
+from ..base.io import write_text
 from .trajectory import Provenance, check_exportable, joint_names
 
 #: Position tolerances a cam table accepts (rad): from rounding's reach (the segments' own evaluation is good to

@@ -14,11 +14,11 @@ the file is written in.  :func:`build_model` makes flatarm's arm of it, the same
   tip, a body named ``tip``, an MJCF site or SDF frame ``tip``, or a single massless body fixed to the last link).
   flatarm's angles are ``q = axis_signs * q_file + zero_offsets_rad`` (zero: the chain straight).
 * Inertias are projected on ``n`` through each link's centre; the bodies must meet the flatness mass
-  conditions (to :data:`flatarm.model.MASS_CONDITION_RTOL`, as ``[[arm.links]]``).
+  conditions (to :data:`flatarm.model.arm.MASS_CONDITION_RTOL`, as ``[[arm.links]]``).
 * Passive joints are the last ones; each has a spring (from the file, or the scenario's ``[spring]``) resting
   with the links in line; motor joints have no spring, damper or friction.
 
-Every refusal is a :class:`~flatarm.errors.ConfigError` of one line naming the file, the element and the value.
+Every refusal is a :class:`~flatarm.base.errors.ConfigError` of one line naming the file, the element and the value.
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ConfigError, FlatarmError
-from ..model import MASS_CONDITION_RTOL, Arm, LinkMass, Outline
+from ..base.errors import ConfigError, FlatarmError
+from ..model.arm import MASS_CONDITION_RTOL, Arm, LinkMass, Outline
 from .bodies import Body, chain_inertias, check_balanced
 from .shapes import Shape, outline_of, projected_points
 

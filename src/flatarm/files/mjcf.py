@@ -27,7 +27,7 @@ flatarm's gravity torques in a vertical one.
   (:func:`default_timestep`): :data:`STEPS_PER_PERIOD` steps per shortest natural period of the free arm, and
   for a scenario's plan the step whose measured RK4 error, :data:`RK4_ERROR_CONSTANT`
   ``h^4 int max|q^(6)| dt``, is :data:`REPLAY_TOLERANCE_RAD`: the replay of the plan's torques, given at every
-  RK4 stage (:mod:`flatarm.engines.mujoco_replay`), then stays below 1e-9 rad.  MuJoCo's default (Euler,
+  RK4 stage (:mod:`flatarm.analysis.mujoco_replay`), then stays below 1e-9 rad.  MuJoCo's default (Euler,
   2 ms) and torques held over each step cost far more (``docs/mujoco.rst``).
 * Gravity: ``0 -g 0`` (in the plane, along flatarm's -y) for a vertical scenario, ``0 0 -9.81`` (normal to
   the plane: no torque on the hinges) for a horizontal one.
@@ -39,7 +39,7 @@ flatarm's gravity torques in a vertical one.
   impedance, 0.9999, and :data:`NOSLIP_ITERATIONS` of MuJoCo's noslip post-processor, which stops the creep
   of the soft constraint (without it a stuck joint keeps sliding towards the spring's zero).  ``cone`` acts on
   contacts only.  What the soft constraint still costs against flatarm's exact stick-slip
-  (:mod:`flatarm.stick_slip`) is measured in ``docs/mujoco.rst``: the passive joint's rest angle off the exact
+  (:mod:`flatarm.dynamics.stick_slip`) is measured in ``docs/mujoco.rst``: the passive joint's rest angle off the exact
   one, as a share of the dead band ``tau_c / k``.
 * Provenance: an XML comment at the top, ``flatarm <version>; scenario <name>; model <arm.name>; <content>``.
   Every number is written with ``repr(float)``, so a reader gets the same floats back.
@@ -53,8 +53,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from ..errors import FlatarmError
-from ..io import write_text
+from ..base.errors import FlatarmError
+from ..base.io import write_text
 from .bodies import Body, bodies_of
 from .xml_model import (OUTLINE_RADIUS_M, comment, coulomb_friction_nm, gravity_vector, num, nums,
                         provenance_comment)

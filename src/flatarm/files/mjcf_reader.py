@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..base.errors import ConfigError
 from .chain import ImportedModel, RawBody, RawJoint, RawModel, build_model, refuse
 from .sdf_reader import quaternion_matrix
 from .shapes import Shape

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import FlatarmError
+from ..base.errors import FlatarmError
 from . import mjcf, sdf, urdf
 
 #: The writer of each format, in the order ``--format`` lists them.

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import ConfigError
+from ..base.errors import ConfigError
 from .chain import ImportedModel
 
 #: Model-file suffixes and the format each is read as.

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..io import write_text
+from ..base.io import write_text
 from .bodies import bodies_of
 from .xml_model import (FLATARM_NS, attr, extension_text, gravity_vector, joint_physics, num, nums, outline_shapes,
                         provenance_comment)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..base.errors import ConfigError
 from .chain import ImportedModel, RawBody, RawJoint, RawModel, build_model, refuse
 from .shapes import Shape
 from .xml_model import attr, number, numbers, parse_xml, read_extension

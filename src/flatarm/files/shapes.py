@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import Outline
+from ..model.arm import Outline
 
 #: Sides of the polygon circumscribed about a round shape's projection.
 ROUND_SIDES = 32

@@ -2,7 +2,7 @@
 
 Every format samples the plan itself (its polynomials, exact at any time) on one clock: ``k / rate`` for
 ``k = 0, 1, ...`` below ``tf``, then ``tf`` itself, so the last point is the end at rest.  The torques are those
-the motors must give, gravity included in a vertical plane (:func:`flatarm.gravity.drive_torque`, the torques
+the motors must give, gravity included in a vertical plane (:func:`flatarm.dynamics.gravity.drive_torque`, the torques
 ``export-torques`` writes).  Every file names flatarm's version, the scenario and the model
 (:class:`Provenance`).
 
@@ -18,9 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FlatarmError
-from ..io import atomic_path, write_text
-from ..io import write_csv as write_table
+from ..base.errors import FlatarmError
+from ..base.io import atomic_path, write_text
+from ..base.io import write_csv as write_table
 
 #: Sample rate of the sampled formats unless given (Hz).
 DEFAULT_RATE_HZ = 100.0
@@ -58,7 +58,7 @@ def check_exportable(plan) -> None:
     """
     if plan.damping_model == "exact":
         return
-    from ..dynamics import ClosedFormMotion
+    from ..dynamics.simulation import ClosedFormMotion
 
     off = float(np.max(np.abs(ClosedFormMotion(plan).q_end - plan.q_end)))
     raise FlatarmError(f"damping_model = {plan.damping_model!r}: the paper's first-order damper (eq. 14-17) gives "
@@ -141,10 +141,10 @@ def sample_times(tf: float, rate, *, name: str = "rate") -> np.ndarray:
 def plan_samples(plan, t: np.ndarray, *, gravity_m_s2: float = 0.0, links=None):
     """Joint angles, velocities, accelerations (each (N, n)) and the motors' torques (N, n - m) at times ``t``.
 
-    Units rad, rad/s, rad/s^2 and N m; the torques are :func:`flatarm.gravity.drive_torque`'s (gravity
+    Units rad, rad/s, rad/s^2 and N m; the torques are :func:`flatarm.dynamics.gravity.drive_torque`'s (gravity
     ``gravity_m_s2`` along -y on ``links``, default the plan's arm's, when > 0).
     """
-    from ..gravity import drive_torque
+    from ..dynamics.gravity import drive_torque
 
     torque = drive_torque(plan, g=gravity_m_s2, links=links or None)
     return plan.q(t), plan.q(t, 1), plan.q(t, 2), torque(t)
@@ -251,7 +251,7 @@ def interpolation_deviation(plan, message: dict) -> tuple[float, str]:
     are given (quintic segments continuous in all three): measured on the continuous functions, or the quintic
     Hermite bound ``max|q^(6)| h^6 / 46080`` of the longest interval.
     """
-    from ..extrema import max_abs
+    from ..base.extrema import max_abs
     from .cam_table import HERMITE_DIVISOR, MAX_SEGMENTS, hermite_table
 
     times = np.array([p["time_from_start"]["sec"] * 10 ** 9 + p["time_from_start"]["nanosec"]

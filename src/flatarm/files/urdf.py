@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ConfigError
-from ..io import write_text
+from ..base.errors import ConfigError
+from ..base.io import write_text
 from .bodies import bodies_of
 from .chain import ImportedModel, RawBody, RawJoint, RawModel, build_model, refuse
 from .shapes import Shape

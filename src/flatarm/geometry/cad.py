@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import GeometryError
+from ..base.errors import GeometryError
 
 #: Default largest distance between a flattened arc or spline and its chords (m).
 DXF_CHORD_TOLERANCE = 1e-4
@@ -63,7 +63,7 @@ def write_dxf(path: str | Path, rings: list[np.ndarray], *, layer: str = "SWEPT"
     """Write rings (m) as closed LWPOLYLINEs in millimetres to a DXF file, atomically."""
     import ezdxf
 
-    from ..io import atomic_path
+    from ..base.io import atomic_path
 
     doc = ezdxf.new("R2010")
     doc.header["$INSUNITS"] = 4

@@ -38,7 +38,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..errors import FlatarmError
+from ..base.errors import FlatarmError
 from .probes import MAX_SAMPLES as _MAX_SAMPLES, MIN_SAMPLES, CurvatureProbe, RotationProbe, SamplingLimitError, per_link
 from .swept import SweptRegion, _as_edges, _regions, swept_region  # noqa: F401
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import shapely
 
-from ..io import write_text
+from ..base.io import write_text
 from .cad import write_dxf
 from .swept import rings_to_geometry
 

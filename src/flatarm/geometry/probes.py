@@ -15,8 +15,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..errors import FlatarmError
-from ..extrema import NOISE_FRACTION, local_extrema
+from ..base.errors import FlatarmError
+from ..base.extrema import NOISE_FRACTION, local_extrema
 
 #: Hard cap on samples of a grid (per halving level of a refinement).
 MAX_SAMPLES = 200_000
@@ -221,7 +221,7 @@ def _vertex_times(t: np.ndarray, angles: np.ndarray, steps: np.ndarray) -> np.nd
     row's steps is refined to the vertex of the parabola through its three
     probe points, within O(h^3) of the extremum (h the probe step) when the
     probe resolves the motion (see :class:`CurvatureProbe`), as
-    :func:`flatarm.extrema.local_extrema` does before it checks the vertex on
+    :func:`flatarm.base.extrema.local_extrema` does before it checks the vertex on
     the function: a sample there is what the grids need, and any time near
     the extremum serves.
     """

@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from ..errors import FlatarmError, GeometryError
+from ..base.errors import FlatarmError, GeometryError
 from .union import (CLIPPER_SCALE, UNION_ENGINES, UnionCheckError, check_union, drop_slits, geometry_to_rings,  # noqa: F401
                     ring_perimeter, rings_area, rings_to_geometry, signed_area, uncovered_area, union_rings)
 from .pieces import DEGENERATE_AREA, grouped_sweep_paths, quad_pieces, sweep_paths, sweep_pieces  # noqa: F401

@@ -13,7 +13,7 @@ import numpy as np
 import pyclipr
 import shapely
 
-from ..errors import FlatarmError, GeometryError
+from ..base.errors import FlatarmError, GeometryError
 
 #: Integer grid of the unions: 1e9 units across the motion's extent.  Coordinates are taken
 #: relative to the motion's bounding box and scaled by its size first, so the result is invariant

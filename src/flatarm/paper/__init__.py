@@ -4,7 +4,7 @@
 - :mod:`.studies`: the studies as Datasets (stiffness, motion time, the map, the prototype, Table 2, sampling).
 - :mod:`.compute`: every study run and saved under ``OUT/data`` (:func:`compute_paper`), or reloaded.
 - :mod:`.tables`: Tables 2-6 and the sampling check as pandas DataFrames.
-- :mod:`.report`: figures (drawn by :mod:`flatarm.plotting.paper`) and ``report.html`` from a Jinja2 template.
+- :mod:`.report`: figures (drawn by :mod:`flatarm.drawing.paper`) and ``report.html`` from a Jinja2 template.
 """
 
 from .compute import PaperData, compute_paper, load_paper_data

@@ -7,11 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..batch import load_dataset, write_dataset
-from ..errors import FlatarmError
-from ..io import write_json
-from ..scenario import Scenario, load_preset
-from ..valley import add_valley, check_map_grid
+from ..analysis.study import load_dataset, write_dataset
+from ..base.errors import FlatarmError
+from ..base.io import write_json
+from ..files.scenario_file import Scenario, load_preset
+from ..analysis.valley import add_valley, check_map_grid
 from .reference import MAP_PERIOD, MAP_TF, PAPER, QUICK_MAP
 from .studies import (motion_time_study, one_dof_area, period_time_map, prototype_study, sampling_table,
                       stiffness_study, table2_rows)
@@ -75,7 +75,7 @@ def compute_paper(out: str | Path, *, damping_model: str = "exact", quick: bool 
         Grid of the Figure 12 map (default :data:`~flatarm.paper.reference.MAP_TF`,
         :data:`~flatarm.paper.reference.MAP_PERIOD`).
     workers, scheduler, resume
-        Passed to the map's batch run (see :func:`flatarm.batch.run_study`).
+        Passed to the map's batch run (see :func:`flatarm.analysis.study.run_study`).
     progress : callable, optional
         ``progress(step_name)`` before each step and ``progress(n_done, n_total)`` as map points finish
         (e.g. :class:`flatarm.cli.common.Progress`).
@@ -83,7 +83,7 @@ def compute_paper(out: str | Path, *, damping_model: str = "exact", quick: bool 
         Folder of measured prototype runs (see :mod:`flatarm.bench.runs`).
     write_every : float
         The map's result file is rewritten at most every this many seconds (s; see
-        :func:`flatarm.batch.run_study`).
+        :func:`flatarm.analysis.study.run_study`).
     """
     map_tf, map_period = _grid(map_tf, MAP_TF, quick), _grid(map_period, MAP_PERIOD, quick)
     check_map_grid(len(map_period), len(map_tf))  # before the other studies: refuse now, not after minutes

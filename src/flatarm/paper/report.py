@@ -16,11 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import plotting
-from ..io import write_text
-from ..kinematics import link_outlines
-from ..model import LinkMass, required_counterbalance_masses
-from ..plotting import paper as figures
+from .. import drawing as plotting
+from ..base.io import write_text
+from ..model.kinematics import link_outlines
+from ..model.arm import LinkMass, required_counterbalance_masses
+from ..drawing import paper as figures
 from .compute import PaperData, compute_paper, paper_scenarios
 from .reference import FIGURE11_TF, PAPER, PAPER_SAMPLES, SAMPLING_COUNTS
 from .studies import figure06_data

@@ -9,17 +9,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..batch import run_study
-from ..dynamics import ClosedFormMotion
-from ..errors import FlatarmError
-from ..evaluate import equivalent_swept_area, evaluate, motion_swept_area
+from ..analysis.study import run_study
+from ..dynamics.simulation import ClosedFormMotion
+from ..base.errors import FlatarmError
+from ..analysis.evaluate import equivalent_swept_area, evaluate, motion_swept_area
 from ..geometry.convergence import AREA_RTOL
 from ..geometry.swept import swept_area
-from ..kinematics import fused_chain, link_outlines
-from ..model import Arm, LinkMass
-from ..planning import rest_to_rest_polynomial
-from ..scenario import Scenario
-from ..valley import add_valley, map_study
+from ..model.kinematics import fused_chain, link_outlines
+from ..model.arm import Arm, LinkMass
+from ..planning.plans import rest_to_rest_polynomial
+from ..files.scenario_file import Scenario
+from ..analysis.valley import add_valley, map_study
 from .reference import FIGURE3_STIFFNESS, FIGURE8_TF, PAPER, PAPER_SAMPLES, SAMPLING_COUNTS
 
 
@@ -101,7 +101,7 @@ def period_time_map(scenario: Scenario, tf_values, period_values, *, out, rtol: 
                     progress=None, chunk_size: int = 8, write_every: float = 1.0):
     """Section 5: torque cost and swept area over (tf, T) (Figure 12), with the valley of minima.
 
-    ``out`` is rewritten at most every ``write_every`` seconds (see :func:`flatarm.batch.run_study`).
+    ``out`` is rewritten at most every ``write_every`` seconds (see :func:`flatarm.analysis.study.run_study`).
 
     The valley: for every T the tf minimising the area (``tf_at_min``) and
     for every tf the T (``natural_period_at_min``), refined by a parabola through the

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io import write_text
+from ..base.io import write_text
 from .compute import PaperData
 from .reference import PAPER, PAPER_SAMPLES
 

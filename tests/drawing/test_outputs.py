@@ -1,0 +1,140 @@
+"""What leaves flatarm for a real arm: every torque file, replayed on an independent model of the vertical arm.
+
+The replay does not use flatarm's dynamics: the balanced arm's equations are
+written here from its links alone.  Under the mass conditions the kinetic
+energy is diagonal in the absolute angles, ``J_i = I_Gi + m_i d_i^2 + mc_i c_i^2
++ (mass beyond link i) a_i^2``, and gravity's potential depends on theta_1
+only, ``V = g sin(theta_1) (m_1 d_1 - mc_1 c_1 + (mass beyond link 1) a_1)``.
+The torques of each file are interpolated linearly between its rows, as a
+drive does, and integrated by fixed-step RK4 on the file's own clock (so the
+interpolation is exact within each step, as MuJoCo's per-stage control).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from flatarm.cli import main
+from flatarm.files.scenario_file import load_scenario
+
+from ..dynamics.test_gravity import _vertical_toml
+
+#: End error allowed of a replayed 10 kHz file (rad): the issue's bound.  Linear interpolation of the torques
+#: leaves about h^2 / 8 |tau''| of torque error per step, which integrates to ~1e-8 rad at h = 1e-4 s.
+REPLAY_ATOL = 1e-6
+#: How long the replay holds the last row after the file ends (s): the arm must stay on target.
+HOLD_S = 0.5
+#: A simulation's time series records the torques' exact values, not rows for interpolation: linear interpolation
+#: of them misses h^3/12 tau'' of impulse per step, 3e-6 rad at tf on this arm at 10 kHz and 7e-6 rad after the hold
+#: (it scales as h^2: 7e-7 and 1.8e-6 at 20 kHz).  The drive files correct for it (REPLAY_ATOL).
+SAMPLES_REPLAY_ATOL = 1e-5
+
+
+def _independent_model(links, g: float):
+    """Constant joint-space mass matrix (n, n) and the gravity torque on joint 1, from the links alone."""
+    beyond = np.cumsum([x.mass + x.counterbalance_mass for x in links][::-1])[::-1]
+    beyond = np.r_[beyond[1:], 0.0]
+    J = np.array([x.inertia_cog + x.mass * x.cog_distance ** 2 + x.counterbalance_mass * x.counterbalance_distance ** 2
+                  + b * x.length ** 2 for x, b in zip(links, beyond)])
+    moments = np.array([x.mass * x.cog_distance - x.counterbalance_mass * x.counterbalance_distance + b * x.length
+                        for x, b in zip(links, beyond)])
+    assert np.abs(moments[1:]).max() < 1e-12  # the mass conditions: links 2.. load no joint
+    T = np.tril(np.ones((len(links), len(links))))  # theta = T q
+    return T.T @ np.diag(J) @ T, lambda q: g * moments[0] * np.cos(q[0])
+
+
+def _replay(links, arm, g, q_start, t, tau) -> np.ndarray:
+    """Joint angles (n,) after RK4 of the arm driven by torques ``tau`` (N, n_a) at times ``t`` (N,), then held."""
+    M, gravity = _independent_model(links, g)
+    M_inv, n, n_a = np.linalg.inv(M), len(links), tau.shape[1]
+    K, C = np.diag(np.r_[np.zeros(n_a), arm.stiffness]), np.diag(np.r_[np.zeros(n_a), arm.damping])
+    h = float(t[1] - t[0])
+    assert np.allclose(np.diff(t), h, rtol=1e-9, atol=1e-12)
+    hold = np.repeat(tau[-1:], int(round(HOLD_S / h)), axis=0)
+    tau = np.vstack([tau, hold])
+
+    def rhs(x, u):
+        q, dq = x[:n], x[n:]
+        force = -K @ q - C @ dq
+        force[:n_a] += u
+        force[0] -= gravity(q)
+        return np.concatenate([dq, M_inv @ force])
+
+    x = np.concatenate([q_start, np.zeros(n)])
+    for k in range(len(tau) - 1):
+        mid = 0.5 * (tau[k] + tau[k + 1])
+        k1 = rhs(x, tau[k])
+        k2 = rhs(x + 0.5 * h * k1, mid)
+        k3 = rhs(x + 0.5 * h * k2, mid)
+        k4 = rhs(x + h * k3, tau[k + 1])
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x[:n]
+
+
+def _torque_columns(path):
+    """Times (N,) and the ``tau`` columns (N, n_a) of a flatarm CSV (``#`` comments, one header row)."""
+    rows = [line for line in path.read_text().splitlines() if line and not line.startswith("#")]
+    columns = [c.strip() for c in rows[0].split(",")]
+    data = np.array([[float(x) for x in line.split(",")] for line in rows[1:]])
+    picks = [i for i, c in enumerate(columns) if c.startswith("tau")]
+    assert columns[0] == "t [s]" and picks
+    return data[:, 0], data[:, picks]
+
+
+@pytest.fixture(scope="module")
+def vertical(balanced, tmp_path_factory):
+    links, _ = balanced
+    folder = tmp_path_factory.mktemp("vertical")
+    path = _vertical_toml(links, folder, extra="")
+    return links, load_scenario(path), path, folder
+
+
+def test_export_every_torque_file_drives_an_independent_vertical_arm_onto_its_target(vertical):
+    links, s, path, folder = vertical
+    arm, g = s.arm, s.gravity_m_s2
+    files = {}
+    assert main(["export-torques", "--config", str(path), "--rate", "10000", "--out", str(folder / "drive.csv")]) == 0
+    files["export-torques"] = (folder / "drive.csv", REPLAY_ATOL)
+    assert main(["simulate", "--config", str(path), "--samples", "6001", "--no-area", "--out", str(folder / "sim")]) == 0
+    files["timeseries.csv"] = (folder / "sim" / "timeseries.csv", SAMPLES_REPLAY_ATOL)
+    assert main(["min-time", "--config", str(path), "--torque-limit", "2,1", "--out", str(folder / "mt")]) == 0
+    files["min-time drive.csv"] = (folder / "mt" / "drive.csv", REPLAY_ATOL)
+    for name, (csv, atol) in files.items():
+        t, tau = _torque_columns(csv)
+        assert np.allclose(np.diff(t), 1e-4, rtol=1e-9), name  # the 10 kHz the issue bounds the replay at
+        q = _replay(links, arm, g, np.asarray(s.q_start, float), t, tau)
+        assert np.abs(q - np.asarray(s.q_end)).max() <= atol, (name, q - np.asarray(s.q_end))
+
+
+def test_export_time_series_records_the_torques_the_vertical_arm_needs(vertical):
+    links, s, path, folder = vertical
+    assert main(["simulate", "--config", str(path), "--samples", "601", "--no-area", "--t-after", "0.2",
+                 "--out", str(folder / "sim601")]) == 0
+    t, tau = _torque_columns(folder / "sim601" / "timeseries.csv")
+    M, gravity = _independent_model(links, s.gravity_m_s2)
+    plan = s.plan()
+    q, ddq = plan.q(t), plan.q(t, 2)  # the motion is the plan's: the mass conditions hold
+    needed = (ddq @ M.T)[:, :2] + (q @ np.diag(np.r_[0.0, 0.0, s.arm.stiffness]).T)[:, :2]
+    needed[:, 0] += [gravity(x) for x in q]
+    needed += (plan.q(t, 1) @ np.diag(np.r_[0.0, 0.0, s.arm.damping]).T)[:, :2]
+    assert tau == pytest.approx(needed, abs=1e-9)  # 12 digits written; inverse dynamics of the independent model
+
+
+def test_export_of_horizontal_torques_would_leave_the_vertical_arm_far_off(vertical):
+    """The replay can fail: the plan's torques without gravity's end radians off (what export-torques wrote)."""
+    links, s, _, _ = vertical
+    plan = s.plan()
+    t = np.arange(0, int(round(plan.tf * 1e4)) + 1) / 1e4
+    q = _replay(links, s.arm, s.gravity_m_s2, np.asarray(s.q_start, float), t, plan.torque(t))
+    assert np.abs(q - np.asarray(s.q_end)).max() > 1.0
+
+
+def test_export_torques_holds_the_arm_at_t_0_against_gravity(vertical):
+    links, s, path, folder = vertical
+    assert main(["export-torques", "--config", str(path), "--rate", "1000", "--out", str(folder / "d1.csv")]) == 0
+    t, tau = _torque_columns(folder / "d1.csv")
+    _, gravity = _independent_model(links, s.gravity_m_s2)
+    hold = gravity(np.asarray(s.q_start, float))  # the plan starts at rest; the row is for linear interpolation:
+    assert tau[0, 0] == pytest.approx(hold, abs=2e-5)  # h^2/12 tau''(0+) = 1e-5 N m off the torque at 1 kHz
+    assert tau[0, 0] > 0.3  # the issue's 0.332 N m, where the horizontal file wrote 0
