@@ -1,26 +1,32 @@
 """The import paths of the release before the layers became packages still work, with a DeprecationWarning."""
 
 import importlib
+import sys
 import warnings
 
 import pytest
 
 import flatarm
-from flatarm.base.deprecation import MOVED_MODULES
+from flatarm.base.deprecation import MOVED_MODULES, SHADOWED, _MovedModule
 
 
 @pytest.mark.parametrize("old, new", sorted(MOVED_MODULES.items()))
-def test_old_module_serves_the_new_one_with_a_warning(old, new):
+def test_old_module_is_the_new_one_with_a_warning(old, new, monkeypatch):
     module = importlib.import_module(new)
-    public = next((n for n in sorted(vars(module)) if not n.startswith("_")), None)
-    stand_in = importlib.import_module(old)
-    with pytest.warns(DeprecationWarning, match=rf"{old}\.{public} moved to {new}\.{public}"):
-        value = getattr(stand_in, public)
-    assert value is getattr(module, public)
+    monkeypatch.delitem(sys.modules, old, raising=False)  # as if first imported here
+    if old in SHADOWED:
+        monkeypatch.setitem(sys.modules, old, _MovedModule(old, new))
+        public = next(n for n in sorted(vars(module)) if not n.startswith("_"))
+        with pytest.warns(DeprecationWarning, match=rf"{old}\.{public} moved to {new}\.{public}"):
+            assert getattr(importlib.import_module(old), public) is getattr(module, public)
+        return
+    with pytest.warns(DeprecationWarning, match=rf"{old} moved to {new};"):
+        assert importlib.import_module(old) is module
 
 
-def test_from_import_of_an_old_path():
-    with pytest.warns(DeprecationWarning, match="flatarm.flatness.FlatPlanner moved"):
+def test_from_import_of_an_old_path(monkeypatch):
+    monkeypatch.delitem(sys.modules, "flatarm.flatness", raising=False)
+    with pytest.warns(DeprecationWarning, match="flatarm.flatness moved to flatarm.planning.planner"):
         from flatarm.flatness import FlatPlanner
     from flatarm.planning.planner import FlatPlanner as new
 
@@ -61,3 +67,14 @@ def test_a_package_that_was_a_module_serves_its_old_names(package, name, home):
 def test_an_unknown_name_is_still_an_attribute_error():
     with pytest.raises(AttributeError, match="no attribute 'no_such_thing'"):
         flatarm.dynamics.no_such_thing  # noqa: B018
+
+
+def test_a_patch_through_the_old_path_is_undone():
+    """pytest's undo restores what was there: the module's own value, not a deletion (a stand-in's __dict__ is empty)."""
+    import flatarm.planning.robust as robust
+
+    before = robust.END_TOLERANCE
+    with pytest.MonkeyPatch.context() as patch, warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        patch.setattr(importlib.import_module("flatarm.robust"), "END_TOLERANCE", 0.5)
+    assert robust.END_TOLERANCE == before

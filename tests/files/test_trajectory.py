@@ -245,12 +245,10 @@ def test_the_yaml_names_its_provenance_and_how_to_publish(paper, tmp_path):
 
 
 def test_many_points_give_the_hermite_bound_of_the_spline(paper, monkeypatch):
-    from flatarm.files import cam_table
-
     plan = paper.plan()
     message = joint_trajectory(plan)
     measured, how = trajectory.interpolation_deviation(plan, message)
-    monkeypatch.setattr(cam_table, "MAX_SEGMENTS", 10)
+    monkeypatch.setattr(trajectory, "MAX_SEGMENTS", 10)  # cam_table's limit, as trajectory reads it
     bound, bound_how = trajectory.interpolation_deviation(plan, message)
     assert (how, bound_how) == ("measured", "bound") and measured <= bound <= 1.2 * measured
 

@@ -21,6 +21,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from ..base.extrema import local_extrema
+from ..dynamics.gravity import gravity_torque
 
 #: Largest passive swing a design may have without ``[limits] passive_range_rad`` (rad): a spring wound beyond a
 #: full turn is past any linear range, and evaluating such motions costs minutes (their swept regions wind).
@@ -54,13 +56,11 @@ class MotorTorques:
         self.speed = plan.q(self.t, 1)[:, :plan.arm.n_motors]  # motor speeds at tf_ref (P, n_motors), rad/s
 
     def _gravity(self, t):
-        from ..dynamics.gravity import gravity_torque
 
         return gravity_torque(self.links, self.plan.q(t), self.g)[:, :self.plan.arm.n_motors]
 
     def peak(self, scale: float) -> np.ndarray:
         """Largest abs(torque) of each motor (n_motors,) (N m) at ``s = scale``, of the continuous motion."""
-        from ..base.extrema import local_extrema
 
         y = scale * self.inertial + self.gravity
         peak = np.max(np.abs(y), axis=0)
@@ -137,7 +137,6 @@ class MotorLines:
 
     def _split(self, t):
         """Inertial torque, gravity's torque and k omega of each motor at the plan's times ``t``, (N, n_motors) each."""
-        from ..dynamics.gravity import gravity_torque
 
         gravity = (gravity_torque(self.links, self.plan.q(t), self.g)[:, :self.n_a] if self.g else
                    np.zeros((t.size, self.n_a)))
@@ -145,7 +144,6 @@ class MotorLines:
 
     def usage(self, scale: float) -> float:
         """``max (|tau| + k |omega|) / T`` over the motors and the continuous motion at ``s = scale``."""
-        from ..base.extrema import local_extrema
 
         def both(parts):  # |a| + |b| = max(|a + b|, |a - b|), each refined as a smooth function
             tau, speed = scale * parts[0] + parts[1], math.sqrt(scale) * parts[2]

@@ -20,6 +20,8 @@ import time
 from pathlib import Path
 
 from ..base.errors import FlatarmError
+from ..base.errors import ResultFileError
+from ..base.io import atomic_path, read_netcdf
 
 #: How often a worker process checks that its parent is alive (s).
 PARENT_POLL_S = 0.25
@@ -341,7 +343,6 @@ def write_journal(out: str | Path, sequence: int, fingerprint: str, columns: dic
     ``fingerprint`` (a journal is read only onto the result of its own study)."""
     import numpy as np
 
-    from ..base.io import atomic_path
 
     path = journal_folder(out) / f"{sequence:09d}.npz"
     with atomic_path(path) as tmp, open(tmp, "wb") as stream:
@@ -363,7 +364,6 @@ def read_journal(path: Path, fingerprint: str | None) -> dict:
 
     import numpy as np
 
-    from ..base.errors import ResultFileError
 
     try:
         with open(path, "rb") as stream, np.load(stream, allow_pickle=False) as data:  # closed also when damaged
@@ -418,7 +418,6 @@ def replay_journal(ds, out: str | Path) -> None:
 def read_result(path: str | Path):
     """A result (NetCDF, :func:`flatarm.base.io.read_netcdf`) read fully into memory, with the points of its journal
     stored into it; read again should a running study replace the journal by a snapshot meanwhile."""
-    from ..base.io import read_netcdf
 
     for attempt in range(JOURNAL_READ_ATTEMPTS):
         ds = read_netcdf(path)

@@ -22,6 +22,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..base.errors import FlatarmError, check_nonnegative
+from ..dynamics.gravity import VerticalMotion, drive_torque
+from ..dynamics.motions import make_motion
+from ..dynamics.settling import rest_offsets
+from ..dynamics.simulation import ClosedFormMotion
+from ..files.mjcf import FRICTION_SOLIMP, default_timestep, friction_solref, mjcf_text
+from ..model.arm import unbalanced_links
 
 #: Time replayed past tf unless given: this many natural periods (the residual's settling, as ``animate``)...
 SETTLE_PERIODS = 3.0
@@ -139,7 +145,6 @@ def _import_mujoco():
 
 def _checked_scenario(scenario, drive: str) -> float:
     """The scenario's Coulomb friction (N m, 0 if none), after refusing what the replay cannot honour."""
-    from ..model.arm import unbalanced_links
 
     if drive not in DRIVES:
         raise FlatarmError(f"drive = {drive!r}: the MuJoCo replay drives the motors with torques ({DRIVES}); a servo "
@@ -168,7 +173,6 @@ def _grid(scenario, plan, t_after, samples, timestep) -> tuple[float, int, np.nd
     the timestep is ``tf / ceil(tf / h)`` for the asked ``h``, and ``t_after`` is rounded up to whole steps.
     The samples are the steps nearest to ``samples`` evenly spaced times.
     """
-    from ..files.mjcf import default_timestep
 
     arm, tf = scenario.arm, scenario.tf
     if t_after is None:
@@ -199,14 +203,11 @@ def _reference(plan, scenario, friction: float, t_after: float):
     of joint 2 enters it, so a plan that does not end exactly (the paper's damping model) gets the vertical
     motion's own (:class:`flatarm.dynamics.gravity.VerticalMotion`).
     """
-    from ..dynamics.simulation import ClosedFormMotion
-    from ..dynamics.motions import make_motion
 
     one_motor_inexact = plan.arm.n_motors == 1 and plan.damping_model != "exact"
     if not friction and not (scenario.gravity_m_s2 and one_motor_inexact):
         return ClosedFormMotion(plan)
     if scenario.gravity_m_s2:
-        from ..dynamics.gravity import VerticalMotion
 
         return VerticalMotion(plan, g=scenario.gravity_m_s2, joint_torques=scenario.torque_spec or None,
                               t_after=t_after, rtol=VERTICAL_RTOL, atol=VERTICAL_ATOL)
@@ -215,7 +216,6 @@ def _reference(plan, scenario, friction: float, t_after: float):
 
 def _torque_table(plan, scenario, h: float, steps: int) -> np.ndarray:
     """The motors' torques at every half step up to just past tf (the last row: the constant torque after tf)."""
-    from ..dynamics.gravity import drive_torque
 
     count = min(2 * steps, math.ceil(2.0 * plan.tf / h) + 1) + 1
     return np.ascontiguousarray(drive_torque(plan, g=scenario.gravity_m_s2)(np.arange(count) * (0.5 * h)))
@@ -262,7 +262,6 @@ def replay(scenario, *, t_after: float | None = None, samples: int = DEFAULT_SAM
     -------
     ReplayResult
     """
-    from ..files.mjcf import FRICTION_SOLIMP, friction_solref, mjcf_text
 
     mujoco, rollout = _import_mujoco()
     friction = _checked_scenario(scenario, drive)
@@ -291,7 +290,6 @@ def replay(scenario, *, t_after: float | None = None, samples: int = DEFAULT_SAM
     options = {"gravity": model.opt.gravity.tolist(), "torque_at": "every RK4 stage (control callback)"}
     dead_band = rest = None
     if friction:
-        from ..dynamics.settling import rest_offsets
 
         options.update(frictionloss_nm=friction, solreffriction=list(friction_solref(h)),
                        solimpfriction=list(FRICTION_SOLIMP), noslip_iterations=int(model.opt.noslip_iterations))

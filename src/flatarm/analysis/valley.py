@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+from ..base.errors import FlatarmError
+from ..dynamics.motions import make_motion
+from .evaluate import motion_swept_area
+from .study import MAP_OUTPUTS, Study
 
 #: Most points of a map: 100 x 100 (the paper's is 60 x 60).  At the measured 0.07 s a point (the paper's arm, areas
 #: to rtol 1e-4, one core) that is about 12 minutes; a larger grid is a study (``flatarm study run``, resumable, on
@@ -13,7 +17,6 @@ MAX_MAP_POINTS = 10_000
 def check_map_grid(n_periods: int, n_tfs: int) -> None:
     """Raise :class:`~flatarm.base.errors.FlatarmError` unless a map of ``n_periods`` x ``n_tfs`` points is within
     :data:`MAX_MAP_POINTS`, naming its size, the range and the study that computes a larger one instead."""
-    from ..base.errors import FlatarmError
 
     size = n_periods * n_tfs
     if not 1 <= size <= MAX_MAP_POINTS:
@@ -32,7 +35,6 @@ def map_study(scenario, natural_periods, tfs, *, rtol: float = 1e-4, chunk_size:
     FlatarmError
         For a larger grid, naming its size, the range and the study that computes it instead.
     """
-    from .study import MAP_OUTPUTS, Study
 
     check_map_grid(len(natural_periods), len(tfs))
     return Study(scenario=scenario, parameters={"natural_period": tuple(natural_periods), "tf": tuple(tfs)},
@@ -133,9 +135,6 @@ def area_over_time_ratio(scenario, ratios, *, rtol: float = 1e-3) -> np.ndarray:
     """
     from dataclasses import replace
 
-    from ..base.errors import FlatarmError
-    from .evaluate import motion_swept_area
-    from ..dynamics.motions import make_motion
 
     base = replace(scenario, via=(), linear_range=None)
     period = scenario.arm.natural_period

@@ -2,9 +2,9 @@
 
 flatarm's modules moved into one package per layer (``flatarm.flatness`` is now
 :mod:`flatarm.planning.planner`, ``flatarm.robustness`` is
-:mod:`flatarm.analysis.sensitivity`, ...).  :func:`install` registers each old name in
-:data:`sys.modules` as a stand-in whose attributes, read or written, are the new
-module's (so ``monkeypatch`` and ``isinstance`` see one object), with a warning.
+:mod:`flatarm.analysis.sensitivity`, ...).  :func:`install` puts a finder on
+:data:`sys.meta_path` that answers an old module name with the new module
+itself (so ``monkeypatch`` and ``isinstance`` see one object), with a warning.
 Three old modules became packages of the same name (``flatarm.model``,
 ``flatarm.planning``, ``flatarm.dynamics``); :func:`moved_names` gives such a
 package a module ``__getattr__`` that serves the old module's other names.
@@ -13,6 +13,8 @@ package a module ``__getattr__`` that serves the old module's other names.
 from __future__ import annotations
 
 import importlib
+import importlib.abc
+import importlib.util
 import sys
 import types
 import warnings
@@ -47,8 +49,29 @@ def _warn(old: str, new: str) -> None:
     warnings.warn(f"{old} moved to {new}; the old path goes in the next release", DeprecationWarning, stacklevel=3)
 
 
+class _MovedModuleFinder(importlib.abc.MetaPathFinder, importlib.abc.Loader):
+    """Answers an old module name with the new module object itself (one object: patches and isinstance agree)."""
+
+    def find_spec(self, fullname, path=None, target=None):
+        if fullname not in MOVED_MODULES or fullname in SHADOWED:
+            return None
+        return importlib.util.spec_from_loader(fullname, self)
+
+    def create_module(self, spec):
+        _warn(spec.name, MOVED_MODULES[spec.name])
+        return importlib.import_module(MOVED_MODULES[spec.name])
+
+    def exec_module(self, module):
+        """Nothing to run: the new module is already imported."""
+
+
 class _MovedModule(types.ModuleType):
-    """An old module name: every attribute read or written goes to the new module, with a warning."""
+    """An old module name that is also a public function of flatarm (``flatarm.evaluate``).
+
+    Imported through the finder, the module would be bound as the package's attribute in place of the function;
+    this stand-in, registered in :data:`sys.modules` beforehand, is never bound, and forwards every attribute read
+    or written to the new module, with a warning.
+    """
 
     def __init__(self, old: str, new: str):
         super().__init__(old, f"Moved to :mod:`{new}`.")
@@ -66,20 +89,20 @@ class _MovedModule(types.ModuleType):
     def __setattr__(self, name: str, value) -> None:
         setattr(self._target(), name, value)
 
-    def __delattr__(self, name: str) -> None:
-        delattr(self._target(), name)
-
     def __dir__(self):
         return dir(self._target())
 
 
-def install() -> None:
-    """Register every old module name in :data:`sys.modules` (the new modules are imported when first used).
+#: Old module names that are also attributes of the flatarm package (a public function of the same name).
+SHADOWED = frozenset({"flatarm.evaluate"})
 
-    An entry already there means the name is taken (a module of the new tree), so it is left alone.
-    """
-    for old, new in MOVED_MODULES.items():
-        sys.modules.setdefault(old, _MovedModule(old, new))
+
+def install() -> None:
+    """Put the finder of old module names on :data:`sys.meta_path` and the stand-ins in :data:`sys.modules` (once)."""
+    if not any(isinstance(finder, _MovedModuleFinder) for finder in sys.meta_path):
+        sys.meta_path.insert(0, _MovedModuleFinder())
+    for old in SHADOWED:
+        sys.modules.setdefault(old, _MovedModule(old, MOVED_MODULES[old]))
 
 
 def moved_names(package: str, old_home: str):

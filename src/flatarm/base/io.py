@@ -11,6 +11,7 @@ from pathlib import Path
 from collections.abc import Iterator, Sequence
 
 import numpy as np
+from .errors import ConfigError, FlatarmError, MeasurementError, ResultFileError
 
 
 @contextlib.contextmanager
@@ -22,7 +23,6 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     ``open(path, "w")`` would give it: those of the file it replaces, or
     ``0o666`` less the umask for a new one (not ``mkstemp``'s private 0o600).
     """
-    from .errors import FlatarmError
 
     path = Path(path)
     if path.is_dir():
@@ -107,7 +107,6 @@ def read_toml(path: str | Path, *, error=None) -> dict:
     """Parse a TOML file; unreadable or invalid files raise ``error`` (default ConfigError) naming the file."""
     import tomllib
 
-    from .errors import ConfigError
 
     error = error or ConfigError
     path = Path(path)
@@ -141,7 +140,6 @@ def read_netcdf(path: str | Path):
     """
     import xarray as xr
 
-    from .errors import ResultFileError
 
     path = Path(path)
     if not path.exists():
@@ -221,7 +219,6 @@ class CsvTable:
 
         A column without a unit is read in ``default_unit``.
         """
-        from .errors import MeasurementError
 
         i = self.names.index(name)
         unit = self.units[i] or default_unit
@@ -240,7 +237,6 @@ class CsvTable:
 
     def check_increasing(self, t: np.ndarray) -> None:
         """Raise :class:`MeasurementError` naming the file and line where time stops increasing."""
-        from .errors import MeasurementError
 
         step = np.diff(t)
         if np.any(step <= 0):
@@ -255,7 +251,6 @@ def read_csv_table(path: str | Path, *, what: str = "table") -> CsvTable:
     Units in brackets must be one of :data:`UNITS`.  Errors name the file,
     the line and the problem.
     """
-    from .errors import MeasurementError
 
     path = Path(path)
     try:
@@ -299,7 +294,6 @@ def read_joint_trajectory(path: str | Path, n_joints: int) -> tuple[np.ndarray, 
     Units in brackets are honoured (``t [ms]``, ``q1 [deg]``); a ``q``
     column beyond the arm's joints is an error, not silently dropped.
     """
-    from .errors import MeasurementError
 
     table = read_csv_table(path, what="joint trajectory")
     need = ["t"] + [f"q{i + 1}" for i in range(n_joints)]

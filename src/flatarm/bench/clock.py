@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from ..dynamics.simulation import ClosedFormMotion
 
 #: Shifts tried per camera frame period (the best is then refined by a parabola).
 SHIFTS_PER_FRAME = 4
@@ -12,7 +13,6 @@ REST_FRACTION = 1e-6
 
 def model_motion(scenario):
     """The closed-form motion of a scenario's plan (what the bench was driven with)."""
-    from ..dynamics.simulation import ClosedFormMotion
 
     return ClosedFormMotion(scenario.plan())
 

@@ -9,6 +9,8 @@ import numpy as np
 from .clock import model_motion
 from .records import Comparison
 from .runs import Run, find_runs, load_run, measured_joint_angles
+from ..analysis.evaluate import equivalent_swept_area, motion_swept_area, sampled_motion_swept_area
+from ..model.kinematics import tip_and_back_end
 
 
 def compare_run(run: Run, *, rtol: float = 1e-4) -> Comparison:
@@ -28,8 +30,6 @@ def compare_run(run: Run, *, rtol: float = 1e-4) -> Comparison:
         ``fit_residual_rms_m``, ``tf_s``, the paths ``tip_m``, ``back_end_m``
         and ``model_tip_m``, ``model_back_end_m`` (lists of [x, y]).
     """
-    from ..analysis.evaluate import equivalent_swept_area, motion_swept_area, sampled_motion_swept_area
-    from ..model.kinematics import tip_and_back_end
 
     s = run.scenario
     t, q = measured_joint_angles(run)

@@ -17,6 +17,7 @@ import numpy as np
 from ..base.errors import FlatarmError
 from .records import Identification
 from .runs import Run, _arm_with, _marker_spread
+from ..dynamics.simulation import ClosedFormMotion
 
 #: A fit parameter within this relative distance of a bound has stopped there.
 BOUND_RTOL = 1e-6
@@ -164,7 +165,6 @@ def _kinematic_fit(run: Run, k0: float, c0: float, J0: float):
 
 def _dynamic_fit(run: Run, k0: float, c0: float, J0: float):
     """The same for the full arm driven by the planned torque, fitting encoder and camera together."""
-    from ..dynamics.simulation import ClosedFormMotion
 
     arm, plan = run.scenario.arm, run.scenario.plan()
     grid, motor = _encoder_grid(run)

@@ -11,6 +11,7 @@ import numpy as np
 from ..base.errors import MeasurementError
 from ..base.io import read_csv_table
 from .camera import Calibration
+from .checks import check_angle_unit
 
 
 def read_encoder(path: str | Path, *, counts_per_rev: float | None = None, offset: float = 0.0,
@@ -20,7 +21,6 @@ def read_encoder(path: str | Path, *, counts_per_rev: float | None = None, offse
     With ``planned_range`` (the range of the plan's motor angle, rad), a record whose range is far from it is
     refused (:func:`flatarm.bench.checks.check_angle_unit`): encoder counts under ``angle [deg]``, say.
     """
-    from .checks import check_angle_unit
 
     table = read_csv_table(path, what="encoder data")
     if not table.has("t"):

@@ -51,6 +51,7 @@ from .checks import (check_motion_covered, check_rigid_fit, check_time_scale, ch
 from .clock import estimate_camera_offset
 from .pose import rigid_fit
 from .readers import MarkerTrack, read_encoder, read_markers
+from ..files.scenario_file import load_scenario
 
 #: Fewest encoder samples or camera frames a run may have.
 MIN_SAMPLES = 10
@@ -111,7 +112,6 @@ def load_run(folder: str | Path, *, arm_file: str | Path | None = None, interpol
     scenario, encoder, markers and calibration are read, checked against
     each other (:mod:`flatarm.bench.checks`) and the camera clock aligned.
     """
-    from ..files.scenario_file import load_scenario
 
     folder = Path(folder)
     where = str(folder / "run.toml")

@@ -11,6 +11,10 @@ from ..base.errors import FlatarmError
 from ..model.parameters import with_legacy_keys
 from .camera import Calibration
 from .runs import _arm_with
+from ..base.io import write_csv, write_json, write_text
+from ..dynamics.simulation import ClosedFormMotion
+from ..files.scenario_file import load_preset, scenario_to_toml
+from ..model.kinematics import joint_positions
 
 #: Frame rate of synthetic cameras (Hz).
 CAMERA_FPS_DEFAULT = 100.0
@@ -67,9 +71,6 @@ def synthesize(
     motor held at 0 and the passive link released from that deflection at
     rest, recorded for ``t_after`` seconds.
     """
-    from ..dynamics.simulation import ClosedFormMotion
-    from ..base.io import write_json, write_text
-    from ..files.scenario_file import load_preset, scenario_to_toml
 
     rng = np.random.default_rng(seed)
     out = Path(out)
@@ -121,7 +122,6 @@ def _toml(doc: dict) -> str:
 
 def _write_encoder(path: Path, motion_q, t_end: float, rate: float, counts_per_rev: int) -> None:
     """The motor angle sampled at ``rate`` and quantised to ``counts_per_rev``."""
-    from ..base.io import write_csv
 
     t = np.arange(0.0, t_end, 1.0 / rate)
     counts = np.round(motion_q(t)[:, 0] / (2 * math.pi) * counts_per_rev)
@@ -131,8 +131,6 @@ def _write_encoder(path: Path, motion_q, t_end: float, rate: float, counts_per_r
 
 def _write_markers(path: Path, rng, motion_q, t_end: float, arm, local: np.ndarray, calibration, camera: dict) -> None:
     """Three markers on the last link seen by a camera: its clock offset, dropped frames, noise, a lost marker."""
-    from ..base.io import write_csv
-    from ..model.kinematics import joint_positions
 
     t_cam = np.arange(camera["offset"], t_end, 1.0 / camera["fps"])
     t_cam = t_cam[rng.random(t_cam.size) >= camera["drop_rate"]]

@@ -20,7 +20,8 @@ import numpy as np
 
 from ..base.errors import FlatarmError
 from ..base.io import write_text
-from .trajectory import Provenance, check_exportable
+from .plan_export import Provenance, check_exportable
+from ..dynamics.gravity import gravity_torque
 
 #: The include guard.
 GUARD = "FLATARM_PLAN_H"
@@ -47,7 +48,6 @@ def gravity_moments(plan, gravity_m_s2: float, links=None) -> np.ndarray:
     From :func:`flatarm.dynamics.gravity.gravity_torque` at the straight pose (all ``cos = 1``, g = 1), whose joint
     torques are the sums over the links beyond each joint.
     """
-    from ..dynamics.gravity import gravity_torque
 
     links = plan.arm.links if not links else links
     n = plan.arm.n_links

@@ -30,7 +30,7 @@ import numpy as np
 from ..base.errors import FlatarmError
 from ..base.extrema import max_abs
 from ..base.io import write_text
-from .trajectory import Provenance, check_exportable, joint_names
+from .plan_export import Provenance, check_exportable, joint_names
 
 #: Position tolerances a cam table accepts (rad): from rounding's reach (the segments' own evaluation is good to
 #: 1e-15 rad) to a coarse 10 mrad.

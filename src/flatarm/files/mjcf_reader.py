@@ -27,6 +27,7 @@ from .chain import ImportedModel, RawBody, RawJoint, RawModel, build_model, refu
 from .sdf_reader import quaternion_matrix
 from .shapes import Shape
 from .xml_model import attr, numbers
+from .xml_model import parse_xml
 
 #: MuJoCo's geom types flatarm projects, and the shape kinds they become.
 GEOM_KINDS = {2: "sphere", 3: "capsule", 4: "ellipsoid", 5: "cylinder", 6: "box", 7: "mesh"}
@@ -150,7 +151,6 @@ TEXT_ATTRIBUTES = {"name", "class", "childclass", "file", "joint", "joint1", "jo
 
 def _scan_numbers(path: Path, where: str) -> None:
     """Refuse a non-finite number in the file's attributes before MuJoCo reads it (it would only warn)."""
-    from .xml_model import parse_xml
 
     for element in parse_xml(path, "MJCF").iter():
         for key, text in element.attrib.items():

@@ -11,6 +11,9 @@ from pathlib import Path
 
 from ..base.errors import ConfigError
 from .chain import ImportedModel
+from .mjcf_reader import read_mjcf
+from .sdf_reader import read_sdf
+from .urdf import read_urdf
 
 #: Model-file suffixes and the format each is read as.
 READERS = {".urdf": "URDF", ".xml": "MJCF", ".mjcf": "MJCF", ".sdf": "SDF"}
@@ -31,14 +34,11 @@ def read_model_file(path, *, passive_joints=None, stiffness=None, damping=None,
         raise ConfigError(f"model_file = {str(path)!r}: no such file")
     options = dict(passive_joints=passive_joints, stiffness=stiffness, damping=damping, damping_ratio=damping_ratio)
     if fmt == "URDF":
-        from .urdf import read_urdf
 
         return read_urdf(path, **options)
     if fmt == "SDF":
-        from .sdf_reader import read_sdf
 
         return read_sdf(path, **options)
-    from .mjcf_reader import read_mjcf
 
     return read_mjcf(path, **options)
 

@@ -21,6 +21,10 @@ import numpy as np
 from ..base.errors import FlatarmError
 from ..base.io import atomic_path, write_text
 from ..base.io import write_csv as write_table
+from ..base.extrema import max_abs
+from ..dynamics.gravity import drive_torque
+from .cam_table import HERMITE_DIVISOR, MAX_SEGMENTS, hermite_table
+from .plan_export import Provenance, check_exportable, joint_names
 
 #: Sample rate of the sampled formats unless given (Hz).
 DEFAULT_RATE_HZ = 100.0
@@ -35,41 +39,6 @@ MESSAGE_TYPE = "trajectory_msgs/msg/JointTrajectory"
 TOPIC = "/joint_trajectory_controller/joint_trajectory"
 #: ROS 2 distribution whose message definitions serialise the MCAP message (JointTrajectory is the same in Jazzy).
 ROS_DISTRIBUTION = "humble"
-
-
-@dataclass(frozen=True)
-class Provenance:
-    """What a file says it holds: flatarm's version, the scenario's name and the model's (``Arm.name``)."""
-
-    scenario: str
-    model: str
-    version: str
-
-    def line(self, what: str) -> str:
-        """One line ``flatarm <version>; scenario <name>; model <name>; <what>`` (whitespace folded)."""
-        return " ".join(f"flatarm {self.version}; scenario {self.scenario}; model {self.model}; {what}".split())
-
-
-def check_exportable(plan) -> None:
-    """Raise :class:`FlatarmError` unless the plan's torques move the arm along the plan's own polynomials.
-
-    True of the exact damping model (to rounding: 1e-13 rad on the paper arm); the paper model's torques
-    (eq. 14-17) leave the arm off its plan, by an amount this measures at tf on the closed-form response.
-    """
-    if plan.damping_model == "exact":
-        return
-    from ..dynamics.simulation import ClosedFormMotion
-
-    off = float(np.max(np.abs(ClosedFormMotion(plan).q_end - plan.q_end)))
-    raise FlatarmError(f"damping_model = {plan.damping_model!r}: the paper's first-order damper (eq. 14-17) gives "
-                       f"torques that move the arm off the planned polynomials ({off:.3g} rad from the plan's end at "
-                       "tf), so a trajectory file cannot hold the motion; plan with damping_model 'exact' "
-                       "(--damping-model exact)")
-
-
-def joint_names(n: int) -> list[str]:
-    """``joint1`` .. ``jointN``: the joints' names in flatarm's model files."""
-    return [f"joint{i + 1}" for i in range(n)]
 
 
 @dataclass(frozen=True)
@@ -144,7 +113,6 @@ def plan_samples(plan, t: np.ndarray, *, gravity_m_s2: float = 0.0, links=None):
     Units rad, rad/s, rad/s^2 and N m; the torques are :func:`flatarm.dynamics.gravity.drive_torque`'s (gravity
     ``gravity_m_s2`` along -y on ``links``, default the plan's arm's, when > 0).
     """
-    from ..dynamics.gravity import drive_torque
 
     torque = drive_torque(plan, g=gravity_m_s2, links=links or None)
     return plan.q(t), plan.q(t, 1), plan.q(t, 2), torque(t)
@@ -251,8 +219,6 @@ def interpolation_deviation(plan, message: dict) -> tuple[float, str]:
     are given (quintic segments continuous in all three): measured on the continuous functions, or the quintic
     Hermite bound ``max|q^(6)| h^6 / 46080`` of the longest interval.
     """
-    from ..base.extrema import max_abs
-    from .cam_table import HERMITE_DIVISOR, MAX_SEGMENTS, hermite_table
 
     times = np.array([p["time_from_start"]["sec"] * 10 ** 9 + p["time_from_start"]["nanosec"]
                       for p in message["points"]]) / 1e9

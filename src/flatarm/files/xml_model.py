@@ -23,6 +23,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from ..base.errors import ConfigError, FlatarmError
+from ..dynamics.motions import coulomb_parameters
 
 #: The namespace of flatarm's extension element.
 FLATARM_NS = "urn:flatarm:model-file:1"
@@ -79,7 +80,6 @@ def coulomb_friction_nm(joint_torques, fmt: str) -> float:
                            "and Coulomb friction only): export the scenario without them")
     if not spec:
         return 0.0
-    from ..dynamics.motions import coulomb_parameters
 
     params = dict(spec["coulomb_friction"])
     params.pop("smoothing_rad_s", None)  # a numerical option of flatarm's ODE; the physics is the torque

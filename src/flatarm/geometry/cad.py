@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..base.errors import GeometryError
+from ..base.io import atomic_path
 
 #: Default largest distance between a flattened arc or spline and its chords (m).
 DXF_CHORD_TOLERANCE = 1e-4
@@ -63,7 +64,6 @@ def write_dxf(path: str | Path, rings: list[np.ndarray], *, layer: str = "SWEPT"
     """Write rings (m) as closed LWPOLYLINEs in millimetres to a DXF file, atomically."""
     import ezdxf
 
-    from ..base.io import atomic_path
 
     doc = ezdxf.new("R2010")
     doc.header["$INSUNITS"] = 4

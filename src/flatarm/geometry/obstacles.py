@@ -9,6 +9,7 @@ import numpy as np
 import shapely
 
 from ..base.errors import GeometryError
+from .clearance import first_contact, minimum_clearance, outline_distances, vertex_speed
 
 
 
@@ -81,7 +82,6 @@ def collision_report(
     -------
     CollisionReport
     """
-    from .clearance import first_contact, minimum_clearance, outline_distances, vertex_speed
 
     if not obstacles:
         raise GeometryError("collision_report needs at least one obstacle")

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..base.errors import FlatarmError, ReachError, check_finite
+from .arm import Outline
 
 
 def joint_positions(lengths, theta: np.ndarray) -> np.ndarray:
@@ -119,7 +120,6 @@ def fused_chain(arm) -> RigidChain:
     The fused link reaches from the last motor link's back end to the tip
     (length ``a_{n-m} + ... + a_n``), as the paper's ``a'_2 = a_2 + a_3``.
     """
-    from .arm import Outline
 
     n_a = arm.n_motors
     back = arm.outlines[n_a - 1].back

@@ -29,6 +29,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..base.errors import FlatarmError
+from ..base.extrema import max_abs
 
 #: Margins, by limit, in the order they are reported: limit field -> (margin key, unit).
 MARGIN_KEYS = {"torque_nm": "torque_margin_nm", "motors": "motor_line_margin_nm", "speed_rad_s": "speed_margin_rad_s",
@@ -143,7 +144,6 @@ def line_peaks(lines, torque, speed, t0: float, t1: float) -> np.ndarray:
     speed : callable
         ``speed(t) -> (N, n_motors)``: the motor joints' speeds (rad/s).
     """
-    from ..base.extrema import max_abs
 
     s = np.array([line.slope_nm_s_per_rad for line in lines])
     both = lambda t: np.hstack([torque(t) + s * speed(t), torque(t) - s * speed(t)])  # noqa: E731

@@ -40,6 +40,7 @@ from ...model.parameters import TIME_SCALE_RANGE
 from ...planning.robust import END_TOLERANCE as ROBUST_END_TOLERANCE
 from .bound import bang_bang_bound, line_rest_to_rest_time
 from .programs import end_error, exchange, family_planner, least_usage_plan, motor_torque, usage
+from ...model.parameters import with_legacy_keys
 
 #: Grid of the scan of tf before bisection.
 SCAN_POINTS = 40
@@ -95,7 +96,6 @@ class MinTime:
 
     def summary(self, bound_tf: float | None = None) -> dict:
         """JSON keys: ``tf_s``, the stiffness, ``peak_torque_nm``, ``limiting``, usages, the bound and the ratio."""
-        from ...model.parameters import with_legacy_keys
 
         k = list(self.stiffness)
         out = {"tf_s": self.tf, "stiffness_nm_per_rad": k[0] if len(k) == 1 else k,

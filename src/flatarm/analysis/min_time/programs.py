@@ -15,6 +15,10 @@ import numpy as np
 from ...base.errors import FlatarmError
 from ...base.extrema import local_extrema, max_abs
 from ...model.limits import Limits, line_peaks
+from ...dynamics.gravity import drive_torque, gravity_torque
+from ...planning.plans import flat_planner, plan_from
+from ...planning.robust import EXTRA_TERMS, add_robust_conditions
+from ...planning.via import add_via_conditions, free_terms
 
 #: Samples of the motion the first linear program constrains (the exchange adds the peaks it misses).
 LP_SAMPLES = 256
@@ -39,7 +43,6 @@ PROBE_POINTS = 2049
 def motor_torque(plan, scenario):
     """``torque(t) -> (N, n_motors)``: what the motors apply along ``plan`` (N m), gravity's included in a vertical
     plane (:func:`flatarm.dynamics.gravity.drive_torque`)."""
-    from ...dynamics.gravity import drive_torque
 
     return drive_torque(plan, g=scenario.gravity_m_s2, links=scenario.arm.links)
 
@@ -78,9 +81,6 @@ def end_error(plan) -> float:
 
 def family_planner(scenario, tf: float, extra_terms: int):
     """The planner of ``tf``: the via points' and the robustness order's conditions, ``extra_terms`` more each."""
-    from ...planning.plans import flat_planner
-    from ...planning.robust import EXTRA_TERMS, add_robust_conditions
-    from ...planning.via import add_via_conditions, free_terms
 
     k_z, k_y = free_terms(scenario.arm, scenario.via, extra_terms)
     order = scenario.robust_order
@@ -94,7 +94,6 @@ def family_planner(scenario, tf: float, extra_terms: int):
 
 def _gravity_rows(scenario, q_rows, q_const, w0):
     """Gravity's motor torques linearised about ``w0``: rows (N, n_motors, size) and constants (N, n_motors)."""
-    from ...dynamics.gravity import gravity_torque
 
     links, g, n_a = scenario.arm.links, scenario.gravity_m_s2, scenario.arm.n_motors
     q0 = q_const + q_rows @ w0
@@ -226,7 +225,6 @@ def exchange(planner, scenario, limits: Limits, warm: dict, threshold: float | N
     peak found and that peak.  ``warm`` carries what the next tf starts from: the sample times added (as
     fractions of tf, key ``fractions``) and the free coefficients gravity was linearised about (``w``).
     """
-    from ...planning.plans import plan_from
 
     tf = planner.tf
     base = _samples(tf)
