@@ -416,14 +416,6 @@ def _evaluate_pending(study: Study, ds, out: Path, executor, progress, write_eve
         executor.close()
 
 
-def add_valley_to_file(path: str | Path) -> None:
-    """Add the valley of minimum swept area (:func:`flatarm.analysis.valley.add_valley`) to a map result file, under its lock."""
-    from .valley import add_valley
-
-    with OutputLock(path):
-        write_dataset(add_valley(load_dataset(path)), path)
-
-
 def fingerprint(study: Study) -> str:
     """A hash of everything that changes a study's results, by content (to refuse resuming a different one).
 

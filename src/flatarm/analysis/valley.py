@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+
 from ..base.errors import FlatarmError
 from ..dynamics.motions import make_motion
 from .evaluate import motion_swept_area
-from .study import MAP_OUTPUTS, Study
+from .executors import OutputLock
+from .study import MAP_OUTPUTS, Study, load_dataset, write_dataset
 
 #: Most points of a map: 100 x 100 (the paper's is 60 x 60).  At the measured 0.07 s a point (the paper's arm, areas
 #: to rtol 1e-4, one core) that is about 12 minutes; a larger grid is a study (``flatarm study run``, resumable, on
@@ -135,7 +139,6 @@ def area_over_time_ratio(scenario, ratios, *, rtol: float = 1e-3) -> np.ndarray:
     """
     from dataclasses import replace
 
-
     base = replace(scenario, via=(), linear_range=None)
     period = scenario.arm.natural_period
     out = []
@@ -146,3 +149,9 @@ def area_over_time_ratio(scenario, ratios, *, rtol: float = 1e-3) -> np.ndarray:
         except FlatarmError:
             out.append(np.nan)
     return np.array(out)
+
+
+def add_valley_to_file(path: str | Path) -> None:
+    """Add the valley of minimum swept area (:func:`flatarm.analysis.valley.add_valley`) to a map result file, under its lock."""
+    with OutputLock(path):
+        write_dataset(add_valley(load_dataset(path)), path)

@@ -11,15 +11,13 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..base.errors import MeasurementError
 from .pose import rigid_fit
+from .records import MarkerTrack
 
-if TYPE_CHECKING:  # the readers call the checks: no import of them at run time
-    from .readers import MarkerTrack
 
 #: Spike rejection: threshold in robust standard deviations of the second differences.
 SPIKE_SIGMAS = 8.0

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +11,7 @@ from ..base.errors import MeasurementError
 from ..base.io import read_csv_table
 from .camera import Calibration
 from .checks import check_angle_unit
+from .records import MarkerTrack
 
 
 def read_encoder(path: str | Path, *, counts_per_rev: float | None = None, offset: float = 0.0,
@@ -40,28 +40,6 @@ def read_encoder(path: str | Path, *, counts_per_rev: float | None = None, offse
         check_angle_unit(Path(path), column, table.units[i] or ("rad" if column == "angle" else "counts"),
                          table.data[:, i], angle, planned_range, counts_per_rev)
     return t, angle + offset
-
-
-@dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
-class MarkerTrack:
-    """Marker positions per frame.
-
-    Attributes
-    ----------
-    t : ndarray (N,)
-        Frame times (s).
-    xy : ndarray (N, 3, 2)
-        Marker positions in the work cell (m); NaN where a marker was lost.
-    gaps : list of (marker, first_time, last_time, frames)
-        Runs of frames where a marker was lost.
-    dropped : int
-        Frames missing from the time base (gaps between frames longer than 1.5 periods).
-    """
-
-    t: np.ndarray
-    xy: np.ndarray
-    gaps: list = field(default_factory=list)
-    dropped: int = 0
 
 
 def read_markers(path: str | Path, calibration: Calibration | None, *, interpolate_gaps: bool = False) -> MarkerTrack:

@@ -9,7 +9,7 @@ beside the new ones) and ``record["k3_nm_per_rad"]`` reads it.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -90,3 +90,25 @@ class Identification(Record):
     nominal_inertia_kg_m2: float | None = None
     encoder_outliers: int = 0
     outlier_frames: int = 0
+
+
+@dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
+class MarkerTrack:
+    """Marker positions per frame.
+
+    Attributes
+    ----------
+    t : ndarray (N,)
+        Frame times (s).
+    xy : ndarray (N, 3, 2)
+        Marker positions in the work cell (m); NaN where a marker was lost.
+    gaps : list of (marker, first_time, last_time, frames)
+        Runs of frames where a marker was lost.
+    dropped : int
+        Frames missing from the time base (gaps between frames longer than 1.5 periods).
+    """
+
+    t: np.ndarray
+    xy: np.ndarray
+    gaps: list = field(default_factory=list)
+    dropped: int = 0

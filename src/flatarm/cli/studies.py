@@ -77,7 +77,8 @@ def _run_study(study, args) -> int:
 
 def cmd_map(args) -> int:
     """`flatarm map`: the (natural period, tf) map as a resumable study, with its valley of minima."""
-    from ..analysis.study import add_valley_to_file, parse_range
+    from ..analysis.study import parse_range
+    from ..analysis.valley import add_valley_to_file
     from ..analysis.valley import map_study
 
     study = map_study(scenario_from_args(args), parse_range(args.period_range, "natural-period"),
