@@ -245,6 +245,22 @@ class CsvTable:
                                    f"after {t[i]:g} s)")
 
 
+def _csv_header(path: Path, lineno: int, cells: list[str], line: str) -> tuple[list[str], list[str | None]]:
+    """Column names and units (None where a column has none) of a header row ``name [unit], ...``."""
+    header, units = [], []
+    for c in cells:
+        name, _, rest = c.partition("[")
+        unit = rest.rstrip("]").strip() if rest else None
+        if unit is not None and unit not in UNITS:
+            raise MeasurementError(f"{path}:{lineno}: column {c!r}: unknown unit {unit!r}; known units: "
+                                   f"{', '.join(UNITS)}")
+        header.append(name.strip())
+        units.append(unit)
+    if len(set(header)) < len(header):
+        raise MeasurementError(f"{path}:{lineno}: a column name appears twice in {line!r}")
+    return header, units
+
+
 def read_csv_table(path: str | Path, *, what: str = "table") -> CsvTable:
     """Read a numeric CSV: '#' comment lines, one header row ``name [unit]``, then rows of numbers.
 
@@ -264,17 +280,7 @@ def read_csv_table(path: str | Path, *, what: str = "table") -> CsvTable:
             continue
         cells = [c.strip() for c in s.split(",")]
         if header is None:
-            header, units = [], []
-            for c in cells:
-                name, _, rest = c.partition("[")
-                unit = rest.rstrip("]").strip() if rest else None
-                if unit is not None and unit not in UNITS:
-                    raise MeasurementError(f"{path}:{lineno}: column {c!r}: unknown unit {unit!r}; known units: "
-                                           f"{', '.join(UNITS)}")
-                header.append(name.strip())
-                units.append(unit)
-            if len(set(header)) < len(header):
-                raise MeasurementError(f"{path}:{lineno}: a column name appears twice in {s!r}")
+            header, units = _csv_header(path, lineno, cells, s)
             continue
         if len(cells) != len(header):
             raise MeasurementError(f"{path}:{lineno}: {len(cells)} values, the header has {len(header)} columns")

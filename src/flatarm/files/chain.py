@@ -163,10 +163,9 @@ def _rot2(angle: float) -> np.ndarray:
 # ------------------------------------------------------------------------------------------ the chain's shape
 
 
-def _tree(raw: RawModel):
-    """The hinges from the base out, each link's bodies, and every body's pose in the world at the written
-    configuration."""
-    names = {b.name for b in raw.bodies} | {raw.root}
+def _joints_below(raw: RawModel, names: set[str]) -> dict:
+    """The joints hanging from each body, every joint checked: a hinge or fixed joint between known links, one
+    parent per link."""
     below, parent_joint = {}, {}
     for j in raw.joints:
         if j.kind not in ("hinge", "fixed"):
@@ -180,6 +179,14 @@ def _tree(raw: RawModel):
                          "closed loop, not a serial chain")
         parent_joint[j.child] = j.name
         below.setdefault(j.parent, []).append(j)
+    return below
+
+
+def _tree(raw: RawModel):
+    """The hinges from the base out, each link's bodies, and every body's pose in the world at the written
+    configuration."""
+    names = {b.name for b in raw.bodies} | {raw.root}
+    below = _joints_below(raw, names)
     # world: each body's pose in the world; local: in its link's first body (exact products for a straight
     # chain, whatever its place in the world); step: the next link's first body in this link's
     world, local, step = {raw.root: np.eye(4)}, {raw.root: np.eye(4)}, {}
@@ -365,28 +372,38 @@ def _passive(raw: RawModel, names, passive_joints):
     return names[len(names) - m:]
 
 
+def _check_motor_joint(raw: RawModel, j) -> None:
+    """A motor joint carries no spring, damper or friction (the motor's torque is flatarm's)."""
+    for what, value in (("stiffness", j.stiffness), ("damping", j.damping), ("friction", j.friction)):
+        if value != 0:
+            raise refuse(raw.where, j.element, f"{what} = {value!r} on a motor joint: flatarm's motor joints "
+                         "have no spring, damper or friction (the motor's torque is flatarm's); set it to 0 "
+                         "or name the joint passive")
+
+
+def _check_passive_joint(raw: RawModel, j, offset: float, sign: float) -> None:
+    """A passive joint: no actuator, no negative coefficient, a spring resting with the links in line."""
+    if j.driven_by:
+        raise refuse(raw.where, j.element, f"is passive but {j.driven_by} drives it")
+    for what, value in (("stiffness", j.stiffness), ("damping", j.damping), ("friction", j.friction)):
+        if value < 0:
+            raise refuse(raw.where, j.element, f"{what} = {value!r} must be >= 0")
+    rest = _wrap(offset + sign * j.spring_reference)
+    if abs(rest) > ANGLE_TOL:
+        raise refuse(raw.where, j.element, f"spring reference = {j.spring_reference!r} rad rests the spring "
+                     f"{rest:.6g} rad from the straight chain (the file's angle "
+                     f"{_wrap(-sign * offset):.9g} rad): flatarm's springs rest with the links in line")
+
+
 def _springs(raw: RawModel, hinges, passive, offsets, signs, stiffness):
     """The passive joints' stiffness (the scenario's if given), damping and friction, every joint checked."""
     k_file = []
     for i, j in enumerate(hinges):
         if j.name not in passive:
-            for what, value in (("stiffness", j.stiffness), ("damping", j.damping), ("friction", j.friction)):
-                if value != 0:
-                    raise refuse(raw.where, j.element, f"{what} = {value!r} on a motor joint: flatarm's motor joints "
-                                 "have no spring, damper or friction (the motor's torque is flatarm's); set it to 0 "
-                                 "or name the joint passive")
-            continue
-        if j.driven_by:
-            raise refuse(raw.where, j.element, f"is passive but {j.driven_by} drives it")
-        for what, value in (("stiffness", j.stiffness), ("damping", j.damping), ("friction", j.friction)):
-            if value < 0:
-                raise refuse(raw.where, j.element, f"{what} = {value!r} must be >= 0")
-        rest = _wrap(offsets[i] + signs[i] * j.spring_reference)
-        if abs(rest) > ANGLE_TOL:
-            raise refuse(raw.where, j.element, f"spring reference = {j.spring_reference!r} rad rests the spring "
-                         f"{rest:.6g} rad from the straight chain (the file's angle "
-                         f"{_wrap(-signs[i] * offsets[i]):.9g} rad): flatarm's springs rest with the links in line")
-        k_file.append((j, j.stiffness))
+            _check_motor_joint(raw, j)
+        else:
+            _check_passive_joint(raw, j, offsets[i], signs[i])
+            k_file.append((j, j.stiffness))
     m = len(k_file)
     if stiffness is not None:
         k = [float(x) for x in np.atleast_1d(stiffness)]

@@ -275,31 +275,23 @@ class Arm:
         ratio ``zeta`` (higher modes more).  If neither ``damping`` nor
         ``damping_ratio`` is given, the damping coefficients are kept.
         """
-        m = self.n_passive
         arm = self
         if stiffness is not None:
-            k = tuple(float(x) for x in np.atleast_1d(stiffness))
-            if len(k) == 1 and m > 1:
-                k = k * m
-            if len(k) != m:
-                raise FlatarmError(f"stiffness needs {m} values, got {len(k)}")
+            k = self._per_passive_joint("stiffness", stiffness)
             for j, kj in enumerate(k):
                 _check_spring(f"stiffness[{j}]", kj)
             arm = replace(arm, stiffness=k)
         if damping is not None and damping_ratio is not None:
             raise FlatarmError("give damping or damping_ratio, not both")
         if damping is not None:
-            c = tuple(float(x) for x in np.atleast_1d(damping))
-            if len(c) == 1 and m > 1:
-                c = c * m
-            if len(c) != m:
-                raise FlatarmError(f"damping needs {m} values, got {len(c)}")
+            c = self._per_passive_joint("damping", damping)
             for j, cj in enumerate(c):
                 _check_spring(None, None, f"damping[{j}]", cj)
             arm = replace(arm, damping=c)
             ratio = float(arm.damping_ratios[0])
             if not ratio < 1:  # the same range as damping_ratio: an underdamped spring
-                limit = f"[0, {c[0] / ratio:.4g})" if m == 1 else "values giving a lowest-mode damping ratio < 1"
+                limit = f"[0, {c[0] / ratio:.4g})" if self.n_passive == 1 else \
+                    "values giving a lowest-mode damping ratio < 1"
                 raise FlatarmError(f"damping = {list(c)} N m s/rad must be in {limit} N m s/rad: it gives the damping "
                                    f"ratio {ratio:.4g}, and the damping ratio must be in [0, 1) (underdamped spring)")
         elif damping_ratio is not None:
@@ -309,6 +301,15 @@ class Arm:
             omega1 = 2 * math.pi * arm.natural_frequencies[0]
             arm = replace(arm, damping=tuple(float(2 * zeta * k / omega1) for k in arm.stiffness))
         return arm
+
+    def _per_passive_joint(self, name: str, values) -> tuple[float, ...]:
+        """``values`` (one, or one per passive joint) as one float per passive joint; a wrong count is refused."""
+        m = self.n_passive
+        out = tuple(float(x) for x in np.atleast_1d(values))
+        out = out * m if len(out) == 1 else out
+        if len(out) != m:
+            raise FlatarmError(f"{name} needs {m} values, got {len(out)}")
+        return out
 
     # ---------------------------------------------------------------- derived
     @property
