@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..base.errors import MeasurementError
+from ..model.kinematics import placed
 
 
 def rigid_fit(xy: np.ndarray, local: np.ndarray):
@@ -42,10 +43,8 @@ def rigid_fit(xy: np.ndarray, local: np.ndarray):
     sxx = np.einsum("nk,nk->n", w, Q[..., 0] * P[..., 0] + Q[..., 1] * P[..., 1])
     sxy = np.einsum("nk,nk->n", w, Q[..., 0] * P[..., 1] - Q[..., 1] * P[..., 0])
     angle = np.arctan2(sxy, sxx)
-    c, s = np.cos(angle), np.sin(angle)
-    origin = cx - np.stack([c * cl[:, 0] - s * cl[:, 1], s * cl[:, 0] + c * cl[:, 1]], axis=-1)
-    fitted = origin[:, None, :] + np.stack([c[:, None] * local[:, 0] - s[:, None] * local[:, 1],
-                                            s[:, None] * local[:, 0] + c[:, None] * local[:, 1]], axis=-1)
+    origin = cx - placed(cl, angle, np.zeros(2))
+    fitted = placed(local, angle[:, None], origin[:, None, :])
     err2 = np.where(w > 0, np.sum((fitted - X) ** 2, axis=-1), 0.0)
     residual = np.sqrt(err2.sum(axis=1) / w.sum(axis=1))
     return np.unwrap(angle), origin, residual

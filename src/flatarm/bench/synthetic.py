@@ -14,7 +14,7 @@ from .runs import _arm_with
 from ..base.io import write_csv, write_json, write_text
 from ..dynamics.simulation import ClosedFormMotion
 from ..files.scenario_file import load_preset, scenario_to_toml
-from ..model.kinematics import joint_positions
+from ..model.kinematics import joint_positions, placed
 
 #: Frame rate of synthetic cameras (Hz).
 CAMERA_FPS_DEFAULT = 100.0
@@ -136,9 +136,7 @@ def _write_markers(path: Path, rng, motion_q, t_end: float, arm, local: np.ndarr
     t_cam = t_cam[rng.random(t_cam.size) >= camera["drop_rate"]]
     theta = np.cumsum(motion_q(np.clip(t_cam - camera["offset"], 0, None)), axis=1)
     joints = joint_positions(arm.lengths, theta)
-    c, s = np.cos(theta[:, -1]), np.sin(theta[:, -1])
-    world = joints[:, -2, None, :] + np.stack([c[:, None] * local[:, 0] - s[:, None] * local[:, 1],
-                                                s[:, None] * local[:, 0] + c[:, None] * local[:, 1]], axis=-1)
+    world = placed(local, theta[:, -1, None], joints[:, -2, None, :])
     px = calibration.to_pixels(world) + rng.normal(0.0, camera["pixel_noise"], world.shape)
     lost = camera["lost_marker_frames"]
     if lost:

@@ -54,14 +54,30 @@ def link_outlines(arm, q: np.ndarray) -> list[np.ndarray]:
         raise FlatarmError(f"q needs {arm.n_links} joint angles per sample, got shape {q.shape}")
     theta = np.cumsum(q, axis=-1)
     joints = joint_positions(arm.lengths, theta)
-    cos, sin = np.cos(theta), np.sin(theta)
-    out = []
-    for i, outline in enumerate(arm.outlines):
-        pts = np.asarray(outline.points)  # (k, 2) in the link frame
-        x = joints[:, i, 0, None] + cos[:, i, None] * pts[:, 0] - sin[:, i, None] * pts[:, 1]
-        y = joints[:, i, 1, None] + sin[:, i, None] * pts[:, 0] + cos[:, i, None] * pts[:, 1]
-        out.append(np.stack([x, y], axis=-1))
-    return out
+    return [placed(np.asarray(outline.points), theta[:, i, None], joints[:, i, None, :])
+            for i, outline in enumerate(arm.outlines)]
+
+
+def placed(points: np.ndarray, angle, origin) -> np.ndarray:
+    """Points given in a body's frame, in the world: ``origin + R(angle) points``.
+
+    Parameters
+    ----------
+    points : ndarray (..., 2)
+        Points in the body frame (m).
+    angle : float or ndarray
+        The frame's angle (rad), broadcastable with ``points[..., 0]``.
+    origin : ndarray (..., 2)
+        The frame's origin in the world (m), broadcastable with ``points``.
+
+    Returns
+    -------
+    ndarray (..., 2)
+        The points in the world (m).
+    """
+    c, s = np.cos(angle), np.sin(angle)
+    x, y = points[..., 0], points[..., 1]
+    return np.stack([origin[..., 0] + c * x - s * y, origin[..., 1] + s * x + c * y], axis=-1)
 
 
 def link_segments(arm, q: np.ndarray) -> np.ndarray:
