@@ -30,8 +30,8 @@ import numpy as np
 import shapely
 
 from flatarm import load_preset
-from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.analysis.evaluate import motion_swept_area
+from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.geometry import swept_area
 from flatarm.model.kinematics import link_segments
 

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from flatarm import load_preset
-from flatarm.analysis.study import Study, run_study
 from flatarm.analysis.design import RATIO_RANGE, SCAN_POINTS, design_search
+from flatarm.analysis.study import Study, run_study
 
 
 def baseline(cell, workers: int) -> tuple[float, int]:

@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import argparse
 import platform
+
 import numpy as np
 import shapely
-
 from bench_area import baseline_area, median_time
+
 from flatarm import load_preset
 from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.geometry import swept_region

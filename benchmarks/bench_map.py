@@ -148,8 +148,8 @@ def main() -> None:
 def serial_per_point(paper, study, count: int) -> None:
     """flatarm's study point (batch.evaluate_point) and the baseline's, one after the other on the same points, in
     CPU time of this process: a per-point ratio a machine's other load hardly changes (the map's wall does)."""
-    from flatarm.analysis.study import evaluate_point, scenario_at
     from flatarm.analysis.evaluate import evaluate
+    from flatarm.analysis.study import evaluate_point, scenario_at
 
     picks = [int(i) for i in np.random.default_rng(1).choice(study.size, count, replace=False)]
     ours, base = [], []

@@ -29,12 +29,12 @@ import sys
 import time
 from dataclasses import replace
 
+import mujoco
 import numpy as np
 
-import mujoco
 from flatarm import load_preset
-from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.analysis.mujoco_replay import replay
+from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.files.mjcf import mjcf_text
 
 #: The accuracy both must reach (rad): the issue's replay goal.
@@ -173,9 +173,9 @@ def friction_rest(scenario, friction_nm: float, t_after: float, soft: bool) -> d
         s = replay(scenario, t_after=t_after, samples=2).summary()
         return dict(share=s["rest_difference_share_of_dead_band"][0], speed=s["final_passive_dq_mujoco_rad_s"][0],
                     h=s["mujoco_timestep_s"])
-    from flatarm.files.mjcf import default_timestep
     from flatarm.dynamics.motions import make_motion
     from flatarm.dynamics.settling import rest_offsets
+    from flatarm.files.mjcf import default_timestep
 
     plan = scenario.plan()
     h = plan.tf / np.ceil(plan.tf / default_timestep(scenario.arm, plan))

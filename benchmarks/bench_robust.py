@@ -22,9 +22,9 @@ import time
 import numpy as np
 
 from flatarm import load_preset
-from flatarm.planning.robust import BAND_POINTS, RobustBand, band_robust_plan, rigid_residuals
-from flatarm.planning.bounds import least_limit, least_worst_v
 from flatarm.analysis.sensitivity import perturbed_arm, residual, rigid_motor
+from flatarm.planning.bounds import least_limit, least_worst_v
+from flatarm.planning.robust import BAND_POINTS, RobustBand, band_robust_plan, rigid_residuals
 
 
 def best(f, repeat: int) -> tuple[float, object]:

@@ -210,7 +210,7 @@ def kill_and_resume(points: int, workers: int, chunk_size: int, folder: Path, re
         try:
             children = psutil.Process(proc.pid).children(recursive=True) or children
             done = int((load_dataset(out)["status"].values != 0).sum()) if out.exists() else 0
-        except Exception:  # noqa: BLE001 - a result being written, or a process just gone
+        except Exception:
             continue
         if done >= 0.4 * points:
             break
@@ -239,6 +239,7 @@ def memory_child(points: int, kind: str) -> dict:
     import resource
 
     import distributed  # noqa: F401 - the client's baseline imports
+
     from flatarm.analysis.study import DEFAULT_OUTPUTS, empty_dataset, fingerprint, write_dataset
 
     outputs = CHEAP if kind == "cheap" else DEFAULT_OUTPUTS

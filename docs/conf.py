@@ -73,9 +73,9 @@ def _figures() -> None:
     from PIL import Image
 
     from flatarm import evaluate, load_preset
-    from flatarm.dynamics.simulation import ClosedFormMotion
-    from flatarm.drawing.outputs import write_simulation_outputs
     from flatarm.drawing.animation import animate
+    from flatarm.drawing.outputs import write_simulation_outputs
+    from flatarm.dynamics.simulation import ClosedFormMotion
 
     scenario = load_preset("paper")
     ev = evaluate(scenario)

@@ -81,7 +81,7 @@ def main() -> int:
     for cls, (what, _, _) in CLASSES.items():
         total, passed = counts[cls]
         rows.append(f"| {cls} | {what} | {total} | {passed} | {'green' if total and passed == total else 'RED'} |")
-    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     text = "\n".join([
         "# Reliability", "",
         "Hostile but fair input, by class. Every case asserts its exact outcome: a correct result (checked against",

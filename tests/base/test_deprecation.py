@@ -22,6 +22,7 @@ def test_old_module_is_the_new_one_with_a_warning(old, new, monkeypatch):
         return
     with pytest.warns(DeprecationWarning, match=rf"{old} moved to {new};"):
         assert importlib.import_module(old) is module
+    assert module.__spec__.name == new and module.__name__ == new  # relative imports inside it still resolve
 
 
 def test_from_import_of_an_old_path(monkeypatch):
@@ -50,7 +51,7 @@ def test_the_old_module_name_does_not_shadow_the_public_function():
     """``flatarm.evaluate`` stays the function even after ``import flatarm.evaluate`` (an old module path)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
-        import flatarm.evaluate  # noqa: F401
+        import flatarm.evaluate
     assert callable(flatarm.evaluate)
     assert flatarm.evaluate.__module__ == "flatarm.analysis.evaluate"
 
@@ -77,4 +78,4 @@ def test_a_patch_through_the_old_path_is_undone():
     with pytest.MonkeyPatch.context() as patch, warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         patch.setattr(importlib.import_module("flatarm.robust"), "END_TOLERANCE", 0.5)
-    assert robust.END_TOLERANCE == before
+    assert before == robust.END_TOLERANCE

@@ -7,10 +7,10 @@ import shutil
 import numpy as np
 import pytest
 
+from flatarm.base.errors import MeasurementError
 from flatarm.bench import load_run
 from flatarm.bench.checks import MOVE_RATIO_LIMIT
 from flatarm.cli import main
-from flatarm.base.errors import MeasurementError
 
 #: The synthetic encoder's resolution (flatarm.bench.synthetic's default) and the prototype's motor move (rad).
 COUNTS_PER_REV = 5000

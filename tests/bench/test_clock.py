@@ -4,10 +4,10 @@ import shutil
 
 import pytest
 
+from flatarm.base.errors import MeasurementError
 from flatarm.bench import load_run
 from flatarm.bench.comparison import compare_run
 from flatarm.cli import main
-from flatarm.base.errors import MeasurementError
 
 #: A camera clock that starts 10 s late (issue 19: an IndexError in compare).
 LATE_S = 10.0

@@ -5,8 +5,14 @@ import pytest
 
 from flatarm import load_preset
 from flatarm.base.errors import FlatarmError
-from flatarm.files.bodies import (balanced_bodies, bodies_of, body_from_link, chain_inertias, check_balanced,
-                                  mass_condition_offsets)
+from flatarm.files.bodies import (
+    balanced_bodies,
+    bodies_of,
+    body_from_link,
+    chain_inertias,
+    check_balanced,
+    mass_condition_offsets,
+)
 from flatarm.model.arm import Arm
 
 from ..conftest import balanced_table1_links

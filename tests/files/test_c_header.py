@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from flatarm.base.errors import FlatarmError
+from flatarm.dynamics.gravity import drive_torque, gravity_torque
 from flatarm.files.c_header import c_source, gravity_moments, write_c
 from flatarm.files.trajectory import Provenance
-from flatarm.dynamics.gravity import drive_torque, gravity_torque
 
 from .plan_scenarios import SCENARIOS, scenario_named
 

@@ -11,11 +11,17 @@ mujoco = pytest.importorskip("mujoco")
 
 from flatarm import load_preset  # noqa: E402
 from flatarm.base.errors import FlatarmError  # noqa: E402
-from flatarm.files.mjcf import (FRICTION_SOLIMP, NOSLIP_ITERATIONS, default_timestep, friction_solref,  # noqa: E402
-                                mjcf_text, write_model)
 from flatarm.dynamics.gravity import STANDARD_GRAVITY, gravity_torque  # noqa: E402
-from flatarm.model.limits import Limits  # noqa: E402
+from flatarm.files.mjcf import (  # noqa: E402
+    FRICTION_SOLIMP,
+    NOSLIP_ITERATIONS,
+    default_timestep,
+    friction_solref,
+    mjcf_text,
+    write_model,
+)
 from flatarm.model.arm import Arm, Outline  # noqa: E402
+from flatarm.model.limits import Limits  # noqa: E402
 
 from ..conftest import balanced_table1_links  # noqa: E402
 

@@ -56,8 +56,9 @@ def test_cartesian_targets(tmp_path):
     text = preset_path("paper").read_text()
     text = text.replace("start_rad = [0.0, -1.0471975511965976, 0.0]", 'start_tip_m = [0.2, -0.1]\nstart_elbow = "cw"')
     s = load_scenario(_write(tmp_path, text))
-    from flatarm.model.kinematics import tip_and_back_end
     import numpy as np
+
+    from flatarm.model.kinematics import tip_and_back_end
 
     tip, _ = tip_and_back_end(s.arm, np.array([s.q_start]))
     assert tip[0] == pytest.approx([0.2, -0.1], abs=1e-12)
@@ -77,9 +78,9 @@ def test_scenario_written_back_reads_equal(tmp_path, name):
     """A scenario written as TOML loads back equal (arm, springs, motion, outlines, obstacles)."""
     from dataclasses import replace
 
+    from flatarm.files.scenario_file import load_preset, load_scenario, scenario_to_toml
     from flatarm.geometry.obstacles import Obstacle
     from flatarm.model.arm import Outline
-    from flatarm.files.scenario_file import load_preset, load_scenario, scenario_to_toml
 
     s = load_preset(name).with_changes(tf=0.65)
     arm = s.arm
@@ -95,8 +96,8 @@ def test_synthesize_any_one_motor_scenario(tmp_path):
     """Issue 10: synthesize(scenario=...) always failed, after writing three files."""
     from flatarm import FlatarmError
     from flatarm.bench import load_run
-    from flatarm.files.scenario_file import load_preset
     from flatarm.bench.synthetic import synthesize
+    from flatarm.files.scenario_file import load_preset
 
     proto = load_preset("prototype").with_changes(stiffness=3e-3)
     run = load_run(synthesize(tmp_path / "r", scenario=proto, tf=0.7), interpolate_gaps=True)

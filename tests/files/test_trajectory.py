@@ -11,9 +11,9 @@ import pytest
 
 from flatarm import simulate
 from flatarm.base.errors import FlatarmError
+from flatarm.dynamics.gravity import drive_torque, joint_space_model, velocity_torque
 from flatarm.files import trajectory
 from flatarm.files.trajectory import Provenance, joint_trajectory, sample_times
-from flatarm.dynamics.gravity import drive_torque, joint_space_model, velocity_torque
 
 from .plan_scenarios import SCENARIOS, four_link, scenario_named
 

@@ -10,8 +10,8 @@ import pytest
 from flatarm import ConfigError, load_preset, load_scenario, simulate
 from flatarm.cli import main
 from flatarm.files.urdf import read_urdf, urdf_text, write_model
-from flatarm.model.limits import Limits
 from flatarm.model.arm import Arm
+from flatarm.model.limits import Limits
 
 from ..conftest import balanced_table1_links
 

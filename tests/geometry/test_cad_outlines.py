@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from flatarm import Outline, load_scenario
+from flatarm.files.scenario_file import preset_path
 from flatarm.geometry.cad import polygons_from_dxf
 from flatarm.geometry.export import write_region
-from flatarm.files.scenario_file import preset_path
 
 
 def test_dxf_spline_and_bulge_flattening(tmp_path):

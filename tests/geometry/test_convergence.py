@@ -168,7 +168,7 @@ def test_the_rtol_advised_when_samples_run_out_converges(monkeypatch):
     from flatarm.geometry import convergence
 
     monkeypatch.setattr(convergence, "MAX_SAMPLES", SMALL_SAMPLE_CAP)
-    theta = lambda t: (np.pi / 2 * t)[:, None]  # noqa: E731
+    theta = lambda t: (np.pi / 2 * t)[:, None]
     with pytest.raises(FlatarmError, match="more than 2000; an rtol >= ") as info:
         converged_swept_area(_quarter_turn_rod, theta, 0.0, 1.0, rtol=1e-12)
     advised = float(re.search(r"an rtol >= (\S+) ", str(info.value)).group(1))
@@ -242,7 +242,7 @@ def test_error_estimate_bounds_the_error_on_stop_and_go_motions(seed):
     """Issue 23: sampled by rotation (and blended with time) these were 1.3 to 4.6 times outside their estimate;
     placed by every link's chord height the estimate bounds the error."""
     lengths, backs, theta = _stop_and_go_motion(seed)
-    outlines_at = lambda t: _chain(lengths, backs, theta(t))  # noqa: E731
+    outlines_at = lambda t: _chain(lengths, backs, theta(t))
     res = converged_swept_area(outlines_at, theta, 0.0, 1.0, rtol=1e-4)
     assert abs(res.area / _richardson_reference(outlines_at) - 1) <= res.rel_error + REFERENCE_RTOL
 
@@ -294,7 +294,7 @@ def test_clipper_agrees_with_geos_on_the_first_level(paper, change):
 
     s = paper.with_changes(**change)
     motion = ClosedFormMotion(s.plan())
-    outlines_at = lambda t: link_outlines(s.arm, motion.q(t))  # noqa: E731
+    outlines_at = lambda t: link_outlines(s.arm, motion.q(t))
     sampling = _NestedSampling(outlines_at, CurvatureProbe(motion.theta, outlines_at, 0.0, s.tf),
                                INITIAL_ANGLE_STEP, True)
     edge_sets = [_as_edges(outlines)[0] for _, outlines in sampling.outlines(0)]

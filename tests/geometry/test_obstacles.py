@@ -111,7 +111,7 @@ def test_first_contact_is_a_contact(paper):
 
     rod = Obstacle(((-0.05, 0.20), (0.05, 0.20), (0.05, 0.2005), (-0.05, 0.2005)))  # thinner than a sample step
     ev = evaluate(paper, obstacles=(rod,), equivalent=False)
-    outlines_at = lambda tt: link_outlines(paper.arm, ev.motion.q(tt))  # noqa: E731
+    outlines_at = lambda tt: link_outlines(paper.arm, ev.motion.q(tt))
     t, d = _dense(outlines_at, rod, paper.tf)
     dense_first = t[np.argmax(d == 0)]
     contact = ev.collision.first_contact_time

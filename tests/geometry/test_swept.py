@@ -5,10 +5,11 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from flatarm.geometry import UnionCheckError, converged_swept_area, swept_area, swept_region
-from flatarm.geometry.swept import quad_pieces, sweep_pieces, _as_edges
+from flatarm.geometry.swept import _as_edges, quad_pieces, sweep_pieces
 from flatarm.geometry.union import CLIPPER_SCALE, check_union
 
 #: Chord sampling under-estimates a rotation by dtheta^2/6 per step; these tests use fine steps.
@@ -112,8 +113,8 @@ def raster_area(segments_at, t, box, h):
 @pytest.mark.slow
 def test_paper_trajectory_against_raster(paper):
     """A 3-link paper trajectory: converged engine vs a 1 mm raster of the densely sampled motion."""
-    from flatarm.dynamics.simulation import ClosedFormMotion
     from flatarm.analysis.evaluate import motion_swept_area
+    from flatarm.dynamics.simulation import ClosedFormMotion
     from flatarm.model.kinematics import link_segments
 
     scenario = paper.with_changes(stiffness=1.5e-3)

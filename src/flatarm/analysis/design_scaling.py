@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from ..base.extrema import local_extrema
 from ..dynamics.gravity import gravity_torque
 
@@ -90,7 +91,7 @@ class MotorTorques:
         """
         from scipy.optimize import minimize_scalar
 
-        usage = lambda s: float(np.max(self.peak(s) / np.asarray(limit)))  # noqa: E731
+        usage = lambda s: float(np.max(self.peak(s) / np.asarray(limit)))
         s_lo, s_hi = (tf_ref / tf_range[1]) ** 2, (tf_ref / tf_range[0]) ** 2
         at_lo, at_hi = usage(s_lo), usage(s_hi)
         least, inside = min(at_lo, at_hi), s_lo if at_lo <= TORQUE_TARGET else s_hi if at_hi <= TORQUE_TARGET else None
@@ -320,7 +321,7 @@ def best_tf(c: Candidate, window, tf_ref: float, objective: str, limits) -> floa
         return window[0]
     if c.motors is None or objective == "swept_area" or window[1] <= window[0]:
         return window[1]
-    f = lambda tf: objective_value(c, tf, tf_ref, objective, limits)  # noqa: E731
+    f = lambda tf: objective_value(c, tf, tf_ref, objective, limits)
     res = minimize_scalar(f, bounds=window, method="bounded", options={"xatol": 1e-7 * window[1]})
     return min((window[1], window[0], float(res.x)), key=f)
 

@@ -19,8 +19,7 @@ import threading
 import time
 from pathlib import Path
 
-from ..base.errors import FlatarmError
-from ..base.errors import ResultFileError
+from ..base.errors import FlatarmError, ResultFileError
 from ..base.io import atomic_path, read_netcdf
 
 #: How often a worker process checks that its parent is alive (s).
@@ -275,7 +274,7 @@ class OutputLock:
         self.path = Path(out).with_name(Path(out).name + ".lock")
         self._fd: int | None = None
 
-    def __enter__(self) -> "OutputLock":
+    def __enter__(self) -> OutputLock:
         import fcntl
 
         try:
@@ -494,6 +493,20 @@ class Checkpoints:
         self.last_snapshot, self.snapshot_cost = self.last_journal, self.last_journal - start
 
 
-__all__ = ["make_executor", "OutputLock", "MAX_WORKERS", "WorkerLostError", "Checkpoints", "TaskSizes",
-           "journal_files", "journal_folder", "pending_chunks", "read_journal", "read_result", "remove_journal",
-           "replay_journal", "store_columns", "write_journal"]
+__all__ = [
+    "MAX_WORKERS",
+    "Checkpoints",
+    "OutputLock",
+    "TaskSizes",
+    "WorkerLostError",
+    "journal_files",
+    "journal_folder",
+    "make_executor",
+    "pending_chunks",
+    "read_journal",
+    "read_result",
+    "remove_journal",
+    "replay_journal",
+    "store_columns",
+    "write_journal",
+]

@@ -59,10 +59,13 @@ class _MovedModuleFinder(importlib.abc.MetaPathFinder, importlib.abc.Loader):
 
     def create_module(self, spec):
         _warn(spec.name, MOVED_MODULES[spec.name])
-        return importlib.import_module(MOVED_MODULES[spec.name])
+        module = importlib.import_module(MOVED_MODULES[spec.name])
+        spec.loader_state = module.__spec__  # the import system sets __spec__ to the old name's: put it back
+        return module
 
     def exec_module(self, module):
-        """Nothing to run: the new module is already imported."""
+        """Nothing to run (the new module is already imported): only the module's own spec is restored."""
+        module.__spec__ = module.__spec__.loader_state
 
 
 class _MovedModule(types.ModuleType):

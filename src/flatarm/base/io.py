@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import contextlib
-from dataclasses import dataclass
 import json
 import os
 import tempfile
-from pathlib import Path
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+
 from .errors import ConfigError, FlatarmError, MeasurementError, ResultFileError
 
 
@@ -149,7 +150,7 @@ def read_netcdf(path: str | Path):
             ds = ds.load()
         stored = ds.attrs.pop(CHECKSUM_ATTR, None)  # files of earlier versions have none
         problem = None if stored in (None, content_checksum(ds)) else "its contents do not match their checksum"
-    except Exception as exc:  # noqa: BLE001 - h5py reports damage as OSError, KeyError, RuntimeError, ValueError...
+    except Exception as exc:
         problem = " ".join(f"{type(exc).__name__}: {exc}".split())[:200]
     if problem:
         raise ResultFileError(f"{path} is damaged or not a flatarm result ({problem}); it was left untouched: move it "

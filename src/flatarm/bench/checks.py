@@ -18,7 +18,6 @@ from ..base.errors import MeasurementError
 from .pose import rigid_fit
 from .records import MarkerTrack
 
-
 #: Spike rejection: threshold in robust standard deviations of the second differences.
 SPIKE_SIGMAS = 8.0
 #: A frame whose rigid-fit residual exceeds this many times the median is an outlier.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from ..dynamics.simulation import ClosedFormMotion
 
 #: Shifts tried per camera frame period (the best is then refined by a parabola).

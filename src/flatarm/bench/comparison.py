@@ -6,11 +6,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.evaluate import equivalent_swept_area, motion_swept_area, sampled_motion_swept_area
+from ..model.kinematics import tip_and_back_end
 from .clock import model_motion
 from .records import Comparison
 from .runs import Run, find_runs, load_run, measured_joint_angles
-from ..analysis.evaluate import equivalent_swept_area, motion_swept_area, sampled_motion_swept_area
-from ..model.kinematics import tip_and_back_end
 
 
 def compare_run(run: Run, *, rtol: float = 1e-4) -> Comparison:
@@ -76,4 +76,4 @@ def compare_folder_runs(folder: str | Path) -> dict:
     return {"runs": [compare_run(load_run(r)).summary() for r in find_runs(folder)]}
 
 
-__all__ = ["compare_run", "compare_folder_runs"]
+__all__ = ["compare_folder_runs", "compare_run"]

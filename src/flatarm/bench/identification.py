@@ -15,9 +15,9 @@ import math
 import numpy as np
 
 from ..base.errors import FlatarmError
+from ..dynamics.simulation import ClosedFormMotion
 from .records import Identification
 from .runs import Run, _arm_with, _marker_spread
-from ..dynamics.simulation import ClosedFormMotion
 
 #: A fit parameter within this relative distance of a bound has stopped there.
 BOUND_RTOL = 1e-6

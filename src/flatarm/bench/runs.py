@@ -44,14 +44,20 @@ import numpy as np
 
 from ..base.errors import MeasurementError
 from ..base.io import read_toml
+from ..files.scenario_file import load_scenario
 from ..files.schema import RunFile, validated
 from .camera import read_calibration
-from .checks import (check_motion_covered, check_rigid_fit, check_time_scale, check_time_spans, drop_outlier_frames,
-                     reject_spikes)
+from .checks import (
+    check_motion_covered,
+    check_rigid_fit,
+    check_time_scale,
+    check_time_spans,
+    drop_outlier_frames,
+    reject_spikes,
+)
 from .clock import estimate_camera_offset
 from .pose import rigid_fit
 from .readers import MarkerTrack, read_encoder, read_markers
-from ..files.scenario_file import load_scenario
 
 #: Fewest encoder samples or camera frames a run may have.
 MIN_SAMPLES = 10

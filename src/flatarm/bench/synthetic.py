@@ -8,13 +8,13 @@ from pathlib import Path
 import numpy as np
 
 from ..base.errors import FlatarmError
-from ..model.parameters import with_legacy_keys
-from .camera import Calibration
-from .runs import _arm_with
 from ..base.io import write_csv, write_json, write_text
 from ..dynamics.simulation import ClosedFormMotion
 from ..files.scenario_file import load_preset, scenario_to_toml
 from ..model.kinematics import joint_positions, placed
+from ..model.parameters import with_legacy_keys
+from .camera import Calibration
+from .runs import _arm_with
 
 #: Frame rate of synthetic cameras (Hz).
 CAMERA_FPS_DEFAULT = 100.0
@@ -148,4 +148,4 @@ def _write_markers(path: Path, rng, motion_q, t_end: float, arm, local: np.ndarr
                         "camera clock offset unknown"])
 
 
-__all__ = ["synthesize", "CAMERA_FPS_DEFAULT"]
+__all__ = ["CAMERA_FPS_DEFAULT", "synthesize"]

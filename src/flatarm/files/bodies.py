@@ -16,8 +16,8 @@ Either way a body-level engine sees flatarm's mass matrix ``M[a, b] = I*_{max(a,
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 

@@ -20,8 +20,8 @@ import numpy as np
 
 from ..base.errors import FlatarmError
 from ..base.io import write_text
-from .plan_export import Provenance, check_exportable
 from ..dynamics.gravity import gravity_torque
+from .plan_export import Provenance, check_exportable
 
 #: The include guard.
 GUARD = "FLATARM_PLAN_H"

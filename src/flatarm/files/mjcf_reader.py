@@ -26,8 +26,7 @@ from ..base.errors import ConfigError
 from .chain import ImportedModel, RawBody, RawJoint, RawModel, build_model, refuse
 from .sdf_reader import quaternion_matrix
 from .shapes import Shape
-from .xml_model import attr, numbers
-from .xml_model import parse_xml
+from .xml_model import attr, numbers, parse_xml
 
 #: MuJoCo's geom types flatarm projects, and the shape kinds they become.
 GEOM_KINDS = {2: "sphere", 3: "capsule", 4: "ellipsoid", 5: "cylinder", 6: "box", 7: "mesh"}
@@ -180,7 +179,7 @@ def _check_finite(model, where: str) -> None:
     for name in ("body_pos", "body_quat", "body_ipos", "body_iquat", "body_inertia", "body_mass", "jnt_axis", "jnt_pos",
                  "jnt_stiffness", "qpos_spring", "qpos0", "dof_damping", "dof_frictionloss", "geom_size", "geom_pos",
                  "opt.gravity"):
-        values = np.asarray(getattr(model.opt, "gravity") if name == "opt.gravity" else getattr(model, name))
+        values = np.asarray(model.opt.gravity if name == "opt.gravity" else getattr(model, name))
         if not np.all(np.isfinite(values)):
             raise ConfigError(f"{where}: {name} (compiled) = {values.tolist()} has a number that is not finite")
 

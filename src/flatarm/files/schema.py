@@ -30,8 +30,7 @@ import math
 from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, field_validator,
-                      model_validator)
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..model.parameters import MAX_STUDY_POINTS, STANDARD_GRAVITY_M_S2
 from .schema_errors import format_error, validated  # noqa: F401 (the one formatter, importable from here too)

@@ -24,8 +24,17 @@ from pathlib import Path
 
 from ..base.io import write_text
 from .bodies import bodies_of
-from .xml_model import (FLATARM_NS, attr, extension_text, gravity_vector, joint_physics, num, nums, outline_shapes,
-                        provenance_comment)
+from .xml_model import (
+    FLATARM_NS,
+    attr,
+    extension_text,
+    gravity_vector,
+    joint_physics,
+    num,
+    nums,
+    outline_shapes,
+    provenance_comment,
+)
 
 #: The SDFormat version written.
 SDF_VERSION = "1.7"

@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from ..base.errors import FlatarmError
+from ..base.extrema import max_abs
 from ..base.io import atomic_path, write_text
 from ..base.io import write_csv as write_table
-from ..base.extrema import max_abs
 from ..dynamics.gravity import drive_torque
 from .cam_table import HERMITE_DIVISOR, MAX_SEGMENTS, hermite_table
 from .plan_export import Provenance, check_exportable, joint_names

@@ -33,8 +33,21 @@ from ..base.io import write_text
 from .bodies import bodies_of
 from .chain import ImportedModel, RawBody, RawJoint, RawModel, build_model, refuse
 from .shapes import Shape
-from .xml_model import (FLATARM_NS, attr, extension_text, gravity_vector, joint_physics, num, number, numbers, nums,
-                        outline_shapes, parse_xml, provenance_comment, read_extension)
+from .xml_model import (
+    FLATARM_NS,
+    attr,
+    extension_text,
+    gravity_vector,
+    joint_physics,
+    num,
+    number,
+    numbers,
+    nums,
+    outline_shapes,
+    parse_xml,
+    provenance_comment,
+    read_extension,
+)
 
 #: The value written for a limit URDF requires and the scenario does not give (SDFormat's "unlimited").
 NO_LIMIT = 1e16

@@ -33,13 +33,14 @@ from __future__ import annotations
 
 import contextlib
 import math
-from dataclasses import dataclass
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..base.errors import FlatarmError
-from .probes import MAX_SAMPLES as _MAX_SAMPLES, MIN_SAMPLES, CurvatureProbe, RotationProbe, SamplingLimitError, per_link
+from .probes import MAX_SAMPLES as _MAX_SAMPLES
+from .probes import MIN_SAMPLES, CurvatureProbe, RotationProbe, SamplingLimitError, per_link
 from .swept import SweptRegion, _as_edges, _regions, swept_region  # noqa: F401
 
 #: Default relative tolerance of converged swept areas.
@@ -318,5 +319,12 @@ def _advice(err: float) -> str:
             "make the motion move less (a longer tf turns the passive link less)")
 
 
-__all__ = ["AREA_RTOL", "ConvergedArea", "MAX_RTOL", "RotationProbe", "SamplingLimitError", "converged_swept_area",
-           "MIN_SAMPLES"]
+__all__ = [
+    "AREA_RTOL",
+    "MAX_RTOL",
+    "MIN_SAMPLES",
+    "ConvergedArea",
+    "RotationProbe",
+    "SamplingLimitError",
+    "converged_swept_area",
+]

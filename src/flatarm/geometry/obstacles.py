@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 import shapely
 
 from ..base.errors import GeometryError
 from .clearance import first_contact, minimum_clearance, outline_distances, vertex_speed
-
 
 
 @dataclass(frozen=True)

@@ -49,9 +49,21 @@ import numpy as np
 import shapely
 
 from ..base.errors import FlatarmError, GeometryError
-from .union import (CLIPPER_SCALE, UNION_ENGINES, UnionCheckError, check_union, drop_slits, geometry_to_rings,  # noqa: F401
-                    ring_perimeter, rings_area, rings_to_geometry, signed_area, uncovered_area, union_rings)
 from .pieces import DEGENERATE_AREA, grouped_sweep_paths, quad_pieces, sweep_paths, sweep_pieces  # noqa: F401
+from .union import (  # noqa: F401
+    CLIPPER_SCALE,
+    UNION_ENGINES,
+    UnionCheckError,
+    check_union,
+    drop_slits,
+    geometry_to_rings,
+    ring_perimeter,
+    rings_area,
+    rings_to_geometry,
+    signed_area,
+    uncovered_area,
+    union_rings,
+)
 
 #: Finest grid per engine (units across the extent): int64 Clipper2 and GEOS' float snap rounding
 #: stay exact far inside these.

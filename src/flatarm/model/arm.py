@@ -19,13 +19,20 @@ Everything here is SI (kg, m, s, rad); no I/O, no plotting.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
 from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy import linalg
 
-from ..base.errors import FlatarmError, GeometryError, MassConditionError, check_finite, check_nonnegative, check_positive
+from ..base.errors import (
+    FlatarmError,
+    GeometryError,
+    MassConditionError,
+    check_finite,
+    check_nonnegative,
+    check_positive,
+)
 from .parameters import SPRING_RANGE
 
 #: Relative tolerance on the first moment of mass when checking the flatness

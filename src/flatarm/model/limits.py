@@ -86,7 +86,7 @@ class MotorLine:
             object.__setattr__(self, f.name, float(value))
 
     @classmethod
-    def of(cls, value, index: int = 0) -> "MotorLine":
+    def of(cls, value, index: int = 0) -> MotorLine:
         """``value`` as a MotorLine: one already, or a mapping of exactly its three fields (motor ``index``, 0-based,
         named in the message)."""
         if isinstance(value, cls):
@@ -146,7 +146,7 @@ def line_peaks(lines, torque, speed, t0: float, t1: float) -> np.ndarray:
     """
 
     s = np.array([line.slope_nm_s_per_rad for line in lines])
-    both = lambda t: np.hstack([torque(t) + s * speed(t), torque(t) - s * speed(t)])  # noqa: E731
+    both = lambda t: np.hstack([torque(t) + s * speed(t), torque(t) - s * speed(t)])
     peak = max_abs(both, t0, t1)
     return np.maximum(peak[:s.size], peak[s.size:])
 

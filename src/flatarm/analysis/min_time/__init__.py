@@ -36,11 +36,10 @@ import numpy as np
 from ...base.errors import FlatarmError
 from ...base.extrema import max_abs
 from ...model.limits import Limits
-from ...model.parameters import TIME_SCALE_RANGE
+from ...model.parameters import TIME_SCALE_RANGE, with_legacy_keys
 from ...planning.robust import END_TOLERANCE as ROBUST_END_TOLERANCE
 from .bound import bang_bang_bound, line_rest_to_rest_time
 from .programs import end_error, exchange, family_planner, least_usage_plan, motor_torque, usage
-from ...model.parameters import with_legacy_keys
 
 #: Grid of the scan of tf before bisection.
 SCAN_POINTS = 40

@@ -14,8 +14,8 @@ import numpy as np
 
 from ...base.errors import FlatarmError
 from ...base.extrema import local_extrema, max_abs
-from ...model.limits import Limits, line_peaks
 from ...dynamics.gravity import drive_torque, gravity_torque
+from ...model.limits import Limits, line_peaks
 from ...planning.plans import flat_planner, plan_from
 from ...planning.robust import EXTRA_TERMS, add_robust_conditions
 from ...planning.via import add_via_conditions, free_terms
