@@ -78,7 +78,7 @@ def plan_error(plan, result) -> float:
 
 def friction_prototype(scenario, friction_nm=2e-4, t_after=30.0):
     """The prototype with exact Coulomb friction over tf + t_after: the last sample's distance from its rest angle."""
-    from flatarm.dynamics.motions import OdeMotion
+    from flatarm.dynamics.ode import OdeMotion
     from flatarm.dynamics.settling import rest_offsets
 
     plan = scenario.plan()

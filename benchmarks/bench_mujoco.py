@@ -174,7 +174,7 @@ def friction_rest(scenario, friction_nm: float, t_after: float, soft: bool) -> d
         return dict(share=s["rest_difference_share_of_dead_band"][0], speed=s["final_passive_dq_mujoco_rad_s"][0],
                     h=s["mujoco_timestep_s"])
     from flatarm.files.mjcf import default_timestep
-    from flatarm.dynamics.motions import make_motion
+    from flatarm.dynamics.models import make_motion
     from flatarm.dynamics.settling import rest_offsets
 
     plan = scenario.plan()

@@ -34,7 +34,7 @@ def test_entry_points_have_numpydoc_sections(func):
 
 #: Public entry points whose docstrings carry a numpydoc Examples section (run below as doctests).
 WITH_EXAMPLES = ["flatarm.planning.plans.plan_motion", "flatarm.planning.plans.flat_planner", "flatarm.dynamics.simulation.simulate",
-                 "flatarm.analysis.evaluate.evaluate", "flatarm.analysis.evaluate.equivalent_swept_area", "flatarm.dynamics.motions.make_motion",
+                 "flatarm.analysis.evaluate.evaluate", "flatarm.analysis.evaluate.equivalent_swept_area", "flatarm.dynamics.models.make_motion",
                  "flatarm.files.scenario_file.load_preset", "flatarm.files.scenario_file.Scenario.with_changes", "flatarm.analysis.study.Study",
                  "flatarm.analysis.study.run_study", "flatarm.geometry.swept.swept_region",
                  "flatarm.geometry.convergence.converged_swept_area", "flatarm.analysis.valley.valley_of_minima",

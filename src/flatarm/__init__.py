@@ -21,7 +21,8 @@ from .dynamics.merit import figures_of_merit
 from .base.errors import ConfigError, FlatarmError, GeometryError, MassConditionError, MeasurementError, ReachError
 from .analysis.evaluate import Evaluation, equivalent_swept_area, evaluate, motion_swept_area
 from .model.arm import Arm, LinkMass, Outline
-from .dynamics.motions import OdeMotion, make_motion
+from .dynamics.models import make_motion
+from .dynamics.ode import OdeMotion
 from .planning.plans import Plan, inverse_kinematics, plan_motion
 from .files.scenario_file import Scenario, load_preset, load_scenario
 

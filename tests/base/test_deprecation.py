@@ -49,7 +49,7 @@ def test_the_old_module_name_does_not_shadow_the_public_function():
     assert flatarm.evaluate.__module__ == "flatarm.analysis.evaluate"
 
 
-@pytest.mark.parametrize("package, name, home", [("flatarm.dynamics", "END_STATE_ATOL", "flatarm.dynamics.simulation"),
+@pytest.mark.parametrize("package, name, home", [("flatarm.dynamics", "END_STATE_ATOL", "flatarm.dynamics.closed_form"),
                                                  ("flatarm.planning", "flat_planner", "flatarm.planning.plans"),
                                                  ("flatarm.model", "MASS_CONDITION_RTOL", "flatarm.model.arm")])
 def test_a_package_that_was_a_module_serves_its_old_names(package, name, home):

@@ -48,7 +48,7 @@ PANEL = 480
 
 
 def test_side_by_side_plain_and_equivalent_arm_end_on_their_final_poses(paper, tmp_path):
-    from flatarm.analysis.evaluate import EquivalentArmMotion
+    from flatarm.dynamics.equivalent import EquivalentArmMotion
 
     equivalent = EquivalentArmMotion.of(paper.arm, paper.q_start, paper.q_end, paper.tf)
     result = animate([ClosedFormMotion(paper.plan()), equivalent], tmp_path / "two.gif", labels=["flat", "rigid"],

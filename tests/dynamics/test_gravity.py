@@ -228,7 +228,7 @@ def load_scenario_from(path):
 def test_drive_servo_gains_in_a_vertical_plane_are_refused_in_one_line(balanced, tmp_path, capsys, where):
     """Finite gains are a horizontal model; a vertical arm used to drop them silently (identical results)."""
     from flatarm.cli import main
-    from flatarm.dynamics.motions import make_motion
+    from flatarm.dynamics.models import make_motion
 
     links, _ = balanced
     path = _vertical_toml(links, tmp_path)
@@ -298,7 +298,7 @@ def test_duration_friction_on_a_balanced_vertical_arm_is_exact_for_any_time(bala
     import time
 
     from flatarm.dynamics.gravity import VerticalMotion
-    from flatarm.dynamics.motions import OdeMotion
+    from flatarm.dynamics.ode import OdeMotion
 
     links, arm = balanced
     plan = plan_motion(arm, paper.q_start, paper.q_end, paper.tf)
@@ -323,7 +323,7 @@ def test_duration_friction_on_a_balanced_vertical_arm_is_exact_for_any_time(bala
 
 @pytest.mark.parametrize("g", [0.0, -9.81, 1e6, float("nan")])
 def test_duration_the_api_bounds_gravity_as_the_file_does(balanced, paper, g):
-    from flatarm.dynamics.motions import make_motion
+    from flatarm.dynamics.models import make_motion
 
     links, arm = balanced
     plan = plan_motion(arm, paper.q_start, paper.q_end, paper.tf)

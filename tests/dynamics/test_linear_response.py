@@ -14,7 +14,7 @@ from scipy import integrate, linalg
 
 from flatarm import simulate_ode
 from flatarm.dynamics.linear_response import polynomial_response
-from flatarm.dynamics.simulation import ClosedFormMotion, NumericalError
+from flatarm.dynamics.closed_form import ClosedFormMotion, NumericalError
 from flatarm.base.errors import FlatarmError
 
 #: Closed form against the exact plan, relative to the passive swing (round-off of a degree-11 polynomial).

@@ -8,7 +8,10 @@ from flatarm.analysis.study import STATUS_OK, Study, run_study
 from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.base.errors import FlatarmError
 from flatarm.geometry.obstacles import Obstacle
-from flatarm.dynamics.motions import Motion, OdeMotion, joint_torque, make_motion
+from flatarm.dynamics.base import Motion
+from flatarm.dynamics.joint_torques import joint_torque
+from flatarm.dynamics.models import make_motion
+from flatarm.dynamics.ode import OdeMotion
 
 FRICTION = {"coulomb_friction": {"torque_nm": 2e-4}}
 BOX = Obstacle(((0.17, 0.22), (0.21, 0.22), (0.21, 0.26), (0.17, 0.26)))
@@ -77,8 +80,8 @@ def test_bad_motion_requests(paper):
         joint_torque(plan.arm, {"magic": {}})
     with pytest.raises(FlatarmError, match="joint torque 'coulomb_friction'"):
         joint_torque(plan.arm, {"coulomb_friction": {"force": 1}})
-    with pytest.raises(FlatarmError, match="need motion = 'ode'"):
-        make_motion(plan, "closed-form", joint_torques=FRICTION)
+    with pytest.raises(FlatarmError, match="need motion = 'ode'"):  # the class itself: no stand-in (the name has one)
+        make_motion(plan, ClosedFormMotion, joint_torques=FRICTION)
     with pytest.raises(FlatarmError, match=r"t must be within \[0, 0.6\] s"):
         OdeMotion(plan).q([0.7])
 
@@ -97,7 +100,7 @@ def test_hard_stops_hold_the_passive_swing_near_the_stop(paper, tmp_path, capsys
     import json
 
     from flatarm.cli import main
-    from flatarm.dynamics.motions import STOP_STIFFNESS_FACTOR, hard_stops
+    from flatarm.dynamics.joint_torques import STOP_STIFFNESS_FACTOR, hard_stops
     from flatarm.files.scenario_file import load_scenario, scenario_to_toml
 
     plan = paper.plan()

@@ -11,7 +11,8 @@ from scipy import integrate
 from flatarm import Arm, evaluate
 from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.base.errors import FlatarmError
-from flatarm.dynamics.motions import OdeMotion, coulomb_friction
+from flatarm.dynamics.joint_torques import coulomb_friction
+from flatarm.dynamics.ode import OdeMotion
 from flatarm.dynamics.stick_slip import negligible_friction
 
 from .test_settling import stick_slip

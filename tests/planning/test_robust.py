@@ -46,7 +46,7 @@ def test_servo_and_torque_residuals_against_independent_integrations(paper, erro
     plan, arm = paper.plan(), perturbed(paper.arm, error)
     assert ServoMotion(plan, arm=arm).residual_amplitude == pytest.approx(independent_servo_residual(plan, arm),
                                                                         rel=1e-6)
-    from flatarm.dynamics.motions import OdeMotion
+    from flatarm.dynamics.ode import OdeMotion
 
     torque = ClosedFormMotion(plan, arm=arm)
     ode = OdeMotion(replace(plan, arm=arm, _cache={}), rtol=1e-12, atol=1e-14)  # the plan's torques, the real arm
@@ -135,7 +135,8 @@ def test_servo_drive_wherever_a_motion_is_simulated(paper, tmp_path, capsys):
 
 def test_robustness_and_friction_from_the_scenario_file(paper, tmp_path):
     from flatarm import evaluate, load_scenario
-    from flatarm.dynamics.motions import OdeMotion, joint_torque
+    from flatarm.dynamics.joint_torques import joint_torque
+    from flatarm.dynamics.ode import OdeMotion
     from flatarm.files.scenario_file import scenario_to_toml
 
     text = scenario_to_toml(paper).replace("[motion]\n", "[motion]\nrobustness = { order = 1 }\n", 1)
@@ -473,7 +474,7 @@ def test_robustness_against_the_step(paper, capsys):
 
 
 def test_the_servo_drives_torques_are_the_real_arms_inverse_dynamics(paper):
-    from flatarm.dynamics.motions import OdeMotion
+    from flatarm.dynamics.ode import OdeMotion
     from flatarm.analysis.sensitivity import perturbed_arm
 
     plan, arm = paper.plan(), perturbed_arm(paper.arm, stiffness_error=0.1)

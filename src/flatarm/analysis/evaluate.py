@@ -11,15 +11,28 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
-from ..dynamics.simulation import SimulationResult, simulate
+from ..base.deprecation import moved_names
+from ..base.errors import FlatarmError
+from ..base.extrema import max_abs
+from ..dynamics.base import Motion
+from ..dynamics.closed_form import ClosedFormMotion
 from ..dynamics.merit import Merit, figures_of_merit
-from ..geometry.obstacles import CollisionReport, collision_report
+from ..dynamics.models import DEFAULT_MOTION, make_motion
+from ..dynamics.simulation import SimulationResult, simulate
+from ..files.scenario_file import Scenario
 from ..geometry.convergence import AREA_RTOL, ConvergedArea, converged_swept_area
+from ..geometry.obstacles import CollisionReport, collision_report
+from ..geometry.swept import swept_region
 from ..model.kinematics import fused_chain, link_outlines
+from ..model.limits import line_peaks, margins
 from ..model.parameters import QUANTITIES, with_legacy_keys
 from ..planning.plans import Plan
-from ..files.scenario_file import Scenario
+from ..planning.via import via_errors
+
+#: ``EquivalentArmMotion`` moved to :mod:`flatarm.dynamics.equivalent`; served from here with a warning.
+__getattr__ = moved_names(__name__, "flatarm.dynamics.equivalent")
 
 
 #: End configurations closer than this are one configuration (a closed trajectory), whose equivalent arm does not
@@ -37,7 +50,8 @@ class Evaluation:
     scenario : Scenario
     plan : Plan
     motion : Motion
-        The simulated motion, evaluable at any time (closed form or ODE).
+        The simulated motion, evaluable at any time (the contract of
+        :mod:`flatarm.dynamics.base`: closed form, ODE, servo, vertical plane...).
     result : SimulationResult
         The motion sampled for output.
     merit : Merit
@@ -50,7 +64,7 @@ class Evaluation:
 
     scenario: Scenario
     plan: Plan
-    motion: object
+    motion: Motion
     result: SimulationResult
     merit: Merit
     area: ConvergedArea | None
@@ -132,34 +146,22 @@ class Evaluation:
     @functools.cached_property
     def peak_speed(self) -> np.ndarray:
         """Largest absolute speed of each joint over [0, tf] (rad/s), of the continuous motion, shape (n,)."""
-        from ..base.extrema import max_abs
-
         return max_abs(self.motion.dq, 0.0, self.plan.tf)
 
     def final_passive_offset(self) -> list[float]:
-        """Where each passive joint comes to rest after the motion (rad).
+        """Where each passive joint comes to rest after the motion (rad): the motion's own answer.
 
         A linear (or stiffening) spring without friction brings it back to 0.
         With exact Coulomb friction in the passive joint of a torque-driven arm, the
         exact stick-slip decay from the state at tf
         (:func:`flatarm.dynamics.settling.rest_offsets`).  With friction and a
         stiffening spring together, or a servo drive with friction, no closed
-        form: the angles at the last simulated time.  In a vertical plane
+        form: the angles at the motion's last time.  In a vertical plane
         without friction: where gravity and the linear spring balance, the
         motors at their end angles (:attr:`flatarm.dynamics.gravity.VerticalMotion.rest_offset`).
+        See each motion's ``final_passive_offset``.
         """
-        from ..dynamics.settling import rest_offsets
-
-        spec = getattr(self.motion, "joint_torques", None) or {}
-        n_a = self.plan.arm.n_motors
-        if self.scenario.gravity_m_s2 and "coulomb_friction" not in spec:  # where gravity and the spring balance
-            return self.motion.rest_offset.tolist()
-        if "coulomb_friction" not in spec:
-            return [0.0] * self.plan.arm.n_passive
-        exact = not spec["coulomb_friction"].get("smoothing_rad_s")  # a smoothed friction has no dead band
-        if set(spec) == {"coulomb_friction"} and self.motion.method == "ode" and exact:
-            return rest_offsets(self.motion, spec["coulomb_friction"]["torque_nm"])
-        return self.result.q[-1, n_a:].tolist()
+        return np.asarray(self.motion.final_passive_offset(), dtype=float).tolist()
 
     def work_cell(self) -> dict:
         """Via-point errors and limit margins (empty without via points and limits).
@@ -170,9 +172,6 @@ class Evaluation:
         margins of :func:`flatarm.model.limits.margins` (peaks of the continuous
         motion over ``[0, tf]``), ``limits_ok`` and ``limiting``.
         """
-        from ..model.limits import margins
-        from ..planning.via import via_errors
-
         s, out = self.scenario, {}
         if s.via:
             out["via_error_rad"], out["via_tip_error_m"] = via_errors(s.arm, s.via, self.motion.q)
@@ -189,8 +188,6 @@ class Evaluation:
         """``max_t (|tau| + s |omega|)`` of each motor over [0, tf] (N m), (n_motors,), of the torques its motors
         apply and the motor joints' speeds of the continuous motion (:func:`flatarm.model.limits.line_peaks`); None
         without ``[limits] motors``."""
-        from ..model.limits import line_peaks
-
         motors, n_a = self.scenario.limits.motors, self.plan.arm.n_motors
         if motors is None:
             return None
@@ -221,8 +218,6 @@ def sampled_motion_swept_area(arm, t: np.ndarray, q: np.ndarray, *, rtol: float 
     q : ndarray (N, n)
         Joint angles (rad).
     """
-    from scipy.interpolate import CubicSpline
-
     spline = CubicSpline(t, q, axis=0)
     return converged_swept_area(lambda tt: link_outlines(arm, spline(tt)), lambda tt: np.cumsum(spline(tt), axis=1),
                                 float(t[0]), float(t[-1]), rtol=rtol)
@@ -261,45 +256,6 @@ def _equivalent_cached(chain, n_a: int, q_start: tuple, q_end: tuple, rtol: floa
                                 0.0, 1.0, rtol=rtol)
 
 
-@dataclass(frozen=True, eq=False)
-class EquivalentArmMotion:
-    """The equivalent fully actuated arm moving from ``q_start`` to ``q_end`` in ``tf``, as a motion to draw.
-
-    Every joint of the fused chain (:func:`flatarm.model.kinematics.fused_chain`)
-    follows the straight line in joint space with the degree-5 rest-to-rest
-    profile of eq. (22); it has no torques of its own (``plan`` is None).
-
-    Examples
-    --------
-    >>> from flatarm import load_preset
-    >>> s = load_preset("paper")
-    >>> m = EquivalentArmMotion.of(s.arm, s.q_start, s.q_end, s.tf)
-    >>> bool(np.allclose(m.q([0.0, s.tf]), [s.q_start[:2], [s.q_end[0], sum(s.q_end[1:])]]))
-    True
-    """
-
-    arm: object
-    q_start: np.ndarray
-    q_end: np.ndarray
-    tf: float
-    plan: None = None
-
-    @classmethod
-    def of(cls, arm, q_start, q_end, tf: float) -> "EquivalentArmMotion":
-        """The equivalent arm of ``arm`` between joint configurations of ``arm`` (rad), over ``tf`` (s)."""
-        n_a = arm.n_motors
-        fuse = lambda q: np.concatenate([np.asarray(q[: n_a - 1], float), [float(np.sum(q[n_a - 1:]))]])  # noqa: E731
-        return cls(fused_chain(arm), fuse(q_start), fuse(q_end), float(tf))
-
-    def q(self, t) -> np.ndarray:
-        """Joint angles of the fused chain (N, n_motors) (rad) at times ``t`` (s), at rest outside [0, tf]."""
-        from ..planning.plans import rest_to_rest_polynomial
-
-        u = np.clip(np.asarray(t, dtype=float) / self.tf, 0.0, 1.0)
-        s = np.polynomial.polynomial.polyval(u, rest_to_rest_polynomial(2))
-        return self.q_start + s[:, None] * (self.q_end - self.q_start)
-
-
 def evaluate(
     scenario: Scenario,
     *,
@@ -310,9 +266,10 @@ def evaluate(
     rtol: float = AREA_RTOL,
     obstacles=None,
     plan: Plan | None = None,
-    motion: str = "closed-form",
+    motion=DEFAULT_MOTION,
     joint_torques: dict | None = None,
     servo_gains=None,
+    motion_options: dict | None = None,
 ) -> Evaluation:
     """Plan, simulate and measure one scenario.
 
@@ -334,14 +291,21 @@ def evaluate(
         Default: the scenario's obstacles.
     plan : Plan, optional
         A plan already made for this scenario.
-    motion : {'closed-form', 'ode'}
-        How the arm moves: the exact linear model, or the ODE with
-        ``joint_torques`` (see :mod:`flatarm.dynamics.motions`).
+    motion : str or type
+        How the arm moves: a name of :data:`flatarm.dynamics.models.MOTIONS`
+        (``'closed-form'``, the exact linear model; ``'ode'``; ``'servo'``; ...)
+        or a Motion class, built by :func:`flatarm.dynamics.models.make_motion`
+        with the scenario's gravity and joint torques and the options below
+        (its rule: the ODE stands in for the closed form with nonlinear joint
+        torques, the vertical plane's general chain with gravity).
     joint_torques : dict, optional
-        Nonlinear joint torques by name, ``{name: {parameter: value}}``
-        (``motion='ode'`` only), e.g. ``{"coulomb_friction": {"torque_nm": 1e-4}}``.
+        Nonlinear joint torques by name, ``{name: {parameter: value}}``, beside
+        the scenario's, e.g. ``{"coulomb_friction": {"torque_nm": 1e-4}}``.
     servo_gains : (kp, kd), optional
         Finite PD gains of the servo drive (``motion='servo'``; N m/rad, N m s/rad).
+    motion_options : dict, optional
+        Further options of the motion, those a motion registered by a higher
+        layer takes (:func:`flatarm.dynamics.models.register_motion`).
 
     Returns
     -------
@@ -354,27 +318,28 @@ def evaluate(
     >>> round(summary["swept_area_m2"], 4), summary["swept_area_rel_error"] <= 1e-4
     (0.1533, True)
     """
-    from ..dynamics.motions import make_motion
-
     plan = scenario.plan() if plan is None else plan
-    model = motion
-    if scenario.joint_torques:  # friction or a stiffening spring in the scenario: the ODE carries them
+    if scenario.joint_torques:  # friction or a stiffening spring of the scenario's arm, beside those given
         joint_torques = {**scenario.torque_spec, **(joint_torques or {})}
-        model = "ode" if model == "closed-form" else model
-    motion = make_motion(plan, model, joint_torques=joint_torques, t_after=t_after,
-                         gravity_m_s2=scenario.gravity_m_s2, servo_gains=servo_gains)
-    result = simulate(plan, samples=samples, t_after=t_after, linear_range=scenario.linear_range, motion=motion)
-    merit = figures_of_merit(plan, result, motion)
+    options = dict(joint_torques=joint_torques, t_after=t_after, gravity_m_s2=scenario.gravity_m_s2,
+                   servo_gains=servo_gains)
+    twice = sorted(set(options) & set(motion_options or {}))
+    if twice:
+        raise FlatarmError(f"motion_options = {motion_options!r}: {twice[0]!r} is an argument of evaluate; "
+                           "give it there")
+    moving = make_motion(plan, motion, **options, **(motion_options or {}))
+    result = simulate(plan, samples=samples, t_after=t_after, linear_range=scenario.linear_range, motion=moving)
+    merit = figures_of_merit(plan, result, moving)
     swept = equivalent_area = report = None
     obstacles = scenario.obstacles if obstacles is None else obstacles
     if area or obstacles:
-        swept = motion_swept_area(plan.arm, motion, rtol=rtol)
+        swept = motion_swept_area(plan.arm, moving, rtol=rtol)
     if area and equivalent:
         equivalent_area = equivalent_swept_area(plan.arm, plan.q_start, plan.q_end, rtol=rtol)
     if obstacles:
         t = np.linspace(0.0, plan.tf, swept.samples)
-        report = collision_report(obstacles, swept.region.geometry, lambda tt: link_outlines(plan.arm, motion.q(tt)), t)
-    return Evaluation(scenario, plan, motion, result, merit, swept, equivalent_area, report)
+        report = collision_report(obstacles, swept.region.geometry, lambda tt: link_outlines(plan.arm, moving.q(tt)), t)
+    return Evaluation(scenario, plan, moving, result, merit, swept, equivalent_area, report)
 
 
 def area_summary(scenario: Scenario, trajectory=None, *, refine: bool = False, rtol: float = AREA_RTOL) -> dict:
@@ -396,9 +361,6 @@ def area_summary(scenario: Scenario, trajectory=None, *, refine: bool = False, r
         ``equivalent_area_m2`` and ``area_reduction_pct`` against the
         equivalent fully actuated arm between the same end configurations.
     """
-    from ..dynamics.simulation import ClosedFormMotion
-    from ..geometry.swept import swept_region
-
     arm = scenario.arm
     if trajectory is not None:
         t, q = trajectory

@@ -200,7 +200,7 @@ def _reference(plan, scenario, friction: float, t_after: float):
     motion's own (:class:`flatarm.dynamics.gravity.VerticalMotion`).
     """
     from ..dynamics.simulation import ClosedFormMotion
-    from ..dynamics.motions import make_motion
+    from ..dynamics.models import make_motion
 
     one_motor_inexact = plan.arm.n_motors == 1 and plan.damping_model != "exact"
     if not friction and not (scenario.gravity_m_s2 and one_motor_inexact):
@@ -291,15 +291,12 @@ def replay(scenario, *, t_after: float | None = None, samples: int = DEFAULT_SAM
     options = {"gravity": model.opt.gravity.tolist(), "torque_at": "every RK4 stage (control callback)"}
     dead_band = rest = None
     if friction:
-        from ..dynamics.settling import rest_offsets
-
         options.update(frictionloss_nm=friction, solreffriction=list(friction_solref(h)),
                        solimpfriction=list(FRICTION_SOLIMP), noslip_iterations=int(model.opt.noslip_iterations))
         dead_band = tuple(friction / k for k in arm.stiffness)
-        if reference.method == "ode":  # the torque-driven horizontal arm: the exact stick-slip decay's rest angle
-            rest = tuple(rest_offsets(reference, friction))
-        else:  # no closed form under gravity: where the exact motion is at the end
-            rest = tuple(q_flatarm[-1, arm.n_motors:].tolist())
+        # the motion's own answer: the exact stick-slip decay's rest angle on the torque-driven horizontal arm;
+        # under gravity (no closed form) where the exact motion is at its end
+        rest = tuple(np.asarray(reference.final_passive_offset(), dtype=float).tolist())
     return ReplayResult(scenario=scenario.name, t=t, q_flatarm=q_flatarm, q_mujoco=q_mujoco,
                         dq_flatarm_end=dq_flatarm[-1], dq_mujoco_end=dq_mujoco[-1], n_motors=arm.n_motors,
                         reference=reference.method, timestep=h, steps=steps, mujoco_options=options,

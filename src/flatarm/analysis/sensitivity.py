@@ -60,7 +60,7 @@ def rigid_motor(scenario):
 
 def _torque_driven_residual(arm, motor, tf: float, q_start) -> float:
     """Residual of the torque-driven arm under the torques that move the rigid arm along ``motor`` (rad)."""
-    from ..dynamics.simulation import free_vibration_amplitude
+    from ..dynamics.closed_form import free_vibration_amplitude
 
     n, n_a = arm.n_links, arm.n_motors
     M = arm.mass_matrix

@@ -77,8 +77,8 @@ class Study:
         Points of a task at first; processes grow it to 0.2 s a task, Dask to 1 s (``executors.TaskSizes``).
     name : str
     obstacles : tuple of Obstacle
-    motion : {'closed-form', 'ode'}
-        The motion model of every point (see :mod:`flatarm.dynamics.motions`).
+    motion : str
+        The motion model of every point, a name of :data:`flatarm.dynamics.models.MOTIONS`.
     joint_torques : tuple
         Nonlinear joint torques of the ODE model, ``((name, ((parameter, value), ...)), ...)``.
 
@@ -134,11 +134,12 @@ class Study:
                                "swept areas)")
         if isinstance(self.chunk_size, bool) or not isinstance(self.chunk_size, int) or self.chunk_size < 1:
             raise FlatarmError(f"chunk_size = {self.chunk_size!r} must be an integer >= 1")
-        from ..dynamics.motions import MOTION_MODELS, joint_torque
+        from ..dynamics.joint_torques import joint_torque
+        from ..dynamics.models import motion_class
 
-        if self.motion not in MOTION_MODELS or (self.joint_torques and self.motion != "ode"):
-            raise FlatarmError(f"motion = {self.motion!r} must be one of {MOTION_MODELS} ('ode' for joint torques)")
         joint_torque(self.scenario.arm, self.torque_spec)  # names and parameters checked now
+        motion_class(self.motion, joint_torques={**self.scenario.torque_spec, **self.torque_spec},
+                     gravity_m_s2=self.scenario.gravity_m_s2)  # the registry's rule, before any point runs
         if set(self.outputs) & OBSTACLE_OUTPUTS and not (self.obstacles or self.scenario.obstacles):
             raise FlatarmError("collision outputs need obstacles (in the scenario or the study file)")
 

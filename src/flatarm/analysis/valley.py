@@ -135,7 +135,7 @@ def area_over_time_ratio(scenario, ratios, *, rtol: float = 1e-3) -> np.ndarray:
 
     from ..base.errors import FlatarmError
     from .evaluate import motion_swept_area
-    from ..dynamics.motions import make_motion
+    from ..dynamics.models import make_motion
 
     base = replace(scenario, via=(), linear_range=None)
     period = scenario.arm.natural_period

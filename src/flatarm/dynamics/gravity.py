@@ -29,11 +29,16 @@ from __future__ import annotations
 
 import numpy as np
 from scipy import integrate
+from scipy.optimize import root
 
-from .simulation import MotionMethods
 from ..base.errors import FlatarmError, check_nonnegative
+from ..model.arm import unbalanced_links
+from ..model.parameters import STANDARD_GRAVITY_M_S2, check_gravity
+from .base import MotionMethods
 from .integration import PiecewiseSolution
-from ..model.parameters import STANDARD_GRAVITY_M_S2
+from .joint_torques import exact_friction, joint_torque
+from .ode import OdeMotion
+from .servo import locked_amplitude
 
 #: Gravity (m/s²) unless given.
 STANDARD_GRAVITY = STANDARD_GRAVITY_M_S2
@@ -167,25 +172,35 @@ class VerticalMotion(MotionMethods):
         its joint is what this motion shows.
     g : float
         Gravity along -y (m/s²).
-    drive : {'torque', 'servo'}
-        ``torque``: the motors get :func:`compensated_torque` open loop (held
+    drive : {'torque', 'servo'}, optional
+        Default :attr:`default_drive` (``torque``; ``servo`` for
+        :class:`VerticalServoMotion`).  ``torque``: the motors get :func:`compensated_torque` open loop (held
         at its value at tf after it).  ``servo``: the motors follow the plan's
         joints exactly and hold their end angles after tf; the passive joints
         obey ``M_pa q_a'' + M_pp q_p'' + h_p + G_p = -K_p q_p - C_p q_p'``.
     joint_torques : dict, optional
-        Named nonlinear joint torques (:data:`flatarm.dynamics.motions.JOINT_TORQUES`).
+        Named nonlinear joint torques (:data:`flatarm.dynamics.joint_torques.JOINT_TORQUES`).
     t_after : float
         How long past tf the motion is integrated (s).
     """
 
-    def __init__(self, plan, links=None, *, g: float = STANDARD_GRAVITY, drive: str = "torque",
-                 joint_torques: dict | None = None, t_after: float = 0.0, rtol: float = 1e-10, atol: float = 1e-12):
-        from .motions import joint_torque
+    method = "vertical-torque"
+    options = frozenset({"joint_torques", "gravity_m_s2", "t_after"})
+    required_options = frozenset({"gravity_m_s2"})
+    #: The drive :meth:`from_options` builds (the registry's ``vertical-torque``; :class:`VerticalServoMotion`'s servo).
+    default_drive = "torque"
 
+    @classmethod
+    def from_options(cls, plan, *, gravity_m_s2: float, joint_torques: dict | None = None,
+                     t_after: float = 0.0) -> VerticalMotion:
+        """The plan's motion in a vertical plane of gravity ``gravity_m_s2`` (m/s^2), by :attr:`default_drive`."""
+        return cls(plan, g=gravity_m_s2, joint_torques=joint_torques, t_after=t_after)
+
+    def __init__(self, plan, links=None, *, g: float = STANDARD_GRAVITY, drive: str | None = None,
+                 joint_torques: dict | None = None, t_after: float = 0.0, rtol: float = 1e-10, atol: float = 1e-12):
+        drive = self.default_drive if drive is None else drive
         if drive not in DRIVES:
             raise FlatarmError(f"drive = {drive!r} must be one of {DRIVES}")
-        from ..model.parameters import check_gravity
-
         g = check_gravity("g", g)  # as the scenario file's bound
         self.plan, self.arm, self.drive = plan, plan.arm, drive
         self.links = tuple(plan.arm.links if links is None else links)
@@ -196,8 +211,6 @@ class VerticalMotion(MotionMethods):
         self.joint_torques = dict(joint_torques or {})
         self._extra = joint_torque(self.arm, self.joint_torques)
         self.t_end = plan.tf + check_nonnegative("t_after", t_after, unit="s")
-        from .motions import exact_friction
-
         if exact_friction(self.joint_torques)[1]:  # Coulomb friction without a smoothing: the stick-slip model
             self._solution = self._stick_slip(drive, t_after, rtol, atol)
         else:
@@ -207,11 +220,8 @@ class VerticalMotion(MotionMethods):
         self.q_end, self.dq_end = (x[0] for x in self.state([plan.tf]))
 
     def _stick_slip(self, drive: str, t_after: float, rtol: float, atol: float):
-        """Exact Coulomb friction (:class:`flatarm.dynamics.motions.OdeMotion`'s stick-slip integration), gravity's residual
-        as a smooth torque: the mass conditions keep the mass matrix constant, which that integration needs."""
-        from ..model.arm import unbalanced_links
-        from .motions import OdeMotion
-
+        """Exact Coulomb friction (:class:`flatarm.dynamics.ode.OdeMotion`'s stick-slip integration), gravity's
+        residual as a smooth torque: the mass conditions keep the mass matrix constant, which that integration needs."""
         bad = unbalanced_links(self.links)
         M = joint_space_model(self.links, np.asarray(self.plan.q_start, float)[None, :])[0][0]
         other = not np.allclose(M, self.arm.mass_matrix, rtol=1e-9, atol=0.0)  # the integration uses the plan's arm
@@ -309,8 +319,6 @@ class VerticalMotion(MotionMethods):
     @property
     def rest_offset(self) -> np.ndarray:
         """Where the passive joints come to rest (rad), the motors at their end angles: ``K q_p + G_p(q) = 0``."""
-        from scipy.optimize import root
-
         n_a = self.arm.n_motors
         q_a = np.asarray(self.plan.q_end, float)[:n_a]
         K = np.asarray(self.arm.stiffness, float)
@@ -330,12 +338,28 @@ class VerticalMotion(MotionMethods):
         The linear vibration of the passive joints with the motors locked
         (:func:`flatarm.dynamics.servo.locked_amplitude`), from the state at tf.
         """
-        from .servo import locked_amplitude
-
         n_a = self.arm.n_motors
         return locked_amplitude(self.arm, self.q_end[n_a:] - self.rest_offset, self.dq_end[n_a:])
 
+    def final_passive_offset(self) -> np.ndarray:
+        """Where each passive joint comes to rest after the motion (rad), (m,).
 
-__all__ = ["DRIVES", "STANDARD_GRAVITY", "VerticalMotion", "accelerations", "compensated_torque", "drive_torque",
-           "gravity_torque",
+        Without friction, where gravity and the linear spring balance, the
+        motors at their end angles (:attr:`rest_offset`); with Coulomb friction
+        (no closed form under gravity) the angles at the last time of the motion.
+        """
+        if "coulomb_friction" not in self.joint_torques:
+            return self.rest_offset
+        return self.q([self.t_end])[0, self.arm.n_motors:]
+
+
+class VerticalServoMotion(VerticalMotion):
+    """:class:`VerticalMotion` servo-driven: what the registry's ``vertical-servo`` builds (``drive='servo'``)."""
+
+    method = "vertical-servo"
+    default_drive = "servo"
+
+
+__all__ = ["DRIVES", "STANDARD_GRAVITY", "VerticalMotion", "VerticalServoMotion", "accelerations", "compensated_torque",
+           "drive_torque", "gravity_torque",
            "joint_space_model", "simulate_lagrangian", "velocity_torque"]

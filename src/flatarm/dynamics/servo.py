@@ -15,10 +15,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .simulation import FullStateMethods, MotionMethods
 from ..base.errors import FlatarmError, check_nonnegative
-from .integration import PiecewiseSolution
 from ..base.polynomials import polyder_rows, polyval_rows
+from .base import FullStateMethods, MotionMethods
+from .closed_form import CLOSED_FORM_ATOL, CLOSED_FORM_RTOL
+from .integration import PiecewiseSolution
+from .linear_response import polynomial_response
 
 #: Most evaluations of its equations the PD servo's integration may take (0.3 to 0.6 ms each here: 5 to 9 s): a
 #: closed loop too fast and lightly damped to follow within them is refused, not run for minutes.  Plans and
@@ -77,6 +79,7 @@ class ServoMotion(MotionMethods):
     """
 
     method = "servo"
+    options = frozenset({"arm", "t_after"})
 
     def __init__(self, plan=None, *, arm=None, motor: Callable | None = None, tf: float | None = None,
                  q_start=None, t_after: float = 0.0, rtol: float = 1e-11, atol: float = 1e-13):
@@ -202,9 +205,6 @@ class _ClosedFormErrors:
     """
 
     def __init__(self, arm, A, gain, ref, feed, q_start, tf: float, t_end: float):
-        from .linear_response import polynomial_response
-        from .simulation import CLOSED_FORM_ATOL, CLOSED_FORM_RTOL
-
         n, n_a, half = arm.n_links, arm.n_motors, 0.5 * tf
         accel = polyder_rows(ref, 2) / half ** 2
         width = max(accel.shape[1], feed.shape[1])
@@ -286,6 +286,17 @@ class PDServoMotion(FullStateMethods):
     """
 
     method = "servo-pd"
+    options = frozenset({"arm", "servo_gains", "t_after"})
+    required_options = frozenset({"servo_gains"})
+
+    @classmethod
+    def from_options(cls, plan, *, servo_gains, arm=None, t_after: float = 0.0) -> PDServoMotion:
+        """The PD servo's motion of ``plan`` with ``servo_gains = (kp, kd)`` (each one gain or one per motor)."""
+        try:
+            kp, kd = servo_gains
+        except (TypeError, ValueError):
+            raise FlatarmError(f"servo gains = {servo_gains!r} must be a pair (kp, kd) (N m/rad, N m s/rad)") from None
+        return cls(plan, kp=kp, kd=kd, arm=arm, t_after=t_after)
 
     def __init__(self, plan=None, *, kp, kd, arm=None, motor: Callable | None = None, tf: float | None = None,
                  q_start=None, t_after: float = 0.0, rtol: float = 1e-10, atol: float = 1e-12):

@@ -188,7 +188,7 @@ def rest_offsets(motion, friction_nm: float) -> list[float]:
     tf (:func:`coulomb_rest_angle`, with ``J_eff = 1 / (M^-1)_pp``).
     Several passive joints are coupled through the mass matrix and have no
     such closed form: their angles at the motion's last time are returned
-    (the exact stick-slip motion of :class:`flatarm.dynamics.motions.OdeMotion` has
+    (the exact stick-slip motion of :class:`flatarm.dynamics.ode.OdeMotion` has
     them at rest there once every velocity is exactly zero).
     """
     arm = motion.arm

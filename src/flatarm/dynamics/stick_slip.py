@@ -32,7 +32,7 @@ from scipy import integrate
 from ..base.errors import FlatarmError
 from .settling import StickSlipDecay
 
-#: Most right-hand-side evaluations of one ODE motion, smooth (:class:`flatarm.dynamics.motions.OdeMotion`) or stick-slip (a
+#: Most right-hand-side evaluations of one ODE motion, smooth (:class:`flatarm.dynamics.ode.OdeMotion`) or stick-slip (a
 #: few seconds): beyond, the motion is refused instead of running for minutes.
 MAX_RHS_CALLS = 200_000
 #: Most stick or slip switches of one motion: each restarts the integrator (1 to 5 ms), so a few seconds.

@@ -79,7 +79,7 @@ def coulomb_friction_nm(joint_torques, fmt: str) -> float:
                            "and Coulomb friction only): export the scenario without them")
     if not spec:
         return 0.0
-    from ..dynamics.motions import coulomb_parameters
+    from ..dynamics.joint_torques import coulomb_parameters
 
     params = dict(spec["coulomb_friction"])
     params.pop("smoothing_rad_s", None)  # a numerical option of flatarm's ODE; the physics is the torque
