@@ -8,8 +8,9 @@ from flatarm.analysis.sensitivity import perturbed_arm
 from flatarm.base.errors import FlatarmError
 from flatarm.dynamics.closed_form import ClosedFormMotion
 from flatarm.dynamics.gravity import STANDARD_GRAVITY, VerticalMotion, VerticalServoMotion
-from flatarm.dynamics.models import (MOTION_MODELS, MOTIONS, make_motion, motion_class, register_motion,
-                                     unregister_motion)
+from flatarm.dynamics.gravity import DRIVES
+from flatarm.dynamics.models import (DRIVE_MOTIONS, MOTION_MODELS, MOTIONS, make_motion, motion_class,
+                                     register_motion, unregister_motion)
 from flatarm.dynamics.ode import OdeMotion
 from flatarm.dynamics.servo import PDServoMotion, ServoMotion
 
@@ -40,6 +41,17 @@ def _options(name):
 def test_the_registry_holds_six_models_each_named_by_its_method():
     assert tuple(MOTION_MODELS) == ("closed-form", "ode", "servo", "servo-pd", "vertical-torque", "vertical-servo")
     assert all(cls.method == name for name, cls in MOTIONS.items())
+    assert set(DRIVE_MOTIONS) == set(DRIVES) and set(DRIVE_MOTIONS.values()) <= set(MOTION_MODELS)
+
+
+@pytest.mark.parametrize("drive, gravity, torques, gains, method", [
+    ("torque", 0.0, None, None, "closed-form"), ("torque", 0.0, FRICTION, None, "ode"),
+    ("torque", 9.81, FRICTION, None, "vertical-torque"), ("servo", 0.0, None, GAINS, "servo-pd"),
+    ("servo", 9.81, None, None, "vertical-servo")])
+def test_a_drive_names_a_model_and_the_arm_picks_its_stand_in(drive, gravity, torques, gains, method):
+    """What the command line's --drive and friction flags chose by hand is the rule's (cli/simulate.py)."""
+    cls = motion_class(DRIVE_MOTIONS[drive], gravity_m_s2=gravity, joint_torques=torques, servo_gains=gains)
+    assert cls is MOTIONS[method]
 
 
 @pytest.mark.parametrize("name", ["closed-form", "ode", "servo", "servo-pd", "vertical-torque", "vertical-servo"])

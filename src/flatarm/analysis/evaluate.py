@@ -319,15 +319,8 @@ def evaluate(
     (0.1533, True)
     """
     plan = scenario.plan() if plan is None else plan
-    if scenario.joint_torques:  # friction or a stiffening spring of the scenario's arm, beside those given
-        joint_torques = {**scenario.torque_spec, **(joint_torques or {})}
-    options = dict(joint_torques=joint_torques, t_after=t_after, gravity_m_s2=scenario.gravity_m_s2,
-                   servo_gains=servo_gains)
-    twice = sorted(set(options) & set(motion_options or {}))
-    if twice:
-        raise FlatarmError(f"motion_options = {motion_options!r}: {twice[0]!r} is an argument of evaluate; "
-                           "give it there")
-    moving = make_motion(plan, motion, **options, **(motion_options or {}))
+    moving = _scenario_motion(scenario, plan, motion, dict(joint_torques=joint_torques, t_after=t_after,
+                                                           servo_gains=servo_gains), motion_options or {})
     result = simulate(plan, samples=samples, t_after=t_after, linear_range=scenario.linear_range, motion=moving)
     merit = figures_of_merit(plan, result, moving)
     swept = equivalent_area = report = None
@@ -340,6 +333,18 @@ def evaluate(
         t = np.linspace(0.0, plan.tf, swept.samples)
         report = collision_report(obstacles, swept.region.geometry, lambda tt: link_outlines(plan.arm, moving.q(tt)), t)
     return Evaluation(scenario, plan, moving, result, merit, swept, equivalent_area, report)
+
+
+def _scenario_motion(scenario: Scenario, plan: Plan, model, options: dict, motion_options: dict) -> Motion:
+    """``make_motion`` of ``plan`` under ``model``, with the scenario's arm (its gravity, its joint torques beside
+    those of ``options``), ``options`` and ``motion_options``: the registry decides, evaluate does not."""
+    twice = sorted((set(options) | {"gravity_m_s2"}) & set(motion_options))
+    if twice:
+        raise FlatarmError(f"motion_options = {motion_options!r}: {twice[0]!r} is an argument of evaluate or the "
+                           "scenario's; give it there")
+    if scenario.joint_torques:  # friction or a stiffening spring of the scenario's arm, beside those given
+        options["joint_torques"] = {**scenario.torque_spec, **(options["joint_torques"] or {})}
+    return make_motion(plan, model, gravity_m_s2=scenario.gravity_m_s2, **options, **motion_options)
 
 
 def area_summary(scenario: Scenario, trajectory=None, *, refine: bool = False, rtol: float = AREA_RTOL) -> dict:

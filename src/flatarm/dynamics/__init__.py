@@ -10,8 +10,8 @@ from .simulation import ClosedFormMotion, SimulationResult, SpringRangeWarning, 
 __all__ = ["ClosedFormMotion", "SimulationResult", "SpringRangeWarning", "simulate", "simulate_ode"]
 
 #: The homes of the names the old module ``flatarm.dynamics`` (now a package) had, in the order they are looked in.
-_OLD_HOMES = [moved_names(__name__, home) for home in ("flatarm.dynamics.simulation", "flatarm.dynamics.closed_form",
-                                                        "flatarm.dynamics.base")]
+_OLD_HOMES = [moved_names(__name__, home) for home in ("flatarm.dynamics.simulation", "flatarm.dynamics.base",
+                                                        "flatarm.dynamics.closed_form")]
 
 
 def __getattr__(name: str):

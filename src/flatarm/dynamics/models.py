@@ -83,6 +83,9 @@ class _RegisteredNames(Sequence):
 MOTION_MODELS = _RegisteredNames()
 #: The model of ``make_motion(plan)`` and ``evaluate(scenario)``.
 DEFAULT_MOTION = "closed-form"
+#: The model each drive names (``--drive``, a scenario's drive): the rule's stand-ins then add what the arm has
+#: (the ODE for joint torques, the vertical plane's chain for gravity, the PD loop for servo gains).
+DRIVE_MOTIONS = {"torque": DEFAULT_MOTION, "servo": "servo"}
 #: How an option is called in messages (the others by their keyword).
 _LABELS = {"joint_torques": "joint torques", "servo_gains": "servo gains"}
 
@@ -327,5 +330,5 @@ _BUILT_IN = frozenset(MOTIONS)
 for _name, _cls in MOTIONS.items():
     _check_class(_name, _cls, set(MOTION_OPTIONS))
 
-__all__ = ["DEFAULT_MOTION", "MOTIONS", "MOTION_MODELS", "STAND_INS", "make_motion", "motion_class", "register_motion",
+__all__ = ["DEFAULT_MOTION", "DRIVE_MOTIONS", "MOTIONS", "MOTION_MODELS", "STAND_INS", "make_motion", "motion_class", "register_motion",
            "unregister_motion"]
