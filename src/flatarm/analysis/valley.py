@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..base.errors import FlatarmError
-from ..dynamics.motions import make_motion
+from ..dynamics.models import make_motion
 from .evaluate import motion_swept_area
 from .executors import OutputLock
 from .study import MAP_OUTPUTS, Study, load_dataset, write_dataset

@@ -23,7 +23,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from ..base.errors import ConfigError, FlatarmError
-from ..dynamics.motions import coulomb_parameters
+from ..dynamics.joint_torques import coulomb_parameters
 
 #: The namespace of flatarm's extension element.
 FLATARM_NS = "urn:flatarm:model-file:1"
