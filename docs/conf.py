@@ -74,21 +74,24 @@ def _figures() -> None:
 
     from flatarm import evaluate, load_preset
     from flatarm.dynamics.simulation import ClosedFormMotion
+    from flatarm.analysis.frames import frame_times, motion_frames, simulation_view
     from flatarm.drawing.outputs import write_simulation_outputs
     from flatarm.drawing.animation import animate
 
     scenario = load_preset("paper")
     ev = evaluate(scenario)
     with contextlib.redirect_stdout(io.StringIO()):
-        write_simulation_outputs(ev, GENERATED / "simulate")
-    gif = animate(ev.motion, GENERATED / "arm.gif", fps=5, size=(480, 380))
+        write_simulation_outputs(simulation_view(ev), GENERATED / "simulate")
+    times = frame_times(scenario.tf, fps=5)
+    gif = animate(motion_frames(ev.motion, times, fps=5), GENERATED / "arm.gif", size=(480, 380))
     frames = Image.open(gif.path)
     for name, k in (("start", 0), ("middle", frames.n_frames // 2), ("end", frames.n_frames - 1)):
         frames.seek(k)
         frames.convert("RGB").save(GENERATED / f"frame_{name}.png")
     robust = replace(scenario, robust_order=1)
-    pair = animate([ev.motion, ClosedFormMotion(robust.plan())], GENERATED / "plain_robust.gif",
-                   labels=["plain flat plan", "robust flat plan, order 1"], fps=5, size=(480, 380))
+    pair = animate(motion_frames([ev.motion, ClosedFormMotion(robust.plan())], times, fps=5,
+                                 labels=["plain flat plan", "robust flat plan, order 1"]),
+                   GENERATED / "plain_robust.gif", size=(480, 380))
     frames = Image.open(pair.path)
     frames.seek(frames.n_frames // 2)
     frames.convert("RGB").save(GENERATED / "frame_side_by_side.png")

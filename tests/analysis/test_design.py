@@ -59,9 +59,10 @@ def test_design_passes_the_post_within_the_limits(cell, found):
 
 
 def test_design_file_reproduces_the_design(found, tmp_path, capsys):
+    from flatarm.analysis.frames import design_view
     from flatarm.drawing.outputs import write_design_outputs
 
-    files = write_design_outputs(found, evaluate(load_preset("paper-cell"), equivalent=False), tmp_path)
+    files = write_design_outputs(design_view(found, evaluate(load_preset("paper-cell"), equivalent=False)), tmp_path)
     assert {p.name for p in files} >= {"design.toml", "design.json", "design.png", "front.csv", "front.png"}
     assert main(["simulate", "--config", str(tmp_path / "design.toml"), "--json", "--no-area"]) == 0
     out = json.loads(capsys.readouterr().out)

@@ -87,3 +87,17 @@ def test_a_netcdf_file_changed_on_disk_is_damaged_and_named(tmp_path):
                                               r"match their checksum\); it was left untouched: move it away"):
         read_netcdf(path)
     assert path.read_bytes() == bytes(data)
+
+
+def test_keep_suffix_gives_the_temporary_file_the_targets_suffix(tmp_path):
+    """matplotlib's animation writers choose the format by the file name: a temporary ``.tmp`` name is refused."""
+    from flatarm.base.io import atomic_path
+
+    target = tmp_path / "arm.gif"
+    with atomic_path(target, keep_suffix=True) as tmp:
+        assert tmp.parent == tmp_path and tmp.name.startswith(".arm.gif.") and tmp.name.endswith(".tmp.gif")
+        tmp.write_bytes(b"GIF89a")
+        assert not target.exists()  # nothing at the target until the write is done
+    assert target.read_bytes() == b"GIF89a" and list(tmp_path.iterdir()) == [target]
+    with atomic_path(target) as tmp:
+        assert tmp.suffix == ".tmp"  # the default is unchanged

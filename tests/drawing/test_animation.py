@@ -4,10 +4,16 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from flatarm.cli import main
-from flatarm.dynamics.simulation import ClosedFormMotion
+from flatarm.analysis.frames import frame_times, motion_frames
 from flatarm.base.errors import FlatarmError
+from flatarm.cli import main
 from flatarm.drawing.animation import animate
+from flatarm.dynamics.simulation import ClosedFormMotion
+
+
+def frames_of(motions, t_end, *, fps, labels=None, **playback):
+    """The frames :func:`animate` draws (what ``flatarm animate`` computes first)."""
+    return motion_frames(motions, frame_times(t_end, fps=fps, **playback), fps=fps, labels=labels)
 
 
 def dark_near(frame: Image.Image, pixel, radius: int = 3) -> bool:
@@ -20,7 +26,7 @@ def dark_near(frame: Image.Image, pixel, radius: int = 3) -> bool:
 
 def test_gif_has_its_frames_and_ends_on_the_final_pose(paper, tmp_path):
     motion = ClosedFormMotion(paper.plan())
-    result = animate(motion, tmp_path / "arm.gif", fps=10, duration=1.2, size=(480, 380))
+    result = animate(frames_of(motion, paper.tf, fps=10, duration=1.2), tmp_path / "arm.gif", size=(480, 380))
     gif = Image.open(result.path)
     assert gif.n_frames == len(result.frame_times) == 13
     assert result.frame_times[-1] == pytest.approx(paper.tf)
@@ -39,8 +45,9 @@ def test_animate_command_and_its_errors(tmp_path, capsys):
     assert main(["animate", "--fps", "500", "--out", str(tmp_path / "p.gif")]) == 2
     assert "fps = 500.0 must be in [0.184, 120] frames per second" in capsys.readouterr().err  # 5.43 s of playback
     with pytest.raises(FlatarmError, match="is 10001 frames, more than 5000"):
-        animate(ClosedFormMotion(__import__("flatarm").load_preset("paper").plan()), tmp_path / "x.gif",
-                fps=100, duration=100)
+        frame_times(0.6, fps=100, duration=100)
+    with pytest.raises(FlatarmError, match="animate draws a Frames record, not ClosedFormMotion: make it with"):
+        animate(ClosedFormMotion(__import__("flatarm").load_preset("paper").plan()), tmp_path / "x.gif")
 
 
 #: Width of each panel side by side (px): the smallest a panel may be.
@@ -51,8 +58,9 @@ def test_side_by_side_plain_and_equivalent_arm_end_on_their_final_poses(paper, t
     from flatarm.analysis.evaluate import EquivalentArmMotion
 
     equivalent = EquivalentArmMotion.of(paper.arm, paper.q_start, paper.q_end, paper.tf)
-    result = animate([ClosedFormMotion(paper.plan()), equivalent], tmp_path / "two.gif", labels=["flat", "rigid"],
-                     fps=10, duration=0.6, size=(PANEL, 340))
+    frames = frames_of([ClosedFormMotion(paper.plan()), equivalent], paper.tf, fps=10, duration=0.6,
+                       labels=["flat", "rigid"])
+    result = animate(frames, tmp_path / "two.gif", size=(PANEL, 340))
     gif = Image.open(result.path)
     assert gif.size == (2 * PANEL, 340) and gif.n_frames == len(result.frame_times) == 7
     assert result.tip_pixels.shape == (7, 2, 2)
@@ -75,7 +83,7 @@ def test_animate_compare_option(tmp_path, capsys):
     assert main(["animate", "--compare", "nonsense", "--out", str(out)]) == 2
     assert "--compare = 'nonsense' must be equivalent, plain, robust1" in capsys.readouterr().err
     with pytest.raises(FlatarmError, match="1 to 3 motions"):
-        animate([], tmp_path / "x.gif")
+        motion_frames([], [0.0, 1.0])
 
 
 # ---------------------------------------------------------------------------
@@ -99,7 +107,7 @@ def test_the_command_shows_the_settling_at_half_speed_by_default(paper, tmp_path
 
 
 def test_the_settling_is_at_most_four_motion_times(paper):
-    from flatarm.drawing.animation import default_settle_time
+    from flatarm.analysis.frames import default_settle_time
 
     soft = paper.with_changes(stiffness=paper.arm.stiffness[0] / 100)  # a natural period 10 x longer: 7 s
     assert default_settle_time(paper.arm, paper.tf) == pytest.approx(3 * 0.704518, rel=1e-5)
@@ -108,12 +116,13 @@ def test_the_settling_is_at_most_four_motion_times(paper):
 
 def test_speed_sets_the_motion_each_frame_covers(paper, tmp_path):
     """--speed 0.25: a second of video covers 0.25 s of motion, so frames at 4 fps are 0.0625 s of motion apart."""
-    result = animate(ClosedFormMotion(paper.plan()), tmp_path / "slow.gif", fps=4, speed=0.25, t_end=1.0,
+    result = animate(frames_of(ClosedFormMotion(paper.plan()), 1.0, fps=4, speed=0.25), tmp_path / "slow.gif",
                      size=(480, 240))
     assert np.allclose(np.diff(result.frame_times), 0.25 / 4) and result.frame_times[-1] == 1.0
     assert len(result.frame_times) == 17  # 4 s of video at 4 fps
+    assert abs(Image.open(result.path).info["duration"] - 250) <= GIF_DURATION_TOL_MS  # the record's fps, written
     with pytest.raises(FlatarmError, match=r"give duration \(2.0 s\) or speed \(0.5\), not both"):
-        animate(ClosedFormMotion(paper.plan()), tmp_path / "x.gif", speed=0.5, duration=2.0)
+        frame_times(1.0, speed=0.5, duration=2.0)
 
 
 def _panel(motion, times, size=(720, 560)):
@@ -121,7 +130,8 @@ def _panel(motion, times, size=(720, 560)):
     from flatarm.drawing.animation import _Panel
 
     fig = _plt().figure(figsize=(size[0] / 100, size[1] / 100), dpi=100)
-    return fig, _Panel(fig, 0, size, motion, "a label", (), np.asarray(times, float), 400.0)
+    frames = motion_frames(motion, times, labels=["a label"])
+    return fig, _Panel(fig, 0, size, frames.panels[0], (), 400.0)
 
 
 def test_the_bars_show_the_torques_the_motors_apply(paper):
@@ -135,8 +145,8 @@ def test_the_bars_show_the_torques_the_motors_apply(paper):
     fig, panel = _panel(motion, times)
     expected = motion.motor_torque(np.array(times))
     assert np.abs(expected[1]).max() > 1e-3 and np.all(paper.plan().torque(np.array([1.2])) == 0)
-    for t, want in zip(times, expected):
-        panel.draw(t)
+    for k, (t, want) in enumerate(zip(times, expected)):
+        panel.draw(k, t)
         assert [b.get_height() for b in panel.bars.patches] == pytest.approx(want.tolist(), rel=1e-12, abs=1e-15)
     assert panel.tmax >= np.abs(expected).max()
 
@@ -147,17 +157,17 @@ def test_a_plan_without_motor_torque_shows_its_own_zero_after_tf(paper):
             self.plan, self.arm, self.tf, self.q = motion.plan, motion.arm, motion.plan.tf, motion.q
 
     fig, panel = _panel(PlanOnly(ClosedFormMotion(paper.plan())), [0.3, 1.0])
-    panel.draw(0.3)
+    panel.draw(0, 0.3)
     assert [b.get_height() for b in panel.bars.patches] == pytest.approx(paper.plan().torque([0.3])[0].tolist())
-    panel.draw(1.0)
+    panel.draw(1, 1.0)
     assert [b.get_height() for b in panel.bars.patches] == [0.0, 0.0]
 
 
 @pytest.mark.parametrize("size", [(720, 560), (480, 240), (1200, 900)])
 def test_the_text_stays_clear_of_the_arm_and_inside_the_frame(paper, size):
     """Issue 19: the torque label ran into the arm's axes; the arm's y label was clipped at the left edge."""
-    fig, panel = _panel(ClosedFormMotion(paper.plan()), [0.3], size)
-    panel.draw(0.3)
+    fig, panel = _panel(ClosedFormMotion(paper.plan()), [0.0, 0.3], size)
+    panel.draw(1, 0.3)
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
     arm = panel.ax.get_window_extent(renderer)
@@ -192,3 +202,19 @@ def test_bad_sizes_and_rates_are_one_line_with_the_valid_range(tmp_path, capsys,
     assert main(["animate", "--out", str(out), "--quiet"] + argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0] and not out.exists()
+
+
+def test_an_interrupted_write_leaves_the_previous_animation_and_no_partial_file(paper, tmp_path):
+    """The write goes through base.io's atomic helper: a failure mid-way keeps what was there."""
+    out = tmp_path / "arm.gif"
+    out.write_bytes(b"the previous animation")
+
+    def fail_at_the_third_frame(done, total, seen=[]):  # noqa: B006 - counts the calls of this one write
+        seen.append(done)
+        if len(seen) == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        animate(frames_of(ClosedFormMotion(paper.plan()), paper.tf, fps=5), out, size=(480, 240),
+                progress=fail_at_the_third_frame)
+    assert out.read_bytes() == b"the previous animation" and list(tmp_path.iterdir()) == [out]

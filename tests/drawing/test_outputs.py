@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from flatarm.base.errors import FlatarmError
 from flatarm.cli import main
 from flatarm.files.scenario_file import load_scenario
 
@@ -138,3 +139,40 @@ def test_export_torques_holds_the_arm_at_t_0_against_gravity(vertical):
     hold = gravity(np.asarray(s.q_start, float))  # the plan starts at rest; the row is for linear interpolation:
     assert tau[0, 0] == pytest.approx(hold, abs=2e-5)  # h^2/12 tau''(0+) = 1e-5 N m off the torque at 1 kHz
     assert tau[0, 0] > 0.3  # the issue's 0.332 N m, where the horizontal file wrote 0
+
+
+# ---------------------------------------------------------------------------
+# issue 20: the outputs draw and write a view the analysis layer made; they compute nothing and mutate nothing
+
+#: The segment of least clearance joins the links and an obstacle at the time of least clearance: its length is
+#: that clearance, the same shapely distance, equal to rounding (m).
+CLEARANCE_ATOL = 1e-12
+
+
+def test_design_outputs_write_the_view_and_leave_the_design_untouched(tmp_path):
+    import json
+
+    from flatarm.analysis.design import Design
+    from flatarm.analysis.evaluate import evaluate
+    from flatarm.analysis.frames import design_view
+    from flatarm.drawing.outputs import write_design_outputs
+    from flatarm.files.scenario_file import load_preset
+
+    cell = load_preset("paper-cell")
+    ev = evaluate(cell, equivalent=False)
+    ratio = cell.tf / cell.arm.natural_period
+    front = [{"ratio_tf_over_period": ratio, "min_clearance_m": ev.collision.min_clearance, "shortest_tf_s": cell.tf}]
+    design = Design(cell, {"ratio_tf_over_period": ratio, "feasible": False}, ev, (), cell.tf, front)
+    view = design_view(design, ev)
+    segment = np.asarray(view.clearance_segment)
+    assert np.hypot(*(segment[1] - segment[0])) == pytest.approx(ev.collision.min_clearance, abs=CLEARANCE_ATOL)
+    assert [r.tolist() for r in view.default_rings] == [r.tolist() for r in ev.area.region.rings]
+    before = dict(design.summary)
+    files = write_design_outputs(view, tmp_path)
+    assert design.summary == before  # the writer used to add its file names to the design's own summary
+    assert json.loads((tmp_path / "design.json").read_text()) == {
+        **before, "design_file": str(tmp_path / "design.toml"), "drive_file": str(tmp_path / "drive.csv")}
+    assert {p.name for p in files} >= {"design.toml", "drive.csv", "design.png", "front.csv", "front.png"}
+    with pytest.raises(FlatarmError, match="written from a DesignView record, not Design: make it with "
+                                           r"flatarm.analysis.frames.design_view\(design, default_evaluation\)"):
+        write_design_outputs(design, tmp_path)

@@ -14,13 +14,15 @@ import numpy as np
 
 
 @contextlib.contextmanager
-def atomic_path(path: str | Path) -> Iterator[Path]:
+def atomic_path(path: str | Path, *, keep_suffix: bool = False) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on success it replaces ``path`` atomically.
 
     A reader never sees a half-written file, and an interrupted write leaves
     the previous file (if any) intact.  The file gets the permissions a plain
     ``open(path, "w")`` would give it: those of the file it replaces, or
     ``0o666`` less the umask for a new one (not ``mkstemp``'s private 0o600).
+    ``keep_suffix``: the temporary name ends in ``path``'s suffix too (``.x.tmp.gif``), for writers that choose
+    the format by the name (matplotlib's animation writers).
     """
     from .errors import FlatarmError
 
@@ -29,7 +31,8 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         raise FlatarmError(f"{path} is a directory: give a file name to write")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        suffix = ".tmp" + (path.suffix if keep_suffix else "")
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
     except OSError as exc:
         raise FlatarmError(f"{path}: cannot write here ({exc.strerror or exc})") from None
     os.close(fd)

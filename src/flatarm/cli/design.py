@@ -93,6 +93,7 @@ def cmd_design(args) -> int:
     from ..analysis.design import design_search
     from ..analysis.evaluate import evaluate
     from ..files.obstacles_file import load_obstacles
+    from ..analysis.frames import design_view
     from ..drawing.outputs import write_design_outputs
 
     scenario = scenario_from_args(args)
@@ -108,7 +109,7 @@ def cmd_design(args) -> int:
     result = design_search(scenario, objective=args.objective, tf_range=tf_range, workers=args.workers,
                            scheduler=args.scheduler, out=args.out, via_count=via_count)
     if args.out:
-        write_design_outputs(result, evaluate(scenario, equivalent=False), args.out)
+        write_design_outputs(design_view(result, evaluate(scenario, equivalent=False)), args.out)
     print_json(result.summary) if args.json else print_summary(result.summary)
     return 0
 

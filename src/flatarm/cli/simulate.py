@@ -17,6 +17,7 @@ def cmd_simulate(args) -> int:
     from ..base.errors import check_positive
     from ..analysis.evaluate import evaluate
     from ..files.obstacles_file import load_obstacles
+    from ..analysis.frames import simulation_view
     from ..drawing.outputs import write_simulation_outputs
 
     scenario = scenario_from_args(args)
@@ -38,7 +39,7 @@ def cmd_simulate(args) -> int:
                   obstacles=obstacles, motion=motion, joint_torques=torques or None,
                   servo_gains=servo_gains_from(args))
     if args.out:
-        write_simulation_outputs(ev, args.out, obstacles)
+        write_simulation_outputs(simulation_view(ev, obstacles), args.out)
     summary = ev.summary()
     if args.json:
         print_json(summary)
@@ -144,7 +145,8 @@ def cmd_animate(args) -> int:
     ``--compare``)."""
     from ..analysis.evaluate import EquivalentArmMotion
     from ..dynamics.motions import make_motion
-    from ..drawing.animation import DEFAULT_SPEED, animate, default_settle_time
+    from ..analysis.frames import frame_times, motion_frames
+    from ..drawing.animation import DEFAULT_SPEED, animate, check_animation, default_settle_time
     from .common import progress_for
 
     scenario = scenario_from_args(args)
@@ -165,10 +167,13 @@ def cmd_animate(args) -> int:
                        EquivalentArmMotion.of(scenario.arm, scenario.q_start, scenario.q_end, scenario.tf))
         labels = [scenario.plan_label, label]
     speed = DEFAULT_SPEED if args.speed is None and args.duration is None else args.speed
+    times = frame_times(t_end, fps=args.fps, duration=args.duration, speed=speed)
+    check_animation(args.out, size=(args.width, args.height), panels=len(motions), frames=len(times), fps=args.fps)
+    frames = motion_frames(motions, times, fps=args.fps, labels=labels)
     progress = progress_for(args, "frames")
     try:
-        result = animate(motions, args.out, labels=labels, obstacles=scenario.obstacles, t_end=t_end, fps=args.fps,
-                         duration=args.duration, speed=speed, size=(args.width, args.height), progress=progress)
+        result = animate(frames, args.out, obstacles=scenario.obstacles, size=(args.width, args.height),
+                         progress=progress)
     finally:
         if progress is not None:
             progress.close()

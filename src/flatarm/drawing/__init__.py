@@ -11,6 +11,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..geometry.union import signed_area
+
 _COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"]
 
 
@@ -95,8 +97,7 @@ def draw_region(ax, rings, *, color="#9ecae1", edge="#3182bd", obstacles=()):
     if verts:
         # no stroke: zero-area slits and pin-holes of the discrete union would show as lines
         ax.add_patch(PathPatch(MplPath(verts, codes), facecolor=color, edgecolor="none"))
-        areas = [abs(0.5 * np.sum(r[:, 0] * np.roll(r[:, 1], -1) - np.roll(r[:, 0], -1) * r[:, 1]))
-                 for r in map(np.asarray, rings)]
+        areas = [abs(float(signed_area(np.asarray(r)))) for r in rings]
         for r, a in zip(rings, areas):
             if a > 1e-4 * max(areas):  # outline the region and real holes, not pin-holes of the union
                 r = np.asarray(r) * 1e3

@@ -6,8 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.frames import DesignView, SimulationView
+from ..base.errors import FlatarmError
 from ..base.io import write_csv, write_json
-from ..model.kinematics import link_outlines
 
 
 def timeseries_table(evaluation) -> tuple[list[str], np.ndarray]:
@@ -67,46 +68,61 @@ def write_drive_profile(path: str | Path, scenario, plan, rate: float = DRIVE_FI
     return write_csv(path, cols, np.hstack(data), comments=comments), len(t)
 
 
-def write_simulation_outputs(evaluation, out: str | Path, obstacles=None) -> list[Path]:
-    """``timeseries.csv``, ``summary.json``, figures (PNG) and the swept region (DXF, GeoJSON) into ``out``."""
+def write_simulation_outputs(view, out: str | Path) -> list[Path]:
+    """``timeseries.csv``, ``summary.json``, figures (PNG) and the swept region (DXF, GeoJSON) into ``out``.
+
+    ``view``: a :class:`~flatarm.analysis.frames.SimulationView` (:func:`flatarm.analysis.frames.simulation_view`
+    of an evaluation): its evaluation, start and end poses and obstacles.
+    """
     from .. import drawing as plotting
     from ..geometry.export import write_region
     from .results import simulation_figures
 
+    evaluation = _view(view, SimulationView, "simulation_view(evaluation)").evaluation
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cols, data = timeseries_table(evaluation)
     files = [write_csv(out / "timeseries.csv", cols, data, comments=plan_comments(evaluation.scenario, evaluation.plan)),
              write_json(out / "summary.json", evaluation.summary())]
-    arm = evaluation.plan.arm
-    poses = [[p[0] for p in link_outlines(arm, q[None, :])] for q in (evaluation.plan.q_start, evaluation.motion.q_end)]
-    obstacles = evaluation.scenario.obstacles if obstacles is None else obstacles
-    for name, fig in simulation_figures(evaluation, poses, obstacles):
+    for name, fig in simulation_figures(evaluation, view.poses, view.obstacles):
         files += plotting.save_figure(fig, out / name)
     if evaluation.area is not None:
         files += write_region(evaluation.area.region.rings, out / "swept_region")
     return files
 
 
-def write_design_outputs(design, default_evaluation, out: str | Path) -> list[Path]:
-    """``design.toml``, ``design.json``, ``design.png`` (region among the obstacles), ``front.csv`` and ``front.png``."""
+def _view(view, kind, maker: str):
+    """``view`` if it is a ``kind`` record, else a one-line refusal naming the function that makes one."""
+    if not isinstance(view, kind):
+        raise FlatarmError(f"the outputs are written from a {kind.__name__} record, not {type(view).__name__}: "
+                           f"make it with flatarm.analysis.frames.{maker}")
+    return view
+
+
+def write_design_outputs(view, out: str | Path) -> list[Path]:
+    """``design.toml``, ``drive.csv``, ``design.json``, ``design.png`` (region among the obstacles), ``front.csv`` and
+    ``front.png``.
+
+    ``view``: a :class:`~flatarm.analysis.frames.DesignView` (:func:`flatarm.analysis.frames.design_view` of a
+    design and the scenario's own evaluation).  ``design.json`` is the design's summary with the two files it
+    names (``design_file``, ``drive_file``).
+    """
     from .. import drawing as plotting
-    from ..analysis.design import clearance_segment
     from ..base.io import write_text
     from .results import design_figure, front_figure
     from ..files.scenario_file import scenario_to_toml
 
+    design = _view(view, DesignView, "design_view(design, default_evaluation)").design
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     design_file = write_text(out / "design.toml", scenario_to_toml(design.scenario))
-    design.summary["design_file"] = str(design_file)
     drive_file, _ = write_drive_profile(out / "drive.csv", design.scenario, design.evaluation.plan)
-    design.summary["drive_file"] = str(drive_file)
-    files = [design_file, drive_file, write_json(out / "design.json", design.summary)]
+    summary = {**design.summary, "design_file": str(design_file), "drive_file": str(drive_file)}
+    files = [design_file, drive_file, write_json(out / "design.json", summary)]
     ev, obstacles = design.evaluation, design.scenario.obstacles
-    default_rings = default_evaluation.area.region.rings if default_evaluation.area is not None else []
-    fig = design_figure(ev.area.region.rings, default_rings, obstacles, ev.result.tip, clearance_segment(ev, obstacles),
-                        title=f"design: k3 = {design.scenario.arm.stiffness[0]:.4g} N m/rad, tf = {design.scenario.tf:.4g} s")
+    fig = design_figure(ev.area.region.rings, view.default_rings, obstacles, ev.result.tip, view.clearance_segment,
+                        title=f"design: stiffness = {design.scenario.arm.stiffness[0]:.4g} N m/rad, "
+                              f"tf = {design.scenario.tf:.4g} s")
     files += plotting.save_figure(fig, out / "design")
     columns = list(design.front[0])
     files.append(write_csv(out / "front.csv", columns, np.array([[float(row[c]) for c in columns] for row in design.front]),
