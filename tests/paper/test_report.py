@@ -94,6 +94,37 @@ def test_redraw_from_data(paper_run):
     assert (paper_run / "report.html").exists()
 
 
+def test_redraw_computes_nothing_and_draws_the_same_figures(paper_run, monkeypatch):
+    """Issue 20: Figure 6 was planned and swept while drawing (so ``--redraw`` recomputed it), Figures 7 and 11 ran
+    the kinematics for their poses and the Table 1 note the mass conditions; now all of it is saved data."""
+    import sys
+
+    import pyclipr
+    import shapely
+
+    import flatarm.model.arm
+    import flatarm.model.kinematics
+    from flatarm.planning.planner import FlatPlanner
+
+    def computed(what):
+        def refuse(*args, **kwargs):
+            raise AssertionError(f"flatarm paper --redraw ran {what}")
+        return refuse
+
+    monkeypatch.setattr(FlatPlanner, "solve", computed("the planner"))
+    monkeypatch.setattr(shapely, "union_all", computed("a GEOS union (a sweep)"))
+    monkeypatch.setattr(pyclipr, "Clipper", computed("a Clipper2 union (a sweep)"))
+    for function in (flatarm.model.kinematics.link_outlines, flatarm.model.arm.required_counterbalance_masses):
+        for module in [m for name, m in sys.modules.items() if name.startswith("flatarm")]:
+            for attr in [a for a, value in vars(module).items() if value is function]:  # wherever it was imported
+                monkeypatch.setattr(module, attr, computed(function.__name__))
+    figures = paper_run / "figures"
+    drawn = {path.name: path.read_bytes() for path in figures.glob("*.png")}
+    (paper_run / "report.html").unlink()
+    assert main(["paper", "--redraw", "--out", str(paper_run), "--quiet"]) == 0
+    assert {path.name: path.read_bytes() for path in figures.glob("*.png")} == drawn and len(drawn) == 13
+
+
 def test_paper_damping_model_run(tmp_path):
     """`--damping paper` runs the Taylor model for the main results and says so in the report."""
     out = tmp_path / "p"

@@ -1,7 +1,13 @@
-"""Every study of the paper computed and saved under ``OUT/data``, or reloaded from there."""
+"""Every study of the paper computed and saved under ``OUT/data``, or reloaded from there.
+
+Everything the report draws or prints is computed here, figures' geometry included (Figure 6's sweep step, the
+start and end poses of Figures 7 and 11, Table 1's counterbalance): redrawing (``flatarm paper --redraw``)
+reloads it and computes nothing.
+"""
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -12,17 +18,33 @@ from ..base.errors import FlatarmError
 from ..base.io import write_json
 from ..files.scenario_file import Scenario, load_preset
 from ..analysis.valley import add_valley, check_map_grid
-from .reference import MAP_PERIOD, MAP_TF, PAPER, QUICK_MAP
-from .studies import (motion_time_study, one_dof_area, period_time_map, prototype_study, sampling_table,
-                      stiffness_study, table2_rows)
+from .reference import FIGURE11_TF, MAP_PERIOD, MAP_TF, PAPER, QUICK_MAP
+from .studies import (end_poses, figure06_data, motion_time_study, one_dof_area, period_time_map, prototype_study,
+                      sampling_table, stiffness_study, table1_counterbalance, table2_rows)
 
-#: Version of the layout of ``DIR/data``; redrawing refuses data of another version.
-DATA_FORMAT = 3
+#: Version of the layout of ``DIR/data``; redrawing refuses data of another version.  4: ``figures.json`` (Figure
+#: 6's sweep step, the poses of Figures 7 and 11); Table 1's counterbalance and the arms' lengths in ``tables.json``.
+DATA_FORMAT = 4
+#: The figures of swept regions with start and end poses: the study and the values of its four panels.
+POSE_FIGURES = {"figure07": ("stiffness", PAPER["table3"]["stiffness"]), "figure11": ("tf", FIGURE11_TF)}
 
 
 @dataclass
 class PaperData:
-    """Everything the report shows, as Datasets (see :mod:`flatarm.paper.studies`) and rows."""
+    """Everything the report shows, as Datasets (see :mod:`flatarm.paper.studies`), rows and figure geometry.
+
+    Attributes
+    ----------
+    figure06 : tuple
+        ``(outlines, per_link, union)`` of :func:`~flatarm.paper.studies.figure06_data` (m).
+    poses : dict
+        Per figure of :data:`POSE_FIGURES`, per panel ``[start, end]`` link outlines (k_l, 2) (m).
+    table1_counterbalance_kg : list of float
+        :func:`~flatarm.paper.studies.table1_counterbalance` (NaN where none can balance the link).
+    arms : dict
+        ``{"paper": ..., "prototype": ...}``, each ``lengths_m`` and ``outline_back_m`` per link (m): the arms the
+        data were computed with, for the report's prose.
+    """
 
     damping_model: str
     stiffness: object
@@ -34,6 +56,10 @@ class PaperData:
     table2: list
     one_dof_area: float
     sampling: list
+    figure06: tuple
+    poses: dict
+    table1_counterbalance_kg: list
+    arms: dict
     measured: dict | None = None
 
     @property
@@ -117,22 +143,41 @@ def compute_paper(out: str | Path, *, damping_model: str = "exact", quick: bool 
                                    resume=resume, write_every=write_every, progress=progress), "map")
     step("tables 2, 6 and the sampling check")
     extra = {"format": DATA_FORMAT, "table2": table2_rows(paper), "one_dof_area_m2": one_dof_area(proto),
-             "sampling": sampling_table(paper), "damping_model": damping_model}
+             "sampling": sampling_table(paper), "damping_model": damping_model,
+             "table1_counterbalance_kg": table1_counterbalance(),
+             "arms": {name: {"lengths_m": list(s.arm.lengths), "outline_back_m": [o.back for o in s.arm.outlines]}
+                      for name, s in (("paper", paper), ("prototype", proto))}}
     write_json(data_dir / "tables.json", extra)
+    step("the figures' geometry (Figure 6's step, the poses of Figures 7 and 11)")
+    studies = {"stiffness": stiff, "tf": mt}
+    geometry = {"figure06": figure06_data(paper),
+                "poses": {name: end_poses(studies[dim], dim, keys, paper.arm) for name, (dim, keys) in
+                          POSE_FIGURES.items()}}
+    write_json(data_dir / "figures.json", geometry)
     meas = None
     if measured is not None:
         from ..bench.comparison import compare_folder_runs
 
         meas = compare_folder_runs(measured)
         write_json(data_dir / "measured.json", meas)
-    return PaperData(damping_model, stiff, mt, stiff_o, mt_o, map_ds, pr, extra["table2"], extra["one_dof_area_m2"],
-                     extra["sampling"], meas)
+    return _paper_data(damping_model, (stiff, mt, stiff_o, mt_o, map_ds, pr), extra, geometry, meas)
+
+
+def _paper_data(model: str, datasets: tuple, extra: dict, geometry: dict, measured) -> PaperData:
+    """:class:`PaperData` of the six Datasets (stiffness, motion time, both in the other model, map, prototype), the
+    contents of ``tables.json`` and of ``figures.json`` (as saved: lists) and the measured runs."""
+    as_arrays = lambda rows: [np.asarray(r, dtype=float) for r in rows]  # noqa: E731 - JSON lists back to arrays
+    outlines, per_link, union = geometry["figure06"]
+    poses = {name: [[as_arrays(pose) for pose in panel] for panel in panels]
+             for name, panels in geometry["poses"].items()}
+    need = [np.nan if m is None else float(m) for m in extra["table1_counterbalance_kg"]]  # JSON has no NaN
+    return PaperData(model, *datasets, extra["table2"], extra["one_dof_area_m2"], extra["sampling"],
+                     (as_arrays(outlines), as_arrays(per_link), as_arrays(union)), poses, need, extra["arms"],
+                     measured)
 
 
 def load_paper_data(out: str | Path) -> PaperData:
     """Reload the data a previous :func:`compute_paper` saved under ``out/data``."""
-    import json
-
     d = Path(out) / "data"
     try:
         extra = json.loads((d / "tables.json").read_text())
@@ -143,12 +188,18 @@ def load_paper_data(out: str | Path) -> PaperData:
                            f"reads format {DATA_FORMAT}: run flatarm paper --out {out} again")
     model = extra["damping_model"]
     other = other_model(model)
+    meas = _json_file(d / "measured.json", out, "--measured FOLDER ") if (d / "measured.json").exists() else None
+    datasets = (load_dataset(d / "stiffness.nc"), load_dataset(d / "motion_time.nc"),
+                load_dataset(d / f"stiffness_{other}.nc"), load_dataset(d / f"motion_time_{other}.nc"),
+                add_valley(load_dataset(d / "map.nc")), load_dataset(d / "prototype.nc"))
+    geometry = _json_file(d / "figures.json", out)
+    return _paper_data(model, datasets, extra, geometry, meas)
+
+
+def _json_file(path: Path, out, flags: str = ""):
+    """The contents of a saved JSON file, refused by name (and left untouched) when damaged or missing."""
     try:
-        meas = json.loads((d / "measured.json").read_text()) if (d / "measured.json").exists() else None
+        return json.loads(path.read_text())
     except (OSError, ValueError) as exc:
-        raise FlatarmError(f"{d / 'measured.json'} is damaged ({exc}); it was left untouched: move it away, or run "
-                           f"flatarm paper --out {out} --measured FOLDER again") from None
-    return PaperData(model, load_dataset(d / "stiffness.nc"), load_dataset(d / "motion_time.nc"),
-                     load_dataset(d / f"stiffness_{other}.nc"), load_dataset(d / f"motion_time_{other}.nc"),
-                     add_valley(load_dataset(d / "map.nc")), load_dataset(d / "prototype.nc"), extra["table2"],
-                     extra["one_dof_area_m2"], extra["sampling"], meas)
+        raise FlatarmError(f"{path} is damaged ({exc}); it was left untouched: move it away, or run "
+                           f"flatarm paper --out {out} {flags}again") from None

@@ -2,9 +2,11 @@
 
 :func:`write_report` turns :class:`~flatarm.paper.compute.PaperData` into
 ``tables/*.csv``, ``figures/figureNN.{png,svg}`` and a self-contained
-``report.html``.  Every number in the report's prose is computed here
-(:func:`report_context`) from the tables, the studies, the model or
-:data:`~flatarm.paper.reference.PAPER`; the template types none.
+``report.html``.  Nothing here plans, simulates or sweeps: the figures'
+geometry is in the data (:mod:`flatarm.paper.compute`).  Every number in
+the report's prose is put together here (:func:`report_context`) from the
+tables, the data, the model or :data:`~flatarm.paper.reference.PAPER`; the
+template types none.
 """
 
 from __future__ import annotations
@@ -18,12 +20,10 @@ import numpy as np
 
 from .. import drawing as plotting
 from ..base.io import write_text
-from ..model.kinematics import link_outlines
-from ..model.arm import LinkMass, required_counterbalance_masses
+from ..model.arm import LinkMass
 from ..drawing import paper as figures
-from .compute import PaperData, compute_paper, paper_scenarios
-from .reference import FIGURE11_TF, PAPER, PAPER_SAMPLES, SAMPLING_COUNTS
-from .studies import figure06_data
+from .compute import POSE_FIGURES, PaperData, compute_paper
+from .reference import PAPER, PAPER_SAMPLES, SAMPLING_COUNTS
 from .tables import paper_tables, write_tables
 
 
@@ -35,21 +35,20 @@ def _rings(wkt: str):
     return geometry_to_rings(shapely.from_wkt(str(wkt)))
 
 
-def _panels(ds, dim: str, keys, label_format: str, arm) -> list:
-    """The four panels of Figure 7 or 11: region, paths, start and end poses, area, label."""
+def _panels(ds, name: str, label_format: str, poses) -> list:
+    """The four panels of Figure 7 or 11 (``name``, see :data:`~flatarm.paper.compute.POSE_FIGURES`): region,
+    paths, the saved start and end ``poses``, area, label."""
+    dim, keys = POSE_FIGURES[name]
     panels = []
-    for key in keys:
+    for key, pose in zip(keys, poses):
         r = ds.sel({dim: key}, method="nearest")
-        q = r.q.values
-        poses = [[p[0] for p in link_outlines(arm, q[i][None, :])] for i in (0, -1)]
-        panels.append((_rings(r.region_wkt.values.item()), r.tip.values, r.back_end.values, poses,
+        panels.append((_rings(r.region_wkt.values.item()), r.tip.values, r.back_end.values, pose,
                        float(r.swept_area_m2), label_format.format(key)))
     return panels
 
 
 def _figures(data: PaperData):
     """(name, figure) of every figure of the report, one at a time (each is saved and closed before the next)."""
-    paper, _ = paper_scenarios(data.damping_model)
     model = data.damping_model
     for num, ds, dim, fmt in ((3, data.stiffness, "stiffness", "k3 = {:.2g} N m/rad"),
                               (8, data.motion_time, "tf", "tf = {:.2f} s")):
@@ -57,12 +56,11 @@ def _figures(data: PaperData):
                                                                          f"({model} damping)")
         yield f"figure{num + 1:02d}", figures.figure_joint_variables(ds, dim, fmt, f"Figure {num + 1}: joint variables")
         yield f"figure{num + 2:02d}", figures.figure_motor_torques(ds, dim, fmt, f"Figure {num + 2}: motor torques")
-    yield "figure06", figures.figure_sweep_step(*figure06_data(paper))
-    for num, ds, dim, keys, fmt in ((7, data.stiffness, "stiffness", PAPER["table3"]["stiffness"],
-                                     "k3 = {:.1e} N m/rad"),
-                                    (11, data.motion_time, "tf", FIGURE11_TF, "tf = {:.2f} s")):
-        yield f"figure{num:02d}", figures.figure_swept_regions(_panels(ds, dim, keys, fmt, paper.arm),
-                                                               f"Figure {num}: swept areas ({model} damping)")
+    yield "figure06", figures.figure_sweep_step(*data.figure06)
+    for num, ds, fmt in ((7, data.stiffness, "k3 = {:.1e} N m/rad"), (11, data.motion_time, "tf = {:.2f} s")):
+        name = f"figure{num:02d}"
+        yield name, figures.figure_swept_regions(_panels(ds, name, fmt, data.poses[name]),
+                                                 f"Figure {num}: swept areas ({model} damping)")
     yield "figure12", figures.figure_map(data.map)
     measured = {float(r["tf_s"]): r for r in (data.measured or {}).get("runs", [])}
     for num, tf in zip((14, 15, 16), PAPER["table5"]["tf"]):
@@ -105,7 +103,7 @@ def _table1_context(data: PaperData) -> dict:
     """Table 1 against Table 2: inertias, frequency and the mass conditions it violates."""
     row = next(r for r in data.table2 if r["source"].startswith("Table 1"))
     links = [LinkMass(*link) for link in PAPER["table1"]]
-    need = required_counterbalance_masses(links)
+    need = data.table1_counterbalance_kg
     return {"inertias": [row[f"I{i}_kg_m2"] for i in (1, 2, 3)],
             "paper_inertias": [PAPER["table2"][f"I{i}"] for i in (1, 2, 3)],
             "fn3": row["fn3_hz"], "stiffness": row["stiffness_nm_per_rad"], "paper_fn3": PAPER["table2"]["fn3_hz"][0],
@@ -129,24 +127,25 @@ def _map_context(m) -> dict:
 
 def report_context(data: PaperData, tables: dict) -> dict:
     """Every number the report's prose shows, computed from the data, the tables, the model and the paper."""
-    paper, proto = paper_scenarios(data.damping_model)
+    paper, proto = data.arms["paper"], data.arms["prototype"]
     t3 = tables["table3"]
-    fused = paper.arm.lengths[1] + paper.arm.lengths[2]
-    radius = sum(proto.arm.lengths)
+    fused = paper["lengths_m"][1] + paper["lengths_m"][2]
+    radius = sum(proto["lengths_m"])
     return {
         "model": data.damping_model, "other": data.other_model, "tables": tables, "measured": bool(data.measured),
         "sampling": _sampling_context(data, tables), "damping": _damping_context(data, tables),
         "table1": _table1_context(data), "map": _map_context(data.map),
-        "fused_length": fused, "fused_back_mm": 1e3 * paper.arm.outlines[1].back,
+        "fused_length": fused, "fused_back_mm": 1e3 * paper["outline_back_m"][1],
         "equivalent_area": float(data.stiffness.equivalent_area_m2.values[0]),
         "stiffness_range": (t3.iloc[-1], t3.iloc[0]), "diffs3": list(t3["diff_area_3dof_pct"]),
         "diffs4": list(tables["table4"]["diff_area_3dof_pct"]), "diffs5": list(tables["table5"]["diff_pct"]),
-        "figure3_range": (float(data.stiffness.stiffness.min()), float(data.stiffness.stiffness.max()), paper.tf),
+        "figure3_range": (float(data.stiffness.stiffness.min()), float(data.stiffness.stiffness.max()),
+                          float(data.stiffness.attrs["tf_s"])),
         "figure8_range": (float(data.motion_time.tf.min()), float(data.motion_time.tf.max()),
                           float(data.motion_time.attrs["stiffness_nm_per_rad"])),
         "one_dof_area": data.one_dof_area, "paper_one_dof": PAPER["table6"]["area_1dof"],
         "one_dof_radius": radius, "half_disk": math.pi * radius ** 2 / 2,
-        "proto_back_mm": 1e3 * proto.arm.outlines[0].back, "prototype_tf": PAPER["table5"]["tf"],
+        "proto_back_mm": 1e3 * proto["outline_back_m"][0], "prototype_tf": PAPER["table5"]["tf"],
     }
 
 

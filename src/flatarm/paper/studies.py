@@ -14,9 +14,10 @@ from ..dynamics.simulation import ClosedFormMotion
 from ..base.errors import FlatarmError
 from ..analysis.evaluate import equivalent_swept_area, evaluate, motion_swept_area
 from ..geometry.convergence import AREA_RTOL
-from ..geometry.swept import swept_area
+from ..geometry.swept import _as_edges, swept_area, sweep_pieces
+from ..geometry.union import union_rings
 from ..model.kinematics import fused_chain, link_outlines
-from ..model.arm import Arm, LinkMass
+from ..model.arm import Arm, LinkMass, required_counterbalance_masses
 from ..planning.plans import rest_to_rest_polynomial
 from ..files.scenario_file import Scenario
 from ..analysis.valley import add_valley, map_study
@@ -179,14 +180,32 @@ def figure06_data(paper: Scenario, between=(0.08, 0.12)):
     union : list of ndarray
         Rings of their union (m).
     """
-    from ..geometry.swept import _as_edges, sweep_pieces
-    from ..geometry.union import union_rings
-
     motion = ClosedFormMotion(paper.plan())
     outlines = link_outlines(paper.arm, motion.q(np.asarray(between) * paper.tf))
     per_link = [sweep_pieces(_as_edges([o])[0]) for o in outlines]
     return outlines, per_link, union_rings(np.concatenate(per_link))
 
 
+def end_poses(ds, dim: str, keys, arm) -> list[list[list[np.ndarray]]]:
+    """The start and end poses of a trajectory study at each of ``keys`` (nearest value of ``dim``; Figures 7, 11).
+
+    Returns
+    -------
+    list
+        Per key ``[start, end]``, each every link's outline (k_l, 2) at the first and last time sample (m).
+    """
+    poses = []
+    for key in keys:
+        q = ds.sel({dim: key}, method="nearest").q.values
+        poses.append([[p[0] for p in link_outlines(arm, q[i][None, :])] for i in (0, -1)])
+    return poses
+
+
+def table1_counterbalance() -> list[float]:
+    """The counterbalance masses (kg) Table 1's links need to meet the mass conditions (the report's Table 1 note)."""
+    return [float(m) for m in required_counterbalance_masses([LinkMass(*link) for link in PAPER["table1"]])]
+
+
 __all__ = ["trajectory_study", "stiffness_study", "motion_time_study", "period_time_map", "add_valley",
-           "prototype_study", "table2_rows", "one_dof_area", "sampling_table", "figure06_data"]
+           "prototype_study", "table2_rows", "one_dof_area", "sampling_table", "figure06_data", "end_poses",
+           "table1_counterbalance"]
