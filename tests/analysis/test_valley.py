@@ -74,3 +74,25 @@ def test_map_points_are_the_full_evaluation(paper):
             np.testing.assert_array_equal(np.asarray(got[key], float), np.asarray(full[key], float), err_msg=key)
     without_speed = Study(scenario=paper, parameters={"tf": (0.6,)}, outputs=("torque_cost",))
     assert set(evaluate_point(without_speed, 0)[0]) == {"torque_cost"}
+
+
+#: A parabola through three samples of a parabola is that parabola: its vertex to rounding.
+VERTEX_RTOL = 1e-12
+
+
+def test_local_minima_are_the_vertices_of_the_curve_between_its_samples():
+    """The one minimum finder (the explorer's map found its own, at grid points): every interior minimum,
+    refined by the parabola through its neighbours, as valley_of_minima refines a map's."""
+    import xarray as xr
+
+    from flatarm.analysis.valley import local_minima, valley_of_minima
+
+    x = np.linspace(0.0, 10.0, 21)  # step 0.5; the minima at 2.3 and 7.6 lie between samples
+    y = np.where(x < 5, (x - 2.3) ** 2 + 1.0, 2 * (x - 7.6) ** 2 + 3.0)
+    xm, ym = local_minima(x, y)
+    assert xm == pytest.approx([2.3, 7.6], rel=VERTEX_RTOL) and ym == pytest.approx([1.0, 3.0], rel=VERTEX_RTOL)
+    y[4] = np.nan  # beside the first minimum: it is no longer one, the second still is
+    assert local_minima(x, y)[0] == pytest.approx([7.6], rel=VERTEX_RTOL)
+    assert local_minima(x, x)[0].size == 0  # a monotone curve has none
+    row = xr.DataArray([(x - 2.3) ** 2 + 1.0], dims=("T", "tf"), coords={"T": [1.0], "tf": x})
+    assert float(valley_of_minima(row, along="tf", other="T").tf_at_min[0]) == pytest.approx(2.3, rel=VERTEX_RTOL)

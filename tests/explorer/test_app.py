@@ -239,6 +239,28 @@ def test_map_period_axis_is_the_models_natural_period_at_the_sliders_stiffness(e
     assert e.map_sources["marker"].data["y"][0] == pytest.approx(at(1.7e-3), rel=PERIOD_RTOL)
 
 
+#: The valley's ratio: the vertex of a parabola through three samples of a parabola is its own, to rounding.
+VALLEY_RTOL = 1e-12
+
+
+def test_the_maps_valley_is_the_librarys_refined_minimum_of_the_curve(paper):
+    """Issue 20: the map found its minima itself, at grid ratios; they are analysis.valley.local_minima's now,
+    refined between the ratios (a curve with its minimum between two of them shows it there)."""
+    from flatarm.analysis.valley import local_minima
+    from flatarm.explorer.atlas import MAP_RATIOS, map_data, period_span, slider_spans
+
+    k_span, tf_span = slider_spans(paper)
+    periods = period_span(paper.arm, k_span)
+    ratios = np.geomspace(tf_span[0] / periods[1], tf_span[1] / periods[0], MAP_RATIOS)
+    best = np.sqrt(ratios[10] * ratios[11])  # halfway (in log r) between two ratios of the curve
+    areas = 0.1 + np.log(ratios / best) ** 2
+    lines = map_data(paper, k_span, tf_span, (ratios, areas))["valley"]
+    assert len(lines["xs"]) == 1
+    (x0, x1), (y0, y1) = lines["xs"][0], lines["ys"][0]
+    assert x0 / y0 == pytest.approx(best, rel=VALLEY_RTOL) and x1 / y1 == pytest.approx(best, rel=VALLEY_RTOL)
+    assert np.exp(local_minima(np.log(ratios), areas)[0]) == pytest.approx([best], rel=VALLEY_RTOL)
+
+
 #: The curve is the motion's torque at the sampled times, the same computation: equal to rounding (N m).
 TORQUE_ATOL = 1e-12
 

@@ -73,15 +73,53 @@ def valley_of_minima(area, *, along: str, other: str):
             continue
         j = int(np.nanargmin(row))
         if 0 < j < len(row) - 1 and np.all(np.isfinite(row[j - 1:j + 2])):
-            y0, y1, y2 = row[j - 1:j + 2]
-            denom = y0 - 2 * y1 + y2
-            shift = 0.5 * (y0 - y2) / denom if denom > 0 else 0.0
-            shift = float(np.clip(shift, -1, 1))
-            h = x[j + 1] - x[j] if shift > 0 else x[j] - x[j - 1]
-            best_x[i] = x[j] + shift * h
-            best_a[i] = y1 - 0.25 * (y0 - y2) * shift
+            vx, vy = _parabola_vertices(x, row, np.array([j]))
+            best_x[i], best_a[i] = vx[0], vy[0]
     return xr.Dataset({f"{along}_at_min": ((other,), best_x), "area_min": ((other,), best_a)},
                       coords={other: a[other].values})
+
+
+def _parabola_vertices(x: np.ndarray, y: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(x, y)`` of the minimum of the parabola through ``y[j - 1], y[j], y[j + 1]``, for grid minima ``j`` (M,).
+
+    The vertex is sought within one grid step of ``x[j]`` (the step on its side); a flat or concave triple
+    keeps ``(x[j], y[j])``.
+    """
+    y0, y1, y2 = y[j - 1], y[j], y[j + 1]
+    denom = y0 - 2 * y1 + y2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        shift = np.where(denom > 0, 0.5 * (y0 - y2) / denom, 0.0)
+    shift = np.clip(shift, -1, 1)
+    h = np.where(shift > 0, x[j + 1] - x[j], x[j] - x[j - 1])
+    return x[j] + shift * h, y1 - 0.25 * (y0 - y2) * shift
+
+
+def local_minima(x, y) -> tuple[np.ndarray, np.ndarray]:
+    """The interior local minima of a sampled curve ``y(x)``, each refined by a parabola through its neighbours.
+
+    A minimum is a sample below the one before it and not above the one after (NaN samples are none);
+    the refinement is :func:`valley_of_minima`'s, so ``x`` should be (near) evenly spaced.
+
+    Parameters
+    ----------
+    x, y : array_like (N,)
+        The curve's abscissae (ascending) and values.
+
+    Returns
+    -------
+    x_min, y_min : ndarray (M,)
+        The refined minima, in ascending ``x``.
+
+    Examples
+    --------
+    >>> x = np.linspace(0.0, 4.0, 41)
+    >>> xm, ym = local_minima(x, np.cos(np.pi * x))  # minima at x = 1 and 3
+    >>> [round(float(v), 6) for v in xm], [round(float(v), 6) for v in ym]
+    ([1.0, 3.0], [-1.0, -1.0])
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    inner = np.flatnonzero((y[1:-1] < y[:-2]) & (y[1:-1] <= y[2:])) + 1
+    return _parabola_vertices(x, y, inner)
 
 
 def add_valley(ds):

@@ -7,6 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..analysis.frames import motor_torques, pose_outlines
 from ..base.errors import FlatarmError
 from ..planning.robust import RobustBand
 from .atlas import (cached_curve, map_curve, map_data, map_inputs, map_request, pending_curve, period_span,
@@ -61,13 +62,13 @@ def _region_data(ev, *, ends_changed: bool = True) -> dict:
     ``ends_changed=False``: leave out what depends on the end poses only (the equivalent arm's region, the tip
     handles), drawn already.
     """
-    from ..model.kinematics import link_outlines, tip_and_back_end
+    from ..model.kinematics import tip_and_back_end
 
     arm, plan = ev.plan.arm, ev.plan
     xs, ys = _rings_xy(ev.area.region.geometry)
-    poses = [o[0] * 1e3 for q in (plan.q_start, ev.motion.q_end) for o in link_outlines(arm, q[None, :])]
+    poses = [o * 1e3 for q in (plan.q_start, ev.motion.q_end) for o in pose_outlines(arm, q)]
     t = ev.result.t
-    torque = motor_torques(ev, t)
+    torque = motor_torques(ev.motion, t)  # what the motors apply: gravity-compensated, a servo's inverse dynamics
     curves = {"t": t, **{f"q{i + 1}": ev.result.q[:, i] for i in range(arm.n_links)},
               **{f"tau{i + 1}": torque[:, i] for i in range(arm.n_motors)}}
     data = {"region": {"xs": xs, "ys": ys},
@@ -81,20 +82,6 @@ def _region_data(ev, *, ends_changed: bool = True) -> dict:
         data.update(equivalent={"xs": exs, "ys": eys},
                     handles={"x": tips[:, 0], "y": tips[:, 1], "color": ["#2ca02c", "#d62728"]})
     return data
-
-
-def motor_torques(ev, t) -> np.ndarray:
-    """The torques the motors apply at times ``t`` (N,), shape (N, n_motors) (N m): what the torque curves show.
-
-    The evaluated motion's own (``Motion.motor_torque``): gravity-compensated in a vertical plane, the inverse
-    dynamics of a servo drive.  A motion without them is torque-driven in the horizontal plane, whose motors apply
-    the plan's torques, zero after tf.
-    """
-    motor_torque = getattr(ev.motion, "motor_torque", None)
-    if motor_torque is not None:
-        return motor_torque(t)
-    plan = ev.plan
-    return plan.torque(np.clip(t, 0.0, plan.tf)) * (t <= plan.tf)[:, None]
 
 
 def _on_event_loop(doc, callback) -> None:

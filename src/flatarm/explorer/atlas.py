@@ -25,6 +25,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..analysis.valley import local_minima
 from .map_worker import MapWorker, compute_curve
 
 #: Time ratios tf/T of the map's curve, and its grid (cells per side).
@@ -148,7 +149,10 @@ def prefetch(scenario) -> Future:
 
 
 def map_data(scenario, k_span, tf_span, curve) -> dict:
-    """The (tf, T) map as an image of ``area(tf/T)`` over the sliders' span, and the valley ``tf = r* T``."""
+    """The (tf, T) map as an image of ``area(tf/T)`` over the sliders' span, and the valley ``tf = r* T``.
+
+    ``r*``: the curve's local minima (:func:`flatarm.analysis.valley.local_minima`, refined in ``log r``, where the
+    ratios are evenly spaced)."""
     ratios, areas = curve
     periods = period_span(scenario.arm, k_span)
     tf_grid = np.linspace(*tf_span, MAP_CELLS)
@@ -156,9 +160,9 @@ def map_data(scenario, k_span, tf_span, curve) -> dict:
     finite = np.isfinite(areas)
     image = np.interp(np.log(tf_grid[None, :] / T_grid[:, None]), np.log(ratios[finite]), areas[finite],
                       left=np.nan, right=np.nan)
-    inner = np.flatnonzero((areas[1:-1] < areas[:-2]) & (areas[1:-1] <= areas[2:])) + 1  # local minima of the curve
+    log_minima, _ = local_minima(np.log(ratios), areas)
     lines = []
-    for r in ratios[inner]:  # the line tf = r* T, clipped to the map
+    for r in np.exp(log_minima):  # the line tf = r* T, clipped to the map
         T = np.linspace(max(periods[0], tf_span[0] / r), min(periods[1], tf_span[1] / r), 2)
         if T[0] < T[1]:
             lines.append((r * T, T))
