@@ -73,7 +73,7 @@ def test_frames_hold_the_motions_poses_paths_and_torques(paper):
     times = np.array([0.0, 0.3, 1.2])
     panel = motion_frames(motion, times, labels=["servo"]).panels[0]
     q = motion.q(times)
-    for got, want in zip(panel.poses, link_outlines(real, q)):
+    for got, want in zip(panel.poses, link_outlines(real, q), strict=True):
         assert got == pytest.approx(want, **SAME)
     assert panel.tip == pytest.approx(tip_and_back_end(real, q)[0], **SAME)
     assert panel.motor_torques == pytest.approx(motion.motor_torque(times), **SAME)
@@ -116,12 +116,12 @@ def test_still_steps_add_nothing_and_their_area_is_bounded(paper):
 
 def test_polygon_links_start_from_their_pose_and_match_the_whole_sweep(paper):
     bars = replace(paper.arm, outlines=tuple(Outline.bar(o.back, a, 0.02) for o, a in
-                                              zip(paper.arm.outlines, paper.arm.lengths)))
+                                              zip(paper.arm.outlines, paper.arm.lengths, strict=True)))
     motion = make_motion(replace(paper, arm=bars).plan(), "closed-form")
     panel = motion_frames(motion, frame_times(paper.tf, fps=10)).panels[0]
     start = swept_region(links=[np.repeat(o[:1], 2, axis=0) for o in link_outlines(bars, motion.q([0.0]))])
     assert panel.region_areas[0] == pytest.approx(start.area, rel=1e-9)  # the three bars at rest, overlaps once
-    each = [0.02 * (o.back + a) for o, a in zip(bars.outlines, bars.lengths)]
+    each = [0.02 * (o.back + a) for o, a in zip(bars.outlines, bars.lengths, strict=True)]
     assert max(each) < panel.region_areas[0] < sum(each)  # the bars overlap at the joints
     assert _within(panel, -1, _full_region(panel, bars, motion))
 
@@ -154,8 +154,8 @@ def test_the_simulation_view_holds_the_start_and_end_poses(paper):
 
     ev = evaluate(paper, area=False)
     view = simulation_view(ev)
-    for pose, q in zip(view.poses, (paper.q_start, ev.motion.q_end)):
-        for got, want in zip(pose, link_outlines(paper.arm, np.asarray(q)[None, :])):
+    for pose, q in zip(view.poses, (paper.q_start, ev.motion.q_end), strict=True):
+        for got, want in zip(pose, link_outlines(paper.arm, np.asarray(q)[None, :]), strict=True):
             assert got == pytest.approx(want[0], **SAME)
     assert view.obstacles == tuple(paper.obstacles) and view.evaluation is ev
     assert pose_outlines(paper.arm, paper.q_start)[-1].shape == (2, 2)

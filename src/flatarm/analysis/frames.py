@@ -240,7 +240,7 @@ def motion_frames(motions, times, *, fps: float = DEFAULT_FPS, labels=None) -> F
     if not (np.isfinite(fps) and 0 < fps <= MAX_FPS):
         raise FlatarmError(f"fps = {fps!r} must be in (0, {MAX_FPS:g}] frames per second")
     times = _checked_times(times)
-    return Frames(times, float(fps), tuple(_panel_frames(m, label, times) for m, label in zip(motions, labels)))
+    return Frames(times, float(fps), tuple(_panel_frames(m, label, times) for m, label in zip(motions, labels, strict=True)))
 
 
 def _path_times(motion, times: np.ndarray) -> np.ndarray:
@@ -309,7 +309,7 @@ def _growing_regions(outlines: list[np.ndarray], at_frame: np.ndarray, reach: fl
     first = [o[at_frame[0]] for o in outlines if o.shape[1] > 2]  # polygon links' start pose (counter-clockwise)
     rings, area, error = _merge([r if signed_area(r) > 0 else r[::-1] for r in first], reach)
     regions, areas, errors = [rings], [area], [error]
-    for lo, hi in zip(at_frame[:-1], at_frame[1:] + 1):  # the samples from the last frame's to this one's
+    for lo, hi in zip(at_frame[:-1], at_frame[1:] + 1, strict=True):  # the samples from the last frame's to this one's
         moved, bound = _step_bound(outlines, lo, hi)
         if moved < STILL_FRACTION * reach:
             error += bound  # below the union's grid: nothing it could add, at most this area

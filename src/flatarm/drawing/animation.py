@@ -17,13 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.frames import (DEFAULT_FPS, DEFAULT_SPEED, MAX_FPS, SETTLE_MAX_TF, SETTLE_PERIODS,  # noqa: F401
-                               Frames, default_settle_time)
-from ..analysis.frames import MAX_MOTIONS as MAX_PANELS
+# the timeline's constants and default_settle_time are the analysis layer's; named here too, where the CLI reads them
+from ..analysis.frames import (DEFAULT_FPS, DEFAULT_SPEED, MAX_FPS, MAX_MOTIONS, SETTLE_MAX_TF,  # noqa: F401
+                               SETTLE_PERIODS, Frames, default_settle_time)
 from ..base.errors import FlatarmError
 from ..base.io import atomic_path
 from . import _plt, draw_region
 
+#: Motions one animation draws side by side at most (the frames' limit).
+MAX_PANELS = MAX_MOTIONS
 #: Size (px) of a panel unless given.
 DEFAULT_SIZE = (720, 560)
 #: Smallest panel (px): the text takes a fixed 176 px of the width (the arm's y ticks and label, the bars' ticks and

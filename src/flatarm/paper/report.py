@@ -40,7 +40,7 @@ def _panels(ds, name: str, label_format: str, poses) -> list:
     paths, the saved start and end ``poses``, area, label."""
     dim, keys = POSE_FIGURES[name]
     panels = []
-    for key, pose in zip(keys, poses):
+    for key, pose in zip(keys, poses, strict=True):
         r = ds.sel({dim: key}, method="nearest")
         panels.append((_rings(r.region_wkt.values.item()), r.tip.values, r.back_end.values, pose,
                        float(r.swept_area_m2), label_format.format(key)))
