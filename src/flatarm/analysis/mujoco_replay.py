@@ -24,7 +24,6 @@ import numpy as np
 from ..base.errors import FlatarmError, check_nonnegative
 from ..dynamics.gravity import VerticalMotion, drive_torque
 from ..dynamics.models import make_motion
-from ..dynamics.settling import rest_offsets
 from ..dynamics.simulation import ClosedFormMotion
 from ..files.mjcf import FRICTION_SOLIMP, default_timestep, friction_solref, mjcf_text
 from ..model.arm import unbalanced_links
