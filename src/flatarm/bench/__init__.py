@@ -17,7 +17,7 @@ Modules, one job each:
 
 from .camera import Calibration, read_calibration
 from .comparison import compare_folder_runs, compare_run
-from .drive import drive_profile
+from ..files.drive_profile import drive_profile
 from .identification import IdentificationError, identify_run
 from .readers import MarkerTrack, read_encoder, read_markers
 from .records import Comparison, Identification
