@@ -25,7 +25,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the tests' independent replay
 
 import flatarm  # noqa: E402
-from flatarm.bench.drive import drive_profile  # noqa: E402
+from flatarm.files.drive_profile import drive_profile  # noqa: E402
 from flatarm.dynamics.simulation import ClosedFormMotion, simulate  # noqa: E402
 from flatarm.dynamics.gravity import VerticalMotion, drive_torque  # noqa: E402
 from flatarm.dynamics.merit import figures_of_merit  # noqa: E402

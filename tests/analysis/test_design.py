@@ -114,7 +114,9 @@ def test_obstacle_on_the_start_pose_is_refused(cell):
     (["--preset", "paper"], "flatarm design needs obstacles"),
     (["--preset", "paper-cell", "--free", "k3,via"], "--free via needs --via-count N"),
     (["--preset", "paper-cell", "--free", "tf"], "the search always frees the spring"),
-    (["--preset", "paper-cell", "--free", "k3,mass"], "must name some of k3"),
+    (["--preset", "paper-cell", "--free", "k3,mass"], "must name some of stiffness (the spring; k3 is its earlier"),
+    (["--preset", "paper-cell", "--free", "tf"], "frees the spring (stiffness); add it"),
+    (["--preset", "paper-cell", "--free", "stiffness,via"], "--free via needs --via-count N"),
     (["--preset", "paper-cell", "--tf-range", "0.5"], "--tf-range = '0.5' must be LOW:HIGH (s)"),
     (["--preset", "paper-cell", "--tf-range", "0.6:0.3"], "must be 0 < low <= high"),
     # --free is authoritative: an option the search would ignore is refused

@@ -9,7 +9,7 @@ import pytest
 from flatarm import MeasurementError, load_preset
 from flatarm.cli import main
 from flatarm.bench.comparison import compare_run
-from flatarm.bench.drive import drive_profile
+from flatarm.files.drive_profile import drive_profile
 from flatarm.bench import Calibration, load_run, read_markers
 from flatarm.bench.pose import rigid_fit
 from flatarm.bench.identification import identify_run

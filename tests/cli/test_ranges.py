@@ -6,7 +6,8 @@ import json
 import pytest
 
 from flatarm.cli import build_parser, main
-from flatarm.cli.common import NEGATIVE_VALUE, parse_interval
+from flatarm.cli.common import NEGATIVE_VALUE
+from flatarm.model.parameters import parse_range
 from flatarm.base.errors import FlatarmError
 
 #: The exact flat plan leaves no swing on the nominal arm; its closed form's rounding is far below this (rad).
@@ -104,10 +105,10 @@ def test_the_value_reaches_its_check(capsys, argv, message):
 
 @pytest.mark.parametrize("text, expected", [("-0.3:0.3", (-0.3, 0.3)), ("1e-3:1e-2", (1e-3, 1e-2))])
 def test_parse_interval(text, expected):
-    assert parse_interval(text, "--x", "s", "1:2") == expected
+    assert parse_range(text, "--x", "s", "1:2", count=False) == expected
 
 
 @pytest.mark.parametrize("text", ["0.3", "a:b", "1:2:3", ""])
 def test_parse_interval_refuses(text):
     with pytest.raises(FlatarmError, match=r"--x = .* must be LOW:HIGH \(s\), two numbers such as 1:2"):
-        parse_interval(text, "--x", "s", "1:2")
+        parse_range(text, "--x", "s", "1:2", count=False)

@@ -27,6 +27,7 @@ import numpy as np
 from scipy import integrate
 
 from ..base.errors import FlatarmError
+from ..base.extrema import max_abs
 
 DRIVES = ("torque", "servo")
 
@@ -234,6 +235,54 @@ def band(rows: list[dict], tol_pct: float = 5.0) -> list[float] | None:
         return float(e[i] + (tol_pct - v[i]) / (v[j] - v[i]) * (e[j] - e[i]))
 
     return [edge(-1), edge(1)]
+
+
+def residual_curves(rows: dict) -> dict[str, list[float]]:
+    """V (%) of each command over its errors, ``{name: [residual_pct, ...]}``: what the sensitivity figure draws."""
+    return {name: [r["residual_pct"] for r in command_rows] for name, command_rows in rows.items()}
+
+
+def sensitivity_summary(rows: dict, main: str, plan, *, drive: str = "servo", servo_gains=None,
+                        reference: str = "rigid", others: dict | None = None) -> dict:
+    """The summary of a sensitivity study (``flatarm robustness``): the examined plan's residuals, V and band, its
+    peak torques and passive swing, and the band of every command it is compared with.
+
+    Parameters
+    ----------
+    rows : dict
+        :func:`sensitivity` over the stiffness errors: command name -> rows.
+    main : str
+        The command examined (a key of ``rows``); the others are compared with it.
+    plan : Plan
+        Its plan: the peak torques and the passive swing are its continuous maxima over ``[0, tf]``.
+    drive, servo_gains, reference
+        As :func:`sensitivity` was given them (reported).
+    others : dict, optional
+        Parameter (``damping``, ``inertia``) -> :func:`sensitivity` rows of ``main`` over its errors.
+
+    Returns
+    -------
+    dict
+        ``plan``, ``drive``, ``servo_gains``, ``reference``, ``stiffness_error``, ``residual_amplitude_rad``,
+        ``residual_pct``, ``band_5pct``, ``peak_torque_nm`` (per motor, N m), ``max_passive_rad`` (rad),
+        ``compared`` (name -> ``band_5pct``, ``residual_pct``) and one entry per parameter of ``others``
+        (``<parameter>_error``, ``residual_amplitude_rad``, ``residual_pct``, ``band_5pct``).
+    """
+    examined = rows[main]
+    n_motors = plan.arm.n_motors
+    summary = {"plan": main, "drive": drive, "servo_gains": servo_gains, "reference": reference,
+               "stiffness_error": [r["stiffness_error"] for r in examined],
+               "residual_amplitude_rad": [r["residual_amplitude_rad"] for r in examined],
+               "residual_pct": [r["residual_pct"] for r in examined], "band_5pct": band(examined),
+               "peak_torque_nm": max_abs(plan.torque, 0.0, plan.tf).tolist(),
+               "max_passive_rad": float(max_abs(lambda t: plan.q(t)[:, n_motors:], 0.0, plan.tf).max()),
+               "compared": {name: {"band_5pct": band(r), "residual_pct": [x["residual_pct"] for x in r]}
+                            for name, r in rows.items() if name != main}}
+    for parameter, r in (others or {}).items():
+        key = f"{parameter}_error"
+        summary[parameter] = {key: [x[key] for x in r], "residual_amplitude_rad": [x["residual_amplitude_rad"] for x in r],
+                              "residual_pct": [x["residual_pct"] for x in r], "band_5pct": band(r)}
+    return summary
 
 
 def shaped_motor(scenario, shaper: str):

@@ -21,6 +21,7 @@ from ..base.errors import ConfigError, FlatarmError
 from .executors import (Checkpoints, OutputLock, WorkerLostError, journal_files, journal_folder, make_executor,
                         pending_chunks, store_columns)
 from ..model.parameters import LENGTH_PREFIX, MAX_STUDY_POINTS, QUANTITIES, canonical_output, canonical_study_name, study_unit
+from ..model.parameters import parse_range  # noqa: F401  (the one range parser; its earlier home)
 from ..files.scenario_file import Scenario, load_preset, load_scenario
 
 #: Outputs a study can ask for, with their extra dimension (None: scalar) and unit.
@@ -441,22 +442,6 @@ def fingerprint(study: Study) -> str:
 
 # ---------------------------------------------------------------------------
 # study files
-
-
-def parse_range(text: str, name: str) -> tuple[float, ...]:
-    """Values of ``START:STOP:N`` (a linspace) as given on the command line."""
-    try:
-        start, stop, num = text.split(":")
-        low, high, num_i = float(start), float(stop), int(num)
-    except ValueError:
-        raise FlatarmError(f"--{name} = {text!r} must be START:STOP:N, e.g. 0.3:1.0:30") from None
-    if not 1 <= num_i <= MAX_STUDY_POINTS:  # before linspace allocates N values
-        raise FlatarmError(f"--{name} = {text!r}: N must be in [1, {MAX_STUDY_POINTS}] (the most points of a study)")
-    with np.errstate(all="ignore"):  # infinite bounds (or a span beyond a float) are refused just below
-        vals = np.linspace(low, high, num_i)
-    if not np.all(np.isfinite(vals)):
-        raise FlatarmError(f"--{name} = {text!r}: the bounds must be finite")
-    return tuple(float(v) for v in vals)
 
 
 def load_study(path: str | Path) -> Study:

@@ -2,7 +2,8 @@
 
 Modules, one job each:
 
-- :mod:`.drive`: torque (and motor current) profiles at a drive's sample rate.
+- :func:`drive_profile` (from :mod:`flatarm.files.drive_profile`): torque (and motor current) profiles at a
+  drive's sample rate.
 - :mod:`.camera`: camera calibration, pixels to the work cell.
 - :mod:`.readers`: encoder and marker-track CSV readers.
 - :mod:`.pose`: a link's pose from its markers (rigid fit).

@@ -13,11 +13,11 @@ import warnings
 
 from ..base.errors import FlatarmError
 from ..analysis.executors import WorkerLostError
-from . import experiment as bench, design, exports, models, robustness, simulate, studies
-from .common import Parser
+from . import design, experiment, exports, models, robustness, simulate, studies
+from .common import DeprecatedOption, Parser
 
 #: Modules registering sub-commands, in the order of ``flatarm --help``.
-COMMANDS = (simulate, design, robustness, studies, bench, models, exports)
+COMMANDS = (simulate, design, robustness, studies, experiment, models, exports)
 
 
 def build_parser() -> Parser:
@@ -53,17 +53,18 @@ def _run(args, argv: list[str]) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``flatarm`` console script; returns the exit status."""
     parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # --help, --version, or a usage error already printed as one line
-        return int(exc.code or 0)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
+            try:
+                args = parser.parse_args(argv)
+            except SystemExit as exc:  # --help, --version, or a usage error already printed as one line
+                return int(exc.code or 0)
             return _run(args, list(sys.argv[1:] if argv is None else argv))
         finally:
-            for w in caught:
-                if not issubclass(w.category, (DeprecationWarning, PendingDeprecationWarning)):
+            for w in caught:  # the library's DeprecationWarnings are for programs; an old option's is for the user
+                if issubclass(w.category, DeprecatedOption) or not issubclass(
+                        w.category, (DeprecationWarning, PendingDeprecationWarning)):
                     print(f"flatarm: warning: {w.message}", file=sys.stderr)
 
 

@@ -6,11 +6,12 @@ import argparse
 import math
 import re
 import sys
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
-from ..base.errors import FlatarmError
-from ..model.parameters import QUANTITIES
+from ..base.errors import FlatarmError, check_positive
+from ..model.parameters import JOINT_TORQUE_QUANTITIES, QUANTITIES, joint_torques_from, parse_range
 
 #: Scenario quantities every scenario command takes as options (see :mod:`flatarm.model.parameters`).
 SCENARIO_QUANTITIES = ("stiffness", "natural_period", "tf", "damping_ratio", "damping", "damping_model")
@@ -38,13 +39,92 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"flatarm: error: {self.prog}: {message} (see {self.prog} --help)\n")
 
 
+class DeprecatedOption(DeprecationWarning):
+    """An option spelled as an earlier release meant it: still accepted, and said on standard error (the library's
+    DeprecationWarnings, for programs, are not)."""
+
+
+class _NumberOrLegacyChoice(argparse.Action):
+    """A number option that still takes, under a flag an earlier release gave another quantity, that quantity's named
+    values, with a :class:`DeprecatedOption` warning: ``--damping 1e-5`` is the damping coefficient, ``--damping
+    paper`` the damping model (``--damping-model paper``) as it was."""
+
+    def __init__(self, *args, legacy: dict, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.legacy = legacy
+
+    def __call__(self, parser, namespace, value, option_string=None):
+        other = self.legacy.get(option_string)
+        if other is not None and value in other.choices:
+            _warn_legacy(option_string, value, other)
+            setattr(namespace, other.name, value)
+            return
+        try:
+            setattr(namespace, self.dest, float(value))
+        except ValueError:
+            raise argparse.ArgumentError(self, f"invalid float value: {value!r}") from None
+
+
+class _LegacyChoice(argparse.Action):
+    """A flag an earlier release gave this quantity, where no other quantity took it over: its value stored, with a
+    :class:`DeprecatedOption` warning."""
+
+    def __call__(self, parser, namespace, value, option_string=None):
+        _warn_legacy(option_string, value, QUANTITIES[self.dest])
+        setattr(namespace, self.dest, value)
+
+
+def _warn_legacy(flag: str, value: str, quantity) -> None:
+    owner = next((q for q in QUANTITIES.values() if flag in q.cli_flags), None)  # whose option the flag is now
+    now = f"{flag} means {owner.cli_flags[0]} now; " if owner else ""
+    warnings.warn(f"{flag} {value}: {now}the {quantity.name.replace('_', ' ')} is {quantity.cli_flags[0]} {value} "
+                  f"({flag} {value} is read so for one more release)", DeprecatedOption, stacklevel=2)
+
+
 def add_quantity_option(p: argparse.ArgumentParser, name: str, **overrides) -> None:
-    """``--<name>`` (and its aliases) for a registered quantity, with its unit and range in the help."""
+    """``--<name>`` (and its aliases) for a registered quantity, with its unit and range in the help.
+
+    A quantity of several numbers (:attr:`~flatarm.model.parameters.Quantity.count` other than 1) is read as text
+    and by :func:`option_numbers`; a flag an earlier release gave another quantity still sets that one, with a
+    :class:`DeprecatedOption` warning (``--damping paper``).
+    """
     q = QUANTITIES[name]
     kwargs = dict(dest=name, default=None, help=q.help())
-    kwargs.update(choices=q.choices) if q.choices else kwargs.update(type=float)
+    if q.metavar:
+        kwargs["metavar"] = q.metavar
+    legacy = {f: other for other in QUANTITIES.values() for f in other.deprecated_flags if f in q.cli_flags}
+    if q.choices:
+        kwargs["choices"] = q.choices
+    elif legacy:
+        kwargs.update(action=_NumberOrLegacyChoice, legacy=legacy)
+        kwargs["help"] += "".join(f" ({f} {'|'.join(o.choices)} is still read as {o.cli_flags[0]}, as earlier "
+                                  "releases meant it)" for f, o in legacy.items())
+    else:
+        kwargs["type"] = float if q.count == 1 else str
     kwargs.update(overrides)
     p.add_argument(*q.cli_flags, **kwargs)
+    taken = {f for action in p._actions for f in action.option_strings}
+    for flag in (f for f in q.deprecated_flags if f not in taken):  # no other quantity here took the flag over
+        p.add_argument(flag, dest=name, choices=q.choices, action=_LegacyChoice, help=argparse.SUPPRESS)
+
+
+def add_range_option(p: argparse.ArgumentParser, name: str, *, help: str) -> None:
+    """``--<flag>-range LOW:HIGH`` for each option of a registered quantity (``--stiffness-range``, ``--k3-range``),
+    read by :func:`range_from`."""
+    flags = tuple(f"{flag}-range" for flag in QUANTITIES[name].cli_flags)
+    p.add_argument(*flags, dest=f"{name}_range", default=None, metavar="LOW:HIGH", help=help)
+
+
+def range_from(args, name: str, example: str) -> tuple[float, float]:
+    """``(low, high)`` of :func:`add_range_option`'s option, in the quantity's unit (the library checks the range)."""
+    q = QUANTITIES[name]
+    return parse_range(getattr(args, f"{name}_range"), f"{q.cli_flags[0]}-range", q.unit, example, count=False)
+
+
+def option_numbers(args, name: str) -> tuple[float, ...] | None:
+    """The numbers of a several-number quantity's option (``--torque-limit 0.3,0.1``), or None when not given."""
+    text = getattr(args, name, None)
+    return None if text is None else QUANTITIES[name].parse(text)
 
 
 def add_scenario_options(p: argparse.ArgumentParser, *, grid: bool = False) -> None:
@@ -83,6 +163,12 @@ def scenario_from_args(args):
         scenario = load_scenario(args.config) if args.config else load_preset(args.preset or "paper")
     values = {name: getattr(args, name, None) for name in SCENARIO_QUANTITIES}
     scenario = scenario.with_changes(**values)
+    torques = {name: getattr(args, name, None) for name in JOINT_TORQUE_QUANTITIES}  # options of simulate
+    if any(v is not None for v in torques.values()):  # as a file's [spring] keys: the library picks the ODE for them
+        scenario = replace(scenario, joint_torques=joint_torques_from(torques, scenario.joint_torques))
+    if getattr(args, "linear_range", None) is not None:
+        flag = QUANTITIES["linear_range"].cli_flags[0]
+        scenario = replace(scenario, linear_range=check_positive(flag, args.linear_range, unit="rad"))
     if getattr(args, "end_rad", None) is not None:
         scenario = replace(scenario, q_end=_angles(args.end_rad, "--end-rad", scenario.arm.n_links))
     drive = getattr(args, "drive", None)  # a robust plan asked for here is for the drive the command simulates
@@ -123,64 +209,20 @@ def _angles(text: str, flag: str, count: int) -> tuple[float, ...]:
     return values
 
 
-def add_servo_gains_option(p) -> None:
-    """``--servo-gains KP,KD``: finite PD gains of the servo drive."""
-    p.add_argument("--servo-gains", default=None, metavar="KP,KD",
-                   help="finite PD gains of the servo drive (N m/rad, N m s/rad; with --drive servo): torque "
-                        "feed-forward plus PD on the motors instead of ideal tracking")
-
-
 def servo_gains_from(args):
     """``(kp, kd)`` of ``--servo-gains``, or None; it needs ``--drive servo``."""
-    text = getattr(args, "servo_gains", None)
-    if text is None:
-        return None
-    try:
-        kp, kd = (float(x) for x in text.split(","))
-    except ValueError:
-        raise FlatarmError(f"--servo-gains = {text!r} must be KP,KD: two non-negative gains (N m/rad, N m s/rad)") \
-            from None
-    if not (math.isfinite(kp) and math.isfinite(kd) and kp >= 0 and kd >= 0):
-        raise FlatarmError(f"--servo-gains = {text!r} must be KP,KD: two non-negative gains (N m/rad, N m s/rad)")
-    if getattr(args, "drive", None) != "servo":
-        raise FlatarmError("--servo-gains needs --drive servo")
-    return kp, kd
-
-
-def parse_interval(text: str, flag: str, unit: str, example: str) -> tuple[float, float]:
-    """``(low, high)`` of a ``LOW:HIGH`` option, the one parser of every such option.
-
-    Parameters
-    ----------
-    text : str
-        The option's value, say ``"-0.3:0.3"``.
-    flag : str
-        The option, say ``"--robust-band"``, named in the error.
-    unit : str
-        What the bounds are (their unit, any range), named in the error.
-    example : str
-        A valid value, named in the error.
-
-    Returns
-    -------
-    (float, float)
-        The two numbers as given; the library checks their range.
-    """
-    parts = text.split(":")
-    try:
-        if len(parts) != 2:
-            raise ValueError
-        return float(parts[0]), float(parts[1])
-    except ValueError:
-        raise FlatarmError(f"{flag} = {text!r} must be LOW:HIGH ({unit}), two numbers such as {example}") from None
+    gains = option_numbers(args, "servo_gains")
+    if gains is not None and getattr(args, "drive", None) != "servo":
+        raise FlatarmError(f"{QUANTITIES['servo_gains'].cli_flags[0]} needs --drive servo")
+    return gains
 
 
 def _robust_band(text: str, given):
     """``--robust-band LOW:HIGH`` as a RobustBand (with the scenario's caps, if it has a band already)."""
     from ..planning.robust import RobustBand
 
-    low, high = parse_interval(text, "--robust-band", "relative stiffness errors, -0.9 < LOW < 0 < HIGH < 10",
-                               "-0.3:0.3")
+    low, high = parse_range(text, "--robust-band", "relative stiffness errors, -0.9 < LOW < 0 < HIGH < 10",
+                            "-0.3:0.3", count=False)
     return replace(given, low=low, high=high) if given else RobustBand(low, high)
 
 

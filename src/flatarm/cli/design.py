@@ -5,44 +5,31 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+from ..analysis.design import OBJECTIVES
 from ..base.errors import FlatarmError
-from .common import add_scenario_options, parse_interval, print_json, print_summary, scenario_from_args
+from ..model.parameters import QUANTITIES, STUDY_ALIASES
+from .common import (add_quantity_option, add_range_option, add_scenario_options, option_numbers, print_json,
+                     print_summary, range_from, scenario_from_args)
 
-
-def _numbers(text: str, flag: str) -> tuple[float, ...]:
-    try:
-        values = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise FlatarmError(f"{flag} = {text!r} must be numbers separated by commas, e.g. 0.3,0.1") from None
-    return values
-
-
-def _write_outputs(out: Path, scenario, result, summary: dict, degree: int) -> None:
-    from ..base.io import write_json, write_text
-    from ..drawing.outputs import write_drive_profile
-    from ..files.scenario_file import scenario_to_toml
-
-    out.mkdir(parents=True, exist_ok=True)
-    summary["drive_file"] = str(write_drive_profile(out / "drive.csv", scenario, result.plan)[0])
-    if degree == 0:  # the scenario's own polynomial: a scenario file reproduces it
-        design = scenario.with_changes(tf=result.tf, stiffness=result.stiffness)
-        summary["design_file"] = str(write_text(out / "design.toml", scenario_to_toml(design)))
-    write_json(out / "min_time.json", summary)
+#: What ``flatarm design --free`` may name, by the registry's names (the spring always; ``k3``, its earlier name, too).
+FREE = ("stiffness", "tf", "via")
 
 
 def cmd_min_time(args) -> int:
     """`flatarm min-time`: the shortest feasible tf, for the scenario's spring or with the spring free."""
     from ..analysis.min_time import MAX_EXTRA_TERMS, bang_bang_bound, min_time, min_time_over_stiffness
+    from ..files.design_file import write_min_time_files
 
     scenario = scenario_from_args(args)
     limits = scenario.limits
-    if args.torque_limit is not None:
-        limits = replace(limits, torque_nm=_numbers(args.torque_limit, "--torque-limit"))  # validated by __post_init__
+    torque_limit = option_numbers(args, "torque_limit")
+    if torque_limit is not None:
+        limits = replace(limits, torque_nm=torque_limit)  # validated by Limits.__post_init__
     if not 0 <= args.degree <= MAX_EXTRA_TERMS:
         raise FlatarmError(f"--degree = {args.degree} must be an integer in [0, {MAX_EXTRA_TERMS}] (free coefficients "
                            "per flat output; more cannot be verified in double precision)")
     if args.stiffness_range:
-        stiffness_range = parse_interval(args.stiffness_range, "--stiffness-range", "N m/rad", "1e-3:1e-2")
+        stiffness_range = range_from(args, "stiffness", "1e-3:1e-2")
         result = min_time_over_stiffness(scenario, stiffness_range, limits, extra_terms=args.degree)
     else:
         result = min_time(scenario, limits, extra_terms=args.degree)
@@ -55,30 +42,30 @@ def cmd_min_time(args) -> int:
     summary = result.summary(bound)
     summary["degree"] = args.degree
     if args.out:
-        _write_outputs(args.out, scenario, result, summary, args.degree)
+        summary = write_min_time_files(args.out, scenario, result, summary, extra_terms=args.degree)
     print_json(summary) if args.json else print_summary(summary)
     return 0
 
 
 def _free(args) -> set[str]:
-    """What ``--free`` frees, refusing every option it would make the search ignore (``--free`` is authoritative)."""
-    from ..model.parameters import QUANTITIES
-
-    free = set(args.free.split(","))
-    if not free <= {"k3", "stiffness", "tf", "via"}:
-        raise FlatarmError(f"--free = {args.free!r} must name some of k3 (the spring), tf and via")
-    if not free & {"k3", "stiffness"}:
-        raise FlatarmError(f"--free = {args.free!r}: the search always frees the spring (k3); add it")
+    """What ``--free`` frees, by the registry's names, refusing every option it would make the search ignore
+    (``--free`` is authoritative)."""
+    free = {STUDY_ALIASES.get(name, name) for name in args.free.split(",")}  # k3 -> stiffness
+    if not free <= set(FREE):
+        raise FlatarmError(f"--free = {args.free!r} must name some of stiffness (the spring; k3 is its earlier name), "
+                           "tf and via")
+    if "stiffness" not in free:
+        raise FlatarmError(f"--free = {args.free!r}: the search always frees the spring (stiffness); add it")
     for name in ("stiffness", "natural_period"):  # the search sets the spring from tf / T: these would be ignored
         if getattr(args, name, None) is not None:
             raise FlatarmError(f"{QUANTITIES[name].cli_flags[0]} = {getattr(args, name):g}: flatarm design chooses the "
-                               "spring (k3 is always in --free) and would ignore it; drop it (several passive joints: "
-                               "the scenario's stiffness ratios are kept, their common scale is searched)")
+                               "spring (stiffness is always in --free) and would ignore it; drop it (several passive "
+                               "joints: the scenario's stiffness ratios are kept, their common scale is searched)")
     if "via" in free and args.via_count < 1:
         raise FlatarmError("--free via needs --via-count N (1 to 4): how many via points to search")
     if args.via_count and "via" not in free:
-        raise FlatarmError(f"--via-count = {args.via_count} needs via in --free (e.g. --free k3,tf,via): without it "
-                           "no via point is searched")
+        raise FlatarmError(f"--via-count = {args.via_count} needs via in --free (e.g. --free stiffness,tf,via): without "
+                           "it no via point is searched")
     if args.tf_range and "tf" not in free:
         raise FlatarmError(f"--tf-range = {args.tf_range!r} needs tf in --free: without it the motion time is the "
                            "scenario's (--tf)")
@@ -102,7 +89,7 @@ def cmd_design(args) -> int:
         raise FlatarmError("flatarm design needs obstacles: a scenario with [[obstacles]] or --obstacles FILE")
     free = _free(args)
     via_count = args.via_count if "via" in free else 0
-    tf_range = parse_interval(args.tf_range, "--tf-range", "s", "0.3:0.6") if args.tf_range else None
+    tf_range = range_from(args, "tf", "0.3:0.6") if args.tf_range else None
     if "tf" not in free:
         tf_range = (scenario.tf, scenario.tf)
     result = design_search(scenario, objective=args.objective, tf_range=tf_range, workers=args.workers,
@@ -115,18 +102,17 @@ def cmd_design(args) -> int:
 
 def register(sub) -> None:
     """The ``min-time`` and ``design`` sub-commands."""
-    from ..analysis.design import OBJECTIVES
-
     p = sub.add_parser("design", help="a spring and motion time that pass the obstacles within the limits")
     add_scenario_options(p)
     p.add_argument("--obstacles", type=Path, default=None, help="obstacles (TOML or DXF) instead of the scenario's")
     p.add_argument("--objective", choices=OBJECTIVES, default="torque_cost", help="what the design minimises")
-    p.add_argument("--free", default="k3,tf",
-                   help="what the search may change: k3 (the spring, always; not with --stiffness or "
-                        "--natural-period), tf (with --tf-range), via (with --via-count) (default k3,tf)")
+    p.add_argument("--free", default=",".join(FREE[:2]),
+                   help="what the search may change: stiffness (the spring, always; k3 is its earlier name; not with "
+                        "--stiffness or --natural-period), tf (with --tf-range), via (with --via-count) (default "
+                        f"{','.join(FREE[:2])})")
     p.add_argument("--via-count", type=int, default=0, help="via points to search with --free ...,via (1 to 4)")
-    p.add_argument("--tf-range", default=None, metavar="LOW:HIGH",
-                   help="motion times allowed (s); default from half the scenario's tf to it (its cycle time)")
+    add_range_option(p, "tf", help="motion times allowed (s); default from half the scenario's tf to it (its cycle "
+                                   "time)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes of the scan (1: serial)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address, or 'local'")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
@@ -136,10 +122,9 @@ def register(sub) -> None:
 
     p = sub.add_parser("min-time", help="the shortest motion time within the torque (speed, spring range) limits")
     add_scenario_options(p)
-    p.add_argument("--torque-limit", default=None, metavar="T1,T2",
-                   help="largest |torque| per motor (N m), one value or one per motor; default: the scenario's [limits]")
-    p.add_argument("--stiffness-range", "--k3-range", default=None, metavar="LOW:HIGH",
-                   help="let the stiffness be free in this range (N m/rad) and find the shortest time over it")
+    add_quantity_option(p, "torque_limit")
+    add_range_option(p, "stiffness", help="let the stiffness be free in this range (N m/rad) and find the shortest "
+                                          "time over it")
     p.add_argument("--degree", type=int, default=0,
                    help="free coefficients per flat output (0: the scenario's own polynomial; more: the "
                         "least-torque plan of that degree, by linear programming)")

@@ -40,17 +40,16 @@ def _print_results(results: list[dict], as_json: bool) -> None:
 
 def cmd_experiment_compare(args) -> int:
     """`flatarm experiment compare`: measured against modelled paths and areas."""
-    from .. import drawing as plotting
     from ..bench.comparison import compare_run
-    from ..base.io import write_json
+    from ..drawing import save_figure
     from ..drawing.results import comparison_figure
+    from ..files.bench_files import COMPARISON_FILE, comparison_figure_stem, write_comparisons
 
     results = [compare_run(run) for run in _runs(args)]
     if args.out:
-        args.out.mkdir(parents=True, exist_ok=True)
-        write_json(args.out / "compare.json", [r.summary() for r in results])
+        write_comparisons(args.out / COMPARISON_FILE, results)
         for r in results:
-            plotting.save_figure(comparison_figure(r), args.out / f"paths_tf{r.tf_s:.2f}")
+            save_figure(comparison_figure(r), args.out / comparison_figure_stem(r))
     _print_results([r.scalars() for r in results], args.json)
     return 0
 
@@ -58,34 +57,19 @@ def cmd_experiment_compare(args) -> int:
 def cmd_experiment_identify(args) -> int:
     """`flatarm experiment identify`: fit the spring and damper to measured runs."""
     from ..bench.identification import identify_run
+    from ..files.design_file import write_identified_scenario
 
     runs = _runs(args)
     results = [identify_run(run, fit_inertia=args.fit_inertia) for run in runs]
     if args.write_scenario:
-        _write_identified(args.write_scenario, runs, results)
+        if len(runs) != 1:
+            raise FlatarmError(f"--write-scenario needs one run folder; {len(runs)} were given")
+        write_identified_scenario(args.write_scenario, runs[0].scenario, results[0], runs[0].folder)
     _print_results([r.summary() for r in results], args.json)
     warned = [w for r in results for w in r.warnings]
     for w in warned:
         print(f"flatarm: warning: {w}", file=sys.stderr)
     return 1 if warned and args.strict else 0
-
-
-def _write_identified(path: Path, runs, results) -> None:
-    """The run's scenario with the identified spring and damper (and inertia), as a scenario file."""
-    from dataclasses import replace
-
-    from ..base.io import write_text
-    from ..files.scenario_file import scenario_to_toml
-
-    if len(runs) != 1:
-        raise FlatarmError(f"--write-scenario needs one run folder; {len(runs)} were given")
-    scenario, fit = runs[0].scenario, results[0]
-    arm = scenario.arm.with_spring(fit.stiffness_nm_per_rad, damping=fit.damping_nm_s_per_rad)
-    if fit.inertia_kg_m2 is not None:
-        arm = arm.with_last_link_inertia(fit.inertia_kg_m2)
-    identified = replace(scenario, arm=arm, damping_ratio=None, name=f"{scenario.name}-identified",
-                         description=f"{scenario.description} Spring and damper identified from {runs[0].folder}.")
-    write_text(path, scenario_to_toml(identified))
 
 
 def _register_synth(esub) -> None:

@@ -6,37 +6,27 @@ from pathlib import Path
 
 
 from ..base.errors import FlatarmError
-from .common import (add_scenario_options, add_servo_gains_option, print_json, print_summary, scenario_from_args,
+from ..dynamics.motions import MOTION_MODELS
+from ..model.parameters import JOINT_TORQUE_QUANTITIES
+from ..planning.robust import DRIVES
+from .common import (add_quantity_option, add_scenario_options, print_json, print_summary, scenario_from_args,
                      servo_gains_from)
 
 
 def cmd_simulate(args) -> int:
     """`flatarm simulate`: evaluate one scenario; print the summary, optionally write files."""
-    from dataclasses import replace
-
-    from ..base.errors import check_positive
     from ..analysis.evaluate import evaluate
-    from ..files.obstacles_file import load_obstacles
     from ..drawing.outputs import write_simulation_outputs
+    from ..files.obstacles_file import load_obstacles
 
-    scenario = scenario_from_args(args)
-    if args.linear_range is not None:
-        scenario = replace(scenario, linear_range=check_positive("--linear-range", args.linear_range, unit="rad"))
+    scenario = scenario_from_args(args)  # with the joint torques and linear range of the options
     obstacles = load_obstacles(args.obstacles) if args.obstacles else None
-    torques = {}
-    if args.coulomb_friction is not None:
-        torques["coulomb_friction"] = {"torque_nm": args.coulomb_friction}
-    if args.stiffening is not None:
-        torques["stiffening_spring"] = {"beta_per_rad2": args.stiffening}
-    if args.stops is not None:
-        torques["hard_stops"] = {"stops_rad": args.stops}
-    motion = args.motion or ("ode" if torques else "servo" if args.drive == "servo" else "closed-form")
-    if args.drive == "servo" and motion != "servo":
-        raise FlatarmError(f"--drive servo is its own motion model; it cannot be combined with --motion {motion} or "
-                           "nonlinear joint torques")
+    if args.drive == "servo" and args.motion not in (None, "servo"):  # two options that contradict each other
+        raise FlatarmError(f"--drive servo is its own motion model; it cannot be combined with --motion {args.motion}")
+    model = "servo" if args.drive == "servo" else args.motion
+    chosen = {"motion": model} if model else {}  # else the library's choice (the ODE for nonlinear joint torques)
     ev = evaluate(scenario, samples=args.samples, t_after=args.t_after, area=not args.no_area, rtol=args.rtol,
-                  obstacles=obstacles, motion=motion, joint_torques=torques or None,
-                  servo_gains=servo_gains_from(args))
+                  obstacles=obstacles, servo_gains=servo_gains_from(args), **chosen)
     if args.out:
         write_simulation_outputs(ev, args.out, obstacles)
     summary = ev.summary()
@@ -51,7 +41,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_export_torques(args) -> int:
     """`flatarm export-torques`: the drive profile as CSV."""
-    from ..drawing.outputs import write_drive_profile
+    from ..files.drive_profile import write_drive_profile
 
     scenario = scenario_from_args(args)
     path, samples = write_drive_profile(args.out, scenario, scenario.plan(), args.rate,
@@ -81,21 +71,15 @@ def register(sub) -> None:
     p.add_argument("--rtol", type=float, default=1e-4, help="relative tolerance of swept areas (default 1e-4)")
     p.add_argument("--no-area", action="store_true", help="skip the swept areas")
     p.add_argument("--obstacles", type=Path, default=None, help="obstacles: TOML with [[obstacles]] or a DXF file")
-    p.add_argument("--linear-range", type=float, default=None,
-                   help="the spring's linear range (rad): warn when the passive joint goes beyond it")
-    p.add_argument("--motion", choices=("closed-form", "ode", "servo"), default=None,
+    add_quantity_option(p, "linear_range")
+    p.add_argument("--motion", choices=MOTION_MODELS, default=None,
                    help="motion model: the exact linear closed form (default), the ODE, or the servo-driven arm")
-    p.add_argument("--drive", choices=("torque", "servo"), default="torque",
+    p.add_argument("--drive", choices=DRIVES, default="torque",
                    help="torque: the planned torques applied open loop (default); servo: the motors' joints follow "
                         "the plan (position control)")
-    add_servo_gains_option(p)
-    p.add_argument("--coulomb-friction", type=float, default=None, metavar="N_M",
-                   help="Coulomb friction torque in the passive joints (N m); implies --motion ode")
-    p.add_argument("--stiffening", type=float, default=None, metavar="PER_RAD2",
-                   help="stiffening spring k (1 + beta q^2): beta (1/rad^2); implies --motion ode")
-    p.add_argument("--stops", type=float, default=None, metavar="RAD",
-                   help="hard stops of the passive joints at +-RAD (an elastic contact 1e4 times as stiff as the "
-                        "spring); implies --motion ode")
+    add_quantity_option(p, "servo_gains")
+    for name in JOINT_TORQUE_QUANTITIES:
+        add_quantity_option(p, name)
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--out", type=Path, default=None, help="write CSV, JSON, figures and region exports here")
     p.set_defaults(func=cmd_simulate)
@@ -183,7 +167,7 @@ def register_animate(sub) -> None:
 
     p = sub.add_parser("animate", help="the arm moving and settling, its swept region growing, as GIF or MP4")
     add_scenario_options(p)
-    p.add_argument("--drive", choices=("torque", "servo"), default="torque", help="how the motors are driven")
+    p.add_argument("--drive", choices=DRIVES, default="torque", help="how the motors are driven")
     p.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
     speed = p.add_mutually_exclusive_group()
     speed.add_argument("--speed", type=float, default=None,

@@ -5,14 +5,13 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..model.parameters import parse_range
 from .common import (Parser, add_executor_options, add_quantity_option, add_scenario_options, progress_for,
                      scenario_from_args)
 
 
 def _grid(text: str | None, flag: str):
     """(start, stop, num) of a ``START:STOP:N`` option, or None."""
-    from ..analysis.study import parse_range
-
     if text is None:
         return None
     values = parse_range(text, flag)
@@ -77,7 +76,7 @@ def _run_study(study, args) -> int:
 
 def cmd_map(args) -> int:
     """`flatarm map`: the (natural period, tf) map as a resumable study, with its valley of minima."""
-    from ..analysis.study import add_valley_to_file, parse_range
+    from ..analysis.study import add_valley_to_file
     from ..analysis.valley import map_study
 
     study = map_study(scenario_from_args(args), parse_range(args.period_range, "natural-period"),

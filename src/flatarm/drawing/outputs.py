@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..base.io import write_csv, write_json
+from ..files.drive_profile import DRIVE_FILE_RATE_HZ, plan_comments, write_drive_profile  # noqa: F401
 from ..model.kinematics import link_outlines
 
 
@@ -18,53 +19,6 @@ def timeseries_table(evaluation) -> tuple[list[str], np.ndarray]:
     cols += [f"tau{i + 1} [N m]" for i in range(n_a)]
     cols += ["tip_x [m]", "tip_y [m]", "back_x [m]", "back_y [m]"]
     return cols, np.column_stack([r.t, r.q, r.dq, r.torque, r.tip, r.back_end])
-
-
-def plan_comments(scenario, plan) -> list[str]:
-    """Header lines naming a plan's parameters (for CSV files)."""
-    arm = plan.arm
-    return [
-        f"flatarm plan: scenario {scenario.name}, damping model {plan.damping_model}",
-        f"tf = {plan.tf:.9g} s, stiffness = {list(arm.stiffness)} N m/rad, damping = {list(arm.damping)} N m s/rad",
-        f"inertias I* = {list(arm.inertias)} kg m^2, natural period T = {arm.natural_period:.9g} s",
-        f"q_start = {plan.q_start.tolist()} rad, q_end = {plan.q_end.tolist()} rad",
-    ]
-
-
-#: Sample rate of the drive files ``min-time`` and ``design`` write (Hz): torques interpolated linearly between
-#: its rows reproduce the motion to 1e-6 rad (tests/test_outputs.py); 1 kHz leaves about 1e-3 rad.
-DRIVE_FILE_RATE_HZ = 10_000.0
-
-
-def write_drive_profile(path: str | Path, scenario, plan, rate: float = DRIVE_FILE_RATE_HZ, *, torque_constant: float | None = None,
-                        gear_ratio: float = 1.0) -> tuple[Path, int]:
-    """A drive profile as CSV: times, the torques the arm needs (gravity included in a vertical plane), motor
-    currents (with ``torque_constant``) and the motor joints' position and velocity set-points.
-
-    The one writer of ``export-torques``, and of ``drive.csv`` of ``min-time``
-    and ``design``.  Returns the path written and the number of samples.
-    """
-    from ..bench.drive import drive_profile, setpoints
-    from ..dynamics.gravity import drive_torque
-
-    t, tau, current = drive_profile(plan, rate, torque_constant=torque_constant, gear_ratio=gear_ratio,
-                                    torque=drive_torque(plan, g=scenario.gravity_m_s2, links=scenario.arm.links))
-    n_a = tau.shape[1]
-    gravity = f", gravity {scenario.gravity_m_s2:g} m/s^2 included (vertical plane)" if scenario.gravity_m_s2 else ""
-    cols = ["t [s]"] + [f"tau{i + 1} [N m]" for i in range(n_a)]
-    data = [t[:, None], tau]
-    comments = plan_comments(scenario, plan) + [f"sample rate {rate:g} Hz; torques at the joint (load side){gravity}"]
-    if current is not None:
-        cols += [f"current{i + 1} [A]" for i in range(n_a)]
-        data.append(current)
-        comments.append(f"motor current = tau / (kt * N), kt = {torque_constant:g} N m/A, gear ratio N = {gear_ratio:g}")
-    position, velocity = setpoints(plan, t)
-    cols += [f"q{i + 1} [rad]" for i in range(n_a)] + [f"dq{i + 1} [rad/s]" for i in range(n_a)]
-    data += [position, velocity]
-    comments.append("q, dq: position and velocity set-points of the motor joints; tau: the torque feed-forward, "
-                    "rows for linear interpolation (the torque minus h^2/12 of its second derivative); after the last "
-                    "row, hold it")
-    return write_csv(path, cols, np.hstack(data), comments=comments), len(t)
 
 
 def write_simulation_outputs(evaluation, out: str | Path, obstacles=None) -> list[Path]:

@@ -1,12 +1,20 @@
-"""Drive profiles: a plan's motor torques (and currents) and joint set-points on a drive's fixed sample clock."""
+"""Drive profiles: a plan's motor torques (and currents) and joint set-points on a drive's fixed sample clock, and
+the CSV file a drive reads them from (``flatarm export-torques``, ``drive.csv`` of ``min-time`` and ``design``).
+
+Moved here from ``flatarm.bench.drive`` (which still serves the names): a drive profile is a file format, and the
+files layer writes it.
+"""
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
 from ..base.errors import FlatarmError
+from ..base.io import write_csv
+from ..dynamics.gravity import drive_torque
 
 
 #: Fewest samples a drive profile may have over the motion, and most (memory and drive buffers).
@@ -102,9 +110,6 @@ def drive_profile(plan, rate: float, *, torque_constant: float | None = None, ge
     return t, tau, current
 
 
-__all__ = ["DRIVE_SAMPLES", "INTERPOLATIONS", "drive_profile", "interpolation_correction"]
-
-
 def setpoints(plan, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Position and velocity set-points of the motor joints at times ``t`` (N,): each (N, n - m) (rad, rad/s).
 
@@ -113,3 +118,71 @@ def setpoints(plan, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     n_a = plan.arm.n_motors
     return plan.q(t)[:, :n_a], plan.q(t, 1)[:, :n_a]
+
+
+def plan_comments(scenario, plan) -> list[str]:
+    """Header lines naming a plan's parameters (for CSV files)."""
+    arm = plan.arm
+    return [
+        f"flatarm plan: scenario {scenario.name}, damping model {plan.damping_model}",
+        f"tf = {plan.tf:.9g} s, stiffness = {list(arm.stiffness)} N m/rad, damping = {list(arm.damping)} N m s/rad",
+        f"inertias I* = {list(arm.inertias)} kg m^2, natural period T = {arm.natural_period:.9g} s",
+        f"q_start = {plan.q_start.tolist()} rad, q_end = {plan.q_end.tolist()} rad",
+    ]
+
+
+#: Sample rate of the drive files ``min-time`` and ``design`` write (Hz): torques interpolated linearly between
+#: its rows reproduce the motion to 1e-6 rad (tests/drawing/test_outputs.py); 1 kHz leaves about 1e-3 rad.
+DRIVE_FILE_RATE_HZ = 10_000.0
+
+
+def write_drive_profile(path: str | Path, scenario, plan, rate: float = DRIVE_FILE_RATE_HZ, *,
+                        torque_constant: float | None = None, gear_ratio: float = 1.0) -> tuple[Path, int]:
+    """A drive profile as CSV: times, the torques the arm needs (gravity included in a vertical plane), motor
+    currents (with ``torque_constant``) and the motor joints' position and velocity set-points.
+
+    The one writer of ``export-torques``, and of ``drive.csv`` of ``min-time`` and ``design``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file, written atomically.
+    scenario : Scenario
+        Its name, gravity and links (the torque a vertical arm needs) head the file.
+    plan : Plan
+        The motion sampled.
+    rate : float
+        Sample rate (Hz), see :func:`drive_profile`.
+    torque_constant, gear_ratio : float
+        Motor ``kt`` (N m/A) and gear ratio ``N``: with ``kt``, the motor currents ``tau / (kt N)`` (A) too.
+
+    Returns
+    -------
+    path : Path
+        The file written: ``# `` comment lines, a header ``t [s], tau1 [N m], ..., [current1 [A], ...,] q1 [rad],
+        ..., dq1 [rad/s], ...``, then one row per sample.
+    samples : int
+        Its rows.
+    """
+    t, tau, current = drive_profile(plan, rate, torque_constant=torque_constant, gear_ratio=gear_ratio,
+                                    torque=drive_torque(plan, g=scenario.gravity_m_s2, links=scenario.arm.links))
+    n_a = tau.shape[1]
+    gravity = f", gravity {scenario.gravity_m_s2:g} m/s^2 included (vertical plane)" if scenario.gravity_m_s2 else ""
+    cols = ["t [s]"] + [f"tau{i + 1} [N m]" for i in range(n_a)]
+    data = [t[:, None], tau]
+    comments = plan_comments(scenario, plan) + [f"sample rate {rate:g} Hz; torques at the joint (load side){gravity}"]
+    if current is not None:
+        cols += [f"current{i + 1} [A]" for i in range(n_a)]
+        data.append(current)
+        comments.append(f"motor current = tau / (kt * N), kt = {torque_constant:g} N m/A, gear ratio N = {gear_ratio:g}")
+    position, velocity = setpoints(plan, t)
+    cols += [f"q{i + 1} [rad]" for i in range(n_a)] + [f"dq{i + 1} [rad/s]" for i in range(n_a)]
+    data += [position, velocity]
+    comments.append("q, dq: position and velocity set-points of the motor joints; tau: the torque feed-forward, "
+                    "rows for linear interpolation (the torque minus h^2/12 of its second derivative); after the last "
+                    "row, hold it")
+    return write_csv(path, cols, np.hstack(data), comments=comments), len(t)
+
+
+__all__ = ["DRIVE_FILE_RATE_HZ", "DRIVE_SAMPLES", "INTERPOLATIONS", "drive_profile", "interpolation_correction",
+           "plan_comments", "setpoints", "write_drive_profile"]

@@ -21,7 +21,11 @@ Examples
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+
+import numpy as np
 
 from ..base.errors import FlatarmError
 
@@ -45,8 +49,6 @@ GRAVITY_RANGE = (0.0, 98.0665)  # 10 g
 def check_gravity(name: str, g, error=None) -> float:
     """``g`` (m/s²) as a float if it lies in :data:`GRAVITY_RANGE` (low end open), else ``error`` (default
     :class:`flatarm.base.errors.FlatarmError`) naming ``name``, the value and the range."""
-    from ..base.errors import FlatarmError
-
     low, high = GRAVITY_RANGE
     if not (isinstance(g, (int, float)) and not isinstance(g, bool) and low < g <= high):
         raise (error or FlatarmError)(f"{name} = {g!r} must be in ({low:g}, {high:g}] m/s² (up to 10 g: beyond, the "
@@ -87,6 +89,28 @@ class Quantity:
         One value per passive joint (a scalar sets them all).
     study : bool
         Whether a study may vary it.
+    choices : tuple of str
+        The values a named choice may take (empty: a number).
+    cli_flag : str
+        The option, when it is not ``--<name>`` (``--damping-coefficient``).
+    toml_key : str
+        ``table.key`` in a scenario file ('' when a scenario file does not set it); a test checks it against
+        :mod:`flatarm.files.schema`.
+    cli_aliases : tuple of str
+        Further options of it that are no study names (``--damping``).
+    deprecated_flags : tuple of str
+        Options that meant this quantity in earlier releases and now mean another one: a value among
+        :attr:`choices` given to them still sets it, with a DeprecationWarning (``--damping paper``).
+    metavar : str
+        The value's name in ``--help``.
+    count : int
+        Numbers the option takes: 1 (one number), 0 (one or more, comma-separated) or that many, comma-separated;
+        several are read as text and by :meth:`parse`.
+    minimum : float, optional
+        Least value :meth:`parse` accepts (finite), when the library does not check it.
+    joint_torque : (str, str)
+        ``(torque, parameter)`` when the quantity is the parameter of a named nonlinear joint torque of
+        :data:`flatarm.dynamics.motions.JOINT_TORQUES` (see :func:`joint_torques_from`).
     """
 
     name: str
@@ -102,18 +126,46 @@ class Quantity:
     choices: tuple[str, ...] = ()
     cli_flag: str = ""
     toml_key: str = ""
+    cli_aliases: tuple[str, ...] = ()
+    deprecated_flags: tuple[str, ...] = ()
+    metavar: str = ""
+    count: int = 1
+    minimum: float | None = None
+    joint_torque: tuple[str, str] = ()
 
     @property
     def cli_flags(self) -> tuple[str, ...]:
         """The option and its accepted aliases, e.g. ``('--stiffness', '--k3')``."""
         first = self.cli_flag or "--" + self.name.replace("_", "-")
-        return (first,) + tuple("--" + a.replace("_", "-") for a in self.aliases if len(a) > 1 or a.islower())
+        aliases = tuple("--" + a.replace("_", "-") for a in self.aliases if len(a) > 1 or a.islower())
+        return (first, *self.cli_aliases, *aliases)
 
     def help(self) -> str:
-        """The ``--help`` text: what it is, its unit and its valid range."""
+        """The ``--help`` text: what it is, its unit, its valid range and its key in a scenario file."""
         unit = f" ({self.unit})" if self.unit not in ("", "1") else ""
         valid = f"; {self.valid}" if self.valid else ""
-        return f"{self.doc}{unit}{valid}"
+        table, _, key = self.toml_key.partition(".")
+        toml = f"; [{table}] {key} in a scenario file" if key else ""
+        return f"{self.doc}{unit}{valid}{toml}"
+
+    def parse(self, text: str, flag: str | None = None) -> tuple[float, ...]:
+        """The numbers of a comma-separated option value (``--servo-gains 10,1``), :attr:`count` of them.
+
+        Raises
+        ------
+        FlatarmError
+            Naming the flag, the value and :attr:`valid` when ``text`` is not that many numbers (finite and at least
+            :attr:`minimum`, if it is set).
+        """
+        flag = flag or self.cli_flags[0]
+        try:
+            values = tuple(float(v) for v in text.split(","))
+        except ValueError:
+            values = ()
+        finite = self.minimum is None or all(math.isfinite(v) and v >= self.minimum for v in values)
+        if not values or (self.count and len(values) != self.count) or not finite:
+            raise FlatarmError(f"{flag} = {text!r} must be {self.valid}")
+        return values
 
 
 def _q(*args, **kwargs) -> tuple[str, Quantity]:
@@ -135,9 +187,9 @@ QUANTITIES: dict[str, Quantity] = dict([
     _q("damping", "N m s/rad", "damping coefficient(s) of the passive joint(s), instead of the damping ratio",
        "damping_nm_s_per_rad", cli=True, aliases=("c3",), legacy_json_keys=("damping_c3", "c3_nm_s_per_rad"),
        valid="giving a damping ratio in [0, 1)", per_passive_joint=True, study=True, cli_flag="--damping-coefficient",
-       toml_key="spring.damping_nm_s_per_rad"),
+       cli_aliases=("--damping",), toml_key="spring.damping_nm_s_per_rad"),
     _q("damping_model", "", "damping model: exact flatness or the paper's Taylor expansion", "damping_model", cli=True,
-       aliases=("damping",), choices=("exact", "paper"), study=True, toml_key="motion.damping_model"),
+       choices=("exact", "paper"), study=True, toml_key="motion.damping_model", deprecated_flags=("--damping",)),
     _q("q_start", "rad", "joint angles at the start", "q_start_rad", study=True, toml_key="motion.start_rad"),
     _q("q_end", "rad", "joint angles at the end", "q_end_rad", study=True, toml_key="motion.end_rad"),
     _q("stiffness_std", "N m/rad", "standard deviation of a fitted stiffness", "stiffness_std",
@@ -145,10 +197,28 @@ QUANTITIES: dict[str, Quantity] = dict([
     _q("damping_std", "N m s/rad", "standard deviation of a fitted damping", "damping_std", legacy_json_keys=("c3_std",)),
     _q("max_abs_passive", "rad", "largest passive-joint excursion over every passive joint", "max_abs_passive_rad",
        legacy_json_keys=("max_abs_q3_rad",)),
+    # options of one command each (cli=False: not every scenario command takes them)
+    _q("coulomb_friction", "N m", "Coulomb friction torque in the passive joints",
+       "coulomb_friction_nm", valid=">= 0; implies --motion ode", metavar="N_M", toml_key="spring.coulomb_friction_nm",
+       joint_torque=("coulomb_friction", "torque_nm")),
+    _q("stiffening", "1/rad^2", "stiffening spring k (1 + beta q^2): beta",
+       "stiffening_per_rad2", valid="finite; implies --motion ode", metavar="PER_RAD2", toml_key="spring.stiffening_per_rad2",
+       joint_torque=("stiffening_spring", "beta_per_rad2")),
+    _q("stops", "rad", "hard stops of the passive joints at +-RAD (an elastic contact 1e4 times as stiff as the "
+       "spring)", "stops_rad", valid="> 0; implies --motion ode", metavar="RAD", toml_key="spring.stops_rad",
+       joint_torque=("hard_stops", "stops_rad")),
+    _q("linear_range", "rad", "the spring's linear range: warn when the passive joint goes beyond it",
+       "linear_range_rad", valid="> 0", toml_key="spring.linear_range_rad"),
+    _q("servo_gains", "", "finite PD gains of the servo drive (with --drive servo): torque feed-forward plus PD on the "
+       "motors instead of ideal tracking", "servo_gains", valid="KP,KD: two non-negative gains (N m/rad, N m s/rad)",
+       metavar="KP,KD", count=2, minimum=0.0),
+    _q("torque_limit", "N m", "largest |torque| per motor, one value or one per motor, instead of the scenario's",
+       "torque_limit_nm", valid="numbers separated by commas, e.g. 0.3,0.1", metavar="T1,T2", count=0,
+       toml_key="limits.torque_nm"),
 ])
 
 #: Old study names -> the one name.
-STUDY_ALIASES = {a: q.name for q in QUANTITIES.values() if q.study for a in q.aliases if a != "damping"}
+STUDY_ALIASES = {a: q.name for q in QUANTITIES.values() if q.study for a in q.aliases}
 #: Old output keys -> the one key.
 OUTPUT_ALIASES = {old: q.json_key for q in QUANTITIES.values() for old in q.legacy_json_keys}
 
@@ -198,6 +268,116 @@ def with_legacy_keys(summary: dict, prefixes: tuple[str, ...] = ("", "nominal_")
     return out
 
 
+#: Quantities that are parameters of a named nonlinear joint torque, in the order a scenario holds them.
+JOINT_TORQUE_QUANTITIES = tuple(q.name for q in QUANTITIES.values() if q.joint_torque)
+
+
+def joint_torques_from(values: Mapping[str, float | None], given: tuple = ()) -> tuple:
+    """``Scenario.joint_torques`` from joint-torque quantities by name, over those already ``given``.
+
+    The one table from the quantities (``coulomb_friction``, ``stiffening``,
+    ``stops``: options, ``[spring]`` keys) to the named torques of
+    :data:`flatarm.dynamics.motions.JOINT_TORQUES` and their parameters.
+
+    Parameters
+    ----------
+    values : mapping
+        Quantity name -> value (its unit, :data:`QUANTITIES`); None or absent: not set here.
+    given : tuple
+        Joint torques already set, as ``Scenario.joint_torques`` holds them: a value given here replaces its torque's.
+
+    Returns
+    -------
+    tuple
+        ``((torque, ((parameter, value),)), ...)``, hashable, in the order of :data:`JOINT_TORQUE_QUANTITIES`;
+        torques of ``given`` that no quantity names follow, unchanged.
+
+    Examples
+    --------
+    >>> joint_torques_from({"coulomb_friction": 2e-4, "stops": None})
+    (('coulomb_friction', (('torque_nm', 0.0002),)),)
+    >>> joint_torques_from({"stops": 1.0}, given=(("coulomb_friction", (("torque_nm", 1e-4),)),))
+    (('coulomb_friction', (('torque_nm', 0.0001),)), ('hard_stops', (('stops_rad', 1.0),)))
+    """
+    torques = dict(given)
+    for name in JOINT_TORQUE_QUANTITIES:
+        torque, parameter = QUANTITIES[name].joint_torque
+        if values.get(name) is not None:
+            torques[torque] = ((parameter, values[name]),)
+    order = [QUANTITIES[name].joint_torque[0] for name in JOINT_TORQUE_QUANTITIES]
+    return tuple(sorted(torques.items(), key=lambda item: order.index(item[0]) if item[0] in order else len(order)))
+
+
+#: The forms of a range option: two bounds, or bounds and a count (a linspace).
+RANGE_FORMS = {False: ("LOW:HIGH", "two numbers"), True: ("START:STOP:N", "two numbers and a count")}
+
+
+def parse_range(text: str, flag: str, unit: str = "", example: str = "", *, count: bool = True,
+                max_points: int = MAX_STUDY_POINTS, why: str = "the most points of a study") -> tuple[float, ...]:
+    """The one parser of range options: ``LOW:HIGH`` (two bounds) or ``START:STOP:N`` (N values, a linspace).
+
+    Parameters
+    ----------
+    text : str
+        The option's value, say ``"-0.3:0.3"`` or ``"0.3:1.0:30"``.
+    flag : str
+        The option named in errors (``"--tf-range"``; ``"tf-range"`` gets its dashes).
+    unit : str
+        What the bounds are (their unit, a range), named in errors.
+    example : str
+        A valid value, named in errors (default: one of the form).
+    count : bool
+        Whether the form is ``START:STOP:N`` (True) or ``LOW:HIGH`` (False).
+    max_points : int
+        Largest N, checked before any value is made; ``why`` says why, in errors.
+
+    Returns
+    -------
+    tuple of float
+        ``(low, high)`` as given (the library checks their range), or the N values from START to STOP.
+
+    Raises
+    ------
+    FlatarmError
+        One line: ``<flag> = '<text>' must be <form> (<unit>), <parts> such as <example>``, or for N out of
+        range ``<flag> = '<text>': N = <N> must be in [1, <max_points>] (<why>)``.
+
+    Examples
+    --------
+    >>> parse_range("-0.3:0.3", "--robust-band", count=False)
+    (-0.3, 0.3)
+    >>> parse_range("0:1:3", "--tf")
+    (0.0, 0.5, 1.0)
+    >>> parse_range("0.3", "--tf-range", "s", "0.3:0.6", count=False)
+    Traceback (most recent call last):
+    ...
+    flatarm.base.errors.FlatarmError: --tf-range = '0.3' must be LOW:HIGH (s), two numbers such as 0.3:0.6
+    """
+    flag = flag if flag.startswith("-") else "--" + flag
+    form, parts = RANGE_FORMS[count]
+    example = example or ("0.3:1.0:30" if count else "0.3:0.6")
+    words = text.split(":")
+    try:
+        if len(words) != (3 if count else 2):
+            raise ValueError
+        low, high = float(words[0]), float(words[1])
+        num = int(words[2]) if count else 2
+    except ValueError:
+        what = f" ({unit})" if unit else ""
+        raise FlatarmError(f"{flag} = {text!r} must be {form}{what}, {parts} such as {example}") from None
+    if not count:
+        return low, high
+    if not 1 <= num <= max_points:  # before linspace allocates N values
+        limit = f"must be in [1, {max_points}]" if max_points >= 1 else "leaves no room for one"
+        raise FlatarmError(f"{flag} = {text!r}: N = {num} {limit} ({why})")
+    with np.errstate(all="ignore"):  # infinite bounds (or a span beyond a float) are refused just below
+        values = np.linspace(low, high, num)
+    if not np.all(np.isfinite(values)):
+        raise FlatarmError(f"{flag} = {text!r}: the bounds must be finite")
+    return tuple(float(v) for v in values)
+
+
 __all__ = ["Quantity", "QUANTITIES", "SPRING_RANGE", "DAMPING_RATIO_RANGE", "TIME_SCALE_RANGE", "LENGTH_PREFIX",
            "GRAVITY_RANGE", "MAX_STUDY_POINTS", "check_gravity", "STANDARD_GRAVITY_M_S2", "STUDY_ALIASES", "OUTPUT_ALIASES", "canonical_study_name",
-           "canonical_output", "study_unit", "with_legacy_keys"]
+           "canonical_output", "study_unit", "with_legacy_keys", "JOINT_TORQUE_QUANTITIES", "joint_torques_from",
+           "RANGE_FORMS", "parse_range"]
