@@ -84,3 +84,34 @@ def test_duration_monte_carlo_arms_are_bounded_by_what_the_errors_leave(paper, t
     check_samples(torque, drive="torque")
     with pytest.raises(FlatarmError, match=rf"--monte-carlo = {torque + 1} must be an integer in \[1, {torque}\]"):
         check_samples(torque + 1, drive="torque")
+
+
+#: Samples of the dense grid that checks the refined maxima: its maximum is below the continuous one by at most
+#: h^2/8 max|f''| (h = tf / 200000), about 1e-10 of the peaks here.
+DENSE_SAMPLES = 200_001
+DENSE_RTOL = 1e-8
+
+
+def test_the_summary_holds_the_plans_continuous_peaks_and_every_commands_band(paper, capsys):
+    """``flatarm robustness`` computed the peak torque and the passive swing itself; now the summary function does,
+    and the command prints it."""
+    from flatarm.analysis.sensitivity import band, residual_curves, sensitivity_summary
+
+    plan = paper.plan()
+    errors = [-0.1, 0.0, 0.1]
+    rows = sensitivity(paper, {"plain": plan}, errors, drive="servo")
+    damping = sensitivity(paper, {"plain": plan}, [-0.2, 0.2], drive="servo", parameter="damping")["plain"]
+    summary = sensitivity_summary(rows, "plain", plan, drive="servo", others={"damping": damping})
+    t = np.linspace(0.0, plan.tf, DENSE_SAMPLES)
+    dense_torque = np.abs(plan.torque(t)).max(axis=0)
+    dense_swing = np.abs(plan.q(t)[:, 2]).max()
+    assert np.all(dense_torque <= np.array(summary["peak_torque_nm"]) * (1 + 1e-14))
+    assert summary["peak_torque_nm"] == pytest.approx(dense_torque, rel=DENSE_RTOL)
+    assert dense_swing <= summary["max_passive_rad"] * (1 + 1e-14)
+    assert summary["max_passive_rad"] == pytest.approx(dense_swing, rel=DENSE_RTOL)
+    assert summary["stiffness_error"] == errors and summary["band_5pct"] == band(rows["plain"])
+    assert summary["damping"]["damping_error"] == [-0.2, 0.2] and summary["compared"] == {}
+    assert residual_curves(rows) == {"plain": summary["residual_pct"]}
+    assert main(["robustness", "--stiffness-error=-0.1:0.1:3", "--damping-error=-0.2:0.2:2", "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed == json.loads(json.dumps(summary))

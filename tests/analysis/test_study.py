@@ -402,7 +402,7 @@ def test_a_study_grid_is_bounded_by_memory(paper, tmp_path):
     from flatarm.model.parameters import MAX_STUDY_POINTS
 
     assert edge.size == MAX_STUDY_POINTS  # built, not run
-    with pytest.raises(FlatarmError, match=r"^--tf = .*: N = 1000000000000 must be in \[1, 10000000\] \(the most points"):
+    with pytest.raises(FlatarmError, match=r"^--tf = .*: N = 1000000000000 must be in \[1, 10000000\] \(the most"):
         parse_range("0.3:1:1000000000000", "tf")
     assert len(parse_range("0.3:1:3", "tf")) == 3
 

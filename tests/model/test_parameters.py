@@ -190,7 +190,8 @@ def test_parse_range_reads_both_forms(text, kwargs, expected):
 
 
 @pytest.mark.parametrize("text, kwargs, message", [
-    ("0.3", dict(unit="s", example="0.3:0.6", count=False), "--tf-range = '0.3' must be LOW:HIGH (s), two numbers such as 0.3:0.6"),
+    ("0.3", dict(unit="s", example="0.3:0.6", count=False),
+     "--tf-range = '0.3' must be LOW:HIGH (s), two numbers such as 0.3:0.6"),
     ("1:2:3", dict(count=False), "--tf-range = '1:2:3' must be LOW:HIGH, two numbers such as 0.3:0.6"),
     ("1:2", {}, "--tf-range = '1:2' must be START:STOP:N, two numbers and a count such as 0.3:1.0:30"),
     ("1:2:2.5", dict(unit="s"), "--tf-range = '1:2:2.5' must be START:STOP:N (s), two numbers and a count such as"),

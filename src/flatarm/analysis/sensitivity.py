@@ -280,7 +280,8 @@ def sensitivity_summary(rows: dict, main: str, plan, *, drive: str = "servo", se
                             for name, r in rows.items() if name != main}}
     for parameter, r in (others or {}).items():
         key = f"{parameter}_error"
-        summary[parameter] = {key: [x[key] for x in r], "residual_amplitude_rad": [x["residual_amplitude_rad"] for x in r],
+        summary[parameter] = {key: [x[key] for x in r],
+                              "residual_amplitude_rad": [x["residual_amplitude_rad"] for x in r],
                               "residual_pct": [x["residual_pct"] for x in r], "band_5pct": band(r)}
     return summary
 

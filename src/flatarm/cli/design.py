@@ -64,8 +64,8 @@ def _free(args) -> set[str]:
     if "via" in free and args.via_count < 1:
         raise FlatarmError("--free via needs --via-count N (1 to 4): how many via points to search")
     if args.via_count and "via" not in free:
-        raise FlatarmError(f"--via-count = {args.via_count} needs via in --free (e.g. --free stiffness,tf,via): without "
-                           "it no via point is searched")
+        raise FlatarmError(f"--via-count = {args.via_count} needs via in --free (e.g. --free stiffness,tf,via): "
+                           "without it no via point is searched")
     if args.tf_range and "tf" not in free:
         raise FlatarmError(f"--tf-range = {args.tf_range!r} needs tf in --free: without it the motion time is the "
                            "scenario's (--tf)")

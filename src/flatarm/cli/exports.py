@@ -17,7 +17,8 @@ def cmd_export_plan(args) -> int:
         raise FlatarmError(f"--rate applies to the sampled formats {', '.join(SAMPLED_FORMATS)}, not --format "
                            f"{args.format} (the C header and the cam table hold the plan at any time)")
     if args.tolerance is not None and args.format not in TOLERANCE_FORMATS:
-        raise FlatarmError(f"--tolerance applies to --format {', '.join(TOLERANCE_FORMATS)}, not --format {args.format}")
+        raise FlatarmError(f"--tolerance applies to --format {', '.join(TOLERANCE_FORMATS)}, not --format "
+                           f"{args.format}")
     scenario = scenario_from_args(args)
     path = write_plan(args.out, args.format, scenario, scenario.plan(), version=__version__, rate=args.rate,
                       tolerance=args.tolerance)

@@ -8,7 +8,8 @@ from ..analysis.sensitivity import PARAMETERS
 from ..model.parameters import parse_range
 from ..planning.robust import DRIVES, REFERENCES
 from ..planning.shapers import SHAPERS
-from .common import add_quantity_option, add_scenario_options, print_json, print_summary, scenario_from_args, servo_gains_from
+from .common import (add_quantity_option, add_scenario_options, print_json, print_summary, scenario_from_args,
+                     servo_gains_from)
 
 
 def _commands(scenario, args) -> tuple[str, dict]:

@@ -174,7 +174,8 @@ def write_drive_profile(path: str | Path, scenario, plan, rate: float = DRIVE_FI
     if current is not None:
         cols += [f"current{i + 1} [A]" for i in range(n_a)]
         data.append(current)
-        comments.append(f"motor current = tau / (kt * N), kt = {torque_constant:g} N m/A, gear ratio N = {gear_ratio:g}")
+        comments.append(f"motor current = tau / (kt * N), kt = {torque_constant:g} N m/A, gear ratio N = "
+                        f"{gear_ratio:g}")
     position, velocity = setpoints(plan, t)
     cols += [f"q{i + 1} [rad]" for i in range(n_a)] + [f"dq{i + 1} [rad/s]" for i in range(n_a)]
     data += [position, velocity]

@@ -199,10 +199,12 @@ QUANTITIES: dict[str, Quantity] = dict([
        legacy_json_keys=("max_abs_q3_rad",)),
     # options of one command each (cli=False: not every scenario command takes them)
     _q("coulomb_friction", "N m", "Coulomb friction torque in the passive joints",
-       "coulomb_friction_nm", valid=">= 0; implies --motion ode", metavar="N_M", toml_key="spring.coulomb_friction_nm",
+       "coulomb_friction_nm", valid=">= 0; implies --motion ode", metavar="N_M",
+       toml_key="spring.coulomb_friction_nm",
        joint_torque=("coulomb_friction", "torque_nm")),
     _q("stiffening", "1/rad^2", "stiffening spring k (1 + beta q^2): beta",
-       "stiffening_per_rad2", valid="finite; implies --motion ode", metavar="PER_RAD2", toml_key="spring.stiffening_per_rad2",
+       "stiffening_per_rad2", valid="finite; implies --motion ode", metavar="PER_RAD2",
+       toml_key="spring.stiffening_per_rad2",
        joint_torque=("stiffening_spring", "beta_per_rad2")),
     _q("stops", "rad", "hard stops of the passive joints at +-RAD (an elastic contact 1e4 times as stiff as the "
        "spring)", "stops_rad", valid="> 0; implies --motion ode", metavar="RAD", toml_key="spring.stops_rad",
@@ -377,7 +379,25 @@ def parse_range(text: str, flag: str, unit: str = "", example: str = "", *, coun
     return tuple(float(v) for v in values)
 
 
-__all__ = ["Quantity", "QUANTITIES", "SPRING_RANGE", "DAMPING_RATIO_RANGE", "TIME_SCALE_RANGE", "LENGTH_PREFIX",
-           "GRAVITY_RANGE", "MAX_STUDY_POINTS", "check_gravity", "STANDARD_GRAVITY_M_S2", "STUDY_ALIASES", "OUTPUT_ALIASES", "canonical_study_name",
-           "canonical_output", "study_unit", "with_legacy_keys", "JOINT_TORQUE_QUANTITIES", "joint_torques_from",
-           "RANGE_FORMS", "parse_range"]
+__all__ = [
+    "DAMPING_RATIO_RANGE",
+    "GRAVITY_RANGE",
+    "JOINT_TORQUE_QUANTITIES",
+    "LENGTH_PREFIX",
+    "MAX_STUDY_POINTS",
+    "OUTPUT_ALIASES",
+    "QUANTITIES",
+    "RANGE_FORMS",
+    "SPRING_RANGE",
+    "STANDARD_GRAVITY_M_S2",
+    "STUDY_ALIASES",
+    "TIME_SCALE_RANGE",
+    "Quantity",
+    "canonical_output",
+    "canonical_study_name",
+    "check_gravity",
+    "joint_torques_from",
+    "parse_range",
+    "study_unit",
+    "with_legacy_keys",
+]
