@@ -11,6 +11,7 @@ import shapely
 from flatarm import evaluate, load_preset, load_scenario
 from flatarm.cli import main
 from flatarm.analysis.design import InfeasibleDesign, design_search
+from flatarm.base.errors import FlatarmError
 from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.geometry.obstacles import Obstacle
 from flatarm.model.kinematics import link_outlines
@@ -406,3 +407,11 @@ def test_motor_lines_no_motion_in_the_cell_meets_are_the_blocking_constraint(cel
     with pytest.raises(InfeasibleDesign, match=r"not evaluated: its plan at the longest tf already breaks a limit\), "
                                                r"blocked by motors \(short by"):
         design_search(replace(cell, limits=Limits(motors=weak, clearance_m=0.005)), workers=1)
+
+
+def test_a_scenario_without_a_damping_ratio_is_told_the_registrys_option(cell):
+    """The message said ``--zeta``, an earlier spelling; it names the registry's option now."""
+    coefficient = cell.with_changes(damping=cell.arm.damping)
+    assert coefficient.damping_ratio is None
+    with pytest.raises(FlatarmError, match=r"give \[spring\] damping_ratio \(or --damping-ratio\)$"):
+        design_search(coefficient, workers=1)

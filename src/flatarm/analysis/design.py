@@ -43,6 +43,7 @@ import numpy as np
 from .design_scaling import (MAX_PASSIVE_SWING_RAD, Candidate, MotorLines, MotorTorques, at_ratio, score,
                              shortest_tf)
 from ..base.errors import FlatarmError
+from ..model.parameters import QUANTITIES
 
 #: Objectives a design minimises.
 OBJECTIVES = ("torque_cost", "peak_torque", "tf", "swept_area", "energy")
@@ -373,7 +374,8 @@ def design_search(base, *, objective: str = "torque_cost", obstacles=None, tf_ra
     if objective not in OBJECTIVES:
         raise FlatarmError(f"objective = {objective!r} must be one of {OBJECTIVES}")
     if base.damping_ratio is None:
-        raise FlatarmError("the design search keeps the damping ratio: give [spring] damping_ratio (or --zeta)")
+        raise FlatarmError("the design search keeps the damping ratio: give [spring] damping_ratio (or "
+                           f"{QUANTITIES['damping_ratio'].cli_flags[0]})")
     if isinstance(via_count, bool) or not isinstance(via_count, int) or not 0 <= via_count <= 4:
         raise FlatarmError(f"via_count = {via_count!r} must be an integer in [0, 4]")
     obstacles = tuple(base.obstacles if obstacles is None else obstacles)
