@@ -75,8 +75,6 @@ class Quantity:
         One line: what it is (used in ``--help`` and the docs).
     json_key : str
         Key in JSON summaries and NetCDF outputs.
-    toml_key : str
-        ``table.key`` in a scenario file ('' when a scenario file does not set it).
     cli : bool
         Whether scenario commands take it as an option (``--<name>``).
     aliases : tuple of str
