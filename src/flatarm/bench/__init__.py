@@ -2,7 +2,8 @@
 
 Modules, one job each:
 
-- :mod:`.drive`: torque (and motor current) profiles at a drive's sample rate.
+- :func:`drive_profile` (from :mod:`flatarm.files.drive_profile`): torque (and motor current) profiles at a
+  drive's sample rate.
 - :mod:`.camera`: camera calibration, pixels to the work cell.
 - :mod:`.readers`: encoder and marker-track CSV readers.
 - :mod:`.pose`: a link's pose from its markers (rigid fit).
@@ -17,7 +18,7 @@ Modules, one job each:
 
 from .camera import Calibration, read_calibration
 from .comparison import compare_folder_runs, compare_run
-from .drive import drive_profile
+from ..files.drive_profile import drive_profile
 from .identification import IdentificationError, identify_run
 from .readers import MarkerTrack, read_encoder, read_markers
 from .records import Comparison, Identification
