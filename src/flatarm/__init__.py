@@ -8,7 +8,7 @@ Quick start::
 
     import flatarm
     scenario = flatarm.load_preset("paper")
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     result = flatarm.simulate(plan)
     ev = flatarm.evaluate(scenario)
     print(ev.summary()["swept_area_m2"])
@@ -23,7 +23,9 @@ from .analysis.evaluate import Evaluation, equivalent_swept_area, evaluate, moti
 from .model.arm import Arm, LinkMass, Outline
 from .dynamics.motions import OdeMotion, make_motion
 from .planning.plans import Plan, inverse_kinematics, plan_motion
-from .files.scenario_file import Scenario, load_preset, load_scenario
+from .planning import plan
+from .model.scenario import Scenario
+from .files.scenario_file import load_preset, load_scenario
 
 deprecation.install()
 
@@ -33,6 +35,6 @@ __all__ = [
     "Arm", "ClosedFormMotion", "ConfigError", "Evaluation", "FlatarmError", "GeometryError", "LinkMass",
     "MassConditionError", "MeasurementError", "OdeMotion", "Outline", "Plan", "ReachError", "Scenario",
     "SimulationResult", "Study", "equivalent_swept_area", "evaluate", "figures_of_merit", "inverse_kinematics",
-    "load_preset", "load_scenario", "load_study", "make_motion", "motion_swept_area", "plan_motion", "run_study",
+    "load_preset", "load_scenario", "load_study", "make_motion", "motion_swept_area", "plan", "plan_motion", "run_study",
     "simulate", "simulate_ode",
 ]

@@ -12,6 +12,11 @@ file, the key path, the value and what is allowed (:func:`validated`)::
 An unknown key comes first (a misspelt key leaves the one it meant missing),
 with the closest allowed key, or the allowed keys when none is close.
 
+A scenario table read into a record (a :class:`~flatarm.model.scenario.Via`, a
+:class:`~flatarm.model.limits.Limits`, the :class:`~flatarm.model.scenario.Scenario` itself...) names in
+``RECORD`` each key whose attribute there is spelt otherwise; a key spelt as its attribute needs no entry, so a
+new key is a field here and one in the record (:mod:`flatarm.files.scenario_file` copies both ways).
+
 The models only check the form; ranges that need the physics (a stiffness
 in :data:`flatarm.model.parameters.SPRING_RANGE`, a reachable tip target) are
 checked where the objects are built, with the same ``file [table]`` prefix.
@@ -33,7 +38,8 @@ import numpy as np
 from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, field_validator,
                       model_validator)
 
-from ..model.parameters import MAX_STUDY_POINTS, STANDARD_GRAVITY_M_S2
+from ..model.parameters import DAMPING_MODELS, MAX_STUDY_POINTS, STANDARD_GRAVITY_M_S2
+from ..model.scenario import DRIVES, REFERENCES
 from .schema_errors import format_error, validated  # noqa: F401 (the one formatter, importable from here too)
 
 Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]
@@ -54,6 +60,8 @@ class Table(BaseModel):
     """A TOML table: unknown keys refused, types strict, values frozen."""
 
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    #: Key -> the attribute of the record the table is read into, where it is spelt otherwise.
+    RECORD: ClassVar[dict[str, str]] = {}
 
 
 def _exactly_one(table: BaseModel, *keys: str) -> None:
@@ -67,7 +75,11 @@ def _exactly_one(table: BaseModel, *keys: str) -> None:
 
 
 class LinkTable(Table):
-    """``[[arm.links]]``: one link's mass properties (kg, kg m^2, m)."""
+    """``[[arm.links]]``: one link's mass properties (kg, kg m^2, m), a :class:`~flatarm.model.arm.LinkMass`."""
+
+    RECORD: ClassVar[dict[str, str]] = {
+        "mass_kg": "mass", "counterbalance_mass_kg": "counterbalance_mass", "inertia_cog_kg_m2": "inertia_cog",
+        "length_m": "length", "cog_distance_m": "cog_distance", "counterbalance_distance_m": "counterbalance_distance"}
 
     mass_kg: NonNegative
     counterbalance_mass_kg: NonNegative = 0.0
@@ -142,6 +154,8 @@ class ArmTable(Table):
 class SpringTable(Table):
     """``[spring]``: stiffness and a damping ratio or coefficients, one value or one per passive joint."""
 
+    RECORD: ClassVar[dict[str, str]] = {"linear_range_rad": "linear_range"}  # of the Scenario
+
     stiffness_nm_per_rad: Numbers
     damping_ratio: Annotated[Finite, Field(ge=0, lt=1)] | None = None
     damping_nm_s_per_rad: Numbers | None = None
@@ -165,7 +179,11 @@ class ModelSpringTable(SpringTable):
 
 
 class ViaTable(Table):
-    """``[[motion.via]]``: a point passed without stopping: joint angles (all, or the motors') or a tip position."""
+    """``[[motion.via]]``: a point passed without stopping: joint angles (all, or the motors') or a tip position
+    (a :class:`~flatarm.model.scenario.Via`)."""
+
+    RECORD: ClassVar[dict[str, str]] = {"t_s": "t", "q_rad": "q", "dq_rad_s": "dq", "tip_m": "tip",
+                                        "orientation_rad": "orientation", "name": "label"}
 
     t_s: Positive
     q_rad: Annotated[list[Finite], Field(min_length=1)] | None = None
@@ -203,21 +221,24 @@ class LimitsTable(Table):
 class RobustnessTable(Table):
     """``[motion] robustness``: a plan robust to the passive spring's error.
 
-    ``{order = r}`` makes the residual's first r derivatives vanish (:func:`flatarm.planning.robust.robust_plan`);
+    ``{order = r}`` (the scenario's ``robust_order``) makes the residual's first r derivatives vanish
+    (:func:`flatarm.planning.robust.robust_plan`);
     ``drive`` (``"servo"`` or ``"torque"``) says for which drive model;
     ``{band = [low, high]}`` minimises the worst V over those stiffness errors, the swing and the torques
     capped at ``swing_factor`` and ``torque_factor`` times the plain plan's and, if given, the motors'
     accelerations at ``accel_cap_rad_s2``, V against the rigid plan or the step (``reference``)
-    (:func:`flatarm.planning.robust.band_robust_plan`).
+    (:func:`flatarm.planning.robust.band_robust_plan`): a :class:`~flatarm.model.scenario.RobustBand`.
     """
+
+    RECORD: ClassVar[dict[str, str]] = {"accel_cap_rad_s2": "accel_cap"}  # of the RobustBand
 
     order: Annotated[int, Field(ge=1, le=3)] | None = None
     band: Annotated[list[Finite], Field(min_length=2, max_length=2)] | None = None
     swing_factor: Positive = 1.0
     torque_factor: Positive = 1.5
     accel_cap_rad_s2: Positive | None = None
-    reference: Literal["rigid", "step"] = "rigid"
-    drive: Literal["servo", "torque"] = "servo"
+    reference: Literal[REFERENCES] = "rigid"
+    drive: Literal[DRIVES] = "servo"
 
     @model_validator(mode="after")
     def _one_kind(self):
@@ -231,6 +252,8 @@ class RobustnessTable(Table):
 class MotionTable(Table):
     """``[motion]``: motion time, start and end (joint angles or tip targets), smoothness, damping model."""
 
+    RECORD: ClassVar[dict[str, str]] = {"tf_s": "tf"}  # of the Scenario
+
     tf_s: Positive
     start_rad: list[Finite] | None = None
     end_rad: list[Finite] | None = None
@@ -241,7 +264,7 @@ class MotionTable(Table):
     start_orientation_rad: Finite | None = None
     end_orientation_rad: Finite | None = None
     smoothness: Annotated[list[Annotated[int, Field(ge=1)]], Field(min_length=2, max_length=2)] = [5, 2]
-    damping_model: Literal["exact", "paper"] = "exact"
+    damping_model: Literal[DAMPING_MODELS] = "exact"
     via: list[ViaTable] = []
     robustness: RobustnessTable | None = None
 
@@ -253,7 +276,10 @@ class MotionTable(Table):
 
 
 class ObstacleTable(ShapeTable):
-    """``[[obstacles]]``: a polygon (m) or the closed outlines of a DXF file."""
+    """``[[obstacles]]``: a polygon (m) or the closed outlines of a DXF file (each an
+    :class:`~flatarm.geometry.obstacles.Obstacle`)."""
+
+    RECORD: ClassVar[dict[str, str]] = {"polygon_m": "polygon"}
 
     name: str | None = None
 

@@ -33,6 +33,8 @@ DAMPING_RATIO_RANGE = (0.0, 1.0)
 #: (T / tf)^2 times the move (1e6 at the bound) and the closed form loses accuracy; above, the spring is
 #: so stiff that the arm is rigid for all purposes and the time scales no longer fit one float.
 TIME_SCALE_RANGE = (1e-3, 1e5)
+#: Damping models of a plan: exact flatness of the damped chain, or the paper's Taylor expansion, eq. (14)-(17).
+DAMPING_MODELS = ("exact", "paper")
 #: Standard gravity (m/s²): a vertical plane's gravity unless its scenario file says otherwise.
 STANDARD_GRAVITY_M_S2 = 9.80665
 #: Gravity of a vertical plane (m/s²): (0, 10 g], which holds every planet's surface (Jupiter: 2.5 g).  Beyond,
@@ -137,7 +139,7 @@ QUANTITIES: dict[str, Quantity] = dict([
        valid="giving a damping ratio in [0, 1)", per_passive_joint=True, study=True, cli_flag="--damping-coefficient",
        toml_key="spring.damping_nm_s_per_rad"),
     _q("damping_model", "", "damping model: exact flatness or the paper's Taylor expansion", "damping_model", cli=True,
-       aliases=("damping",), choices=("exact", "paper"), study=True, toml_key="motion.damping_model"),
+       aliases=("damping",), choices=DAMPING_MODELS, study=True, toml_key="motion.damping_model"),
     _q("q_start", "rad", "joint angles at the start", "q_start_rad", study=True, toml_key="motion.start_rad"),
     _q("q_end", "rad", "joint angles at the end", "q_end_rad", study=True, toml_key="motion.end_rad"),
     _q("stiffness_std", "N m/rad", "standard deviation of a fitted stiffness", "stiffness_std",
@@ -198,6 +200,7 @@ def with_legacy_keys(summary: dict, prefixes: tuple[str, ...] = ("", "nominal_")
     return out
 
 
-__all__ = ["Quantity", "QUANTITIES", "SPRING_RANGE", "DAMPING_RATIO_RANGE", "TIME_SCALE_RANGE", "LENGTH_PREFIX",
+__all__ = ["Quantity", "QUANTITIES", "DAMPING_MODELS", "SPRING_RANGE", "DAMPING_RATIO_RANGE", "TIME_SCALE_RANGE",
+           "LENGTH_PREFIX",
            "GRAVITY_RANGE", "MAX_STUDY_POINTS", "check_gravity", "STANDARD_GRAVITY_M_S2", "STUDY_ALIASES", "OUTPUT_ALIASES", "canonical_study_name",
            "canonical_output", "study_unit", "with_legacy_keys"]

@@ -47,6 +47,7 @@ import math
 import numpy as np
 
 from ..base.errors import FlatarmError
+from ..model.scenario import Scenario
 from .robust import _passive_state_rows, drive_inertia, reference_residuals
 
 #: Cells of the grid the trajectory is piecewise constant on, stiffness errors over the band, polygon sides.
@@ -54,7 +55,7 @@ CELLS, BAND_SAMPLES, SIDES = 600, 25, 24
 KINDS = ("swing", "accel")
 
 
-def _program(scenario, band, kind: str, cells: int, reference: str = "rigid", drive: str = "servo"):
+def _program(scenario: Scenario, band, kind: str, cells: int, reference: str = "rigid", drive: str = "servo"):
     """Residual rows (V per unit, per error and polygon side), equality rows and values, over the grid values."""
     arm, tf = scenario.arm, scenario.tf
     if arm.n_passive != 1:
@@ -98,7 +99,7 @@ def _solve(c, A_ub, b_ub, A_eq, b_eq, bounds, what: str):
     return float(res.x[-1])
 
 
-def least_worst_v(scenario, band, *, swing: float | None = None, accel: float | None = None,
+def least_worst_v(scenario: Scenario, band, *, swing: float | None = None, accel: float | None = None,
                   reference: str = "rigid", drive: str = "servo", cells: int = CELLS) -> float:
     """The least worst V (%) over ``band`` that any plan can have within a swing or drive limit.
 
@@ -137,8 +138,8 @@ def least_worst_v(scenario, band, *, swing: float | None = None, accel: float | 
                           f"the worst V within {kind} {limit!r}")
 
 
-def least_limit(scenario, band, v_pct: float, kind: str, *, reference: str = "rigid", drive: str = "servo",
-                cells: int = CELLS) -> float:
+def least_limit(scenario: Scenario, band, v_pct: float, kind: str, *, reference: str = "rigid",
+                drive: str = "servo", cells: int = CELLS) -> float:
     """The least passive swing (rad, ``kind='swing'``) or drive acceleration (rad/s², ``'accel'``) for V <= ``v_pct``.
 
     Every plan that keeps V within ``v_pct`` over the band's

@@ -39,13 +39,12 @@ from numpy.polynomial import polynomial as P
 
 from ..base.errors import FlatarmError, check_finite, check_integer, check_positive
 from .planner import FlatPlanner, apply_operators, operators_of
-from ..model.parameters import TIME_SCALE_RANGE
+from ..model.parameters import DAMPING_MODELS, TIME_SCALE_RANGE
 from ..base.polynomials import pad_rows, polyder_rows, polyval_rows
 from ..model.kinematics import inverse_kinematics  # noqa: F401 - re-exported where it lived before
 from ..model.arm import Arm
 
-DampingModel = Literal["exact", "paper"]
-DAMPING_MODELS = ("exact", "paper")
+DampingModel = Literal[DAMPING_MODELS]  # DAMPING_MODELS is defined once, in flatarm.model.parameters
 
 #: Paper defaults: y_1 has derivatives 1..5 zero at both ends (degree 11),
 #: the other flat outputs derivatives 1..2 (degree 5), eq. (21)-(22).

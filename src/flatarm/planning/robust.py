@@ -44,12 +44,11 @@ errors under caps on the swing and the torques (a linear program):
 from __future__ import annotations
 
 import functools
-import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..base.errors import FlatarmError
+from ..model.scenario import DRIVES, REFERENCES, RobustBand, Scenario  # DRIVES, REFERENCES: re-exported here too
 from .planner import FlatPlanner
 
 #: Gauss-Legendre nodes of the moments and of the swing cost (smooth integrands: far more than enough).
@@ -72,10 +71,6 @@ def _legendre(count: int) -> tuple[np.ndarray, np.ndarray]:
 def _nodes(tf: float, count: int = QUADRATURE_NODES) -> tuple[np.ndarray, np.ndarray]:
     x, w = _legendre(count)
     return 0.5 * tf * (x + 1.0), 0.5 * tf * w
-
-
-#: Drive models a robust plan is made for.
-DRIVES = ("servo", "torque")
 
 
 def drive_inertia(arm, drive: str) -> float:
@@ -127,7 +122,7 @@ def swing_cost(planner: FlatPlanner, arm) -> tuple[np.ndarray, np.ndarray]:
     return (R.T * w) @ R, (R.T * w) @ const
 
 
-def robust_plan(scenario, order: int, *, cost: str = "swing", drive: str = "servo"):
+def robust_plan(scenario: Scenario, order: int, *, cost: str = "swing", drive: str = "servo"):
     """The scenario's plan, robust to the passive spring's error to ``order`` (1, 2 or 3) under ``drive``.
 
     Parameters
@@ -166,11 +161,11 @@ def robust_plan(scenario, order: int, *, cost: str = "swing", drive: str = "serv
     return plan
 
 
-def _end_error(plan, scenario) -> float:
+def _end_error(plan, scenario: Scenario) -> float:
     return float(np.abs(plan.q([scenario.tf])[0] - np.asarray(scenario.q_end, float)).max())
 
 
-def _robust_plan(scenario, order: int, cost: str, drive: str):
+def _robust_plan(scenario: Scenario, order: int, cost: str, drive: str):
     from .plans import flat_planner, plan_from
     from .via import add_via_conditions, free_terms
 
@@ -181,42 +176,6 @@ def _robust_plan(scenario, order: int, cost: str, drive: str):
     add_via_conditions(planner, scenario.arm, scenario.via)
     add_robust_conditions(planner, scenario.arm, order, drive)
     return plan_from(planner, planner.solve(swing_cost(planner, scenario.arm) if cost == "swing" else None))
-
-
-@dataclass(frozen=True)
-class RobustBand:
-    """``[motion] robustness = {band = [low, high], ...}``: what :func:`band_robust_plan` minimises and caps.
-
-    Attributes
-    ----------
-    low, high : float
-        Relative stiffness errors the worst V is taken over, ``-0.9 < low < 0 < high < 10``.
-    swing_factor, torque_factor : float
-        Caps on the passive swing and the motor torques, as factors of the plain flat plan's (> 0).
-    accel_cap : float or None
-        Cap on the motors' accelerations (rad/s², > 0), say an EI-shaped command's peak.
-    reference : {'rigid', 'step'}
-        What V is relative to (:func:`reference_residuals`): the rigid plan of the same tf, or the step.
-    """
-
-    low: float = -0.3
-    high: float = 0.3
-    swing_factor: float = 1.0
-    torque_factor: float = 1.5
-    accel_cap: float | None = None
-    reference: str = "rigid"
-
-    def __post_init__(self):
-        lo, hi = self.low, self.high
-        if not (math.isfinite(lo) and math.isfinite(hi) and -0.9 < lo < 0.0 < hi < 10.0):
-            raise FlatarmError(f"robustness band = [{lo!r}, {hi!r}] must be stiffness errors [low, high] "
-                               "with -0.9 < low < 0 < high < 10")
-        for name in ("swing_factor", "torque_factor", "accel_cap"):
-            f = getattr(self, name)
-            if f is not None and not (math.isfinite(f) and f > 0):
-                raise FlatarmError(f"robustness {name} = {f!r} must be a positive number")
-        if self.reference not in REFERENCES:
-            raise FlatarmError(f"robustness reference = {self.reference!r} must be one of {REFERENCES}")
 
 
 def rigid_residuals(arm, q_start, q_end, tf: float, stiffness_errors, drive: str = "servo") -> np.ndarray:
@@ -238,12 +197,7 @@ def rigid_residuals(arm, q_start, q_end, tf: float, stiffness_errors, drive: str
     return np.hypot(parts[:, 0], parts[:, 1])
 
 
-#: What V is relative to: the rigid plan of the same tf (the issue's definition), or the step (the
-#: input-shaping textbooks': the parent link moved by the whole angle at once, where the EI and ZVD bands are quoted).
-REFERENCES = ("rigid", "step")
-
-
-def reference_residuals(scenario, errors, reference: str = "rigid", drive: str = "servo") -> np.ndarray:
+def reference_residuals(scenario: Scenario, errors, reference: str = "rigid", drive: str = "servo") -> np.ndarray:
     """The residual (rad) V is measured against on each perturbed arm, shape ``(len(errors),)``.
 
     ``rigid``: :func:`rigid_residuals`.  ``step``: the free vibration from
@@ -340,7 +294,7 @@ def _residual_rows(planner, arm, errors, reference, drive: str):
     return (parts @ R).reshape(-1, R.shape[1]), (parts @ const).reshape(-1)
 
 
-def band_robust_plan(scenario, band: RobustBand = RobustBand(), *, drive: str = "servo", terms=BAND_TERMS):
+def band_robust_plan(scenario: Scenario, band: RobustBand = RobustBand(), *, drive: str = "servo", terms=BAND_TERMS):
     """The plan whose worst percentage residual vibration V over a band of stiffness errors is least.
 
     Where :func:`robust_plan` makes derivatives of the residual vanish at the

@@ -1,6 +1,6 @@
-"""Via points: joint angles (or a tip position) the arm passes through at given times, without stopping.
+"""Via points as conditions: joint angles (or a tip position) the arm passes through at given times, without stopping.
 
-A via point is a set of linear conditions on the planner's free
+A via point (the value, :class:`flatarm.model.scenario.Via`) is a set of linear conditions on the planner's free
 coefficients (:mod:`flatarm.planning.planner`): the joint angles at ``t``, all of
 them or only the motors' (the passive joints then swing as they will), and
 optionally their velocities.  A tip position is turned into joint angles by
@@ -24,61 +24,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..base.errors import FlatarmError, ReachError
+from ..model.kinematics import inverse_kinematics, tip_and_back_end
+from ..model.scenario import Via
 from .planner import ConditionError, FlatPlanner
-from ..model.kinematics import inverse_kinematics
-
-
-@dataclass(frozen=True)
-class Via:
-    """A point the motion passes through at time ``t``.
-
-    Attributes
-    ----------
-    t : float
-        Time of passage (s), inside (0, tf).
-    q : tuple of float, optional
-        Joint angles (rad): n values (every joint), or one per motor (the
-        passive joints left free).
-    dq : tuple of float, optional
-        Joint velocities (rad/s), with the same count as ``q`` (or as the
-        joints fixed by ``tip``).
-    tip : (x, y), optional
-        Tip position (m) instead of ``q``: the joints by the inverse
-        kinematics with the passive joints straight.
-    elbow : {'ccw', 'cw'}
-        Elbow of the inverse kinematics.
-    orientation : float, optional
-        Absolute angle of the last link for the inverse kinematics (rad),
-        needed for three motors.
-    label : str
-        Name in messages (default ``via <k>``).
-    """
-
-    t: float
-    q: tuple[float, ...] | None = None
-    dq: tuple[float, ...] | None = None
-    tip: tuple[float, float] | None = None
-    elbow: str = "ccw"
-    orientation: float | None = None
-    label: str = ""
-
-    def __post_init__(self) -> None:
-        if (self.q is None) == (self.tip is None):
-            raise FlatarmError(f"{self.label or 'via point'}: give exactly one of q and tip")
-        for name in ("q", "dq", "tip"):
-            value = getattr(self, name)
-            if value is not None:
-                value = tuple(float(v) for v in np.atleast_1d(value))
-                if not all(math.isfinite(v) for v in value):
-                    raise FlatarmError(f"{self.label or 'via point'}: {name} = {list(value)} must be finite")
-                object.__setattr__(self, name, value)
-        if not (isinstance(self.t, (int, float)) and not isinstance(self.t, bool) and math.isfinite(self.t)):
-            raise FlatarmError(f"{self.label or 'via point'}: t = {self.t!r} must be a finite time (s)")
 
 
 def joint_targets(arm, via: Via, label: str) -> tuple[np.ndarray, np.ndarray]:
@@ -143,8 +95,6 @@ def via_errors(arm, vias: Sequence[Via], q_of) -> tuple[float, float]:
     and the tip of the requested configuration (the requested tip for a tip
     via point).  Both are NaN without via points.
     """
-    from ..model.kinematics import tip_and_back_end
-
     if not vias:
         return math.nan, math.nan
     joint_err, tip_err = 0.0, 0.0
