@@ -34,6 +34,7 @@ from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.analysis.evaluate import motion_swept_area
 from flatarm.geometry import swept_area
 from flatarm.model.kinematics import link_segments
+import flatarm
 
 #: Stiffnesses of the benchmark (N m/rad): the paper's Table 3 range at tf = 0.6 s.
 STIFFNESSES = (1.5e-3, 2.6e-3, 5.0e-3)
@@ -101,7 +102,7 @@ def main() -> None:
           f"{'uniform N':>9} {'baseline ms':>11} {'base err vs ref':>15} {'ref err':>8} {'speed-up':>8}")
     for k in STIFFNESSES:
         s = scenario.with_changes(stiffness=k)
-        plan = s.plan()
+        plan = flatarm.plan(s)
         motion = ClosedFormMotion(plan)
         conv = motion_swept_area(s.arm, motion)
         ref, ref_err = reference_area(s.arm, motion, plan.tf)
@@ -121,7 +122,7 @@ def main() -> None:
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
     if args.profile:
         s = scenario.with_changes(stiffness=2.6e-3)
-        plan = s.plan()
+        plan = flatarm.plan(s)
         profile_top(lambda: motion_swept_area(s.arm, ClosedFormMotion(plan)))
 
 

@@ -53,7 +53,7 @@ paper = load_preset("paper")
 runs = []
 for i in range({repeat} + 1):
     t0 = time.perf_counter()
-    simulate(paper.plan(), samples=1000)
+    simulate(flatarm.plan(paper), samples=1000)
     runs.append(time.perf_counter() - t0)
 print(statistics.median(runs[1:]))
 """
@@ -81,7 +81,7 @@ def friction_prototype(scenario, friction_nm=2e-4, t_after=30.0):
     from flatarm.dynamics.motions import OdeMotion
     from flatarm.dynamics.settling import rest_offsets
 
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     motion = OdeMotion(plan, joint_torques={"coulomb_friction": {"torque_nm": friction_nm}}, t_after=t_after)
     result = simulate(plan, samples=1000, t_after=t_after, motion=motion)
     return abs(result.q[-1, -1] - rest_offsets(motion, friction_nm)[0])
@@ -114,23 +114,23 @@ def main(repeat: int = 200, against: str | None = None) -> None:
     print(f"flatarm {flatarm.__version__}, numpy {np.__version__}, python {platform.python_version()}, "
           f"{platform.machine()}, {platform.processor() or 'cpu'}; load average {os.getloadavg()[0]:.2f}")
     rows = []
-    t_paper = timed(lambda: simulate(paper.plan(), samples=1000), repeat)
-    plan = paper.plan()
+    t_paper = timed(lambda: simulate(flatarm.plan(paper), samples=1000), repeat)
+    plan = flatarm.plan(paper)
     result = simulate(plan, samples=1000)
     rows.append(("flatarm closed form, paper arm (3 links), 1000 samples", t_paper,
                  np.abs(result.final_joint_error).max(), plan_error(plan, result)))
     arms = iter([paper.with_changes(stiffness=k) for k in np.geomspace(1.6e-3, 4.9e-3, repeat + 1)])
-    t_cold = timed(lambda: simulate(next(arms).plan(), samples=1000), repeat)
-    cold = paper.with_changes(stiffness=4.9e-3).plan()
+    t_cold = timed(lambda: simulate(flatarm.plan(next(arms)), samples=1000), repeat)
+    cold = flatarm.plan(paper.with_changes(stiffness=4.9e-3))
     rows.append(("  the same, a new arm at every call (k from 1.6e-3 to 4.9e-3 N m/rad)", t_cold,
                  np.abs(simulate(cold, samples=1000).final_joint_error).max(),
                  plan_error(cold, simulate(cold, samples=1000))))
-    t_proto = timed(lambda: simulate(proto.plan(), samples=1000), repeat)
-    plan = proto.plan()
+    t_proto = timed(lambda: simulate(flatarm.plan(proto), samples=1000), repeat)
+    plan = flatarm.plan(proto)
     result = simulate(plan, samples=1000)
     rows.append(("flatarm closed form, prototype (2 links), 1000 samples", t_proto,
                  np.abs(result.final_joint_error).max(), plan_error(plan, result)))
-    t_ode = timed(lambda: simulate_ode(proto.plan(), samples=1000), max(3, repeat // 10))
+    t_ode = timed(lambda: simulate_ode(flatarm.plan(proto), samples=1000), max(3, repeat // 10))
     ode = simulate_ode(plan, samples=1000)
     rows.append(("flatarm ODE path (solve_ivp DOP853, rtol 1e-12), prototype", t_ode,
                  np.abs(ode.final_joint_error).max(), plan_error(plan, ode)))

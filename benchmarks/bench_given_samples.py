@@ -21,6 +21,7 @@ from flatarm import load_preset
 from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.geometry import swept_region
 from flatarm.model.kinematics import link_segments
+from flatarm import plan
 
 
 def main() -> None:
@@ -33,7 +34,7 @@ def main() -> None:
           f"{'auto vs loop':>12} {'geos vs loop':>12} {'|auto - geos| / area':>21}")
     for k in (1.5e-3, 2.6e-3, 5.0e-3):
         s = load_preset("paper").with_changes(stiffness=k)
-        motion = ClosedFormMotion(s.plan())
+        motion = ClosedFormMotion(plan(s))
         seg = link_segments(s.arm, motion.q(np.linspace(0, s.tf, args.samples)))
         t_loop, a_loop = median_time(lambda: baseline_area(seg), 5)
         t_auto, r_auto = median_time(lambda: swept_region(seg), 5)

@@ -30,6 +30,7 @@ from scipy import integrate
 from flatarm import load_preset
 from flatarm.analysis.study import MAP_OUTPUTS, Study, run_study
 from flatarm.model.kinematics import link_segments
+import flatarm
 
 
 def uniform_samples_needed(scenario, converged: float) -> int:
@@ -37,7 +38,7 @@ def uniform_samples_needed(scenario, converged: float) -> int:
     from flatarm.dynamics.simulation import ClosedFormMotion
     from flatarm.geometry import swept_area
 
-    motion = ClosedFormMotion(scenario.plan())
+    motion = ClosedFormMotion(flatarm.plan(scenario))
     n = 256
     while n < 8192:
         seg = link_segments(scenario.arm, motion.q(np.linspace(0, scenario.tf, n)))
@@ -52,14 +53,14 @@ def reference_area(scenario) -> float:
     from flatarm.dynamics.simulation import ClosedFormMotion
     from flatarm.geometry import swept_area
 
-    motion = ClosedFormMotion(scenario.plan())
+    motion = ClosedFormMotion(flatarm.plan(scenario))
     a = [swept_area(link_segments(scenario.arm, motion.q(np.linspace(0, scenario.tf, n))), engine="clipper")
          for n in (20001, 40001)]
     return a[1] + (a[1] - a[0]) / 3
 
 
 def baseline_point(scenario, n_samples=512):
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     arm = plan.arm
     n = arm.n_links
     M_inv = np.linalg.inv(arm.mass_matrix)

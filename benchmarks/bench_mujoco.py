@@ -36,6 +36,7 @@ from flatarm import load_preset
 from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.analysis.mujoco_replay import replay
 from flatarm.files.mjcf import mjcf_text
+import flatarm
 
 #: The accuracy both must reach (rad): the issue's replay goal.
 ACCURACY_RAD = 1e-9
@@ -79,7 +80,7 @@ def coarsest_accurate(scenario, t_after: float) -> tuple[int, float, object]:
 
 def flatarm_at(scenario, t: np.ndarray) -> np.ndarray:
     """flatarm's plan and closed form at times ``t``: what the timing covers."""
-    return ClosedFormMotion(scenario.plan()).q(t)
+    return ClosedFormMotion(flatarm.plan(scenario)).q(t)
 
 
 def equal_accuracy(scenario) -> dict:
@@ -93,7 +94,7 @@ def equal_accuracy(scenario) -> dict:
     h = scenario.tf / steps_in_tf
     wall = {"mujoco": [], "flatarm": [], "simulation": []}
     cpu = {"mujoco": [], "flatarm": [], "simulation": []}
-    plan = scenario.plan()  # what both engines are given: MuJoCo its torques, flatarm the plan itself
+    plan = flatarm.plan(scenario)  # what both engines are given: MuJoCo its torques, flatarm the plan itself
     flatarm_at(scenario, result.t)
     for _ in range(REPEATS):
         start, start_cpu = time.perf_counter(), time.process_time()
@@ -115,7 +116,7 @@ def equal_accuracy(scenario) -> dict:
     med = {key: statistics.median(values) for key, values in wall.items()}
     med_cpu = {key: statistics.median(values) for key, values in cpu.items()}
     return dict(t_end=float(result.t[-1]), h=h, steps=result.steps, samples=result.t.size, mujoco_error=error,
-                flatarm_error=float(ClosedFormMotion(scenario.plan()).error_bound), mujoco_s=med["mujoco"],
+                flatarm_error=float(ClosedFormMotion(flatarm.plan(scenario)).error_bound), mujoco_s=med["mujoco"],
                 flatarm_s=med["flatarm"], ratio=med["mujoco"] / med["flatarm"],
                 cpu_ratio=med_cpu["mujoco"] / med_cpu["flatarm"], simulation_s=med["simulation"],
                 simulation_ratio=med["mujoco"] / med["simulation"],
@@ -143,7 +144,7 @@ def step_loop(model, plan, steps: int, torque_at):
 
 def default_euler(scenario, t_after: float) -> dict:
     """MuJoCo's default integrator and timestep: the passive joint's residual swing after tf."""
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     text = mjcf_text(scenario.arm).replace('integrator="RK4" timestep=', 'integrator="Euler" timestep=')
     text = re.sub(r'timestep="[^"]*"', 'timestep="0.002"', text)
     model = mujoco.MjModel.from_xml_string(text)
@@ -158,7 +159,7 @@ def default_euler(scenario, t_after: float) -> dict:
 
 def held_torques(scenario, h: float = 1e-3) -> dict:
     """RK4 at ``h`` with the torque set once per step: the largest joint difference over [0, tf]."""
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     model = mujoco.MjModel.from_xml_string(mjcf_text(scenario.arm, timestep=h))
     steps = int(round(plan.tf / h))
     q, _ = step_loop(model, plan, steps, None)
@@ -177,7 +178,7 @@ def friction_rest(scenario, friction_nm: float, t_after: float, soft: bool) -> d
     from flatarm.dynamics.motions import make_motion
     from flatarm.dynamics.settling import rest_offsets
 
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     h = plan.tf / np.ceil(plan.tf / default_timestep(scenario.arm, plan))
     text = mjcf_text(scenario.arm, timestep=h, joint_torques=scenario.joint_torques)
     text = re.sub(r"  <default>.*</default>\n", "", text).replace(' noslip_iterations="10"', "")

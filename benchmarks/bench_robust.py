@@ -25,6 +25,7 @@ from flatarm import load_preset
 from flatarm.planning.robust import BAND_POINTS, RobustBand, band_robust_plan, rigid_residuals
 from flatarm.planning.bounds import least_limit, least_worst_v
 from flatarm.analysis.sensitivity import perturbed_arm, residual, rigid_motor
+import flatarm
 
 
 def best(f, repeat: int) -> tuple[float, object]:
@@ -81,7 +82,7 @@ def main() -> None:
     print(f"| least swing for V <= 5 % ({need:.2f} rad) | {need_t * 1e3:.0f} ms | | | | |")
 
     arm = perturbed_arm(s.arm, stiffness_error=0.05)
-    plan = s.plan()
+    plan = flatarm.plan(s)
     t_l, stiff = best(lambda: pd_servo(plan, arm, "LSODA"), args.repeat)
     t_d, explicit = best(lambda: pd_servo(plan, arm, "DOP853"), 1)
     agreement = abs(stiff.residual_amplitude / explicit.residual_amplitude - 1)

@@ -19,6 +19,7 @@ import numpy as np
 
 from flatarm import FlatarmError, load_preset
 from flatarm.dynamics.simulation import ClosedFormMotion
+import flatarm
 
 
 def main() -> None:
@@ -38,7 +39,7 @@ def main() -> None:
         arm = replace(paper.arm, stiffness=(k,), damping=(2 * zeta * np.sqrt(k * j_eff),))
         scenario = replace(paper, arm=arm, tf=ratio * period, damping_ratio=None)
         try:
-            plan = scenario.plan()
+            plan = flatarm.plan(scenario)
             motion = ClosedFormMotion(plan)
             swing = max(1.0, float(np.abs(plan.q(np.linspace(0, plan.tf, 201))).max()))
             rows.append((ratio, zeta, float(np.abs(motion.q_end - plan.q_end).max()) / swing, 0))

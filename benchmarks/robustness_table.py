@@ -24,6 +24,7 @@ from flatarm.planning.robust import RobustBand, band_robust_plan, robust_plan
 from flatarm.planning.bounds import least_limit, least_worst_v
 from flatarm.analysis.sensitivity import band, sensitivity, shaped_motor
 from flatarm.dynamics.servo import ServoMotion
+import flatarm
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Relative stiffness errors, in steps of 1 %: they cover both goals' ranges (frequency ratio 0.70-1.30 is
@@ -55,7 +56,7 @@ def band_lp(s, drive: str = "servo") -> tuple[str, object, RobustBand]:
 
 def commands(s, lp, drive: str = "servo") -> dict:
     """Every command compared, the robust plans made for ``drive``."""
-    out = {"plain flat": s.plan(), "robust flat, order 1": robust_plan(s, 1, drive=drive),
+    out = {"plain flat": flatarm.plan(s), "robust flat, order 1": robust_plan(s, 1, drive=drive),
            "robust flat, order 2": robust_plan(s, 2, drive=drive), lp[0]: lp[1]}
     for name in ("zv", "zvd", "ei"):
         try:
@@ -205,7 +206,7 @@ def main() -> None:
                 name = "robustness_paper_tf" if tf < base.arm.natural_period else "robustness_two_periods"
                 figure(s, rows, ROOT / "docs" / "images" / f"{name}.png")
         lp = band_lp(s)
-        bounds(s, s.plan(), lp)
+        bounds(s, flatarm.plan(s), lp)
         if tf > base.arm.natural_period:
             textbook(s)
 
@@ -227,7 +228,7 @@ def textbook(s) -> None:
         mid = 0.5 * (low + high)
         low, high = (mid, high) if meets(mid)[1] > 4.9 else (low, mid)
     plan, worst = meets(high)
-    cmds = {"plain flat": s.plan(), f"robust flat, band LP (V vs step), motor acceleration <= {high:.2f}x EI's": plan}
+    cmds = {"plain flat": flatarm.plan(s), f"robust flat, band LP (V vs step), motor acceleration <= {high:.2f}x EI's": plan}
     for name in ("zv", "zvd", "ei"):
         cmds[f"{name.upper()} shaper"] = shaped_motor(s, name)
     rows = table(s, cmds, "servo", reference="step")

@@ -72,7 +72,7 @@ def _figures() -> None:
     """The figures the pages show: a swept region and frames of an animation, made by this build."""
     from PIL import Image
 
-    from flatarm import evaluate, load_preset
+    from flatarm import evaluate, load_preset, plan
     from flatarm.dynamics.simulation import ClosedFormMotion
     from flatarm.drawing.outputs import write_simulation_outputs
     from flatarm.drawing.animation import animate
@@ -87,7 +87,7 @@ def _figures() -> None:
         frames.seek(k)
         frames.convert("RGB").save(GENERATED / f"frame_{name}.png")
     robust = replace(scenario, robust_order=1)
-    pair = animate([ev.motion, ClosedFormMotion(robust.plan())], GENERATED / "plain_robust.gif",
+    pair = animate([ev.motion, ClosedFormMotion(plan(robust))], GENERATED / "plain_robust.gif",
                    labels=["plain flat plan", "robust flat plan, order 1"], fps=5, size=(480, 380))
     frames = Image.open(pair.path)
     frames.seek(frames.n_frames // 2)

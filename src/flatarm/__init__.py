@@ -35,6 +35,6 @@ __all__ = [
     "Arm", "ClosedFormMotion", "ConfigError", "Evaluation", "FlatarmError", "GeometryError", "LinkMass",
     "MassConditionError", "MeasurementError", "OdeMotion", "Outline", "Plan", "ReachError", "Scenario",
     "SimulationResult", "Study", "equivalent_swept_area", "evaluate", "figures_of_merit", "inverse_kinematics",
-    "load_preset", "load_scenario", "load_study", "make_motion", "motion_swept_area", "plan", "plan_motion", "run_study",
-    "simulate", "simulate_ode",
+    "load_preset", "load_scenario", "load_study", "make_motion", "motion_swept_area", "plan", "plan_motion",
+    "run_study", "simulate", "simulate_ode",
 ]

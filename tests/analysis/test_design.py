@@ -15,6 +15,7 @@ from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.geometry.obstacles import Obstacle
 from flatarm.model.kinematics import link_outlines
 from flatarm.model.limits import Limits
+import flatarm
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +30,7 @@ def found(cell):
 
 def independent_clearance(scenario, samples=20001):
     """Distance of the links to the obstacles on a dense grid of the simulated motion (GEOS, no bisection)."""
-    q = ClosedFormMotion(scenario.plan()).q(np.linspace(0.0, scenario.tf, samples))
+    q = ClosedFormMotion(flatarm.plan(scenario)).q(np.linspace(0.0, scenario.tf, samples))
     outlines = link_outlines(scenario.arm, q)
     return min(float(np.min(shapely.distance(shapely.linestrings(o), ob.geometry)))
                for o in outlines for ob in scenario.obstacles)
@@ -54,7 +55,7 @@ def test_design_passes_the_post_within_the_limits(cell, found):
     assert independent_clearance(design) >= cell.limits.clearance_m - 1e-6
     assert found.summary["min_clearance_m"] == pytest.approx(independent_clearance(design), abs=1e-5)
     t = np.linspace(0.0, design.tf, 200001)
-    assert np.all(np.abs(design.plan().torque(t)).max(axis=0) <= np.asarray(cell.limits.torque_nm) + 1e-9)
+    assert np.all(np.abs(flatarm.plan(design).torque(t)).max(axis=0) <= np.asarray(cell.limits.torque_nm) + 1e-9)
     assert found.summary["stiffness_nm_per_rad"] != cell.arm.stiffness[0]
 
 
@@ -92,7 +93,7 @@ def test_speeds_scale_as_one_over_tf_and_a_speed_limit_sets_the_shortest_time(ce
     d = design_search(slow, objective="tf", workers=1)
     speed = np.asarray(d.summary["peak_speed_rad_s"])
     t = np.linspace(0.0, d.scenario.tf, 200001)  # the verified design, checked on a dense grid of its plan
-    dense = np.abs(d.scenario.plan().q(t, 1)).max(axis=0)
+    dense = np.abs(flatarm.plan(d.scenario).q(t, 1)).max(axis=0)
     usage = max(np.max(speed[:2]) / limit, np.max(np.asarray(d.summary["peak_torque_nm"]) / cell.limits.torque_nm))
     assert dense == pytest.approx(speed, rel=1e-8) and np.max(speed[:2]) <= limit * (1 + 1e-6)
     assert d.summary["limits_ok"] and d.scenario.tf > fastest.scenario.tf and usage == pytest.approx(1.0, rel=1e-6)
@@ -164,7 +165,7 @@ def dense_peak_torque(scenario):
     from flatarm.dynamics.gravity import compensated_torque
 
     t = np.linspace(0.0, scenario.tf, DENSE)
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     tau = compensated_torque(plan, scenario.arm.links, scenario.gravity_m_s2)(t) if scenario.gravity_m_s2 \
         else plan.torque(t)
     return np.abs(tau).max(axis=0)
@@ -226,7 +227,7 @@ def test_no_evaluation_is_spent_on_a_ratio_whose_plan_already_breaks_a_limit(cel
     real, wound = evaluate_module.evaluate, []
 
     def spy(scenario, **kwargs):
-        plan = kwargs.get("plan") or scenario.plan()
+        plan = kwargs.get("plan") or flatarm.plan(scenario)
         swing = float(np.abs(plan.q(np.linspace(0.0, scenario.tf, 20001))[:, -1]).max())
         if swing > full_turn:
             wound.append((round(scenario.tf / scenario.arm.natural_period, 4), swing))
@@ -263,8 +264,8 @@ def test_gravity_torques_of_a_ratio_at_any_motion_time(vertical_cell):
     from flatarm.dynamics.gravity import compensated_torque
 
     s, g = vertical_cell, vertical_cell.gravity_m_s2
-    torques = MotorTorques(at_ratio(s, 1.1, 0.6).plan(), s.arm.links, g)
-    plan = at_ratio(s, 1.1, 0.45).plan()
+    torques = MotorTorques(flatarm.plan(at_ratio(s, 1.1, 0.6)), s.arm.links, g)
+    plan = flatarm.plan(at_ratio(s, 1.1, 0.45))
     t = np.linspace(0.0, 0.45, DENSE)
     tau = compensated_torque(plan, s.arm.links, g)(t)
     scale = (0.6 / 0.45) ** 2
@@ -287,7 +288,7 @@ def test_vertical_design_within_a_tight_motor_limit_is_refused_with_the_gravity_
     from flatarm.dynamics.gravity import compensated_torque
 
     def motor_one_peak(tf):  # the continuous peak of the plan made at tf, gravity-compensated
-        plan = at_ratio(tight, ratio, tf).plan()
+        plan = flatarm.plan(at_ratio(tight, ratio, tf))
         return max_abs(compensated_torque(plan, tight.arm.links, tight.gravity_m_s2), 0.0, tf)[0]
 
     # independently: at that ratio no motion time in [0.3, 0.6] s keeps motor 1 within 0.6 N m, gravity included,
@@ -305,11 +306,11 @@ def test_shortest_vertical_design_puts_motor_one_at_its_limit_gravity_included(v
     from flatarm.dynamics.gravity import compensated_torque
 
     t = np.linspace(0.0, d.scenario.tf, DENSE)  # the summary's cost and energy are the motors' own, gravity's included
-    tau = compensated_torque(d.scenario.plan(), limited.arm.links, limited.gravity_m_s2)(t)
+    tau = compensated_torque(flatarm.plan(d.scenario), limited.arm.links, limited.gravity_m_s2)(t)
     assert d.summary["torque_cost"] == pytest.approx(np.trapezoid(tau ** 2, t, axis=0).sum(), rel=1e-8)
-    power = np.abs(tau * d.scenario.plan().q(t, 1)[:, :2])
+    power = np.abs(tau * flatarm.plan(d.scenario).q(t, 1)[:, :2])
     assert d.summary["energy_j"] == pytest.approx(np.trapezoid(power, t, axis=0), rel=1e-7)
-    plain = np.abs(d.scenario.plan().torque(np.linspace(0.0, d.scenario.tf, DENSE))).max(axis=0)
+    plain = np.abs(flatarm.plan(d.scenario).torque(np.linspace(0.0, d.scenario.tf, DENSE))).max(axis=0)
     assert plain[0] < 0.7 * 0.85  # without gravity's torque motor 1 would have room to spare: the 1/tf^2 scaling
     assert d.scenario.tf < limited.tf and independent_clearance(d.scenario) >= 0.005 - 1e-6
 
@@ -355,7 +356,7 @@ def dense_line_usage(scenario, lines=CELL_LINES):
     """Dense (|tau| + s |omega|) / T of each motor (n_motors,) on the scenario's plan, gravity's torque included."""
     from flatarm.dynamics.gravity import compensated_torque
 
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     t = np.linspace(0.0, scenario.tf, DENSE)
     tau = compensated_torque(plan, scenario.arm.links, scenario.gravity_m_s2)(t) if scenario.gravity_m_s2 else \
         plan.torque(t)
@@ -371,7 +372,7 @@ def test_motor_line_use_of_a_ratio_at_any_motion_time(cell, vertical_cell, plane
     from flatarm.analysis.design import MotorLines, at_ratio
 
     s = cell if plane == "horizontal" else vertical_cell
-    lines = MotorLines(at_ratio(s, 1.1, 0.6).plan(), CELL_LINES, s.arm.links, s.gravity_m_s2)
+    lines = MotorLines(flatarm.plan(at_ratio(s, 1.1, 0.6)), CELL_LINES, s.arm.links, s.gravity_m_s2)
     for tf in (0.45, 0.6, 0.8):
         dense = dense_line_usage(at_ratio(s, 1.1, tf), CELL_LINES).max()
         assert lines.usage((0.6 / tf) ** 2) == pytest.approx(dense, rel=1e-9)
@@ -386,7 +387,7 @@ def test_shortest_design_within_motor_lines_puts_a_motor_on_its_line(cell):
     usage = dense_line_usage(d.scenario)
     assert usage.max() == pytest.approx(1.0, rel=AT_LIMIT_RTOL) and usage.max() <= 1 + 1e-9  # measured tf 0.57476 s
     assert d.summary["limits_ok"] and min(d.summary["motor_line_margin_nm"]) == pytest.approx(0.0, abs=1e-8)
-    peak = np.abs(d.scenario.plan().torque(np.linspace(0.0, d.scenario.tf, DENSE))).max(axis=0)
+    peak = np.abs(flatarm.plan(d.scenario).torque(np.linspace(0.0, d.scenario.tf, DENSE))).max(axis=0)
     assert peak[1] < 0.8 * CELL_LINES[1].load_stall_torque_nm  # the line binds at speed, far from the stall
     assert independent_clearance(d.scenario) >= 0.005 - 1e-6 and d.scenario.tf < cell.tf
 

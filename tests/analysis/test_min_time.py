@@ -11,6 +11,7 @@ from flatarm.cli import main
 from flatarm.base.errors import FlatarmError
 from flatarm.model.limits import Limits
 from flatarm.analysis.min_time import bang_bang_bound, least_usage_plan, min_time
+import flatarm
 
 LIMITS = Limits(torque_nm=(0.3, 0.1))
 #: A minimum-time plan's peak may sit this far below its limit (the bisection's width, 1e-4 s, in usage).
@@ -27,7 +28,7 @@ def test_min_time_plans_touch_their_limit_and_a_shorter_one_breaks_it(paper, deg
     result = min_time(paper, LIMITS, extra_terms=degree)
     usage = dense_peak(result.plan) / np.asarray(LIMITS.torque_nm)
     assert 1 - TOUCH_RTOL < usage.max() <= 1 + 1e-9  # an independent dense check of the continuous peak
-    shorter = (paper.with_changes(tf=result.tf - 1e-4).plan() if degree == 0 else
+    shorter = (flatarm.plan(paper.with_changes(tf=result.tf - 1e-4)) if degree == 0 else
                least_usage_plan(paper, result.tf - 1e-4, LIMITS, degree)[0])
     assert (dense_peak(shorter) / np.asarray(LIMITS.torque_nm)).max() > 1.0
     assert result.limiting == "torque_nm" and result.usage_below > 1.0
@@ -64,7 +65,7 @@ def test_min_time_command_writes_a_design_that_reproduces(tmp_path, capsys):
     assert {"tf_s", "k3_nm_per_rad", "peak_torque_nm", "limiting", "bound_tf_s"} <= set(out)
     design = load_scenario(tmp_path / "design.toml")
     assert design.tf == out["tf_s"]
-    assert dense_peak(design.plan()).tolist() == pytest.approx(out["peak_torque_nm"], rel=1e-9)
+    assert dense_peak(flatarm.plan(design)).tolist() == pytest.approx(out["peak_torque_nm"], rel=1e-9)
     rows = [line for line in (tmp_path / "drive.csv").read_text().splitlines() if not line.startswith("#")][1:]
     drive = np.array([[float(v) for v in row.split(",")] for row in rows])
     # the torque columns; their rows are for linear interpolation (10 kHz): at most 1e-6 N m off the torque
@@ -171,10 +172,10 @@ def test_robust_min_time_scans_only_the_times_its_order_supports(capsys):
 
     robust = load_preset("paper-cell").with_robustness(1)
     result = min_time(robust)
-    assert result.plan == robust.with_changes(tf=result.tf).plan()  # the robust plan of that time
+    assert result.plan == flatarm.plan(robust.with_changes(tf=result.tf))  # the robust plan of that time
     limit = np.asarray(robust.limits.torque_nm)
     assert 1 - TOUCH_RTOL < (dense_peak(result.plan) / limit).max() <= 1 + 1e-9
-    shorter = robust.with_changes(tf=result.tf - MIN_TIME_TOL).plan()
+    shorter = flatarm.plan(robust.with_changes(tf=result.tf - MIN_TIME_TOL))
     assert (dense_peak(shorter) / limit).max() > 1.0
     # free terms on top of the order's conditions: no slower; and a band-robust plan (it failed on 'tf = 0.0265 s')
     assert min_time(robust, extra_terms=4).tf < result.tf  # measured 0.7693 s against 0.8408 s
@@ -212,7 +213,7 @@ def test_min_time_of_a_vertical_arm_counts_gravity(vertical, degree):
     assert 1 - TOUCH_RTOL < gravity_peak(vertical, result.plan) <= 1 + 1e-9
     assert result.usage["torque_nm"] == pytest.approx(gravity_peak(vertical, result.plan), abs=1e-9)
     if degree == 0:
-        assert gravity_peak(vertical, vertical.with_changes(tf=result.tf - MIN_TIME_TOL).plan()) > 1.0
+        assert gravity_peak(vertical, flatarm.plan(vertical.with_changes(tf=result.tf - MIN_TIME_TOL))) > 1.0
     else:
         assert result.tf < 0.80 and result.usage_below > 1.0
 
@@ -243,9 +244,9 @@ def test_min_time_through_a_via_point_scans_past_times_it_does_not_fit(paper):
     through = replace(paper, via=(Via(0.3, q=(1.5, 0.2)),))
     limits = Limits(torque_nm=(0.7, 0.3))
     result = min_time(through, limits)
-    assert result.plan == through.with_changes(tf=result.tf).plan()  # passes the via point
+    assert result.plan == flatarm.plan(through.with_changes(tf=result.tf))  # passes the via point
     assert 1 - TOUCH_RTOL < (dense_peak(result.plan) / np.asarray(limits.torque_nm)).max() <= 1 + 1e-9
-    shorter = through.with_changes(tf=result.tf - MIN_TIME_TOL).plan()
+    shorter = flatarm.plan(through.with_changes(tf=result.tf - MIN_TIME_TOL))
     assert (dense_peak(shorter) / np.asarray(limits.torque_nm)).max() > 1.0  # measured tf = 0.5808 s
 
 
@@ -346,7 +347,7 @@ def test_min_time_with_motor_lines_meets_the_line_on_the_continuous_motion(line_
     for degree, result in results.items():
         assert result.limiting == "motors" and 1 - TOUCH_RTOL < result.usage["motors"] <= 1 + 1e-9
         assert 1 - TOUCH_RTOL < line_dense_usage(result.plan) <= 1 + 1e-9  # independent of the refined extrema
-        shorter = (paper.with_changes(tf=result.tf - MIN_TIME_TOL).plan() if degree == 0 else
+        shorter = (flatarm.plan(paper.with_changes(tf=result.tf - MIN_TIME_TOL)) if degree == 0 else
                    least_usage_plan(paper, result.tf - MIN_TIME_TOL, LINE_LIMITS, degree)[0])
         assert line_dense_usage(shorter) > 1.0 and result.usage_below > 1.0
 

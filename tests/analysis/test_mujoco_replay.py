@@ -17,6 +17,7 @@ from flatarm.dynamics.gravity import STANDARD_GRAVITY  # noqa: E402
 from flatarm.model.limits import Limits  # noqa: E402
 from flatarm.model.arm import Arm  # noqa: E402
 from flatarm.files.scenario_file import Scenario  # noqa: E402
+import flatarm
 
 #: The issue's goal for the replay of a plan: MuJoCo's joint angles within 1e-9 rad of the closed form.
 REPLAY_RAD = 1e-9
@@ -74,7 +75,7 @@ def test_torques_held_over_each_step_miss_by_far_more():
     from flatarm.files.mjcf import default_timestep, mjcf_text
 
     scenario = load_preset("prototype")
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     h = plan.tf / np.ceil(plan.tf / default_timestep(scenario.arm, plan))
     model = mujoco.MjModel.from_xml_string(mjcf_text(scenario.arm, timestep=h))
     data = mujoco.MjData(model)
@@ -160,7 +161,7 @@ def test_one_motor_arm_in_a_vertical_plane(damping_model, reference):
     scenario = one_motor_vertical().with_changes(damping_model=damping_model)
     result = replay(scenario, t_after=1.0)
     assert result.reference == reference and result.max_joint_difference_rad <= REPLAY_RAD
-    closed_form_off = np.abs(result.q_mujoco - ClosedFormMotion(scenario.plan()).q(result.t)).max()
+    closed_form_off = np.abs(result.q_mujoco - ClosedFormMotion(flatarm.plan(scenario)).q(result.t)).max()
     assert closed_form_off > 1e-3 if damping_model == "paper" else closed_form_off <= REPLAY_RAD
 
 

@@ -10,6 +10,7 @@ from flatarm.base.errors import FlatarmError
 from flatarm.planning.plans import rest_to_rest_polynomial
 from flatarm.analysis.sensitivity import RESIDUAL_SECONDS, STUDY_BUDGET_S, error_budget, rigid_motor, sensitivity
 from flatarm.dynamics.servo import PDServoMotion, PolynomialMotor
+import flatarm
 
 #: The PD loop's tracking error at kp = 1e6 N m/rad is ~1e-8 of the swing: V within 1e-6 (relative) of the ideal
 #: servo's, far below the 1e-4 at kp = 1e3.
@@ -27,7 +28,7 @@ def refusal(capsys, argv) -> str:
 
 def test_duration_the_number_of_errors_is_bounded_by_the_time_they_take(paper, capsys):
     # the plain plan and the rigid reference, each one integration of the servo-driven arm per error
-    limit, each = error_budget(paper, {"plain": paper.plan()})
+    limit, each = error_budget(paper, {"plain": flatarm.plan(paper)})
     assert each == pytest.approx(2 * RESIDUAL_SECONDS["integrated"]) and limit == int(STUDY_BUDGET_S // each) == 200
     err = refusal(capsys, ["robustness", "--stiffness-error=-0.3:0.3:2000"])
     assert f"--stiffness-error = '-0.3:0.3:2000': N = 2000 must be in [1, {limit}]" in err
@@ -39,13 +40,13 @@ def test_duration_the_number_of_errors_is_bounded_by_the_time_they_take(paper, c
     err = refusal(capsys, ["robustness", "--stiffness-error=-0.3:0.3:150", "--damping-error=-0.3:0.3:51"])
     assert "--damping-error = '-0.3:0.3:51': N = 51 must be in [1, 50]" in err and "15 s of it left" in err
     # a PD servo solves plans and the rigid reference in closed form: far more errors fit
-    assert error_budget(paper, {"plain": paper.plan()}, servo_gains=(1e6, 1e3))[0] == int(
+    assert error_budget(paper, {"plain": flatarm.plan(paper)}, servo_gains=(1e6, 1e3))[0] == int(
         STUDY_BUDGET_S // (2 * RESIDUAL_SECONDS["closed form"]))
 
 
 def test_duration_stiff_servo_gains_run_in_closed_form_and_give_the_ideal_servos_v(paper, capsys):
     """``--servo-gains 1e6,1e3`` integrated each perturbed arm for 40 s; both commands are polynomials: exact."""
-    plan, rigid = paper.plan(), rigid_motor(paper)
+    plan, rigid = flatarm.plan(paper), rigid_motor(paper)
     assert PDServoMotion(plan, kp=1e6, kd=1e3).solver == "closed-form"
     assert PDServoMotion(arm=paper.arm, motor=rigid, tf=paper.tf, q_start=paper.q_start, kp=1e6,
                          kd=1e3).solver == "closed-form"

@@ -14,6 +14,7 @@ from flatarm.bench import Calibration, load_run, read_markers
 from flatarm.bench.pose import rigid_fit
 from flatarm.bench.identification import identify_run
 from flatarm.bench.synthetic import synthesize
+import flatarm
 
 #: Issue 6: with the paper's noise levels and a 3 % stiffness error, the stiffness is recovered within 1 %.
 STIFFNESS_RTOL = 0.01
@@ -90,7 +91,7 @@ def test_calibration_roundtrip():
 
 
 def test_drive_profile():
-    plan = load_preset("prototype").plan()
+    plan = flatarm.plan(load_preset("prototype"))
     t, tau, current = drive_profile(plan, 250.0, torque_constant=0.0525, gear_ratio=4.0)
     assert t[0] == 0 and t[-1] == pytest.approx(0.6) and len(t) == 151
     assert current == pytest.approx(tau / (0.0525 * 4.0))
@@ -177,6 +178,6 @@ def test_identify_then_replan_brings_the_residual_to_the_noise(tmp_path, capsys)
     nominal, identified = load_scenario(run / "arm.toml"), load_scenario(tmp_path / "identified.toml")
     assert identified.arm.stiffness[0] == pytest.approx(fit["stiffness_nm_per_rad"], rel=1e-12)
     real = nominal.arm.with_spring(truth["stiffness_nm_per_rad"], damping=truth["damping_nm_s_per_rad"])
-    before = ClosedFormMotion(nominal.plan(), arm=real).residual_amplitude
-    after = ClosedFormMotion(identified.plan(), arm=real).residual_amplitude
+    before = ClosedFormMotion(flatarm.plan(nominal), arm=real).residual_amplitude
+    after = ClosedFormMotion(flatarm.plan(identified), arm=real).residual_amplitude
     assert before > 0.1 and after < 0.02 * before and after < 3 * fit["expected_noise_rad"]

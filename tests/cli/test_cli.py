@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from flatarm.cli import main
+import flatarm
 
 SIMULATE_KEYS = {"natural_frequency_hz", "natural_period_s", "damping_c3", "final_joint_error_rad",
                  "final_tip_error_m", "residual_amplitude_rad", "torque_cost", "peak_torque_nm", "max_abs_q3_rad",
@@ -77,7 +78,7 @@ def test_export_torques(tmp_path, capsys):
     assert data[:, 3] == pytest.approx(data[:, 1] / 0.5)
     from flatarm import load_preset
 
-    plan = load_preset("paper").plan()
+    plan = flatarm.plan(load_preset("paper"))
     from flatarm.bench.drive import interpolation_correction
 
     rows = plan.torque(data[:, 0]) + interpolation_correction(plan.torque, data[:, 0], plan.tf)  # rows for a drive
@@ -90,7 +91,7 @@ def test_export_torques(tmp_path, capsys):
 def test_area_of_trajectory_csv(tmp_path, capsys):
     from flatarm import load_preset, simulate
 
-    plan = load_preset("prototype").plan()
+    plan = flatarm.plan(load_preset("prototype"))
     res = simulate(plan, samples=400)
     path = tmp_path / "traj.csv"
     path.write_text("t [s],q1 [rad],q2 [rad]\n" + "\n".join(f"{a},{b},{c}" for a, b, c in zip(res.t, *res.q.T)))

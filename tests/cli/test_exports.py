@@ -7,6 +7,7 @@ from flatarm import __version__, load_preset
 from flatarm.cli import main
 from flatarm.dynamics.gravity import drive_torque
 from flatarm.files.scenario_file import scenario_to_toml
+import flatarm
 
 #: The CSV's 12 significant digits (relative).
 CSV_RTOL = 5e-12
@@ -46,7 +47,7 @@ def test_the_options_reach_the_plan_and_a_vertical_scenario_its_gravity(capsys, 
                          "csv", "--out", str(out))
     assert (status, err) == (0, "")
     data = np.loadtxt(out, delimiter=",", comments="#", skiprows=out.read_text().count("# ") + 1)
-    plan = vertical_paper.with_changes(tf=0.7).plan()
+    plan = flatarm.plan(vertical_paper.with_changes(tf=0.7))
     assert data.shape == (29, 1 + 3 * 3 + 2) and data[-1, 0] == 0.7
     want = drive_torque(plan, g=vertical_paper.gravity_m_s2, links=vertical_paper.arm.links)(data[:, 0])
     assert np.all(np.abs(data[:, -2:] - want) <= CSV_RTOL * np.abs(want))

@@ -8,6 +8,7 @@ from flatarm.cli import main
 from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.base.errors import FlatarmError
 from flatarm.drawing.animation import animate
+from flatarm import plan
 
 
 def dark_near(frame: Image.Image, pixel, radius: int = 3) -> bool:
@@ -19,7 +20,7 @@ def dark_near(frame: Image.Image, pixel, radius: int = 3) -> bool:
 
 
 def test_gif_has_its_frames_and_ends_on_the_final_pose(paper, tmp_path):
-    motion = ClosedFormMotion(paper.plan())
+    motion = ClosedFormMotion(plan(paper))
     result = animate(motion, tmp_path / "arm.gif", fps=10, duration=1.2, size=(480, 380))
     gif = Image.open(result.path)
     assert gif.n_frames == len(result.frame_times) == 13
@@ -39,7 +40,7 @@ def test_animate_command_and_its_errors(tmp_path, capsys):
     assert main(["animate", "--fps", "500", "--out", str(tmp_path / "p.gif")]) == 2
     assert "fps = 500.0 must be in [0.184, 120] frames per second" in capsys.readouterr().err  # 5.43 s of playback
     with pytest.raises(FlatarmError, match="is 10001 frames, more than 5000"):
-        animate(ClosedFormMotion(__import__("flatarm").load_preset("paper").plan()), tmp_path / "x.gif",
+        animate(ClosedFormMotion(plan(__import__("flatarm").load_preset("paper"))), tmp_path / "x.gif",
                 fps=100, duration=100)
 
 
@@ -51,7 +52,7 @@ def test_side_by_side_plain_and_equivalent_arm_end_on_their_final_poses(paper, t
     from flatarm.analysis.evaluate import EquivalentArmMotion
 
     equivalent = EquivalentArmMotion.of(paper.arm, paper.q_start, paper.q_end, paper.tf)
-    result = animate([ClosedFormMotion(paper.plan()), equivalent], tmp_path / "two.gif", labels=["flat", "rigid"],
+    result = animate([ClosedFormMotion(plan(paper)), equivalent], tmp_path / "two.gif", labels=["flat", "rigid"],
                      fps=10, duration=0.6, size=(PANEL, 340))
     gif = Image.open(result.path)
     assert gif.size == (2 * PANEL, 340) and gif.n_frames == len(result.frame_times) == 7
@@ -108,12 +109,12 @@ def test_the_settling_is_at_most_four_motion_times(paper):
 
 def test_speed_sets_the_motion_each_frame_covers(paper, tmp_path):
     """--speed 0.25: a second of video covers 0.25 s of motion, so frames at 4 fps are 0.0625 s of motion apart."""
-    result = animate(ClosedFormMotion(paper.plan()), tmp_path / "slow.gif", fps=4, speed=0.25, t_end=1.0,
+    result = animate(ClosedFormMotion(plan(paper)), tmp_path / "slow.gif", fps=4, speed=0.25, t_end=1.0,
                      size=(480, 240))
     assert np.allclose(np.diff(result.frame_times), 0.25 / 4) and result.frame_times[-1] == 1.0
     assert len(result.frame_times) == 17  # 4 s of video at 4 fps
     with pytest.raises(FlatarmError, match=r"give duration \(2.0 s\) or speed \(0.5\), not both"):
-        animate(ClosedFormMotion(paper.plan()), tmp_path / "x.gif", speed=0.5, duration=2.0)
+        animate(ClosedFormMotion(plan(paper)), tmp_path / "x.gif", speed=0.5, duration=2.0)
 
 
 def _panel(motion, times, size=(720, 560)):
@@ -130,11 +131,11 @@ def test_the_bars_show_the_torques_the_motors_apply(paper):
     from flatarm.dynamics.servo import ServoMotion
 
     real = paper.arm.with_spring(paper.arm.stiffness[0] * 1.3)
-    motion = ServoMotion(paper.plan(), arm=real, t_after=1.0)
+    motion = ServoMotion(plan(paper), arm=real, t_after=1.0)
     times = [0.3, 1.2]
     fig, panel = _panel(motion, times)
     expected = motion.motor_torque(np.array(times))
-    assert np.abs(expected[1]).max() > 1e-3 and np.all(paper.plan().torque(np.array([1.2])) == 0)
+    assert np.abs(expected[1]).max() > 1e-3 and np.all(plan(paper).torque(np.array([1.2])) == 0)
     for t, want in zip(times, expected):
         panel.draw(t)
         assert [b.get_height() for b in panel.bars.patches] == pytest.approx(want.tolist(), rel=1e-12, abs=1e-15)
@@ -146,9 +147,9 @@ def test_a_plan_without_motor_torque_shows_its_own_zero_after_tf(paper):
         def __init__(self, motion):
             self.plan, self.arm, self.tf, self.q = motion.plan, motion.arm, motion.plan.tf, motion.q
 
-    fig, panel = _panel(PlanOnly(ClosedFormMotion(paper.plan())), [0.3, 1.0])
+    fig, panel = _panel(PlanOnly(ClosedFormMotion(plan(paper))), [0.3, 1.0])
     panel.draw(0.3)
-    assert [b.get_height() for b in panel.bars.patches] == pytest.approx(paper.plan().torque([0.3])[0].tolist())
+    assert [b.get_height() for b in panel.bars.patches] == pytest.approx(plan(paper).torque([0.3])[0].tolist())
     panel.draw(1.0)
     assert [b.get_height() for b in panel.bars.patches] == [0.0, 0.0]
 
@@ -156,7 +157,7 @@ def test_a_plan_without_motor_torque_shows_its_own_zero_after_tf(paper):
 @pytest.mark.parametrize("size", [(720, 560), (480, 240), (1200, 900)])
 def test_the_text_stays_clear_of_the_arm_and_inside_the_frame(paper, size):
     """Issue 19: the torque label ran into the arm's axes; the arm's y label was clipped at the left edge."""
-    fig, panel = _panel(ClosedFormMotion(paper.plan()), [0.3], size)
+    fig, panel = _panel(ClosedFormMotion(plan(paper)), [0.3], size)
     panel.draw(0.3)
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()

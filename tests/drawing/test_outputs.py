@@ -19,6 +19,7 @@ from flatarm.cli import main
 from flatarm.files.scenario_file import load_scenario
 
 from ..dynamics.test_gravity import _vertical_toml
+import flatarm
 
 #: End error allowed of a replayed 10 kHz file (rad): the issue's bound.  Linear interpolation of the torques
 #: leaves about h^2 / 8 |tau''| of torque error per step, which integrates to ~1e-8 rad at h = 1e-4 s.
@@ -113,7 +114,7 @@ def test_export_time_series_records_the_torques_the_vertical_arm_needs(vertical)
                  "--out", str(folder / "sim601")]) == 0
     t, tau = _torque_columns(folder / "sim601" / "timeseries.csv")
     M, gravity = _independent_model(links, s.gravity_m_s2)
-    plan = s.plan()
+    plan = flatarm.plan(s)
     q, ddq = plan.q(t), plan.q(t, 2)  # the motion is the plan's: the mass conditions hold
     needed = (ddq @ M.T)[:, :2] + (q @ np.diag(np.r_[0.0, 0.0, s.arm.stiffness]).T)[:, :2]
     needed[:, 0] += [gravity(x) for x in q]
@@ -124,7 +125,7 @@ def test_export_time_series_records_the_torques_the_vertical_arm_needs(vertical)
 def test_export_of_horizontal_torques_would_leave_the_vertical_arm_far_off(vertical):
     """The replay can fail: the plan's torques without gravity's end radians off (what export-torques wrote)."""
     links, s, _, _ = vertical
-    plan = s.plan()
+    plan = flatarm.plan(s)
     t = np.arange(0, int(round(plan.tf * 1e4)) + 1) / 1e4
     q = _replay(links, s.arm, s.gravity_m_s2, np.asarray(s.q_start, float), t, plan.torque(t))
     assert np.abs(q - np.asarray(s.q_end)).max() > 1.0

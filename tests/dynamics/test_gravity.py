@@ -11,6 +11,7 @@ from flatarm.dynamics.gravity import compensated_torque, joint_space_model, simu
 from flatarm.model.arm import Arm, LinkMass, required_counterbalance_masses
 from flatarm.planning.plans import plan_motion
 from flatarm.files.scenario_file import preset_path
+import flatarm
 
 
 def test_mass_conditions_make_the_general_model_the_papers(balanced):
@@ -83,9 +84,9 @@ def test_vertical_plane_from_the_scenario_file_and_in_simulate_json(balanced, tm
     assert out["vertical_final_joint_error_rad"] < 1e-8
     # the motor torques reported are the ones the vertical arm needs: the plan's plus gravity's, on a fine raster
     t = np.linspace(0.0, s.tf, 200_001)
-    needed = np.abs(compensated_torque(s.plan(), links, s.gravity_m_s2)(t)).max(axis=0)
+    needed = np.abs(compensated_torque(flatarm.plan(s), links, s.gravity_m_s2)(t)).max(axis=0)
     assert out["peak_torque_nm"] == pytest.approx(needed.tolist(), rel=1e-8)  # raster step 3e-6 s: 1e-10 off a peak
-    assert out["peak_torque_nm"][0] > 1.3 * np.abs(s.plan().torque(t)[:, 0]).max()  # gravity loads the first motor
+    assert out["peak_torque_nm"][0] > 1.3 * np.abs(flatarm.plan(s).torque(t)[:, 0]).max()  # gravity loads the first motor
     assert "gravity_peak_torque_nm" not in out  # one set of keys for the motor torques
     # Table 1 as printed breaks the mass conditions: gravity then moves the passive joint, a residual is reported
     doc = tomllib.loads(preset_path("paper-table1").read_text())
@@ -178,7 +179,7 @@ def test_a_vertical_arm_off_its_mass_conditions_is_evaluated_on_its_own_motion(b
     assert summary["final_joint_error_rad"] == pytest.approx((ev.motion.q_end - s.q_end).tolist(), abs=1e-12)
     assert np.abs(summary["final_joint_error_rad"]).max() == pytest.approx(summary["vertical_final_joint_error_rad"])
     assert summary["final_passive_offset_rad"] == pytest.approx(ev.motion.rest_offset.tolist())
-    planned = motion_swept_area(s.arm, ClosedFormMotion(s.plan())).area
+    planned = motion_swept_area(s.arm, ClosedFormMotion(flatarm.plan(s))).area
     assert abs(summary["swept_area_m2"] - planned) > 10 * summary["swept_area_rel_error"] * planned
     ds = run_study(Study(s, {"tf": (0.6, 0.8)}, outputs=("final_joint_error_rad",)), tmp_path / "v.nc", workers=1)
     assert (ds.status == 1).all() and float(abs(ds.final_joint_error_rad).max()) > 1e-3
@@ -210,7 +211,7 @@ def test_drive_vertical_limits_are_checked_on_the_torques_with_gravity(balanced,
     path.write_text(path.read_text() + "[limits]\ntorque_nm = [0.6, 0.5]\n")
     assert main(["simulate", "--config", str(path), "--json", "--no-area"]) == 0
     out = json.loads(capsys.readouterr().out)
-    plan = load_scenario_from(path).plan()
+    plan = flatarm.plan(load_scenario_from(path))
     t = np.linspace(0.0, plan.tf, 200_001)
     needed = np.abs(compensated_torque(plan, links, 9.80665)(t)).max(axis=0)
     assert needed[0] > 0.6 > np.abs(plan.torque(t)[:, 0]).max()  # only gravity breaks the limit
@@ -234,7 +235,7 @@ def test_drive_servo_gains_in_a_vertical_plane_are_refused_in_one_line(balanced,
     path = _vertical_toml(links, tmp_path)
     if where == "api":
         with pytest.raises(FlatarmError, match=r"servo gains = \(10.0, 1.0\) with gravity_m_s2 = 9.8"):
-            make_motion(load_scenario_from(path).plan(), "servo", gravity_m_s2=9.81, servo_gains=(10.0, 1.0))
+            make_motion(flatarm.plan(load_scenario_from(path)), "servo", gravity_m_s2=9.81, servo_gains=(10.0, 1.0))
         return
     command = "simulate" if where == "cli" else "robustness"
     argv = [command, "--config", str(path), "--drive", "servo", "--servo-gains", "10,1"]

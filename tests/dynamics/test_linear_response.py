@@ -16,6 +16,7 @@ from flatarm import simulate_ode
 from flatarm.dynamics.linear_response import polynomial_response
 from flatarm.dynamics.simulation import ClosedFormMotion, NumericalError
 from flatarm.base.errors import FlatarmError
+import flatarm
 
 #: Closed form against the exact plan, relative to the passive swing (round-off of a degree-11 polynomial).
 RELATIVE_TOL = 1e-9
@@ -31,14 +32,14 @@ def _motion_error(plan) -> float:
 @pytest.mark.parametrize("damping", [0.0, 3e-5, 3e-4, 5.8e-4])
 def test_damping_up_to_critical(paper, damping):
     """Issue 9: c3 up to the critical damping (zeta -> 1) is right everywhere."""
-    assert _motion_error(paper.with_changes(damping=damping).plan()) < RELATIVE_TOL
+    assert _motion_error(flatarm.plan(paper.with_changes(damping=damping))) < RELATIVE_TOL
 
 
 @pytest.mark.parametrize("damping", [0.3, 1.0])
 def test_heavy_damper_beyond_the_cli_range(paper, damping):
     """Issue 9: c3 = 0.3 ended 53.6 rad off, c3 = 1 2e7 rad off (c/k large: a slow mode at lam ~ -k/c)."""
     arm = replace(paper.arm, damping=(damping,))  # past the CLI's zeta < 1, the library still solves it
-    plan = replace(paper, arm=arm, damping_ratio=None).plan()
+    plan = flatarm.plan(replace(paper, arm=arm, damping_ratio=None))
     motion = ClosedFormMotion(plan)
     assert np.abs(motion.q_end - plan.q_end).max() < 1e-9
     assert _motion_error(plan) < RELATIVE_TOL
@@ -47,11 +48,11 @@ def test_heavy_damper_beyond_the_cli_range(paper, damping):
 @pytest.mark.parametrize("stiffness", [1e-8, 1e-6, 2.6e-3, 1.0, 1e3])
 def test_soft_to_stiff_springs(paper, stiffness):
     """Issue 9: k3 = 1e-8 ended 8 rad off; the closed form now follows the plan to round-off of its swing."""
-    assert _motion_error(paper.with_changes(stiffness=stiffness).plan()) < RELATIVE_TOL
+    assert _motion_error(flatarm.plan(paper.with_changes(stiffness=stiffness))) < RELATIVE_TOL
 
 
 def test_soft_spring_against_ode(paper):
-    plan = paper.with_changes(stiffness=1e-6).plan()
+    plan = flatarm.plan(paper.with_changes(stiffness=1e-6))
     t = np.linspace(0.0, plan.tf, 50)
     ode = simulate_ode(plan, t)
     swing = np.abs(ode.q).max()
@@ -79,7 +80,7 @@ def test_out_of_range_time_scale_is_refused(paper):
     """Issue 9: --k3 1e-300, 1e200 and --tf 1e300 gave tracebacks; the valid range is named."""
     for change in (dict(stiffness=1e-60), dict(stiffness=1e60), dict(tf=1e300)):
         with pytest.raises(FlatarmError, match=r"natural periods .* flatarm plans motions of 0.001 to 100000 periods"):
-            paper.with_changes(**change).plan()
+            flatarm.plan(paper.with_changes(**change))
 
 
 def test_stiffness_beyond_float_range_is_refused(paper):

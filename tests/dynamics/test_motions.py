@@ -9,18 +9,19 @@ from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.base.errors import FlatarmError
 from flatarm.geometry.obstacles import Obstacle
 from flatarm.dynamics.motions import Motion, OdeMotion, joint_torque, make_motion
+import flatarm
 
 FRICTION = {"coulomb_friction": {"torque_nm": 2e-4}}
 BOX = Obstacle(((0.17, 0.22), (0.21, 0.22), (0.21, 0.26), (0.17, 0.26)))
 
 
 def test_both_motions_are_motions(paper):
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     assert isinstance(ClosedFormMotion(plan), Motion) and isinstance(OdeMotion(plan), Motion)
 
 
 def test_linear_ode_motion_is_the_closed_form(paper):
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     t = np.linspace(0, plan.tf + 0.5, 301)
     ode, exact = OdeMotion(plan, t_after=0.5), ClosedFormMotion(plan)
     assert np.abs(ode.q(t) - exact.q(t)).max() < 1e-8
@@ -60,7 +61,7 @@ def test_nonlinear_ode_motion_in_a_two_point_study(paper, tmp_path):
 
 def test_stiffening_spring_against_its_closed_form_limit(paper):
     """beta -> 0 gives the linear motion; a real beta changes it (the plan no longer cancels the swing)."""
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     t = np.linspace(0, plan.tf, 201)
     soft = OdeMotion(plan, extra_torque=joint_torque(plan.arm, {"stiffening_spring": {"beta_per_rad2": 1e-9}}))
     stiff = OdeMotion(plan, extra_torque=joint_torque(plan.arm, {"stiffening_spring": {"beta_per_rad2": 0.5}}))
@@ -70,7 +71,7 @@ def test_stiffening_spring_against_its_closed_form_limit(paper):
 
 
 def test_bad_motion_requests(paper):
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     with pytest.raises(FlatarmError, match="motion = 'euler' must be one of"):
         make_motion(plan, "euler")
     with pytest.raises(FlatarmError, match="joint torque 'magic' is not one of"):
@@ -87,7 +88,7 @@ def test_motions_evaluate_at_times_all_after_tf(paper):
     """A request wholly past tf (the free vibration) is answered, not refused by an empty first piece."""
     from flatarm.dynamics.servo import ServoMotion
 
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     for motion in (OdeMotion(plan, t_after=0.5), ServoMotion(plan, t_after=0.5)):
         q = motion.q([paper.tf + 0.25, paper.tf + 0.5])
         assert q.shape == (2, 3) and np.abs(q - paper.q_end).max() < 1e-8
@@ -100,7 +101,7 @@ def test_hard_stops_hold_the_passive_swing_near_the_stop(paper, tmp_path, capsys
     from flatarm.dynamics.motions import STOP_STIFFNESS_FACTOR, hard_stops
     from flatarm.files.scenario_file import load_scenario, scenario_to_toml
 
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     free = make_motion(plan, "ode")
     stopped = make_motion(plan, "ode", joint_torques={"hard_stops": {"stops_rad": 1.0}})
     t = np.linspace(0.0, paper.tf, 20001)

@@ -9,6 +9,7 @@ from scipy import integrate
 from flatarm.base.errors import FlatarmError
 from flatarm.analysis.sensitivity import perturbed_arm, rigid_motor, shaped_motor
 from flatarm.dynamics.servo import PD_MAX_EVALUATIONS, REFUSAL_DAMPING_RATIO, PDServoMotion, ServoMotion
+import flatarm
 
 #: An independent integration at rtol 1e-12 is good to ~1e-10 rad here; the closed form's rounding bound is far below.
 CLOSED_FORM_ATOL_RAD = 1e-8
@@ -39,7 +40,7 @@ def joint_space_pd(arm, motor, feed, kp, kd, q_start, tf, t_end):
 def test_pd_servo_closed_form_is_the_joint_space_integration(paper, command):
     arm = perturbed_arm(paper.arm, stiffness_error=0.2)
     kp, kd, t_after = 30.0, 0.6, 0.4  # soft enough for an explicit integrator, stiff enough to matter
-    plan, n_a = paper.plan(), arm.n_motors
+    plan, n_a = flatarm.plan(paper), arm.n_motors
     if command == "plan":
         motion = PDServoMotion(plan, arm=arm, kp=kp, kd=kd, t_after=t_after)
         motor, feed = (lambda t, order=0: plan.q(t, order)[:, :n_a]), (lambda t: plan.torque(np.array([t]))[0])
@@ -60,7 +61,7 @@ def test_pd_servo_closed_form_is_the_joint_space_integration(paper, command):
 def test_stiff_gains_are_solved_exactly_and_approach_the_ideal_servo(paper):
     """At kp = 1e6 the integration took 40 s per motion; the closed form is exact at any gains."""
     arm = perturbed_arm(paper.arm, stiffness_error=0.2)
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     ideal = ServoMotion(plan, arm=arm, rtol=1e-13, atol=1e-15)
     t = np.linspace(0.0, paper.tf, 201)
     gaps = []
@@ -100,7 +101,7 @@ def test_duration_a_shaped_command_under_a_lightly_damped_stiff_loop_is_refused_
 
 def test_pd_servo_motor_torques_drive_the_arm_as_the_loop_does(paper):
     """``motor_torque`` is what the PD drive applies: fed open loop to eq. (1), it makes the same motion."""
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     motion = PDServoMotion(plan, kp=5.0, kd=0.05, t_after=0.3)
     arm, n_a = paper.arm, paper.arm.n_motors
     M_inv, K, C = np.linalg.inv(arm.mass_matrix), arm.stiffness_matrix, arm.damping_matrix

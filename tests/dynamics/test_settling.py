@@ -9,6 +9,7 @@ from scipy import integrate
 from flatarm.base.errors import FlatarmError
 from flatarm.base.polynomials import polyval_rows
 from flatarm.dynamics.settling import coulomb_rest_angle
+import flatarm
 
 
 def stick_slip(plan, tau_c: float, t_end: float) -> np.ndarray:
@@ -59,7 +60,7 @@ def test_final_offset_within_5_percent_of_the_dead_band_of_an_exact_stick_slip_o
     ev = evaluate(paper, area=False, equivalent=False, motion="ode",
                   joint_torques={"coulomb_friction": {"torque_nm": friction_nm}})
     predicted = ev.summary()["final_passive_offset_rad"][0]
-    truth = stick_slip(paper.plan(), friction_nm, paper.tf + 30.0)
+    truth = stick_slip(flatarm.plan(paper), friction_nm, paper.tf + 30.0)
     dead_band = friction_nm / paper.arm.stiffness[0]  # half-width: |q| <= tau_c / k holds the joint
     assert abs(truth[2 + 3]) == 0.0 and abs(truth[2]) <= dead_band  # the reference did come to rest in the band
     assert abs(predicted) <= dead_band

@@ -10,6 +10,7 @@ from flatarm import Arm, plan_motion, simulate, simulate_ode, figures_of_merit
 from flatarm.dynamics.simulation import SpringRangeWarning
 
 from ..conftest import TABLE3_K, TABLE4_TF
+import flatarm
 
 #: Closed form and ODE path must agree to this (issue 2), in rad.
 CLOSED_FORM_VS_ODE_RAD = 1e-9
@@ -21,7 +22,7 @@ CASES = [dict(stiffness=k) for k in TABLE3_K] + [dict(stiffness=2.6e-3, tf=tf) f
 
 @pytest.mark.parametrize("model", ["exact", "paper"])
 def test_closed_form_matches_ode(paper, model):
-    plan = paper.with_changes(damping_model=model).plan()
+    plan = flatarm.plan(paper.with_changes(damping_model=model))
     cf = simulate(plan, samples=400, t_after=1.0)
     ode = simulate_ode(plan, cf.t)
     assert ode.success
@@ -32,13 +33,13 @@ def test_closed_form_matches_ode(paper, model):
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: ",".join(f"{k}={v}" for k, v in c.items()))
 def test_exact_model_ends_at_target(paper, case):
-    res = simulate(paper.with_changes(**case).plan(), samples=50)
+    res = simulate(flatarm.plan(paper.with_changes(**case)), samples=50)
     assert np.abs(res.final_joint_error).max() < EXACT_FINAL_ERROR_RAD
     assert res.residual_amplitude < EXACT_FINAL_ERROR_RAD
 
 
 def test_paper_model_final_error_is_reported(paper):
-    res = simulate(paper.with_changes(damping_model="paper").plan(), samples=50)
+    res = simulate(flatarm.plan(paper.with_changes(damping_model="paper")), samples=50)
     # the Taylor model leaves q2, q3 off by about a milliradian to a centiradian at tf = 0.6 s
     assert 1e-4 < abs(res.final_joint_error[2]) < 5e-2
     assert abs(res.final_joint_error[0]) < 1e-9  # q1 is not affected (eq. 19 is exact in q1)
@@ -48,7 +49,7 @@ def test_paper_model_final_error_is_reported(paper):
 
 def test_free_vibration_after_tf_matches_closed_form_amplitude(paper):
     """The residual amplitude is the envelope of the damped free response: check against the samples."""
-    plan = paper.with_changes(damping_model="paper").plan()
+    plan = flatarm.plan(paper.with_changes(damping_model="paper"))
     T = plan.arm.natural_period
     res = simulate(plan, t=np.linspace(plan.tf, plan.tf + T, 4001))
     zeta = plan.arm.damping_ratios[0]
@@ -67,7 +68,7 @@ def test_multi_passive_closed_form_matches_ode():
 
 
 def test_figures_of_merit_against_quadrature(paper):
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     res = simulate(plan, samples=200)
     merit = figures_of_merit(plan, res)
     t = np.linspace(0, plan.tf, 20001)
@@ -81,17 +82,17 @@ def test_figures_of_merit_against_quadrature(paper):
 
 def test_spring_range_warning(paper):
     with pytest.warns(SpringRangeWarning, match="linear range"):
-        simulate(paper.plan(), samples=100, linear_range=0.5)
+        simulate(flatarm.plan(paper), samples=100, linear_range=0.5)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        simulate(paper.plan(), samples=100, linear_range=3.0)
+        simulate(flatarm.plan(paper), samples=100, linear_range=3.0)
 
 
 def test_stiffness_trend_section3(paper):
     """Section 3: q3's range grows as k3 falls; q1 does not depend on k3."""
     peaks, q1 = [], []
     for k in TABLE3_K:
-        res = simulate(paper.with_changes(stiffness=k).plan(), samples=200)
+        res = simulate(flatarm.plan(paper.with_changes(stiffness=k)), samples=200)
         peaks.append(np.abs(res.q[:, 2]).max())
         q1.append(res.q[:, 0])
     assert all(a > b for a, b in zip(peaks, peaks[1:]))
@@ -108,7 +109,7 @@ def test_ode_path_takes_extra_torques(paper):
 
     from flatarm.dynamics.simulation import ClosedFormMotion
 
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     t = np.linspace(0, plan.tf + 0.5, 80)
     k3 = plan.arm.stiffness[0]
     extra = simulate_ode(plan, t, extra_torque=lambda time, q, dq: np.array([0.0, 0.0, -0.2 * k3 * q[2]]))
@@ -121,7 +122,7 @@ def test_ode_path_takes_extra_torques(paper):
 
 def test_passive_excursion_does_not_depend_on_output_samples(paper):
     """Issue 9: --samples 2 gave max |q3| = 3e-14 instead of 2.10; the merit is the continuous motion's."""
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     dense = simulate(plan, samples=200_001)
     reference = np.abs(dense.q[:, 2]).max()  # a dense independent sampling, ~3e-6 s apart
     for samples in (2, 7, 1000):
@@ -134,7 +135,7 @@ def test_output_samples_bounded_by_memory(paper):
     from flatarm.base.errors import FlatarmError
 
     with pytest.raises(FlatarmError, match=r"samples = 100000000 must be an integer in \[2, \d+\]"):
-        simulate(paper.plan(), samples=100_000_000)
+        simulate(flatarm.plan(paper), samples=100_000_000)
 
 
 def test_a_huge_move_ends_on_target_to_the_rounding_of_its_travel(paper):
@@ -182,7 +183,7 @@ def test_simulation_samples_are_the_plain_evaluation(paper, change):
     from flatarm.dynamics.simulation import ClosedFormMotion
     from flatarm.model.kinematics import joint_positions
 
-    plan = paper.with_changes(**change).plan()
+    plan = flatarm.plan(paper.with_changes(**change))
     result = simulate(plan, samples=201)
     q, dq, torque, scale = _reference_samples(ClosedFormMotion(plan), result.t)
     for ours, reference, unit in ((result.q, q, 1.0), (result.dq, dq, 1.0 / plan.half), (result.torque, torque, 1.0)):
@@ -195,13 +196,13 @@ def test_samples_past_the_motion_are_the_state_and_the_torques(paper):
     """sampled() past tf (the free vibration) is state() and the plan's torques (zero after tf)."""
     from flatarm.dynamics.simulation import ClosedFormMotion
 
-    motion = ClosedFormMotion(paper.plan())
+    motion = ClosedFormMotion(flatarm.plan(paper))
     t = np.linspace(0.0, 2.0 * paper.tf, 301)
     q, dq, torque = motion.sampled(t)
     state = motion.state(t)
     np.testing.assert_array_equal(q, state[0])
     np.testing.assert_array_equal(dq, state[1])
-    np.testing.assert_array_equal(torque, paper.plan().torque(t))
+    np.testing.assert_array_equal(torque, flatarm.plan(paper).torque(t))
     inside = t <= paper.tf
     q_in, dq_in, torque_in = motion.sampled(t[inside])
     np.testing.assert_array_equal(q_in, q[inside])

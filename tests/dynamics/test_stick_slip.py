@@ -15,6 +15,7 @@ from flatarm.dynamics.motions import OdeMotion, coulomb_friction
 from flatarm.dynamics.stick_slip import negligible_friction
 
 from .test_settling import stick_slip
+import flatarm
 
 FRICTION_NM = 2e-4  # the issue's prototype: a dead band of 2e-4 / 2.6e-3 = 0.077 rad
 #: The issue's goal: the last sample of the motion at the predicted rest angle (rad).
@@ -70,7 +71,7 @@ def test_duration_thirty_seconds_after_the_motion_rest_at_the_predicted_offset(p
 def test_against_an_independent_event_driven_integration(preset, friction_nm):
     from flatarm import load_preset
 
-    plan = load_preset(preset).plan()
+    plan = flatarm.plan(load_preset(preset))
     motion = OdeMotion(plan, joint_torques={"coulomb_friction": {"torque_nm": friction_nm}}, t_after=30.0)
     truth = stick_slip(plan, friction_nm, plan.tf + 30.0)  # the whole way by solve_ivp, events at stick and slip
     q, dq = motion.state([plan.tf + 30.0])
@@ -79,7 +80,7 @@ def test_against_an_independent_event_driven_integration(preset, friction_nm):
 
 def test_the_smoothed_friction_converges_to_the_exact_one(prototype):
     """The old model (tanh, eps = 1e-4 rad/s) where it works, t_after = 1 s, and at eps = 1e-2 and 1e-3."""
-    plan, t_after = prototype.plan(), 1.0
+    plan, t_after = flatarm.plan(prototype), 1.0
     t = np.linspace(0.0, plan.tf + t_after, 4001)
     exact = OdeMotion(plan, joint_torques=with_friction(), t_after=t_after)
     errors = []
@@ -97,7 +98,7 @@ def test_duration_tiny_friction_is_the_frictionless_motion(paper, prototype, two
     """A friction that never holds a joint: its velocity only touches zero (1e-14 N m stalled the two-passive arm
     there once; 1e-300 N m, below the integrator's resolution there, is integrated as none)."""
     for scenario in (paper, prototype, two_passive):
-        plan = scenario.plan()
+        plan = flatarm.plan(scenario)
         t = np.linspace(0.0, plan.tf + 30.0, 3001)
         motion = OdeMotion(plan, joint_torques={"coulomb_friction": {"torque_nm": friction_nm}}, t_after=30.0)
         assert np.abs(motion.q(t) - ClosedFormMotion(plan).q(t)).max() <= TINY_FRICTION_ATOL
@@ -116,7 +117,7 @@ def test_duration_a_large_friction_locks_the_joint_and_a_smaller_one_does_not(pr
     from flatarm import load_preset
 
     scenario = load_preset(preset)
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     t = np.linspace(0.0, plan.tf + 30.0, 60001)
     peak = np.abs(_holding_torque_when_locked(plan, t)).max()
     for friction_nm in (1.01 * peak, 1e3, 1e300):
@@ -159,7 +160,7 @@ def _energy_balance(plan, motion, t0, t1, samples=200_001):
 
 
 def test_two_passive_joints_stick_and_slip_each_on_its_own(two_passive):
-    plan = two_passive.plan()
+    plan = flatarm.plan(two_passive)
     motion = OdeMotion(plan, joint_torques=with_friction(), t_after=30.0)
     t = np.linspace(0.0, plan.tf + 30.0, 100_001)
     momentum_error, peak = _momentum_error(plan, motion, t)
@@ -182,7 +183,7 @@ def test_two_passive_joints_stick_and_slip_each_on_its_own(two_passive):
 
 @pytest.mark.parametrize("extra", [{"stiffening_spring": {"beta_per_rad2": 0.5}}, {"hard_stops": {"stops_rad": 1.0}}])
 def test_friction_with_a_smooth_joint_torque(prototype, extra):
-    plan, t_after = prototype.plan(), 1.0
+    plan, t_after = flatarm.plan(prototype), 1.0
     spec = {**with_friction(), **extra}
     long = OdeMotion(plan, joint_torques=spec, t_after=30.0)
     assert long.dq([plan.tf + 30.0])[0, 1] == 0.0  # at rest, as the hybrid integration has it
@@ -197,7 +198,7 @@ def test_friction_with_a_smooth_joint_torque(prototype, extra):
 
 
 def test_a_smoothing_asks_for_the_smoothed_model(prototype):
-    plan = prototype.plan()
+    plan = flatarm.plan(prototype)
     t = np.linspace(0.0, plan.tf, 501)
     asked = OdeMotion(plan, joint_torques=with_friction(smoothing_rad_s=1e-2))
     smooth = OdeMotion(plan, extra_torque=coulomb_friction(plan.arm, torque_nm=FRICTION_NM, smoothing_rad_s=1e-2))
@@ -214,4 +215,4 @@ def test_duration_too_many_switches_are_refused_with_the_way_out(two_passive, mo
 
     monkeypatch.setattr(stick_slip, "MAX_SWITCHES", 5)
     with pytest.raises(FlatarmError, match=r"more than 5 times by t = [\d.]+ s \(of 30.6 s\): a shorter t_after"):
-        OdeMotion(two_passive.plan(), joint_torques=with_friction(), t_after=30.0)
+        OdeMotion(flatarm.plan(two_passive), joint_torques=with_friction(), t_after=30.0)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from flatarm.cli import main
+import flatarm
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
@@ -211,12 +212,12 @@ def test_the_robustness_curve_is_the_integrated_v_and_follows_the_plan(explorer_
         data = e.sources["robustness"].data
         picks = [0, 15, 45, 60]  # -30 %, -15 %, +15 %, +30 %
         errors = np.asarray(data["error_pct"])[picks] / 100
-        rows = sensitivity(e.scenario(), {"p": e.scenario().plan()}, errors, drive="servo")["p"]
+        rows = sensitivity(e.scenario(), {"p": flatarm.plan(e.scenario())}, errors, drive="servo")["p"]
         assert np.asarray(data["v_pct"])[picks] == pytest.approx([r["residual_pct"] for r in rows], rel=1e-6)
     # the band shown is the band of the integrated arm's V (order 1: about -20 % to +19 %)
     low, high = (float(x.split("%")[0]) for x in e.numbers.object.split("**5 % band** ")[1].split(" to "))
     fine = np.linspace(-0.3, 0.3, 61)
-    integrated = band(sensitivity(e.scenario(), {"p": e.scenario().plan()}, fine, drive="servo")["p"])
+    integrated = band(sensitivity(e.scenario(), {"p": flatarm.plan(e.scenario())}, fine, drive="servo")["p"])
     assert (low, high) == pytest.approx((100 * integrated[0], 100 * integrated[1]), abs=0.05)
 
 
@@ -258,22 +259,22 @@ def test_torque_curves_are_what_the_motors_apply_gravity_included(vertical):
     curves = e.sources["curves"].data
     t = np.asarray(curves["t"])
     s = e.scenario()
-    expected = compensated_torque(s.plan(), s.arm.links, s.gravity_m_s2)(t)
+    expected = compensated_torque(flatarm.plan(s), s.arm.links, s.gravity_m_s2)(t)
     shown = np.column_stack([curves["tau1"], curves["tau2"]])
     assert np.abs(shown - expected).max() <= TORQUE_ATOL
     # gravity's share is what the plan's torques lack: the first motor holds the arm up, even at rest after tf
-    assert np.abs(shown[:, 0] - s.plan().torque(np.clip(t, 0, s.tf))[:, 0] * (t <= s.tf)).max() > 0.01
+    assert np.abs(shown[:, 0] - flatarm.plan(s).torque(np.clip(t, 0, s.tf))[:, 0] * (t <= s.tf)).max() > 0.01
     e.stiffness.value = 3.0e-3  # redrawn with the new spring
     s = e.scenario()
     t = np.asarray(e.sources["curves"].data["t"])
     assert np.asarray(e.sources["curves"].data["tau1"]) == pytest.approx(
-        compensated_torque(s.plan(), s.arm.links, s.gravity_m_s2)(t)[:, 0], abs=TORQUE_ATOL)
+        compensated_torque(flatarm.plan(s), s.arm.links, s.gravity_m_s2)(t)[:, 0], abs=TORQUE_ATOL)
 
 
 def test_torque_curves_of_the_horizontal_arm_are_the_plans(explorer_app):
     e = explorer_app
     curves = e.sources["curves"].data
-    t, plan = np.asarray(curves["t"]), e.scenario().plan()
+    t, plan = np.asarray(curves["t"]), flatarm.plan(e.scenario())
     shown = np.column_stack([curves["tau1"], curves["tau2"]])
     assert t[-1] == pytest.approx(plan.tf) and np.abs(shown - plan.torque(t)).max() <= TORQUE_ATOL
 

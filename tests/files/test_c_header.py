@@ -12,6 +12,7 @@ from flatarm.files.trajectory import Provenance
 from flatarm.dynamics.gravity import drive_torque, gravity_torque
 
 from .plan_scenarios import SCENARIOS, scenario_named
+import flatarm
 
 CC = shutil.which("cc")
 needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler 'cc' on PATH: the C export is compiled where one "
@@ -85,7 +86,7 @@ def _floor(coef: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_the_header_compiles_and_evaluates_as_python(name, request, tmp_path):
     scenario = scenario_named(name, request)
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     g = scenario.gravity_m_s2
     source = c_source(plan, provenance=PROVENANCE, gravity_m_s2=g, links=scenario.arm.links)
     t = _times(plan.tf)
@@ -115,13 +116,13 @@ def test_the_header_compiles_and_evaluates_as_python(name, request, tmp_path):
 
 @needs_cc
 def test_a_nan_time_gives_nan(paper, tmp_path):
-    _, out = _run(tmp_path, c_source(paper.plan(), provenance=PROVENANCE), np.array([np.nan]), False)
+    _, out = _run(tmp_path, c_source(flatarm.plan(paper), provenance=PROVENANCE), np.array([np.nan]), False)
     assert np.all(np.isnan(out))
 
 
 def test_gravity_moments_give_gravitys_joint_torques(vertical_paper):
     """``sum_{j >= i} moment_j cos(theta_j)`` is flatarm.dynamics.gravity's torque at any configuration."""
-    plan = vertical_paper.plan()
+    plan = flatarm.plan(vertical_paper)
     moments = gravity_moments(plan, vertical_paper.gravity_m_s2)
     q = np.random.default_rng(3).uniform(-3, 3, (20, plan.arm.n_links))
     link = moments * np.cos(np.cumsum(q, axis=1))
@@ -131,7 +132,7 @@ def test_gravity_moments_give_gravitys_joint_torques(vertical_paper):
 
 
 def test_the_header_names_its_provenance_and_escapes_comment_ends(paper, tmp_path):
-    text = write_c(tmp_path / "plan.h", paper.plan(), provenance=PROVENANCE).read_text()
+    text = write_c(tmp_path / "plan.h", flatarm.plan(paper), provenance=PROVENANCE).read_text()
     first = text.splitlines()[0]
     assert first.startswith("/* flatarm 9.9.9; scenario a scenario * / with a comment end; model an arm;")
     assert text.count("*/") == text.count("/*")  # the scenario's '*/' cannot close the comment early
@@ -140,10 +141,10 @@ def test_the_header_names_its_provenance_and_escapes_comment_ends(paper, tmp_pat
 
 def test_the_paper_damping_model_is_refused(paper, tmp_path):
     with pytest.raises(FlatarmError, match="damping_model = 'paper'"):
-        write_c(tmp_path / "plan.h", paper.with_changes(damping_model="paper").plan(), provenance=PROVENANCE)
+        write_c(tmp_path / "plan.h", flatarm.plan(paper.with_changes(damping_model="paper")), provenance=PROVENANCE)
     assert not (tmp_path / "plan.h").exists()
 
 
 def test_a_vertical_plane_needs_the_links_masses(paper, vertical_paper):
     with pytest.raises(FlatarmError, match="needs the masses of the arm's 3 links"):
-        c_source(paper.plan(), provenance=PROVENANCE, gravity_m_s2=9.81)
+        c_source(flatarm.plan(paper), provenance=PROVENANCE, gravity_m_s2=9.81)

@@ -10,6 +10,7 @@ from flatarm.files import cam_table as cam
 from flatarm.files.trajectory import Provenance
 
 from .plan_scenarios import SCENARIOS, scenario_named
+import flatarm
 
 PROVENANCE = Provenance("a scenario", "an arm", "9.9.9")
 #: Knot values and coefficients combine numbers of order one: relative rounding of a few sums.
@@ -52,7 +53,7 @@ def test_quintic_coefficients_reproduce_a_quintic():
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_segments_are_within_the_tolerance_and_continuous(name, request, tmp_path):
     scenario = scenario_named(name, request)
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     tolerance = 1e-7
     path = cam.write_poly5(tmp_path / "cam.csv", plan, provenance=PROVENANCE, tolerance=tolerance)
     knots, coef, comments = _read(path)
@@ -78,7 +79,7 @@ def test_segments_are_within_the_tolerance_and_continuous(name, request, tmp_pat
 
 
 def test_the_table_evaluates_its_derivatives_as_numpy(paper):
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     table = cam.cam_table(plan, 1e-6)
     t = np.linspace(-0.1, plan.tf + 0.1, 777)
     inside = np.clip(t, 0.0, plan.tf)
@@ -88,7 +89,7 @@ def test_the_table_evaluates_its_derivatives_as_numpy(paper):
 
 
 def test_the_header_names_the_vendor_formats_and_provenance(paper, tmp_path):
-    text = cam.write_poly5(tmp_path / "cam.csv", paper.plan(), provenance=PROVENANCE).read_text()
+    text = cam.write_poly5(tmp_path / "cam.csv", flatarm.plan(paper), provenance=PROVENANCE).read_text()
     assert text.startswith("# flatarm 9.9.9; scenario a scenario; model an arm; PLC cam table")
     assert "SMC_CAM_TYPE.XYVA" in text and "MOTIONFUNCTYPE_POLYNOM5_MM" in text
     assert "30 segments of 0.02 s from tolerance 1e-06 rad" in text  # 6.04e8 rad/s^6 on q2: h = 0.0206 s
@@ -97,15 +98,15 @@ def test_the_header_names_the_vendor_formats_and_provenance(paper, tmp_path):
 @pytest.mark.parametrize("tolerance", [0.0, -1e-6, 1e-13, 0.1, float("nan"), True])
 def test_bad_tolerances_are_refused(paper, tolerance):
     with pytest.raises(FlatarmError, match=r"tolerance = .* rad must be in \[1e-12, 0.01\] rad"):
-        cam.cam_table(paper.plan(), tolerance)
+        cam.cam_table(flatarm.plan(paper), tolerance)
 
 
 def test_too_many_segments_are_refused(paper, monkeypatch):
     monkeypatch.setattr(cam, "MAX_SEGMENTS", 20)
     with pytest.raises(FlatarmError, match="needs more than 20 segments"):
-        cam.cam_table(paper.plan(), 1e-6)
+        cam.cam_table(flatarm.plan(paper), 1e-6)
 
 
 def test_the_paper_damping_model_is_refused(paper, tmp_path):
     with pytest.raises(FlatarmError, match="damping_model = 'paper'"):
-        cam.write_poly5(tmp_path / "c.csv", paper.with_changes(damping_model="paper").plan(), provenance=PROVENANCE)
+        cam.write_poly5(tmp_path / "c.csv", flatarm.plan(paper.with_changes(damping_model="paper")), provenance=PROVENANCE)

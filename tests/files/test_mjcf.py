@@ -18,6 +18,7 @@ from flatarm.model.limits import Limits  # noqa: E402
 from flatarm.model.arm import Arm, Outline  # noqa: E402
 
 from ..conftest import balanced_table1_links  # noqa: E402
+from flatarm import plan
 
 #: MuJoCo's composite-rigid-body mass matrix against flatarm's constant one: sums of a few products of numbers
 #: of order one (relative to the largest entry), the issue's 1e-12.
@@ -159,8 +160,8 @@ def test_the_plan_timestep_follows_its_sixth_derivative():
     2^(1/4); without a plan the step is the shortest free period over 2000."""
     scenario = load_preset("paper")
     twice = replace(scenario, q_end=tuple(2 * np.asarray(scenario.q_end) - np.asarray(scenario.q_start)))
-    h = default_timestep(scenario.arm, scenario.plan())
-    assert h / default_timestep(scenario.arm, twice.plan()) == pytest.approx(2 ** 0.25, rel=1e-12)
+    h = default_timestep(scenario.arm, plan(scenario))
+    assert h / default_timestep(scenario.arm, plan(twice)) == pytest.approx(2 ** 0.25, rel=1e-12)
     assert h < default_timestep(scenario.arm) == pytest.approx(scenario.arm.natural_period / 2000, rel=1e-12)
 
 

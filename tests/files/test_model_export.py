@@ -5,6 +5,7 @@ import pytest
 from flatarm import load_preset
 from flatarm.base.errors import FlatarmError
 from flatarm.files.model_export import MODEL_FORMATS, WRITERS, write_model, write_scenario_model
+from flatarm import plan
 
 
 def test_formats_and_writers():
@@ -23,7 +24,7 @@ def test_a_scenario_file_gets_the_timestep_its_plan_needs(tmp_path):
     mujoco = pytest.importorskip("mujoco")
     scenario = load_preset("paper")
     model = mujoco.MjModel.from_xml_path(str(write_scenario_model(tmp_path / "arm.xml", "mjcf", scenario)))
-    assert model.opt.timestep == default_timestep(scenario.arm, scenario.plan())
+    assert model.opt.timestep == default_timestep(scenario.arm, plan(scenario))
     assert "scenario paper;" in (tmp_path / "arm.xml").read_text().splitlines()[0]
 
 

@@ -1,10 +1,10 @@
-"""Scenario TOML files: presets, validation, Cartesian targets."""
+"""Scenario TOML files: presets, validation, Cartesian targets; reading never plans; every key round-trips."""
 
 import math
 
 import pytest
 
-from flatarm import ConfigError, ReachError, load_preset, load_scenario
+from flatarm import ConfigError, FlatarmError, ReachError, load_preset, load_scenario, plan
 from flatarm.files.scenario_file import preset_path
 
 
@@ -88,7 +88,7 @@ def test_scenario_written_back_reads_equal(tmp_path, name):
     path = tmp_path / "s.toml"
     path.write_text(scenario_to_toml(s))
     back = load_scenario(path)
-    assert back == s and back.obstacles == s.obstacles and back.plan() == s.plan()
+    assert back == s and back.obstacles == s.obstacles and plan(back) == plan(s)
 
 
 def test_synthesize_any_one_motor_scenario(tmp_path):
@@ -158,3 +158,264 @@ def test_a_model_files_spring_is_overridden_by_the_scenarios(tmp_path):
                                              rest="[spring]\nstiffness_nm_per_rad = 0.004\ndamping_ratio = 0.05\n"))
     assert scenario.arm.stiffness == (0.004,) and scenario.damping_ratio == 0.05
     assert scenario.arm.damping_ratios[0] == pytest.approx(0.05, rel=1e-12)
+
+
+# ------------------------------------------------------------------------------------- reading never plans
+
+
+@pytest.mark.parametrize("robustness, message", [
+    ("{ order = 3 }", r"\[motion\]: robustness order 3 needs a longer motion than tf = 0.6 s"),
+    ("{ band = [-0.3, 0.3], torque_factor = 1e-3 }", r"\[motion\]: "),
+])
+def test_a_file_is_read_without_planning_and_its_motion_refused_when_planned(tmp_path, robustness, message):
+    """Issue 20: reading a band-robust scenario solved its linear program, and a motion that cannot be planned
+    could not even be read.  Now reading plans nothing; planning refuses it in the same one line, naming the file."""
+    import time
+
+    from flatarm.files.scenario_file import scenario_to_toml
+
+    path = tmp_path / "arm.toml"
+    path.write_text(scenario_to_toml(load_preset("paper")).replace("[motion]\n", f"[motion]\nrobustness = {robustness}\n"))
+    started = time.perf_counter()
+    scenario = load_scenario(path)
+    assert time.perf_counter() - started < READ_SECONDS  # the plans take 0.1-1 s; a read, milliseconds
+    assert scenario.source_file == str(path)
+    with pytest.raises(ConfigError, match=rf"^{path} {message}") as info:
+        plan(scenario)
+    assert "\n" not in str(info.value)
+    changed = scenario.with_changes(tf=0.61)  # no longer the file's motion: the error names the value alone
+    assert changed.source_file == "" and scenario.with_changes().source_file == str(path)
+    with pytest.raises(FlatarmError) as info:
+        plan(changed)
+    assert not isinstance(info.value, ConfigError) and str(path) not in str(info.value)
+
+
+#: Longest read of a scenario file (s): parsing and checking take milliseconds, any plan at least 0.1 s.
+READ_SECONDS = 0.05
+
+
+# ------------------------------------------------------------------------------------- every key round-trips
+
+
+def _leaves(model, seen=None) -> list[tuple[str, str]]:
+    """``(table class, key)`` of every key of ``model`` and the tables under it whose value is not a table."""
+    import typing
+
+    from pydantic import BaseModel
+
+    def tables(annotation):
+        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+            return [annotation]
+        return [m for arg in typing.get_args(annotation) for m in tables(arg)]
+
+    seen = set() if seen is None else seen
+    out = []
+    for key, info in model.model_fields.items():
+        nested = tables(info.annotation)
+        out += [] if nested else [(model.__name__, key)]
+        for table in nested:
+            if table not in seen:
+                seen.add(table)
+                out += _leaves(table, seen)
+    return out
+
+
+def _schema_leaves() -> list[tuple[str, str]]:
+    from flatarm.files.schema import ModelScenarioFile, ScenarioFile
+
+    return sorted(set(_leaves(ScenarioFile) + _leaves(ModelScenarioFile)))
+
+
+REMOVE = object()  # the key left out: its default
+PAPER_END = [3.141592653589793, 0.7853981633974483, 0.0]
+VIA = {"t_s": 0.3, "q_rad": [1.2, 0.4]}
+TIP_VIA = {"t_s": 0.3, "tip_m": [0.1, 0.15]}
+BAND = {"band": [-0.2, 0.25]}
+SQUARE = [[-0.08, -0.005], [0.08, -0.005], [0.08, 0.005], [-0.08, 0.005]]
+TRIANGLE = [[0.2, 0.2], [0.3, 0.2], [0.3, 0.3]]
+MOTORS = [{"stall_torque_nm": 0.5, "no_load_speed_rad_s": 30.0, "gear_ratio": 5.0}] * 2
+FOUR_LINKS = {"arm": {"inertias_kg_m2": [1e-2, 5e-3, 1e-3, 3.5e-5], "lengths_m": [0.13, 0.13, 0.1, 0.08],
+                      "back_lengths_m": None, "n_passive": None},
+              "motion": {"start_rad": [0.0, 0.0, 0.0, 0.0], "end_rad": [1.0, 0.5, 0.2, 0.0]}}
+START_TIP = {("motion", "start_rad"): REMOVE, ("motion", "start_tip_m"): [0.2, -0.1]}
+END_TIP = {("motion", "end_rad"): REMOVE, ("motion", "end_tip_m"): [-0.2, 0.1]}
+
+#: (table, key) -> (base file, other keys it needs, the key's path, a value, another value that must read otherwise).
+CASES = {
+    ("ScenarioFile", "name"): ("paper", {}, ("name",), "cell", REMOVE),
+    ("ScenarioFile", "description"): ("paper", {}, ("description",), "a cell", ""),
+    ("ModelScenarioFile", "name"): ("model", {}, ("name",), "robot", REMOVE),
+    ("ModelScenarioFile", "description"): ("model", {}, ("description",), "its arm", ""),
+    ("ArmTable", "inertias_kg_m2"): ("paper", {}, ("arm", "inertias_kg_m2"), [9.8e-3, 5.3e-4, 4e-5],
+                                     [9.8e-3, 5.3e-4, 3.5e-5]),
+    ("ArmTable", "lengths_m"): ("paper", {}, ("arm", "lengths_m"), [0.13, 0.13, 0.09], [0.13, 0.13, 0.08]),
+    ("ArmTable", "back_lengths_m"): ("paper", {}, ("arm", "back_lengths_m"), [0.0, 0.02, 0.08], REMOVE),
+    ("ArmTable", "n_passive"): ("paper", {}, ("arm", "n_passive"), 2, 1),
+    ("ArmTable", "enforce_mass_conditions"): ("links", {}, ("arm", "enforce_mass_conditions"), False, REMOVE),
+    ("ArmTable", "model_file"): ("model", {}, ("arm", "model_file"), "robot.urdf", "stiffer.urdf"),
+    ("ArmTable", "passive_joints"): ("sdf", {}, ("arm", "passive_joints"), ["j3"], REMOVE),
+    **{("LinkTable", key): ("links", {}, ("arm", "links", i, key), value, other) for key, i, value, other in [
+        ("mass_kg", 2, 9e-3, 8.7e-3), ("counterbalance_mass_kg", 1, 0.2, 0.18), ("inertia_cog_kg_m2", 2, 4e-5, 3.5e-5),
+        ("length_m", 2, 0.09, 0.08), ("cog_distance_m", 0, 0.07, 0.071), ("counterbalance_distance_m", 1, 0.02, 0.01)]},
+    ("OutlineTable", "link"): ("paper", {("arm", "outlines", 0, "width_m"): 0.01}, ("arm", "outlines", 0, "link"), 3, 2),
+    ("OutlineTable", "width_m"): ("paper", {("arm", "outlines", 0, "link"): 3}, ("arm", "outlines", 0, "width_m"),
+                                  0.012, 0.01),
+    ("OutlineTable", "polygon_m"): ("paper", {("arm", "outlines", 0, "link"): 3}, ("arm", "outlines", 0, "polygon_m"),
+                                    SQUARE, [[x, 2 * y] for x, y in SQUARE]),
+    ("OutlineTable", "dxf"): ("paper", {("arm", "outlines", 0, "link"): 3}, ("arm", "outlines", 0, "dxf"), "a.dxf",
+                              "layers.dxf"),
+    ("OutlineTable", "layer"): ("paper", {("arm", "outlines", 0, "link"): 3, ("arm", "outlines", 0, "dxf"): "layers.dxf"},
+                                ("arm", "outlines", 0, "layer"), "small", REMOVE),
+    ("OutlineTable", "chord_tolerance_m"): ("paper", {("arm", "outlines", 0, "link"): 3,
+                                                      ("arm", "outlines", 0, "dxf"): "circle.dxf"},
+                                            ("arm", "outlines", 0, "chord_tolerance_m"), 1e-3, REMOVE),
+    ("SpringTable", "stiffness_nm_per_rad"): ("paper", {}, ("spring", "stiffness_nm_per_rad"), 3e-3, 2.6e-3),
+    ("SpringTable", "damping_ratio"): ("paper", {}, ("spring", "damping_ratio"), 0.05, 0.03),
+    ("SpringTable", "damping_nm_s_per_rad"): ("paper", {("spring", "damping_ratio"): REMOVE},
+                                              ("spring", "damping_nm_s_per_rad"), [1e-5], [2e-5]),
+    **{(table, key): (base, {}, ("spring", key), value, REMOVE)
+       for table, base in (("SpringTable", "paper"), ("ModelSpringTable", "model"))
+       for key, value in (("linear_range_rad", 1.5), ("coulomb_friction_nm", 1e-4), ("stiffening_per_rad2", 0.5),
+                          ("stops_rad", 1.0))},
+    **{("ModelSpringTable", key): ("model", {}, ("spring", key), value, REMOVE)
+       for key, value in (("stiffness_nm_per_rad", 3e-3), ("damping_ratio", 0.05), ("damping_nm_s_per_rad", [1e-5]))},
+    **{("ViaTable", key): ("paper", {("motion", "via"): [via]}, ("motion", "via", 0, key), value, other)
+       for key, via, value, other in [
+           ("t_s", VIA, 0.3, 0.35), ("q_rad", VIA, [1.2, 0.4], [1.1, 0.4]), ("dq_rad_s", VIA, [0.1, 0.0], REMOVE),
+           ("tip_m", TIP_VIA, [0.1, 0.15], [0.12, 0.15]), ("elbow", TIP_VIA, "cw", REMOVE),
+           ("orientation_rad", TIP_VIA, 0.5, REMOVE), ("name", VIA, "gap", REMOVE)]},
+    **{("MotorTable", key): ("paper", {("limits", "motors"): MOTORS}, ("limits", "motors", 0, key), value, other)
+       for key, value, other in (("stall_torque_nm", 0.6, 0.5), ("no_load_speed_rad_s", 40.0, 30.0),
+                                 ("gear_ratio", 6.0, 5.0))},
+    **{("LimitsTable", key): ("paper", {}, ("limits", key), value, REMOVE)
+       for key, value in (("torque_nm", [1.0, 0.5]), ("speed_rad_s", [20.0]), ("passive_range_rad", [1.0]),
+                          ("clearance_m", 0.01))},
+    ("RobustnessTable", "order"): ("paper", {}, ("motion", "robustness", "order"), 1, 2),
+    ("RobustnessTable", "band"): ("paper", {}, ("motion", "robustness", "band"), [-0.2, 0.25], [-0.3, 0.3]),
+    **{("RobustnessTable", key): ("paper", {("motion", "robustness", "band"): BAND["band"]},
+                                  ("motion", "robustness", key), value, REMOVE)
+       for key, value in (("swing_factor", 1.2), ("torque_factor", 2.0), ("accel_cap_rad_s2", 50.0),
+                          ("reference", "step"))},
+    ("RobustnessTable", "drive"): ("paper", {("motion", "robustness", "order"): 1}, ("motion", "robustness", "drive"),
+                                   "torque", REMOVE),
+    ("MotionTable", "tf_s"): ("paper", {}, ("motion", "tf_s"), 0.7, 0.6),
+    ("MotionTable", "start_rad"): ("paper", {}, ("motion", "start_rad"), [0.0, -1.0, 0.0], [0.0, -1.1, 0.0]),
+    ("MotionTable", "end_rad"): ("paper", {}, ("motion", "end_rad"), [3.0, 0.7, 0.0], PAPER_END),
+    ("MotionTable", "start_tip_m"): ("paper", START_TIP, ("motion", "start_tip_m"), [0.2, -0.1], [0.2, -0.12]),
+    ("MotionTable", "end_tip_m"): ("paper", END_TIP, ("motion", "end_tip_m"), [-0.2, 0.1], [-0.2, 0.12]),
+    ("MotionTable", "start_elbow"): ("paper", START_TIP, ("motion", "start_elbow"), "cw", REMOVE),
+    ("MotionTable", "end_elbow"): ("paper", END_TIP, ("motion", "end_elbow"), "cw", REMOVE),
+    ("MotionTable", "start_orientation_rad"): ("four", START_TIP, ("motion", "start_orientation_rad"), 0.3, 0.5),
+    ("MotionTable", "end_orientation_rad"): ("four", {**END_TIP, ("motion", "end_tip_m"): [0.3, 0.1]},
+                                             ("motion", "end_orientation_rad"), 0.3, 0.5),
+    ("MotionTable", "smoothness"): ("paper", {}, ("motion", "smoothness"), [6, 2], [5, 2]),
+    ("MotionTable", "damping_model"): ("paper", {}, ("motion", "damping_model"), "paper", "exact"),
+    ("EnvironmentTable", "plane"): ("links", {}, ("environment", "plane"), "vertical", REMOVE),
+    ("EnvironmentTable", "gravity_m_s2"): ("links", {("environment", "plane"): "vertical"},
+                                           ("environment", "gravity_m_s2"), 9.0, REMOVE),
+    ("ObstacleTable", "polygon_m"): ("paper", {}, ("obstacles", 0, "polygon_m"), TRIANGLE,
+                                     [[x + 0.1, y] for x, y in TRIANGLE]),
+    ("ObstacleTable", "name"): ("paper", {("obstacles", 0, "polygon_m"): TRIANGLE}, ("obstacles", 0, "name"), "post",
+                                REMOVE),
+    ("ObstacleTable", "dxf"): ("paper", {}, ("obstacles", 0, "dxf"), "a.dxf", "layers.dxf"),
+    ("ObstacleTable", "layer"): ("paper", {("obstacles", 0, "dxf"): "layers.dxf"}, ("obstacles", 0, "layer"), "small",
+                                 REMOVE),
+    ("ObstacleTable", "chord_tolerance_m"): ("paper", {("obstacles", 0, "dxf"): "circle.dxf"},
+                                             ("obstacles", 0, "chord_tolerance_m"), 1e-3, REMOVE),
+}
+
+
+@pytest.fixture(scope="module")
+def files_dir(tmp_path_factory):
+    """Model files and DXF drawings the cases name: a URDF of the paper's arm and a stiffer one, an SDF, and three
+    drawings (a rectangle; a large and a small one on two layers; a circle)."""
+    import ezdxf
+
+    from flatarm.files import urdf
+    from flatarm.model.limits import Limits
+
+    from .test_sdf import hand_sdf
+
+    folder = tmp_path_factory.mktemp("scenario_keys")
+    arm = load_preset("paper").arm
+    for name, model in (("robot.urdf", arm), ("stiffer.urdf", arm.with_spring(4e-3))):
+        urdf.write_model(folder / name, model, limits=Limits())
+    (folder / "arm.sdf").write_text(hand_sdf())
+    for name, shapes in (("a.dxf", [("0", 80, 5)]), ("layers.dxf", [("large", 80, 8), ("small", 60, 4)])):
+        doc = ezdxf.new()
+        doc.header["$INSUNITS"] = 4  # mm
+        for layer, half, width in shapes:
+            doc.modelspace().add_lwpolyline([(-half, -width), (half, -width), (half, width), (-half, width)],
+                                            close=True, dxfattribs={"layer": layer})
+        doc.saveas(folder / name)
+    doc = ezdxf.new()
+    doc.header["$INSUNITS"] = 4
+    doc.modelspace().add_circle((40, 0), 30)
+    doc.saveas(folder / "circle.dxf")
+    return folder
+
+
+def _base(name: str) -> dict:
+    import copy
+    import tomllib
+
+    motion = {"tf_s": 0.6, "start_rad": [0.0, -1.0471975511965976, 0.0], "end_rad": PAPER_END}
+    if name in ("paper", "four"):
+        doc = tomllib.loads(preset_path("paper").read_text())
+        if name == "four":
+            for table, values in FOUR_LINKS.items():
+                doc[table] = {k: v for k, v in {**doc[table], **values}.items() if v is not None}
+        return doc
+    if name == "links":
+        return tomllib.loads(preset_path("paper-table1").read_text())
+    arm = {"model_file": "robot.urdf"} if name == "model" else {"model_file": "arm.sdf", "passive_joints": ["j3"]}
+    return copy.deepcopy({"arm": arm, "motion": motion if name == "model" else {**motion, "end_rad": [0.5, 0.2, 0.0]}})
+
+
+def _document(base: str, settings: dict, path: tuple, value) -> dict:
+    doc = _base(base)
+    for where, v in {**settings, path: value}.items():
+        node = doc
+        for step, following in zip(where[:-1], where[1:]):
+            if isinstance(node, list):
+                node.extend({} for _ in range(step + 1 - len(node)))
+            elif step not in node:
+                node[step] = [] if isinstance(following, int) else {}
+            node = node[step]
+        if v is REMOVE:
+            node.pop(where[-1], None)
+        else:
+            node[where[-1]] = v
+    return doc
+
+
+def _same(a, b) -> bool:
+    """Equal scenarios, the fields equality leaves out included (obstacles, the links' masses; not the model file's
+    joint names, which a written scenario does not keep)."""
+    return a == b and a.obstacles == b.obstacles and a.arm.links == b.arm.links
+
+
+def test_every_key_has_a_round_trip_case():
+    assert not set(CASES) - set(_schema_leaves()), "cases of keys the schema no longer has"
+
+
+@pytest.mark.parametrize("table, key", _schema_leaves())
+def test_every_key_survives_write_and_read(files_dir, table, key):
+    """Issue 20: every key of every scenario table, set to a value it does not default to, is read into the
+    record (another value reads otherwise) and written back: load -> to_dict / to_toml -> load is the same
+    scenario.  A key added to the schema without the record's support fails here (no case, no effect, or lost)."""
+    from flatarm.files.scenario_file import scenario_from_dict, scenario_to_dict, scenario_to_toml
+
+    assert (table, key) in CASES, f"{table}.{key}: add a round-trip case (a value, and another read otherwise)"
+    base, settings, path, value, other = CASES[table, key]
+    read = lambda doc: scenario_from_dict(doc, where="case.toml", base_dir=files_dir)  # noqa: E731
+    scenario = read(_document(base, settings, path, value))
+    try:
+        otherwise = read(_document(base, settings, path, other))
+    except ConfigError:  # without the value, the file is refused: it was read
+        otherwise = None
+    assert otherwise is None or not _same(scenario, otherwise), f"{table}.{key} = {value!r} changes nothing"
+    again = files_dir / f"{table}.{key}.toml"
+    again.write_text(scenario_to_toml(scenario))
+    assert _same(load_scenario(again), scenario)
+    assert _same(read(scenario_to_dict(scenario)), scenario)

@@ -16,6 +16,7 @@ from flatarm.files.trajectory import Provenance, joint_trajectory, sample_times
 from flatarm.dynamics.gravity import drive_torque, joint_space_model, velocity_torque
 
 from .plan_scenarios import SCENARIOS, four_link, scenario_named
+import flatarm
 
 #: Positions against ``simulate`` (rad): its closed form rounds to 1e-13 rad on these arms (its own error bound is
 #: of that order), the YAML's decimal floats are exact (``repr``).
@@ -100,7 +101,7 @@ def test_csv_rows_are_the_plan_and_the_torques_the_general_model_needs(name, req
     """Every row's torques balance the general Lagrangian chain (gravity included in a vertical plane) at the
     row's q, dq, ddq: the efforts are what the arm needs, checked on a model other than the flat one."""
     scenario = scenario_named(name, request)
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     path = trajectory.write_csv(tmp_path / "plan.csv", plan, provenance=PROVENANCE, rate=250.0, **_gravity(scenario))
     text = path.read_text()
     assert text.startswith("# flatarm 9.9.9; scenario a scenario; model an arm;")
@@ -130,7 +131,7 @@ def test_ros2_yaml_is_a_joint_trajectory_whose_positions_are_simulates(name, req
     from rosbags.typesys import Stores, get_typestore
 
     scenario = scenario_named(name, request)
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     path = trajectory.write_ros2_yaml(tmp_path / "plan.yaml", plan, provenance=PROVENANCE, **_gravity(scenario))
     docs = {name: read(path.read_text()) for name, read in _yaml_readers().items()}
     first, second = docs.values()
@@ -167,7 +168,7 @@ def test_yaml_floats_read_as_floats_in_yaml_1_1():
 
 
 def test_a_tf_off_the_nanosecond_grid_ends_with_the_plans_end(paper):
-    plan = paper.with_changes(tf=0.6000000004).plan()
+    plan = flatarm.plan(paper.with_changes(tf=0.6000000004))
     points = joint_trajectory(plan)["points"]
     assert points[-1]["time_from_start"] == {"sec": 0, "nanosec": 600000000}  # the nearest nanosecond
     np.testing.assert_allclose(points[-1]["positions"], plan.q(np.array([plan.tf]))[0, :2], rtol=0, atol=EVAL_ATOL)
@@ -182,7 +183,7 @@ def test_mcap_opens_with_rosbags_and_mcap_and_holds_the_yaml_message(name, reque
     from rosbags.typesys import Stores, get_typestore
 
     scenario = scenario_named(name, request)
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     path = trajectory.write_mcap(tmp_path / "plan.mcap", plan, provenance=PROVENANCE, **_gravity(scenario))
     messages = []
     with AnyReader([path]) as reader:  # no type store given: the types come from the file's ros2msg schema
@@ -220,7 +221,7 @@ WRITERS = ("write_csv", "write_ros2_yaml", "write_mcap")
 
 @pytest.mark.parametrize("writer", WRITERS)
 def test_the_paper_damping_model_is_refused_and_nothing_written(paper, tmp_path, writer):
-    plan = paper.with_changes(damping_model="paper").plan()
+    plan = flatarm.plan(paper.with_changes(damping_model="paper"))
     with pytest.raises(FlatarmError, match=r"damping_model = 'paper'.* rad from the plan's end at tf"):
         getattr(trajectory, writer)(tmp_path / "plan", plan, provenance=PROVENANCE)
     assert not list(tmp_path.iterdir())
@@ -231,12 +232,12 @@ def test_a_failed_write_leaves_the_old_file(paper, tmp_path, writer):
     old = tmp_path / "plan"
     old.write_text("old")
     with pytest.raises(FlatarmError):
-        getattr(trajectory, writer)(old, paper.plan(), provenance=PROVENANCE, rate=0.0)
+        getattr(trajectory, writer)(old, flatarm.plan(paper), provenance=PROVENANCE, rate=0.0)
     assert old.read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["plan"]
 
 
 def test_the_yaml_names_its_provenance_and_how_to_publish(paper, tmp_path):
-    text = trajectory.write_ros2_yaml(tmp_path / "p.yaml", paper.plan(), provenance=PROVENANCE).read_text()
+    text = trajectory.write_ros2_yaml(tmp_path / "p.yaml", flatarm.plan(paper), provenance=PROVENANCE).read_text()
     assert text.splitlines()[0].startswith("# flatarm 9.9.9; scenario a scenario; model an arm; "
                                            "trajectory_msgs/msg/JointTrajectory of the motor joints joint1, joint2")
     assert 'ros2 topic pub --once /joint_trajectory_controller/joint_trajectory' in text
@@ -247,7 +248,7 @@ def test_the_yaml_names_its_provenance_and_how_to_publish(paper, tmp_path):
 def test_many_points_give_the_hermite_bound_of_the_spline(paper, monkeypatch):
     from flatarm.files import cam_table
 
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     message = joint_trajectory(plan)
     measured, how = trajectory.interpolation_deviation(plan, message)
     monkeypatch.setattr(cam_table, "MAX_SEGMENTS", 10)
@@ -256,7 +257,7 @@ def test_many_points_give_the_hermite_bound_of_the_spline(paper, monkeypatch):
 
 
 def test_four_link_exports_its_two_motors(paper, tmp_path):
-    plan = four_link(paper).plan()
+    plan = flatarm.plan(four_link(paper))
     message = joint_trajectory(plan)
     assert message["joint_names"] == ["joint1", "joint2"] and len(message["points"][0]["effort"]) == 2
     assert Path(trajectory.write_csv(tmp_path / "f.csv", plan, provenance=PROVENANCE)).read_text().count("ddq") == 4

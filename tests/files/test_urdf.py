@@ -14,6 +14,7 @@ from flatarm.model.limits import Limits
 from flatarm.model.arm import Arm
 
 from ..conftest import balanced_table1_links
+import flatarm
 
 #: A round trip writes every number with repr and rebuilds the same products and sums: the inertias agree to a few
 #: roundings of numbers of order one (relative); lengths and outlines come back bit-exact.
@@ -221,7 +222,7 @@ start_rad = [0.0, 0.0, 0.0]
 end_rad = [1.0, -0.5, 0.0]
 """)
     plain = load_scenario(toml)
-    a, b = simulate(from_file.plan(), t_after=0.5), simulate(plain.plan(), t_after=0.5)
+    a, b = simulate(flatarm.plan(from_file), t_after=0.5), simulate(flatarm.plan(plain), t_after=0.5)
     np.testing.assert_allclose(a.q, b.q, rtol=0, atol=SIMULATION_ATOL)
     assert np.abs(a.q).max() > 0.5  # a real motion was compared
     assert from_file.limits.torque_nm == (2.0, 1.0)  # the file's efforts, the TOML giving none
@@ -333,7 +334,7 @@ def test_a_trajectory_for_the_robot_is_in_its_own_angles_and_names(tmp_path, cap
     assert message["joint_names"] == list(model.joint_names[:2])
     t = np.array([p["time_from_start"]["sec"] + p["time_from_start"]["nanosec"] * 1e-9 for p in message["points"]])
     t[-1] = scenario.tf
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     want = model.to_file_angles(plan.q(t))[:, :2]
     np.testing.assert_allclose([p["positions"] for p in message["points"]], want, rtol=0, atol=SIMULATION_ATOL)
     np.testing.assert_allclose([p["velocities"] for p in message["points"]], plan.q(t, 1)[:, :2] * [1, -1],

@@ -12,6 +12,7 @@ import pytest
 from flatarm.base.errors import FlatarmError, GeometryError
 from flatarm.geometry import converged_swept_area, swept_area
 from flatarm.geometry.convergence import RotationProbe
+from flatarm import plan
 
 
 def _chain(lengths, backs, theta):
@@ -293,7 +294,7 @@ def test_clipper_agrees_with_geos_on_the_first_level(paper, change):
     from flatarm.model.kinematics import link_outlines
 
     s = paper.with_changes(**change)
-    motion = ClosedFormMotion(s.plan())
+    motion = ClosedFormMotion(plan(s))
     outlines_at = lambda t: link_outlines(s.arm, motion.q(t))  # noqa: E731
     sampling = _NestedSampling(outlines_at, CurvatureProbe(motion.theta, outlines_at, 0.0, s.tf),
                                INITIAL_ANGLE_STEP, True)

@@ -10,6 +10,7 @@ from hypothesis import given, settings, strategies as st
 from flatarm.geometry import UnionCheckError, converged_swept_area, swept_area, swept_region
 from flatarm.geometry.swept import quad_pieces, sweep_pieces, _as_edges
 from flatarm.geometry.union import CLIPPER_SCALE, check_union
+from flatarm import plan
 
 #: Chord sampling under-estimates a rotation by dtheta^2/6 per step; these tests use fine steps.
 CLOSED_FORM_RTOL = 1e-6
@@ -117,7 +118,7 @@ def test_paper_trajectory_against_raster(paper):
     from flatarm.model.kinematics import link_segments
 
     scenario = paper.with_changes(stiffness=1.5e-3)
-    motion = ClosedFormMotion(scenario.plan())
+    motion = ClosedFormMotion(plan(scenario))
     conv = motion_swept_area(scenario.arm, motion)
     h = 1e-3
     t = np.linspace(0, scenario.tf, 3000)
@@ -200,7 +201,7 @@ def test_clipper_engine_agrees_with_geos_on_fine_samplings(paper, change):
     from flatarm.model.kinematics import link_outlines
 
     s = paper.with_changes(**change)
-    motion = ClosedFormMotion(s.plan())
+    motion = ClosedFormMotion(plan(s))
     t = RotationProbe(motion.theta, 0, s.tf).grid(0.06)
     outlines = link_outlines(s.arm, motion.q(t))
     clip = swept_area(links=outlines, engine="clipper")

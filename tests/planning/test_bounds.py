@@ -5,6 +5,7 @@ import pytest
 
 from flatarm.base.errors import FlatarmError
 from flatarm.planning.bounds import least_limit, least_worst_v
+import flatarm
 
 BAND = (-0.3, 0.3)
 
@@ -16,7 +17,7 @@ def _swing(plan):
 
 def test_the_moments_the_bound_rests_on_hold_for_the_plain_plan(paper):
     # integral q dt = 0 and integral t q dt = J delta / k for the passive joint of any rest-to-rest plan
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     x, w = np.polynomial.legendre.leggauss(200)
     t, w = 0.5 * paper.tf * (x + 1), 0.5 * paper.tf * w
     q = plan.q(t)[:, 2]
@@ -33,7 +34,7 @@ def test_no_real_plan_beats_the_bound_at_its_own_swing(paper, kind, drive):
     from flatarm.analysis.sensitivity import sensitivity
     from flatarm.planning.bounds import BAND_SAMPLES
 
-    plan = {"plain": paper.plan, "order 1": lambda: robust_plan(paper, 1, drive=drive),
+    plan = {"plain": lambda: flatarm.plan(paper), "order 1": lambda: robust_plan(paper, 1, drive=drive),
             "band": lambda: band_robust_plan(paper, RobustBand(*BAND), drive=drive)[0]}[kind]()
     bound = least_worst_v(paper, BAND, swing=_swing(plan), drive=drive)
     errors = np.linspace(*BAND, BAND_SAMPLES)  # the bound's own samples, through the drive's own model of the arm

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from numpy.polynomial import polynomial as P
 
+import flatarm
 from flatarm import Arm, FlatarmError, ReachError, inverse_kinematics, plan_motion
 from flatarm.planning.plans import rest_to_rest_polynomial
 
@@ -28,7 +29,7 @@ def test_rest_to_rest_polynomial(order):
 
 @pytest.mark.parametrize("model", ["exact", "paper"])
 def test_boundary_conditions_eq21_22(paper, model):
-    plan = paper.with_changes(damping_model=model).plan()
+    plan = flatarm.plan(paper.with_changes(damping_model=model))
     t = np.array([0.0, plan.tf])
     y = plan.flat_outputs(t)
     # y1 = q1 + q2 + q3 and y2 = q1 at both ends
@@ -43,7 +44,7 @@ def test_boundary_conditions_eq21_22(paper, model):
 
 def test_exact_torques_equal_inverse_dynamics(paper):
     for k in (1.5e-3, 2.6e-3, 5e-3):
-        plan = paper.with_changes(stiffness=k).plan()
+        plan = flatarm.plan(paper.with_changes(stiffness=k))
         t = np.linspace(0, plan.tf, 301)
         residual = plan.inverse_dynamics_residual(t)
         scale = np.abs(plan.torque(t)).max()
@@ -52,7 +53,7 @@ def test_exact_torques_equal_inverse_dynamics(paper):
 
 def test_paper_torques_are_eq17_eq19(paper):
     """Eq. (17) and (19) written out independently from the degree-11 and degree-5 flat outputs."""
-    plan = paper.with_changes(damping_model="paper").plan()
+    plan = flatarm.plan(paper.with_changes(damping_model="paper"))
     arm, tf = plan.arm, plan.tf
     I1, I2, I3 = arm.inertias
     k, c = arm.stiffness[0], arm.damping[0]
@@ -75,7 +76,7 @@ def test_paper_model_leaves_a_passive_mismatch(paper):
     I3* y1^(2) + c q3' + k q3 = (c^2 I3* / k^2) y1^(4): the term the first-order
     expansion of 1/(k + c s) drops.
     """
-    plan = paper.with_changes(damping_model="paper").plan()
+    plan = flatarm.plan(paper.with_changes(damping_model="paper"))
     t = np.linspace(0, plan.tf, 601)
     res = plan.inverse_dynamics_residual(t)
     k, c, I3 = plan.arm.stiffness[0], plan.arm.damping[0], plan.arm.inertias[2]
@@ -99,7 +100,7 @@ def test_multi_passive_exact_plan_is_exact():
 
 
 def test_plan_outside_motion_is_at_rest(paper):
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     q = plan.q([-1.0, plan.tf + 1.0])
     assert q[0] == pytest.approx(Q_START) and q[1] == pytest.approx(Q_END)
     assert np.all(plan.torque([-1.0, 10.0]) == 0)
@@ -149,8 +150,8 @@ def test_inverse_kinematics_three_motors():
 
 def test_plans_compare_by_value(paper):
     """Issue 10: frozen dataclasses holding arrays made Plan == Plan raise."""
-    assert paper.plan() == paper.plan()
-    assert paper.plan() != paper.with_changes(tf=0.7).plan()
+    assert flatarm.plan(paper) == flatarm.plan(paper)
+    assert flatarm.plan(paper) != flatarm.plan(paper.with_changes(tf=0.7))
 
 
 # ---------------------------------------------------------------------------
@@ -166,7 +167,7 @@ def test_rest_to_rest_through_the_planner_is_unchanged(paper):
     expected = (theta1 - theta0) * rest_to_rest_step(5)
     expected[0] += theta0
     np.testing.assert_array_equal(plan.z_coef, expected)
-    assert plan == paper.plan()
+    assert plan == flatarm.plan(paper)
 
 
 @pytest.mark.parametrize("model", ["exact", "paper"])
@@ -238,7 +239,7 @@ def test_smoothness_must_be_integers_in_their_range(paper, smoothness, name):
     low = 1 if name.startswith("smoothness[1]") else 3  # the exact model of one passive joint needs z''' at rest
     assert str(info.value).startswith(f"{name} must be an integer in [{low}, 12]")
     with pytest.raises(FlatarmError, match=r"must be an integer in \["):
-        replace(paper, smoothness=smoothness).plan()
+        flatarm.plan(replace(paper, smoothness=smoothness))
 
 
 def test_the_highest_smoothness_still_ends_at_the_target(paper):
@@ -257,8 +258,9 @@ def test_a_file_smoothness_out_of_range_names_the_file(tmp_path):
 
     path = tmp_path / "arm.toml"
     path.write_text(preset_path("paper").read_text().replace("smoothness = [5, 2]", "smoothness = [13, 2]"))
+    scenario = load_scenario(path)  # reading never plans: the smoothness is checked when the motion is planned
     with pytest.raises(ConfigError, match=rf"^{path} \[motion\]: smoothness\[0\] = 13 must be an integer in \[3, 12\]"):
-        load_scenario(path)
+        flatarm.plan(scenario)
 
 
 #: Rows of a degree-70 term are values of size 1 (and their derivatives of size degree^2k / half^k): evaluated as
@@ -362,11 +364,11 @@ def test_plan_and_simulation_call_no_numpy_polynomial_helper(paper, monkeypatch)
     from flatarm.planning import planner as flatness, plans as planning
 
     scenarios = (paper, paper.with_changes(stiffness=4e-3, damping_model="paper"))
-    before = [flatarm.simulate(s.plan(), samples=1000) for s in scenarios]  # and the steps of their orders made
+    before = [flatarm.simulate(flatarm.plan(s), samples=1000) for s in scenarios]  # and the steps of their orders made
     for module in (planning, flatness):
         for name in ("polyadd", "polysub", "polymul", "polymulx", "polypow", "polyder", "polyint", "polyval"):
             monkeypatch.setattr(module.P, name, lambda *a, **k: pytest.fail("numpy.polynomial called"))
     for s, expected in zip(scenarios, before):
-        result = flatarm.simulate(s.with_changes(tf=s.tf).plan(), samples=1000)
+        result = flatarm.simulate(flatarm.plan(s.with_changes(tf=s.tf)), samples=1000)
         np.testing.assert_array_equal(result.q, expected.q)
         np.testing.assert_array_equal(result.torque, expected.torque)

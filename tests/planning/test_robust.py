@@ -11,6 +11,7 @@ from flatarm.base.errors import FlatarmError
 from flatarm.planning.robust import RobustBand, band_robust_plan, robust_plan
 from flatarm.dynamics.servo import ServoMotion
 from flatarm.planning.shapers import impulses, residual_vibration, shaped_profile, shaper_band
+import flatarm
 
 
 @pytest.mark.parametrize("name, width", [("zv", 0.064), ("zvd", 0.287), ("ei", 0.400)])
@@ -43,7 +44,7 @@ def independent_servo_residual(plan, arm):
 
 @pytest.mark.parametrize("error", [-0.1, 0.03])
 def test_servo_and_torque_residuals_against_independent_integrations(paper, error):
-    plan, arm = paper.plan(), perturbed(paper.arm, error)
+    plan, arm = flatarm.plan(paper), perturbed(paper.arm, error)
     assert ServoMotion(plan, arm=arm).residual_amplitude == pytest.approx(independent_servo_residual(plan, arm),
                                                                         rel=1e-6)
     from flatarm.dynamics.motions import OdeMotion
@@ -54,7 +55,7 @@ def test_servo_and_torque_residuals_against_independent_integrations(paper, erro
 
 
 def test_servo_follows_the_plan_on_the_nominal_arm(paper):
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     motion = ServoMotion(plan)
     t = np.linspace(0, plan.tf, 21)
     assert np.abs(motion.q(t) - plan.q(t)).max() < 1e-9 and motion.residual_amplitude < 1e-9
@@ -68,7 +69,7 @@ def test_robust_plans_end_at_rest_and_flatten_the_residual(paper, order):
     # the nominal torque-driven arm ends at rest, to 1e-9 of the passive swing (order 2 swings ~100 rad at tf = 0.6 s)
     assert np.abs(ClosedFormMotion(plan).q([paper.tf])[0] - paper.q_end).max() < 1e-9 * max(1.0, swing)
     assert ServoMotion(plan).residual_amplitude < 1e-9
-    plain = paper.plan()
+    plain = flatarm.plan(paper)
     small, double = (ServoMotion(plan, arm=perturbed(paper.arm, e)).residual_amplitude for e in (0.01, 0.02))
     plain_small = ServoMotion(plain, arm=perturbed(paper.arm, 0.01)).residual_amplitude
     assert small < 0.1 * plain_small  # insensitive: far below the plain plan's residual
@@ -151,7 +152,7 @@ def test_robustness_and_friction_from_the_scenario_file(paper, tmp_path):
     assert ev.motion.method == "ode"  # the friction in the file makes the ODE carry it
     offset = ev.summary()["final_passive_offset_rad"][0]
     dead_band = 2e-4 / s.arm.stiffness[0]
-    independent = OdeMotion(replace(s, robust_order=0).plan(),
+    independent = OdeMotion(flatarm.plan(replace(s, robust_order=0)),
                             extra_torque=joint_torque(s.arm, s.torque_spec), t_after=1.0, rtol=1e-11, atol=1e-13)
     assert abs(offset) <= 1.05 * dead_band
     assert offset == pytest.approx(independent.q([s.tf + 1.0])[0, 2], abs=0.05 * dead_band)
@@ -164,7 +165,7 @@ def test_monte_carlo_over_uncertain_arms(paper, tmp_path, capsys):
     from flatarm.analysis.sensitivity import monte_carlo
     from flatarm.files.schema import UncertaintyTable
 
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     exact = monte_carlo(paper, plan, UncertaintyTable(), 3, area=False)
     assert exact["residual_p95_rad"] < 1e-9  # no uncertainty: the nominal arm every time
     peak = np.abs(plan.torque(np.linspace(0.0, paper.tf, 20001))).max(axis=0)
@@ -218,7 +219,7 @@ def continuous_peak(rows) -> float:
 ])
 def test_band_plans_hold_their_caps_on_the_continuous_motion(paper, band, drive):
     plan, _ = band_robust_plan(paper, band, drive=drive)
-    plain = paper.plan()
+    plain = flatarm.plan(paper)
     # the caps are factors of the plain plan's continuous peaks, and hold at the band plan's continuous peaks
     torque_cap = band.torque_factor * continuous_peak(plain.torque_poly())
     swing_cap = band.swing_factor * continuous_peak(plain.q_poly()[2:])
@@ -232,7 +233,7 @@ def test_band_robust_plan_meets_its_caps_and_its_worst_v_on_an_independent_integ
     from flatarm.analysis.sensitivity import band, sensitivity
 
     plan, worst = band_robust_plan(paper, RobustBand(-0.08, 0.08))
-    plain = paper.plan()
+    plain = flatarm.plan(paper)
     assert np.abs(plan.q([paper.tf])[0] - paper.q_end).max() < 1e-9  # still exactly at rest on the nominal arm
     # the caps hold between the linear program's samples too
     assert continuous_peak(plan.q_poly()[2:]) <= continuous_peak(plain.q_poly()[2:]) * (1 + CAP_RTOL)
@@ -273,7 +274,7 @@ def test_band_robust_plan_from_the_scenario_file_and_the_command_line(paper, tmp
     s = load_scenario(path)
     assert s.robust_band == band and s.robust_order == 0
     expected, _ = band_robust_plan(paper, band)
-    assert np.array_equal(s.plan().theta_coef, expected.theta_coef)
+    assert np.array_equal(flatarm.plan(s).theta_coef, expected.theta_coef)
     again = tmp_path / "again.toml"
     again.write_text(scenario_to_toml(s))
     assert load_scenario(again) == s
@@ -326,7 +327,7 @@ def test_torque_drive_robust_plans_flatten_the_torque_driven_residual(paper, ord
     assert np.abs(ClosedFormMotion(plan).q([paper.tf])[0] - paper.q_end).max() < 1e-9 * max(1.0, swing)
     # the closed form of the whole perturbed arm (motors free) is independent of the reduced oscillator behind the plan
     small, double = (ClosedFormMotion(plan, arm=perturbed(paper.arm, e)).residual_amplitude for e in (0.01, 0.02))
-    plain_small = ClosedFormMotion(paper.plan(), arm=perturbed(paper.arm, 0.01)).residual_amplitude
+    plain_small = ClosedFormMotion(flatarm.plan(paper), arm=perturbed(paper.arm, 0.01)).residual_amplitude
     servo_small = ClosedFormMotion(robust_plan(paper, order), arm=perturbed(paper.arm, 0.01)).residual_amplitude
     assert small < 0.1 * plain_small and small < 0.5 * servo_small  # the drive's own plan is the flatter one
     assert double / small == pytest.approx(2 ** (order + 1), rel=0.15)
@@ -358,7 +359,7 @@ def test_torque_drive_band_plan_and_its_scenario_key(paper, tmp_path, capsys):
     path = tmp_path / "t.toml"
     path.write_text(scenario_to_toml(paper).replace("[motion]\n", "[motion]\nrobustness = { order = 1, drive = 'torque' }\n", 1))
     s = load_scenario(path)
-    assert s.robust_drive == "torque" and np.array_equal(s.plan().theta_coef,
+    assert s.robust_drive == "torque" and np.array_equal(flatarm.plan(s).theta_coef,
                                                          robust_plan(paper, 1, drive="torque").theta_coef)
     again = tmp_path / "again.toml"
     again.write_text(scenario_to_toml(s))
@@ -377,7 +378,7 @@ def test_damping_and_inertia_errors_on_the_command_line(paper, capsys):
     assert main(["robustness", "--stiffness-error=-0.1:0.1:3", "--damping-error=-0.5:0.5:3",
                  "--inertia-error=-0.1:0.1:3", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     assert out["damping"]["damping_error"] == [-0.5, 0.0, 0.5]
     for parameter in ("damping", "inertia"):
         rows = out[parameter]
@@ -394,7 +395,7 @@ def test_finite_servo_gains_bracket_the_torque_drive_and_the_ideal_servo(paper):
     from flatarm.analysis.sensitivity import perturbed_arm, residual, rigid_motor
     from flatarm.dynamics.servo import PDServoMotion
 
-    plan, arm = paper.plan(), perturbed_arm(paper.arm, stiffness_error=0.05)
+    plan, arm = flatarm.plan(paper), perturbed_arm(paper.arm, stiffness_error=0.05)
     t = np.linspace(0.0, paper.tf, 31)
     nominal = PDServoMotion(plan, kp=1.0, kd=0.05)  # the feed-forward is exact on the nominal arm: no tracking error
     assert np.abs(nominal.q(t) - plan.q(t)).max() < 1e-8 and nominal.residual_amplitude < 1e-8
@@ -476,7 +477,7 @@ def test_the_servo_drives_torques_are_the_real_arms_inverse_dynamics(paper):
     from flatarm.dynamics.motions import OdeMotion
     from flatarm.analysis.sensitivity import perturbed_arm
 
-    plan, arm = paper.plan(), perturbed_arm(paper.arm, stiffness_error=0.1)
+    plan, arm = flatarm.plan(paper), perturbed_arm(paper.arm, stiffness_error=0.1)
     servo = ServoMotion(plan, arm=arm)
     t = np.linspace(0.0, paper.tf, 401)
     assert np.abs(ServoMotion(plan).motor_torque(t) - plan.torque(t)).max() < 1e-9  # the nominal arm: the plan's
@@ -496,7 +497,7 @@ def test_the_closed_form_v_curve_is_the_integrated_one(paper, drive, reference):
     from flatarm.analysis.sensitivity import sensitivity
 
     errors = np.array([-0.3, -0.05, 0.0, 0.1, 0.4])
-    for plan in (paper.plan(), robust_plan(paper, 1, drive=drive)):
+    for plan in (flatarm.plan(paper), robust_plan(paper, 1, drive=drive)):
         ode = [r["residual_pct"] for r in sensitivity(paper, {"p": plan}, errors, drive=drive,
                                                       reference=reference)["p"]]
         assert residual_curve(plan, errors, drive=drive, reference=reference) == pytest.approx(ode, rel=1e-6,

@@ -12,6 +12,7 @@ from flatarm.planning.planner import ConditionError
 from flatarm.model.kinematics import tip_and_back_end
 from flatarm.files.scenario_file import scenario_to_toml
 from flatarm.planning.via import Via
+import flatarm
 
 VIA_ATOL = 1e-9
 
@@ -38,7 +39,7 @@ def test_via_velocities(paper):
 def test_tip_via_point_to_1e_9_m(paper):
     tip = (0.05, 0.28)
     s = replace(paper, via=(Via(0.35, tip=tip),))
-    motion = ClosedFormMotion(s.plan())
+    motion = ClosedFormMotion(flatarm.plan(s))
     got = tip_and_back_end(s.arm, motion.q([0.35]))[0][0]
     assert np.hypot(*(got - tip)) < VIA_ATOL
     summary = evaluate(s, area=False).summary()
@@ -109,7 +110,7 @@ def test_bad_via_and_limits_tables(paper, tmp_path, table, message):
     path.write_text(text + "\n" + table if table.startswith("[limits]") else text.replace("[motion]\n", "[motion]\n", 1)
                     + "\n" + table)
     with pytest.raises(ConfigError, match=message):
-        load_scenario(path)
+        flatarm.plan(load_scenario(path))  # the via time when planned, naming the file; the rest when read
 
 
 def test_margins_against_dense_sampling(paper):

@@ -43,6 +43,7 @@ import numpy as np
 from .design_scaling import (MAX_PASSIVE_SWING_RAD, Candidate, MotorLines, MotorTorques, at_ratio, score,
                              shortest_tf)
 from ..base.errors import FlatarmError
+from .. import planning
 
 #: Objectives a design minimises.
 OBJECTIVES = ("torque_cost", "peak_torque", "tf", "swept_area", "energy")
@@ -112,7 +113,7 @@ def _screen(search, ratio: float, tf_ref: float, limits, base, via: tuple = ()):
     with its sampled peaks (``evaluated=False``); else None.  Returns (plan, screened Candidate or None, drives:
     :func:`_drives`)."""
     scenario = with_vias(at_ratio(search, ratio, tf_ref), tf_ref, via)
-    plan = scenario.plan()
+    plan = planning.plan(scenario)
     drives = _drives(plan, limits, base)
     motors = drives["motors"]
     t = np.linspace(0.0, tf_ref, SCREEN_SAMPLES)
@@ -236,7 +237,7 @@ def dense_clearance(scenario, obstacles, samples: int = 4001) -> float:
     from ..dynamics.simulation import ClosedFormMotion
     from ..model.kinematics import link_outlines
 
-    motion = ClosedFormMotion(scenario.plan())
+    motion = ClosedFormMotion(planning.plan(scenario))
     outlines = link_outlines(scenario.arm, motion.q(np.linspace(0.0, scenario.tf, samples)))
     geoms = [shapely.linestrings(o) if o.shape[1] == 2 else shapely.polygons(o) for o in outlines]
     return float(min(np.min(shapely.distance(g, ob.geometry)) for g in geoms for ob in obstacles))
@@ -253,7 +254,7 @@ def _via_search(search, start: Candidate, via_count: int, tf_ref, score_of, cand
     from scipy.optimize import minimize
 
     n_a = search.arm.n_motors
-    plan = at_ratio(search, start.ratio, tf_ref).plan()
+    plan = planning.plan(at_ratio(search, start.ratio, tf_ref))
     x0 = [math.log(start.ratio)]
     for k in range(via_count):
         u = (k + 1) / (via_count + 1)

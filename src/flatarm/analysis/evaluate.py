@@ -20,6 +20,7 @@ from ..model.kinematics import fused_chain, link_outlines
 from ..model.parameters import QUANTITIES, with_legacy_keys
 from ..planning.plans import Plan
 from ..files.scenario_file import Scenario
+from .. import planning
 
 
 #: End configurations closer than this are one configuration (a closed trajectory), whose equivalent arm does not
@@ -356,7 +357,7 @@ def evaluate(
     """
     from ..dynamics.motions import make_motion
 
-    plan = scenario.plan() if plan is None else plan
+    plan = planning.plan(scenario) if plan is None else plan
     model = motion
     if scenario.joint_torques:  # friction or a stiffening spring in the scenario: the ODE carries them
         joint_torques = {**scenario.torque_spec, **(joint_torques or {})}
@@ -408,7 +409,7 @@ def area_summary(scenario: Scenario, trajectory=None, *, refine: bool = False, r
             out.update(swept_area_m2=conv.area, swept_area_rel_error=conv.rel_error)
         q_start, q_end = q[0], q[-1]
     else:
-        plan = scenario.plan()
+        plan = planning.plan(scenario)
         conv = motion_swept_area(arm, ClosedFormMotion(plan), rtol=rtol)
         out = {"swept_area_m2": conv.area, "swept_area_rel_error": conv.rel_error, "samples": conv.samples}
         q_start, q_end = plan.q_start, plan.q_end

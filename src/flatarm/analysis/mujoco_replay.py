@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..base.errors import FlatarmError, check_nonnegative
+from .. import planning
 
 #: Time replayed past tf unless given: this many natural periods (the residual's settling, as ``animate``)...
 SETTLE_PERIODS = 3.0
@@ -266,7 +267,7 @@ def replay(scenario, *, t_after: float | None = None, samples: int = DEFAULT_SAM
 
     mujoco, rollout = _import_mujoco()
     friction = _checked_scenario(scenario, drive)
-    arm, plan = scenario.arm, scenario.plan()
+    arm, plan = scenario.arm, planning.plan(scenario)
     t_after, steps, at, h = _grid(scenario, plan, t_after, samples, timestep)
     text = mjcf_text(arm, limits=scenario.limits, gravity_m_s2=scenario.gravity_m_s2,
                      joint_torques=scenario.joint_torques, timestep=h, provenance=scenario.name)
@@ -285,7 +286,7 @@ def replay(scenario, *, t_after: float | None = None, samples: int = DEFAULT_SAM
     nq = model.nq
     t, q_mujoco, dq_mujoco = states[:, 0], states[:, 1:1 + nq], states[:, 1 + nq:1 + nq + model.nv]
     start = time.perf_counter()  # flatarm's time: the plan anew, its motion, evaluated at MuJoCo's times
-    reference = _reference(scenario.plan(), scenario, friction, t_after)
+    reference = _reference(planning.plan(scenario), scenario, friction, t_after)
     q_flatarm, dq_flatarm = reference.state(t)
     flatarm_s = time.perf_counter() - start
     options = {"gravity": model.opt.gravity.tolist(), "torque_at": "every RK4 stage (control callback)"}

@@ -11,9 +11,9 @@ stiffness errors around 0 where ``V <= 5 %``.
 
 Examples
 --------
->>> from flatarm import load_preset
+>>> from flatarm import load_preset, plan
 >>> s = load_preset("paper")
->>> rows = sensitivity(s, {"plain": s.plan()}, [-0.02, 0.0, 0.02], drive="servo")
+>>> rows = sensitivity(s, {"plain": plan(s)}, [-0.02, 0.0, 0.02], drive="servo")
 >>> [round(r["residual_pct"], 1) for r in rows["plain"]]
 [2.5, 0.0, 2.6]
 """
@@ -27,8 +27,7 @@ import numpy as np
 from scipy import integrate
 
 from ..base.errors import FlatarmError
-
-DRIVES = ("torque", "servo")
+from ..model.scenario import DRIVES, REFERENCES
 
 
 def perturbed_arm(arm, *, stiffness_error: float = 0.0, damping_error: float = 0.0, inertia_error: float = 0.0):
@@ -182,7 +181,7 @@ def sensitivity(scenario, commands: dict, errors, *, drive: str = "servo", param
     dict
         name -> list of ``{"<parameter>_error", "residual_amplitude_rad", "residual_pct"}``.
     """
-    from ..planning.robust import REFERENCES, reference_residuals
+    from ..planning.robust import reference_residuals
 
     if parameter not in PARAMETERS:
         raise FlatarmError(f"parameter = {parameter!r} must be one of {PARAMETERS}")

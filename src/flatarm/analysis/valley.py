@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from ..planning import plan
 
 #: Most points of a map: 100 x 100 (the paper's is 60 x 60).  At the measured 0.07 s a point (the paper's arm, areas
 #: to rtol 1e-4, one core) that is about 12 minutes; a larger grid is a study (``flatarm study run``, resumable, on
@@ -143,7 +144,7 @@ def area_over_time_ratio(scenario, ratios, *, rtol: float = 1e-3) -> np.ndarray:
     for r in np.asarray(ratios, dtype=float):
         try:
             s = base.with_changes(tf=float(r) * period)
-            out.append(motion_swept_area(s.arm, make_motion(s.plan(), "closed-form"), rtol=rtol).area)
+            out.append(motion_swept_area(s.arm, make_motion(plan(s), "closed-form"), rtol=rtol).area)
         except FlatarmError:
             out.append(np.nan)
     return np.array(out)

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..base.errors import MeasurementError
 from .pose import rigid_fit
+from ..planning import plan
 
 if TYPE_CHECKING:  # the readers call the checks: no import of them at run time
     from .readers import MarkerTrack
@@ -102,7 +103,7 @@ def _move_duration(t: np.ndarray, angle: np.ndarray) -> float:
 def check_time_scale(path: Path, t: np.ndarray, motor: np.ndarray, scenario) -> None:
     """Refuse an encoder record whose move lasts far longer or shorter than the plan's (a wrong time unit)."""
     plan_t = np.linspace(0.0, scenario.tf, 2001)
-    planned = _move_duration(plan_t, scenario.plan().q(plan_t)[:, 0])
+    planned = _move_duration(plan_t, plan(scenario).q(plan_t)[:, 0])
     measured = _move_duration(t, motor)
     if planned > 0 and measured > 0 and not 1 / TIME_SCALE_LIMIT <= measured / planned <= TIME_SCALE_LIMIT:
         raise MeasurementError(f"{path}: the motor's move takes {measured:.4g} s, the plan's {planned:.4g} s "

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from ..planning import plan
 
 #: Shifts tried per camera frame period (the best is then refined by a parabola).
 SHIFTS_PER_FRAME = 4
@@ -14,7 +15,7 @@ def model_motion(scenario):
     """The closed-form motion of a scenario's plan (what the bench was driven with)."""
     from ..dynamics.simulation import ClosedFormMotion
 
-    return ClosedFormMotion(scenario.plan())
+    return ClosedFormMotion(plan(scenario))
 
 
 def estimate_camera_offset(run, *, search: float | None = None) -> float:

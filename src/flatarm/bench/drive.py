@@ -75,8 +75,8 @@ def drive_profile(plan, rate: float, *, torque_constant: float | None = None, ge
 
     Examples
     --------
-    >>> from flatarm import load_preset
-    >>> t, tau, current = drive_profile(load_preset("paper").plan(), 1000.0)
+    >>> from flatarm import load_preset, plan
+    >>> t, tau, current = drive_profile(plan(load_preset("paper")), 1000.0)
     >>> t.shape, tau.shape, current is None
     ((601,), (601, 2), True)
     """

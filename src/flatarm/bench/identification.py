@@ -17,6 +17,7 @@ import numpy as np
 from ..base.errors import FlatarmError
 from .records import Identification
 from .runs import Run, _arm_with, _marker_spread
+from .. import planning
 
 #: A fit parameter within this relative distance of a bound has stopped there.
 BOUND_RTOL = 1e-6
@@ -166,7 +167,7 @@ def _dynamic_fit(run: Run, k0: float, c0: float, J0: float):
     """The same for the full arm driven by the planned torque, fitting encoder and camera together."""
     from ..dynamics.simulation import ClosedFormMotion
 
-    arm, plan = run.scenario.arm, run.scenario.plan()
+    arm, plan = run.scenario.arm, planning.plan(run.scenario)
     grid, motor = _encoder_grid(run)
     t_cam, theta = run.markers.t, run.link_angle
     # weights: the encoder's quantisation step and the camera's angle noise (fit residual over marker spread)

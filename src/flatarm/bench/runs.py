@@ -51,6 +51,7 @@ from .checks import (check_motion_covered, check_rigid_fit, check_time_scale, ch
 from .clock import estimate_camera_offset
 from .pose import rigid_fit
 from .readers import MarkerTrack, read_encoder, read_markers
+from ..planning import plan
 
 #: Fewest encoder samples or camera frames a run may have.
 MIN_SAMPLES = 10
@@ -163,7 +164,7 @@ def _planned_motor_range(scenario) -> float:
     """Range (max - min) of the plan's motor angle over the motion (rad); sampled, as the check it feeds only
     tells a factor of 2 from 1."""
     t = np.linspace(0.0, scenario.tf, 2001)
-    return float(np.ptp(scenario.plan().q(t)[:, 0]))
+    return float(np.ptp(plan(scenario).q(t)[:, 0]))
 
 
 def _check_plan(cfg, scenario, where: str) -> None:

@@ -11,6 +11,7 @@ from ..base.errors import FlatarmError
 from ..model.parameters import with_legacy_keys
 from .camera import Calibration
 from .runs import _arm_with
+from ..planning import plan
 
 #: Frame rate of synthetic cameras (Hz).
 CAMERA_FPS_DEFAULT = 100.0
@@ -84,7 +85,7 @@ def synthesize(
     true_arm = _arm_with(arm, arm.stiffness[0] * (1 + stiffness_error), arm.damping[0] * (1 + damping_error),
                          arm.link_inertias[-1] * (1 + inertia_error))
     if free_deflection is None:
-        motion_q, t_end = ClosedFormMotion(nominal.plan(), arm=true_arm).q, nominal.tf + t_after
+        motion_q, t_end = ClosedFormMotion(plan(nominal), arm=true_arm).q, nominal.tf + t_after
     else:
         motion_q, t_end = _free_motion(true_arm, float(free_deflection)), t_after
     _write_encoder(out / "encoder.csv", motion_q, t_end, encoder_rate, counts_per_rev)

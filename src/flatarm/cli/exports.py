@@ -7,6 +7,7 @@ from pathlib import Path
 
 from ..base.errors import FlatarmError
 from .common import add_scenario_options, scenario_from_args
+from ..planning import plan
 
 #: Formats sampled at ``--rate``.
 SAMPLED = ("csv", "ros2-yaml", "mcap")
@@ -57,7 +58,7 @@ def cmd_export_plan(args) -> int:
         options["rate"] = args.rate
     if args.tolerance is not None:
         options["tolerance"] = args.tolerance
-    path = _writer(args.format)(args.out, scenario.plan(), **options)
+    path = _writer(args.format)(args.out, plan(scenario), **options)
     print(f"wrote {path}")
     return 0
 

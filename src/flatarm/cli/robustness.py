@@ -8,17 +8,18 @@ import numpy as np
 
 from .common import (add_scenario_options, add_servo_gains_option, print_json, print_summary, scenario_from_args,
                      servo_gains_from)
+from .. import planning
 
 
 def _commands(scenario, args) -> tuple[str, dict]:
     """The plan examined (plain or robust) first, then what it is compared with."""
     from ..analysis.sensitivity import shaped_motor
 
-    commands = {"plain": scenario.with_robustness().plan()}
+    commands = {"plain": planning.plan(scenario.with_robustness())}
     main = "plain"
     if scenario.robust_order or scenario.robust_band:
         main = scenario.plan_label
-        commands[main] = scenario.plan()
+        commands[main] = planning.plan(scenario)
     if args.shaper:
         commands[args.shaper.upper()] = shaped_motor(scenario, args.shaper)
     return main, commands

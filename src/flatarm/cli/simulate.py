@@ -8,6 +8,7 @@ from pathlib import Path
 from ..base.errors import FlatarmError
 from .common import (add_scenario_options, add_servo_gains_option, print_json, print_summary, scenario_from_args,
                      servo_gains_from)
+from ..planning import plan
 
 
 def cmd_simulate(args) -> int:
@@ -54,7 +55,7 @@ def cmd_export_torques(args) -> int:
     from ..drawing.outputs import write_drive_profile
 
     scenario = scenario_from_args(args)
-    path, samples = write_drive_profile(args.out, scenario, scenario.plan(), args.rate,
+    path, samples = write_drive_profile(args.out, scenario, plan(scenario), args.rate,
                                         torque_constant=args.torque_constant, gear_ratio=args.gear_ratio)
     print(f"wrote {path} ({samples} samples)")
     return 0
@@ -156,7 +157,7 @@ def cmd_animate(args) -> int:
     t_end = tf + t_after
     model = "servo" if args.drive == "servo" else "closed-form"
     # every motion is simulated to the same last time, so none is drawn past the end of its solution
-    motion_of = lambda s: make_motion(s.plan(), model, t_after=t_end - s.tf,  # noqa: E731
+    motion_of = lambda s: make_motion(plan(s), model, t_after=t_end - s.tf,  # noqa: E731
                                       gravity_m_s2=s.gravity_m_s2)
     motions = [motion_of(scenario)]
     labels = None

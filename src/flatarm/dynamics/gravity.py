@@ -32,6 +32,7 @@ from scipy import integrate
 
 from .simulation import MotionMethods
 from ..base.errors import FlatarmError, check_nonnegative
+from ..model.scenario import DRIVES
 from .integration import PiecewiseSolution
 from ..model.parameters import STANDARD_GRAVITY_M_S2
 
@@ -150,10 +151,6 @@ def simulate_lagrangian(plan, links, *, g: float = STANDARD_GRAVITY, torque=None
     if not sol.success:
         raise FlatarmError(f"the vertical-plane simulation failed: {sol.message}")
     return sol.y[:, -1]
-
-
-#: Drives of a vertical-plane motion.
-DRIVES = ("torque", "servo")
 
 
 class VerticalMotion(MotionMethods):

@@ -311,9 +311,9 @@ def make_motion(plan: Plan, model: str = "closed-form", *, joint_torques: dict |
     --------
     Coulomb friction of 1e-4 N m in the passive joint leaves it off its rest angle at tf:
 
-    >>> from flatarm import load_preset
+    >>> from flatarm import load_preset, plan
     >>> s = load_preset("paper")
-    >>> motion = make_motion(s.plan(), "ode", joint_torques={"coulomb_friction": {"torque_nm": 1e-4}})
+    >>> motion = make_motion(plan(s), "ode", joint_torques={"coulomb_friction": {"torque_nm": 1e-4}})
     >>> q = motion.q([s.tf])[0]
     >>> bool(abs(q[2]) > 1e-3), round(float(q[0]), 3)
     (True, 3.142)

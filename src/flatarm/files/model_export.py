@@ -11,6 +11,7 @@ from pathlib import Path
 
 from ..base.errors import FlatarmError
 from . import mjcf, sdf, urdf
+from ..planning import plan
 
 #: The writer of each format, in the order ``--format`` lists them.
 WRITERS = {"mjcf": mjcf.write_model, "urdf": urdf.write_model, "sdf": sdf.write_model}
@@ -37,7 +38,7 @@ def write_scenario_model(path: str | Path, fmt: str, scenario) -> Path:
     options = dict(limits=scenario.limits, gravity_m_s2=scenario.gravity_m_s2, joint_torques=scenario.joint_torques,
                    provenance=scenario.name)
     if fmt == "mjcf":
-        options["timestep"] = mjcf.default_timestep(scenario.arm, scenario.plan())
+        options["timestep"] = mjcf.default_timestep(scenario.arm, plan(scenario))
     return write_model(path, fmt, scenario.arm, **options)
 
 

@@ -225,17 +225,21 @@ def _arm_from(doc, where: str) -> tuple[Arm, list[float]]:
     """The arm of a validated scenario document, and the outline lengths behind each joint (m)."""
     spring, table = doc.spring, doc.arm
     stiffness, damping, zeta = spring.stiffness_nm_per_rad, spring.damping_nm_s_per_rad, _damping_ratio(spring)
+    n_passive = table.n_passive or len(stiffness)
+    if n_passive > 1 and len(stiffness) == 1:
+        stiffness = stiffness * n_passive
     try:
-        if table.links is not None:
+        if table.links is not None:  # outlines behind the joints: to the counterweights unless back_lengths_m says
             links = [LinkMass(**_copied(t, LinkMass)) for t in table.links]
-            arm = Arm.from_links(links, stiffness, damping=damping, damping_ratio=zeta,
-                                 enforce_mass_conditions=table.enforce_mass_conditions, name=doc.name)
-            return arm, [link.counterbalance_distance for link in links]
-        n = len(table.inertias_kg_m2)
-        back = table.back_lengths_m or [0.0] * n
-        n_passive = table.n_passive or len(stiffness)
-        if n_passive > 1 and len(stiffness) == 1:
-            stiffness = stiffness * n_passive
+            back = table.back_lengths_m or [link.counterbalance_distance for link in links]
+            arm = Arm.from_links(links, stiffness, damping=damping, damping_ratio=zeta, name=doc.name,
+                                 outlines=[Outline.segment(b, link.length) for b, link in zip(back, links)],
+                                 enforce_mass_conditions=table.enforce_mass_conditions)
+            if arm.n_passive != n_passive:
+                raise ConfigError(f"{where} [arm]: n_passive = {n_passive} needs one stiffness_nm_per_rad or "
+                                  f"{n_passive}, got {len(stiffness)}")
+            return arm, back
+        back = table.back_lengths_m or [0.0] * len(table.inertias_kg_m2)
         arm = Arm.from_inertias(table.inertias_kg_m2, stiffness, damping=damping, damping_ratio=zeta,
                                 lengths=table.lengths_m, back_lengths=back, n_passive=n_passive, name=doc.name)
         return arm, back
@@ -317,8 +321,9 @@ def _arm_table(arm: Arm) -> dict:
     shaped = [{"link": i + 1, "polygon_m": o.points} for i, (o, b, a) in enumerate(zip(arm.outlines, back, arm.lengths))
               if o != Outline.segment(b, a)]
     if arm.links:  # the masses gravity needs (the inertias follow from them)
+        counterweights = [x.counterbalance_distance for x in arm.links]
         return {"links": [_written(x, LinkTable) for x in arm.links], "enforce_mass_conditions": False,
-                "outlines": shaped}
+                "back_lengths_m": None if back == counterweights else back, "outlines": shaped}
     return {"inertias_kg_m2": arm.inertias, "lengths_m": arm.lengths, "back_lengths_m": back,
             "n_passive": arm.n_passive, "outlines": shaped}
 

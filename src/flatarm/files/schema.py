@@ -114,7 +114,8 @@ class OutlineTable(ShapeTable):
 
 class ArmTable(Table):
     """``[arm]``: inertias ``I_i*`` with lengths, or ``[[arm.links]]``, or a ``model_file`` (URDF, MJCF, SDF,
-    relative to the scenario file) with its ``passive_joints``; outlines."""
+    relative to the scenario file) with its ``passive_joints``; outlines (segments reaching ``back_lengths_m``
+    behind the joints, with links by default to their counterweights)."""
 
     inertias_kg_m2: Annotated[list[Finite], Field(min_length=2)] | None = None
     lengths_m: list[Finite] | None = None
@@ -148,6 +149,9 @@ class ArmTable(Table):
                     raise ValueError(f"{key} = {values} needs {n} values (one per link), got {len(values)}")
         elif self.lengths_m is not None:
             raise ValueError("give inertias_kg_m2 + lengths_m or [[arm.links]], not both")
+        elif self.back_lengths_m is not None and len(self.back_lengths_m) != len(self.links):
+            raise ValueError(f"back_lengths_m = {self.back_lengths_m} needs {len(self.links)} values (one per link), got "
+                             f"{len(self.back_lengths_m)}")
         return self
 
 

@@ -21,6 +21,7 @@ from ..planning.plans import rest_to_rest_polynomial
 from ..files.scenario_file import Scenario
 from ..analysis.valley import add_valley, map_study
 from .reference import FIGURE3_STIFFNESS, FIGURE8_TF, PAPER, PAPER_SAMPLES, SAMPLING_COUNTS
+from ..planning import plan
 
 
 
@@ -150,7 +151,7 @@ def sampling_table(paper: Scenario) -> list[dict]:
     fuse = lambda q: np.column_stack([q[:, :1], q[:, 1:].sum(axis=1)])  # noqa: E731
     for k in PAPER["table3"]["stiffness"]:
         s = paper.with_changes(stiffness=k, damping_model="paper")
-        motion = ClosedFormMotion(s.plan())
+        motion = ClosedFormMotion(plan(s))
         row = {"arm": "3-DOF underactuated", "stiffness_nm_per_rad": k, "tf_s": s.tf}
         for n in SAMPLING_COUNTS:
             row[f"area_N{n}_m2"] = swept_area(links=link_outlines(s.arm, motion.q(np.linspace(0, s.tf, n))))
@@ -182,7 +183,7 @@ def figure06_data(paper: Scenario, between=(0.08, 0.12)):
     from ..geometry.swept import _as_edges, sweep_pieces
     from ..geometry.union import union_rings
 
-    motion = ClosedFormMotion(paper.plan())
+    motion = ClosedFormMotion(plan(paper))
     outlines = link_outlines(paper.arm, motion.q(np.asarray(between) * paper.tf))
     per_link = [sweep_pieces(_as_edges([o])[0]) for o in outlines]
     return outlines, per_link, union_rings(np.concatenate(per_link))

@@ -40,6 +40,7 @@ from ...model.parameters import TIME_SCALE_RANGE
 from ...planning.robust import END_TOLERANCE as ROBUST_END_TOLERANCE
 from .bound import bang_bang_bound, line_rest_to_rest_time
 from .programs import end_error, exchange, family_planner, least_usage_plan, motor_torque, usage
+from ... import planning
 
 #: Grid of the scan of tf before bisection.
 SCAN_POINTS = 40
@@ -114,7 +115,7 @@ def _evaluate(scenario, tf: float, limits: Limits, extra_terms: int, warm: dict,
     """
     try:
         if extra_terms == 0:
-            plan = scenario.with_changes(tf=tf).plan()  # robust if asked: refused where its order does not fit
+            plan = planning.plan(scenario.with_changes(tf=tf))  # robust if asked: refused where its order does not fit
         else:
             planner = family_planner(scenario, tf, extra_terms)
             plan, _ = exchange(planner, scenario, limits, warm, 1.0 if decide else None)
