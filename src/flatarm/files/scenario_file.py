@@ -34,8 +34,8 @@ three-motor arm, ``start_orientation_rad`` (likewise for ``end``).
 Reading never plans: a motion the file cannot plan is refused when it is
 planned (:func:`flatarm.plan`), naming the file's ``[motion]`` table.  A key
 read into a record under its own name (or the one its table's ``RECORD``
-gives, :mod:`flatarm.files.schema`) is copied both ways by :func:`_copied` and
-:func:`_written`; what a file says otherwise (the arm, the ends, the joint
+gives, :mod:`flatarm.files.schema`) is copied both ways by ``_copied`` and
+``_written``; what a file says otherwise (the arm, the ends, the joint
 torques, the plane) is built here, and written back as the schema's model of
 it (:func:`scenario_to_dict`, keys at their defaults left out).
 """
@@ -115,9 +115,10 @@ def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | 
     except FlatarmError as exc:
         raise ConfigError(f"{where} [motion] via: {exc}") from None
     scenario = Scenario(
-        **_copied(doc, Scenario, skip=("arm", "limits", "obstacles")), **_copied(doc.spring, Scenario,
-                                                                                 skip=("damping_ratio",)),
-        **_copied(motion, Scenario, skip=("via",)), arm=arm, q_start=ends["start"], q_end=ends["end"], via=via,
+        **_copied(doc, Scenario, skip=("arm", "limits", "obstacles")),  # name, description
+        **_copied(doc.spring, Scenario, skip=("damping_ratio",)),  # linear_range
+        **_copied(motion, Scenario, skip=("via",)),  # tf, smoothness, damping_model
+        arm=arm, q_start=ends["start"], q_end=ends["end"], via=via,
         damping_ratio=_damping_ratio(doc.spring, imported),
         obstacles=obstacles_from_config(doc.obstacles, where=f"{where} [obstacles]", base_dir=base_dir),
         limits=_limits_from(doc.limits, arm, f"{where} [limits]", imported),
