@@ -228,7 +228,8 @@ def textbook(s) -> None:
         mid = 0.5 * (low + high)
         low, high = (mid, high) if meets(mid)[1] > 4.9 else (low, mid)
     plan, worst = meets(high)
-    cmds = {"plain flat": flatarm.plan(s), f"robust flat, band LP (V vs step), motor acceleration <= {high:.2f}x EI's": plan}
+    cmds = {"plain flat": flatarm.plan(s),
+            f"robust flat, band LP (V vs step), motor acceleration <= {high:.2f}x EI's": plan}
     for name in ("zv", "zvd", "ei"):
         cmds[f"{name.upper()} shaper"] = shaped_motor(s, name)
     rows = table(s, cmds, "servo", reference="step")

@@ -86,7 +86,8 @@ def test_vertical_plane_from_the_scenario_file_and_in_simulate_json(balanced, tm
     t = np.linspace(0.0, s.tf, 200_001)
     needed = np.abs(compensated_torque(flatarm.plan(s), links, s.gravity_m_s2)(t)).max(axis=0)
     assert out["peak_torque_nm"] == pytest.approx(needed.tolist(), rel=1e-8)  # raster step 3e-6 s: 1e-10 off a peak
-    assert out["peak_torque_nm"][0] > 1.3 * np.abs(flatarm.plan(s).torque(t)[:, 0]).max()  # gravity loads the first motor
+    # gravity loads the first motor
+    assert out["peak_torque_nm"][0] > 1.3 * np.abs(flatarm.plan(s).torque(t)[:, 0]).max()
     assert "gravity_peak_torque_nm" not in out  # one set of keys for the motor torques
     # Table 1 as printed breaks the mass conditions: gravity then moves the passive joint, a residual is reported
     doc = tomllib.loads(preset_path("paper-table1").read_text())

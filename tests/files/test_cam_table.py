@@ -109,4 +109,5 @@ def test_too_many_segments_are_refused(paper, monkeypatch):
 
 def test_the_paper_damping_model_is_refused(paper, tmp_path):
     with pytest.raises(FlatarmError, match="damping_model = 'paper'"):
-        cam.write_poly5(tmp_path / "c.csv", flatarm.plan(paper.with_changes(damping_model="paper")), provenance=PROVENANCE)
+        cam.write_poly5(tmp_path / "c.csv", flatarm.plan(paper.with_changes(damping_model="paper")),
+                        provenance=PROVENANCE)

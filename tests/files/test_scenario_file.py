@@ -175,7 +175,8 @@ def test_a_file_is_read_without_planning_and_its_motion_refused_when_planned(tmp
     from flatarm.files.scenario_file import scenario_to_toml
 
     path = tmp_path / "arm.toml"
-    path.write_text(scenario_to_toml(load_preset("paper")).replace("[motion]\n", f"[motion]\nrobustness = {robustness}\n"))
+    text = scenario_to_toml(load_preset("paper"))
+    path.write_text(text.replace("[motion]\n", f"[motion]\nrobustness = {robustness}\n"))
     started = time.perf_counter()
     scenario = load_scenario(path)
     assert time.perf_counter() - started < READ_SECONDS  # the plans take 0.1-1 s; a read, milliseconds
@@ -257,14 +258,16 @@ CASES = {
     **{("LinkTable", key): ("links", {}, ("arm", "links", i, key), value, other) for key, i, value, other in [
         ("mass_kg", 2, 9e-3, 8.7e-3), ("counterbalance_mass_kg", 1, 0.2, 0.18), ("inertia_cog_kg_m2", 2, 4e-5, 3.5e-5),
         ("length_m", 2, 0.09, 0.08), ("cog_distance_m", 0, 0.07, 0.071), ("counterbalance_distance_m", 1, 0.02, 0.01)]},
-    ("OutlineTable", "link"): ("paper", {("arm", "outlines", 0, "width_m"): 0.01}, ("arm", "outlines", 0, "link"), 3, 2),
+    ("OutlineTable", "link"): ("paper", {("arm", "outlines", 0, "width_m"): 0.01}, ("arm", "outlines", 0, "link"),
+                               3, 2),
     ("OutlineTable", "width_m"): ("paper", {("arm", "outlines", 0, "link"): 3}, ("arm", "outlines", 0, "width_m"),
                                   0.012, 0.01),
     ("OutlineTable", "polygon_m"): ("paper", {("arm", "outlines", 0, "link"): 3}, ("arm", "outlines", 0, "polygon_m"),
                                     SQUARE, [[x, 2 * y] for x, y in SQUARE]),
     ("OutlineTable", "dxf"): ("paper", {("arm", "outlines", 0, "link"): 3}, ("arm", "outlines", 0, "dxf"), "a.dxf",
                               "layers.dxf"),
-    ("OutlineTable", "layer"): ("paper", {("arm", "outlines", 0, "link"): 3, ("arm", "outlines", 0, "dxf"): "layers.dxf"},
+    ("OutlineTable", "layer"): ("paper", {("arm", "outlines", 0, "link"): 3,
+                                          ("arm", "outlines", 0, "dxf"): "layers.dxf"},
                                 ("arm", "outlines", 0, "layer"), "small", REMOVE),
     ("OutlineTable", "chord_tolerance_m"): ("paper", {("arm", "outlines", 0, "link"): 3,
                                                       ("arm", "outlines", 0, "dxf"): "circle.dxf"},

@@ -104,10 +104,10 @@ def test_with_robustness_and_its_label(paper):
     torque = paper.with_robustness(band=RobustBand(-0.2, 0.25), drive="torque")
     assert torque.plan_label == "band-robust flat plan, -20% to +25% (torque drive)"
     assert torque.with_robustness().robust_band is None and torque.with_robustness().robust_drive == "torque"
-    for order, band, drive, message in ((4, None, None, "order = 4 must be 0-3"),
-                                        (1, RobustBand(), None, "0 with a band"),
-                                        (True, None, None, "order = True"),
-                                        (0, None, "position", r"drive = 'position' must be one of \('servo', 'torque'\)")):
+    refused = ((4, None, None, "order = 4 must be 0-3"), (1, RobustBand(), None, "0 with a band"),
+               (True, None, None, "order = True"),
+               (0, None, "position", r"drive = 'position' must be one of \('servo', 'torque'\)"))
+    for order, band, drive, message in refused:
         with pytest.raises(FlatarmError, match=message):
             paper.with_robustness(order, band, drive)
 
@@ -115,7 +115,8 @@ def test_with_robustness_and_its_label(paper):
 def test_torque_spec_is_the_joint_torques_by_name(paper):
     from dataclasses import replace
 
-    s = replace(paper, joint_torques=(("coulomb_friction", (("torque_nm", 1e-4),)), ("hard_stops", (("stops_rad", 1.0),))))
+    torques = (("coulomb_friction", (("torque_nm", 1e-4),)), ("hard_stops", (("stops_rad", 1.0),)))
+    s = replace(paper, joint_torques=torques)
     assert s.torque_spec == {"coulomb_friction": {"torque_nm": 1e-4}, "hard_stops": {"stops_rad": 1.0}}
     assert hash(s) != hash(paper)  # hashable, and the torques count
 
