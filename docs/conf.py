@@ -72,7 +72,7 @@ def _figures() -> None:
     """The figures the pages show: a swept region and frames of an animation, made by this build."""
     from PIL import Image
 
-    from flatarm import evaluate, load_preset
+    from flatarm import evaluate, load_preset, plan
     from flatarm.analysis.frames import frame_times, motion_frames, simulation_view
     from flatarm.drawing.animation import animate
     from flatarm.drawing.outputs import write_simulation_outputs
@@ -89,7 +89,7 @@ def _figures() -> None:
         frames.seek(k)
         frames.convert("RGB").save(GENERATED / f"frame_{name}.png")
     robust = replace(scenario, robust_order=1)
-    pair = animate(motion_frames([ev.motion, ClosedFormMotion(robust.plan())], times, fps=5,
+    pair = animate(motion_frames([ev.motion, ClosedFormMotion(plan(robust))], times, fps=5,
                                  labels=["plain flat plan", "robust flat plan, order 1"]),
                    GENERATED / "plain_robust.gif", size=(480, 380))
     frames = Image.open(pair.path)

@@ -86,7 +86,9 @@ def test_no_layer_imports_upward(module, path):
     if module == "__init__":  # the package exports its public API from every layer
         return
     own = _layer(module)
-    upward = sorted({t for t in _imports(module, path) if t and _layer(t) > own})
+    known = _module_names()
+    targets = {_resolve(t, known) or "__init__" for t in _imports(module, path)}  # a name of the package: its root
+    upward = sorted(t for t in targets if _layer(t) > own)
     assert not upward, f"{module} ({LAYERS[own][0]}) imports upward: {upward}"
 
 

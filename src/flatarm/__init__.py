@@ -8,7 +8,7 @@ Quick start::
 
     import flatarm
     scenario = flatarm.load_preset("paper")
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     result = flatarm.simulate(plan)
     ev = flatarm.evaluate(scenario)
     print(ev.summary()["swept_area_m2"])
@@ -24,7 +24,9 @@ from .model.arm import Arm, LinkMass, Outline
 from .dynamics.models import make_motion
 from .dynamics.ode import OdeMotion
 from .planning.plans import Plan, inverse_kinematics, plan_motion
-from .files.scenario_file import Scenario, load_preset, load_scenario
+from .planning import plan
+from .model.scenario import Scenario
+from .files.scenario_file import load_preset, load_scenario
 
 deprecation.install()
 
@@ -34,6 +36,6 @@ __all__ = [
     "Arm", "ClosedFormMotion", "ConfigError", "Evaluation", "FlatarmError", "GeometryError", "LinkMass",
     "MassConditionError", "MeasurementError", "OdeMotion", "Outline", "Plan", "ReachError", "Scenario",
     "SimulationResult", "Study", "equivalent_swept_area", "evaluate", "figures_of_merit", "inverse_kinematics",
-    "load_preset", "load_scenario", "load_study", "make_motion", "motion_swept_area", "plan_motion", "run_study",
-    "simulate", "simulate_ode",
+    "load_preset", "load_scenario", "load_study", "make_motion", "motion_swept_area", "plan", "plan_motion",
+    "run_study", "simulate", "simulate_ode",
 ]

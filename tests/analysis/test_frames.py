@@ -5,6 +5,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+import flatarm
+
 import flatarm.analysis.frames as frames_module
 from flatarm.analysis.frames import (frame_times, motion_frames, motor_torques, pose_outlines, simulation_view,
                                      STILL_FRACTION)
@@ -33,7 +35,7 @@ def _within(panel, k, full) -> bool:
 def settling(paper):
     """The paper's move and three natural periods of settling after it: what ``flatarm animate`` shows."""
     t_end = paper.tf + 3 * paper.arm.natural_period
-    motion = make_motion(paper.plan(), "closed-form", t_after=t_end - paper.tf)
+    motion = make_motion(flatarm.plan(paper), "closed-form", t_after=t_end - paper.tf)
     return motion, frame_times(t_end, fps=20, speed=0.5)
 
 
@@ -69,7 +71,7 @@ def test_frames_hold_the_motions_poses_paths_and_torques(paper):
     from flatarm.dynamics.servo import ServoMotion
 
     real = paper.arm.with_spring(paper.arm.stiffness[0] * 1.3)  # the motors hold against the swing after tf
-    motion = ServoMotion(paper.plan(), arm=real, t_after=1.0)
+    motion = ServoMotion(flatarm.plan(paper), arm=real, t_after=1.0)
     times = np.array([0.0, 0.3, 1.2])
     panel = motion_frames(motion, times, labels=["servo"]).panels[0]
     q = motion.q(times)
@@ -91,8 +93,8 @@ def test_a_motion_without_motors_has_no_torques_and_a_plan_only_motion_its_plans
             self.plan, self.arm, self.q = motion.plan, motion.arm, motion.q
 
     times = [0.0, 0.3, 1.0]
-    plan_only = PlanOnly(make_motion(paper.plan(), "closed-form"))
-    assert motor_torques(plan_only, times) == pytest.approx(paper.plan().torque(times), **SAME)
+    plan_only = PlanOnly(make_motion(flatarm.plan(paper), "closed-form"))
+    assert motor_torques(plan_only, times) == pytest.approx(flatarm.plan(paper).torque(times), **SAME)
     assert np.all(motor_torques(plan_only, times)[2] == 0.0)
     rigid = EquivalentArmMotion.of(paper.arm, paper.q_start, paper.q_end, paper.tf)
     both = motion_frames([plan_only, rigid], times)
@@ -102,7 +104,7 @@ def test_a_motion_without_motors_has_no_torques_and_a_plan_only_motion_its_plans
 def test_still_steps_add_nothing_and_their_area_is_bounded(paper):
     """After an exact rest-to-rest plan the arm moves 1e-14 rad: a union of that step alone cannot resolve it (it
     raised), so it is not united, and its area bound is counted."""
-    motion = make_motion(paper.with_changes(damping_ratio=0.0).plan(), "closed-form", t_after=1.0)
+    motion = make_motion(flatarm.plan(paper.with_changes(damping_ratio=0.0)), "closed-form", t_after=1.0)
     times = np.r_[np.linspace(0.0, paper.tf, 7), paper.tf + np.linspace(0.1, 1.0, 10)]
     panel = motion_frames(motion, times).panels[0]
     still = times[:-1] >= paper.tf  # the steps after tf
@@ -117,7 +119,7 @@ def test_still_steps_add_nothing_and_their_area_is_bounded(paper):
 def test_polygon_links_start_from_their_pose_and_match_the_whole_sweep(paper):
     bars = replace(paper.arm, outlines=tuple(Outline.bar(o.back, a, 0.02) for o, a in
                                               zip(paper.arm.outlines, paper.arm.lengths, strict=True)))
-    motion = make_motion(replace(paper, arm=bars).plan(), "closed-form")
+    motion = make_motion(flatarm.plan(replace(paper, arm=bars)), "closed-form")
     panel = motion_frames(motion, frame_times(paper.tf, fps=10)).panels[0]
     start = swept_region(links=[np.repeat(o[:1], 2, axis=0) for o in link_outlines(bars, motion.q([0.0]))])
     assert panel.region_areas[0] == pytest.approx(start.area, rel=1e-9)  # the three bars at rest, overlaps once
@@ -134,11 +136,11 @@ def test_polygon_links_start_from_their_pose_and_match_the_whole_sweep(paper):
 ])
 def test_bad_frame_times_are_one_line(paper, times, message):
     with pytest.raises(FlatarmError, match=message):
-        motion_frames(make_motion(paper.plan(), "closed-form"), times)
+        motion_frames(make_motion(flatarm.plan(paper), "closed-form"), times)
 
 
 def test_bad_labels_motions_and_rates_are_refused(paper):
-    motion = make_motion(paper.plan(), "closed-form")
+    motion = make_motion(flatarm.plan(paper), "closed-form")
     with pytest.raises(FlatarmError, match=r"labels = \['a', 'b'\] must name each of the 1 motions"):
         motion_frames(motion, [0.0, 0.1], labels=["a", "b"])
     with pytest.raises(FlatarmError, match="animate draws 1 to 3 motions side by side, not 4"):

@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+
+import flatarm
 from PIL import Image
 
 from flatarm.analysis.frames import frame_times, motion_frames
@@ -25,7 +27,7 @@ def dark_near(frame: Image.Image, pixel, radius: int = 3) -> bool:
 
 
 def test_gif_has_its_frames_and_ends_on_the_final_pose(paper, tmp_path):
-    motion = ClosedFormMotion(paper.plan())
+    motion = ClosedFormMotion(flatarm.plan(paper))
     result = animate(frames_of(motion, paper.tf, fps=10, duration=1.2), tmp_path / "arm.gif", size=(480, 380))
     gif = Image.open(result.path)
     assert gif.n_frames == len(result.frame_times) == 13
@@ -47,7 +49,7 @@ def test_animate_command_and_its_errors(tmp_path, capsys):
     with pytest.raises(FlatarmError, match="is 10001 frames, more than 5000"):
         frame_times(0.6, fps=100, duration=100)
     with pytest.raises(FlatarmError, match="animate draws a Frames record, not ClosedFormMotion: make it with"):
-        animate(ClosedFormMotion(__import__("flatarm").load_preset("paper").plan()), tmp_path / "x.gif")
+        animate(ClosedFormMotion(flatarm.plan(__import__("flatarm").load_preset("paper"))), tmp_path / "x.gif")
 
 
 #: Width of each panel side by side (px): the smallest a panel may be.
@@ -58,7 +60,7 @@ def test_side_by_side_plain_and_equivalent_arm_end_on_their_final_poses(paper, t
     from flatarm.dynamics.equivalent import EquivalentArmMotion
 
     equivalent = EquivalentArmMotion.of(paper.arm, paper.q_start, paper.q_end, paper.tf)
-    frames = frames_of([ClosedFormMotion(paper.plan()), equivalent], paper.tf, fps=10, duration=0.6,
+    frames = frames_of([ClosedFormMotion(flatarm.plan(paper)), equivalent], paper.tf, fps=10, duration=0.6,
                        labels=["flat", "rigid"])
     result = animate(frames, tmp_path / "two.gif", size=(PANEL, 340))
     gif = Image.open(result.path)
@@ -116,7 +118,7 @@ def test_the_settling_is_at_most_four_motion_times(paper):
 
 def test_speed_sets_the_motion_each_frame_covers(paper, tmp_path):
     """--speed 0.25: a second of video covers 0.25 s of motion, so frames at 4 fps are 0.0625 s of motion apart."""
-    result = animate(frames_of(ClosedFormMotion(paper.plan()), 1.0, fps=4, speed=0.25), tmp_path / "slow.gif",
+    result = animate(frames_of(ClosedFormMotion(flatarm.plan(paper)), 1.0, fps=4, speed=0.25), tmp_path / "slow.gif",
                      size=(480, 240))
     assert np.allclose(np.diff(result.frame_times), 0.25 / 4) and result.frame_times[-1] == 1.0
     assert len(result.frame_times) == 17  # 4 s of video at 4 fps
@@ -140,11 +142,11 @@ def test_the_bars_show_the_torques_the_motors_apply(paper):
     from flatarm.dynamics.servo import ServoMotion
 
     real = paper.arm.with_spring(paper.arm.stiffness[0] * 1.3)
-    motion = ServoMotion(paper.plan(), arm=real, t_after=1.0)
+    motion = ServoMotion(flatarm.plan(paper), arm=real, t_after=1.0)
     times = [0.3, 1.2]
     fig, panel = _panel(motion, times)
     expected = motion.motor_torque(np.array(times))
-    assert np.abs(expected[1]).max() > 1e-3 and np.all(paper.plan().torque(np.array([1.2])) == 0)
+    assert np.abs(expected[1]).max() > 1e-3 and np.all(flatarm.plan(paper).torque(np.array([1.2])) == 0)
     for k, (t, want) in enumerate(zip(times, expected)):
         panel.draw(k, t)
         assert [b.get_height() for b in panel.bars.patches] == pytest.approx(want.tolist(), rel=1e-12, abs=1e-15)
@@ -156,9 +158,9 @@ def test_a_plan_without_motor_torque_shows_its_own_zero_after_tf(paper):
         def __init__(self, motion):
             self.plan, self.arm, self.tf, self.q = motion.plan, motion.arm, motion.plan.tf, motion.q
 
-    fig, panel = _panel(PlanOnly(ClosedFormMotion(paper.plan())), [0.3, 1.0])
+    fig, panel = _panel(PlanOnly(ClosedFormMotion(flatarm.plan(paper))), [0.3, 1.0])
     panel.draw(0, 0.3)
-    assert [b.get_height() for b in panel.bars.patches] == pytest.approx(paper.plan().torque([0.3])[0].tolist())
+    assert [b.get_height() for b in panel.bars.patches] == pytest.approx(flatarm.plan(paper).torque([0.3])[0].tolist())
     panel.draw(1, 1.0)
     assert [b.get_height() for b in panel.bars.patches] == [0.0, 0.0]
 
@@ -166,7 +168,7 @@ def test_a_plan_without_motor_torque_shows_its_own_zero_after_tf(paper):
 @pytest.mark.parametrize("size", [(720, 560), (480, 240), (1200, 900)])
 def test_the_text_stays_clear_of_the_arm_and_inside_the_frame(paper, size):
     """Issue 19: the torque label ran into the arm's axes; the arm's y label was clipped at the left edge."""
-    fig, panel = _panel(ClosedFormMotion(paper.plan()), [0.0, 0.3], size)
+    fig, panel = _panel(ClosedFormMotion(flatarm.plan(paper)), [0.0, 0.3], size)
     panel.draw(1, 0.3)
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
@@ -215,6 +217,6 @@ def test_an_interrupted_write_leaves_the_previous_animation_and_no_partial_file(
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        animate(frames_of(ClosedFormMotion(paper.plan()), paper.tf, fps=5), out, size=(480, 240),
+        animate(frames_of(ClosedFormMotion(flatarm.plan(paper)), paper.tf, fps=5), out, size=(480, 240),
                 progress=fail_at_the_third_frame)
     assert out.read_bytes() == b"the previous animation" and list(tmp_path.iterdir()) == [out]

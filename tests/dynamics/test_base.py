@@ -6,6 +6,8 @@ import pathlib
 import numpy as np
 import pytest
 
+import flatarm
+
 from flatarm.dynamics.base import MOTION_OPTIONS, Motion
 from flatarm.dynamics.equivalent import EquivalentArmMotion
 from flatarm.dynamics.gravity import STANDARD_GRAVITY
@@ -63,7 +65,7 @@ def test_every_registered_motion_follows_the_contract(paper, vertical_paper, nam
     scenario = vertical_paper if name.startswith("vertical") else paper
     options = {"servo-pd": {"servo_gains": (5.0, 0.05)}}.get(name, {})
     options.update({"gravity_m_s2": STANDARD_GRAVITY} if name.startswith("vertical") else {})
-    plan = scenario.plan()
+    plan = flatarm.plan(scenario)
     motion = make_motion(plan, name, t_after=0.3, **options)
     cls = MOTIONS[name]
     assert isinstance(motion, Motion) and motion.method == name and motion.plan is plan

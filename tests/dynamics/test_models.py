@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+import flatarm
+
 from flatarm import evaluate
 from flatarm.analysis.sensitivity import perturbed_arm
 from flatarm.base.errors import FlatarmError
@@ -57,7 +59,7 @@ def test_a_drive_names_a_model_and_the_arm_picks_its_stand_in(drive, gravity, to
 @pytest.mark.parametrize("name", ["closed-form", "ode", "servo", "servo-pd", "vertical-torque", "vertical-servo"])
 def test_each_motion_by_name_and_by_class_is_its_constructor_s(paper, vertical_paper, name):
     """By name, by class and by its own constructor: the same motion, to the last bit."""
-    plan = (vertical_paper if name.startswith("vertical") else paper).plan()
+    plan = flatarm.plan(vertical_paper if name.startswith("vertical") else paper)
     by_name = make_motion(plan, name, t_after=T_AFTER, **_options(name))
     by_class = make_motion(plan, MOTIONS[name], t_after=T_AFTER, **_options(name))
     direct = _built_directly(plan, name)
@@ -119,20 +121,20 @@ def test_each_option_is_honoured_by_the_stated_rule_or_refused_in_one_line(paper
 def test_a_motion_without_what_it_needs_is_refused(paper, name, needed):
     """A horizontal scenario passes gravity_m_s2 = 0: a vertical motion must not assume standard gravity."""
     with pytest.raises(FlatarmError, match=f"^motion = '{name}' needs {needed}"):
-        make_motion(paper.plan(), name, gravity_m_s2=0.0, t_after=T_AFTER)
+        make_motion(flatarm.plan(paper), name, gravity_m_s2=0.0, t_after=T_AFTER)
 
 
 def test_the_review_s_servo_gains_in_a_vertical_plane_are_refused_not_dropped(vertical_paper):
     """make_motion(plan, 'servo', gravity_m_s2=..., servo_gains=...) used to return a VerticalMotion without gains."""
     with pytest.raises(FlatarmError, match=r"^servo gains = \(5.0, 0.05\) with gravity_m_s2 = 9.80665: motion = "
                                            r"'servo' \(that is 'vertical-servo' with gravity_m_s2\)"):
-        make_motion(vertical_paper.plan(), "servo", gravity_m_s2=STANDARD_GRAVITY, servo_gains=GAINS)
+        make_motion(flatarm.plan(vertical_paper), "servo", gravity_m_s2=STANDARD_GRAVITY, servo_gains=GAINS)
 
 
 def test_a_class_is_built_as_it_is_and_a_name_through_its_stand_ins(paper):
     """The closed form's name stands the ODE in for joint torques (evaluate's rule for a scenario's friction); the
     class itself refuses them."""
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     motion = make_motion(plan, "closed-form", joint_torques=FRICTION, t_after=T_AFTER)
     np.testing.assert_array_equal(motion.q(TIMES), OdeMotion(plan, joint_torques=FRICTION, t_after=T_AFTER).q(TIMES))
     with pytest.raises(FlatarmError, match=r"^joint torques = .*: motion = ClosedFormMotion cannot honour"):
@@ -147,12 +149,12 @@ def test_the_servo_name_with_gains_is_the_pd_servo_through_evaluate(paper):
     """evaluate no longer chooses: its motion is make_motion's, the PD servo for gains."""
     ev = evaluate(paper, motion="servo", servo_gains=GAINS, area=False, t_after=T_AFTER)
     assert isinstance(ev.motion, PDServoMotion)
-    direct = PDServoMotion(paper.plan(), kp=GAINS[0], kd=GAINS[1], t_after=T_AFTER)
+    direct = PDServoMotion(flatarm.plan(paper), kp=GAINS[0], kd=GAINS[1], t_after=T_AFTER)
     assert ev.summary()["residual_amplitude_rad"] == direct.residual_amplitude
 
 
 def test_a_vertical_scenario_evaluates_the_vertical_stand_ins(vertical_paper):
-    plan = vertical_paper.plan()
+    plan = flatarm.plan(vertical_paper)
     torque = evaluate(vertical_paper, area=False, plan=plan)
     servo = evaluate(vertical_paper, motion="servo", area=False, plan=plan)
     assert type(torque.motion) is VerticalMotion and type(servo.motion) is VerticalServoMotion
@@ -191,7 +193,7 @@ SPRING_ERROR = 0.1
 def test_a_registered_motion_works_through_make_motion_and_evaluate(paper, spring_error_registered):
     names = MOTION_MODELS  # imported before the registration: a live view, not a stale tuple
     assert "spring-error" in names and names[-1] == "spring-error"
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     real = ClosedFormMotion(plan, perturbed_arm(paper.arm, stiffness_error=SPRING_ERROR))
     motion = make_motion(plan, "spring-error", spring_error=SPRING_ERROR)
     np.testing.assert_array_equal(motion.q(TIMES), real.q(TIMES))

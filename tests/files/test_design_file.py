@@ -6,6 +6,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+import flatarm
+
 from flatarm.files.design_file import MIN_TIME_FILES, write_identified_scenario, write_min_time_files
 from flatarm.files.scenario_file import load_scenario
 
@@ -17,7 +19,7 @@ EXACT = 0.0
 def shorter(paper):
     """A min-time result as the writer reads it: a shorter motion with a stiffer spring."""
     design = paper.with_changes(tf=0.5, stiffness=3.1e-3)
-    return SimpleNamespace(tf=0.5, stiffness=(3.1e-3,), plan=design.plan())
+    return SimpleNamespace(tf=0.5, stiffness=(3.1e-3,), plan=flatarm.plan(design))
 
 
 def test_min_time_folder_holds_drive_design_and_summary(paper, shorter, tmp_path):

@@ -4,6 +4,8 @@ the plan they sample."""
 import numpy as np
 import pytest
 
+import flatarm
+
 from flatarm.files.drive_profile import DRIVE_FILE_RATE_HZ, drive_profile, plan_comments, write_drive_profile
 
 #: The CSV keeps 12 significant digits (relative).
@@ -20,7 +22,7 @@ def _read(path):
 
 
 def test_columns_units_and_comments_of_a_drive_with_currents(paper, tmp_path):
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     path, samples = write_drive_profile(tmp_path / "d.csv", paper, plan, 500.0, torque_constant=0.05, gear_ratio=10.0)
     comments, header, data = _read(path)
     assert header == ["t [s]", "tau1 [N m]", "tau2 [N m]", "current1 [A]", "current2 [A]", "q1 [rad]", "q2 [rad]",
@@ -39,7 +41,7 @@ def test_columns_units_and_comments_of_a_drive_with_currents(paper, tmp_path):
 
 
 def test_without_a_torque_constant_there_are_no_currents_and_gravity_is_said(vertical_paper, tmp_path):
-    plan = vertical_paper.plan()
+    plan = flatarm.plan(vertical_paper)
     path, _ = write_drive_profile(tmp_path / "d.csv", vertical_paper, plan, 1000.0)
     comments, header, data = _read(path)
     assert not any(c.startswith("current") for c in header) and len(header) == 1 + 3 * 2
@@ -48,7 +50,7 @@ def test_without_a_torque_constant_there_are_no_currents_and_gravity_is_said(ver
 
 
 def test_the_default_rate_is_the_design_files(paper, tmp_path):
-    _, samples = write_drive_profile(tmp_path / "d.csv", paper, paper.plan())
+    _, samples = write_drive_profile(tmp_path / "d.csv", paper, flatarm.plan(paper))
     assert samples == round(paper.tf * DRIVE_FILE_RATE_HZ) + 1
 
 

@@ -9,6 +9,8 @@ against a raster in test_swept.py).
 import numpy as np
 import pytest
 
+import flatarm
+
 from flatarm.base.errors import FlatarmError, GeometryError
 from flatarm.geometry import converged_swept_area, swept_area
 from flatarm.geometry.convergence import RotationProbe
@@ -293,7 +295,7 @@ def test_clipper_agrees_with_geos_on_the_first_level(paper, change):
     from flatarm.model.kinematics import link_outlines
 
     s = paper.with_changes(**change)
-    motion = ClosedFormMotion(s.plan())
+    motion = ClosedFormMotion(flatarm.plan(s))
     outlines_at = lambda t: link_outlines(s.arm, motion.q(t))
     sampling = _NestedSampling(outlines_at, CurvatureProbe(motion.theta, outlines_at, 0.0, s.tf),
                                INITIAL_ANGLE_STEP, True)

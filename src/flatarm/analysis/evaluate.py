@@ -33,6 +33,7 @@ from ..planning.via import via_errors
 
 #: ``EquivalentArmMotion`` moved to :mod:`flatarm.dynamics.equivalent`; served from here with a warning.
 __getattr__ = moved_names(__name__, "flatarm.dynamics.equivalent")
+from .. import planning
 
 
 #: End configurations closer than this are one configuration (a closed trajectory), whose equivalent arm does not
@@ -318,7 +319,7 @@ def evaluate(
     >>> round(summary["swept_area_m2"], 4), summary["swept_area_rel_error"] <= 1e-4
     (0.1533, True)
     """
-    plan = scenario.plan() if plan is None else plan
+    plan = planning.plan(scenario) if plan is None else plan
     moving = _scenario_motion(scenario, plan, motion, dict(joint_torques=joint_torques, t_after=t_after,
                                                            servo_gains=servo_gains), motion_options or {})
     result = simulate(plan, samples=samples, t_after=t_after, linear_range=scenario.linear_range, motion=moving)
@@ -375,7 +376,7 @@ def area_summary(scenario: Scenario, trajectory=None, *, refine: bool = False, r
             out.update(swept_area_m2=conv.area, swept_area_rel_error=conv.rel_error)
         q_start, q_end = q[0], q[-1]
     else:
-        plan = scenario.plan()
+        plan = planning.plan(scenario)
         conv = motion_swept_area(arm, ClosedFormMotion(plan), rtol=rtol)
         out = {"swept_area_m2": conv.area, "swept_area_rel_error": conv.rel_error, "samples": conv.samples}
         q_start, q_end = plan.q_start, plan.q_end

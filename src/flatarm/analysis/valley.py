@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from ..planning import plan
 
 from ..base.errors import FlatarmError
 from ..dynamics.models import make_motion
@@ -183,7 +184,7 @@ def area_over_time_ratio(scenario, ratios, *, rtol: float = 1e-3) -> np.ndarray:
     for r in np.asarray(ratios, dtype=float):
         try:
             s = base.with_changes(tf=float(r) * period)
-            out.append(motion_swept_area(s.arm, make_motion(s.plan(), "closed-form"), rtol=rtol).area)
+            out.append(motion_swept_area(s.arm, make_motion(plan(s), "closed-form"), rtol=rtol).area)
         except FlatarmError:
             out.append(np.nan)
     return np.array(out)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from ..planning import plan
 
 from ..dynamics.simulation import ClosedFormMotion
 
@@ -15,7 +16,7 @@ REST_FRACTION = 1e-6
 def model_motion(scenario):
     """The closed-form motion of a scenario's plan (what the bench was driven with)."""
 
-    return ClosedFormMotion(scenario.plan())
+    return ClosedFormMotion(plan(scenario))
 
 
 def estimate_camera_offset(run, *, search: float | None = None) -> float:

@@ -7,6 +7,7 @@ from pathlib import Path
 from ..base.errors import FlatarmError
 from ..files.plan_formats import PLAN_FORMATS, SAMPLED_FORMATS, TOLERANCE_FORMATS, write_plan
 from .common import add_scenario_options, scenario_from_args
+from ..planning import plan
 
 
 def cmd_export_plan(args) -> int:
@@ -20,7 +21,7 @@ def cmd_export_plan(args) -> int:
         raise FlatarmError(f"--tolerance applies to --format {', '.join(TOLERANCE_FORMATS)}, not --format "
                            f"{args.format}")
     scenario = scenario_from_args(args)
-    path = write_plan(args.out, args.format, scenario, scenario.plan(), version=__version__, rate=args.rate,
+    path = write_plan(args.out, args.format, scenario, plan(scenario), version=__version__, rate=args.rate,
                       tolerance=args.tolerance)
     print(f"wrote {path}")
     return 0

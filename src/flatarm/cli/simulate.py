@@ -11,6 +11,7 @@ from ..model.parameters import JOINT_TORQUE_QUANTITIES
 from ..planning.robust import DRIVES
 from .common import (add_quantity_option, add_scenario_options, print_json, print_summary, scenario_from_args,
                      servo_gains_from)
+from ..planning import plan
 
 
 def cmd_simulate(args) -> int:
@@ -45,7 +46,7 @@ def cmd_export_torques(args) -> int:
     from ..files.drive_profile import write_drive_profile
 
     scenario = scenario_from_args(args)
-    path, samples = write_drive_profile(args.out, scenario, scenario.plan(), args.rate,
+    path, samples = write_drive_profile(args.out, scenario, plan(scenario), args.rate,
                                         torque_constant=args.torque_constant, gear_ratio=args.gear_ratio)
     print(f"wrote {path} ({samples} samples)")
     return 0
@@ -142,7 +143,7 @@ def cmd_animate(args) -> int:
     t_end = tf + t_after
     model = DRIVE_MOTIONS[args.drive]
     # every motion is simulated to the same last time, so none is drawn past the end of its solution
-    motion_of = lambda s: make_motion(s.plan(), model, t_after=t_end - s.tf,  # noqa: E731
+    motion_of = lambda s: make_motion(plan(s), model, t_after=t_end - s.tf,  # noqa: E731
                                       gravity_m_s2=s.gravity_m_s2)
     motions = [motion_of(scenario)]
     labels = None

@@ -35,6 +35,7 @@ from ..base.errors import FlatarmError, check_nonnegative
 from ..model.arm import unbalanced_links
 from ..model.parameters import STANDARD_GRAVITY_M_S2, check_gravity
 from .base import MotionMethods
+from ..model.scenario import DRIVES
 from .integration import PiecewiseSolution
 from .joint_torques import exact_friction, joint_torque
 from .ode import OdeMotion
@@ -155,10 +156,6 @@ def simulate_lagrangian(plan, links, *, g: float = STANDARD_GRAVITY, torque=None
     if not sol.success:
         raise FlatarmError(f"the vertical-plane simulation failed: {sol.message}")
     return sol.y[:, -1]
-
-
-#: Drives of a vertical-plane motion.
-DRIVES = ("torque", "servo")
 
 
 class VerticalMotion(MotionMethods):

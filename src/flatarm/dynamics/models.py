@@ -228,18 +228,18 @@ def make_motion(plan: Plan, model=DEFAULT_MOTION, **options) -> Motion:
     --------
     Coulomb friction of 1e-4 N m in the passive joint leaves it off its rest angle at tf:
 
-    >>> from flatarm import load_preset
+    >>> from flatarm import load_preset, plan
     >>> s = load_preset("paper")
-    >>> motion = make_motion(s.plan(), "ode", joint_torques={"coulomb_friction": {"torque_nm": 1e-4}})
+    >>> motion = make_motion(plan(s), "ode", joint_torques={"coulomb_friction": {"torque_nm": 1e-4}})
     >>> q = motion.q([s.tf])[0]
     >>> bool(abs(q[2]) > 1e-3), round(float(q[0]), 3)
     (True, 3.142)
 
     Finite servo gains make the servo drive a PD loop; a vertical plane cannot take them:
 
-    >>> make_motion(s.plan(), "servo", servo_gains=(5.0, 0.05)).method
+    >>> make_motion(plan(s), "servo", servo_gains=(5.0, 0.05)).method
     'servo-pd'
-    >>> make_motion(s.plan(), "servo", servo_gains=(5.0, 0.05), gravity_m_s2=9.81)
+    >>> make_motion(plan(s), "servo", servo_gains=(5.0, 0.05), gravity_m_s2=9.81)
     Traceback (most recent call last):
     ...
     flatarm.base.errors.FlatarmError: servo gains = (5.0, 0.05) with gravity_m_s2 = 9.81: ...

@@ -37,6 +37,8 @@ DAMPING_RATIO_RANGE = (0.0, 1.0)
 #: (T / tf)^2 times the move (1e6 at the bound) and the closed form loses accuracy; above, the spring is
 #: so stiff that the arm is rigid for all purposes and the time scales no longer fit one float.
 TIME_SCALE_RANGE = (1e-3, 1e5)
+#: Damping models of a plan: exact flatness of the damped chain, or the paper's Taylor expansion, eq. (14)-(17).
+DAMPING_MODELS = ("exact", "paper")
 #: Standard gravity (m/s²): a vertical plane's gravity unless its scenario file says otherwise.
 STANDARD_GRAVITY_M_S2 = 9.80665
 #: Gravity of a vertical plane (m/s²): (0, 10 g], which holds every planet's surface (Jupiter: 2.5 g).  Beyond,
@@ -187,7 +189,7 @@ QUANTITIES: dict[str, Quantity] = dict([
        valid="giving a damping ratio in [0, 1)", per_passive_joint=True, study=True, cli_flag="--damping-coefficient",
        cli_aliases=("--damping",), toml_key="spring.damping_nm_s_per_rad"),
     _q("damping_model", "", "damping model: exact flatness or the paper's Taylor expansion", "damping_model", cli=True,
-       choices=("exact", "paper"), study=True, toml_key="motion.damping_model", deprecated_flags=("--damping",)),
+       choices=DAMPING_MODELS, study=True, toml_key="motion.damping_model", deprecated_flags=("--damping",)),
     _q("q_start", "rad", "joint angles at the start", "q_start_rad", study=True, toml_key="motion.start_rad"),
     _q("q_end", "rad", "joint angles at the end", "q_end_rad", study=True, toml_key="motion.end_rad"),
     _q("stiffness_std", "N m/rad", "standard deviation of a fitted stiffness", "stiffness_std",
@@ -378,6 +380,7 @@ def parse_range(text: str, flag: str, unit: str = "", example: str = "", *, coun
 
 
 __all__ = [
+    "DAMPING_MODELS",
     "DAMPING_RATIO_RANGE",
     "GRAVITY_RANGE",
     "JOINT_TORQUE_QUANTITIES",
