@@ -1,4 +1,5 @@
-"""The house rules of ARCHITECTURE.md, checked: no layer imports upward, modules stay short."""
+"""The house rules of ARCHITECTURE.md, checked: the packages are the layers, no layer imports upward, no import
+cycle, and a function imports only optional heavy dependencies (the complexity gate is ruff's, tests/test_style.py)."""
 
 import ast
 import pathlib
@@ -22,8 +23,6 @@ LAYERS = [
     ("paper", {"paper"}),
     ("edge", {"cli", "explorer", "__init__"}),
 ]
-#: Longest module (lines), as ARCHITECTURE.md says.
-MODULE_LINES = 500
 
 
 def _layer(module: str) -> int:
@@ -69,10 +68,10 @@ def _import_nodes(module: str, path: pathlib.Path):
             yield node, id(node) in local, [n for n in names if n]
         elif isinstance(node, ast.ImportFrom):
             name = node.module
-            yield node, id(node) in local, [name[len("flatarm."):] if name.startswith("flatarm.") else "!" + name.split(".")[0]]
+            yield node, id(node) in local, [name[len("flatarm."):] if name.startswith("flatarm.") else "!" + name]
         elif isinstance(node, ast.Import):
             yield node, id(node) in local, [a.name[len("flatarm."):] if a.name.startswith("flatarm.")
-                                            else "!" + a.name.split(".")[0] for a in node.names]
+                                            else "!" + a.name for a in node.names]
 
 
 def _imports(module: str, path: pathlib.Path):
@@ -90,12 +89,6 @@ def test_no_layer_imports_upward(module, path):
     targets = {_resolve(t, known) or "__init__" for t in _imports(module, path)}  # a name of the package: its root
     upward = sorted(t for t in targets if _layer(t) > own)
     assert not upward, f"{module} ({LAYERS[own][0]}) imports upward: {upward}"
-
-
-@pytest.mark.parametrize("module, path", list(_modules()), ids=lambda x: str(x) if isinstance(x, str) else "")
-def test_modules_are_short(module, path):
-    lines = len(path.read_text().splitlines())
-    assert lines <= MODULE_LINES, f"{module} has {lines} lines (at most {MODULE_LINES})"
 
 
 def _graph() -> dict[str, set[str]]:
@@ -161,6 +154,9 @@ LOCAL_IMPORTS_ALLOWED = {
     "!selenium": "the explorer's screenshot only",
     "!dask": "Dask executors only", "!distributed": "Dask executors only",
     "!ezdxf": "DXF files only",
+    "!xarray": "gridded results only (NetCDF); about 0.5 s of import that `import flatarm` does not pay",
+    "!pandas": "the paper's tables only; about 0.4 s of import", "!h5netcdf": "NetCDF files only",
+    "!PIL": "images (the explorer's screenshot, the docs' frames) only",
     "!fcntl": "POSIX only (the study lock falls back where it is missing)",
     "explorer": "the explorer loads Panel and Bokeh",
     "drawing": "figures load matplotlib", "paper": "the paper's report loads matplotlib and Jinja2",

@@ -45,6 +45,19 @@ from .design_scaling import (MAX_PASSIVE_SWING_RAD, Candidate, MotorLines, Motor
 from ..base.errors import FlatarmError
 from ..model.parameters import QUANTITIES
 from .. import planning
+from ..model.arm import unbalanced_links
+from .study import Study, run_study
+from ..planning.via import Via
+from .evaluate import evaluate
+from ..geometry.clearance import outline_distances
+from ..model.kinematics import link_outlines
+from scipy.optimize import minimize_scalar
+import shapely
+from ..dynamics.simulation import ClosedFormMotion
+from scipy.optimize import minimize
+from .design_scaling import peak_torque_at, time_window
+from ..model.limits import margins
+from ..model.parameters import with_legacy_keys
 
 #: Objectives a design minimises.
 OBJECTIVES = ("torque_cost", "peak_torque", "tf", "swept_area", "energy")
@@ -88,7 +101,6 @@ class Design:
 def _search_scenario(base):
     """The scenario the search evaluates: ``base``, or in a vertical plane its horizontal twin (the same motion when
     the mass conditions hold, which the search needs; gravity's torques come from :class:`MotorTorques`)."""
-    from ..model.arm import unbalanced_links
 
     if not base.gravity_m_s2:
         return base
@@ -136,7 +148,6 @@ def _screen(search, ratio: float, tf_ref: float, limits, base, via: tuple = ()):
 def _scan(search, ratios, tf_ref: float, obstacles, objective: str, workers, scheduler, out: Path | None):
     """Candidates of every ratio, evaluated by the study engine at ``tf_ref`` (several passive joints: at
     ``tf = r T`` with the base's springs, the values then scaled to ``tf_ref`` at the same ratio)."""
-    from .study import Study, run_study
 
     outputs = ("collision", "min_clearance_m", "peak_torque_nm", "torque_cost", "energy_j", "max_abs_passive_rad",
                "peak_speed_rad_s")
@@ -169,14 +180,12 @@ def _scan(search, ratios, tf_ref: float, obstacles, objective: str, workers, sch
 
 def with_vias(scenario, tf: float, via: tuple):
     """The scenario at ``tf`` through via points given in normalised time ``((u, q_motors), ...)``."""
-    from ..planning.via import Via
 
     return replace(scenario, via=tuple(Via(u * tf, q=tuple(q), label=f"via {k + 1}") for k, (u, q) in enumerate(via)))
 
 
 def _candidate(search, ratio: float, tf_ref: float, obstacles, objective: str, limits, base, via: tuple = ()):
     """One ratio (and via points) evaluated directly (the refinement's evaluations), unless its plan screens it out."""
-    from .evaluate import evaluate
 
     plan, screened, drives = _screen(search, ratio, tf_ref, limits, base, via)
     if screened is not None:
@@ -192,8 +201,6 @@ def _candidate(search, ratio: float, tf_ref: float, obstacles, objective: str, l
 
 def check_end_poses(scenario, obstacles, clearance: float) -> None:
     """Refuse obstacles that cover (or come within ``clearance`` of) the start or end pose: nothing can avoid them."""
-    from ..geometry.clearance import outline_distances
-    from ..model.kinematics import link_outlines
 
     for name, q in (("start", scenario.q_start), ("end", scenario.q_end)):
         outlines = link_outlines(scenario.arm, np.asarray(q, float)[None, :])
@@ -210,7 +217,6 @@ def _bracketed(evaluate_ratio, scored, centre: int, rescue: bool) -> tuple[list,
     Minimises the objective of feasible ratios (``rescue``: the shortfall, every feasible ratio below every
     shortfall); returns every (Candidate, score) met and the evaluations spent.
     """
-    from scipy.optimize import minimize_scalar
 
     found = []
 
@@ -233,10 +239,7 @@ def dense_clearance(scenario, obstacles, samples: int = 4001) -> float:
     An independent check of the continuous clearance: the closed-form motion
     sampled densely and the distances taken by GEOS, no bisection.
     """
-    import shapely
 
-    from ..dynamics.simulation import ClosedFormMotion
-    from ..model.kinematics import link_outlines
 
     motion = ClosedFormMotion(planning.plan(scenario))
     outlines = link_outlines(scenario.arm, motion.q(np.linspace(0.0, scenario.tf, samples)))
@@ -252,7 +255,6 @@ def _via_search(search, start: Candidate, via_count: int, tf_ref, score_of, cand
     times; infeasible points are penalised above every feasible one.  Returns
     the best feasible candidate seen (None if none) and the evaluations.
     """
-    from scipy.optimize import minimize
 
     n_a = search.arm.n_motors
     plan = planning.plan(at_ratio(search, start.ratio, tf_ref))
@@ -416,7 +418,6 @@ def design_search(base, *, objective: str = "torque_cost", obstacles=None, tf_ra
 def _front(scored, tf_ref: float, limits, tf_range) -> list[dict]:
     """The trade-off per scanned ratio: clearance, shortest tf the torque and speed limits allow (with gravity:
     within the tf range, NaN if none), torque usage at tf_max."""
-    from .design_scaling import peak_torque_at, time_window
 
     rows = []
     limited = any(x is not None for x in (limits.torque_nm, limits.motors, limits.speed_rad_s))
@@ -435,9 +436,7 @@ def _front(scored, tf_ref: float, limits, tf_range) -> list[dict]:
 
 def clearance_segment(evaluation, obstacles) -> np.ndarray | None:
     """The shortest segment (2, 2) between the links and the obstacles at the time of least clearance (m)."""
-    import shapely
 
-    from ..model.kinematics import link_outlines
 
     if not obstacles or evaluation.collision is None:
         return None
@@ -471,9 +470,6 @@ def _closest_miss(scored, obstacles, limits) -> str:
 def _verified(design, obstacles, objective: str, value: float, evaluations: int):
     """The design's evaluation and summary, from a fresh evaluation with converged areas and a dense clearance;
     the limits checked against the motors' own torques (gravity included in a vertical plane)."""
-    from .evaluate import evaluate
-    from ..model.limits import margins
-    from ..model.parameters import with_legacy_keys
 
     ev = evaluate(design, equivalent=False, obstacles=obstacles)
     sm = ev.summary()

@@ -24,6 +24,8 @@ import numpy as np
 
 from ..base.extrema import local_extrema
 from ..dynamics.gravity import gravity_torque
+from scipy.optimize import minimize_scalar
+from scipy.integrate import simpson
 
 #: Largest passive swing a design may have without ``[limits] passive_range_rad`` (rad): a spring wound beyond a
 #: full turn is past any linear range, and evaluating such motions costs minutes (their swept regions wind).
@@ -72,14 +74,12 @@ class MotorTorques:
 
     def cost(self, scale: float) -> float:
         """Torque cost ``sum int tau^2 dt`` at ``s = scale`` (N^2 m^2 s): ``dt`` scales as ``s^-1/2``."""
-        from scipy.integrate import simpson
 
         return float(np.sum(simpson((scale * self.inertial + self.gravity) ** 2, x=self.t, axis=0))) / math.sqrt(scale)
 
     def energy(self, scale: float) -> np.ndarray:
         """``int abs(tau omega) dt`` of each motor (n_motors,) at ``s = scale`` (J): omega scales as ``s^1/2``,
         dt as ``s^-1/2``."""
-        from scipy.integrate import simpson
 
         return simpson(np.abs((scale * self.inertial + self.gravity) * self.speed), x=self.t, axis=0)
 
@@ -89,7 +89,6 @@ class MotorTorques:
         The peak is a maximum over time of ``abs(s a + b)``, convex in ``s``:
         the times within the limit are one interval, its ends found by bisection.
         """
-        from scipy.optimize import minimize_scalar
 
         usage = lambda s: float(np.max(self.peak(s) / np.asarray(limit)))
         s_lo, s_hi = (tf_ref / tf_range[1]) ** 2, (tf_ref / tf_range[0]) ** 2
@@ -315,7 +314,6 @@ def objective_value(c: Candidate, tf: float, tf_ref: float, objective: str, limi
 def best_tf(c: Candidate, window, tf_ref: float, objective: str, limits) -> float:
     """The motion time in ``window`` the objective prefers: the shortest for 'tf', else the longest (every other
     objective falls as tf grows) unless gravity's torques make it a search (a bounded minimisation over the window)."""
-    from scipy.optimize import minimize_scalar
 
     if objective == "tf":
         return window[0]

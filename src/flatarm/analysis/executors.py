@@ -21,6 +21,12 @@ from pathlib import Path
 
 from ..base.errors import FlatarmError, ResultFileError
 from ..base.io import atomic_path, read_netcdf
+import psutil
+import numpy as np
+import zipfile
+import concurrent.futures as cf
+import multiprocessing as mp
+from concurrent.futures.process import BrokenProcessPool
 
 #: How often a worker process checks that its parent is alive (s).
 PARENT_POLL_S = 0.25
@@ -124,8 +130,6 @@ class _Processes(_Executor):
     task_seconds = 0.2  # a task costs the pool about a millisecond (the study pickled, the result back)
 
     def __init__(self, workers: int):
-        import concurrent.futures as cf
-        import multiprocessing as mp
 
         self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                            initializer=_exit_with_parent, initargs=(os.getpid(),))
@@ -134,8 +138,6 @@ class _Processes(_Executor):
     def map_chunks(self, func, payload, chunks):
         """Yield each chunk's result as it finishes, keeping :data:`IN_FLIGHT_PER_WORKER` chunks a worker submitted;
         a dead worker raises :class:`WorkerLostError` once every chunk finished before it has been yielded."""
-        import concurrent.futures as cf
-        from concurrent.futures.process import BrokenProcessPool
 
         chunks, pending, lost = iter(chunks), {}, None
         while True:
@@ -229,7 +231,6 @@ class _Dask(_Executor):
 
 def _exit_with_parent_of_nanny() -> None:
     """Run on every local Dask worker: exit when the study process (the nanny's parent) is gone."""
-    import psutil
 
     study = psutil.Process(os.getppid()).ppid()
 
@@ -340,7 +341,6 @@ def journal_files(out: str | Path) -> list[Path]:
 def write_journal(out: str | Path, sequence: int, fingerprint: str, columns: dict) -> Path:
     """Write one journal file of ``out`` atomically: ``columns`` (name -> array, one row a point) and the study's
     ``fingerprint`` (a journal is read only onto the result of its own study)."""
-    import numpy as np
 
 
     path = journal_folder(out) / f"{sequence:09d}.npz"
@@ -359,9 +359,7 @@ def read_journal(path: Path, fingerprint: str | None) -> dict:
     ResultFileError
         The file is damaged, or holds points of another study; it is left as it is.
     """
-    import zipfile
 
-    import numpy as np
 
 
     try:
@@ -398,7 +396,6 @@ def remove_journal(paths) -> None:
 
 def store_columns(ds, columns: dict) -> None:
     """Store a chunk's columns (:data:`JOURNAL_KEYS` and outputs, one row a point) into the result ``ds``, at once."""
-    import numpy as np
 
     where = np.unravel_index(np.asarray(columns["index"], dtype=np.int64), ds["status"].shape)
     for name, values in columns.items():
@@ -434,7 +431,6 @@ def pending_chunks(status, size, block: int = 1 << 16):
     """Chunks (int64 arrays of flat indices) of the points of ``status`` (flat) still pending (0), of ``size()``
     points each (an int, or a callable such as :class:`TaskSizes` asked before every chunk), found a block at a
     time: no array of every pending index, however many points."""
-    import numpy as np
 
     size = size if callable(size) else (lambda n=int(size): n)
     carry, start = np.empty(0, dtype=np.int64), 0
@@ -476,7 +472,6 @@ class Checkpoints:
         if due or self.journaled >= JOURNAL_FILES_MAX:
             self.snapshot()
         else:
-            import numpy as np
 
             merged = {k: np.concatenate([c[k] for c in self.buffer]) for k in self.buffer[0]}
             write_journal(self.out, self.sequence, self.ds.attrs["study_fingerprint"], merged)

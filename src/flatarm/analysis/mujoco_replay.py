@@ -28,6 +28,7 @@ from ..dynamics.simulation import ClosedFormMotion
 from ..files.mjcf import FRICTION_SOLIMP, default_timestep, friction_solref, mjcf_text
 from ..model.arm import unbalanced_links
 from .. import planning
+import warnings
 
 #: Time replayed past tf unless given: this many natural periods (the residual's settling, as ``animate``)...
 SETTLE_PERIODS = 3.0
@@ -312,7 +313,6 @@ def _clamped(scenario, table: np.ndarray) -> bool:
         return False
     over = np.abs(table) > np.asarray(limit)
     if over.any():
-        import warnings
 
         warnings.warn(f"the motion's torques reach {np.abs(table).max():.4g} N m, beyond [limits] torque_nm = "
                       f"{list(limit)}: MuJoCo's ctrlrange clips them, so it does not replay the plan", stacklevel=3)

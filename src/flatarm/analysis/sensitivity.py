@@ -29,6 +29,15 @@ from scipy import integrate
 from ..base.errors import FlatarmError
 from ..base.extrema import max_abs
 from ..model.scenario import DRIVES, REFERENCES
+from ..planning.plans import rest_to_rest_step
+from ..dynamics.servo import PolynomialMotor
+from ..dynamics.closed_form import free_vibration_amplitude
+from ..dynamics.simulation import ClosedFormMotion
+from ..dynamics.servo import PDServoMotion, ServoMotion
+from ..model.arm import unbalanced_links
+from ..planning.robust import reference_residuals
+from ..planning.shapers import shaped_profile
+from .evaluate import motion_swept_area
 
 
 def perturbed_arm(arm, *, stiffness_error: float = 0.0, damping_error: float = 0.0, inertia_error: float = 0.0):
@@ -50,8 +59,6 @@ def rigid_motor(scenario):
 
     A :class:`flatarm.dynamics.servo.PolynomialMotor`, which the PD servo solves in closed form.
     """
-    from ..planning.plans import rest_to_rest_step
-    from ..dynamics.servo import PolynomialMotor
 
     n_a, step = scenario.arm.n_motors, rest_to_rest_step(2)  # in v = 2 t / tf - 1
     q0, q1 = np.asarray(scenario.q_start[:n_a], float), np.asarray(scenario.q_end[:n_a], float)
@@ -60,7 +67,6 @@ def rigid_motor(scenario):
 
 def _torque_driven_residual(arm, motor, tf: float, q_start) -> float:
     """Residual of the torque-driven arm under the torques that move the rigid arm along ``motor`` (rad)."""
-    from ..dynamics.closed_form import free_vibration_amplitude
 
     n, n_a = arm.n_links, arm.n_motors
     M = arm.mass_matrix
@@ -88,8 +94,6 @@ def residual(command, arm, drive: str, scenario=None, servo_gains=None) -> float
 
     ``servo_gains``: finite PD gains ``(kp, kd)`` of the servo drive (:class:`flatarm.dynamics.servo.PDServoMotion`).
     """
-    from ..dynamics.simulation import ClosedFormMotion
-    from ..dynamics.servo import PDServoMotion, ServoMotion
 
     if drive not in DRIVES:
         raise FlatarmError(f"drive = {drive!r} must be one of {DRIVES}")
@@ -126,7 +130,6 @@ AREA_SECONDS = 0.07
 
 def residual_seconds(command, drive: str, servo_gains=None) -> float:
     """About how long :func:`residual` takes for ``command`` under ``drive`` (s): its :data:`RESIDUAL_SECONDS`."""
-    from ..dynamics.servo import PolynomialMotor
 
     polynomial = not callable(command) or isinstance(command, PolynomialMotor)
     if servo_gains is not None and drive == "servo":
@@ -149,7 +152,6 @@ def error_budget(scenario, commands: dict, *, drive: str = "servo", servo_gains=
 
 def check_horizontal(scenario) -> None:
     """Refuse a vertical-plane arm off its mass conditions: the perturbed arms here are the horizontal model's."""
-    from ..model.arm import unbalanced_links
 
     bad = unbalanced_links(scenario.arm.links) if scenario.gravity_m_s2 else []
     if bad:
@@ -182,7 +184,6 @@ def sensitivity(scenario, commands: dict, errors, *, drive: str = "servo", param
     dict
         name -> list of ``{"<parameter>_error", "residual_amplitude_rad", "residual_pct"}``.
     """
-    from ..planning.robust import reference_residuals
 
     if parameter not in PARAMETERS:
         raise FlatarmError(f"parameter = {parameter!r} must be one of {PARAMETERS}")
@@ -291,7 +292,6 @@ def shaped_motor(scenario, shaper: str):
     Tuned to :attr:`flatarm.model.arm.Arm.locked_period` (the servo drive's passive mode), not to the natural period
     of eq. (24) (motors free).
     """
-    from ..planning.shapers import shaped_profile
 
     arm = scenario.arm
     profile = shaped_profile(shaper, 2 * math.pi / arm.locked_period, arm.locked_damping_ratio, scenario.tf)
@@ -346,10 +346,6 @@ def monte_carlo(scenario, plan, uncertainty, samples: int, *, drive: str = "serv
         ``swept_area_change_p95_pct``
         (with ``area``), the ``samples`` and the raw ``residual_rad`` list.
     """
-    from ..dynamics.simulation import ClosedFormMotion
-    from .evaluate import motion_swept_area
-    from ..base.extrema import max_abs
-    from ..dynamics.servo import ServoMotion
 
     check_samples(samples, drive=drive, area=area, budget_s=budget_s)
     check_horizontal(scenario)

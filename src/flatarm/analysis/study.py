@@ -23,6 +23,16 @@ from .executors import (Checkpoints, OutputLock, WorkerLostError, journal_files,
 from ..model.parameters import LENGTH_PREFIX, MAX_STUDY_POINTS, QUANTITIES, canonical_output, canonical_study_name, study_unit
 from ..model.parameters import parse_range  # noqa: F401  (the one range parser; its earlier home)
 from ..files.scenario_file import Scenario, load_preset, load_scenario
+from ..model.arm import Outline
+from .evaluate import evaluate
+from ..base.io import write_netcdf
+from .executors import read_result
+import hashlib
+from ..base.io import read_toml
+from ..files.schema import StudyFile, validated
+from ..files.obstacles_file import load_obstacles
+from ..dynamics.joint_torques import joint_torque
+from ..dynamics.models import motion_class
 
 #: Outputs a study can ask for, with their extra dimension (None: scalar) and unit.
 OUTPUTS: dict[str, tuple[str | None, str]] = {
@@ -135,8 +145,6 @@ class Study:
                                "swept areas)")
         if isinstance(self.chunk_size, bool) or not isinstance(self.chunk_size, int) or self.chunk_size < 1:
             raise FlatarmError(f"chunk_size = {self.chunk_size!r} must be an integer >= 1")
-        from ..dynamics.joint_torques import joint_torque
-        from ..dynamics.models import motion_class
 
         joint_torque(self.scenario.arm, self.torque_spec)  # names and parameters checked now
         motion_class(self.motion, joint_torques={**self.scenario.torque_spec, **self.torque_spec},
@@ -204,7 +212,6 @@ def scenario_at(base: Scenario, params: dict) -> Scenario:
         s = replace(s, q_start=tuple(params.get("q_start", s.q_start)), q_end=tuple(params.get("q_end", s.q_end)))
     lengths = {int(k[len(LENGTH_PREFIX):]): v for k, v in params.items() if k.startswith(LENGTH_PREFIX)}
     if lengths:
-        from ..model.arm import Outline
 
         arm = s.arm
         new_lengths = list(arm.lengths)
@@ -223,7 +230,6 @@ def scenario_at(base: Scenario, params: dict) -> Scenario:
 
 def evaluate_point(study: Study, index: int) -> tuple[dict, int, str]:
     """Outputs, status and message of one grid point; failures are caught and reported."""
-    from .evaluate import evaluate
 
     try:
         scenario = scenario_at(study.scenario, study.point(index))
@@ -312,7 +318,6 @@ def empty_dataset(study: Study):
 
 def write_dataset(ds, path: str | Path) -> Path:
     """Write a Dataset to NetCDF (h5netcdf) atomically, with its content checksum (:func:`flatarm.base.io.write_netcdf`)."""
-    from ..base.io import write_netcdf
 
     return write_netcdf(ds, path)
 
@@ -329,7 +334,6 @@ def load_dataset(path: str | Path):
         The file is missing or damaged (:func:`flatarm.base.io.read_netcdf`), or a journal file is
         (:func:`flatarm.analysis.executors.read_journal`); it is left as it is.
     """
-    from .executors import read_result
 
     return read_result(path)
 
@@ -425,7 +429,6 @@ def fingerprint(study: Study) -> str:
     damping, obstacles), the study's obstacles, the grid, the outputs and
     the area tolerance; floats by their exact ``repr``.
     """
-    import hashlib
 
     text = repr((sorted((k, tuple(map(repr, v))) for k, v in study.parameters.items()), study.outputs,
                  repr(study.rtol), repr(study.scenario), repr(study.obstacles), study.motion,
@@ -457,8 +460,6 @@ def load_study(path: str | Path) -> Study:
         q_end = [[3.14159, 0.785, 0.0], [2.5, 0.5, 0.0]]
         length_3 = [0.06, 0.08, 0.10]
     """
-    from ..base.io import read_toml
-    from ..files.schema import StudyFile, validated
 
     path = Path(path)
     doc = validated(StudyFile, read_toml(path), where=str(path))
@@ -466,7 +467,6 @@ def load_study(path: str | Path) -> Study:
     scenario = load_scenario(path.parent / meta.scenario) if meta.scenario.endswith(".toml") else load_preset(meta.scenario)
     obstacles = ()
     if meta.obstacles is not None:
-        from ..files.obstacles_file import load_obstacles
 
         obstacles = load_obstacles(path.parent / meta.obstacles)
     try:

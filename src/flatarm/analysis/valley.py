@@ -12,6 +12,7 @@ from ..dynamics.models import make_motion
 from .evaluate import motion_swept_area
 from .executors import OutputLock
 from .study import MAP_OUTPUTS, Study, load_dataset, write_dataset
+from dataclasses import replace
 
 #: Most points of a map: 100 x 100 (the paper's is 60 x 60).  At the measured 0.07 s a point (the paper's arm, areas
 #: to rtol 1e-4, one core) that is about 12 minutes; a larger grid is a study (``flatarm study run``, resumable, on
@@ -176,7 +177,6 @@ def area_over_time_ratio(scenario, ratios, *, rtol: float = 1e-3) -> np.ndarray:
     >>> bool(abs(a[0] - 0.1533) < 2e-4)
     True
     """
-    from dataclasses import replace
 
     base = replace(scenario, via=(), linear_range=None)
     period = scenario.arm.natural_period

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 from typing import Any
+import numpy as np
+import numbers
 
 
 class FlatarmError(ValueError):
@@ -41,7 +43,6 @@ class ResultFileError(FlatarmError):
 
 def check_finite(name: str, value: Any) -> None:
     """Raise :class:`FlatarmError` if any element of ``value`` is NaN or infinite."""
-    import numpy as np
 
     arr = np.asarray(value, dtype=float)
     if not np.all(np.isfinite(arr)):
@@ -75,7 +76,6 @@ def check_integer(name: str, value: Any, low: int, high: int, *, why: str = "") 
 
     ``why`` (say ``" (...)"``) is appended to the message: where the range comes from.
     """
-    import numbers
 
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not low <= value <= high:
         raise FlatarmError(f"{name} = {value!r} must be an integer in [{low}, {high}]{why}")

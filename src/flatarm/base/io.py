@@ -13,6 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ConfigError, FlatarmError, MeasurementError, ResultFileError
+import stat
+import tomllib
+import hashlib
 
 
 @contextlib.contextmanager
@@ -48,7 +51,6 @@ def atomic_path(path: str | Path, *, keep_suffix: bool = False) -> Iterator[Path
 
 def _plain_open_mode(path: Path) -> int:
     """Permission bits ``open(path, "w")`` leaves: the existing file's, else ``0o666 & ~umask``."""
-    import stat
 
     try:
         return stat.S_IMODE(os.stat(path).st_mode)
@@ -109,7 +111,6 @@ def write_csv(path: str | Path, columns: Sequence[str], data: np.ndarray, *, com
 
 def read_toml(path: str | Path, *, error=None) -> dict:
     """Parse a TOML file; unreadable or invalid files raise ``error`` (default ConfigError) naming the file."""
-    import tomllib
 
 
     error = error or ConfigError
@@ -167,7 +168,6 @@ def content_checksum(ds) -> str:
     Numbers are hashed as float64 (a variable may read back in another width) with every NaN alike, strings
     as text, so that a file read back has the checksum of the Dataset written.
     """
-    import hashlib
 
     digest = hashlib.sha256()
     for name in sorted(map(str, ds.variables)):

@@ -6,6 +6,7 @@ import numpy as np
 from ..planning import plan
 
 from ..dynamics.simulation import ClosedFormMotion
+from scipy.signal import correlate
 
 #: Shifts tried per camera frame period (the best is then refined by a parabola).
 SHIFTS_PER_FRAME = 4
@@ -41,7 +42,6 @@ def estimate_camera_offset(run, *, search: float | None = None) -> float:
     float
         The offset (s).
     """
-    from scipy.signal import correlate
 
     motion = model_motion(run.scenario)
     t = run.markers.t

@@ -19,6 +19,8 @@ from ..dynamics.simulation import ClosedFormMotion
 from .records import Identification
 from .runs import Run, _arm_with, _marker_spread
 from .. import planning
+from scipy import signal
+from scipy import optimize
 
 #: A fit parameter within this relative distance of a bound has stopped there.
 BOUND_RTOL = 1e-6
@@ -95,7 +97,6 @@ def passive_response(theta_prev_t: np.ndarray, theta_prev: np.ndarray, k: float,
     previous link's angle (linear interpolation between its samples, as
     ``scipy.signal.lsim``), and returns ``th`` at ``t_out``.
     """
-    from scipy import signal
 
     u = theta_prev - theta_prev[0]
     system = signal.lti([c, k], [J, c, k])
@@ -118,7 +119,6 @@ def identify_free_oscillation(t: np.ndarray, q: np.ndarray, inertia: float) -> d
     inertia : float
         Inertia of the passive link about its joint (kg m^2).
     """
-    from scipy import optimize, signal
 
     t = np.asarray(t, float) - t[0]
     q = np.asarray(q, float)
@@ -211,7 +211,6 @@ def identify_run(run: Run, *, fit_inertia: bool = False) -> Identification:
     IdentificationError
         When the fit stops at a bound or the data do not determine a parameter.
     """
-    from scipy import optimize
 
     arm = run.scenario.arm
     k0, c0 = arm.stiffness[0], max(arm.damping[0], 1e-9)

@@ -16,6 +16,7 @@ from ..model.parameters import with_legacy_keys
 from .camera import Calibration
 from .runs import _arm_with
 from ..planning import plan
+import tomli_w
 
 #: Frame rate of synthetic cameras (Hz).
 CAMERA_FPS_DEFAULT = 100.0
@@ -116,7 +117,6 @@ def synthesize(
 
 
 def _toml(doc: dict) -> str:
-    import tomli_w
 
     return tomli_w.dumps(doc)
 

@@ -15,6 +15,7 @@ from ..base.errors import FlatarmError
 from ..analysis.executors import WorkerLostError
 from . import design, experiment, exports, models, robustness, simulate, studies
 from .common import DeprecatedOption, Parser
+from .. import __version__
 
 #: Modules registering sub-commands, in the order of ``flatarm --help``.
 COMMANDS = (simulate, design, robustness, studies, experiment, models, exports)
@@ -22,7 +23,6 @@ COMMANDS = (simulate, design, robustness, studies, experiment, models, exports)
 
 def build_parser() -> Parser:
     """The argument parser of every sub-command."""
-    from .. import __version__
 
     parser = Parser(prog="flatarm", description="Differentially flat underactuated planar arms "
                                     "with elastic passive joints: plan, simulate, swept areas, the paper's studies.")

@@ -12,6 +12,14 @@ from pathlib import Path
 
 from ..base.errors import FlatarmError, check_positive
 from ..model.parameters import JOINT_TORQUE_QUANTITIES, QUANTITIES, joint_torques_from, parse_range
+from ..files.scenario_file import PRESETS
+from ..files.model_import import READERS
+from ..files.scenario_file import load_preset, load_scenario
+from ..files.model_import import read_model_file
+from ..files.scenario_file import scenario_from_dict
+from ..planning.robust import RobustBand
+from ..base.io import to_json
+from tqdm import tqdm
 
 #: Scenario quantities every scenario command takes as options (see :mod:`flatarm.model.parameters`).
 SCENARIO_QUANTITIES = ("stiffness", "natural_period", "tf", "damping_ratio", "damping", "damping_model")
@@ -130,7 +138,6 @@ def option_numbers(args, name: str) -> tuple[float, ...] | None:
 def add_scenario_options(p: argparse.ArgumentParser, *, grid: bool = False) -> None:
     """Scenario selection and overrides; with ``grid`` the grid quantities are left to the command."""
     src = p.add_mutually_exclusive_group()
-    from ..files.scenario_file import PRESETS
 
     src.add_argument("--preset", default=None, help=f"shipped scenario: {', '.join(PRESETS)} (default paper)")
     src.add_argument("--config", type=Path, default=None,
@@ -154,8 +161,6 @@ def add_scenario_options(p: argparse.ArgumentParser, *, grid: bool = False) -> N
 
 def scenario_from_args(args):
     """The scenario named by --preset/--config with the overrides applied."""
-    from ..files.model_import import READERS
-    from ..files.scenario_file import load_preset, load_scenario
 
     if args.config and args.config.suffix.lower() in READERS:
         scenario = model_file_scenario(args.config)
@@ -187,8 +192,6 @@ def scenario_from_args(args):
 def model_file_scenario(path: Path):
     """The scenario of a model file given as ``--config``: its arm (passive joints as the file names them), at
     rest at zero, to zero in one natural period; the options then change it."""
-    from ..files.model_import import read_model_file
-    from ..files.scenario_file import scenario_from_dict
 
     arm = read_model_file(path).arm
     zeros = [0.0] * arm.n_links
@@ -219,7 +222,6 @@ def servo_gains_from(args):
 
 def _robust_band(text: str, given):
     """``--robust-band LOW:HIGH`` as a RobustBand (with the scenario's caps, if it has a band already)."""
-    from ..planning.robust import RobustBand
 
     low, high = parse_range(text, "--robust-band", "relative stiffness errors, -0.9 < LOW < 0 < HIGH < 10",
                             "-0.3:0.3", count=False)
@@ -228,7 +230,6 @@ def _robust_band(text: str, given):
 
 def print_json(obj) -> None:
     """``obj`` as strict JSON on standard output."""
-    from ..base.io import to_json
 
     print(to_json(obj))
 
@@ -256,7 +257,6 @@ class Progress:
             print(f"flatarm: {event}", file=sys.stderr)
             return
         if self.bar is None:
-            from tqdm import tqdm
 
             self.bar = tqdm(total=total, unit="pt", desc=self.label, file=sys.stderr, smoothing=0.1)
         self.bar.update(event)

@@ -10,6 +10,12 @@ from ..base.errors import FlatarmError
 from ..model.parameters import QUANTITIES, STUDY_ALIASES
 from .common import (add_quantity_option, add_range_option, add_scenario_options, option_numbers, print_json,
                      print_summary, range_from, scenario_from_args)
+from ..analysis.min_time import MAX_EXTRA_TERMS, bang_bang_bound, min_time, min_time_over_stiffness
+from ..files.design_file import write_min_time_files
+from ..analysis.design import design_search
+from ..analysis.evaluate import evaluate
+from ..files.obstacles_file import load_obstacles
+from ..analysis.frames import design_view
 
 #: What ``flatarm design --free`` may name, by the registry's names (the spring always; ``k3``, its earlier name, too).
 FREE = ("stiffness", "tf", "via")
@@ -17,8 +23,6 @@ FREE = ("stiffness", "tf", "via")
 
 def cmd_min_time(args) -> int:
     """`flatarm min-time`: the shortest feasible tf, for the scenario's spring or with the spring free."""
-    from ..analysis.min_time import MAX_EXTRA_TERMS, bang_bang_bound, min_time, min_time_over_stiffness
-    from ..files.design_file import write_min_time_files
 
     scenario = scenario_from_args(args)
     limits = scenario.limits
@@ -77,10 +81,6 @@ def _free(args) -> set[str]:
 
 def cmd_design(args) -> int:
     """`flatarm design`: a spring and motion time that pass the obstacles within the limits."""
-    from ..analysis.design import design_search
-    from ..analysis.evaluate import evaluate
-    from ..files.obstacles_file import load_obstacles
-    from ..analysis.frames import design_view
     from ..drawing.outputs import write_design_outputs
 
     scenario = scenario_from_args(args)

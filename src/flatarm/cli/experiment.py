@@ -8,11 +8,16 @@ from pathlib import Path
 
 from ..base.errors import FlatarmError
 from .common import Parser, add_quantity_option, print_json, print_summary, refuse_nonempty
+from ..bench.synthetic import synthesize
+from ..bench.runs import find_runs, load_run
+from ..bench.comparison import compare_run
+from ..files.bench_files import COMPARISON_FILE, comparison_figure_stem, write_comparisons
+from ..bench.identification import identify_run
+from ..files.design_file import write_identified_scenario
 
 
 def cmd_experiment_synth(args) -> int:
     """`flatarm experiment synth`: write a synthetic measured run."""
-    from ..bench.synthetic import synthesize
 
     refuse_nonempty(args.out, args.overwrite)
     path = synthesize(args.out, seed=args.seed, tf=args.tf, stiffness_error=args.stiffness_error,
@@ -24,7 +29,6 @@ def cmd_experiment_synth(args) -> int:
 
 
 def _runs(args):
-    from ..bench.runs import find_runs, load_run
 
     return [load_run(r, arm_file=args.arm, interpolate_gaps=args.interpolate_gaps) for r in find_runs(args.dir)]
 
@@ -40,10 +44,8 @@ def _print_results(results: list[dict], as_json: bool) -> None:
 
 def cmd_experiment_compare(args) -> int:
     """`flatarm experiment compare`: measured against modelled paths and areas."""
-    from ..bench.comparison import compare_run
     from ..drawing import save_figure
     from ..drawing.results import comparison_figure
-    from ..files.bench_files import COMPARISON_FILE, comparison_figure_stem, write_comparisons
 
     results = [compare_run(run) for run in _runs(args)]
     if args.out:
@@ -56,8 +58,6 @@ def cmd_experiment_compare(args) -> int:
 
 def cmd_experiment_identify(args) -> int:
     """`flatarm experiment identify`: fit the spring and damper to measured runs."""
-    from ..bench.identification import identify_run
-    from ..files.design_file import write_identified_scenario
 
     runs = _runs(args)
     results = [identify_run(run, fit_inertia=args.fit_inertia) for run in runs]

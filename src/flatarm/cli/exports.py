@@ -8,11 +8,11 @@ from ..base.errors import FlatarmError
 from ..files.plan_formats import PLAN_FORMATS, SAMPLED_FORMATS, TOLERANCE_FORMATS, write_plan
 from .common import add_scenario_options, scenario_from_args
 from ..planning import plan
+from flatarm import __version__
 
 
 def cmd_export_plan(args) -> int:
     """`flatarm export-plan`: write the plan in one format; print the file's name."""
-    from flatarm import __version__  # the package's own (edge layer, as this module)
 
     if args.rate is not None and args.format not in SAMPLED_FORMATS:
         raise FlatarmError(f"--rate applies to the sampled formats {', '.join(SAMPLED_FORMATS)}, not --format "

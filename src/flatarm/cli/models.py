@@ -5,6 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from .common import add_scenario_options, print_json, scenario_from_args
+from ..files.model_export import write_scenario_model
+from ..base.errors import FlatarmError
+from ..files.model_export import MODEL_FORMATS
 
 #: Engines ``flatarm replay`` drives.
 ENGINES = ("mujoco",)
@@ -12,7 +15,6 @@ ENGINES = ("mujoco",)
 
 def cmd_export_model(args) -> int:
     """`flatarm export-model`: the scenario's arm as an MJCF (URDF, SDF) file."""
-    from ..files.model_export import write_scenario_model
 
     path = write_scenario_model(args.out, args.format, scenario_from_args(args))
     print(f"wrote {path}")
@@ -44,7 +46,6 @@ def _print_replay(summary: dict) -> None:
 def cmd_replay(args) -> int:
     """`flatarm replay`: the scenario's motion replayed in an independent engine, against flatarm's."""
     from ..analysis.mujoco_replay import replay
-    from ..base.errors import FlatarmError
 
     if args.t_after is not None and not 0 <= args.t_after < float("inf"):
         raise FlatarmError(f"--t-after = {args.t_after!r} s must be a finite time >= 0 (replayed past tf)")
@@ -59,7 +60,6 @@ def cmd_replay(args) -> int:
 def register(sub) -> None:
     """The ``export-model`` and ``replay`` sub-commands."""
     from ..analysis.mujoco_replay import DEFAULT_SAMPLES
-    from ..files.model_export import MODEL_FORMATS
 
     p = sub.add_parser("export-model", help="the scenario's arm as a model file (MJCF for MuJoCo): bodies, springs, "
                                             "dampers, friction, motors with their torque limits")

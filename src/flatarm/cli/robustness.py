@@ -11,11 +11,18 @@ from ..planning.shapers import SHAPERS
 from .common import (add_quantity_option, add_scenario_options, print_json, print_summary, scenario_from_args,
                      servo_gains_from)
 from .. import planning
+from ..analysis.sensitivity import shaped_motor
+from ..analysis.sensitivity import STUDY_BUDGET_S
+from ..analysis.sensitivity import error_budget
+from ..analysis.sensitivity import check_samples, monte_carlo, residual_curves, sensitivity, sensitivity_summary
+from ..files.sensitivity_files import SENSITIVITY_STEM, SENSITIVITY_TABLE, write_sensitivity_table
+from ..base.errors import FlatarmError
+from ..base.io import read_toml
+from ..files.schema import UncertaintyFile, validated
 
 
 def _commands(scenario, args) -> tuple[str, dict]:
     """The plan examined (plain or robust) first, then what it is compared with."""
-    from ..analysis.sensitivity import shaped_motor
 
     commands = {"plain": planning.plan(scenario.with_robustness())}
     main = "plain"
@@ -29,7 +36,6 @@ def _commands(scenario, args) -> tuple[str, dict]:
 
 def _errors(text: str, option: str, seconds_left: float, each: float) -> tuple[float, ...]:
     """The values of ``START:STOP:N``, refused (before any is made) beyond what ``seconds_left`` allows at ``each``."""
-    from ..analysis.sensitivity import STUDY_BUDGET_S
 
     budget = f"a {STUDY_BUDGET_S:g} s budget" + ("" if seconds_left >= STUDY_BUDGET_S else
                                                  f", {seconds_left:.0f} s of it left by --stiffness-error")
@@ -42,7 +48,6 @@ def _errors(text: str, option: str, seconds_left: float, each: float) -> tuple[f
 def _ranges(args, scenario, main: str, commands: dict, gains) -> tuple[tuple, dict, float]:
     """The stiffness errors and the other parameters' errors asked for, each checked against what the study's budget
     leaves before any is run; and the seconds left after them."""
-    from ..analysis.sensitivity import STUDY_BUDGET_S, error_budget
 
     budget = dict(drive=args.drive, servo_gains=gains, reference=args.reference)
     each = error_budget(scenario, commands, **budget)[1]
@@ -59,10 +64,8 @@ def _ranges(args, scenario, main: str, commands: dict, gains) -> tuple[tuple, di
 
 def cmd_robustness(args) -> int:
     """`flatarm robustness`: residual, V and the 5 % band over a range of stiffness errors."""
-    from ..analysis.sensitivity import check_samples, monte_carlo, residual_curves, sensitivity, sensitivity_summary
     from ..drawing import save_figure
     from ..drawing.results import sensitivity_figure
-    from ..files.sensitivity_files import SENSITIVITY_STEM, SENSITIVITY_TABLE, write_sensitivity_table
 
     scenario = scenario_from_args(args)
     main, commands = _commands(scenario, args)
@@ -89,9 +92,6 @@ def cmd_robustness(args) -> int:
 
 def _uncertainty(args):
     """The ``[uncertainty]`` table of ``--uncertainty`` when ``--monte-carlo`` asks for arms, else None."""
-    from ..base.errors import FlatarmError
-    from ..base.io import read_toml
-    from ..files.schema import UncertaintyFile, validated
 
     if not args.monte_carlo:
         return None

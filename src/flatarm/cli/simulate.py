@@ -12,14 +12,22 @@ from ..planning.robust import DRIVES
 from .common import (add_quantity_option, add_scenario_options, print_json, print_summary, scenario_from_args,
                      servo_gains_from)
 from ..planning import plan
+from ..analysis.evaluate import evaluate
+from ..analysis.frames import simulation_view
+from ..files.obstacles_file import load_obstacles
+from ..files.drive_profile import write_drive_profile
+from ..analysis.evaluate import area_summary
+from ..base.io import read_joint_trajectory
+from ..files.scenario_file import load_scenario
+from ..dynamics.equivalent import EquivalentArmMotion
+from ..dynamics.models import make_motion
+from ..analysis.frames import frame_times, motion_frames
+from .common import progress_for
 
 
 def cmd_simulate(args) -> int:
     """`flatarm simulate`: evaluate one scenario; print the summary, optionally write files."""
-    from ..analysis.evaluate import evaluate
-    from ..analysis.frames import simulation_view
     from ..drawing.outputs import write_simulation_outputs
-    from ..files.obstacles_file import load_obstacles
 
     scenario = scenario_from_args(args)  # with the joint torques and linear range of the options
     obstacles = load_obstacles(args.obstacles) if args.obstacles else None
@@ -43,7 +51,6 @@ def cmd_simulate(args) -> int:
 
 def cmd_export_torques(args) -> int:
     """`flatarm export-torques`: the drive profile as CSV."""
-    from ..files.drive_profile import write_drive_profile
 
     scenario = scenario_from_args(args)
     path, samples = write_drive_profile(args.out, scenario, plan(scenario), args.rate,
@@ -54,8 +61,6 @@ def cmd_export_torques(args) -> int:
 
 def cmd_area(args) -> int:
     """`flatarm area`: swept area of a preset motion or of a joint-trajectory CSV."""
-    from ..analysis.evaluate import area_summary
-    from ..base.io import read_joint_trajectory
 
     scenario = scenario_from_args(args)
     trajectory = read_joint_trajectory(args.trajectory, scenario.arm.n_links) if args.trajectory else None
@@ -109,7 +114,6 @@ def register(sub) -> None:
 
 def _compared_scenario(args, scenario):
     """The scenario ``--compare`` names (None for the equivalent arm) and its label."""
-    from ..files.scenario_file import load_scenario
 
     what = args.compare
     if what == "equivalent":
@@ -128,11 +132,7 @@ def _compared_scenario(args, scenario):
 def cmd_animate(args) -> int:
     """`flatarm animate`: the arm moving and settling after tf, as GIF or MP4 (beside a second motion with
     ``--compare``)."""
-    from ..dynamics.equivalent import EquivalentArmMotion
-    from ..dynamics.models import make_motion
-    from ..analysis.frames import frame_times, motion_frames
     from ..drawing.animation import DEFAULT_SPEED, animate, check_animation, default_settle_time
-    from .common import progress_for
 
     scenario = scenario_from_args(args)
     compared, label = _compared_scenario(args, scenario) if args.compare else (None, None)

@@ -8,6 +8,13 @@ from pathlib import Path
 from ..model.parameters import parse_range
 from .common import (Parser, add_executor_options, add_quantity_option, add_scenario_options, progress_for,
                      scenario_from_args)
+from ..base.errors import FlatarmError
+from ..analysis.study import STATUS_FAILED, run_study
+from ..analysis.valley import add_valley_to_file
+from ..analysis.valley import map_study
+from ..analysis.study import load_study
+from .. import drawing as plotting
+from ..analysis.study import load_dataset
 
 
 def _grid(text: str | None, flag: str):
@@ -26,7 +33,6 @@ MAX_CHECKPOINT_S = 86400.0
 def _checkpoint(args) -> float:
     """``--checkpoint`` (s), refused unless a finite interval in [0, MAX_CHECKPOINT_S]: a NaN or infinite one
     would never write a finished point before the end, and a negative one means nothing."""
-    from ..base.errors import FlatarmError
 
     value = args.checkpoint
     if not 0 <= value <= MAX_CHECKPOINT_S:  # False for NaN too
@@ -54,7 +60,6 @@ def cmd_paper(args) -> int:
 
 
 def _run_study(study, args) -> int:
-    from ..analysis.study import STATUS_FAILED, run_study
 
     write_every = _checkpoint(args)
     progress = progress_for(args, study.name)
@@ -76,8 +81,6 @@ def _run_study(study, args) -> int:
 
 def cmd_map(args) -> int:
     """`flatarm map`: the (natural period, tf) map as a resumable study, with its valley of minima."""
-    from ..analysis.valley import add_valley_to_file
-    from ..analysis.valley import map_study
 
     study = map_study(scenario_from_args(args), parse_range(args.period_range, "natural-period"),
                       parse_range(args.tf_range, "tf"), rtol=args.rtol)
@@ -88,15 +91,12 @@ def cmd_map(args) -> int:
 
 def cmd_study_run(args) -> int:
     """`flatarm study run`: evaluate a study file."""
-    from ..analysis.study import load_study
 
     return _run_study(load_study(args.file), args)
 
 
 def cmd_study_plot(args) -> int:
     """`flatarm study plot`: contour maps (2-D) or line plots (1-D) of every output."""
-    from .. import drawing as plotting
-    from ..analysis.study import load_dataset
     from ..drawing.results import study_figures
 
     out = args.out or args.result.with_suffix("")

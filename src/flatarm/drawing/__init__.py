@@ -12,6 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..geometry.union import signed_area
+from ..base.io import atomic_path
 
 _COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"]
 
@@ -28,7 +29,6 @@ def _plt():
 
 def save_figure(fig, path: str | Path, *, formats: Sequence[str] = ("png",), dpi: int = 150) -> list[Path]:
     """Save ``fig`` as ``path`` with each suffix in ``formats``, atomically; closes the figure."""
-    from ..base.io import atomic_path
 
     plt = _plt()
     path = Path(path)

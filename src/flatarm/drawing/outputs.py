@@ -10,6 +10,10 @@ from ..analysis.frames import DesignView, SimulationView
 from ..base.errors import FlatarmError
 from ..base.io import write_csv, write_json
 from ..files.drive_profile import plan_comments, write_drive_profile
+from .. import drawing as plotting
+from ..geometry.export import write_region
+from ..base.io import write_text
+from ..files.scenario_file import scenario_to_toml
 
 
 def timeseries_table(evaluation) -> tuple[list[str], np.ndarray]:
@@ -28,8 +32,6 @@ def write_simulation_outputs(view, out: str | Path) -> list[Path]:
     ``view``: a :class:`~flatarm.analysis.frames.SimulationView` (:func:`flatarm.analysis.frames.simulation_view`
     of an evaluation): its evaluation, start and end poses and obstacles.
     """
-    from .. import drawing as plotting
-    from ..geometry.export import write_region
     from .results import simulation_figures
 
     evaluation = _view(view, SimulationView, "simulation_view(evaluation)").evaluation
@@ -61,10 +63,7 @@ def write_design_outputs(view, out: str | Path) -> list[Path]:
     design and the scenario's own evaluation).  ``design.json`` is the design's summary with the two files it
     names (``design_file``, ``drive_file``).
     """
-    from .. import drawing as plotting
-    from ..base.io import write_text
     from .results import design_figure, front_figure
-    from ..files.scenario_file import scenario_to_toml
 
     design = _view(view, DesignView, "design_view(design, default_evaluation)").design
     out = Path(out)

@@ -13,6 +13,12 @@ from ..planning.robust import RobustBand
 from .atlas import (cached_curve, map_curve, map_data, map_inputs, map_request, pending_curve, period_span,
                     slider_spans, submit_curve)
 from .inputs import area_text, degrees_text, parse_joints, parse_obstacles, parse_vias
+import shapely
+from ..model.kinematics import tip_and_back_end
+from ..planning.robust import residual_curve
+from ..analysis.sensitivity import band
+from ..analysis.evaluate import evaluate
+from ..model.kinematics import inverse_kinematics
 
 #: How far the drawn region may stray from the computed one (m): a tenth of a millimetre, below a pixel.
 DRAW_TOLERANCE_M = 1e-4
@@ -32,7 +38,6 @@ ROBUST_OPTIONS = {"plain flat plan": (0, None), "robust, order 1": (1, None), "r
 
 def _rings_xy(geometry) -> tuple[list, list]:
     """Bokeh multi-polygon columns (mm) of a shapely (multi)polygon, simplified below a pixel."""
-    import shapely
 
     shape = shapely.simplify(geometry, DRAW_TOLERANCE_M)
     polys = [g for g in shapely.get_parts(shape) if g.geom_type == "Polygon" and not g.is_empty]
@@ -62,7 +67,6 @@ def _region_data(ev, *, ends_changed: bool = True) -> dict:
     ``ends_changed=False``: leave out what depends on the end poses only (the equivalent arm's region, the tip
     handles), drawn already.
     """
-    from ..model.kinematics import tip_and_back_end
 
     arm, plan = ev.plan.arm, ev.plan
     xs, ys = _rings_xy(ev.area.region.geometry)
@@ -160,8 +164,6 @@ def _robustness_figure(source):
 
 def _robustness_data(plan) -> tuple[dict, list | None]:
     """V (%) of ``plan`` over :data:`ROBUSTNESS_SPAN` (closed form, servo drive) as column data, and its 5 % band."""
-    from ..planning.robust import residual_curve
-    from ..analysis.sensitivity import band
 
     errors = np.linspace(*ROBUSTNESS_SPAN, ROBUSTNESS_POINTS)
     v = residual_curve(plan, errors)
@@ -274,7 +276,6 @@ class Explorer:
         """Re-plan, re-simulate and redraw; a refused value shows its message instead."""
         import panel as pn
 
-        from ..analysis.evaluate import evaluate
 
         try:
             s = self.scenario()
@@ -397,7 +398,6 @@ class Explorer:
 
     def _dragged(self, attr, old, new):
         """A tip handle was dragged: the inverse kinematics sets that end's joints (passive joints straight)."""
-        from ..model.kinematics import inverse_kinematics
 
         if self._syncing:
             return

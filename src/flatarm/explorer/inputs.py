@@ -6,6 +6,10 @@ import math
 from pathlib import Path
 
 from ..base.errors import FlatarmError
+from ..planning.via import Via
+import tempfile
+import tomllib
+from ..files.obstacles_file import load_obstacles, obstacles_from_document
 
 
 def area_text(summary: dict, band_5pct=None) -> str:
@@ -45,7 +49,6 @@ def parse_joints(text: str, arm, name: str) -> tuple[float, ...]:
 
 def parse_vias(text: str, tf: float) -> tuple:
     """Tip via points from ``text``: one per line, ``t (s), x (mm), y (mm)``."""
-    from ..planning.via import Via
 
     out = []
     for i, line in enumerate(ln for ln in text.splitlines() if ln.strip()):
@@ -63,10 +66,7 @@ def parse_vias(text: str, tf: float) -> tuple:
 
 def parse_obstacles(filename: str, content: bytes) -> tuple:
     """Obstacles from an uploaded file's bytes: a TOML obstacles file, or a DXF drawing."""
-    import tempfile
-    import tomllib
 
-    from ..files.obstacles_file import load_obstacles, obstacles_from_document
 
     if filename.lower().endswith(".dxf"):
         with tempfile.TemporaryDirectory() as tmp:

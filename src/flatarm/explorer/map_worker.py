@@ -19,6 +19,9 @@ import subprocess
 import sys
 import threading
 from concurrent.futures import Future
+from ..analysis.valley import area_over_time_ratio
+import time
+from pathlib import Path
 
 #: How much lower the worker runs than the server (``nice``): pages and redraws go first.
 WORKER_NICENESS = 10
@@ -28,7 +31,6 @@ WATCH_S = 0.5
 
 def compute_curve(scenario, ratios):
     """``(ratios, areas)`` of :func:`flatarm.analysis.valley.area_over_time_ratio`: what a job computes."""
-    from ..analysis.valley import area_over_time_ratio
 
     return ratios, area_over_time_ratio(scenario, ratios)
 
@@ -43,7 +45,6 @@ class MapWorker:
     """
 
     def __init__(self):
-        from pathlib import Path
 
         here = str(Path(__file__).resolve().parents[2])  # the folder holding this flatarm: the worker runs it too
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (here, os.environ.get("PYTHONPATH")) if p)}
@@ -101,7 +102,6 @@ class MapWorker:
 
 def _end_with(server_pid: int) -> None:
     """Exit as soon as the server is gone (its pipe closes too, but only once the job at hand is done)."""
-    import time
 
     while os.getppid() == server_pid:
         time.sleep(WATCH_S)

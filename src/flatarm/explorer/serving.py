@@ -7,6 +7,10 @@ from pathlib import Path
 
 from ..base.errors import FlatarmError
 from .app import Explorer, build_app
+import shutil
+import socket
+import time
+import gc
 
 
 def serve(scenario, *, port: int = 5006, open_browser: bool = True) -> None:
@@ -50,15 +54,10 @@ class Pages:
     """
 
     def __init__(self, scenario):
-        import gc
 
         import bokeh.plotting  # noqa: F401 - imported before the freeze, with what a page uses
         import panel  # noqa: F401
-        import shapely  # noqa: F401
 
-        from ..analysis import evaluate, sensitivity  # noqa: F401
-        from ..model import kinematics  # noqa: F401
-        from ..planning import robust  # noqa: F401
 
         gc.collect()
         gc.freeze()
@@ -76,7 +75,6 @@ class Pages:
 
 def find_chromium() -> str | None:
     """The path of Debian's ``chromium`` (or ``chromium-browser``), or None."""
-    import shutil
 
     return shutil.which("chromium") or shutil.which("chromium-browser")
 
@@ -92,8 +90,6 @@ def screenshot(scenario, path, *, size=(1400, 900), timeout: float = 120.0) -> P
     FlatarmError
         When Chromium or Playwright is missing, or the page does not draw within ``timeout`` seconds.
     """
-    import socket
-    import time
 
     import panel as pn
 

@@ -57,6 +57,7 @@ from ..base.errors import FlatarmError
 from ..base.io import write_text
 from .bodies import Body, bodies_of
 from .xml_model import OUTLINE_RADIUS_M, comment, coulomb_friction_nm, gravity_vector, num, nums, provenance_comment
+import shapely
 
 #: Steps of the RK4 integrator per shortest natural period of the free arm, at least: RK4's phase error on a
 #: free vibration is about ``(2 pi / STEPS)^4 2 pi / 120`` of its amplitude per period, 5e-12 here.
@@ -118,7 +119,6 @@ def _box(points) -> tuple[tuple[float, float], tuple[float, float]] | None:
 
 def _prism(points) -> tuple[np.ndarray, np.ndarray]:
     """Vertices (2 P, 3) and faces (F, 3) of the polygon extruded over ``z = +-OUTLINE_RADIUS_M``."""
-    import shapely
 
     pts = np.asarray(points, dtype=float)
     polygon = shapely.Polygon(pts)

@@ -59,6 +59,7 @@ from .obstacles_file import obstacles_from_config
 from .outlines_file import outlines_from_config
 from .schema import (LimitsTable, LinkTable, MotionTable, MotorTable, ObstacleTable, RobustnessTable, ScenarioFile,
                      SpringTable, ViaTable, scenario_model, validated)
+from .model_import import arm_from_table
 
 PRESETS = ("paper", "prototype", "paper-table1", "paper-cell")
 #: ``[spring]`` keys of the nonlinear joint torques: key -> (torque's name, its one parameter), in the order of
@@ -158,7 +159,6 @@ def _imported(doc, where: str, base_dir: Path):
     """The model of ``[arm] model_file`` (its arm named as the scenario), or None when the arm is given otherwise."""
     if doc.arm.model_file is None:
         return None
-    from .model_import import arm_from_table
 
     imported = arm_from_table(doc.arm, doc.spring, where=where, base_dir=base_dir)
     return replace(imported, arm=replace(imported.arm, name=doc.name))

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.arm import Outline
+import shapely
 
 #: Sides of the polygon circumscribed about a round shape's projection.
 ROUND_SIDES = 32
@@ -86,7 +87,6 @@ def projected_points(shape: Shape, A: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def outline_of(point_sets) -> Outline | None:
     """The outline of shapes given by their projected points (:func:`projected_points`, each (k, 2)), or None."""
-    import shapely
 
     hulls = [shapely.MultiPoint(points).convex_hull for points in point_sets]
     if not hulls:

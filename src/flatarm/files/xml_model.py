@@ -24,6 +24,7 @@ import numpy as np
 
 from ..base.errors import ConfigError, FlatarmError
 from ..dynamics.joint_torques import coulomb_parameters
+import flatarm
 
 #: The namespace of flatarm's extension element.
 FLATARM_NS = "urn:flatarm:model-file:1"
@@ -58,7 +59,6 @@ def comment(text: str) -> str:
 
 def provenance_comment(arm, provenance: str, content: str) -> str:
     """``<!-- flatarm <version>; scenario <name>; model <arm.name>; <content> -->``."""
-    import flatarm
 
     return comment(f"flatarm {flatarm.__version__}; scenario {provenance or '-'}; model {arm.name}; {content}")
 

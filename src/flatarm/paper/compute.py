@@ -21,6 +21,7 @@ from ..analysis.valley import add_valley, check_map_grid
 from .reference import FIGURE11_TF, MAP_PERIOD, MAP_TF, PAPER, QUICK_MAP
 from .studies import (end_poses, figure06_data, motion_time_study, one_dof_area, period_time_map, prototype_study,
                       sampling_table, stiffness_study, table1_counterbalance, table2_rows)
+from ..bench.comparison import compare_folder_runs
 
 #: Version of the layout of ``DIR/data``; redrawing refuses data of another version.  4: ``figures.json`` (Figure
 #: 6's sweep step, the poses of Figures 7 and 11); Table 1's counterbalance and the arms' lengths in ``tables.json``.
@@ -156,7 +157,6 @@ def compute_paper(out: str | Path, *, damping_model: str = "exact", quick: bool 
     write_json(data_dir / "figures.json", geometry)
     meas = None
     if measured is not None:
-        from ..bench.comparison import compare_folder_runs
 
         meas = compare_folder_runs(measured)
         write_json(data_dir / "measured.json", meas)

@@ -25,12 +25,13 @@ from ..drawing import paper as figures
 from .compute import POSE_FIGURES, PaperData, compute_paper
 from .reference import PAPER, PAPER_SAMPLES, SAMPLING_COUNTS
 from .tables import paper_tables, write_tables
+import shapely
+from ..geometry.union import geometry_to_rings
+import jinja2
 
 
 def _rings(wkt: str):
-    import shapely
 
-    from ..geometry.union import geometry_to_rings
 
     return geometry_to_rings(shapely.from_wkt(str(wkt)))
 
@@ -160,7 +161,6 @@ def _number(value, spec: str = ".4g") -> str:
 
 def report_html(data: PaperData, tables: dict, figure_files: dict) -> str:
     """The self-contained reproduction report (``report.html``), rendered from ``templates/report.html.j2``."""
-    import jinja2
 
     env = jinja2.Environment(loader=jinja2.PackageLoader("flatarm.paper", "templates"),
                              autoescape=jinja2.select_autoescape(["html", "j2"]), undefined=jinja2.StrictUndefined,

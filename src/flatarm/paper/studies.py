@@ -23,6 +23,7 @@ from ..files.scenario_file import Scenario
 from ..analysis.valley import add_valley, map_study
 from .reference import FIGURE3_STIFFNESS, FIGURE8_TF, PAPER, PAPER_SAMPLES, SAMPLING_COUNTS
 from ..planning import plan
+import shapely
 
 
 
@@ -38,7 +39,6 @@ def trajectory_study(scenario: Scenario, dim: str, values, *, samples: int = 400
         as WKT (``region_wkt``), and ``swept_area_paper_sampling_m2``: the
         paper's algorithm on ``paper_samples`` uniform samples.
     """
-    import shapely
     import xarray as xr
 
     if dim not in ("stiffness", "tf"):

@@ -49,6 +49,7 @@ import numpy as np
 from ..base.errors import FlatarmError
 from ..model.scenario import Scenario
 from .robust import _passive_state_rows, drive_inertia, reference_residuals
+from scipy.optimize import linprog
 
 #: Cells of the grid the trajectory is piecewise constant on, stiffness errors over the band, polygon sides.
 CELLS, BAND_SAMPLES, SIDES = 600, 25, 24
@@ -91,7 +92,6 @@ def _program(scenario: Scenario, band, kind: str, cells: int, reference: str = "
 
 
 def _solve(c, A_ub, b_ub, A_eq, b_eq, bounds, what: str):
-    from scipy.optimize import linprog
 
     res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
     if res.status != 0:

@@ -41,6 +41,7 @@ from numpy.polynomial import polynomial as P
 from ..base.errors import FlatarmError
 from ..model.arm import Arm
 from ..base.polynomials import add_series, mul_series, trim_series
+from scipy import linalg
 
 #: A condition's residual beyond this (relative to its size) makes the set contradictory.
 CONSISTENCY_RTOL = 1e-9
@@ -244,7 +245,6 @@ class FlatPlanner:
         ConditionError
             Naming conditions that contradict each other.
         """
-        from scipy import linalg
 
         if self.size == 0:
             if self.conditions:
@@ -266,7 +266,6 @@ class FlatPlanner:
 
     def _conflict(self, A: np.ndarray, b: np.ndarray) -> str:
         """A message naming the first condition that contradicts those before it."""
-        from scipy import linalg
 
         for k in range(1, len(b) + 1):
             w = linalg.lstsq(A[:k], b[:k])[0]

@@ -43,6 +43,7 @@ from ..model.parameters import DAMPING_MODELS, TIME_SCALE_RANGE
 from ..base.polynomials import pad_rows, polyder_rows, polyval_rows
 from ..model.kinematics import inverse_kinematics  # noqa: F401 - re-exported where it lived before
 from ..model.arm import Arm
+from .via import add_via_conditions, free_terms
 
 DampingModel = Literal[DAMPING_MODELS]  # DAMPING_MODELS is defined once, in flatarm.model.parameters
 
@@ -297,7 +298,6 @@ def plan_motion(
     >>> bool(np.allclose(plan.q([0.0, s.tf]), [s.q_start, s.q_end], atol=1e-12))
     True
     """
-    from .via import add_via_conditions, free_terms
 
     free = free_terms(arm, via, extra_terms) if via or extra_terms else (0, 0)
     planner = flat_planner(arm, q_start, q_end, tf, damping_model=damping_model, smoothness=smoothness, free=free)

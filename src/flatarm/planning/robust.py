@@ -50,6 +50,15 @@ import numpy as np
 from ..base.errors import FlatarmError
 from ..model.scenario import DRIVES, REFERENCES, RobustBand, Scenario  # DRIVES, REFERENCES: re-exported here too
 from .planner import FlatPlanner
+from .plans import flat_planner, plan_from
+from .via import add_via_conditions, free_terms
+from .plans import rest_to_rest_polynomial
+from .plans import plan_motion
+from scipy.optimize import linprog
+from ..base.extrema import local_extrema
+from ..base.polynomials import polyder_rows, polyval_rows, powers
+from .plans import linearised
+from ..base.polynomials import pad_rows
 
 #: Gauss-Legendre nodes of the moments and of the swing cost (smooth integrands: far more than enough).
 QUADRATURE_NODES = 96
@@ -166,8 +175,6 @@ def _end_error(plan, scenario: Scenario) -> float:
 
 
 def _robust_plan(scenario: Scenario, order: int, cost: str, drive: str):
-    from .plans import flat_planner, plan_from
-    from .via import add_via_conditions, free_terms
 
     k_z, k_y = free_terms(scenario.arm, scenario.via)
     planner = flat_planner(scenario.arm, scenario.q_start, scenario.q_end, scenario.tf,
@@ -187,7 +194,6 @@ def rigid_residuals(arm, q_start, q_end, tf: float, stiffness_errors, drive: str
     tf is a convolution, so this is a quadrature (``flatarm.analysis.sensitivity.residual``
     integrates the same arms as ODEs).  Shape ``(len(stiffness_errors),)``.
     """
-    from .plans import rest_to_rest_polynomial
 
     J = drive_inertia(arm, drive)
     t, w = _nodes(tf, 2 * QUADRATURE_NODES)
@@ -330,8 +336,6 @@ def band_robust_plan(scenario: Scenario, band: RobustBand = RobustBand(), *, dri
     FlatarmError
         For several passive joints or a failed program (caps the motion cannot meet).
     """
-    from .plans import flat_planner, plan_from, plan_motion
-    from .via import add_via_conditions, free_terms
 
     arm = scenario.arm
     if arm.n_passive != 1:
@@ -359,7 +363,6 @@ def _capped_program(planner, G_v, g_v, caps: _Caps) -> tuple[np.ndarray, float]:
     Rows at ``CAP_SAMPLES`` times, then at and around each solution's peaks near or over a cap, solved again
     (an exchange method) until no continuous peak exceeds its cap by over ``CAP_TOLERANCE``: no margin is lost.
     """
-    from .plans import plan_from
 
     v = np.repeat(np.linspace(-1.0, 1.0, CAP_SAMPLES + 2)[1:-1], caps.caps.size)
     G, g = caps.rows(v, np.tile(np.arange(caps.caps.size), CAP_SAMPLES))
@@ -381,7 +384,6 @@ def _capped_program(planner, G_v, g_v, caps: _Caps) -> tuple[np.ndarray, float]:
 
 def _band_program(planner, G_v, g_v, A_c, b_c) -> tuple[np.ndarray, float]:
     """Least ``V`` with ``G_v w + g_v <= V`` and ``A_c w <= b_c`` under the planner's conditions (HiGHS)."""
-    from scipy.optimize import linprog
 
     size = planner.size
     scale = np.maximum(np.abs(np.vstack([G_v, A_c])).max(axis=0), 1e-300)  # columns of unit size, for HiGHS
@@ -405,7 +407,6 @@ class _Caps:
     continuous peak) and, with ``accel_cap``, the motors' accelerations."""
 
     def __init__(self, plain, planner, band: RobustBand):
-        from .plans import linearised, plan_from
 
         n_a, n_p, self.accel = plain.arm.n_motors, plain.arm.n_passive, band.accel_cap is not None
         self.caps, self.width = np.ones(n_p + n_a + (n_a if self.accel else 0)), 1
@@ -419,7 +420,6 @@ class _Caps:
 
     def polynomials(self, plan) -> np.ndarray:
         """Each capped quantity of ``plan`` over its cap, coefficients in v (at least ``width``), shape (Q, d)."""
-        from ..base.polynomials import pad_rows
 
         n_a = plan.arm.n_motors
         rows = [*plan.q_poly()[n_a:], *plan.torque_poly(), *(plan.q_poly(2)[:n_a] if self.accel else [])]
@@ -427,7 +427,6 @@ class _Caps:
 
     def rows(self, v, cols) -> tuple[np.ndarray, np.ndarray]:
         """Rows (N, size) and constants (N,) of quantity ``cols[i]`` at normalised time ``v[i]``, both shape (N,)."""
-        from ..base.polynomials import powers
 
         V = powers(v, self.width - 1)  # (N, d)
         return np.einsum("nd,nds->ns", V, self.G[cols]), np.einsum("nd,nd->n", V, self.base[cols])
@@ -435,8 +434,6 @@ class _Caps:
 
 def _turns(coef: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Where (v), in which row and what value each polynomial row (Q, d) has at its turns in [-1, 1] and its ends."""
-    from ..base.extrema import local_extrema
-    from ..base.polynomials import polyder_rows, polyval_rows, powers
 
     (count, d), u = coef.shape, np.linspace(-1.0, 1.0, CAP_PROBES)
     y = polyval_rows(coef, u)

@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from ..base.errors import FlatarmError
+from .plans import rest_to_rest_polynomial
 
 SHAPERS = ("zv", "zvd", "ei")
 #: The tolerable vibration the EI shaper is designed for (5 %).
@@ -106,7 +107,6 @@ def shaped_profile(name: str, omega: float, zeta: float, tf: float):
     FlatarmError
         When ``tf`` is not longer than the shaper.
     """
-    from .plans import rest_to_rest_polynomial
 
     A, t_i = impulses(name, omega, zeta)
     base = tf - t_i[-1]

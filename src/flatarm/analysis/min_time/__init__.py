@@ -41,6 +41,7 @@ from ...planning.robust import END_TOLERANCE as ROBUST_END_TOLERANCE
 from .bound import bang_bang_bound, line_rest_to_rest_time
 from .programs import end_error, exchange, family_planner, least_usage_plan, motor_torque, usage
 from ... import planning
+from scipy.optimize import minimize_scalar
 
 #: Grid of the scan of tf before bisection.
 SCAN_POINTS = 40
@@ -248,7 +249,6 @@ def _bisect(worst, a: float, b: float, tol: float) -> float:
 def min_time_over_stiffness(scenario, stiffness_range: tuple[float, float], limits: Limits | None = None, *,
                             extra_terms: int = 0, tol: float = 1e-4, points: int = 9) -> MinTime:
     """The shortest feasible tf with the stiffness free in ``stiffness_range`` (N m/rad): a scan, then refinement."""
-    from scipy.optimize import minimize_scalar
 
     lo, hi = (float(x) for x in stiffness_range)
     if not (0 < lo < hi and math.isfinite(hi)):

@@ -16,6 +16,9 @@ import math
 import numpy as np
 
 from ...base.errors import FlatarmError
+from scipy.special import lambertw
+from scipy.linalg import expm
+from scipy.optimize import linprog
 
 #: Newton steps polishing the Lambert-W root of :func:`line_rest_to_rest_time` (each doubles its digits; the
 #: Lambert W itself loses digits near its branch point, i.e. for short moves).
@@ -50,7 +53,6 @@ def line_rest_to_rest_time(inertia_kg_m2: float, angle_rad: float, line) -> floa
     float
         The motion time (s); 0 for no move.
     """
-    from scipy.special import lambertw
 
     if not (math.isfinite(inertia_kg_m2) and inertia_kg_m2 > 0 and math.isfinite(angle_rad)):
         raise FlatarmError(f"line_rest_to_rest_time: inertia = {inertia_kg_m2!r} kg m^2 must be finite and > 0, "
@@ -67,7 +69,6 @@ def line_rest_to_rest_time(inertia_kg_m2: float, angle_rad: float, line) -> floa
 
 def _zero_order_hold(arm, h: float):
     """``x_{k+1} = Phi x_k + Gam u_k`` of the linear arm (state ``(q, dq)``, 2n) with torques held over ``h`` (s)."""
-    from scipy.linalg import expm
 
     n, n_a = arm.n_links, arm.n_motors
     M_inv = np.linalg.inv(arm.mass_matrix)
@@ -123,7 +124,6 @@ def bang_bang_bound(arm, q_start, q_end, torque_nm=None, *, motors=None, interva
     tf to ``tol``.  No input within the limits is faster (to the resolution
     of the intervals), so it bounds every smooth plan from below.
     """
-    from scipy.optimize import linprog
 
     n, n_a = arm.n_links, arm.n_motors
     if torque_nm is None and motors is None:

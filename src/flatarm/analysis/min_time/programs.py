@@ -19,6 +19,8 @@ from ...model.limits import Limits, line_peaks
 from ...planning.plans import flat_planner, plan_from
 from ...planning.robust import EXTRA_TERMS, add_robust_conditions
 from ...planning.via import add_via_conditions, free_terms
+from scipy import sparse
+from scipy.optimize import linprog
 
 #: Samples of the motion the first linear program constrains (the exchange adds the peaks it misses).
 LP_SAMPLES = 256
@@ -174,8 +176,6 @@ def _solve_lp(planner, base: np.ndarray, G: np.ndarray, level: float | None = No
     program's vertex can hold many more there, and the continuous peak between them above the level).
     Returns ``None, level`` if HiGHS's tolerances left the level a hair too low for the polish.
     """
-    from scipy import sparse
-    from scipy.optimize import linprog
 
     k, m = planner.size, len(base)
     scale = np.maximum(np.abs(G).max(axis=0, initial=0.0), 1e-300)  # columns of unit size, for HiGHS
