@@ -1,0 +1,208 @@
+"""The arm as the controller sees it: its drive, linearised about the plan, held over each sample and delayed.
+
+The controller works in the deviation ``e = x - x_plan`` of the state
+``x = (q, dq)`` (every joint, in the arm's joint order; rad, rad/s) from the
+planned state, with an input ``u`` held over each sample:
+
+- the torque drive: ``u`` is the motors' torque correction (N m), added to
+  the plan's torque ``tau_ff``;
+- the servo drive (a PD position loop on each motor, :class:`flatarm.dynamics.servo.PDServoMotion`):
+  ``u`` corrects the motors' position set-points (rad), so the motors get
+  ``tau_ff + kp (q_ref + u - q_a) + kd (dq_ref - dq_a)``.
+
+Under the mass conditions in a horizontal plane the arm is linear with
+constant coefficients, ``M q'' + C q' + K q = B tau``, so ``e' = A e + B u``
+is exact and the same at every sample (:func:`linear_drive`).  In a vertical
+plane (gravity) or off the mass conditions the mass matrix, the velocity
+products and gravity depend on the pose: the model is the Jacobian of the
+general chain (:mod:`flatarm.dynamics.gravity`) along the plan, one per
+sample (:func:`plan_jacobians`, central differences).
+
+Zero-order hold over the period ``h`` (:func:`hold`)::
+
+    expm([[A, B], [0, 0]] h) = [[A_d, B_d], [0, I]]
+
+and a computation delay of ``d`` samples adds ``d`` input vectors to the
+state (:func:`with_delay`): ``z_k = (e_k, u_{k-d}, ..., u_{k-1})``, the
+inputs computed but not yet applied, ``z_{k+1} = A_z z_k + B_z u_k``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from collections.abc import Callable
+
+import numpy as np
+from scipy import linalg
+
+from ..base.errors import FlatarmError
+from ..dynamics.gravity import accelerations, drive_torque
+from ..model.arm import unbalanced_links
+
+#: Drives the controller closes a loop around.
+DRIVES = ("torque", "servo")
+#: Relative step of the central differences of :func:`plan_jacobians` (rounding and truncation balance near
+#: eps^(1/3) = 6e-6 of the variable's scale).
+JACOBIAN_STEP = 6e-6
+
+
+@dataclass(frozen=True, eq=False)  # holds arrays and callables
+class Drive:
+    """How the motors turn the controller's input into torques, on the arm the controller believes in.
+
+    Attributes
+    ----------
+    kind : {'torque', 'servo'}
+    plan : Plan
+    feedforward : callable
+        ``feedforward(t) -> (N, n_motors)``: the torques the plan needs (N m),
+        gravity's compensation included in a vertical plane.
+    kp, kd : ndarray, shape (n_motors,), or None
+        The servo drive's PD gains (N m/rad, N m s/rad).
+    links : tuple of LinkMass
+        The links of the general chain, when the model is not linear.
+    g : float
+        Gravity along -y (m/s^2).
+    """
+
+    kind: str
+    plan: object
+    feedforward: Callable
+    kp: np.ndarray | None = None
+    kd: np.ndarray | None = None
+    links: tuple = ()
+    g: float = 0.0
+
+    @property
+    def linear(self) -> bool:
+        """Whether the arm is linear with constant coefficients (horizontal plane, mass conditions)."""
+        return not self.g and not (self.links and unbalanced_links(self.links))
+
+    def motor_torque(self, t, q, dq, u) -> np.ndarray:
+        """Motor torques (N, n_motors) at times ``t`` (N,), states ``q, dq`` (N, n) and inputs ``u`` (N, n_motors)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        tau = self.feedforward(t)
+        if self.kind == "torque":
+            return tau + u
+        n_a, plan = len(self.kp), self.plan
+        reference = plan.q(np.clip(t, 0.0, plan.tf))[:, :n_a]
+        speed = np.where((t < plan.tf)[:, None], plan.q(np.clip(t, 0.0, plan.tf), 1)[:, :n_a], 0.0)
+        return tau + self.kp * (reference + u - q[:, :n_a]) + self.kd * (speed - dq[:, :n_a])
+
+
+def make_drive(plan, kind: str = "torque", *, servo_gains=None, gravity_m_s2: float = 0.0, links=None) -> Drive:
+    """The :class:`Drive` of ``plan``'s arm: ``kind`` with its servo gains ``(kp, kd)`` (one or one per motor)."""
+    if kind not in DRIVES:
+        raise FlatarmError(f"drive = {kind!r} must be one of {DRIVES}")
+    n_a = plan.arm.n_motors
+    links = tuple(plan.arm.links if links is None else links)
+    if gravity_m_s2 and len(links) != plan.arm.n_links:
+        raise FlatarmError(f"gravity_m_s2 = {gravity_m_s2!r}: a vertical plane needs the arm's links' masses "
+                           "(an arm built from its links)")
+    kp = kd = None
+    if kind == "servo":
+        if servo_gains is None:
+            raise FlatarmError("drive = 'servo': the outer loop needs the servo's finite PD gains, servo_gains = "
+                               "(kp, kd) (N m/rad, N m s/rad): an ideal servo takes no set-point correction")
+        kp, kd = (np.broadcast_to(np.asarray(g, dtype=float), (n_a,)).copy() for g in servo_gains)
+        if not (np.all(np.isfinite(kp)) and np.all(kp > 0) and np.all(np.isfinite(kd)) and np.all(kd >= 0)):
+            raise FlatarmError(f"servo_gains = {tuple(servo_gains)!r} must be kp > 0 and kd >= 0, one or one per "
+                               f"motor ({n_a})")
+    elif servo_gains is not None:
+        raise FlatarmError(f"servo_gains = {tuple(servo_gains)!r} go with drive = 'servo', not {kind!r}")
+    feedforward = drive_torque(plan, g=gravity_m_s2, links=links if gravity_m_s2 else None)
+    return Drive(kind, plan, feedforward, kp, kd, links, float(gravity_m_s2))
+
+
+def linear_drive(arm, drive: Drive) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``A`` (2n, 2n), ``B`` (2n, n_motors) and ``G`` (2n, n) of ``e' = A e + B u + G f`` on ``arm`` (linear).
+
+    ``f`` (n,) is a generalised torque on every joint (N m): what an
+    estimator's disturbance and spring-error states act through.
+    """
+    n, n_a = arm.n_links, arm.n_motors
+    M_inv = np.linalg.inv(arm.mass_matrix)
+    stiffness, damping = arm.stiffness_matrix.copy(), arm.damping_matrix.copy()
+    B = np.zeros((2 * n, n_a))
+    B[n:] = M_inv[:, :n_a]
+    if drive.kind == "servo":
+        stiffness[:n_a, :n_a] += np.diag(drive.kp)
+        damping[:n_a, :n_a] += np.diag(drive.kd)
+        B[n:] = M_inv[:, :n_a] * drive.kp
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-M_inv @ stiffness, -M_inv @ damping]])
+    G = np.vstack([np.zeros((n, n)), M_inv])
+    return A, B, G
+
+
+def _general_rhs(arm, drive: Drive):
+    """``f(t, x, u, force) -> x'`` of the general chain under ``drive`` (one state (2n,), input (n_a,), force (n,))."""
+    n = arm.n_links
+    K, C = arm.stiffness_matrix, arm.damping_matrix
+
+    def rhs(t, x, u, force):
+        q, dq = x[:n], x[n:]
+        tau = -K @ q - C @ dq + force
+        tau[: arm.n_motors] += drive.motor_torque([t], q[None, :], dq[None, :], u[None, :])[0]
+        return np.concatenate([dq, accelerations(drive.links, q, dq, tau, drive.g)])
+
+    return rhs
+
+
+def plan_jacobians(arm, drive: Drive, times) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``A`` (K, 2n, 2n), ``B`` (K, 2n, n_motors), ``G`` (K, 2n, n) of the general chain about the plan at ``times``.
+
+    Central differences of the equations of motion at the planned state, zero
+    input and zero force, step :data:`JACOBIAN_STEP` of each variable's scale.
+    """
+    rhs = _general_rhs(arm, drive)
+    plan, n, n_a = drive.plan, arm.n_links, arm.n_motors
+    times = np.atleast_1d(np.asarray(times, dtype=float))
+    x_plan = np.hstack([plan.q(times), plan.q(times, 1)])
+    torque_scale = 1.0 if drive.kind == "servo" else float(np.abs(drive.feedforward(times)).max()) or 1.0
+    sizes = np.cumsum([0, 2 * n, n_a, n])
+    jac = np.empty((times.size, 2 * n, sizes[-1]))
+    for k, (t, x) in enumerate(zip(times, x_plan)):
+        point = np.concatenate([x, np.zeros(n_a + n)])
+        scale = np.concatenate([np.maximum(np.abs(x), 1.0), np.full(n_a, torque_scale), np.full(n, torque_scale)])
+        for j in range(sizes[-1]):
+            hi, lo = point.copy(), point.copy()
+            hi[j] += JACOBIAN_STEP * scale[j]
+            lo[j] -= JACOBIAN_STEP * scale[j]
+            parts = [np.split(v, sizes[1:-1]) for v in (hi, lo)]
+            jac[k, :, j] = (rhs(t, *parts[0]) - rhs(t, *parts[1])) / (hi[j] - lo[j])
+    return jac[:, :, :sizes[1]], jac[:, :, sizes[1]:sizes[2]], jac[:, :, sizes[2]:]
+
+
+def hold(A, B, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-order hold of ``x' = A x + B u`` over ``period`` (s): ``A_d``, ``B_d`` (any leading batch shape)."""
+    A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+    N, m = A.shape[-1], B.shape[-1]
+    aug = np.zeros(A.shape[:-2] + (N + m, N + m))
+    aug[..., :N, :N], aug[..., :N, N:] = A, B
+    E = linalg.expm(aug * period)
+    return E[..., :N, :N], E[..., :N, N:]
+
+
+def with_delay(A_d, B_d, delay: int) -> tuple[np.ndarray, np.ndarray]:
+    """``A_z``, ``B_z`` of the state ``(e, u_{k-d}, ..., u_{k-1})``: ``delay`` held inputs in flight (any batch)."""
+    A_d, B_d = np.asarray(A_d, dtype=float), np.asarray(B_d, dtype=float)
+    if delay == 0:
+        return A_d, B_d
+    N, m = B_d.shape[-2:]
+    size = N + delay * m
+    A_z = np.zeros(A_d.shape[:-2] + (size, size))
+    A_z[..., :N, :N], A_z[..., :N, N:N + m] = A_d, B_d
+    for i in range(delay - 1):  # each input moves one place nearer to being applied
+        A_z[..., N + i * m:N + (i + 1) * m, N + (i + 1) * m:N + (i + 2) * m] = np.eye(m)
+    B_z = np.zeros(B_d.shape[:-2] + (size, m))
+    B_z[..., size - m:, :] = np.eye(m)
+    return A_z, B_z
+
+
+def highest_frequency_hz(A) -> float:
+    """The highest natural frequency (Hz) of a continuous model ``A`` (any batch): max |eigenvalue| / 2 pi."""
+    return float(np.abs(np.linalg.eigvals(np.asarray(A))).max() / (2 * np.pi))
+
+
+__all__ = ["DRIVES", "Drive", "hold", "highest_frequency_hz", "linear_drive", "make_drive", "plan_jacobians",
+           "with_delay"]
