@@ -117,7 +117,8 @@ class ClosedLoopMotion(MotionMethods):
         if general or self.joint_torques:
             self._run(ode())
         else:
-            self._run(ExactSegments(plan, controller.drive, self.arm, held=held, period=h, t_end=self.t_end))
+            self._run(ExactSegments(plan, controller.drive, self.arm, held=held, period=h, t_end=self.t_end,
+                                   samples=self.samples))
             if controller.limits is not None and not self._within_limits():
                 self._run(ode())  # the motors reached their limit between samples: the clipped arm is not linear
         self.q_end, self.dq_end = (x[0] for x in self.state([plan.tf]))

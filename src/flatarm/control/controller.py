@@ -191,10 +191,9 @@ class ControlLoop:
         self.q_plan = plan.q(self.t)
         self.x_plan = np.hstack([self.q_plan, plan.q(self.t, 1)])
         # the torque drive's command is saturated against the feed-forward over the sample it is applied in
-        self.ff = self.ff_low = self.ff_high = None
+        self.ff = c.feedforward(np.r_[self.t, samples * c.period])
+        self.ff_low = self.ff_high = self.ff
         if c.drive.kind == "torque":
-            self.ff = c.feedforward(np.r_[self.t, samples * c.period])
-            self.ff_low = self.ff_high = self.ff
             if c.settings.feedforward == "continuous":
                 probes = (np.r_[self.t, samples * c.period][:, None] + c.period * SATURATION_PROBES).reshape(-1)
                 ff = c.feedforward(probes).reshape(samples + 1, len(SATURATION_PROBES), -1)
@@ -211,12 +210,22 @@ class ControlLoop:
         self.estimates = np.zeros((samples, c.estimator_model.size))
         self.readings = np.zeros((samples, c.arm.n_links))
 
-    def _saturated(self, k: int, u: np.ndarray) -> np.ndarray:
-        """The input the motors will apply at sample k for the command ``u``: clipped at the torque limit."""
-        if self.c.limits is None or self.ff is None:
+    def _saturated(self, k: int, u: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """The input the motors will apply at sample k for the command ``u``: clipped at the torque limit.
+
+        The servo drive's torque is its PD law's: the set-point correction is
+        clipped so that the torque it predicts from the estimate ``s`` stays
+        within the limit (the servo itself clips what the prediction misses).
+        """
+        c = self.c
+        if c.limits is None:
             return u
         k = min(k, len(self.ff) - 1)
-        return np.clip(u, -self.c.limits - self.ff_low[k], self.c.limits - self.ff_high[k])
+        if c.drive.kind == "torque":
+            return np.clip(u, -c.limits - self.ff_low[k], c.limits - self.ff_high[k])
+        n, m = c.arm.n_links, c.arm.n_motors
+        base = self.ff[k] - c.drive.kp * s[:m] - c.drive.kd * s[n:n + m]
+        return np.clip(u, (-c.limits - base) / c.drive.kp, (c.limits - base) / c.drive.kp)
 
     def step(self, k: int, q) -> np.ndarray:
         """Read the joint angles ``q`` (n,) at ``t_k``; return the input (m,) applied during ``[t_k, t_k+1)``."""
@@ -228,9 +237,9 @@ class ControlLoop:
         d = len(self.in_flight)
         if d:
             applied = self.in_flight[0].copy()
-            self.in_flight = np.vstack([self.in_flight[1:], self._saturated(k + d, command)])
+            self.in_flight = np.vstack([self.in_flight[1:], self._saturated(k + d, command, s)])
         else:
-            applied = self._saturated(k, command)
+            applied = self._saturated(k, command, s)
         self.readings[k], self.estimates[k], self.inputs[k] = y, s, applied
         self.estimator.predict(k, applied, None if self.offset is None else self.offset[k])
         return applied

@@ -113,6 +113,7 @@ class EstimatorModel:
     n: int
     n_p: int
     spring: bool
+    product_from: int = 0
 
     @property
     def size(self) -> int:
@@ -207,7 +208,7 @@ class Estimator:
         s = m.F[i] @ self.s + m.Gamma[i] @ np.asarray(u)
         if offset is not None:
             s[: 2 * m.n] += offset
-        if m.spring:  # the spring errors acting on the estimated deviation itself
+        if m.spring and k >= m.product_from:  # the spring errors acting on the estimated deviation itself
             n, n_p, N = m.n, m.n_p, 2 * m.n
             dk, dc = self.s[N + n:N + n + n_p], self.s[N + n + n_p:]
             s[:N] -= m.passive[i] @ (self.s[n - n_p:n] * dk + self.s[N - n_p:N] * dc)

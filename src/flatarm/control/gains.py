@@ -17,10 +17,12 @@ Anderson and Moore's prescribed degree of stability: the LQR of the scaled
 model ``(A / rho, B / rho)`` places every closed-loop eigenvalue of the
 nominal model inside the circle of radius ``rho``, so every mode decays at
 least as ``exp(-sigma t)``.  Bryson's rule alone (``sigma = 0``) leaves the
-passive joint's mode, which the spring alone moves, decaying at about 4/s on
-the paper arm (1 mrad from 0.1 rad takes a second); the settle time the
-controller is for needs a decay rate, and the rate is the tuning that says
-so in physical units.
+slowest mode of the paper arm, the passive link's, which only the spring
+moves, decaying at 18/s (at 4/s with equal weights on the links): after a
+30 % soft spring the loop then takes 0.56 s to settle to 1 mrad.  At the
+default 15/s the slowest nominal mode decays at 36/s and the same arm settles
+in 0.28 s (``benchmarks/bench_control.py``): the rate is the tuning that says
+in physical units what the settle time needs.
 
 Default weights (Bryson's rule, :func:`bryson_weights`): each weight is the
 inverse square of the largest acceptable value of its variable.

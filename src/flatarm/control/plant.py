@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import integrate
+from scipy import integrate, linalg
 
 from ..base.errors import FlatarmError
 from ..dynamics.gravity import accelerations
@@ -39,32 +39,38 @@ from ..dynamics.stick_slip import StickSlipSolution
 from ..model.arm import unbalanced_links
 from .linearised import linear_drive
 
-#: Largest ``|M| s`` the Taylor series of :func:`propagate` sums directly (its terms then fall below 1e-17).
-TAYLOR_NORM = 4.0
+#: Largest ``|M s|`` (1-norm) the Taylor series of :func:`propagate` sums before it squares (terms below 1e-17).
+TAYLOR_NORM = 0.5
+#: Times per batch of :func:`propagate` (memory: D^2 floats each).
+BATCH = 16384
 
 
 def propagate(M, s, w) -> np.ndarray:
-    """``exp(M s_i) w_i`` for each row: ``M`` (D, D), ``s`` (N,) (s), ``w`` (N, D); by a Taylor series in Horner form.
+    """``exp(M s_i) w_i`` for each row: ``M`` (D, D), ``s`` (N,) (s), ``w`` (N, D).
 
-    Exact to rounding while ``|M| s <= TAYLOR_NORM`` (the terms are summed
-    until they fall below 1e-17 of the first); longer steps are halved and
-    squared.
+    The matrix exponentials by scaling and squaring, batched over the times:
+    a Taylor series of ``M s / 2^j`` (``|M s| / 2^j <= TAYLOR_NORM``, summed
+    until its terms fall below 1e-17 of the first), squared ``j`` times.
     """
     s, w = np.asarray(s, dtype=float), np.asarray(w, dtype=float)
-    norm = float(np.abs(M).sum(axis=1).max()) * (float(s.max()) if s.size else 0.0)
-    halvings = max(0, math.ceil(math.log2(norm / TAYLOR_NORM))) if norm > TAYLOR_NORM else 0
-    step = s / 2 ** halvings
-    reach = norm / 2 ** halvings
-    terms, size = 1, 1.0
-    while size > 1e-17 and terms < 200:
-        terms += 1
-        size *= reach / terms
-    for _ in range(2 ** halvings):
-        y = w.copy()
-        for j in range(terms, 0, -1):
-            y = w + (step / j)[:, None] * (y @ M.T)
-        w = y
-    return w
+    out = np.empty_like(w)
+    norm = float(np.abs(M).sum(axis=0).max())
+    for lo in range(0, s.size, BATCH):
+        si, wi = s[lo:lo + BATCH], w[lo:lo + BATCH]
+        reach = norm * (float(si.max()) if si.size else 0.0)
+        squarings = max(0, math.ceil(math.log2(reach / TAYLOR_NORM))) if reach > TAYLOR_NORM else 0
+        X = M[None] * (si / 2 ** squarings)[:, None, None]
+        terms, size, small = 1, 1.0, reach / 2 ** squarings
+        while size > 1e-17 and terms < 60:
+            terms += 1
+            size *= small / terms
+        E = np.broadcast_to(np.eye(len(M)), X.shape).copy()
+        for j in range(terms, 0, -1):  # Horner: I + X/1 (I + X/2 (I + ...))
+            E = np.eye(len(M)) + (X @ E) / j
+        for _ in range(squarings):
+            E = E @ E
+        out[lo:lo + BATCH] = np.einsum("nij,nj->ni", E, wi)
+    return out
 
 
 class ExactSegments:
@@ -83,9 +89,11 @@ class ExactSegments:
         Sampling period (s).
     t_end : float
         End of the span (s).
+    samples : int
+        Samples of the run.
     """
 
-    def __init__(self, plan, drive, arm, *, held: bool, period: float, t_end: float):
+    def __init__(self, plan, drive, arm, *, held: bool, period: float, t_end: float, samples: int):
         n, n_a = arm.n_links, arm.n_motors
         A, B, _ = linear_drive(arm, drive)
         self.M = np.zeros((2 * n + n_a, 2 * n + n_a))
@@ -100,6 +108,8 @@ class ExactSegments:
                 PDServoMotion(plan, kp=drive.kp, kd=drive.kd, arm=arm, t_after=max(t_end - plan.tf, 0.0))
             self.z = [np.zeros(2 * n)]
         self.u: list[np.ndarray] = []
+        self._step = linalg.expm(self.M * period)  # one sample of the held input
+        self._at_samples = self._continuous(np.arange(samples + 1) * period)  # one vectorised evaluation
 
     def _continuous(self, t) -> np.ndarray:
         if self.continuous is None:
@@ -108,17 +118,18 @@ class ExactSegments:
 
     def at_sample(self, k: int) -> np.ndarray:
         """The state (2n,) at ``t_k`` (the segments up to k made)."""
-        return self._continuous([k * self.period])[0] + self.z[k]
+        return self._at_samples[k] + self.z[k]
 
     def advance(self, k: int, u) -> None:
         """Hold ``u`` (the drive's whole held input) over ``[t_k, t_k+1)``."""
         self.u.append(np.asarray(u, dtype=float))
-        w = np.concatenate([self.z[k], self.u[k]])[None, :]
-        self.z.append(propagate(self.M, np.array([self.period]), w)[0, : 2 * self.n])
+        self.z.append(self._step[: 2 * self.n] @ np.concatenate([self.z[k], self.u[k]]))
 
     def __call__(self, t, k) -> np.ndarray:
         """States (N, 2n) at times ``t`` (N,) in the segments ``k`` (N,) (``t_k <= t <= t_k+1``)."""
-        z, u = np.array(self.z)[k], np.array(self.u)[k]
+        if len(self.u) != getattr(self, "_stacked", (None,))[0]:  # stacked once the run is over
+            self._stacked = (len(self.u), np.array(self.z), np.array(self.u))
+        z, u = self._stacked[1][k], self._stacked[2][k]
         held = propagate(self.M, t - k * self.period, np.hstack([z, u]))[:, : 2 * self.n]
         return self._continuous(t) + held
 

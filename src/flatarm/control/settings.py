@@ -194,7 +194,7 @@ class ControlSettings:
         """Encoder counts per revolution of each joint, shape (n_joints,)."""
         counts = np.atleast_1d(np.asarray(self.encoder_counts))
         if counts.size not in (1, n_joints):
-            raise ControlSettingsError(f"control.encoder_counts = {list(counts)} must be one count or one per joint "
+            raise ControlSettingsError(f"control.encoder_counts = {counts.tolist()} must be one count or one per joint "
                                        f"({n_joints})")
         return np.broadcast_to(counts, (n_joints,)).astype(float)
 

@@ -1,0 +1,193 @@
+"""The sampled-data closed loop: against an independent simulation, the open loop at zero gain, and the physics
+of quantisation, delay and saturation."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from flatarm.base.errors import FlatarmError
+from flatarm.control import ClosedLoopMotion, ControlSettings, Controller
+from flatarm.dynamics.simulation import ClosedFormMotion
+
+#: The issue's torque limits (N m).
+LIMITS = (0.7, 0.3)
+#: Agreement with the independent sampled-data simulation (rad): the brief's; both integrate to ~1e-11.
+INDEPENDENT_ATOL = 1e-8
+#: Agreement of the ODE plant at zero gain with the closed form (rad): rtol 1e-10 per sample of a ~3 rad move,
+#: over 900 samples; the closed form is exact to its rounding bound (1e-12 here).
+ODE_OPEN_LOOP_ATOL = 1e-8
+#: Span past tf of the loops compared with the independent simulation (s): the settling after tf included.
+SHORT_AFTER = 0.3
+#: Limits that the loop reaches on the soft arm (N m): the written-out saturation is exercised.
+TIGHT_LIMITS = (0.6, 0.18)
+#: How long the spring-estimating loop is compared (samples): that filter's early gains amplify a perturbation
+#: of the state by up to 1e5 over 50-100 ms (the product of its transition matrices), so two simulations that
+#: differ by rounding (1e-13 rad) read a different count somewhere after ~50 samples; up to then they agree.
+SPRING_SAMPLES = 40
+
+
+@pytest.fixture(scope="module")
+def plan(paper):
+    return paper.plan()
+
+
+@pytest.fixture(scope="module")
+def controller(plan):
+    return Controller(plan, limits=LIMITS)
+
+
+def _soft(plan, fraction=0.7):
+    return plan.arm.with_spring(fraction * plan.arm.stiffness[0])
+
+
+def _independent(plan, c, arm, samples, stiffening=0.0, limits=LIMITS):
+    """The loop written out: encoders rounded to the count; the Kalman filter in the estimator's documented form
+    (update, prediction with the spring errors' product term); the LQR law on (estimate, inputs in flight); the
+    correction clipped so that tau_ff + u stays within the limits at nine probes of the sample it is applied in;
+    then one solve_ivp of the real arm (eq. (1), a stiffening spring if asked) per sample.  States (samples+1, 2n)."""
+    n, m, n_p, h = arm.n_links, arm.n_motors, arm.n_passive, c.period
+    d, est = c.settings.delay_samples, c.estimator_model
+    step = 2 * np.pi / 16384
+    M_inv, K, C = np.linalg.inv(arm.mass_matrix), arm.stiffness_matrix, arm.damping_matrix
+    x, s, flight, limit = np.r_[plan.q_start, np.zeros(n)], np.zeros(est.size), np.zeros((d, m)), np.array(limits)
+    out = [x]
+    for k in range(samples):
+        t = k * h
+        y = np.round(x[:n] / step) * step
+        s = s + est.L[min(k, len(est.L) - 1)] @ (y - plan.q([t])[0] - s[:n])
+        command = -c.gain(k) @ np.r_[s[:2 * n], flight.reshape(-1)]
+        ff = plan.torque((k + d) * h + h * np.linspace(0, 1, 9))
+        applied = flight[0].copy()
+        flight = np.vstack([flight[1:], np.clip(command, -limit - ff.min(0), limit - ff.max(0))])
+        i = min(k, len(est.F) - 1)
+        product = np.zeros(est.size)
+        if est.spring and k >= est.product_from:  # the spring errors (dk, dc) acting on the estimated deviation
+            dk, dc = s[3 * n:3 * n + n_p], s[3 * n + n_p:]
+            product[:2 * n] = est.passive[i] @ (s[n - n_p:n] * dk + s[2 * n - n_p:2 * n] * dc)
+        s = est.F[i] @ s + est.Gamma[i] @ applied - product
+
+        def rhs(time, state, u=applied):
+            q, dq = state[:n], state[n:]
+            tau = -K @ q - C @ dq
+            tau[n - n_p:] -= stiffening * np.asarray(arm.stiffness) * q[n - n_p:] ** 3
+            tau[:m] += plan.torque([time])[0] + u
+            return np.r_[dq, M_inv @ tau]
+
+        x = solve_ivp(rhs, (t, t + h), x, method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
+        out.append(x)
+    return np.array(out)
+
+
+@pytest.fixture(scope="module")
+def plain(plan):
+    """The controller with the plain Kalman filter (no spring errors in its state), at limits the loop reaches."""
+    return Controller(plan, ControlSettings(estimate_spring=False), limits=TIGHT_LIMITS)
+
+
+def _compare(plan, c, motion, reference, samples):
+    t = np.arange(samples + 1) * c.period
+    np.testing.assert_allclose(np.hstack(motion.state(t)), reference[: samples + 1], rtol=0, atol=INDEPENDENT_ATOL)
+
+
+def test_exact_loop_matches_an_independent_sampled_simulation(plan, plain):
+    arm = _soft(plan)
+    motion = ClosedLoopMotion(plan, plain, arm=arm, t_after=SHORT_AFTER)
+    _compare(plan, plain, motion, _independent(plan, plain, arm, motion.samples, limits=TIGHT_LIMITS), motion.samples)
+    peak = np.abs(motion.motor_torque(np.linspace(0, plan.tf, 4001))).max(axis=0)
+    assert peak[1] == pytest.approx(TIGHT_LIMITS[1], rel=1e-9)  # the written-out saturation was exercised
+
+
+def test_spring_estimating_loop_matches_an_independent_simulation(plan, controller):
+    arm = _soft(plan)
+    motion = ClosedLoopMotion(plan, controller, arm=arm, t_after=0.0)
+    _compare(plan, controller, motion, _independent(plan, controller, arm, SPRING_SAMPLES), SPRING_SAMPLES)
+    assert np.abs(motion.loop.inputs[:SPRING_SAMPLES]).max() > 0.01  # the feedback acted
+
+
+def test_integrated_loop_matches_an_independent_sampled_simulation(plan, plain):
+    arm, beta = _soft(plan, 1.2), 0.5  # a stiffening spring: the plant integrated sample by sample
+    motion = ClosedLoopMotion(plan, plain, arm=arm, t_after=0.05,
+                              joint_torques={"stiffening_spring": {"beta_per_rad2": beta}})
+    reference = _independent(plan, plain, arm, motion.samples, stiffening=beta, limits=TIGHT_LIMITS)
+    _compare(plan, plain, motion, reference, motion.samples)
+
+
+def test_zero_gain_is_the_open_loop(plan, controller):
+    open_loop = controller.with_gains(np.zeros_like(controller.gains))
+    arm = _soft(plan)
+    exact = ClosedFormMotion(plan, arm=arm)
+    t = np.linspace(0.0, plan.tf + SHORT_AFTER, 3001)
+    motion = ClosedLoopMotion(plan, open_loop, arm=arm, t_after=SHORT_AFTER)
+    bound = exact.error_bound + 1e-15
+    np.testing.assert_allclose(motion.q(t), exact.q(t), rtol=0, atol=bound)
+    np.testing.assert_allclose(motion.motor_torque(t), plan.torque(t), rtol=0, atol=1e-15)
+    integrated = ClosedLoopMotion(plan, open_loop, arm=arm, t_after=SHORT_AFTER,  # the ODE plant, a null torque
+                                  joint_torques={"stiffening_spring": {"beta_per_rad2": 0.0}})
+    np.testing.assert_allclose(integrated.q(t), exact.q(t), rtol=0, atol=ODE_OPEN_LOOP_ATOL)
+
+
+def test_the_loop_settles_what_the_open_loop_leaves_swinging(plan, controller):
+    arm = _soft(plan)
+    motion = ClosedLoopMotion(plan, controller, arm=arm)
+    assert motion.settle_time() < 0.3  # the issue's goal at -30 %, measured: 0.28 s
+    assert ClosedFormMotion(plan, arm=arm).residual_amplitude > 1.0  # the open loop's swing after tf (rad)
+    t = motion.t_end - np.linspace(0, 0.2, 201)
+    assert np.abs(motion.q(t) - plan.q_end).max() < 1e-3
+
+
+def _settle(plan, settings, fraction=0.7, limits=LIMITS):
+    c = Controller(plan, settings, limits=limits)
+    return ClosedLoopMotion(plan, c, arm=_soft(plan, fraction))
+
+
+def test_coarser_encoders_settle_later(plan):
+    fine = _settle(plan, ControlSettings(encoder_counts=16384), 1.0)
+    coarse = _settle(plan, ControlSettings(encoder_counts=1024), 1.0)
+    assert fine.residual_amplitude < 1e-3 < coarse.residual_amplitude  # 16 times the count: a swing above 1 mrad
+    assert fine.settle_time() < coarse.settle_time()
+
+
+def test_more_delay_settles_later(plan):
+    times = [_settle(plan, ControlSettings(delay_samples=d)).settle_time() for d in (0, 1, 4)]
+    assert times[0] < times[1] < times[2]
+
+
+def test_saturation_holds_the_torque_at_its_limit(plan):
+    free = _settle(plan, ControlSettings(), limits=None)
+    t = np.linspace(0.0, free.t_end, 20001)
+    assert np.abs(free.motor_torque(t)).max(axis=0)[1] > LIMITS[1]  # unlimited, the loop asks for more
+    held = _settle(plan, ControlSettings())
+    peak = np.abs(held.motor_torque(t)).max(axis=0)
+    assert peak[1] == pytest.approx(LIMITS[1], rel=1e-9) and peak[0] <= LIMITS[0]
+
+
+def test_span_and_options_are_checked(plan, controller):
+    motion = ClosedLoopMotion(plan, controller, t_after=0.01)
+    with pytest.raises(FlatarmError, match=r"t must be within \[0, 0.61\] s"):
+        motion.q([0.7])
+    with pytest.raises(FlatarmError, match="t_after = 1000000.0 s at 1000 Hz is 1000000600 controller samples: at most 200000"):
+        ClosedLoopMotion(plan, controller, t_after=1e6)
+    with pytest.raises(FlatarmError, match="option 'drive' is not one of"):
+        ClosedLoopMotion.from_options(plan, drive="servo")
+    with pytest.raises(FlatarmError, match="give them or a controller, not both"):
+        ClosedLoopMotion(plan, controller, limits=LIMITS)
+
+
+#: PD gains of the servo drive in these tests (N m/rad, N m s/rad): a 5 Hz loop on each motor's own inertia.
+SERVO_GAINS = ((9.67, 0.52), (0.431, 0.023))
+
+
+def test_zero_gain_outer_loop_is_the_pd_servo(plan):
+    from flatarm.dynamics.servo import PDServoMotion
+
+    servo = Controller(plan, drive="servo", servo_gains=SERVO_GAINS)
+    idle = servo.with_gains(np.zeros_like(servo.gains))
+    arm = _soft(plan)
+    exact = PDServoMotion(plan, kp=SERVO_GAINS[0], kd=SERVO_GAINS[1], arm=arm, t_after=0.1)
+    t = np.linspace(0.0, plan.tf + 0.1, 2001)
+    motion = ClosedLoopMotion(plan, idle, arm=arm, t_after=0.1)
+    np.testing.assert_allclose(motion.q(t), exact.q(t), rtol=0, atol=1e-15)
+    integrated = ClosedLoopMotion(plan, idle, arm=arm, t_after=0.1,  # the PD law written in the ODE plant
+                                  joint_torques={"stiffening_spring": {"beta_per_rad2": 0.0}})
+    np.testing.assert_allclose(integrated.q(t), exact.q(t), rtol=0, atol=ODE_OPEN_LOOP_ATOL)
+    np.testing.assert_allclose(integrated.motor_torque(t), exact.motor_torque(t), rtol=0, atol=1e-7)
