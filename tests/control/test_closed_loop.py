@@ -55,13 +55,15 @@ def _independent(plan, c, arm, samples, stiffening=0.0, limits=LIMITS):
         t = k * h
         y = np.round(x[:n] / step) * step
         s = s + est.L[min(k, len(est.L) - 1)] @ (y - plan.q([t])[0] - s[:n])
+        if est.spring:  # the spring errors projected onto their bounds
+            s[3 * n:] = np.clip(s[3 * n:], est.bounds[0], est.bounds[1])
         command = -c.gain(k) @ np.r_[s[:2 * n], flight.reshape(-1)]
         ff = plan.torque((k + d) * h + h * np.linspace(0, 1, 9))
         applied = flight[0].copy()
         flight = np.vstack([flight[1:], np.clip(command, -limit - ff.min(0), limit - ff.max(0))])
         i = min(k, len(est.F) - 1)
         product = np.zeros(est.size)
-        if est.spring and k >= est.product_from:  # the spring errors (dk, dc) acting on the estimated deviation
+        if est.spring:  # the spring errors (dk, dc) acting on the estimated deviation
             dk, dc = s[3 * n:3 * n + n_p], s[3 * n + n_p:]
             product[:2 * n] = est.passive[i] @ (s[n - n_p:n] * dk + s[2 * n - n_p:2 * n] * dc)
         s = est.F[i] @ s + est.Gamma[i] @ applied - product

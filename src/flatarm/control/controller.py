@@ -33,7 +33,8 @@ import numpy as np
 
 from ..base.errors import FlatarmError
 from ..model.limits import Limits
-from .estimator import Encoders, Estimator, EstimatorModel, filter_matrices, kalman_gains, noise_covariances
+from .estimator import (Encoders, Estimator, EstimatorModel, filter_matrices, kalman_gains, noise_covariances,
+                        spring_bounds)
 from .gains import bryson_weights, lqr_gain, lqr_gains, torque_headroom
 from .linearised import highest_frequency_hz, hold, linear_drive, make_drive, plan_jacobians, with_delay
 from .settings import ControlSettings, ControlSettingsError
@@ -148,7 +149,8 @@ class Controller:
         W, R, P0 = noise_covariances(self.G_d[-1], self.arm, self.encoders, self.period, spring)
         most = self.motion_samples + int(MAX_GAIN_SETTLE_S / self.period)
         L = kalman_gains(F, W, R, P0, min_samples=self.motion_samples + 1, max_samples=most)
-        self.estimator_model = EstimatorModel(F, Gamma, passive, L, self.arm.n_links, self.arm.n_passive, spring)
+        self.estimator_model = EstimatorModel(F, Gamma, passive, L, self.arm.n_links, self.arm.n_passive, spring,
+                                              spring_bounds(self.arm) if spring else None)
 
     @property
     def state_size(self) -> int:

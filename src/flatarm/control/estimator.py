@@ -17,6 +17,10 @@ model.  Its state is ``s = (e, f, p)``:
   real spring during the motion, which is what lets the regulator's gains,
   designed for the nominal spring, settle a spring 30 % off.
 
+The estimated spring errors are kept within :func:`spring_bounds` (three
+prior deviations, a stiffness above a tenth of the nominal, no negative
+damping) after each update.
+
 The contract (what ``observer.csv`` will carry), at sample ``k`` with the
 reading ``y_k`` (n,) and the input ``u_k`` applied during ``[t_k, t_k+1)``::
 
@@ -53,6 +57,8 @@ STIFFNESS_PRIOR = 0.3
 DAMPING_PRIOR = 1.0
 #: How fast the spring's errors may wander, relative to their priors (1 / sqrt(s)).
 PARAMETER_DRIFT = 4e-4
+#: How many prior deviations the spring errors may reach (:func:`spring_bounds`).
+SPRING_BOUND = 3.0
 #: The time-varying gains stop once the Riccati solution changes by less than this relative amount in a sample.
 CONVERGED_RTOL = 1e-8
 
@@ -104,6 +110,8 @@ class EstimatorModel:
         Kalman gains.
     n, n_p : int
         Joints and passive joints; ``spring``: whether ``p`` is in the state.
+    bounds : ndarray, shape (2, 2 n_p), optional
+        Lowest and highest spring errors ``p`` may take (:func:`spring_bounds`).
     """
 
     F: np.ndarray
@@ -113,7 +121,7 @@ class EstimatorModel:
     n: int
     n_p: int
     spring: bool
-    product_from: int = 0
+    bounds: np.ndarray | None = None
 
     @property
     def size(self) -> int:
@@ -161,6 +169,20 @@ def noise_covariances(G_d, arm, encoders: Encoders, period: float, spring: bool)
     return W, np.diag(encoders.variance), P0
 
 
+def spring_bounds(arm) -> np.ndarray:
+    """Lowest and highest stiffness and damping errors ``p`` (2, 2 n_p) the filter keeps (N m/rad, N m s/rad).
+
+    :data:`SPRING_BOUND` prior deviations either way, the stiffness kept
+    above a tenth of the nominal and the damping at or above zero: a
+    projection onto springs that exist (unmodelled stiction, which the
+    filter would read as a spring change, then cannot drive it away).
+    """
+    k, c = np.asarray(arm.stiffness, dtype=float), np.asarray(arm.damping, dtype=float)
+    reach = SPRING_BOUND * np.r_[STIFFNESS_PRIOR * k, DAMPING_PRIOR * c]
+    low = np.maximum(-reach, np.r_[-0.9 * k, -c])
+    return np.vstack([low, reach])
+
+
 def kalman_gains(F, W, R, P0, *, min_samples: int, max_samples: int) -> np.ndarray:
     """Gains ``L_k`` (K_L, S, n) of the forward Riccati recursion of ``F_k`` (``F[min(k, len - 1)]``).
 
@@ -194,8 +216,11 @@ class Estimator:
 
     def update(self, k: int, deviation) -> np.ndarray:
         """``s_k|k`` (S,) from the reading's deviation from the planned angles ``y_k - q_plan(t_k)`` (n,)."""
-        L = self.model.L[min(k, len(self.model.L) - 1)]
-        self.s = self.s + L @ (np.asarray(deviation) - self.s[: self.model.n])
+        m = self.model
+        L = m.L[min(k, len(m.L) - 1)]
+        self.s = self.s + L @ (np.asarray(deviation) - self.s[: m.n])
+        if m.bounds is not None:  # projected onto springs that exist: what stiction makes of p stays bounded
+            self.s[3 * m.n:] = np.clip(self.s[3 * m.n:], m.bounds[0], m.bounds[1])
         return self.s
 
     def predict(self, k: int, u, offset=None) -> np.ndarray:
@@ -208,7 +233,7 @@ class Estimator:
         s = m.F[i] @ self.s + m.Gamma[i] @ np.asarray(u)
         if offset is not None:
             s[: 2 * m.n] += offset
-        if m.spring and k >= m.product_from:  # the spring errors acting on the estimated deviation itself
+        if m.spring:  # the spring errors acting on the estimated deviation itself
             n, n_p, N = m.n, m.n_p, 2 * m.n
             dk, dc = self.s[N + n:N + n + n_p], self.s[N + n + n_p:]
             s[:N] -= m.passive[i] @ (self.s[n - n_p:n] * dk + self.s[N - n_p:N] * dc)
@@ -217,4 +242,4 @@ class Estimator:
 
 
 __all__ = ["DAMPING_PRIOR", "Encoders", "Estimator", "EstimatorModel", "STIFFNESS_PRIOR", "filter_matrices",
-           "kalman_gains", "noise_covariances"]
+           "kalman_gains", "noise_covariances", "spring_bounds"]
