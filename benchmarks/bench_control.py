@@ -41,8 +41,9 @@ STIFFNESS_ERRORS = (-0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3)
 DAMPING_ERRORS = (-0.5, 0.0, 0.5, 1.0)
 #: How long the open loop is followed after tf (s): it needs about 26 s at +-30 %.
 OPEN_LOOP_SPAN = 60.0
-#: Coulomb friction of the passive joint (N m).
+#: Coulomb friction of the passive joint (N m), and how long the loop is followed after tf with it (s).
 FRICTION_NM = 2e-4
+FRICTION_SPAN = 4.0
 
 
 def perturbed(arm, stiffness=0.0, damping=0.0):
@@ -73,7 +74,8 @@ def row(label, closed, open_, plan, seconds):
 
 def header(title):
     print(f"\n{title}")
-    print(f"{'real arm':>10} | settle | peak tau N m | track  | cm^2   | open s | open peak    | open tr| cm^2   | run s")
+    print(f"{'real arm':>10} | settle | peak tau N m | track  | cm^2   | open s | open peak    | open tr| cm^2   "
+          "| run s")
 
 
 def torque_drive(plan, controller, quick):
@@ -116,19 +118,23 @@ def servo_drive(plan, gains, settings, quick):
 
 
 def friction(plan, settings):
-    print(f"\nCoulomb friction {FRICTION_NM:g} N m in the passive joint (exact stick-slip between samples), torque drive")
+    print(f"\nCoulomb friction {FRICTION_NM:g} N m in the passive joint (exact stick-slip between samples), "
+          "torque drive")
     controller = Controller(plan, settings, limits=LIMITS)
     spec = {"coulomb_friction": {"torque_nm": FRICTION_NM}}
     t0 = time.process_time()
-    closed = ClosedLoopMotion(plan, controller, joint_torques=spec)
+    closed = ClosedLoopMotion(plan, controller, joint_torques=spec, t_after=FRICTION_SPAN)
     seconds = time.process_time() - t0
     open_ = OdeMotion(plan, joint_torques=spec, t_after=OPEN_LOOP_SPAN)
     band = FRICTION_NM / plan.arm.stiffness[0]
-    for name, motion, span in (("closed", closed, 1.0), ("open", open_, OPEN_LOOP_SPAN)):
+    for name, motion, span in (("closed", closed, FRICTION_SPAN), ("open", open_, OPEN_LOOP_SPAN)):
         end = plan.tf + span
-        offset = motion.q([end])[0] - plan.q_end
-        print(f"{name:>7}: settle {settle_time(motion, 1e-3, t_end=end):.3f} s; at tf + {span:g} s off by "
-              f"{np.round(offset, 5).tolist()} rad")
+        print(f"{name:>7}: settle {settle_time(motion, 1e-3, t_end=end):.3f} s (to {span:g} s after tf)")
+        for after in (0.5, 1.0, 2.0, span):
+            t = plan.tf + after - np.linspace(0.0, min(0.5, after), 501)  # the last half second before
+            worst = np.abs(motion.q(t) - plan.q_end).max(axis=0)
+            print(f"         largest |q - q_end| over [{after - min(0.5, after):g}, {after:g}] s after tf: "
+                  f"{np.round(worst, 5).tolist()} rad")
     print(f"the spring holds a stuck passive joint anywhere within +-tau_c / k = {band:.4f} rad of its rest; "
           f"run {seconds:.1f} s")
 

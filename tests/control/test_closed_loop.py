@@ -167,7 +167,8 @@ def test_span_and_options_are_checked(plan, controller):
     motion = ClosedLoopMotion(plan, controller, t_after=0.01)
     with pytest.raises(FlatarmError, match=r"t must be within \[0, 0.61\] s"):
         motion.q([0.7])
-    with pytest.raises(FlatarmError, match="t_after = 1000000.0 s at 1000 Hz is 1000000600 controller samples: at most 200000"):
+    with pytest.raises(FlatarmError, match=r"t_after = 1000000.0 s at 1000 Hz is 1000000600 controller samples: at "
+                                           "most 200000"):
         ClosedLoopMotion(plan, controller, t_after=1e6)
     with pytest.raises(FlatarmError, match="option 'drive' is not one of"):
         ClosedLoopMotion.from_options(plan, drive="servo")
@@ -193,3 +194,30 @@ def test_zero_gain_outer_loop_is_the_pd_servo(plan):
                                   joint_torques={"stiffening_spring": {"beta_per_rad2": 0.0}})
     np.testing.assert_allclose(integrated.q(t), exact.q(t), rtol=0, atol=ODE_OPEN_LOOP_ATOL)
     np.testing.assert_allclose(integrated.motor_torque(t), exact.motor_torque(t), rtol=0, atol=1e-7)
+
+
+def test_outer_loop_settles_the_servo_within_its_torque_limits(plan):
+    from flatarm.dynamics.servo import PDServoMotion
+
+    servo = Controller(plan, drive="servo", servo_gains=SERVO_GAINS, limits=LIMITS)
+    arm = _soft(plan)
+    motion = ClosedLoopMotion(plan, servo, arm=arm)
+    assert motion.settle_time() < 0.3  # measured 0.23 s; the PD servo alone swings 1.2 rad after tf
+    assert PDServoMotion(plan, kp=SERVO_GAINS[0], kd=SERVO_GAINS[1], arm=arm).residual_amplitude > 1.0
+    t = np.linspace(0.0, motion.t_end, 20001)
+    peak = np.abs(motion.motor_torque(t)).max(axis=0)
+    assert np.all(peak <= np.asarray(LIMITS) * (1 + 1e-12))  # the servo's torque clipped at the limit ...
+    assert peak[1] == pytest.approx(LIMITS[1], rel=1e-12)  # ... which it reaches
+
+
+def test_coulomb_friction_is_worked_into_the_dead_band(plan, controller):
+    from flatarm.dynamics.motions import OdeMotion
+
+    spec = {"coulomb_friction": {"torque_nm": 2e-4}}  # the spring holds a stuck joint within tau_c / k = 77 mrad
+    motion = ClosedLoopMotion(plan, controller, joint_torques=spec)
+    open_loop = OdeMotion(plan, joint_torques=spec, t_after=60.0)
+    stuck = abs(open_loop.q([plan.tf + 60.0])[0, -1] - plan.q_end[-1])
+    assert stuck > 0.02  # the open loop rests 31 mrad off, for good
+    off = abs(motion.q([motion.t_end])[0, -1] - plan.q_end[-1])
+    assert off < 0.1 * stuck  # the loop works the joint in by deflecting the spring past the friction (1.8 mrad)
+    assert motion.settle_time() == float("inf")  # but it sticks and slips about the target: not within 1 mrad

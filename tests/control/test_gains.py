@@ -26,7 +26,7 @@ def test_prescribed_decay_places_every_mode_inside_its_circle(paper, model):
 def test_riccati_recursion_holds_the_steady_gain(paper, model):
     Q, R = bryson_weights(paper.arm, 1e-3, [0.13, 0.13])
     K, P = lqr_gain(*model, Q, R, decay_rate=15.0, period=1e-3)
-    A, B = (np.broadcast_to(x, (50,) + x.shape) for x in model)
+    A, B = (np.broadcast_to(x, (50, *x.shape)) for x in model)
     gains = lqr_gains(A, B, Q, R, decay_rate=15.0, period=1e-3, terminal=P)
     np.testing.assert_allclose(gains, np.broadcast_to(K, gains.shape), rtol=1e-7, atol=1e-9 * np.abs(K).max())
     early = lqr_gains(A, B, Q, R, decay_rate=15.0, period=1e-3, terminal=np.zeros_like(P))

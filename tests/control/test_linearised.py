@@ -66,7 +66,8 @@ def test_gravity_loads_the_first_joint_along_the_plan():
     A_k = plan_jacobians(arm, drive, t)[0]
     q = plan.q(t)
     step = 1e-6  # d(-G_1)/dq_1, the only new entry: gravity's torque on joint 1 (balanced links)
-    dG = (gravity_torque(links, q + [step, 0, 0], 9.81) - gravity_torque(links, q - [step, 0, 0], 9.81))[:, 0] / (2 * step)
+    dq1 = np.array([step, 0.0, 0.0])
+    dG = (gravity_torque(links, q + dq1, 9.81) - gravity_torque(links, q - dq1, 9.81))[:, 0] / (2 * step)
     M_inv = np.linalg.inv(arm.mass_matrix)
     A_lin = linear_drive(arm, make_drive(plan))[0]
     extra = A_k - A_lin

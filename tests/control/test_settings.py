@@ -43,10 +43,11 @@ def test_rate_below_twice_the_highest_natural_frequency_is_refused(paper):
 
 
 def test_weights_of_the_wrong_size_are_refused(paper):
-    with pytest.raises(ControlSettingsError, match=r"control.weights.state has shape \(4, 4\): it must be \(6, 6\)"):
+    with pytest.raises(ControlSettingsError, match=r"control.weights.state has shape \(4, 4\): it must be "
+                                                   r"\(6, 6\)"):
         Controller(paper.plan(), ControlSettings(weights=(np.eye(4), np.eye(2))))
-    with pytest.raises(ControlSettingsError, match=r"control.encoder_counts = \[16384, 16384\] must be one count or one "
-                                                   r"per joint \(3\)"):
+    with pytest.raises(ControlSettingsError, match=r"control.encoder_counts = \[16384, 16384\] must be one count or "
+                                                   r"one per joint \(3\)"):
         Controller(paper.plan(), ControlSettings(encoder_counts=(16384, 16384)))
 
 

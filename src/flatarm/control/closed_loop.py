@@ -197,4 +197,4 @@ class ClosedLoopMotion(MotionMethods):
         return self.q([self.t_end])[0, n_a:] - self.plan.q_end[n_a:]
 
 
-__all__ = ["CLOSED_LOOP_OPTIONS", "ClosedLoopMotion", "DEFAULT_T_AFTER"]
+__all__ = ["CLOSED_LOOP_OPTIONS", "DEFAULT_T_AFTER", "ClosedLoopMotion"]

@@ -134,7 +134,7 @@ class Controller:
             Q, R = bryson_weights(self.arm, settings.settle_tolerance_rad, scale)
         self.weights = (Q, R)
         A_z, B_z = with_delay(self.A_d, self.B_d, settings.delay_samples)
-        options = dict(decay_rate=settings.decay_rate_per_s, period=self.period)
+        options = dict(decay_rate=settings.decay_rate(self.drive.kind), period=self.period)
         K, P = lqr_gain(A_z[-1], B_z[-1], Q, R, **options)
         self.gains = lqr_gains(A_z, B_z, Q, R, terminal=P, **options) if self.time_varying else K[None]
         self.gains.flags.writeable = False
@@ -143,7 +143,7 @@ class Controller:
         spring = self.settings.estimate_spring
         plan_state = np.hstack([self.plan.q(times), self.plan.q(times, 1)])
         K = len(times) if (spring or self.time_varying) else 1
-        A_d, B_d, G_d = (np.broadcast_to(x, (K,) + x.shape[1:]) for x in (self.A_d, self.B_d, self.G_d))
+        A_d, B_d, G_d = (np.broadcast_to(x, (K, *x.shape[1:])) for x in (self.A_d, self.B_d, self.G_d))
         F, Gamma, passive = filter_matrices(A_d, B_d, G_d, plan_state[-K:] if K == 1 else plan_state,
                                             self.arm.n_passive, spring)
         W, R, P0 = noise_covariances(self.G_d[-1], self.arm, self.encoders, self.period, spring)
@@ -195,11 +195,10 @@ class ControlLoop:
         # the torque drive's command is saturated against the feed-forward over the sample it is applied in
         self.ff = c.feedforward(np.r_[self.t, samples * c.period])
         self.ff_low = self.ff_high = self.ff
-        if c.drive.kind == "torque":
-            if c.settings.feedforward == "continuous":
-                probes = (np.r_[self.t, samples * c.period][:, None] + c.period * SATURATION_PROBES).reshape(-1)
-                ff = c.feedforward(probes).reshape(samples + 1, len(SATURATION_PROBES), -1)
-                self.ff_low, self.ff_high = ff.min(axis=1), ff.max(axis=1)
+        if c.drive.kind == "torque" and c.settings.feedforward == "continuous":
+            probes = (np.r_[self.t, samples * c.period][:, None] + c.period * SATURATION_PROBES).reshape(-1)
+            ff = c.feedforward(probes).reshape(samples + 1, len(SATURATION_PROBES), -1)
+            self.ff_low, self.ff_high = ff.min(axis=1), ff.max(axis=1)
         self.offset = None
         if c.settings.feedforward == "held":  # the held plan leaves the plan by this in a sample (nominal model)
             x_next = np.hstack([plan.q(self.t + c.period), plan.q(self.t + c.period, 1)])

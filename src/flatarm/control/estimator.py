@@ -241,5 +241,14 @@ class Estimator:
         return s
 
 
-__all__ = ["DAMPING_PRIOR", "Encoders", "Estimator", "EstimatorModel", "STIFFNESS_PRIOR", "filter_matrices",
-           "kalman_gains", "noise_covariances", "spring_bounds"]
+__all__ = [
+    "DAMPING_PRIOR",
+    "STIFFNESS_PRIOR",
+    "Encoders",
+    "Estimator",
+    "EstimatorModel",
+    "filter_matrices",
+    "kalman_gains",
+    "noise_covariances",
+    "spring_bounds",
+]

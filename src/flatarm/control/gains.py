@@ -20,9 +20,10 @@ least as ``exp(-sigma t)``.  Bryson's rule alone (``sigma = 0``) leaves the
 slowest mode of the paper arm, the passive link's, which only the spring
 moves, decaying at 18/s (at 4/s with equal weights on the links): after a
 30 % soft spring the loop then takes 0.56 s to settle to 1 mrad.  At the
-default 15/s the slowest nominal mode decays at 36/s and the same arm settles
-in 0.28 s (``benchmarks/bench_control.py``): the rate is the tuning that says
-in physical units what the settle time needs.
+torque drive's default 15/s the slowest nominal mode decays at 36/s and the
+same arm settles in 0.28 s (``benchmarks/bench_control.py``): the rate is the
+tuning that says in physical units what the settle time needs (the defaults
+by drive: :data:`flatarm.control.settings.DEFAULT_DECAY_RATES`).
 
 Default weights (Bryson's rule, :func:`bryson_weights`): each weight is the
 inverse square of the largest acceptable value of its variable.

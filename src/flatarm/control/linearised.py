@@ -161,7 +161,7 @@ def plan_jacobians(arm, drive: Drive, times) -> tuple[np.ndarray, np.ndarray, np
     torque_scale = 1.0 if drive.kind == "servo" else float(np.abs(drive.feedforward(times)).max()) or 1.0
     sizes = np.cumsum([0, 2 * n, n_a, n])
     jac = np.empty((times.size, 2 * n, sizes[-1]))
-    for k, (t, x) in enumerate(zip(times, x_plan)):
+    for k, (t, x) in enumerate(zip(times, x_plan, strict=True)):
         point = np.concatenate([x, np.zeros(n_a + n)])
         scale = np.concatenate([np.maximum(np.abs(x), 1.0), np.full(n_a, torque_scale), np.full(n, torque_scale)])
         for j in range(sizes[-1]):
@@ -177,7 +177,7 @@ def hold(A, B, period: float) -> tuple[np.ndarray, np.ndarray]:
     """Zero-order hold of ``x' = A x + B u`` over ``period`` (s): ``A_d``, ``B_d`` (any leading batch shape)."""
     A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
     N, m = A.shape[-1], B.shape[-1]
-    aug = np.zeros(A.shape[:-2] + (N + m, N + m))
+    aug = np.zeros((*A.shape[:-2], N + m, N + m))
     aug[..., :N, :N], aug[..., :N, N:] = A, B
     E = linalg.expm(aug * period)
     return E[..., :N, :N], E[..., :N, N:]
@@ -190,11 +190,11 @@ def with_delay(A_d, B_d, delay: int) -> tuple[np.ndarray, np.ndarray]:
         return A_d, B_d
     N, m = B_d.shape[-2:]
     size = N + delay * m
-    A_z = np.zeros(A_d.shape[:-2] + (size, size))
+    A_z = np.zeros((*A_d.shape[:-2], size, size))
     A_z[..., :N, :N], A_z[..., :N, N:N + m] = A_d, B_d
     for i in range(delay - 1):  # each input moves one place nearer to being applied
         A_z[..., N + i * m:N + (i + 1) * m, N + (i + 1) * m:N + (i + 2) * m] = np.eye(m)
-    B_z = np.zeros(B_d.shape[:-2] + (size, m))
+    B_z = np.zeros((*B_d.shape[:-2], size, m))
     B_z[..., size - m:, :] = np.eye(m)
     return A_z, B_z
 
@@ -204,5 +204,13 @@ def highest_frequency_hz(A) -> float:
     return float(np.abs(np.linalg.eigvals(np.asarray(A))).max() / (2 * np.pi))
 
 
-__all__ = ["DRIVES", "Drive", "hold", "highest_frequency_hz", "linear_drive", "make_drive", "plan_jacobians",
-           "with_delay"]
+__all__ = [
+    "DRIVES",
+    "Drive",
+    "highest_frequency_hz",
+    "hold",
+    "linear_drive",
+    "make_drive",
+    "plan_jacobians",
+    "with_delay",
+]

@@ -40,9 +40,14 @@ TOLERANCE_RANGE_RAD = (1e-12, 1.0)
 FEEDFORWARDS = ("continuous", "held")
 #: Smallest eigenvalue, relative to the largest, a torque weight needs (positive definite beyond rounding).
 DEFINITE_RTOL = 1e-12
-#: Prescribed decay rate of the regulator (1/s, see :mod:`flatarm.control.gains`): every closed-loop mode of the
-#: nominal model decays at least this fast.  At 15/s a 0.1 rad error at tf is 1 mrad after ln(100)/15 = 0.31 s.
-DEFAULT_DECAY_RATE = 15.0
+#: Prescribed decay rate of the regulator by drive (1/s, see :mod:`flatarm.control.gains`), when not given: every
+#: closed-loop mode of the nominal model decays at least this fast (and at most a tenth of the rate).  Measured on
+#: the paper arm (``benchmarks/bench_control.py``): the torque drive settles every stiffness and damping error of
+#: the goal within 0.28 s at 15/s, but at 20/s its quantisation limit cycle reaches 1 mrad at -20 % and +30 %
+#: (0.84 s); the servo's outer loop within 0.23 s at 20/s, but at 15/s not at -50 % damping (0.54 s).
+DEFAULT_DECAY_RATES = {"torque": 15.0, "servo": 20.0}
+#: Largest default decay rate relative to the controller's rate (a mode decaying by e^-0.1 per sample).
+DEFAULT_DECAY_PER_SAMPLE = 0.1
 
 
 class ControlSettingsError(FlatarmError):
@@ -145,9 +150,10 @@ class ControlSettings:
         (for the servo drive's outer loop: on the set-point corrections, rad).
         A vector is a diagonal.  Default: Bryson's rule
         (:func:`flatarm.control.gains.bryson_weights`).
-    decay_rate_per_s : float
+    decay_rate_per_s : float, optional
         Prescribed decay rate (1/s) of every closed-loop mode of the nominal
-        model (:func:`flatarm.control.gains.lqr_gain`); 0: plain LQR.
+        model (:func:`flatarm.control.gains.lqr_gain`); 0: plain LQR.  Default:
+        :data:`DEFAULT_DECAY_RATES` of the drive (:meth:`decay_rate`).
     feedforward : {'continuous', 'held'}
         ``continuous``: the drive plays the plan's torque (interpolated at its
         own current-loop rate) and the controller adds a correction held over
@@ -164,7 +170,7 @@ class ControlSettings:
     seed: int = 0
     settle_tolerance_rad: float = 1e-3
     weights: tuple | None = None
-    decay_rate_per_s: float = DEFAULT_DECAY_RATE
+    decay_rate_per_s: float | None = None
     feedforward: str = "continuous"
     estimate_spring: bool = True
 
@@ -178,12 +184,19 @@ class ControlSettings:
         set_("settle_tolerance_rad", _number("settle_tolerance_rad", self.settle_tolerance_rad,
                                              *TOLERANCE_RANGE_RAD, "rad"))
         set_("weights", _weights(self.weights))
-        set_("decay_rate_per_s", _number("decay_rate_per_s", self.decay_rate_per_s, 0.0, 0.5 * self.rate_hz,
-                                         "1/s (at most half the rate: one sample's decay is then e^-0.5)"))
+        if self.decay_rate_per_s is not None:
+            set_("decay_rate_per_s", _number("decay_rate_per_s", self.decay_rate_per_s, 0.0, 0.5 * self.rate_hz,
+                                             "1/s (at most half the rate: one sample's decay is then e^-0.5)"))
         if self.feedforward not in FEEDFORWARDS:
             raise ControlSettingsError(f"control.feedforward = {self.feedforward!r} must be one of {FEEDFORWARDS}")
         if not isinstance(self.estimate_spring, bool):
             raise ControlSettingsError(f"control.estimate_spring = {self.estimate_spring!r} must be true or false")
+
+    def decay_rate(self, drive: str) -> float:
+        """The prescribed decay rate (1/s): the one given, else the drive's default (at most a tenth of the rate)."""
+        if self.decay_rate_per_s is not None:
+            return self.decay_rate_per_s
+        return min(DEFAULT_DECAY_RATES[drive], DEFAULT_DECAY_PER_SAMPLE * self.rate_hz)
 
     @property
     def period_s(self) -> float:
@@ -202,7 +215,8 @@ class ControlSettings:
         """Refuse settings that do not fit the arm: the rate below twice ``highest_frequency_hz`` (the drive
         model's highest natural frequency, Hz), encoder counts or weights of the wrong size."""
         if self.rate_hz < 2.0 * highest_frequency_hz:
-            raise ControlSettingsError(f"control.rate_hz = {self.rate_hz:g} must be in [{2 * highest_frequency_hz:.6g}, "
+            low = 2 * highest_frequency_hz
+            raise ControlSettingsError(f"control.rate_hz = {self.rate_hz:g} must be in [{low:.6g}, "
                                        f"{RATE_RANGE_HZ[1]:g}] Hz: at least twice the highest natural frequency of "
                                        f"the arm and its drive ({highest_frequency_hz:.6g} Hz)")
         self.counts(n_joints)
@@ -213,4 +227,4 @@ class ControlSettings:
                                                f"{size}) (or a vector of {size})")
 
 
-__all__ = ["DEFAULT_DECAY_RATE", "FEEDFORWARDS", "ControlSettings", "ControlSettingsError"]
+__all__ = ["DEFAULT_DECAY_RATES", "FEEDFORWARDS", "ControlSettings", "ControlSettingsError"]
