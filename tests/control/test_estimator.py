@@ -11,8 +11,9 @@ from flatarm.control.estimator import Encoders, kalman_gains
 def test_encoders_round_to_the_nearest_count():
     enc = Encoders([16384, 1024])
     step = 2 * np.pi / np.array([16384, 1024])
-    q = np.array([3.4, -2.6]) * step
-    np.testing.assert_array_equal(enc.read(q), np.array([3.0, -3.0]) * step)
+    q = np.array([3.4, -2.4]) * step
+    np.testing.assert_array_equal(enc.read(q), np.array([3.0, -2.0]) * step)
+    np.testing.assert_array_equal(enc.read(q + 0.2 * step), np.array([4.0, -2.0]) * step)  # the nearest, either way
     np.testing.assert_allclose(enc.variance, step ** 2 / 12, rtol=1e-15)
     noisy = Encoders([16384], noise_rad=1e-3, seed=4)
     again = Encoders([16384], noise_rad=1e-3, seed=4)
