@@ -29,7 +29,7 @@ import numpy as np
 from flatarm import load_preset
 from flatarm.analysis.evaluate import link_outlines
 from flatarm.control import ClosedLoopMotion, Controller, ControlSettings, settle_time, tracking_error
-from flatarm.dynamics.motions import OdeMotion
+from flatarm.dynamics.ode import OdeMotion
 from flatarm.dynamics.servo import PDServoMotion
 from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.geometry import converged_swept_area

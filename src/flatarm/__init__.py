@@ -25,6 +25,7 @@ from .dynamics.models import make_motion
 from .dynamics.ode import OdeMotion
 from .planning.plans import Plan, inverse_kinematics, plan_motion
 from .planning import plan
+from . import control  # noqa: F401 - the closed loop: registers the motion "closed-loop"
 from .model.scenario import Scenario
 from .files.scenario_file import load_preset, load_scenario
 

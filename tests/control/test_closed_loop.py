@@ -7,7 +7,7 @@ from scipy.integrate import solve_ivp
 
 from flatarm.base.errors import FlatarmError
 from flatarm.control import ClosedLoopMotion, ControlSettings, Controller
-from flatarm.dynamics.simulation import ClosedFormMotion
+from flatarm.dynamics.closed_form import ClosedFormMotion
 
 #: The issue's torque limits (N m).
 LIMITS = (0.7, 0.3)
@@ -211,7 +211,7 @@ def test_outer_loop_settles_the_servo_within_its_torque_limits(plan):
 
 
 def test_coulomb_friction_is_worked_into_the_dead_band(plan, controller):
-    from flatarm.dynamics.motions import OdeMotion
+    from flatarm.dynamics.ode import OdeMotion
 
     spec = {"coulomb_friction": {"torque_nm": 2e-4}}  # the spring holds a stuck joint within tau_c / k = 77 mrad
     motion = ClosedLoopMotion(plan, controller, joint_torques=spec)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from flatarm.control import settle_time, tracking_error
-from flatarm.dynamics.simulation import ClosedFormMotion
+from flatarm.dynamics.closed_form import ClosedFormMotion
 
 #: Dense sampling step of the independent check (s): 1/50 of the probe step the settle time uses.
 DENSE_STEP = 2e-5

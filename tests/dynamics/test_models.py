@@ -40,8 +40,10 @@ def _options(name):
             "vertical-servo": {"gravity_m_s2": STANDARD_GRAVITY}}.get(name, {})
 
 
-def test_the_registry_holds_six_models_each_named_by_its_method():
-    assert tuple(MOTION_MODELS) == ("closed-form", "ode", "servo", "servo-pd", "vertical-torque", "vertical-servo")
+def test_the_registry_holds_the_models_each_named_by_its_method():
+    """Six of dynamics' own, then the closed loop that flatarm.control registers from the layer above."""
+    assert tuple(MOTION_MODELS) == ("closed-form", "ode", "servo", "servo-pd", "vertical-torque", "vertical-servo",
+                                    "closed-loop")
     assert all(cls.method == name for name, cls in MOTIONS.items())
     assert set(DRIVE_MOTIONS) == set(DRIVES) and set(DRIVE_MOTIONS.values()) <= set(MOTION_MODELS)
 
@@ -87,10 +89,11 @@ RULE = {
     "vertical-servo": {"arm": None, "joint_torques": "vertical-servo", "gravity_m_s2": "vertical-servo",
                        "servo_gains": None, "t_after": "vertical-servo"},
 }
-#: The motions that take each option themselves, as the refusals must list them.
-TAKERS = {"arm": "'closed-form', 'servo' or 'servo-pd'", "servo_gains": "'servo-pd'",
-          "joint_torques": "'ode', 'vertical-torque' or 'vertical-servo'",
-          "gravity_m_s2": "'vertical-torque' or 'vertical-servo'"}
+#: The motions that take each option themselves, as the refusals must list them (the closed loop, registered by
+#: flatarm.control, takes a real arm, joint torques and gravity too).
+TAKERS = {"arm": "'closed-form', 'servo', 'servo-pd' or 'closed-loop'", "servo_gains": "'servo-pd'",
+          "joint_torques": "'ode', 'vertical-torque', 'vertical-servo' or 'closed-loop'",
+          "gravity_m_s2": "'vertical-torque', 'vertical-servo' or 'closed-loop'"}
 LABELS = {"arm": "arm", "joint_torques": "joint torques", "gravity_m_s2": "gravity_m_s2", "servo_gains": "servo gains"}
 
 

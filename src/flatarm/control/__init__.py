@@ -15,10 +15,14 @@ Its parts, each one job:
 - :mod:`.settle`: settle time and tracking error of any motion.
 """
 
+from ..dynamics.models import register_motion
 from .closed_loop import CLOSED_LOOP_OPTIONS, ClosedLoopMotion
 from .controller import Controller
 from .settings import ControlSettings, ControlSettingsError
 from .settle import settle_time, tracking_error
+
+# The one place motions are chosen (dynamics.models) learns the closed loop from here, the layer above it.
+register_motion("closed-loop", ClosedLoopMotion, new_options=CLOSED_LOOP_OPTIONS)
 
 __all__ = ["CLOSED_LOOP_OPTIONS", "ClosedLoopMotion", "ControlSettings", "ControlSettingsError", "Controller",
            "settle_time", "tracking_error"]

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..base.errors import FlatarmError, check_nonnegative
 from ..base.extrema import max_abs
-from ..dynamics.simulation import MotionMethods
+from ..dynamics.base import MotionMethods
 from ..model.arm import unbalanced_links
 from .controller import Controller
 from .plant import ExactSegments, OdeSegments

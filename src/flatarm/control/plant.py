@@ -32,8 +32,8 @@ from scipy import integrate, linalg
 
 from ..base.errors import FlatarmError
 from ..dynamics.gravity import accelerations
-from ..dynamics.motions import exact_friction, joint_torque
-from ..dynamics.simulation import ClosedFormMotion
+from ..dynamics.joint_torques import exact_friction, joint_torque
+from ..dynamics.closed_form import ClosedFormMotion
 from ..dynamics.servo import PDServoMotion
 from ..dynamics.stick_slip import StickSlipSolution
 from ..model.arm import unbalanced_links
@@ -148,7 +148,7 @@ class OdeSegments:
     g : float
         Gravity (m/s^2).
     joint_torques : dict, optional
-        Named nonlinear joint torques (:data:`flatarm.dynamics.motions.JOINT_TORQUES`).
+        Named nonlinear joint torques (:data:`flatarm.dynamics.joint_torques.JOINT_TORQUES`).
     limits : ndarray, shape (n_motors,), optional
         Torque limits (N m): the drive's torque is clipped there.
     held : bool

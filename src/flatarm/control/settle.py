@@ -15,7 +15,7 @@ swings its passive joint by 1.2 rad after tf; at the paper's damping ratio
 of 0.03 it takes 26 s to settle to 1 mrad:
 
 >>> from flatarm import load_preset
->>> from flatarm.dynamics.simulation import ClosedFormMotion
+>>> from flatarm.dynamics.closed_form import ClosedFormMotion
 >>> s = load_preset("paper")
 >>> plan = s.plan()
 >>> motion = ClosedFormMotion(plan, arm=plan.arm.with_spring(0.7 * plan.arm.stiffness[0]))
