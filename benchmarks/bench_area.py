@@ -29,12 +29,12 @@ import time
 import numpy as np
 import shapely
 
+import flatarm
 from flatarm import load_preset
 from flatarm.analysis.evaluate import motion_swept_area
 from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.geometry import swept_area
 from flatarm.model.kinematics import link_segments
-import flatarm
 
 #: Stiffnesses of the benchmark (N m/rad): the paper's Table 3 range at tf = 0.6 s.
 STIFFNESSES = (1.5e-3, 2.6e-3, 5.0e-3)

@@ -24,11 +24,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the tests' independent replay
 
-import flatarm  # noqa: E402
-from flatarm.files.drive_profile import drive_profile  # noqa: E402
-from flatarm.dynamics.simulation import ClosedFormMotion, simulate  # noqa: E402
-from flatarm.dynamics.gravity import VerticalMotion, drive_torque  # noqa: E402
-from flatarm.dynamics.merit import figures_of_merit  # noqa: E402
+import flatarm
+from flatarm.dynamics.gravity import VerticalMotion, drive_torque
+from flatarm.dynamics.merit import figures_of_merit
+from flatarm.dynamics.simulation import ClosedFormMotion, simulate
+from flatarm.files.drive_profile import drive_profile
 
 
 def best(f, repeat: int = 5) -> float:
@@ -41,8 +41,8 @@ def best(f, repeat: int = 5) -> float:
 
 
 def balanced_plan():
-    from tests.conftest import balanced_table1_links
     from flatarm.model.arm import Arm
+    from tests.conftest import balanced_table1_links
 
     links = balanced_table1_links()
     paper = flatarm.load_preset("paper")

@@ -18,11 +18,10 @@ import numpy as np
 import shapely
 from bench_area import baseline_area, median_time
 
-from flatarm import load_preset
+from flatarm import load_preset, plan
 from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.geometry import swept_region
 from flatarm.model.kinematics import link_segments
-from flatarm import plan
 
 
 def main() -> None:

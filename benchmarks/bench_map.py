@@ -27,10 +27,10 @@ import numpy as np
 import shapely
 from scipy import integrate
 
+import flatarm
 from flatarm import load_preset
 from flatarm.analysis.study import MAP_OUTPUTS, Study, run_study
 from flatarm.model.kinematics import link_segments
-import flatarm
 
 
 def uniform_samples_needed(scenario, converged: float) -> int:

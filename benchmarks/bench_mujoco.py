@@ -32,11 +32,11 @@ from dataclasses import replace
 import mujoco
 import numpy as np
 
+import flatarm
 from flatarm import load_preset
 from flatarm.analysis.mujoco_replay import replay
 from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.files.mjcf import mjcf_text
-import flatarm
 
 #: The accuracy both must reach (rad): the issue's replay goal.
 ACCURACY_RAD = 1e-9

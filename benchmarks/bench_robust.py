@@ -21,11 +21,11 @@ import time
 
 import numpy as np
 
+import flatarm
 from flatarm import load_preset
 from flatarm.analysis.sensitivity import perturbed_arm, residual, rigid_motor
 from flatarm.planning.bounds import least_limit, least_worst_v
 from flatarm.planning.robust import BAND_POINTS, RobustBand, band_robust_plan, rigid_residuals
-import flatarm
 
 
 def best(f, repeat: int) -> tuple[float, object]:

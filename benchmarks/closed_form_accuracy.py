@@ -17,9 +17,9 @@ from dataclasses import replace
 
 import numpy as np
 
+import flatarm
 from flatarm import FlatarmError, load_preset
 from flatarm.dynamics.simulation import ClosedFormMotion
-import flatarm
 
 
 def main() -> None:

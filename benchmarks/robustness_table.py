@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+import flatarm
 from flatarm import load_preset
 from flatarm.analysis.evaluate import motion_swept_area
 from flatarm.analysis.sensitivity import band, sensitivity, shaped_motor
@@ -24,7 +25,6 @@ from flatarm.base.errors import FlatarmError
 from flatarm.dynamics.servo import ServoMotion
 from flatarm.planning.bounds import least_limit, least_worst_v
 from flatarm.planning.robust import RobustBand, band_robust_plan, robust_plan
-import flatarm
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Relative stiffness errors, in steps of 1 %: they cover both goals' ranges (frequency ratio 0.70-1.30 is

@@ -29,8 +29,8 @@ def balanced_table1_links():
     import tomllib
     from dataclasses import replace
 
-    from flatarm.model.arm import LinkMass, required_counterbalance_masses
     from flatarm.files.scenario_file import preset_path
+    from flatarm.model.arm import LinkMass, required_counterbalance_masses
 
     doc = tomllib.loads(preset_path("paper-table1").read_text())
     links = [LinkMass(x["mass_kg"], x["counterbalance_mass_kg"], x["inertia_cog_kg_m2"], x["length_m"],

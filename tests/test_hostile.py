@@ -14,10 +14,11 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from flatarm.cli import main
 from flatarm.base.errors import FlatarmError
+from flatarm.cli import main
 
 #: Numbers at the edges a hostile user types.
 EDGE = [0.0, -1.0, -0.0, math.nan, math.inf, -math.inf, 1e-300, 1e300, 1e-8, 1e8, 5e-324]
@@ -417,8 +418,8 @@ def test_bench_no_motion_is_degenerate():
 def test_bench_fit_inertia_uncertainty_covers_the_truth(tmp_path):
     """Issue 9: --fit-inertia understated k3's standard deviation about 3.5x (z = -3.3 to -3.5)."""
     from flatarm.bench import load_run
-    from flatarm.bench.synthetic import synthesize
     from flatarm.bench.identification import identify_run
+    from flatarm.bench.synthetic import synthesize
 
     folder = synthesize(tmp_path / "r", seed=1, inertia_error=0.1)
     truth = json.loads((folder / "truth.json").read_text())

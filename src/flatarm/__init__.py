@@ -14,20 +14,20 @@ Quick start::
     print(ev.summary()["swept_area_m2"])
 """
 
-from .base import deprecation
-from .analysis.study import Study, load_study, run_study
-from .dynamics.simulation import ClosedFormMotion, SimulationResult, simulate, simulate_ode
-from .dynamics.merit import figures_of_merit
-from .base.errors import ConfigError, FlatarmError, GeometryError, MassConditionError, MeasurementError, ReachError
+from . import control  # noqa: F401 - the closed loop: registers the motion "closed-loop"
 from .analysis.evaluate import Evaluation, equivalent_swept_area, evaluate, motion_swept_area
-from .model.arm import Arm, LinkMass, Outline
+from .analysis.study import Study, load_study, run_study
+from .base import deprecation
+from .base.errors import ConfigError, FlatarmError, GeometryError, MassConditionError, MeasurementError, ReachError
+from .dynamics.merit import figures_of_merit
 from .dynamics.models import make_motion
 from .dynamics.ode import OdeMotion
-from .planning.plans import Plan, inverse_kinematics, plan_motion
-from .planning import plan
-from . import control  # noqa: F401 - the closed loop: registers the motion "closed-loop"
-from .model.scenario import Scenario
+from .dynamics.simulation import ClosedFormMotion, SimulationResult, simulate, simulate_ode
 from .files.scenario_file import load_preset, load_scenario
+from .model.arm import Arm, LinkMass, Outline
+from .model.scenario import Scenario
+from .planning import plan
+from .planning.plans import Plan, inverse_kinematics, plan_motion
 
 deprecation.install()
 

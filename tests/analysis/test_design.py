@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 import shapely
 
+import flatarm
 from flatarm import evaluate, load_preset, load_scenario
-from flatarm.cli import main
 from flatarm.analysis.design import InfeasibleDesign, design_search
 from flatarm.base.errors import FlatarmError
+from flatarm.cli import main
 from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.geometry.obstacles import Obstacle
 from flatarm.model.kinematics import link_outlines
 from flatarm.model.limits import Limits
-import flatarm
 
 
 @pytest.fixture(scope="module")
@@ -250,8 +250,8 @@ def vertical_cell(cell):
     vertical plane: gravity loads motor 1 by up to 0.44 N m (at the start and end poses) on top of its inertia's."""
     import tomllib
 
-    from flatarm.model.arm import Arm, LinkMass, required_counterbalance_masses
     from flatarm.files.scenario_file import preset_path
+    from flatarm.model.arm import Arm, LinkMass, required_counterbalance_masses
 
     doc = tomllib.loads(preset_path("paper-table1").read_text())
     links = [LinkMass(x["mass_kg"], x["counterbalance_mass_kg"], x["inertia_cog_kg_m2"], x["length_m"],
@@ -339,7 +339,7 @@ def test_the_energy_objective_scales_as_the_evaluated_energy(paper):
     from flatarm.analysis.evaluate import evaluate
 
     ratio = paper.tf / paper.arm.natural_period
-    energy = lambda tf: float(np.sum(evaluate(paper.with_changes(tf=tf, natural_period=tf / ratio),  # noqa: E731
+    energy = lambda tf: float(np.sum(evaluate(paper.with_changes(tf=tf, natural_period=tf / ratio),
                                               area=False).summary()["energy_j"]))
     c = Candidate(ratio, np.inf, 1.0, (1.0, 1.0), 1.0, energy(paper.tf), np.nan, (1.0, 1.0), ())
     assert objective_value(c, 0.45, paper.tf, "energy", None) == pytest.approx(energy(0.45), rel=1e-9)

@@ -6,10 +6,15 @@ import numpy as np
 import pytest
 
 import flatarm
-
 import flatarm.analysis.frames as frames_module
-from flatarm.analysis.frames import (frame_times, motion_frames, motor_torques, pose_outlines, simulation_view,
-                                     STILL_FRACTION)
+from flatarm.analysis.frames import (
+    STILL_FRACTION,
+    frame_times,
+    motion_frames,
+    motor_torques,
+    pose_outlines,
+    simulation_view,
+)
 from flatarm.base.errors import FlatarmError
 from flatarm.dynamics.models import make_motion
 from flatarm.geometry.swept import swept_region

@@ -6,12 +6,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from flatarm import load_scenario
-from flatarm.cli import main
-from flatarm.base.errors import FlatarmError
-from flatarm.model.limits import Limits
-from flatarm.analysis.min_time import bang_bang_bound, least_usage_plan, min_time
 import flatarm
+from flatarm import load_scenario
+from flatarm.analysis.min_time import bang_bang_bound, least_usage_plan, min_time
+from flatarm.base.errors import FlatarmError
+from flatarm.cli import main
+from flatarm.model.limits import Limits
 
 LIMITS = Limits(torque_nm=(0.3, 0.1))
 #: A minimum-time plan's peak may sit this far below its limit (the bisection's width, 1e-4 s, in usage).
@@ -253,8 +253,8 @@ def test_min_time_through_a_via_point_scans_past_times_it_does_not_fit(paper):
 # ---------------------------------------------------------------------------
 # issue 22: DC motor lines |tau| <= T (1 - |omega| / W) at the joint, in the linear programs and the bound
 
-from flatarm.model.limits import MotorLine  # noqa: E402
 from flatarm.analysis.min_time import line_rest_to_rest_time  # noqa: E402
+from flatarm.model.limits import MotorLine  # noqa: E402
 
 #: The paper arm's motors (tests/test_limits.py): T = 0.5 N m, W = 24 rad/s at joint 1; T = 0.15, W = 26.7 at
 #: joint 2.  At the minimum time the motors reach 10 and 16 rad/s: the line, not only the stall, binds.
@@ -280,10 +280,10 @@ def bang_bang_ode(inertia, angle, line):
     from scipy.integrate import solve_ivp
 
     T, W = line.load_stall_torque_nm, line.load_no_load_speed_rad_s
-    law = lambda sign: lambda t, x: [x[1], sign * T * (1 - abs(x[1]) / W) / inertia]  # noqa: E731
-    half = lambda t, x: x[0] - angle / 2  # noqa: E731
+    law = lambda sign: lambda t, x: [x[1], sign * T * (1 - abs(x[1]) / W) / inertia]
+    half = lambda t, x: x[0] - angle / 2
     half.terminal = True
-    rest = lambda t, x: x[1]  # noqa: E731
+    rest = lambda t, x: x[1]
     rest.terminal, rest.direction = True, -1
     a = solve_ivp(law(1.0), (0, 1e3), [0.0, 0.0], events=half, rtol=ODE_RTOL, atol=1e-14 * angle)
     b = solve_ivp(law(-1.0), (a.t[-1], 1e3), a.y[:, -1], events=rest, rtol=ODE_RTOL, atol=1e-14 * angle)

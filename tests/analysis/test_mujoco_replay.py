@@ -8,16 +8,16 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
+import flatarm
 from flatarm import load_preset  # noqa: E402
-from flatarm.cli import main  # noqa: E402
 from flatarm.analysis import mujoco_replay  # noqa: E402
 from flatarm.analysis.mujoco_replay import replay  # noqa: E402
 from flatarm.base.errors import FlatarmError  # noqa: E402
+from flatarm.cli import main  # noqa: E402
 from flatarm.dynamics.gravity import STANDARD_GRAVITY  # noqa: E402
-from flatarm.model.limits import Limits  # noqa: E402
-from flatarm.model.arm import Arm  # noqa: E402
 from flatarm.files.scenario_file import Scenario  # noqa: E402
-import flatarm
+from flatarm.model.arm import Arm  # noqa: E402
+from flatarm.model.limits import Limits  # noqa: E402
 
 #: The issue's goal for the replay of a plan: MuJoCo's joint angles within 1e-9 rad of the closed form.
 REPLAY_RAD = 1e-9
@@ -93,7 +93,7 @@ def test_torques_held_over_each_step_miss_by_far_more():
 def test_a_callers_control_callback_is_set_back(monkeypatch):
     """MuJoCo's callbacks are global: whatever was set before a replay is set again after it, also when MuJoCo
     raises inside the replay."""
-    sentinel = lambda m, d: None  # noqa: E731
+    sentinel = lambda m, d: None
     previous = mujoco.get_mjcb_control()
     mujoco.set_mjcb_control(sentinel)
     try:

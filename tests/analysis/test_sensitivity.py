@@ -5,12 +5,12 @@ import json
 import numpy as np
 import pytest
 
-from flatarm.cli import main
-from flatarm.base.errors import FlatarmError
-from flatarm.planning.plans import rest_to_rest_polynomial
-from flatarm.analysis.sensitivity import RESIDUAL_SECONDS, STUDY_BUDGET_S, error_budget, rigid_motor, sensitivity
-from flatarm.dynamics.servo import PDServoMotion, PolynomialMotor
 import flatarm
+from flatarm.analysis.sensitivity import RESIDUAL_SECONDS, STUDY_BUDGET_S, error_budget, rigid_motor, sensitivity
+from flatarm.base.errors import FlatarmError
+from flatarm.cli import main
+from flatarm.dynamics.servo import PDServoMotion, PolynomialMotor
+from flatarm.planning.plans import rest_to_rest_polynomial
 
 #: The PD loop's tracking error at kp = 1e6 N m/rad is ~1e-8 of the swing: V within 1e-6 (relative) of the ideal
 #: servo's, far below the 1e-4 at kp = 1e3.

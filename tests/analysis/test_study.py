@@ -4,9 +4,9 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
-from pathlib import Path
 import pytest
 
 from flatarm import ConfigError, FlatarmError
@@ -447,8 +447,8 @@ def _die_part_way(study_file: Path, out: Path, points: int) -> None:
 
 def test_a_checkpoint_writes_the_points_it_adds_not_the_whole_result(journal_study, tmp_path, monkeypatch):
     """Every checkpoint rewrote the whole NetCDF: O(points) each, 0.7 s at a million points, every second."""
-    import flatarm.analysis.study as batch
     import flatarm.analysis.executors as executors
+    import flatarm.analysis.study as batch
 
     study_file, clean = journal_study
     rewrites, journaled = [], []
@@ -468,8 +468,8 @@ def test_a_checkpoint_writes_the_points_it_adds_not_the_whole_result(journal_stu
 
 def test_the_journal_is_bounded_in_files(journal_study, tmp_path, monkeypatch):
     """However cheap snapshots are made to look, one comes once the journal holds JOURNAL_FILES_MAX files."""
-    import flatarm.analysis.study as batch
     import flatarm.analysis.executors as executors
+    import flatarm.analysis.study as batch
 
     study_file, clean = journal_study
     rewrites, most = [], []
@@ -513,8 +513,8 @@ def test_kill_9_keeps_the_journal_and_resume_evaluates_only_the_rest(journal_stu
 
 
 def test_a_damaged_journal_file_is_named_and_never_overwritten(journal_study, tmp_path, capsys):
-    from flatarm.cli import main
     from flatarm.analysis.executors import journal_files
+    from flatarm.cli import main
 
     study_file, _ = journal_study
     out = tmp_path / "j.nc"
@@ -538,8 +538,8 @@ def test_a_damaged_journal_file_is_named_and_never_overwritten(journal_study, tm
 
 
 def test_a_journal_of_another_study_is_refused(journal_study, tmp_path):
-    from flatarm.base.errors import ResultFileError
     from flatarm.analysis.executors import journal_files, journal_folder
+    from flatarm.base.errors import ResultFileError
 
     study_file, _ = journal_study
     out, other = tmp_path / "j.nc", tmp_path / "other.nc"

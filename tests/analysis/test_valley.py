@@ -61,8 +61,8 @@ def test_the_paper_refuses_a_large_map_before_its_other_studies(tmp_path, monkey
 def test_map_points_are_the_full_evaluation(paper):
     """Issue 23: a study point evaluates two output samples and only the outputs asked for; every output is of the
     continuous motion, so the values are the full evaluation's (1000 samples, every key), bit for bit."""
-    from flatarm.analysis.study import OUTPUTS, Study, evaluate_point, scenario_at
     from flatarm.analysis.evaluate import evaluate
+    from flatarm.analysis.study import OUTPUTS, Study, evaluate_point, scenario_at
 
     outputs = tuple(k for k in OUTPUTS if k not in ("collision", "min_clearance_m", "intersection_area_m2"))
     study = Study(scenario=paper, parameters={"natural_period": (0.5, 1.1), "tf": (0.4, 0.9)}, outputs=outputs)

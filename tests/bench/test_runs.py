@@ -6,15 +6,15 @@ import math
 import numpy as np
 import pytest
 
+import flatarm
 from flatarm import MeasurementError, load_preset
 from flatarm.bench import Calibration, load_run, read_markers
 from flatarm.bench.comparison import compare_run
-from flatarm.files.drive_profile import drive_profile
 from flatarm.bench.identification import identify_run
 from flatarm.bench.pose import rigid_fit
 from flatarm.bench.synthetic import synthesize
 from flatarm.cli import main
-import flatarm
+from flatarm.files.drive_profile import drive_profile
 
 #: Issue 6: with the paper's noise levels and a 3 % stiffness error, the stiffness is recovered within 1 %.
 STIFFNESS_RTOL = 0.01

@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from flatarm.cli import main
 import flatarm
+from flatarm.cli import main
 
 SIMULATE_KEYS = {"natural_frequency_hz", "natural_period_s", "damping_c3", "final_joint_error_rad",
                  "final_tip_error_m", "residual_amplitude_rad", "torque_cost", "peak_torque_nm", "max_abs_q3_rad",
@@ -25,7 +25,7 @@ def test_simulate_json(capsys):
     status, out, _ = run(capsys, "simulate", "--json", "--k3", "1.5e-3")
     assert status == 0
     summary = json.loads(out)
-    assert SIMULATE_KEYS <= set(summary)
+    assert set(summary) >= SIMULATE_KEYS
     assert round(summary["natural_frequency_hz"], 1) == 1.1
     assert max(map(abs, summary["final_joint_error_rad"])) < 1e-8
     assert len(summary["peak_torque_nm"]) == 2

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
+import flatarm
 from flatarm import __version__, load_preset
 from flatarm.cli import main
 from flatarm.dynamics.gravity import drive_torque
 from flatarm.files.scenario_file import scenario_to_toml
-import flatarm
 
 #: The CSV's 12 significant digits (relative).
 CSV_RTOL = 5e-12

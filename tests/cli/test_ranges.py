@@ -5,10 +5,10 @@ import json
 
 import pytest
 
+from flatarm.base.errors import FlatarmError
 from flatarm.cli import build_parser, main
 from flatarm.cli.common import NEGATIVE_VALUE
 from flatarm.model.parameters import parse_range
-from flatarm.base.errors import FlatarmError
 
 #: The exact flat plan leaves no swing on the nominal arm; its closed form's rounding is far below this (rad).
 NOMINAL_RESIDUAL_TOL_RAD = 1e-6

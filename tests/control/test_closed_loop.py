@@ -6,7 +6,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from flatarm.base.errors import FlatarmError
-from flatarm.control import ClosedLoopMotion, ControlSettings, Controller
+from flatarm.control import ClosedLoopMotion, Controller, ControlSettings
 from flatarm.dynamics.closed_form import ClosedFormMotion
 
 #: The issue's torque limits (N m).

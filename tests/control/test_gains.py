@@ -3,8 +3,15 @@
 import numpy as np
 import pytest
 
-from flatarm.control.gains import (PASSIVE_WEIGHT, VELOCITY_RATE, bryson_weights, closed_loop_radius, lqr_gain,
-                                   lqr_gains, torque_headroom)
+from flatarm.control.gains import (
+    PASSIVE_WEIGHT,
+    VELOCITY_RATE,
+    bryson_weights,
+    closed_loop_radius,
+    lqr_gain,
+    lqr_gains,
+    torque_headroom,
+)
 from flatarm.control.linearised import hold, linear_drive, make_drive, with_delay
 
 

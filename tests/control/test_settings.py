@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from flatarm.control import ControlSettings, ControlSettingsError, Controller
+from flatarm.control import Controller, ControlSettings, ControlSettingsError
 
 
 @pytest.mark.parametrize("kwargs, message", [

@@ -2,10 +2,9 @@
 
 import numpy as np
 import pytest
-
-import flatarm
 from PIL import Image
 
+import flatarm
 from flatarm.analysis.frames import frame_times, motion_frames
 from flatarm.base.errors import FlatarmError
 from flatarm.cli import main

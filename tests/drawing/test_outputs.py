@@ -15,12 +15,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import flatarm
 from flatarm.base.errors import FlatarmError
 from flatarm.cli import main
 from flatarm.files.scenario_file import load_scenario
 
 from ..dynamics.test_gravity import _vertical_toml
-import flatarm
 
 #: End error allowed of a replayed 10 kHz file (rad): the issue's bound.  Linear interpolation of the torques
 #: leaves about h^2 / 8 |tau''| of torque error per step, which integrates to ~1e-8 rad at h = 1e-4 s.

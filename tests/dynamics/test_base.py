@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 import flatarm
-
 from flatarm.dynamics.base import MOTION_OPTIONS, Motion
 from flatarm.dynamics.equivalent import EquivalentArmMotion
 from flatarm.dynamics.gravity import STANDARD_GRAVITY

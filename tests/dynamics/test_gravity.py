@@ -6,12 +6,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+import flatarm
 from flatarm.base.errors import FlatarmError
 from flatarm.dynamics.gravity import compensated_torque, joint_space_model, simulate_lagrangian
+from flatarm.files.scenario_file import preset_path
 from flatarm.model.arm import Arm, LinkMass, required_counterbalance_masses
 from flatarm.planning.plans import plan_motion
-from flatarm.files.scenario_file import preset_path
-import flatarm
 
 
 def test_mass_conditions_make_the_general_model_the_papers(balanced):
@@ -120,8 +120,8 @@ def _offset(links, metres=1e-3):
 @pytest.mark.parametrize("drive", ["torque", "servo"])
 def test_vertical_motion_is_the_plan_under_the_mass_conditions(balanced, paper, drive):
     from flatarm.analysis.evaluate import motion_swept_area
-    from flatarm.dynamics.simulation import ClosedFormMotion
     from flatarm.dynamics.gravity import VerticalMotion
+    from flatarm.dynamics.simulation import ClosedFormMotion
 
     links, arm = balanced
     plan = plan_motion(arm, paper.q_start, paper.q_end, paper.tf)
@@ -166,10 +166,10 @@ def test_a_vertical_arm_off_its_mass_conditions_is_evaluated_on_its_own_motion(b
     import json
 
     from flatarm import evaluate, load_scenario
+    from flatarm.analysis.evaluate import motion_swept_area
     from flatarm.analysis.study import Study, run_study
     from flatarm.cli import main
     from flatarm.dynamics.simulation import ClosedFormMotion
-    from flatarm.analysis.evaluate import motion_swept_area
 
     links, _ = balanced
     path = _vertical_toml(_offset(links), tmp_path, extra="enforce_mass_conditions = false\n")

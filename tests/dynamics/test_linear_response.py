@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from scipy import integrate, linalg
 
-from flatarm import simulate_ode
-from flatarm.dynamics.linear_response import polynomial_response
-from flatarm.dynamics.closed_form import ClosedFormMotion, NumericalError
-from flatarm.base.errors import FlatarmError
 import flatarm
+from flatarm import simulate_ode
+from flatarm.base.errors import FlatarmError
+from flatarm.dynamics.closed_form import ClosedFormMotion, NumericalError
+from flatarm.dynamics.linear_response import polynomial_response
 
 #: Closed form against the exact plan, relative to the passive swing (round-off of a degree-11 polynomial).
 RELATIVE_TOL = 1e-9

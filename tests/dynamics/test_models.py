@@ -4,15 +4,20 @@ import numpy as np
 import pytest
 
 import flatarm
-
 from flatarm import evaluate
 from flatarm.analysis.sensitivity import perturbed_arm
 from flatarm.base.errors import FlatarmError
 from flatarm.dynamics.closed_form import ClosedFormMotion
-from flatarm.dynamics.gravity import STANDARD_GRAVITY, VerticalMotion, VerticalServoMotion
-from flatarm.dynamics.gravity import DRIVES
-from flatarm.dynamics.models import (DRIVE_MOTIONS, MOTION_MODELS, MOTIONS, make_motion, motion_class,
-                                     register_motion, unregister_motion)
+from flatarm.dynamics.gravity import DRIVES, STANDARD_GRAVITY, VerticalMotion, VerticalServoMotion
+from flatarm.dynamics.models import (
+    DRIVE_MOTIONS,
+    MOTION_MODELS,
+    MOTIONS,
+    make_motion,
+    motion_class,
+    register_motion,
+    unregister_motion,
+)
 from flatarm.dynamics.ode import OdeMotion
 from flatarm.dynamics.servo import PDServoMotion, ServoMotion
 

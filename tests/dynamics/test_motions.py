@@ -3,16 +3,16 @@
 import numpy as np
 import pytest
 
+import flatarm
 from flatarm import evaluate
 from flatarm.analysis.study import STATUS_OK, Study, run_study
-from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.base.errors import FlatarmError
-from flatarm.geometry.obstacles import Obstacle
 from flatarm.dynamics.base import Motion
 from flatarm.dynamics.joint_torques import joint_torque
 from flatarm.dynamics.models import make_motion
 from flatarm.dynamics.ode import OdeMotion
-import flatarm
+from flatarm.dynamics.simulation import ClosedFormMotion
+from flatarm.geometry.obstacles import Obstacle
 
 FRICTION = {"coulomb_friction": {"torque_nm": 2e-4}}
 BOX = Obstacle(((0.17, 0.22), (0.21, 0.22), (0.21, 0.26), (0.17, 0.26)))

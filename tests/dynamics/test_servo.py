@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from flatarm.base.errors import FlatarmError
-from flatarm.analysis.sensitivity import perturbed_arm, rigid_motor, shaped_motor
-from flatarm.dynamics.servo import PD_MAX_EVALUATIONS, REFUSAL_DAMPING_RATIO, PDServoMotion, ServoMotion
 import flatarm
+from flatarm.analysis.sensitivity import perturbed_arm, rigid_motor, shaped_motor
+from flatarm.base.errors import FlatarmError
+from flatarm.dynamics.servo import PD_MAX_EVALUATIONS, REFUSAL_DAMPING_RATIO, PDServoMotion, ServoMotion
 
 #: An independent integration at rtol 1e-12 is good to ~1e-10 rad here; the closed form's rounding bound is far below.
 CLOSED_FORM_ATOL_RAD = 1e-8
@@ -47,7 +47,7 @@ def test_pd_servo_closed_form_is_the_joint_space_integration(paper, command):
     else:
         motor = rigid_motor(paper)
         motion = PDServoMotion(arm=arm, motor=motor, tf=paper.tf, q_start=paper.q_start, kp=kp, kd=kd, t_after=t_after)
-        feed = lambda t: arm.mass_matrix[:n_a, :n_a] @ motor(np.array([t]), 2)[0]  # noqa: E731
+        feed = lambda t: arm.mass_matrix[:n_a, :n_a] @ motor(np.array([t]), 2)[0]
     assert motion.solver == "closed-form"
     reference = joint_space_pd(arm, motor, feed, kp, kd, paper.q_start, paper.tf, paper.tf + t_after)
     t = np.linspace(0.0, paper.tf + t_after, 301)

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from scipy import integrate
 
+import flatarm
 from flatarm.base.errors import FlatarmError
 from flatarm.base.polynomials import polyval_rows
 from flatarm.dynamics.settling import coulomb_rest_angle
-import flatarm
 
 
 def stick_slip(plan, tau_c: float, t_end: float) -> np.ndarray:
@@ -29,19 +29,19 @@ def stick_slip(plan, tau_c: float, t_end: float) -> np.ndarray:
             f[:n_a] += polyval_rows(tau_poly, plan.normalised_time([t]))[0]
         return M_inv @ f
 
-    hold = lambda t, x: -free_accel(t, x)[p] / M_inv[p, p]  # noqa: E731  friction keeping q_p'' = 0
+    hold = lambda t, x: -free_accel(t, x)[p] / M_inv[p, p]
     t, x, stuck = 0.0, np.concatenate([plan.q_start, np.zeros(n)]), True
     while t < t_end - 1e-12:
         end = plan.tf if t < plan.tf - 1e-12 else t_end
         stuck = stuck and abs(hold(t, x)) <= tau_c
         if stuck:
-            event = lambda tt, xx: abs(hold(tt, xx)) - tau_c  # noqa: E731
+            event = lambda tt, xx: abs(hold(tt, xx)) - tau_c
             event.terminal, event.direction = True, 1
             sol = integrate.solve_ivp(lambda tt, xx: np.r_[xx[n:], free_accel(tt, xx) + M_inv[:, p] * hold(tt, xx)],
                                       (t, end), x, method="DOP853", rtol=1e-11, atol=1e-13, events=event)
         else:
             s = np.sign(x[n + p]) or -np.sign(hold(t, x))
-            event = lambda tt, xx: xx[n + p]  # noqa: E731
+            event = lambda tt, xx: xx[n + p]
             event.terminal, event.direction = True, -s  # the velocity turning back, not leaving zero
             sol = integrate.solve_ivp(lambda tt, xx, s=s: np.r_[xx[n:], free_accel(tt, xx) - M_inv[:, p] * tau_c * s],
                                       (t, end), x, method="DOP853", rtol=1e-11, atol=1e-13, events=event)
@@ -81,7 +81,7 @@ def test_free_decay_closed_form_against_the_event_ode():
             if x[1] == 0.0 and abs(x[0]) <= tau / k:
                 break
             s = np.sign(x[1]) or -np.sign(x[0])  # from rest, the spring pulls towards zero
-            event = lambda tt, xx, s=s: xx[1]  # noqa: E731
+            event = lambda tt, xx, s=s: xx[1]
             event.terminal, event.direction = True, -s
             sol = integrate.solve_ivp(rhs, (t, t + 100.0), x, args=(s,), events=event, rtol=1e-12, atol=1e-14)
             t, x = sol.t[-1], np.array([sol.y[0, -1], 0.0])
@@ -117,7 +117,7 @@ def test_stick_slip_decay_is_the_free_decay_at_every_time():
             if x[1] == 0.0 and abs(x[0]) <= tau / k:
                 break
             s = np.sign(x[1]) or -np.sign(x[0])
-            event = lambda tt, xx, s=s: xx[1]  # noqa: E731
+            event = lambda tt, xx, s=s: xx[1]
             event.terminal, event.direction = True, -s
             sol = integrate.solve_ivp(lambda tt, xx, s=s: [xx[1], -(k * xx[0] + c * xx[1] + tau * s) / J],
                                       (t, t + 100.0), x, events=event, rtol=1e-12, atol=1e-14, dense_output=True)

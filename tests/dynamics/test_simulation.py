@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from flatarm import Arm, plan_motion, simulate, simulate_ode, figures_of_merit
+import flatarm
+from flatarm import Arm, figures_of_merit, plan_motion, simulate, simulate_ode
 from flatarm.dynamics.simulation import SpringRangeWarning
 
 from ..conftest import TABLE3_K, TABLE4_TF
-import flatarm
 
 #: Closed form and ODE path must agree to this (issue 2), in rad.
 CLOSED_FORM_VS_ODE_RAD = 1e-9

@@ -8,15 +8,15 @@ import pytest
 from numpy.polynomial import polynomial as P
 from scipy import integrate
 
+import flatarm
 from flatarm import Arm, evaluate
-from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.base.errors import FlatarmError
 from flatarm.dynamics.joint_torques import coulomb_friction
 from flatarm.dynamics.ode import OdeMotion
+from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.dynamics.stick_slip import negligible_friction
 
 from .test_settling import stick_slip
-import flatarm
 
 FRICTION_NM = 2e-4  # the prototype: a dead band of 2e-4 / 2.6e-3 = 0.077 rad
 #: The issue's goal: the last sample of the motion at the predicted rest angle (rad).

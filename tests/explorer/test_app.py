@@ -12,8 +12,8 @@ import urllib.request
 import numpy as np
 import pytest
 
-from flatarm.cli import main
 import flatarm
+from flatarm.cli import main
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
@@ -232,7 +232,7 @@ def test_map_period_axis_is_the_models_natural_period_at_the_sliders_stiffness(e
     e = explorer_app
     image = e.map_sources["image"].data
     shortest, longest = image["y"][0], image["y"][0] + image["dh"][0]
-    at = lambda k: e.base.with_changes(stiffness=k).arm.natural_period  # noqa: E731 - what the marker shows
+    at = lambda k: e.base.with_changes(stiffness=k).arm.natural_period
     assert (shortest, longest) == pytest.approx((at(e.stiffness.end), at(e.stiffness.start)), rel=PERIOD_RTOL)
     for k in (e.stiffness.start, e.stiffness.value, 1.7e-3, e.stiffness.end):  # anywhere on the slider
         assert period_span(e.base.arm, [k, k])[0] == pytest.approx(at(k), rel=PERIOD_RTOL)
@@ -273,8 +273,8 @@ def vertical(vertical_paper):
 
 
 def test_torque_curves_are_what_the_motors_apply_gravity_included(vertical):
-    from flatarm.explorer import Explorer
     from flatarm.dynamics.gravity import compensated_torque
+    from flatarm.explorer import Explorer
 
     e = Explorer(vertical)
     assert e.message.object == ""
@@ -351,9 +351,10 @@ def fresh_map_cache(monkeypatch):
 
 def test_a_served_page_goes_out_without_the_map_and_draws_the_librarys_curve_from_the_worker(fresh_map_cache,
                                                                                           monkeypatch):
+    from panel.io.state import state
+
     import flatarm.analysis.valley as valley
     from flatarm import load_preset
-    from panel.io.state import state
 
     library = valley.area_over_time_ratio
     on_server = []  # the map computed on the server's own thread: what held the first paint back
@@ -400,10 +401,11 @@ def test_a_second_page_draws_the_cached_map_at_once(fresh_map_cache, monkeypatch
 def test_a_redraw_travels_as_json_with_the_exact_values(fresh_map_cache):
     from bokeh.document.events import DocumentPatchedEvent
     from bokeh.protocol import Protocol
+    from panel.io.state import set_curdoc, state
+
     from flatarm import load_preset
     from flatarm.analysis.evaluate import evaluate
     from flatarm.explorer.app import _region_data
-    from panel.io.state import set_curdoc, state
 
     e, doc = served_explorer(load_preset("paper"))
     state._on_load(doc)
@@ -428,8 +430,8 @@ def test_map_worker_computes_the_librarys_curve_below_the_servers_priority_and_e
     import os
 
     from flatarm import load_preset
-    from flatarm.explorer.map_worker import WORKER_NICENESS, MapWorker
     from flatarm.analysis.valley import area_over_time_ratio
+    from flatarm.explorer.map_worker import WORKER_NICENESS, MapWorker
 
     s = load_preset("paper")
     ratios = np.geomspace(0.3, 3.0, 4)
@@ -452,10 +454,11 @@ def test_the_first_page_is_built_before_the_server_listens():
     import gc
 
     from bokeh.document import Document
+    from panel.io.state import set_curdoc
+
     from flatarm import load_preset
     from flatarm.analysis.evaluate import evaluate
     from flatarm.explorer.serving import Pages
-    from panel.io.state import set_curdoc
 
     s = load_preset("paper")
     try:

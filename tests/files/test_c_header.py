@@ -6,13 +6,13 @@ import subprocess
 import numpy as np
 import pytest
 
+import flatarm
 from flatarm.base.errors import FlatarmError
 from flatarm.dynamics.gravity import drive_torque, gravity_torque
 from flatarm.files.c_header import c_source, gravity_moments, write_c
 from flatarm.files.trajectory import Provenance
 
 from .plan_scenarios import SCENARIOS, scenario_named
-import flatarm
 
 CC = shutil.which("cc")
 needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler 'cc' on PATH: the C export is compiled where one "

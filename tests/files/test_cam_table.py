@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 from numpy.polynomial import polynomial as P
 
+import flatarm
 from flatarm.base.errors import FlatarmError
 from flatarm.base.extrema import max_abs
 from flatarm.files import cam_table as cam
 from flatarm.files.trajectory import Provenance
 
 from .plan_scenarios import SCENARIOS, scenario_named
-import flatarm
 
 PROVENANCE = Provenance("a scenario", "an arm", "9.9.9")
 #: Knot values and coefficients combine numbers of order one: relative rounding of a few sums.

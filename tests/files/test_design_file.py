@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 import flatarm
-
 from flatarm.files.design_file import MIN_TIME_FILES, write_identified_scenario, write_min_time_files
 from flatarm.files.scenario_file import load_scenario
 

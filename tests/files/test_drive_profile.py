@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 import flatarm
-
 from flatarm.files.drive_profile import DRIVE_FILE_RATE_HZ, drive_profile, plan_comments, write_drive_profile
 
 #: The CSV keeps 12 significant digits (relative).

@@ -9,7 +9,10 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from flatarm import load_preset  # noqa: E402
+from flatarm import (
+    load_preset,
+    plan,
+)
 from flatarm.base.errors import FlatarmError  # noqa: E402
 from flatarm.dynamics.gravity import STANDARD_GRAVITY, gravity_torque  # noqa: E402
 from flatarm.files.mjcf import (  # noqa: E402
@@ -24,7 +27,6 @@ from flatarm.model.arm import Arm, Outline  # noqa: E402
 from flatarm.model.limits import Limits  # noqa: E402
 
 from ..conftest import balanced_table1_links  # noqa: E402
-from flatarm import plan
 
 #: MuJoCo's composite-rigid-body mass matrix against flatarm's constant one: sums of a few products of numbers
 #: of order one (relative to the largest entry), the issue's 1e-12.

@@ -2,10 +2,9 @@
 
 import pytest
 
-from flatarm import load_preset
+from flatarm import load_preset, plan
 from flatarm.base.errors import FlatarmError
 from flatarm.files.model_export import MODEL_FORMATS, WRITERS, write_model, write_scenario_model
-from flatarm import plan
 
 
 def test_formats_and_writers():

@@ -5,7 +5,6 @@ from dataclasses import replace
 import pytest
 
 import flatarm
-
 from flatarm.base.errors import FlatarmError
 from flatarm.files.plan_formats import PLAN_FORMATS, PLAN_WRITERS, SAMPLED_FORMATS, write_plan
 from flatarm.files.trajectory import JointFrame, Provenance

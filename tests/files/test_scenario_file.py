@@ -412,7 +412,7 @@ def test_every_key_survives_write_and_read(files_dir, table, key):
 
     assert (table, key) in CASES, f"{table}.{key}: add a round-trip case (a value, and another read otherwise)"
     base, settings, path, value, other = CASES[table, key]
-    read = lambda doc: scenario_from_dict(doc, where="case.toml", base_dir=files_dir)  # noqa: E731
+    read = lambda doc: scenario_from_dict(doc, where="case.toml", base_dir=files_dir)
     scenario = read(_document(base, settings, path, value))
     try:
         otherwise = read(_document(base, settings, path, other))

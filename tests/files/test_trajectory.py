@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import flatarm
 from flatarm import simulate
 from flatarm.base.errors import FlatarmError
 from flatarm.dynamics.gravity import drive_torque, joint_space_model, velocity_torque
@@ -16,7 +17,6 @@ from flatarm.files import trajectory
 from flatarm.files.trajectory import Provenance, joint_trajectory, sample_times
 
 from .plan_scenarios import SCENARIOS, four_link, scenario_named
-import flatarm
 
 #: Positions against ``simulate`` (rad): its closed form rounds to 1e-13 rad on these arms (its own error bound is
 #: of that order), the YAML's decimal floats are exact (``repr``).

@@ -7,6 +7,7 @@ import warnings
 import numpy as np
 import pytest
 
+import flatarm
 from flatarm import ConfigError, load_preset, load_scenario, simulate
 from flatarm.cli import main
 from flatarm.files.urdf import read_urdf, urdf_text, write_model
@@ -14,7 +15,6 @@ from flatarm.model.arm import Arm
 from flatarm.model.limits import Limits
 
 from ..conftest import balanced_table1_links
-import flatarm
 
 #: A round trip writes every number with repr and rebuilds the same products and sums: the inertias agree to a few
 #: roundings of numbers of order one (relative); lengths and outlines come back bit-exact.

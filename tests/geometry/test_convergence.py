@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 import flatarm
-
 from flatarm.base.errors import FlatarmError, GeometryError
 from flatarm.geometry import converged_swept_area, swept_area
 from flatarm.geometry.convergence import RotationProbe

@@ -8,10 +8,10 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from flatarm import plan
 from flatarm.geometry import UnionCheckError, converged_swept_area, swept_area, swept_region
 from flatarm.geometry.swept import _as_edges, quad_pieces, sweep_pieces
 from flatarm.geometry.union import CLIPPER_SCALE, check_union
-from flatarm import plan
 
 #: Chord sampling under-estimates a rotation by dtheta^2/6 per step; these tests use fine steps.
 CLOSED_FORM_RTOL = 1e-6

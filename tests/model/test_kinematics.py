@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from flatarm import Arm
-from flatarm.model.kinematics import fused_chain, joint_positions, link_outlines, tip_and_back_end
 from flatarm.model.arm import Outline
+from flatarm.model.kinematics import fused_chain, joint_positions, link_outlines, tip_and_back_end
 
 #: The tip of a two-link chain against its closed form (a few roundings of a cosine and a sum), in m.
 CLOSED_FORM_TIP_M = 1e-15

@@ -5,8 +5,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from flatarm.base.errors import FlatarmError
 from flatarm.analysis.evaluate import evaluate
+from flatarm.base.errors import FlatarmError
 from flatarm.model.limits import Limits, MotorLine, line_peaks, margins
 
 #: The paper arm's motors: 20 mN m / 600 rad/s through 25:1 (T = 0.5 N m, W = 24 rad/s at joint 1), 5 mN m /

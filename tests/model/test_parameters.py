@@ -6,8 +6,8 @@ from dataclasses import replace
 import pytest
 
 from flatarm.analysis.study import PARAMETERS, Study, fingerprint
-from flatarm.cli import build_parser, main
 from flatarm.base.errors import FlatarmError
+from flatarm.cli import build_parser, main
 from flatarm.model.parameters import OUTPUT_ALIASES, QUANTITIES, STUDY_ALIASES, canonical_study_name, with_legacy_keys
 
 
@@ -68,7 +68,7 @@ def test_study_refuses_a_quantity_named_twice_and_unknown_names(paper):
 
 
 def test_every_study_quantity_has_its_unit_and_every_cli_quantity_its_option():
-    assert PARAMETERS == {q.name: q.unit for q in QUANTITIES.values() if q.study}
+    assert {q.name: q.unit for q in QUANTITIES.values() if q.study} == PARAMETERS
     simulate = next(a for a in build_parser()._subparsers._group_actions[0].choices.values() if a.prog.endswith("simulate"))
     flags = {s for action in simulate._actions for s in action.option_strings}
     for q in QUANTITIES.values():

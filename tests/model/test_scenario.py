@@ -2,9 +2,9 @@
 
 import ast
 import importlib
-import sys
 import math
 import pathlib
+import sys
 
 import numpy as np
 import pytest

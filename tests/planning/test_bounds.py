@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+import flatarm
 from flatarm.base.errors import FlatarmError
 from flatarm.planning.bounds import least_limit, least_worst_v
-import flatarm
 
 BAND = (-0.3, 0.3)
 
@@ -30,9 +30,9 @@ def test_the_moments_the_bound_rests_on_hold_for_the_plain_plan(paper):
 @pytest.mark.parametrize("drive", ["servo", "torque"])
 @pytest.mark.parametrize("kind", ["plain", "order 1", "band"])
 def test_no_real_plan_beats_the_bound_at_its_own_swing(paper, kind, drive):
-    from flatarm.planning.robust import RobustBand, band_robust_plan, robust_plan
     from flatarm.analysis.sensitivity import sensitivity
     from flatarm.planning.bounds import BAND_SAMPLES
+    from flatarm.planning.robust import RobustBand, band_robust_plan, robust_plan
 
     plan = {"plain": lambda: flatarm.plan(paper), "order 1": lambda: robust_plan(paper, 1, drive=drive),
             "band": lambda: band_robust_plan(paper, RobustBand(*BAND), drive=drive)[0]}[kind]()
@@ -44,8 +44,8 @@ def test_no_real_plan_beats_the_bound_at_its_own_swing(paper, kind, drive):
 
 
 def test_no_shaped_command_beats_the_acceleration_bound(paper):
-    from flatarm.planning.bounds import BAND_SAMPLES
     from flatarm.analysis.sensitivity import sensitivity, shaped_motor
+    from flatarm.planning.bounds import BAND_SAMPLES
 
     s = paper.with_changes(tf=2 * paper.arm.natural_period)
     band = (0.7 ** 2 - 1, 1.3 ** 2 - 1)
@@ -81,8 +81,8 @@ def test_bad_bound_arguments(paper, call, message):
 
 
 def test_the_step_reference_is_a_very_fast_rigid_move(paper):
-    from flatarm.planning.robust import reference_residuals
     from flatarm.analysis.sensitivity import perturbed_arm, residual, rigid_motor
+    from flatarm.planning.robust import reference_residuals
 
     fast = paper.with_changes(tf=0.002)  # a rigid move far shorter than the period: a step
     for drive in ("servo", "torque"):
@@ -92,9 +92,9 @@ def test_the_step_reference_is_a_very_fast_rigid_move(paper):
 
 
 def test_no_shaped_command_beats_the_bound_in_the_textbook_convention(paper):
-    from flatarm.planning.robust import reference_residuals
-    from flatarm.planning.bounds import BAND_SAMPLES
     from flatarm.analysis.sensitivity import perturbed_arm, residual, shaped_motor
+    from flatarm.planning.bounds import BAND_SAMPLES
+    from flatarm.planning.robust import reference_residuals
 
     s = paper.with_changes(tf=2 * paper.arm.natural_period)
     band = (0.7 ** 2 - 1, 1.3 ** 2 - 1)

@@ -61,7 +61,7 @@ def test_paper_torques_are_eq17_eq19(paper):
     # only derivatives of order >= 2 enter: the constant offsets do not matter
     y1 = (Q_END.sum() - Q_START.sum()) * rest_to_rest_polynomial(5)
     y2 = (Q_END[0] - Q_START[0]) * rest_to_rest_polynomial(2)
-    d = lambda poly, r: P.polyval(u, P.polyder(poly, r)) / tf ** r  # noqa: E731
+    d = lambda poly, r: P.polyval(u, P.polyder(poly, r)) / tf ** r
     tau2 = I2 * d(y1, 2) + I3 * (I2 - I3) / k * d(y1, 4) - c * I3 * (I2 - I3) / k ** 2 * d(y1, 5)
     tau1 = tau2 + (I1 - I2) * d(y2, 2)
     got = plan.torque(u * tf)
@@ -361,7 +361,8 @@ def test_plan_and_simulation_call_no_numpy_polynomial_helper(paper, monkeypatch)
     """Issue 23: numpy.polynomial's argument checks took a third of a plan; what is made once per order (the
     rest-to-rest steps) may use it, a plan and its closed-form simulation then never do."""
     import flatarm
-    from flatarm.planning import planner as flatness, plans as planning
+    from flatarm.planning import planner as flatness
+    from flatarm.planning import plans as planning
 
     scenarios = (paper, paper.with_changes(stiffness=4e-3, damping_model="paper"))
     before = [flatarm.simulate(flatarm.plan(s), samples=1000) for s in scenarios]  # and the steps of their orders made

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from flatarm.dynamics.simulation import ClosedFormMotion
-from flatarm.base.errors import FlatarmError
-from flatarm.planning.robust import RobustBand, band_robust_plan, robust_plan
-from flatarm.dynamics.servo import ServoMotion
-from flatarm.planning.shapers import impulses, residual_vibration, shaped_profile, shaper_band
 import flatarm
+from flatarm.base.errors import FlatarmError
+from flatarm.dynamics.servo import ServoMotion
+from flatarm.dynamics.simulation import ClosedFormMotion
+from flatarm.planning.robust import RobustBand, band_robust_plan, robust_plan
+from flatarm.planning.shapers import impulses, residual_vibration, shaped_profile, shaper_band
 
 
 @pytest.mark.parametrize("name, width", [("zv", 0.064), ("zvd", 0.287), ("ei", 0.400)])
@@ -34,7 +34,7 @@ def perturbed(arm, error):
 def independent_servo_residual(plan, arm):
     """The passive link J q'' + c q' + k q = -J a(t), a the previous link's planned acceleration, by LSODA."""
     J, k, c = arm.link_inertias[-1], arm.stiffness[0], arm.damping[0]
-    accel = lambda t: np.cumsum(plan.q(np.array([t]), 2)[0])[-2]  # noqa: E731
+    accel = lambda t: np.cumsum(plan.q(np.array([t]), 2)[0])[-2]
     sol = integrate.solve_ivp(lambda t, x: [x[1], -accel(t) - (c * x[1] + k * x[0]) / J], (0, plan.tf), [0.0, 0.0],
                               method="LSODA", rtol=1e-11, atol=1e-13)
     q, dq = sol.y[:, -1]
@@ -162,8 +162,8 @@ def test_robustness_and_friction_from_the_scenario_file(paper, tmp_path):
 def test_monte_carlo_over_uncertain_arms(paper, tmp_path, capsys):
     import json
 
-    from flatarm.cli import main
     from flatarm.analysis.sensitivity import monte_carlo
+    from flatarm.cli import main
     from flatarm.files.schema import UncertaintyTable
 
     plan = flatarm.plan(paper)
@@ -250,8 +250,8 @@ def test_band_robust_plan_meets_its_caps_and_its_worst_v_on_an_independent_integ
 
 @pytest.mark.parametrize("error", [-0.45, -0.2, 0.0, 0.3, 1.0])
 def test_rigid_residual_quadrature_against_the_servo_ode(paper, error):
-    from flatarm.planning.robust import rigid_residuals
     from flatarm.analysis.sensitivity import perturbed_arm, residual, rigid_motor
+    from flatarm.planning.robust import rigid_residuals
 
     arm = perturbed_arm(paper.arm, stiffness_error=error)
     ode = residual(rigid_motor(paper), arm, "servo", paper)
@@ -264,8 +264,8 @@ def test_band_robust_plan_from_the_scenario_file_and_the_command_line(paper, tmp
 
     from flatarm import load_scenario
     from flatarm.cli import main
-    from flatarm.planning.robust import RobustBand, band_robust_plan
     from flatarm.files.scenario_file import scenario_to_toml
+    from flatarm.planning.robust import RobustBand, band_robust_plan
 
     band = RobustBand(-0.2, 0.25, swing_factor=1.2, torque_factor=2.0)
     text = scenario_to_toml(paper).replace(
@@ -336,8 +336,8 @@ def test_torque_drive_robust_plans_flatten_the_torque_driven_residual(paper, ord
 
 @pytest.mark.parametrize("drive", ["servo", "torque"])
 def test_rigid_residuals_in_closed_form_for_both_drives(paper, drive):
-    from flatarm.planning.robust import rigid_residuals
     from flatarm.analysis.sensitivity import perturbed_arm, residual, rigid_motor
+    from flatarm.planning.robust import rigid_residuals
 
     for error in (-0.3, 0.25):
         ode = residual(rigid_motor(paper), perturbed_arm(paper.arm, stiffness_error=error), drive, paper)
@@ -349,10 +349,10 @@ def test_torque_drive_band_plan_and_its_scenario_key(paper, tmp_path, capsys):
     import json
 
     from flatarm import load_scenario
-    from flatarm.cli import main
-    from flatarm.planning.robust import RobustBand, band_robust_plan
     from flatarm.analysis.sensitivity import sensitivity
+    from flatarm.cli import main
     from flatarm.files.scenario_file import scenario_to_toml
+    from flatarm.planning.robust import RobustBand, band_robust_plan
 
     plan, worst = band_robust_plan(paper, RobustBand(-0.1, 0.1), drive="torque")
     rows = sensitivity(paper, {"band": plan}, np.linspace(-0.1, 0.1, 9), drive="torque")["band"]
@@ -373,8 +373,8 @@ def test_torque_drive_band_plan_and_its_scenario_key(paper, tmp_path, capsys):
 def test_damping_and_inertia_errors_on_the_command_line(paper, capsys):
     import json
 
-    from flatarm.cli import main
     from flatarm.analysis.sensitivity import perturbed_arm
+    from flatarm.cli import main
 
     assert main(["robustness", "--stiffness-error=-0.1:0.1:3", "--damping-error=-0.5:0.5:3",
                  "--inertia-error=-0.1:0.1:3", "--json"]) == 0
@@ -426,8 +426,8 @@ def test_bad_servo_gains(capsys, argv, message):
 
 def test_an_order_the_motion_time_cannot_support(paper, tmp_path, capsys):
     from flatarm.cli import main
-    from flatarm.planning.robust import END_TOLERANCE
     from flatarm.files.scenario_file import scenario_to_toml
+    from flatarm.planning.robust import END_TOLERANCE
 
     with pytest.raises(FlatarmError, match=r"order 3 needs a longer motion than tf = 0.6 s: .* order 2 fits this tf"):
         robust_plan(paper, 3)
@@ -442,8 +442,8 @@ def test_an_order_the_motion_time_cannot_support(paper, tmp_path, capsys):
 
 
 def test_a_band_plan_meets_v_5_percent_over_the_goals_range_in_the_textbook_convention(paper):
-    from flatarm.planning.robust import RobustBand, band_robust_plan
     from flatarm.analysis.sensitivity import sensitivity, shaped_motor
+    from flatarm.planning.robust import RobustBand, band_robust_plan
 
     s = paper.with_changes(tf=2 * paper.arm.natural_period)
     t = np.linspace(0.0, s.tf, 20001)
@@ -475,8 +475,8 @@ def test_robustness_against_the_step(paper, capsys):
 
 
 def test_the_servo_drives_torques_are_the_real_arms_inverse_dynamics(paper):
-    from flatarm.dynamics.ode import OdeMotion
     from flatarm.analysis.sensitivity import perturbed_arm
+    from flatarm.dynamics.ode import OdeMotion
 
     plan, arm = flatarm.plan(paper), perturbed_arm(paper.arm, stiffness_error=0.1)
     servo = ServoMotion(plan, arm=arm)
@@ -494,8 +494,8 @@ def test_the_servo_drives_torques_are_the_real_arms_inverse_dynamics(paper):
 
 @pytest.mark.parametrize("drive, reference", [("servo", "rigid"), ("torque", "rigid"), ("servo", "step")])
 def test_the_closed_form_v_curve_is_the_integrated_one(paper, drive, reference):
-    from flatarm.planning.robust import residual_curve
     from flatarm.analysis.sensitivity import sensitivity
+    from flatarm.planning.robust import residual_curve
 
     errors = np.array([-0.3, -0.05, 0.0, 0.1, 0.4])
     for plan in (flatarm.plan(paper), robust_plan(paper, 1, drive=drive)):

@@ -5,14 +5,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from flatarm import Arm, evaluate, load_scenario, plan_motion
-from flatarm.dynamics.simulation import ClosedFormMotion
-from flatarm.base.errors import ConfigError, FlatarmError, ReachError
-from flatarm.planning.planner import ConditionError
-from flatarm.model.kinematics import tip_and_back_end
-from flatarm.files.scenario_file import scenario_to_toml
-from flatarm.planning.via import Via
 import flatarm
+from flatarm import Arm, evaluate, load_scenario, plan_motion
+from flatarm.base.errors import ConfigError, FlatarmError, ReachError
+from flatarm.dynamics.simulation import ClosedFormMotion
+from flatarm.files.scenario_file import scenario_to_toml
+from flatarm.model.kinematics import tip_and_back_end
+from flatarm.planning.planner import ConditionError
+from flatarm.planning.via import Via
 
 VIA_ATOL = 1e-9
 
@@ -60,7 +60,7 @@ def test_two_passive_joints():
 
 
 def test_via_errors_name_the_via_point(paper):
-    plan = lambda *v: plan_motion(paper.arm, paper.q_start, paper.q_end, paper.tf, via=v)  # noqa: E731
+    plan = lambda *v: plan_motion(paper.arm, paper.q_start, paper.q_end, paper.tf, via=v)
     with pytest.raises(ConditionError, match=r"via 1: t = 0\.7 s must be inside the motion, in \(0, tf = 0\.6\)"):
         plan(Via(0.7, q=(1.0, 0.0)))
     with pytest.raises(ReachError, match=r"over the top: tip = \[0\.5, 0\.5\] m"):
@@ -81,8 +81,9 @@ def test_via_and_limits_in_the_scenario_file(paper, tmp_path, capsys):
     s = load_scenario(path)
     assert s.via[0].label == "gap" and s.limits.torque_nm == (1.0, 0.5)
     assert load_scenario(_written(tmp_path, s)) == s  # written back and read again
-    from flatarm.cli import main
     import json
+
+    from flatarm.cli import main
 
     assert main(["simulate", "--config", str(path), "--json", "--no-area"]) == 0
     out = json.loads(capsys.readouterr().out)

@@ -39,25 +39,31 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-
-from .design_scaling import (MAX_PASSIVE_SWING_RAD, Candidate, MotorLines, MotorTorques, at_ratio, score,
-                             shortest_tf)
-from ..base.errors import FlatarmError
-from ..model.parameters import QUANTITIES
-from .. import planning
-from ..model.arm import unbalanced_links
-from .study import Study, run_study
-from ..planning.via import Via
-from .evaluate import evaluate
-from ..geometry.clearance import outline_distances
-from ..model.kinematics import link_outlines
-from scipy.optimize import minimize_scalar
 import shapely
+from scipy.optimize import minimize, minimize_scalar
+
+from .. import planning
+from ..base.errors import FlatarmError
 from ..dynamics.simulation import ClosedFormMotion
-from scipy.optimize import minimize
-from .design_scaling import peak_torque_at, time_window
+from ..geometry.clearance import outline_distances
+from ..model.arm import unbalanced_links
+from ..model.kinematics import link_outlines
 from ..model.limits import margins
-from ..model.parameters import with_legacy_keys
+from ..model.parameters import QUANTITIES, with_legacy_keys
+from ..planning.via import Via
+from .design_scaling import (
+    MAX_PASSIVE_SWING_RAD,
+    Candidate,
+    MotorLines,
+    MotorTorques,
+    at_ratio,
+    peak_torque_at,
+    score,
+    shortest_tf,
+    time_window,
+)
+from .evaluate import evaluate
+from .study import Study, run_study
 
 #: Objectives a design minimises.
 OBJECTIVES = ("torque_cost", "peak_torque", "tf", "swept_area", "energy")
@@ -168,7 +174,7 @@ def _scan(search, ratios, tf_ref: float, obstacles, objective: str, workers, sch
         if ds["status"].values[i] != 1:
             failures.append(f"r = {r:.4g}: {ds['message'].values[i]}" if "message" in ds else f"r = {r:.4g}")
             continue
-        get = lambda name: ds[name].values[i]  # noqa: E731
+        get = lambda name: ds[name].values[i]
         area = float(get("swept_area_m2")) if objective == "swept_area" else math.nan
         rows.append(Candidate(float(r), float(get("min_clearance_m")), float(get("max_abs_passive_rad")),
                               tuple(float(v) * x[i] ** 2 for v in get("peak_torque_nm")),  # torques ~ tf^-2
@@ -392,8 +398,8 @@ def design_search(base, *, objective: str = "torque_cost", obstacles=None, tf_ra
     search = _search_scenario(base)
     check_end_poses(base, obstacles, limits.clearance_m or 0.0)
     tf_ref = tf_range[1]
-    score_of = lambda c: score(c, objective, tf_ref, limits, tf_range)  # noqa: E731
-    candidate_of = lambda r, via=(): _candidate(search, r, tf_ref, obstacles, objective, limits, base,  # noqa: E731
+    score_of = lambda c: score(c, objective, tf_ref, limits, tf_range)
+    candidate_of = lambda r, via=(): _candidate(search, r, tf_ref, obstacles, objective, limits, base,
                                                 via)
     cands, scored = _scanned(search, base, points, tf_ref, obstacles, objective, score_of, (workers, scheduler, out))
     winner, scored, evaluations = _winner(scored, lambda r: (lambda c: (c, score_of(c)))(candidate_of(r)))

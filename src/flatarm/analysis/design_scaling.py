@@ -21,11 +21,11 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.integrate import simpson
+from scipy.optimize import minimize_scalar
 
 from ..base.extrema import local_extrema
 from ..dynamics.gravity import gravity_torque
-from scipy.optimize import minimize_scalar
-from scipy.integrate import simpson
 
 #: Largest passive swing a design may have without ``[limits] passive_range_rad`` (rad): a spring wound beyond a
 #: full turn is past any linear range, and evaluating such motions costs minutes (their swept regions wind).

@@ -35,7 +35,6 @@ from ..planning.via import via_errors
 __getattr__ = moved_names(__name__, "flatarm.dynamics.equivalent")
 from .. import planning
 
-
 #: End configurations closer than this are one configuration (a closed trajectory), whose equivalent arm does not
 #: move: the rounding of angles of order pi (7e-16 rad) over a few operations.  Any larger move is a move: its
 #: equivalent area is resolved down to about 1e-9 rad, below which the swept area reports its rounding floor.
@@ -90,7 +89,7 @@ class Evaluation:
         """
         arm, r, m = self.plan.arm, self.result, self.merit
         f = arm.natural_frequencies
-        per_joint = lambda values: values[0] if len(values) == 1 else list(values)  # noqa: E731
+        per_joint = lambda values: values[0] if len(values) == 1 else list(values)
         key = {name: q.json_key for name, q in QUANTITIES.items()}
         out = {
             "scenario": self.scenario.name,
@@ -250,9 +249,9 @@ def _equivalent_cached(chain, n_a: int, q_start: tuple, q_end: tuple, rtol: floa
     q1 = np.asarray(q_end, dtype=float)
     if np.max(np.abs(q1 - q0)) <= SAME_CONFIGURATION_RAD:  # a closed trajectory: the equivalent arm stays put
         q1 = q0
-    fuse = lambda q: np.concatenate([q[: n_a - 1], [q[n_a - 1:].sum()]])  # noqa: E731
+    fuse = lambda q: np.concatenate([q[: n_a - 1], [q[n_a - 1:].sum()]])
     a, b = fuse(q0), fuse(q1)
-    q_at = lambda lam: a + np.asarray(lam)[:, None] * (b - a)  # noqa: E731
+    q_at = lambda lam: a + np.asarray(lam)[:, None] * (b - a)
     return converged_swept_area(lambda lam: link_outlines(chain, q_at(lam)), lambda lam: np.cumsum(q_at(lam), axis=1),
                                 0.0, 1.0, rtol=rtol)
 

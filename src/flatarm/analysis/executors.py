@@ -12,21 +12,22 @@ the whole result, and the result read back is the file and its journal.
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import contextlib
 import itertools
+import multiprocessing as mp
 import os
 import threading
 import time
+import zipfile
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
+
+import numpy as np
+import psutil
 
 from ..base.errors import FlatarmError, ResultFileError
 from ..base.io import atomic_path, read_netcdf
-import psutil
-import numpy as np
-import zipfile
-import concurrent.futures as cf
-import multiprocessing as mp
-from concurrent.futures.process import BrokenProcessPool
 
 #: How often a worker process checks that its parent is alive (s).
 PARENT_POLL_S = 0.25

@@ -17,18 +17,18 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
+from .. import planning
 from ..base.errors import FlatarmError, check_nonnegative
 from ..dynamics.gravity import VerticalMotion, drive_torque
 from ..dynamics.models import make_motion
 from ..dynamics.simulation import ClosedFormMotion
 from ..files.mjcf import FRICTION_SOLIMP, default_timestep, friction_solref, mjcf_text
 from ..model.arm import unbalanced_links
-from .. import planning
-import warnings
 
 #: Time replayed past tf unless given: this many natural periods (the residual's settling, as ``animate``)...
 SETTLE_PERIODS = 3.0

@@ -28,13 +28,12 @@ from scipy import integrate
 
 from ..base.errors import FlatarmError
 from ..base.extrema import max_abs
+from ..dynamics.closed_form import free_vibration_amplitude
+from ..dynamics.servo import PDServoMotion, PolynomialMotor, ServoMotion
+from ..dynamics.simulation import ClosedFormMotion
+from ..model.arm import unbalanced_links
 from ..model.scenario import DRIVES, REFERENCES
 from ..planning.plans import rest_to_rest_step
-from ..dynamics.servo import PolynomialMotor
-from ..dynamics.closed_form import free_vibration_amplitude
-from ..dynamics.simulation import ClosedFormMotion
-from ..dynamics.servo import PDServoMotion, ServoMotion
-from ..model.arm import unbalanced_links
 from ..planning.robust import reference_residuals
 from ..planning.shapers import shaped_profile
 from .evaluate import motion_swept_area

@@ -11,28 +11,42 @@ and Dask runs give identical results.
 
 from __future__ import annotations
 
+import hashlib
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from ..base.errors import ConfigError, FlatarmError
-from .executors import (Checkpoints, OutputLock, WorkerLostError, journal_files, journal_folder, make_executor,
-                        pending_chunks, store_columns)
-from ..model.parameters import LENGTH_PREFIX, MAX_STUDY_POINTS, QUANTITIES, canonical_output, canonical_study_name, study_unit
-from ..model.parameters import parse_range  # noqa: F401  (the one range parser; its earlier home)
-from ..files.scenario_file import Scenario, load_preset, load_scenario
-from ..model.arm import Outline
-from .evaluate import evaluate
-from ..base.io import write_netcdf
-from .executors import read_result
-import hashlib
-from ..base.io import read_toml
-from ..files.schema import StudyFile, validated
-from ..files.obstacles_file import load_obstacles
+from ..base.io import read_toml, write_netcdf
 from ..dynamics.joint_torques import joint_torque
 from ..dynamics.models import motion_class
+from ..files.obstacles_file import load_obstacles
+from ..files.scenario_file import Scenario, load_preset, load_scenario
+from ..files.schema import StudyFile, validated
+from ..model.arm import Outline
+from ..model.parameters import (
+    LENGTH_PREFIX,
+    MAX_STUDY_POINTS,
+    QUANTITIES,
+    canonical_output,
+    canonical_study_name,
+    parse_range,  # noqa: F401  (the one range parser; its earlier home)
+    study_unit,
+)
+from .evaluate import evaluate
+from .executors import (
+    Checkpoints,
+    OutputLock,
+    WorkerLostError,
+    journal_files,
+    journal_folder,
+    make_executor,
+    pending_chunks,
+    read_result,
+    store_columns,
+)
 
 #: Outputs a study can ask for, with their extra dimension (None: scalar) and unit.
 OUTPUTS: dict[str, tuple[str | None, str]] = {
@@ -242,7 +256,7 @@ def evaluate_point(study: Study, index: int) -> tuple[dict, int, str]:
                                equivalent=bool({"equivalent_area_m2", "area_reduction_pct"} & set(study.outputs)),
                                motion=study.motion, joint_torques=study.torque_spec).summary(keys=set(study.outputs))
         return {k: summary[k] for k in study.outputs}, STATUS_OK, ""
-    except Exception as exc:  # noqa: BLE001 - a failing point must never stop the others
+    except Exception as exc:
         return {}, STATUS_FAILED, f"{type(exc).__name__}: {exc}"
 
 

@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from ..planning import plan
 
 from ..base.errors import FlatarmError
 from ..dynamics.models import make_motion
+from ..planning import plan
 from .evaluate import motion_swept_area
 from .executors import OutputLock
 from .study import MAP_OUTPUTS, Study, load_dataset, write_dataset
-from dataclasses import replace
 
 #: Most points of a map: 100 x 100 (the paper's is 60 x 60).  At the measured 0.07 s a point (the paper's arm, areas
 #: to rtol 1e-4, one core) that is about 12 minutes; a larger grid is a study (``flatarm study run``, resumable, on

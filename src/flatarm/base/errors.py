@@ -8,9 +8,10 @@ that the command line can print it as one line and exit with status 2.
 from __future__ import annotations
 
 import math
-from typing import Any
-import numpy as np
 import numbers
+from typing import Any
+
+import numpy as np
 
 
 class FlatarmError(ValueError):

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
+import stat
 import tempfile
+import tomllib
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,9 +16,6 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ConfigError, FlatarmError, MeasurementError, ResultFileError
-import stat
-import tomllib
-import hashlib
 
 
 @contextlib.contextmanager

@@ -16,9 +16,9 @@ Modules, one job each:
 - :mod:`.synthetic`: synthetic runs of any one-motor scenario, with their truth.
 """
 
+from ..files.drive_profile import drive_profile
 from .camera import Calibration, read_calibration
 from .comparison import compare_folder_runs, compare_run
-from ..files.drive_profile import drive_profile
 from .identification import IdentificationError, identify_run
 from .readers import MarkerTrack, read_encoder, read_markers
 from .records import Comparison, Identification

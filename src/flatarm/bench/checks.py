@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from ..base.errors import MeasurementError
+from ..planning import plan
 from .pose import rigid_fit
 from .records import MarkerTrack
-from ..planning import plan
 
 #: Spike rejection: threshold in robust standard deviations of the second differences.
 SPIKE_SIGMAS = 8.0

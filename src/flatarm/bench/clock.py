@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-from ..planning import plan
+from scipy.signal import correlate
 
 from ..dynamics.simulation import ClosedFormMotion
-from scipy.signal import correlate
+from ..planning import plan
 
 #: Shifts tried per camera frame period (the best is then refined by a parabola).
 SHIFTS_PER_FRAME = 4

@@ -13,14 +13,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy import optimize, signal
 
+from .. import planning
 from ..base.errors import FlatarmError
 from ..dynamics.simulation import ClosedFormMotion
 from .records import Identification
 from .runs import Run, _arm_with, _marker_spread
-from .. import planning
-from scipy import signal
-from scipy import optimize
 
 #: A fit parameter within this relative distance of a bound has stopped there.
 BOUND_RTOL = 1e-6

@@ -46,6 +46,7 @@ from ..base.errors import MeasurementError
 from ..base.io import read_toml
 from ..files.scenario_file import load_scenario
 from ..files.schema import RunFile, validated
+from ..planning import plan
 from .camera import read_calibration
 from .checks import (
     check_motion_covered,
@@ -58,7 +59,6 @@ from .checks import (
 from .clock import estimate_camera_offset
 from .pose import rigid_fit
 from .readers import MarkerTrack, read_encoder, read_markers
-from ..planning import plan
 
 #: Fewest encoder samples or camera frames a run may have.
 MIN_SAMPLES = 10

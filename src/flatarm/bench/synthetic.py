@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import tomli_w
 
 from ..base.errors import FlatarmError
 from ..base.io import write_csv, write_json, write_text
@@ -13,10 +14,9 @@ from ..dynamics.simulation import ClosedFormMotion
 from ..files.scenario_file import load_preset, scenario_to_toml
 from ..model.kinematics import joint_positions, placed
 from ..model.parameters import with_legacy_keys
+from ..planning import plan
 from .camera import Calibration
 from .runs import _arm_with
-from ..planning import plan
-import tomli_w
 
 #: Frame rate of synthetic cameras (Hz).
 CAMERA_FPS_DEFAULT = 100.0

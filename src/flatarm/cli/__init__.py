@@ -11,11 +11,11 @@ import shlex
 import sys
 import warnings
 
-from ..base.errors import FlatarmError
+from .. import __version__
 from ..analysis.executors import WorkerLostError
+from ..base.errors import FlatarmError
 from . import design, experiment, exports, models, robustness, simulate, studies
 from .common import DeprecatedOption, Parser
-from .. import __version__
 
 #: Modules registering sub-commands, in the order of ``flatarm --help``.
 COMMANDS = (simulate, design, robustness, studies, experiment, models, exports)

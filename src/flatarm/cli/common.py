@@ -10,16 +10,14 @@ import warnings
 from dataclasses import replace
 from pathlib import Path
 
-from ..base.errors import FlatarmError, check_positive
-from ..model.parameters import JOINT_TORQUE_QUANTITIES, QUANTITIES, joint_torques_from, parse_range
-from ..files.scenario_file import PRESETS
-from ..files.model_import import READERS
-from ..files.scenario_file import load_preset, load_scenario
-from ..files.model_import import read_model_file
-from ..files.scenario_file import scenario_from_dict
-from ..planning.robust import RobustBand
-from ..base.io import to_json
 from tqdm import tqdm
+
+from ..base.errors import FlatarmError, check_positive
+from ..base.io import to_json
+from ..files.model_import import READERS, read_model_file
+from ..files.scenario_file import PRESETS, load_preset, load_scenario, scenario_from_dict
+from ..model.parameters import JOINT_TORQUE_QUANTITIES, QUANTITIES, joint_torques_from, parse_range
+from ..planning.robust import RobustBand
 
 #: Scenario quantities every scenario command takes as options (see :mod:`flatarm.model.parameters`).
 SCENARIO_QUANTITIES = ("stiffness", "natural_period", "tf", "damping_ratio", "damping", "damping_model")

@@ -5,17 +5,24 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from ..analysis.design import OBJECTIVES
-from ..base.errors import FlatarmError
-from ..model.parameters import QUANTITIES, STUDY_ALIASES
-from .common import (add_quantity_option, add_range_option, add_scenario_options, option_numbers, print_json,
-                     print_summary, range_from, scenario_from_args)
-from ..analysis.min_time import MAX_EXTRA_TERMS, bang_bang_bound, min_time, min_time_over_stiffness
-from ..files.design_file import write_min_time_files
-from ..analysis.design import design_search
+from ..analysis.design import OBJECTIVES, design_search
 from ..analysis.evaluate import evaluate
-from ..files.obstacles_file import load_obstacles
 from ..analysis.frames import design_view
+from ..analysis.min_time import MAX_EXTRA_TERMS, bang_bang_bound, min_time, min_time_over_stiffness
+from ..base.errors import FlatarmError
+from ..files.design_file import write_min_time_files
+from ..files.obstacles_file import load_obstacles
+from ..model.parameters import QUANTITIES, STUDY_ALIASES
+from .common import (
+    add_quantity_option,
+    add_range_option,
+    add_scenario_options,
+    option_numbers,
+    print_json,
+    print_summary,
+    range_from,
+    scenario_from_args,
+)
 
 #: What ``flatarm design --free`` may name, by the registry's names (the spring always; ``k3``, its earlier name, too).
 FREE = ("stiffness", "tf", "via")

@@ -5,15 +5,14 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-
 from ..base.errors import FlatarmError
-from .common import Parser, add_quantity_option, print_json, print_summary, refuse_nonempty
-from ..bench.synthetic import synthesize
-from ..bench.runs import find_runs, load_run
 from ..bench.comparison import compare_run
-from ..files.bench_files import COMPARISON_FILE, comparison_figure_stem, write_comparisons
 from ..bench.identification import identify_run
+from ..bench.runs import find_runs, load_run
+from ..bench.synthetic import synthesize
+from ..files.bench_files import COMPARISON_FILE, comparison_figure_stem, write_comparisons
 from ..files.design_file import write_identified_scenario
+from .common import Parser, add_quantity_option, print_json, print_summary, refuse_nonempty
 
 
 def cmd_experiment_synth(args) -> int:

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from flatarm import __version__
+
 from ..base.errors import FlatarmError
 from ..files.plan_formats import PLAN_FORMATS, SAMPLED_FORMATS, TOLERANCE_FORMATS, write_plan
-from .common import add_scenario_options, scenario_from_args
 from ..planning import plan
-from flatarm import __version__
+from .common import add_scenario_options, scenario_from_args
 
 
 def cmd_export_plan(args) -> int:

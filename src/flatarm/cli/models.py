@@ -4,10 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import add_scenario_options, print_json, scenario_from_args
-from ..files.model_export import write_scenario_model
 from ..base.errors import FlatarmError
-from ..files.model_export import MODEL_FORMATS
+from ..files.model_export import MODEL_FORMATS, write_scenario_model
+from .common import add_scenario_options, print_json, scenario_from_args
 
 #: Engines ``flatarm replay`` drives.
 ENGINES = ("mujoco",)

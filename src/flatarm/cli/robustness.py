@@ -4,21 +4,33 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..analysis.sensitivity import PARAMETERS
-from ..model.parameters import parse_range
-from ..planning.robust import DRIVES, REFERENCES
-from ..planning.shapers import SHAPERS
-from .common import (add_quantity_option, add_scenario_options, print_json, print_summary, scenario_from_args,
-                     servo_gains_from)
 from .. import planning
-from ..analysis.sensitivity import shaped_motor
-from ..analysis.sensitivity import STUDY_BUDGET_S
-from ..analysis.sensitivity import error_budget
-from ..analysis.sensitivity import check_samples, monte_carlo, residual_curves, sensitivity, sensitivity_summary
-from ..files.sensitivity_files import SENSITIVITY_STEM, SENSITIVITY_TABLE, write_sensitivity_table
+from ..analysis.sensitivity import (
+    PARAMETERS,
+    STUDY_BUDGET_S,
+    check_samples,
+    error_budget,
+    monte_carlo,
+    residual_curves,
+    sensitivity,
+    sensitivity_summary,
+    shaped_motor,
+)
 from ..base.errors import FlatarmError
 from ..base.io import read_toml
 from ..files.schema import UncertaintyFile, validated
+from ..files.sensitivity_files import SENSITIVITY_STEM, SENSITIVITY_TABLE, write_sensitivity_table
+from ..model.parameters import parse_range
+from ..planning.robust import DRIVES, REFERENCES
+from ..planning.shapers import SHAPERS
+from .common import (
+    add_quantity_option,
+    add_scenario_options,
+    print_json,
+    print_summary,
+    scenario_from_args,
+    servo_gains_from,
+)
 
 
 def _commands(scenario, args) -> tuple[str, dict]:

@@ -4,25 +4,27 @@ from __future__ import annotations
 
 from pathlib import Path
 
-
+from ..analysis.evaluate import area_summary, evaluate
+from ..analysis.frames import frame_times, motion_frames, simulation_view
 from ..base.errors import FlatarmError
-from ..dynamics.models import DRIVE_MOTIONS, MOTION_MODELS
-from ..model.parameters import JOINT_TORQUE_QUANTITIES
-from ..planning.robust import DRIVES
-from .common import (add_quantity_option, add_scenario_options, print_json, print_summary, scenario_from_args,
-                     servo_gains_from)
-from ..planning import plan
-from ..analysis.evaluate import evaluate
-from ..analysis.frames import simulation_view
-from ..files.obstacles_file import load_obstacles
-from ..files.drive_profile import write_drive_profile
-from ..analysis.evaluate import area_summary
 from ..base.io import read_joint_trajectory
-from ..files.scenario_file import load_scenario
 from ..dynamics.equivalent import EquivalentArmMotion
-from ..dynamics.models import make_motion
-from ..analysis.frames import frame_times, motion_frames
-from .common import progress_for
+from ..dynamics.models import DRIVE_MOTIONS, MOTION_MODELS, make_motion
+from ..files.drive_profile import write_drive_profile
+from ..files.obstacles_file import load_obstacles
+from ..files.scenario_file import load_scenario
+from ..model.parameters import JOINT_TORQUE_QUANTITIES
+from ..planning import plan
+from ..planning.robust import DRIVES
+from .common import (
+    add_quantity_option,
+    add_scenario_options,
+    print_json,
+    print_summary,
+    progress_for,
+    scenario_from_args,
+    servo_gains_from,
+)
 
 
 def cmd_simulate(args) -> int:
@@ -143,7 +145,7 @@ def cmd_animate(args) -> int:
     t_end = tf + t_after
     model = DRIVE_MOTIONS[args.drive]
     # every motion is simulated to the same last time, so none is drawn past the end of its solution
-    motion_of = lambda s: make_motion(plan(s), model, t_after=t_end - s.tf,  # noqa: E731
+    motion_of = lambda s: make_motion(plan(s), model, t_after=t_end - s.tf,
                                       gravity_m_s2=s.gravity_m_s2)
     motions = [motion_of(scenario)]
     labels = None

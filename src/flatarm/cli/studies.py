@@ -5,16 +5,19 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..model.parameters import parse_range
-from .common import (Parser, add_executor_options, add_quantity_option, add_scenario_options, progress_for,
-                     scenario_from_args)
-from ..base.errors import FlatarmError
-from ..analysis.study import STATUS_FAILED, run_study
-from ..analysis.valley import add_valley_to_file
-from ..analysis.valley import map_study
-from ..analysis.study import load_study
 from .. import drawing as plotting
-from ..analysis.study import load_dataset
+from ..analysis.study import STATUS_FAILED, load_dataset, load_study, run_study
+from ..analysis.valley import add_valley_to_file, map_study
+from ..base.errors import FlatarmError
+from ..model.parameters import parse_range
+from .common import (
+    Parser,
+    add_executor_options,
+    add_quantity_option,
+    add_scenario_options,
+    progress_for,
+    scenario_from_args,
+)
 
 
 def _grid(text: str | None, flag: str):

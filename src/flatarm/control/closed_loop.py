@@ -110,7 +110,7 @@ class ClosedLoopMotion(MotionMethods):
         links = tuple(links if links is not None else (self.arm.links or plan.arm.links))
         general = bool(gravity_m_s2) or bool(links and unbalanced_links(links))
         held = controller.settings.feedforward == "held"
-        ode = lambda: OdeSegments(plan, controller.drive, self.arm, links=links if general else None,  # noqa: E731
+        ode = lambda: OdeSegments(plan, controller.drive, self.arm, links=links if general else None,
                                   g=gravity_m_s2, joint_torques=joint_torques, limits=controller.limits, held=held,
                                   period=h, rtol=rtol, atol=atol)
         self.joint_torques = dict(joint_torques or {})
@@ -188,7 +188,7 @@ class ClosedLoopMotion(MotionMethods):
         n_a = self.arm.n_motors
         if self.t_end <= self.plan.tf:
             return float(np.max(np.abs(self.q_end[n_a:] - self.plan.q_end[n_a:])))
-        off = lambda t: self.q(t)[:, n_a:] - self.plan.q_end[n_a:]  # noqa: E731
+        off = lambda t: self.q(t)[:, n_a:] - self.plan.q_end[n_a:]
         return float(np.max(max_abs(off, self.plan.tf, self.t_end)))
 
     def final_passive_offset(self) -> np.ndarray:

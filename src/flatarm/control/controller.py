@@ -33,8 +33,15 @@ import numpy as np
 
 from ..base.errors import FlatarmError
 from ..model.limits import Limits
-from .estimator import (Encoders, Estimator, EstimatorModel, filter_matrices, kalman_gains, noise_covariances,
-                        spring_bounds)
+from .estimator import (
+    Encoders,
+    Estimator,
+    EstimatorModel,
+    filter_matrices,
+    kalman_gains,
+    noise_covariances,
+    spring_bounds,
+)
 from .gains import bryson_weights, lqr_gain, lqr_gains, torque_headroom
 from .linearised import highest_frequency_hz, hold, linear_drive, make_drive, plan_jacobians, with_delay
 from .settings import ControlSettings, ControlSettingsError

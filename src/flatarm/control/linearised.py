@@ -29,8 +29,8 @@ inputs computed but not yet applied, ``z_{k+1} = A_z z_k + B_z u_k``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import linalg

@@ -31,9 +31,9 @@ import numpy as np
 from scipy import integrate, linalg
 
 from ..base.errors import FlatarmError
+from ..dynamics.closed_form import ClosedFormMotion
 from ..dynamics.gravity import accelerations
 from ..dynamics.joint_torques import exact_friction, joint_torque
-from ..dynamics.closed_form import ClosedFormMotion
 from ..dynamics.servo import PDServoMotion
 from ..dynamics.stick_slip import StickSlipSolution
 from ..model.arm import unbalanced_links
@@ -204,7 +204,7 @@ class OdeSegments:
         t0, n, force = k * self.period, self.arm.n_links, self._force(self.u[-1])
         if self.friction_nm:
             friction = np.where(np.arange(n) >= self.arm.n_motors, self.friction_nm, 0.0)
-            shifted = lambda s, q, dq: force(t0 + s, q, dq)  # noqa: E731  (the stick-slip phases start at 0)
+            shifted = lambda s, q, dq: force(t0 + s, q, dq)
             piece = StickSlipSolution(self.arm, (shifted, shifted), self.x[k], self.period, self.period,
                                       friction=friction, **self.options)
             self.segments.append(lambda t, piece=piece, t0=t0: piece(np.clip(t - t0, 0.0, self.period)).T)

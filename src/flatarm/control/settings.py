@@ -175,7 +175,7 @@ class ControlSettings:
     estimate_spring: bool = True
 
     def __post_init__(self) -> None:
-        set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731  (frozen)
+        set_ = lambda name, value: object.__setattr__(self, name, value)
         set_("rate_hz", _number("rate_hz", self.rate_hz, *RATE_RANGE_HZ, "Hz"))
         set_("delay_samples", _integer("delay_samples", self.delay_samples, 0, MAX_DELAY_SAMPLES, " (samples)"))
         set_("encoder_counts", _counts(self.encoder_counts))

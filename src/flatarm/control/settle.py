@@ -76,7 +76,7 @@ def settle_time(motion, tolerance: float, *, t_end: float, target=None, step: fl
     step = _probe_step(motion) if step is None else check_positive("step", step, unit="s")
     count = int(min(MAX_PROBES, max(2, np.ceil((t_end - tf) / step) + 1)))
     t = np.linspace(tf, t_end, count)
-    off = lambda times: motion.q(times) - target  # noqa: E731
+    off = lambda times: motion.q(times) - target
     y = off(t)
     outside = np.nonzero(np.any(np.abs(y) > tolerance, axis=1))[0]
     last = t[outside[-1]] if outside.size else None
@@ -88,7 +88,7 @@ def settle_time(motion, tolerance: float, *, t_end: float, target=None, step: fl
         last = float(late.max())
     if last is None:
         return 0.0
-    worst = lambda times: np.max(np.abs(off(times)), axis=1) - tolerance  # noqa: E731
+    worst = lambda times: np.max(np.abs(off(times)), axis=1) - tolerance
     lo, hi = last, float(t[min(np.searchsorted(t, last, side="right"), count - 1)])
     for _ in range(CROSSING_BISECTIONS):
         mid = 0.5 * (lo + hi)

@@ -6,13 +6,13 @@ backend was chosen), and every function returns the figure it drew.
 
 from __future__ import annotations
 
-from pathlib import Path
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
-from ..geometry.union import signed_area
 from ..base.io import atomic_path
+from ..geometry.union import signed_area
 
 _COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"]
 

@@ -18,8 +18,16 @@ from pathlib import Path
 import numpy as np
 
 # the timeline's constants and default_settle_time are the analysis layer's; named here too, where the CLI reads them
-from ..analysis.frames import (DEFAULT_FPS, DEFAULT_SPEED, MAX_FPS, MAX_MOTIONS, SETTLE_MAX_TF,  # noqa: F401
-                               SETTLE_PERIODS, Frames, default_settle_time)
+from ..analysis.frames import (  # noqa: F401
+    DEFAULT_FPS,
+    DEFAULT_SPEED,
+    MAX_FPS,
+    MAX_MOTIONS,
+    SETTLE_MAX_TF,
+    SETTLE_PERIODS,
+    Frames,
+    default_settle_time,
+)
 from ..base.errors import FlatarmError
 from ..base.io import atomic_path
 from . import _plt, draw_region

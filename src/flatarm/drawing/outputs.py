@@ -6,14 +6,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import drawing as plotting
 from ..analysis.frames import DesignView, SimulationView
 from ..base.errors import FlatarmError
-from ..base.io import write_csv, write_json
+from ..base.io import write_csv, write_json, write_text
 from ..files.drive_profile import plan_comments, write_drive_profile
-from .. import drawing as plotting
-from ..geometry.export import write_region
-from ..base.io import write_text
 from ..files.scenario_file import scenario_to_toml
+from ..geometry.export import write_region
 
 
 def timeseries_table(evaluation) -> tuple[list[str], np.ndarray]:

@@ -62,7 +62,7 @@ class EquivalentArmMotion(MotionMethods):
     def of(cls, arm, q_start, q_end, tf: float) -> EquivalentArmMotion:
         """The equivalent arm of ``arm`` between joint configurations of ``arm`` (rad), over ``tf`` (s)."""
         n_a = arm.n_motors
-        fuse = lambda q: np.concatenate([np.asarray(q[: n_a - 1], float), [float(np.sum(q[n_a - 1:]))]])  # noqa: E731
+        fuse = lambda q: np.concatenate([np.asarray(q[: n_a - 1], float), [float(np.sum(q[n_a - 1:]))]])
         return cls(fused_chain(arm), fuse(q_start), fuse(q_end), float(tf))
 
     def state(self, t) -> tuple[np.ndarray, np.ndarray]:

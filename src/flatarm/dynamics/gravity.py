@@ -34,8 +34,8 @@ from scipy.optimize import root
 from ..base.errors import FlatarmError, check_nonnegative
 from ..model.arm import unbalanced_links
 from ..model.parameters import STANDARD_GRAVITY_M_S2, check_gravity
-from .base import MotionMethods
 from ..model.scenario import DRIVES
+from .base import MotionMethods
 from .integration import PiecewiseSolution
 from .joint_torques import exact_friction, joint_torque
 from .ode import OdeMotion
@@ -229,7 +229,7 @@ class VerticalMotion(MotionMethods):
                                f"arm that meets the mass conditions, not for {why}: balance the arm, use the torque "
                                "drive, or give the friction a smoothing_rad_s")
         links, g, plan, n_a = self.links, self.g, self.plan, self.arm.n_motors
-        held = lambda t: plan.q(np.array([min(t, plan.tf)]))  # noqa: E731  (the pose the motors' torques hold)
+        held = lambda t: plan.q(np.array([min(t, plan.tf)]))
 
         def gravity_left(t, q, dq):  # the motors' compensation along the plan, less gravity where the arm is
             out = -gravity_torque(links, q[None, :], g)[0]

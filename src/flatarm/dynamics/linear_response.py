@@ -291,4 +291,4 @@ def polynomial_response(A: np.ndarray, F: np.ndarray, y0: np.ndarray) -> Polynom
     return PolynomialResponse(A, Y, lam, None, None, free + y0, float(bound))
 
 
-__all__ = ["PolynomialResponse", "polynomial_response", "MODAL_CONDITION_LIMIT"]
+__all__ = ["MODAL_CONDITION_LIMIT", "PolynomialResponse", "polynomial_response"]

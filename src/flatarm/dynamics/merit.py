@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.polynomial import polynomial as P
 
-from .simulation import ClosedFormMotion, SimulationResult
 from ..base.extrema import integral, max_abs
 from ..planning.plans import Plan
+from .simulation import ClosedFormMotion, SimulationResult
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: records compare by identity
@@ -99,7 +99,7 @@ def _motion_torque_merit(motion, tf: float) -> tuple[np.ndarray, np.ndarray, np.
     continuous torques.
     """
     n_a = motion.arm.n_motors
-    power = lambda t: motion.motor_torque(t) * motion.dq(t)[:, :n_a]  # noqa: E731
+    power = lambda t: motion.motor_torque(t) * motion.dq(t)[:, :n_a]
     return (integral(lambda t: motion.motor_torque(t) ** 2, 0.0, tf), max_abs(motion.motor_torque, 0.0, tf),
             integral(power, 0.0, tf, absolute=True))
 

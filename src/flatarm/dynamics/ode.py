@@ -98,7 +98,7 @@ class OdeMotion(FullStateMethods):
         named = joint_torque(plan.arm, smooth)
         if extra_torque is not None and named is not None:  # both: their sum, the friction exact beside them
             given = extra_torque
-            extra_torque = lambda t, q, dq: given(t, q, dq) + named(t, q, dq)  # noqa: E731
+            extra_torque = lambda t, q, dq: given(t, q, dq) + named(t, q, dq)
         extra_torque = extra_torque if extra_torque is not None else named
         self.plan, self.arm = plan, plan.arm
         arm, n, n_a = plan.arm, plan.arm.n_links, plan.arm.n_motors

@@ -6,19 +6,26 @@ import contextlib
 from dataclasses import replace
 
 import numpy as np
-
-from ..analysis.frames import motor_torques, pose_outlines
-from ..base.errors import FlatarmError
-from ..planning.robust import RobustBand
-from .atlas import (cached_curve, map_curve, map_data, map_inputs, map_request, pending_curve, period_span,
-                    slider_spans, submit_curve)
-from .inputs import area_text, degrees_text, parse_joints, parse_obstacles, parse_vias
 import shapely
-from ..model.kinematics import tip_and_back_end
-from ..planning.robust import residual_curve
-from ..analysis.sensitivity import band
+
 from ..analysis.evaluate import evaluate
-from ..model.kinematics import inverse_kinematics
+from ..analysis.frames import motor_torques, pose_outlines
+from ..analysis.sensitivity import band
+from ..base.errors import FlatarmError
+from ..model.kinematics import inverse_kinematics, tip_and_back_end
+from ..planning.robust import RobustBand, residual_curve
+from .atlas import (
+    cached_curve,
+    map_curve,
+    map_data,
+    map_inputs,
+    map_request,
+    pending_curve,
+    period_span,
+    slider_spans,
+    submit_curve,
+)
+from .inputs import area_text, degrees_text, parse_joints, parse_obstacles, parse_vias
 
 #: How far the drawn region may stray from the computed one (m): a tenth of a millimetre, below a pixel.
 DRAW_TOLERANCE_M = 1e-4

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import math
+import tempfile
+import tomllib
 from pathlib import Path
 
 from ..base.errors import FlatarmError
-from ..planning.via import Via
-import tempfile
-import tomllib
 from ..files.obstacles_file import load_obstacles, obstacles_from_document
+from ..planning.via import Via
 
 
 def area_text(summary: dict, band_5pct=None) -> str:

@@ -18,10 +18,11 @@ import pickle
 import subprocess
 import sys
 import threading
-from concurrent.futures import Future
-from ..analysis.valley import area_over_time_ratio
 import time
+from concurrent.futures import Future
 from pathlib import Path
+
+from ..analysis.valley import area_over_time_ratio
 
 #: How much lower the worker runs than the server (``nice``): pages and redraws go first.
 WORKER_NICENESS = 10
@@ -125,7 +126,7 @@ def serve_jobs(server_pid: int) -> None:
             return
         try:
             answer = (job, True, compute_curve(scenario, ratios))
-        except Exception as exc:  # noqa: BLE001 - any failure is the server's to show, the worker carries on
+        except Exception as exc:
             answer = (job, False, f"{type(exc).__name__}: {exc}")
         try:
             pickle.dump(answer, answers)

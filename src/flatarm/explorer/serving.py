@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import contextlib
+import gc
+import shutil
+import socket
+import time
 from pathlib import Path
 
 from ..base.errors import FlatarmError
 from .app import Explorer, build_app
-import shutil
-import socket
-import time
-import gc
 
 
 def serve(scenario, *, port: int = 5006, open_browser: bool = True) -> None:

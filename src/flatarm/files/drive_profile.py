@@ -16,7 +16,6 @@ from ..base.errors import FlatarmError
 from ..base.io import write_csv
 from ..dynamics.gravity import drive_torque
 
-
 #: Fewest samples a drive profile may have over the motion, and most (memory and drive buffers).
 DRIVE_SAMPLES = (10, 10_000_000)
 #: Motor torque constants (N m/A) and gear ratios a drive profile accepts: far beyond any real motor.

@@ -52,12 +52,12 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
+import shapely
 
 from ..base.errors import FlatarmError
 from ..base.io import write_text
 from .bodies import Body, bodies_of
 from .xml_model import OUTLINE_RADIUS_M, comment, coulomb_friction_nm, gravity_vector, num, nums, provenance_comment
-import shapely
 
 #: Steps of the RK4 integrator per shortest natural period of the free arm, at least: RK4's phase error on a
 #: free vibration is about ``(2 pi / STEPS)^4 2 pi / 120`` of its amplitude per period, 5e-12 here.

@@ -10,8 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..base.errors import FlatarmError
-from . import mjcf, sdf, urdf
 from ..planning import plan
+from . import mjcf, sdf, urdf
 
 #: The writer of each format, in the order ``--format`` lists them.
 WRITERS = {"mjcf": mjcf.write_model, "urdf": urdf.write_model, "sdf": sdf.write_model}

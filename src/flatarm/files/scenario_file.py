@@ -55,11 +55,22 @@ from ..model.kinematics import inverse_kinematics
 from ..model.limits import Limits, MotorLine
 from ..model.parameters import check_gravity
 from ..model.scenario import RobustBand, Scenario, Via  # Scenario: read from here too, where it lived before
+from .model_import import arm_from_table
 from .obstacles_file import obstacles_from_config
 from .outlines_file import outlines_from_config
-from .schema import (LimitsTable, LinkTable, MotionTable, MotorTable, ObstacleTable, RobustnessTable, ScenarioFile,
-                     SpringTable, ViaTable, scenario_model, validated)
-from .model_import import arm_from_table
+from .schema import (
+    LimitsTable,
+    LinkTable,
+    MotionTable,
+    MotorTable,
+    ObstacleTable,
+    RobustnessTable,
+    ScenarioFile,
+    SpringTable,
+    ViaTable,
+    scenario_model,
+    validated,
+)
 
 PRESETS = ("paper", "prototype", "paper-table1", "paper-cell")
 #: ``[spring]`` keys of the nonlinear joint torques: key -> (torque's name, its one parameter), in the order of

@@ -12,9 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 
 from ..model.arm import Outline
-import shapely
 
 #: Sides of the polygon circumscribed about a round shape's projection.
 ROUND_SIDES = 32

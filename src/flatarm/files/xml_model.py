@@ -22,9 +22,10 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+import flatarm
+
 from ..base.errors import ConfigError, FlatarmError
 from ..dynamics.joint_torques import coulomb_parameters
-import flatarm
 
 #: The namespace of flatarm's extension element.
 FLATARM_NS = "urn:flatarm:model-file:1"

@@ -14,14 +14,24 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.study import load_dataset, write_dataset
+from ..analysis.valley import add_valley, check_map_grid
 from ..base.errors import FlatarmError
 from ..base.io import write_json
-from ..files.scenario_file import Scenario, load_preset
-from ..analysis.valley import add_valley, check_map_grid
-from .reference import FIGURE11_TF, MAP_PERIOD, MAP_TF, PAPER, QUICK_MAP
-from .studies import (end_poses, figure06_data, motion_time_study, one_dof_area, period_time_map, prototype_study,
-                      sampling_table, stiffness_study, table1_counterbalance, table2_rows)
 from ..bench.comparison import compare_folder_runs
+from ..files.scenario_file import Scenario, load_preset
+from .reference import FIGURE11_TF, MAP_PERIOD, MAP_TF, PAPER, QUICK_MAP
+from .studies import (
+    end_poses,
+    figure06_data,
+    motion_time_study,
+    one_dof_area,
+    period_time_map,
+    prototype_study,
+    sampling_table,
+    stiffness_study,
+    table1_counterbalance,
+    table2_rows,
+)
 
 #: Version of the layout of ``DIR/data``; redrawing refuses data of another version.  4: ``figures.json`` (Figure
 #: 6's sweep step, the poses of Figures 7 and 11); Table 1's counterbalance and the arms' lengths in ``tables.json``.
@@ -166,7 +176,7 @@ def compute_paper(out: str | Path, *, damping_model: str = "exact", quick: bool 
 def _paper_data(model: str, datasets: tuple, extra: dict, geometry: dict, measured) -> PaperData:
     """:class:`PaperData` of the six Datasets (stiffness, motion time, both in the other model, map, prototype), the
     contents of ``tables.json`` and of ``figures.json`` (as saved: lists) and the measured runs."""
-    as_arrays = lambda rows: [np.asarray(r, dtype=float) for r in rows]  # noqa: E731 - JSON lists back to arrays
+    as_arrays = lambda rows: [np.asarray(r, dtype=float) for r in rows]
     outlines, per_link, union = geometry["figure06"]
     poses = {name: [[as_arrays(pose) for pose in panel] for panel in panels]
              for name, panels in geometry["poses"].items()}

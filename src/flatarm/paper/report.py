@@ -16,18 +16,18 @@ import math
 import re
 from pathlib import Path
 
+import jinja2
 import numpy as np
+import shapely
 
 from .. import drawing as plotting
 from ..base.io import write_text
-from ..model.arm import LinkMass
 from ..drawing import paper as figures
+from ..geometry.union import geometry_to_rings
+from ..model.arm import LinkMass
 from .compute import POSE_FIGURES, PaperData, compute_paper
 from .reference import PAPER, PAPER_SAMPLES, SAMPLING_COUNTS
 from .tables import paper_tables, write_tables
-import shapely
-from ..geometry.union import geometry_to_rings
-import jinja2
 
 
 def _rings(wkt: str):

@@ -8,23 +8,22 @@ figures can be redrawn from the saved NetCDF files.
 from __future__ import annotations
 
 import numpy as np
-
-from ..analysis.study import run_study
-from ..dynamics.simulation import ClosedFormMotion
-from ..base.errors import FlatarmError
-from ..analysis.evaluate import equivalent_swept_area, evaluate, motion_swept_area
-from ..geometry.convergence import AREA_RTOL
-from ..geometry.swept import _as_edges, swept_area, sweep_pieces
-from ..geometry.union import union_rings
-from ..model.kinematics import fused_chain, link_outlines
-from ..model.arm import Arm, LinkMass, required_counterbalance_masses
-from ..planning.plans import rest_to_rest_polynomial
-from ..files.scenario_file import Scenario
-from ..analysis.valley import add_valley, map_study
-from .reference import FIGURE3_STIFFNESS, FIGURE8_TF, PAPER, PAPER_SAMPLES, SAMPLING_COUNTS
-from ..planning import plan
 import shapely
 
+from ..analysis.evaluate import equivalent_swept_area, evaluate, motion_swept_area
+from ..analysis.study import run_study
+from ..analysis.valley import add_valley, map_study
+from ..base.errors import FlatarmError
+from ..dynamics.simulation import ClosedFormMotion
+from ..files.scenario_file import Scenario
+from ..geometry.convergence import AREA_RTOL
+from ..geometry.swept import _as_edges, sweep_pieces, swept_area
+from ..geometry.union import union_rings
+from ..model.arm import Arm, LinkMass, required_counterbalance_masses
+from ..model.kinematics import fused_chain, link_outlines
+from ..planning import plan
+from ..planning.plans import rest_to_rest_polynomial
+from .reference import FIGURE3_STIFFNESS, FIGURE8_TF, PAPER, PAPER_SAMPLES, SAMPLING_COUNTS
 
 
 def trajectory_study(scenario: Scenario, dim: str, values, *, samples: int = 400, rtol: float = AREA_RTOL,
@@ -52,7 +51,7 @@ def trajectory_study(scenario: Scenario, dim: str, values, *, samples: int = 400
         coarse = swept_area(links=link_outlines(s.arm, ev.motion.q(t_coarse)))
         rows.append((ev, coarse))
     n, n_a = scenario.arm.n_links, scenario.arm.n_motors
-    stack = lambda f: np.stack([f(ev) for ev, _ in rows])  # noqa: E731
+    stack = lambda f: np.stack([f(ev) for ev, _ in rows])
     summ = [ev.summary() for ev, _ in rows]
     ds = xr.Dataset(
         {
@@ -149,7 +148,7 @@ def sampling_table(paper: Scenario) -> list[dict]:
     """
     rows = []
     chain = fused_chain(paper.arm)
-    fuse = lambda q: np.column_stack([q[:, :1], q[:, 1:].sum(axis=1)])  # noqa: E731
+    fuse = lambda q: np.column_stack([q[:, :1], q[:, 1:].sum(axis=1)])
     for k in PAPER["table3"]["stiffness"]:
         s = paper.with_changes(stiffness=k, damping_model="paper")
         motion = ClosedFormMotion(plan(s))
@@ -207,6 +206,17 @@ def table1_counterbalance() -> list[float]:
     return [float(m) for m in required_counterbalance_masses([LinkMass(*link) for link in PAPER["table1"]])]
 
 
-__all__ = ["trajectory_study", "stiffness_study", "motion_time_study", "period_time_map", "add_valley",
-           "prototype_study", "table2_rows", "one_dof_area", "sampling_table", "figure06_data", "end_poses",
-           "table1_counterbalance"]
+__all__ = [
+    "add_valley",
+    "end_poses",
+    "figure06_data",
+    "motion_time_study",
+    "one_dof_area",
+    "period_time_map",
+    "prototype_study",
+    "sampling_table",
+    "stiffness_study",
+    "table1_counterbalance",
+    "table2_rows",
+    "trajectory_study",
+]

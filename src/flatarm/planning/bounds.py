@@ -45,11 +45,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.optimize import linprog
 
 from ..base.errors import FlatarmError
 from ..model.scenario import Scenario
 from .robust import _passive_state_rows, drive_inertia, reference_residuals
-from scipy.optimize import linprog
 
 #: Cells of the grid the trajectory is piecewise constant on, stiffness errors over the band, polygon sides.
 CELLS, BAND_SAMPLES, SIDES = 600, 25, 24

@@ -37,11 +37,11 @@ import numpy as np
 from numpy.polynomial import chebyshev as C
 from numpy.polynomial import legendre as L
 from numpy.polynomial import polynomial as P
+from scipy import linalg
 
 from ..base.errors import FlatarmError
-from ..model.arm import Arm
 from ..base.polynomials import add_series, mul_series, trim_series
-from scipy import linalg
+from ..model.arm import Arm
 
 #: A condition's residual beyond this (relative to its size) makes the set contradictory.
 CONSISTENCY_RTOL = 1e-9
@@ -162,7 +162,7 @@ class FlatPlanner:
         number = isinstance(t, (int, float, np.integer, np.floating)) and not isinstance(t, bool)
         array = isinstance(t, np.ndarray) and t.ndim == 1 and t.dtype.kind in "iuf"
         times = np.asarray(t, dtype=float) if number or array else np.array(np.nan)
-        if not (np.all(np.isfinite(times)) and np.all((0.0 < times) & (times < self.tf))):
+        if not (np.all(np.isfinite(times)) and np.all((times > 0.0) & (times < self.tf))):
             raise ConditionError(f"t = {t!r} s must be inside the motion, in (0, tf = {self.tf:g}) s")
         return 2.0 * float(times) / self.tf - 1.0 if number else 2.0 * times / self.tf - 1.0
 

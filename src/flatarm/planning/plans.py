@@ -30,19 +30,19 @@ from __future__ import annotations
 import functools
 import math
 import numbers
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
-from collections.abc import Sequence
 
 import numpy as np
 from numpy.polynomial import polynomial as P
 
 from ..base.errors import FlatarmError, check_finite, check_integer, check_positive
-from .planner import FlatPlanner, apply_operators, operators_of
-from ..model.parameters import DAMPING_MODELS, TIME_SCALE_RANGE
 from ..base.polynomials import pad_rows, polyder_rows, polyval_rows
-from ..model.kinematics import inverse_kinematics  # noqa: F401 - re-exported where it lived before
 from ..model.arm import Arm
+from ..model.kinematics import inverse_kinematics  # noqa: F401 - re-exported where it lived before
+from ..model.parameters import DAMPING_MODELS, TIME_SCALE_RANGE
+from .planner import FlatPlanner, apply_operators, operators_of
 from .via import add_via_conditions, free_terms
 
 DampingModel = Literal[DAMPING_MODELS]  # DAMPING_MODELS is defined once, in flatarm.model.parameters
@@ -422,6 +422,6 @@ def check_time_scales(arm: Arm, tf: float) -> None:
     if arm.n_passive == 1 and ratio > 0:
         with np.errstate(over="ignore", under="ignore"):
             k_lo, k_hi = arm.stiffness[0] * (lo / ratio) ** 2, arm.stiffness[0] * (hi / ratio) ** 2  # k ~ 1/T^2
-        if 0 < k_lo and k_hi < np.inf:
+        if k_lo > 0 and k_hi < np.inf:
             msg += f", or for this tf a stiffness in [{k_lo:.4g}, {k_hi:.4g}] N m/rad"
     raise FlatarmError(msg)

@@ -46,19 +46,15 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+from scipy.optimize import linprog
 
 from ..base.errors import FlatarmError
+from ..base.extrema import local_extrema
+from ..base.polynomials import pad_rows, polyder_rows, polyval_rows, powers
 from ..model.scenario import DRIVES, REFERENCES, RobustBand, Scenario  # DRIVES, REFERENCES: re-exported here too
 from .planner import FlatPlanner
-from .plans import flat_planner, plan_from
+from .plans import flat_planner, linearised, plan_from, plan_motion, rest_to_rest_polynomial
 from .via import add_via_conditions, free_terms
-from .plans import rest_to_rest_polynomial
-from .plans import plan_motion
-from scipy.optimize import linprog
-from ..base.extrema import local_extrema
-from ..base.polynomials import polyder_rows, polyval_rows, powers
-from .plans import linearised
-from ..base.polynomials import pad_rows
 
 #: Gauss-Legendre nodes of the moments and of the swing cost (smooth integrands: far more than enough).
 QUADRATURE_NODES = 96

@@ -77,7 +77,7 @@ def shaper_band(name: str, zeta: float = 0.0, tol: float = 0.05) -> tuple[float,
     """
     A, t = impulses(name, 1.0, zeta)
     slack = 1e-9 * tol  # EI is designed to leave exactly its tolerance at its own frequency
-    V = lambda r: float(residual_vibration(A, t, [r], zeta)[0]) - tol - slack  # noqa: E731
+    V = lambda r: float(residual_vibration(A, t, [r], zeta)[0]) - tol - slack
     if V(1.0) > 0:
         raise FlatarmError(f"shaper {name} leaves {V(1.0) + tol:.3g} at its own frequency (tolerance {tol})")
 

@@ -32,7 +32,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
+from ... import planning
 from ...base.errors import FlatarmError
 from ...base.extrema import max_abs
 from ...model.limits import Limits
@@ -40,8 +42,6 @@ from ...model.parameters import TIME_SCALE_RANGE, with_legacy_keys
 from ...planning.robust import END_TOLERANCE as ROBUST_END_TOLERANCE
 from .bound import bang_bang_bound, line_rest_to_rest_time
 from .programs import end_error, exchange, family_planner, least_usage_plan, motor_torque, usage
-from ... import planning
-from scipy.optimize import minimize_scalar
 
 #: Grid of the scan of tf before bisection.
 SCAN_POINTS = 40

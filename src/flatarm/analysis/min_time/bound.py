@@ -14,11 +14,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from ...base.errors import FlatarmError
-from scipy.special import lambertw
 from scipy.linalg import expm
 from scipy.optimize import linprog
+from scipy.special import lambertw
+
+from ...base.errors import FlatarmError
 
 #: Newton steps polishing the Lambert-W root of :func:`line_rest_to_rest_time` (each doubles its digits; the
 #: Lambert W itself loses digits near its branch point, i.e. for short moves).

@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy import sparse
+from scipy.optimize import linprog
 
 from ...base.errors import FlatarmError
 from ...base.extrema import local_extrema, max_abs
@@ -19,8 +21,6 @@ from ...model.limits import Limits, line_peaks
 from ...planning.plans import flat_planner, plan_from
 from ...planning.robust import EXTRA_TERMS, add_robust_conditions
 from ...planning.via import add_via_conditions, free_terms
-from scipy import sparse
-from scipy.optimize import linprog
 
 #: Samples of the motion the first linear program constrains (the exchange adds the peaks it misses).
 LP_SAMPLES = 256
