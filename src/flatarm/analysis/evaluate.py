@@ -25,7 +25,7 @@ from ..files.scenario_file import Scenario
 from ..geometry.convergence import AREA_RTOL, ConvergedArea, converged_swept_area
 from ..geometry.obstacles import CollisionReport, collision_report
 from ..geometry.swept import swept_region
-from ..model.kinematics import fused_chain, link_outlines
+from ..model.kinematics import fused_angles, fused_chain, link_outlines
 from ..model.limits import line_peaks, margins
 from ..model.parameters import QUANTITIES, with_legacy_keys
 from ..planning.plans import Plan
@@ -249,8 +249,7 @@ def _equivalent_cached(chain, n_a: int, q_start: tuple, q_end: tuple, rtol: floa
     q1 = np.asarray(q_end, dtype=float)
     if np.max(np.abs(q1 - q0)) <= SAME_CONFIGURATION_RAD:  # a closed trajectory: the equivalent arm stays put
         q1 = q0
-    fuse = lambda q: np.concatenate([q[: n_a - 1], [q[n_a - 1:].sum()]])
-    a, b = fuse(q0), fuse(q1)
+    a, b = fused_angles(n_a, q0), fused_angles(n_a, q1)
     q_at = lambda lam: a + np.asarray(lam)[:, None] * (b - a)
     return converged_swept_area(lambda lam: link_outlines(chain, q_at(lam)), lambda lam: np.cumsum(q_at(lam), axis=1),
                                 0.0, 1.0, rtol=rtol)

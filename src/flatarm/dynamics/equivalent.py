@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.kinematics import fused_chain
+from ..model.kinematics import fused_angles, fused_chain
 from ..planning.plans import rest_to_rest_polynomial
 from .base import MotionMethods
 
@@ -62,8 +62,7 @@ class EquivalentArmMotion(MotionMethods):
     def of(cls, arm, q_start, q_end, tf: float) -> EquivalentArmMotion:
         """The equivalent arm of ``arm`` between joint configurations of ``arm`` (rad), over ``tf`` (s)."""
         n_a = arm.n_motors
-        fuse = lambda q: np.concatenate([np.asarray(q[: n_a - 1], float), [float(np.sum(q[n_a - 1:]))]])
-        return cls(fused_chain(arm), fuse(q_start), fuse(q_end), float(tf))
+        return cls(fused_chain(arm), fused_angles(n_a, q_start), fused_angles(n_a, q_end), float(tf))
 
     def state(self, t) -> tuple[np.ndarray, np.ndarray]:
         """Joint angles (rad) and velocities (rad/s) of the fused chain at times ``t`` (N,), each (N, n_motors);

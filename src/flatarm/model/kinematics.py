@@ -130,6 +130,25 @@ class RigidChain:
         return len(self.lengths)
 
 
+def fused_angles(n_motors: int, q) -> np.ndarray:
+    """Joint angles of the fused chain (:func:`fused_chain`) at the arm's joint angles.
+
+    Parameters
+    ----------
+    n_motors : int
+        The arm's motor joints; the last motor link and every passive link become one link.
+    q : array_like (..., n)
+        The arm's joint angles (rad).
+
+    Returns
+    -------
+    ndarray (..., n_motors)
+        The motor joints' angles, the last one plus the passive joints' (rad).
+    """
+    q = np.asarray(q, dtype=float)
+    return np.concatenate([q[..., : n_motors - 1], q[..., n_motors - 1:].sum(axis=-1, keepdims=True)], axis=-1)
+
+
 def fused_chain(arm) -> RigidChain:
     """The equivalent fully actuated arm: the last motor link and the passive links fused into one.
 

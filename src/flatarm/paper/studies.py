@@ -20,7 +20,7 @@ from ..geometry.convergence import AREA_RTOL
 from ..geometry.swept import _as_edges, sweep_pieces, swept_area
 from ..geometry.union import union_rings
 from ..model.arm import Arm, LinkMass, required_counterbalance_masses
-from ..model.kinematics import fused_chain, link_outlines
+from ..model.kinematics import fused_angles, fused_chain, link_outlines
 from ..planning import plan
 from ..planning.plans import rest_to_rest_polynomial
 from .reference import FIGURE3_STIFFNESS, FIGURE8_TF, PAPER, PAPER_SAMPLES, SAMPLING_COUNTS
@@ -148,7 +148,6 @@ def sampling_table(paper: Scenario) -> list[dict]:
     """
     rows = []
     chain = fused_chain(paper.arm)
-    fuse = lambda q: np.column_stack([q[:, :1], q[:, 1:].sum(axis=1)])
     for k in PAPER["table3"]["stiffness"]:
         s = paper.with_changes(stiffness=k, damping_model="paper")
         motion = ClosedFormMotion(plan(s))
@@ -162,7 +161,7 @@ def sampling_table(paper: Scenario) -> list[dict]:
     for n in SAMPLING_COUNTS:
         # uniform time samples of the common rest-to-rest profile (degree 5), as a simulation would give
         lam = np.polynomial.polynomial.polyval(np.linspace(0, 1, n), rest_to_rest_polynomial(2))[:, None]
-        eq[f"area_N{n}_m2"] = swept_area(links=link_outlines(chain, fuse(q0 + lam * (q1 - q0))))
+        eq[f"area_N{n}_m2"] = swept_area(links=link_outlines(chain, fused_angles(paper.arm.n_motors, q0 + lam * (q1 - q0))))
     eq["area_converged_m2"] = equivalent_swept_area(paper.arm, q0, q1).area
     rows.append(eq)
     return rows
