@@ -110,15 +110,15 @@ def main() -> None:
         seg = link_segments(s.arm, motion.q(np.linspace(0, plan.tf, n)))
         ours, base, base_area = [], [], None
         for _ in range(args.baseline_repeat):
-            dt, base_area = timed(lambda: baseline_area(seg))
+            dt, base_area = timed(lambda seg=seg: baseline_area(seg))
             base.append(dt)
             for _ in range(args.repeat // args.baseline_repeat + 1):
-                ours.append(timed(lambda: motion_swept_area(s.arm, ClosedFormMotion(plan)))[0])
+                ours.append(timed(lambda s=s, plan=plan: motion_swept_area(s.arm, ClosedFormMotion(plan)))[0])
         t_ours, t_base = statistics.median(ours), statistics.median(base)
         levels = "+".join(str(samples) for samples, _ in conv.levels)
-        print(f"{k:>12.2e} {t_ours * 1e3:>10.2f} {conv.area:>10.5f} {conv.rel_error:>8.1e} {conv.area / ref - 1:>+10.1e} "
-              f"{levels:>9} {n:>9d} {t_base * 1e3:>11.0f} {base_area / ref - 1:>+15.1e} {ref_err:>8.0e} "
-              f"{t_base / t_ours:>7.0f}x")
+        print(f"{k:>12.2e} {t_ours * 1e3:>10.2f} {conv.area:>10.5f} {conv.rel_error:>8.1e} "
+              f"{conv.area / ref - 1:>+10.1e} {levels:>9} {n:>9d} {t_base * 1e3:>11.0f} "
+              f"{base_area / ref - 1:>+15.1e} {ref_err:>8.0e} {t_base / t_ours:>7.0f}x")
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
     if args.profile:
         s = scenario.with_changes(stiffness=2.6e-3)

@@ -51,8 +51,9 @@ def main() -> None:
     cost, points = baseline(cell, args.workers)
     theirs = time.perf_counter() - t0
     s = found.summary
-    print(f"flatarm design: {ours:.1f} s, {s['evaluations']} evaluations: k3 = {s['stiffness_nm_per_rad']:.4g} N m/rad, "
-          f"tf = {s['tf_s']:.4g} s, clearance {s['min_clearance_m'] * 1e3:.2f} mm (dense check "
+    print(f"flatarm design: {ours:.1f} s, {s['evaluations']} evaluations: "
+          f"k3 = {s['stiffness_nm_per_rad']:.4g} N m/rad, tf = {s['tf_s']:.4g} s, "
+          f"clearance {s['min_clearance_m'] * 1e3:.2f} mm (dense check "
           f"{s['dense_clearance_m'] * 1e3:.2f} mm), torque cost {s['torque_cost']:.4g}")
     print(f"2-D grid baseline: {theirs:.1f} s, {points} evaluations: best feasible torque cost {cost:.4g}")
     print(f"speed-up {theirs / ours:.1f}x; flatarm's objective {s['torque_cost'] / cost:.3f} of the grid's best")

@@ -61,7 +61,8 @@ FIRST_PAINT = """(() => {
   const find = (root, sel) => {
     const hit = root.querySelector(sel);
     if (hit) return hit;
-    for (const el of root.querySelectorAll('*')) if (el.shadowRoot) { const h = find(el.shadowRoot, sel); if (h) return h; }
+    for (const el of root.querySelectorAll('*'))
+      if (el.shadowRoot) { const h = find(el.shadowRoot, sel); if (h) return h; }
     return null;
   };
   const hasMap = () => {
@@ -128,7 +129,8 @@ def _first_paint(browser, url: str) -> tuple:
                            "window._first.numbers !== undefined", timeout=120_000, polling=100)
     first = page.evaluate("() => window._first")
     nav = page.evaluate("() => { const n = performance.getEntriesByType('navigation')[0]; "
-                        "return [performance.timeOrigin + n.responseEnd, performance.timeOrigin + n.domContentLoadedEventEnd]; }")
+                        "return [performance.timeOrigin + n.responseEnd, "
+                        "performance.timeOrigin + n.domContentLoadedEventEnd]; }")
     return page, *((x - t0) / 1e3 for x in (first["numbers"], first["map"], *nav))
 
 

@@ -61,7 +61,7 @@ def main() -> None:
     print(f"{'case':<72}{'time':>12}  {'replay end error (rad)':>22}")
     for mode in ("none", "linear"):
         t, tau, _ = drive_profile(plan, 1e4, torque=torque, interpolation=mode)
-        seconds = best(lambda: drive_profile(plan, 1e4, torque=torque, interpolation=mode))
+        seconds = best(lambda mode=mode: drive_profile(plan, 1e4, torque=torque, interpolation=mode))
         error = np.abs(_replay(links, plan.arm, g, plan.q_start, t, tau) - plan.q_end).max()
         print(f"{'drive profile 10 kHz, interpolation=' + mode:<72}{seconds * 1e3:>9.2f} ms  {error:>22.2e}")
     flat = ClosedFormMotion(plan)
@@ -71,7 +71,8 @@ def main() -> None:
     t_flat = best(lambda: figures_of_merit(plan, flat_result, flat))
     t_vertical = best(lambda: figures_of_merit(plan, vertical_result, vertical))
     print(f"{'figures of merit, horizontal (the plan polynomials: roots, integrals)':<72}{t_flat * 1e3:>9.2f} ms")
-    print(f"{'figures of merit, vertical (quadrature, refined extrema of motor_torque)':<72}{t_vertical * 1e3:>9.2f} ms")
+    print(f"{'figures of merit, vertical (quadrature, refined extrema of motor_torque)':<72}"
+          f"{t_vertical * 1e3:>9.2f} ms")
     print(f"ratio vertical / horizontal figures of merit: {t_vertical / t_flat:.0f}x")
 
 

@@ -36,11 +36,12 @@ def main() -> None:
         s = load_preset("paper").with_changes(stiffness=k)
         motion = ClosedFormMotion(plan(s))
         seg = link_segments(s.arm, motion.q(np.linspace(0, s.tf, args.samples)))
-        t_loop, a_loop = median_time(lambda: baseline_area(seg), 5)
-        t_auto, r_auto = median_time(lambda: swept_region(seg), 5)
-        t_geos, r_geos = median_time(lambda: swept_region(seg, engine="geos"), 5)
+        t_loop, _a_loop = median_time(lambda seg=seg: baseline_area(seg), 5)
+        t_auto, r_auto = median_time(lambda seg=seg: swept_region(seg), 5)
+        t_geos, r_geos = median_time(lambda seg=seg: swept_region(seg, engine="geos"), 5)
         print(f"{k:>12.1e} {t_loop * 1e3:>8.1f} {t_auto * 1e3:>8.1f} {t_geos * 1e3:>8.1f} {r_auto.engine:>12} "
-              f"{t_loop / t_auto:>11.1f}x {t_loop / t_geos:>11.1f}x {abs(r_auto.area - r_geos.area) / r_geos.area:>21.1e}")
+              f"{t_loop / t_auto:>11.1f}x {t_loop / t_geos:>11.1f}x "
+              f"{abs(r_auto.area - r_geos.area) / r_geos.area:>21.1e}")
 
 
 if __name__ == "__main__":

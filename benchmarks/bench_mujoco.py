@@ -148,7 +148,7 @@ def default_euler(scenario, t_after: float) -> dict:
     text = mjcf_text(scenario.arm).replace('integrator="RK4" timestep=', 'integrator="Euler" timestep=')
     text = re.sub(r'timestep="[^"]*"', 'timestep="0.002"', text)
     model = mujoco.MjModel.from_xml_string(text)
-    steps = int(round((plan.tf + t_after) / 0.002))
+    steps = round((plan.tf + t_after) / 0.002)
     q, _ = step_loop(model, plan, steps, lambda d: plan.torque(np.array([d.time]))[0])
     t = np.arange(1, steps + 1) * 0.002
     after = t > plan.tf
@@ -161,7 +161,7 @@ def held_torques(scenario, h: float = 1e-3) -> dict:
     """RK4 at ``h`` with the torque set once per step: the largest joint difference over [0, tf]."""
     plan = flatarm.plan(scenario)
     model = mujoco.MjModel.from_xml_string(mjcf_text(scenario.arm, timestep=h))
-    steps = int(round(plan.tf / h))
+    steps = round(plan.tf / h)
     q, _ = step_loop(model, plan, steps, None)
     exact = ClosedFormMotion(plan).q(np.arange(1, steps + 1) * h)
     return dict(max_difference=float(np.abs(q - exact).max()))
@@ -183,7 +183,7 @@ def friction_rest(scenario, friction_nm: float, t_after: float, soft: bool) -> d
     text = mjcf_text(scenario.arm, timestep=h, joint_torques=scenario.joint_torques)
     text = re.sub(r"  <default>.*</default>\n", "", text).replace(' noslip_iterations="10"', "")
     model = mujoco.MjModel.from_xml_string(text)
-    steps = int(round((plan.tf + t_after) / h))
+    steps = round((plan.tf + t_after) / h)
     table = plan.torque(np.arange(2 * steps + 2) * (0.5 * h))
     q, data = step_loop(model, plan, steps, lambda d: table[int(d.time * 2.0 / h + 0.5)])
     rest = rest_offsets(make_motion(plan, "ode", joint_torques=scenario.torque_spec, t_after=t_after), friction_nm)

@@ -3,7 +3,8 @@
 Run:  python benchmarks/bench_robust.py [--repeat 3]
 
 * The rigid plan's residual on 13 perturbed arms (what the band LP is normalised by): the quadrature of
-  ``flatarm.planning.robust.rigid_residuals`` against integrating each servo-driven arm (``robustness.residual``, DOP853).
+  ``flatarm.planning.robust.rigid_residuals`` against integrating each servo-driven arm (``robustness.residual``,
+  DOP853).
 * The band-robust plan (one HiGHS linear program) and the lower bound over every trajectory
   (``flatarm.planning.bounds``), at the paper's tf.
 * The servo drive with stiff finite PD gains (kp = 1000 N m/rad, kd = 10 N m s/rad) on a 5 % stiffer spring:

@@ -290,7 +290,8 @@ def child_main(args) -> None:
     print(json.dumps(result))
 
 
-def main() -> None:
+def parse_args() -> argparse.Namespace:
+    """The command line (the hidden options are the child's)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cheap", type=int, nargs="*", default=[10_000, 100_000], help="sizes of the cheap study")
     ap.add_argument("--area", type=int, nargs="*", default=[10_000], help="sizes of the study with areas")
@@ -313,6 +314,50 @@ def main() -> None:
         from flatarm.analysis.study import Study
 
         args.chunk_size = Study.__dataclass_fields__["chunk_size"].default
+    return args
+
+
+def run_json_child(cmd: list[str]) -> dict:
+    """Run a child of this script; its last line of output as JSON (its stderr and exit status if it failed)."""
+    child = subprocess.run(cmd, capture_output=True, text=True)
+    if child.returncode:
+        print(child.stderr[-3000:])
+        raise SystemExit(child.returncode)
+    return json.loads(child.stdout.strip().splitlines()[-1])
+
+
+def run_studies(args, folder: Path, results: list[dict]) -> Path | None:
+    """Each configured study in a child, its row printed; the kept result of the kill-resume size (or None)."""
+    configs = [("cheap", n, "local") for n in args.cheap] + [("cheap", n, "processes") for n in args.processes_baseline]
+    configs += [("area", n, "local") for n in args.area]
+    reference = None
+    for kind, points, executor in configs:
+        keep = folder / f"{kind}-{points}-{executor}.nc"
+        cmd = [sys.executable, __file__, "--child", "--kind", kind, "--points", str(points), "--workers",
+               str(args.workers), "--chunk-size", str(args.chunk_size), "--sample", "300" if kind == "cheap" else "60",
+               "--keep", str(keep)] + (["--processes"] if executor == "processes" else [])
+        results.append(run_json_child(cmd))
+        print(row(results[-1]), flush=True)
+        if kind == "cheap" and points == args.kill_resume and executor == "local":
+            reference = keep
+    return reference
+
+
+def measure_memory(args, results: list[dict]) -> None:
+    """The client's memory at each ``--memory-at`` size, for the cheap and the default outputs, printed."""
+    for points in args.memory_at:
+        for kind in ("cheap", "default"):
+            m = run_json_child([sys.executable, __file__, "--child", "--kind", f"memory-{kind}", "--points",
+                                str(points)])
+            results.append(m)
+            print(f"client memory, {m['points']:.0e} points of {m['outputs']} outputs ({kind}), none evaluated: "
+                  f"{m['baseline_mib']:.0f} MiB with the imports, {m['held_mib']:.0f} MiB holding the result, peak "
+                  f"{m['peak_mib']:.0f} MiB writing its snapshot ({m['snapshot_s']:.1f} s, "
+                  f"{m['file_bytes_per_point']:.0f} B a point)", flush=True)
+
+
+def main() -> None:
+    args = parse_args()
     if args.child:
         return child_main(args)
     import flatarm
@@ -320,37 +365,10 @@ def main() -> None:
     print(f"python {platform.python_version()}, {os.cpu_count()} cores, {platform.machine()}, flatarm at "
           f"{Path(flatarm.__file__).parent}; uptime: {os.getloadavg()}")
     print(HEADER)
-    configs = [("cheap", n, "local") for n in args.cheap] + [("cheap", n, "processes") for n in args.processes_baseline]
-    configs += [("area", n, "local") for n in args.area]
     results = []
     folder = Path(tempfile.mkdtemp(prefix="bench_scale_"))
-    reference = None
-    for kind, points, executor in configs:
-        keep = folder / f"{kind}-{points}-{executor}.nc"
-        cmd = [sys.executable, __file__, "--child", "--kind", kind, "--points", str(points), "--workers",
-               str(args.workers), "--chunk-size", str(args.chunk_size), "--sample", "300" if kind == "cheap" else "60",
-               "--keep", str(keep)] + (["--processes"] if executor == "processes" else [])
-        child = subprocess.run(cmd, capture_output=True, text=True)
-        if child.returncode:
-            print(child.stderr[-3000:])
-            raise SystemExit(child.returncode)
-        results.append(json.loads(child.stdout.strip().splitlines()[-1]))
-        print(row(results[-1]), flush=True)
-        if kind == "cheap" and points == args.kill_resume and executor == "local":
-            reference = keep
-    for points in args.memory_at:
-        for kind in ("cheap", "default"):
-            child = subprocess.run([sys.executable, __file__, "--child", "--kind", f"memory-{kind}", "--points",
-                                    str(points)], capture_output=True, text=True)
-            if child.returncode:
-                print(child.stderr[-3000:])
-                raise SystemExit(child.returncode)
-            m = json.loads(child.stdout.strip().splitlines()[-1])
-            results.append(m)
-            print(f"client memory, {m['points']:.0e} points of {m['outputs']} outputs ({kind}), none evaluated: "
-                  f"{m['baseline_mib']:.0f} MiB with the imports, {m['held_mib']:.0f} MiB holding the result, peak "
-                  f"{m['peak_mib']:.0f} MiB writing its snapshot ({m['snapshot_s']:.1f} s, "
-                  f"{m['file_bytes_per_point']:.0f} B a point)", flush=True)
+    reference = run_studies(args, folder, results)
+    measure_memory(args, results)
     if args.kill_resume:
         kr = kill_and_resume(args.kill_resume, args.workers, args.chunk_size, folder, reference)
         results.append(dict(kind="kill-resume", **kr))

@@ -13,6 +13,7 @@ error) and the worst end-state error relative to the passive swing.
 from __future__ import annotations
 
 import argparse
+import itertools
 from dataclasses import replace
 
 import numpy as np
@@ -48,7 +49,7 @@ def main() -> None:
     a = np.array(rows)
     print(f"{args.points} points; end-state error relative to the passive swing (exact model)")
     for name, col, edges in (("tf/T", 0, 10.0 ** np.arange(-3, 6)), ("zeta", 1, [0, 1e-3, 1, 10, 100, 1e3])):
-        for lo, hi in zip(edges[:-1], edges[1:]):
+        for lo, hi in itertools.pairwise(edges):
             sel = (a[:, col] >= lo) & (a[:, col] < hi)
             ok = sel & (a[:, 3] == 0)
             worst = np.nanmax(a[ok, 2]) if ok.any() else float("nan")

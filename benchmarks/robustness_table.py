@@ -6,8 +6,8 @@ Paper arm (k3 = 2.6e-3 N m/rad), at the paper's tf = 0.6 s and at tf equal to tw
 and torque-driven. For each command: the 5 % band in relative stiffness error (V = residual / residual of the
 rigid straight-line plan on the same perturbed arm and drive) and in frequency ratio sqrt(1 + error), the worst V
 over the goal's range, and on the servo-driven nominal arm the peak motor torque and acceleration, the largest
-passive swing and the swept area: what each plan buys (band) and what it costs. Then what any plan whatever can do (`flatarm.planning.bounds`): lower bounds over every
-trajectory, not only over polynomials.
+passive swing and the swept area: what each plan buys (band) and what it costs. Then what any plan whatever can
+do (`flatarm.planning.bounds`): lower bounds over every trajectory, not only over polynomials.
 """
 
 from __future__ import annotations
@@ -110,7 +110,8 @@ def table(s, cmds, drive: str, reference: str = "rigid") -> dict:
     servo = drive == "servo" and reference == "rigid"
     print(f"### {drive}-driven" + (" (robust plans made for the torque drive)" if drive == "torque" else "")
           + (", V against the step (the textbooks' convention)" if reference == "step" else "") + "\n")
-    print(f"| command | 5 % band (stiffness error; frequency ratio) | worst V over {lo * 100:+.0f} % to {hi * 100:+.0f} % |"
+    print("| command | 5 % band (stiffness error; frequency ratio) | "
+          f"worst V over {lo * 100:+.0f} % to {hi * 100:+.0f} % |"
           + (" peak motor torque (N m) | peak motor acceleration (rad/s²) | max passive swing (rad) | "
              "swept area (m²) |" if servo else ""))
     print("| --- | --- | --- |" + (" --- | --- | --- | --- |" if servo else ""))
@@ -177,9 +178,10 @@ def bounds(s, plain, lp) -> None:
     print("- V here is against the rigid plan of the same tf, the issue's definition. The shapers' textbook bands "
           "(EI about 0.78-1.25, ZVD 0.83-1.20) are against the step; against the rigid plan of the same tf the "
           "shapers narrow too (above).")
-    print(f"- In the textbook convention (V against the step) the bound within EI's drive acceleration is {step:.1f} %: "
-          f"V <= 5 % over 0.70-1.30 needs at least {step_need:.1f} rad/s² ({step_need / peak:.2f}x EI's). So the goal "
-          "cannot be met by any plan in either convention; in the textbook one it is narrowly out of reach.\n")
+    print("- In the textbook convention (V against the step) the bound within EI's drive acceleration is "
+          f"{step:.1f} %: V <= 5 % over 0.70-1.30 needs at least {step_need:.1f} rad/s² "
+          f"({step_need / peak:.2f}x EI's). So the goal cannot be met by any plan in either convention; "
+          "in the textbook one it is narrowly out of reach.\n")
 
 
 def periods_note(arm) -> str:

@@ -42,20 +42,22 @@ CLASSES = {
                 "test_export_", "tests/test_outputs.py tests/test_cli.py"),
     "drives": ("drive and plane combinations: limits on the torques the drive really applies, servo gains where "
                "they are not modelled refused on every path", "test_drive_", "tests/test_gravity.py"),
-    "models": ("model and trajectory files: URDF, SDF and MJCF that flatarm cannot honour (a spatial chain, a branch, a "
-               "prismatic joint, a passive joint without a spring, mimic, transmission, non-finite numbers, missing "
-               "inertias, unbalanced links), bad motor lines, bad rates, refused damping models, unwritable paths, "
-               "failed writes that keep the old file",
+    "models": ("model and trajectory files: URDF, SDF and MJCF that flatarm cannot honour (a spatial chain, a "
+               "branch, a prismatic joint, a passive joint without a spring, mimic, transmission, non-finite "
+               "numbers, missing inertias, unbalanced links), bad motor lines, bad rates, refused damping models, "
+               "unwritable paths, failed writes that keep the old file",
                "test_what_flatarm_cannot_honour|test_a_passive_joint_without|test_shapes_flatarm_cannot|"
-               "test_a_torque_the_format_cannot|test_bad_motor_lines|test_bad_values_are_one_line|test_an_unwritable_path|"
-               "test_bad_rates|test_too_many_samples|test_the_paper_damping_model_is_refused|test_a_failed_write|"
+               "test_a_torque_the_format_cannot|test_bad_motor_lines|test_bad_values_are_one_line|"
+               "test_an_unwritable_path|test_bad_rates|test_too_many_samples|test_the_paper_damping_model_is_refused|"
+               "test_a_failed_write|"
                "test_bad_input_one_line",
-               "tests/files/test_urdf.py tests/files/test_sdf.py tests/files/test_mjcf_reader.py tests/files/test_chain.py "
-               "tests/files/test_trajectory.py tests/files/test_c_header.py tests/cli/test_exports.py "
-               "tests/engines/test_mujoco_replay.py tests/test_schema.py"),
+               "tests/files/test_urdf.py tests/files/test_sdf.py tests/files/test_mjcf_reader.py "
+               "tests/files/test_chain.py tests/files/test_trajectory.py tests/files/test_c_header.py "
+               "tests/cli/test_exports.py tests/engines/test_mujoco_replay.py tests/test_schema.py"),
     "durations": ("motions of any length (stick-slip friction for 30 s) and work bounded before it starts "
                   "(stiff servo gains, error grids, map sizes, gravity)", "test_duration_",
-                  "tests/test_stick_slip.py tests/test_gravity.py tests/test_robustness.py tests/test_servo.py tests/test_valley.py"),
+                  "tests/test_stick_slip.py tests/test_gravity.py tests/test_robustness.py tests/test_servo.py "
+                  "tests/test_valley.py"),
 }
 
 
@@ -74,7 +76,8 @@ def main() -> int:
             name = case.get("name")
             for cls, (_, prefix, files) in CLASSES.items():
                 stems = {Path(f).stem for f in files.split()}
-                if case.get("classname", "").split(".")[-1] in stems and any(name.startswith(p) for p in prefix.split("|")):
+                if (case.get("classname", "").split(".")[-1] in stems
+                        and any(name.startswith(p) for p in prefix.split("|"))):
                     counts[cls][0] += 1
                     counts[cls][1] += not any(child.tag in ("failure", "error", "skipped") for child in case)
     rows = ["| class | what | cases | passed | outcome |", "| --- | --- | --- | --- | --- |"]
