@@ -7,7 +7,7 @@ conditions need), each the best of several runs in this process:
 
   * the drive profile at 10 kHz (6001 rows): the torque samples alone (``interpolation="none"``), then the rows
     for linear interpolation (three more torque evaluations per row for the h^2/12 correction), and the end
-    error of an RK4 replay of each on an independent model of the arm (tests/test_outputs.py's), the last row
+    error of an RK4 replay of each on an independent model of the arm (tests/drawing/test_outputs.py's), the last row
     held for 0.5 s after the file ends;
   * the figures of merit: the plan's polynomials (exact roots and integrals, the horizontal arm) against the
     vertical arm's torques (quadrature and refined extrema of ``VerticalMotion.motor_torque``).
@@ -51,7 +51,7 @@ def balanced_plan():
 
 
 def main() -> None:
-    from tests.test_outputs import _replay
+    from tests.drawing.test_outputs import _replay
 
     links, plan = balanced_plan()
     g = 9.80665

@@ -13,15 +13,27 @@ from __future__ import annotations
 
 import argparse
 import platform
+import statistics
+import time
 
 import numpy as np
 import shapely
-from bench_area import baseline_area, median_time
+from bench_area import baseline_area
 
 from flatarm import load_preset, plan
 from flatarm.dynamics.simulation import ClosedFormMotion
 from flatarm.geometry import swept_region
 from flatarm.model.kinematics import link_segments
+
+
+def median_time(fn, repeat: int) -> tuple[float, object]:
+    """Median wall time of ``repeat`` calls of ``fn()`` (s), and the last call's result."""
+    runs = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        runs.append(time.perf_counter() - t0)
+    return statistics.median(runs), out
 
 
 def main() -> None:
