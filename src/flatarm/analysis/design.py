@@ -174,7 +174,7 @@ def _scan(search, ratios, tf_ref: float, obstacles, objective: str, workers, sch
         if ds["status"].values[i] != 1:
             failures.append(f"r = {r:.4g}: {ds['message'].values[i]}" if "message" in ds else f"r = {r:.4g}")
             continue
-        get = lambda name: ds[name].values[i]
+        get = lambda name, i=i: ds[name].values[i]  # point i's values, read in this iteration only
         area = float(get("swept_area_m2")) if objective == "swept_area" else math.nan
         rows.append(Candidate(float(r), float(get("min_clearance_m")), float(get("max_abs_passive_rad")),
                               tuple(float(v) * x[i] ** 2 for v in get("peak_torque_nm")),  # torques ~ tf^-2
@@ -462,7 +462,7 @@ def _closest(scored) -> int:
 
 
 def _closest_miss(scored, obstacles, limits) -> str:
-    c, (_, shortfall, _, violations) = scored[_closest(scored)]
+    c, (_, _shortfall, _, violations) = scored[_closest(scored)]
     blocking = max(violations, key=violations.get)
     if blocking == "passive_range_rad" and limits.passive_range_rad is None:
         blocking += f" (without [limits] passive_range_rad a swing of at most {MAX_PASSIVE_SWING_RAD:.4g} rad)"

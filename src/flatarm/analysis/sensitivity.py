@@ -155,7 +155,8 @@ def check_horizontal(scenario) -> None:
     bad = unbalanced_links(scenario.arm.links) if scenario.gravity_m_s2 else []
     if bad:
         raise FlatarmError(f"robustness in a vertical plane needs the mass conditions (gravity then loads the first "
-                           f"motor only); link(s) {', '.join(str(i + 1) for i in bad)} break them: balance them or use plane = 'horizontal'")
+                           f"motor only); link(s) {', '.join(str(i + 1) for i in bad)} break them: balance them or "
+                           "use plane = 'horizontal'")
 
 
 #: Parameters a sensitivity study perturbs, each as a relative error of :func:`perturbed_arm`.
@@ -190,8 +191,9 @@ def sensitivity(scenario, commands: dict, errors, *, drive: str = "servo", param
         raise FlatarmError(f"reference = {reference!r} must be one of {REFERENCES}")
     check_horizontal(scenario)
     if servo_gains is not None and scenario.gravity_m_s2:  # the PD drive's feed-forward and loop are horizontal ones
-        raise FlatarmError(f"servo gains = {tuple(servo_gains)!r} with gravity_m_s2 = {scenario.gravity_m_s2!r}: finite "
-                           "servo gains are modelled in a horizontal plane only (the vertical arm's servo tracks ideally)")
+        raise FlatarmError(f"servo gains = {tuple(servo_gains)!r} with gravity_m_s2 = {scenario.gravity_m_s2!r}: "
+                           "finite servo gains are modelled in a horizontal plane only (the vertical arm's servo "
+                           "tracks ideally)")
     rigid = rigid_motor(scenario)
     key = f"{parameter}_error"
     out = {name: [] for name in commands}

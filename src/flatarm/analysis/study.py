@@ -126,6 +126,14 @@ class Study:
     joint_torques: tuple = ()  # ((name, ((parameter, value), ...)), ...): hashable, in a fixed order
 
     def __post_init__(self) -> None:
+        self._canonicalise()
+        self._check_grid()
+        self._check_parameter_values()
+        self._check_settings()
+        self._check_models()
+
+    def _canonicalise(self) -> None:
+        """Parameters and outputs under their one name, the values as plain Python objects."""
         if not self.parameters:
             raise FlatarmError("a study needs at least one parameter to vary")
         names = [canonical_study_name(k) for k in self.parameters]
@@ -133,6 +141,9 @@ class Study:
             raise FlatarmError(f"parameters {list(self.parameters)} name one quantity twice")
         object.__setattr__(self, "parameters", {c: _normalise(c, v) for c, v in zip(names, self.parameters.values())})
         object.__setattr__(self, "outputs", tuple(canonical_output(o) for o in self.outputs))
+
+    def _check_grid(self) -> None:
+        """Every axis has a value, the grid fits in memory, and the spring is varied one way only."""
         for key, values in self.parameters.items():
             if len(values) < 1:
                 raise FlatarmError(f"parameter {key!r} needs at least one value")
@@ -141,6 +152,9 @@ class Study:
                                f"{MAX_STUDY_POINTS} (about 100 bytes a point in memory): split the study")
         if "stiffness" in self.parameters and "natural_period" in self.parameters:
             raise FlatarmError("vary stiffness or natural_period, not both")
+
+    def _check_parameter_values(self) -> None:
+        """Configurations with one angle a joint, and link lengths of links the arm has."""
         n = self.scenario.arm.n_links
         for key in ("q_start", "q_end"):
             for row in self.parameters.get(key, ()):
@@ -151,6 +165,9 @@ class Study:
                 index = key[len(LENGTH_PREFIX):]
                 if not index.isdigit() or not 1 <= int(index) <= n:
                     raise FlatarmError(f"parameter {key!r}: the arm has links 1..{n} (length_1 .. length_{n})")
+
+    def _check_settings(self) -> None:
+        """Known outputs, a relative tolerance in range and a positive integer chunk size."""
         unknown = [o for o in self.outputs if o not in OUTPUTS]
         if unknown:
             raise FlatarmError(f"output {unknown[0]!r} is not one of {sorted(OUTPUTS)}")
@@ -160,6 +177,8 @@ class Study:
         if isinstance(self.chunk_size, bool) or not isinstance(self.chunk_size, int) or self.chunk_size < 1:
             raise FlatarmError(f"chunk_size = {self.chunk_size!r} must be an integer >= 1")
 
+    def _check_models(self) -> None:
+        """The joint torques and the motion model known, and obstacles where the outputs need them."""
         joint_torque(self.scenario.arm, self.torque_spec)  # names and parameters checked now
         motion_class(self.motion, joint_torques={**self.scenario.torque_spec, **self.torque_spec},
                      gravity_m_s2=self.scenario.gravity_m_s2)  # the registry's rule, before any point runs
@@ -263,7 +282,8 @@ def evaluate_point(study: Study, index: int) -> tuple[dict, int, str]:
 def evaluate_chunk(study: Study, indices: Sequence[int]) -> dict:
     """Evaluate several grid points (one task of an executor), as columns: ``index`` (n,) int64 flat grid indices,
     ``status`` (n,) int8, ``message`` (n,) str, every output (n,) or (n, motors or joints) float64, NaN where a
-    point failed: a few bytes a point to send back and store at once (:func:`flatarm.analysis.executors.store_columns`)."""
+    point failed: a few bytes a point to send back and store at once
+    (:func:`flatarm.analysis.executors.store_columns`)."""
     indices = np.asarray(indices, dtype=np.int64).reshape(-1)
     results = [evaluate_point(study, int(i)) for i in indices]
     columns = {"index": indices, "status": np.array([r[1] for r in results], dtype=np.int8),
@@ -318,7 +338,8 @@ def empty_dataset(study: Study):
             ds[k].attrs["units"] = study_unit(k)
     if "natural_period" in study.parameters and study.scenario.arm.n_passive == 1:
         periods = study.parameters["natural_period"]
-        ds = ds.assign_coords(stiffness=("natural_period", [study.scenario.arm.stiffness_for_period(T) for T in periods]))
+        ds = ds.assign_coords(stiffness=("natural_period",
+                                         [study.scenario.arm.stiffness_for_period(T) for T in periods]))
         ds["stiffness"].attrs["units"] = QUANTITIES["stiffness"].unit
     ds.attrs.update(
         title=f"flatarm study {study.name}",
@@ -331,7 +352,10 @@ def empty_dataset(study: Study):
 
 
 def write_dataset(ds, path: str | Path) -> Path:
-    """Write a Dataset to NetCDF (h5netcdf) atomically, with its content checksum (:func:`flatarm.base.io.write_netcdf`)."""
+    """Write a Dataset to NetCDF (h5netcdf) atomically, with its content checksum.
+
+    See :func:`flatarm.base.io.write_netcdf`.
+    """
 
     return write_netcdf(ds, path)
 
@@ -415,8 +439,8 @@ def run_study(
 
 def _evaluate_pending(study: Study, ds, out: Path, executor, progress, write_every: float) -> None:
     """Evaluate the points of ``ds`` still pending, journaling them as chunks finish and writing ``out`` whole at the
-    start (a resumed study's file and journal merged), now and then (:class:`flatarm.analysis.executors.Checkpoints`), and at
-    the end."""
+    start (a resumed study's file and journal merged), now and then (:class:`flatarm.analysis.executors.Checkpoints`),
+    and at the end."""
     status = ds["status"].values.reshape(-1)
     todo = int((status == STATUS_PENDING).sum())
     checkpoints, sizes = Checkpoints(ds, out, write_dataset, write_every), executor.task_sizes(study.chunk_size, todo)
@@ -478,7 +502,8 @@ def load_study(path: str | Path) -> Study:
     path = Path(path)
     doc = validated(StudyFile, read_toml(path), where=str(path))
     meta = doc.study
-    scenario = load_scenario(path.parent / meta.scenario) if meta.scenario.endswith(".toml") else load_preset(meta.scenario)
+    scenario = (load_scenario(path.parent / meta.scenario) if meta.scenario.endswith(".toml")
+                else load_preset(meta.scenario))
     obstacles = ()
     if meta.obstacles is not None:
 

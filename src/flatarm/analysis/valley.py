@@ -191,6 +191,7 @@ def area_over_time_ratio(scenario, ratios, *, rtol: float = 1e-3) -> np.ndarray:
 
 
 def add_valley_to_file(path: str | Path) -> None:
-    """Add the valley of minimum swept area (:func:`flatarm.analysis.valley.add_valley`) to a map result file, under its lock."""
+    """Add the valley of minimum swept area (:func:`flatarm.analysis.valley.add_valley`) to a map result file, under
+    its lock."""
     with OutputLock(path):
         write_dataset(add_valley(load_dataset(path)), path)

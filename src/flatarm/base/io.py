@@ -235,8 +235,8 @@ class CsvTable:
         bad |= np.abs(np.nan_to_num(values)) > VALUE_LIMITS[kind]
         if np.any(bad):
             j = int(np.flatnonzero(bad)[0])
-            raise MeasurementError(f"{self.path}:{self.lines[j]}: {name} = {float(self.data[j, i])!r} {unit} must be finite "
-                                   f"and within +-{VALUE_LIMITS[kind] / UNITS[unit][1]:g} {unit}")
+            raise MeasurementError(f"{self.path}:{self.lines[j]}: {name} = {float(self.data[j, i])!r} {unit} "
+                                   f"must be finite and within +-{VALUE_LIMITS[kind] / UNITS[unit][1]:g} {unit}")
         return values
 
     def check_increasing(self, t: np.ndarray) -> None:

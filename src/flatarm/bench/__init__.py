@@ -25,6 +25,6 @@ from .records import Comparison, Identification
 from .runs import Run, find_runs, load_run, measured_joint_angles
 from .synthetic import synthesize
 
-__all__ = ["Calibration", "Comparison", "Identification", "IdentificationError", "MarkerTrack", "Run", "compare_folder_runs", "compare_run",
-           "drive_profile", "find_runs", "identify_run", "load_run", "measured_joint_angles", "read_calibration",
-           "read_encoder", "read_markers", "synthesize"]
+__all__ = ["Calibration", "Comparison", "Identification", "IdentificationError", "MarkerTrack", "Run",
+           "compare_folder_runs", "compare_run", "drive_profile", "find_runs", "identify_run", "load_run",
+           "measured_joint_angles", "read_calibration", "read_encoder", "read_markers", "synthesize"]

@@ -56,7 +56,8 @@ class Calibration:
 
 
 def read_calibration(path: str | Path) -> Calibration:
-    """Read ``calibration.toml`` (see the module docstring), validated by :class:`flatarm.files.schema.CalibrationFile`."""
+    """Read ``calibration.toml`` (see the module docstring), validated by
+    :class:`flatarm.files.schema.CalibrationFile`."""
     path = Path(path)
     cam = validated(CalibrationFile, read_toml(path, error=MeasurementError), where=str(path),
                     error=MeasurementError).camera

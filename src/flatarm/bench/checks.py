@@ -83,8 +83,9 @@ def check_rigid_fit(path: Path, residual: np.ndarray, local: np.ndarray) -> None
     spread = float(np.sqrt(np.mean(np.sum((local - local.mean(axis=0)) ** 2, axis=1))))
     rms = float(np.sqrt(np.mean(residual ** 2)))
     if rms > RIGID_FIT_LIMIT * spread:
-        raise MeasurementError(f"{path}: the markers do not move as one rigid link: rms fit residual {rms * 1e3:.3g} mm "
-                               f"against a marker spread of {spread * 1e3:.3g} mm (limit {RIGID_FIT_LIMIT:.0%}); "
+        raise MeasurementError(f"{path}: the markers do not move as one rigid link: rms fit residual "
+                               f"{rms * 1e3:.3g} mm against a marker spread of {spread * 1e3:.3g} mm "
+                               f"(limit {RIGID_FIT_LIMIT:.0%}); "
                                "swapped columns, a wrong calibration or wrong positions_link_m?")
 
 
@@ -141,9 +142,9 @@ def check_angle_unit(path: Path, column: str, unit: str, written: np.ndarray, an
         return
     looks = _what_the_values_look_like(written, unit, measured / planned_range, planned_range, counts_per_rev)
     raise MeasurementError(f"{path}: column {column!r} [{unit}]: the motor moves {measured:.4g} rad "
-                           f"({float(np.ptp(written)):.4g} {unit} as written), {measured / planned_range:.3g} times the "
-                           f"plan's {planned_range:.4g} rad: {looks}; check the column's unit and that the scenario "
-                           "is the plan that was run")
+                           f"({float(np.ptp(written)):.4g} {unit} as written), {measured / planned_range:.3g} times "
+                           f"the plan's {planned_range:.4g} rad: {looks}; check the column's unit and that the "
+                           "scenario is the plan that was run")
 
 
 def _what_the_values_look_like(written: np.ndarray, unit: str, ratio: float, planned_range: float,
@@ -187,5 +188,5 @@ def check_motion_covered(path: Path, t: np.ndarray, tf: float, clock: str) -> No
                            "at either end); check the time column and [timing] in run.toml")
 
 
-__all__ = ["check_angle_unit", "check_motion_covered", "check_rigid_fit", "check_time_scale", "check_time_spans", "drop_outlier_frames",
-           "reject_spikes"]
+__all__ = ["check_angle_unit", "check_motion_covered", "check_rigid_fit", "check_time_scale", "check_time_spans",
+           "drop_outlier_frames", "reject_spikes"]

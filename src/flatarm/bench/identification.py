@@ -54,7 +54,7 @@ def _check_fit(res, names, lower, upper) -> None:
 def _bandwidth(r: np.ndarray) -> int:
     """Newey-West lag: where the residuals' autocorrelation first falls below 0.05 (at least the usual rule)."""
     n = r.size
-    base = int(math.ceil(4 * (n / 100) ** (2 / 9)))
+    base = math.ceil(4 * (n / 100) ** (2 / 9))
     r = r - r.mean()
     denom = float(r @ r)
     if denom == 0:
@@ -224,7 +224,8 @@ def identify_run(run: Run, *, fit_inertia: bool = False) -> Identification:
         return _with_misfit_warning(out, noise)
     fit = _dynamic_fit if fit_inertia else _kinematic_fit
     residual, x0, scale, blocks, unit = fit(run, k0, c0, J0)
-    names = ("stiffness / nominal", "damping / nominal") + (("inertia / nominal",) if fit_inertia else ()) + ("camera_offset_s",)
+    names = (("stiffness / nominal", "damping / nominal") + (("inertia / nominal",) if fit_inertia else ())
+             + ("camera_offset_s",))
     lower = np.r_[np.full(x0.size - 1, 1e-3), -1.0]
     upper = np.r_[np.full(x0.size - 1, 1e3), 1.0]
     res = optimize.least_squares(residual, x0, x_scale=scale, bounds=(lower, upper), method="trf",

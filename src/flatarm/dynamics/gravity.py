@@ -1,4 +1,4 @@
-"""An arm in a vertical plane: the general Lagrangian model of a planar chain with gravity, and gravity-compensated plans.
+"""An arm in a vertical plane: a planar chain's general Lagrangian model with gravity, and gravity-compensated plans.
 
 The paper's model (constant mass matrix, no gravity) holds in a horizontal
 plane when the flatness mass conditions hold.  This module builds the
@@ -110,7 +110,8 @@ def compensated_torque(plan, links, g: float = STANDARD_GRAVITY):
     def torque(t):
         t = np.atleast_1d(np.asarray(t, dtype=float))
         inside = (t >= 0) & (t <= plan.tf)
-        out = plan.torque(np.clip(t, 0.0, plan.tf)) + gravity_torque(links, plan.q(np.clip(t, 0.0, plan.tf)), g)[:, :n_a]
+        clipped = np.clip(t, 0.0, plan.tf)
+        out = plan.torque(clipped) + gravity_torque(links, plan.q(clipped), g)[:, :n_a]
         return np.where(inside[:, None], out, gravity_torque(links, plan.q([plan.tf]), g)[:, :n_a])
 
     return torque

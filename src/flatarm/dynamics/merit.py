@@ -68,8 +68,8 @@ def figures_of_merit(plan: Plan, result: SimulationResult, motion=None) -> Merit
     Torque cost, peaks, RMS and energy are those of the torques the motion's
     motors apply (``motion.motor_torque``): exact (polynomial roots and
     integrals over the plan) when they are the plan's, by quadrature and
-    refined extrema on the continuous torques otherwise (gravity, a servo).  The passive excursion is the largest ``|q|``
-    of the continuous motion over the span of ``result`` (refined at every
+    refined extrema on the continuous torques otherwise (gravity, a servo).
+    The passive excursion is the largest ``|q|`` of the continuous motion over the span of ``result`` (refined at every
     turning point, so it does not depend on the output sampling); ``motion``
     defaults to the plan's closed form, and only an ODE result without a
     motion falls back to its samples.

@@ -330,5 +330,5 @@ _BUILT_IN = frozenset(MOTIONS)
 for _name, _cls in MOTIONS.items():
     _check_class(_name, _cls, set(MOTION_OPTIONS))
 
-__all__ = ["DEFAULT_MOTION", "DRIVE_MOTIONS", "MOTIONS", "MOTION_MODELS", "STAND_INS", "make_motion", "motion_class", "register_motion",
-           "unregister_motion"]
+__all__ = ["DEFAULT_MOTION", "DRIVE_MOTIONS", "MOTIONS", "MOTION_MODELS", "STAND_INS", "make_motion", "motion_class",
+           "register_motion", "unregister_motion"]

@@ -41,7 +41,7 @@ def locked_amplitude(arm, q_p: np.ndarray, dq_p: np.ndarray) -> float:
     M = arm.mass_matrix[n_a:, n_a:]
     A = np.block([[np.zeros_like(M), np.eye(len(M))],
                   [-np.linalg.solve(M, np.diag(arm.stiffness)), -np.linalg.solve(M, np.diag(arm.damping))]])
-    lam, V = np.linalg.eig(A)
+    _lam, V = np.linalg.eig(A)
     modal = np.linalg.solve(V, np.concatenate([q_p, dq_p]).astype(complex))
     return float(np.max(np.sum(np.abs(V[: len(M)] * modal), axis=1)))
 

@@ -151,7 +151,8 @@ def _time_grid(plan: Plan, t, samples: int, t_after: float) -> np.ndarray:
                                f"{MEMORY_BUDGET / 2 ** 30:g} GiB)")
         t_after = check_nonnegative("t_after", t_after, unit="s")
         if t_after > T_AFTER_PERIODS * plan.arm.natural_period + plan.tf:
-            raise FlatarmError(f"t_after = {t_after!r} s must be in [0, {T_AFTER_PERIODS * plan.arm.natural_period + plan.tf:.6g}] s "
+            raise FlatarmError(f"t_after = {t_after!r} s must be in "
+                               f"[0, {T_AFTER_PERIODS * plan.arm.natural_period + plan.tf:.6g}] s "
                                f"({T_AFTER_PERIODS:g} natural periods past the motion)")
         return np.linspace(0.0, plan.tf + t_after, int(samples))
     t = np.asarray(t, dtype=float).reshape(-1)

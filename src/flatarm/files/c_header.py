@@ -49,7 +49,7 @@ def gravity_moments(plan, gravity_m_s2: float, links=None) -> np.ndarray:
     torques are the sums over the links beyond each joint.
     """
 
-    links = plan.arm.links if not links else links
+    links = links if links else plan.arm.links
     n = plan.arm.n_links
     if len(links) != n:
         raise FlatarmError(f"gravity = {gravity_m_s2:g} m/s^2 needs the masses of the arm's {n} links (an arm built "

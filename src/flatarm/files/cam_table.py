@@ -173,7 +173,8 @@ def write_poly5(path: str | Path, plan, *, provenance: Provenance, tolerance: fl
         provenance.line(f"PLC cam table of quintic segments (poly5) of the motor joints {', '.join(names)}"),
         ("master: time from the start of the motion (s); slaves: the motor joints (rad); after t1 of the last row "
          "the arm is at rest"),
-        "row k on [t0, t1]: q_j(t) = sum_i ci_j (t - t0)^i; position, velocity and acceleration continuous at the knots",
+        ("row k on [t0, t1]: q_j(t) = sum_i ci_j (t - t0)^i; position, velocity and acceleration continuous at the "
+         "knots"),
         ("a row's (t0, c0, c1, 2 c2), and the last row's end, are the points of a CODESYS SMC_CAM_TYPE.XYVA cam or "
          "Beckhoff MC_MotionFunctionPoint (MasterPos, SlavePos, SlaveVelo, SlaveAcc) with MOTIONFUNCTYPE_POLYNOM5_MM"),
         (f"{len(h)} segments of {float(h[0])!r} s from tolerance {tolerance:g} rad (quintic Hermite bound "

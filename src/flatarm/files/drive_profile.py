@@ -93,7 +93,7 @@ def drive_profile(plan, rate: float, *, torque_constant: float | None = None, ge
                            f"{DRIVE_SAMPLES[1]} samples over tf = {plan.tf:g} s")
     if interpolation not in INTERPOLATIONS:
         raise FlatarmError(f"interpolation = {interpolation!r} must be one of {INTERPOLATIONS}")
-    steps = int(math.ceil(plan.tf * rate - 1e-9))
+    steps = math.ceil(plan.tf * rate - 1e-9)
     t = np.arange(steps + 1) / rate
     torque = plan.torque if torque is None else torque
     tau = torque(t)

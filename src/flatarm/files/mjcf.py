@@ -187,7 +187,8 @@ def _body_lines(bodies: tuple[Body, ...], arm, friction_nm: float) -> tuple[list
 
 
 def _control_limits(arm, limits) -> np.ndarray | None:
-    """Each motor's largest torque (n_motors,) (N m): ``torque_nm`` and the DC line's stall at the joint, the smaller."""
+    """Each motor's largest torque (n_motors,) (N m): ``torque_nm`` and the DC line's stall at the joint, the
+    smaller."""
     if limits is None:
         return None
     limits.check_arm(arm)

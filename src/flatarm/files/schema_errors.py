@@ -89,7 +89,8 @@ def format_error(exc: ValidationError, model: type[BaseModel], *, where: str, ta
     elif kind == "literal_error":
         what = f"must be one of {ctx.get('expected')}"
     elif kind in ("too_short", "too_long"):
-        what = f"needs {'at least' if kind == 'too_short' else 'at most'} {ctx.get('min_length', ctx.get('max_length'))} values"
+        bound = "at least" if kind == "too_short" else "at most"
+        what = f"needs {bound} {ctx.get('min_length', ctx.get('max_length'))} values"
     else:
         what = _MESSAGES.get(kind, err["msg"][0].lower() + err["msg"][1:])
     return f"{prefix}: {key} = {err['input']!r} {what}" if key else f"{prefix}: {err['input']!r} {what}"

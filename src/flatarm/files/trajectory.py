@@ -155,12 +155,15 @@ def write_csv(path: str | Path, plan, *, provenance: Provenance, rate: float = D
     q, dq, ddq, tau = frame.file_samples(*plan_samples(plan, t, gravity_m_s2=gravity_m_s2, links=links))
     cols = ["t [s]"] + [f"q{i + 1} [rad]" for i in range(n)] + [f"dq{i + 1} [rad/s]" for i in range(n)]
     cols += [f"ddq{i + 1} [rad/s^2]" for i in range(n)] + [f"tau{i + 1} [N m]" for i in range(plan.arm.n_motors)]
-    comments = [provenance.line("the plan sampled: every joint's angle, velocity and acceleration, the motors' torques"),
-                f"{len(t)} samples at {rate:g} Hz from 0, the last at tf = {plan.tf!r} s, the end; 12 significant digits",
+    comments = [provenance.line("the plan sampled: every joint's angle, velocity and acceleration, the motors' "
+                                "torques"),
+                (f"{len(t)} samples at {rate:g} Hz from 0, the last at tf = {plan.tf!r} s, the end; 12 significant "
+                 "digits"),
                 f"joints 1..{n} ({', '.join(frame.names)}); the last {plan.arm.n_passive} passive (elastic); tau: "
                 f"{_torque_note(gravity_m_s2)}"]
     if not frame.is_flatarms:
-        comments.append(f"angles in the model file's frame: q_file = {list(frame.signs)} (q - {list(frame.offsets_rad)})")
+        comments.append(f"angles in the model file's frame: q_file = {list(frame.signs)} "
+                        f"(q - {list(frame.offsets_rad)})")
     return write_table(path, cols, np.column_stack([t, q, dq, ddq, tau]), comments=comments)
 
 
@@ -234,7 +237,8 @@ def _comments(plan, provenance: Provenance, rate: float, gravity_m_s2: float, me
     return [provenance.line(f"{MESSAGE_TYPE} of the motor joints {', '.join(message['joint_names'])}; {what}"),
             (f"{len(message['points'])} points at {rate:g} Hz from 0, the last at tf = {plan.tf!r} s, the end; "
              "positions rad, velocities rad/s, accelerations rad/s^2, effort N m"),
-            f"effort: {_torque_note(gravity_m_s2)}; the passive joints {n_a + 1}..{plan.arm.n_links} follow by their springs",
+            (f"effort: {_torque_note(gravity_m_s2)}; the passive joints {n_a + 1}..{plan.arm.n_links} follow by their "
+             "springs"),
             ("a quintic spline through the points (a JointTrajectoryController's, given positions, velocities and "
              "accelerations) is at most {:.3g} rad from the plan ({})".format(*interpolation_deviation(plan, message)))]
 

@@ -14,8 +14,8 @@ DXF_CHORD_TOLERANCE = 1e-4
 _CLOSED_TYPES = ("LWPOLYLINE", "POLYLINE", "CIRCLE", "ELLIPSE", "SPLINE")
 
 
-def polygons_from_dxf(path: str | Path, *, layer: str | None = None,
-                      chord_tolerance: float = DXF_CHORD_TOLERANCE, units_to_m: float | None = None) -> list[np.ndarray]:
+def polygons_from_dxf(path: str | Path, *, layer: str | None = None, chord_tolerance: float = DXF_CHORD_TOLERANCE,
+                      units_to_m: float | None = None) -> list[np.ndarray]:
     """Closed outlines of a DXF file's modelspace as polygons, each (k, 2) (m).
 
     Closed polylines (with bulges), circles, ellipses and closed splines are

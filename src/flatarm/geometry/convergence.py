@@ -120,7 +120,7 @@ class _NestedSampling:
 
     def _steps(self, total: float, level: int = 0) -> int:
         """Steps of a track whose placement total is ``total`` at ``level``."""
-        return max(MIN_SAMPLES - 1, int(math.ceil(total / self.angle_step))) * 2 ** level
+        return max(MIN_SAMPLES - 1, math.ceil(total / self.angle_step)) * 2 ** level
 
     def times(self, track: int, level: int) -> np.ndarray:
         """Sample times (sorted) of one track at one level (s); raises :class:`SamplingLimitError`."""

@@ -30,7 +30,8 @@ def write_region(rings: list[np.ndarray], stem: str | Path) -> list[Path]:
     svg = (f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="{minx - pad:.3f} {-maxy - pad:.3f} '
            f'{maxx - minx + 2 * pad:.3f} {maxy - miny + 2 * pad:.3f}" width="{maxx - minx + 2 * pad:.1f}mm" '
            f'height="{maxy - miny + 2 * pad:.1f}mm">\n'
-           f'<path d="{" ".join(paths)}" fill="#9ecae1" stroke="#3182bd" stroke-width="0.3" fill-rule="nonzero"/>\n</svg>\n')
+           f'<path d="{" ".join(paths)}" fill="#9ecae1" stroke="#3182bd" stroke-width="0.3" '
+           'fill-rule="nonzero"/>\n</svg>\n')
     files.append(write_text(stem.with_suffix(".svg"), svg))
     files.append(write_dxf(stem.with_suffix(".dxf"), rings))
     return files

@@ -113,7 +113,7 @@ class RotationProbe:
         Every link's turning points are among the times.
         """
         s, total = self.measure(links)
-        n = max(min_samples, int(math.ceil(total / angle_step)) + 1)
+        n = max(min_samples, math.ceil(total / angle_step) + 1)
         if n > MAX_SAMPLES:
             rotation = self.rotation(links)
             raise SamplingLimitError(f"the links turn {rotation:.3g} rad ({rotation / (2 * math.pi):.3g} turns), "

@@ -299,7 +299,8 @@ def _regions(groups: list[tuple[list[np.ndarray], list[np.ndarray]]], *, engine:
     out = []
     for (unit_sets, unit_first), (pieces, paths) in zip(unit, swept):
         union, engine_used = _unit_union(unit_sets, unit_first, used, pieces, paths), used
-        if engine == "auto" and uncovered_area(union.rings, union.paths + list(unit_first), union.grid) > 2 * union.bound:
+        if (engine == "auto"
+                and uncovered_area(union.rings, union.paths + list(unit_first), union.grid) > 2 * union.bound):
             union, engine_used = _unit_union(unit_sets, unit_first, "geos", pieces=union.pieces), "geos (fallback)"
         if check:  # on the final grid only: a coarser one may legitimately snap tiny pieces away
             _check_region(union.pieces, unit_first, union.rings, union.area, union.grid, union.perimeter)

@@ -176,7 +176,8 @@ class Arm:
         for j, (k, c) in enumerate(zip(self.stiffness, self.damping)):
             _check_spring(f"stiffness[{j}] (k{n - m + j + 1})", k, f"damping[{j}] (c{n - m + j + 1})", c)
         if len(self.lengths) != n or len(self.outlines) != n:
-            raise FlatarmError(f"lengths and outlines need {n} values, got {len(self.lengths)} and {len(self.outlines)}")
+            raise FlatarmError(f"lengths and outlines need {n} values, got {len(self.lengths)} and "
+                               f"{len(self.outlines)}")
         for i, a in enumerate(self.lengths):
             check_positive(f"lengths[{i}] (a{i + 1})", a, unit="m")
 
@@ -393,7 +394,8 @@ class Arm:
 
     @property
     def locked_period(self) -> float:
-        """Period (s) of the lowest mode with the motors held (a servo's, the shapers'): ``2 pi sqrt(J_n / k)``, m = 1."""
+        """Period (s) of the lowest mode with the motors held (a servo's, the shapers'): ``2 pi sqrt(J_n / k)``,
+        m = 1."""
         return 2 * math.pi / math.sqrt(self._modes(locked=True)[0][0])
 
     @property
@@ -408,7 +410,8 @@ class Arm:
         return replace(self, stiffness=(1.0,) * self.n_passive).natural_period / np.sqrt(np.asarray(stiffness, float))
 
     def stiffness_for_period(self, period: float) -> float:
-        """Stiffness ``k`` giving natural period ``period`` (s), eq. (24): the inverse of :meth:`period_at_stiffness`."""
+        """Stiffness ``k`` giving natural period ``period`` (s), eq. (24): the inverse of
+        :meth:`period_at_stiffness`."""
         check_positive("period", period, unit="s")
         if self.n_passive != 1:
             raise FlatarmError("stiffness_for_period needs an arm with one passive joint")
@@ -417,7 +420,8 @@ class Arm:
         lo, hi = SPRING_RANGE
         if not lo <= k <= hi:
             raise FlatarmError(f"period = {period!r} s gives the stiffness {k:.4g} N m/rad, outside [{lo:g}, {hi:g}]: "
-                               f"give a period in [{self.period_at_stiffness(hi):.4g}, {self.period_at_stiffness(lo):.4g}] s")
+                               f"give a period in [{self.period_at_stiffness(hi):.4g}, "
+                               f"{self.period_at_stiffness(lo):.4g}] s")
         return k
 
     def describe(self) -> dict:
@@ -463,7 +467,8 @@ def mass_condition_residuals(links: Sequence[LinkMass]) -> np.ndarray:
     out = np.zeros(n)
     for i, link in enumerate(links):
         after = _chain_mass(links, i + 1) if i + 1 < n else 0.0
-        out[i] = link.mass * link.cog_distance - link.counterbalance_mass * link.counterbalance_distance + after * link.length
+        out[i] = (link.mass * link.cog_distance - link.counterbalance_mass * link.counterbalance_distance
+                  + after * link.length)
     return out
 
 

@@ -117,7 +117,8 @@ class MotorLine:
         return self.load_stall_torque_nm / self.load_no_load_speed_rad_s
 
     def peak_torque_nm(self, speed_rad_s):
-        """Largest ``|tau|`` at joint speed(s) ``speed_rad_s`` (rad/s, any shape): ``T max(0, 1 - |omega| / W)`` (N m)."""
+        """Largest ``|tau|`` at joint speed(s) ``speed_rad_s`` (rad/s, any shape): ``T max(0, 1 - |omega| / W)``
+        (N m)."""
         used = np.abs(np.asarray(speed_rad_s, dtype=float)) / self.load_no_load_speed_rad_s
         out = self.load_stall_torque_nm * np.maximum(0.0, 1.0 - used)
         return float(out) if out.ndim == 0 else out

@@ -84,7 +84,8 @@ def _sampling_context(data: PaperData, tables: dict) -> dict:
     above = t3[t3["paper_area_3dof_m2"] > t3["area_3dof_m2"]]
     n_paper, n_coarse = PAPER_SAMPLES, SAMPLING_COUNTS[0]
     return {"rtol": data.stiffness.attrs.get("area_rtol", math.nan), "n_paper": n_paper, "n_coarse": n_coarse,
-            "equivalent_paper": equivalent[f"area_N{n_paper}_m2"], "equivalent_coarse": equivalent[f"area_N{n_coarse}_m2"],
+            "equivalent_paper": equivalent[f"area_N{n_paper}_m2"],
+            "equivalent_coarse": equivalent[f"area_N{n_coarse}_m2"],
             "equivalent_converged": equivalent["area_converged_m2"], "paper_area_2dof": PAPER["table3"]["area_2dof"],
             "stiff_above": list(zip(above["stiffness_nm_per_rad"], above["diff_area_3dof_pct"]))}
 
@@ -96,8 +97,8 @@ def _damping_context(data: PaperData, tables: dict) -> dict:
     column = f"area_3dof_{data.other_model}_model_m2"
     both = [tables[name] for name in ("table3", "table4")]
     diff = max(float(np.max(np.abs(t["area_3dof_m2"] / t[column] - 1))) for t in both)
-    return {"paper_end_error": errors["paper"], "exact_end_error": errors["exact"], "max_model_area_diff_pct": 100 * diff,
-            "other_column": column}
+    return {"paper_end_error": errors["paper"], "exact_end_error": errors["exact"],
+            "max_model_area_diff_pct": 100 * diff, "other_column": column}
 
 
 def _table1_context(data: PaperData) -> dict:
@@ -108,8 +109,8 @@ def _table1_context(data: PaperData) -> dict:
     return {"inertias": [row[f"I{i}_kg_m2"] for i in (1, 2, 3)],
             "paper_inertias": [PAPER["table2"][f"I{i}"] for i in (1, 2, 3)],
             "fn3": row["fn3_hz"], "stiffness": row["stiffness_nm_per_rad"], "paper_fn3": PAPER["table2"]["fn3_hz"][0],
-            "a_g3": links[2].cog_distance, "need_mc2": need[1], "mc2_distance_mm": 1e3 * links[1].counterbalance_distance,
-            "printed_mc2": links[1].counterbalance_mass}
+            "a_g3": links[2].cog_distance, "need_mc2": need[1],
+            "mc2_distance_mm": 1e3 * links[1].counterbalance_distance, "printed_mc2": links[1].counterbalance_mass}
 
 
 def _map_context(m) -> dict:
@@ -151,11 +152,11 @@ def report_context(data: PaperData, tables: dict) -> dict:
 
 
 def _number(value, spec: str = ".4g") -> str:
-    """A table cell or a number in prose: '–' for none or NaN."""
+    """A table cell or a number in prose: an en dash for none or NaN."""
     if isinstance(value, str):
         return value
     if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "–"
+        return "\u2013"  # an en dash (what the report shows for no value)
     return re.sub(r"e([+-])0*(\d)", lambda m: "e" + m.group(1).replace("+", "") + m.group(2), format(value, spec))
 
 

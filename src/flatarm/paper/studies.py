@@ -127,9 +127,10 @@ def table2_rows(scenario: Scenario) -> list[dict]:
     for k, paper_f in zip(PAPER["table2"]["stiffness"], PAPER["table2"]["fn3_hz"]):
         for source, arm in (("Table 2 inertias (preset)", scenario.arm), ("Table 1 link data", arm1)):
             a = arm.with_spring(k)
-            rows.append({"source": source, "stiffness_nm_per_rad": k, "I1_kg_m2": a.inertias[0], "I2_kg_m2": a.inertias[1],
-                         "I3_kg_m2": a.inertias[2], "fn3_hz": float(a.natural_frequencies[0]),
-                         "paper_fn3_hz": paper_f, "diff_hz": float(a.natural_frequencies[0]) - paper_f})
+            rows.append({"source": source, "stiffness_nm_per_rad": k, "I1_kg_m2": a.inertias[0],
+                         "I2_kg_m2": a.inertias[1], "I3_kg_m2": a.inertias[2],
+                         "fn3_hz": float(a.natural_frequencies[0]), "paper_fn3_hz": paper_f,
+                         "diff_hz": float(a.natural_frequencies[0]) - paper_f})
     return rows
 
 

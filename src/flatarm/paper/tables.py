@@ -86,8 +86,9 @@ def table6(data: PaperData):
     for i, tf in enumerate(ref["tf"]):
         a = float(_at(data.prototype, "tf", tf).swept_area_m2)
         am = meas.get(float(tf), {}).get("area_measured_m2", np.nan)
-        rows.append({"tf_s": tf, "area_1dof_m2": one, "area_2dof_model_m2": a, "reduction_model_pct": 100 * (1 - a / one),
-                     "area_2dof_measured_m2": am, "reduction_measured_pct": 100 * (1 - am / one),
+        rows.append({"tf_s": tf, "area_1dof_m2": one, "area_2dof_model_m2": a,
+                     "reduction_model_pct": 100 * (1 - a / one), "area_2dof_measured_m2": am,
+                     "reduction_measured_pct": 100 * (1 - am / one),
                      "paper_area_1dof_m2": ref["area_1dof"], "paper_area_2dof_m2": ref["area_2dof"][i],
                      "paper_reduction_pct": ref["reduction_pct"][i]})
     return pd.DataFrame(rows)

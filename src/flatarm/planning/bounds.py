@@ -69,7 +69,8 @@ def _program(scenario: Scenario, band, kind: str, cells: int, reference: str = "
     mu = drive_inertia(arm, drive)  # the oscillator's inertia: the passive link's, or the reduced one
     lo, hi = (float(x) for x in band)
     if not (-0.9 < lo <= 0.0 <= hi < 10.0 and hi > lo):
-        raise FlatarmError(f"band = {list(band)!r} must be stiffness errors [low, high] with -0.9 < low <= 0 <= high < 10")
+        raise FlatarmError(f"band = {list(band)!r} must be stiffness errors [low, high] with "
+                           "-0.9 < low <= 0 <= high < 10")
     J, k = arm.link_inertias[-1], arm.stiffness[0]
     t = (np.arange(cells) + 0.5) * tf / cells
     w = np.full(cells, tf / cells)

@@ -322,7 +322,8 @@ def _checked(arm: Arm, q_start, q_end, tf, damping_model, smoothness):
                                "their spring's rest angle 0 for a rest-to-rest motion")
     if damping_model not in DAMPING_MODELS:
         raise FlatarmError(f"damping_model = {damping_model!r} must be one of {DAMPING_MODELS}")
-    if isinstance(smoothness, (str, bytes)) or not isinstance(smoothness, Sequence | np.ndarray) or len(smoothness) != 2:
+    if (isinstance(smoothness, (str, bytes)) or not isinstance(smoothness, Sequence | np.ndarray)
+            or len(smoothness) != 2):
         raise FlatarmError(f"smoothness = {smoothness!r} must be two integers (first flat output, others)")
     operators = operators_of(arm, damping_model)
     needed = max(len(op) for op in operators)  # derivatives of z that enter the link velocities

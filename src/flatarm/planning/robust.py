@@ -159,9 +159,9 @@ def robust_plan(scenario: Scenario, order: int, *, cost: str = "swing", drive: s
         fits = [r for r in range(order - 1, 0, -1)
                 if _end_error(_robust_plan(scenario, r, cost, drive), scenario) <= END_TOLERANCE]
         swing = float(np.abs(plan.q(np.linspace(0.0, scenario.tf, 2001))[:, -1]).max())
-        raise FlatarmError(f"robustness order {order} needs a longer motion than tf = {scenario.tf:g} s: its plan would "
-                           f"end {error:.1e} rad off its target (at most {END_TOLERANCE:g}; the passive joint would "
-                           f"swing {swing:.3g} rad); " + (f"order {fits[0]} fits this tf" if fits else
+        raise FlatarmError(f"robustness order {order} needs a longer motion than tf = {scenario.tf:g} s: its plan "
+                           f"would end {error:.1e} rad off its target (at most {END_TOLERANCE:g}; the passive joint "
+                           f"would swing {swing:.3g} rad); " + (f"order {fits[0]} fits this tf" if fits else
                                                          "no order fits this tf"))
     return plan
 
@@ -229,10 +229,9 @@ def residual_curve(plan, stiffness_errors, *, drive: str = "servo", reference: s
     arm, n_a = plan.arm, plan.arm.n_motors
     J = drive_inertia(arm, drive)
     t, w = _nodes(plan.tf, 2 * QUADRATURE_NODES)
-    if drive == "servo":  # the acceleration of the link the passive one hangs from
-        a = plan.q(t, 2)[:, :n_a].sum(axis=1)
-    else:
-        a = plan.torque(t)[:, n_a - 1] / arm.link_inertias[-2]
+    # the servo drive: the acceleration of the link the passive one hangs from
+    a = (plan.q(t, 2)[:, :n_a].sum(axis=1) if drive == "servo"
+         else plan.torque(t)[:, n_a - 1] / arm.link_inertias[-2])
     parts = _passive_state_rows(arm, np.asarray(stiffness_errors, float), plan.tf, t, w, J) @ a  # (E, 2)
     residual = np.hypot(parts[:, 0], parts[:, 1])
     return 100.0 * residual / reference_residuals(plan, stiffness_errors, reference, drive)
@@ -296,7 +295,11 @@ def _residual_rows(planner, arm, errors, reference, drive: str):
     return (parts @ R).reshape(-1, R.shape[1]), (parts @ const).reshape(-1)
 
 
-def band_robust_plan(scenario: Scenario, band: RobustBand = RobustBand(), *, drive: str = "servo", terms=BAND_TERMS):
+#: :func:`band_robust_plan`'s band: RobustBand's defaults (a frozen record, so one instance serves every call).
+DEFAULT_BAND = RobustBand()
+
+
+def band_robust_plan(scenario: Scenario, band: RobustBand = DEFAULT_BAND, *, drive: str = "servo", terms=BAND_TERMS):
     """The plan whose worst percentage residual vibration V over a band of stiffness errors is least.
 
     Where :func:`robust_plan` makes derivatives of the residual vanish at the
@@ -372,7 +375,8 @@ def _capped_program(planner, G_v, g_v, caps: _Caps) -> tuple[np.ndarray, float]:
             return w, worst
         near = np.abs(values) > 1.0 - CAP_NEAR
         sign = np.repeat(np.sign(values[near]), offsets.size)
-        G, g = caps.rows(np.clip(v[near][:, None] + offsets, -1.0, 1.0).reshape(-1), np.repeat(cols[near], offsets.size))
+        G, g = caps.rows(np.clip(v[near][:, None] + offsets, -1.0, 1.0).reshape(-1),
+                         np.repeat(cols[near], offsets.size))
         A_c, b_c = np.vstack([A_c, sign[:, None] * G]), np.concatenate([b_c, 1.0 - sign * g])
     raise FlatarmError(f"the band-robust plan's caps did not converge in {CAP_ROUNDS} programs: a peak stays "
                        f"{excess:.1e} of its cap over it; raise swing_factor or torque_factor")

@@ -51,8 +51,9 @@ SCAN_POINTS = 40
 #: 7e-6 at 24, a whole radian beyond 40.  Up to this degree every preset verifies with margin.
 MAX_EXTRA_TERMS = 14
 #: How close to its target every plan must end (rad), angles and speeds: what is left there is the rounding of
-#: its polynomials.  A tenth of :data:`flatarm.dynamics.simulation.END_STATE_ATOL`, so the plan's simulated motion, whose
-#: own rounding adds to it, still ends at its target.  A robust plan keeps :data:`flatarm.planning.robust.END_TOLERANCE`.
+#: its polynomials.  A tenth of :data:`flatarm.dynamics.simulation.END_STATE_ATOL`, so the plan's simulated
+#: motion, whose own rounding adds to it, still ends at its target.  A robust plan keeps
+#: :data:`flatarm.planning.robust.END_TOLERANCE`.
 END_TOLERANCE_RAD = 1e-8
 
 
