@@ -25,5 +25,6 @@ def test_docs_build_without_warnings(tmp_path):
 
     shot = np.asarray(Image.open(out / "_images" / "explorer.png").convert("L"), dtype=float)
     assert shot.shape == (900, 1400) and shot.std() > 10  # made by this build, in a real browser: not blank
-    assert (out / "_generated" / "cli.html").exists() and "flatarm design" in (out / "_generated" / "cli.html").read_text()
+    cli_page = out / "_generated" / "cli.html"
+    assert cli_page.exists() and "flatarm design" in cli_page.read_text()
     assert "flatarm.analysis.design.design_search" in (out / "_generated" / "api.html").read_text()

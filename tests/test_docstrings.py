@@ -19,9 +19,8 @@ def test_public_objects_documented(name):
     for attr, obj in vars(module).items():
         if attr.startswith("_") or getattr(obj, "__module__", None) != name:
             continue
-        if inspect.isfunction(obj) or inspect.isclass(obj):
-            if not inspect.getdoc(obj):
-                missing.append(attr)
+        if (inspect.isfunction(obj) or inspect.isclass(obj)) and not inspect.getdoc(obj):
+            missing.append(attr)
     assert not missing, f"{name}: undocumented {missing}"
 
 
@@ -33,12 +32,14 @@ def test_entry_points_have_numpydoc_sections(func):
 
 
 #: Public entry points whose docstrings carry a numpydoc Examples section (run below as doctests).
-WITH_EXAMPLES = ["flatarm.planning.plans.plan_motion", "flatarm.planning.plans.flat_planner", "flatarm.dynamics.simulation.simulate",
-                 "flatarm.analysis.evaluate.evaluate", "flatarm.analysis.evaluate.equivalent_swept_area", "flatarm.dynamics.models.make_motion",
-                 "flatarm.files.scenario_file.load_preset", "flatarm.files.scenario_file.Scenario.with_changes", "flatarm.analysis.study.Study",
-                 "flatarm.analysis.study.run_study", "flatarm.geometry.swept.swept_region",
-                 "flatarm.geometry.convergence.converged_swept_area", "flatarm.analysis.valley.valley_of_minima",
-                 "flatarm.model.parameters.with_legacy_keys", "flatarm.bench.drive.drive_profile"]
+WITH_EXAMPLES = ["flatarm.planning.plans.plan_motion", "flatarm.planning.plans.flat_planner",
+                 "flatarm.dynamics.simulation.simulate", "flatarm.analysis.evaluate.evaluate",
+                 "flatarm.analysis.evaluate.equivalent_swept_area", "flatarm.dynamics.models.make_motion",
+                 "flatarm.files.scenario_file.load_preset", "flatarm.files.scenario_file.Scenario.with_changes",
+                 "flatarm.analysis.study.Study", "flatarm.analysis.study.run_study",
+                 "flatarm.geometry.swept.swept_region", "flatarm.geometry.convergence.converged_swept_area",
+                 "flatarm.analysis.valley.valley_of_minima", "flatarm.model.parameters.with_legacy_keys",
+                 "flatarm.bench.drive.drive_profile"]
 
 
 @pytest.mark.parametrize("path", WITH_EXAMPLES)

@@ -203,7 +203,8 @@ def test_two_passive_joints_scale_both_springs_and_the_design_passes_the_post(tw
 
 def test_a_cell_no_ratio_of_which_can_be_planned_is_refused_in_one_line(two_passive_cell):
     with pytest.raises(InfeasibleDesign, match=r"no ratio r = tf / T in \[0.25, 3\] can be planned and evaluated "
-                                               r"\(12 of 12 refused\), e.g. r = 0.25: robust plans are for one passive"):
+                                               r"\(12 of 12 refused\), e.g. r = 0.25: robust plans are for one "
+                                               r"passive"):
         design_search(two_passive_cell.with_robustness(1), workers=1, points=SHORT_SCAN)
 
 
@@ -227,7 +228,8 @@ def test_no_evaluation_is_spent_on_a_ratio_whose_plan_already_breaks_a_limit(cel
 
     full_turn = 2 * math.pi  # the swing a design admits without [limits] passive_range_rad (MAX_PASSIVE_SWING_RAD)
 
-    evaluate_module = importlib.import_module("flatarm.analysis.evaluate")  # the package exports the function under this name
+    # the package exports the function under this name
+    evaluate_module = importlib.import_module("flatarm.analysis.evaluate")
     real, wound = evaluate_module.evaluate, []
 
     def spy(scenario, **kwargs):
@@ -328,7 +330,8 @@ def test_a_vertical_arm_off_its_mass_conditions_is_refused(vertical_cell):
     links = list(vertical_cell.arm.links)
     links[1] = replace(links[1], counterbalance_mass=0.9 * links[1].counterbalance_mass)
     off = replace(vertical_cell, arm=Arm.from_links(links, 2.6e-3, damping_ratio=0.03, enforce_mass_conditions=False))
-    with pytest.raises(FlatarmError, match=r"needs a vertical arm that meets the flatness mass conditions; links \[2\]"):
+    with pytest.raises(FlatarmError,
+                       match=r"needs a vertical arm that meets the flatness mass conditions; links \[2\]"):
         design_search(off, workers=1, points=4)
 
 

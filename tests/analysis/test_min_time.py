@@ -1,5 +1,6 @@
 """Minimum time: plans that touch their active limit, a shorter tf that breaks it, and the bang-bang bound."""
 
+import itertools
 import json
 from dataclasses import replace
 
@@ -108,7 +109,8 @@ BOUND_SAMPLES = 8001
 #: The highest degree accepted (flatarm.analysis.min_time.MAX_EXTRA_TERMS), and those searched on paper-cell up to it.
 MAX_DEGREE = 14
 DEGREES = (0, 4, 8, 12, MAX_DEGREE)
-#: How far from its target a plan may end (rad): a tenth of flatarm.dynamics.simulation.END_STATE_ATOL, the simulation's.
+#: How far from its target a plan may end (rad): a tenth of flatarm.dynamics.simulation.END_STATE_ATOL, the
+#: simulation's.
 END_ATOL = 1e-8
 
 
@@ -143,7 +145,7 @@ def test_each_degree_gives_the_minimum_of_its_family_with_a_limit_touched(cell_b
     cell, results = cell_by_degree
     limit = np.asarray(cell.limits.torque_nm)
     times = [results[d].tf for d in DEGREES]
-    assert all(b <= a for a, b in zip(times, times[1:]))  # nested families: a higher degree is never slower
+    assert all(b <= a for a, b in itertools.pairwise(times))  # nested families: a higher degree is never slower
     assert times[-1] < 0.462  # measured 0.46119 s at 14 (0.55157 s at 0, the bang-bang bound 0.4410 s)
     for d in DEGREES:
         result = results[d]

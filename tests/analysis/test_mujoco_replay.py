@@ -6,18 +6,18 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-mujoco = pytest.importorskip("mujoco")
-
 import flatarm
-from flatarm import load_preset  # noqa: E402
-from flatarm.analysis import mujoco_replay  # noqa: E402
-from flatarm.analysis.mujoco_replay import replay  # noqa: E402
-from flatarm.base.errors import FlatarmError  # noqa: E402
-from flatarm.cli import main  # noqa: E402
-from flatarm.dynamics.gravity import STANDARD_GRAVITY  # noqa: E402
-from flatarm.files.scenario_file import Scenario  # noqa: E402
-from flatarm.model.arm import Arm  # noqa: E402
-from flatarm.model.limits import Limits  # noqa: E402
+from flatarm import load_preset
+from flatarm.analysis import mujoco_replay
+from flatarm.analysis.mujoco_replay import replay
+from flatarm.base.errors import FlatarmError
+from flatarm.cli import main
+from flatarm.dynamics.gravity import STANDARD_GRAVITY
+from flatarm.files.scenario_file import Scenario
+from flatarm.model.arm import Arm
+from flatarm.model.limits import Limits
+
+mujoco = pytest.importorskip("mujoco")
 
 #: The issue's goal for the replay of a plan: MuJoCo's joint angles within 1e-9 rad of the closed form.
 REPLAY_RAD = 1e-9
@@ -79,7 +79,7 @@ def test_torques_held_over_each_step_miss_by_far_more():
     h = plan.tf / np.ceil(plan.tf / default_timestep(scenario.arm, plan))
     model = mujoco.MjModel.from_xml_string(mjcf_text(scenario.arm, timestep=h))
     data = mujoco.MjData(model)
-    steps = int(round(plan.tf / h))
+    steps = round(plan.tf / h)
     q = np.empty((steps, 2))
     for k, tau in enumerate(plan.torque(np.arange(steps) * h)):
         data.ctrl[:] = tau
@@ -228,12 +228,13 @@ def test_replay_prints_a_short_table(capsys):
     (["replay", "--engine", "mujoco", "--t-after", "-1"], "--t-after = -1.0 s must be a finite time >= 0"),
     (["replay", "--engine", "mujoco", "--samples", "1"], "--samples = 1 must be an integer >= 2"),
     (["replay", "--preset", "paper"], "the following arguments are required: --engine"),
-    (["export-model", "--format", "urdf", "--stiffness", "-1", "--out", "x.urdf"], "stiffness[0] = -1.0 must be finite and > 0"),
+    (["export-model", "--format", "urdf", "--stiffness", "-1", "--out", "x.urdf"],
+     "stiffness[0] = -1.0 must be finite and > 0"),
     (["export-model", "--format", "step", "--out", "x.step"], "argument --format: invalid choice: 'step'"),
     (["export-model", "--preset", "paper", "--format", "mjcf"], "the following arguments are required: --out"),
 ])
 def test_bad_input_one_line_exit_2(capsys, tmp_path, argv, match):
-    status, out, err = run(capsys, *argv)
+    status, _out, err = run(capsys, *argv)
     assert status == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("flatarm: error: ") and match in lines[0] and "Traceback" not in err

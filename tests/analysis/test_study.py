@@ -226,9 +226,9 @@ def test_second_writer_is_refused(paper, tmp_path):
 
     out = tmp_path / "a.nc"
     study = Study(scenario=paper, parameters={"tf": (0.6,)}, outputs=("torque_cost",))
-    with OutputLock(out):  # another process writing the same file
-        with pytest.raises(FlatarmError, match="is being written by another flatarm process"):
-            run_study(study, out, workers=1)
+    with (OutputLock(out),  # another process writing the same file
+          pytest.raises(FlatarmError, match="is being written by another flatarm process")):
+        run_study(study, out, workers=1)
     run_study(study, out, workers=1)  # the lock is released with its holder
     assert not (tmp_path / "a.nc.lock").exists()
 
@@ -299,7 +299,8 @@ def test_underflow_is_not_a_failure(paper):
 #: 120 quick points and 8 outputs: a result of about 38 kB, so that offset 30000 (the issue's) lies inside it.
 DAMAGE_STUDY = ('[study]\nscenario = "paper"\noutputs = ["torque_cost", "peak_torque_nm", "rms_torque_nm", "energy_j", '
                 '"peak_speed_rad_s", "final_joint_error_rad", "max_abs_passive_rad", "natural_period_s"]\n'
-                'chunk_size = 8\n[parameters]\nk3 = [1.5e-3, 2.6e-3, 5e-3, 0.0]\ntf = {start = 0.4, stop = 0.9, num = 30}\n')
+                'chunk_size = 8\n[parameters]\nk3 = [1.5e-3, 2.6e-3, 5e-3, 0.0]\n'
+                'tf = {start = 0.4, stop = 0.9, num = 30}\n')
 
 
 @pytest.fixture(scope="module")

@@ -71,7 +71,8 @@ def test_an_unknown_name_is_still_an_attribute_error():
 
 
 def test_a_patch_through_the_old_path_is_undone():
-    """pytest's undo restores what was there: the module's own value, not a deletion (a stand-in's __dict__ is empty)."""
+    """pytest's undo restores what was there: the module's own value, not a deletion (a stand-in's __dict__ is
+    empty)."""
     import flatarm.planning.robust as robust
 
     before = robust.END_TOLERANCE

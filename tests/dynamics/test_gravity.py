@@ -17,7 +17,7 @@ from flatarm.planning.plans import plan_motion
 def test_mass_conditions_make_the_general_model_the_papers(balanced):
     links, arm = balanced
     q = np.random.default_rng(0).uniform(-3, 3, (20, 3))
-    M, S, G = joint_space_model(links, q, 9.81)
+    M, _S, G = joint_space_model(links, q, 9.81)
     assert np.abs(M - arm.mass_matrix).max() <= 1e-12 * np.abs(arm.mass_matrix).max()  # constant, eq. (1)
     assert np.abs(G[:, 1:]).max() <= 1e-15  # gravity loads the first joint only
     first_moment = sum(x.mass * x.cog_distance - x.counterbalance_mass * x.counterbalance_distance for x in links[:1]) \
@@ -47,7 +47,8 @@ def test_a_centre_of_mass_offset_leaves_a_residual_that_grows_with_it(balanced, 
         off = links[:2] + [replace(links[2], cog_distance=links[2].cog_distance + offset)]
         errors.append(abs(simulate_lagrangian(plan, off)[2]))
     assert errors[0] > 1e-4  # measured 0.037 rad at 1 mm
-    assert errors[1] / errors[0] == pytest.approx(2.0, rel=0.15) and errors[2] / errors[1] == pytest.approx(2.0, rel=0.15)
+    assert errors[1] / errors[0] == pytest.approx(2.0, rel=0.15)
+    assert errors[2] / errors[1] == pytest.approx(2.0, rel=0.15)
     with pytest.raises(FlatarmError, match="links: 2 given for an arm of 3 links"):
         simulate_lagrangian(plan, links[:2])
 
@@ -57,7 +58,8 @@ def _vertical_toml(links, tmp_path, name="vertical.toml", extra=""):
     import math
 
     rows = "".join(f"[[arm.links]]\nmass_kg = {x.mass!r}\ncounterbalance_mass_kg = {x.counterbalance_mass!r}\n"
-                   f"inertia_cog_kg_m2 = {x.inertia_cog!r}\nlength_m = {x.length!r}\ncog_distance_m = {x.cog_distance!r}\n"
+                   f"inertia_cog_kg_m2 = {x.inertia_cog!r}\nlength_m = {x.length!r}\n"
+                   f"cog_distance_m = {x.cog_distance!r}\n"
                    f"counterbalance_distance_m = {x.counterbalance_distance!r}\n" for x in links)
     path = tmp_path / name
     path.write_text(f"name = 'vertical'\n[arm]\n{extra}{rows}[spring]\nstiffness_nm_per_rad = 2.6e-3\n"

@@ -59,7 +59,8 @@ def test_soft_spring_against_ode(paper):
     assert np.abs(ClosedFormMotion(plan).q(t) - ode.q).max() < 1e-9 * swing
 
 
-@pytest.mark.parametrize("eigs", [(-1e-4, -3e3), (-2.0 + 3.0j, -2.0 - 3.0j), (-5.0, -5.0 * (1 + 1e-9)), (0.0 + 1e-6j, -1e-6j)])
+@pytest.mark.parametrize("eigs", [(-1e-4, -3e3), (-2.0 + 3.0j, -2.0 - 3.0j), (-5.0, -5.0 * (1 + 1e-9)),
+                                  (0.0 + 1e-6j, -1e-6j)])
 def test_polynomial_response_against_quadrature(eigs):
     """y' = A y + F(v) from rest: the closed form against the convolution integral by adaptive quadrature."""
     lam = np.asarray(eigs, dtype=complex)
@@ -69,7 +70,7 @@ def test_polynomial_response_against_quadrature(eigs):
     F = np.array([np.zeros(6), [0.3, -1.0, 0.5, 2.0, -0.7, 0.1]])
     resp = polynomial_response(A, F, np.zeros(2))
     for v in (-0.5, 0.3, 1.0):
-        ref, _ = integrate.quad_vec(lambda u: linalg.expm(A * (v - u)) @ np.polynomial.polynomial.polyval(u, F.T),
+        ref, _ = integrate.quad_vec(lambda u, v=v: linalg.expm(A * (v - u)) @ np.polynomial.polynomial.polyval(u, F.T),
                                     -1.0, v, epsabs=1e-13, epsrel=1e-12)
         got = np.polynomial.polynomial.polyval(v, resp.Y.T) + resp.free(np.array([v + 1.0]))[0]
         assert np.abs(got - ref).max() < 1e-9 * max(1.0, np.abs(ref).max())

@@ -120,7 +120,7 @@ def test_hard_stops_hold_the_passive_swing_near_the_stop(paper, tmp_path, capsys
     assert torque(0.0, np.array([0, 0, 1.2]), np.zeros(3))[2] == pytest.approx(-STOP_STIFFNESS_FACTOR
                                                                              * paper.arm.stiffness[0] * 0.2)
     assert torque(0.0, np.array([0, 0, -0.5]), np.zeros(3))[2] == 0.0
-    with pytest.raises(FlatarmError, match="stops_rad = -1.0 must be a positive angle"):
+    with pytest.raises(FlatarmError, match=r"stops_rad = -1\.0 must be a positive angle"):
         hard_stops(paper.arm, stops_rad=-1.0)
     path = tmp_path / "stops.toml"
     path.write_text(scenario_to_toml(paper).replace("[spring]\n", "[spring]\nstops_rad = 1.0\n", 1))

@@ -1,5 +1,6 @@
 """Simulation: closed form against solve_ivp, final errors, residual vibration, figures of merit."""
 
+import itertools
 import warnings
 
 import numpy as np
@@ -95,7 +96,7 @@ def test_stiffness_trend_section3(paper):
         res = simulate(flatarm.plan(paper.with_changes(stiffness=k)), samples=200)
         peaks.append(np.abs(res.q[:, 2]).max())
         q1.append(res.q[:, 0])
-    assert all(a > b for a, b in zip(peaks, peaks[1:]))
+    assert all(a > b for a, b in itertools.pairwise(peaks))
     assert np.abs(q1[0] - q1[-1]).max() < 1e-9
 
 
@@ -204,6 +205,6 @@ def test_samples_past_the_motion_are_the_state_and_the_torques(paper):
     np.testing.assert_array_equal(dq, state[1])
     np.testing.assert_array_equal(torque, flatarm.plan(paper).torque(t))
     inside = t <= paper.tf
-    q_in, dq_in, torque_in = motion.sampled(t[inside])
+    q_in, _dq_in, _torque_in = motion.sampled(t[inside])
     np.testing.assert_array_equal(q_in, q[inside])
     assert np.all(torque[~inside] == 0.0)

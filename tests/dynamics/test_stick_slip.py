@@ -207,7 +207,7 @@ def test_a_smoothing_asks_for_the_smoothed_model(prototype):
     assert np.abs(asked.q(t) - smooth.q(t)).max() == 0.0
     assert np.abs(exact.q(t) - OdeMotion(plan, joint_torques=with_friction()).q(t)).max() == 0.0
     assert np.abs(asked.q(t) - exact.q(t)).max() > 1e-4
-    with pytest.raises(FlatarmError, match="smoothing_rad_s = -1.0 must be finite and >= 0"):
+    with pytest.raises(FlatarmError, match=r"smoothing_rad_s = -1\.0 must be finite and >= 0"):
         OdeMotion(plan, joint_torques=with_friction(smoothing_rad_s=-1.0))
 
 

@@ -41,7 +41,8 @@ def two_links(**changes):
         bodies=[body("base"), body("l1", 1.0, (0, 0, 0), 0.01), body("l2", 0.2, (0.005, 0, 0), 0.001),
                 body("w", 0.05, (0, 0, 0), 0.0), body("tip")],
         joints=[joint("j1", "base", "l1", pose()), joint("j2", "l1", "l2", pose(0.3), stiffness=0.01, damping=1e-4),
-                joint("weld", "l2", "w", pose(-0.02), kind="fixed"), joint("tipj", "l2", "tip", pose(0.1), kind="fixed")])
+                joint("weld", "l2", "w", pose(-0.02), kind="fixed"),
+                joint("tipj", "l2", "tip", pose(0.1), kind="fixed")])
     parts.update(changes)
     return RawModel(where="arm.file", name="two", root="base", bodies=tuple(parts["bodies"]),
                     joints=tuple(parts["joints"]), passive=("j2",))

@@ -7,15 +7,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-mujoco = pytest.importorskip("mujoco")
-
 from flatarm import (
     load_preset,
     plan,
 )
-from flatarm.base.errors import FlatarmError  # noqa: E402
-from flatarm.dynamics.gravity import STANDARD_GRAVITY, gravity_torque  # noqa: E402
-from flatarm.files.mjcf import (  # noqa: E402
+from flatarm.base.errors import FlatarmError
+from flatarm.dynamics.gravity import STANDARD_GRAVITY, gravity_torque
+from flatarm.files.mjcf import (
     FRICTION_SOLIMP,
     NOSLIP_ITERATIONS,
     default_timestep,
@@ -23,10 +21,12 @@ from flatarm.files.mjcf import (  # noqa: E402
     mjcf_text,
     write_model,
 )
-from flatarm.model.arm import Arm, Outline  # noqa: E402
-from flatarm.model.limits import Limits  # noqa: E402
+from flatarm.model.arm import Arm, Outline
+from flatarm.model.limits import Limits
 
-from ..conftest import balanced_table1_links  # noqa: E402
+from ..conftest import balanced_table1_links
+
+mujoco = pytest.importorskip("mujoco")
 
 #: MuJoCo's composite-rigid-body mass matrix against flatarm's constant one: sums of a few products of numbers
 #: of order one (relative to the largest entry), the issue's 1e-12.
@@ -219,6 +219,7 @@ def test_a_dc_motor_line_is_the_stall_range_and_its_voltage_actuator_is_the_line
     omega = np.array([7.0, -4.0])
     data.qvel[:2], data.ctrl[:] = omega, 1.0
     mujoco.mj_forward(model, data)
-    expected = [line.load_stall_torque_nm * (1 - omega[i] / line.load_no_load_speed_rad_s) for i, line in enumerate(lines)]
+    expected = [line.load_stall_torque_nm * (1 - omega[i] / line.load_no_load_speed_rad_s)
+                for i, line in enumerate(lines)]
     np.testing.assert_allclose(data.actuator_force, expected, rtol=1e-14)
     assert expected[0] == pytest.approx(lines[0].peak_torque_nm(omega[0]))  # driving: the line itself

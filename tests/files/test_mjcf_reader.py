@@ -19,7 +19,8 @@ CLOSED_FORM_RTOL = 1e-12
 
 
 def hand_mjcf(j2="hinge", j3='stiffness="0.05" damping="0.001" frictionloss="0.0002"', l3_extra="", actuators="",
-              root_extra="", world_extra="", l2_inertial='<inertial pos="0 0.03 0" mass="0.5" diaginertia="0.001 0.001 0.002"/>') -> str:
+              root_extra="", world_extra="",
+              l2_inertial='<inertial pos="0 0.03 0" mass="0.5" diaginertia="0.001 0.001 0.002"/>') -> str:
     """Three links about z: a base turned 30 degrees, link 2 turned 90 degrees (a quaternion) with its joint
     written at ref = 10 degrees, link 3 turned back (euler); motors on j1 and j2, j3 passive."""
     return f"""<mujoco model="hand">
@@ -44,7 +45,8 @@ def hand_mjcf(j2="hinge", j3='stiffness="0.05" damping="0.001" frictionloss="0.0
       </body>
     </body>
   </worldbody>
-  <actuator><motor joint="j1" gear="1" ctrlrange="-2 2"/><motor joint="j2" gear="2" ctrlrange="-0.5 0.5"/>{actuators}</actuator>
+  <actuator><motor joint="j1" gear="1" ctrlrange="-2 2"/>
+    <motor joint="j2" gear="2" ctrlrange="-0.5 0.5"/>{actuators}</actuator>
 </mujoco>
 """
 
@@ -84,8 +86,8 @@ def test_file_angles_and_flatarm_angles(tmp_path):
 def convention_mjcf(arm) -> str:
     """An MJCF of ``arm`` as the model-file contract says (bodies_of, outline texts, a tip site, motors)."""
     bodies = bodies_of(arm)
-    texts = "".join(f'<text name="flatarm_outline_link{i + 1}" data="{" ".join(repr(v) for p in o.points for v in p)}"/>'
-                    for i, o in enumerate(arm.outlines))
+    texts = "".join(f'<text name="flatarm_outline_link{i + 1}" '
+                    f'data="{" ".join(repr(v) for p in o.points for v in p)}"/>' for i, o in enumerate(arm.outlines))
     inner = f'<site name="tip" pos="{arm.lengths[-1]!r} 0 0"/>'
     for i in reversed(range(arm.n_links)):
         b, j = bodies[i], i - arm.n_motors

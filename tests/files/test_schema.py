@@ -30,11 +30,13 @@ def scenario_with(tmp_path, old, new):
     ("damping_ratio = 0.03", "damping_ratio = 1.5", r"\[spring\]: damping_ratio = 1\.5 must be < 1"),
     ("damping_ratio = 0.03", "damping_ratio = 0.03\ndamping_nm_s_per_rad = 1e-5",
      r"\[spring\]: give damping_ratio or damping_nm_s_per_rad, not both"),
-    ('damping_model = "exact"', 'damping_model = "taylor"', r"damping_model = 'taylor' must be one of 'exact' or 'paper'"),
+    ('damping_model = "exact"', 'damping_model = "taylor"',
+     r"damping_model = 'taylor' must be one of 'exact' or 'paper'"),
     ("smoothness = [5, 2]", "smoothness = [5, 2, 1]", r"\[motion\]: smoothness = \[5, 2, 1\] needs at most 2 values"),
     ("lengths_m = [0.13, 0.13, 0.08]", "lengths_m = [0.13, 0.13]",
      r"\[arm\]: lengths_m = \[0\.13, 0\.13\] needs 3 values \(one per link\), got 2"),
-    ("lengths_m = [0.13, 0.13, 0.08]", 'lengths_m = [0.13, "x", 0.08]', r"\[arm\]: lengths_m item 2 = 'x' must be a number"),
+    ("lengths_m = [0.13, 0.13, 0.08]", 'lengths_m = [0.13, "x", 0.08]',
+     r"\[arm\]: lengths_m item 2 = 'x' must be a number"),
 ])
 def test_scenario_file_errors_name_file_table_key_value(tmp_path, old, new, message):
     with pytest.raises(ConfigError, match=message):
@@ -72,7 +74,8 @@ def test_obstacle_and_outline_tables(tmp_path):
     ('[parameters]\nk3 = [1e-3, "soft"]\n', r"k3 = \[0\.001, 'soft'\] must hold finite numbers"),
     ('[parameters]\nstifness = [1e-3]\n', r"parameter 'stifness' is not one of"),
     ('[parameters]\n', r"s\.toml: parameters = \{\} needs at least 1 values"),
-    ('[study]\n[parameters]\ndamping_model = ["exact", "taylor"]\n', r"damping_model = \['exact', 'taylor'\] must be names"),
+    ('[study]\n[parameters]\ndamping_model = ["exact", "taylor"]\n',
+     r"damping_model = \['exact', 'taylor'\] must be names"),
 ])
 def test_study_file_errors(tmp_path, text, message):
     path = tmp_path / "s.toml"
@@ -172,7 +175,8 @@ MOTOR = "{stall_torque_nm = 0.02, no_load_speed_rad_s = 600.0, gear_ratio = 25.0
      r"\[limits\.motors #1\]: unknown key 'current_a'; allowed keys: gear_ratio, no_load_speed_rad_s, stall_torque_nm"),
     (f"[{MOTOR.replace('600.0', 'inf')}, {MOTOR}]",
      r"\[limits\.motors #1\]: no_load_speed_rad_s = inf must be a finite number"),
-    (f"[{MOTOR.replace('600.0', 'nan')}, {MOTOR}]", r"\[limits\.motors #1\]: no_load_speed_rad_s = nan must be a finite"),
+    (f"[{MOTOR.replace('600.0', 'nan')}, {MOTOR}]",
+     r"\[limits\.motors #1\]: no_load_speed_rad_s = nan must be a finite"),
     (f"[{MOTOR.replace(', gear_ratio = 25.0', '')}, {MOTOR}]", r"\[limits\.motors #1\]: missing key 'gear_ratio'"),
     ("[]", r"\[limits\]: motors = \[\] needs at least 1 values"),
     (MOTOR, r"\[limits\]: motors = \{.*\} must be a list"),

@@ -81,7 +81,8 @@ def hand_sdf(version="1.9", j2_type="revolute", l2_inertial=None, extra="") -> s
       </link>
       <joint name="j1" type="revolute">
         <parent>world</parent><child>l1</child>
-        <axis><xyz expressed_in="__model__">0 1 0</xyz><limit><lower>-3</lower><upper>3</upper><effort>3</effort></limit></axis>
+        <axis><xyz expressed_in="__model__">0 1 0</xyz>
+          <limit><lower>-3</lower><upper>3</upper><effort>3</effort></limit></axis>
       </joint>
       <link name="l2">
         <pose relative_to="l1" rotation_format="quat_xyzw">{A[0] + JOINT2_BEHIND!r} 0 0 1 0 0 0</pose>

@@ -126,14 +126,16 @@ def hand_urdf(**changes) -> str:
     parts.update(changes)
     return f"""<?xml version="1.0"?>
 <robot name="hand">
-  <link name="base_link"><inertial><mass value="5"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+  <link name="base_link">
+    <inertial><mass value="5"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
   <joint name="shoulder" type="revolute">
     <parent link="base_link"/><child link="upper"/>
     <origin xyz="0.1 -0.2 0.05" rpy="0 0 0.3"/><axis xyz="0 0 1"/>
     <limit lower="-3.14" upper="3.14" effort="2.0" velocity="5"/>
   </joint>
   <link name="upper">
-    <inertial><origin xyz="0.04 0 0.01" rpy="{ROLL1!r} 0 0"/><mass value="{M[0]!r}"/><inertia {_inertia(I1)}/></inertial>
+    <inertial><origin xyz="0.04 0 0.01" rpy="{ROLL1!r} 0 0"/><mass value="{M[0]!r}"/>
+      <inertia {_inertia(I1)}/></inertial>
   </link>
   <joint name="elbow" type="{parts['elbow_type']}">
     <parent link="upper"/><child link="fore"/>
@@ -229,7 +231,8 @@ end_rad = [1.0, -0.5, 0.0]
 
 
 def test_the_sidecar_spring_overrides_the_file(tmp_path):
-    scenario = load_scenario(write_hand(tmp_path, spring="[spring]\nstiffness_nm_per_rad = 0.03\ndamping_ratio = 0.1\n"))
+    spring = "[spring]\nstiffness_nm_per_rad = 0.03\ndamping_ratio = 0.1\n"
+    scenario = load_scenario(write_hand(tmp_path, spring=spring))
     assert scenario.arm.stiffness == (0.03,)
     assert scenario.arm.damping_ratios[0] == pytest.approx(0.1, rel=1e-12)  # on the stiffness used
     assert scenario.damping_ratio == 0.1
@@ -253,7 +256,8 @@ REFUSED = {
     "no inertia": (dict(fore_inertial=""), r'<link name="fore">: has no mass'),
     "unbalanced": (dict(fore_inertial=f'<inertial><mass value="0.5"/><inertia {_inertia(I2)}/></inertial>'),
                    r"centre of mass of links 2\.\.3 is \(0\.0344828, 0\) m from joint 2"),  # m3 a2 / (m2 + m3)
-    "motor damping": (dict(elbow_extra='<dynamics damping="0.1"/>'), r'<joint name="elbow">: damping = 0\.1 on a motor'),
+    "motor damping": (dict(elbow_extra='<dynamics damping="0.1"/>'),
+                      r'<joint name="elbow">: damping = 0\.1 on a motor'),
 }
 
 

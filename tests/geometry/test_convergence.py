@@ -270,7 +270,7 @@ def test_each_sample_time_is_evaluated_once():
     res = converged_swept_area(outlines_at, theta, 0.0, 1.0, rtol=1e-6)
     levels = len(res.levels)
     assert levels >= 3
-    probe, *grids = calls  # the probe's outlines, then one call for levels 0 and 1, one for each level after
+    _probe, *grids = calls  # the probe's outlines, then one call for levels 0 and 1, one for each level after
     assert len(grids) == levels - 1
     for i, earlier in enumerate(grids):  # no level evaluates a time an earlier one did
         for later in grids[i + 1:]:

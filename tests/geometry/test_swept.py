@@ -1,5 +1,6 @@
 """Swept areas against closed forms, a raster membership test, and properties (hypothesis)."""
 
+import itertools
 import math
 
 import numpy as np
@@ -165,7 +166,8 @@ def _random_motion(draw_seed, n_links, n):
     lengths = rng.uniform(0.05, 0.2, n_links)
     backs = rng.uniform(0.0, 0.05, n_links)
     t = np.linspace(0, 1, n)[:, None]
-    theta = rng.uniform(-3, 3, n_links) * t + rng.uniform(-1, 1, n_links) * np.sin(3 * np.pi * t) + rng.uniform(-3, 3, n_links)
+    theta = (rng.uniform(-3, 3, n_links) * t + rng.uniform(-1, 1, n_links) * np.sin(3 * np.pi * t)
+             + rng.uniform(-3, 3, n_links))
     e = np.stack([np.cos(theta), np.sin(theta)], -1)
     joints = np.concatenate([np.zeros((n, 1, 2)), np.cumsum(e * lengths[:, None], axis=1)], axis=1)
     seg = np.stack([joints[:, :-1] - e * backs[:, None], joints[:, :-1] + e * lengths[:, None]], axis=2)
@@ -239,7 +241,7 @@ def test_polygon_links_never_below_a_single_pose(seed, n, width):
 def _square_loop(side=1.0, width=0.1, steps=41):
     """A radial segment of length ``width`` carried once around a square of side ``side``: a frame with a hole."""
     corners = np.array([[0, 0], [side, 0], [side, side], [0, side], [0, 0]], float)
-    path = np.vstack([np.linspace(a, b, steps)[:-1] for a, b in zip(corners[:-1], corners[1:])] + [corners[-1:]])
+    path = np.vstack([np.linspace(a, b, steps)[:-1] for a, b in itertools.pairwise(corners)] + [corners[-1:]])
     seg = np.zeros((len(path), 1, 2, 2))
     seg[:, 0, 0] = path
     seg[:, 0, 1] = path + width * np.array([1.0, 1.0]) / np.sqrt(2)  # a diagonal brush, always the same

@@ -68,7 +68,7 @@ PERIOD_RTOL = 1e-12
 
 def test_stiffness_and_natural_period_convert_by_eq24_both_ways():
     arm = Arm.from_inertias(TABLE2_INERTIAS, 2.6e-3, lengths=LENGTHS)
-    I1, I2, I3 = TABLE2_INERTIAS
+    _I1, I2, I3 = TABLE2_INERTIAS
     k = np.array([1e-4, 1.5e-3, 2.6e-3, 0.5])
     eq24 = 2 * np.pi * np.sqrt(I3 * (I2 - I3) / (k * I2))
     assert arm.period_at_stiffness(k) == pytest.approx(eq24, rel=PERIOD_RTOL)  # vectorised

@@ -46,7 +46,8 @@ def test_per_passive_joint_quantities_are_lists_for_two_passive_joints(paper):
 
     arm = Arm.from_inertias(paper.arm.inertias, [2.6e-3, 4e-3], damping_ratio=0.03, lengths=paper.arm.lengths,
                             n_passive=2)
-    s = evaluate(replace(paper, arm=arm, q_start=(0.0, 0.0, 0.0), q_end=(paper.q_end[0], 0.0, 0.0)), area=False).summary()
+    s = evaluate(replace(paper, arm=arm, q_start=(0.0, 0.0, 0.0), q_end=(paper.q_end[0], 0.0, 0.0)),
+                 area=False).summary()
     assert s["stiffness_nm_per_rad"] == s["k3_nm_per_rad"] == [2.6e-3, 4e-3]
     assert len(s["damping_nm_s_per_rad"]) == 2 and s["damping_c3"] == s["damping_nm_s_per_rad"]
 
@@ -69,7 +70,8 @@ def test_study_refuses_a_quantity_named_twice_and_unknown_names(paper):
 
 def test_every_study_quantity_has_its_unit_and_every_cli_quantity_its_option():
     assert {q.name: q.unit for q in QUANTITIES.values() if q.study} == PARAMETERS
-    simulate = next(a for a in build_parser()._subparsers._group_actions[0].choices.values() if a.prog.endswith("simulate"))
+    simulate = next(a for a in build_parser()._subparsers._group_actions[0].choices.values()
+                    if a.prog.endswith("simulate"))
     flags = {s for action in simulate._actions for s in action.option_strings}
     for q in QUANTITIES.values():
         if q.cli:
@@ -80,7 +82,8 @@ def test_help_names_unit_range_and_alias(capsys):
     with pytest.raises(SystemExit):
         build_parser().parse_args(["simulate", "--help"])
     text = " ".join(capsys.readouterr().out.split())
-    assert "--stiffness STIFFNESS, --k3 STIFFNESS stiffness of the passive joint spring(s) (N m/rad); in [1e-100, 1e+100]" in text
+    assert ("--stiffness STIFFNESS, --k3 STIFFNESS stiffness of the passive joint spring(s) (N m/rad); "
+            "in [1e-100, 1e+100]") in text
 
 
 def test_with_legacy_keys_copies_prefixed_keys():

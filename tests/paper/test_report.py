@@ -1,6 +1,7 @@
 """`flatarm paper --quick` end to end: every file, and values checked against the paper."""
 
 import csv
+import itertools
 import math
 
 import numpy as np
@@ -44,9 +45,11 @@ def test_table3_and_4_values(paper_run):
         rows = read(paper_run / "tables" / f"{name}.csv")
         assert {"stiffness_nm_per_rad", "tf_s", "area_2dof_m2", "area_3dof_m2", "reduction_pct", "paper_area_3dof_m2",
                 "paper_reduction_pct"} <= set(rows[0])
+        varied = [float(r[key]) for r in rows]
         a3 = [float(r["area_3dof_m2"]) for r in rows]
-        # the trend of Tables 3 and 4: more stiffness or more time, more area
-        assert all(x < y for x, y in zip(a3, a3[1:]))
+        # the trend of Tables 3 and 4: more stiffness (Table 3's rows) or more time (Table 4's), more area
+        assert all(x < y for x, y in itertools.pairwise(varied))
+        assert all(x < y for x, y in itertools.pairwise(a3))
         for r in rows:
             assert abs(float(r["diff_area_3dof_pct"])) < PAPER_AREA_TOLERANCE_PCT
             assert float(r["area_rel_error"]) <= 1e-4

@@ -95,7 +95,7 @@ def test_multi_passive_exact_plan_is_exact():
     assert plan.q([plan.tf])[0] == pytest.approx([1.0, -0.5, 0, 0], abs=1e-9)
     with pytest.raises(FlatarmError, match="smoothness"):
         plan_motion(arm, [0, 0.2, 0, 0], [1.0, -0.5, 0, 0], 0.8, smoothness=(4, 2))
-    with pytest.raises(FlatarmError, match="paper.*one passive joint"):
+    with pytest.raises(FlatarmError, match=r"paper.*one passive joint"):
         plan_motion(arm, [0, 0.2, 0, 0], [1.0, -0.5, 0, 0], 0.8, damping_model="paper", smoothness=(7, 2))
 
 
@@ -249,7 +249,8 @@ def test_the_highest_smoothness_still_ends_at_the_target(paper):
     plan = plan_motion(paper.arm, paper.q_start, paper.q_end, paper.tf, smoothness=(MAX_SMOOTHNESS, MAX_SMOOTHNESS))
     assert plan.smoothness == (12, 12)
     assert np.abs(simulate(plan, samples=50).final_joint_error).max() < TOP_ORDER_END_ERROR_RAD
-    assert plan_motion(paper.arm, paper.q_start, paper.q_end, paper.tf, smoothness=np.array([6, 2])).smoothness == (6, 2)
+    from_array = plan_motion(paper.arm, paper.q_start, paper.q_end, paper.tf, smoothness=np.array([6, 2]))
+    assert from_array.smoothness == (6, 2)
 
 
 def test_a_file_smoothness_out_of_range_names_the_file(tmp_path):

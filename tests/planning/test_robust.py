@@ -80,7 +80,7 @@ def test_shaped_profile_and_its_errors():
     s = shaped_profile("zvd", omega=2 * np.pi, zeta=0.0, tf=1.5)
     t = np.linspace(0, 1.5, 7)
     assert s(t)[0] == 0 and s(t)[-1] == pytest.approx(1.0)
-    with pytest.raises(FlatarmError, match="shaper zvd lasts 1 s .* longer than tf = 0.6 s"):
+    with pytest.raises(FlatarmError, match=r"shaper zvd lasts 1 s .* longer than tf = 0\.6 s"):
         shaped_profile("zvd", omega=2 * np.pi, zeta=0.0, tf=0.6)
     with pytest.raises(FlatarmError, match="robustness order = 4 must be 1, 2 or 3"):
         robust_plan(None, 4)
@@ -283,7 +283,7 @@ def test_band_robust_plan_from_the_scenario_file_and_the_command_line(paper, tmp
     assert main(["robustness", "--config", str(path), "--robust-band=-0.1:0.1", "--stiffness-error=-0.1:0.1:5",
                  "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    plan, worst = band_robust_plan(paper, RobustBand(-0.1, 0.1, swing_factor=1.2, torque_factor=2.0))
+    _plan, worst = band_robust_plan(paper, RobustBand(-0.1, 0.1, swing_factor=1.2, torque_factor=2.0))
     assert out["plan"] == "band-robust flat plan, -10% to +10%"
     assert max(out["residual_pct"]) == pytest.approx(worst, rel=0.05)
     assert max(out["compared"]["plain"]["residual_pct"]) > 2 * worst
@@ -358,7 +358,8 @@ def test_torque_drive_band_plan_and_its_scenario_key(paper, tmp_path, capsys):
     rows = sensitivity(paper, {"band": plan}, np.linspace(-0.1, 0.1, 9), drive="torque")["band"]
     assert worst * 0.9 <= max(r["residual_pct"] for r in rows) <= worst * 1.03 + 0.05
     path = tmp_path / "t.toml"
-    path.write_text(scenario_to_toml(paper).replace("[motion]\n", "[motion]\nrobustness = { order = 1, drive = 'torque' }\n", 1))
+    robustness = "[motion]\nrobustness = { order = 1, drive = 'torque' }\n"
+    path.write_text(scenario_to_toml(paper).replace("[motion]\n", robustness, 1))
     s = load_scenario(path)
     assert s.robust_drive == "torque" and np.array_equal(flatarm.plan(s).theta_coef,
                                                          robust_plan(paper, 1, drive="torque").theta_coef)
