@@ -7,7 +7,7 @@ conditions need), each the best of several runs in this process:
 
   * the drive profile at 10 kHz (6001 rows): the torque samples alone (``interpolation="none"``), then the rows
     for linear interpolation (three more torque evaluations per row for the h^2/12 correction), and the end
-    error of an RK4 replay of each on an independent model of the arm (tests/test_outputs.py's), the last row
+    error of an RK4 replay of each on an independent model of the arm (tests/drawing/test_outputs.py's), the last row
     held for 0.5 s after the file ends;
   * the figures of merit: the plan's polynomials (exact roots and integrals, the horizontal arm) against the
     vertical arm's torques (quadrature and refined extrema of ``VerticalMotion.motor_torque``).
@@ -51,7 +51,7 @@ def balanced_plan():
 
 
 def main() -> None:
-    from tests.test_outputs import _replay
+    from tests.drawing.test_outputs import _replay
 
     links, plan = balanced_plan()
     g = 9.80665
@@ -61,7 +61,7 @@ def main() -> None:
     print(f"{'case':<72}{'time':>12}  {'replay end error (rad)':>22}")
     for mode in ("none", "linear"):
         t, tau, _ = drive_profile(plan, 1e4, torque=torque, interpolation=mode)
-        seconds = best(lambda: drive_profile(plan, 1e4, torque=torque, interpolation=mode))
+        seconds = best(lambda mode=mode: drive_profile(plan, 1e4, torque=torque, interpolation=mode))
         error = np.abs(_replay(links, plan.arm, g, plan.q_start, t, tau) - plan.q_end).max()
         print(f"{'drive profile 10 kHz, interpolation=' + mode:<72}{seconds * 1e3:>9.2f} ms  {error:>22.2e}")
     flat = ClosedFormMotion(plan)
@@ -71,7 +71,8 @@ def main() -> None:
     t_flat = best(lambda: figures_of_merit(plan, flat_result, flat))
     t_vertical = best(lambda: figures_of_merit(plan, vertical_result, vertical))
     print(f"{'figures of merit, horizontal (the plan polynomials: roots, integrals)':<72}{t_flat * 1e3:>9.2f} ms")
-    print(f"{'figures of merit, vertical (quadrature, refined extrema of motor_torque)':<72}{t_vertical * 1e3:>9.2f} ms")
+    print(f"{'figures of merit, vertical (quadrature, refined extrema of motor_torque)':<72}"
+          f"{t_vertical * 1e3:>9.2f} ms")
     print(f"ratio vertical / horizontal figures of merit: {t_vertical / t_flat:.0f}x")
 
 
