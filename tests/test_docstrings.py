@@ -35,11 +35,11 @@ def test_entry_points_have_numpydoc_sections(func):
 WITH_EXAMPLES = ["flatarm.planning.plans.plan_motion", "flatarm.planning.plans.flat_planner",
                  "flatarm.dynamics.simulation.simulate", "flatarm.analysis.evaluate.evaluate",
                  "flatarm.analysis.evaluate.equivalent_swept_area", "flatarm.dynamics.models.make_motion",
-                 "flatarm.files.scenario_file.load_preset", "flatarm.files.scenario_file.Scenario.with_changes",
+                 "flatarm.files.scenario_file.load_preset", "flatarm.model.scenario.Scenario.with_changes",
                  "flatarm.analysis.study.Study", "flatarm.analysis.study.run_study",
                  "flatarm.geometry.swept.swept_region", "flatarm.geometry.convergence.converged_swept_area",
                  "flatarm.analysis.valley.valley_of_minima", "flatarm.model.parameters.with_legacy_keys",
-                 "flatarm.bench.drive.drive_profile"]
+                 "flatarm.files.drive_profile.drive_profile"]
 
 
 @pytest.mark.parametrize("path", WITH_EXAMPLES)

@@ -36,12 +36,12 @@ CLASSES = {
               "test_bench_", "tests/test_hostile.py"),
     "api": ("the library's array inputs (property tests)", "test_api_", "tests/test_hostile.py"),
     "interruption": ("kill -9 of serial, process and Dask studies, resume equal to an uninterrupted run, no "
-                     "orphans; a second writer refused", "test_kill_|test_second_writer", "tests/test_batch.py"),
+                     "orphans; a second writer refused", "test_kill_|test_second_writer", "tests/analysis/test_study.py"),
     "exports": ("what leaves flatarm for a real arm (export-torques, timeseries.csv, min-time's drive.csv), replayed "
                 "on an independent model of the vertical arm: on target, or shown to fail without gravity",
-                "test_export_", "tests/test_outputs.py tests/test_cli.py"),
+                "test_export_", "tests/drawing/test_outputs.py tests/cli/test_cli.py"),
     "drives": ("drive and plane combinations: limits on the torques the drive really applies, servo gains where "
-               "they are not modelled refused on every path", "test_drive_", "tests/test_gravity.py"),
+               "they are not modelled refused on every path", "test_drive_", "tests/dynamics/test_gravity.py"),
     "models": ("model and trajectory files: URDF, SDF and MJCF that flatarm cannot honour (a spatial chain, a "
                "branch, a prismatic joint, a passive joint without a spring, mimic, transmission, non-finite "
                "numbers, missing inertias, unbalanced links), bad motor lines, bad rates, refused damping models, "
@@ -53,11 +53,11 @@ CLASSES = {
                "test_bad_input_one_line",
                "tests/files/test_urdf.py tests/files/test_sdf.py tests/files/test_mjcf_reader.py "
                "tests/files/test_chain.py tests/files/test_trajectory.py tests/files/test_c_header.py "
-               "tests/cli/test_exports.py tests/engines/test_mujoco_replay.py tests/test_schema.py"),
+               "tests/cli/test_exports.py tests/analysis/test_mujoco_replay.py tests/files/test_schema.py"),
     "durations": ("motions of any length (stick-slip friction for 30 s) and work bounded before it starts "
                   "(stiff servo gains, error grids, map sizes, gravity)", "test_duration_",
-                  "tests/test_stick_slip.py tests/test_gravity.py tests/test_robustness.py tests/test_servo.py "
-                  "tests/test_valley.py"),
+                  "tests/dynamics/test_stick_slip.py tests/dynamics/test_gravity.py tests/analysis/test_sensitivity.py tests/dynamics/test_servo.py "
+                  "tests/analysis/test_valley.py"),
 }
 
 

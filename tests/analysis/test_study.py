@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from flatarm import ConfigError, FlatarmError
+from flatarm.analysis.executors import OutputLock
 from flatarm.analysis.study import STATUS_FAILED, STATUS_OK, Study, load_dataset, load_study, run_study
 
 GRID = {"T": (0.5, 0.8, 1.1), "tf": (0.4, 0.6, 0.8)}
@@ -234,20 +235,19 @@ def test_second_writer_is_refused(paper, tmp_path):
 
 
 def test_second_writer_process_is_refused(tmp_path):
+    """A writer holds the result's lock (here this test's process, so no race with a study that ends first): a
+    second `flatarm study run` on the same result is refused in one line, exit 2, and the lock still works after."""
     study_file = tmp_path / "s.toml"
     study_file.write_text(MIXED_STUDY)
     out = tmp_path / "r.nc"
-    first = subprocess.Popen(_cli("study", "run", str(study_file), "--out", str(out), "--quiet", "--workers", "1"),
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 60
-    while not (tmp_path / "r.nc.lock").exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    second = subprocess.run(_cli("study", "run", str(study_file), "--out", str(out), "--quiet", "--workers", "1",
-                                 "--resume"), capture_output=True, text=True)
-    first.wait()
+    with OutputLock(out):
+        second = subprocess.run(_cli("study", "run", str(study_file), "--out", str(out), "--quiet", "--workers",
+                                     "1", "--resume"), capture_output=True, text=True)
     assert second.returncode == 2
-    assert "is being written by another flatarm process" in second.stderr
-    assert first.returncode == 0
+    assert "is being written by another flatarm process" in second.stderr and second.stderr.count("\n") == 1
+    first = subprocess.run(_cli("study", "run", str(study_file), "--out", str(out), "--quiet", "--workers", "1"),
+                           capture_output=True, text=True)
+    assert first.returncode == 0, first.stderr
 
 
 def test_degenerate_point_does_not_stop_the_study(paper, tmp_path):
@@ -264,7 +264,7 @@ def test_every_exception_becomes_the_points_status(paper, monkeypatch):
     def broken(*args, **kwargs):
         raise ZeroDivisionError("float division by zero")
 
-    monkeypatch.setattr(sys.modules["flatarm.analysis.evaluate"], "evaluate", broken)
+    monkeypatch.setattr(sys.modules["flatarm.analysis.study"], "evaluate", broken)  # the name study calls
     from flatarm.analysis.study import evaluate_point
 
     outputs, status, message = evaluate_point(Study(scenario=paper, parameters={"tf": (0.6,)}), 0)
