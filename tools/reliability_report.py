@@ -36,7 +36,8 @@ CLASSES = {
               "test_bench_", "tests/test_hostile.py"),
     "api": ("the library's array inputs (property tests)", "test_api_", "tests/test_hostile.py"),
     "interruption": ("kill -9 of serial, process and Dask studies, resume equal to an uninterrupted run, no "
-                     "orphans; a second writer refused", "test_kill_|test_second_writer", "tests/analysis/test_study.py"),
+                     "orphans; a second writer refused", "test_kill_|test_second_writer",
+                     "tests/analysis/test_study.py"),
     "exports": ("what leaves flatarm for a real arm (export-torques, timeseries.csv, min-time's drive.csv), replayed "
                 "on an independent model of the vertical arm: on target, or shown to fail without gravity",
                 "test_export_", "tests/drawing/test_outputs.py tests/cli/test_cli.py"),
@@ -56,8 +57,8 @@ CLASSES = {
                "tests/cli/test_exports.py tests/analysis/test_mujoco_replay.py tests/files/test_schema.py"),
     "durations": ("motions of any length (stick-slip friction for 30 s) and work bounded before it starts "
                   "(stiff servo gains, error grids, map sizes, gravity)", "test_duration_",
-                  "tests/dynamics/test_stick_slip.py tests/dynamics/test_gravity.py tests/analysis/test_sensitivity.py tests/dynamics/test_servo.py "
-                  "tests/analysis/test_valley.py"),
+                  "tests/dynamics/test_stick_slip.py tests/dynamics/test_gravity.py tests/analysis/test_sensitivity.py "
+                  "tests/dynamics/test_servo.py tests/analysis/test_valley.py"),
 }
 
 
