@@ -221,3 +221,20 @@ def test_coulomb_friction_is_worked_into_the_dead_band(plan, controller):
     off = abs(motion.q([motion.t_end])[0, -1] - plan.q_end[-1])
     assert off < 0.1 * stuck  # the loop works the joint in by deflecting the spring past the friction (1.8 mrad)
     assert motion.settle_time() == float("inf")  # but it sticks and slips about the target: not within 1 mrad
+
+
+def test_outer_loop_runs_to_its_last_sample_when_tf_is_between_samples(paper):
+    """tf = 1.409035 s ends between two 1 ms samples: the PD servo's closed form must reach the last sample's end
+    (2.410 s for t_after = 1 s), not stop at tf + t_after (2.409035 s), where it refused the last sample."""
+    from flatarm.dynamics.servo import PDServoMotion
+    from flatarm.planning import plan as plan_of
+
+    scenario = paper.with_changes(tf=2 * paper.arm.natural_period)
+    slow = plan_of(scenario)
+    assert (slow.tf / 1e-3) % 1 > 0.01  # between samples
+    servo = Controller(slow, drive="servo", servo_gains=SERVO_GAINS)
+    idle = servo.with_gains(np.zeros_like(servo.gains))
+    motion = ClosedLoopMotion(slow, idle, arm=_soft(slow), t_after=1.0)
+    exact = PDServoMotion(slow, kp=SERVO_GAINS[0], kd=SERVO_GAINS[1], arm=_soft(slow), t_after=1.0)
+    t = np.linspace(0.0, slow.tf + 1.0, 1001)
+    np.testing.assert_allclose(motion.q(t), exact.q(t), rtol=0, atol=1e-15)  # zero gain: the PD servo exactly

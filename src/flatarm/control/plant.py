@@ -105,7 +105,8 @@ class ExactSegments:
             self.z = [x0]
         else:
             self.continuous = ClosedFormMotion(plan, arm=arm) if drive.kind == "torque" else \
-                PDServoMotion(plan, kp=drive.kp, kd=drive.kd, arm=arm, t_after=max(t_end - plan.tf, 0.0))
+                PDServoMotion(plan, kp=drive.kp, kd=drive.kd, arm=arm,
+                              t_after=max(t_end, samples * period) - plan.tf)  # to the last sample's end
             self.z = [np.zeros(2 * n)]
         self.u: list[np.ndarray] = []
         self._step = linalg.expm(self.M * period)  # one sample of the held input
