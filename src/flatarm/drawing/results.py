@@ -6,6 +6,9 @@ import numpy as np
 
 from . import plot_contour_map, plot_swept_region, plot_time_series, plot_tip_paths
 
+#: Settle times (s) below which the settle figure's axis is linear (above: logarithmic), so that 0 s is drawn.
+SETTLE_LINEAR_S = 0.01
+
 
 def simulation_figures(evaluation, poses=(), obstacles=()):
     """(name, figure) of an :class:`~flatarm.analysis.evaluate.Evaluation`: joints, torques, paths and, with an area, swept.
@@ -122,5 +125,42 @@ def sensitivity_figure(errors, curves: dict, tol_pct: float = 5.0, title: str = 
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def settle_figure(comparison, title: str | None = None, goal_s: float | None = None):
+    """Settle time after tf (s) against the stiffness error, one curve per method that fits.
+
+    ``comparison`` is a :class:`flatarm.analysis.settle_study.SettleComparison`.  The time axis is logarithmic
+    above :data:`SETTLE_LINEAR_S` and linear below (a motion within the tolerance at tf settles in 0 s).  A point
+    that did not settle within its span is drawn at the span, hollow; a method that does not fit is named in the
+    legend without a curve.  ``goal_s``: a settle time to mark (s), dotted.
+    """
+    from . import _COLORS, _plt
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7.5, 6.0))
+    errors = 100 * np.asarray(comparison.stiffness_errors)
+    for i, curve in enumerate(comparison.curves):
+        color, label = _COLORS[i % len(_COLORS)], curve.method.label
+        if not curve.fits:
+            ax.plot([], [], " ", label=f"{label}: does not fit in tf")
+            continue
+        settled = np.isfinite(curve.settle_s)
+        shown = np.where(settled, curve.settle_s, curve.span_s)
+        ax.plot(errors, shown, "-", color=color, lw=1.2, label=label)
+        ax.plot(errors[settled], shown[settled], "o", ms=3.5, color=color)
+        ax.plot(errors[~settled], shown[~settled], "o", ms=6, mfc="none", color=color)
+    if goal_s is not None:
+        ax.axhline(goal_s, color="black", ls=":", lw=1, label=f"goal: {goal_s:g} s")
+    ax.set_yscale("symlog", linthresh=SETTLE_LINEAR_S)
+    ax.set_ylim(bottom=0.0)
+    ax.set_xlabel("stiffness error of the real arm (%)")
+    ax.set_ylabel(f"settle time to {comparison.tolerance_rad * 1e3:g} mrad after tf (s)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
+    ax.set_title(title or f"Settle time against the spring's error, tf = {comparison.tf:.4g} s "
+                          "(hollow: not settled within the span)", fontsize=9)
     fig.tight_layout()
     return fig
