@@ -61,3 +61,21 @@ def test_the_linear_range_option_warns_beyond_it(capsys):
     assert summary["max_abs_passive_rad"] > 0.1
     assert main(["simulate", "--no-area", "--linear-range", "0.1"]) == 0
     assert "beyond the spring's linear range 0.100 rad" in capsys.readouterr().err
+
+
+def test_animate_compares_the_closed_loop_on_a_soft_spring_side_by_side(capsys, tmp_path):
+    """``--compare closed-loop``: the open and the closed loop on one clock, on a spring 30 % soft; the closed loop
+    settles within the issue's 0.3 s, the open loop not within the span shown."""
+    from PIL import Image
+
+    out = tmp_path / "loops.gif"
+    assert main(["animate", "--compare", "closed-loop", "--stiffness-error", "-0.3", "--t-after", "0.4", "--fps", "5",
+                 "--speed", "1", "--width", "480", "--height", "260", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    gif = Image.open(out)
+    assert gif.n_frames == round((0.6 + 0.4) * 5) + 1 and gif.size == (960, 260)  # two panels on one clock
+    closed = float(printed.split("closed loop (")[1].split("settles in ")[1].split(" s")[0])
+    assert closed < 0.3 and "open loop (torque drive, real spring -30%): settles in 26.3 s" in printed
+    assert main(["animate", "--compare", "closed-loop", "--stiffness-error", "-2", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "stiffness error = -2.0 must be a relative error in [-0.9, 9]" in err

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..analysis.compare_loops import MAX_AFTER_S, compare_loops
 from ..analysis.evaluate import area_summary, evaluate
-from ..analysis.frames import frame_times, motion_frames, simulation_view
+from ..analysis.frames import default_settle_time, frame_times, motion_frames, simulation_view
+from ..analysis.sensitivity import perturbed_arm
 from ..base.errors import FlatarmError
 from ..base.io import read_joint_trajectory
 from ..dynamics.equivalent import EquivalentArmMotion
@@ -126,17 +128,14 @@ def _compared_scenario(args, scenario):
         return other, "plain flat plan" if order == 0 else other.plan_label
     path = Path(what)
     if path.suffix != ".toml" or not path.is_file():
-        raise FlatarmError(f"--compare = {what!r} must be equivalent, plain, robust1, robust2, robust3 or an "
-                           "existing scenario file (.toml)")
+        raise FlatarmError(f"--compare = {what!r} must be equivalent, plain, robust1, robust2, robust3, closed-loop "
+                           "or an existing scenario file (.toml)")
     return load_scenario(path), path.stem
 
 
-def cmd_animate(args) -> int:
-    """`flatarm animate`: the arm moving and settling after tf, as GIF or MP4 (beside a second motion with
-    ``--compare``)."""
-    from ..drawing.animation import DEFAULT_SPEED, animate, check_animation, default_settle_time
-
-    scenario = scenario_from_args(args)
+def _animated_motions(args, scenario):
+    """The motions ``flatarm animate`` draws (the scenario's, and the one ``--compare`` names), their labels and the
+    last time shown (s)."""
     compared, label = _compared_scenario(args, scenario) if args.compare else (None, None)
     tf = max(scenario.tf, compared.tf if compared is not None else 0.0)
     t_after = default_settle_time(scenario.arm, tf) if args.t_after is None else args.t_after
@@ -144,8 +143,9 @@ def cmd_animate(args) -> int:
         raise FlatarmError(f"--t-after = {t_after!r} s must be >= 0 (the time shown after tf)")
     t_end = tf + t_after
     model = DRIVE_MOTIONS[args.drive]
+    real = lambda s: perturbed_arm(s.arm, stiffness_error=args.stiffness_error) if args.stiffness_error else None
     # every motion is simulated to the same last time, so none is drawn past the end of its solution
-    motion_of = lambda s: make_motion(plan(s), model, t_after=t_end - s.tf,
+    motion_of = lambda s: make_motion(plan(s), model, t_after=t_end - s.tf, arm=real(s),
                                       gravity_m_s2=s.gravity_m_s2)
     motions = [motion_of(scenario)]
     labels = None
@@ -153,6 +153,20 @@ def cmd_animate(args) -> int:
         motions.append(motion_of(compared) if compared is not None else
                        EquivalentArmMotion.of(scenario.arm, scenario.q_start, scenario.q_end, scenario.tf))
         labels = [scenario.plan_label, label]
+    return motions, labels, t_end
+
+
+def cmd_animate(args) -> int:
+    """`flatarm animate`: the arm moving and settling after tf, as GIF or MP4 (beside a second motion with
+    ``--compare``)."""
+    from ..drawing.animation import DEFAULT_SPEED, animate, check_animation
+
+    scenario = scenario_from_args(args)
+    if args.compare == "closed-loop":  # open and closed loop on the real arm, until both have settled
+        loops = compare_loops(scenario, stiffness_error=args.stiffness_error, drive=args.drive, t_after=args.t_after)
+        motions, labels, t_end = list(loops.motions), list(loops.labels), scenario.tf + loops.t_after
+    else:
+        motions, labels, t_end = _animated_motions(args, scenario)
     speed = DEFAULT_SPEED if args.speed is None and args.duration is None else args.speed
     times = frame_times(t_end, fps=args.fps, duration=args.duration, speed=speed)
     check_animation(args.out, size=(args.width, args.height), panels=len(motions), frames=len(times), fps=args.fps)
@@ -166,6 +180,8 @@ def cmd_animate(args) -> int:
             progress.close()
     if not args.quiet:
         print(f"wrote {result.path} ({len(result.frame_times)} frames, 0 to {t_end:.3g} s of motion)")
+        if args.compare == "closed-loop":
+            print("; ".join(labels) + (f"; cut at {MAX_AFTER_S:g} s after tf" if loops.capped else ""))
     return 0
 
 
@@ -190,7 +206,11 @@ def register_animate(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.add_argument("--compare", default=None, metavar="WHAT",
                    help="draw a second motion side by side: equivalent (the equivalent fully actuated arm), plain, "
-                        "robust1, robust2, robust3 (the same move planned so), or a scenario FILE.toml")
+                        "robust1, robust2, robust3 (the same move planned so), closed-loop (the plan tracked by the "
+                        "controller: 1 kHz, one sample of delay, 16384-count encoders; past tf until both have "
+                        f"settled, at most {MAX_AFTER_S:g} s unless --t-after), or a scenario FILE.toml")
+    p.add_argument("--stiffness-error", type=float, default=0.0, metavar="E",
+                   help="the real spring is (1 + E) times the plan's, in every motion drawn (say -0.3; default 0)")
     p.add_argument("--out", type=Path, required=True, help="FILE.gif, or FILE.mp4 (needs ffmpeg)")
     p.set_defaults(func=cmd_animate)
 
