@@ -75,17 +75,19 @@ def settle_table(comparison) -> None:
 
 def cost_table(comparison) -> None:
     """What each method costs, over the stiffness errors: peak torques, tracking error, swept area."""
-    print(f"\n| method | peak torque per motor, worst error (N m) | tracking error at 0 % / worst (rad) | "
-          f"swept area over [0, tf + {comparison.cost_span_s:g} s], min-max (m²) | run (s) |")
-    print("| --- | --- | --- | --- | --- |")
+    print(f"\n| method | peak torque per motor at 0 % / worst error (N m) | beyond the plan's at 0 % / worst (N m) | "
+          f"tracking error at 0 % / worst (rad) | swept area over [0, tf + {comparison.cost_span_s:g} s] at 0 %, "
+          "min-max (m²) | run (s) |")
+    print("| --- | --- | --- | --- | --- | --- |")
     nominal = int(np.argmin(np.abs(comparison.stiffness_errors)))
+    pair = lambda a: f"{', '.join(f'{x:.3f}' for x in a[nominal])} / {', '.join(f'{x:.3f}' for x in a.max(axis=0))}"
     for c in comparison.curves:
         if not c.fits:
             continue
-        peak = ", ".join(f"{x:.3f}" for x in c.peak_torque_nm.max(axis=0))
+        beyond = "no plan" if np.all(np.isnan(c.feedback_torque_nm)) else pair(c.feedback_torque_nm)
         track = f"{c.tracking_error_rad[nominal]:.4f} / {c.tracking_error_rad.max():.4f}"
-        area = f"{c.swept_area_m2.min():.4f}-{c.swept_area_m2.max():.4f}"
-        print(f"| {c.method.label} | {peak} | {track} | {area} | {c.seconds:.1f} |")
+        area = f"{c.swept_area_m2[nominal]:.4f}, {c.swept_area_m2.min():.4f}-{c.swept_area_m2.max():.4f}"
+        print(f"| {c.method.label} | {pair(c.peak_torque_nm)} | {beyond} | {track} | {area} | {c.seconds:.1f} |")
 
 
 def friction_section(scenario, settings) -> None:

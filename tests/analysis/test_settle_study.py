@@ -76,14 +76,19 @@ def test_open_loop_servo_settle_time_is_the_free_vibrations_envelope(paper):
 
 def test_the_closed_loop_meets_the_goal_within_its_limits_and_costs_what_the_motion_shows(paper):
     plan = flatarm.plan(paper)
-    c = settle_comparison(paper, [-0.3, 0.3], methods=[SettleMethod("closed-loop", "torque")], limits=LIMITS)
-    curve = c.curves[0]
+    methods = [SettleMethod("closed-loop", "torque"), SettleMethod("plain", "torque")]
+    c = settle_comparison(paper, [-0.3, 0.3], methods=methods, limits=LIMITS)
+    curve, open_loop = c.curves
+    assert np.all(open_loop.feedback_torque_nm == 0.0)  # the open loop applies the plan's torques exactly
     assert np.all(curve.settle_s < GOAL_S)  # measured 0.281 s and 0.168 s
     motion = ClosedLoopMotion(plan, Controller(plan, limits=LIMITS), arm=_soft_by(paper, -0.3))
     assert curve.settle_s[0] == motion.settle_time(TOL)
     assert curve.tracking_error_rad[0] == tracking_error(motion)
     assert np.all(curve.peak_torque_nm <= np.asarray(LIMITS) * (1 + LIMIT_RTOL))
     assert curve.peak_torque_nm[0, 1] == pytest.approx(LIMITS[1], rel=LIMIT_RTOL)  # it needs the whole torque
+    t = np.linspace(0.0, plan.tf + 1.0, 12801)  # the cost grid: 8 probes per 1 ms sample
+    beyond = np.abs(motion.motor_torque(t) - plan.torque(t)).max(axis=0)
+    np.testing.assert_allclose(curve.feedback_torque_nm[0], beyond, rtol=0, atol=0)
     # the open loop on the same arms needs about 26 s (the first test): the loop is two orders faster
     assert curve.swept_area_m2.shape == (2,) and np.all(curve.swept_area_m2 > 0.1)
 
@@ -115,18 +120,21 @@ def test_pd_servo_gains_make_a_loop_of_the_bandwidth_and_damping_asked(paper):
     np.testing.assert_allclose(np.asarray(kd) / (2 * np.sqrt(np.asarray(kp) * inertia)), 0.7, rtol=1e-12)
 
 
-#: The closed loop with friction is followed 2 s here (1.3 mrad off after 4 s, 2.5 mrad after 2 s, against the open
-#: loop's 31 mrad for good): it must end at least this many times closer than the open loop.
+#: The closed loop with friction ends 1.3 mrad off 4 s after tf, against the open loop's 31 mrad for good: it must end
+#: at least this many times closer than the open loop.
 FRICTION_GAIN = 5.0
 
 
 def test_friction_leaves_the_open_loop_stuck_within_the_dead_band_and_the_loop_works_it_in(paper):
-    r = friction_result(paper, 2e-4, limits=LIMITS, open_span_s=5.0, closed_span_s=2.0)
+    r = friction_result(paper, 2e-4, limits=LIMITS, open_span_s=5.0)  # the closed loop followed 4 s
     assert r.dead_band_rad == pytest.approx(2e-4 / 2.6e-3, rel=1e-12)
     stuck = r.tail_error_rad["open loop"][-1]
     assert 0.1 * r.dead_band_rad < stuck <= r.dead_band_rad  # held by the spring inside the band, far off
     assert r.settle_s["open loop"] == math.inf
     assert r.tail_error_rad["closed loop"][-1] < stuck / FRICTION_GAIN
+    # but it still sticks and slips about the target, over 1 mrad in the span's last 0.5 s: not settled, although
+    # the span's last probe happens to be within the tolerance (a settle time over the span alone says 3.955 s)
+    assert max(r.tail_error_rad["closed loop"]) > TOL and r.settle_s["closed loop"] == math.inf
 
 
 @pytest.mark.parametrize(("call", "message"), [

@@ -142,6 +142,9 @@ class SettleCurve:
         Why the method does not fit ("" when it does).
     peak_torque_nm : ndarray (E, n_motors) or None
         Largest ``|torque|`` each motor applies over ``[0, tf + cost_span_s]`` (N m); None without costs.
+    feedback_torque_nm : ndarray (E, n_motors) or None
+        Largest ``|torque - plan's torque|`` of each motor over ``[0, tf + cost_span_s]`` (N m): what the loop (or
+        a servo's inverse dynamics on the real arm) adds to the plan; NaN for a shaped command (no plan).
     tracking_error_rad : ndarray (E,) or None
         Largest ``|q - q_ref|`` over the joints and [0, tf] (rad).
     swept_area_m2 : ndarray (E,) or None
@@ -155,6 +158,7 @@ class SettleCurve:
     span_s: float
     note: str = ""
     peak_torque_nm: np.ndarray | None = None
+    feedback_torque_nm: np.ndarray | None = None
     tracking_error_rad: np.ndarray | None = None
     swept_area_m2: np.ndarray | None = None
     seconds: float = 0.0
@@ -261,9 +265,9 @@ def _shaper_note(scenario, shaper: str) -> str:
 class _Commands:
     """The plans, shaped commands and controllers of one comparison, each made once."""
 
-    def __init__(self, scenario, control, limits, servo_gains):
+    def __init__(self, scenario, control, limits, servo_gains, plan=None):
         self.scenario = scenario
-        self.plain = plan_scenario(scenario.with_robustness(0))
+        self.plain = plan_scenario(scenario.with_robustness(0)) if plan is None else plan
         self.control, self.servo_gains = control, servo_gains
         self.limits = limits if limits is not None else scenario.limits
         self._made: dict = {}
@@ -297,17 +301,19 @@ class _Commands:
                                                                                            t_after=span)
 
 
-def _costs(motion, scenario, span: float, period: float) -> tuple[np.ndarray, float, float]:
-    """Peak motor torques (n_motors,) (N m) over [0, tf + span], tracking error (rad) over [0, tf], swept area
-    (m²) over [0, tf + span]."""
+def _costs(motion, scenario, span: float, period: float) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Peak motor torques and peak torques beyond the plan's (n_motors,) (N m) over [0, tf + span], tracking error
+    (rad) over [0, tf], swept area (m²) over [0, tf + span]."""
     tf, reference = scenario.tf, motion.plan
     t_end = tf + span
     t = np.linspace(0.0, t_end, max(4001, math.ceil(t_end / period * TORQUE_PROBES_PER_PERIOD) + 1))
-    peak = np.abs(motion.motor_torque(t)).max(axis=0)
+    torque = motion.motor_torque(t)
+    planned = getattr(reference, "torque", None)  # a shaped command has no planned torque
+    beyond = np.abs(torque - planned(t)).max(axis=0) if planned else np.full(torque.shape[1], np.nan)
     tracking = float(np.max(max_abs(lambda tt: motion.q(tt) - reference.q(tt), 0.0, tf)))
     area = converged_swept_area(lambda tt: link_outlines(scenario.arm, motion.q(tt)), motion.theta, 0.0, t_end,
                                 rtol=AREA_RTOL).area
-    return peak, tracking, area
+    return np.abs(torque).max(axis=0), beyond, tracking, area
 
 
 def _check_comparison(scenario, errors, tolerance: float, spans) -> np.ndarray:
@@ -327,7 +333,7 @@ def _check_comparison(scenario, errors, tolerance: float, spans) -> np.ndarray:
 
 def settle_comparison(scenario, stiffness_errors, *, methods=DEFAULT_METHODS, tolerance: float = TOLERANCE_RAD,
                       control=None, limits=None, servo_gains=None, open_span_s: float = OPEN_SPAN_S,
-                      closed_span_s: float = CLOSED_SPAN_S, costs: bool = True) -> SettleComparison:
+                      closed_span_s: float = CLOSED_SPAN_S, costs: bool = True, plan=None) -> SettleComparison:
     """Settle time after tf of each method over the real arm's stiffness errors, and (``costs``) what it costs.
 
     Parameters
@@ -350,6 +356,9 @@ def settle_comparison(scenario, stiffness_errors, *, methods=DEFAULT_METHODS, to
         How long after tf an open and a closed loop are followed (s).
     costs : bool
         Also the peak torques, tracking errors and swept areas (over ``[0, tf + closed_span_s]``).
+    plan : Plan, optional
+        The plan ``plain`` plays and the closed loop tracks, if not the scenario's plain flat plan (a robust plan
+        shown by the explorer, planned already).
 
     Returns
     -------
@@ -360,7 +369,7 @@ def settle_comparison(scenario, stiffness_errors, *, methods=DEFAULT_METHODS, to
     control = ControlSettings() if control is None else control
     if limits is not None:
         torque_limits(limits, scenario.arm.n_motors)  # refused here, before any curve is computed
-    commands = _Commands(scenario, control, limits, servo_gains)
+    commands = _Commands(scenario, control, limits, servo_gains, plan)
     curves = []
     for method in methods:
         started = time.perf_counter()
@@ -369,18 +378,15 @@ def settle_comparison(scenario, stiffness_errors, *, methods=DEFAULT_METHODS, to
         if note:
             curves.append(SettleCurve(method, np.full(errors.size, np.nan), span, note))
             continue
-        settle, peaks, tracking, areas = [], [], [], []
+        settle, figures = [], []
         for e in errors:
             motion = commands.motion(method, perturbed_arm(scenario.arm, stiffness_error=float(e)), span)
             settle.append(settle_time(motion, tolerance, t_end=scenario.tf + span))
             if costs:
-                peak, track, area = _costs(motion, scenario, closed_span_s, control.period_s)
-                peaks.append(peak)
-                tracking.append(track)
-                areas.append(area)
-        curves.append(SettleCurve(method, np.array(settle), span, "", np.array(peaks) if costs else None,
-                                  np.array(tracking) if costs else None, np.array(areas) if costs else None,
-                                  time.perf_counter() - started))
+                figures.append(_costs(motion, scenario, closed_span_s, control.period_s))
+        columns = [np.array(column) for column in zip(*figures, strict=True)] if costs else [None] * 4
+        curves.append(SettleCurve(method, np.array(settle), span, "", *columns,
+                                  seconds=time.perf_counter() - started))
     return SettleComparison(errors, float(scenario.tf), float(tolerance), float(closed_span_s), tuple(curves))
 
 
@@ -400,7 +406,8 @@ class FrictionResult:
     dead_band_rad : float
         ``friction_nm / k``: the spring holds a stuck passive joint anywhere this close to its rest (rad).
     settle_s : dict
-        ``{"open loop": s, "closed loop": s}``: settle time after tf (s; ``inf``: not within the span).
+        ``{"open loop": s, "closed loop": s}``: settle time after tf (s; ``inf``: not within the span, or outside
+        the tolerance within its last :data:`FRICTION_TAIL_S`, still sticking and slipping).
     span_s : dict
         How long after tf each was followed (s).
     tail_error_rad : dict
@@ -438,9 +445,10 @@ def friction_result(scenario, friction_nm: float, *, tolerance: float = TOLERANC
         else:
             motion = ClosedLoopMotion(plain, commands.controller("torque"), joint_torques=spec, t_after=span)
         end = scenario.tf + span
-        settle[name], spans[name] = settle_time(motion, tolerance, t_end=end), span
-        tail = np.linspace(end - min(FRICTION_TAIL_S, span), end, 2001)
-        tails[name] = np.abs(motion.q(tail) - plain.q_end).max(axis=0).tolist()
+        tail = np.abs(motion.q(np.linspace(end - min(FRICTION_TAIL_S, span), end, 2001)) - plain.q_end).max(axis=0)
+        tails[name], spans[name] = tail.tolist(), span
+        # outside the tolerance within the span's last stretch: still sticking and slipping, not settled
+        settle[name] = settle_time(motion, tolerance, t_end=end) if tail.max() <= tolerance else math.inf
         seconds[name] = time.perf_counter() - started
     return FrictionResult(float(friction_nm), float(friction_nm) / float(min(scenario.arm.stiffness)), settle, spans,
                           tails, seconds)
