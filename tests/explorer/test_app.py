@@ -544,3 +544,79 @@ def test_the_map_worker_ends_when_its_server_is_killed():
     else:
         worker.kill()
         pytest.fail(f"the map worker outlived its killed server by {WORKER_END_S:g} s")
+
+
+# --- issue 21: the closed loop's settle time against the spring's error, beside the V curve ---
+
+def _library_settle(scenario, plan, **settings):
+    from flatarm.analysis.settle_study import SettleMethod, settle_comparison
+    from flatarm.control import ControlSettings
+
+    methods = (SettleMethod("plain", "torque"), SettleMethod("closed-loop", "torque"))
+    return settle_comparison(scenario, np.linspace(-0.3, 0.3, 7), methods=methods, costs=False, plan=plan,
+                             control=ControlSettings(**settings)).curves
+
+
+def _shown(values):
+    return np.asarray(values, dtype=float)
+
+
+def test_the_closed_loop_box_draws_the_librarys_settle_times_and_names_the_worst(explorer_app):
+    import flatarm
+
+    e = explorer_app
+    assert e.sources["settle"].data["closed_s"] == []  # off by default: nothing computed
+    e.closed_loop.value = True
+    s = e.scenario()
+    open_, closed = _library_settle(s, flatarm.plan(s))
+    nominal = 3  # the nominal spring settles at tf: left off the log axis
+    for column, curve in (("open_s", open_), ("closed_s", closed)):
+        shown = _shown(e.sources["settle"].data[column])
+        assert np.isnan(shown[nominal]) and curve.settle_s[nominal] == 0.0
+        np.testing.assert_array_equal(np.delete(shown, nominal), np.delete(curve.settle_s, nominal))
+    assert closed.worst_s < 1.0 < 20.0 < open_.worst_s  # the loop settles in a fraction of a second, not 26 s
+    assert (f"**settle time**, worst over ±30 %: closed loop {closed.worst_s:.3g} s, open loop {open_.worst_s:.3g} s"
+            in e.numbers.object)
+    e.rate.value, e.delay.value, e.counts.value = 500.0, 2, 4096
+    slower = _library_settle(s, flatarm.plan(s), rate_hz=500.0, delay_samples=2, encoder_counts=4096)[1]
+    # not settled within the span followed (inf): drawn at the span
+    np.testing.assert_array_equal(np.delete(_shown(e.sources["settle"].data["closed_s"]), nominal),
+                                  np.delete(np.minimum(slower.settle_s, slower.span_s), nominal))
+    assert slower.worst_s > closed.worst_s  # coarser, slower and later: the settings reach the controller
+    e.closed_loop.value = False
+    assert e.sources["settle"].data["closed_s"] == [] and "settle time" not in e.numbers.object
+
+
+@pytest.mark.parametrize(("widget", "value", "message"), [
+    # the paper arm's highest natural frequency (motors free) is 1.41941 Hz
+    ("rate", 1.0, "control.rate_hz = 1 must be in [2.83882, 100000] Hz: at least twice the highest natural"),
+    ("delay", -1, "control.delay_samples = -1 must be an integer in [0, 100] (samples)"),
+    ("counts", 0, "control.encoder_counts = 0 must be an integer in [1, 2147483648]"),
+])
+def test_bad_controller_settings_show_one_line_with_the_range(explorer_app, widget, value, message):
+    e = explorer_app
+    e.closed_loop.value = True
+    getattr(e, widget).value = value
+    assert message in e.message.object and "\n" not in e.message.object
+
+
+def test_a_served_page_computes_the_settle_curve_off_the_event_loop_and_draws_only_the_latest():
+    from panel.io.state import set_curdoc
+
+    import flatarm
+    from flatarm import load_preset
+    from flatarm.explorer.settle_view import COMPUTING_TITLE, DRAWN_TITLE
+
+    e, doc = served_explorer(load_preset("paper"))
+    with set_curdoc(doc):
+        e.closed_loop.value = True
+        assert e.sources["settle"].data["closed_s"] == [] and e._settle.figure.title.text == COMPUTING_TITLE
+        e.stiffness.value = 2.0e-3  # overtakes the first request
+    deadline = time.monotonic() + 120
+    while e._settle.figure.title.text != DRAWN_TITLE and time.monotonic() < deadline:
+        time.sleep(0.1)
+        run_event_loop(doc)  # the thread's answer waits for the event loop
+    s = e.scenario()
+    closed = _library_settle(s, flatarm.plan(s))[1]
+    np.testing.assert_array_equal(np.delete(_shown(e.sources["settle"].data["closed_s"]), 3),
+                                  np.delete(closed.settle_s, 3))  # the latest inputs' curve, not the first's

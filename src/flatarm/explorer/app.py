@@ -12,6 +12,7 @@ from ..analysis.evaluate import evaluate
 from ..analysis.frames import motor_torques, pose_outlines
 from ..analysis.sensitivity import band
 from ..base.errors import FlatarmError
+from ..control import ControlSettings
 from ..model.kinematics import inverse_kinematics, tip_and_back_end
 from ..planning.robust import RobustBand, residual_curve
 from .atlas import (
@@ -26,6 +27,7 @@ from .atlas import (
     submit_curve,
 )
 from .inputs import area_text, degrees_text, parse_joints, parse_obstacles, parse_vias
+from .settle_view import NO_SETTLE, SettleView, settle_figure
 
 #: How far the drawn region may stray from the computed one (m): a tenth of a millimetre, below a pixel.
 DRAW_TOLERANCE_M = 1e-4
@@ -151,7 +153,7 @@ def _figures(sources: dict, scenario, map_sources: dict, k_span, tf_span):
     # the marker moves with every change: on the overlay layer, the map under it is not painted again (~8 ms)
     atlas.scatter("x", "y", source=map_sources["marker"], size=12, marker="x", color="red", line_width=3,
                   level="overlay")
-    return region, joints, torques, atlas, _robustness_figure(sources["robustness"])
+    return region, joints, torques, atlas, _robustness_figure(sources["robustness"]), settle_figure(sources["settle"])
 
 
 def _robustness_figure(source):
@@ -230,9 +232,18 @@ class Explorer:
                                         value=next((k for k, v in ROBUST_OPTIONS.items()
                                                     if v == (scenario.robust_order, scenario.robust_band)),
                                                    "plain flat plan"))
+        defaults = ControlSettings()
+        self.closed_loop = pn.widgets.Checkbox(name="closed loop (settle time against the spring's error)",
+                                               value=False, css_classes=["flatarm-closed-loop"])
+        self.rate = pn.widgets.FloatInput(name="controller rate (Hz)", value=defaults.rate_hz, step=100.0,
+                                          css_classes=["flatarm-rate"], width=105)
+        self.delay = pn.widgets.IntInput(name="delay (samples)", value=defaults.delay_samples, step=1,
+                                         css_classes=["flatarm-delay"], width=105)
+        self.counts = pn.widgets.IntInput(name="encoder counts/rev", value=defaults.encoder_counts, step=1024,
+                                          css_classes=["flatarm-counts"], width=105)
         self.obstacles = pn.widgets.FileInput(accept=".toml,.dxf", css_classes=["flatarm-obstacles"])
         self.obstacle_items = tuple(scenario.obstacles)
-        self.numbers = pn.pane.Markdown("", css_classes=[AREA_CLASS], width=330, height=175)  # fixed: no re-layout
+        self.numbers = pn.pane.Markdown("", css_classes=[AREA_CLASS], width=330, height=200)  # fixed: no re-layout
         self.message = pn.pane.Markdown("", css_classes=[MESSAGE_CLASS], width=330, height=90,
                                        styles={"color": "#b00020"})
         empty = {"region": {"xs": [], "ys": []}, "equivalent": {"xs": [], "ys": []}, "tip": {"x": [], "y": []},
@@ -240,7 +251,7 @@ class Explorer:
                  "handles": {"x": [], "y": [], "color": []}, "obstacles": {"xs": [], "ys": []},
                  "curves": {"t": [], **{f"q{i + 1}": [] for i in range(scenario.arm.n_links)},
                             **{f"tau{i + 1}": [] for i in range(scenario.arm.n_motors)}},
-                 "robustness": {"error_pct": [], "v_pct": []}}
+                 "robustness": {"error_pct": [], "v_pct": []}, "settle": dict(NO_SETTLE)}
         self.sources = {name: ColumnDataSource(data) for name, data in empty.items()}
         self.map_sources = {"image": ColumnDataSource({"image": [], "x": [], "y": [], "dw": [], "dh": []}),
                             "valley": ColumnDataSource({"xs": [], "ys": []}),
@@ -251,8 +262,9 @@ class Explorer:
         self._sent_ends = None
         figures = _figures(self.sources, scenario, self.map_sources, self.k_span, self.tf_span)
         self._curve_figures, self._atlas = figures[1:3], figures[3]
+        self._settle = SettleView(self.sources["settle"], figures[5], self.numbers, self.message)
         for widget in (self.stiffness, self.tf, self.damping_ratio, self.damping_model, self.q_start, self.q_end,
-                       self.via, self.robust):
+                       self.via, self.robust, self.closed_loop, self.rate, self.delay, self.counts):
             widget.param.watch(self.update, "value")
         self.obstacles.param.watch(self._load_obstacles, "value")
         self.sources["handles"].on_change("data", self._dragged)
@@ -261,13 +273,23 @@ class Explorer:
         if pn.state.curdoc is not None:
             self.attach()
         controls = pn.Column("## flatarm explorer", self.stiffness, self.tf, self.damping_ratio, self.damping_model,
-                             self.q_start, self.q_end, self.via, self.robust, "obstacles file (TOML or DXF)",
+                             self.q_start, self.q_end, self.via, self.robust, self.closed_loop,
+                             pn.Row(self.rate, self.delay, self.counts), "obstacles file (TOML or DXF)",
                              self.obstacles, self.numbers, self.message, width=350)
-        self.layout = pn.Row(controls, pn.Column(pn.pane.Bokeh(figures[0]), pn.pane.Bokeh(figures[4])),
+        self.layout = pn.Row(controls, pn.Column(pn.pane.Bokeh(figures[0]),
+                                                 pn.Row(pn.pane.Bokeh(figures[4]), pn.pane.Bokeh(figures[5]))),
                              pn.Column(pn.pane.Bokeh(figures[1]), pn.pane.Bokeh(figures[2]),
                                        pn.pane.Bokeh(figures[3])))
         for widget in self.layout.select(pn.widgets.Widget):  # the sliders' inner number boxes too
             widget._debounce = DEBOUNCE_MS
+
+    def control_settings(self) -> ControlSettings | None:
+        """The controller's settings the inputs describe, or None with the closed loop off (raises
+        :class:`flatarm.control.ControlSettingsError` for a refused value)."""
+        if not self.closed_loop.value:
+            return None
+        return ControlSettings(rate_hz=self.rate.value, delay_samples=self.delay.value,
+                               encoder_counts=self.counts.value)
 
     def scenario(self):
         """The scenario the inputs describe (raises FlatarmError for a refused value)."""
@@ -288,6 +310,7 @@ class Explorer:
             s = self.scenario()
             ev = evaluate(s, samples=240)  # 240 path samples: smooth on screen
             curve, band_5pct = _robustness_data(ev.plan)
+            settings = self.control_settings()
         except (FlatarmError, TypeError, ValueError) as exc:  # shown on the page, never a dead page
             self.message.object = f"{exc}"
             return
@@ -304,8 +327,11 @@ class Explorer:
                 self._syncing = False
             self.sources["robustness"].data = _as_lists(curve)
             self.map_sources["marker"].data = {"x": [s.tf], "y": [s.arm.natural_period]}
-            self.numbers.object = area_text(ev.summary(), band_5pct)
+            summary = ev.summary()
+            self.numbers.object = area_text(summary, band_5pct)
             self.message.object = ""
+            # the closed loop's settle curve: computed off the event loop when served, then the numbers name it
+            self._settle.request(s, ev.plan, settings, lambda worst: area_text(summary, band_5pct, worst))
             if map_inputs(s) != self._map_wanted:  # the map changes too: drawn now if known, else when computed
                 self._request_map(s)
 

@@ -12,10 +12,11 @@ from ..files.obstacles_file import load_obstacles, obstacles_from_document
 from ..planning.via import Via
 
 
-def area_text(summary: dict, band_5pct=None) -> str:
+def area_text(summary: dict, band_5pct=None, settle_s=None) -> str:
     """The numbers shown beside the figure (4 significant decimals, as ``flatarm simulate`` prints them).
 
     ``band_5pct``: the plan's 5 % band in relative stiffness error (servo drive), ``[low, high]``, if known.
+    ``settle_s``: the worst settle times (s) over the spring's errors open loop and in the closed loop, if known.
     """
     text = (f"**swept area** {summary['swept_area_m2']:.4f} m²  \n"
             f"**equivalent fully actuated arm** {summary['equivalent_area_m2']:.4f} m²  \n"
@@ -24,6 +25,9 @@ def area_text(summary: dict, band_5pct=None) -> str:
             f"**max passive swing** {summary['max_abs_passive_rad']:.3f} rad")
     if band_5pct is not None:
         text += f"  \n**5 % band** {100 * band_5pct[0]:+.1f} % to {100 * band_5pct[1]:+.1f} % of stiffness (servo)"
+    if settle_s is not None:
+        shown = [f"{x:.3g} s" if math.isfinite(x) else "not settled" for x in settle_s]
+        text += f"  \n**settle time**, worst over ±30 %: closed loop {shown[1]}, open loop {shown[0]}"
     if "min_clearance_m" in summary:
         text += (f"  \n**obstacles** {'collision' if summary['collision'] else 'clear'}, "
                  f"min clearance {summary['min_clearance_m'] * 1e3:.1f} mm")
