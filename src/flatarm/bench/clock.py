@@ -5,19 +5,12 @@ from __future__ import annotations
 import numpy as np
 from scipy.signal import correlate
 
-from ..dynamics.simulation import ClosedFormMotion
-from ..planning import plan
+from .closed_loop import model_motion  # the plan's closed form, or a closed-loop run's model (also named here)
 
 #: Shifts tried per camera frame period (the best is then refined by a parabola).
 SHIFTS_PER_FRAME = 4
 #: A window of the model whose rms spread is below this fraction of the model's range is at rest.
 REST_FRACTION = 1e-6
-
-
-def model_motion(scenario):
-    """The closed-form motion of a scenario's plan (what the bench was driven with)."""
-
-    return ClosedFormMotion(plan(scenario))
 
 
 def estimate_camera_offset(run, *, search: float | None = None) -> float:
@@ -43,7 +36,7 @@ def estimate_camera_offset(run, *, search: float | None = None) -> float:
         The offset (s).
     """
 
-    motion = model_motion(run.scenario)
+    motion = model_motion(run.scenario, run.control)
     t = run.markers.t
     step = float(np.median(np.diff(t))) / SHIFTS_PER_FRAME
     grid = t[0] + step * np.arange(_steps(t[-1] - t[0], step))  # not arange(t0, t1): the same for any clock origin

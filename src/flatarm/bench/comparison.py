@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.evaluate import equivalent_swept_area, motion_swept_area, sampled_motion_swept_area
+from ..base.errors import MeasurementError
 from ..model.kinematics import tip_and_back_end
-from .clock import model_motion
+from .closed_loop import model_motion
 from .records import Comparison
 from .runs import Run, find_runs, load_run, measured_joint_angles
 
@@ -34,7 +35,7 @@ def compare_run(run: Run, *, rtol: float = 1e-4) -> Comparison:
     s = run.scenario
     t, q = measured_joint_angles(run)
     inside = (t >= 0) & (t <= s.tf)
-    motion = model_motion(s)
+    motion = model_motion(s, run.control)  # a closed-loop run: the model's closed loop
     q_model = motion.q(np.clip(t, 0, None))
     tip, back = tip_and_back_end(s.arm, q)
     tip_m, back_m = tip_and_back_end(s.arm, q_model)
@@ -47,7 +48,7 @@ def compare_run(run: Run, *, rtol: float = 1e-4) -> Comparison:
     measured = sampled_motion_swept_area(s.arm, tt[keep], qq[keep], rtol=rtol)
     model = motion_swept_area(s.arm, motion, rtol=rtol)
     eq = equivalent_swept_area(s.arm, s.q_start, s.q_end, rtol=rtol).area
-    return Comparison(**{
+    return Comparison(**_after_tf(run, t, q, q_model), **{
         "tf_s": s.tf,
         "area_measured_m2": measured.area,
         "area_model_m2": model.area,
@@ -69,6 +70,20 @@ def compare_run(run: Run, *, rtol: float = 1e-4) -> Comparison:
         "model_tip_m": tip_m[inside],
         "model_back_end_m": back_m[inside],
     })
+
+
+def _after_tf(run: Run, t: np.ndarray, q: np.ndarray, q_model: np.ndarray) -> dict:
+    """A closed-loop run's rate and the rms of the passive joint's deviation from its target after tf, measured
+    and modelled (rad); nothing for an open-loop run (its comparison unchanged)."""
+    if run.control is None:
+        return {}
+    after, target = t > run.scenario.tf, run.scenario.q_end[-1]
+    if not np.any(after):
+        raise MeasurementError(f"{run.folder}: a closed-loop run needs camera frames after tf = {run.scenario.tf:g} s "
+                               "(its holding is what is compared)")
+    rms = lambda x: float(np.sqrt(np.mean((x[after, -1] - target) ** 2)))
+    return {"closed_loop_rate_hz": run.control.settings.rate_hz, "after_tf_rms_measured_rad": rms(q),
+            "after_tf_rms_model_rad": rms(q_model)}
 
 
 def compare_folder_runs(folder: str | Path) -> dict:

@@ -61,6 +61,11 @@ class Comparison(Record):
     back_end_m: np.ndarray
     model_tip_m: np.ndarray
     model_back_end_m: np.ndarray
+    #: A closed-loop run only (its ``control.toml``): the controller's rate (Hz), and the rms of the passive joint's
+    #: deviation from its target after tf, measured and on the model's closed loop (rad).
+    closed_loop_rate_hz: float | None = None
+    after_tf_rms_measured_rad: float | None = None
+    after_tf_rms_model_rad: float | None = None
 
     def scalars(self) -> dict:
         """The summary without the paths (what the command line prints)."""

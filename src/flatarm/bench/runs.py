@@ -57,6 +57,7 @@ from .checks import (
     reject_spikes,
 )
 from .clock import estimate_camera_offset
+from .closed_loop import ClosedLoopSetup, read_control
 from .pose import rigid_fit
 from .readers import MarkerTrack, read_encoder, read_markers
 
@@ -93,6 +94,8 @@ class Run:
     encoder_outliers, outlier_frames : int
         Encoder samples rejected as spikes (and bridged), camera frames
         dropped because their markers do not fit a rigid link.
+    control : ClosedLoopSetup or None
+        How the controller ran, for a closed-loop run (its ``control.toml``, :mod:`flatarm.bench.closed_loop`).
     """
 
     folder: Path
@@ -110,6 +113,7 @@ class Run:
     kind: str = "driven"
     encoder_outliers: int = 0
     outlier_frames: int = 0
+    control: ClosedLoopSetup | None = None
 
 
 def load_run(folder: str | Path, *, arm_file: str | Path | None = None, interpolate_gaps: bool = False) -> Run:
@@ -146,7 +150,8 @@ def load_run(folder: str | Path, *, arm_file: str | Path | None = None, interpol
         check_time_scale(encoder_file, t_enc, motor, scenario)
     check_time_spans(markers_file, t_enc, track.t)
     run = Run(folder, scenario, t_enc, motor, track, link, local, angle, origin, residual, cfg.timing.align,
-              cfg.timing.camera_offset_s, cfg.run.kind, int(spikes.size), outliers)
+              cfg.timing.camera_offset_s, cfg.run.kind, int(spikes.size), outliers,
+              read_control(folder, scenario.arm.n_motors))
     if cfg.run.kind == "driven":
         run = _aligned_and_covered(run, encoder_file, markers_file)
     return run

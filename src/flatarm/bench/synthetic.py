@@ -10,12 +10,14 @@ import tomli_w
 
 from ..base.errors import FlatarmError
 from ..base.io import write_csv, write_json, write_text
+from ..control import ClosedLoopMotion, Controller
 from ..dynamics.simulation import ClosedFormMotion
 from ..files.scenario_file import load_preset, scenario_to_toml
 from ..model.kinematics import joint_positions, placed
 from ..model.parameters import with_legacy_keys
 from ..planning import plan
 from .camera import Calibration
+from .closed_loop import CONTROL_FILE, ClosedLoopSetup
 from .runs import _arm_with
 
 #: Frame rate of synthetic cameras (Hz).
@@ -59,6 +61,7 @@ def synthesize(
     camera_offset: float = 0.0123,
     markers_link: tuple = ((0.02, 0.006), (0.05, -0.006), (0.075, 0.0)),
     free_deflection: float | None = None,
+    closed_loop: ClosedLoopSetup | None = None,
 ) -> Path:
     """Write a synthetic measured run of the prototype, with the true parameters in ``truth.json``.
 
@@ -71,7 +74,11 @@ def synthesize(
     one marker lost for ``lost_marker_frames`` frames.  With
     ``free_deflection`` (rad) the run is a free oscillation instead: the
     motor held at 0 and the passive link released from that deflection at
-    rest, recorded for ``t_after`` seconds.
+    rest, recorded for ``t_after`` seconds.  With ``closed_loop`` the
+    controller is in the loop (:class:`flatarm.control.ClosedLoopMotion` on the
+    real arm: its own quantised encoders on every joint, its rate, delay and
+    torque limit), and its settings are written to ``control.toml``
+    (:mod:`flatarm.bench.closed_loop`).
     """
 
     rng = np.random.default_rng(seed)
@@ -83,13 +90,19 @@ def synthesize(
     if arm.n_motors != 1 or arm.n_passive != 1:  # checked before any file is written
         raise FlatarmError(f"synthetic runs are for a one-motor arm with one passive joint; scenario "
                            f"{nominal.name!r} has {arm.n_motors} motors and {arm.n_passive} passive joints")
-    out.mkdir(parents=True, exist_ok=True)
+    if closed_loop is not None and free_deflection is not None:
+        raise FlatarmError("a synthetic run is closed-loop or a free oscillation, not both")
     true_arm = _arm_with(arm, arm.stiffness[0] * (1 + stiffness_error), arm.damping[0] * (1 + damping_error),
                          arm.link_inertias[-1] * (1 + inertia_error))
-    if free_deflection is None:
-        motion_q, t_end = ClosedFormMotion(plan(nominal), arm=true_arm).q, nominal.tf + t_after
-    else:
+    if free_deflection is not None:
         motion_q, t_end = _free_motion(true_arm, float(free_deflection)), t_after
+    elif closed_loop is not None:  # the controller built (and its settings checked) before any file is written
+        planned = plan(nominal)
+        controller = Controller(planned, closed_loop.settings, limits=closed_loop.torque_limit_nm)
+        motion_q, t_end = ClosedLoopMotion(planned, controller, arm=true_arm, t_after=t_after).q, nominal.tf + t_after
+    else:
+        motion_q, t_end = ClosedFormMotion(plan(nominal), arm=true_arm).q, nominal.tf + t_after
+    out.mkdir(parents=True, exist_ok=True)
     _write_encoder(out / "encoder.csv", motion_q, t_end, encoder_rate, counts_per_rev)
     calibration = Calibration(mm_per_px=mm_per_px, origin_px=CAMERA_ORIGIN_PX, rotation_deg=CAMERA_ROTATION_DEG)
     camera = dict(fps=fps, offset=camera_offset, drop_rate=drop_rate, pixel_noise=pixel_noise,
@@ -98,6 +111,8 @@ def synthesize(
     write_text(out / "calibration.toml", _toml({"camera": {"mm_per_px": mm_per_px, "origin_px": list(CAMERA_ORIGIN_PX),
                                                           "rotation_deg": CAMERA_ROTATION_DEG, "y_down": True}}))
     write_text(out / "arm.toml", scenario_to_toml(nominal))
+    if closed_loop is not None:
+        write_text(out / CONTROL_FILE, _toml(closed_loop.to_document()))
     run = {"scenario": "arm.toml", "encoder": "encoder.csv", "markers": "markers.csv",
            "calibration": "calibration.toml", "tf_s": nominal.tf}
     if free_deflection is not None:
@@ -111,7 +126,7 @@ def synthesize(
              "camera_offset_s": camera_offset, "nominal_stiffness_nm_per_rad": arm.stiffness[0],
              "nominal_damping_nm_s_per_rad": arm.damping[0], "seed": seed, "tf_s": nominal.tf,
              "pixel_noise_px": pixel_noise, "mm_per_px": mm_per_px, "fps": fps, "drop_rate": drop_rate,
-             "counts_per_rev": counts_per_rev}
+             "counts_per_rev": counts_per_rev, **({"closed_loop": True} if closed_loop is not None else {})}
     write_json(out / "truth.json", with_legacy_keys(truth))
     return out
 

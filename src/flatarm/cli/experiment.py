@@ -6,25 +6,44 @@ import sys
 from pathlib import Path
 
 from ..base.errors import FlatarmError
+from ..bench.closed_loop import CONTROL_FILE, ClosedLoopSetup
 from ..bench.comparison import compare_run
 from ..bench.identification import identify_run
 from ..bench.runs import find_runs, load_run
 from ..bench.synthetic import synthesize
+from ..control import ControlSettings
 from ..files.bench_files import COMPARISON_FILE, comparison_figure_stem, write_comparisons
 from ..files.design_file import write_identified_scenario
-from .common import Parser, add_quantity_option, print_json, print_summary, refuse_nonempty
+from .common import Parser, add_quantity_option, option_numbers, print_json, print_summary, refuse_nonempty
 
 
 def cmd_experiment_synth(args) -> int:
     """`flatarm experiment synth`: write a synthetic measured run."""
 
     refuse_nonempty(args.out, args.overwrite)
+    closed_loop = _closed_loop_from(args)
     path = synthesize(args.out, seed=args.seed, tf=args.tf, stiffness_error=args.stiffness_error,
                       damping_error=args.damping_error, inertia_error=args.inertia_error, fps=args.fps,
                       pixel_noise=args.pixel_noise, drop_rate=args.drop_rate, t_after=args.t_after,
-                      free_deflection=args.free)
-    print(f"wrote {path}/ (run.toml, arm.toml, encoder.csv, markers.csv, calibration.toml, truth.json)")
+                      free_deflection=args.free, closed_loop=closed_loop)
+    control = f", {CONTROL_FILE}" if closed_loop else ""
+    print(f"wrote {path}/ (run.toml, arm.toml, encoder.csv, markers.csv, calibration.toml{control}, truth.json)")
     return 0
+
+
+def _closed_loop_from(args) -> ClosedLoopSetup | None:
+    """The controller of ``--closed-loop`` with ``--rate``, ``--delay-samples``, ``--encoder-counts`` and
+    ``--torque-limit`` (each refused without it)."""
+    options = {"rate_hz": ("--rate", args.rate), "delay_samples": ("--delay-samples", args.delay_samples),
+               "encoder_counts": ("--encoder-counts", args.encoder_counts)}
+    limit = option_numbers(args, "torque_limit")
+    given = [flag for flag, value in options.values() if value is not None] + (["--torque-limit"] if limit else [])
+    if not args.closed_loop:
+        if given:
+            raise FlatarmError(f"{given[0]} sets the controller of a closed-loop run: it needs --closed-loop")
+        return None
+    settings = ControlSettings(**{key: value for key, (_, value) in options.items() if value is not None})
+    return ClosedLoopSetup(settings, limit)
 
 
 def _runs(args):
@@ -86,6 +105,14 @@ def _register_synth(esub) -> None:
     s.add_argument("--t-after", type=float, default=2.0, help="recording after tf (s): the residual vibration")
     s.add_argument("--free", type=float, default=None, metavar="RAD",
                    help="a free-oscillation run instead: the passive link released from this deflection")
+    s.add_argument("--closed-loop", action="store_true",
+                   help=f"the controller in the loop (quantised encoders on every joint); its settings go to "
+                        f"{CONTROL_FILE}, and experiment compare then compares with the model's closed loop")
+    s.add_argument("--rate", type=float, default=None, help="with --closed-loop: the controller's rate (Hz, 1000)")
+    s.add_argument("--delay-samples", type=int, default=None, help="with --closed-loop: computation delay (1)")
+    s.add_argument("--encoder-counts", type=int, default=None,
+                   help="with --closed-loop: counts per revolution of the controller's encoders (16384)")
+    add_quantity_option(s, "torque_limit", help="with --closed-loop: where the motor torque saturates (N m)")
     s.set_defaults(func=cmd_experiment_synth)
 
 
