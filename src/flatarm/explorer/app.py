@@ -162,9 +162,9 @@ def _robustness_figure(source):
     from bokeh.plotting import figure
 
     lo, hi = ROBUSTNESS_SPAN
-    fig = figure(width=560, height=210, y_axis_type="log", x_range=Range1d(100 * lo, 100 * hi),
+    fig = figure(width=280, height=210, y_axis_type="log", x_range=Range1d(100 * lo, 100 * hi),
                  y_range=Range1d(0.1, 300.0), toolbar_location=None, tools="", x_axis_label="stiffness error of the real arm (%)",
-                 y_axis_label="V (%)", title="residual vibration against the spring's error (servo drive)")
+                 y_axis_label="V (%)", title="residual vibration V (servo drive)")
     # on fixed ranges, only the curve changes: on the overlay layer its axes and labels are not painted again
     fig.line("error_pct", "v_pct", source=source, color="#d62728", line_width=2, level="overlay")
     fig.add_layout(Span(location=5.0, dimension="width", line_dash="dotted", line_color="black"))
@@ -188,6 +188,10 @@ class Explorer:
     ----------
     stiffness, tf, damping_ratio, damping_model, q_start, q_end, via, robust, obstacles
         The input widgets (Panel); setting a value redraws.
+    closed_loop, rate, delay, counts
+        The closed-loop box and the controller's rate (Hz), delay (samples) and encoder counts per revolution: with
+        the box ticked, the settle time against the spring's error is drawn beside the V curve
+        (:mod:`flatarm.explorer.settle_view`).
     numbers, message : panel.pane.Markdown
         The numbers shown, and the last refused value's message (empty when none).
     sources, map_sources : dict of bokeh.models.ColumnDataSource
@@ -235,12 +239,12 @@ class Explorer:
         defaults = ControlSettings()
         self.closed_loop = pn.widgets.Checkbox(name="closed loop (settle time against the spring's error)",
                                                value=False, css_classes=["flatarm-closed-loop"])
-        self.rate = pn.widgets.FloatInput(name="controller rate (Hz)", value=defaults.rate_hz, step=100.0,
-                                          css_classes=["flatarm-rate"], width=105)
+        self.rate = pn.widgets.FloatInput(name="rate (Hz)", value=defaults.rate_hz, step=100.0,
+                                          css_classes=["flatarm-rate"], width=95)
         self.delay = pn.widgets.IntInput(name="delay (samples)", value=defaults.delay_samples, step=1,
-                                         css_classes=["flatarm-delay"], width=105)
-        self.counts = pn.widgets.IntInput(name="encoder counts/rev", value=defaults.encoder_counts, step=1024,
-                                          css_classes=["flatarm-counts"], width=105)
+                                         css_classes=["flatarm-delay"], width=95)
+        self.counts = pn.widgets.IntInput(name="counts per turn", value=defaults.encoder_counts, step=1024,
+                                          css_classes=["flatarm-counts"], width=95)
         self.obstacles = pn.widgets.FileInput(accept=".toml,.dxf", css_classes=["flatarm-obstacles"])
         self.obstacle_items = tuple(scenario.obstacles)
         self.numbers = pn.pane.Markdown("", css_classes=[AREA_CLASS], width=330, height=200)  # fixed: no re-layout

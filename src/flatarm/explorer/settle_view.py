@@ -31,8 +31,7 @@ SETTLE_METHODS = (SettleMethod("plain", "torque"), SettleMethod("closed-loop", "
 #: The curve's data with the closed loop off.
 NO_SETTLE = {"error_pct": [], "open_s": [], "closed_s": []}
 #: The figure's title: off, computing, drawn.
-OFF_TITLE, COMPUTING_TITLE, DRAWN_TITLE = ("settle time (torque drive): tick 'closed loop'",
-                                           "settle time: computing the closed loop...",
+OFF_TITLE, COMPUTING_TITLE, DRAWN_TITLE = ("settle time: tick 'closed loop'", "settle time: computing...",
                                            "settle time after tf (torque drive)")
 
 _lock = threading.Lock()
@@ -54,7 +53,7 @@ def settle_figure(source):
     from bokeh.plotting import figure
 
     lo, hi = SETTLE_SPAN
-    fig = figure(width=400, height=210, y_axis_type="log", x_range=Range1d(100 * lo, 100 * hi),
+    fig = figure(width=280, height=210, y_axis_type="log", x_range=Range1d(100 * lo, 100 * hi),
                  y_range=Range1d(1e-3, 100.0), toolbar_location=None, tools="",
                  x_axis_label="stiffness error of the real arm (%)", y_axis_label="settle time after tf (s)",
                  title=OFF_TITLE)
