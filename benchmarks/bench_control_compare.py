@@ -24,7 +24,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import scipy
 
+import flatarm
 from flatarm import load_preset
 from flatarm.analysis.settle_study import friction_result, settle_comparison
 from flatarm.control import ControlSettings
@@ -45,10 +47,13 @@ FIGURES = {"paper": "control_settle_paper_tf", "two-periods": "control_settle_tw
 
 
 def machine() -> str:
-    """The machine, its load and the interpreter, in one line."""
+    """The machine, its load, the interpreter and the numerical libraries, in one line."""
     uptime = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT)
     return (f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, {platform.system()} "
-            f"{platform.release()}; python {platform.python_version()}; uptime: {uptime}")
+            f"{platform.release()}; python {platform.python_version()}, numpy {np.__version__}, scipy "
+            f"{scipy.__version__}; flatarm {flatarm.__version__} at {commit.stdout.strip() or 'unknown'}; "
+            f"uptime: {uptime}")
 
 
 def settle_text(value: float, span: float) -> str:
