@@ -101,8 +101,10 @@ def friction_section(scenario, settings) -> None:
     print(f"\n### Coulomb friction {r.friction_nm:g} N m in the passive joint (torque drive)\n")
     for name in ("open loop", "closed loop"):
         tail = ", ".join(f"{x * 1e3:.2f}" for x in r.tail_error_rad[name])
-        print(f"- {name}: settle {settle_text(r.settle_s[name], r.span_s[name])} s (followed {r.span_s[name]:g} s "
-              f"after tf); largest |q - q_end| per joint over the last 0.5 s: {tail} mrad ({r.seconds[name]:.1f} s)")
+        settle = r.settle_s[name]
+        verdict = f"settles in {settle:.3f} s" if math.isfinite(settle) else "not settled"
+        print(f"- {name}: {verdict} (followed {r.span_s[name]:g} s after tf); largest |q - q_end| per joint over the "
+              f"last 0.5 s: {tail} mrad (run {r.seconds[name]:.1f} s)")
     print(f"- the spring holds a stuck passive joint anywhere within tau_c / k = {r.dead_band_rad * 1e3:.1f} mrad of "
           "its rest")
 
@@ -114,8 +116,8 @@ def main(argv=None) -> None:
     p.add_argument("--no-friction", action="store_true", help="leave out the Coulomb friction case")
     p.add_argument("--figures", type=Path, default=ROOT / "docs" / "images", help="folder of the figures")
     args = p.parse_args(argv)
-    print(f"Made by `python benchmarks/{Path(__file__).name} {' '.join(sys.argv[1:] if argv is None else argv)}`"
-          f"\n\nmachine: {machine()}\n")
+    command = " ".join(["python", f"benchmarks/{Path(__file__).name}", *(sys.argv[1:] if argv is None else argv)])
+    print(f"Made by `{command}`\n\nmachine: {machine()}\n")
     base = load_preset("paper")
     settings = ControlSettings()
     errors = np.round(np.linspace(*ERROR_RANGE, args.points), 10)
