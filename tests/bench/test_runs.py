@@ -34,7 +34,8 @@ def test_compare_reports_area_and_deviations(synth_run):
     # a 3 % stiff spring moves the tip by millimetres, not centimetres, and the area by well under 1 %
     assert 2e-4 < res["tip_rms_deviation_m"] < 5e-3 and res["tip_max_deviation_m"] < 1e-2
     assert abs(res["area_error_pct"]) < 1.0
-    assert res["reduction_measured_pct"] == pytest.approx(100 * (1 - res["area_measured_m2"] / res["equivalent_area_m2"]))
+    reduction = 100 * (1 - res["area_measured_m2"] / res["equivalent_area_m2"])
+    assert res["reduction_measured_pct"] == pytest.approx(reduction)
     assert res["marker_gaps"] and res["dropped_frames"] > 0
 
 
@@ -132,9 +133,11 @@ def test_cli_experiment(tmp_path, capsys):
     assert main(["experiment", "identify", str(run), "--json", "--interpolate-gaps"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert {"k3_nm_per_rad", "k3_std", "c3_nm_s_per_rad", "c3_std"} <= set(out)
-    assert main(["experiment", "compare", str(run), "--json", "--interpolate-gaps", "--out", str(tmp_path / "cmp")]) == 0
+    argv = ["experiment", "compare", str(run), "--json", "--interpolate-gaps", "--out", str(tmp_path / "cmp")]
+    assert main(argv) == 0
     out = json.loads(capsys.readouterr().out)
-    assert {"area_measured_m2", "area_model_m2", "area_error_pct", "tip_rms_deviation_m", "tip_max_deviation_m"} <= set(out)
+    keys = {"area_measured_m2", "area_model_m2", "area_error_pct", "tip_rms_deviation_m", "tip_max_deviation_m"}
+    assert keys <= set(out)
     assert (tmp_path / "cmp" / "compare.json").exists()
     # a broken file: one line naming the file and the line, exit status 2
     enc = run / "encoder.csv"
@@ -155,7 +158,8 @@ def test_paper_with_measured_runs(tmp_path):
                  "--map-tf", "0.4:0.8:3", "--map-period", "0.5:0.9:3"]) == 0
     import csv
 
-    rows = list(csv.DictReader(open(out / "tables" / "table5.csv")))
+    with open(out / "tables" / "table5.csv") as table:
+        rows = list(csv.DictReader(table))
     assert all(math.isfinite(float(r["area_measured_m2"])) for r in rows)
     assert all(abs(float(r["area_error_pct"])) < 2 for r in rows)
     assert "measured tip" in (out / "figures" / "figure14.svg").read_text()

@@ -20,7 +20,7 @@ def frames_of(motions, t_end, *, fps, labels=None, **playback):
 def dark_near(frame: Image.Image, pixel, radius: int = 3) -> bool:
     """Whether a black (link) pixel lies within ``radius`` of a display pixel (origin bottom-left)."""
     rgb = np.asarray(frame.convert("RGB"), dtype=int)
-    x, y = int(round(pixel[0])), rgb.shape[0] - int(round(pixel[1]))
+    x, y = round(pixel[0]), rgb.shape[0] - round(pixel[1])
     patch = rgb[max(y - radius, 0):y + radius + 1, max(x - radius, 0):x + radius + 1]
     return bool((patch.sum(axis=-1) < 150).any())
 
@@ -143,7 +143,7 @@ def test_the_bars_show_the_torques_the_motors_apply(paper):
     real = paper.arm.with_spring(paper.arm.stiffness[0] * 1.3)
     motion = ServoMotion(flatarm.plan(paper), arm=real, t_after=1.0)
     times = [0.3, 1.2]
-    fig, panel = _panel(motion, times)
+    _fig, panel = _panel(motion, times)
     expected = motion.motor_torque(np.array(times))
     assert np.abs(expected[1]).max() > 1e-3 and np.all(flatarm.plan(paper).torque(np.array([1.2])) == 0)
     for k, (t, want) in enumerate(zip(times, expected)):
@@ -157,7 +157,7 @@ def test_a_plan_without_motor_torque_shows_its_own_zero_after_tf(paper):
         def __init__(self, motion):
             self.plan, self.arm, self.tf, self.q = motion.plan, motion.arm, motion.plan.tf, motion.q
 
-    fig, panel = _panel(PlanOnly(ClosedFormMotion(flatarm.plan(paper))), [0.3, 1.0])
+    _fig, panel = _panel(PlanOnly(ClosedFormMotion(flatarm.plan(paper))), [0.3, 1.0])
     panel.draw(0, 0.3)
     assert [b.get_height() for b in panel.bars.patches] == pytest.approx(flatarm.plan(paper).torque([0.3])[0].tolist())
     panel.draw(1, 1.0)

@@ -53,7 +53,7 @@ def _replay(links, arm, g, q_start, t, tau) -> np.ndarray:
     K, C = np.diag(np.r_[np.zeros(n_a), arm.stiffness]), np.diag(np.r_[np.zeros(n_a), arm.damping])
     h = float(t[1] - t[0])
     assert np.allclose(np.diff(t), h, rtol=1e-9, atol=1e-12)
-    hold = np.repeat(tau[-1:], int(round(HOLD_S / h)), axis=0)
+    hold = np.repeat(tau[-1:], round(HOLD_S / h), axis=0)
     tau = np.vstack([tau, hold])
 
     def rhs(x, u):
@@ -98,7 +98,8 @@ def test_export_every_torque_file_drives_an_independent_vertical_arm_onto_its_ta
     files = {}
     assert main(["export-torques", "--config", str(path), "--rate", "10000", "--out", str(folder / "drive.csv")]) == 0
     files["export-torques"] = (folder / "drive.csv", REPLAY_ATOL)
-    assert main(["simulate", "--config", str(path), "--samples", "6001", "--no-area", "--out", str(folder / "sim")]) == 0
+    argv = ["simulate", "--config", str(path), "--samples", "6001", "--no-area", "--out", str(folder / "sim")]
+    assert main(argv) == 0
     files["timeseries.csv"] = (folder / "sim" / "timeseries.csv", SAMPLES_REPLAY_ATOL)
     assert main(["min-time", "--config", str(path), "--torque-limit", "2,1", "--out", str(folder / "mt")]) == 0
     files["min-time drive.csv"] = (folder / "mt" / "drive.csv", REPLAY_ATOL)
@@ -127,7 +128,7 @@ def test_export_of_horizontal_torques_would_leave_the_vertical_arm_far_off(verti
     """The replay can fail: the plan's torques without gravity's end radians off (what export-torques wrote)."""
     links, s, _, _ = vertical
     plan = flatarm.plan(s)
-    t = np.arange(0, int(round(plan.tf * 1e4)) + 1) / 1e4
+    t = np.arange(0, round(plan.tf * 1e4) + 1) / 1e4
     q = _replay(links, s.arm, s.gravity_m_s2, np.asarray(s.q_start, float), t, plan.torque(t))
     assert np.abs(q - np.asarray(s.q_end)).max() > 1.0
 
@@ -135,7 +136,7 @@ def test_export_of_horizontal_torques_would_leave_the_vertical_arm_far_off(verti
 def test_export_torques_holds_the_arm_at_t_0_against_gravity(vertical):
     links, s, path, folder = vertical
     assert main(["export-torques", "--config", str(path), "--rate", "1000", "--out", str(folder / "d1.csv")]) == 0
-    t, tau = _torque_columns(folder / "d1.csv")
+    _t, tau = _torque_columns(folder / "d1.csv")
     _, gravity = _independent_model(links, s.gravity_m_s2)
     hold = gravity(np.asarray(s.q_start, float))  # the plan starts at rest; the row is for linear interpolation:
     assert tau[0, 0] == pytest.approx(hold, abs=2e-5)  # h^2/12 tau''(0+) = 1e-5 N m off the torque at 1 kHz

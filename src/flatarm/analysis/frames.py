@@ -110,7 +110,7 @@ def frame_times(t_end: float, *, fps: float = DEFAULT_FPS, duration: float | Non
     if not (np.isfinite(fps) and slowest <= fps <= MAX_FPS):
         raise FlatarmError(f"fps = {fps!r} must be in [{slowest:.3g}, {MAX_FPS:g}] frames per second (at least 2 "
                            f"frames over the {playback:.3g} s of playback)")
-    count = int(round(playback * fps)) + 1
+    count = round(playback * fps) + 1
     if count > MAX_FRAMES:
         raise FlatarmError(f"{playback:.3g} s of playback at {fps:g} fps is {count} frames, more than {MAX_FRAMES}: "
                            "a shorter time after tf, a faster speed, a shorter duration or a lower fps")
@@ -241,7 +241,8 @@ def motion_frames(motions, times, *, fps: float = DEFAULT_FPS, labels=None) -> F
     if not (np.isfinite(fps) and 0 < fps <= MAX_FPS):
         raise FlatarmError(f"fps = {fps!r} must be in (0, {MAX_FPS:g}] frames per second")
     times = _checked_times(times)
-    return Frames(times, float(fps), tuple(_panel_frames(m, label, times) for m, label in zip(motions, labels, strict=True)))
+    panels = tuple(_panel_frames(m, label, times) for m, label in zip(motions, labels, strict=True))
+    return Frames(times, float(fps), panels)
 
 
 def _path_times(motion, times: np.ndarray) -> np.ndarray:

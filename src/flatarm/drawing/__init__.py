@@ -20,7 +20,8 @@ _COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e
 def _plt():
     import matplotlib
 
-    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "cairo") and "MPLBACKEND" not in __import__("os").environ:
+    interactive = matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "cairo")
+    if interactive and "MPLBACKEND" not in __import__("os").environ:
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

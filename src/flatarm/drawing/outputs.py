@@ -37,7 +37,8 @@ def write_simulation_outputs(view, out: str | Path) -> list[Path]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cols, data = timeseries_table(evaluation)
-    files = [write_csv(out / "timeseries.csv", cols, data, comments=plan_comments(evaluation.scenario, evaluation.plan)),
+    comments = plan_comments(evaluation.scenario, evaluation.plan)
+    files = [write_csv(out / "timeseries.csv", cols, data, comments=comments),
              write_json(out / "summary.json", evaluation.summary())]
     for name, fig in simulation_figures(evaluation, view.poses, view.obstacles):
         files += plotting.save_figure(fig, out / name)
@@ -77,7 +78,8 @@ def write_design_outputs(view, out: str | Path) -> list[Path]:
                               f"tf = {design.scenario.tf:.4g} s")
     files += plotting.save_figure(fig, out / "design")
     columns = list(design.front[0])
-    files.append(write_csv(out / "front.csv", columns, np.array([[float(row[c]) for c in columns] for row in design.front]),
+    front = np.array([[float(row[c]) for c in columns] for row in design.front])
+    files.append(write_csv(out / "front.csv", columns, front,
                            comments=["trade-off of the design search over r = tf / T (feasible: 1)"]))
     fig = front_figure(design.front, design.scenario.limits.clearance_m or 0.0, design.summary["ratio_tf_over_period"])
     files += plotting.save_figure(fig, out / "front")

@@ -11,7 +11,8 @@ SETTLE_LINEAR_S = 0.01
 
 
 def simulation_figures(evaluation, poses=(), obstacles=()):
-    """(name, figure) of an :class:`~flatarm.analysis.evaluate.Evaluation`: joints, torques, paths and, with an area, swept.
+    """(name, figure) of an :class:`~flatarm.analysis.evaluate.Evaluation`: joints, torques, paths and, with an area,
+    swept.
 
     ``poses`` are the start and end link outlines to draw on the swept region (lists of (k, 2) arrays, m).
     """

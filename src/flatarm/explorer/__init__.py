@@ -1,4 +1,5 @@
-"""``flatarm explore``: an interactive page on loopback: change the spring, the motion or the cell, see the region change.
+"""``flatarm explore``: an interactive page on loopback: change the spring, the motion or the cell, see the region
+change.
 
 Built on Panel (HoloViz, on Bokeh): a well-kept framework for scientific
 apps that serves plain Python callbacks over a websocket, with no

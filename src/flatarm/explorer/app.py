@@ -163,7 +163,8 @@ def _robustness_figure(source):
 
     lo, hi = ROBUSTNESS_SPAN
     fig = figure(width=280, height=210, y_axis_type="log", x_range=Range1d(100 * lo, 100 * hi),
-                 y_range=Range1d(0.1, 300.0), toolbar_location=None, tools="", x_axis_label="stiffness error of the real arm (%)",
+                 y_range=Range1d(0.1, 300.0), toolbar_location=None, tools="",
+                 x_axis_label="stiffness error of the real arm (%)",
                  y_axis_label="V (%)", title="residual vibration V (servo drive)")
     # on fixed ranges, only the curve changes: on the overlay layer its axes and labels are not painted again
     fig.line("error_pct", "v_pct", source=source, color="#d62728", line_width=2, level="overlay")
@@ -350,7 +351,8 @@ class Explorer:
             fig.y_range.update(start=lo - pad, end=hi + pad)
 
     def update_map(self):
-        """Compute the (tf, T) map's curve for the current inputs (:data:`flatarm.explorer.atlas.MAP_RATIOS` swept areas) and draw it."""
+        """Compute the (tf, T) map's curve for the current inputs (:data:`flatarm.explorer.atlas.MAP_RATIOS` swept
+        areas) and draw it."""
         try:
             s = self.scenario()
         except FlatarmError:
@@ -399,10 +401,8 @@ class Explorer:
 
         self._draws_map = True
         if self._map_wanted is None:
-            try:
+            with contextlib.suppress(FlatarmError):  # the numbers show the message already
                 self._request_map(self.scenario())
-            except FlatarmError:
-                pass  # the numbers show the message already
         doc = pn.state.curdoc
         doc.add_next_tick_callback(lambda: self._settle_styles(doc))
 

@@ -162,7 +162,8 @@ def sampling_table(paper: Scenario) -> list[dict]:
     for n in SAMPLING_COUNTS:
         # uniform time samples of the common rest-to-rest profile (degree 5), as a simulation would give
         lam = np.polynomial.polynomial.polyval(np.linspace(0, 1, n), rest_to_rest_polynomial(2))[:, None]
-        eq[f"area_N{n}_m2"] = swept_area(links=link_outlines(chain, fused_angles(paper.arm.n_motors, q0 + lam * (q1 - q0))))
+        q = fused_angles(paper.arm.n_motors, q0 + lam * (q1 - q0))
+        eq[f"area_N{n}_m2"] = swept_area(links=link_outlines(chain, q))
     eq["area_converged_m2"] = equivalent_swept_area(paper.arm, q0, q1).area
     rows.append(eq)
     return rows
