@@ -24,6 +24,24 @@ has this form; every key is checked and an unknown key is an error::
     smoothness = [5, 2]
     damping_model = "exact"
 
+A feedback controller around the plan (``motion = 'closed-loop'``, ``flatarm
+control``; every key optional, these are the defaults)::
+
+    [control]
+    rate_hz = 1000.0                            # at least twice the arm's highest natural frequency
+    delay_samples = 1                           # computation delay, 0 to 100 samples
+    encoder_counts = 16384                      # counts per revolution: one for every joint, or one per joint
+    noise_rad = 0.0                             # reading noise (std, rad) and its seed
+    seed = 0
+    settle_tolerance_rad = 1e-3
+    # decay_rate_per_s = 15.0                   # default by drive (torque 15/s, servo 20/s)
+    feedforward = "continuous"                  # or "held"
+    estimate_spring = true
+
+    [control.weights]                           # optional: Bryson's rule without it
+    state = [1e6, 1e6, 1e8, 1e3, 1e3, 1e5]      # on (q, dq): a diagonal or a 2n x 2n matrix
+    torque = [50.0, 50.0]                       # on the motors' input: a diagonal or a square matrix
+
 Link mass properties instead of inertias: one ``[[arm.links]]`` table per
 link with ``mass_kg``, ``counterbalance_mass_kg``, ``inertia_cog_kg_m2``,
 ``length_m``, ``cog_distance_m``, ``counterbalance_distance_m``; and
@@ -46,11 +64,13 @@ from dataclasses import fields, replace
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
 import tomli_w
 
 from ..base.errors import ConfigError, FlatarmError
 from ..base.io import read_toml
 from ..model.arm import Arm, LinkMass, Outline
+from ..model.control_settings import ControlSettings
 from ..model.kinematics import inverse_kinematics
 from ..model.limits import Limits, MotorLine
 from ..model.parameters import check_gravity
@@ -59,6 +79,7 @@ from .model_import import arm_from_table
 from .obstacles_file import obstacles_from_config
 from .outlines_file import outlines_from_config
 from .schema import (
+    ControlTable,
     LimitsTable,
     LinkTable,
     MotionTable,
@@ -127,7 +148,7 @@ def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | 
     except FlatarmError as exc:
         raise ConfigError(f"{where} [motion] via: {exc}") from None
     scenario = Scenario(
-        **_copied(doc, Scenario, skip=("arm", "limits", "obstacles")),  # name, description
+        **_copied(doc, Scenario, skip=("arm", "limits", "obstacles", "control")),  # name, description
         **_copied(doc.spring, Scenario, skip=("damping_ratio",)),  # linear_range
         **_copied(motion, Scenario, skip=("via",)),  # tf, smoothness, damping_model
         arm=arm, q_start=ends["start"], q_end=ends["end"], via=via,
@@ -139,6 +160,7 @@ def scenario_from_dict(data: dict, *, where: str = "<config>", base_dir: Path | 
         robust_drive=robustness.drive if robustness else "servo",
         joint_torques=_joint_torques_from(doc.spring, imported, where),
         gravity_m_s2=_gravity_from(doc.environment, arm, where, imported, "environment" in doc.model_fields_set),
+        control=_control_from(doc.control, arm, f"{where} [control]"),
         model=imported,
     )
     return scenario.as_read_from(where)  # the motion is checked when planned: its errors then name the file
@@ -196,6 +218,27 @@ def _gravity_from(environment, arm: Arm, where: str, imported=None, given: bool 
         raise ConfigError(f"{where} [environment]: plane = 'vertical' needs the links' masses: give the arm as "
                           "[[arm.links]] tables (mass_kg, cog_distance_m, ...), not as inertias")
     return float(environment.gravity_m_s2)
+
+
+def _control_from(table, arm: Arm, where: str) -> ControlSettings:
+    """The controller's settings of a validated ``[control]`` table, their ranges checked, and against the arm: the
+    rate at least twice its highest natural frequency, one encoder count or one per joint, weights of its sizes."""
+    weights = None if table.weights is None else (table.weights.state, table.weights.torque)
+    try:
+        settings = ControlSettings(**_copied(table, ControlSettings, skip=("weights",)), weights=weights)
+        settings.check(arm.n_links, arm.n_motors, float(max(arm.natural_frequencies)))
+    except FlatarmError as exc:
+        raise ConfigError(f"{where}: {str(exc).removeprefix('control.')}") from None
+    return settings
+
+
+def _control_table(settings: ControlSettings) -> dict:
+    """The ``[control]`` table of the controller's settings (weights: a diagonal one as its vector)."""
+    weights = None
+    if settings.weights is not None:
+        as_written = lambda w: (np.diag(w).tolist() if np.array_equal(w, np.diag(np.diag(w))) else w.tolist())
+        weights = {"state": as_written(settings.weights[0]), "torque": as_written(settings.weights[1])}
+    return _written(settings, ControlTable, skip=("weights",), weights=weights)
 
 
 def _limits_from(table, arm: Arm, where: str, imported=None) -> Limits:
@@ -292,10 +335,11 @@ def scenario_to_dict(scenario: Scenario) -> dict:
                   else {"damping_nm_s_per_rad": arm.damping})
     motion = {**_written(s, MotionTable, skip=("via",)), "start_rad": s.q_start, "end_rad": s.q_end,
               "via": [_written(v, ViaTable) for v in s.via], "robustness": _robustness_table(s)}
-    doc = {**_written(s, ScenarioFile, skip=("arm", "limits", "obstacles")), "arm": _arm_table(arm),
+    doc = {**_written(s, ScenarioFile, skip=("arm", "limits", "obstacles", "control")), "arm": _arm_table(arm),
            "spring": spring, "motion": motion,
            "limits": _written(s.limits, LimitsTable, motors=[_written(m, MotorTable) for m in s.limits.motors or ()]),
            "environment": {"plane": "vertical", "gravity_m_s2": s.gravity_m_s2} if s.gravity_m_s2 else {},
+           "control": _control_table(s.control),
            "obstacles": [_written(o, ObstacleTable) for o in s.obstacles]}
     return validated(ScenarioFile, _listed(doc), where=f"scenario {s.name!r}").model_dump(exclude_defaults=True)
 

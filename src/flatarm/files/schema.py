@@ -37,6 +37,7 @@ from typing import Annotated, Any, ClassVar, Literal
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from ..model.control_settings import FEEDFORWARDS, ControlSettings
 from ..model.parameters import DAMPING_MODELS, MAX_STUDY_POINTS, STANDARD_GRAVITY_M_S2
 from ..model.scenario import DRIVES, REFERENCES
 from .schema_errors import format_error, validated  # noqa: F401 (the one formatter, importable from here too)
@@ -295,6 +296,42 @@ class EnvironmentTable(Table):
     gravity_m_s2: Positive = STANDARD_GRAVITY_M_S2
 
 
+#: The controller's defaults: the schema's are the record's (:class:`~flatarm.model.control_settings.ControlSettings`).
+_CONTROL = ControlSettings()
+#: A weight: a vector (its diagonal) or a square matrix, rows as lists.
+Weight = Annotated[list[Finite], Field(min_length=1)] | Annotated[list[Annotated[list[Finite], Field(min_length=1)]],
+                                                                  Field(min_length=1)]
+
+
+class ControlWeightsTable(Table):
+    """``[control.weights]``: the LQR weights, ``state`` on ``x = (q, dq)`` (2n) and ``torque`` on the motors' input
+    (one per motor; for the servo drive's outer loop on its set-point corrections), each a vector (the diagonal) or
+    a square matrix; both, or the table left out for Bryson's rule."""
+
+    state: Weight
+    torque: Weight
+
+
+class ControlTable(Table):
+    """``[control]``: the feedback controller around the plan (a
+    :class:`~flatarm.model.control_settings.ControlSettings`): its rate (Hz), computation delay (samples),
+    encoders (counts per revolution, one for every joint or one per joint), reading noise (rad) and its seed, the
+    settle tolerance (rad), the regulator's prescribed decay rate (1/s; default by drive), the feed-forward, whether
+    the estimator learns the spring, and the weights.  Only the form is checked here; the ranges where the record
+    is built, the rate against the arm's natural frequencies where the scenario is."""
+
+    rate_hz: Finite = _CONTROL.rate_hz
+    delay_samples: int = _CONTROL.delay_samples
+    encoder_counts: int | Annotated[list[int], Field(min_length=1)] = _CONTROL.encoder_counts
+    noise_rad: Finite = _CONTROL.noise_rad
+    seed: int = _CONTROL.seed
+    settle_tolerance_rad: Finite = _CONTROL.settle_tolerance_rad
+    decay_rate_per_s: Finite | None = _CONTROL.decay_rate_per_s
+    feedforward: Literal[FEEDFORWARDS] = _CONTROL.feedforward
+    estimate_spring: bool = _CONTROL.estimate_spring
+    weights: ControlWeightsTable | None = None
+
+
 class ScenarioFile(Table):
     """A scenario file (see :mod:`flatarm.files.scenario_file`)."""
 
@@ -305,6 +342,7 @@ class ScenarioFile(Table):
     motion: MotionTable
     limits: LimitsTable = LimitsTable()
     environment: EnvironmentTable = EnvironmentTable()
+    control: ControlTable = ControlTable()
     obstacles: list[ObstacleTable] = []
 
 

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..base.errors import FlatarmError
+from .control_settings import COUNTS_RANGE, MAX_DELAY_SAMPLES, RATE_RANGE_HZ
 
 #: Stiffness (N m/rad) and damping (N m s/rad) that a float computation of the arm can carry.
 SPRING_RANGE = (1e-100, 1e100)
@@ -217,6 +218,17 @@ QUANTITIES: dict[str, Quantity] = dict([
     _q("torque_limit", "N m", "largest |torque| per motor, one value or one per motor, instead of the scenario's",
        "torque_limit_nm", valid="numbers separated by commas, e.g. 0.3,0.1", metavar="T1,T2", count=0,
        toml_key="limits.torque_nm"),
+    # the feedback controller's (flatarm control)
+    _q("control_rate", "Hz", "rate of the feedback controller: it reads the encoders and updates its command once a "
+       "period", "rate_hz", valid=f"in [{RATE_RANGE_HZ[0]:g}, {RATE_RANGE_HZ[1]:g}] Hz and at least twice the arm's "
+       "highest natural frequency", cli_flag="--rate", metavar="HZ", toml_key="control.rate_hz"),
+    _q("delay_samples", "", "computation delay of the controller: a command is applied this many samples after the "
+       "readings it comes from", "delay_samples", valid=f"an integer in [0, {MAX_DELAY_SAMPLES}]", metavar="N",
+       toml_key="control.delay_samples"),
+    _q("encoder_counts", "", "encoder resolution in counts per revolution, one for every joint or one per joint "
+       "(the passive ones included)", "encoder_counts", valid=f"integers in [{COUNTS_RANGE[0]}, {COUNTS_RANGE[1]}], "
+       "one or one per joint, e.g. 16384 or 16384,16384,4096", metavar="N[,N...]", count=0,
+       toml_key="control.encoder_counts"),
 ])
 
 #: Old study names -> the one name.

@@ -29,6 +29,7 @@ import numpy as np
 
 from ..base.errors import FlatarmError, check_positive
 from .arm import Arm
+from .control_settings import ControlSettings
 from .limits import Limits
 from .parameters import DAMPING_MODELS
 
@@ -174,6 +175,10 @@ class Scenario:
     gravity_m_s2 : float
         Gravity along -y in a vertical plane (``[environment] plane = "vertical"``); 0 in a horizontal one.
         Needs an arm built from its links' masses (``[[arm.links]]``).
+    control : ControlSettings
+        How a feedback controller around the plan runs and what it measures (``[control]``: rate, delay,
+        encoders, noise, settle tolerance, weights): the closed loop's (``motion = 'closed-loop'``,
+        ``flatarm control``; :class:`~flatarm.model.control_settings.ControlSettings`).
     model : ImportedModel or None
         What ``[arm] model_file`` says beyond the arm (:class:`flatarm.files.chain.ImportedModel`): the robot's
         joint names and how its angles relate to flatarm's, for files that go back to that robot.
@@ -200,6 +205,7 @@ class Scenario:
     robust_drive: str = "servo"
     joint_torques: tuple = ()
     gravity_m_s2: float = 0.0
+    control: ControlSettings = field(default_factory=ControlSettings)
     model: object = field(default=None, compare=False)
     read_from: tuple = field(default=(), compare=False, repr=False)
 
