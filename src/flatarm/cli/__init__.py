@@ -14,11 +14,11 @@ import warnings
 from .. import __version__
 from ..analysis.executors import WorkerLostError
 from ..base.errors import FlatarmError
-from . import design, experiment, exports, models, robustness, simulate, studies
+from . import control, design, experiment, exports, models, robustness, simulate, studies
 from .common import DeprecatedOption, Parser
 
 #: Modules registering sub-commands, in the order of ``flatarm --help``.
-COMMANDS = (simulate, design, robustness, studies, experiment, models, exports)
+COMMANDS = (simulate, design, robustness, control, studies, experiment, models, exports)
 
 
 def build_parser() -> Parser:
