@@ -37,3 +37,28 @@ def test_a_tiny_move_has_the_equivalent_area_of_its_own_size(paper):
     assert abs(tiny["area_reduction_pct"]) < 2e-2
     still = moved(0.0)
     assert still["equivalent_area_m2"] == 0.0 and still["area_reduction_pct"] is None  # no move, no reduction
+
+
+def test_the_closed_loop_runs_with_the_scenarios_control_and_limits(paper):
+    """Issue 21: ``motion='closed-loop'`` used the default settings and no torque limit whatever the scenario said
+    (the motors then reached 0.39 N m against a 0.3 N m limit of [limits])."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from flatarm.control import ClosedLoopMotion, Controller, ControlSettings
+    from flatarm.model.limits import Limits
+    from flatarm.planning import plan
+
+    limits, control = Limits(torque_nm=(0.7, 0.3)), ControlSettings(rate_hz=500.0)
+    scenario = replace(paper, limits=limits, control=control)
+    ev = evaluate(scenario, motion="closed-loop", t_after=0.2, area=False, samples=20)
+    assert ev.motion.controller.period == 0.002 and ev.motion.controller.limits.tolist() == [0.7, 0.3]
+    planned = plan(scenario)
+    direct = ClosedLoopMotion(planned, Controller(planned, control, limits=limits), t_after=0.2)
+    t = np.linspace(0.0, 0.8, 41)
+    np.testing.assert_array_equal(ev.motion.q(t), direct.q(t))
+    assert ev.summary()["peak_torque_nm"][1] <= 0.3 * (1 + 1e-9)
+    given = evaluate(scenario, motion="closed-loop", area=False, samples=20,
+                     motion_options={"control": ControlSettings()})  # settings given: they, not the scenario's
+    assert given.motion.controller.period == 1e-3 and given.motion.controller.limits is None

@@ -116,3 +116,22 @@ def test_the_summary_holds_the_plans_continuous_peaks_and_every_commands_band(pa
     assert main(["robustness", "--stiffness-error=-0.1:0.1:3", "--damping-error=-0.2:0.2:2", "--json"]) == 0
     printed = json.loads(capsys.readouterr().out)
     assert printed == json.loads(json.dumps(summary))
+
+
+@pytest.mark.parametrize("study", ["sensitivity", "monte_carlo"])
+def test_the_closed_loop_is_refused_where_its_study_is(paper, study):
+    """Issue 21: the open-loop studies take a drive; ``'closed-loop'`` is refused in one line that says where the
+    closed loop's errors are studied (the Monte Carlo used to run the torque drive's closed form for it)."""
+    from flatarm.analysis.sensitivity import monte_carlo
+    from flatarm.files.schema import UncertaintyTable
+    from flatarm.planning import plan
+
+    planned = plan(paper)
+    run = {"sensitivity": lambda: sensitivity(paper, {"plain": planned}, [0.0], drive="closed-loop"),
+           "monte_carlo": lambda: monte_carlo(paper, planned, UncertaintyTable(stiffness_rel=0.1), 2,
+                                              drive="closed-loop", area=False)}[study]
+    message = r"drive = 'closed-loop' must be one of \('servo', 'torque'\): the open loop's drives; the closed loop " \
+              r"over arm errors is flatarm control"
+    with pytest.raises(FlatarmError, match=message) as info:
+        run()
+    assert "\n" not in str(info.value)

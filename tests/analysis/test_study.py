@@ -575,3 +575,23 @@ def test_kill_9_of_a_dask_study_keeps_every_point_it_showed(tmp_path):
     assert subprocess.run(_cli(*argv, "--resume"), capture_output=True).returncode == 0
     run_study(load_study(study_file), clean, workers=1)
     assert load_dataset(out).identical(load_dataset(clean))
+
+
+def test_a_study_of_the_closed_loop_is_its_evaluation_at_each_point(paper):
+    """Issue 21: ``Study(motion='closed-loop')`` runs the scenario's controller at every point."""
+    from dataclasses import replace
+
+    from flatarm import evaluate
+    from flatarm.analysis.study import evaluate_point
+    from flatarm.control import ControlSettings
+    from flatarm.model.limits import Limits
+
+    scenario = replace(paper, limits=Limits(torque_nm=(0.7, 0.3)), control=ControlSettings(rate_hz=500.0))
+    study = Study(scenario=scenario, parameters={"stiffness": (2.0e-3, 3.0e-3)}, outputs=("peak_torque_nm",
+                  "final_joint_error_rad"), motion="closed-loop")
+    for index, stiffness in enumerate((2.0e-3, 3.0e-3)):
+        outputs, status, message = evaluate_point(study, index)
+        assert status == STATUS_OK, message
+        direct = evaluate(scenario.with_changes(stiffness=stiffness), samples=2, area=False,
+                          motion="closed-loop").summary()
+        assert outputs["peak_torque_nm"] == direct["peak_torque_nm"] and outputs["peak_torque_nm"][1] <= 0.3 + 1e-9

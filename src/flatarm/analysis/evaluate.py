@@ -16,10 +16,10 @@ from scipy.interpolate import CubicSpline
 from ..base.deprecation import moved_names
 from ..base.errors import FlatarmError
 from ..base.extrema import max_abs
-from ..dynamics.base import Motion
+from ..dynamics.base import MOTION_OPTIONS, Motion
 from ..dynamics.closed_form import ClosedFormMotion
 from ..dynamics.merit import Merit, figures_of_merit
-from ..dynamics.models import DEFAULT_MOTION, make_motion
+from ..dynamics.models import DEFAULT_MOTION, make_motion, motion_class
 from ..dynamics.simulation import SimulationResult, simulate
 from ..files.scenario_file import Scenario
 from ..geometry.convergence import AREA_RTOL, ConvergedArea, converged_swept_area
@@ -337,13 +337,19 @@ def evaluate(
 
 def _scenario_motion(scenario: Scenario, plan: Plan, model, options: dict, motion_options: dict) -> Motion:
     """``make_motion`` of ``plan`` under ``model``, with the scenario's arm (its gravity, its joint torques beside
-    those of ``options``), ``options`` and ``motion_options``: the registry decides, evaluate does not."""
+    those of ``options``), ``options`` and ``motion_options``: the registry decides, evaluate does not.  A motion
+    that takes a controller's settings (``closed-loop``) gets the scenario's ``[control]`` and ``[limits]`` unless
+    ``motion_options`` gives a controller or settings of its own."""
     twice = sorted((set(options) | {"gravity_m_s2"}) & set(motion_options))
     if twice:
         raise FlatarmError(f"motion_options = {motion_options!r}: {twice[0]!r} is an argument of evaluate or the "
                            "scenario's; give it there")
     if scenario.joint_torques:  # friction or a stiffening spring of the scenario's arm, beside those given
         options["joint_torques"] = {**scenario.torque_spec, **(options["joint_torques"] or {})}
+    world = {**options, "gravity_m_s2": scenario.gravity_m_s2, **motion_options}
+    if "control" in motion_class(model, **{k: v for k, v in world.items() if k in MOTION_OPTIONS}).options and \
+            not {"controller", "control", "limits"} & set(motion_options):  # the scenario's [control] and [limits]
+        motion_options = {**motion_options, "control": scenario.control, "limits": scenario.limits}
     return make_motion(plan, model, gravity_m_s2=scenario.gravity_m_s2, **options, **motion_options)
 
 

@@ -88,6 +88,16 @@ def _torque_driven_residual(arm, motor, tf: float, q_start) -> float:
 SERVO_TOLERANCES = (1e-9, 1e-11)
 
 
+def check_drive(drive: str) -> str:
+    """``drive`` if it is one of :data:`~flatarm.model.scenario.DRIVES`; the closed loop (a motion, not a drive of the
+    open-loop plan these studies examine) is refused with where it is studied."""
+    if drive in DRIVES:
+        return drive
+    where = ("; the closed loop over arm errors is flatarm control --stiffness-error A:B:N "
+             "(flatarm.analysis.closed_loop_study)") if drive == "closed-loop" else ""
+    raise FlatarmError(f"drive = {drive!r} must be one of {DRIVES}: the open loop's drives{where}")
+
+
 def residual(command, arm, drive: str, scenario=None, servo_gains=None) -> float:
     """Residual swing (rad) of a plan, or of a motor trajectory ``motor(t, order)``, on ``arm`` under ``drive``.
 
@@ -184,6 +194,7 @@ def sensitivity(scenario, commands: dict, errors, *, drive: str = "servo", param
         name -> list of ``{"<parameter>_error", "residual_amplitude_rad", "residual_pct"}``.
     """
 
+    check_drive(drive)
     if parameter not in PARAMETERS:
         raise FlatarmError(f"parameter = {parameter!r} must be one of {PARAMETERS}")
     if reference not in REFERENCES:
@@ -346,6 +357,7 @@ def monte_carlo(scenario, plan, uncertainty, samples: int, *, drive: str = "serv
         (with ``area``), the ``samples`` and the raw ``residual_rad`` list.
     """
 
+    check_drive(drive)
     check_samples(samples, drive=drive, area=area, budget_s=budget_s)
     check_horizontal(scenario)
     nominal_area = motion_swept_area(scenario.arm, ClosedFormMotion(plan)).area if area else math.nan

@@ -47,8 +47,9 @@ def _scenario(args):
     given = {"control_rate": args.control_rate, "delay_samples": args.delay_samples,
              "encoder_counts": None if args.encoder_counts is None else _counts(args.encoder_counts)}
     changes = {CONTROL_OPTIONS[name]: value for name, value in given.items() if value is not None}
-    try:
+    try:  # the ranges, then the rate against the arm's frequencies (as a scenario file's [control] is checked)
         control = replace(scenario.control, **changes)
+        control.check(scenario.arm.n_links, scenario.arm.n_motors, float(max(scenario.arm.natural_frequencies)))
     except ControlSettingsError as exc:  # control.<key> = ...: named as the option the user typed
         text = str(exc)
         for name, key in CONTROL_OPTIONS.items():
