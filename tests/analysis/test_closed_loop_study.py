@@ -118,3 +118,16 @@ def test_the_real_arm_scales_every_passive_joint(paper):
     assert arm.stiffness == pytest.approx((0.7 * paper.arm.stiffness[0],))
     assert arm.damping == pytest.approx((1.5 * paper.arm.damping[0],))
     assert real_arm(paper.arm) is paper.arm
+
+
+def test_long_work_is_refused_before_it_starts(limited):
+    """201 errors of the exact arm fit the budget at 1 kHz over tf + 1 s (75 s); the same with the arm integrated
+    between samples (the servo drive at its limits, 5.4 s each) would take 18 minutes: refused with what fits."""
+    import time
+
+    gains = ((0.523089,) * 2, (0.0233106,) * 2)
+    started = time.perf_counter()
+    with pytest.raises(FlatarmError, match=r"^30 stiffness and damping errors take about 163 s here \(5.4 s each at "
+                                           r"1000 Hz over tf \+ 1 s\): at most 22 fit the 120 s budget") as info:
+        closed_loop_study(limited, stiffness_errors=np.linspace(-0.3, 0.3, 30), drive="servo", servo_gains=gains)
+    assert "\n" not in str(info.value) and time.perf_counter() - started < 2.0  # refused before any loop ran

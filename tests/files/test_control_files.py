@@ -22,7 +22,7 @@ ERRORS = "-0.3:0.3:3"
 #: last crossing the joints move at 1e-3 rad/s or more: 1e-9 s (measured over the seven errors of -30..+30 %:
 #: 1e-11 s).  Any error of the law, the estimator, the delay or the saturation moves a settle time by far more.
 #: Bit for bit matters: the controller alone is unstable early in the motion (while the filter's gains are large,
-#: up to 1.5 a sample), so a difference of 1e-15 of its estimate at one sample changes the loop (docs/control.rst).
+#: up to 1.6 a sample), so a difference of 1e-15 of its estimate at one sample changes the loop (docs/control.rst).
 SETTLE_TOLERANCE_S = 1e-9
 #: Probes per sample of the re-simulated motion for its settle time, before the last crossing is bisected.
 PROBES = 16

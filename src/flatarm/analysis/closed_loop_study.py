@@ -64,9 +64,15 @@ from ..planning.plans import Plan
 #: How long past tf the open loop is followed for its settle time (s): the paper arm's plain plan needs about 26 s
 #: to settle to 1 mrad at a 30 % stiffness error (its damping ratio is 0.03).
 OPEN_LOOP_SPAN_S = 60.0
-#: Most arm errors of one study: each costs about 0.3 s on the paper arm (the loop 0.15 s, its settle time 0.05 s,
-#: four swept areas 0.05 s, the open loop 0.02 s), so the bound is about a minute of work.
+#: Most arm errors of one study (the command line's ranges are parsed against it before any is made).
 MAX_ERRORS = 201
+#: About how long one case takes per controller sample (s), measured on the paper arm at 1 kHz over tf + 1 s
+#: (1600 samples; on two shared cores): with the exact linear arm 0.37 s a case (the loop 0.15 s, its settle time
+#: 0.05 s, four swept areas 0.05 s, the open loop 0.02 s, the rest the figures), with the arm integrated between
+#: samples (gravity, joint torques, or the servo drive reaching its limit) 5.5 s.
+SECONDS_PER_SAMPLE = {"exact": 2.3e-4, "integrated": 3.4e-3}
+#: The longest a study may run (s): beyond it, it is refused with what fits, rather than run for minutes.
+STUDY_BUDGET_S = 120.0
 #: Probes of the closed loop's peak torque per controller sample, the sample's end included (a hair before the next
 #: sample, whose correction is another): the torque within a sample is smooth, so between probes it rises above
 #: them by ``tau'' (h / 16)^2 / 2`` at most (2e-7 N m on the paper arm at 1 kHz).
@@ -211,6 +217,25 @@ def peak_torque(motion, t_end: float) -> np.ndarray:
     return np.abs(motion.motor_torque(t)).max(axis=0)
 
 
+def case_seconds(scenario: Scenario, controller: Controller, t_after: float) -> float:
+    """About how long one case of a study takes (s): :data:`SECONDS_PER_SAMPLE` times the loop's samples, integrated
+    when the arm is not linear (gravity, joint torques, off the mass conditions) or its servo may reach a limit."""
+    integrated = bool(scenario.gravity_m_s2 or scenario.joint_torques or controller.time_varying
+                      or (controller.drive.kind == "servo" and controller.limits is not None))
+    samples = (controller.plan.tf + max(float(t_after), 0.0)) / controller.period
+    return SECONDS_PER_SAMPLE["integrated" if integrated else "exact"] * samples
+
+
+def check_budget(scenario: Scenario, controller: Controller, cases: int, t_after: float) -> None:
+    """Refuse, before any is run, more cases than :data:`STUDY_BUDGET_S` allows, naming how many fit."""
+    each = case_seconds(scenario, controller, t_after)
+    if cases * each > STUDY_BUDGET_S:
+        fit = int(STUDY_BUDGET_S // each)
+        raise FlatarmError(f"{cases} stiffness and damping errors take about {cases * each:.0f} s here ({each:.2g} s "
+                           f"each at {controller.settings.rate_hz:g} Hz over tf + {t_after:g} s): at most {fit} fit "
+                           f"the {STUDY_BUDGET_S:g} s budget; give fewer errors, a shorter t_after or a lower rate")
+
+
 def _area(arm, motion, t1: float, rtol: float) -> float:
     return converged_swept_area(lambda t: link_outlines(arm, motion.q(t)), motion.theta, 0.0, t1, rtol=rtol).area
 
@@ -269,6 +294,7 @@ def closed_loop_study(scenario: Scenario, *, stiffness_errors: Sequence[float] =
     plan = plan_of(scenario) if plan is None else plan
     controller = Controller(plan, scenario.control, drive=drive, servo_gains=servo_gains,
                             gravity_m_s2=scenario.gravity_m_s2, limits=scenario.limits)
+    check_budget(scenario, controller, len(cases), t_after)
     tolerance, joint_torques = scenario.control.settle_tolerance_rad, scenario.torque_spec or None
     done = []
     for varied, stiffness_error, damping_error in cases:  # each arm its own loop (a few hundred ms)
@@ -286,5 +312,6 @@ def closed_loop_study(scenario: Scenario, *, stiffness_errors: Sequence[float] =
                            float(t_after), tuple(done))
 
 
-__all__ = ["MAX_ERRORS", "OPEN_LOOP_SPAN_S", "ClosedLoopStudy", "LoopCase", "closed_loop_study",
-           "controller_summary", "motion_figures", "peak_torque", "real_arm"]
+__all__ = ["MAX_ERRORS", "OPEN_LOOP_SPAN_S", "SECONDS_PER_SAMPLE", "STUDY_BUDGET_S", "ClosedLoopStudy", "LoopCase",
+           "case_seconds", "check_budget", "closed_loop_study", "controller_summary", "motion_figures", "peak_torque",
+           "real_arm"]

@@ -63,7 +63,7 @@ def _scenario(args):
 def _errors(args) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """The stiffness and damping errors asked for (the stiffness's by default when neither is)."""
     read = lambda text, flag: parse_range(text, flag, "relative errors of the real arm", "-0.3:0.3:7",
-                                          max_points=MAX_ERRORS, why="each takes about 0.3 s")
+                                          max_points=MAX_ERRORS, why="the most errors of one study")
     stiffness = args.stiffness_error
     if stiffness is None and args.damping_error is None:
         stiffness = DEFAULT_STIFFNESS_ERRORS
