@@ -25,7 +25,7 @@ def test_the_record_imports_nothing_above_the_model_layer():
     """Issue 20: the scenario imported geometry and the planners; the record now imports base and model only."""
     tree = ast.parse(SCENARIO_MODULE.read_text())
     imported = {node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.level}
-    assert imported == {"base.errors", "arm", "limits", "parameters"}
+    assert imported == {"base.errors", "arm", "control_settings", "limits", "parameters"}  # control_settings: [control]
 
 
 def test_scenario_plan_warns_and_equals_plan_of_the_scenario(paper):
@@ -156,3 +156,15 @@ def test_a_band_is_checked_when_made(kwargs, message):
     with pytest.raises(FlatarmError, match=message):
         RobustBand(**kwargs)
 
+
+
+def test_the_controllers_settings_compare_hash_and_print_by_value():
+    """Issue 21: the record holds ControlSettings ([control]); equal settings make equal scenarios, and the repr (what
+    a study's fingerprint reads) carries every weight exactly, where numpy's repr of the matrix rounds to 8 digits."""
+    from flatarm.model.control_settings import ControlSettings
+
+    a = ControlSettings(weights=([1.0] * 6, [50.0, 50.0]))
+    b = ControlSettings(weights=(np.eye(6), np.diag([50.0, 50.0])))
+    assert a == b and hash(a) == hash(b) and a != ControlSettings()
+    nudged = ControlSettings(weights=([1.0 + 1e-12] * 6, [50.0, 50.0]))
+    assert nudged != a and repr(nudged) != repr(a) and "1.000000000001" in repr(nudged)

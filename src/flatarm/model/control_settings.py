@@ -125,7 +125,7 @@ def _weights(value) -> tuple[np.ndarray, np.ndarray] | None:
     return state, torque
 
 
-@dataclass(frozen=True, eq=False)  # holds arrays (the weights): equality and hash by value, below
+@dataclass(frozen=True, eq=False, repr=False)  # holds arrays (the weights): equality, hash and repr by value, below
 class ControlSettings:
     """How the controller runs and what it measures.
 
@@ -198,7 +198,7 @@ class ControlSettings:
 
     def _key(self) -> tuple:
         """The values, the weights as nested tuples: what equality and the hash compare."""
-        weights = None if self.weights is None else tuple(tuple(map(tuple, w)) for w in self.weights)
+        weights = None if self.weights is None else tuple(tuple(map(tuple, w.tolist())) for w in self.weights)
         return (self.rate_hz, self.delay_samples, self.encoder_counts, self.noise_rad, self.seed,
                 self.settle_tolerance_rad, weights, self.decay_rate_per_s, self.feedforward, self.estimate_spring)
 
@@ -207,6 +207,11 @@ class ControlSettings:
 
     def __hash__(self) -> int:
         return hash(self._key())
+
+    def __repr__(self) -> str:  # exact: every float by its repr, the weights as nested tuples (a study's fingerprint)
+        names = ("rate_hz", "delay_samples", "encoder_counts", "noise_rad", "seed", "settle_tolerance_rad", "weights",
+                 "decay_rate_per_s", "feedforward", "estimate_spring")
+        return f"ControlSettings({', '.join(f'{n}={v!r}' for n, v in zip(names, self._key(), strict=True))})"
 
     def decay_rate(self, drive: str) -> float:
         """The prescribed decay rate (1/s): the one given, else the drive's default (at most a tenth of the rate)."""
