@@ -1,5 +1,6 @@
 """Scenario TOML files: presets, validation, Cartesian targets; reading never plans; every key round-trips."""
 
+import itertools
 import math
 
 import pytest
@@ -48,7 +49,7 @@ def test_bad_value_is_named(tmp_path):
 
 def test_mass_conditions_enforced_by_default(tmp_path):
     text = preset_path("paper-table1").read_text().replace("enforce_mass_conditions = false", "")
-    with pytest.raises(ConfigError, match="mass conditions violated.*needs 0.294"):
+    with pytest.raises(ConfigError, match=r"mass conditions violated.*needs 0\.294"):
         load_scenario(_write(tmp_path, text))
 
 
@@ -109,7 +110,8 @@ def test_synthesize_any_one_motor_scenario(tmp_path):
 
 # ------------------------------------------------------------------------------------- [arm] model_file
 
-MODEL_MOTION = '[motion]\ntf_s = 0.6\nstart_rad = [0.0, -1.0471975511965976, 0.0]\nend_rad = [3.141592653589793, 0.7853981633974483, 0.0]\n'
+MODEL_MOTION = ('[motion]\ntf_s = 0.6\nstart_rad = [0.0, -1.0471975511965976, 0.0]\n'
+                'end_rad = [3.141592653589793, 0.7853981633974483, 0.0]\n')
 
 
 def _model_scenario(tmp_path, arm_lines, rest="", limits=None, friction=0.0):
@@ -388,7 +390,7 @@ def _document(base: str, settings: dict, path: tuple, value) -> dict:
     doc = _base(base)
     for where, v in {**settings, path: value}.items():
         node = doc
-        for step, following in zip(where[:-1], where[1:]):
+        for step, following in itertools.pairwise(where):
             if isinstance(node, list):
                 node.extend({} for _ in range(step + 1 - len(node)))
             elif step not in node:

@@ -140,19 +140,22 @@ class ArmTable(Table):
         if (self.links is None) == (self.inertias_kg_m2 is None):
             raise ValueError("give inertias_kg_m2 + lengths_m or [[arm.links]], not both and not neither")
         if self.inertias_kg_m2 is not None:
-            n = len(self.inertias_kg_m2)
-            for key in ("lengths_m", "back_lengths_m"):
-                values = getattr(self, key)
-                if values is None and key == "lengths_m":
-                    raise ValueError("lengths_m is needed with inertias_kg_m2")
-                if values is not None and len(values) != n:
-                    raise ValueError(f"{key} = {values} needs {n} values (one per link), got {len(values)}")
+            self._per_link(len(self.inertias_kg_m2))
         elif self.lengths_m is not None:
             raise ValueError("give inertias_kg_m2 + lengths_m or [[arm.links]], not both")
         elif self.back_lengths_m is not None and len(self.back_lengths_m) != len(self.links):
-            raise ValueError(f"back_lengths_m = {self.back_lengths_m} needs {len(self.links)} values (one per link), got "
-                             f"{len(self.back_lengths_m)}")
+            raise ValueError(f"back_lengths_m = {self.back_lengths_m} needs {len(self.links)} values (one per link), "
+                             f"got {len(self.back_lengths_m)}")
         return self
+
+    def _per_link(self, n: int) -> None:
+        """With inertias: lengths_m given, and it and back_lengths_m one value per link (n)."""
+        for key in ("lengths_m", "back_lengths_m"):
+            values = getattr(self, key)
+            if values is None and key == "lengths_m":
+                raise ValueError("lengths_m is needed with inertias_kg_m2")
+            if values is not None and len(values) != n:
+                raise ValueError(f"{key} = {values} needs {n} values (one per link), got {len(values)}")
 
 
 class SpringTable(Table):
@@ -506,6 +509,7 @@ class UncertaintyTable(Table):
 
 
 class UncertaintyFile(Table):
-    """An uncertainty file for ``flatarm robustness --monte-carlo`` (see :func:`flatarm.analysis.sensitivity.monte_carlo`)."""
+    """An uncertainty file for ``flatarm robustness --monte-carlo`` (see
+    :func:`flatarm.analysis.sensitivity.monte_carlo`)."""
 
     uncertainty: UncertaintyTable

@@ -195,7 +195,8 @@ QUANTITIES: dict[str, Quantity] = dict([
     _q("q_end", "rad", "joint angles at the end", "q_end_rad", study=True, toml_key="motion.end_rad"),
     _q("stiffness_std", "N m/rad", "standard deviation of a fitted stiffness", "stiffness_std",
        legacy_json_keys=("k3_std",)),
-    _q("damping_std", "N m s/rad", "standard deviation of a fitted damping", "damping_std", legacy_json_keys=("c3_std",)),
+    _q("damping_std", "N m s/rad", "standard deviation of a fitted damping", "damping_std",
+       legacy_json_keys=("c3_std",)),
     _q("max_abs_passive", "rad", "largest passive-joint excursion over every passive joint", "max_abs_passive_rad",
        legacy_json_keys=("max_abs_q3_rad",)),
     # options of one command each (cli=False: not every scenario command takes them)

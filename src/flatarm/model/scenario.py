@@ -199,7 +199,7 @@ class Scenario:
     linear_range: float | None = None
     obstacles: tuple = field(default=(), compare=False)
     via: tuple[Via, ...] = ()
-    limits: Limits = Limits()
+    limits: Limits = field(default_factory=Limits)
     robust_order: int = 0
     robust_band: RobustBand | None = None
     robust_drive: str = "servo"
