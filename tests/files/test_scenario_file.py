@@ -1,5 +1,6 @@
 """Scenario TOML files: presets, validation, Cartesian targets; reading never plans; every key round-trips."""
 
+import itertools
 import math
 
 import pytest
@@ -48,7 +49,7 @@ def test_bad_value_is_named(tmp_path):
 
 def test_mass_conditions_enforced_by_default(tmp_path):
     text = preset_path("paper-table1").read_text().replace("enforce_mass_conditions = false", "")
-    with pytest.raises(ConfigError, match="mass conditions violated.*needs 0.294"):
+    with pytest.raises(ConfigError, match=r"mass conditions violated.*needs 0\.294"):
         load_scenario(_write(tmp_path, text))
 
 
@@ -109,7 +110,8 @@ def test_synthesize_any_one_motor_scenario(tmp_path):
 
 # ------------------------------------------------------------------------------------- [arm] model_file
 
-MODEL_MOTION = '[motion]\ntf_s = 0.6\nstart_rad = [0.0, -1.0471975511965976, 0.0]\nend_rad = [3.141592653589793, 0.7853981633974483, 0.0]\n'
+MODEL_MOTION = ('[motion]\ntf_s = 0.6\nstart_rad = [0.0, -1.0471975511965976, 0.0]\n'
+                'end_rad = [3.141592653589793, 0.7853981633974483, 0.0]\n')
 
 
 def _model_scenario(tmp_path, arm_lines, rest="", limits=None, friction=0.0):
@@ -317,6 +319,14 @@ CASES = {
     ("EnvironmentTable", "plane"): ("links", {}, ("environment", "plane"), "vertical", REMOVE),
     ("EnvironmentTable", "gravity_m_s2"): ("links", {("environment", "plane"): "vertical"},
                                            ("environment", "gravity_m_s2"), 9.0, REMOVE),
+    **{("ControlTable", key): ("paper", {}, ("control", key), value, REMOVE)
+       for key, value in (("rate_hz", 500.0), ("delay_samples", 2), ("encoder_counts", [4096, 4096, 8192]),
+                          ("noise_rad", 1e-4), ("seed", 3), ("settle_tolerance_rad", 2e-3), ("decay_rate_per_s", 10.0),
+                          ("feedforward", "held"), ("estimate_spring", False))},
+    ("ControlWeightsTable", "state"): ("paper", {("control", "weights", "torque"): [50.0, 50.0]},
+                                       ("control", "weights", "state"), [1e6, 1e6, 1e8, 1e3, 1e3, 1e5], [1e6] * 6),
+    ("ControlWeightsTable", "torque"): ("paper", {("control", "weights", "state"): [1e6] * 6},
+                                        ("control", "weights", "torque"), [[2.0, 0.1], [0.1, 1.0]], [50.0, 50.0]),
     ("ObstacleTable", "polygon_m"): ("paper", {}, ("obstacles", 0, "polygon_m"), TRIANGLE,
                                      [[x + 0.1, y] for x, y in TRIANGLE]),
     ("ObstacleTable", "name"): ("paper", {("obstacles", 0, "polygon_m"): TRIANGLE}, ("obstacles", 0, "name"), "post",
@@ -380,7 +390,7 @@ def _document(base: str, settings: dict, path: tuple, value) -> dict:
     doc = _base(base)
     for where, v in {**settings, path: value}.items():
         node = doc
-        for step, following in zip(where[:-1], where[1:]):
+        for step, following in itertools.pairwise(where):
             if isinstance(node, list):
                 node.extend({} for _ in range(step + 1 - len(node)))
             elif step not in node:

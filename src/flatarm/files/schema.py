@@ -37,6 +37,7 @@ from typing import Annotated, Any, ClassVar, Literal
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from ..model.control_settings import FEEDFORWARDS, ControlSettings
 from ..model.parameters import DAMPING_MODELS, MAX_STUDY_POINTS, STANDARD_GRAVITY_M_S2
 from ..model.scenario import DRIVES, REFERENCES
 from .schema_errors import format_error, validated  # noqa: F401 (the one formatter, importable from here too)
@@ -139,19 +140,22 @@ class ArmTable(Table):
         if (self.links is None) == (self.inertias_kg_m2 is None):
             raise ValueError("give inertias_kg_m2 + lengths_m or [[arm.links]], not both and not neither")
         if self.inertias_kg_m2 is not None:
-            n = len(self.inertias_kg_m2)
-            for key in ("lengths_m", "back_lengths_m"):
-                values = getattr(self, key)
-                if values is None and key == "lengths_m":
-                    raise ValueError("lengths_m is needed with inertias_kg_m2")
-                if values is not None and len(values) != n:
-                    raise ValueError(f"{key} = {values} needs {n} values (one per link), got {len(values)}")
+            self._per_link(len(self.inertias_kg_m2))
         elif self.lengths_m is not None:
             raise ValueError("give inertias_kg_m2 + lengths_m or [[arm.links]], not both")
         elif self.back_lengths_m is not None and len(self.back_lengths_m) != len(self.links):
-            raise ValueError(f"back_lengths_m = {self.back_lengths_m} needs {len(self.links)} values (one per link), got "
-                             f"{len(self.back_lengths_m)}")
+            raise ValueError(f"back_lengths_m = {self.back_lengths_m} needs {len(self.links)} values (one per link), "
+                             f"got {len(self.back_lengths_m)}")
         return self
+
+    def _per_link(self, n: int) -> None:
+        """With inertias: lengths_m given, and it and back_lengths_m one value per link (n)."""
+        for key in ("lengths_m", "back_lengths_m"):
+            values = getattr(self, key)
+            if values is None and key == "lengths_m":
+                raise ValueError("lengths_m is needed with inertias_kg_m2")
+            if values is not None and len(values) != n:
+                raise ValueError(f"{key} = {values} needs {n} values (one per link), got {len(values)}")
 
 
 class SpringTable(Table):
@@ -295,6 +299,42 @@ class EnvironmentTable(Table):
     gravity_m_s2: Positive = STANDARD_GRAVITY_M_S2
 
 
+#: The controller's defaults: the schema's are the record's (:class:`~flatarm.model.control_settings.ControlSettings`).
+_CONTROL = ControlSettings()
+#: A weight: a vector (its diagonal) or a square matrix, rows as lists.
+Weight = Annotated[list[Finite], Field(min_length=1)] | Annotated[list[Annotated[list[Finite], Field(min_length=1)]],
+                                                                  Field(min_length=1)]
+
+
+class ControlWeightsTable(Table):
+    """``[control.weights]``: the LQR weights, ``state`` on ``x = (q, dq)`` (2n) and ``torque`` on the motors' input
+    (one per motor; for the servo drive's outer loop on its set-point corrections), each a vector (the diagonal) or
+    a square matrix; both, or the table left out for Bryson's rule."""
+
+    state: Weight
+    torque: Weight
+
+
+class ControlTable(Table):
+    """``[control]``: the feedback controller around the plan (a
+    :class:`~flatarm.model.control_settings.ControlSettings`): its rate (Hz), computation delay (samples),
+    encoders (counts per revolution, one for every joint or one per joint), reading noise (rad) and its seed, the
+    settle tolerance (rad), the regulator's prescribed decay rate (1/s; default by drive), the feed-forward, whether
+    the estimator learns the spring, and the weights.  Only the form is checked here; the ranges where the record
+    is built, the rate against the arm's natural frequencies where the scenario is."""
+
+    rate_hz: Finite = _CONTROL.rate_hz
+    delay_samples: int = _CONTROL.delay_samples
+    encoder_counts: int | Annotated[list[int], Field(min_length=1)] = _CONTROL.encoder_counts
+    noise_rad: Finite = _CONTROL.noise_rad
+    seed: int = _CONTROL.seed
+    settle_tolerance_rad: Finite = _CONTROL.settle_tolerance_rad
+    decay_rate_per_s: Finite | None = _CONTROL.decay_rate_per_s
+    feedforward: Literal[FEEDFORWARDS] = _CONTROL.feedforward
+    estimate_spring: bool = _CONTROL.estimate_spring
+    weights: ControlWeightsTable | None = None
+
+
 class ScenarioFile(Table):
     """A scenario file (see :mod:`flatarm.files.scenario_file`)."""
 
@@ -305,6 +345,7 @@ class ScenarioFile(Table):
     motion: MotionTable
     limits: LimitsTable = LimitsTable()
     environment: EnvironmentTable = EnvironmentTable()
+    control: ControlTable = ControlTable()
     obstacles: list[ObstacleTable] = []
 
 
@@ -468,6 +509,7 @@ class UncertaintyTable(Table):
 
 
 class UncertaintyFile(Table):
-    """An uncertainty file for ``flatarm robustness --monte-carlo`` (see :func:`flatarm.analysis.sensitivity.monte_carlo`)."""
+    """An uncertainty file for ``flatarm robustness --monte-carlo`` (see
+    :func:`flatarm.analysis.sensitivity.monte_carlo`)."""
 
     uncertainty: UncertaintyTable
