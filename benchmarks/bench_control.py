@@ -1,3 +1,4 @@
+
 """Benchmark: the closed loop against the open loop on the paper arm (issue 21's goals), as a table.
 
 Run:  python benchmarks/bench_control.py [--quick] [--servo] [--servo-hz 5] [--friction] [--decay 15]
@@ -26,6 +27,7 @@ import time
 
 import numpy as np
 
+import flatarm
 from flatarm import load_preset
 from flatarm.analysis.evaluate import link_outlines
 from flatarm.control import ClosedLoopMotion, Controller, ControlSettings, settle_time, tracking_error
@@ -149,7 +151,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, load "
           f"{os.getloadavg()[0]:.1f}; python {platform.python_version()}")
-    plan = load_preset("paper").plan()
+    plan = flatarm.plan(load_preset("paper"))
     settings = ControlSettings() if args.decay is None else ControlSettings(decay_rate_per_s=args.decay)
     controller = Controller(plan, settings, limits=LIMITS)
     torque_drive(plan, controller, args.quick)

@@ -107,7 +107,7 @@ def test_numeric_area_rtol(capsys, value):
 @given(value=edge_numbers)
 def test_numeric_export_torques(capsys, tmp_path, flag, value):
     extra = ["--torque-constant", "0.05"] if flag == "--gear-ratio" else []
-    status, out, err = run(capsys, "export-torques", flag, repr(value), *extra, "--out", tmp_path / "d.csv")
+    status, _out, err = run(capsys, "export-torques", flag, repr(value), *extra, "--out", tmp_path / "d.csv")
     if status == 0:
         from flatarm.base.io import read_csv_table
 
@@ -230,7 +230,8 @@ def test_file_study_refused(capsys, tmp_path, text):
     assert_clear_error(status, err, str(path), "rtol", "chunk_size", "output", "parameter")
 
 
-@pytest.mark.parametrize("polygon", ["[[0, 0], [1, 0]]", "[[0, 0], [1, 1], [1, 0], [0, 1]]", "[[0, 0], [1, nan], [0, 1]]",
+@pytest.mark.parametrize("polygon", ["[[0, 0], [1, 0]]", "[[0, 0], [1, 1], [1, 0], [0, 1]]",
+                                     "[[0, 0], [1, nan], [0, 1]]",
                                      "'box'"])
 def test_file_obstacles_refused(capsys, tmp_path, polygon):
     path = tmp_path / "o.toml"
@@ -242,7 +243,7 @@ def test_file_obstacles_refused(capsys, tmp_path, polygon):
 def test_file_study_points_failed_do_not_stop_it(capsys, tmp_path):
     path = tmp_path / "s.toml"
     path.write_text("[study]\noutputs = ['torque_cost']\n[parameters]\ntf = [0.6, 1e300]\n")
-    status, out, err = run(capsys, "study", "run", path, "--out", tmp_path / "s.nc", "--workers", "1")
+    status, out, _err = run(capsys, "study", "run", path, "--out", tmp_path / "s.nc", "--workers", "1")
     assert status == 0 and "1 failed" in out
 
 
@@ -346,7 +347,7 @@ def test_bench_time_axis_too_long_refused(synthetic_run, tmp_path):
         load_run(run, interpolate_gaps=True)
     run = _copy_run(synthetic_run, tmp_path / "camera")
     _edit_csv(run / "markers.csv", stretch)
-    with pytest.raises(MeasurementError, match="the camera records .* check the time columns' units"):
+    with pytest.raises(MeasurementError, match=r"the camera records .* check the time columns' units"):
         load_run(run, interpolate_gaps=True)
 
 
@@ -384,7 +385,7 @@ def test_bench_run_tf_must_match(synthetic_run, tmp_path):
 
     run = _copy_run(synthetic_run, tmp_path / "r")
     (run / "run.toml").write_text((run / "run.toml").read_text().replace("tf_s = 0.6", "tf_s = 0.7"))
-    with pytest.raises(MeasurementError, match="tf_s = 0.7 s differs from the scenario's"):
+    with pytest.raises(MeasurementError, match=r"tf_s = 0\.7 s differs from the scenario's"):
         load_run(run, interpolate_gaps=True)
 
 
@@ -554,7 +555,8 @@ GRAVITY_ACCEPTED = {("vertical", "9.81"), ("vertical", "1e-300"), ("vertical", N
                                             ("vertical", "9.81"), ("vertical", "1e-300"), ("vertical", None)])
 def test_file_environment_gravity(capsys, tmp_path, plane, gravity):
     """Gravity is refused where it does nothing (a horizontal plane) and beyond 10 g (1e6 ran for minutes)."""
-    table = "[environment]\n" + (f"plane = '{plane}'\n" if plane else "") + (f"gravity_m_s2 = {gravity}\n" if gravity else "")
+    table = "[environment]\n" + (f"plane = '{plane}'\n" if plane else "")
+    table += f"gravity_m_s2 = {gravity}\n" if gravity else ""
     path = tmp_path / "s.toml"
     path.write_text(_preset_text("paper-table1") + "\n" + table)
     status, out, err = run(capsys, "simulate", "--config", path, "--no-area", "--json")

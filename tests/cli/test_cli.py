@@ -37,7 +37,7 @@ def test_simulate_out_dir(tmp_path, capsys):
     for name in ("timeseries.csv", "summary.json", "joints.png", "torques.png", "paths.png", "swept.png",
                  "swept_region.geojson", "swept_region.svg", "swept_region.dxf"):
         assert (tmp_path / name).stat().st_size > 0, name
-    header = [line for line in (tmp_path / "timeseries.csv").read_text().splitlines() if not line.startswith("#")][0]
+    header = next(line for line in (tmp_path / "timeseries.csv").read_text().splitlines() if not line.startswith("#"))
     assert header.startswith("t [s],q1 [rad],q2 [rad],dq1 [rad/s]")
     data = np.loadtxt(tmp_path / "timeseries.csv", delimiter=",", comments="#", skiprows=5)
     assert data.shape == (1000, 10)
@@ -51,7 +51,7 @@ def test_simulate_out_dir(tmp_path, capsys):
     (["simulate", "--config", "/nonexistent.toml"], "cannot read"),
 ])
 def test_bad_input_one_line_exit_2(capsys, argv, match):
-    status, out, err = run(capsys, *argv)
+    status, _out, err = run(capsys, *argv)
     assert status == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("flatarm: error: ") and match in lines[0]
@@ -79,7 +79,7 @@ def test_export_torques(tmp_path, capsys):
     from flatarm import load_preset
 
     plan = flatarm.plan(load_preset("paper"))
-    from flatarm.bench.drive import interpolation_correction
+    from flatarm.files.drive_profile import interpolation_correction
 
     rows = plan.torque(data[:, 0]) + interpolation_correction(plan.torque, data[:, 0], plan.tf)  # rows for a drive
     assert data[:, 1:3] == pytest.approx(rows, abs=1e-12)  # that interpolates linearly, within 1e-4 N m of the torque

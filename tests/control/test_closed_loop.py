@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+import flatarm
 from flatarm.base.errors import FlatarmError
 from flatarm.control import ClosedLoopMotion, Controller, ControlSettings
 from flatarm.dynamics.closed_form import ClosedFormMotion
@@ -28,7 +29,7 @@ SPRING_SAMPLES = 40
 
 @pytest.fixture(scope="module")
 def plan(paper):
-    return paper.plan()
+    return flatarm.plan(paper)
 
 
 @pytest.fixture(scope="module")

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from scipy import linalg
 
+import flatarm
 from flatarm.control import ClosedLoopMotion, Controller
 from flatarm.control.estimator import Encoders, kalman_gains
 
@@ -33,7 +34,7 @@ def test_gains_converge_to_the_steady_kalman_filter():
 
 
 def test_the_filter_learns_the_real_spring(paper):
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     c = Controller(plan, limits=(0.7, 0.3))
     arm = plan.arm.with_spring(0.7 * plan.arm.stiffness[0])
     motion = ClosedLoopMotion(plan, c, arm=arm, t_after=0.0)

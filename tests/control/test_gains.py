@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+import flatarm
 from flatarm.control.gains import (
     PASSIVE_WEIGHT,
     VELOCITY_RATE,
@@ -17,7 +18,7 @@ from flatarm.control.linearised import hold, linear_drive, make_drive, with_dela
 
 @pytest.fixture(scope="module")
 def model(paper):
-    A, B, _ = linear_drive(paper.arm, make_drive(paper.plan()))
+    A, B, _ = linear_drive(paper.arm, make_drive(flatarm.plan(paper)))
     return with_delay(*hold(A, B, 1e-3), 1)
 
 
@@ -52,7 +53,7 @@ def test_bryson_weights_are_the_tolerances_of_the_link_angles(paper):
 
 
 def test_headroom_is_what_the_limit_leaves_above_the_plan(paper):
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     t = np.linspace(0, plan.tf, 2001)
     peak = np.abs(plan.torque(t)).max(axis=0)
     np.testing.assert_allclose(torque_headroom(plan, (0.7, 0.3), t), [0.7, 0.3] - peak, rtol=1e-15)

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+import flatarm
 from flatarm.control.linearised import hold, linear_drive, make_drive, plan_jacobians, with_delay
 from flatarm.model.arm import Arm
 from tests.conftest import balanced_table1_links
@@ -17,7 +18,7 @@ JACOBIAN_RTOL = 1e-6
 
 def test_hold_is_the_integrated_held_input(paper):
     arm = paper.arm
-    A, B, _ = linear_drive(arm, make_drive(paper.plan()))
+    A, B, _ = linear_drive(arm, make_drive(flatarm.plan(paper)))
     x0, u, h = np.array([0.1, -0.2, 0.3, 1.0, -2.0, 3.0]), np.array([0.05, -0.02]), 1e-3
     A_d, B_d = hold(A, B, h)
     ref = solve_ivp(lambda t, x: A @ x + B @ u, (0, h), x0, method="DOP853", rtol=1e-13, atol=1e-15).y[:, -1]
@@ -25,7 +26,7 @@ def test_hold_is_the_integrated_held_input(paper):
 
 
 def test_delay_applies_each_input_d_samples_later(paper):
-    A, B, _ = linear_drive(paper.arm, make_drive(paper.plan()))
+    A, B, _ = linear_drive(paper.arm, make_drive(flatarm.plan(paper)))
     A_d, B_d = hold(A, B, 1e-3)
     d, rng = 3, np.random.default_rng(0)
     A_z, B_z = with_delay(A_d, B_d, d)

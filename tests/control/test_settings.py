@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+import flatarm
 from flatarm.control import Controller, ControlSettings, ControlSettingsError
 
 
@@ -32,7 +33,7 @@ def test_bad_settings_are_refused_in_one_line(kwargs, message):
 
 
 def test_rate_below_twice_the_highest_natural_frequency_is_refused(paper):
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     highest = float(np.max(plan.arm.natural_frequencies))  # the torque drive's one elastic mode, 1.419 Hz
     with pytest.raises(ControlSettingsError, match=r"control.rate_hz = 2.8 must be in \[2.83882, 100000\] Hz: at least "
                                                    r"twice the highest natural frequency of the arm and its drive "
@@ -45,14 +46,14 @@ def test_rate_below_twice_the_highest_natural_frequency_is_refused(paper):
 def test_weights_of_the_wrong_size_are_refused(paper):
     with pytest.raises(ControlSettingsError, match=r"control.weights.state has shape \(4, 4\): it must be "
                                                    r"\(6, 6\)"):
-        Controller(paper.plan(), ControlSettings(weights=(np.eye(4), np.eye(2))))
+        Controller(flatarm.plan(paper), ControlSettings(weights=(np.eye(4), np.eye(2))))
     with pytest.raises(ControlSettingsError, match=r"control.encoder_counts = \[16384, 16384\] must be one count or "
                                                    r"one per joint \(3\)"):
-        Controller(paper.plan(), ControlSettings(encoder_counts=(16384, 16384)))
+        Controller(flatarm.plan(paper), ControlSettings(encoder_counts=(16384, 16384)))
 
 
 def test_given_weights_replace_brysons(paper):
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     Q, R = np.diag([1e6, 1e6, 1e8, 1e3, 1e3, 1e5]), np.diag([50.0, 50.0])
     c = Controller(plan, ControlSettings(weights=(np.diag(Q), np.diag(R))))
     np.testing.assert_array_equal(c.weights[0], Q)

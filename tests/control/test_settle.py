@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+import flatarm
 from flatarm.control import settle_time, tracking_error
 from flatarm.dynamics.closed_form import ClosedFormMotion
 
@@ -14,7 +15,7 @@ CROSSING_ATOL = 2 * DENSE_STEP
 
 @pytest.fixture(scope="module")
 def soft_open_loop(paper):
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     return plan, ClosedFormMotion(plan, arm=plan.arm.with_spring(0.7 * plan.arm.stiffness[0]))
 
 
@@ -35,7 +36,7 @@ def test_not_settled_by_the_end_is_inf(soft_open_loop):
 
 
 def test_within_the_band_from_tf_is_zero(paper):
-    plan = paper.plan()
+    plan = flatarm.plan(paper)
     assert settle_time(ClosedFormMotion(plan), 1e-6, t_end=plan.tf + 2.0) == 0.0
 
 

@@ -119,10 +119,12 @@ def register(sub) -> None:
     add_quantity_option(p, "damping_model", default="exact",
                         help="damping model of the main results: exact flatness (default) or the paper's")
     p.add_argument("--quick", action="store_true", help="coarse map and fewer samples (for CI); every file is written")
-    p.add_argument("--map-tf", default=None, help="Figure 12 motion times START:STOP:N (default {}:{}:{})".format(*MAP_TF))
+    p.add_argument("--map-tf", default=None,
+                   help="Figure 12 motion times START:STOP:N (default {}:{}:{})".format(*MAP_TF))
     p.add_argument("--map-period", default=None,
                    help="Figure 12 natural periods START:STOP:N (default {}:{}:{})".format(*MAP_PERIOD))
-    p.add_argument("--measured", type=Path, default=None, help="folder of measured prototype runs (Table 5, Fig. 14-16)")
+    p.add_argument("--measured", type=Path, default=None,
+                   help="folder of measured prototype runs (Table 5, Fig. 14-16)")
     p.add_argument("--redraw", action="store_true", help="redraw tables, figures and report from OUT/data only")
     add_executor_options(p)
     p.set_defaults(func=cmd_paper)

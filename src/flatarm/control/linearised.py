@@ -200,7 +200,8 @@ def with_delay(A_d, B_d, delay: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def highest_frequency_hz(A) -> float:
-    """The highest natural frequency (Hz) of a continuous model ``A`` (any batch): max |eigenvalue| / 2 pi."""
+    """The highest natural frequency (Hz) of a continuous model ``A`` (any batch): the largest eigenvalue magnitude
+    over 2 pi."""
     return float(np.abs(np.linalg.eigvals(np.asarray(A))).max() / (2 * np.pi))
 
 

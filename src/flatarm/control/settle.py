@@ -14,10 +14,10 @@ The open loop of the paper arm (torque drive) with a spring 30 % soft still
 swings its passive joint by 1.2 rad after tf; at the paper's damping ratio
 of 0.03 it takes 26 s to settle to 1 mrad:
 
->>> from flatarm import load_preset
+>>> from flatarm import load_preset, plan as plan_of
 >>> from flatarm.dynamics.closed_form import ClosedFormMotion
 >>> s = load_preset("paper")
->>> plan = s.plan()
+>>> plan = plan_of(s)
 >>> motion = ClosedFormMotion(plan, arm=plan.arm.with_spring(0.7 * plan.arm.stiffness[0]))
 >>> round(settle_time(motion, 1e-3, t_end=plan.tf + 60.0), 1)
 26.3

@@ -95,7 +95,7 @@ from .schema import (
 
 PRESETS = ("paper", "prototype", "paper-table1", "paper-cell")
 #: ``[spring]`` keys of the nonlinear joint torques: key -> (torque's name, its one parameter), in the order of
-#: ``Scenario.joint_torques`` (see :data:`flatarm.dynamics.motions.JOINT_TORQUES`).
+#: ``Scenario.joint_torques`` (see :data:`flatarm.dynamics.joint_torques.JOINT_TORQUES`).
 JOINT_TORQUE_KEYS = {"coulomb_friction_nm": ("coulomb_friction", "torque_nm"),
                      "stiffening_per_rad2": ("stiffening_spring", "beta_per_rad2"),
                      "stops_rad": ("hard_stops", "stops_rad")}

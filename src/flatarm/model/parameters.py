@@ -111,7 +111,7 @@ class Quantity:
         Least value :meth:`parse` accepts (finite), when the library does not check it.
     joint_torque : (str, str)
         ``(torque, parameter)`` when the quantity is the parameter of a named nonlinear joint torque of
-        :data:`flatarm.dynamics.motions.JOINT_TORQUES` (see :func:`joint_torques_from`).
+        :data:`flatarm.dynamics.joint_torques.JOINT_TORQUES` (see :func:`joint_torques_from`).
     """
 
     name: str
@@ -292,7 +292,7 @@ def joint_torques_from(values: Mapping[str, float | None], given: tuple = ()) ->
 
     The one table from the quantities (``coulomb_friction``, ``stiffening``,
     ``stops``: options, ``[spring]`` keys) to the named torques of
-    :data:`flatarm.dynamics.motions.JOINT_TORQUES` and their parameters.
+    :data:`flatarm.dynamics.joint_torques.JOINT_TORQUES` and their parameters.
 
     Parameters
     ----------

@@ -232,7 +232,7 @@ class Scenario:
 
     @property
     def torque_spec(self) -> dict:
-        """The nonlinear joint torques as ``{name: {parameter: value}}`` (see :mod:`flatarm.dynamics.motions`)."""
+        """The nonlinear joint torques as ``{name: {parameter: value}}`` (see :mod:`flatarm.dynamics.joint_torques`)."""
         return {name: dict(params) for name, params in self.joint_torques}
 
     @property
@@ -283,7 +283,7 @@ class Scenario:
             raise FlatarmError("give natural_period or period (its earlier name), not both")
         natural_period = period if natural_period is None else natural_period
         if damping is not None and damping_ratio is not None:
-            raise FlatarmError("give damping_ratio (--damping-ratio, --zeta) or damping (--damping-coefficient, --c3), "
+            raise FlatarmError("give damping_ratio (--damping-ratio) or damping (--damping-coefficient), "
                                "not both")
         if natural_period is not None:
             if stiffness is not None:
