@@ -60,6 +60,7 @@ from ..model.kinematics import link_outlines
 from ..model.scenario import Scenario
 from ..planning import plan as plan_of
 from ..planning.plans import Plan
+from .sensitivity import perturbed_arm
 
 #: How long past tf the open loop is followed for its settle time (s): the paper arm's plain plan needs about 26 s
 #: to settle to 1 mrad at a 30 % stiffness error (its damping ratio is 0.03).
@@ -199,11 +200,11 @@ def _errors(name: str, values) -> tuple[float, ...]:
 
 
 def real_arm(arm, stiffness_error: float = 0.0, damping_error: float = 0.0):
-    """The real arm: every passive joint's stiffness and damping off by the given fractions."""
+    """The real arm: every passive joint's stiffness and damping off by the given fractions
+    (:func:`flatarm.analysis.sensitivity.perturbed_arm`); the arm itself when both are 0."""
     if not stiffness_error and not damping_error:
         return arm
-    return arm.with_spring([(1 + stiffness_error) * k for k in arm.stiffness],
-                           damping=[(1 + damping_error) * c for c in arm.damping])
+    return perturbed_arm(arm, stiffness_error=stiffness_error, damping_error=damping_error)
 
 
 def peak_torque(motion, t_end: float) -> np.ndarray:
