@@ -27,6 +27,8 @@ conditions fail are those of the motion it really makes.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from scipy import integrate
 from scipy.optimize import root
@@ -68,16 +70,31 @@ def joint_space_model(links, q, g: float = 0.0):
     returned (N, n, n) matrix ``S`` (:func:`velocity_torque`).
     """
     q = np.atleast_2d(np.asarray(q, dtype=float))
-    masses, levers, inertia = _point_masses(links)
+    W, inertia, moments, T = _chain_constants(tuple(links))
     theta = np.cumsum(q, axis=1)
-    W = np.einsum("p,pj,pk->jk", masses, levers, levers)  # sum_i m_i l_ij l_ik
     diff = theta[:, :, None] - theta[:, None, :]
-    M_theta = W * np.cos(diff) + np.diag(inertia)
+    M_theta = W * np.cos(diff) + inertia
     S = W * np.sin(diff)  # torque on theta_j from theta_k'^2
-    G_theta = g * np.cos(theta) * (masses @ levers)
-    T = np.tril(np.ones((q.shape[1], q.shape[1])))  # theta = T q
+    G_theta = g * np.cos(theta) * moments
     M = np.einsum("ji,njk,kl->nil", T, M_theta, T)
     return M, S, G_theta @ T
+
+
+@functools.lru_cache(maxsize=64)
+def _chain_constants(links: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What :func:`joint_space_model` needs of ``links`` whatever the pose, made once per chain (read-only).
+
+    ``W = sum_i m_i l_ij l_ik`` (n, n), the links' inertias as a diagonal matrix (n, n), the first mass moments
+    ``sum_i m_i l_ij`` (n,) and ``T`` (n, n) of ``theta = T q``: an integration evaluates the model thousands of
+    times, and these took half of each evaluation.
+    """
+    masses, levers, inertia = _point_masses(links)
+    n = len(links)
+    out = (np.einsum("p,pj,pk->jk", masses, levers, levers), np.diag(inertia), masses @ levers,
+           np.tril(np.ones((n, n))))
+    for x in out:
+        x.flags.writeable = False
+    return out
 
 
 def velocity_torque(S, dq) -> np.ndarray:
@@ -106,13 +123,14 @@ def compensated_torque(plan, links, g: float = STANDARD_GRAVITY):
     the residual :func:`simulate_lagrangian` measures.
     """
     n_a = plan.arm.n_motors
+    held = gravity_torque(links, plan.q([plan.tf]), g)[:, :n_a]  # after tf: made once, not at every evaluation
 
     def torque(t):
         t = np.atleast_1d(np.asarray(t, dtype=float))
         inside = (t >= 0) & (t <= plan.tf)
         clipped = np.clip(t, 0.0, plan.tf)
         out = plan.torque(clipped) + gravity_torque(links, plan.q(clipped), g)[:, :n_a]
-        return np.where(inside[:, None], out, gravity_torque(links, plan.q([plan.tf]), g)[:, :n_a])
+        return np.where(inside[:, None], out, held)
 
     return torque
 

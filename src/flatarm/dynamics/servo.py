@@ -85,9 +85,13 @@ class ServoMotion(MotionMethods):
                  q_start=None, t_after: float = 0.0, rtol: float = 1e-11, atol: float = 1e-13):
         _follow(self, plan, arm, motor, tf, q_start, t_after)
         n_a, m = self.arm.n_motors, self.arm.n_passive
+        M = self.arm.mass_matrix  # the passive rows' terms made once: the integration evaluates them thousands of times
+        self._M_pa_T, self._M_pp = M[n_a:, :n_a].T, M[n_a:, n_a:]
+        self._damping, self._stiffness = np.asarray(self.arm.damping), np.asarray(self.arm.stiffness)
+        accel_at, at_rest = _motor_accelerations(self, motor), np.zeros((1, n_a))
 
         def rhs(time, x):
-            acc = self.motor(np.array([time]), 2) if time < self.tf else np.zeros((1, n_a))
+            acc = accel_at(time) if time < self.tf else at_rest
             return np.concatenate([x[m:], self._passive_acceleration(acc, x[None, :m], x[None, m:])[0]])
 
         x0 = np.concatenate([self.q_start[n_a:], np.zeros(m)])
@@ -106,9 +110,10 @@ class ServoMotion(MotionMethods):
 
     def _passive_acceleration(self, accel, q_p, dq_p) -> np.ndarray:
         """``q_p''`` (N, n_p) from the passive rows ``M_pp q_p'' + C_p q_p' + K_p q_p = -M_pa q_a''``."""
-        n_a, M = self.arm.n_motors, self.arm.mass_matrix
-        force = accel @ M[n_a:, :n_a].T + dq_p * np.asarray(self.arm.damping) + q_p * np.asarray(self.arm.stiffness)
-        return -np.linalg.solve(M[n_a:, n_a:], force.T).T
+        force = accel @ self._M_pa_T + dq_p * self._damping + q_p * self._stiffness
+        if force.shape == (1, 1):  # one time, one passive joint: the division LAPACK's solve does (the same value)
+            return -(force / self._M_pp[0, 0])
+        return -np.linalg.solve(self._M_pp, force.T).T
 
     applies_plan_torque = False
 
@@ -169,10 +174,15 @@ class PolynomialMotor:
 
     def __init__(self, coef, tf: float):
         self.coef, self.tf = np.atleast_2d(np.asarray(coef, dtype=float)), float(tf)
+        self._poly: dict[int, np.ndarray] = {}
 
     def poly(self, order: int = 0) -> np.ndarray:
-        """Coefficients in v of the ``order``-th time derivative, shape (n_motors, d) (rad/s^order)."""
-        return polyder_rows(self.coef, order) / (0.5 * self.tf) ** order
+        """Coefficients in v of the ``order``-th time derivative, shape (n_motors, d) (rad/s^order), read-only."""
+        if order not in self._poly:  # made once per order: an integration evaluates the motor thousands of times
+            coef = polyder_rows(self.coef, order) / (0.5 * self.tf) ** order
+            coef.flags.writeable = False
+            self._poly[order] = coef
+        return self._poly[order]
 
     def __call__(self, t, order: int = 0) -> np.ndarray:
         """Motor joint angles (order 0) or a time derivative at times ``t`` (N,), shape (N, n_motors)."""
@@ -181,6 +191,41 @@ class PolynomialMotor:
         if order:
             out[(t < 0) | (t > self.tf)] = 0.0
         return out
+
+
+def _at_one_time(coef: np.ndarray, tf: float, columns: slice, fallback: Callable) -> Callable:
+    """``f(time) -> (1, k)``: the rows of ``coef`` (k', d) in ``v = 2 t / tf - 1`` at one time of [0, tf), ``columns``.
+
+    What :func:`flatarm.base.polynomials.polyval_rows` gives at that one point, without the array machinery around
+    it: the powers of v formed as :func:`flatarm.base.polynomials.powers` forms them (each the previous one times
+    v), times the same coefficients in the same matrix product: the same values.  Other times go to ``fallback``.
+    """
+    coef_T, width = coef.T, coef.shape[1]
+
+    def at(time):
+        if not 0.0 <= time < tf:
+            return fallback(time)
+        v = min(max(2.0 * time / tf - 1.0, -1.0), 1.0)
+        row = [1.0, v]
+        for _ in range(width - 2):
+            row.append(row[-1] * v)
+        return (np.array([row[:width]]) @ coef_T)[:, columns]
+
+    return at
+
+
+def _motor_accelerations(motion, given: Callable | None) -> Callable:
+    """``accel(time) -> (1, n_motors)``: ``motion.motor(np.array([time]), 2)``, the same values, for one time (s).
+
+    A plan's (``given`` None) or a :class:`PolynomialMotor`'s through :func:`_at_one_time` (an integration
+    evaluates them thousands of times), any other motor through its call.
+    """
+    call = lambda time: motion.motor(np.array([time]), 2)
+    if given is None:
+        return _at_one_time(motion.plan.q_poly(2), motion.plan.tf, slice(0, motion.arm.n_motors), call)
+    if isinstance(given, PolynomialMotor):
+        return _at_one_time(given.poly(2), given.tf, slice(None), call)
+    return call
 
 
 def _closed_loop(arm, kp: np.ndarray, kd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -315,9 +360,7 @@ class PDServoMotion(FullStateMethods):
             errors = errors if errors.ok else None
         self.solver = "closed-form" if errors is not None else "ode"
         if errors is None:
-            feed = (lambda t: plan.torque(np.array([t]))[0]) if motor is None else \
-                (lambda t: nominal_Maa @ self.motor(np.array([t]), 2)[0])
-            errors = self._integrate(A, gain, feed, rtol, atol)
+            errors = self._integrate(A, gain, motor, rtol, atol)
         self._solution = _JointStates(errors, self.motor, n_a, self.tf)
         x_tf = self._solution.x_split
         self.q_end, self.dq_end = x_tf[:n], x_tf[n:]
@@ -343,19 +386,30 @@ class PDServoMotion(FullStateMethods):
         n_a = self.arm.n_motors
         return self._drive_torque(t, q[:, :n_a], dq[:, :n_a])
 
-    def _integrate(self, A, gain, feed, rtol: float, atol: float) -> PiecewiseSolution:
-        """``y(t)`` of the error coordinates by LSODA (stiff gains), refused past :data:`PD_MAX_EVALUATIONS`."""
+    def _integrate(self, A, gain, motor: Callable | None, rtol: float, atol: float) -> PiecewiseSolution:
+        """``y(t)`` of the error coordinates by LSODA (stiff gains), refused past :data:`PD_MAX_EVALUATIONS`.
+
+        The feed-forward is the plan's torque (``motor`` None) or ``M_aa q_ref''`` of the acceleration the
+        equations evaluate anyway (the motor once per evaluation, not twice: the same values).
+        """
         n, n_a = self.arm.n_links, self.arm.n_motors
         lower, motor_columns, calls = A[n:], self.arm.mass_matrix[:, :n_a], itertools.count()
+        accel_at, at_rest, plan = _motor_accelerations(self, motor), np.zeros(n_a), self.plan
+        if motor is None:
+            torque_at = _at_one_time(plan.torque_poly(), plan.tf, slice(None),
+                                     lambda time: plan.torque(np.array([time])))
+            feed = lambda time, accel: torque_at(time)[0]
+        else:
+            feed = lambda time, accel: self._nominal_Maa @ accel
 
         def rhs(time, y):
             if next(calls) >= PD_MAX_EVALUATIONS:
                 raise _TooManySteps
             moving = time < self.tf
-            accel = self.motor(np.array([min(time, self.tf)]), 2)[0] if moving else np.zeros(n_a)
+            accel = accel_at(time)[0] if moving else at_rest
             b = -motor_columns @ accel
             if moving:
-                b[:n_a] += feed(time)
+                b[:n_a] += feed(time, accel)
             return np.concatenate([y[n:], lower @ y + gain @ b])
 
         y0 = np.r_[np.zeros(n_a), self.q_start[n_a:], np.zeros(n)]

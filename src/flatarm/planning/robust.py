@@ -90,15 +90,15 @@ def drive_inertia(arm, drive: str) -> float:
 
 def drive_rows(planner: FlatPlanner, arm, t, drive: str) -> tuple[np.ndarray, np.ndarray]:
     """Rows (N, size) and constants (N,) of the oscillator's input ``a`` at times ``t`` over the free coefficients."""
-    n = arm.n_links
-    rows = [planner.link_row(n - 2, float(ti), 2) for ti in t]  # acceleration of the link the passive one hangs from
-    R, const = np.array([r for r, _ in rows]), np.array([c for _, c in rows])
+    n, t = arm.n_links, np.asarray(t, dtype=float)
+    # every time in one call (the rows a call per time gave, elementwise the same arithmetic: the same values)
+    R, const = planner.link_row(n - 2, t, 2)  # acceleration of the link the passive one hangs from
     if drive == "torque":  # tau_h / J_h = that acceleration minus the spring's and damper's pull on it
         J_h, k, c = arm.link_inertias[-2], arm.stiffness[0], arm.damping[0]
         for order, coef in ((0, k), (1, c)):
-            pr = [planner.joint_row(n - 1, float(ti), order) for ti in t]
-            R = R - coef / J_h * np.array([r for r, _ in pr])
-            const = const - coef / J_h * np.array([cc for _, cc in pr])
+            pr, pc = planner.joint_row(n - 1, t, order)
+            R = R - coef / J_h * pr
+            const = const - coef / J_h * pc
     return R, const
 
 
@@ -121,9 +121,7 @@ def add_robust_conditions(planner: FlatPlanner, arm, order: int, drive: str = "s
 def swing_cost(planner: FlatPlanner, arm) -> tuple[np.ndarray, np.ndarray]:
     """Hessian and gradient of ``integral_0^tf q_p^2 dt`` over the planner's free coefficients."""
     t, w = _nodes(planner.tf)
-    rows = [planner.joint_row(arm.n_links - 1, float(ti)) for ti in t]
-    R = np.array([r for r, _ in rows])
-    const = np.array([cst for _, cst in rows])
+    R, const = planner.joint_row(arm.n_links - 1, np.array(t))  # every node in one call, as drive_rows
     return (R.T * w) @ R, (R.T * w) @ const
 
 

@@ -115,16 +115,40 @@ def shaped_profile(name: str, omega: float, zeta: float, tf: float):
                            f"{2 * math.pi / omega:.4g} s): longer than tf = {tf:.4g} s; give a longer tf")
     coef = rest_to_rest_polynomial(2)  # in u = t / base, 0 to 1
     P = np.polynomial.polynomial
+    # each order's coefficients and scale made once: an ODE evaluates the profile at one time per call, thousands of
+    # times (the derivative alone took 0.14 ms a call); the arithmetic below is np.polyval's, the values the same
+    orders = [(P.polyder(coef, order) if order else coef, base ** order) for order in range(3)]
+    scalars = [(d.tolist(), float(scale)) for d, scale in orders]
+    impulse_list = [(float(a), float(ti)) for a, ti in zip(A, t_i)]
+    width = float(base)
+
+    def at(t: float, order: int) -> float:
+        """The profile at one time, in floats: the same operations as the arrays' below, in the same order."""
+        d, scale = scalars[order]
+        out = 0.0
+        for a, ti in impulse_list:
+            u = min(max((t - ti) / width, 0.0), 1.0)
+            part = d[-1] + u * 0
+            for c in d[-2::-1]:  # Horner's rule, as np.polynomial.polynomial.polyval
+                part = c + part * u
+            part = part / scale
+            out += a * (part if order == 0 or 0 < t - ti < width else 0.0)
+        return out
 
     def value(t, order=0):
         """The shaped profile (order 0) or its first or second time derivative at ``t`` (s)."""
         t = np.asarray(t, float)
-        d = P.polyder(coef, order) if order else coef
+        if t.shape == (1,) and order in (0, 1, 2):
+            return np.array([at(float(t[0]), order)])
+        d, scale = orders[order] if order in (0, 1, 2) else (P.polyder(coef, order), base ** order)
         out = np.zeros_like(t)
         for a, ti in zip(A, t_i):
             u = np.clip((t - ti) / base, 0.0, 1.0)
             inside = (t - ti > 0) & (t - ti < base)
-            part = P.polyval(u, d) / base ** order
+            part = d[-1] + u * 0
+            for c in d[-2::-1]:  # Horner's rule, as np.polynomial.polynomial.polyval
+                part = c + part * u
+            part = part / scale
             out += a * (part if order == 0 else np.where(inside, part, 0.0))
         return out
 
