@@ -11,27 +11,38 @@ from flatarm.analysis.sensitivity import perturbed_arm, rigid_motor, shaped_moto
 from flatarm.base.errors import FlatarmError
 from flatarm.dynamics.servo import PD_MAX_EVALUATIONS, REFUSAL_DAMPING_RATIO, PDServoMotion, ServoMotion
 
-#: An independent integration at rtol 1e-12 is good to ~1e-10 rad here; the closed form's rounding bound is far below.
+#: An independent integration at rtol 1e-11 is good to ~1e-12 rad and 1e-9 rad/s here (measured 4e-13 rad and
+#: 5e-10 rad/s against the closed form; 5e-14 and 6e-11 at rtol 1e-12, in 45 % more evaluations): far inside these
+#: tolerances, as is the closed form's rounding bound.
 CLOSED_FORM_ATOL_RAD = 1e-8
 #: The PD loop's tracking error is the disturbance torque over kp: ~1e-8 rad at kp = 1e6 N m/rad on this arm.
 STIFF_LIMIT_ATOL_RAD = 1e-6
 
 
-def joint_space_pd(arm, motor, feed, kp, kd, q_start, tf, t_end):
-    """The PD-driven arm in joint coordinates, ``M q'' = -C q' - K q + (feed + kp (r - q_a) + kd (r' - q_a'), 0)``."""
+def joint_space_pd(arm, rows, kp, kd, q_start, tf, t_end):
+    """The PD-driven arm in joint coordinates, ``M q'' = -C q' - K q + (feed + kp (r - q_a) + kd (r' - q_a'), 0)``.
+
+    ``rows``: the reference ``r``, its velocity ``r'`` and the feed-forward torque, each (n_motors, d) polynomial
+    coefficients in ``v = 2 t / tf - 1`` (what the motor trajectory and the plan's torques are made of), evaluated
+    here with one matrix product per time: the integration calls the right-hand side some 50 000 times, and the
+    plan's own evaluation (0.1 ms a call) made the test take 5 to 7 s.
+    """
     n, n_a = arm.n_links, arm.n_motors
     M_inv, K, C = np.linalg.inv(arm.mass_matrix), arm.stiffness_matrix, arm.damping_matrix
+    width = max(r.shape[1] for r in rows)
+    R = np.vstack([np.pad(r, ((0, 0), (0, width - r.shape[1]))) for r in rows])  # (3 n_a, d)
+    held = np.r_[R[:n_a].sum(axis=1), np.zeros(2 * n_a)]  # after tf: r at v = 1, at rest, no feed-forward
+    degrees = np.arange(width)
 
     def rhs(t, x):
-        moving, tm = t < tf, np.array([min(t, tf)])
+        u = R @ (2.0 * t / tf - 1.0) ** degrees if t < tf else held  # r, r' and the feed-forward
         force = -C @ x[n:] - K @ x[:n]
-        force[:n_a] += kp * (motor(tm, 0)[0] - x[:n_a]) + kd * ((motor(tm, 1)[0] if moving else 0) - x[n:n + n_a])
-        force[:n_a] += feed(t) if moving else 0.0
+        force[:n_a] += kp * (u[:n_a] - x[:n_a]) + kd * (u[n_a:2 * n_a] - x[n:n + n_a]) + u[2 * n_a:]
         return np.concatenate([x[n:], M_inv @ force])
 
     x0 = np.r_[np.asarray(q_start, float), np.zeros(n)]
-    first = integrate.solve_ivp(rhs, (0, tf), x0, method="DOP853", rtol=1e-12, atol=1e-14, dense_output=True)
-    after = integrate.solve_ivp(rhs, (tf, t_end), first.y[:, -1], method="DOP853", rtol=1e-12, atol=1e-14,
+    first = integrate.solve_ivp(rhs, (0, tf), x0, method="DOP853", rtol=1e-11, atol=1e-13, dense_output=True)
+    after = integrate.solve_ivp(rhs, (tf, t_end), first.y[:, -1], method="DOP853", rtol=1e-11, atol=1e-13,
                                 dense_output=True)
     return lambda t: np.where(t[:, None] <= tf, first.sol(np.minimum(t, tf)).T, after.sol(np.maximum(t, tf)).T)
 
@@ -43,13 +54,13 @@ def test_pd_servo_closed_form_is_the_joint_space_integration(paper, command):
     plan, n_a = flatarm.plan(paper), arm.n_motors
     if command == "plan":
         motion = PDServoMotion(plan, arm=arm, kp=kp, kd=kd, t_after=t_after)
-        motor, feed = (lambda t, order=0: plan.q(t, order)[:, :n_a]), (lambda t: plan.torque(np.array([t]))[0])
+        rows = plan.q_poly()[:n_a], plan.q_poly(1)[:n_a], plan.torque_poly()
     else:
         motor = rigid_motor(paper)
         motion = PDServoMotion(arm=arm, motor=motor, tf=paper.tf, q_start=paper.q_start, kp=kp, kd=kd, t_after=t_after)
-        feed = lambda t: arm.mass_matrix[:n_a, :n_a] @ motor(np.array([t]), 2)[0]
+        rows = motor.poly(0), motor.poly(1), arm.mass_matrix[:n_a, :n_a] @ motor.poly(2)
     assert motion.solver == "closed-form"
-    reference = joint_space_pd(arm, motor, feed, kp, kd, paper.q_start, paper.tf, paper.tf + t_after)
+    reference = joint_space_pd(arm, rows, kp, kd, paper.q_start, paper.tf, paper.tf + t_after)
     t = np.linspace(0.0, paper.tf + t_after, 301)
     q, dq = motion.state(t)
     x = reference(t)
