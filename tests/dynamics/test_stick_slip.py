@@ -86,7 +86,9 @@ def test_the_smoothed_friction_converges_to_the_exact_one(prototype):
     exact = OdeMotion(plan, joint_torques=with_friction(), t_after=t_after)
     errors = []
     for eps in (1e-2, 1e-3, 1e-4):
-        smooth = OdeMotion(plan, joint_torques=with_friction(smoothing_rad_s=eps), t_after=t_after)
+        # the tanh is stiff once the joint sticks (DOP853's steps shrink to eps / |q''|: 3.4 s at eps = 1e-4): LSODA,
+        # within 2e-9 rad of DOP853 at every eps, four orders below the errors checked (0.14 s)
+        smooth = OdeMotion(plan, joint_torques=with_friction(smoothing_rad_s=eps), t_after=t_after, integrator="LSODA")
         errors.append(np.abs(smooth.q(t) - exact.q(t)).max())
         assert errors[-1] <= SMOOTHED_RATE * eps * (plan.tf + t_after)
     assert 0.03 < errors[1] / errors[0] < 0.3 and 0.03 < errors[2] / errors[1] < 0.3  # first order in eps
@@ -121,15 +123,16 @@ def test_duration_a_large_friction_locks_the_joint_and_a_smaller_one_does_not(pr
     plan = flatarm.plan(scenario)
     t = np.linspace(0.0, plan.tf + 30.0, 60001)
     peak = np.abs(_holding_torque_when_locked(plan, t)).max()
+    # a locked joint leaves the motors driving a rigid arm: M_aa q_a'' = tau, whose torques bring it to the planned end
+    # at rest (integrated once: it is the same for every friction that locks the joint)
+    rigid = integrate.solve_ivp(lambda tt, x: np.r_[x[len(x) // 2:], np.linalg.solve(
+        plan.arm.mass_matrix[:-1, :-1], plan.torque([tt])[0])], (0.0, plan.tf),
+        np.r_[plan.q_start[:-1], np.zeros(plan.arm.n_motors)], rtol=1e-12, atol=1e-14, dense_output=True)
+    inside = t <= plan.tf
     for friction_nm in (1.01 * peak, 1e3, 1e300):
         motion = OdeMotion(plan, joint_torques={"coulomb_friction": {"torque_nm": friction_nm}}, t_after=30.0)
         q, dq = motion.state(t)
         assert np.all(q[:, -1] == plan.q_start[-1]) and np.all(dq[:, -1] == 0.0)  # never moves, exactly
-        # the motors then drive a rigid arm: M_aa q_a'' = tau, whose torques bring it to the planned end at rest
-        rigid = integrate.solve_ivp(lambda tt, x: np.r_[x[len(x) // 2:], np.linalg.solve(
-            plan.arm.mass_matrix[:-1, :-1], plan.torque([tt])[0])], (0.0, plan.tf),
-            np.r_[plan.q_start[:-1], np.zeros(plan.arm.n_motors)], rtol=1e-12, atol=1e-14, dense_output=True)
-        inside = t <= plan.tf
         assert np.abs(q[inside, :-1] - rigid.sol(t[inside])[: plan.arm.n_motors].T).max() <= INTEGRATOR_ATOL
     slipping = OdeMotion(plan, joint_torques={"coulomb_friction": {"torque_nm": 0.99 * peak}}, t_after=1.0)
     assert np.abs(slipping.q(t[t <= plan.tf + 1.0])[:, -1] - plan.q_start[-1]).max() > 0.0

@@ -153,8 +153,10 @@ def test_robustness_and_friction_from_the_scenario_file(paper, tmp_path):
     assert ev.motion.method == "ode"  # the friction in the file makes the ODE carry it
     offset = ev.summary()["final_passive_offset_rad"][0]
     dead_band = 2e-4 / s.arm.stiffness[0]
-    independent = OdeMotion(flatarm.plan(replace(s, robust_order=0)),
-                            extra_torque=joint_torque(s.arm, s.torque_spec), t_after=1.0, rtol=1e-11, atol=1e-13)
+    # the tanh friction (1e-4 rad/s) as a smooth torque: stiff once the joint sticks, so LSODA (DOP853 took 3.3 s,
+    # stability-bound at any rtol; the two end within 4e-11 rad of each other)
+    independent = OdeMotion(flatarm.plan(replace(s, robust_order=0)), extra_torque=joint_torque(s.arm, s.torque_spec),
+                            t_after=1.0, rtol=1e-11, atol=1e-13, integrator="LSODA")
     assert abs(offset) <= 1.05 * dead_band
     assert offset == pytest.approx(independent.q([s.tf + 1.0])[0, 2], abs=0.05 * dead_band)
 
