@@ -111,8 +111,13 @@ def accelerations(links, q, dq, tau, g: float = 0.0) -> np.ndarray:
 
 
 def gravity_torque(links, q, g: float = STANDARD_GRAVITY) -> np.ndarray:
-    """Generalised gravity torques ``dV/dq`` (N, n) at joint angles ``q`` (N, n) (N m)."""
-    return joint_space_model(links, q, g)[2]
+    """Generalised gravity torques ``dV/dq`` (N, n) at joint angles ``q`` (N, n) (N m).
+
+    :func:`joint_space_model`'s third part, formed as it forms it (the same values), without its mass matrix.
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    _, _, moments, T = _chain_constants(tuple(links))
+    return (g * np.cos(np.cumsum(q, axis=1)) * moments) @ T
 
 
 def compensated_torque(plan, links, g: float = STANDARD_GRAVITY):
@@ -226,6 +231,7 @@ class VerticalMotion(MotionMethods):
         self.g, self.method = float(g), f"vertical-{drive}"
         self.joint_torques = dict(joint_torques or {})
         self._extra = joint_torque(self.arm, self.joint_torques)
+        self._K, self._C = self.arm.stiffness_matrix, self.arm.damping_matrix  # made once: each evaluation uses them
         self.t_end = plan.tf + check_nonnegative("t_after", t_after, unit="s")
         if exact_friction(self.joint_torques)[1]:  # Coulomb friction without a smoothing: the stick-slip model
             self._solution = self._stick_slip(drive, t_after, rtol, atol)
@@ -260,7 +266,7 @@ class VerticalMotion(MotionMethods):
 
     def _passive_torque(self, t, q, dq) -> np.ndarray:
         """Spring, damper and named joint torques (N, n) at times ``t`` (N,) and states ``q, dq`` (N, n)."""
-        tau = -q @ self.arm.stiffness_matrix.T - dq @ self.arm.damping_matrix.T
+        tau = -q @ self._K.T - dq @ self._C.T
         if self._extra is not None:
             tau = tau + np.array([self._extra(ti, qi, dqi) for ti, qi, dqi in zip(t, q, dq)], dtype=float)
         return tau
