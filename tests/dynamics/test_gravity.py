@@ -8,7 +8,7 @@ import pytest
 
 import flatarm
 from flatarm.base.errors import FlatarmError
-from flatarm.dynamics.gravity import compensated_torque, joint_space_model, simulate_lagrangian
+from flatarm.dynamics.gravity import compensated_torque, gravity_torque, joint_space_model, simulate_lagrangian
 from flatarm.files.scenario_file import preset_path
 from flatarm.model.arm import Arm, LinkMass, required_counterbalance_masses
 from flatarm.planning.plans import plan_motion
@@ -338,3 +338,11 @@ def test_duration_the_api_bounds_gravity_as_the_file_does(balanced, paper, g):
     if g:  # 0 is the horizontal plane for make_motion
         with pytest.raises(FlatarmError, match=r"must be in \(0, 98.0665\] m/s²"):
             make_motion(plan, gravity_m_s2=g)
+
+
+def test_gravity_torque_is_the_models_own_bit_for_bit(balanced):
+    """gravity_torque forms joint_space_model's gravity part alone (without the mass matrix), the same values."""
+    links, _ = balanced
+    q = np.random.default_rng(1).uniform(-3, 3, (50, 3))
+    for chain in (links, _offset(links)):
+        assert np.array_equal(gravity_torque(chain, q, 9.81), joint_space_model(chain, q, 9.81)[2])

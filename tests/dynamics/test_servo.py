@@ -132,3 +132,24 @@ def test_pd_servo_motor_torques_drive_the_arm_as_the_loop_does(paper):
     summary = evaluate(paper, motion="servo", servo_gains=(5.0, 0.05), area=False).summary()
     t = np.linspace(0.0, plan.tf, 100_001)
     assert summary["peak_torque_nm"] == pytest.approx(np.abs(motion.motor_torque(t)).max(axis=0).tolist(), rel=1e-7)
+
+
+def test_the_integrations_fast_evaluations_are_the_motors_own_bit_for_bit(paper):
+    """A plan's or a polynomial command's accelerations at one time, and a shaped profile at one time, are formed
+    without the array machinery inside the integration: the motions equal those of the same motors called as any
+    motor is (and the profile its array evaluation), exactly."""
+    from flatarm.planning.shapers import shaped_profile
+
+    arm, plan, rigid = perturbed_arm(paper.arm, stiffness_error=0.2), flatarm.plan(paper), rigid_motor(paper)
+    n_a, t = arm.n_motors, np.linspace(0.0, paper.tf + 0.2, 41)
+    for fast, motor in ((ServoMotion(plan, arm=arm, t_after=0.2), lambda tt, order=0: plan.q(tt, order)[:, :n_a]),
+                        (ServoMotion(arm=arm, motor=rigid, tf=paper.tf, q_start=paper.q_start, t_after=0.2),
+                         lambda tt, order=0: rigid(tt, order))):
+        called = ServoMotion(arm=arm, motor=motor, tf=paper.tf, q_start=paper.q_start, t_after=0.2)
+        assert all(np.array_equal(a, b) for a, b in zip(fast.state(t), called.state(t)))
+        assert fast.residual_amplitude == called.residual_amplitude
+    s = paper.with_changes(tf=1.2)
+    profile = shaped_profile("zvd", 2 * np.pi / s.arm.locked_period, s.arm.locked_damping_ratio, s.tf)
+    times = np.linspace(-0.1, s.tf + 0.1, 53)
+    for order in (0, 1, 2):
+        assert np.array_equal([profile(np.array([x]), order)[0] for x in times], profile(times, order))

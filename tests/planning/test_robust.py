@@ -506,3 +506,28 @@ def test_the_closed_form_v_curve_is_the_integrated_one(paper, drive, reference):
                                                       reference=reference)["p"]]
         assert residual_curve(plan, errors, drive=drive, reference=reference) == pytest.approx(ode, rel=1e-6,
                                                                                                 abs=1e-6)
+
+
+@pytest.mark.parametrize("drive", ["servo", "torque"])
+def test_the_rows_at_every_node_in_one_call_are_the_rows_one_time_at_a_time(paper, drive):
+    """drive_rows and swing_cost ask the planner for every node at once: the rows it gives one time at a time."""
+    from flatarm.planning.plans import flat_planner
+    from flatarm.planning.robust import _nodes, drive_rows, swing_cost
+
+    arm, n = paper.arm, paper.arm.n_links
+    planner = flat_planner(arm, paper.q_start, paper.q_end, paper.tf, free=(7, 2))
+    t, w = _nodes(paper.tf)
+
+    def one(row, index, *order):  # the planner's row and constant one node at a time, stacked
+        pairs = [row(index, float(ti), *order) for ti in t]
+        return np.array([r for r, _ in pairs]), np.array([c for _, c in pairs])
+
+    R, const = one(planner.link_row, n - 2, 2)
+    if drive == "torque":
+        J_h, k, c = arm.link_inertias[-2], arm.stiffness[0], arm.damping[0]
+        for order, coef in ((0, k), (1, c)):
+            pr, pc = one(planner.joint_row, n - 1, order)
+            R, const = R - coef / J_h * pr, const - coef / J_h * pc
+    assert all(np.array_equal(a, b) for a, b in zip(drive_rows(planner, arm, t, drive), (R, const)))
+    Q, q_const = one(planner.joint_row, n - 1)
+    assert all(np.array_equal(a, b) for a, b in zip(swing_cost(planner, arm), ((Q.T * w) @ Q, (Q.T * w) @ q_const)))

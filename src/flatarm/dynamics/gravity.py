@@ -70,7 +70,7 @@ def joint_space_model(links, q, g: float = 0.0):
     returned (N, n, n) matrix ``S`` (:func:`velocity_torque`).
     """
     q = np.atleast_2d(np.asarray(q, dtype=float))
-    W, inertia, moments, T = _chain_constants(tuple(links))
+    W, inertia, moments, T = _constants(links)
     theta = np.cumsum(q, axis=1)
     diff = theta[:, :, None] - theta[:, None, :]
     M_theta = W * np.cos(diff) + inertia
@@ -78,6 +78,16 @@ def joint_space_model(links, q, g: float = 0.0):
     G_theta = g * np.cos(theta) * moments
     M = np.einsum("ji,njk,kl->nil", T, M_theta, T)
     return M, S, G_theta @ T
+
+
+def _constants(links):
+    """:func:`_chain_constants` of ``links``, cached when they can be hashed (``LinkMass`` records are frozen)."""
+    key = tuple(links)
+    try:
+        hash(key)
+    except TypeError:  # a mutable record stands in for a link: made each time
+        return _chain_constants.__wrapped__(key)
+    return _chain_constants(key)
 
 
 @functools.lru_cache(maxsize=64)
@@ -116,7 +126,7 @@ def gravity_torque(links, q, g: float = STANDARD_GRAVITY) -> np.ndarray:
     :func:`joint_space_model`'s third part, formed as it forms it (the same values), without its mass matrix.
     """
     q = np.atleast_2d(np.asarray(q, dtype=float))
-    _, _, moments, T = _chain_constants(tuple(links))
+    _, _, moments, T = _constants(links)
     return (g * np.cos(np.cumsum(q, axis=1)) * moments) @ T
 
 
