@@ -27,6 +27,8 @@ conditions fail are those of the motion it really makes.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from scipy import integrate
 from scipy.optimize import root
@@ -68,16 +70,41 @@ def joint_space_model(links, q, g: float = 0.0):
     returned (N, n, n) matrix ``S`` (:func:`velocity_torque`).
     """
     q = np.atleast_2d(np.asarray(q, dtype=float))
-    masses, levers, inertia = _point_masses(links)
+    W, inertia, moments, T = _constants(links)
     theta = np.cumsum(q, axis=1)
-    W = np.einsum("p,pj,pk->jk", masses, levers, levers)  # sum_i m_i l_ij l_ik
     diff = theta[:, :, None] - theta[:, None, :]
-    M_theta = W * np.cos(diff) + np.diag(inertia)
+    M_theta = W * np.cos(diff) + inertia
     S = W * np.sin(diff)  # torque on theta_j from theta_k'^2
-    G_theta = g * np.cos(theta) * (masses @ levers)
-    T = np.tril(np.ones((q.shape[1], q.shape[1])))  # theta = T q
+    G_theta = g * np.cos(theta) * moments
     M = np.einsum("ji,njk,kl->nil", T, M_theta, T)
     return M, S, G_theta @ T
+
+
+def _constants(links):
+    """:func:`_chain_constants` of ``links``, cached when they can be hashed (``LinkMass`` records are frozen)."""
+    key = tuple(links)
+    try:
+        hash(key)
+    except TypeError:  # a mutable record stands in for a link: made each time
+        return _chain_constants.__wrapped__(key)
+    return _chain_constants(key)
+
+
+@functools.lru_cache(maxsize=64)
+def _chain_constants(links: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What :func:`joint_space_model` needs of ``links`` whatever the pose, made once per chain (read-only).
+
+    ``W = sum_i m_i l_ij l_ik`` (n, n), the links' inertias as a diagonal matrix (n, n), the first mass moments
+    ``sum_i m_i l_ij`` (n,) and ``T`` (n, n) of ``theta = T q``: an integration evaluates the model thousands of
+    times, and these took half of each evaluation.
+    """
+    masses, levers, inertia = _point_masses(links)
+    n = len(links)
+    out = (np.einsum("p,pj,pk->jk", masses, levers, levers), np.diag(inertia), masses @ levers,
+           np.tril(np.ones((n, n))))
+    for x in out:
+        x.flags.writeable = False
+    return out
 
 
 def velocity_torque(S, dq) -> np.ndarray:
@@ -94,8 +121,13 @@ def accelerations(links, q, dq, tau, g: float = 0.0) -> np.ndarray:
 
 
 def gravity_torque(links, q, g: float = STANDARD_GRAVITY) -> np.ndarray:
-    """Generalised gravity torques ``dV/dq`` (N, n) at joint angles ``q`` (N, n) (N m)."""
-    return joint_space_model(links, q, g)[2]
+    """Generalised gravity torques ``dV/dq`` (N, n) at joint angles ``q`` (N, n) (N m).
+
+    :func:`joint_space_model`'s third part, formed as it forms it (the same values), without its mass matrix.
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    _, _, moments, T = _constants(links)
+    return (g * np.cos(np.cumsum(q, axis=1)) * moments) @ T
 
 
 def compensated_torque(plan, links, g: float = STANDARD_GRAVITY):
@@ -106,13 +138,14 @@ def compensated_torque(plan, links, g: float = STANDARD_GRAVITY):
     the residual :func:`simulate_lagrangian` measures.
     """
     n_a = plan.arm.n_motors
+    held = gravity_torque(links, plan.q([plan.tf]), g)[:, :n_a]  # after tf: made once, not at every evaluation
 
     def torque(t):
         t = np.atleast_1d(np.asarray(t, dtype=float))
         inside = (t >= 0) & (t <= plan.tf)
         clipped = np.clip(t, 0.0, plan.tf)
         out = plan.torque(clipped) + gravity_torque(links, plan.q(clipped), g)[:, :n_a]
-        return np.where(inside[:, None], out, gravity_torque(links, plan.q([plan.tf]), g)[:, :n_a])
+        return np.where(inside[:, None], out, held)
 
     return torque
 
@@ -208,6 +241,7 @@ class VerticalMotion(MotionMethods):
         self.g, self.method = float(g), f"vertical-{drive}"
         self.joint_torques = dict(joint_torques or {})
         self._extra = joint_torque(self.arm, self.joint_torques)
+        self._K, self._C = self.arm.stiffness_matrix, self.arm.damping_matrix  # made once: each evaluation uses them
         self.t_end = plan.tf + check_nonnegative("t_after", t_after, unit="s")
         if exact_friction(self.joint_torques)[1]:  # Coulomb friction without a smoothing: the stick-slip model
             self._solution = self._stick_slip(drive, t_after, rtol, atol)
@@ -242,7 +276,7 @@ class VerticalMotion(MotionMethods):
 
     def _passive_torque(self, t, q, dq) -> np.ndarray:
         """Spring, damper and named joint torques (N, n) at times ``t`` (N,) and states ``q, dq`` (N, n)."""
-        tau = -q @ self.arm.stiffness_matrix.T - dq @ self.arm.damping_matrix.T
+        tau = -q @ self._K.T - dq @ self._C.T
         if self._extra is not None:
             tau = tau + np.array([self._extra(ti, qi, dqi) for ti, qi, dqi in zip(t, q, dq)], dtype=float)
         return tau
