@@ -93,23 +93,79 @@ def test_union_check_catches_dropped_area():
         check_union(pieces, region.rings, region.area * 1.01)
 
 
+def _linear_interval(c0, c1, lo, hi):
+    """The z with ``lo <= c0 + c1 z <= hi``, elementwise: (z_lo, z_hi), empty where z_lo > z_hi."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a, b = (lo - c0) / c1, (hi - c0) / c1
+    inside = (lo <= c0) & (c0 <= hi)  # where c1 == 0: every z or none
+    flat = c1 == 0
+    return (np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(a, b)),
+            np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(a, b)))
+
+
+def _capsule_rows(a, b, ys, r):
+    """Each (segment, grid row) pair whose row ``ys[row]`` meets the segment a-b dilated by r, and the x interval
+    (lo, hi) of that row inside it (lo > hi: none): the dilated segment is convex, so its slice is one interval,
+    from the disks about the two ends and the band between them."""
+    first = np.searchsorted(ys, np.minimum(a[:, 1], b[:, 1]) - r, "left")
+    count = np.maximum(np.searchsorted(ys, np.maximum(a[:, 1], b[:, 1]) + r, "right") - first, 0)
+    k = np.repeat(np.arange(len(a)), count)
+    row = np.repeat(first, count) + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    ax, ay, yc = a[k, 0], a[k, 1], ys[row]
+    lo, hi = np.full(len(k), np.inf), np.full(len(k), -np.inf)
+    for px, py in ((ax, ay), (b[k, 0], b[k, 1])):  # the disks about the ends
+        half2 = r * r - (yc - py) ** 2
+        half = np.sqrt(np.maximum(half2, 0.0))
+        lo = np.where(half2 >= 0, np.minimum(lo, px - half), lo)
+        hi = np.where(half2 >= 0, np.maximum(hi, px + half), hi)
+    length = np.hypot(b[k, 0] - ax, b[k, 1] - ay)
+    ux, uy = (b[k, 0] - ax) / length, (b[k, 1] - ay) / length
+    # the band: |offset across| <= r and 0 <= distance along <= length, both linear in z = x - ax
+    e_lo, e_hi = _linear_interval((yc - ay) * ux, -uy, -r, r)
+    f_lo, f_hi = _linear_interval((yc - ay) * uy, ux, 0.0, length)
+    z_lo, z_hi = np.maximum(e_lo, f_lo), np.minimum(e_hi, f_hi)
+    band = z_lo <= z_hi
+    return row, np.where(band, np.minimum(lo, ax + z_lo), lo), np.where(band, np.maximum(hi, ax + z_hi), hi)
+
+
 def raster_area(segments_at, t, box, h):
     """Independent reference: a grid point (spacing h) is swept if some sample's link passes within h/2.
 
     Returns the area of the grid cells whose centre is within h/2 of the sampled motion, which converges
-    to the swept area as the sampling and h are refined; its resolution error is ~ perimeter * h / 2.
+    to the swept area as the sampling and h are refined; its resolution error is ~ perimeter * h / 2; and the
+    grid's hits, shape (rows, columns).  Row by row, exactly (no GEOS): each sampled link dilated by h/2 covers one
+    interval of a row, and a point is hit when it lies in one of them (``dwithin``'s ``distance <= h/2``).
     """
     xs = np.arange(box[0], box[2], h) + h / 2
     ys = np.arange(box[1], box[3], h) + h / 2
+    seg = segments_at(t).reshape(-1, 2, 2)  # (N L, 2, 2)
+    row, lo, hi = _capsule_rows(seg[:, 0], seg[:, 1], ys, h / 2)
+    j0, j1 = np.searchsorted(xs, lo, "left"), np.searchsorted(xs, hi, "right")  # the points xs[j0:j1] of the row
+    keep = j0 < j1
+    marks = np.zeros((len(ys), len(xs) + 1), np.int32)  # +1 where an interval starts, -1 past its end
+    np.add.at(marks, (row[keep], j0[keep]), 1)
+    np.add.at(marks, (row[keep], j1[keep]), -1)
+    hit = np.cumsum(marks, axis=1)[:, :-1] > 0
+    return hit.sum() * h * h, hit
+
+
+def test_raster_agrees_with_geos_distance_near_the_boundary():
+    """The row-by-row raster marks exactly the points GEOS puts within h/2 of some segment (``dwithin``), checked
+    on every point of a grid about random segments, a horizontal and a vertical one among them."""
+    rng = np.random.default_rng(1)
+    seg = rng.uniform(-0.05, 0.05, (40, 1, 2, 2))
+    seg[3, 0, 1] = seg[3, 0, 0] + [0.03, 0.0]  # horizontal and vertical segments: the band's degenerate cases
+    seg[4, 0, 1] = seg[4, 0, 0] + [0.0, 0.03]
+    h, box = 2e-3, (-0.06, -0.06, 0.06, 0.06)
+    _, hit = raster_area(lambda _t: seg, None, box, h)
+    xs, ys = np.arange(box[0], box[2], h) + h / 2, np.arange(box[1], box[3], h) + h / 2
     X, Y = np.meshgrid(xs, ys)
     pts = shapely.points(X.ravel(), Y.ravel())
-    seg = segments_at(t)  # (N, L, 2, 2)
-    lines = shapely.linestrings(seg.reshape(-1, 2, 2))
-    tree = shapely.STRtree(lines)
-    idx = tree.query(pts, predicate="dwithin", distance=h / 2)
-    hit = np.zeros(pts.size, bool)
-    hit[np.unique(idx[0])] = True
-    return hit.sum() * h * h, (X.max() - X.min()) * 0
+    near = shapely.STRtree(shapely.linestrings(seg.reshape(-1, 2, 2))).query(pts, predicate="dwithin",
+                                                                              distance=h / 2)[0]
+    geos = np.zeros(pts.size, bool)
+    geos[near] = True
+    assert 0 < hit.sum() < hit.size and np.array_equal(hit.ravel(), geos)
 
 
 @pytest.mark.slow
