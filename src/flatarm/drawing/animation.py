@@ -230,10 +230,11 @@ def _write(frames: Frames, obstacles, size, out: Path, progress) -> Animation:
         with atomic_path(out, keep_suffix=True) as tmp, writer.saving(fig, str(tmp), dpi=100):
             for k, t in enumerate(times.tolist()):
                 tips_mm = [p.draw(k, t) for p in panels]
-                fig.canvas.draw()  # an equal-aspect axes takes its final place when drawn: transform after
+                # the writer draws the frame (once: a canvas.draw() before it drew every frame twice), and an
+                # equal-aspect axes takes its final place when drawn: transform after
+                writer.grab_frame()
                 tips = [p.ax.transData.transform(tip) for p, tip in zip(panels, tips_mm)]
                 tip_pixels.append(tips[0] if count == 1 else tips)
-                writer.grab_frame()
                 if progress is not None:
                     progress(1, len(times))
     finally:
