@@ -1,7 +1,9 @@
 """Sphinx configuration of flatarm's documentation: ``sphinx-build -W -b html docs docs/_build/html``.
 
 The build makes its own API pages (one per module), the CLI reference from the parser, and the figures and
-animation frames it shows, from the installed package.
+animation frames it shows, from the installed package.  The explorer's screenshot is taken in a thread while Sphinx
+reads the other pages (it waits mostly on Chromium and the map's worker process); the page that shows it is read
+last, once the screenshot is there.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ import contextlib
 import io
 import pkgutil
 import shutil
+import threading
 from dataclasses import replace
 from pathlib import Path
 
@@ -97,25 +100,77 @@ def _figures() -> None:
     frames.convert("RGB").save(GENERATED / "frame_side_by_side.png")
 
 
-def _explorer_screenshot() -> None:
-    """A screenshot of ``flatarm explore`` in headless Chromium, made by this build (a warning, and so an error
-    under ``-W``, where Chromium or Playwright is missing)."""
-    from sphinx.util import logging
+class _Screenshot:
+    """A screenshot of ``flatarm explore`` in headless Chromium, made by this build in a thread (:meth:`start`);
+    :meth:`wait` joins it (a warning, and so an error under ``-W``, where Chromium or Playwright is missing; any
+    other failure is raised there, in Sphinx's thread)."""
 
-    from flatarm import load_preset
-    from flatarm.base.errors import FlatarmError
-    from flatarm.explorer import screenshot
+    PAGE = "getting-started"  # the page that shows it
 
-    try:
-        with contextlib.redirect_stdout(io.StringIO()):
+    def __init__(self):
+        self.thread = threading.Thread(target=self._take, name="explorer screenshot", daemon=True)
+        self.error: BaseException | None = None
+        # the explorer's server prints its address: that one line is kept off the build's output (sys.stdout is the
+        # process's, so it is set aside here, in Sphinx's thread, until wait(); Sphinx writes its own messages to
+        # the streams it was given)
+        self.quiet = contextlib.redirect_stdout(io.StringIO())
+
+    def start(self) -> None:
+        self.quiet.__enter__()
+        self.thread.start()
+
+    def _take(self) -> None:
+        from flatarm import load_preset
+        from flatarm.explorer import screenshot
+
+        try:
             screenshot(load_preset("paper"), GENERATED / "explorer.png")
-    except FlatarmError as exc:
-        logging.getLogger(__name__).warning(f"no explorer screenshot: {exc}; showing the committed one")
-        shutil.copyfile(HERE / "images" / "explorer.png", GENERATED / "explorer.png")
+        except BaseException as exc:  # raised again by wait(), in Sphinx's thread
+            self.error = exc
+
+    def wait(self) -> None:
+        """Join the thread (once; later calls return at once), then warn or raise as the screenshot failed."""
+        from sphinx.util import logging
+
+        from flatarm.base.errors import FlatarmError
+
+        if self.quiet is None:
+            return
+        self.thread.join()
+        self.quiet.__exit__(None, None, None)
+        self.quiet = None
+        if isinstance(self.error, FlatarmError):
+            logging.getLogger(__name__).warning(f"no explorer screenshot: {self.error}; showing the committed one")
+            shutil.copyfile(HERE / "images" / "explorer.png", GENERATED / "explorer.png")
+        elif self.error is not None:
+            raise self.error
+
+    def read_last(self, app, _env, docnames: list) -> None:
+        """``env-before-read-docs``: the page that shows the screenshot is read last, after the API pages (pages
+        read in parallel, ``-j``, are read in forked processes: the thread is joined before they are forked)."""
+        if app.parallel > 1:
+            self.wait()
+        elif self.PAGE in docnames:
+            docnames.remove(self.PAGE)
+            docnames.append(self.PAGE)
+
+    def before_page(self, _app, docname: str, _source) -> None:
+        """``source-read``: the screenshot is there before its page is read."""
+        if docname == self.PAGE:
+            self.wait()
+
+
+def setup(app) -> None:
+    """The screenshot's thread joined before its page is read, and in any case once every page is read."""
+    app.connect("env-before-read-docs", _SCREENSHOT.read_last)
+    app.connect("source-read", _SCREENSHOT.before_page)
+    app.connect("env-updated", lambda _app, _env: _SCREENSHOT.wait() or [])
+    app.connect("build-finished", lambda _app, _exc: _SCREENSHOT.wait())
 
 
 GENERATED.mkdir(exist_ok=True)
-_api_page()
+_SCREENSHOT = _Screenshot()
+_api_page()  # imports every module of flatarm, before the thread imports some of them
+_SCREENSHOT.start()
 _cli_page()
 _figures()
-_explorer_screenshot()
