@@ -48,30 +48,43 @@ def _independent_model(links, g: float):
 
 def _replay(links, arm, g, q_start, t, tau) -> np.ndarray:
     """Joint angles (n,) after RK4 of the arm driven by torques ``tau`` (N, n_a) at times ``t`` (N,), then held."""
+    return _replay_files(links, arm, g, q_start, [(t, tau)])[0]
+
+
+def _replay_files(links, arm, g, q_start, files) -> list[np.ndarray]:
+    """:func:`_replay` of each ``(t, tau)`` of ``files`` (one clock step for all): the files side by side, a row of
+    the state each, every one stepped as alone and read at its own end (its last row, then the hold)."""
     M, gravity = _independent_model(links, g)
-    M_inv, n, n_a = np.linalg.inv(M), len(links), tau.shape[1]
-    K, C = np.diag(np.r_[np.zeros(n_a), arm.stiffness]), np.diag(np.r_[np.zeros(n_a), arm.damping])
-    h = float(t[1] - t[0])
-    assert np.allclose(np.diff(t), h, rtol=1e-9, atol=1e-12)
-    hold = np.repeat(tau[-1:], round(HOLD_S / h), axis=0)
-    tau = np.vstack([tau, hold])
+    M_inv_t, n = np.linalg.inv(M).T, len(links)
+    n_a = files[0][1].shape[1]
+    stiffness, damping = np.r_[np.zeros(n_a), arm.stiffness], np.r_[np.zeros(n_a), arm.damping]  # K, C: diagonal
+    h = float(files[0][0][1] - files[0][0][0])
+    steps = []  # per file: the steps to its end (its rows and the hold)
+    for t, _tau in files:
+        assert np.allclose(np.diff(t), h, rtol=1e-9, atol=1e-12)
+        steps.append(len(t) + round(HOLD_S / h) - 1)
+    tau = np.stack([np.vstack([tau, np.repeat(tau[-1:], max(steps) + 1 - len(tau), axis=0)])  # held, to the last
+                    for _t, tau in files], axis=1)  # (steps + 1, files, n_a)
 
     def rhs(x, u):
-        q, dq = x[:n], x[n:]
-        force = -K @ q - C @ dq
-        force[:n_a] += u
-        force[0] -= gravity(q)
-        return np.concatenate([dq, M_inv @ force])
+        q, dq = x[:, :n], x[:, n:]
+        force = -stiffness * q - damping * dq
+        force[:, :n_a] += u
+        force[:, 0] -= gravity(q.T)
+        return np.concatenate([dq, force @ M_inv_t], axis=1)
 
-    x = np.concatenate([q_start, np.zeros(n)])
-    for k in range(len(tau) - 1):
+    x = np.tile(np.concatenate([q_start, np.zeros(n)]), (len(files), 1))
+    ends = [None] * len(files)
+    for k in range(max(steps)):
         mid = 0.5 * (tau[k] + tau[k + 1])
         k1 = rhs(x, tau[k])
         k2 = rhs(x + 0.5 * h * k1, mid)
         k3 = rhs(x + 0.5 * h * k2, mid)
         k4 = rhs(x + h * k3, tau[k + 1])
         x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return x[:n]
+        for i in np.flatnonzero(np.asarray(steps) == k + 1):
+            ends[i] = x[i, :n].copy()
+    return ends
 
 
 def _torque_columns(path):
@@ -103,10 +116,11 @@ def test_export_every_torque_file_drives_an_independent_vertical_arm_onto_its_ta
     files["timeseries.csv"] = (folder / "sim" / "timeseries.csv", SAMPLES_REPLAY_ATOL)
     assert main(["min-time", "--config", str(path), "--torque-limit", "2,1", "--out", str(folder / "mt")]) == 0
     files["min-time drive.csv"] = (folder / "mt" / "drive.csv", REPLAY_ATOL)
-    for name, (csv, atol) in files.items():
-        t, tau = _torque_columns(csv)
+    series = [_torque_columns(csv) for csv, _atol in files.values()]
+    for name, (t, _tau) in zip(files, series):
         assert np.allclose(np.diff(t), 1e-4, rtol=1e-9), name  # the 10 kHz the issue bounds the replay at
-        q = _replay(links, arm, g, np.asarray(s.q_start, float), t, tau)
+    ends = _replay_files(links, arm, g, np.asarray(s.q_start, float), series)  # the three side by side, each alone
+    for (name, (_csv, atol)), q in zip(files.items(), ends):
         assert np.abs(q - np.asarray(s.q_end)).max() <= atol, (name, q - np.asarray(s.q_end))
 
 
