@@ -1,18 +1,19 @@
 """Sphinx configuration of flatarm's documentation: ``sphinx-build -W -b html docs docs/_build/html``.
 
 The build makes its own API pages (one per module), the CLI reference from the parser, and the figures and
-animation frames it shows, from the installed package.  The explorer's screenshot is taken in a thread while Sphinx
-reads the other pages (it waits mostly on Chromium and the map's worker process); the page that shows it is read
-last, once the screenshot is there.
+animation frames it shows, from the installed package.  The figures and the explorer's screenshot are made in a
+forked process while Sphinx reads the other pages (the screenshot waits mostly on Chromium and the map's worker
+process); the page that shows them is read last, once they are there.
 """
 
 from __future__ import annotations
 
 import contextlib
 import io
+import multiprocessing
 import pkgutil
 import shutil
-import threading
+import traceback
 from dataclasses import replace
 from pathlib import Path
 
@@ -100,54 +101,73 @@ def _figures() -> None:
     frames.convert("RGB").save(GENERATED / "frame_side_by_side.png")
 
 
-class _Screenshot:
-    """A screenshot of ``flatarm explore`` in headless Chromium, made by this build in a thread (:meth:`start`);
-    :meth:`wait` joins it (a warning, and so an error under ``-W``, where Chromium or Playwright is missing; any
-    other failure is raised there, in Sphinx's thread)."""
+def _explorer_screenshot() -> str | None:
+    """A screenshot of ``flatarm explore`` in headless Chromium, made by this build; why not, where Chromium or
+    Playwright is missing (the committed one is shown then)."""
+    from flatarm import load_preset
+    from flatarm.base.errors import FlatarmError
+    from flatarm.explorer import screenshot
 
-    PAGE = "getting-started"  # the page that shows it
+    try:
+        screenshot(load_preset("paper"), GENERATED / "explorer.png")
+    except FlatarmError as exc:
+        shutil.copyfile(HERE / "images" / "explorer.png", GENERATED / "explorer.png")
+        return f"no explorer screenshot: {exc}; showing the committed one"
+    return None
+
+
+def _make_images(conn) -> None:
+    """In the forked process: the figures and the screenshot; sends ``("made", refusal or None)``, or
+    ``("failed", traceback)``."""
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):  # the explorer's server prints its address
+            _figures()
+            conn.send(("made", _explorer_screenshot()))
+    except BaseException:
+        conn.send(("failed", traceback.format_exc()))
+        raise
+
+
+class _Images:
+    """The images the pages show, made in a process forked before Sphinx reads (:meth:`start`); :meth:`wait` joins
+    it in Sphinx's process: a warning (an error under ``-W``) where the screenshot could not be taken, an error
+    where anything failed."""
+
+    PAGE = "getting-started"  # the page that shows them
 
     def __init__(self):
-        self.thread = threading.Thread(target=self._take, name="explorer screenshot", daemon=True)
-        self.error: BaseException | None = None
-        # the explorer's server prints its address: that one line is kept off the build's output (sys.stdout is the
-        # process's, so it is set aside here, in Sphinx's thread, until wait(); Sphinx writes its own messages to
-        # the streams it was given)
-        self.quiet = contextlib.redirect_stdout(io.StringIO())
+        self.conn, self.child = multiprocessing.Pipe(duplex=False)
+        # not a daemon: the screenshot starts the map's worker process
+        self.process = multiprocessing.get_context("fork").Process(target=_make_images, args=(self.child,),
+                                                                   name="docs images")
+        self.waited = False
 
     def start(self) -> None:
-        self.quiet.__enter__()
-        self.thread.start()
-
-    def _take(self) -> None:
-        from flatarm import load_preset
-        from flatarm.explorer import screenshot
-
-        try:
-            screenshot(load_preset("paper"), GENERATED / "explorer.png")
-        except BaseException as exc:  # raised again by wait(), in Sphinx's thread
-            self.error = exc
+        self.process.start()
+        self.child.close()  # the process's end: a process that dies without a word is then an EOFError here
 
     def wait(self) -> None:
-        """Join the thread (once; later calls return at once), then warn or raise as the screenshot failed."""
+        """Join the process (once; later calls return at once), then warn or raise as it failed."""
+        from sphinx.errors import ExtensionError
         from sphinx.util import logging
 
-        from flatarm.base.errors import FlatarmError
-
-        if self.quiet is None:
+        if self.waited:
             return
-        self.thread.join()
-        self.quiet.__exit__(None, None, None)
-        self.quiet = None
-        if isinstance(self.error, FlatarmError):
-            logging.getLogger(__name__).warning(f"no explorer screenshot: {self.error}; showing the committed one")
-            shutil.copyfile(HERE / "images" / "explorer.png", GENERATED / "explorer.png")
-        elif self.error is not None:
-            raise self.error
+        self.waited = True
+        try:
+            outcome, detail = self.conn.recv()
+        except EOFError:
+            outcome, detail = "failed", "the process ended without a word"
+        self.process.join()
+        if outcome == "failed" or self.process.exitcode != 0:
+            raise ExtensionError(f"the docs' figures or screenshot failed (exit code {self.process.exitcode}):\n"
+                                 f"{detail}")
+        if detail is not None:
+            logging.getLogger(__name__).warning(detail)
 
     def read_last(self, app, _env, docnames: list) -> None:
-        """``env-before-read-docs``: the page that shows the screenshot is read last, after the API pages (pages
-        read in parallel, ``-j``, are read in forked processes: the thread is joined before they are forked)."""
+        """``env-before-read-docs``: the page that shows the images is read last, after the API pages (pages read in
+        parallel, ``-j``, are read in processes of their own, which cannot join this one: joined before)."""
         if app.parallel > 1:
             self.wait()
         elif self.PAGE in docnames:
@@ -155,22 +175,20 @@ class _Screenshot:
             docnames.append(self.PAGE)
 
     def before_page(self, _app, docname: str, _source) -> None:
-        """``source-read``: the screenshot is there before its page is read."""
+        """``source-read``: the images are there before their page is read."""
         if docname == self.PAGE:
             self.wait()
 
 
 def setup(app) -> None:
-    """The screenshot's thread joined before its page is read, and in any case once every page is read."""
-    app.connect("env-before-read-docs", _SCREENSHOT.read_last)
-    app.connect("source-read", _SCREENSHOT.before_page)
-    app.connect("env-updated", lambda _app, _env: _SCREENSHOT.wait() or [])
-    app.connect("build-finished", lambda _app, _exc: _SCREENSHOT.wait())
+    """The images' process joined before their page is read, and in any case once every page is read."""
+    app.connect("env-before-read-docs", _IMAGES.read_last)
+    app.connect("source-read", _IMAGES.before_page)
+    app.connect("env-updated", lambda _app, _env: _IMAGES.wait() or [])
 
 
 GENERATED.mkdir(exist_ok=True)
-_SCREENSHOT = _Screenshot()
-_api_page()  # imports every module of flatarm, before the thread imports some of them
-_SCREENSHOT.start()
+_IMAGES = _Images()
+_api_page()
 _cli_page()
-_figures()
+_IMAGES.start()  # forked once the parser and every package of flatarm are imported
