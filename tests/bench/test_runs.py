@@ -16,6 +16,8 @@ from flatarm.bench.synthetic import synthesize
 from flatarm.cli import main
 from flatarm.files.drive_profile import drive_profile
 
+from ..paper.test_report import paper_quick_run
+
 #: Issue 6: with the paper's noise levels and a 3 % stiffness error, the stiffness is recovered within 1 %.
 STIFFNESS_RTOL = 0.01
 #: The damping must fall within this many of its stated standard deviations of the truth.
@@ -149,13 +151,11 @@ def test_cli_experiment(tmp_path, capsys):
     assert len(err) == 1 and "encoder.csv:11: not a number" in err[0]
 
 
-def test_paper_with_measured_runs(tmp_path):
-    meas = tmp_path / "measured"
-    for i, tf in enumerate((0.55, 0.6, 0.7)):
-        synthesize(meas / f"tf{tf}", seed=i, tf=tf, lost_marker_frames=0)
-    out = tmp_path / "paper"
-    assert main(["paper", "--quick", "--out", str(out), "--quiet", "--measured", str(meas), "--workers", "1",
-                 "--map-tf", "0.4:0.8:3", "--map-period", "0.5:0.9:3"]) == 0
+def test_paper_with_measured_runs(tmp_path_factory):
+    """``flatarm paper --measured``: Table 5 compares the three synthetic runs and Figure 14 draws the measured tip
+    (the run tests/paper/test_report.py checks too, made once a session)."""
+    out = paper_quick_run(tmp_path_factory)
+    assert sorted(p.name for p in (out.parent / "measured").iterdir()) == ["tf0.55", "tf0.6", "tf0.7"]
     import csv
 
     with open(out / "tables" / "table5.csv") as table:

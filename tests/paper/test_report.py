@@ -8,18 +8,38 @@ import numpy as np
 import pytest
 
 from flatarm.analysis.study import load_dataset
+from flatarm.bench.synthetic import synthesize
 from flatarm.cli import main
 
 #: Our converged areas may differ from the paper's by up to this (%), see the report's explanations:
 #: the paper under-samples its swept areas and its arm differs slightly from what Tables 1-2 print.
 PAPER_AREA_TOLERANCE_PCT = 7.0
+#: Motion times (s) of the synthetic measured runs of the prototype the shared run compares (seeds 0, 1, 2).
+MEASURED_TF = (0.55, 0.6, 0.7)
+_RUN: dict = {}
+
+
+def paper_quick_run(tmp_path_factory):
+    """The folder of one ``flatarm paper --quick --measured`` run, made once a session (once a process).
+
+    Every check of that one run shares it: this module's (every file, the tables, the data, the redraw) and
+    ``tests/bench/test_runs.py``'s of the measured runs (Table 5, Figures 14-16); each is drawn with every figure
+    (13 PNGs, 13 SVGs), which is most of a run's time.  The run without measured runs is the damping model's below.
+    """
+    if "out" not in _RUN:
+        root = tmp_path_factory.mktemp("paper")
+        for i, tf in enumerate(MEASURED_TF):
+            synthesize(root / "measured" / f"tf{tf}", seed=i, tf=tf, lost_marker_frames=0)
+        out = root / "out"
+        assert main(["paper", "--quick", "--out", str(out), "--quiet", "--workers", "2",
+                     "--measured", str(root / "measured")]) == 0
+        _RUN["out"] = out
+    return _RUN["out"]
 
 
 @pytest.fixture(scope="module")
 def paper_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("paper")
-    assert main(["paper", "--quick", "--out", str(out), "--quiet", "--workers", "2"]) == 0
-    return out
+    return paper_quick_run(tmp_path_factory)
 
 
 def read(path):
@@ -91,14 +111,12 @@ def test_map_valley(paper_run):
     assert np.all(np.diff(inner) > 0)
 
 
-def test_redraw_from_data(paper_run):
-    (paper_run / "report.html").unlink()
-    assert main(["paper", "--redraw", "--out", str(paper_run), "--quiet"]) == 0
-    assert (paper_run / "report.html").exists()
+@pytest.fixture(scope="module")
+def redrawn(paper_run):
+    """One ``flatarm paper --redraw`` of the run (both tests below check it), with everything that computes refused
+    while it runs; the run's PNGs before it (name -> bytes) and its exit status.
 
-
-def test_redraw_computes_nothing_and_draws_the_same_figures(paper_run, monkeypatch):
-    """Issue 20: Figure 6 was planned and swept while drawing (so ``--redraw`` recomputed it), Figures 7 and 11 ran
+    Issue 20: Figure 6 was planned and swept while drawing (so ``--redraw`` recomputed it), Figures 7 and 11 ran
     the kinematics for their poses and the Table 1 note the mass conditions; now all of it is saved data."""
     import sys
 
@@ -114,18 +132,33 @@ def test_redraw_computes_nothing_and_draws_the_same_figures(paper_run, monkeypat
             raise AssertionError(f"flatarm paper --redraw ran {what}")
         return refuse
 
-    monkeypatch.setattr(FlatPlanner, "solve", computed("the planner"))
-    monkeypatch.setattr(shapely, "union_all", computed("a GEOS union (a sweep)"))
-    monkeypatch.setattr(pyclipr, "Clipper", computed("a Clipper2 union (a sweep)"))
-    for function in (flatarm.model.kinematics.link_outlines, flatarm.model.arm.required_counterbalance_masses):
-        for module in [m for name, m in sys.modules.items() if name.startswith("flatarm")]:
-            for attr in [a for a, value in vars(module).items() if value is function]:  # wherever it was imported
-                monkeypatch.setattr(module, attr, computed(function.__name__))
-    figures = paper_run / "figures"
-    drawn = {path.name: path.read_bytes() for path in figures.glob("*.png")}
-    (paper_run / "report.html").unlink()
-    assert main(["paper", "--redraw", "--out", str(paper_run), "--quiet"]) == 0
-    assert {path.name: path.read_bytes() for path in figures.glob("*.png")} == drawn and len(drawn) == 13
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        monkeypatch.setattr(FlatPlanner, "solve", computed("the planner"))
+        monkeypatch.setattr(shapely, "union_all", computed("a GEOS union (a sweep)"))
+        monkeypatch.setattr(pyclipr, "Clipper", computed("a Clipper2 union (a sweep)"))
+        for function in (flatarm.model.kinematics.link_outlines, flatarm.model.arm.required_counterbalance_masses):
+            for module in [m for name, m in sys.modules.items() if name.startswith("flatarm")]:
+                for attr in [a for a, value in vars(module).items() if value is function]:  # wherever it was imported
+                    monkeypatch.setattr(module, attr, computed(function.__name__))
+        drawn = {path.name: path.read_bytes() for path in (paper_run / "figures").glob("*.png")}
+        (paper_run / "report.html").unlink()
+        status = main(["paper", "--redraw", "--out", str(paper_run), "--quiet"])
+    return drawn, status
+
+
+def test_redraw_from_data(paper_run, redrawn):
+    _, status = redrawn
+    assert status == 0
+    assert (paper_run / "report.html").exists()
+
+
+def test_redraw_computes_nothing_and_draws_the_same_figures(paper_run, redrawn):
+    """The redraw ran with the planner, both union engines, the kinematics and the mass conditions refused (see
+    ``redrawn``), and drew the very PNGs the run drew."""
+    drawn, status = redrawn
+    assert status == 0
+    assert {path.name: path.read_bytes() for path in (paper_run / "figures").glob("*.png")} == drawn
+    assert len(drawn) == 13
 
 
 def test_paper_damping_model_run(tmp_path):
