@@ -70,6 +70,32 @@ def test_free_oscillation_identification(tmp_path):
     assert abs(res["c3_nm_s_per_rad"] - truth["c3_nm_s_per_rad"]) < DAMPING_SIGMAS * res["c3_std"]
 
 
+#: passive_response runs lsim's recurrence by IIR filters: the two round differently over the 2600 steps of a lightly
+#: damped mode (measured 2.5e-12 to 7e-12 rad on responses of 3.4 to 5.5 rad).
+LSIM_ATOL_RAD = 1e-10
+
+
+@pytest.mark.parametrize("stiffness, damping, inertia", [(1.0, 1.0, 3e-5), (1.3, 10.0, 3e-5), (0.7, 0.01, 1e-5),
+                                                         (1.0, "critical", 3e-5)])
+def test_passive_response_is_lsims(synth_run, stiffness, damping, inertia):
+    """The passive link's response equals scipy.signal.lsim's (linear interpolation, from rest) to rounding, on a
+    run's encoder grid, light, heavy and critical damping included; unequal time steps are refused."""
+    from scipy import signal
+
+    from flatarm.bench.identification import _encoder_grid, passive_response
+
+    run = load_run(synth_run, interpolate_gaps=True)
+    grid, motor = _encoder_grid(run)
+    k = run.scenario.arm.stiffness[0] * stiffness
+    c = 2 * math.sqrt(k * inertia) if damping == "critical" else run.scenario.arm.damping[0] * damping
+    _, y, _ = signal.lsim(signal.lti([c, k], [inertia, c, k]), motor - motor[0], grid - grid[0])
+    expected = np.interp(run.markers.t, grid, y) + motor[0]
+    got = passive_response(grid, motor, k, c, inertia, run.markers.t)
+    assert np.ptp(got) > 1.0 and np.abs(got - expected).max() <= LSIM_ATOL_RAD
+    with pytest.raises(flatarm.FlatarmError, match="theta_prev_t must be equally spaced"):
+        passive_response(np.r_[grid[:-1], grid[-1] + 0.5], motor, k, c, inertia, run.markers.t)
+
+
 def test_rigid_fit_exact():
     rng = np.random.default_rng(0)
     local = np.array([[0.02, 0.006], [0.05, -0.006], [0.075, 0.0]])

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import optimize, signal
+from scipy import linalg, optimize, signal
 
 from .. import planning
 from ..base.errors import FlatarmError
@@ -93,14 +93,45 @@ def passive_response(theta_prev_t: np.ndarray, theta_prev: np.ndarray, k: float,
     """Angle of the last (passive) link driven by the measured angle of the link before it.
 
     Solves ``J th'' + c th' + k th = k u + c u'`` from rest, with ``u`` the
-    previous link's angle (linear interpolation between its samples, as
-    ``scipy.signal.lsim``), and returns ``th`` at ``t_out``.
+    previous link's angle (linear interpolation between its samples, on
+    equally spaced ``theta_prev_t``, as ``scipy.signal.lsim``), and returns
+    ``th`` at ``t_out``.
+
+    Raises
+    ------
+    FlatarmError
+        When the times ``theta_prev_t`` are not equally spaced.
     """
 
-    u = theta_prev - theta_prev[0]
-    system = signal.lti([c, k], [J, c, k])
-    _, y, _ = signal.lsim(system, u, theta_prev_t - theta_prev_t[0])
+    t = np.asarray(theta_prev_t, float) - theta_prev_t[0]
+    u = np.asarray(theta_prev, float) - theta_prev[0]
+    dt = float(t[1] - t[0]) if t.size > 1 else 1.0
+    if not np.allclose(np.diff(t), dt):
+        raise FlatarmError("passive_response: theta_prev_t must be equally spaced (an encoder grid)")
+    y = _first_order_hold(*signal.tf2ss([c, k], [J, c, k]), u, dt)
     return np.interp(t_out, theta_prev_t, y) + theta_prev[0]
+
+
+def _first_order_hold(A, B, C, D, u: np.ndarray, dt: float) -> np.ndarray:
+    """Output (N,) from rest of the two-state system (A, B, C, D) driven by ``u`` (N,) interpolated linearly
+    between samples ``dt`` apart: ``scipy.signal.lsim``'s discretisation (the same matrix exponential), its
+    recurrence ``x[i] = x[i-1] Ad + u[i-1] Bd0 + u[i] Bd1`` run by four second-order IIR filters (compiled) instead
+    of lsim's Python loop, the same to rounding (tests/bench/test_runs.py); a fit calls it a hundred times."""
+    n = A.shape[0]
+    if (n, B.shape[1]) != (2, 1):
+        raise FlatarmError(f"_first_order_hold: a system of 2 states and 1 input, not {n} and {B.shape[1]}")
+    M = np.zeros((n + 2, n + 2))
+    M[:n, :n], M[:n, n:n + 1], M[n, n + 1] = A * dt, B * dt, 1.0
+    expMT = linalg.expm(M.T)
+    Ad, Bd1 = expMT[:n, :n], expMT[n + 1:, :n]
+    Bd0 = expMT[n:n + 1, :n] - Bd1
+    w = u[:-1, None] * Bd0 + u[1:, None] * Bd1  # (N - 1, 2): what drives x[1:]
+    P = Ad.T  # x[i] as a column: P x[i-1] + w[i-1]; (I - P/z)^-1 is its adjugate over its determinant
+    den = [1.0, -(P[0, 0] + P[1, 1]), P[0, 0] * P[1, 1] - P[0, 1] * P[1, 0]]
+    x = np.zeros((u.size, n))
+    x[1:, 0] = signal.lfilter([1.0, -P[1, 1]], den, w[:, 0]) + signal.lfilter([0.0, P[0, 1]], den, w[:, 1])
+    x[1:, 1] = signal.lfilter([0.0, P[1, 0]], den, w[:, 0]) + signal.lfilter([1.0, -P[0, 0]], den, w[:, 1])
+    return x @ C[0] + u * D[0, 0]
 
 
 def identify_free_oscillation(t: np.ndarray, q: np.ndarray, inertia: float) -> dict:
