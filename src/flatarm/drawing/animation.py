@@ -132,14 +132,27 @@ class _Panel:
         self.frames, self.obstacles, self.reach = frames, obstacles, reach_mm
         with_bars = frames.motor_torques is not None
         self.ax, self.bars = _panel_axes(fig, index, size, with_bars=with_bars)
+        self._drawn = {}  # per axes, the artists the last frame added
         if with_bars:
             self.tmax = max(frames.peak_motor_torque, 1e-12) * TORQUE_HEADROOM
+
+    def _clear(self, ax) -> None:
+        """Remove what the last frame drew on ``ax``; what stays is what ``ax.clear()`` would rebuild the same (the
+        ticks above all, a third of a frame's time to make again), set again by every frame."""
+        for artist in self._drawn.get(ax, ()):
+            artist.remove()
+        self._drawn[ax] = set(ax.get_children())
+
+    def _added(self, ax) -> None:
+        """Note what this frame drew on ``ax`` (after :meth:`_clear`), in the order it was added."""
+        before = self._drawn[ax]
+        self._drawn[ax] = [a for a in ax.get_children() if a not in before]
 
     def draw(self, k: int, t: float) -> np.ndarray:
         """Draw frame ``k``, at motion time ``t`` (s); the tip's position (mm)."""
         f, ax = self.frames, self.ax
         upto = f.path_counts[k]
-        ax.clear()
+        self._clear(ax)
         draw_region(ax, f.regions[k], obstacles=self.obstacles)
         ax.plot(f.tip_path[:upto, 0] * 1e3, f.tip_path[:upto, 1] * 1e3, color="red", lw=1.0)
         ax.plot(f.back_end_path[:upto, 0] * 1e3, f.back_end_path[:upto, 1] * 1e3, color="blue", lw=1.0)
@@ -156,19 +169,21 @@ class _Panel:
         ax.set_ylabel("y (mm)")
         title = f"t = {t:.3f} s, swept area {f.region_areas[k]:.4f} m²"
         ax.set_title(f"{f.label}\n{title}" if f.label else title, fontsize=10)
+        self._added(ax)
         if self.bars is not None:
             self._draw_bars(f.motor_torques[k])
         return f.tip[k] * 1e3
 
     def _draw_bars(self, now: np.ndarray) -> None:
         bars = self.bars
-        bars.clear()
+        self._clear(bars)
         bars.bar([f"τ{i + 1}" for i in range(now.size)], now, color="#1f77b4")
         bars.set_ylim(-self.tmax, self.tmax)
         bars.yaxis.tick_right()  # ticks and label on the far side: clear of the arm's axes
         bars.yaxis.set_label_position("right")
         bars.set_ylabel("motor torque (N m)")
         bars.axhline(0, color="black", lw=0.5)
+        self._added(bars)
 
 
 def _panel_axes(fig, index: int, size: tuple[int, int], *, with_bars: bool):
