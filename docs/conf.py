@@ -137,12 +137,16 @@ class _Images:
 
     def __init__(self):
         self.conn, self.child = multiprocessing.Pipe(duplex=False)
-        # not a daemon: the screenshot starts the map's worker process
-        self.process = multiprocessing.get_context("fork").Process(target=_make_images, args=(self.child,),
-                                                                   name="docs images")
+        self.process = None
         self.waited = False
 
     def start(self) -> None:
+        if "fork" not in multiprocessing.get_all_start_methods():  # made here and now, as before
+            _make_images(self.child)
+            return
+        # not a daemon: the screenshot starts the map's worker process
+        self.process = multiprocessing.get_context("fork").Process(target=_make_images, args=(self.child,),
+                                                                   name="docs images")
         self.process.start()
         self.child.close()  # the process's end: a process that dies without a word is then an EOFError here
 
@@ -158,10 +162,9 @@ class _Images:
             outcome, detail = self.conn.recv()
         except EOFError:
             outcome, detail = "failed", "the process ended without a word"
-        self.process.join()
-        if outcome == "failed" or self.process.exitcode != 0:
-            raise ExtensionError(f"the docs' figures or screenshot failed (exit code {self.process.exitcode}):\n"
-                                 f"{detail}")
+        code = 0 if self.process is None else self.process.join() or self.process.exitcode
+        if outcome == "failed" or code != 0:
+            raise ExtensionError(f"the docs' figures or screenshot failed (exit code {code}):\n{detail}")
         if detail is not None:
             logging.getLogger(__name__).warning(detail)
 
