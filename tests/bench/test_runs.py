@@ -16,6 +16,8 @@ from flatarm.bench.synthetic import synthesize
 from flatarm.cli import main
 from flatarm.files.drive_profile import drive_profile
 
+from ..paper.test_report import paper_quick_run
+
 #: Issue 6: with the paper's noise levels and a 3 % stiffness error, the stiffness is recovered within 1 %.
 STIFFNESS_RTOL = 0.01
 #: The damping must fall within this many of its stated standard deviations of the truth.
@@ -66,6 +68,32 @@ def test_free_oscillation_identification(tmp_path):
     assert res["method"].startswith("free oscillation")
     assert res["k3_nm_per_rad"] == pytest.approx(truth["k3_nm_per_rad"], rel=STIFFNESS_RTOL)
     assert abs(res["c3_nm_s_per_rad"] - truth["c3_nm_s_per_rad"]) < DAMPING_SIGMAS * res["c3_std"]
+
+
+#: passive_response runs lsim's recurrence by IIR filters: the two round differently over the 2600 steps of a lightly
+#: damped mode (measured 2.5e-12 to 7e-12 rad on responses of 3.4 to 5.5 rad).
+LSIM_ATOL_RAD = 1e-10
+
+
+@pytest.mark.parametrize("stiffness, damping, inertia", [(1.0, 1.0, 3e-5), (1.3, 10.0, 3e-5), (0.7, 0.01, 1e-5),
+                                                         (1.0, "critical", 3e-5)])
+def test_passive_response_is_lsims(synth_run, stiffness, damping, inertia):
+    """The passive link's response equals scipy.signal.lsim's (linear interpolation, from rest) to rounding, on a
+    run's encoder grid, light, heavy and critical damping included; unequal time steps are refused."""
+    from scipy import signal
+
+    from flatarm.bench.identification import _encoder_grid, passive_response
+
+    run = load_run(synth_run, interpolate_gaps=True)
+    grid, motor = _encoder_grid(run)
+    k = run.scenario.arm.stiffness[0] * stiffness
+    c = 2 * math.sqrt(k * inertia) if damping == "critical" else run.scenario.arm.damping[0] * damping
+    _, y, _ = signal.lsim(signal.lti([c, k], [inertia, c, k]), motor - motor[0], grid - grid[0])
+    expected = np.interp(run.markers.t, grid, y) + motor[0]
+    got = passive_response(grid, motor, k, c, inertia, run.markers.t)
+    assert np.ptp(got) > 1.0 and np.abs(got - expected).max() <= LSIM_ATOL_RAD
+    with pytest.raises(flatarm.FlatarmError, match="theta_prev_t must be equally spaced"):
+        passive_response(np.r_[grid[:-1], grid[-1] + 0.5], motor, k, c, inertia, run.markers.t)
 
 
 def test_rigid_fit_exact():
@@ -149,13 +177,11 @@ def test_cli_experiment(tmp_path, capsys):
     assert len(err) == 1 and "encoder.csv:11: not a number" in err[0]
 
 
-def test_paper_with_measured_runs(tmp_path):
-    meas = tmp_path / "measured"
-    for i, tf in enumerate((0.55, 0.6, 0.7)):
-        synthesize(meas / f"tf{tf}", seed=i, tf=tf, lost_marker_frames=0)
-    out = tmp_path / "paper"
-    assert main(["paper", "--quick", "--out", str(out), "--quiet", "--measured", str(meas), "--workers", "1",
-                 "--map-tf", "0.4:0.8:3", "--map-period", "0.5:0.9:3"]) == 0
+def test_paper_with_measured_runs(tmp_path_factory):
+    """``flatarm paper --measured``: Table 5 compares the three synthetic runs and Figure 14 draws the measured tip
+    (the run tests/paper/test_report.py checks too, made once a session)."""
+    out = paper_quick_run(tmp_path_factory)
+    assert sorted(p.name for p in (out.parent / "measured").iterdir()) == ["tf0.55", "tf0.6", "tf0.7"]
     import csv
 
     with open(out / "tables" / "table5.csv") as table:
