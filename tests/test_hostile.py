@@ -14,15 +14,19 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from flatarm.base.errors import FlatarmError
 from flatarm.cli import main
+from flatarm.files.drive_profile import DRIVE_SAMPLES
 
 #: Numbers at the edges a hostile user types.
 EDGE = [0.0, -1.0, -0.0, math.nan, math.inf, -math.inf, 1e-300, 1e300, 1e-8, 1e8, 5e-324]
 edge_numbers = st.sampled_from(EDGE) | st.floats(allow_nan=True, allow_infinity=True, width=64)
+#: The paper preset's motion time (s), and the drive rate above which an export is too long for this file (Hz).
+PAPER_TF_S = 0.6
+CHEAP_RATE_HZ = 1e5
 FAST = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
@@ -106,6 +110,9 @@ def test_numeric_area_rtol(capsys, value):
 @FAST
 @given(value=edge_numbers)
 def test_numeric_export_torques(capsys, tmp_path, flag, value):
+    # a valid rate writes rate * tf rows: one drawn between 1e5 Hz and the cap would write up to 10^7 rows (over a
+    # minute of CSV), so those draws are left out; the cap's edges: tests/files/test_drive_profile.py
+    assume(flag != "--rate" or not CHEAP_RATE_HZ < value <= DRIVE_SAMPLES[1] / PAPER_TF_S)
     extra = ["--torque-constant", "0.05"] if flag == "--gear-ratio" else []
     status, _out, err = run(capsys, "export-torques", flag, repr(value), *extra, "--out", tmp_path / "d.csv")
     if status == 0:

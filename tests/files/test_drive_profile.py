@@ -1,11 +1,20 @@
 """The drive profile file (``export-torques``, ``drive.csv``): its columns, units and comments, and its values against
 the plan they sample."""
 
+import re
+
 import numpy as np
 import pytest
 
 import flatarm
-from flatarm.files.drive_profile import DRIVE_FILE_RATE_HZ, drive_profile, plan_comments, write_drive_profile
+from flatarm.base.errors import FlatarmError
+from flatarm.files.drive_profile import (
+    DRIVE_FILE_RATE_HZ,
+    DRIVE_SAMPLES,
+    drive_profile,
+    plan_comments,
+    write_drive_profile,
+)
 
 #: The CSV keeps 12 significant digits (relative).
 CSV_RTOL = 5e-12
@@ -58,3 +67,15 @@ def test_the_old_module_still_serves_the_names_with_a_warning():
 
     with pytest.warns(DeprecationWarning, match="flatarm.bench.drive.drive_profile moved to flatarm.files"):
         assert old.drive_profile is drive_profile
+
+
+def test_the_rate_range_is_the_sample_range_over_tf(paper):
+    """The drive rate's range is DRIVE_SAMPLES over tf: its lowest rate gives the fewest samples, and a rate a hair
+    past either edge is refused naming the range (the hostile test leaves out the costly rates near the top)."""
+    plan = flatarm.plan(paper)
+    lo, hi = DRIVE_SAMPLES[0] / plan.tf, DRIVE_SAMPLES[1] / plan.tf
+    t, _tau, _current = drive_profile(plan, lo)
+    assert len(t) == DRIVE_SAMPLES[0] + 1 and t[-1] == pytest.approx(plan.tf, rel=1e-12)
+    for rate in (lo * (1 - 1e-9), hi * (1 + 1e-9)):
+        with pytest.raises(FlatarmError, match=re.escape(f"Hz must be in [{lo:.6g}, {hi:.6g}] Hz: 10 to 10000000")):
+            drive_profile(plan, rate)
