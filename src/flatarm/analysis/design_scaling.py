@@ -7,7 +7,7 @@ as ``tf_ref / tf``, the torque cost as ``tf^-3``, the energy as ``tf^-2``.
 In a vertical plane gravity's torque does not scale: the motors' torques are
 ``s tau(u) + G(q(u))`` with ``s = (tf_ref / tf)^2`` (:class:`MotorTorques`),
 whose peak is convex in ``s``; the motion times within the torque limit are
-then one interval, its ends found by bisection on the continuous peak, and
+then one interval, its ends found on the continuous peak (a safeguarded secant), and
 the objectives are computed from those torques and minimised over it.
 A DC motor line ties torque and speed, ``|tau| + k |omega| <= T``: its use
 at tf is ``max_u (|s tau + G| + k sqrt(s) |omega|) / T`` (:class:`MotorLines`),
@@ -26,6 +26,7 @@ from scipy.optimize import minimize_scalar
 
 from ..base.extrema import local_extrema
 from ..dynamics.gravity import gravity_torque
+from .min_time.bracket import narrow
 
 #: Largest passive swing a design may have without ``[limits] passive_range_rad`` (rad): a spring wound beyond a
 #: full turn is past any linear range, and evaluating such motions costs minutes (their swept regions wind).
@@ -34,7 +35,7 @@ MAX_PASSIVE_SWING_RAD = 2 * math.pi
 TORQUE_TARGET = 1 - 1e-9
 #: Probe points of the continuous torque peaks with gravity (refined at every turning point, as extrema.max_abs).
 TORQUE_PROBE = 2049
-#: Motion times over the tf range on which a ratio's motor-line window is first looked for (then bisected): with
+#: Motion times over the tf range on which a ratio's motor-line window is first looked for (then its ends refined): with
 #: gravity the usage need not be monotone in tf (inertia and gravity can cancel), so the feasible run is read off it.
 LINE_GRID = 17
 
@@ -87,20 +88,22 @@ class MotorTorques:
         """(shortest, longest) motion time in ``tf_range`` within ``limit`` (or None) and the least usage there.
 
         The peak is a maximum over time of ``abs(s a + b)``, convex in ``s``:
-        the times within the limit are one interval, its ends found by bisection.
+        the times within the limit are one interval, its ends found by :func:`_edge`.
         """
 
         usage = lambda s: float(np.max(self.peak(s) / np.asarray(limit)))
         s_lo, s_hi = (tf_ref / tf_range[1]) ** 2, (tf_ref / tf_range[0]) ** 2
         at_lo, at_hi = usage(s_lo), usage(s_hi)
         least, inside = min(at_lo, at_hi), s_lo if at_lo <= TORQUE_TARGET else s_hi if at_hi <= TORQUE_TARGET else None
+        at_inside = at_lo if inside == s_lo else at_hi
         if inside is None and s_hi > s_lo:
             res = minimize_scalar(usage, bounds=(s_lo, s_hi), method="bounded", options={"xatol": 1e-9 * s_hi})
             least, inside = min(least, float(res.fun)), float(res.x) if res.fun <= TORQUE_TARGET else None
+            at_inside = float(res.fun)
         if inside is None:
             return None, least
-        s_a = s_lo if at_lo <= TORQUE_TARGET else _edge(usage, inside, s_lo)
-        s_b = s_hi if at_hi <= TORQUE_TARGET else _edge(usage, inside, s_hi)
+        s_a = s_lo if at_lo <= TORQUE_TARGET else _edge(usage, inside, s_lo, at_inside, at_lo)
+        s_b = s_hi if at_hi <= TORQUE_TARGET else _edge(usage, inside, s_hi, at_inside, at_hi)
         return (tf_ref / math.sqrt(s_b), tf_ref / math.sqrt(s_a)), least
 
 
@@ -115,7 +118,7 @@ class MotorLines:
     ``T / W``), refined at every turning point on the plan itself.  Without
     gravity it grows with s (both terms do), so the motion times within the
     lines are those from one shortest tf up; with gravity its window is found
-    on a grid of motion times and its ends bisected.
+    on a grid of motion times and its ends refined.
 
     Parameters
     ----------
@@ -157,7 +160,7 @@ class MotorLines:
         """(shortest, longest) motion time in ``tf_range`` within the lines (or None), and the least usage there.
 
         The scales of a grid over ``tf_range`` (:data:`LINE_GRID`), the run of
-        those within the lines that holds the longest such tf, its ends bisected.
+        those within the lines that holds the longest such tf, its ends found by :func:`_edge`.
         """
         key = (float(tf_ref), tuple(map(float, tf_range)))
         if key not in self._windows:
@@ -170,8 +173,8 @@ class MotorLines:
             else:
                 a = ok.index(True)
                 b = a + (ok[a:] + [False]).index(False) - 1
-                s_a = grid[a] if a == 0 else _edge(self.usage, grid[a], grid[a - 1])
-                s_b = grid[b] if b == grid.size - 1 else _edge(self.usage, grid[b], grid[b + 1])
+                s_a = grid[a] if a == 0 else _edge(self.usage, grid[a], grid[a - 1], use[a], use[a - 1])
+                s_b = grid[b] if b == grid.size - 1 else _edge(self.usage, grid[b], grid[b + 1], use[b], use[b + 1])
                 self._windows[key] = (tf_ref / math.sqrt(s_b), tf_ref / math.sqrt(s_a)), min(use)
         return self._windows[key]
 
@@ -180,23 +183,27 @@ class MotorLines:
         0 for a motion that uses nothing of them up to ``s = 4^40`` (it does not move its motors)."""
         outside = 1.0
         for _ in range(40):
-            if self.usage(outside) > TORQUE_TARGET:
+            if (at_outside := self.usage(outside)) > TORQUE_TARGET:
                 break
             outside *= 4.0
         else:
             return 0.0
         inside = outside / 4.0
-        while self.usage(inside) > TORQUE_TARGET:  # ends: without gravity the usage falls to 0 with s
-            inside /= 4.0
-        return tf_ref / math.sqrt(_edge(self.usage, inside, outside))
+        while (at_inside := self.usage(inside)) > TORQUE_TARGET:  # ends: without gravity the usage falls to 0 with s
+            inside, outside, at_outside = inside / 4.0, inside, at_inside
+        return tf_ref / math.sqrt(_edge(self.usage, inside, outside, at_inside, at_outside))
 
 
-def _edge(usage, inside: float, outside: float, rtol: float = 1e-10) -> float:
-    """The end of the interval ``usage <= TORQUE_TARGET`` between ``inside`` (in it) and ``outside``: its inner side."""
-    while abs(outside - inside) > rtol * max(inside, outside):
-        mid = 0.5 * (inside + outside)
-        inside, outside = (mid, outside) if usage(mid) <= TORQUE_TARGET else (inside, mid)
-    return inside
+def _edge(usage, inside: float, outside: float, at_inside: float, at_outside: float, rtol: float = 1e-10) -> float:
+    """The end of the interval ``usage <= TORQUE_TARGET`` between ``inside`` (in it, its usage ``at_inside``) and
+    ``outside`` (usage ``at_outside``): its inner side, to ``rtol`` of the larger end.
+
+    Regula falsi (:func:`flatarm.analysis.min_time.bracket.narrow`), not bisection: near an edge the usage, a peak
+    over the motion, moves almost linearly with the scale (its time moves slowly), so the secant lands on the edge
+    in two or three steps where bisection takes 33 to reach 1e-10.
+    """
+    return narrow(lambda s: usage(s) - TORQUE_TARGET, inside, outside, at_inside - TORQUE_TARGET,
+                  at_outside - TORQUE_TARGET, rtol * max(inside, outside))[0]
 
 
 @dataclass(frozen=True)

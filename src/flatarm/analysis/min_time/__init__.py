@@ -5,7 +5,10 @@ The usage of a plan is, for each limit, its continuous peak over the limit
 passive deflection); a plan is feasible when every usage is <= 1.
 :func:`min_time` scans tf on a geometric grid (peaks need not fall
 monotonically with tf: a spring can make a longer motion swing more),
-brackets the shortest feasible tf and bisects it to ``tol``.
+brackets the shortest feasible tf and bisects it to ``tol``; for the
+scenario's own plan, whose usage is a function of tf alone, regula falsi
+first finds the crossing and the bisection reads most of its midpoints off
+it (:mod:`~flatarm.analysis.min_time.bracket`: the same tf in half the plans).
 
 Without free coefficients the plan is the scenario's own (robust, through
 its via points, if it asks).  With ``extra_terms`` the flat outputs get free
@@ -15,7 +18,9 @@ program (HiGHS) whose samples are exchanged until its level is the
 continuous peak (the times of the peaks it misses are added); gravity's
 torque, not linear in the plan, is linearised about the last solution until
 the solution stops moving, and every plan is judged on its exact continuous
-torques.  The families are nested, so a higher degree is never slower.
+torques; a time whose program on an eighth of the samples already exceeds
+the limits (a lower bound) is ruled out without the full program.  The
+families are nested, so a higher degree is never slower.
 A motion time at which the plan cannot be made (a robustness order it does
 not support, a plan that would not end at its target to
 :data:`END_TOLERANCE_RAD`) counts as infeasible; when such times, not the
@@ -41,6 +46,7 @@ from ...model.limits import Limits
 from ...model.parameters import TIME_SCALE_RANGE, with_legacy_keys
 from ...planning.robust import END_TOLERANCE as ROBUST_END_TOLERANCE
 from .bound import bang_bang_bound, line_rest_to_rest_time
+from .bracket import guided_bisect
 from .programs import end_error, exchange, family_planner, least_usage_plan, motor_torque, usage
 
 #: Grid of the scan of tf before bisection.
@@ -108,18 +114,26 @@ class MinTime:
         return with_legacy_keys(out)
 
 
-def _evaluate(scenario, tf: float, limits: Limits, extra_terms: int, warm: dict, decide: bool = True):
+def _evaluate(scenario, tf: float, limits: Limits, extra_terms: int, warm: dict, decide: bool = True,
+              screen: bool = False):
     """The plan of ``tf`` and its usage, or ``(None, None)`` when no plan of this family can be made at ``tf``.
 
     Why not is left in ``warm['why']``.  With ``decide`` the linear programs stop once they know whether the
-    usage is within 1 (the scan's question); without, the plan is the least-usage one.
+    usage is within 1 (the scan's question); without, the plan is the least-usage one.  With ``screen`` too (the
+    scan's and the bisection's question, where only "within 1?" matters), a time whose screening program
+    (:func:`exchange`) already exceeds 1 makes no plan either: ``(None, None)``.  Not for a robust order, whose scan
+    stops where no plan can be made.
     """
     try:
         if extra_terms == 0:
             plan = planning.plan(scenario.with_changes(tf=tf))  # robust if asked: refused where its order does not fit
         else:
             planner = family_planner(scenario, tf, extra_terms)
-            plan, _ = exchange(planner, scenario, limits, warm, 1.0 if decide else None)
+            plan, level = exchange(planner, scenario, limits, warm, 1.0 if decide else None,
+                                   screen=decide and screen and not scenario.robust_order)
+            if plan is None:
+                warm["why"] = f"at tf = {tf:.6g} s: every plan of it uses at least {level:.3g} of the limits"
+                return None, None
     except FlatarmError as exc:  # too short for the robustness asked, or for the via points' conditions
         warm["why"] = f"at tf = {tf:.6g} s: {exc}"
         return None, None
@@ -205,12 +219,17 @@ def min_time(scenario, limits: Limits | None = None, *, extra_terms: int = 0, to
     family = _check_search(scenario, extra_terms, limits)
     period = scenario.arm.natural_period
     lo_bound, hi_bound = TIME_SCALE_RANGE[0] * period, TIME_SCALE_RANGE[1] * period
-    count, warm = [0], {}
+    count, warm, seen = [0], {}, {}
 
-    def worst(tf, decide=True):  # the largest usage, inf where no plan can be made
+    def worst(tf, decide=True, screen=False):  # the largest usage, inf where no plan can be made
+        if tf in seen:  # degree 0: the scenario's own plan of a tf is the same every time, so it is made once (the
+            return seen[tf]  # scan's top is the doubling's last time, the bisection's end one of its own times)
         count[0] += 1
-        plan, use = _evaluate(scenario, tf, limits, extra_terms, warm, decide)
-        return plan, use, (math.inf if use is None else max(use.values()))
+        plan, use = _evaluate(scenario, tf, limits, extra_terms, warm, decide, screen)
+        out = plan, use, (math.inf if use is None else max(use.values()))
+        if extra_terms == 0:  # (with free terms the plan depends on the warm start and on ``decide``)
+            seen[tf] = out
+        return out
 
     hi = min(max(scenario.tf, lo_bound * 10), hi_bound)
     while (top := worst(hi))[2] > 1.0:
@@ -220,7 +239,7 @@ def min_time(scenario, limits: Limits | None = None, *, extra_terms: int = 0, to
                                f"periods) meets the limits {_limit_words(limits)} ({made})")
         hi = min(hi * 2.0, hi_bound)
     grid = np.geomspace(max(hi / 50.0, lo_bound), hi, SCAN_POINTS)
-    feasible = _scan(worst, grid, bool(scenario.robust_order or scenario.robust_band))
+    feasible = _scan(lambda tf: worst(tf, screen=True), grid, bool(scenario.robust_order or scenario.robust_band))
     if True not in feasible:  # the scan's top was checked feasible above; a warm start may judge it again otherwise
         raise FlatarmError(f"{family}: no scanned motion time in [{grid[0]:.6g}, {grid[-1]:.6g}] s meets the limits "
                            f"{_limit_words(limits)}")
@@ -228,7 +247,9 @@ def min_time(scenario, limits: Limits | None = None, *, extra_terms: int = 0, to
     if first == 0:
         raise FlatarmError(f"the limits hold down to tf = {grid[0]:.6g} s, the shortest motion searched "
                            f"({grid[0] / period:.3g} natural periods): they do not bound the motion time")
-    b = _bisect(worst, float(grid[first - 1]), float(grid[first]), tol)
+    # degree 0: the plan of a tf, and so its usage, is a function of tf alone: regula falsi guides the bisection
+    _, b = guided_bisect(lambda tf: worst(tf, screen=True)[2], float(grid[first - 1]), float(grid[first]), tol,
+                         guide=extra_terms == 0)
     plan, use, _ = worst(b)
     below = worst(max(b - tol, lo_bound), decide=False)
     if below[1] is None:
@@ -237,14 +258,6 @@ def min_time(scenario, limits: Limits | None = None, *, extra_terms: int = 0, to
                            "the limits, bounds the motion time; ask less of the plan or tighten the limits")
     return MinTime(b, scenario.arm.stiffness, plan, use, max(use, key=use.get), below[2], count[0],
                    motor_torque(plan, scenario))
-
-
-def _bisect(worst, a: float, b: float, tol: float) -> float:
-    """The feasible end of the bracket [a, b] (a infeasible, b feasible) once it is ``tol`` wide (s)."""
-    while b - a > tol:
-        mid = 0.5 * (a + b)
-        a, b = (a, mid) if worst(mid)[2] <= 1.0 else (mid, b)
-    return b
 
 
 def min_time_over_stiffness(scenario, stiffness_range: tuple[float, float], limits: Limits | None = None, *,

@@ -40,6 +40,14 @@ GRAVITY_CLEAR_STEPS = 10.0
 GRAVITY_STEP_RAD = 1e-6
 #: Probe points of the continuous quantities in the exchange (their extrema are refined on the plan).
 PROBE_POINTS = 2049
+#: The screen of a motion time (:func:`exchange` with ``screen``) keeps every SCREEN_STRIDE-th sample of the first
+#: linear program: fewer samples relax it, so its level still bounds every plan's continuous peak from below, at a
+#: third of the program's cost (32 samples against 254: 9 ms against 27 ms at degree 14).  Far-infeasible times, most
+#: of the scan's, are ruled out by it alone; nearer ones go on to the full program.
+SCREEN_STRIDE = 8
+#: The screen rules a time out only this far (relative) above the threshold: HiGHS's tolerances (1e-7) cannot then
+#: make the full program's level, or its plan's peak, come out within the threshold.
+SCREEN_MARGIN = 1e-6
 
 
 def motor_torque(plan, scenario):
@@ -216,7 +224,18 @@ def _samples(tf: float) -> np.ndarray:
     return 0.5 * tf * (1.0 - np.cos(np.pi * np.arange(1, LP_SAMPLES - 1) / (LP_SAMPLES - 1)))
 
 
-def exchange(planner, scenario, limits: Limits, warm: dict, threshold: float | None = None):
+def _screened(planner, scenario, limits: Limits, times: np.ndarray, w: np.ndarray, threshold: float) -> float | None:
+    """The level of the first program on every :data:`SCREEN_STRIDE`-th of ``times`` when it already exceeds
+    ``threshold`` (by :data:`SCREEN_MARGIN`): no plan of this tf is within it.  Else (or if that program fails) None.
+    """
+    try:
+        _, level = _solve_lp(planner, *_limit_rows(planner, scenario, limits, times[::SCREEN_STRIDE], w))
+    except FlatarmError:  # let the full program say why
+        return None
+    return level if level > threshold * (1 + SCREEN_MARGIN) else None
+
+
+def exchange(planner, scenario, limits: Limits, warm: dict, threshold: float | None = None, screen: bool = False):
     """The least-usage plan of one tf: linear programs whose samples gain the peaks they miss.
 
     Each program's level bounds every plan's continuous peak from below (exactly without gravity), each
@@ -224,14 +243,22 @@ def exchange(planner, scenario, limits: Limits, warm: dict, threshold: float | N
     decides the question "is the least peak within ``threshold``?".  Returns the plan of least continuous
     peak found and that peak.  ``warm`` carries what the next tf starts from: the sample times added (as
     fractions of tf, key ``fractions``) and the free coefficients gravity was linearised about (``w``).
+    With ``screen`` (and a ``threshold``, without gravity) a program on a subset of the samples is solved first;
+    when its level alone is above the threshold, no plan is made: returns ``None`` and that level, ``warm`` left as
+    the full program would have left it (the same decision, for a third of the cost).
     """
 
     tf = planner.tf
     base = _samples(tf)
     times = np.unique(np.r_[base, np.asarray(warm.get("fractions", ()), dtype=float) * tf])
-    probe = np.linspace(0.0, tf, PROBE_POINTS)
     w = warm.get("w")  # where gravity is linearised: the last tf's plan, or the smoothest
     w = (planner.solve() if scenario.gravity_m_s2 else np.zeros(planner.size)) if w is None else w
+    if screen and threshold is not None and not scenario.gravity_m_s2:
+        level = _screened(planner, scenario, limits, times, w, threshold)
+        if level is not None:
+            warm["fractions"] = np.setdiff1d(times, base) / tf  # what the full program's early return leaves
+            return None, level
+    probe = np.linspace(0.0, tf, PROBE_POINTS)
     best, missed = (math.inf, None), np.zeros(0)
 
     def judge(w_new, level):  # the plan's continuous peak, and the times of its extrema above the level
