@@ -55,8 +55,7 @@ def test_design_passes_the_post_within_the_limits(cell, found):
     assert found.summary["feasible"] and design.tf <= cell.tf
     assert independent_clearance(design) >= cell.limits.clearance_m - 1e-6
     assert found.summary["min_clearance_m"] == pytest.approx(independent_clearance(design), abs=1e-5)
-    t = np.linspace(0.0, design.tf, 200001)
-    assert np.all(np.abs(flatarm.plan(design).torque(t)).max(axis=0) <= np.asarray(cell.limits.torque_nm) + 1e-9)
+    assert np.all(dense_max(flatarm.plan(design).torque, design.tf) <= np.asarray(cell.limits.torque_nm) + 1e-9)
     assert found.summary["stiffness_nm_per_rad"] != cell.arm.stiffness[0]
 
 
@@ -94,8 +93,8 @@ def test_speeds_scale_as_one_over_tf_and_a_speed_limit_sets_the_shortest_time(ce
     slow = replace(cell, limits=replace(cell.limits, speed_rad_s=(limit, limit, 1e3)))
     d = design_search(slow, objective="tf", workers=1)
     speed = np.asarray(d.summary["peak_speed_rad_s"])
-    t = np.linspace(0.0, d.scenario.tf, 200001)  # the verified design, checked on a dense grid of its plan
-    dense = np.abs(flatarm.plan(d.scenario).q(t, 1)).max(axis=0)
+    plan = flatarm.plan(d.scenario)  # the verified design's own, densely sampled
+    dense = dense_max(lambda t: plan.q(t, 1), d.scenario.tf)
     usage = max(np.max(speed[:2]) / limit, np.max(np.asarray(d.summary["peak_torque_nm"]) / cell.limits.torque_nm))
     assert dense == pytest.approx(speed, rel=1e-8) and np.max(speed[:2]) <= limit * (1 + 1e-6)
     assert d.summary["limits_ok"] and d.scenario.tf > fastest.scenario.tf and usage == pytest.approx(1.0, rel=1e-6)
@@ -158,21 +157,42 @@ def test_a_via_point_searched_too_improves_the_design(cell, found, tmp_path, cap
 SHORT_SCAN = 12
 #: Dense samples of a plan: a sampled peak within ~1e-9 relative of the continuous one (polynomials of degree 11).
 DENSE = 200001
+#: The dense peaks sample a uniform grid of COARSE times, then FINE times across the two steps around every local
+#: maximum of abs(f) on it within 1 % of its column's largest: near each peak as finely as DENSE uniform times
+#: (2 (tf / 2000) / 200 = tf / 200000), at a fortieth of their evaluations, independently of flatarm's extrema.
+#: A peak of these motions reads at most 1e-4 low on the coarse grid (checked), far inside the 1 %.
+COARSE, FINE = 2001, 201
 #: The design aims a hair (1e-9) inside each limit; a dense check of it may read up to this much over.
 AT_LIMIT_RTOL = 1e-6
 #: Simpson on the search's 2049 probe points across the kinks of |tau omega| (O(h^2) there; measured 3e-6).
 ENERGY_RTOL = 1e-5
 
 
-def dense_peak_torque(scenario):
-    """Largest |motor torque| (n_motors,) of the scenario's plan on a dense grid, gravity's included if vertical."""
+def dense_max(f, tf):
+    """Largest abs(f(t)) (M,) over [0, tf] of ``f(t) -> (N, M)``, sampled as finely as DENSE times near every peak."""
+    t = np.linspace(0.0, tf, COARSE)
+    y = np.abs(f(t))
+    edge = np.full((1, y.shape[1]), -np.inf)
+    bumps = (y >= np.vstack([edge, y[:-1]])) & (y >= np.vstack([y[1:], edge])) & (y >= 0.99 * y.max(axis=0)) & (y > 0)
+    step = tf / (COARSE - 1)
+    near = np.clip(t[np.unique(np.nonzero(bumps)[0]), None] + np.linspace(-step, step, FINE), 0.0, tf).reshape(-1)
+    peak = np.maximum(y.max(axis=0), np.abs(f(near)).max(axis=0))
+    assert np.all(peak <= y.max(axis=0) * (1 + 1e-4))  # the coarse grid saw every peak: none hides between its times
+    return peak
+
+
+def motor_torque(scenario, plan):
+    """``torque(t) -> (N, n_motors)`` the motors apply along ``plan``: gravity's included if vertical."""
     from flatarm.dynamics.gravity import compensated_torque
 
-    t = np.linspace(0.0, scenario.tf, DENSE)
+    return compensated_torque(plan, scenario.arm.links, scenario.gravity_m_s2) if scenario.gravity_m_s2 \
+        else plan.torque
+
+
+def dense_peak_torque(scenario):
+    """Largest |motor torque| (n_motors,) of the scenario's plan, densely sampled, gravity's included if vertical."""
     plan = flatarm.plan(scenario)
-    tau = compensated_torque(plan, scenario.arm.links, scenario.gravity_m_s2)(t) if scenario.gravity_m_s2 \
-        else plan.torque(t)
-    return np.abs(tau).max(axis=0)
+    return dense_max(motor_torque(scenario, plan), scenario.tf)
 
 
 @pytest.fixture(scope="module")
@@ -230,20 +250,25 @@ def test_no_evaluation_is_spent_on_a_ratio_whose_plan_already_breaks_a_limit(cel
 
     # the package exports the function under this name
     evaluate_module = importlib.import_module("flatarm.analysis.evaluate")
-    real, wound = evaluate_module.evaluate, []
+    real, wound, seen = evaluate_module.evaluate, [], []
 
     def spy(scenario, **kwargs):
         plan = kwargs.get("plan") or flatarm.plan(scenario)
         swing = float(np.abs(plan.q(np.linspace(0.0, scenario.tf, 20001))[:, -1]).max())
+        seen.append(swing)
         if swing > full_turn:
             wound.append((round(scenario.tf / scenario.arm.natural_period, 4), swing))
             raise FlatarmError("refused by the spy: the real evaluation takes seconds to minutes")
         return real(scenario, **kwargs)
 
-    monkeypatch.setattr(evaluate_module, "evaluate", spy)
+    # where the search looks it up: the scan's study engine and the refinement (each imported the function itself,
+    # so the module's own name alone is never called: this test could not fail while it patched only that)
+    for module in (evaluate_module, importlib.import_module("flatarm.analysis.study"),
+                   importlib.import_module("flatarm.analysis.design")):
+        monkeypatch.setattr(module, "evaluate", spy)
     with pytest.raises(InfeasibleDesign, match="blocked by clearance_m"):  # order 1 strikes the post at every ratio
         design_search(cell.with_robustness(1), workers=1, points=6)
-    assert wound == []
+    assert seen and wound == []  # the spy saw the search's evaluations, and none of a wound spring
 
 
 @pytest.fixture(scope="module")
@@ -316,7 +341,7 @@ def test_shortest_vertical_design_puts_motor_one_at_its_limit_gravity_included(v
     assert d.summary["torque_cost"] == pytest.approx(np.trapezoid(tau ** 2, t, axis=0).sum(), rel=1e-8)
     power = np.abs(tau * flatarm.plan(d.scenario).q(t, 1)[:, :2])
     assert d.summary["energy_j"] == pytest.approx(np.trapezoid(power, t, axis=0), rel=1e-7)
-    plain = np.abs(flatarm.plan(d.scenario).torque(np.linspace(0.0, d.scenario.tf, DENSE))).max(axis=0)
+    plain = dense_max(flatarm.plan(d.scenario).torque, d.scenario.tf)
     assert plain[0] < 0.7 * 0.85  # without gravity's torque motor 1 would have room to spare: the 1/tf^2 scaling
     assert d.scenario.tf < limited.tf and independent_clearance(d.scenario) >= 0.005 - 1e-6
 
@@ -361,15 +386,11 @@ CELL_LINES = (MotorLine(0.04, 900.0, 25.0), MotorLine(0.01, 1500.0, 30.0))
 
 def dense_line_usage(scenario, lines=CELL_LINES):
     """Dense (|tau| + s |omega|) / T of each motor (n_motors,) on the scenario's plan, gravity's torque included."""
-    from flatarm.dynamics.gravity import compensated_torque
-
     plan = flatarm.plan(scenario)
-    t = np.linspace(0.0, scenario.tf, DENSE)
-    tau = compensated_torque(plan, scenario.arm.links, scenario.gravity_m_s2)(t) if scenario.gravity_m_s2 else \
-        plan.torque(t)
+    tau = motor_torque(scenario, plan)
     s = np.array([m.slope_nm_s_per_rad for m in lines])
     T = np.array([m.load_stall_torque_nm for m in lines])
-    return ((np.abs(tau) + s * np.abs(plan.q(t, 1)[:, :len(lines)])) / T).max(axis=0)
+    return dense_max(lambda t: (np.abs(tau(t)) + s * np.abs(plan.q(t, 1)[:, :len(lines)])) / T, scenario.tf)
 
 
 @pytest.mark.parametrize("plane", ["horizontal", "vertical"])
@@ -394,7 +415,7 @@ def test_shortest_design_within_motor_lines_puts_a_motor_on_its_line(cell):
     usage = dense_line_usage(d.scenario)
     assert usage.max() == pytest.approx(1.0, rel=AT_LIMIT_RTOL) and usage.max() <= 1 + 1e-9  # measured tf 0.57476 s
     assert d.summary["limits_ok"] and min(d.summary["motor_line_margin_nm"]) == pytest.approx(0.0, abs=1e-8)
-    peak = np.abs(flatarm.plan(d.scenario).torque(np.linspace(0.0, d.scenario.tf, DENSE))).max(axis=0)
+    peak = dense_max(flatarm.plan(d.scenario).torque, d.scenario.tf)
     assert peak[1] < 0.8 * CELL_LINES[1].load_stall_torque_nm  # the line binds at speed, far from the stall
     assert independent_clearance(d.scenario) >= 0.005 - 1e-6 and d.scenario.tf < cell.tf
 

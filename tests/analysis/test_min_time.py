@@ -19,9 +19,28 @@ LIMITS = Limits(torque_nm=(0.3, 0.1))
 TOUCH_RTOL = 1e-3
 
 
+#: The dense checks sample a uniform grid of COARSE times, then FINE times across the two steps around every local
+#: maximum of abs(f) on it within 1 % of its column's largest: near each peak as finely as 400001 uniform times
+#: (2 (tf / 4000) / 200 = tf / 400000), at a fiftieth of their evaluations, independently of flatarm's extrema.
+#: A peak of these motions reads at most 1e-4 low on the coarse grid (checked below), far inside the 1 %.
+COARSE, FINE = 4001, 201
+
+
+def dense_max(f, tf):
+    """Largest abs(f(t)) (M,) over [0, tf] of ``f(t) -> (N, M)``, sampled as finely as 400001 times near every peak."""
+    t = np.linspace(0.0, tf, COARSE)
+    y = np.abs(f(t))
+    edge = np.full((1, y.shape[1]), -np.inf)
+    bumps = (y >= np.vstack([edge, y[:-1]])) & (y >= np.vstack([y[1:], edge])) & (y >= 0.99 * y.max(axis=0)) & (y > 0)
+    step = tf / (COARSE - 1)
+    near = np.clip(t[np.unique(np.nonzero(bumps)[0]), None] + np.linspace(-step, step, FINE), 0.0, tf).reshape(-1)
+    peak = np.maximum(y.max(axis=0), np.abs(f(near)).max(axis=0))
+    assert np.all(peak <= y.max(axis=0) * (1 + 1e-4))  # the coarse grid saw every peak: none hides between its times
+    return peak
+
+
 def dense_peak(plan):
-    t = np.linspace(0.0, plan.tf, 400001)
-    return np.abs(plan.torque(t)).max(axis=0)
+    return dense_max(plan.torque, plan.tf)
 
 
 @pytest.mark.parametrize("degree", [0, 4])
@@ -53,9 +72,8 @@ def test_bang_bang_bound_of_a_nearly_rigid_arm_is_the_double_integrator_time(pro
 
 def test_speed_and_passive_limits(paper):
     result = min_time(paper, Limits(speed_rad_s=(12.0,), passive_range_rad=(0.5,)))
-    t = np.linspace(0, result.tf, 200001)
-    speed = np.abs(result.plan.q(t, 1)).max() / 12.0
-    passive = np.abs(result.plan.q(t)[:, 2]).max() / 0.5
+    speed = dense_max(lambda t: result.plan.q(t, 1), result.tf).max() / 12.0
+    passive = dense_max(lambda t: result.plan.q(t)[:, 2:], result.tf).max() / 0.5
     assert 1 - TOUCH_RTOL < max(speed, passive) <= 1 + 1e-9
     assert result.limiting == ("speed_rad_s" if speed > passive else "passive_range_rad")
 
@@ -104,8 +122,10 @@ def test_unbounded_limits_are_refused(paper):
 
 MIN_TIME_TOL = 1e-4  # the bisection's width, min_time's default (s)
 #: Dense samples of the independent lower bound: any set of samples relaxes the continuous limits, so the least
-#: sampled usage over the family bounds its continuous one from below.
-BOUND_SAMPLES = 8001
+#: sampled usage over the family bounds its continuous one from below, and fewer samples can only make it lower
+#: (never let a search that is not the family's shortest pass).  At tf - 2 tol it reads 1.00132 to 1.00177 over
+#: degrees 4 to 14 with 8001 samples and within 6e-6 of that with 2001: 200 times that under its margin over 1.
+BOUND_SAMPLES = 2001
 #: The highest degree accepted (flatarm.analysis.min_time.MAX_EXTRA_TERMS), and those searched on paper-cell up to it.
 MAX_DEGREE = 14
 DEGREES = (0, 4, 8, 12, MAX_DEGREE)
@@ -202,9 +222,8 @@ def gravity_peak(scenario, plan):
     """Dense peak |torque| / limit of a torque-driven vertical arm along ``plan``, gravity's included."""
     from flatarm.dynamics.gravity import compensated_torque
 
-    t = np.linspace(0.0, plan.tf, 400001)
-    torque = compensated_torque(plan, scenario.arm.links, scenario.gravity_m_s2)(t)
-    return (np.abs(torque).max(axis=0) / np.asarray(VERTICAL_LIMITS.torque_nm)).max()
+    torque = compensated_torque(plan, scenario.arm.links, scenario.gravity_m_s2)
+    return (dense_max(torque, plan.tf) / np.asarray(VERTICAL_LIMITS.torque_nm)).max()
 
 
 @pytest.mark.parametrize("degree", [0, 2])
@@ -271,10 +290,9 @@ RIGID_BOUND_RTOL = 1e-3
 
 def line_dense_usage(plan, lines=PAPER_LINES):
     """Dense max of (|tau| + s |omega|) / T over the motors: an independent check of the continuous line."""
-    t = np.linspace(0.0, plan.tf, 400001)
     s = np.array([m.slope_nm_s_per_rad for m in lines])
     T = np.array([m.load_stall_torque_nm for m in lines])
-    return ((np.abs(plan.torque(t)) + s * np.abs(plan.q(t, 1)[:, :len(lines)])) / T).max()
+    return dense_max(lambda t: (np.abs(plan.torque(t)) + s * np.abs(plan.q(t, 1)[:, :len(lines)])) / T, plan.tf).max()
 
 
 def bang_bang_ode(inertia, angle, line):
@@ -385,10 +403,9 @@ def test_min_time_with_motor_lines_on_a_vertical_arm_counts_gravity(vertical, de
 
     lines = (MotorLine(0.05, 600.0, 25.0), MotorLine(0.01, 800.0, 30.0))  # T = 1.25 and 0.3 N m
     result = min_time(vertical, Limits(motors=lines), extra_terms=degree)
-    t = np.linspace(0.0, result.tf, 400001)
-    tau = compensated_torque(result.plan, vertical.arm.links, vertical.gravity_m_s2)(t)
+    tau = compensated_torque(result.plan, vertical.arm.links, vertical.gravity_m_s2)
     s = np.array([m.slope_nm_s_per_rad for m in lines])
     T = np.array([m.load_stall_torque_nm for m in lines])
-    dense = ((np.abs(tau) + s * np.abs(result.plan.q(t, 1)[:, :2])) / T).max()
+    dense = dense_max(lambda t: (np.abs(tau(t)) + s * np.abs(result.plan.q(t, 1)[:, :2])) / T, result.tf).max()
     assert result.limiting == "motors" and 1 - TOUCH_RTOL < dense <= 1 + 1e-9
     assert result.usage["motors"] == pytest.approx(dense, abs=1e-9) and result.usage_below > 1.0

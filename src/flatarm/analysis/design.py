@@ -63,7 +63,7 @@ from .design_scaling import (
     time_window,
 )
 from .evaluate import evaluate
-from .study import Study, run_study
+from .study import STATUS_OK, Study, evaluate_chunk, run_study
 
 #: Objectives a design minimises.
 OBJECTIVES = ("torque_cost", "peak_torque", "tf", "swept_area", "energy")
@@ -153,7 +153,10 @@ def _screen(search, ratio: float, tf_ref: float, limits, base, via: tuple = ()):
 
 def _scan(search, ratios, tf_ref: float, obstacles, objective: str, workers, scheduler, out: Path | None):
     """Candidates of every ratio, evaluated by the study engine at ``tf_ref`` (several passive joints: at
-    ``tf = r T`` with the base's springs, the values then scaled to ``tf_ref`` at the same ratio)."""
+    ``tf = r T`` with the base's springs, the values then scaled to ``tf_ref`` at the same ratio).
+
+    One worker and no ``out``: the study's points evaluated here as one chunk (its :func:`evaluate_chunk`), with
+    no temporary result file (writing it cost as much as a third of the scan)."""
 
     outputs = ("collision", "min_clearance_m", "peak_torque_nm", "torque_cost", "energy_j", "max_abs_passive_rad",
                "peak_speed_rad_s")
@@ -166,15 +169,19 @@ def _scan(search, ratios, tf_ref: float, obstacles, objective: str, workers, sch
         scan, parameters = search, {"tf": tuple(x * tf_ref)}
     study = Study(scenario=scan, parameters=parameters, outputs=outputs, obstacles=tuple(obstacles), chunk_size=4,
                   name="design-scan")
-    with tempfile.TemporaryDirectory() as tmp:
-        ds = run_study(study, (out or Path(tmp)) / "design_scan.nc", workers=workers, scheduler=scheduler,
-                       resume=out is not None and (out / "design_scan.nc").exists())
+    if workers == 1 and scheduler is None and out is None:  # one chunk in this process: no result file to keep
+        ds = evaluate_chunk(study, range(study.size))
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            result = run_study(study, (out or Path(tmp)) / "design_scan.nc", workers=workers, scheduler=scheduler,
+                               resume=out is not None and (out / "design_scan.nc").exists())
+        ds = {name: result[name].values for name in (*outputs, "status", "message")}
     rows, failures = [], []
     for i, r in enumerate(ratios):
-        if ds["status"].values[i] != 1:
-            failures.append(f"r = {r:.4g}: {ds['message'].values[i]}" if "message" in ds else f"r = {r:.4g}")
+        if ds["status"][i] != STATUS_OK:
+            failures.append(f"r = {r:.4g}: {ds['message'][i]}")
             continue
-        get = lambda name, i=i: ds[name].values[i]  # point i's values, read in this iteration only
+        get = lambda name, i=i: ds[name][i]  # point i's values, read in this iteration only
         area = float(get("swept_area_m2")) if objective == "swept_area" else math.nan
         rows.append(Candidate(float(r), float(get("min_clearance_m")), float(get("max_abs_passive_rad")),
                               tuple(float(v) * x[i] ** 2 for v in get("peak_torque_nm")),  # torques ~ tf^-2
