@@ -129,8 +129,8 @@ def _drives(plan, limits, base) -> dict:
 
 def _screen(search, ratio: float, tf_ref: float, limits, base, via: tuple = ()):
     """The plan of one ratio at ``tf_ref`` and, when it already breaks a limit no shorter motion meets, a Candidate
-    with its sampled peaks (``evaluated=False``); else None.  Returns (plan, screened Candidate or None, drives:
-    :func:`_drives`)."""
+    with its sampled peaks (``evaluated=False``); else None.  Returns (scenario, plan, screened Candidate or None,
+    drives: :func:`_drives`)."""
     scenario = with_vias(at_ratio(search, ratio, tf_ref), tf_ref, via)
     plan = planning.plan(scenario)
     drives = _drives(plan, limits, base)
@@ -148,7 +148,7 @@ def _screen(search, ratio: float, tf_ref: float, limits, base, via: tuple = ()):
         over |= drives["lines"].usage(1.0) > 1 + 1e-9
     screened = Candidate(ratio, math.nan, swing, tuple(torque), math.nan, math.nan, math.nan, tuple(speed), via,
                          evaluated=False, **drives) if over else None
-    return plan, screened, drives
+    return scenario, plan, screened, drives
 
 
 def _scan(search, ratios, tf_ref: float, obstacles, objective: str, workers, scheduler, out: Path | None):
@@ -200,10 +200,9 @@ def with_vias(scenario, tf: float, via: tuple):
 def _candidate(search, ratio: float, tf_ref: float, obstacles, objective: str, limits, base, via: tuple = ()):
     """One ratio (and via points) evaluated directly (the refinement's evaluations), unless its plan screens it out."""
 
-    plan, screened, drives = _screen(search, ratio, tf_ref, limits, base, via)
+    s, plan, screened, drives = _screen(search, ratio, tf_ref, limits, base, via)
     if screened is not None:
         return screened
-    s = with_vias(at_ratio(search, ratio, tf_ref), tf_ref, via)
     sm = evaluate(s, area=objective == "swept_area", equivalent=False, obstacles=obstacles, samples=200,
                   plan=plan).summary()
     return Candidate(ratio, sm["min_clearance_m"] if obstacles else math.inf, sm["max_abs_passive_rad"],
@@ -308,7 +307,7 @@ def _screen_all(search, ratios, tf_ref: float, limits, base):
     planned, failures, drives = [], [], {}
     for r in map(float, ratios):
         try:
-            _, dropped, drives[r] = _screen(search, r, tf_ref, limits, base)
+            _, _, dropped, drives[r] = _screen(search, r, tf_ref, limits, base)
         except FlatarmError as exc:  # a ratio the planner refuses: its spring out of range, an order tf cannot hold
             failures.append(f"r = {r:.4g}: {exc}")
             continue
