@@ -8,7 +8,8 @@ monotonically with tf: a spring can make a longer motion swing more),
 brackets the shortest feasible tf and bisects it to ``tol``; for the
 scenario's own plan, whose usage is a function of tf alone, regula falsi
 first finds the crossing and the bisection reads most of its midpoints off
-it (:mod:`~flatarm.analysis.min_time.bracket`: the same tf in half the plans).
+it (:mod:`~flatarm.analysis.min_time.bracket`: the bisection's tf, from
+about half its plans).
 
 Without free coefficients the plan is the scenario's own (robust, through
 its via points, if it asks).  With ``extra_terms`` the flat outputs get free
@@ -82,7 +83,8 @@ class MinTime:
     usage_below : float
         Largest usage at ``tf - tol`` (> 1: a shorter motion violates a limit).
     evaluations : int
-        Plans made during the search.
+        Motion times evaluated during the search: each plan made (once per tf for the scenario's own plan), or
+        ruled out by its screening program (:func:`~flatarm.analysis.min_time.programs.exchange`).
     motor_torque : callable
         ``motor_torque(t) -> (N, n_motors)``: the torques the motors apply along the plan (N m), gravity's
         included on a vertical arm (:func:`motor_torque`).
