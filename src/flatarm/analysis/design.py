@@ -63,7 +63,7 @@ from .design_scaling import (
     time_window,
 )
 from .evaluate import evaluate
-from .study import Study, run_study
+from .study import STATUS_OK, Study, evaluate_chunk, run_study
 
 #: Objectives a design minimises.
 OBJECTIVES = ("torque_cost", "peak_torque", "tf", "swept_area", "energy")
@@ -129,8 +129,8 @@ def _drives(plan, limits, base) -> dict:
 
 def _screen(search, ratio: float, tf_ref: float, limits, base, via: tuple = ()):
     """The plan of one ratio at ``tf_ref`` and, when it already breaks a limit no shorter motion meets, a Candidate
-    with its sampled peaks (``evaluated=False``); else None.  Returns (plan, screened Candidate or None, drives:
-    :func:`_drives`)."""
+    with its sampled peaks (``evaluated=False``); else None.  Returns (scenario, plan, screened Candidate or None,
+    drives: :func:`_drives`)."""
     scenario = with_vias(at_ratio(search, ratio, tf_ref), tf_ref, via)
     plan = planning.plan(scenario)
     drives = _drives(plan, limits, base)
@@ -148,12 +148,15 @@ def _screen(search, ratio: float, tf_ref: float, limits, base, via: tuple = ()):
         over |= drives["lines"].usage(1.0) > 1 + 1e-9
     screened = Candidate(ratio, math.nan, swing, tuple(torque), math.nan, math.nan, math.nan, tuple(speed), via,
                          evaluated=False, **drives) if over else None
-    return plan, screened, drives
+    return scenario, plan, screened, drives
 
 
 def _scan(search, ratios, tf_ref: float, obstacles, objective: str, workers, scheduler, out: Path | None):
     """Candidates of every ratio, evaluated by the study engine at ``tf_ref`` (several passive joints: at
-    ``tf = r T`` with the base's springs, the values then scaled to ``tf_ref`` at the same ratio)."""
+    ``tf = r T`` with the base's springs, the values then scaled to ``tf_ref`` at the same ratio).
+
+    One worker and no ``out``: the study's points evaluated here as one chunk (its :func:`evaluate_chunk`), with
+    no temporary result file (writing it cost as much as a third of the scan)."""
 
     outputs = ("collision", "min_clearance_m", "peak_torque_nm", "torque_cost", "energy_j", "max_abs_passive_rad",
                "peak_speed_rad_s")
@@ -166,15 +169,19 @@ def _scan(search, ratios, tf_ref: float, obstacles, objective: str, workers, sch
         scan, parameters = search, {"tf": tuple(x * tf_ref)}
     study = Study(scenario=scan, parameters=parameters, outputs=outputs, obstacles=tuple(obstacles), chunk_size=4,
                   name="design-scan")
-    with tempfile.TemporaryDirectory() as tmp:
-        ds = run_study(study, (out or Path(tmp)) / "design_scan.nc", workers=workers, scheduler=scheduler,
-                       resume=out is not None and (out / "design_scan.nc").exists())
+    if workers == 1 and scheduler is None and out is None:  # one chunk in this process: no result file to keep
+        ds = evaluate_chunk(study, range(study.size))
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            result = run_study(study, (out or Path(tmp)) / "design_scan.nc", workers=workers, scheduler=scheduler,
+                               resume=out is not None and (out / "design_scan.nc").exists())
+        ds = {name: result[name].values for name in (*outputs, "status", "message")}
     rows, failures = [], []
     for i, r in enumerate(ratios):
-        if ds["status"].values[i] != 1:
-            failures.append(f"r = {r:.4g}: {ds['message'].values[i]}" if "message" in ds else f"r = {r:.4g}")
+        if ds["status"][i] != STATUS_OK:
+            failures.append(f"r = {r:.4g}: {ds['message'][i]}")
             continue
-        get = lambda name, i=i: ds[name].values[i]  # point i's values, read in this iteration only
+        get = lambda name, i=i: ds[name][i]  # point i's values, read in this iteration only
         area = float(get("swept_area_m2")) if objective == "swept_area" else math.nan
         rows.append(Candidate(float(r), float(get("min_clearance_m")), float(get("max_abs_passive_rad")),
                               tuple(float(v) * x[i] ** 2 for v in get("peak_torque_nm")),  # torques ~ tf^-2
@@ -193,10 +200,9 @@ def with_vias(scenario, tf: float, via: tuple):
 def _candidate(search, ratio: float, tf_ref: float, obstacles, objective: str, limits, base, via: tuple = ()):
     """One ratio (and via points) evaluated directly (the refinement's evaluations), unless its plan screens it out."""
 
-    plan, screened, drives = _screen(search, ratio, tf_ref, limits, base, via)
+    s, plan, screened, drives = _screen(search, ratio, tf_ref, limits, base, via)
     if screened is not None:
         return screened
-    s = with_vias(at_ratio(search, ratio, tf_ref), tf_ref, via)
     sm = evaluate(s, area=objective == "swept_area", equivalent=False, obstacles=obstacles, samples=200,
                   plan=plan).summary()
     return Candidate(ratio, sm["min_clearance_m"] if obstacles else math.inf, sm["max_abs_passive_rad"],
@@ -301,7 +307,7 @@ def _screen_all(search, ratios, tf_ref: float, limits, base):
     planned, failures, drives = [], [], {}
     for r in map(float, ratios):
         try:
-            _, dropped, drives[r] = _screen(search, r, tf_ref, limits, base)
+            _, _, dropped, drives[r] = _screen(search, r, tf_ref, limits, base)
         except FlatarmError as exc:  # a ratio the planner refuses: its spring out of range, an order tf cannot hold
             failures.append(f"r = {r:.4g}: {exc}")
             continue
