@@ -164,6 +164,30 @@ def test_saturation_holds_the_torque_at_its_limit(plan):
     assert peak[1] == pytest.approx(LIMITS[1], rel=1e-9) and peak[0] <= LIMITS[0]
 
 
+def test_one_time_evaluations_are_the_batch_of_ones_bit_for_bit(plan, vertical_paper):
+    """The ODE plant's right-hand side asks the drive at one time (Drive.motor_torque_at, PlanAtTime): the same
+    numbers as the plan's and the drive's own evaluation of a batch of one, to the last bit, inside the motion, at
+    its ends, just past tf and after it (the loop's results are unchanged by the faster call)."""
+    from flatarm.control.linearised import PlanAtTime, make_drive
+    from flatarm.planning import plan as plan_of
+
+    rng = np.random.default_rng(7)
+    vertical = plan_of(vertical_paper)
+    for p, g in ((plan, 0.0), (vertical, vertical_paper.gravity_m_s2)):
+        ends = [0.0, -0.0, p.tf, np.nextafter(p.tf, 0.0), np.nextafter(p.tf, 1.0), p.tf + 0.5, -1e-3]
+        times = np.r_[ends, rng.uniform(0.0, p.tf, 400), rng.uniform(p.tf, p.tf + 0.1, 50)]
+        at = PlanAtTime(p)
+        for t in times:
+            for fast, own in ((at.torque(t), p.torque([t])[0]), (at.q(t), p.q([t])[0]), (at.q(t, 1), p.q([t], 1)[0])):
+                assert np.array_equal(fast, own), t
+        for kind, gains in (("torque", None), ("servo", SERVO_GAINS)):
+            drive = make_drive(p, kind, servo_gains=gains, gravity_m_s2=g)
+            for t in times:
+                q, dq, u = rng.normal(size=3), rng.normal(size=3), rng.normal(size=2)
+                own = drive.motor_torque([t], q[None], dq[None], u[None])[0]
+                assert np.array_equal(drive.motor_torque_at(t, q, dq, u), own), (kind, g, t)
+
+
 def test_span_and_options_are_checked(plan, controller):
     motion = ClosedLoopMotion(plan, controller, t_after=0.01)
     with pytest.raises(FlatarmError, match=r"t must be within \[0, 0.61\] s"):

@@ -18,6 +18,13 @@ products and gravity depend on the pose: the model is the Jacobian of the
 general chain (:mod:`flatarm.dynamics.gravity`) along the plan, one per
 sample (:func:`plan_jacobians`, central differences).
 
+The ODE plant (:mod:`flatarm.control.plant`) asks the drive for the motors'
+torque some twenty times a sample, one time at a time:
+:meth:`Drive.motor_torque_at` computes it for that one time with the
+arithmetic :meth:`Drive.motor_torque` does on a batch of one (the plan's
+polynomials through :class:`PlanAtTime`), bit for bit, without the array
+handling that made nine tenths of a closed loop's time.
+
 Zero-order hold over the period ``h`` (:func:`hold`)::
 
     expm([[A, B], [0, 0]] h) = [[A_d, B_d], [0, I]]
@@ -29,6 +36,7 @@ inputs computed but not yet applied, ``z_{k+1} = A_z z_k + B_z u_k``.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -44,6 +52,64 @@ DRIVES = ("torque", "servo")
 #: Relative step of the central differences of :func:`plan_jacobians` (rounding and truncation balance near
 #: eps^(1/3) = 6e-6 of the variable's scale).
 JACOBIAN_STEP = 6e-6
+
+
+class PlanAtTime:
+    """A plan's motor torques and joint angles at one time, as :meth:`Plan.torque` and :meth:`Plan.q` compute them.
+
+    The same operations on the one point, in the same order: the normalised
+    time ``2 t / tf - 1`` clipped to [-1, 1], its powers each the previous one
+    times it (as ``np.vander`` forms them), one matrix product of that row with
+    the same coefficient array, the rest values outside the motion.  Equal to
+    the plan's own evaluation at ``[t]`` bit for bit (``tests/control/test_closed_loop.py``
+    checks it at thousands of times and at the ends), at a tenth of the cost:
+    a call on one time spends most of its time in array handling.
+
+    Parameters
+    ----------
+    plan : Plan
+    """
+
+    def __init__(self, plan):
+        self.tf = float(plan.tf)
+        zero = np.zeros(plan.arm.n_motors)
+        self._rows = {  # (coefficients transposed as polyval_rows multiplies them, rest before, rest after)
+            ("torque", 0): (plan.torque_poly(0).T, zero, zero),
+            ("q", 0): (plan.q_poly(0).T, np.asarray(plan.q_start, dtype=float), np.asarray(plan.q_end, dtype=float)),
+            ("q", 1): (plan.q_poly(1).T, None, None),
+        }
+        for _, *rest in self._rows.values():
+            for r in rest:
+                if r is not None:
+                    r.flags.writeable = False
+        self._at_tf: dict = {}  # the servo's set-point after tf is the plan at tf, asked at every evaluation
+
+    def _eval(self, key, t: float) -> np.ndarray:
+        if t == self.tf:
+            if key not in self._at_tf:
+                self._at_tf[key] = self._polynomial(key, t)
+                self._at_tf[key].flags.writeable = False
+            return self._at_tf[key]
+        return self._polynomial(key, t)
+
+    def _polynomial(self, key, t: float) -> np.ndarray:
+        coef, before, after = self._rows[key]
+        v = 2.0 * t / self.tf - 1.0  # Plan.normalised_time
+        if v < -1.0 or v > 1.0:  # outside the motion: the rest pose, zero rates
+            rest = before if v < -1.0 else after
+            return np.zeros(coef.shape[1]) if rest is None else rest
+        powers = [1.0, v]  # np.vander's accumulation: each power the previous one times v
+        for _ in range(coef.shape[0] - 2):
+            powers.append(powers[-1] * v)
+        return (np.array([powers[: coef.shape[0]]]) @ coef)[0]
+
+    def torque(self, t: float) -> np.ndarray:
+        """``plan.torque([t])[0]`` (n_motors,) (N m)."""
+        return self._eval(("torque", 0), t)
+
+    def q(self, t: float, order: int = 0) -> np.ndarray:
+        """``plan.q([t], order)[0]`` (n,) (rad, rad/s) for ``order`` 0 or 1."""
+        return self._eval(("q", order), t)
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays and callables
@@ -88,6 +154,42 @@ class Drive:
         reference = plan.q(np.clip(t, 0.0, plan.tf))[:, :n_a]
         speed = np.where((t < plan.tf)[:, None], plan.q(np.clip(t, 0.0, plan.tf), 1)[:, :n_a], 0.0)
         return tau + self.kp * (reference + u - q[:, :n_a]) + self.kd * (speed - dq[:, :n_a])
+
+    @functools.cached_property
+    def _at(self) -> PlanAtTime:
+        return PlanAtTime(self.plan)
+
+    @functools.cached_property
+    def _plain(self) -> bool:
+        """Whether the feed-forward is the plan's torque itself (no gravity to compensate)."""
+        return self.feedforward == self.plan.torque
+
+    @functools.cached_property
+    def _rest(self) -> np.ndarray:
+        """The feed-forward after tf (n_motors,): the plan at rest, one value for every later time."""
+        value = self.feedforward(np.array([self.plan.tf + 1.0]))[0]
+        value.flags.writeable = False
+        return value
+
+    def feedforward_at(self, t: float) -> np.ndarray:
+        """``feedforward([t])[0]`` (n_motors,) (N m), bit for bit, for one time ``t`` (s)."""
+        if self._plain:  # a horizontal plane: the plan's own torque
+            return self._at.torque(t)
+        if t > self.plan.tf:  # gravity's holding torque of the end pose, the same at every time after tf
+            return self._rest
+        return self.feedforward(np.array([t]))[0]
+
+    def motor_torque_at(self, t: float, q, dq, u) -> np.ndarray:
+        """``motor_torque([t], q[None], dq[None], u[None])[0]`` (n_motors,) (N m), bit for bit: one time ``t`` (s),
+        one state ``q, dq`` (n,), one input ``u`` (n_motors,); the same law, element by element."""
+        tau = self.feedforward_at(t)
+        if self.kind == "torque":
+            return tau + u
+        n_a, tf = len(self.kp), self.plan.tf
+        clipped = min(max(t, 0.0), tf)
+        reference = self._at.q(clipped)[:n_a]
+        speed = self._at.q(clipped, 1)[:n_a] if t < tf else 0.0
+        return tau + self.kp * (reference + u - q[:n_a]) + self.kd * (speed - dq[:n_a])
 
 
 def make_drive(plan, kind: str = "torque", *, servo_gains=None, gravity_m_s2: float = 0.0, links=None) -> Drive:
@@ -208,6 +310,7 @@ def highest_frequency_hz(A) -> float:
 __all__ = [
     "DRIVES",
     "Drive",
+    "PlanAtTime",
     "highest_frequency_hz",
     "hold",
     "linear_drive",

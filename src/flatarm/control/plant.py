@@ -169,6 +169,7 @@ class OdeSegments:
             raise FlatarmError("coulomb friction is simulated exactly (stick-slip) for a constant mass matrix only: "
                                "in a vertical plane or off the mass conditions give it a smoothing_rad_s")
         self.M_inv = np.linalg.inv(arm.mass_matrix)
+        self._minus_K, self._C = -arm.stiffness_matrix, arm.damping_matrix  # made once, not at every evaluation
         self.options = {"rtol": rtol, "atol": atol}
         self.x = [np.concatenate([np.asarray(plan.q_start, dtype=float), np.zeros(arm.n_links)])]
         self.segments: list = []
@@ -184,13 +185,21 @@ class OdeSegments:
             tau = self.drive.motor_torque(t, q, dq, u)
         return tau if self.limits is None else np.clip(tau, -self.limits, self.limits)
 
+    def _motor_torque_at(self, t: float, q, dq, u) -> np.ndarray:
+        """:meth:`motor_torque` at one time, state (n,) and input (n_motors,), bit for bit (the drive's
+        :meth:`~flatarm.control.linearised.Drive.motor_torque_at`): what the integrator asks at every stage."""
+        if self.held:
+            return self.motor_torque([t], q[None, :], dq[None, :], u[None, :])[0]
+        tau = self.drive.motor_torque_at(t, q, dq, u)
+        return tau if self.limits is None else np.clip(tau, -self.limits, self.limits)
+
     def _force(self, u):
         """``f(t, q, dq) -> (n,)``: every generalised force but friction, the input ``u`` held."""
-        arm, n_a = self.arm, self.arm.n_motors
+        n_a, minus_K, C = self.arm.n_motors, self._minus_K, self._C
 
         def force(t, q, dq):
-            out = -arm.stiffness_matrix @ q - arm.damping_matrix @ dq
-            out[:n_a] += self.motor_torque([t], q[None, :], dq[None, :], u[None, :])[0]
+            out = minus_K @ q - C @ dq
+            out[:n_a] += self._motor_torque_at(t, q, dq, u)
             return out if self.extra is None else out + np.asarray(self.extra(t, q, dq), dtype=float)
 
         return force
