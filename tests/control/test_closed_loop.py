@@ -188,6 +188,53 @@ def test_one_time_evaluations_are_the_batch_of_ones_bit_for_bit(plan, vertical_p
                 assert np.array_equal(drive.motor_torque_at(t, q, dq, u), own), (kind, g, t)
 
 
+def _jacobian_state_by_state(arm, drive, t, x, torque_scale):
+    """d(q, dq)'/d(x, u, force) (2n, 3n + m) at time t about the state x (2n,): central differences, one perturbed
+    state at a time through the general chain's accelerations and the drive's torque on a batch of one (the loop
+    plan_jacobians batches)."""
+    from flatarm.control.linearised import JACOBIAN_STEP
+    from flatarm.dynamics.gravity import accelerations
+
+    n, m = arm.n_links, arm.n_motors
+    point = np.concatenate([x, np.zeros(m + n)])
+    scale = np.concatenate([np.maximum(np.abs(x), 1.0), np.full(m + n, torque_scale)])
+
+    def rates(v):
+        q, dq, u, force = np.split(v, np.cumsum([n, n, m]))
+        tau = -arm.stiffness_matrix @ q - arm.damping_matrix @ dq + force
+        tau[:m] += drive.motor_torque([t], q[None], dq[None], u[None])[0]
+        return np.concatenate([dq, accelerations(drive.links, q, dq, tau, drive.g)])
+
+    out = np.empty((2 * n, point.size))
+    for j in range(point.size):
+        hi, lo = point.copy(), point.copy()
+        hi[j] += JACOBIAN_STEP * scale[j]
+        lo[j] -= JACOBIAN_STEP * scale[j]
+        out[:, j] = (rates(hi) - rates(lo)) / (hi[j] - lo[j])
+    return out
+
+
+def test_batched_jacobians_are_the_state_by_state_ones_bit_for_bit(vertical_paper):
+    """plan_jacobians evaluates every perturbed state of the plan's samples at once: each state's numbers are those of
+    its own evaluation (the same mass matrix, the same solve), so the model is the state-by-state one to the last
+    bit, for the torque drive (the feed-forward with gravity's compensation) and the servo drive (its PD law)."""
+    from flatarm.control.linearised import make_drive, plan_jacobians
+    from flatarm.planning import plan as plan_of
+
+    vertical = plan_of(vertical_paper)
+    g = vertical_paper.gravity_m_s2
+    times = np.r_[0.0, np.linspace(0.01, vertical.tf, 9), vertical.tf + 0.05]
+    for kind, gains in (("torque", None), ("servo", SERVO_GAINS)):
+        drive = make_drive(vertical, kind, servo_gains=gains, gravity_m_s2=g)
+        A, B, G = plan_jacobians(vertical.arm, drive, times)
+        scale = 1.0 if kind == "servo" else float(np.abs(drive.feedforward(times)).max())
+        x_plan = np.hstack([vertical.q(times), vertical.q(times, 1)])  # the planned states, evaluated together
+        for k, t in enumerate(times):
+            np.testing.assert_array_equal(np.hstack([A[k], B[k], G[k]]),
+                                          _jacobian_state_by_state(vertical.arm, drive, t, x_plan[k], scale))
+        assert np.abs(A[:, 3:, :3]).max() > 1e-3  # gravity's pull on the pose is in the model
+
+
 def test_span_and_options_are_checked(plan, controller):
     motion = ClosedLoopMotion(plan, controller, t_after=0.01)
     with pytest.raises(FlatarmError, match=r"t must be within \[0, 0.61\] s"):

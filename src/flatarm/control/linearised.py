@@ -44,7 +44,7 @@ import numpy as np
 from scipy import linalg
 
 from ..base.errors import FlatarmError
-from ..dynamics.gravity import accelerations, drive_torque
+from ..dynamics.gravity import drive_torque, joint_space_model, velocity_torque
 from ..model.arm import unbalanced_links
 
 #: Drives the controller closes a loop around.
@@ -179,17 +179,22 @@ class Drive:
             return self._rest
         return self.feedforward(np.array([t]))[0]
 
-    def motor_torque_at(self, t: float, q, dq, u) -> np.ndarray:
+    def motor_torque_at(self, t: float, q, dq, u, feedforward=None) -> np.ndarray:
         """``motor_torque([t], q[None], dq[None], u[None])[0]`` (n_motors,) (N m), bit for bit: one time ``t`` (s),
-        one state ``q, dq`` (n,), one input ``u`` (n_motors,); the same law, element by element."""
-        tau = self.feedforward_at(t)
+        one state ``q, dq`` (n,), one input ``u`` (n_motors,); the same law, element by element.
+
+        Rows of states ``q, dq`` (N, n) and inputs (N, n_motors) at the same
+        time give each row's (N, n_motors).  ``feedforward``: the
+        :meth:`feedforward_at` ``t`` when known.
+        """
+        tau = self.feedforward_at(t) if feedforward is None else feedforward
         if self.kind == "torque":
             return tau + u
         n_a, tf = len(self.kp), self.plan.tf
         clipped = min(max(t, 0.0), tf)
         reference = self._at.q(clipped)[:n_a]
         speed = self._at.q(clipped, 1)[:n_a] if t < tf else 0.0
-        return tau + self.kp * (reference + u - q[:n_a]) + self.kd * (speed - dq[:n_a])
+        return tau + self.kp * (reference + u - q[..., :n_a]) + self.kd * (speed - dq[..., :n_a])
 
 
 def make_drive(plan, kind: str = "torque", *, servo_gains=None, gravity_m_s2: float = 0.0, links=None) -> Drive:
@@ -236,43 +241,67 @@ def linear_drive(arm, drive: Drive) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return A, B, G
 
 
-def _general_rhs(arm, drive: Drive):
-    """``f(t, x, u, force) -> x'`` of the general chain under ``drive`` (one state (2n,), input (n_a,), force (n,))."""
-    n = arm.n_links
-    K, C = arm.stiffness_matrix, arm.damping_matrix
+def _accelerations(links, q, dq, tau, g: float) -> np.ndarray:
+    """:func:`flatarm.dynamics.gravity.accelerations` of many states at once: (N, n) from ``q, dq, tau`` (N, n).
 
-    def rhs(t, x, u, force):
-        q, dq = x[:n], x[n:]
-        tau = -K @ q - C @ dq + force
-        tau[: arm.n_motors] += drive.motor_torque([t], q[None, :], dq[None, :], u[None, :])[0]
-        return np.concatenate([dq, accelerations(drive.links, q, dq, tau, drive.g)])
+    The same model and the same solve per state: the mass matrices, velocity
+    products and gravity of the batch are those of each state alone, and a
+    batched solve is one LAPACK solve per matrix (equal to the single calls
+    bit for bit; ``tests/control/test_closed_loop.py`` checks the Jacobians this makes).
+    """
+    M, S, G = joint_space_model(links, q, g)
+    return np.linalg.solve(M, (tau - velocity_torque(S, dq) - G)[..., None])[..., 0]
 
-    return rhs
+
+#: Plan times per batch of :func:`plan_jacobians` (memory: 2 (2n + m + n) states of n x n matrices each).
+JACOBIAN_BATCH = 2048
 
 
 def plan_jacobians(arm, drive: Drive, times) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``A`` (K, 2n, 2n), ``B`` (K, 2n, n_motors), ``G`` (K, 2n, n) of the general chain about the plan at ``times``.
 
     Central differences of the equations of motion at the planned state, zero
-    input and zero force, step :data:`JACOBIAN_STEP` of each variable's scale.
+    input and zero force, step :data:`JACOBIAN_STEP` of each variable's scale:
+    the perturbed states of a batch of times evaluated at once (each state's
+    numbers those of its own evaluation), the drive's torque once per time.
     """
-    rhs = _general_rhs(arm, drive)
-    plan, n, n_a = drive.plan, arm.n_links, arm.n_motors
     times = np.atleast_1d(np.asarray(times, dtype=float))
+    plan = drive.plan
     x_plan = np.hstack([plan.q(times), plan.q(times, 1)])
     torque_scale = 1.0 if drive.kind == "servo" else float(np.abs(drive.feedforward(times)).max()) or 1.0
-    sizes = np.cumsum([0, 2 * n, n_a, n])
-    jac = np.empty((times.size, 2 * n, sizes[-1]))
-    for k, (t, x) in enumerate(zip(times, x_plan, strict=True)):
-        point = np.concatenate([x, np.zeros(n_a + n)])
-        scale = np.concatenate([np.maximum(np.abs(x), 1.0), np.full(n_a, torque_scale), np.full(n, torque_scale)])
-        for j in range(sizes[-1]):
-            hi, lo = point.copy(), point.copy()
-            hi[j] += JACOBIAN_STEP * scale[j]
-            lo[j] -= JACOBIAN_STEP * scale[j]
-            parts = [np.split(v, sizes[1:-1]) for v in (hi, lo)]
-            jac[k, :, j] = (rhs(t, *parts[0]) - rhs(t, *parts[1])) / (hi[j] - lo[j])
+    size = 3 * arm.n_links + arm.n_motors
+    jac = np.empty((times.size, 2 * arm.n_links, size))
+    for lo in range(0, times.size, JACOBIAN_BATCH):
+        batch = slice(lo, lo + JACOBIAN_BATCH)
+        jac[batch] = _jacobians(arm, drive, times[batch], x_plan[batch], torque_scale)
+    sizes = np.cumsum([0, 2 * arm.n_links, arm.n_motors])
     return jac[:, :, :sizes[1]], jac[:, :, sizes[1]:sizes[2]], jac[:, :, sizes[2]:]
+
+
+def _jacobians(arm, drive: Drive, times, x_plan, torque_scale: float) -> np.ndarray:
+    """The difference quotients (K, 2n, 2n + n_motors + n) of :func:`plan_jacobians` at ``times`` (K,), about the
+    planned states ``x_plan`` (K, 2n)."""
+    n, n_a = arm.n_links, arm.n_motors
+    size, K = 3 * n + n_a, len(times)
+    point = np.concatenate([x_plan, np.zeros((K, n_a + n))], axis=1)  # (x, u, force): the plan, no input
+    scale = np.concatenate([np.maximum(np.abs(x_plan), 1.0), np.full((K, n_a + n), torque_scale)], axis=1)
+    each = np.arange(size)
+    hi = np.repeat(point[:, None, :], size, axis=1)  # (K, variable, state): each variable moved in turn
+    lo = hi.copy()
+    hi[:, each, each] += JACOBIAN_STEP * scale
+    lo[:, each, each] -= JACOBIAN_STEP * scale
+    states = np.stack([hi, lo], axis=1).reshape(K, 2 * size, size)  # per time: every variable up, then down
+    q, dq, u, force = np.split(states, np.cumsum([n, n, n_a]), axis=2)
+    minus_K, C = -arm.stiffness_matrix, arm.damping_matrix
+    tau = np.array([[minus_K @ a - C @ b for a, b in zip(qk, dqk, strict=True)]  # one state's products
+                    for qk, dqk in zip(q, dq, strict=True)]) + force
+    for k, t in enumerate(times):  # the law element by element, the feed-forward made once per time
+        tau[k, :, :n_a] += drive.motor_torque_at(t, q[k], dq[k], u[k], drive.feedforward_at(t))
+    shape = (K * 2 * size, n)
+    acc = _accelerations(drive.links, q.reshape(shape), dq.reshape(shape), tau.reshape(shape), drive.g)
+    rates = np.concatenate([dq.reshape(shape), acc], axis=1).reshape(K, 2, size, 2 * n)
+    step = (hi - lo)[:, each, each]  # (K, variable)
+    return np.swapaxes((rates[:, 0] - rates[:, 1]) / step[:, :, None], 1, 2)
 
 
 def hold(A, B, period: float) -> tuple[np.ndarray, np.ndarray]:
