@@ -213,7 +213,11 @@ class ControlLoop:
         self.estimator = Estimator(c.estimator_model)
         self.encoders = Encoders(c.settings.counts(c.arm.n_links), c.settings.noise_rad, c.settings.seed)
         d, m = c.settings.delay_samples, c.arm.n_motors
-        self.in_flight = np.zeros((d, m))
+        self._delay, self._in_flight = d, [np.zeros(m) for _ in range(d)]  # oldest first: the next one applied
+        # made once for the run, each entry as the step made it: the negated gains and the torque drive's bounds
+        self._minus_gains, self._last_gain = -c.gains, len(c.gains) - 1
+        if c.limits is not None and c.drive.kind == "torque":
+            self._low, self._high = -c.limits - self.ff_low, c.limits - self.ff_high
         self.inputs = np.zeros((samples, m))
         self.estimates = np.zeros((samples, c.estimator_model.size))
         self.readings = np.zeros((samples, c.arm.n_links))
@@ -230,22 +234,26 @@ class ControlLoop:
             return u
         k = min(k, len(self.ff) - 1)
         if c.drive.kind == "torque":
-            return np.clip(u, -c.limits - self.ff_low[k], c.limits - self.ff_high[k])
+            return np.clip(u, self._low[k], self._high[k])
         n, m = c.arm.n_links, c.arm.n_motors
         base = self.ff[k] - c.drive.kp * s[:m] - c.drive.kd * s[n:n + m]
         return np.clip(u, (-c.limits - base) / c.drive.kp, (c.limits - base) / c.drive.kp)
 
+    @property
+    def in_flight(self) -> np.ndarray:
+        """The inputs computed but not yet applied (d, m), oldest first."""
+        return np.array(self._in_flight).reshape(len(self._in_flight), self.c.arm.n_motors)
+
     def step(self, k: int, q) -> np.ndarray:
         """Read the joint angles ``q`` (n,) at ``t_k``; return the input (m,) applied during ``[t_k, t_k+1)``."""
-        c, n = self.c, self.c.arm.n_links
+        n = self.c.arm.n_links
         y = self.encoders.read(q)
         s = self.estimator.update(k, y - self.q_plan[k])
-        z = np.concatenate([s[: 2 * n], self.in_flight.reshape(-1)])
-        command = -c.gain(k) @ z
-        d = len(self.in_flight)
-        if d:
-            applied = self.in_flight[0].copy()
-            self.in_flight = np.vstack([self.in_flight[1:], self._saturated(k + d, command, s)])
+        z = np.concatenate([s[: 2 * n], *self._in_flight])
+        command = self._minus_gains[min(k, self._last_gain)] @ z  # -K_k z_k
+        if self._in_flight:
+            applied = self._in_flight.pop(0)
+            self._in_flight.append(self._saturated(k + self._delay, command, s))
         else:
             applied = self._saturated(k, command, s)
         self.readings[k], self.estimates[k], self.inputs[k] = y, s, applied

@@ -213,11 +213,12 @@ class Estimator:
     def __init__(self, model: EstimatorModel):
         self.model = model
         self.s = np.zeros(model.size)  # s_0|-1: at rest on the plan
+        self._last_L, self._last_F = len(model.L) - 1, len(model.F) - 1
 
     def update(self, k: int, deviation) -> np.ndarray:
         """``s_k|k`` (S,) from the reading's deviation from the planned angles ``y_k - q_plan(t_k)`` (n,)."""
         m = self.model
-        L = m.L[min(k, len(m.L) - 1)]
+        L = m.L[min(k, self._last_L)]
         self.s = self.s + L @ (np.asarray(deviation) - self.s[: m.n])
         if m.bounds is not None:  # projected onto springs that exist: what stiction makes of p stays bounded
             self.s[3 * m.n:] = np.clip(self.s[3 * m.n:], m.bounds[0], m.bounds[1])
@@ -229,7 +230,7 @@ class Estimator:
         ``offset`` (2n,): a known drift of the deviation over the sample (a held feed-forward's).
         """
         m = self.model
-        i = min(k, len(m.F) - 1)
+        i = min(k, self._last_F)
         s = m.F[i] @ self.s + m.Gamma[i] @ np.asarray(u)
         if offset is not None:
             s[: 2 * m.n] += offset

@@ -110,6 +110,7 @@ class ExactSegments:
             self.z = [np.zeros(2 * n)]
         self.u: list[np.ndarray] = []
         self._step = linalg.expm(self.M * period)  # one sample of the held input
+        self._step_x = self._step[: 2 * n]  # its rows of the state
         self._at_samples = self._continuous(np.arange(samples + 1) * period)  # one vectorised evaluation
 
     def _continuous(self, t) -> np.ndarray:
@@ -124,7 +125,7 @@ class ExactSegments:
     def advance(self, k: int, u) -> None:
         """Hold ``u`` (the drive's whole held input) over ``[t_k, t_k+1)``."""
         self.u.append(np.asarray(u, dtype=float))
-        self.z.append(self._step[: 2 * self.n] @ np.concatenate([self.z[k], self.u[k]]))
+        self.z.append(self._step_x @ np.concatenate([self.z[k], self.u[k]]))
 
     def __call__(self, t, k) -> np.ndarray:
         """States (N, 2n) at times ``t`` (N,) in the segments ``k`` (N,) (``t_k <= t <= t_k+1``)."""
