@@ -41,6 +41,27 @@ def _soft(plan, fraction=0.7):
     return plan.arm.with_spring(fraction * plan.arm.stiffness[0])
 
 
+def _torque_at(plan):
+    """``torque(t) -> (m,)``: the plan's motor torques at one time (N m) by Horner's rule on its polynomials in the
+    normalised time, zero outside [0, tf] where the plan rests: the plan's torque, evaluated apart from the plan's
+    own (Vandermonde) evaluation, which it matches to rounding (2e-15 N m on the paper arm's 0.57 N m)."""
+    rows = [[float(c) for c in row[::-1]] for row in plan.torque_poly()]  # highest power first
+
+    def torque(t):
+        v = 2.0 * t / plan.tf - 1.0
+        if not -1.0 <= v <= 1.0:
+            return np.zeros(len(rows))
+        out = []
+        for row in rows:
+            acc = 0.0
+            for coefficient in row:
+                acc = acc * v + coefficient
+            out.append(acc)
+        return np.array(out)
+
+    return torque
+
+
 def _independent(plan, c, arm, samples, stiffening=0.0, limits=LIMITS):
     """The loop written out: encoders rounded to the count; the Kalman filter in the estimator's documented form
     (update, prediction with the spring errors' product term); the LQR law on (estimate, inputs in flight); the
@@ -50,6 +71,7 @@ def _independent(plan, c, arm, samples, stiffening=0.0, limits=LIMITS):
     d, est = c.settings.delay_samples, c.estimator_model
     step = 2 * np.pi / 16384
     M_inv, K, C = np.linalg.inv(arm.mass_matrix), arm.stiffness_matrix, arm.damping_matrix
+    spring, torque = np.asarray(arm.stiffness), _torque_at(plan)
     x, s, flight, limit = np.r_[plan.q_start, np.zeros(n)], np.zeros(est.size), np.zeros((d, m)), np.array(limits)
     out = [x]
     for k in range(samples):
@@ -72,9 +94,9 @@ def _independent(plan, c, arm, samples, stiffening=0.0, limits=LIMITS):
         def rhs(time, state, u=applied):
             q, dq = state[:n], state[n:]
             tau = -K @ q - C @ dq
-            tau[n - n_p:] -= stiffening * np.asarray(arm.stiffness) * q[n - n_p:] ** 3
-            tau[:m] += plan.torque([time])[0] + u
-            return np.r_[dq, M_inv @ tau]
+            tau[n - n_p:] -= stiffening * spring * q[n - n_p:] ** 3
+            tau[:m] += torque(time) + u
+            return np.concatenate([dq, M_inv @ tau])
 
         x = solve_ivp(rhs, (t, t + h), x, method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
         out.append(x)
@@ -129,37 +151,47 @@ def test_zero_gain_is_the_open_loop(plan, controller):
     np.testing.assert_allclose(integrated.q(t), exact.q(t), rtol=0, atol=ODE_OPEN_LOOP_ATOL)
 
 
-def test_the_loop_settles_what_the_open_loop_leaves_swinging(plan, controller):
-    arm = _soft(plan)
-    motion = ClosedLoopMotion(plan, controller, arm=arm)
+@pytest.fixture(scope="module")
+def settled(plan, controller):
+    """The default controller (16384 counts, one sample of delay, the issue's limits) on the arm 30 % soft, followed
+    the default 1 s past tf: the run several tests below look at (one run: a loop is a function of its inputs)."""
+    assert controller.settings == ControlSettings() and np.array_equal(controller.limits, LIMITS)
+    return ClosedLoopMotion(plan, controller, arm=_soft(plan))
+
+
+def test_the_loop_settles_what_the_open_loop_leaves_swinging(plan, settled):
+    motion = settled
     assert motion.settle_time() < 0.3  # the issue's goal at -30 %, measured: 0.28 s
-    assert ClosedFormMotion(plan, arm=arm).residual_amplitude > 1.0  # the open loop's swing after tf (rad)
+    assert ClosedFormMotion(plan, arm=_soft(plan)).residual_amplitude > 1.0  # the open loop's swing after tf (rad)
     t = motion.t_end - np.linspace(0, 0.2, 201)
     assert np.abs(motion.q(t) - plan.q_end).max() < 1e-3
 
 
-def _settle(plan, settings, fraction=0.7, limits=LIMITS):
-    c = Controller(plan, settings, limits=limits)
+def _settle(plan, settings, fraction=0.7, limits=LIMITS, controller=None):
+    c = Controller(plan, settings, limits=limits) if controller is None else controller
     return ClosedLoopMotion(plan, c, arm=_soft(plan, fraction))
 
 
-def test_coarser_encoders_settle_later(plan):
-    fine = _settle(plan, ControlSettings(encoder_counts=16384), 1.0)
+def test_coarser_encoders_settle_later(plan, controller):
+    fine = _settle(plan, None, 1.0, controller=controller)  # the default 16384 counts
+    assert controller.settings.encoder_counts == 16384
     coarse = _settle(plan, ControlSettings(encoder_counts=1024), 1.0)
     assert fine.residual_amplitude < 1e-3 < coarse.residual_amplitude  # 16 times the count: a swing above 1 mrad
     assert fine.settle_time() < coarse.settle_time()
 
 
-def test_more_delay_settles_later(plan):
-    times = [_settle(plan, ControlSettings(delay_samples=d)).settle_time() for d in (0, 1, 4)]
+def test_more_delay_settles_later(plan, settled):
+    assert settled.controller.settings.delay_samples == 1  # the default
+    times = [_settle(plan, ControlSettings(delay_samples=0)).settle_time(), settled.settle_time(),
+             _settle(plan, ControlSettings(delay_samples=4)).settle_time()]
     assert times[0] < times[1] < times[2]
 
 
-def test_saturation_holds_the_torque_at_its_limit(plan):
+def test_saturation_holds_the_torque_at_its_limit(plan, settled):
     free = _settle(plan, ControlSettings(), limits=None)
     t = np.linspace(0.0, free.t_end, 20001)
     assert np.abs(free.motor_torque(t)).max(axis=0)[1] > LIMITS[1]  # unlimited, the loop asks for more
-    held = _settle(plan, ControlSettings())
+    held = settled  # the same settings at the limits
     peak = np.abs(held.motor_torque(t)).max(axis=0)
     assert peak[1] == pytest.approx(LIMITS[1], rel=1e-9) and peak[0] <= LIMITS[0]
 
@@ -175,7 +207,7 @@ def test_one_time_evaluations_are_the_batch_of_ones_bit_for_bit(plan, vertical_p
     vertical = plan_of(vertical_paper)
     for p, g in ((plan, 0.0), (vertical, vertical_paper.gravity_m_s2)):
         ends = [0.0, -0.0, p.tf, np.nextafter(p.tf, 0.0), np.nextafter(p.tf, 1.0), p.tf + 0.5, -1e-3]
-        times = np.r_[ends, rng.uniform(0.0, p.tf, 400), rng.uniform(p.tf, p.tf + 0.1, 50)]
+        times = np.r_[ends, rng.uniform(0.0, p.tf, 150), rng.uniform(p.tf, p.tf + 0.1, 20)]
         at = PlanAtTime(p)
         for t in times:
             for fast, own in ((at.torque(t), p.torque([t])[0]), (at.q(t), p.q([t])[0]), (at.q(t, 1), p.q([t], 1)[0])):

@@ -121,7 +121,7 @@ def _resimulate(folder, real_arm):
                               -4 * z**3 + 7 * z**4 - 3 * z**5, (z**3 - 2 * z**4 + z**5) / 2])
             force = -Kq @ state[:n] - Cq @ state[n:]
             force[:m] += np.clip(basis @ ends + u, -limit, limit)
-            return np.r_[state[n:], M_inv @ force]
+            return np.concatenate([state[n:], M_inv @ force])
 
         sol = integrate.solve_ivp(rhs, (k * h, (k + 1) * h), x, method="DOP853", rtol=1e-11, atol=1e-13,
                                   dense_output=True)
