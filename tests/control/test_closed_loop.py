@@ -218,6 +218,9 @@ def test_one_time_evaluations_are_the_batch_of_ones_bit_for_bit(plan, vertical_p
                 q, dq, u = rng.normal(size=3), rng.normal(size=3), rng.normal(size=2)
                 own = drive.motor_torque([t], q[None], dq[None], u[None])[0]
                 assert np.array_equal(drive.motor_torque_at(t, q, dq, u), own), (kind, g, t)
+            rests = [t for t in times if drive.at_rest(t)]  # the plant holds the torque of a sample at rest
+            assert len(rests) > 10 and min(rests) > p.tf
+            assert all(np.array_equal(drive.feedforward_at(t), drive.feedforward([t + 3.0])[0]) for t in rests)
 
 
 def _jacobian_state_by_state(arm, drive, t, x, torque_scale):

@@ -171,6 +171,10 @@ class Drive:
         value.flags.writeable = False
         return value
 
+    def at_rest(self, t: float) -> bool:
+        """Whether the feed-forward is the plan's rest value at ``t`` (s) and at every later time (the same array)."""
+        return 2.0 * t / self.plan.tf - 1.0 > 1.0 if self._plain else t > self.plan.tf
+
     def feedforward_at(self, t: float) -> np.ndarray:
         """``feedforward([t])[0]`` (n_motors,) (N m), bit for bit, for one time ``t`` (s)."""
         if self._plain:  # a horizontal plane: the plan's own torque

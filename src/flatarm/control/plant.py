@@ -194,13 +194,16 @@ class OdeSegments:
         tau = self.drive.motor_torque_at(t, q, dq, u)
         return tau if self.limits is None else np.clip(tau, -self.limits, self.limits)
 
-    def _force(self, u):
-        """``f(t, q, dq) -> (n,)``: every generalised force but friction, the input ``u`` held."""
+    def _force(self, u, t0: float):
+        """``f(t, q, dq) -> (n,)``: every generalised force but friction, the input ``u`` held from ``t0`` (s)."""
         n_a, minus_K, C = self.arm.n_motors, self._minus_K, self._C
+        motor = None
+        if not self.held and self.drive.kind == "torque" and self.drive.at_rest(t0):
+            motor = self._motor_torque_at(t0, None, None, u)  # the plan rests: the same torque at every later time
 
         def force(t, q, dq):
             out = minus_K @ q - C @ dq
-            out[:n_a] += self._motor_torque_at(t, q, dq, u)
+            out[:n_a] += self._motor_torque_at(t, q, dq, u) if motor is None else motor
             return out if self.extra is None else out + np.asarray(self.extra(t, q, dq), dtype=float)
 
         return force
@@ -212,7 +215,8 @@ class OdeSegments:
     def advance(self, k: int, u) -> None:
         """Integrate ``[t_k, t_k+1]`` under the held input ``u``."""
         self.u.append(np.asarray(u, dtype=float))
-        t0, n, force = k * self.period, self.arm.n_links, self._force(self.u[-1])
+        t0, n = k * self.period, self.arm.n_links
+        force = self._force(self.u[-1], t0)
         if self.friction_nm:
             friction = np.where(np.arange(n) >= self.arm.n_motors, self.friction_nm, 0.0)
             shifted = lambda s, q, dq: force(t0 + s, q, dq)
