@@ -48,9 +48,19 @@ def _columns(names, rows, prefix):
 
 @pytest.fixture(scope="module")
 def written(tmp_path_factory):
+    """``flatarm control --out`` run in-process; its two PNG figures are not drawn here (two thirds of the command's
+    time: this module reads the four files, and tests/cli/test_control.py checks the figures are written)."""
+    from flatarm import drawing
+    from flatarm.drawing import closed_loop
+
     out = tmp_path_factory.mktemp("control")
-    assert main(["control", "--preset", "paper", "--torque-limit", "0.7,0.3", f"--stiffness-error={ERRORS}",
-                 "--no-area", "--json", "--out", str(out / "run")]) == 0
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(closed_loop, "settle_time_figure", lambda *args, **kwargs: None)
+        patch.setattr(closed_loop, "settling_figure", lambda *args, **kwargs: None)
+        patch.setattr(drawing, "save_figure", lambda *args, **kwargs: [])
+        assert main(["control", "--preset", "paper", "--torque-limit", "0.7,0.3", f"--stiffness-error={ERRORS}",
+                     "--no-area", "--json", "--out", str(out / "run")]) == 0
+    assert sorted(p.name for p in (out / "run").iterdir()) == ["drive.csv", "gains.csv", "observer.csv", "summary.json"]
     return out / "run"
 
 
