@@ -234,10 +234,10 @@ class ControlLoop:
             return u
         k = min(k, len(self.ff) - 1)
         if c.drive.kind == "torque":
-            return np.clip(u, self._low[k], self._high[k])
+            return np.minimum(np.maximum(u, self._low[k]), self._high[k])  # np.clip's arithmetic, half its cost
         n, m = c.arm.n_links, c.arm.n_motors
         base = self.ff[k] - c.drive.kp * s[:m] - c.drive.kd * s[n:n + m]
-        return np.clip(u, (-c.limits - base) / c.drive.kp, (c.limits - base) / c.drive.kp)
+        return np.minimum(np.maximum(u, (-c.limits - base) / c.drive.kp), (c.limits - base) / c.drive.kp)
 
     @property
     def in_flight(self) -> np.ndarray:

@@ -91,7 +91,7 @@ class Encoders:
         q = np.asarray(q, dtype=float)
         if self.noise_rad:
             q = q + self.noise_rad * self._rng.standard_normal(q.shape)
-        return np.round(q / self.step) * self.step
+        return np.rint(q / self.step) * self.step  # np.round's arithmetic at 0 decimals, a third of its cost
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays
@@ -221,7 +221,7 @@ class Estimator:
         L = m.L[min(k, self._last_L)]
         self.s = self.s + L @ (np.asarray(deviation) - self.s[: m.n])
         if m.bounds is not None:  # projected onto springs that exist: what stiction makes of p stays bounded
-            self.s[3 * m.n:] = np.clip(self.s[3 * m.n:], m.bounds[0], m.bounds[1])
+            self.s[3 * m.n:] = np.minimum(np.maximum(self.s[3 * m.n:], m.bounds[0]), m.bounds[1])  # np.clip
         return self.s
 
     def predict(self, k: int, u, offset=None) -> np.ndarray:

@@ -171,6 +171,7 @@ class OdeSegments:
                                "in a vertical plane or off the mass conditions give it a smoothing_rad_s")
         self.M_inv = np.linalg.inv(arm.mass_matrix)
         self._minus_K, self._C = -arm.stiffness_matrix, arm.damping_matrix  # made once, not at every evaluation
+        self._minus_limits = None if limits is None else -limits
         self.options = {"rtol": rtol, "atol": atol}
         self.x = [np.concatenate([np.asarray(plan.q_start, dtype=float), np.zeros(arm.n_links)])]
         self.segments: list = []
@@ -192,7 +193,7 @@ class OdeSegments:
         if self.held:
             return self.motor_torque([t], q[None, :], dq[None, :], u[None, :])[0]
         tau = self.drive.motor_torque_at(t, q, dq, u)
-        return tau if self.limits is None else np.clip(tau, -self.limits, self.limits)
+        return tau if self.limits is None else np.minimum(np.maximum(tau, self._minus_limits), self.limits)  # clip
 
     def _force(self, u, t0: float):
         """``f(t, q, dq) -> (n,)``: every generalised force but friction, the input ``u`` held from ``t0`` (s)."""
