@@ -270,6 +270,25 @@ def test_batched_jacobians_are_the_state_by_state_ones_bit_for_bit(vertical_pape
         assert np.abs(A[:, 3:, :3]).max() > 1e-3  # gravity's pull on the pose is in the model
 
 
+def test_controllers_of_one_plan_share_their_kalman_gains(plan, controller):
+    """The filter's gains depend on its model, noises and the plan's length, not on the limits: a controller without
+    limits gets the array the limited one computed (kept read-only), which is the recursion's own result bit for bit;
+    other encoders are another filter."""
+    from flatarm.control.controller import MAX_GAIN_SETTLE_S
+    from flatarm.control.estimator import kalman_gains, noise_covariances
+
+    free = Controller(plan)
+    kept = controller.estimator_model.L
+    assert free.estimator_model.L is kept and not kept.flags.writeable
+    W, R, P0 = noise_covariances(controller.G_d[-1], plan.arm, controller.encoders, controller.period, True)
+    most = controller.motion_samples + int(MAX_GAIN_SETTLE_S / controller.period)
+    fresh = kalman_gains(controller.estimator_model.F, W, R, P0, min_samples=controller.motion_samples + 1,
+                         max_samples=most)
+    assert np.array_equal(fresh.view(np.int64), kept.view(np.int64))
+    coarse = Controller(plan, ControlSettings(encoder_counts=1024), limits=LIMITS)
+    assert coarse.estimator_model.L.shape != kept.shape or not np.array_equal(coarse.estimator_model.L, kept)
+
+
 def test_span_and_options_are_checked(plan, controller):
     motion = ClosedLoopMotion(plan, controller, t_after=0.01)
     with pytest.raises(FlatarmError, match=r"t must be within \[0, 0.61\] s"):

@@ -27,7 +27,9 @@ limit inside the servo.
 from __future__ import annotations
 
 import copy
+import hashlib
 import math
+from collections import OrderedDict
 
 import numpy as np
 
@@ -52,6 +54,36 @@ MAX_GAIN_SETTLE_S = 10.0
 #: correction is clipped so that the torque stays within the limit at every probe (between probes a smooth
 #: feed-forward's extremum rises above them by ff'' (h/16)^2 / 2, 2e-7 N m on the paper arm at 1 kHz).
 SATURATION_PROBES = np.linspace(0.0, 1.0, 9)
+
+
+#: Kalman gains kept by their inputs (the filter's model, noises and the plan's length; not the limits nor the
+#: regulator's weights): controllers of one plan under other limits or weights, which studies build one after the
+#: other, share them instead of running the recursion again (50-200 ms each).  At most this many (~1 MB each).
+KALMAN_CACHE_SIZE = 16
+_KALMAN_CACHE: OrderedDict = OrderedDict()
+
+
+def _kalman_gains_kept(F, W, R, P0, *, min_samples: int, max_samples: int) -> np.ndarray:
+    """:func:`flatarm.control.estimator.kalman_gains` (read-only), computed once for the same inputs, bit for bit.
+
+    The key is a digest of every input's shape and bytes: equal inputs are
+    the same recursion, so the array kept is the one it would compute.
+    """
+    digest = hashlib.blake2b(repr((min_samples, max_samples)).encode(), digest_size=32)
+    for x in (F, W, R, P0):
+        x = np.ascontiguousarray(x, dtype=float)
+        digest.update(repr(x.shape).encode())
+        digest.update(x.tobytes())
+    key = digest.digest()
+    if key in _KALMAN_CACHE:
+        _KALMAN_CACHE.move_to_end(key)
+        return _KALMAN_CACHE[key]
+    gains = kalman_gains(F, W, R, P0, min_samples=min_samples, max_samples=max_samples)
+    gains.flags.writeable = False
+    _KALMAN_CACHE[key] = gains
+    while len(_KALMAN_CACHE) > KALMAN_CACHE_SIZE:
+        _KALMAN_CACHE.popitem(last=False)
+    return gains
 
 
 def torque_limits(limits, n_motors: int) -> np.ndarray | None:
@@ -155,7 +187,7 @@ class Controller:
                                             self.arm.n_passive, spring)
         W, R, P0 = noise_covariances(self.G_d[-1], self.arm, self.encoders, self.period, spring)
         most = self.motion_samples + int(MAX_GAIN_SETTLE_S / self.period)
-        L = kalman_gains(F, W, R, P0, min_samples=self.motion_samples + 1, max_samples=most)
+        L = _kalman_gains_kept(F, W, R, P0, min_samples=self.motion_samples + 1, max_samples=most)
         self.estimator_model = EstimatorModel(F, Gamma, passive, L, self.arm.n_links, self.arm.n_passive, spring,
                                               spring_bounds(self.arm) if spring else None)
 
