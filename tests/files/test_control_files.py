@@ -107,7 +107,7 @@ def _resimulate(folder, real_arm):
     step, limit = 2 * np.pi / np.array(c["encoder_counts"]), np.array(c["torque_limit_nm"])
     low, high = np.array(c["spring_bounds"])
     tf, samples = summary["tf_s"], math.ceil((summary["tf_s"] + summary["t_after_s"]) / h - 1e-9)
-    M_inv, Kq, Cq = np.linalg.inv(real_arm.mass_matrix), real_arm.stiffness_matrix, real_arm.damping_matrix
+    M_inv, minus_Kq, Cq = np.linalg.inv(real_arm.mass_matrix), -real_arm.stiffness_matrix, real_arm.damping_matrix
     x, s, flight, pieces = np.r_[q_plan[0], np.zeros(n)], np.zeros(S), np.zeros((d, m)), []
     for k in range(samples):
         y = np.round(x[:n] / step) * step  # the encoders, rounded to the nearest count
@@ -125,12 +125,12 @@ def _resimulate(folder, real_arm):
         ends = _segment(drive, m, k, tf)
 
         def rhs(t, state, u=u, ends=ends, t0=k * h):
-            z = (t - t0) / h  # the quintic Hermite basis of the segment
+            z = float((t - t0) / h)  # the quintic Hermite basis of the segment (in Python floats: cheaper)
             basis = np.array([1 - 10 * z**3 + 15 * z**4 - 6 * z**5, z - 6 * z**3 + 8 * z**4 - 3 * z**5,
                               (z**2 - 3 * z**3 + 3 * z**4 - z**5) / 2, 10 * z**3 - 15 * z**4 + 6 * z**5,
                               -4 * z**3 + 7 * z**4 - 3 * z**5, (z**3 - 2 * z**4 + z**5) / 2])
-            force = -Kq @ state[:n] - Cq @ state[n:]
-            force[:m] += np.clip(basis @ ends + u, -limit, limit)
+            force = minus_Kq @ state[:n] - Cq @ state[n:]
+            force[:m] += np.minimum(np.maximum(basis @ ends + u, -limit), limit)  # clipped at the limit
             return np.concatenate([state[n:], M_inv @ force])
 
         sol = integrate.solve_ivp(rhs, (k * h, (k + 1) * h), x, method="DOP853", rtol=1e-11, atol=1e-13,
