@@ -133,9 +133,10 @@ def _resimulate(folder, real_arm):
             force[:m] += np.minimum(np.maximum(basis @ ends + u, -limit), limit)  # clipped at the limit
             return np.concatenate([state[n:], M_inv @ force])
 
+        after = k >= round(tf / h)  # the settle time looks at the samples from tf on: only theirs need a dense output
         sol = integrate.solve_ivp(rhs, (k * h, (k + 1) * h), x, method="DOP853", rtol=1e-11, atol=1e-13,
-                                  dense_output=True)
-        pieces.append(sol.sol)
+                                  dense_output=after)  # (the steps, and so x, are the same either way)
+        pieces.append(sol.sol if after else None)
         x = sol.y[:, -1]
     return _settle_time(pieces, h, tf, q_plan[-1], summary["settle_tolerance_rad"])
 
