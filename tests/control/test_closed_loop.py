@@ -270,13 +270,14 @@ def test_batched_jacobians_are_the_state_by_state_ones_bit_for_bit(vertical_pape
         assert np.abs(A[:, 3:, :3]).max() > 1e-3  # gravity's pull on the pose is in the model
 
 
-def test_controllers_of_one_plan_share_their_kalman_gains(plan, controller):
+def test_controllers_of_one_plan_share_their_kalman_gains(plan):
     """The filter's gains depend on its model, noises and the plan's length, not on the limits: a controller without
     limits gets the array the limited one computed (kept read-only), which is the recursion's own result bit for bit;
     other encoders are another filter."""
     from flatarm.control.controller import MAX_GAIN_SETTLE_S
     from flatarm.control.estimator import kalman_gains, noise_covariances
 
+    controller = Controller(plan, limits=LIMITS)  # built here, just before: the cache holds its gains (LRU)
     free = Controller(plan)
     kept = controller.estimator_model.L
     assert free.estimator_model.L is kept and not kept.flags.writeable
