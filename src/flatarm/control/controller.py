@@ -58,8 +58,9 @@ SATURATION_PROBES = np.linspace(0.0, 1.0, 9)
 
 #: Kalman gains kept by their inputs (the filter's model, noises and the plan's length; not the limits nor the
 #: regulator's weights): controllers of one plan under other limits or weights, which studies build one after the
-#: other, share them instead of running the recursion again (50-200 ms each).  At most this many (~1 MB each).
-KALMAN_CACHE_SIZE = 16
+#: other, share them instead of running the recursion again (50-200 ms each).  At most this many, the least
+#: recently used dropped first, and at most this many bytes in all (the paper arm's are 0.4-1.3 MB each).
+KALMAN_CACHE_SIZE, KALMAN_CACHE_BYTES = 16, 64 * 2**20
 _KALMAN_CACHE: OrderedDict = OrderedDict()
 
 
@@ -81,8 +82,8 @@ def _kalman_gains_kept(F, W, R, P0, *, min_samples: int, max_samples: int) -> np
     gains = kalman_gains(F, W, R, P0, min_samples=min_samples, max_samples=max_samples)
     gains.flags.writeable = False
     _KALMAN_CACHE[key] = gains
-    while len(_KALMAN_CACHE) > KALMAN_CACHE_SIZE:
-        _KALMAN_CACHE.popitem(last=False)
+    while len(_KALMAN_CACHE) > KALMAN_CACHE_SIZE or sum(g.nbytes for g in _KALMAN_CACHE.values()) > KALMAN_CACHE_BYTES:
+        _KALMAN_CACHE.popitem(last=False)  # (a single array over the budget is not kept either)
     return gains
 
 
