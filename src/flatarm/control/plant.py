@@ -64,9 +64,11 @@ def propagate(M, s, w) -> np.ndarray:
         while size > 1e-17 and terms < 60:
             terms += 1
             size *= small / terms
-        E = np.broadcast_to(np.eye(len(M)), X.shape).copy()
-        for j in range(terms, 0, -1):  # Horner: I + X/1 (I + X/2 (I + ...))
-            E = np.eye(len(M)) + (X @ E) / j
+        E, eye = np.broadcast_to(np.eye(len(M)), X.shape).copy(), np.eye(len(M))
+        for j in range(terms, 0, -1):  # Horner: I + X/1 (I + X/2 (I + ...)), in place: the same operations
+            E = X @ E
+            E /= j
+            E += eye
         for _ in range(squarings):
             E = E @ E
         out[lo:lo + BATCH] = np.einsum("nij,nj->ni", E, wi)
