@@ -23,7 +23,7 @@ torque some twenty times a sample, one time at a time:
 :meth:`Drive.motor_torque_at` computes it for that one time with the
 arithmetic :meth:`Drive.motor_torque` does on a batch of one (the plan's
 polynomials through :class:`PlanAtTime`), bit for bit, without the array
-handling that made nine tenths of a closed loop's time.
+handling that made most of such a closed loop's time.
 
 Zero-order hold over the period ``h`` (:func:`hold`)::
 
@@ -75,7 +75,7 @@ class PlanAtTime:
         zero = np.zeros(plan.arm.n_motors)
         self._rows = {  # (coefficients transposed as polyval_rows multiplies them, rest before, rest after)
             ("torque", 0): (plan.torque_poly(0).T, zero, zero),
-            ("q", 0): (plan.q_poly(0).T, np.asarray(plan.q_start, dtype=float), np.asarray(plan.q_end, dtype=float)),
+            ("q", 0): (plan.q_poly(0).T, np.array(plan.q_start, dtype=float), np.array(plan.q_end, dtype=float)),
             ("q", 1): (plan.q_poly(1).T, None, None),
         }
         for _, *rest in self._rows.values():
