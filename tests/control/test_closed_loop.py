@@ -41,6 +41,27 @@ def _soft(plan, fraction=0.7):
     return plan.arm.with_spring(fraction * plan.arm.stiffness[0])
 
 
+def _torque_at(plan):
+    """``torque(t) -> (m,)``: the plan's motor torques at one time (N m) by Horner's rule on its polynomials in the
+    normalised time, zero outside [0, tf] where the plan rests: the plan's torque, evaluated apart from the plan's
+    own (Vandermonde) evaluation, which it matches to rounding (2e-15 N m on the paper arm's 0.57 N m)."""
+    rows = [[float(c) for c in row[::-1]] for row in plan.torque_poly()]  # highest power first
+
+    def torque(t):
+        v = 2.0 * t / plan.tf - 1.0
+        if not -1.0 <= v <= 1.0:
+            return np.zeros(len(rows))
+        out = []
+        for row in rows:
+            acc = 0.0
+            for coefficient in row:
+                acc = acc * v + coefficient
+            out.append(acc)
+        return np.array(out)
+
+    return torque
+
+
 def _independent(plan, c, arm, samples, stiffening=0.0, limits=LIMITS):
     """The loop written out: encoders rounded to the count; the Kalman filter in the estimator's documented form
     (update, prediction with the spring errors' product term); the LQR law on (estimate, inputs in flight); the
@@ -50,6 +71,7 @@ def _independent(plan, c, arm, samples, stiffening=0.0, limits=LIMITS):
     d, est = c.settings.delay_samples, c.estimator_model
     step = 2 * np.pi / 16384
     M_inv, K, C = np.linalg.inv(arm.mass_matrix), arm.stiffness_matrix, arm.damping_matrix
+    spring, torque = np.asarray(arm.stiffness), _torque_at(plan)
     x, s, flight, limit = np.r_[plan.q_start, np.zeros(n)], np.zeros(est.size), np.zeros((d, m)), np.array(limits)
     out = [x]
     for k in range(samples):
@@ -72,9 +94,9 @@ def _independent(plan, c, arm, samples, stiffening=0.0, limits=LIMITS):
         def rhs(time, state, u=applied):
             q, dq = state[:n], state[n:]
             tau = -K @ q - C @ dq
-            tau[n - n_p:] -= stiffening * np.asarray(arm.stiffness) * q[n - n_p:] ** 3
-            tau[:m] += plan.torque([time])[0] + u
-            return np.r_[dq, M_inv @ tau]
+            tau[n - n_p:] -= stiffening * spring * q[n - n_p:] ** 3
+            tau[:m] += torque(time) + u
+            return np.concatenate([dq, M_inv @ tau])
 
         x = solve_ivp(rhs, (t, t + h), x, method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
         out.append(x)
@@ -129,39 +151,143 @@ def test_zero_gain_is_the_open_loop(plan, controller):
     np.testing.assert_allclose(integrated.q(t), exact.q(t), rtol=0, atol=ODE_OPEN_LOOP_ATOL)
 
 
-def test_the_loop_settles_what_the_open_loop_leaves_swinging(plan, controller):
-    arm = _soft(plan)
-    motion = ClosedLoopMotion(plan, controller, arm=arm)
+@pytest.fixture(scope="module")
+def settled(plan, controller):
+    """The default controller (16384 counts, one sample of delay, the issue's limits) on the arm 30 % soft, followed
+    the default 1 s past tf: the run several tests below look at (one run: a loop is a function of its inputs)."""
+    assert controller.settings == ControlSettings() and np.array_equal(controller.limits, LIMITS)
+    return ClosedLoopMotion(plan, controller, arm=_soft(plan))
+
+
+def test_the_loop_settles_what_the_open_loop_leaves_swinging(plan, settled):
+    motion = settled
     assert motion.settle_time() < 0.3  # the issue's goal at -30 %, measured: 0.28 s
-    assert ClosedFormMotion(plan, arm=arm).residual_amplitude > 1.0  # the open loop's swing after tf (rad)
+    assert ClosedFormMotion(plan, arm=_soft(plan)).residual_amplitude > 1.0  # the open loop's swing after tf (rad)
     t = motion.t_end - np.linspace(0, 0.2, 201)
     assert np.abs(motion.q(t) - plan.q_end).max() < 1e-3
 
 
-def _settle(plan, settings, fraction=0.7, limits=LIMITS):
-    c = Controller(plan, settings, limits=limits)
+def _settle(plan, settings, fraction=0.7, limits=LIMITS, controller=None):
+    c = Controller(plan, settings, limits=limits) if controller is None else controller
     return ClosedLoopMotion(plan, c, arm=_soft(plan, fraction))
 
 
-def test_coarser_encoders_settle_later(plan):
-    fine = _settle(plan, ControlSettings(encoder_counts=16384), 1.0)
+def test_coarser_encoders_settle_later(plan, controller):
+    fine = _settle(plan, None, 1.0, controller=controller)  # the default 16384 counts
+    assert controller.settings.encoder_counts == 16384
     coarse = _settle(plan, ControlSettings(encoder_counts=1024), 1.0)
     assert fine.residual_amplitude < 1e-3 < coarse.residual_amplitude  # 16 times the count: a swing above 1 mrad
     assert fine.settle_time() < coarse.settle_time()
 
 
-def test_more_delay_settles_later(plan):
-    times = [_settle(plan, ControlSettings(delay_samples=d)).settle_time() for d in (0, 1, 4)]
+def test_more_delay_settles_later(plan, settled):
+    assert settled.controller.settings.delay_samples == 1  # the default
+    times = [_settle(plan, ControlSettings(delay_samples=0)).settle_time(), settled.settle_time(),
+             _settle(plan, ControlSettings(delay_samples=4)).settle_time()]
     assert times[0] < times[1] < times[2]
 
 
-def test_saturation_holds_the_torque_at_its_limit(plan):
+def test_saturation_holds_the_torque_at_its_limit(plan, settled):
     free = _settle(plan, ControlSettings(), limits=None)
     t = np.linspace(0.0, free.t_end, 20001)
     assert np.abs(free.motor_torque(t)).max(axis=0)[1] > LIMITS[1]  # unlimited, the loop asks for more
-    held = _settle(plan, ControlSettings())
+    held = settled  # the same settings at the limits
     peak = np.abs(held.motor_torque(t)).max(axis=0)
     assert peak[1] == pytest.approx(LIMITS[1], rel=1e-9) and peak[0] <= LIMITS[0]
+
+
+def test_one_time_evaluations_are_the_batch_of_ones_bit_for_bit(plan, vertical_paper):
+    """The ODE plant's right-hand side asks the drive at one time (Drive.motor_torque_at, PlanAtTime): the same
+    numbers as the plan's and the drive's own evaluation of a batch of one, to the last bit, inside the motion, at
+    its ends, just past tf and after it (the loop's results are unchanged by the faster call)."""
+    from flatarm.control.linearised import PlanAtTime, make_drive
+    from flatarm.planning import plan as plan_of
+
+    rng = np.random.default_rng(7)
+    vertical = plan_of(vertical_paper)
+    for p, g in ((plan, 0.0), (vertical, vertical_paper.gravity_m_s2)):
+        ends = [0.0, -0.0, p.tf, np.nextafter(p.tf, 0.0), np.nextafter(p.tf, 1.0), p.tf + 0.5, -1e-3]
+        times = np.r_[ends, rng.uniform(0.0, p.tf, 150), rng.uniform(p.tf, p.tf + 0.1, 20)]
+        at = PlanAtTime(p)
+        for t in times:
+            for fast, own in ((at.torque(t), p.torque([t])[0]), (at.q(t), p.q([t])[0]), (at.q(t, 1), p.q([t], 1)[0])):
+                assert np.array_equal(fast, own), t
+        for kind, gains in (("torque", None), ("servo", SERVO_GAINS)):
+            drive = make_drive(p, kind, servo_gains=gains, gravity_m_s2=g)
+            for t in times:
+                q, dq, u = rng.normal(size=3), rng.normal(size=3), rng.normal(size=2)
+                own = drive.motor_torque([t], q[None], dq[None], u[None])[0]
+                assert np.array_equal(drive.motor_torque_at(t, q, dq, u), own), (kind, g, t)
+            rests = [t for t in times if drive.at_rest(t)]  # the plant holds the torque of a sample at rest
+            assert len(rests) > 10 and min(rests) > p.tf
+            assert all(np.array_equal(drive.feedforward_at(t), drive.feedforward([t + 3.0])[0]) for t in rests)
+
+
+def _jacobian_state_by_state(arm, drive, t, x, torque_scale):
+    """d(q, dq)'/d(x, u, force) (2n, 3n + m) at time t about the state x (2n,): central differences, one perturbed
+    state at a time through the general chain's accelerations and the drive's torque on a batch of one (the loop
+    plan_jacobians batches)."""
+    from flatarm.control.linearised import JACOBIAN_STEP
+    from flatarm.dynamics.gravity import accelerations
+
+    n, m = arm.n_links, arm.n_motors
+    point = np.concatenate([x, np.zeros(m + n)])
+    scale = np.concatenate([np.maximum(np.abs(x), 1.0), np.full(m + n, torque_scale)])
+
+    def rates(v):
+        q, dq, u, force = np.split(v, np.cumsum([n, n, m]))
+        tau = -arm.stiffness_matrix @ q - arm.damping_matrix @ dq + force
+        tau[:m] += drive.motor_torque([t], q[None], dq[None], u[None])[0]
+        return np.concatenate([dq, accelerations(drive.links, q, dq, tau, drive.g)])
+
+    out = np.empty((2 * n, point.size))
+    for j in range(point.size):
+        hi, lo = point.copy(), point.copy()
+        hi[j] += JACOBIAN_STEP * scale[j]
+        lo[j] -= JACOBIAN_STEP * scale[j]
+        out[:, j] = (rates(hi) - rates(lo)) / (hi[j] - lo[j])
+    return out
+
+
+def test_batched_jacobians_are_the_state_by_state_ones_bit_for_bit(vertical_paper):
+    """plan_jacobians evaluates every perturbed state of the plan's samples at once: each state's numbers are those of
+    its own evaluation (the same mass matrix, the same solve), so the model is the state-by-state one to the last
+    bit, for the torque drive (the feed-forward with gravity's compensation) and the servo drive (its PD law)."""
+    from flatarm.control.linearised import make_drive, plan_jacobians
+    from flatarm.planning import plan as plan_of
+
+    vertical = plan_of(vertical_paper)
+    g = vertical_paper.gravity_m_s2
+    times = np.r_[0.0, np.linspace(0.01, vertical.tf, 9), vertical.tf + 0.05]
+    for kind, gains in (("torque", None), ("servo", SERVO_GAINS)):
+        drive = make_drive(vertical, kind, servo_gains=gains, gravity_m_s2=g)
+        A, B, G = plan_jacobians(vertical.arm, drive, times)
+        scale = 1.0 if kind == "servo" else float(np.abs(drive.feedforward(times)).max())
+        x_plan = np.hstack([vertical.q(times), vertical.q(times, 1)])  # the planned states, evaluated together
+        for k, t in enumerate(times):
+            np.testing.assert_array_equal(np.hstack([A[k], B[k], G[k]]),
+                                          _jacobian_state_by_state(vertical.arm, drive, t, x_plan[k], scale))
+        assert np.abs(A[:, 3:, :3]).max() > 1e-3  # gravity's pull on the pose is in the model
+
+
+def test_controllers_of_one_plan_share_their_kalman_gains(plan):
+    """The filter's gains depend on its model, noises and the plan's length, not on the limits: a controller without
+    limits gets the array the limited one computed (kept read-only), which is the recursion's own result bit for bit;
+    other encoders are another filter."""
+    from flatarm.control.controller import MAX_GAIN_SETTLE_S
+    from flatarm.control.estimator import kalman_gains, noise_covariances
+
+    controller = Controller(plan, limits=LIMITS)  # built here, just before: the cache holds its gains (LRU)
+    free = Controller(plan)
+    kept = controller.estimator_model.L
+    assert free.estimator_model.L is kept and not kept.flags.writeable
+    W, R, P0 = noise_covariances(controller.G_d[-1], plan.arm, controller.encoders, controller.period, True)
+    most = controller.motion_samples + int(MAX_GAIN_SETTLE_S / controller.period)
+    fresh = kalman_gains(controller.estimator_model.F, W, R, P0, min_samples=controller.motion_samples + 1,
+                         max_samples=most)
+    assert np.array_equal(fresh.view(np.int64), kept.view(np.int64))
+    coarse = Controller(plan, ControlSettings(encoder_counts=1024), limits=LIMITS)
+    assert coarse.estimator_model.L.shape != kept.shape or not np.array_equal(coarse.estimator_model.L, kept)
 
 
 def test_span_and_options_are_checked(plan, controller):

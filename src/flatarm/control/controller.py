@@ -27,7 +27,9 @@ limit inside the servo.
 from __future__ import annotations
 
 import copy
+import hashlib
 import math
+from collections import OrderedDict
 
 import numpy as np
 
@@ -52,6 +54,37 @@ MAX_GAIN_SETTLE_S = 10.0
 #: correction is clipped so that the torque stays within the limit at every probe (between probes a smooth
 #: feed-forward's extremum rises above them by ff'' (h/16)^2 / 2, 2e-7 N m on the paper arm at 1 kHz).
 SATURATION_PROBES = np.linspace(0.0, 1.0, 9)
+
+
+#: Kalman gains kept by their inputs (the filter's model, noises and the plan's length; not the limits nor the
+#: regulator's weights): controllers of one plan under other limits or weights, which studies build one after the
+#: other, share them instead of running the recursion again (50-200 ms each).  At most this many, the least
+#: recently used dropped first, and at most this many bytes in all (the paper arm's are 0.4-1.3 MB each).
+KALMAN_CACHE_SIZE, KALMAN_CACHE_BYTES = 16, 64 * 2**20
+_KALMAN_CACHE: OrderedDict = OrderedDict()
+
+
+def _kalman_gains_kept(F, W, R, P0, *, min_samples: int, max_samples: int) -> np.ndarray:
+    """:func:`flatarm.control.estimator.kalman_gains` (read-only), computed once for the same inputs, bit for bit.
+
+    The key is a digest of every input's shape and bytes: equal inputs are
+    the same recursion, so the array kept is the one it would compute.
+    """
+    digest = hashlib.blake2b(repr((min_samples, max_samples)).encode(), digest_size=32)
+    for x in (F, W, R, P0):
+        x = np.ascontiguousarray(x, dtype=float)
+        digest.update(repr(x.shape).encode())
+        digest.update(x.tobytes())
+    key = digest.digest()
+    if key in _KALMAN_CACHE:
+        _KALMAN_CACHE.move_to_end(key)
+        return _KALMAN_CACHE[key]
+    gains = kalman_gains(F, W, R, P0, min_samples=min_samples, max_samples=max_samples)
+    gains.flags.writeable = False
+    _KALMAN_CACHE[key] = gains
+    while len(_KALMAN_CACHE) > KALMAN_CACHE_SIZE or sum(g.nbytes for g in _KALMAN_CACHE.values()) > KALMAN_CACHE_BYTES:
+        _KALMAN_CACHE.popitem(last=False)  # (a single array over the budget is not kept either)
+    return gains
 
 
 def torque_limits(limits, n_motors: int) -> np.ndarray | None:
@@ -155,7 +188,7 @@ class Controller:
                                             self.arm.n_passive, spring)
         W, R, P0 = noise_covariances(self.G_d[-1], self.arm, self.encoders, self.period, spring)
         most = self.motion_samples + int(MAX_GAIN_SETTLE_S / self.period)
-        L = kalman_gains(F, W, R, P0, min_samples=self.motion_samples + 1, max_samples=most)
+        L = _kalman_gains_kept(F, W, R, P0, min_samples=self.motion_samples + 1, max_samples=most)
         self.estimator_model = EstimatorModel(F, Gamma, passive, L, self.arm.n_links, self.arm.n_passive, spring,
                                               spring_bounds(self.arm) if spring else None)
 
@@ -213,7 +246,11 @@ class ControlLoop:
         self.estimator = Estimator(c.estimator_model)
         self.encoders = Encoders(c.settings.counts(c.arm.n_links), c.settings.noise_rad, c.settings.seed)
         d, m = c.settings.delay_samples, c.arm.n_motors
-        self.in_flight = np.zeros((d, m))
+        self._delay, self._in_flight = d, [np.zeros(m) for _ in range(d)]  # oldest first: the next one applied
+        # made once for the run, each entry as the step made it: the negated gains and the torque drive's bounds
+        self._minus_gains, self._last_gain = -c.gains, len(c.gains) - 1
+        if c.limits is not None and c.drive.kind == "torque":
+            self._low, self._high = -c.limits - self.ff_low, c.limits - self.ff_high
         self.inputs = np.zeros((samples, m))
         self.estimates = np.zeros((samples, c.estimator_model.size))
         self.readings = np.zeros((samples, c.arm.n_links))
@@ -230,22 +267,26 @@ class ControlLoop:
             return u
         k = min(k, len(self.ff) - 1)
         if c.drive.kind == "torque":
-            return np.clip(u, -c.limits - self.ff_low[k], c.limits - self.ff_high[k])
+            return np.minimum(np.maximum(u, self._low[k]), self._high[k])  # np.clip's arithmetic, half its cost
         n, m = c.arm.n_links, c.arm.n_motors
         base = self.ff[k] - c.drive.kp * s[:m] - c.drive.kd * s[n:n + m]
-        return np.clip(u, (-c.limits - base) / c.drive.kp, (c.limits - base) / c.drive.kp)
+        return np.minimum(np.maximum(u, (-c.limits - base) / c.drive.kp), (c.limits - base) / c.drive.kp)
+
+    @property
+    def in_flight(self) -> np.ndarray:
+        """The inputs computed but not yet applied (d, m), oldest first."""
+        return np.array(self._in_flight).reshape(len(self._in_flight), self.c.arm.n_motors)
 
     def step(self, k: int, q) -> np.ndarray:
         """Read the joint angles ``q`` (n,) at ``t_k``; return the input (m,) applied during ``[t_k, t_k+1)``."""
-        c, n = self.c, self.c.arm.n_links
+        n = self.c.arm.n_links
         y = self.encoders.read(q)
         s = self.estimator.update(k, y - self.q_plan[k])
-        z = np.concatenate([s[: 2 * n], self.in_flight.reshape(-1)])
-        command = -c.gain(k) @ z
-        d = len(self.in_flight)
-        if d:
-            applied = self.in_flight[0].copy()
-            self.in_flight = np.vstack([self.in_flight[1:], self._saturated(k + d, command, s)])
+        z = np.concatenate([s[: 2 * n], *self._in_flight])
+        command = self._minus_gains[min(k, self._last_gain)] @ z  # -K_k z_k
+        if self._in_flight:
+            applied = self._in_flight.pop(0)
+            self._in_flight.append(self._saturated(k + self._delay, command, s))
         else:
             applied = self._saturated(k, command, s)
         self.readings[k], self.estimates[k], self.inputs[k] = y, s, applied

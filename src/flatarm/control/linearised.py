@@ -18,6 +18,13 @@ products and gravity depend on the pose: the model is the Jacobian of the
 general chain (:mod:`flatarm.dynamics.gravity`) along the plan, one per
 sample (:func:`plan_jacobians`, central differences).
 
+The ODE plant (:mod:`flatarm.control.plant`) asks the drive for the motors'
+torque some twenty times a sample, one time at a time:
+:meth:`Drive.motor_torque_at` computes it for that one time with the
+arithmetic :meth:`Drive.motor_torque` does on a batch of one (the plan's
+polynomials through :class:`PlanAtTime`), bit for bit, without the array
+handling that made most of such a closed loop's time.
+
 Zero-order hold over the period ``h`` (:func:`hold`)::
 
     expm([[A, B], [0, 0]] h) = [[A_d, B_d], [0, I]]
@@ -29,6 +36,7 @@ inputs computed but not yet applied, ``z_{k+1} = A_z z_k + B_z u_k``.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -36,7 +44,7 @@ import numpy as np
 from scipy import linalg
 
 from ..base.errors import FlatarmError
-from ..dynamics.gravity import accelerations, drive_torque
+from ..dynamics.gravity import drive_torque, joint_space_model, velocity_torque
 from ..model.arm import unbalanced_links
 
 #: Drives the controller closes a loop around.
@@ -44,6 +52,64 @@ DRIVES = ("torque", "servo")
 #: Relative step of the central differences of :func:`plan_jacobians` (rounding and truncation balance near
 #: eps^(1/3) = 6e-6 of the variable's scale).
 JACOBIAN_STEP = 6e-6
+
+
+class PlanAtTime:
+    """A plan's motor torques and joint angles at one time, as :meth:`Plan.torque` and :meth:`Plan.q` compute them.
+
+    The same operations on the one point, in the same order: the normalised
+    time ``2 t / tf - 1`` clipped to [-1, 1], its powers each the previous one
+    times it (as ``np.vander`` forms them), one matrix product of that row with
+    the same coefficient array, the rest values outside the motion.  Equal to
+    the plan's own evaluation at ``[t]`` bit for bit (``tests/control/test_closed_loop.py``
+    checks it at thousands of times and at the ends), at a tenth of the cost:
+    a call on one time spends most of its time in array handling.
+
+    Parameters
+    ----------
+    plan : Plan
+    """
+
+    def __init__(self, plan):
+        self.tf = float(plan.tf)
+        zero = np.zeros(plan.arm.n_motors)
+        self._rows = {  # (coefficients transposed as polyval_rows multiplies them, rest before, rest after)
+            ("torque", 0): (plan.torque_poly(0).T, zero, zero),
+            ("q", 0): (plan.q_poly(0).T, np.array(plan.q_start, dtype=float), np.array(plan.q_end, dtype=float)),
+            ("q", 1): (plan.q_poly(1).T, None, None),
+        }
+        for _, *rest in self._rows.values():
+            for r in rest:
+                if r is not None:
+                    r.flags.writeable = False
+        self._at_tf: dict = {}  # the servo's set-point after tf is the plan at tf, asked at every evaluation
+
+    def _eval(self, key, t: float) -> np.ndarray:
+        if t == self.tf:
+            if key not in self._at_tf:
+                self._at_tf[key] = self._polynomial(key, t)
+                self._at_tf[key].flags.writeable = False
+            return self._at_tf[key]
+        return self._polynomial(key, t)
+
+    def _polynomial(self, key, t: float) -> np.ndarray:
+        coef, before, after = self._rows[key]
+        v = 2.0 * t / self.tf - 1.0  # Plan.normalised_time
+        if v < -1.0 or v > 1.0:  # outside the motion: the rest pose, zero rates
+            rest = before if v < -1.0 else after
+            return np.zeros(coef.shape[1]) if rest is None else rest
+        powers = [1.0, v]  # np.vander's accumulation: each power the previous one times v
+        for _ in range(coef.shape[0] - 2):
+            powers.append(powers[-1] * v)
+        return (np.array([powers[: coef.shape[0]]]) @ coef)[0]
+
+    def torque(self, t: float) -> np.ndarray:
+        """``plan.torque([t])[0]`` (n_motors,) (N m)."""
+        return self._eval(("torque", 0), t)
+
+    def q(self, t: float, order: int = 0) -> np.ndarray:
+        """``plan.q([t], order)[0]`` (n,) (rad, rad/s) for ``order`` 0 or 1."""
+        return self._eval(("q", order), t)
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays and callables
@@ -88,6 +154,51 @@ class Drive:
         reference = plan.q(np.clip(t, 0.0, plan.tf))[:, :n_a]
         speed = np.where((t < plan.tf)[:, None], plan.q(np.clip(t, 0.0, plan.tf), 1)[:, :n_a], 0.0)
         return tau + self.kp * (reference + u - q[:, :n_a]) + self.kd * (speed - dq[:, :n_a])
+
+    @functools.cached_property
+    def _at(self) -> PlanAtTime:
+        return PlanAtTime(self.plan)
+
+    @functools.cached_property
+    def _plain(self) -> bool:
+        """Whether the feed-forward is the plan's torque itself (no gravity to compensate)."""
+        return self.feedforward == self.plan.torque
+
+    @functools.cached_property
+    def _rest(self) -> np.ndarray:
+        """The feed-forward after tf (n_motors,): the plan at rest, one value for every later time."""
+        value = self.feedforward(np.array([self.plan.tf + 1.0]))[0]
+        value.flags.writeable = False
+        return value
+
+    def at_rest(self, t: float) -> bool:
+        """Whether the feed-forward is the plan's rest value at ``t`` (s) and at every later time (the same array)."""
+        return 2.0 * t / self.plan.tf - 1.0 > 1.0 if self._plain else t > self.plan.tf
+
+    def feedforward_at(self, t: float) -> np.ndarray:
+        """``feedforward([t])[0]`` (n_motors,) (N m), bit for bit, for one time ``t`` (s)."""
+        if self._plain:  # a horizontal plane: the plan's own torque
+            return self._at.torque(t)
+        if t > self.plan.tf:  # gravity's holding torque of the end pose, the same at every time after tf
+            return self._rest
+        return self.feedforward(np.array([t]))[0]
+
+    def motor_torque_at(self, t: float, q, dq, u, feedforward=None) -> np.ndarray:
+        """``motor_torque([t], q[None], dq[None], u[None])[0]`` (n_motors,) (N m), bit for bit: one time ``t`` (s),
+        one state ``q, dq`` (n,), one input ``u`` (n_motors,); the same law, element by element.
+
+        Rows of states ``q, dq`` (N, n) and inputs (N, n_motors) at the same
+        time give each row's (N, n_motors).  ``feedforward``: the
+        :meth:`feedforward_at` ``t`` when known.
+        """
+        tau = self.feedforward_at(t) if feedforward is None else feedforward
+        if self.kind == "torque":
+            return tau + u
+        n_a, tf = len(self.kp), self.plan.tf
+        clipped = min(max(t, 0.0), tf)
+        reference = self._at.q(clipped)[:n_a]
+        speed = self._at.q(clipped, 1)[:n_a] if t < tf else 0.0
+        return tau + self.kp * (reference + u - q[..., :n_a]) + self.kd * (speed - dq[..., :n_a])
 
 
 def make_drive(plan, kind: str = "torque", *, servo_gains=None, gravity_m_s2: float = 0.0, links=None) -> Drive:
@@ -134,43 +245,67 @@ def linear_drive(arm, drive: Drive) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return A, B, G
 
 
-def _general_rhs(arm, drive: Drive):
-    """``f(t, x, u, force) -> x'`` of the general chain under ``drive`` (one state (2n,), input (n_a,), force (n,))."""
-    n = arm.n_links
-    K, C = arm.stiffness_matrix, arm.damping_matrix
+def _accelerations(links, q, dq, tau, g: float) -> np.ndarray:
+    """:func:`flatarm.dynamics.gravity.accelerations` of many states at once: (N, n) from ``q, dq, tau`` (N, n).
 
-    def rhs(t, x, u, force):
-        q, dq = x[:n], x[n:]
-        tau = -K @ q - C @ dq + force
-        tau[: arm.n_motors] += drive.motor_torque([t], q[None, :], dq[None, :], u[None, :])[0]
-        return np.concatenate([dq, accelerations(drive.links, q, dq, tau, drive.g)])
+    The same model and the same solve per state: the mass matrices, velocity
+    products and gravity of the batch are those of each state alone, and a
+    batched solve is one LAPACK solve per matrix (equal to the single calls
+    bit for bit; ``tests/control/test_closed_loop.py`` checks the Jacobians this makes).
+    """
+    M, S, G = joint_space_model(links, q, g)
+    return np.linalg.solve(M, (tau - velocity_torque(S, dq) - G)[..., None])[..., 0]
 
-    return rhs
+
+#: Plan times per batch of :func:`plan_jacobians` (memory: 2 (2n + m + n) states of n x n matrices each).
+JACOBIAN_BATCH = 2048
 
 
 def plan_jacobians(arm, drive: Drive, times) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``A`` (K, 2n, 2n), ``B`` (K, 2n, n_motors), ``G`` (K, 2n, n) of the general chain about the plan at ``times``.
 
     Central differences of the equations of motion at the planned state, zero
-    input and zero force, step :data:`JACOBIAN_STEP` of each variable's scale.
+    input and zero force, step :data:`JACOBIAN_STEP` of each variable's scale:
+    the perturbed states of a batch of times evaluated at once (each state's
+    numbers those of its own evaluation), the drive's torque once per time.
     """
-    rhs = _general_rhs(arm, drive)
-    plan, n, n_a = drive.plan, arm.n_links, arm.n_motors
     times = np.atleast_1d(np.asarray(times, dtype=float))
+    plan = drive.plan
     x_plan = np.hstack([plan.q(times), plan.q(times, 1)])
     torque_scale = 1.0 if drive.kind == "servo" else float(np.abs(drive.feedforward(times)).max()) or 1.0
-    sizes = np.cumsum([0, 2 * n, n_a, n])
-    jac = np.empty((times.size, 2 * n, sizes[-1]))
-    for k, (t, x) in enumerate(zip(times, x_plan, strict=True)):
-        point = np.concatenate([x, np.zeros(n_a + n)])
-        scale = np.concatenate([np.maximum(np.abs(x), 1.0), np.full(n_a, torque_scale), np.full(n, torque_scale)])
-        for j in range(sizes[-1]):
-            hi, lo = point.copy(), point.copy()
-            hi[j] += JACOBIAN_STEP * scale[j]
-            lo[j] -= JACOBIAN_STEP * scale[j]
-            parts = [np.split(v, sizes[1:-1]) for v in (hi, lo)]
-            jac[k, :, j] = (rhs(t, *parts[0]) - rhs(t, *parts[1])) / (hi[j] - lo[j])
+    size = 3 * arm.n_links + arm.n_motors
+    jac = np.empty((times.size, 2 * arm.n_links, size))
+    for lo in range(0, times.size, JACOBIAN_BATCH):
+        batch = slice(lo, lo + JACOBIAN_BATCH)
+        jac[batch] = _jacobians(arm, drive, times[batch], x_plan[batch], torque_scale)
+    sizes = np.cumsum([0, 2 * arm.n_links, arm.n_motors])
     return jac[:, :, :sizes[1]], jac[:, :, sizes[1]:sizes[2]], jac[:, :, sizes[2]:]
+
+
+def _jacobians(arm, drive: Drive, times, x_plan, torque_scale: float) -> np.ndarray:
+    """The difference quotients (K, 2n, 2n + n_motors + n) of :func:`plan_jacobians` at ``times`` (K,), about the
+    planned states ``x_plan`` (K, 2n)."""
+    n, n_a = arm.n_links, arm.n_motors
+    size, K = 3 * n + n_a, len(times)
+    point = np.concatenate([x_plan, np.zeros((K, n_a + n))], axis=1)  # (x, u, force): the plan, no input
+    scale = np.concatenate([np.maximum(np.abs(x_plan), 1.0), np.full((K, n_a + n), torque_scale)], axis=1)
+    each = np.arange(size)
+    hi = np.repeat(point[:, None, :], size, axis=1)  # (K, variable, state): each variable moved in turn
+    lo = hi.copy()
+    hi[:, each, each] += JACOBIAN_STEP * scale
+    lo[:, each, each] -= JACOBIAN_STEP * scale
+    states = np.stack([hi, lo], axis=1).reshape(K, 2 * size, size)  # per time: every variable up, then down
+    q, dq, u, force = np.split(states, np.cumsum([n, n, n_a]), axis=2)
+    minus_K, C = -arm.stiffness_matrix, arm.damping_matrix
+    tau = np.array([[minus_K @ a - C @ b for a, b in zip(qk, dqk, strict=True)]  # one state's products
+                    for qk, dqk in zip(q, dq, strict=True)]) + force
+    for k, t in enumerate(times):  # the law element by element, the feed-forward made once per time
+        tau[k, :, :n_a] += drive.motor_torque_at(t, q[k], dq[k], u[k], drive.feedforward_at(t))
+    shape = (K * 2 * size, n)
+    acc = _accelerations(drive.links, q.reshape(shape), dq.reshape(shape), tau.reshape(shape), drive.g)
+    rates = np.concatenate([dq.reshape(shape), acc], axis=1).reshape(K, 2, size, 2 * n)
+    step = (hi - lo)[:, each, each]  # (K, variable)
+    return np.swapaxes((rates[:, 0] - rates[:, 1]) / step[:, :, None], 1, 2)
 
 
 def hold(A, B, period: float) -> tuple[np.ndarray, np.ndarray]:
@@ -208,6 +343,7 @@ def highest_frequency_hz(A) -> float:
 __all__ = [
     "DRIVES",
     "Drive",
+    "PlanAtTime",
     "highest_frequency_hz",
     "hold",
     "linear_drive",

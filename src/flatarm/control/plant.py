@@ -64,9 +64,11 @@ def propagate(M, s, w) -> np.ndarray:
         while size > 1e-17 and terms < 60:
             terms += 1
             size *= small / terms
-        E = np.broadcast_to(np.eye(len(M)), X.shape).copy()
-        for j in range(terms, 0, -1):  # Horner: I + X/1 (I + X/2 (I + ...))
-            E = np.eye(len(M)) + (X @ E) / j
+        E, eye = np.broadcast_to(np.eye(len(M)), X.shape).copy(), np.eye(len(M))
+        for j in range(terms, 0, -1):  # Horner: I + X/1 (I + X/2 (I + ...)), in place: the same operations
+            E = X @ E
+            E /= j
+            E += eye
         for _ in range(squarings):
             E = E @ E
         out[lo:lo + BATCH] = np.einsum("nij,nj->ni", E, wi)
@@ -110,6 +112,7 @@ class ExactSegments:
             self.z = [np.zeros(2 * n)]
         self.u: list[np.ndarray] = []
         self._step = linalg.expm(self.M * period)  # one sample of the held input
+        self._step_x = self._step[: 2 * n]  # its rows of the state
         self._at_samples = self._continuous(np.arange(samples + 1) * period)  # one vectorised evaluation
 
     def _continuous(self, t) -> np.ndarray:
@@ -124,7 +127,7 @@ class ExactSegments:
     def advance(self, k: int, u) -> None:
         """Hold ``u`` (the drive's whole held input) over ``[t_k, t_k+1)``."""
         self.u.append(np.asarray(u, dtype=float))
-        self.z.append(self._step[: 2 * self.n] @ np.concatenate([self.z[k], self.u[k]]))
+        self.z.append(self._step_x @ np.concatenate([self.z[k], self.u[k]]))
 
     def __call__(self, t, k) -> np.ndarray:
         """States (N, 2n) at times ``t`` (N,) in the segments ``k`` (N,) (``t_k <= t <= t_k+1``)."""
@@ -169,6 +172,8 @@ class OdeSegments:
             raise FlatarmError("coulomb friction is simulated exactly (stick-slip) for a constant mass matrix only: "
                                "in a vertical plane or off the mass conditions give it a smoothing_rad_s")
         self.M_inv = np.linalg.inv(arm.mass_matrix)
+        self._minus_K, self._C = -arm.stiffness_matrix, arm.damping_matrix  # made once, not at every evaluation
+        self._minus_limits = None if limits is None else -limits
         self.options = {"rtol": rtol, "atol": atol}
         self.x = [np.concatenate([np.asarray(plan.q_start, dtype=float), np.zeros(arm.n_links)])]
         self.segments: list = []
@@ -184,13 +189,24 @@ class OdeSegments:
             tau = self.drive.motor_torque(t, q, dq, u)
         return tau if self.limits is None else np.clip(tau, -self.limits, self.limits)
 
-    def _force(self, u):
-        """``f(t, q, dq) -> (n,)``: every generalised force but friction, the input ``u`` held."""
-        arm, n_a = self.arm, self.arm.n_motors
+    def _motor_torque_at(self, t: float, q, dq, u) -> np.ndarray:
+        """:meth:`motor_torque` at one time, state (n,) and input (n_motors,), bit for bit (the drive's
+        :meth:`~flatarm.control.linearised.Drive.motor_torque_at`): what the integrator asks at every stage."""
+        if self.held:
+            return self.motor_torque([t], q[None, :], dq[None, :], u[None, :])[0]
+        tau = self.drive.motor_torque_at(t, q, dq, u)
+        return tau if self.limits is None else np.minimum(np.maximum(tau, self._minus_limits), self.limits)  # clip
+
+    def _force(self, u, t0: float):
+        """``f(t, q, dq) -> (n,)``: every generalised force but friction, the input ``u`` held from ``t0`` (s)."""
+        n_a, minus_K, C = self.arm.n_motors, self._minus_K, self._C
+        motor = None
+        if not self.held and self.drive.kind == "torque" and self.drive.at_rest(t0):
+            motor = self._motor_torque_at(t0, None, None, u)  # the plan rests: the same torque at every later time
 
         def force(t, q, dq):
-            out = -arm.stiffness_matrix @ q - arm.damping_matrix @ dq
-            out[:n_a] += self.motor_torque([t], q[None, :], dq[None, :], u[None, :])[0]
+            out = minus_K @ q - C @ dq
+            out[:n_a] += self._motor_torque_at(t, q, dq, u) if motor is None else motor
             return out if self.extra is None else out + np.asarray(self.extra(t, q, dq), dtype=float)
 
         return force
@@ -202,7 +218,8 @@ class OdeSegments:
     def advance(self, k: int, u) -> None:
         """Integrate ``[t_k, t_k+1]`` under the held input ``u``."""
         self.u.append(np.asarray(u, dtype=float))
-        t0, n, force = k * self.period, self.arm.n_links, self._force(self.u[-1])
+        t0, n = k * self.period, self.arm.n_links
+        force = self._force(self.u[-1], t0)
         if self.friction_nm:
             friction = np.where(np.arange(n) >= self.arm.n_motors, self.friction_nm, 0.0)
             shifted = lambda s, q, dq: force(t0 + s, q, dq)
