@@ -5,6 +5,7 @@ import os
 import numpy as np
 import pytest
 
+import flatarm.analysis.executors as executors
 from flatarm.analysis.executors import MIN_TASKS_PER_SLOT, TaskSizes, make_executor, pending_chunks
 
 
@@ -65,6 +66,12 @@ def test_a_local_cluster_runs_without_profiler_and_malloc_trim(local_dask):
                 dask.config.get("distributed.admin.tick.interval"))
 
     assert set(local_dask.client.run(settings).values()) == {(None, False, "1s")}
+
+
+def test_local_workers_watch_the_study_process(local_dask):
+    """The workers watched their parent's parent, taken for the study (the nannies run in the study process itself):
+    a study whose shell then exited (nohup, a closed terminal) was killed with it, as the nanny of its workers."""
+    assert set(local_dask.client.run(lambda: executors.WATCHED_STUDY).values()) == {os.getpid()}
 
 
 def test_task_sizes_grow_to_the_target_and_shrink_toward_the_end():

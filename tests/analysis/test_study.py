@@ -64,30 +64,20 @@ def test_kill_and_resume(tmp_path, serial_result):
     """SIGKILL a study part-way; resume evaluates only the missing points; the result equals a clean run."""
     _, _ = serial_result
     out = tmp_path / "map.nc"
-    grid = ["--tf", "0.35:0.9:12", "--period", "0.5:1.1:10"]  # 120 points: fast points must not all finish first
+    # 60 points (chunks of 8, about 10 ms a point): the kill comes within a poll (50 ms) of the first chunk written,
+    # with some 50 points still to go; the 120 of a poll every 0.2 s that read the whole result each time cost a
+    # second of points more, twice (the resume and the clean run)
+    grid = ["--tf", "0.35:0.9:6", "--period", "0.5:1.1:10"]
     cmd = [sys.executable, "-m", "flatarm.cli", "map", *grid, "--out", str(out), "--workers", "1", "--quiet",
            "--checkpoint", "0"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    done_before = 0
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        time.sleep(0.2)
-        if out.exists():
-            try:
-                done_before = int((load_dataset(out)["status"].values != 0).sum())
-            except FlatarmError:
-                continue
-            if done_before >= 8:
-                break
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    assert 8 <= done_before < 120, "the study was not caught part-way"
+    done_before, _ = _kill_part_way(cmd, out, at_least=8)
+    assert 8 <= done_before < 60, "the study was not caught part-way"
     partial = load_dataset(out)
     finished = partial["status"].values != 0
     from flatarm import load_preset
 
     study = Study(scenario=load_preset("paper"), parameters={
-        "T": tuple(np.linspace(0.5, 1.1, 10)), "tf": tuple(np.linspace(0.35, 0.9, 12))},
+        "T": tuple(np.linspace(0.5, 1.1, 10)), "tf": tuple(np.linspace(0.35, 0.9, 6))},
         outputs=("swept_area_m2", "swept_area_rel_error", "torque_cost", "peak_torque_nm", "max_abs_q3_rad",
                  "final_joint_error_rad"), rtol=1e-4, chunk_size=8, name="map")
     evaluated = []
@@ -126,15 +116,26 @@ def test_study_file(tmp_path, capsys):
         load_study(f)
 
 
-def test_dask_scheduler_address(serial_result, tmp_path):
-    """A study runs unchanged on an existing Dask cluster given by its scheduler address."""
+@pytest.fixture(scope="module")
+def dask_cluster():
+    """The scheduler address of a Dask cluster running already (two worker processes, started as a LocalCluster
+    of a study is: idle, its workers take little of a core): the cluster of test_dask_scheduler_address, and the one
+    the Dask studies killed below are resumed on (each run that is killed starts a LocalCluster of its own)."""
+    import dask
     from distributed import LocalCluster
 
+    from flatarm.analysis.executors import LOCAL_DASK_CONFIG
+
+    with dask.config.set(LOCAL_DASK_CONFIG), LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                                          host="127.0.0.1", dashboard_address=None) as cluster:
+        yield cluster.scheduler_address
+
+
+def test_dask_scheduler_address(serial_result, tmp_path, dask_cluster):
+    """A study runs unchanged on an existing Dask cluster given by its scheduler address."""
     path, study = serial_result
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
-        out = tmp_path / "remote.nc"
-        run_study(study, out, scheduler=cluster.scheduler_address)
+    out = tmp_path / "remote.nc"
+    run_study(study, out, scheduler=dask_cluster)
     assert load_dataset(out).identical(load_dataset(path))
 
 
@@ -149,17 +150,36 @@ def _cli(*args):
     return [sys.executable, "-m", "flatarm.cli", *args]
 
 
+def _finished(out: Path, last: list) -> int:
+    """Points finished in the result ``out`` (its file and journal), read again only once one of them changed.
+
+    ``last``: ``[what the files looked like, points]`` of the previous read, updated.  A read is some 25 ms of CPU;
+    read every 50 ms, it took a third of a core from the study being watched on a 2-core machine.
+    """
+    from flatarm.analysis.executors import journal_files
+
+    if not out.exists():
+        return 0
+    stat = out.stat()
+    looks = (stat.st_ino, stat.st_mtime_ns, stat.st_size, tuple(p.name for p in journal_files(out)))
+    if last and last[0] == looks:
+        return last[1]
+    done = int((load_dataset(out)["status"].values != 0).sum())
+    last[:] = [looks, done]
+    return done
+
+
 def _kill_part_way(cmd, out: Path, at_least: int):
     """Start ``cmd``, SIGKILL it once ``out`` holds ``at_least`` finished points; return its descendants."""
     import psutil
 
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline, done, children = time.monotonic() + 120, 0, []
+    deadline, done, children, last = time.monotonic() + 120, 0, [], []
     while time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
         try:
             children = psutil.Process(proc.pid).children(recursive=True) or children
-            done = int((load_dataset(out)["status"].values != 0).sum()) if out.exists() else 0
+            done = _finished(out, last)
         except (FlatarmError, psutil.Error):
             continue
         if done >= at_least:
@@ -177,26 +197,40 @@ def _no_process_left(children, timeout: float = 15.0) -> list[int]:
         alive = [c.pid for c in children if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
         if not alive:
             return []
-        time.sleep(0.2)
+        time.sleep(0.05)  # they go within a poll of their watch (PARENT_POLL_S = 0.25 s), Dask's at once
     return alive
+
+
+@pytest.fixture(scope="module")
+def mixed_clean(tmp_path_factory):
+    """MIXED_STUDY run uninterrupted, serially: the reference of every executor's kill and resume (one run)."""
+    folder = tmp_path_factory.mktemp("mixed")
+    study_file = folder / "s.toml"
+    study_file.write_text(MIXED_STUDY)
+    run_study(load_study(study_file), folder / "clean.nc", workers=1)
+    return folder / "clean.nc"
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("flags", [["--workers", "1"], ["--workers", "2"], ["--workers", "2", "--scheduler", "local"]],
                          ids=["serial", "processes", "dask"])
-def test_kill_resume_equals_uninterrupted_with_messages(tmp_path, flags):
+def test_kill_resume_equals_uninterrupted_with_messages(tmp_path, flags, mixed_clean, capsys, request):
     """kill -9 part-way, --resume: the file equals an uninterrupted run, failure messages whole; no orphans."""
+    from flatarm.cli import main
+
     study_file = tmp_path / "s.toml"
     study_file.write_text(MIXED_STUDY)
-    out, clean = tmp_path / "r.nc", tmp_path / "clean.nc"
+    out = tmp_path / "r.nc"
     done, children = _kill_part_way(_cli("study", "run", str(study_file), "--out", str(out), "--quiet",
                                          "--checkpoint", "0", *flags), out, at_least=6)
     assert 0 < done < 100, "the study was not caught part-way"
     assert _no_process_left(children) == [], "worker processes outlived the killed study"
-    assert subprocess.run(_cli("study", "run", str(study_file), "--out", str(out), "--quiet", "--resume", *flags),
-                          capture_output=True).returncode == 0
-    run_study(load_study(study_file), clean, workers=1)
-    resumed, reference = load_dataset(out), load_dataset(clean)
+    # the resume in this process (what is killed is the process above), on the same executor; Dask's on the module's
+    # cluster, by its address (the killed run started a LocalCluster of its own)
+    again = [request.getfixturevalue("dask_cluster") if flag == "local" else flag for flag in flags]
+    assert main(["study", "run", str(study_file), "--out", str(out), "--quiet", "--resume", *again]) == 0, (
+        capsys.readouterr().err)
+    resumed, reference = load_dataset(out), load_dataset(mixed_clean)
     assert resumed.equals(reference)
     failed = resumed["message"].values[3]  # k3 = 0: every point fails with the whole reason
     assert all(m == "FlatarmError: stiffness[0] = 0.0 must be finite and > 0 N m/rad" for m in failed)
@@ -234,20 +268,23 @@ def test_second_writer_is_refused(paper, tmp_path):
     assert not (tmp_path / "a.nc.lock").exists()
 
 
-def test_second_writer_process_is_refused(tmp_path):
+def test_second_writer_process_is_refused(tmp_path, capsys):
     """A writer holds the result's lock (here this test's process, so no race with a study that ends first): a
     second `flatarm study run` on the same result is refused in one line, exit 2, and the lock still works after."""
     study_file = tmp_path / "s.toml"
-    study_file.write_text(MIXED_STUDY)
+    study_file.write_text(JOURNAL_STUDY)  # what it computes is not looked at: the cheapest study of the module's
     out = tmp_path / "r.nc"
     with OutputLock(out):
         second = subprocess.run(_cli("study", "run", str(study_file), "--out", str(out), "--quiet", "--workers",
                                      "1", "--resume"), capture_output=True, text=True)
     assert second.returncode == 2
     assert "is being written by another flatarm process" in second.stderr and second.stderr.count("\n") == 1
-    first = subprocess.run(_cli("study", "run", str(study_file), "--out", str(out), "--quiet", "--workers", "1"),
-                           capture_output=True, text=True)
-    assert first.returncode == 0, first.stderr
+    from flatarm.cli import main
+
+    # the lock released by its holder (this process) and the refused process: a run takes it (here: no process of
+    # its own needed)
+    assert main(["study", "run", str(study_file), "--out", str(out), "--quiet", "--workers", "1"]) == 0, (
+        capsys.readouterr().err)
 
 
 def test_degenerate_point_does_not_stop_the_study(paper, tmp_path):
@@ -347,14 +384,15 @@ def test_a_damaged_result_is_named_and_never_overwritten(damage_result, tmp_path
     assert load_dataset(clean)["torque_cost"].notnull().sum() == 90  # the undamaged file reads (k3 = 0 fails)
 
 
-#: A study slow enough (areas to 1e-6: 0.3 s a point, 60 of them; k3 = 0 fails at once) that the pool is still busy
-#: when the first points are written (a worker killed once the pool has finished every chunk loses nothing).
+#: A study slow enough (areas to 1e-6: 0.03-0.09 s a point since issue 23, 3 s of CPU for the 60 of them; k3 = 0 fails
+#: at once) that the pool is still busy when the first points are written (a worker killed once the pool has finished
+#: every chunk loses nothing).
 WORKER_STUDY = ('[study]\nscenario = "paper"\noutputs = ["swept_area_m2", "torque_cost"]\nchunk_size = 2\nrtol = 1e-6\n'
                 '[parameters]\nk3 = [1.5e-3, 2.6e-3, 5e-3, 0.0]\ntf = {start = 0.4, stop = 0.9, num = 20}\n')
 
 
 @pytest.mark.slow
-def test_a_killed_worker_is_one_line_with_the_resume_command(tmp_path):
+def test_a_killed_worker_is_one_line_with_the_resume_command(tmp_path, capsys):
     """kill -9 of one pool worker gave a BrokenProcessPool traceback; the finished chunks are kept, resume finishes."""
     import psutil
 
@@ -363,11 +401,11 @@ def test_a_killed_worker_is_one_line_with_the_resume_command(tmp_path):
     out = tmp_path / "r.nc"
     argv = ["study", "run", str(study_file), "--out", str(out), "--workers", "2", "--quiet"]
     proc = subprocess.Popen(_cli(*argv), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline, workers = time.monotonic() + 120, []
+    deadline, workers, last = time.monotonic() + 120, [], []
     while time.monotonic() < deadline and proc.poll() is None and not workers:
         time.sleep(0.05)
         try:
-            if out.exists() and (load_dataset(out)["status"].values != 0).sum() >= 2:
+            if _finished(out, last) >= 2:
                 workers = [p for p in psutil.Process(proc.pid).children(recursive=True)
                            if any("spawn_main" in part for part in p.cmdline())]  # not the resource tracker
         except (FlatarmError, psutil.Error):
@@ -382,8 +420,9 @@ def test_a_killed_worker_is_one_line_with_the_resume_command(tmp_path):
                           f"{int(finished.sum())} of 80 points finished are kept in {out}; resume the study to "
                           f"evaluate the rest: flatarm {' '.join(argv)} --resume\n"), err
     assert 2 <= finished.sum() < 80
-    resumed = subprocess.run(_cli(*argv, "--resume"), capture_output=True, text=True)
-    assert resumed.returncode == 0, resumed.stderr
+    from flatarm.cli import main
+
+    assert main([*argv, "--resume"]) == 0, capsys.readouterr().err  # the command the message gives, in this process
     ds = load_dataset(out)
     assert (ds["status"].values != 0).all() and (ds["status"].values[:3] == STATUS_OK).all()
     np.testing.assert_array_equal(ds["swept_area_m2"].values[finished], partial["swept_area_m2"].values[finished])
@@ -431,11 +470,13 @@ run_study(load_study(sys.argv[1]), sys.argv[2], workers=1, write_every=0.0, prog
 """
 
 
-@pytest.fixture
-def journal_study(tmp_path):
-    study_file = tmp_path / "j.toml"
+@pytest.fixture(scope="module")
+def journal_study(tmp_path_factory):
+    """JOURNAL_STUDY's file and its uninterrupted result (read only by the tests)."""
+    folder = tmp_path_factory.mktemp("journal")
+    study_file = folder / "j.toml"
     study_file.write_text(JOURNAL_STUDY)
-    clean = tmp_path / "clean.nc"
+    clean = folder / "clean.nc"
     run_study(load_study(study_file), clean, workers=1)
     return study_file, clean
 
@@ -538,8 +579,29 @@ def test_a_damaged_journal_file_is_named_and_never_overwritten(journal_study, tm
     assert sum(evaluated) == 60 - 8
 
 
-def test_a_journal_of_another_study_is_refused(journal_study, tmp_path):
-    from flatarm.analysis.executors import journal_files, journal_folder
+class _Stop(Exception):
+    """Raised by a progress callback: the study in this process stops part-way."""
+
+
+def _first_journal_file(study_file: Path, out: Path, monkeypatch) -> bytes:
+    """The first journal file (its first chunk) of the study ``study_file`` writing ``out``: the same file as a
+    :data:`DIE_PART_WAY` process leaves, written by a run in this process stopped after that chunk."""
+    import flatarm.analysis.executors as executors
+
+    monkeypatch.setattr(executors, "SNAPSHOT_COST_RATIO", float("inf"))  # as DIE_PART_WAY: no snapshot but the first
+    first = []
+
+    def progress(n, total):  # called once the chunk is stored and journaled
+        first.append(executors.journal_files(out)[0].read_bytes())
+        raise _Stop
+
+    with pytest.raises(_Stop):
+        run_study(load_study(study_file), out, workers=1, write_every=0.0, progress=progress)
+    return first[0]
+
+
+def test_a_journal_of_another_study_is_refused(journal_study, tmp_path, monkeypatch):
+    from flatarm.analysis.executors import journal_folder
     from flatarm.base.errors import ResultFileError
 
     study_file, _ = journal_study
@@ -547,9 +609,8 @@ def test_a_journal_of_another_study_is_refused(journal_study, tmp_path):
     _die_part_way(study_file, out, 8)
     other_file = tmp_path / "other.toml"
     other_file.write_text(JOURNAL_STUDY.replace("num = 20", "num = 21"))
-    _die_part_way(other_file, other, 4)
     stray = journal_folder(out) / "000000099.npz"
-    stray.write_bytes(journal_files(other)[0].read_bytes())
+    stray.write_bytes(_first_journal_file(other_file, other, monkeypatch))  # 4 points of another study
     with pytest.raises(ResultFileError, match=rf"^{stray} is damaged or not a journal of {out} \(its points are "
                                               r"of another study than the result's\)"):
         load_dataset(out)
@@ -561,7 +622,7 @@ def test_a_journal_of_another_study_is_refused(journal_study, tmp_path):
 
 
 @pytest.mark.slow
-def test_kill_9_of_a_dask_study_keeps_every_point_it_showed(tmp_path):
+def test_kill_9_of_a_dask_study_keeps_every_point_it_showed(tmp_path, capsys, dask_cluster):
     """kill -9 of a LocalCluster study at its default checkpoint (1 s): every point seen in the result before the
     kill is kept (file and journal), no worker outlives it, and --resume finishes it equal to an uninterrupted run."""
     study_file = tmp_path / "s.toml"
@@ -573,7 +634,11 @@ def test_kill_9_of_a_dask_study_keeps_every_point_it_showed(tmp_path):
     assert _no_process_left(children) == [], "worker processes outlived the killed study"
     kept = int((load_dataset(out)["status"].values != 0).sum())
     assert seen <= kept < 450
-    assert subprocess.run(_cli(*argv, "--resume"), capture_output=True).returncode == 0
+    from flatarm.cli import main
+
+    # resumed in this process (the kill was of the one above), on the module's Dask cluster, by its address
+    again = [dask_cluster if arg == "local" else arg for arg in argv]
+    assert main([*again, "--resume"]) == 0, capsys.readouterr().err
     run_study(load_study(study_file), clean, workers=1)
     assert load_dataset(out).identical(load_dataset(clean))
 

@@ -7,7 +7,6 @@ import socket
 import subprocess
 import sys
 import time
-import urllib.request
 
 import numpy as np
 import pytest
@@ -22,31 +21,6 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-@pytest.fixture
-def explorer():
-    if CHROMIUM is None:
-        if os.environ.get("CI") or os.environ.get("FLATARM_REQUIRE_BROWSER"):
-            pytest.fail("the README's test command (tools/test) installs Debian's chromium; it is missing")
-        pytest.skip("Debian's chromium is not installed")
-    port = free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "flatarm.cli", "explore", "--no-browser", "--port", str(port)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    url = f"http://127.0.0.1:{port}/"
-    deadline = time.monotonic() + 120  # a loaded 2-core machine: imports, the first page built before it listens
-    while True:
-        try:
-            urllib.request.urlopen(url, timeout=2)
-            break
-        except OSError:
-            if time.monotonic() > deadline or proc.poll() is not None:
-                proc.kill()
-                pytest.fail(f"the explorer did not start: {proc.stderr.read().decode()[-500:]}")
-            time.sleep(0.3)
-    yield url
-    proc.terminate()
-    proc.wait(timeout=20)
 
 
 def text_of(page, css: str) -> str:
@@ -64,44 +38,6 @@ def wait_for(read, done, timeout: float = 60.0):
             return value
         time.sleep(0.1)
     pytest.fail(f"the page did not show what was expected in {timeout:g} s (last: {read()!r})")
-
-
-def test_stiffness_change_redraws_the_area_of_flatarm_simulate(explorer, tmp_path, capsys):
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
-        try:
-            page = browser.new_page(viewport={"width": 1100, "height": 700})
-            page.goto(explorer)
-            before = wait_for(lambda: text_of(page, ".flatarm-area"), lambda text: "swept area" in text)
-            box = page.locator(".flatarm-stiffness input")
-            box.fill("0.0015")
-            box.press("Enter")
-            wait_for(lambda: text_of(page, ".flatarm-area"), lambda text: text != before)
-            after = text_of(page, ".flatarm-area")
-            shot = tmp_path / "explorer.png"
-            page.screenshot(path=str(shot))
-            # the slider itself: one arrow-key step of its handle (k0 / 100) from the typed value
-            page.locator(".flatarm-stiffness .noUi-handle").press("ArrowRight")
-            wait_for(lambda: text_of(page, ".flatarm-area"), lambda text: text != after)
-            slid = text_of(page, ".flatarm-area")
-            k_slid = float(page.locator(".flatarm-stiffness input").input_value())
-        finally:
-            browser.close()
-    shown = float(after.split("swept area")[1].split("m²")[0])
-    assert main(["simulate", "--k3", "1.5e-3", "--json", "--samples", "400"]) == 0
-    expected = json.loads(capsys.readouterr().out)["swept_area_m2"]
-    assert shown == pytest.approx(round(expected, 4), abs=5e-5)  # to the displayed precision
-    # one step of k0 / 100 on the slider's grid (start k0 / 4): the box shows the value to 1e-10 N m/rad
-    assert 1.5e-3 < k_slid <= 1.5e-3 + 2 * 2.6e-3 / 100
-    assert main(["simulate", "--k3", repr(k_slid), "--json", "--samples", "400"]) == 0
-    expected_slid = json.loads(capsys.readouterr().out)["swept_area_m2"]
-    assert float(slid.split("swept area")[1].split("m²")[0]) == pytest.approx(round(expected_slid, 4), abs=5e-5)
-    from PIL import Image
-
-    pixels = np.asarray(Image.open(shot).convert("L"), dtype=float)
-    assert pixels.std() > 10  # not blank: text, axes and the region are drawn
 
 
 def test_bad_value_shows_a_message_not_a_dead_page(explorer_app):
@@ -135,10 +71,12 @@ def shown_area(e) -> float:
     return float(e.numbers.object.split("**swept area**")[1].split("m²")[0])
 
 
-def test_dragging_the_end_tip_replans_to_the_inverse_kinematics(explorer_app):
+def test_dragging_the_end_tip_replans_to_the_inverse_kinematics():
+    from flatarm import load_preset
+    from flatarm.explorer import Explorer
     from flatarm.model.kinematics import tip_and_back_end
 
-    e = explorer_app
+    e = Explorer(load_preset("paper"), draw_map=False)  # a new end pose: the map of it (28 areas) is not looked at
     old = dict(e.sources["handles"].data)
     new = {k: list(v) for k, v in old.items()}
     new["x"][1], new["y"][1] = 100.0, 200.0  # the red handle: the end tip (mm)
@@ -203,21 +141,52 @@ def test_bad_port_is_refused(capsys):
     assert "--port = 80 must be in [1024, 65535]" in capsys.readouterr().err
 
 
-def test_the_robustness_curve_is_the_integrated_v_and_follows_the_plan(explorer_app):
+def integrated_band(scenario, plan, errors, tol_pct: float = 5.0) -> list[float] | None:
+    """:func:`flatarm.analysis.sensitivity.band` of the integrated V of ``plan`` over the grid ``errors``, integrating
+    only the errors it reads: from the nominal spring out to the first one past ``tol_pct`` on each side.
+
+    ``band`` walks out from the nominal error and stops at the first V above the tolerance (or at the grid's end),
+    so the errors beyond cannot change its result: the same band as of the whole grid, at some 2/3 of the
+    integrations for the order-1 plan (42 of 61 errors).
+    """
     from flatarm.analysis.sensitivity import band, sensitivity
 
+    rows = {}
+
+    def v(i: int) -> float:
+        if i not in rows:
+            rows[i] = sensitivity(scenario, {"p": plan}, [errors[i]], drive="servo")["p"][0]
+        return rows[i]["residual_pct"]
+
+    nominal = int(np.argmin(np.abs(errors)))
+    if v(nominal) <= tol_pct:
+        for step in (-1, 1):
+            i = nominal + step
+            while 0 <= i < len(errors) and v(i) <= tol_pct:
+                i += step
+    return band([rows[i] for i in sorted(rows)], tol_pct)
+
+
+def test_the_robustness_curve_is_the_integrated_v_and_follows_the_plan(explorer_app):
+    from flatarm.analysis.sensitivity import sensitivity
+
     e = explorer_app
+    picks = [0, 15, 45, 60]  # -30 %, -15 %, +15 %, +30 %
+    shown, plans, errors = {}, {}, {}
     for choice in ("plain flat plan", "robust, order 1"):
         e.robust.value = choice
         data = e.sources["robustness"].data
-        picks = [0, 15, 45, 60]  # -30 %, -15 %, +15 %, +30 %
-        errors = np.asarray(data["error_pct"])[picks] / 100
-        rows = sensitivity(e.scenario(), {"p": flatarm.plan(e.scenario())}, errors, drive="servo")["p"]
-        assert np.asarray(data["v_pct"])[picks] == pytest.approx([r["residual_pct"] for r in rows], rel=1e-6)
+        shown[choice], errors[choice] = np.asarray(data["v_pct"])[picks], np.asarray(data["error_pct"])[picks] / 100
+        plans[choice] = flatarm.plan(e.scenario())
+    assert np.array_equal(*errors.values())
+    # both plans in one study: the V of each is against the rigid motion on the same perturbed arm, which depends on
+    # the arm and the move, not on the plan (one integration of it per error serves both)
+    rows = sensitivity(e.scenario(), plans, errors["plain flat plan"], drive="servo")
+    for choice, curve in shown.items():
+        assert curve == pytest.approx([r["residual_pct"] for r in rows[choice]], rel=1e-6)
     # the band shown is the band of the integrated arm's V (order 1: about -20 % to +19 %)
     low, high = (float(x.split("%")[0]) for x in e.numbers.object.split("**5 % band** ")[1].split(" to "))
-    fine = np.linspace(-0.3, 0.3, 61)
-    integrated = band(sensitivity(e.scenario(), {"p": flatarm.plan(e.scenario())}, fine, drive="servo")["p"])
+    integrated = integrated_band(e.scenario(), plans["robust, order 1"], np.linspace(-0.3, 0.3, 61))
     assert (low, high) == pytest.approx((100 * integrated[0], 100 * integrated[1]), abs=0.05)
 
 
@@ -276,7 +245,7 @@ def test_torque_curves_are_what_the_motors_apply_gravity_included(vertical):
     from flatarm.dynamics.gravity import compensated_torque
     from flatarm.explorer import Explorer
 
-    e = Explorer(vertical)
+    e = Explorer(vertical, draw_map=False)  # the (tf, T) map of this arm (28 swept areas) is not what is looked at
     assert e.message.object == ""
     curves = e.sources["curves"].data
     t = np.asarray(curves["t"])
@@ -363,15 +332,16 @@ def test_a_served_page_goes_out_without_the_map_and_draws_the_librarys_curve_fro
     assert e.map_sources["image"].data["image"] == []  # the page is served without it
     run_event_loop(doc)  # the session's next ticks: nothing of the map
     state._on_load(doc)  # the browser has painted the page: the worker starts
+    from flatarm.explorer.atlas import map_data, map_request
+
+    # the reference, computed here (not through the spy) while the worker starts and computes its own
+    _, plain, ratios = map_request(e.scenario(), e.k_span, e.tf_span)
+    expected = map_data(plain, e.k_span, e.tf_span, (ratios, library(plain, ratios)))["image"]["image"][0]
     deadline = time.monotonic() + 120
     while e._map_key is None and time.monotonic() < deadline:
         time.sleep(0.1)
         run_event_loop(doc)  # the worker's answer waits for the event loop
     assert on_server == [] and e._map_key is not None
-    from flatarm.explorer.atlas import map_data, map_request
-
-    _, plain, ratios = map_request(e.scenario(), e.k_span, e.tf_span)
-    expected = map_data(plain, e.k_span, e.tf_span, (ratios, library(plain, ratios)))["image"]["image"][0]
     # the same computation in another process: equal to the last bit
     assert np.array_equal(e.map_sources["image"].data["image"][0], expected, equal_nan=True)
 
@@ -437,8 +407,10 @@ def test_map_worker_computes_the_librarys_curve_below_the_servers_priority_and_e
     ratios = np.geomspace(0.3, 3.0, 4)
     worker = MapWorker()
     try:
-        answered, areas = worker.submit(s, ratios).result(timeout=120)
-        assert np.array_equal(answered, ratios) and np.array_equal(areas, area_over_time_ratio(s, ratios))
+        job = worker.submit(s, ratios)
+        expected = area_over_time_ratio(s, ratios)  # here, while the worker starts
+        answered, areas = job.result(timeout=120)
+        assert np.array_equal(answered, ratios) and np.array_equal(areas, expected)
         niceness = os.getpriority(os.PRIO_PROCESS, worker.process.pid) - os.getpriority(os.PRIO_PROCESS, 0)
         assert niceness == min(WORKER_NICENESS, 19 - os.getpriority(os.PRIO_PROCESS, 0))
         failed = worker.submit("not a scenario", ratios)  # a failing job is the server's to show
@@ -471,46 +443,6 @@ def test_the_first_page_is_built_before_the_server_listens():
         first, second = pages(), pages()
     assert first is ahead.layout and second is not first  # the first session takes it, the next ones build anew
     assert shown_area(ahead) == round(evaluate(s).summary()["swept_area_m2"], 4)
-
-
-#: What the page's websocket receives, kept by a wrapper installed before the page's scripts run.
-RECORD_WEBSOCKET = """
-window._received = [];
-const Original = window.WebSocket;
-window.WebSocket = function (...args) {
-  const ws = new Original(...args);
-  ws.addEventListener('message', m => { if (typeof m.data === 'string') window._received.push(m.data); });
-  return ws;
-};
-window.WebSocket.prototype = Original.prototype;
-Object.assign(window.WebSocket, Original);
-"""
-
-
-def test_the_first_change_does_not_lay_the_page_out_again(explorer):
-    """Panel gave the numbers' pane new style sheets on its first update, and the browser laid out the whole page
-    again inside the first redraw (40-90 ms); they now go out with the page."""
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
-        try:
-            page = browser.new_page(viewport={"width": 1100, "height": 700})
-            page.add_init_script(RECORD_WEBSOCKET)
-            page.goto(explorer)
-            before = wait_for(lambda: text_of(page, ".flatarm-area"), lambda text: "swept area" in text)
-            page.evaluate("() => { window._received = []; }")
-            box = page.locator(".flatarm-stiffness input")
-            box.fill("0.002")
-            box.press("Enter")
-            wait_for(lambda: text_of(page, ".flatarm-area"), lambda text: text != before)
-            time.sleep(0.5)
-            received = page.evaluate("() => window._received")
-        finally:
-            browser.close()
-    changes = [event for frame in received if frame.startswith('{"events"') for event in json.loads(frame)["events"]]
-    assert any(event.get("attr") == "text" for event in changes)  # the numbers were redrawn
-    assert [event for event in changes if event.get("attr") == "stylesheets"] == []
 
 
 #: A killed server's map worker is gone within this (s): it looks for its server every 0.5 s.
@@ -562,6 +494,8 @@ def _shown(values):
 
 
 def test_the_closed_loop_box_draws_the_librarys_settle_times_and_names_the_worst(explorer_app):
+    from param.parameterized import discard_events
+
     import flatarm
 
     e = explorer_app
@@ -577,7 +511,10 @@ def test_the_closed_loop_box_draws_the_librarys_settle_times_and_names_the_worst
     assert closed.worst_s < 1.0 < 20.0 < open_.worst_s  # the loop settles in a fraction of a second, not 26 s
     assert (f"**settle time**, worst over ±30 %: closed loop {closed.worst_s:.3g} s, open loop {open_.worst_s:.3g} s"
             in e.numbers.object)
-    e.rate.value, e.delay.value, e.counts.value = 500.0, 2, 4096
+    # one redraw with the three: each of them redrew (and computed the settle curve) before, the last with all three
+    with discard_events(e.rate), discard_events(e.delay):
+        e.rate.value, e.delay.value = 500.0, 2
+    e.counts.value = 4096
     slower = _library_settle(s, flatarm.plan(s), rate_hz=500.0, delay_samples=2, encoder_counts=4096)[1]
     # not settled within the span followed (inf): drawn at the span
     np.testing.assert_array_equal(np.delete(_shown(e.sources["settle"].data["closed_s"]), nominal),
@@ -595,8 +532,9 @@ def test_the_closed_loop_box_draws_the_librarys_settle_times_and_names_the_worst
 ])
 def test_bad_controller_settings_show_one_line_with_the_range(explorer_app, widget, value, message):
     e = explorer_app
+    getattr(e, widget).value = value  # typed first: ticked first, the box computed a settle curve of the defaults
+    assert e.message.object == ""  # the loop is off: no controller to refuse it yet
     e.closed_loop.value = True
-    getattr(e, widget).value = value
     assert message in e.message.object and "\n" not in e.message.object
 
 
@@ -620,3 +558,140 @@ def test_a_served_page_computes_the_settle_curve_off_the_event_loop_and_draws_on
     closed = _library_settle(s, flatarm.plan(s))[1]
     np.testing.assert_array_equal(np.delete(_shown(e.sources["settle"].data["closed_s"]), 3),
                                   np.delete(closed.settle_s, 3))  # the latest inputs' curve, not the first's
+
+
+# --- in a real browser (last: see the fixture `browser`) ---
+
+def need_chromium() -> None:
+    """Skip without Debian's chromium, or fail where the README's test command must have installed it."""
+    if CHROMIUM is None:
+        if os.environ.get("CI") or os.environ.get("FLATARM_REQUIRE_BROWSER"):
+            pytest.fail("the README's test command (tools/test) installs Debian's chromium; it is missing")
+        pytest.skip("Debian's chromium is not installed")
+
+
+class Served:
+    """``flatarm explore`` started on a free port: its address once it listens (:meth:`url`)."""
+
+    def __init__(self, folder):
+        self.port, self.log = free_port(), folder / "stderr.txt"
+        with open(self.log, "wb") as stderr:  # a file: a pipe nobody reads could fill up and block the server
+            self.proc = subprocess.Popen([sys.executable, "-m", "flatarm.cli", "explore", "--no-browser", "--port",
+                                          str(self.port)], stdout=subprocess.DEVNULL, stderr=stderr)
+        self.listening = False
+
+    def url(self) -> str:
+        """The page's address, once the server accepts a connection: it listens once its first page is built (a GET
+        of the page, as this waited before, took that page for a session no browser opened)."""
+        deadline = time.monotonic() + 120  # a loaded 2-core machine: imports, the first page built before it listens
+        while not self.listening:
+            try:
+                socket.create_connection(("127.0.0.1", self.port), timeout=2).close()
+                self.listening = True
+            except OSError:
+                if time.monotonic() > deadline or self.proc.poll() is not None:
+                    self.proc.kill()
+                    pytest.fail(f"the explorer did not start: {self.log.read_text()[-500:]}")
+                time.sleep(0.1)
+        return f"http://127.0.0.1:{self.port}/"
+
+
+@pytest.fixture(scope="module")
+def explorer(tmp_path_factory):
+    """The explorer served for the browser tests of this module (each opens a page of its own, a session of its own);
+    started before the browser (see `browser`), which starts meanwhile."""
+    need_chromium()
+    served = Served(tmp_path_factory.mktemp("explorer"))
+    yield served
+    served.proc.terminate()
+    served.proc.wait(timeout=20)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """Headless Chromium (Playwright), for the browser tests of this module, each in a page of its own.
+
+    They come last in the module: Playwright's sync API marks its event loop as the running one in this thread
+    while it is open, which the in-process Panel tests must not see.
+    """
+    from playwright.sync_api import sync_playwright
+
+    need_chromium()
+    with sync_playwright() as p:
+        chromium = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        try:
+            yield chromium
+        finally:
+            chromium.close()
+
+
+def test_stiffness_change_redraws_the_area_of_flatarm_simulate(explorer, browser, tmp_path, capsys):
+    """The first page the browser opens: the one the server built before it listened."""
+    page = browser.new_page(viewport={"width": 1100, "height": 700})
+    try:
+        page.goto(explorer.url())
+        before = wait_for(lambda: text_of(page, ".flatarm-area"), lambda text: "swept area" in text)
+        box = page.locator(".flatarm-stiffness input")
+        box.fill("0.0015")
+        box.press("Enter")
+        wait_for(lambda: text_of(page, ".flatarm-area"), lambda text: text != before)
+        after = text_of(page, ".flatarm-area")
+        shot = tmp_path / "explorer.png"
+        page.screenshot(path=str(shot))
+        # the slider itself: one arrow-key step of its handle (k0 / 100) from the typed value
+        page.locator(".flatarm-stiffness .noUi-handle").press("ArrowRight")
+        wait_for(lambda: text_of(page, ".flatarm-area"), lambda text: text != after)
+        slid = text_of(page, ".flatarm-area")
+        k_slid = float(page.locator(".flatarm-stiffness input").input_value())
+    finally:
+        page.close()
+    shown = float(after.split("swept area")[1].split("m²")[0])
+    assert main(["simulate", "--k3", "1.5e-3", "--json", "--samples", "400"]) == 0
+    expected = json.loads(capsys.readouterr().out)["swept_area_m2"]
+    assert shown == pytest.approx(round(expected, 4), abs=5e-5)  # to the displayed precision
+    # one step of k0 / 100 on the slider's grid (start k0 / 4): the box shows the value to 1e-10 N m/rad
+    assert 1.5e-3 < k_slid <= 1.5e-3 + 2 * 2.6e-3 / 100
+    assert main(["simulate", "--k3", repr(k_slid), "--json", "--samples", "400"]) == 0
+    expected_slid = json.loads(capsys.readouterr().out)["swept_area_m2"]
+    assert float(slid.split("swept area")[1].split("m²")[0]) == pytest.approx(round(expected_slid, 4), abs=5e-5)
+    from PIL import Image
+
+    pixels = np.asarray(Image.open(shot).convert("L"), dtype=float)
+    assert pixels.std() > 10  # not blank: text, axes and the region are drawn
+
+
+#: What the page's websocket receives, kept by a wrapper installed before the page's scripts run.
+RECORD_WEBSOCKET = """
+window._received = [];
+const Original = window.WebSocket;
+window.WebSocket = function (...args) {
+  const ws = new Original(...args);
+  ws.addEventListener('message', m => { if (typeof m.data === 'string') window._received.push(m.data); });
+  return ws;
+};
+window.WebSocket.prototype = Original.prototype;
+Object.assign(window.WebSocket, Original);
+"""
+
+
+def test_the_first_change_does_not_lay_the_page_out_again(explorer, browser):
+    """Panel gave the numbers' pane new style sheets on its first update, and the browser laid out the whole page
+    again inside the first redraw (40-90 ms); they now go out with the page (here a page the server builds when
+    asked: the test above took the one built ahead)."""
+    page = browser.new_page(viewport={"width": 1100, "height": 700})
+    try:
+        page.add_init_script(RECORD_WEBSOCKET)
+        page.goto(explorer.url())
+        before = wait_for(lambda: text_of(page, ".flatarm-area"), lambda text: "swept area" in text)
+        page.evaluate("() => { window._received = []; }")
+        box = page.locator(".flatarm-stiffness input")
+        box.fill("0.002")
+        box.press("Enter")
+        wait_for(lambda: text_of(page, ".flatarm-area"), lambda text: text != before)
+        time.sleep(0.5)
+        received = page.evaluate("() => window._received")
+    finally:
+        page.close()
+    changes = [event for frame in received if frame.startswith('{"events"') for event in json.loads(frame)["events"]]
+    assert any(event.get("attr") == "text" for event in changes)  # the numbers were redrawn
+    assert [event for event in changes if event.get("attr") == "stylesheets"] == []

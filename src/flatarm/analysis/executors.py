@@ -182,7 +182,7 @@ class _Dask(_Executor):
                 self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                             host="127.0.0.1", dashboard_address=None)
             self.client = Client(self.cluster)
-            self.client.run(_exit_with_parent_of_nanny)
+            self.client.run(_exit_with_study, os.getpid())
         else:
             try:
                 self.client = Client(scheduler, timeout=DASK_CONNECT_TIMEOUT_S)
@@ -230,17 +230,26 @@ class _Dask(_Executor):
             self.cluster.close()
 
 
-def _exit_with_parent_of_nanny() -> None:
-    """Run on every local Dask worker: exit when the study process (the nanny's parent) is gone."""
+#: The study process a local Dask worker watches (set on the worker by :func:`_exit_with_study`; None elsewhere).
+WATCHED_STUDY: int | None = None
 
-    study = psutil.Process(os.getppid()).ppid()
+
+def _exit_with_study(study: int) -> None:
+    """Run on every local Dask worker: exit as soon as the study process ``study`` is gone.
+
+    The study's LocalCluster runs its nannies in the study process itself, so a worker's parent is the study.  This
+    watched the parent's parent instead, and killed the worker's parent (the study, taken for a nanny) once that one
+    ended: a study started from a shell that then exited (``nohup``, a closed terminal) was killed with its shell.
+    (Dask's workers also exit when their parent's pipe closes; this watch does not depend on it.)
+    """
+    global WATCHED_STUDY
+    WATCHED_STUDY = study
 
     def watch():
-        while psutil.pid_exists(study) and psutil.Process(study).status() != psutil.STATUS_ZOMBIE:
-            time.sleep(PARENT_POLL_S)
-        for proc in (psutil.Process(os.getppid()), psutil.Process()):  # the nanny, then this worker
-            with contextlib.suppress(psutil.Error):
-                proc.kill()
+        with contextlib.suppress(psutil.Error):  # gone between the two questions: gone
+            while psutil.pid_exists(study) and psutil.Process(study).status() != psutil.STATUS_ZOMBIE:
+                time.sleep(PARENT_POLL_S)
+        os._exit(1)
 
     threading.Thread(target=watch, name="flatarm-study-watch", daemon=True).start()
 
