@@ -3,7 +3,9 @@
 import signal
 import subprocess
 import sys
+import threading
 import time
+from concurrent.futures import Future
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +17,21 @@ from flatarm.analysis.study import STATUS_FAILED, STATUS_OK, Study, load_dataset
 
 GRID = {"T": (0.5, 0.8, 1.1), "tf": (0.4, 0.6, 0.8)}
 OUTPUTS = ("swept_area_m2", "torque_cost", "peak_torque_nm", "final_joint_error_rad")
+
+
+def in_background(func, *args, **kwargs) -> Future:
+    """``func(*args, **kwargs)`` on a thread of its own: an uninterrupted reference run computed while the test waits
+    for the study it kills to start (its imports, its workers' imports: a core or more left idle); ``.result()``."""
+    future: Future = Future()
+
+    def run():
+        try:
+            future.set_result(func(*args, **kwargs))
+        except BaseException as exc:  # handed to .result()
+            future.set_exception(exc)
+
+    threading.Thread(target=run, daemon=True).start()
+    return future
 
 
 @pytest.fixture(scope="module")
@@ -70,24 +87,25 @@ def test_kill_and_resume(tmp_path, serial_result):
     grid = ["--tf", "0.35:0.9:6", "--period", "0.5:1.1:10"]
     cmd = [sys.executable, "-m", "flatarm.cli", "map", *grid, "--out", str(out), "--workers", "1", "--quiet",
            "--checkpoint", "0"]
-    done_before, _ = _kill_part_way(cmd, out, at_least=8)
-    assert 8 <= done_before < 60, "the study was not caught part-way"
-    partial = load_dataset(out)
-    finished = partial["status"].values != 0
     from flatarm import load_preset
 
     study = Study(scenario=load_preset("paper"), parameters={
         "T": tuple(np.linspace(0.5, 1.1, 10)), "tf": tuple(np.linspace(0.35, 0.9, 6))},
         outputs=("swept_area_m2", "swept_area_rel_error", "torque_cost", "peak_torque_nm", "max_abs_q3_rad",
                  "final_joint_error_rad"), rtol=1e-4, chunk_size=8, name="map")
+    clean = tmp_path / "clean.nc"
+    clean_run = in_background(run_study, study, clean, workers=1)
+    done_before, _ = _kill_part_way(cmd, out, at_least=8)
+    assert 8 <= done_before < 60, "the study was not caught part-way"
+    partial = load_dataset(out)
+    finished = partial["status"].values != 0
     evaluated = []
     resumed = run_study(study, out, workers=1, resume=True, progress=lambda n, total: evaluated.append((n, total)))
     assert evaluated and evaluated[0][1] == int((~finished).sum())  # only the missing points
     assert sum(n for n, _ in evaluated) == int((~finished).sum())
     for name in ("swept_area_m2", "torque_cost"):
         np.testing.assert_array_equal(resumed[name].values[finished], partial[name].values[finished])
-    clean = tmp_path / "clean.nc"
-    run_study(study, clean, workers=1)
+    clean_run.result()
     a, b = load_dataset(clean), load_dataset(out)
     b = b.drop_vars([v for v in b.data_vars if v not in a.data_vars])
     assert a.drop_vars([v for v in a.data_vars if v not in b.data_vars]).identical(b)
@@ -203,12 +221,18 @@ def _no_process_left(children, timeout: float = 15.0) -> list[int]:
 
 @pytest.fixture(scope="module")
 def mixed_clean(tmp_path_factory):
-    """MIXED_STUDY run uninterrupted, serially: the reference of every executor's kill and resume (one run)."""
+    """MIXED_STUDY run uninterrupted, serially: the reference of every executor's kill and resume (one run, while the
+    first of them waits for the study it kills); ``.result()`` is its file."""
     folder = tmp_path_factory.mktemp("mixed")
     study_file = folder / "s.toml"
     study_file.write_text(MIXED_STUDY)
-    run_study(load_study(study_file), folder / "clean.nc", workers=1)
-    return folder / "clean.nc"
+    def clean():
+        run_study(load_study(study_file), folder / "clean.nc", workers=1)
+        return folder / "clean.nc"
+
+    future = in_background(clean)
+    yield future
+    future.result()  # finished, whatever the tests did
 
 
 @pytest.mark.slow
@@ -230,7 +254,7 @@ def test_kill_resume_equals_uninterrupted_with_messages(tmp_path, flags, mixed_c
     again = [request.getfixturevalue("dask_cluster") if flag == "local" else flag for flag in flags]
     assert main(["study", "run", str(study_file), "--out", str(out), "--quiet", "--resume", *again]) == 0, (
         capsys.readouterr().err)
-    resumed, reference = load_dataset(out), load_dataset(mixed_clean)
+    resumed, reference = load_dataset(out), load_dataset(mixed_clean.result())
     assert resumed.equals(reference)
     failed = resumed["message"].values[3]  # k3 = 0: every point fails with the whole reason
     assert all(m == "FlatarmError: stiffness[0] = 0.0 must be finite and > 0 N m/rad" for m in failed)
@@ -629,6 +653,7 @@ def test_kill_9_of_a_dask_study_keeps_every_point_it_showed(tmp_path, capsys, da
     study_file.write_text(JOURNAL_STUDY.replace("num = 20", "num = 150"))  # 450 points
     out, clean = tmp_path / "r.nc", tmp_path / "clean.nc"
     argv = ["study", "run", str(study_file), "--out", str(out), "--quiet", "--scheduler", "local", "--workers", "2"]
+    clean_run = in_background(run_study, load_study(study_file), clean, workers=1)
     seen, children = _kill_part_way(_cli(*argv), out, at_least=100)
     assert 100 <= seen < 450, "the study was not caught part-way"
     assert _no_process_left(children) == [], "worker processes outlived the killed study"
@@ -639,7 +664,7 @@ def test_kill_9_of_a_dask_study_keeps_every_point_it_showed(tmp_path, capsys, da
     # resumed in this process (the kill was of the one above), on the module's Dask cluster, by its address
     again = [dask_cluster if arg == "local" else arg for arg in argv]
     assert main([*again, "--resume"]) == 0, capsys.readouterr().err
-    run_study(load_study(study_file), clean, workers=1)
+    clean_run.result()
     assert load_dataset(out).identical(load_dataset(clean))
 
 

@@ -599,12 +599,21 @@ class Served:
 @pytest.fixture(scope="module")
 def explorer(tmp_path_factory):
     """The explorer served for the browser tests of this module (each opens a page of its own, a session of its own);
-    started before the browser (see `browser`), which starts meanwhile."""
+    started as the module starts (`start_the_explorer_first`), it builds its first page while the tests above run."""
     need_chromium()
     served = Served(tmp_path_factory.mktemp("explorer"))
     yield served
     served.proc.terminate()
     served.proc.wait(timeout=20)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def start_the_explorer_first(request):
+    """Start the served explorer with the module when a test of it chosen to run needs it: its start (imports, the map
+    worker, the first page: seconds) then runs beside the in-process tests instead of before the browser tests."""
+    wanted = any("explorer" in item.fixturenames for item in request.session.items if item.module is request.module)
+    if wanted and CHROMIUM is not None:  # without it, the browser tests alone skip (or fail: FLATARM_REQUIRE_BROWSER)
+        request.getfixturevalue("explorer")
 
 
 @pytest.fixture(scope="module")
