@@ -1,9 +1,22 @@
-"""Shared fixtures: the paper's scenario and arms built from it."""
+"""Shared fixtures: the paper's scenario and arms built from it; the longest files first."""
 
 import numpy as np
 import pytest
 
 from flatarm import load_preset
+
+#: The files whose tests take the longest wall time (the docs build, the killed studies and their Dask clusters, the
+#: served explorer and its browser, the paper runs): collected first, so that pytest-xdist, which hands each worker
+#: whole files in collection order (tools/test: --dist loadfile), starts them first and no worker is left with one at
+#: the end while the others idle.
+LONGEST_FILES = ("tests/test_docs.py", "tests/analysis/test_study.py", "tests/explorer/test_app.py",
+                 "tests/paper/test_report.py", "tests/analysis/test_min_time.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Run LONGEST_FILES first (a stable sort: every file's own order is kept)."""
+    rank = {name: i for i, name in enumerate(LONGEST_FILES)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::")[0], len(rank)))
 
 
 @pytest.fixture(scope="session")
