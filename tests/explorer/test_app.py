@@ -445,7 +445,8 @@ def test_the_first_page_is_built_before_the_server_listens():
     assert shown_area(ahead) == round(evaluate(s).summary()["swept_area_m2"], 4)
 
 
-#: A killed server's map worker is gone within this (s): it looks for its server every 0.5 s.
+#: A killed server's map worker is gone within this (s): it looks for its server every 0.5 s once its imports are
+#: done (a first small job's answer shows they are: at a low priority on a loaded machine they took over 10 s).
 WORKER_END_S = 10.0
 
 
@@ -456,12 +457,13 @@ def test_the_map_worker_ends_when_its_server_is_killed():
 
     server_code = ("import time, numpy as np; from flatarm import load_preset; "
                    "from flatarm.explorer.map_worker import MapWorker; w = MapWorker(); "
+                   "w.submit(load_preset('paper'), np.geomspace(0.2, 5.0, 2)).result(); "  # its imports are done
                    "w.submit(load_preset('paper'), np.geomspace(0.2, 5.0, 1000)); print(w.process.pid, flush=True); "
                    "time.sleep(120)")
     server = subprocess.Popen([sys.executable, "-c", server_code], stdout=subprocess.PIPE)
     try:
         worker = psutil.Process(int(server.stdout.readline()))
-        time.sleep(1.0)  # the job has started
+        time.sleep(1.0)  # the long job has started
     finally:
         server.kill()  # as kill -9: no clean-up of any kind
         server.wait(timeout=20)
