@@ -18,6 +18,8 @@ from flatarm.geometry.obstacles import Obstacle
 from flatarm.model.kinematics import link_outlines
 from flatarm.model.limits import Limits
 
+from .test_min_time import dense_max as min_time_dense_max
+
 
 @pytest.fixture(scope="module")
 def cell():
@@ -170,15 +172,7 @@ ENERGY_RTOL = 1e-5
 
 def dense_max(f, tf):
     """Largest abs(f(t)) (M,) over [0, tf] of ``f(t) -> (N, M)``, sampled as finely as DENSE times near every peak."""
-    t = np.linspace(0.0, tf, COARSE)
-    y = np.abs(f(t))
-    edge = np.full((1, y.shape[1]), -np.inf)
-    bumps = (y >= np.vstack([edge, y[:-1]])) & (y >= np.vstack([y[1:], edge])) & (y >= 0.99 * y.max(axis=0)) & (y > 0)
-    step = tf / (COARSE - 1)
-    near = np.clip(t[np.unique(np.nonzero(bumps)[0]), None] + np.linspace(-step, step, FINE), 0.0, tf).reshape(-1)
-    peak = np.maximum(y.max(axis=0), np.abs(f(near)).max(axis=0))
-    assert np.all(peak <= y.max(axis=0) * (1 + 1e-4))  # the coarse grid saw every peak: none hides between its times
-    return peak
+    return min_time_dense_max(f, tf, COARSE, FINE)
 
 
 def motor_torque(scenario, plan):

@@ -26,14 +26,15 @@ TOUCH_RTOL = 1e-3
 COARSE, FINE = 4001, 201
 
 
-def dense_max(f, tf):
-    """Largest abs(f(t)) (M,) over [0, tf] of ``f(t) -> (N, M)``, sampled as finely as 400001 times near every peak."""
-    t = np.linspace(0.0, tf, COARSE)
+def dense_max(f, tf, coarse=COARSE, fine=FINE):
+    """Largest abs(f(t)) (M,) over [0, tf] of ``f(t) -> (N, M)``: ``coarse`` uniform times, then ``fine`` times across
+    the two steps around every coarse peak (the defaults: as finely as 400001 times near every peak)."""
+    t = np.linspace(0.0, tf, coarse)
     y = np.abs(f(t))
     edge = np.full((1, y.shape[1]), -np.inf)
     bumps = (y >= np.vstack([edge, y[:-1]])) & (y >= np.vstack([y[1:], edge])) & (y >= 0.99 * y.max(axis=0)) & (y > 0)
-    step = tf / (COARSE - 1)
-    near = np.clip(t[np.unique(np.nonzero(bumps)[0]), None] + np.linspace(-step, step, FINE), 0.0, tf).reshape(-1)
+    step = tf / (coarse - 1)
+    near = np.clip(t[np.unique(np.nonzero(bumps)[0]), None] + np.linspace(-step, step, fine), 0.0, tf).reshape(-1)
     peak = np.maximum(y.max(axis=0), np.abs(f(near)).max(axis=0))
     assert np.all(peak <= y.max(axis=0) * (1 + 1e-4))  # the coarse grid saw every peak: none hides between its times
     return peak
