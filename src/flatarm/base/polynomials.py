@@ -78,6 +78,20 @@ def powers_at(u: float, width: int) -> np.ndarray:
     return row
 
 
+def polyval_rows_at(coef_T: np.ndarray, v: float) -> np.ndarray:
+    """:func:`polyval_rows` at the one point ``v``: (1, k), from the coefficients transposed ``coef_T`` (d, k).
+
+    The powers of v formed as :func:`powers` forms them (each the previous one times v), then the same matrix
+    product: the same values, without the array handling a one-point call spends most of its time in (an
+    integration asks for thousands of single times).
+    """
+    width = coef_T.shape[0]
+    row = [1.0, v]
+    for _ in range(width - 2):
+        row.append(row[-1] * v)
+    return np.array([row[:width]]) @ coef_T
+
+
 def polyder_rows(coef: np.ndarray, order: int = 1) -> np.ndarray:
     """Derivative (in the polynomial's variable) of every row of ``coef`` (k, d); returns (k, max(d - order, 1))."""
     if order == 0:

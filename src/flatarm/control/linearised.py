@@ -44,6 +44,7 @@ import numpy as np
 from scipy import linalg
 
 from ..base.errors import FlatarmError
+from ..base.polynomials import polyval_rows_at
 from ..dynamics.gravity import drive_torque, joint_space_model, velocity_torque
 from ..model.arm import unbalanced_links
 
@@ -98,10 +99,7 @@ class PlanAtTime:
         if v < -1.0 or v > 1.0:  # outside the motion: the rest pose, zero rates
             rest = before if v < -1.0 else after
             return np.zeros(coef.shape[1]) if rest is None else rest
-        powers = [1.0, v]  # np.vander's accumulation: each power the previous one times v
-        for _ in range(coef.shape[0] - 2):
-            powers.append(powers[-1] * v)
-        return (np.array([powers[: coef.shape[0]]]) @ coef)[0]
+        return polyval_rows_at(coef, v)[0]
 
     def torque(self, t: float) -> np.ndarray:
         """``plan.torque([t])[0]`` (n_motors,) (N m)."""

@@ -16,7 +16,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..base.errors import FlatarmError, check_nonnegative
-from ..base.polynomials import polyder_rows, polyval_rows
+from ..base.polynomials import polyder_rows, polyval_rows, polyval_rows_at
 from .base import FullStateMethods, MotionMethods
 from .closed_form import CLOSED_FORM_ATOL, CLOSED_FORM_RTOL
 from .integration import PiecewiseSolution
@@ -200,16 +200,12 @@ def _at_one_time(coef: np.ndarray, tf: float, columns: slice, fallback: Callable
     it: the powers of v formed as :func:`flatarm.base.polynomials.powers` forms them (each the previous one times
     v), times the same coefficients in the same matrix product: the same values.  Other times go to ``fallback``.
     """
-    coef_T, width = coef.T, coef.shape[1]
+    coef_T = coef.T
 
     def at(time):
         if not 0.0 <= time < tf:
             return fallback(time)
-        v = min(max(2.0 * time / tf - 1.0, -1.0), 1.0)
-        row = [1.0, v]
-        for _ in range(width - 2):
-            row.append(row[-1] * v)
-        return (np.array([row[:width]]) @ coef_T)[:, columns]
+        return polyval_rows_at(coef_T, min(max(2.0 * time / tf - 1.0, -1.0), 1.0))[:, columns]
 
     return at
 
